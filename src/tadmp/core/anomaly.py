@@ -1,0 +1,255 @@
+"""Force-based failure detector (paper §II-D.1, eqs. 9-10)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp._validation import check_positive, check_range
+from tadmp.errors import ConfigError, DataError, NotFittedError
+
+__all__ = ["FailureDetector"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+class FailureDetector:
+    r"""Mahalanobis distance of the contact force to the predicted stage's force Gaussian.
+
+    .. math::
+
+        d(F) = (F - \mu_k)^T \Sigma_k^{-1} (F - \mu_k)          \quad (9)
+
+        \text{failure} \iff d(F) > \mu_d + n_\sigma \sigma_d     \quad (10)
+
+    ``mu_k``, ``Sigma_k`` are the mean and covariance of the demonstration's force in stage ``k``
+    (the force block of that stage's Gaussian). ``mu_d`` and ``sigma_d`` are the mean and standard
+    deviation of ``d`` over the demonstration's samples: per stage by default (each stage's own
+    samples), or pooled over all samples (``statistics="pooled"``).
+
+    Floors keep the detector usable: ``noise_floor_n**2`` is added to the diagonal of ``Sigma_k``
+    (a stage without contact has almost no force variance, so without a floor every free-space sample
+    would be an anomaly), and ``sigma_d`` is at least ``min_sigma_d``. ``shrinkage`` in [0, 1] pulls
+    ``Sigma_k`` towards its mean variance (covariance shrinkage). A failure is declared once the
+    threshold is exceeded on ``persistence`` consecutive samples (1 = the paper).
+
+    ``transition_tolerant=True`` (beyond the paper) judges the force against the predicted stage
+    and its neighbours ``k - 1`` and ``k + 1`` and keeps the best fit (smallest ``d / threshold``):
+    the classifier's errors sit at stage transitions, where the force of first contact is normal
+    for the next stage but anomalous for the one still predicted. ``False`` is the paper's rule.
+
+    Parameters
+    ----------
+    n_sigma : float
+        Threshold factor (the paper: 6).
+    noise_floor_n : float
+        Force noise standard deviation added to each covariance (N).
+    min_sigma_d : float
+        Smallest ``sigma_d`` allowed.
+    statistics : "per_stage" or "pooled"
+    persistence : int
+        Consecutive samples over the threshold that make a failure.
+    shrinkage : float
+        Covariance shrinkage towards ``trace(Sigma)/3 I``.
+    transition_tolerant : bool
+        Also accept the force under the neighbouring stages (see above).
+    """
+
+    def __init__(
+        self,
+        *,
+        n_sigma: float = 6.0,
+        noise_floor_n: float = 0.3,
+        min_sigma_d: float = 1.0,
+        statistics: str = "per_stage",
+        persistence: int = 1,
+        shrinkage: float = 0.0,
+        transition_tolerant: bool = True,
+    ) -> None:
+        self.n_sigma = n_sigma
+        self.noise_floor_n = noise_floor_n
+        self.min_sigma_d = min_sigma_d
+        self.statistics = statistics
+        self.persistence = persistence
+        self.shrinkage = shrinkage
+        self.transition_tolerant = transition_tolerant
+        self._count = 0
+
+    def fit(self, force: FloatArray, labels: IntArray, n_stages: int | None = None) -> FailureDetector:
+        """Fit on the demonstration's force (n, 3) (N) and stage indices (n,)."""
+        check_positive(self.n_sigma, "n_sigma")
+        check_range(self.noise_floor_n, "noise_floor_n", 0.0, 1e6)
+        check_range(self.min_sigma_d, "min_sigma_d", 0.0, 1e12)
+        check_range(self.shrinkage, "shrinkage", 0.0, 1.0)
+        if self.statistics not in ("per_stage", "pooled"):
+            raise ConfigError(
+                f"statistics must be 'per_stage' or 'pooled', got {self.statistics!r}"
+            )
+        if int(self.persistence) < 1:
+            raise ConfigError(f"persistence must be >= 1 sample, got {self.persistence!r}")
+        force = np.asarray(force, dtype=np.float64)
+        labels = np.asarray(labels, dtype=np.int64)
+        if force.ndim != 2 or force.shape[1] != 3 or labels.shape != (force.shape[0],):
+            raise DataError(f"force must be (n, 3) and labels (n,), got {force.shape}, {labels.shape}")
+        K = int(labels.max()) + 1 if n_stages is None else int(n_stages)
+        self.means_ = np.zeros((K, 3))
+        self.covariances_ = np.zeros((K, 3, 3))
+        for k in range(K):
+            fk = force[labels == k]
+            if fk.shape[0] < 2:
+                raise DataError(f"stage {k} has {fk.shape[0]} force samples; need at least 2")
+            cov = np.cov(fk, rowvar=False)
+            cov = (1 - self.shrinkage) * cov + self.shrinkage * np.trace(cov) / 3 * np.eye(3)
+            self.means_[k] = fk.mean(axis=0)
+            self.covariances_[k] = cov + self.noise_floor_n**2 * np.eye(3)
+        self.precisions_ = np.linalg.inv(self.covariances_)
+        d = self.distance(force, labels)
+        if self.statistics == "pooled":
+            mu = np.full(K, d.mean())
+            sd = np.full(K, d.std())
+        else:
+            mu = np.array([d[labels == k].mean() for k in range(K)])
+            sd = np.array([d[labels == k].std() for k in range(K)])
+        self.mu_d_ = mu
+        self.sigma_d_ = np.maximum(sd, self.min_sigma_d)
+        self._finish()
+        return self
+
+    def _finish(self) -> None:
+        self.thresholds_ = self.mu_d_ + self.n_sigma * self.sigma_d_
+        self._mu_list = [tuple(float(v) for v in m) for m in self.means_]
+        self._prec_list = [tuple(float(v) for v in p.ravel()) for p in self.precisions_]
+        self._thr_list = [float(v) for v in self.thresholds_]
+        self._count = 0
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "means_"):
+            raise NotFittedError("this FailureDetector is not fitted; call fit(force, labels) first")
+
+    # ---------------------------------------------------------------- batch
+    def distance(self, force: FloatArray, stage: IntArray | int) -> FloatArray:
+        """Eq. (9) per sample: force (n, 3) (N), stage index per sample (n,) or one int -> (n,)."""
+        self._check_fitted()
+        f = np.atleast_2d(np.asarray(force, dtype=np.float64))
+        k = np.broadcast_to(np.asarray(stage, dtype=np.int64), (f.shape[0],))
+        diff = f - self.means_[k]
+        return np.einsum("ni,nij,nj->n", diff, self.precisions_[k], diff)  # type: ignore[no-any-return]
+
+    def threshold(self, stage: IntArray | int) -> FloatArray:
+        """Eq. (10)'s right-hand side for each stage index given."""
+        self._check_fitted()
+        return self.thresholds_[np.asarray(stage, dtype=np.int64)]  # type: ignore[no-any-return]
+
+    def evaluate(
+        self, force: FloatArray, stage: IntArray | int
+    ) -> tuple[FloatArray, FloatArray]:
+        """Distance and threshold per sample, (n,) each, after the transition rule.
+
+        With ``transition_tolerant`` the stage among ``k-1, k, k+1`` with the smallest
+        ``d / threshold`` is the one reported; otherwise the predicted stage's.
+        """
+        f = np.atleast_2d(np.asarray(force, dtype=np.float64))
+        k = np.broadcast_to(np.asarray(stage, dtype=np.int64), (f.shape[0],))
+        if not self.transition_tolerant:
+            return self.distance(f, k), self.thresholds_[k]
+        K = self.means_.shape[0]
+        cands = np.stack([np.clip(k + o, 0, K - 1) for o in (-1, 0, 1)])  # (3, n)
+        d = np.stack([self.distance(f, c) for c in cands])
+        thr = self.thresholds_[cands]
+        best = np.argmin(d / thr, axis=0)
+        cols = np.arange(f.shape[0])
+        return d[best, cols], thr[best, cols]
+
+    def is_failure(self, force: FloatArray, stage: IntArray | int) -> NDArray[np.bool_]:
+        """Failure flag per sample, with ``persistence`` (n,)."""
+        d, thr = self.evaluate(force, stage)
+        over = d > thr
+        m = int(self.persistence)
+        if m == 1:
+            return over
+        # run length of consecutive exceedances ending at each sample
+        idx = np.arange(over.shape[0])
+        last_false = np.maximum.accumulate(np.where(~over, idx, -1))
+        return (idx - last_false) >= m  # type: ignore[no-any-return]
+
+    # --------------------------------------------------------------- online
+    def reset(self) -> None:
+        self._count = 0
+
+    def update(self, force: FloatArray, stage: int) -> tuple[float, float, bool]:
+        """One online sample: ``(distance, threshold, failure)`` with persistence.
+
+        Scalar arithmetic on Python floats: a 3x3 quadratic form is cheaper that way than through
+        numpy's per-call overhead.
+        """
+        f0, f1, f2 = float(force[0]), float(force[1]), float(force[2])
+        d, thr = self._quad(f0, f1, f2, stage), self._thr_list[stage]
+        if self.transition_tolerant:
+            for k in (stage - 1, stage + 1):
+                if 0 <= k < len(self._thr_list):
+                    dk, tk = self._quad(f0, f1, f2, k), self._thr_list[k]
+                    if dk / tk < d / thr:
+                        d, thr = dk, tk
+        self._count = self._count + 1 if d > thr else 0
+        return d, thr, self._count >= self.persistence
+
+    def _quad(self, f0: float, f1: float, f2: float, k: int) -> float:
+        m0, m1, m2 = self._mu_list[k]
+        p = self._prec_list[k]
+        a, b, c = f0 - m0, f1 - m1, f2 - m2
+        return (
+            a * (p[0] * a + p[1] * b + p[2] * c)
+            + b * (p[3] * a + p[4] * b + p[5] * c)
+            + c * (p[6] * a + p[7] * b + p[8] * c)
+        )
+
+    # ---------------------------------------------------------- persistence
+    def get_params(self) -> dict[str, object]:
+        return {
+            "n_sigma": float(self.n_sigma),
+            "noise_floor_n": float(self.noise_floor_n),
+            "min_sigma_d": float(self.min_sigma_d),
+            "statistics": str(self.statistics),
+            "persistence": int(self.persistence),
+            "shrinkage": float(self.shrinkage),
+            "transition_tolerant": bool(self.transition_tolerant),
+        }
+
+    def fitted_arrays(self) -> dict[str, FloatArray]:
+        self._check_fitted()
+        return {
+            "means": self.means_,
+            "covariances": self.covariances_,
+            "mu_d": self.mu_d_,
+            "sigma_d": self.sigma_d_,
+        }
+
+    @classmethod
+    def from_arrays(
+        cls, params: dict[str, object], arrays: dict[str, FloatArray]
+    ) -> FailureDetector:
+        det = cls(**params)  # type: ignore[arg-type]
+        means = np.asarray(arrays["means"], dtype=np.float64)
+        K = means.shape[0]
+        for name, shape in {"covariances": (K, 3, 3), "mu_d": (K,), "sigma_d": (K,)}.items():
+            if np.shape(arrays[name]) != shape:
+                raise DataError(
+                    f"detector array {name!r} has shape {np.shape(arrays[name])}, expected {shape}"
+                )
+        det.means_ = means
+        det.covariances_ = np.asarray(arrays["covariances"], dtype=np.float64)
+        try:
+            det.precisions_ = np.linalg.inv(det.covariances_)
+        except np.linalg.LinAlgError:
+            raise DataError("detector covariances are singular") from None
+        det.mu_d_ = np.asarray(arrays["mu_d"], dtype=np.float64)
+        det.sigma_d_ = np.asarray(arrays["sigma_d"], dtype=np.float64)
+        det._finish()
+        return det
+
+    def with_params(self, **changes: object) -> FailureDetector:
+        """A copy with other threshold parameters (``n_sigma``, ``persistence``), same statistics."""
+        params = self.get_params()
+        params.update(changes)
+        return FailureDetector.from_arrays(params, self.fitted_arrays())

@@ -1,0 +1,83 @@
+"""Smoothing and numerical derivatives of sampled signals.
+
+Velocity that a recording lacks is estimated here, and the DMP fit takes its derivatives from here.
+The filter is a Savitzky-Golay filter (local cubic polynomial, least squares) over a window of
+``window_s`` seconds on uniformly sampled data; on non-uniform time stamps the signal is first
+interpolated onto a uniform grid at the median sample period, filtered, and interpolated back.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import savgol_filter
+
+__all__ = ["is_uniform", "smooth_derivatives"]
+
+FloatArray = NDArray[np.float64]
+
+
+def is_uniform(t: FloatArray, rtol: float = 0.05) -> bool:
+    """True when every sample period is within ``rtol`` of the median period."""
+    dt = np.diff(t)
+    med = float(np.median(dt))
+    return bool(np.all(np.abs(dt - med) <= rtol * med))
+
+
+def _window_samples(window_s: float, dt: float, n: int, polyorder: int) -> int:
+    w = int(round(window_s / dt)) | 1  # odd
+    w = max(w, polyorder + 2 | 1)
+    if w > n:
+        w = n if n % 2 == 1 else n - 1
+    return w
+
+
+def smooth_derivatives(
+    t: FloatArray, y: FloatArray, window_s: float = 0.05, polyorder: int = 3
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Smoothed signal, first and second derivative.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Strictly increasing time stamps (s).
+    y : ndarray, shape (n, d)
+        Samples.
+    window_s : float
+        Savitzky-Golay window length (s). 0 disables smoothing (central differences only).
+    polyorder : int
+        Polynomial order of the local fit.
+
+    Returns
+    -------
+    y_s, yd, ydd : ndarray, shape (n, d)
+        Smoothed signal and its derivatives (units of y per s and per s^2).
+    """
+    y = np.asarray(y, dtype=np.float64)
+    squeeze = y.ndim == 1
+    if squeeze:
+        y = y[:, None]
+    n = y.shape[0]
+    if not is_uniform(t):
+        dt = float(np.median(np.diff(t)))
+        grid = np.arange(t[0], t[-1] + 0.5 * dt, dt)
+        yg = np.column_stack([np.interp(grid, t, y[:, j]) for j in range(y.shape[1])])
+        ys, yd, ydd = smooth_derivatives(grid, yg, window_s, polyorder)
+        out = tuple(
+            np.column_stack([np.interp(t, grid, a[:, j]) for j in range(a.shape[1])])
+            for a in (ys, yd, ydd)
+        )
+        return out[0], out[1], out[2]
+    dt = float((t[-1] - t[0]) / (n - 1))
+    w = _window_samples(window_s, dt, n, polyorder) if window_s > 0 else 0
+    if w > polyorder and n > polyorder + 1:
+        ys = savgol_filter(y, w, polyorder, axis=0, mode="interp")
+        yd = savgol_filter(y, w, polyorder, deriv=1, delta=dt, axis=0, mode="interp")
+        ydd = savgol_filter(y, w, polyorder, deriv=2, delta=dt, axis=0, mode="interp")
+    else:
+        ys = y.copy()
+        yd = np.gradient(y, t, axis=0)
+        ydd = np.gradient(yd, t, axis=0)
+    if squeeze:
+        return ys[:, 0], yd[:, 0], ydd[:, 0]
+    return ys, yd, ydd

@@ -1,0 +1,186 @@
+"""Force-guided spiral search under contact (paper §II-E, eq. 11)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp._validation import check_positive
+from tadmp.errors import ConfigError, NotFittedError
+
+__all__ = ["SPIRAL_REASONS", "SpiralSearch", "SpiralStep"]
+
+FloatArray = NDArray[np.float64]
+
+SPIRAL_REASONS = ("aligned", "radius_exhausted", "force_limit", "timeout")
+
+
+@dataclass(frozen=True)
+class SpiralStep:
+    """One tick of the search: the position setpoint (3,) (m), and the reason once it ends."""
+
+    position: FloatArray
+    done: bool
+    reason: str | None
+
+
+class SpiralSearch:
+    r"""Spiral in the x-y plane around the point where the DMP paused, pressing down on the part.
+
+    .. math::
+
+        x(t) = k t \cos(\omega t), \qquad y(t) = k t \sin(\omega t)      \quad (11)
+
+    with the paper's ``k = 0.2 mm/s``, ``omega = 2 rad/s`` and a radius bounded at 8 mm.
+    ``pattern="constant_speed"`` is an Archimedean spiral of the same pitch ``2 pi k / omega``
+    travelled at a constant path speed ``speed`` (faster than eq. 11 at small radius).
+
+    The z setpoint holds a downward contact force ``contact_force_n`` by integral force control:
+    ``z_set -= force_gain (F_target - F_z) dt``, its rate bounded by ``max_z_rate``.
+
+    Alignment: ``|F_z| < align_axial_n`` and ``|F_xy| < align_lateral_n`` held for ``align_hold_s``
+    (a single-sample contact loss where surfaces meet is not enough), confirmed by the tool dropping
+    ``drop_m`` below the height where the search started. While the force condition holds the spiral
+    stops, so the peg can fall into the hole.
+
+    The search ends with a reason: ``aligned``, ``radius_exhausted``, ``force_limit`` (``|F|`` over
+    ``force_limit_n``) or ``timeout`` (``timeout_s``; default: the time to reach the maximum radius
+    plus 5 s).
+    """
+
+    def __init__(
+        self,
+        *,
+        k: float = 2e-4,
+        omega: float = 2.0,
+        max_radius: float = 8e-3,
+        pattern: str = "paper",
+        speed: float = 4e-3,
+        contact_force_n: float = 7.0,
+        force_gain: float = 5e-3,
+        max_z_rate: float = 0.01,
+        align_axial_n: float = 2.0,
+        align_lateral_n: float = 3.0,
+        align_hold_s: float = 0.005,
+        drop_m: float = 1e-3,
+        force_limit_n: float = 60.0,
+        timeout_s: float | None = None,
+    ) -> None:
+        self.k = check_positive(k, "k")
+        self.omega = check_positive(omega, "omega")
+        self.max_radius = check_positive(max_radius, "max_radius")
+        if pattern not in ("paper", "constant_speed"):
+            raise ConfigError(f"pattern must be 'paper' or 'constant_speed', got {pattern!r}")
+        self.pattern = pattern
+        self.speed = check_positive(speed, "speed")
+        self.contact_force_n = check_positive(contact_force_n, "contact_force_n")
+        self.force_gain = check_positive(force_gain, "force_gain")
+        self.max_z_rate = check_positive(max_z_rate, "max_z_rate")
+        self.align_axial_n = check_positive(align_axial_n, "align_axial_n")
+        self.align_lateral_n = check_positive(align_lateral_n, "align_lateral_n")
+        self.align_hold_s = float(align_hold_s)
+        self.drop_m = check_positive(drop_m, "drop_m")
+        self.force_limit_n = check_positive(force_limit_n, "force_limit_n")
+        self.timeout_s = (
+            self.max_radius / self.k + 5.0 if timeout_s is None else check_positive(timeout_s, "timeout_s")
+        )
+        self._active = False
+
+    @property
+    def pitch(self) -> float:
+        """Radial distance between turns (m)."""
+        return 2 * math.pi * self.k / self.omega
+
+    def get_params(self) -> dict[str, object]:
+        return {
+            name: getattr(self, name)
+            for name in (
+                "k", "omega", "max_radius", "pattern", "speed", "contact_force_n", "force_gain",
+                "max_z_rate", "align_axial_n", "align_lateral_n", "align_hold_s", "drop_m",
+                "force_limit_n", "timeout_s",
+            )
+        }  # fmt: skip
+
+    # ---------------------------------------------------------------- run
+    def start(self, t: float, center: FloatArray, z_command: float) -> None:
+        """Begin at time ``t`` (s) around ``center`` (3,) (measured position, m).
+
+        ``z_command`` is the last z setpoint sent, so the z setpoint continues without a jump.
+        """
+        self._active = True
+        self.t0 = float(t)
+        self._t_prev = float(t)
+        self.center = np.array(center, dtype=np.float64)
+        self.z_start = float(center[2])
+        self.z_set = float(z_command)
+        self.s_time = 0.0  # spiral time of eq. 11, stops while aligned-looking
+        self.theta = 0.0
+        self.radius = 0.0
+        self._cond_since: float | None = None
+        self.reason: str | None = None
+        self.offset = np.zeros(2)
+        self.last_force = np.zeros(3)
+
+    @property
+    def elapsed(self) -> float:
+        """Search time so far (s)."""
+        return self._t_prev - self.t0
+
+    def _advance(self, dt: float) -> None:
+        if self.pattern == "paper":
+            self.s_time += dt
+            self.theta = self.omega * self.s_time
+            self.radius = self.k * self.s_time
+        else:
+            b = self.k / self.omega
+            self.theta += self.speed * dt / math.hypot(b * self.theta, b)
+            self.radius = b * self.theta
+
+    def step(self, t: float, position: FloatArray, force: FloatArray) -> SpiralStep:
+        """One tick: measured position (3,) (m) and force (3,) (N) -> setpoint."""
+        if not self._active:
+            raise NotFittedError("call start() before step()")
+        dt = max(float(t) - self._t_prev, 0.0)
+        self._t_prev = float(t)
+        fx, fy, fz = float(force[0]), float(force[1]), float(force[2])
+        self.last_force = np.array([fx, fy, fz])
+        if math.sqrt(fx * fx + fy * fy + fz * fz) > self.force_limit_n:
+            return self._end("force_limit")
+        aligned_force = abs(fz) < self.align_axial_n and math.hypot(fx, fy) < self.align_lateral_n
+        if aligned_force:
+            if self._cond_since is None:
+                self._cond_since = float(t)
+        else:
+            self._cond_since = None
+        holding = self._cond_since is not None and t - self._cond_since >= self.align_hold_s
+        dropped = float(position[2]) < self.z_start - self.drop_m
+        if holding and dropped:
+            self.offset = np.asarray(position[:2], dtype=np.float64) - self.center[:2]
+            return self._end("aligned")
+        if self._cond_since is None:
+            self._advance(dt)
+        if self.radius > self.max_radius:
+            return self._end("radius_exhausted")
+        if self.elapsed > self.timeout_s:
+            return self._end("timeout")
+        dz = -self.force_gain * (self.contact_force_n - fz) * dt
+        lim = self.max_z_rate * dt
+        self.z_set += min(max(dz, -lim), lim)
+        return SpiralStep(self._setpoint(), False, None)
+
+    def _setpoint(self) -> FloatArray:
+        return np.array(
+            [
+                self.center[0] + self.radius * math.cos(self.theta),
+                self.center[1] + self.radius * math.sin(self.theta),
+                self.z_set,
+            ]
+        )
+
+    def _end(self, reason: str) -> SpiralStep:
+        self.reason = reason
+        self._active = False
+        return SpiralStep(self._setpoint(), True, reason)

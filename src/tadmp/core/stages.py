@@ -1,0 +1,283 @@
+"""QDA stage classifier (paper §II-D) with a fast posterior and an optional temporal filter."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.special import logsumexp
+
+from tadmp._validation import check_range
+from tadmp.errors import ConfigError, DataError, NotFittedError
+
+__all__ = ["StageClassifier"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+class StageClassifier:
+    r"""Stage of the task from the goal-relative features ``u`` (paper eqs. 4-8).
+
+    Each stage ``k`` is a Gaussian ``p(u | k) = N(mu_k, Sigma_k)`` (eq. 7) fitted by scikit-learn's
+    ``QuadraticDiscriminantAnalysis`` on standardised features with ``reg_param`` (the approach stage
+    has almost no force variance, so a raw covariance is singular). The stage is
+    ``L = argmax_k p(k | u)`` (eq. 8).
+
+    Inference never calls scikit-learn: the per-class whitening matrices
+    ``W_k = R_k S_k^{-1/2}`` are stacked so that one ``(9, 9 K)`` product gives every class's
+    Mahalanobis norm; the result equals ``predict_proba`` of the fitted QDA to 1e-9.
+
+    ``temporal_filter=True`` goes beyond the paper: forward filtering of a left-to-right hidden
+    Markov chain over the QDA likelihoods. A stage only moves to the next one, with a per-tick
+    switch probability ``dt / dwell_k`` from the demonstrated stage durations (times
+    ``dwell_scale``). It removes most of the flicker at stage transitions.
+
+    Parameters
+    ----------
+    reg_param : float
+        QDA covariance regularisation in standardised units, in [0, 1].
+    temporal_filter : bool
+        Forward-filter the posteriors (see above).
+    dwell_scale : float
+        Multiplies the demonstrated dwell times in the filter's switch probability.
+    priors : "empirical" or "uniform"
+        Class priors: stage sample fractions (scikit-learn's default, the paper) or equal.
+
+    Attributes
+    ----------
+    n_stages_ : int
+    scaler_mean_, scaler_scale_ : ndarray, shape (n_features,)
+    means_ : ndarray, shape (n_stages, n_features)
+        Class means in standardised units.
+    whiteners_ : ndarray, shape (n_stages, n_features, n_features)
+    log_det_ : ndarray, shape (n_stages,)
+        ``sum(log S_k)``.
+    log_priors_ : ndarray, shape (n_stages,)
+    dwell_s_ : ndarray, shape (n_stages,)
+        Demonstrated duration of each stage (s).
+    dt_ : float
+        Sample period of the training data (s).
+    """
+
+    def __init__(
+        self,
+        *,
+        reg_param: float = 0.01,
+        temporal_filter: bool = False,
+        dwell_scale: float = 1.0,
+        priors: str = "empirical",
+    ) -> None:
+        self.reg_param = reg_param
+        self.temporal_filter = temporal_filter
+        self.dwell_scale = dwell_scale
+        self.priors = priors
+        self._belief: FloatArray | None = None
+
+    # ------------------------------------------------------------------ fit
+    def fit(self, X: FloatArray, y: IntArray, *, dt: float | None = None) -> StageClassifier:
+        """Fit on features ``X`` (n, n_features) and stage indices ``y`` (n,) in 0..K-1.
+
+        ``dt`` (s) is the sample period, for the filter's dwell times (default 1 ms).
+        """
+        from sklearn.discriminant_analysis import QuadraticDiscriminantAnalysis
+
+        check_range(self.reg_param, "reg_param", 0.0, 1.0)
+        if self.priors not in ("empirical", "uniform"):
+            raise ConfigError(f"priors must be 'empirical' or 'uniform', got {self.priors!r}")
+        X = np.asarray(X, dtype=np.float64)
+        y = np.asarray(y, dtype=np.int64)
+        if X.ndim != 2 or y.shape != (X.shape[0],):
+            raise DataError(f"X must be (n, d) and y (n,), got {X.shape} and {y.shape}")
+        n_stages = int(y.max()) + 1
+        counts = np.bincount(y, minlength=n_stages)
+        if np.any(counts < 2):
+            missing = [k for k in range(n_stages) if counts[k] < 2]
+            raise DataError(
+                f"every stage needs at least 2 labelled samples; stage(s) {missing} have fewer"
+            )
+        self.n_stages_ = n_stages
+        self.n_features_in_ = X.shape[1]
+        self.scaler_mean_ = X.mean(axis=0)
+        scale = X.std(axis=0)
+        self.scaler_scale_ = np.where(scale > 1e-12, scale, 1.0)
+        Z = (X - self.scaler_mean_) / self.scaler_scale_
+        priors = None if self.priors == "empirical" else np.full(n_stages, 1.0 / n_stages)
+        qda = QuadraticDiscriminantAnalysis(reg_param=self.reg_param, priors=priors)
+        qda.fit(Z, y)
+        self.qda_ = qda
+        self.means_ = np.asarray(qda.means_, dtype=np.float64)
+        self.whiteners_ = np.stack(
+            [r * s**-0.5 for r, s in zip(qda.rotations_, qda.scalings_, strict=True)]
+        )
+        self.log_det_ = np.array([np.sum(np.log(s)) for s in qda.scalings_])
+        self.log_priors_ = np.log(np.asarray(qda.priors_, dtype=np.float64))
+        self.dt_ = 1e-3 if dt is None else float(dt)
+        self.dwell_s_ = counts * self.dt_
+        self._prepare()
+        return self
+
+    def _prepare(self) -> None:
+        """Stack the per-class factors for the fast path."""
+        K, d = self.means_.shape
+        # y_k = z W_k - mu_k W_k  for all k in one product: (d,) @ (d, K d)
+        self._w_all = np.concatenate(list(self.whiteners_), axis=1)  # (d, K d)
+        self._b_all = np.concatenate(
+            [self.means_[k] @ self.whiteners_[k] for k in range(K)]
+        )  # (K d,)
+        self._const = -0.5 * self.log_det_  # (K,)
+        self._inv_scale = 1.0 / self.scaler_scale_
+        self._belief = None
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "means_"):
+            raise NotFittedError("this StageClassifier is not fitted; call fit(X, y) first")
+
+    # ------------------------------------------------------------ inference
+    def log_likelihood(self, X: FloatArray) -> FloatArray:
+        """``log p(u | k)`` up to a shared constant, shape (n, n_stages)."""
+        self._check_fitted()
+        X = np.atleast_2d(np.asarray(X, dtype=np.float64))
+        if X.shape[1] != self.n_features_in_:
+            raise DataError(f"expected {self.n_features_in_} features, got {X.shape[1]}")
+        Z = (X - self.scaler_mean_) * self._inv_scale
+        Y = Z @ self._w_all - self._b_all  # (n, K d)
+        norm2 = (Y * Y).reshape(X.shape[0], self.n_stages_, -1).sum(axis=2)
+        return -0.5 * norm2 + self._const
+
+    def predict_proba(self, X: FloatArray, *, dt: float | None = None) -> FloatArray:
+        """Posterior ``p(k | u)`` per sample, shape (n, n_stages).
+
+        Per sample (the paper) unless ``temporal_filter``; then the filtered posterior of the
+        sequence ``X`` (in time order, sample period ``dt``, default the training one).
+        """
+        ll = self.log_likelihood(X)
+        if not self.temporal_filter:
+            lp = ll + self.log_priors_
+            return np.exp(lp - logsumexp(lp, axis=1, keepdims=True))
+        log_a = self._log_transitions(self._train_dt() if dt is None else dt)
+        out = np.empty_like(ll)
+        belief = self._initial_belief()
+        for i in range(ll.shape[0]):
+            belief = self._filter_step(belief, ll[i], log_a)
+            out[i] = np.exp(belief)
+        return out
+
+    def predict(self, X: FloatArray, *, dt: float | None = None) -> IntArray:
+        """Stage index per sample, shape (n,)."""
+        return np.argmax(self.predict_proba(X, dt=dt), axis=1).astype(np.int64)
+
+    # ---------------------------------------------------------------- online
+    def reset(self) -> None:
+        """Forget the filter state (start of a new execution)."""
+        self._belief = None
+
+    def update(self, u: FloatArray, dt: float | None = None) -> FloatArray:
+        """Posterior for one new sample ``u`` (n_features,), shape (n_stages,).
+
+        The fast path of :meth:`predict_proba`: a few small numpy operations, no scikit-learn.
+        """
+        z = (u - self.scaler_mean_) * self._inv_scale
+        y = z @ self._w_all - self._b_all
+        ll = self._const - 0.5 * (y * y).reshape(self.n_stages_, -1).sum(axis=1)
+        if not self.temporal_filter:
+            lp = ll + self.log_priors_
+            p = np.exp(lp - lp.max())
+            return p / p.sum()  # type: ignore[no-any-return]
+        if self._belief is None:
+            self._belief = self._initial_belief()
+        log_a = self._log_transitions(self._train_dt() if dt is None else dt)
+        self._belief = self._filter_step(self._belief, ll, log_a)
+        return np.exp(self._belief)  # type: ignore[no-any-return]
+
+    # ---------------------------------------------------------------- filter
+    def _train_dt(self) -> float:
+        return float(self.dt_)
+
+    def _initial_belief(self) -> FloatArray:
+        b = np.full(self.n_stages_, -np.inf)
+        b[0] = 0.0
+        return b
+
+    def _log_transitions(self, dt: float) -> tuple[FloatArray, FloatArray]:
+        dwell = np.maximum(self.dwell_s_ * self.dwell_scale, dt)
+        p_switch = np.clip(dt / dwell, 1e-12, 0.5)
+        p_switch[-1] = 0.0
+        with np.errstate(divide="ignore"):
+            return np.log1p(-p_switch), np.log(p_switch)
+
+    @staticmethod
+    def _filter_step(
+        belief: FloatArray, ll: FloatArray, log_a: tuple[FloatArray, FloatArray]
+    ) -> FloatArray:
+        stay, move = log_a
+        prior = belief + stay
+        prior[1:] = np.logaddexp(prior[1:], belief[:-1] + move[:-1])
+        post = prior + ll
+        return post - logsumexp(post)  # type: ignore[no-any-return]
+
+    # ---------------------------------------------------------- persistence
+    def get_params(self) -> dict[str, object]:
+        return {
+            "reg_param": float(self.reg_param),
+            "temporal_filter": bool(self.temporal_filter),
+            "dwell_scale": float(self.dwell_scale),
+            "priors": str(self.priors),
+        }
+
+    def fitted_arrays(self) -> dict[str, FloatArray]:
+        self._check_fitted()
+        return {
+            "scaler_mean": self.scaler_mean_,
+            "scaler_scale": self.scaler_scale_,
+            "means": self.means_,
+            "whiteners": self.whiteners_,
+            "log_det": self.log_det_,
+            "log_priors": self.log_priors_,
+            "dwell_s": self.dwell_s_,
+            "dt": np.array([self.dt_]),
+        }
+
+    @classmethod
+    def from_arrays(
+        cls, params: dict[str, object], arrays: dict[str, FloatArray]
+    ) -> StageClassifier:
+        """Rebuild a fitted classifier (no scikit-learn object is restored)."""
+        clf = cls(**params)  # type: ignore[arg-type]
+        means = np.asarray(arrays["means"], dtype=np.float64)
+        K, d = means.shape
+        shapes = {
+            "scaler_mean": (d,),
+            "scaler_scale": (d,),
+            "whiteners": (K, d, d),
+            "log_det": (K,),
+            "log_priors": (K,),
+            "dwell_s": (K,),
+            "dt": (1,),
+        }
+        for name, shape in shapes.items():
+            if np.shape(arrays[name]) != shape:
+                raise DataError(
+                    f"classifier array {name!r} has shape {np.shape(arrays[name])}, "
+                    f"expected {shape}"
+                )
+        clf.n_stages_, clf.n_features_in_ = K, d
+        clf.means_ = means
+        clf.scaler_mean_ = np.asarray(arrays["scaler_mean"], dtype=np.float64)
+        clf.scaler_scale_ = np.asarray(arrays["scaler_scale"], dtype=np.float64)
+        clf.whiteners_ = np.asarray(arrays["whiteners"], dtype=np.float64)
+        clf.log_det_ = np.asarray(arrays["log_det"], dtype=np.float64)
+        clf.log_priors_ = np.asarray(arrays["log_priors"], dtype=np.float64)
+        clf.dwell_s_ = np.asarray(arrays["dwell_s"], dtype=np.float64)
+        clf.dt_ = float(arrays["dt"][0])
+        clf._prepare()
+        return clf
+
+
+def stage_index(names: Sequence[str], name: str) -> int:
+    """Index of ``name`` in ``names``, or a DataError listing the stages."""
+    try:
+        return list(names).index(name)
+    except ValueError:
+        raise DataError(f"unknown stage {name!r}; stages in this model: {list(names)}") from None

@@ -1,0 +1,185 @@
+"""Recording CSV (DESIGN §7): ``t,x,y,z,vx,vy,vz,fx,fy,fz`` in SI units, optional ``stage``.
+
+Extra columns are allowed and ignored. The velocity columns may be absent (all three); velocity is
+then estimated from position (:mod:`tadmp.core.signal`). Errors name the file, the line and the
+column.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp._files import atomic_write
+from tadmp.data.demonstration import DEFAULT_STAGES, MIN_SAMPLES, Demonstration
+from tadmp.errors import DataError
+
+__all__ = ["UnitsWarning", "read_csv", "write_csv"]
+
+POSITION = ("x", "y", "z")
+VELOCITY = ("vx", "vy", "vz")
+FORCE = ("fx", "fy", "fz")
+REQUIRED = ("t", *POSITION, *FORCE)
+
+
+class UnitsWarning(UserWarning):
+    """Magnitudes suggest the file is not in SI units (e.g. millimetres)."""
+
+
+def _column(rows: list[list[str]], j: int, name: str, src: str) -> NDArray[np.float64]:
+    cells = [r[j] if j < len(r) else "" for r in rows]
+    try:
+        values = np.array(cells, dtype=np.float64)
+    except ValueError:
+        for i, cell in enumerate(cells):
+            try:
+                float(cell)
+            except ValueError:
+                raise DataError(
+                    f"column {name!r}: {cell!r} is not a number", path=src, line=i + 2
+                ) from None
+        raise  # pragma: no cover - one cell above must have failed
+    bad = ~np.isfinite(values)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise DataError(f"column {name!r}: {cells[i]!r} is not finite", path=src, line=i + 2)
+    return values
+
+
+def read_csv(
+    path: str | os.PathLike[str],
+    *,
+    stage_names: tuple[str, ...] | None = None,
+    goal: NDArray[np.float64] | None = None,
+) -> Demonstration:
+    """Read a recording CSV into a :class:`Demonstration`.
+
+    Parameters
+    ----------
+    path : path
+        The CSV file.
+    stage_names : tuple of str, optional
+        The stage order, when the file has a ``stage`` column. Default: the paper's three stages
+        if the column uses exactly those, else the order of first appearance.
+    goal : ndarray, shape (3,), optional
+        Goal position (m); the last position when not given.
+    """
+    src = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise DataError(f"cannot read recording: {exc.strerror}", path=src) from exc
+    except UnicodeDecodeError:
+        raise DataError("not a text CSV file (binary content)", path=src) from None
+    try:
+        rows = list(csv.reader(io.StringIO(text)))
+    except csv.Error as exc:
+        raise DataError(f"malformed CSV: {exc}", path=src) from None
+    rows = [r for r in rows if r and any(c.strip() for c in r)]
+    if not rows:
+        raise DataError("empty file: expected a header 't,x,y,z,vx,vy,vz,fx,fy,fz'", path=src)
+    header = [h.strip().lower() for h in rows[0]]
+    body = rows[1:]
+    missing = [c for c in REQUIRED if c not in header]
+    if missing:
+        raise DataError(
+            f"missing column(s) {missing}; the header has {header}, the recording needs "
+            f"{list(REQUIRED)} (and optionally vx,vy,vz and stage)",
+            path=src,
+            line=1,
+        )
+    vel_present = [c for c in VELOCITY if c in header]
+    if vel_present and len(vel_present) != 3:
+        raise DataError(
+            f"velocity columns must be all of {list(VELOCITY)} or none; found {vel_present}",
+            path=src,
+            line=1,
+        )
+    if len(body) < MIN_SAMPLES:
+        raise DataError(f"too few samples: {len(body)}, need at least {MIN_SAMPLES}", path=src)
+    for i, r in enumerate(body):
+        if len(r) < len(header):
+            raise DataError(
+                f"row has {len(r)} fields, the header has {len(header)}", path=src, line=i + 2
+            )
+    col = {name: j for j, name in enumerate(header)}
+
+    def block(names: tuple[str, ...]) -> NDArray[np.float64]:
+        return np.column_stack([_column(body, col[c], c, src) for c in names])
+
+    t = _column(body, col["t"], "t", src)
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.argmax(dt <= 0)) + 1
+        what = "repeats" if dt[i - 1] == 0 else "goes back to"
+        raise DataError(
+            f"time must increase strictly: t {what} {t[i]:.9g} s after {t[i - 1]:.9g} s",
+            path=src,
+            line=i + 2,
+        )
+    position, force = block(POSITION), block(FORCE)
+    velocity = block(VELOCITY) if vel_present else None
+    _warn_units(position, force, src)
+    labels = None
+    names = DEFAULT_STAGES if stage_names is None else tuple(stage_names)
+    if "stage" in col:
+        raw = [r[col["stage"]].strip() for r in body]
+        for i, s in enumerate(raw):
+            if not s:
+                raise DataError("empty stage name", path=src, line=i + 2)
+        if stage_names is None:
+            order = list(dict.fromkeys(raw))
+            names = DEFAULT_STAGES if set(order) == set(DEFAULT_STAGES) else tuple(order)
+        unknown = sorted(set(raw) - set(names))
+        if unknown:
+            i = next(k for k, s in enumerate(raw) if s in unknown)
+            raise DataError(
+                f"unknown stage {raw[i]!r}; stages: {list(names)}", path=src, line=i + 2
+            )
+        labels = np.array(raw)
+    return Demonstration(
+        t=t,
+        position=position,
+        velocity=velocity,
+        force=force,
+        labels=labels,
+        stage_names=names,
+        goal=goal,
+        source=src,
+    )
+
+
+def _warn_units(position: NDArray[np.float64], force: NDArray[np.float64], src: str) -> None:
+    if float(np.max(np.abs(position))) > 5.0:
+        warnings.warn(
+            f"{src}: positions reach {np.max(np.abs(position)):.4g}; tadmp expects metres "
+            "(is the file in millimetres?)",
+            UnitsWarning,
+            stacklevel=3,
+        )
+    if float(np.max(np.abs(force))) > 2000.0:
+        warnings.warn(
+            f"{src}: forces reach {np.max(np.abs(force)):.4g} N; is the file in SI units?",
+            UnitsWarning,
+            stacklevel=3,
+        )
+
+
+def write_csv(demo: Demonstration, path: str | os.PathLike[str]) -> None:
+    """Write a Demonstration as a recording CSV (with a ``stage`` column when labelled), atomically."""
+    cols = [demo.t[:, None], demo.position, demo.v, demo.force]
+    data = np.hstack(cols)
+    header = ["t", *POSITION, *VELOCITY, *FORCE]
+    labels = demo.stage_label_names() if demo.has_labels else None
+    with atomic_write(path, "w") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow([*header, "stage"] if labels else header)
+        for i, row in enumerate(data):
+            cells = [f"{v:.9g}" for v in row]
+            writer.writerow([*cells, labels[i]] if labels else cells)

@@ -1,0 +1,213 @@
+"""The Demonstration: one recorded execution with optional per-sample stage labels."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp.core.segments import StageInterval, intervals_from_labels
+from tadmp.core.signal import smooth_derivatives
+from tadmp.errors import DataError
+
+__all__ = ["MIN_SAMPLES", "Demonstration", "StageInterval"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+MIN_SAMPLES = 10
+"""Fewest samples a recording may have."""
+
+DEFAULT_STAGES = ("approach", "alignment", "insertion")
+
+
+def _finite(name: str, arr: FloatArray, source: str | None) -> None:
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        row, *col = np.argwhere(bad)[0]
+        raise DataError(
+            f"{name} has a non-finite value (NaN or inf) at sample {int(row)}"
+            + (f", column {int(col[0])}" if col else ""),
+            path=source,
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Demonstration:
+    """One recording of the task.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Strictly increasing time stamps (s).
+    position : ndarray, shape (n, 3)
+        End-effector position in the world frame (m).
+    velocity : ndarray, shape (n, 3)
+        End-effector velocity (m/s). Pass ``None`` to estimate it from position with a
+        Savitzky-Golay filter of ``velocity_window_s`` (see :mod:`tadmp.core.signal`).
+    force : ndarray, shape (n, 3)
+        Wrench force the environment applies to the tool, world frame, tared (N).
+    labels : ndarray of int, shape (n,), optional
+        Per-sample stage index into ``stage_names``.
+    stage_names : tuple of str
+        The ordered stages (2 or more).
+    goal : ndarray, shape (3,), optional
+        Position at full insertion (m); the last position when not given.
+    source : str, optional
+        Where the data came from (a path), used in error messages.
+    """
+
+    t: FloatArray
+    position: FloatArray
+    velocity: FloatArray | None
+    force: FloatArray
+    labels: IntArray | None = None
+    stage_names: tuple[str, ...] = DEFAULT_STAGES
+    goal: FloatArray | None = None
+    source: str | None = None
+    velocity_window_s: float = field(default=0.05, repr=False)
+
+    def __post_init__(self) -> None:
+        src = self.source
+        t = np.asarray(self.t, dtype=np.float64)
+        if t.ndim != 1:
+            raise DataError(f"t must have shape (n,), got {t.shape}", path=src)
+        n = t.shape[0]
+        if n < MIN_SAMPLES:
+            raise DataError(f"too few samples: {n}, need at least {MIN_SAMPLES}", path=src)
+        _finite("t", t, src)
+        dt = np.diff(t)
+        if np.any(dt <= 0):
+            i = int(np.argmax(dt <= 0)) + 1
+            kind = "duplicate" if dt[i - 1] == 0 else "decreasing"
+            raise DataError(
+                f"time stamps must increase strictly; sample {i} has a {kind} time "
+                f"{t[i]:.6g} s after {t[i - 1]:.6g} s",
+                path=src,
+            )
+        arrays: dict[str, FloatArray] = {}
+        for name in ("position", "force", "velocity"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            arr = np.asarray(value, dtype=np.float64)
+            if arr.shape != (n, 3):
+                raise DataError(f"{name} must have shape ({n}, 3), got {arr.shape}", path=src)
+            _finite(name, arr, src)
+            arrays[name] = arr
+        if "velocity" not in arrays:
+            arrays["velocity"] = smooth_derivatives(t, arrays["position"], self.velocity_window_s)[1]
+        names = tuple(str(s) for s in self.stage_names)
+        if len(names) < 2 or len(set(names)) != len(names):
+            raise DataError(f"stage_names must be 2 or more distinct names, got {names}", path=src)
+        labels = None
+        if self.labels is not None:
+            labels = _label_indices(self.labels, names, n, src)
+        goal = arrays["position"][-1].copy() if self.goal is None else np.asarray(self.goal, float)
+        if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+            raise DataError(f"goal must be 3 finite numbers, got {self.goal!r}", path=src)
+        object.__setattr__(self, "t", t)
+        for name, arr in arrays.items():
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "labels", labels)
+        object.__setattr__(self, "stage_names", names)
+        object.__setattr__(self, "goal", goal)
+
+    # Narrowed views for type checkers: after __post_init__ these are never None.
+    @property
+    def v(self) -> FloatArray:
+        """Velocity, shape (n, 3) (m/s)."""
+        vel = self.velocity
+        if vel is None:  # pragma: no cover - __post_init__ fills it
+            raise DataError("velocity missing")
+        return vel
+
+    @property
+    def p_goal(self) -> FloatArray:
+        """Goal, shape (3,) (m)."""
+        g = self.goal
+        if g is None:  # pragma: no cover - __post_init__ fills it
+            raise DataError("goal missing")
+        return g
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.t.shape[0])
+
+    @property
+    def duration(self) -> float:
+        """Length of the recording (s)."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def sample_period(self) -> float:
+        """Median sample period (s)."""
+        return float(np.median(np.diff(self.t)))
+
+    @property
+    def has_labels(self) -> bool:
+        return self.labels is not None
+
+    def require_labels(self) -> IntArray:
+        """The per-sample labels, or a DataError that says how to give them."""
+        if self.labels is None:
+            raise DataError(
+                "this recording has no stage labels; give a labels YAML (--labels) or a "
+                "'stage' column",
+                path=self.source,
+            )
+        return self.labels
+
+    def stage_label_names(self) -> list[str]:
+        """Per-sample stage names."""
+        return [self.stage_names[i] for i in self.require_labels()]
+
+    def stage_intervals(self) -> list[StageInterval]:
+        """The labelled stages as contiguous intervals, in order of appearance."""
+        return intervals_from_labels(self.t, self.require_labels(), self.stage_names)
+
+    def samples_per_stage(self) -> dict[str, int]:
+        counts = np.bincount(self.require_labels(), minlength=len(self.stage_names))
+        return {name: int(c) for name, c in zip(self.stage_names, counts, strict=True)}
+
+    def replace(self, **changes: object) -> Demonstration:
+        """A copy with some fields replaced (validated again)."""
+        fields = {
+            "t": self.t,
+            "position": self.position,
+            "velocity": self.velocity,
+            "force": self.force,
+            "labels": self.labels,
+            "stage_names": self.stage_names,
+            "goal": self.goal,
+            "source": self.source,
+        }
+        fields.update(changes)
+        return Demonstration(**fields)  # type: ignore[arg-type]
+
+
+def _label_indices(
+    labels: object, names: tuple[str, ...], n: int, src: str | None
+) -> IntArray:
+    arr = np.asarray(labels)
+    if arr.shape != (n,):
+        raise DataError(f"labels must have shape ({n},), got {arr.shape}", path=src)
+    if arr.dtype.kind in "US O".replace(" ", ""):
+        lookup = {name: i for i, name in enumerate(names)}
+        out = np.empty(n, dtype=np.int64)
+        for i, value in enumerate(arr.tolist()):
+            try:
+                out[i] = lookup[str(value)]
+            except KeyError:
+                raise DataError(
+                    f"unknown stage {value!r} at sample {i}; stages: {list(names)}", path=src
+                ) from None
+        return out
+    if arr.dtype.kind not in "iu":
+        raise DataError(f"labels must be stage names or indices, got dtype {arr.dtype}", path=src)
+    out = arr.astype(np.int64)
+    if out.min() < 0 or out.max() >= len(names):
+        raise DataError(f"label indices must be in [0, {len(names) - 1}]", path=src)
+    return out
+

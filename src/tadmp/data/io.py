@@ -1,0 +1,64 @@
+"""Load and save recordings by file type: ``.csv``, ``.npz`` (ROS 2 bags come with the ros2 extra)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp.data.csv import read_csv, write_csv
+from tadmp.data.demonstration import Demonstration
+from tadmp.data.labels import labels_from_intervals, read_labels
+from tadmp.data.npz import read_npz, write_npz
+from tadmp.errors import DataError
+
+__all__ = ["load_demonstration", "save_demonstration"]
+
+FORMATS = (".csv", ".npz")
+
+
+def load_demonstration(
+    path: str | os.PathLike[str],
+    *,
+    labels: str | os.PathLike[str] | None = None,
+    goal: NDArray[np.float64] | None = None,
+) -> Demonstration:
+    """Read a recording, optionally with a labels YAML and an explicit goal (m).
+
+    A labels YAML overrides any stage column in the file.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise DataError("no such file", path=str(p))
+    suffix = p.suffix.lower()
+    if suffix == ".csv":
+        demo = read_csv(p, goal=goal)
+    elif suffix == ".npz":
+        demo = read_npz(p)
+        if goal is not None:
+            demo = demo.replace(goal=goal)
+    else:
+        raise DataError(
+            f"unknown recording type {suffix or '(no extension)'!r}; supported: {list(FORMATS)}",
+            path=str(p),
+        )
+    if labels is not None:
+        intervals = read_labels(labels)
+        idx, names = labels_from_intervals(demo.t - demo.t[0], intervals, source=str(labels))
+        demo = demo.replace(labels=idx, stage_names=names)
+    return demo
+
+
+def save_demonstration(demo: Demonstration, path: str | os.PathLike[str]) -> None:
+    """Write a recording; the type follows the extension (``.csv`` or ``.npz``)."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".csv":
+        write_csv(demo, path)
+    elif suffix == ".npz":
+        write_npz(demo, path)
+    else:
+        raise DataError(
+            f"unknown recording type {suffix!r}; supported: {list(FORMATS)}", path=str(path)
+        )

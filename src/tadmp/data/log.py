@@ -1,0 +1,185 @@
+"""ExecutionLog: what the executor saw and did on every tick, stored in preallocated chunks.
+
+Memory grows by one fixed-size chunk at a time (no per-tick allocation, no copying of old rows);
+``array()`` joins the chunks once when the log is read.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp._files import atomic_write
+from tadmp.errors import DataError
+
+__all__ = ["MODES", "Event", "ExecutionLog"]
+
+FloatArray = NDArray[np.float64]
+
+MODES = ("dmp", "recovery", "done", "aborted")
+"""Executor modes, in the order of their integer codes in the log."""
+
+_XYZ = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened during an execution, in words a user would use."""
+
+    t: float
+    kind: str
+    message: str
+
+
+class ExecutionLog:
+    """Columnar per-tick log.
+
+    Columns (widths): ``t`` (1, s), ``position``, ``velocity``, ``force`` (3 each, measured),
+    ``stage`` (1, index into ``stage_names``), ``posterior`` (n_stages), ``distance`` (1, Mahalanobis
+    distance, eq. 9), ``threshold`` (1), ``failure`` (1, 0/1), ``mode`` (1, index into
+    :data:`MODES`), ``command_position``, ``command_velocity`` (3 each), then any ``extra`` columns.
+    """
+
+    def __init__(
+        self,
+        stage_names: Sequence[str],
+        *,
+        extra: Sequence[tuple[str, int]] = (),
+        chunk_rows: int = 8192,
+    ) -> None:
+        self.stage_names = tuple(stage_names)
+        fields = [
+            ("t", 1),
+            ("position", 3),
+            ("velocity", 3),
+            ("force", 3),
+            ("stage", 1),
+            ("posterior", len(self.stage_names)),
+            ("distance", 1),
+            ("threshold", 1),
+            ("failure", 1),
+            ("mode", 1),
+            ("command_position", 3),
+            ("command_velocity", 3),
+            *extra,
+        ]
+        self.columns: dict[str, slice] = {}
+        start = 0
+        for name, width in fields:
+            self.columns[name] = slice(start, start + width)
+            start += width
+        self.width = start
+        self._chunk_rows = int(chunk_rows)
+        self._chunks: list[FloatArray] = []
+        self._n_in_last = self._chunk_rows
+        self._n = 0
+        self._joined: FloatArray | None = None
+        self.events: list[Event] = []
+
+    def next_row(self) -> FloatArray:
+        """A zeroed row of width ``self.width`` to fill in place (a view into the current chunk)."""
+        if self._n_in_last == self._chunk_rows:
+            self._chunks.append(np.zeros((self._chunk_rows, self.width)))
+            self._n_in_last = 0
+        row = self._chunks[-1][self._n_in_last]
+        self._n_in_last += 1
+        self._n += 1
+        self._joined = None
+        return row
+
+    def event(self, t: float, kind: str, message: str) -> None:
+        self.events.append(Event(float(t), kind, message))
+
+    def __len__(self) -> int:
+        return self._n
+
+    @property
+    def nbytes(self) -> int:
+        """Memory held by the log's chunks (bytes)."""
+        return sum(c.nbytes for c in self._chunks)
+
+    def array(self) -> FloatArray:
+        """All rows, shape (n_ticks, width)."""
+        if self._joined is None:
+            if not self._chunks:
+                self._joined = np.zeros((0, self.width))
+            else:
+                self._joined = np.concatenate(self._chunks)[: self._n]
+        return self._joined
+
+    def __getitem__(self, name: str) -> FloatArray:
+        """One column: shape (n,) for width 1, else (n, width)."""
+        try:
+            sl = self.columns[name]
+        except KeyError:
+            raise KeyError(f"no column {name!r}; columns: {list(self.columns)}") from None
+        block = self.array()[:, sl]
+        return block[:, 0] if sl.stop - sl.start == 1 else block
+
+    def stage_names_per_tick(self) -> list[str]:
+        return [self.stage_names[int(i)] for i in self["stage"]]
+
+    def mode_names_per_tick(self) -> list[str]:
+        return [MODES[int(i)] for i in self["mode"]]
+
+    # ----------------------------------------------------------------- CSV
+    def _header(self) -> list[str]:
+        names: list[str] = []
+        for name, sl in self.columns.items():
+            width = sl.stop - sl.start
+            if name == "posterior":
+                names += [f"p_{s}" for s in self.stage_names]
+            elif width == 3:
+                prefix = {"position": "", "velocity": "v", "force": "f"}.get(name, f"{name}_")
+                names += [f"{prefix}{a}" for a in _XYZ]
+            elif width == 1:
+                names.append(name)
+            else:
+                names += [f"{name}_{i}" for i in range(width)]
+        return names
+
+    def to_csv(self, path: str | os.PathLike[str]) -> None:
+        """Write the log as CSV (stage and mode as names), atomically."""
+        data = self.array()
+        header = self._header()
+        stage_col = header.index("stage")
+        mode_col = header.index("mode")
+        with atomic_write(path, "w") as fh:
+            w = csv.writer(fh, lineterminator="\n")
+            w.writerow(header)
+            for row in data:
+                cells = [f"{v:.9g}" for v in row]
+                cells[stage_col] = self.stage_names[int(row[stage_col])]
+                cells[mode_col] = MODES[int(row[mode_col])]
+                w.writerow(cells)
+
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike[str]) -> ExecutionLog:
+        """Read a log written by :meth:`to_csv` (extra columns of width 1 are kept)."""
+        with open(path, encoding="utf-8", newline="") as fh:
+            rows = list(csv.reader(fh))
+        if not rows:
+            raise DataError("empty execution log", path=str(path))
+        header = rows[0]
+        stages = tuple(h[2:] for h in header if h.startswith("p_"))
+        known = set(cls(stages)._header())
+        extra = [(h, 1) for h in header if h not in known]
+        log = cls(stages, extra=extra)
+        if log._header() != header:
+            raise DataError(f"unexpected execution-log columns {header}", path=str(path))
+        s_col, m_col = header.index("stage"), header.index("mode")
+        for line, r in enumerate(rows[1:], start=2):
+            row = log.next_row()
+            try:
+                vals = [float(c) if j not in (s_col, m_col) else 0.0 for j, c in enumerate(r)]
+                vals[s_col] = float(stages.index(r[s_col]))
+                vals[m_col] = float(MODES.index(r[m_col]))
+            except ValueError as exc:
+                raise DataError(f"bad value: {exc}", path=str(path), line=line) from None
+            row[:] = vals
+        return log

@@ -1,0 +1,414 @@
+"""The online loop: one tick from observation to command, and the mode state machine.
+
+``DMP -> RECOVERY (spiral) -> DMP (resumed) -> DONE``, or ``ABORTED`` with a reason. The executor
+never emits a NaN or a setpoint step larger than ``max_speed * dt_nominal``; on bad input it holds
+position (sensor faults) or retracts (force limit, failed recovery, goal not reached) and says why.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp._validation import as_vector3, check_positive
+from tadmp.core.spiral import SpiralSearch
+from tadmp.data.log import MODES, ExecutionLog
+from tadmp.model import TaskModel
+
+__all__ = ["ABORT_REASONS", "Command", "Executor", "ExecutorStatus", "Observation"]
+
+FloatArray = NDArray[np.float64]
+
+DMP, RECOVERY, DONE, ABORTED = MODES
+_MODE_CODE = {m: float(i) for i, m in enumerate(MODES)}
+
+ABORT_REASONS = (
+    "radius_exhausted",
+    "force_limit",
+    "timeout",
+    "sensor_fault",
+    "sensor_timeout",
+    "goal_not_reached",
+    "repeated_failure",
+    "workspace",
+    "stopped",
+)
+_RETRACT = {"radius_exhausted", "force_limit", "timeout", "goal_not_reached", "repeated_failure"}
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the robot measured at time ``t`` (s): position (m), velocity (m/s), force (N), each (3,)."""
+
+    t: float
+    position: FloatArray
+    velocity: FloatArray
+    force: FloatArray
+
+
+@dataclass(frozen=True)
+class Command:
+    """Setpoint for the Cartesian controller: ``position`` (3,) (m), ``velocity`` (3,) (m/s)."""
+
+    t: float
+    position: FloatArray
+    velocity: FloatArray
+    mode: str
+    stage: str
+
+
+@dataclass
+class ExecutorStatus:
+    """Where the execution stands, in words and numbers."""
+
+    mode: str = DMP
+    stage: str = ""
+    abort_reason: str | None = None
+    message: str = "waiting for the first observation"
+    failure_detected: bool = False
+    detection_time_s: float | None = None
+    recovery_attempts: int = 0
+    recovery_succeeded: bool = False
+    recovery_duration_s: float = 0.0
+    recovery_radius_m: float = 0.0
+    recovery_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
+
+    def as_dict(self) -> dict[str, object]:
+        return dict(self.__dict__)
+
+
+class Executor:
+    """Run a :class:`TaskModel` online, one :meth:`step` per control tick.
+
+    Parameters
+    ----------
+    model : TaskModel
+    goal : ndarray, shape (3,), optional
+        Goal of this execution (m); the model's when not given. No retraining is needed: the
+        classifier's features are goal-relative.
+    tau : float
+        Temporal scale of the DMP (2 = half speed).
+    recovery : bool
+        Run the spiral search on a detected failure (else the DMP goes on and the failure is only
+        reported).
+    sensor_timeout_s : float
+        Longest tolerated gap between valid observations (s); longer gives ``sensor_timeout``, and
+        non-finite data for longer gives ``sensor_fault``. Both hold position.
+    force_limit_n : float
+        ``|F|`` over this aborts with ``force_limit`` and retracts.
+    max_speed : float
+        Bound on the setpoint speed (m/s); the step per tick is at most ``max_speed * dt_nominal``.
+    goal_tolerance_m, lateral_tolerance_m : float
+        Once the DMP's phase has finished, the execution is done when the depth is within
+        ``goal_tolerance_m`` of the goal and the lateral position within ``lateral_tolerance_m``
+        (the part's clearance lets the peg sit off the hole axis), and the tool has come to rest
+        (under 5 mm/s).
+    settle_s : float
+        Time allowed after the phase ends to reach the goal before ``goal_not_reached``.
+    retract_m, retract_speed : float
+        How far (m) and how fast (m/s) to back off along +z after an abort that retracts.
+    max_recoveries : int
+        Failures beyond this many recoveries abort with ``repeated_failure``.
+    workspace : ndarray, shape (2, 3), optional
+        Lower and upper bound of the allowed setpoints (m); a goal outside aborts with ``workspace``.
+    log : bool
+        Keep an :class:`ExecutionLog` (``executor.log``).
+    """
+
+    def __init__(
+        self,
+        model: TaskModel,
+        goal: FloatArray | None = None,
+        *,
+        tau: float = 1.0,
+        recovery: bool = True,
+        sensor_timeout_s: float = 0.02,
+        force_limit_n: float = 60.0,
+        max_speed: float = 0.1,
+        goal_tolerance_m: float = 1e-3,
+        lateral_tolerance_m: float = 3e-3,
+        settle_s: float = 5.0,
+        retract_m: float = 0.02,
+        retract_speed: float = 0.01,
+        max_recoveries: int = 3,
+        workspace: FloatArray | None = None,
+        spiral: dict[str, object] | None = None,
+        log: bool = True,
+        extra_log_columns: tuple[tuple[str, int], ...] = (),
+    ) -> None:
+        self.model = model
+        # private copies: the online state of one execution never leaks into another
+        self.dmp = copy.copy(model.dmp)
+        self.classifier = copy.copy(model.classifier)
+        self.detector = copy.copy(model.detector)
+        self.goal = model.goal.copy() if goal is None else as_vector3(goal, "goal")
+        self.tau = check_positive(tau, "tau")
+        self.recovery = bool(recovery)
+        self.sensor_timeout_s = check_positive(sensor_timeout_s, "sensor_timeout_s")
+        self.force_limit_n = check_positive(force_limit_n, "force_limit_n")
+        self.max_speed = check_positive(max_speed, "max_speed")
+        self.goal_tolerance_m = check_positive(goal_tolerance_m, "goal_tolerance_m")
+        self.lateral_tolerance_m = check_positive(lateral_tolerance_m, "lateral_tolerance_m")
+        self.done_speed = 5e-3  # m/s: the tool must have come to rest
+        self.settle_s = float(settle_s)
+        self.retract_m = float(retract_m)
+        self.retract_speed = check_positive(retract_speed, "retract_speed")
+        self.max_recoveries = int(max_recoveries)
+        self.workspace = None if workspace is None else np.asarray(workspace, dtype=np.float64)
+        params = {**model.spiral, **(spiral or {})}
+        params.setdefault("force_limit_n", self.force_limit_n)
+        self.spiral = SpiralSearch(**params)  # type: ignore[arg-type]
+        self.dt_nominal = float(model.info.get("sample_period_s", model.dmp.dt_))
+        self.max_step = self.max_speed * self.dt_nominal
+        self.status = ExecutorStatus(stage=model.stage_names[0])
+        self.log = (
+            ExecutionLog(model.stage_names, extra=extra_log_columns) if log else None
+        )
+        # DMP goal: the demo's DMP goal moved with this execution's goal
+        self._dmp_goal = model.dmp.goal_ + (self.goal - model.goal)
+        self._started = False
+        self._cmd = np.zeros(3)
+        self._t_prev = -math.inf
+        self._t_good = -math.inf
+        self._bad_since: float | None = None
+        self._retract_target: FloatArray | None = None
+        self._done_time: float | None = None
+        self._recovery_start = 0.0
+        self._last_posterior = np.zeros(len(model.stage_names))
+        self._stage = 0
+        self._failure_stage = 0
+        self._hold_xy: FloatArray | None = None
+        self.last_row: FloatArray | None = None
+
+    # ------------------------------------------------------------ helpers
+    @property
+    def mode(self) -> str:
+        return self.status.mode
+
+    @property
+    def finished(self) -> bool:
+        """True in ``done`` and ``aborted``."""
+        return self.status.mode in (DONE, ABORTED)
+
+    def _begin(self, obs: Observation) -> None:
+        self._started = True
+        self._cmd = np.array(obs.position, dtype=np.float64)
+        self.dmp.reset(start=self._cmd, goal=self._dmp_goal, tau=self.tau)
+        self.classifier.reset()
+        self.detector.reset()
+        self._t_prev = self._t_good = float(obs.t)
+        self._t0 = float(obs.t)
+        self.status.message = "executing the demonstrated motion"
+        if self.workspace is not None:
+            lo, hi = self.workspace
+            if np.any(self.goal < lo) or np.any(self.goal > hi):
+                self._abort(float(obs.t), "workspace", f"the goal {np.round(self.goal, 4).tolist()} m "
+                            f"is outside the workspace {self.workspace.tolist()}")  # fmt: skip
+
+    def _abort(self, t: float, reason: str, message: str) -> None:
+        self.status.mode = ABORTED
+        self.status.abort_reason = reason
+        self.status.message = message
+        if reason in _RETRACT:
+            self._retract_target = self._cmd + np.array([0.0, 0.0, self.retract_m])
+        if self.log is not None:
+            self.log.event(t, "aborted", message)
+
+    def _event(self, t: float, kind: str, message: str) -> None:
+        self.status.message = message
+        if self.log is not None:
+            self.log.event(t, kind, message)
+
+    def _limit(self, target: FloatArray, max_step: float) -> FloatArray:
+        """Bound the setpoint step to ``max_step`` (m); never pass a non-finite target on."""
+        if not np.all(np.isfinite(target)):
+            return self._cmd.copy()
+        delta = target - self._cmd
+        n = float(np.sqrt(delta @ delta))
+        if n > max_step:
+            delta *= max_step / n
+        out = self._cmd + delta
+        if self.workspace is not None:
+            out = np.clip(out, self.workspace[0], self.workspace[1])
+        return out  # type: ignore[no-any-return]
+
+    # ---------------------------------------------------------------- tick
+    def step(self, obs: Observation) -> Command:
+        """One control tick: observation in, command out (appended to the log)."""
+        t = float(obs.t)
+        if not self._started:
+            self._begin(obs)
+        if not t > self._t_prev:  # stale or out-of-order: ignore, repeat the last command
+            return self._command(t, np.zeros(3), log_obs=None)
+        dt = t - self._t_prev
+        self._t_prev = t
+        p, v, f = obs.position, obs.velocity, obs.force
+        finite = bool(np.isfinite(p).all() and np.isfinite(v).all() and np.isfinite(f).all())
+        if not self.finished:
+            if t - self._t_good > self.sensor_timeout_s and finite:
+                self._abort(t, "sensor_timeout", f"no sensor data for {1e3 * (t - self._t_good):.0f} ms "
+                            f"(limit {1e3 * self.sensor_timeout_s:.0f} ms): holding position")  # fmt: skip
+            elif not finite:
+                if self._bad_since is None:
+                    self._bad_since = t
+                    self._event(t, "hold", "sensor data is NaN or infinite: holding position")
+                if t - self._t_good > self.sensor_timeout_s:
+                    self._abort(t, "sensor_fault", "sensor data stayed NaN or infinite for "
+                                f"{1e3 * (t - self._t_good):.0f} ms: holding position")  # fmt: skip
+                return self._command(t, np.zeros(3), log_obs=None)
+        if not finite:
+            return self._command(t, np.zeros(3), log_obs=None)
+        self._t_good = t
+        self._bad_since = None
+        return self._tick(t, dt, p, v, f)
+
+    def _tick(self, t: float, dt: float, p: FloatArray, v: FloatArray, f: FloatArray) -> Command:
+        model = self.model
+        u = np.concatenate((p - self.goal, f, v))
+        post = self.classifier.update(u, dt)
+        k = int(np.argmax(post))
+        d, thr, failure = self.detector.update(f, k)
+        self._stage, self._last_posterior = k, post
+        self.status.stage = model.stage_names[k]
+        mode = self.status.mode
+        fmag = math.sqrt(float(f @ f))
+        if mode in (DMP, RECOVERY) and fmag > self.force_limit_n:
+            self._abort(t, "force_limit", f"force {fmag:.1f} N exceeded the limit of "
+                        f"{self.force_limit_n:.0f} N: retracting")  # fmt: skip
+            mode = ABORTED
+        if mode == DMP:
+            if failure:
+                mode = self._on_failure(t, p, k, d, thr)
+            if mode == DMP:
+                target = self._dmp_tick(t, dt, p, v)
+            elif mode == RECOVERY:
+                target = self._recovery_tick(t, p, f)
+            else:
+                target = self._cmd
+        elif mode == RECOVERY:
+            target = self._recovery_tick(t, p, f)
+        else:
+            target = self._cmd
+        if self.status.mode == ABORTED and self._retract_target is not None:
+            new = self._limit(self._retract_target, self.retract_speed * self.dt_nominal)
+        else:
+            new = self._limit(target, self.max_step)
+        vel = (new - self._cmd) / dt if dt > 0 else np.zeros(3)
+        self._cmd = new
+        return self._command(t, vel, log_obs=(p, v, f, post, d, thr, failure))
+
+    def _on_failure(self, t: float, p: FloatArray, k: int, d: float, thr: float) -> str:
+        st = self.status
+        stage = self.model.stage_names[k]
+        into = t - self._t0
+        if not st.failure_detected:
+            st.failure_detected = True
+            st.detection_time_s = t - self._t0
+        what = (f"contact failure detected {into:.1f} s into the execution during {stage} "
+                f"(force distance {d:.1f} > threshold {thr:.1f})")  # fmt: skip
+        if not self.recovery:
+            self._event(t, "failure", what + "; recovery is off, continuing the DMP")
+            return DMP
+        if st.recovery_attempts >= self.max_recoveries:
+            self._abort(t, "repeated_failure", what + f" after {st.recovery_attempts} recoveries: retracting")
+            return ABORTED
+        st.recovery_attempts += 1
+        st.mode = RECOVERY
+        self.dmp.pause()
+        self._recovery_start = t
+        self._failure_stage = k
+        self.spiral.start(t, p, float(self._cmd[2]))
+        self._event(t, "failure", what + "; pausing the DMP and starting a spiral search")
+        return RECOVERY
+
+    def _dmp_tick(self, t: float, dt: float, p: FloatArray, v: FloatArray) -> FloatArray:
+        dmp = self.dmp
+        x, _ = dmp.step(dt)
+        if self._hold_xy is not None:
+            x = np.array([self._hold_xy[0], self._hold_xy[1], x[2]])
+        if dmp.finished:
+            shift = dmp.goal - self._dmp_goal  # goal shift found by a recovery
+            miss = p - self.goal - shift
+            err = float(np.linalg.norm(miss))
+            speed = math.sqrt(float(v @ v))
+            if (
+                abs(miss[2]) < self.goal_tolerance_m
+                and math.hypot(miss[0], miss[1]) < self.lateral_tolerance_m
+                and speed < self.done_speed
+            ):
+                self.status.mode = DONE
+                self._event(t, "done", f"insertion complete {t - self._t0:.1f} s after the start "
+                            f"({1e3 * err:.1f} mm from the goal)")  # fmt: skip
+            elif dmp.time > self.tau * dmp.duration_ + self.settle_s:
+                self._abort(t, "goal_not_reached", f"the goal was not reached: {1e3 * err:.1f} mm "
+                            f"away {self.settle_s:.0f} s after the motion ended: retracting")  # fmt: skip
+        return x
+
+    def _recovery_tick(self, t: float, p: FloatArray, f: FloatArray) -> FloatArray:
+        res = self.spiral.step(t, p, f)
+        if not res.done:
+            return res.position
+        st = self.status
+        st.recovery_duration_s += self.spiral.elapsed
+        st.recovery_radius_m = float(np.hypot(*self.spiral.offset)) if res.reason == "aligned" else self.spiral.radius
+        if res.reason == "aligned":
+            offset = self.spiral.offset
+            st.recovery_succeeded = True
+            st.recovery_offset_m = [float(offset[0]), float(offset[1])]
+            st.mode = DMP
+            self._resume_after_search(p, offset)
+            self._event(t, "recovered", f"spiral search found the hole at r = "
+                        f"{1e3 * st.recovery_radius_m:.1f} mm after {self.spiral.elapsed:.1f} s; "
+                        "resuming the demonstrated insertion")  # fmt: skip
+            return p.copy()
+        st.recovery_succeeded = False
+        self._abort(t, res.reason or "timeout", f"spiral search ended ({res.reason}) after "
+                    f"{self.spiral.elapsed:.1f} s at r = {1e3 * self.spiral.radius:.1f} mm without "
+                    "finding the hole: retracting")  # fmt: skip
+        return self._cmd
+
+    def _resume_after_search(self, p: FloatArray, offset: FloatArray) -> None:
+        """Resume the DMP at the insertion (or the next stage), right above where the peg is."""
+        model = self.model
+        names = model.stage_names
+        k = (
+            names.index(model.resume_stage)
+            if model.resume_stage is not None
+            else min(self._failure_stage + 1, len(names) - 1)
+        )
+        if self._failure_stage > k:
+            # the failure came after that stage: continue where it paused, shifted by the offset
+            self.dmp.resume(p, goal_shift=np.array([offset[0], offset[1], 0.0]))
+            return
+        # replay the demonstrated stage from its start (even if the jam came during it), from
+        # where the peg now is; the lateral setpoint holds where the search found the hole (the
+        # peg is inside it: the demonstration's lateral motion there would push it on a wall)
+        t_resume = float(model.stage_starts[k])
+        shift = np.array([p[0] - self.dmp.goal[0], p[1] - self.dmp.goal[1], 0.0])
+        self.dmp.resume(p, goal_shift=shift, time=t_resume)
+        self._hold_xy = np.array(p[:2], dtype=np.float64)
+
+    def _command(self, t: float, vel: FloatArray, log_obs: tuple | None) -> Command:  # type: ignore[type-arg]
+        cmd = Command(t, self._cmd.copy(), vel, self.status.mode, self.status.stage)
+        if self.log is not None and log_obs is not None:
+            p, v, f, post, d, thr, failure = log_obs
+            row = self.log.next_row()
+            c = self.log.columns
+            row[0] = t
+            row[c["position"]] = p
+            row[c["velocity"]] = v
+            row[c["force"]] = f
+            row[c["stage"]] = self._stage
+            row[c["posterior"]] = post
+            row[c["distance"]] = d
+            row[c["threshold"]] = thr
+            row[c["failure"]] = 1.0 if failure else 0.0
+            row[c["mode"]] = _MODE_CODE[self.status.mode]
+            row[c["command_position"]] = self._cmd
+            row[c["command_velocity"]] = vel
+            self.last_row = row
+        return cmd

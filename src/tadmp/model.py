@@ -1,0 +1,300 @@
+"""TaskModel: everything learnt from one demonstration, and its file format.
+
+The model file is an NPZ archive (numeric arrays only, read with ``allow_pickle=False``) holding a
+JSON metadata record (``__meta__``, UTF-8 bytes) with the format name, the schema version, every
+parameter, the stage names and a SHA-256 of each array. Loading checks all of it: a file from a
+newer schema, a truncated or tampered file, or one carrying a pickle raises :class:`ModelFileError`;
+loading can never execute code. Files are written atomically.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import zipfile
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp import __version__
+from tadmp._files import atomic_write
+from tadmp.core.anomaly import FailureDetector
+from tadmp.core.dmp import DMP
+from tadmp.core.features import stage_features
+from tadmp.core.signal import smooth_derivatives
+from tadmp.core.stages import StageClassifier
+from tadmp.data.demonstration import Demonstration
+from tadmp.errors import DataError, ModelFileError, TadmpError
+
+__all__ = ["FORMAT_NAME", "SCHEMA_VERSION", "TaskModel"]
+
+FloatArray = NDArray[np.float64]
+
+FORMAT_NAME = "tadmp-model"
+SCHEMA_VERSION = 1
+
+
+def _sha256(arr: np.ndarray) -> str:
+    a = np.ascontiguousarray(arr)
+    h = hashlib.sha256()
+    h.update(str(a.dtype).encode())
+    h.update(str(a.shape).encode())
+    h.update(a.tobytes())
+    return h.hexdigest()
+
+
+@dataclass
+class TaskModel:
+    """A DMP per axis, a stage classifier, a failure detector and the recovery parameters.
+
+    Build one with :meth:`learn`; store it with :meth:`save` and :meth:`load`.
+
+    Attributes
+    ----------
+    dmp : DMP
+        Fitted on the demonstration's positions (or the impedance equilibrium, see ``learn``).
+    classifier : StageClassifier
+    detector : FailureDetector
+    stage_names : tuple of str
+    goal : ndarray, shape (3,)
+        The demonstration's goal (m).
+    stage_starts : ndarray, shape (n_stages,)
+        When each stage starts in the demonstration (s from its start).
+    stage_start_positions : ndarray, shape (n_stages, 3)
+        The DMP's demonstrated position at each stage start (m), where a recovery resumes.
+    resume_stage : str or None
+        Stage the DMP resumes at after a successful search: ``insertion`` when the model has it;
+        ``None`` resumes at the stage after the one where the failure was detected.
+    spiral : dict
+        Keyword arguments of :class:`tadmp.core.spiral.SpiralSearch`.
+    info : dict
+        Facts about the training (samples per stage, reproduction RMSE, thresholds, versions).
+    """
+
+    dmp: DMP
+    classifier: StageClassifier
+    detector: FailureDetector
+    stage_names: tuple[str, ...]
+    goal: FloatArray
+    stage_starts: FloatArray
+    stage_start_positions: FloatArray
+    resume_stage: str | None = None
+    spiral: dict[str, Any] = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
+
+    # ---------------------------------------------------------------- learn
+    @classmethod
+    def learn(
+        cls,
+        demo: Demonstration,
+        *,
+        n_basis: int = 200,
+        alpha: float = 48.0,
+        scaled_forcing: bool = False,
+        stiffness: FloatArray | None = None,
+        reg_param: float = 0.01,
+        temporal_filter: bool = False,
+        n_sigma: float = 6.0,
+        noise_floor_n: float = 0.3,
+        min_sigma_d: float = 1.0,
+        statistics: str = "per_stage",
+        persistence: int = 1,
+        shrinkage: float = 0.0,
+        spiral: dict[str, Any] | None = None,
+    ) -> TaskModel:
+        """Learn every part from one labelled demonstration.
+
+        Parameters
+        ----------
+        demo : Demonstration
+            Must carry stage labels.
+        stiffness : ndarray, shape (3,), optional
+            Translational stiffness of the robot's Cartesian impedance controller (N/m). When
+            given, the DMP learns the controller's equilibrium trajectory ``p - F / K`` instead of
+            the measured positions, so that replaying it presses on the part as the demonstrator
+            did (the force is smoothed over 0.1 s first). ``None`` (the paper) learns the measured
+            positions.
+        Other parameters go to :class:`DMP`, :class:`StageClassifier` and :class:`FailureDetector`.
+        """
+        labels = demo.require_labels()
+        counts = np.bincount(labels, minlength=len(demo.stage_names))
+        empty = [demo.stage_names[k] for k in range(len(counts)) if counts[k] < 2]
+        if empty:
+            raise DataError(
+                f"stage(s) {empty} have fewer than 2 labelled samples; every stage in "
+                f"{list(demo.stage_names)} needs samples to be learnt",
+                path=demo.source,
+            )
+        target = demo.position
+        if stiffness is not None:
+            k = np.broadcast_to(np.asarray(stiffness, dtype=np.float64), (3,))
+            if np.any(k <= 0) or not np.all(np.isfinite(k)):
+                raise DataError(f"stiffness must be 3 positive numbers (N/m), got {stiffness!r}")
+            force = smooth_derivatives(demo.t, demo.force, 0.1)[0]
+            target = demo.position - force / k
+        t = demo.t - demo.t[0]
+        dmp = DMP(n_basis=n_basis, alpha=alpha, scaled_forcing=scaled_forcing).fit(t, target)
+        # the DMP ends at the goal: its last target sample, shifted to the demo's goal if given
+        dmp.goal_ = demo.p_goal + (target[-1] - demo.position[-1])
+        X = stage_features(demo.position, demo.force, demo.v, demo.p_goal)
+        clf = StageClassifier(reg_param=reg_param, temporal_filter=temporal_filter)
+        clf.fit(X, labels, dt=demo.sample_period)
+        det = FailureDetector(
+            n_sigma=n_sigma,
+            noise_floor_n=noise_floor_n,
+            min_sigma_d=min_sigma_d,
+            statistics=statistics,
+            persistence=persistence,
+            shrinkage=shrinkage,
+        ).fit(demo.force, labels, n_stages=len(demo.stage_names))
+        first = np.array([np.argmax(labels == k) for k in range(len(demo.stage_names))])
+        model = cls(
+            dmp=dmp,
+            classifier=clf,
+            detector=det,
+            stage_names=demo.stage_names,
+            goal=demo.p_goal.copy(),
+            stage_starts=t[first],
+            stage_start_positions=target[first],
+            resume_stage="insertion" if "insertion" in demo.stage_names else None,
+            spiral=dict(spiral or {}),
+        )
+        rmse = model.reproduction_rmse(target, t)
+        model.info = {
+            "n_samples": demo.n_samples,
+            "duration_s": demo.duration,
+            "sample_period_s": demo.sample_period,
+            "samples_per_stage": demo.samples_per_stage(),
+            "reproduction_rmse_m": [float(v) for v in rmse],
+            "thresholds": model.thresholds(),
+            "stiffness": None if stiffness is None else [float(v) for v in np.broadcast_to(stiffness, (3,))],
+            "tadmp_version": __version__,
+            "source": demo.source,
+        }
+        return model
+
+    def reproduction_rmse(self, target: FloatArray, t: FloatArray) -> FloatArray:
+        """Per-axis RMSE (m) of the open-loop rollout against ``target`` (n, 3) at times ``t``."""
+        roll = self.dmp.rollout(start=target[0], goal=self.dmp.goal_)
+        pos = np.column_stack([np.interp(t, roll.t, roll.position[:, j]) for j in range(3)])
+        return np.sqrt(np.mean((pos - target) ** 2, axis=0))  # type: ignore[no-any-return]
+
+    def thresholds(self) -> dict[str, float]:
+        """Failure threshold ``mu_d + n_sigma sigma_d`` per stage."""
+        return {
+            name: float(v) for name, v in zip(self.stage_names, self.detector.thresholds_, strict=True)
+        }
+
+    # ----------------------------------------------------------- save/load
+    def _arrays(self) -> dict[str, np.ndarray]:
+        arrays: dict[str, np.ndarray] = {
+            "goal": self.goal,
+            "stage_starts": self.stage_starts,
+            "stage_start_positions": self.stage_start_positions,
+        }
+        for prefix, part in (("dmp", self.dmp), ("classifier", self.classifier), ("detector", self.detector)):
+            for name, arr in part.fitted_arrays().items():
+                arrays[f"{prefix}.{name}"] = np.asarray(arr, dtype=np.float64)
+        return arrays
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the model file atomically (see the module docstring for the format)."""
+        arrays = self._arrays()
+        meta = {
+            "format": FORMAT_NAME,
+            "schema_version": SCHEMA_VERSION,
+            "tadmp_version": __version__,
+            "stage_names": list(self.stage_names),
+            "params": {
+                "dmp": self.dmp.get_params(),
+                "classifier": self.classifier.get_params(),
+                "detector": self.detector.get_params(),
+                "spiral": self.spiral,
+                "resume_stage": self.resume_stage,
+            },
+            "info": self.info,
+            "arrays": {name: {"shape": list(a.shape), "sha256": _sha256(a)} for name, a in arrays.items()},
+        }
+        blob = np.frombuffer(json.dumps(meta, sort_keys=True).encode("utf-8"), dtype=np.uint8)
+        with atomic_write(path, "wb") as fh:
+            np.savez(fh, __meta__=blob, **arrays)  # type: ignore[arg-type]
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> TaskModel:
+        """Read and verify a model file; any problem raises :class:`ModelFileError`."""
+        src = str(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                files = list(z.files)
+                data = {k: z[k] for k in files}
+        except FileNotFoundError:
+            raise ModelFileError("no such model file", path=src) from None
+        except ValueError as exc:
+            if "pickle" in str(exc).lower():
+                raise ModelFileError(
+                    "the file carries a pickled object; tadmp model files hold only numeric "
+                    "arrays and refuse pickles", path=src) from None  # fmt: skip
+            raise ModelFileError(f"not a tadmp model file ({exc})", path=src) from None
+        except (OSError, zipfile.BadZipFile, EOFError, KeyError) as exc:
+            raise ModelFileError(f"not a readable model file (truncated or corrupt: {exc})", path=src) from None
+        if "__meta__" not in data:
+            raise ModelFileError("no '__meta__' record: not a tadmp model file", path=src)
+        try:
+            meta = json.loads(data.pop("__meta__").tobytes().decode("utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError, AttributeError) as exc:
+            raise ModelFileError(f"metadata is not valid JSON ({exc})", path=src) from None
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
+            raise ModelFileError(f"format is {meta.get('format') if isinstance(meta, dict) else None!r}, expected {FORMAT_NAME!r}", path=src)
+        version = meta.get("schema_version")
+        if not isinstance(version, int) or version > SCHEMA_VERSION or version < 1:
+            raise ModelFileError(
+                f"schema version {version!r} is not supported by tadmp {__version__} (reads 1.."
+                f"{SCHEMA_VERSION}); upgrade tadmp to read this file", path=src)  # fmt: skip
+        listed = meta.get("arrays", {})
+        if set(listed) != set(data):
+            raise ModelFileError(
+                f"arrays {sorted(set(listed) ^ set(data))} are missing or unexpected", path=src
+            )
+        for name, arr in data.items():
+            if arr.dtype != np.float64 or _sha256(arr) != listed[name].get("sha256"):
+                raise ModelFileError(f"array {name!r} does not match its checksum (tampered?)", path=src)
+        try:
+            return cls._from_parts(meta, data)
+        except (TadmpError, KeyError, TypeError, ValueError, IndexError) as exc:
+            raise ModelFileError(f"inconsistent model contents: {exc}", path=src) from None
+
+    @classmethod
+    def _from_parts(cls, meta: dict[str, Any], data: dict[str, np.ndarray]) -> TaskModel:
+        def part(prefix: str) -> dict[str, np.ndarray]:
+            return {k.split(".", 1)[1]: v for k, v in data.items() if k.startswith(prefix + ".")}
+
+        params = meta["params"]
+        names = tuple(str(s) for s in meta["stage_names"])
+        dmp = DMP.from_arrays(params["dmp"], part("dmp"))
+        clf = StageClassifier.from_arrays(params["classifier"], part("classifier"))
+        det = FailureDetector.from_arrays(params["detector"], part("detector"))
+        if clf.n_stages_ != len(names) or det.means_.shape[0] != len(names):
+            raise DataError(f"{len(names)} stage names but the parts have {clf.n_stages_} stages")
+        K = len(names)
+        shapes = {"goal": (3,), "stage_starts": (K,), "stage_start_positions": (K, 3)}
+        for name, shape in shapes.items():
+            if data[name].shape != shape:
+                raise DataError(f"{name} has shape {data[name].shape}, expected {shape}")
+        resume = params.get("resume_stage")
+        if resume is not None and resume not in names:
+            raise DataError(f"resume_stage {resume!r} is not one of {list(names)}")
+        return cls(
+            dmp=dmp,
+            classifier=clf,
+            detector=det,
+            stage_names=names,
+            goal=data["goal"],
+            stage_starts=data["stage_starts"],
+            stage_start_positions=data["stage_start_positions"],
+            resume_stage=resume,
+            spiral=dict(params.get("spiral", {})),
+            info=dict(meta.get("info", {})),
+        )

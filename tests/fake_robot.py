@@ -1,0 +1,74 @@
+"""A scripted fake robot for executor tests: a few lines of kinematics and a contact model.
+
+The end effector follows the position setpoint through a Cartesian spring (stiffness ``K``) with
+first-order lag. The world has free space, a rim at ``z_top`` around a square hole whose centre is
+offset laterally by ``hole_offset`` from the demonstrated one, and the hole (1 mm clearance per
+side). On the rim the peg cannot go below ``z_top`` and the force is ``K (z_top - z_set)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from synthetic import GOAL, Z_TOP
+from tadmp import Executor, Observation
+
+K = np.array([3000.0, 3000.0, 2000.0])
+CLEARANCE = 1e-3
+
+
+class FakeRobot:
+    def __init__(self, start, hole_offset=(0.0, 0.0), dt=1e-3, lag_s=0.01, seed=0):
+        self.p = np.array(start, dtype=float)
+        self.v = np.zeros(3)
+        self.hole = GOAL[:2] + np.asarray(hole_offset, dtype=float)
+        self.dt = dt
+        self.alpha = dt / lag_s
+        self.t = 0.0
+        self.rng = np.random.default_rng(seed)
+        self.force = np.zeros(3)
+
+    def over_hole(self, xy):
+        return bool(np.all(np.abs(xy - self.hole) <= CLEARANCE))
+
+    def apply(self, setpoint):
+        prev = self.p.copy()
+        target = self.p + self.alpha * (setpoint - self.p)
+        f = np.zeros(3)
+        if target[2] < Z_TOP:
+            if self.p[2] >= Z_TOP - 1e-9 and not self.over_hole(target[:2]):
+                # on the rim: blocked at z_top, pressing with the spring force
+                target[2] = Z_TOP
+                f[2] = max(K[2] * (Z_TOP - setpoint[2]), 0.0)
+                f[:2] = -0.3 * f[2] * np.tanh((target[:2] - prev[:2]) / 1e-5)
+            elif self.p[2] < Z_TOP:
+                # in the hole: lateral walls
+                lo, hi = self.hole - CLEARANCE, self.hole + CLEARANCE
+                clipped = np.clip(target[:2], lo, hi)
+                f[:2] = K[:2] * (clipped - setpoint[:2]) * (clipped != target[:2])
+                target[:2] = clipped
+                if target[2] < GOAL[2]:
+                    target[2] = GOAL[2]
+                    f[2] = max(K[2] * (GOAL[2] - setpoint[2]), 0.0)
+        self.p = target
+        self.t += self.dt
+        self.v = (self.p - prev) / self.dt
+        self.force = f + self.rng.normal(0, 0.1, 3)
+        return self.observe()
+
+    def observe(self):
+        return Observation(self.t, self.p.copy(), self.v.copy(), self.force.copy())
+
+
+def run(executor: Executor, robot: FakeRobot, max_time=120.0):
+    obs = robot.observe()
+    cmds = []
+    while robot.t < max_time:
+        cmd = executor.step(obs)
+        cmds.append(cmd)
+        if executor.finished and executor._retract_target is None:
+            break
+        if executor.finished and np.allclose(cmd.position, executor._retract_target, atol=1e-9):
+            break
+        obs = robot.apply(cmd.position)
+    return cmds
