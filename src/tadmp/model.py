@@ -103,6 +103,7 @@ class TaskModel:
         statistics: str = "per_stage",
         persistence: int = 1,
         shrinkage: float = 0.0,
+        transition_tolerant: bool = True,
         spiral: dict[str, Any] | None = None,
     ) -> TaskModel:
         """Learn every part from one labelled demonstration.
@@ -149,6 +150,7 @@ class TaskModel:
             statistics=statistics,
             persistence=persistence,
             shrinkage=shrinkage,
+            transition_tolerant=transition_tolerant,
         ).fit(demo.force, labels, n_stages=len(demo.stage_names))
         first = np.array([np.argmax(labels == k) for k in range(len(demo.stage_names))])
         model = cls(

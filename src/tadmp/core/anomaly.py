@@ -216,6 +216,8 @@ class FailureDetector:
             "transition_tolerant": bool(self.transition_tolerant),
         }
 
+
+
     def fitted_arrays(self) -> dict[str, FloatArray]:
         self._check_fitted()
         return {

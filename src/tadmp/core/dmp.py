@@ -50,6 +50,10 @@ class DMP:
     recovery in contact rich manipulation". ``T = tau * duration`` is the time constant: the
     demonstration has ``tau = 1``; ``tau = 2`` runs the same path in twice the time.
 
+    The forcing term acts over the demonstrated phase, ``0 <= t < T``; after it the DMP is a
+    critically damped spring that settles on the goal (outside the data the basis functions would
+    extrapolate the least-squares weights of the last centres).
+
     The forcing term has no ``(g - x0)`` factor by default, as in the paper: an axis that barely moves
     in the demonstration then keeps its shape when its goal moves. ``scaled_forcing=True`` gives the
     Ijspeert variant ``f(s) * (g - x0)``, which stretches the shape with the start-goal distance but
@@ -187,19 +191,37 @@ class DMP:
             Time to integrate past the end of the phase (s), to show convergence.
         """
         self.reset(start=start, goal=goal, tau=tau)
-        state = self._online
-        if state is None:  # pragma: no cover - reset always sets it
-            raise NotFittedError("reset failed")
-        step = self.dt_ if dt is None else check_positive(dt, "dt")
-        n = int(round((state.tau * self.duration_ + extra_time) / step)) + 1
+        st = self._state()
+        h = self.dt_ if dt is None else check_positive(dt, "dt")
+        T = st.tau * self.duration_
+        n = int(round((T + extra_time) / h)) + 1
+        times = np.arange(n) * h
+        # the forcing term depends on time only: evaluate it for every step at once
+        F = np.zeros((n, self.n_dims_))
+        active = times < T
+        for lo in range(0, int(active.sum()), 4096):
+            sl = slice(lo, min(lo + 4096, int(active.sum())))
+            F[sl] = self._features(np.exp(-self.alpha_s * times[sl] / T)) @ self.weights_.T
+        F *= st.amplitude
+        c1, c2 = self.alpha * self.beta_ / T**2, self.alpha / T
         P = np.empty((n, self.n_dims_))
         V = np.empty_like(P)
         A = np.empty_like(P)
-        P[0], V[0], A[0] = state.x, state.v, self._acceleration(state)
-        for i in range(1, n):
-            self.step(step)
-            P[i], V[i], A[i] = state.x, state.v, state.a
-        return Rollout(np.arange(n) * step, P, V, A)
+        for j in range(self.n_dims_):
+            x, v, g = float(st.x[j]), float(st.v[j]), float(st.goal[j])
+            fj = (F[:, j] / T**2).tolist()
+            pj, vj, aj = [x], [v], []
+            for i in range(n - 1):  # semi-implicit Euler, the same arithmetic as step()
+                a = c1 * (g - x) - c2 * v + fj[i]
+                v = v + a * h
+                x = x + v * h
+                aj.append(a)
+                pj.append(x)
+                vj.append(v)
+            aj.append(c1 * (g - x) - c2 * v + fj[-1])
+            P[:, j], V[:, j], A[:, j] = pj, vj, aj
+        st.x, st.v, st.a, st.time = P[-1].copy(), V[-1].copy(), A[-1].copy(), (n - 1) * h
+        return Rollout(times, P, V, A)
 
     # --------------------------------------------------------------- online
     def reset(
@@ -231,10 +253,14 @@ class DMP:
 
     def _acceleration(self, st: _OnlineState) -> FloatArray:
         T = st.tau * self.duration_
-        s = math.exp(-self.alpha_s * st.time / T)
-        psi = np.exp(-self.widths_ * (s - self.centers_) ** 2)
-        f = (self.weights_ @ psi) * (s / max(float(psi.sum()), 1e-300)) * st.amplitude
-        return (self.alpha * (self.beta_ * (st.goal - st.x) - T * st.v) + f) / T**2
+        c1, c2 = self.alpha * self.beta_ / T**2, self.alpha / T
+        acc = c1 * (st.goal - st.x) - c2 * st.v
+        if st.time < T:  # the forcing term lives on the demonstrated phase only
+            s = math.exp(-self.alpha_s * st.time / T)
+            psi = np.exp(-self.widths_ * (s - self.centers_) ** 2)
+            f = (self.weights_ @ psi) * (s / max(float(psi.sum()), 1e-300)) * st.amplitude
+            acc = acc + f / T**2
+        return acc  # type: ignore[no-any-return]
 
     def step(self, dt: float) -> tuple[FloatArray, FloatArray]:
         """Advance one control tick of ``dt`` seconds (semi-implicit Euler).

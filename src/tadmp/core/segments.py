@@ -13,6 +13,7 @@ __all__ = [
     "accuracy",
     "confusion_matrix",
     "intervals_from_labels",
+    "monotone_fit",
     "monotone_intervals",
     "transition_errors",
     "transition_times",
@@ -65,13 +66,43 @@ def confusion_matrix(true: IntArray, pred: IntArray, n_stages: int) -> IntArray:
     return c
 
 
+def monotone_fit(labels: IntArray, n_stages: int) -> IntArray:
+    """The non-decreasing stage sequence that disagrees with ``labels`` on the fewest samples.
+
+    Dynamic programming over (sample, stage), O(n K). A per-sample prediction with isolated
+    errors becomes the contiguous stage intervals of the paper's Table II; unlike a running
+    maximum, one early spurious sample of a later stage does not move a transition.
+    """
+    y = np.asarray(labels, dtype=np.int64)
+    n, K = y.shape[0], int(n_stages)
+    if n == 0:
+        return y.copy()
+    mismatch = (y[:, None] != np.arange(K)[None, :]).astype(np.int64)  # (n, K)
+    back = np.zeros((n, K), dtype=bool)  # True: stage k was entered at this sample
+    cost = np.empty((n, K), dtype=np.int64)
+    cost[0] = mismatch[0]
+    for i in range(1, n):
+        prev = cost[i - 1]
+        # staying in k, or entering k from k-1 (cumulative minimum allows skipping stages)
+        best_prev = np.minimum.accumulate(prev)
+        back[i] = best_prev < prev
+        cost[i] = best_prev + mismatch[i]
+    out = np.empty(n, dtype=np.int64)
+    k = int(np.argmin(cost[-1]))
+    for i in range(n - 1, -1, -1):
+        out[i] = k
+        if i > 0 and back[i, k]:
+            k = int(np.argmin(cost[i - 1, : k + 1]))
+    return out
+
+
 def transition_times(t: FloatArray, labels: IntArray, n_stages: int) -> FloatArray:
     """Time (s) at which the sequence first reaches stage ``j`` or later, for j = 1..n_stages-1.
 
-    Shape (n_stages - 1,); NaN where a stage is never reached. Reading the sequence through its
-    running maximum makes a noisy per-sample prediction a monotone stage sequence.
+    Shape (n_stages - 1,); NaN where a stage is never reached. The sequence is read through
+    :func:`monotone_fit`, so a noisy per-sample prediction gives one time per boundary.
     """
-    running = np.maximum.accumulate(np.asarray(labels))
+    running = monotone_fit(labels, n_stages)
     out = np.full(n_stages - 1, np.nan)
     for j in range(1, n_stages):
         hit = np.flatnonzero(running >= j)
@@ -90,5 +121,5 @@ def transition_errors(
 def monotone_intervals(
     t: FloatArray, labels: IntArray, names: Sequence[str]
 ) -> list[StageInterval]:
-    """Intervals of the running-maximum stage sequence (the paper's "predicted interval")."""
-    return intervals_from_labels(t, np.maximum.accumulate(np.asarray(labels)), names)
+    """Intervals of :func:`monotone_fit` of ``labels`` (the paper's "predicted interval")."""
+    return intervals_from_labels(t, monotone_fit(labels, len(names)), names)

@@ -1,0 +1,1 @@
+"""Evaluation: batch classification of recordings, metrics, experiments, figures and reports."""

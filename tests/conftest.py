@@ -1,0 +1,23 @@
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from fake_robot import K  # noqa: E402
+from synthetic import synthetic_demo  # noqa: E402
+
+from tadmp import TaskModel  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def demo():
+    return synthetic_demo(seed=0)
+
+
+@pytest.fixture(scope="session")
+def model(demo):
+    return TaskModel.learn(demo, stiffness=K)
