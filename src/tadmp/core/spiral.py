@@ -84,9 +84,13 @@ class SpiralSearch:
         self.align_hold_s = float(align_hold_s)
         self.drop_m = check_positive(drop_m, "drop_m")
         self.force_limit_n = check_positive(force_limit_n, "force_limit_n")
-        self.timeout_s = (
-            self.max_radius / self.k + 5.0 if timeout_s is None else check_positive(timeout_s, "timeout_s")
-        )
+        if timeout_s is None:
+            # time to reach the maximum radius, plus 5 s
+            if pattern == "paper":
+                timeout_s = self.max_radius / self.k + 5.0
+            else:
+                timeout_s = math.pi * self.max_radius**2 / self.pitch / self.speed + 5.0
+        self.timeout_s = check_positive(timeout_s, "timeout_s")
         self._active = False
 
     @property

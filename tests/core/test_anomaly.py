@@ -1,0 +1,74 @@
+import numpy as np
+import pytest
+from scipy.spatial.distance import mahalanobis
+
+from tadmp import FailureDetector
+from tadmp.errors import ConfigError
+
+
+@pytest.fixture(scope="module")
+def det(demo):
+    return FailureDetector().fit(demo.force, demo.labels)
+
+
+def test_distance_is_squared_mahalanobis(det):
+    f = np.array([[0.5, -1.0, 7.0], [0.0, 0.0, 0.0]])
+    for k in range(3):
+        ref = [mahalanobis(x, det.means_[k], det.precisions_[k]) ** 2 for x in f]
+        np.testing.assert_allclose(det.distance(f, k), ref, rtol=1e-12)
+
+
+def test_threshold_is_mu_plus_six_sigma(det, demo):
+    for k in range(3):
+        d = det.distance(demo.force[demo.labels == k], k)
+        expected = d.mean() + 6 * max(d.std(), det.min_sigma_d)
+        assert det.threshold(k) == pytest.approx(expected)
+
+
+def test_online_equals_batch(det, demo):
+    rng = np.random.default_rng(0)
+    f = demo.force[16000:18000] + rng.normal(0, 2, (2000, 3))
+    k = demo.labels[16000:18000]
+    d_b, thr_b = det.evaluate(f, k)
+    fail_b = det.is_failure(f, k)
+    det.reset()
+    out = [det.update(x, int(s)) for x, s in zip(f, k, strict=True)]
+    np.testing.assert_allclose([o[0] for o in out], d_b, rtol=1e-12)
+    np.testing.assert_allclose([o[1] for o in out], thr_b)
+    assert [o[2] for o in out] == fail_b.tolist()
+    assert any(o[2] for o in out) and not all(o[2] for o in out)
+
+
+def test_jam_force_is_flagged_and_demo_is_not(det, demo):
+    # d is chi-square-like: its tail passes mu + 6 sigma on a few demo samples, not more
+    assert det.is_failure(demo.force, demo.labels).mean() < 1e-3
+    jam = np.array([[0.5, 0.2, 25.0]])
+    assert det.is_failure(jam, 1).all()
+
+
+def test_persistence_needs_consecutive_samples(demo):
+    det = FailureDetector(persistence=3).fit(demo.force, demo.labels)
+    big = np.array([0, 0, 30.0])
+    small = np.zeros(3)
+    f = np.array([big, big, small, big, big, big, small])
+    assert det.is_failure(f, 0).tolist() == [False, False, False, False, False, True, False]
+
+
+def test_paper_rule_flags_first_contact_under_the_previous_stage(demo):
+    paper = FailureDetector(transition_tolerant=False).fit(demo.force, demo.labels)
+    tolerant = FailureDetector().fit(demo.force, demo.labels)
+    contact = np.array([[0.3, 0.0, 4.0]])  # normal for alignment, while approach is predicted
+    assert paper.is_failure(contact, 0).all()
+    assert not tolerant.is_failure(contact, 0).any()
+
+
+def test_pooled_statistics_share_one_threshold(demo):
+    det = FailureDetector(statistics="pooled").fit(demo.force, demo.labels)
+    assert np.ptp(det.thresholds_) == 0.0
+
+
+def test_invalid_parameters():
+    with pytest.raises(ConfigError, match="statistics"):
+        FailureDetector(statistics="median").fit(np.zeros((4, 3)), np.array([0, 0, 1, 1]))
+    with pytest.raises(ConfigError, match="persistence"):
+        FailureDetector(persistence=0).fit(np.zeros((4, 3)), np.array([0, 0, 1, 1]))

@@ -1,0 +1,108 @@
+import math
+
+import numpy as np
+import pytest
+
+from tadmp import SpiralSearch
+from tadmp.errors import ConfigError
+
+DT = 1e-3
+Z0 = 0.23
+
+
+def run(search, force_at, z_at=None, t_max=120.0):
+    """Drive the search with a scripted force trace force_at(t, setpoint) -> (3,)."""
+    search.start(0.0, np.array([0.0, 0.0, Z0]), Z0 - 0.002)
+    sp = np.array([0.0, 0.0, Z0 - 0.002])
+    t = 0.0
+    path = []
+    res = None
+    while t < t_max:
+        t += DT
+        z = Z0 if z_at is None else z_at(t)
+        res = search.step(t, np.array([sp[0], sp[1], z]), force_at(t, sp))
+        sp = res.position
+        path.append(sp)
+        if res.done:
+            break
+    return res, t, np.array(path)
+
+
+def test_paper_spiral_follows_eq_11():
+    s = SpiralSearch()
+    res, t, path = run(s, lambda t, sp: np.array([0, 0, 7.0]))
+    assert res.reason == "radius_exhausted"
+    # x = k t cos(w t), y = k t sin(w t) with k = 0.2 mm/s, w = 2 rad/s
+    i = 10_000
+    tt = (i + 1) * DT
+    assert path[i, 0] == pytest.approx(2e-4 * tt * math.cos(2 * tt), abs=1e-9)
+    assert path[i, 1] == pytest.approx(2e-4 * tt * math.sin(2 * tt), abs=1e-9)
+    assert t == pytest.approx(8e-3 / 2e-4, abs=0.01)
+    assert s.pitch == pytest.approx(2 * math.pi * 2e-4 / 2)
+
+
+def test_holds_contact_force_by_moving_z():
+    # a surface at Z0 with stiffness 2000 N/m: F = 2000 (Z0 - z_set)
+    res, t, path = run(
+        SpiralSearch(), lambda t, sp: np.array([0, 0, max(2000 * (Z0 - sp[2]), 0)]), t_max=3.0
+    )
+    assert not res.done
+    assert 2000 * (Z0 - path[-1, 2]) == pytest.approx(7.0, abs=0.2)
+
+
+def hole_at(r_hole):
+    """Force drops once the spiral passes radius r_hole; the tool drops 3 mm 35 ms later."""
+    state = {"t_found": None}
+
+    def force(t, sp):
+        if math.hypot(sp[0], sp[1]) >= r_hole:
+            state["t_found"] = state["t_found"] or t
+        return np.array([0.1, 0.0, 0.8]) if state["t_found"] else np.array([1.5, 0.5, 7.0])
+
+    def z(t):
+        return Z0 - 0.003 if state["t_found"] and t - state["t_found"] > 0.035 else Z0
+
+    return force, z
+
+
+def test_aligned_when_force_drops_and_tool_falls():
+    force, z = hole_at(2e-3)
+    s = SpiralSearch()
+    res, t, _ = run(s, force, z)
+    assert res.reason == "aligned"
+    assert 10.0 < t < 10.2
+    assert math.hypot(*s.offset) == pytest.approx(2e-3, abs=1e-5)
+
+
+def test_single_sample_contact_loss_is_not_alignment():
+    def force(t, sp):
+        if abs(t - 3.0) < 0.5 * DT or abs(t - 6.0) < 1.5 * DT:  # a 1-sample and a 2-sample loss
+            return np.array([0.0, 0.0, 0.1])
+        return np.array([1.0, 0.0, 7.0])
+
+    # the tool is low throughout, so only the force condition's duration can refuse alignment
+    res, t, _ = run(SpiralSearch(align_hold_s=0.005), force, z_at=lambda t: Z0 - 0.002)
+    assert res.reason == "radius_exhausted"
+
+
+def test_force_limit_and_timeout():
+    res, t, _ = run(SpiralSearch(), lambda t, sp: np.array([0, 0, 7.0 if t < 2 else 80.0]))
+    assert res.reason == "force_limit"
+    assert t == pytest.approx(2.0, abs=2 * DT)
+    res, t, _ = run(SpiralSearch(timeout_s=3.0), lambda t, sp: np.array([0, 0, 7.0]))
+    assert res.reason == "timeout"
+
+
+def test_constant_speed_spiral_keeps_its_speed():
+    s = SpiralSearch(pattern="constant_speed", speed=4e-3)
+    res, t, path = run(s, lambda t, sp: np.array([0, 0, 7.0]))
+    assert res.reason == "radius_exhausted"
+    step = np.linalg.norm(np.diff(path[2000:3000, :2], axis=0), axis=1)
+    np.testing.assert_allclose(step / DT, 4e-3, rtol=0.02)
+
+
+def test_bad_parameters():
+    with pytest.raises(ConfigError, match="pattern"):
+        SpiralSearch(pattern="square")
+    with pytest.raises(ConfigError, match="k"):
+        SpiralSearch(k=-1)
