@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from tadmp._validation import as_vector3, check_positive
 from tadmp.core.spiral import SpiralSearch
 from tadmp.data.log import MODES, ExecutionLog
+from tadmp.errors import DataError
 from tadmp.model import TaskModel
 
 __all__ = ["ABORT_REASONS", "Command", "Executor", "ExecutorStatus", "Observation"]
@@ -241,6 +242,11 @@ class Executor:
         """One control tick: observation in, command out (appended to the log)."""
         t = float(obs.t)
         if not self._started:
+            if not (np.isfinite(obs.position).all() and np.isfinite(t)):
+                raise DataError(
+                    "the first observation must have a finite time and position, got "
+                    f"t={obs.t!r}, position={np.asarray(obs.position).tolist()}"
+                )
             self._begin(obs)
         if not t > self._t_prev:  # stale or out-of-order: ignore, repeat the last command
             return self._command(t, np.zeros(3), log_obs=None)

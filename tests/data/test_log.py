@@ -1,0 +1,20 @@
+import numpy as np
+
+from tadmp import ExecutionLog
+
+
+def test_log_grows_in_chunks_and_round_trips(tmp_path):
+    log = ExecutionLog(("a", "b"), extra=(("depth", 1),), chunk_rows=100)
+    for i in range(250):
+        row = log.next_row()
+        row[log.columns["t"]] = i * 1e-3
+        row[log.columns["stage"]] = i % 2
+        row[log.columns["depth"]] = -i
+    assert len(log) == 250
+    assert log.nbytes == 3 * 100 * log.width * 8  # three chunks, no copies
+    assert log["t"].shape == (250,)
+    assert log["force"].shape == (250, 3)
+    log.to_csv(tmp_path / "log.csv")
+    back = ExecutionLog.from_csv(tmp_path / "log.csv")
+    np.testing.assert_allclose(back.array(), log.array())
+    assert back.stage_names_per_tick()[:3] == ["a", "b", "a"]

@@ -1,0 +1,134 @@
+"""CSV, NPZ and labels I/O, and the DataError cases of the core issue."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from tadmp import DataError, Demonstration, load_demonstration, save_demonstration
+from tadmp.data.csv import UnitsWarning
+from tadmp.data.labels import labels_from_intervals, read_labels, write_labels
+
+HEADER = "t,x,y,z,vx,vy,vz,fx,fy,fz"
+
+
+def write(tmp_path, text, name="rec.csv"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def rows(n=20, fmt=lambda i: f"{i * 0.01},0.1,0,{0.3 - i * 1e-3},0,0,-0.1,0,0,1"):
+    return "\n".join(fmt(i) for i in range(n))
+
+
+def test_round_trip_csv_and_npz(tmp_path, demo):
+    small = demo.replace(
+        t=demo.t[::100], position=demo.position[::100], velocity=demo.v[::100],
+        force=demo.force[::100], labels=demo.labels[::100],
+    )  # fmt: skip
+    for name in ("d.csv", "d.npz"):
+        save_demonstration(small, tmp_path / name)
+        back = load_demonstration(tmp_path / name)
+        np.testing.assert_allclose(back.position, small.position, rtol=1e-8)
+        np.testing.assert_allclose(back.force, small.force, rtol=1e-8, atol=1e-12)
+        assert back.labels.tolist() == small.labels.tolist()
+        assert back.stage_names == small.stage_names
+
+
+def test_velocity_estimated_when_absent(tmp_path):
+    t = np.arange(0, 2, 0.005)  # 200 Hz
+    z = 0.3 - 0.05 * t**2
+    text = "t,x,y,z,fx,fy,fz\n" + "\n".join(f"{a},0,0,{b},0,0,0" for a, b in zip(t, z, strict=True))
+    demo = load_demonstration(write(tmp_path, text))
+    np.testing.assert_allclose(demo.v[5:-5, 2], -0.1 * t[5:-5], atol=1e-6)
+
+
+def test_labels_yaml_and_any_number_of_stages(tmp_path):
+    p = write(tmp_path, HEADER + "\n" + rows(40))
+    lab = write(tmp_path, "stages:\n- {name: a, start: 0, end: 0.1}\n- {name: b, start: 0.1, end: 0.2}\n"
+                "- {name: c, start: 0.2, end: 0.3}\n- {name: d, start: 0.3, end: 0.39}\n", "l.yaml")  # fmt: skip
+    demo = load_demonstration(p, labels=lab)
+    assert demo.stage_names == ("a", "b", "c", "d")
+    assert demo.samples_per_stage() == {"a": 10, "b": 10, "c": 10, "d": 10}
+    write_labels(demo.stage_intervals(), tmp_path / "again.yaml")
+    assert [iv.name for iv in read_labels(tmp_path / "again.yaml")] == ["a", "b", "c", "d"]
+
+
+@pytest.mark.parametrize(
+    ("text", "match", "line"),
+    [
+        ("t,x,y,z,fx,fy\n" + rows(20), r"missing column\(s\) \['fz'\]", 1),
+        (HEADER + "\n" + rows(20).replace("0.3,", "nan,", 1), None, None),
+        (HEADER + "\n" + rows(20, lambda i: f"{i * 0.01},0.1,{'zero' if i == 5 else 0},0.3,0,0,0,0,0,1"),
+         "'zero' is not a number", 7),
+        (HEADER + "\n" + rows(20).replace("0.05,", "0.03,", 1), "time must increase", 7),
+        (HEADER + "\n" + rows(20).replace("0.05,", "0.04,", 1), "repeats", 7),
+        (HEADER + "\n" + rows(3), "too few samples", None),
+        (HEADER + "\n" + rows(20).replace("1\n", "inf\n", 1), "not finite", 2),
+        ("", "empty file", None),
+        ("t,x,y,z,vx,fx,fy,fz\n" + rows(20), "velocity columns", 1),
+    ],
+)  # fmt: skip
+def test_bad_csv_gets_a_data_error_naming_line_and_problem(tmp_path, text, match, line):
+    p = write(tmp_path, text)
+    with pytest.raises(DataError, match=match) as info:
+        load_demonstration(p)
+    assert str(p) in str(info.value)
+    if line is not None:
+        assert f"line {line}" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("yaml_text", "match"),
+    [
+        ("stages:\n- {name: a, start: 0, end: 0.1}\n- {name: b, start: 0.05, end: 0.19}\n", "overlap"),
+        ("stages:\n- {name: a, start: 0, end: 0.05}\n- {name: b, start: 0.1, end: 0.19}\n", "gap"),
+        ("stages:\n- {name: a, start: 0, end: 0.1}\n- {name: b, start: 0.1, end: 5.0}\n", "span"),
+        ("stages:\n- {name: a, start: 0, end: 0.1}\n- {name: a, start: 0.1, end: 0.19}\n", "named twice"),
+        ("stages:\n- {name: a, start: 0, end: 0.19}\n", "at least 2"),
+        ("stages: [oops\n", "not valid YAML"),
+        ("stages:\n- {name: a, start: x, end: 0.1}\n- {name: b, start: 0.1, end: 0.19}\n", "numbers"),
+    ],
+)
+def test_bad_labels(tmp_path, yaml_text, match):
+    p = write(tmp_path, HEADER + "\n" + rows(20))
+    lab = write(tmp_path, yaml_text, "l.yaml")
+    with pytest.raises(DataError, match=match):
+        load_demonstration(p, labels=lab)
+
+
+def test_unknown_stage_column_and_file_type(tmp_path):
+    text = HEADER + ",stage\n" + rows(20, lambda i: f"{i * 0.01},0,0,0,0,0,0,0,0,0,{'a' if i < 10 else 'b'}")
+    demo = load_demonstration(write(tmp_path, text))
+    assert demo.stage_names == ("a", "b")
+    with pytest.raises(DataError, match="unknown recording type"):
+        load_demonstration(write(tmp_path, "x", "rec.txt"))
+    with pytest.raises(DataError, match="no such file"):
+        load_demonstration(tmp_path / "missing.csv")
+
+
+def test_millimetres_are_warned(tmp_path):
+    p = write(tmp_path, HEADER + "\n" + rows(20, lambda i: f"{i * 0.01},-400,0,{300 - i},0,0,0,0,0,1"))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        load_demonstration(p)
+    assert any(issubclass(w.category, UnitsWarning) for w in caught)
+
+
+def test_labels_from_intervals_assigns_boundaries_to_the_later_stage():
+    t = np.arange(0, 1.0001, 0.1)
+    ivs = [type("I", (), {"name": n, "start": s, "end": e})() for n, s, e in
+           [("a", 0.0, 0.5), ("b", 0.5, 1.0)]]  # fmt: skip
+    labels, names = labels_from_intervals(t, ivs)
+    assert labels.tolist() == [0] * 5 + [1] * 6
+    assert names == ("a", "b")
+
+
+def test_demonstration_validates_arrays():
+    t = np.arange(20) * 0.01
+    with pytest.raises(DataError, match="shape"):
+        Demonstration(t=t, position=np.zeros((20, 2)), velocity=None, force=np.zeros((20, 3)))
+    with pytest.raises(DataError, match="unknown stage"):
+        Demonstration(t=t, position=np.zeros((20, 3)), velocity=None, force=np.zeros((20, 3)),
+                      labels=np.array(["approach"] * 19 + ["wiggle"]))  # fmt: skip

@@ -1,0 +1,139 @@
+import json
+import pickle
+import zipfile
+
+import numpy as np
+import pytest
+
+from tadmp import ModelFileError, TaskModel
+from tadmp.core.features import stage_features
+from tadmp.model import SCHEMA_VERSION
+
+
+def test_learn_reports_rmse_and_thresholds(model, demo):
+    assert model.info["samples_per_stage"] == demo.samples_per_stage()
+    assert max(model.info["reproduction_rmse_m"]) < 1e-3
+    assert set(model.thresholds()) == set(demo.stage_names)
+    assert model.resume_stage == "insertion"
+
+
+def test_save_load_round_trip(model, demo, tmp_path):
+    path = tmp_path / "m.npz"
+    model.save(path)
+    back = TaskModel.load(path)
+    X = stage_features(demo.position, demo.force, demo.v, demo.goal)[::200]
+    np.testing.assert_allclose(back.classifier.predict_proba(X), model.classifier.predict_proba(X), atol=1e-14)
+    np.testing.assert_array_equal(back.dmp.weights_, model.dmp.weights_)
+    np.testing.assert_array_equal(back.detector.thresholds_, model.detector.thresholds_)
+    np.testing.assert_allclose(back.dmp.rollout(dt=0.01).position, model.dmp.rollout(dt=0.01).position)
+    assert back.stage_names == model.stage_names
+    assert not list(tmp_path.glob(".*.tmp"))  # the atomic write left nothing behind
+
+
+def _rewrite(src, dst, change):
+    with np.load(src, allow_pickle=False) as z:
+        data = {k: z[k] for k in z.files}
+    change(data)
+    with open(dst, "wb") as fh:
+        np.savez(fh, **data)
+
+
+def _meta(data):
+    return json.loads(data["__meta__"].tobytes())
+
+
+def _set_meta(data, meta):
+    data["__meta__"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+
+
+@pytest.fixture()
+def saved(model, tmp_path):
+    path = tmp_path / "m.npz"
+    model.save(path)
+    return path
+
+
+def test_newer_schema_is_refused(saved, tmp_path):
+    def newer(d):
+        m = _meta(d)
+        m["schema_version"] = SCHEMA_VERSION + 1
+        _set_meta(d, m)
+
+    _rewrite(saved, tmp_path / "new.npz", newer)
+    with pytest.raises(ModelFileError, match="schema version"):
+        TaskModel.load(tmp_path / "new.npz")
+
+
+def test_tampered_array_is_refused(saved, tmp_path):
+    def tamper(d):
+        d["dmp.weights"] = d["dmp.weights"] * 1.01
+
+    _rewrite(saved, tmp_path / "t.npz", tamper)
+    with pytest.raises(ModelFileError, match="checksum"):
+        TaskModel.load(tmp_path / "t.npz")
+
+
+def test_wrong_shape_with_matching_checksum_is_refused(saved, tmp_path):
+    from tadmp.model import _sha256
+
+    def reshape(d):
+        d["classifier.log_det"] = np.zeros(7)
+        m = _meta(d)
+        m["arrays"]["classifier.log_det"] = {"shape": [7], "sha256": _sha256(d["classifier.log_det"])}
+        _set_meta(d, m)
+
+    _rewrite(saved, tmp_path / "s.npz", reshape)
+    with pytest.raises(ModelFileError, match="log_det"):
+        TaskModel.load(tmp_path / "s.npz")
+
+
+def test_truncated_file_is_refused(saved, tmp_path):
+    data = saved.read_bytes()
+    (tmp_path / "cut.npz").write_bytes(data[: len(data) // 2])
+    with pytest.raises(ModelFileError, match="truncated|corrupt|not a"):
+        TaskModel.load(tmp_path / "cut.npz")
+
+
+def test_embedded_pickle_is_refused_and_never_run(saved, tmp_path):
+    marker = tmp_path / "pwned"
+
+    class Evil:
+        def __reduce__(self):
+            return (open, (str(marker), "w"))
+
+    with zipfile.ZipFile(saved, "a") as z:
+        arr = np.array([Evil()], dtype=object)
+        with z.open("evil.npy", "w") as fh:
+            np.lib.format.write_array(fh, arr, allow_pickle=True)
+    with pytest.raises(ModelFileError, match="pickle"):
+        TaskModel.load(saved)
+    assert not marker.exists()
+    # a plain pickle file is refused as well
+    (tmp_path / "p.npz").write_bytes(pickle.dumps({"a": 1}))
+    with pytest.raises(ModelFileError):
+        TaskModel.load(tmp_path / "p.npz")
+
+
+def test_failed_save_leaves_the_old_file(model, saved, monkeypatch):
+    before = saved.read_bytes()
+
+    def boom(*a, **k):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(np, "savez", boom)
+    with pytest.raises(OSError):
+        model.save(saved)
+    assert saved.read_bytes() == before
+    assert not list(saved.parent.glob(".*.tmp"))
+
+
+def test_package_contains_no_pickle_use():
+    from pathlib import Path
+
+    import tadmp
+
+    src = Path(tadmp.__file__).parent
+    for py in src.rglob("*.py"):
+        text = py.read_text()
+        assert "import pickle" not in text, py
+        assert "allow_pickle=True" not in text, py
