@@ -7,10 +7,9 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from fake_robot import K  # noqa: E402
-from synthetic import synthetic_demo  # noqa: E402
-
-from tadmp import TaskModel  # noqa: E402
+from fake_robot import K
+from synthetic import synthetic_demo
+from tadmp import TaskModel
 
 
 @pytest.fixture(scope="session")

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
-from fake_robot import FakeRobot, run
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from fake_robot import FakeRobot, run
 from tadmp import DataError, Executor, Observation
 
 
@@ -76,11 +76,15 @@ def test_sensor_faults_hold_then_abort(model, demo, fault):
     held = cmd.position.copy()
     if fault == "nan":
         bad = robot.observe()
-        first = ex.step(Observation(bad.t + 1e-3, bad.position, bad.velocity, np.array([np.nan, 0, 0])))
+        first = ex.step(
+            Observation(bad.t + 1e-3, bad.position, bad.velocity, np.array([np.nan, 0, 0]))
+        )
         np.testing.assert_array_equal(first.position, held)
         assert ex.status.mode == "dmp" and "NaN" in ex.status.message  # a hold, not yet an abort
         for i in range(2, 40):
-            out = ex.step(Observation(bad.t + i * 1e-3, bad.position, bad.velocity, np.full(3, np.nan)))
+            out = ex.step(
+                Observation(bad.t + i * 1e-3, bad.position, bad.velocity, np.full(3, np.nan))
+            )
         assert ex.status.abort_reason == "sensor_fault"
     else:
         obs = robot.observe()

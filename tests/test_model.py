@@ -22,10 +22,14 @@ def test_save_load_round_trip(model, demo, tmp_path):
     model.save(path)
     back = TaskModel.load(path)
     X = stage_features(demo.position, demo.force, demo.v, demo.goal)[::200]
-    np.testing.assert_allclose(back.classifier.predict_proba(X), model.classifier.predict_proba(X), atol=1e-14)
+    np.testing.assert_allclose(
+        back.classifier.predict_proba(X), model.classifier.predict_proba(X), atol=1e-14
+    )
     np.testing.assert_array_equal(back.dmp.weights_, model.dmp.weights_)
     np.testing.assert_array_equal(back.detector.thresholds_, model.detector.thresholds_)
-    np.testing.assert_allclose(back.dmp.rollout(dt=0.01).position, model.dmp.rollout(dt=0.01).position)
+    np.testing.assert_allclose(
+        back.dmp.rollout(dt=0.01).position, model.dmp.rollout(dt=0.01).position
+    )
     assert back.stage_names == model.stage_names
     assert not list(tmp_path.glob(".*.tmp"))  # the atomic write left nothing behind
 
@@ -79,7 +83,10 @@ def test_wrong_shape_with_matching_checksum_is_refused(saved, tmp_path):
     def reshape(d):
         d["classifier.log_det"] = np.zeros(7)
         m = _meta(d)
-        m["arrays"]["classifier.log_det"] = {"shape": [7], "sha256": _sha256(d["classifier.log_det"])}
+        m["arrays"]["classifier.log_det"] = {
+            "shape": [7],
+            "sha256": _sha256(d["classifier.log_det"]),
+        }
         _set_meta(d, m)
 
     _rewrite(saved, tmp_path / "s.npz", reshape)

@@ -107,7 +107,9 @@ def cmd_classify(args: argparse.Namespace) -> int:
         lines.append(f"  failure detected at {record['first_failure_s']:.2f} s "
                      f"(peak distance {record['max_distance_over_threshold']:.1f} x threshold)")  # fmt: skip
     else:
-        lines.append(f"  no failure (peak distance {record['max_distance_over_threshold']:.2f} x threshold)")
+        lines.append(
+            f"  no failure (peak distance {record['max_distance_over_threshold']:.2f} x threshold)"
+        )
     _emit(args, record, lines)
     return 0
 
@@ -127,7 +129,11 @@ def _write_classification(result: Any, path: Path) -> None:
         for i in range(result.t.shape[0]):
             row = [f"{result.t[i]:.6f}", names[result.predicted[i]]]
             row += [f"{p:.6g}" for p in result.posterior[i]]
-            row += [f"{result.distance[i]:.6g}", f"{result.threshold[i]:.6g}", int(result.failure[i])]
+            row += [
+                f"{result.distance[i]:.6g}",
+                f"{result.threshold[i]:.6g}",
+                int(result.failure[i]),
+            ]
             if result.true is not None:
                 row.append(names[result.true[i]])
             w.writerow(row)
@@ -140,7 +146,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    common = argparse.ArgumentParser(add_help=False)
+    common = _Parser(add_help=False)
     common.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     common.add_argument("--debug", action="store_true", help="show tracebacks of errors")
 
@@ -166,8 +172,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal", type=_vector3, help="goal X,Y,Z in metres (default: last position)")
     p.add_argument("--out", type=Path, required=True, help="model file to write (.npz)")
     p.add_argument("--n-basis", type=int, default=200, help="DMP basis functions (default 200)")
-    p.add_argument("--reg-param", type=float, default=0.01, help="QDA regularisation (default 0.01)")
-    p.add_argument("--n-sigma", type=float, default=6.0, help="failure threshold in sigma (default 6)")
+    p.add_argument(
+        "--reg-param", type=float, default=0.01, help="QDA regularisation (default 0.01)"
+    )
+    p.add_argument(
+        "--n-sigma", type=float, default=6.0, help="failure threshold in sigma (default 6)"
+    )
     p.add_argument("--persistence", type=int, default=1,
                    help="consecutive samples over the threshold that make a failure (default 1)")  # fmt: skip
     p.add_argument("--noise-floor", type=float, default=0.3,
@@ -191,7 +201,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("model", type=Path, help="model file from 'tadmp train'")
     p.add_argument("recording", type=Path, help="recording to classify (.csv or .npz)")
     p.add_argument("--labels", type=Path, help="labels YAML, for accuracy")
-    p.add_argument("--goal", type=_vector3, help="goal X,Y,Z of the recording, m (default: the model's)")
+    p.add_argument(
+        "--goal", type=_vector3, help="goal X,Y,Z of the recording, m (default: the model's)"
+    )
     p.add_argument("--out", type=Path, help="write per-sample results to this CSV")
     p.set_defaults(func=cmd_classify)
     return parser

@@ -28,9 +28,7 @@ class DataError(TadmpError, ValueError):
     The message names the file (when there is one), the line or column, and the problem.
     """
 
-    def __init__(
-        self, message: str, *, path: str | None = None, line: int | None = None
-    ) -> None:
+    def __init__(self, message: str, *, path: str | None = None, line: int | None = None) -> None:
         where = ""
         if path is not None:
             where = f"{path}"
@@ -65,9 +63,7 @@ class RecoveryFailed(TadmpError):
     ``timeout``), the radius reached (m), the search time (s) and the last force (N).
     """
 
-    def __init__(
-        self, reason: str, *, radius_m: float, duration_s: float, force_n: Any
-    ) -> None:
+    def __init__(self, reason: str, *, radius_m: float, duration_s: float, force_n: Any) -> None:
         super().__init__(
             f"spiral search ended with {reason!r} after {duration_s:.2f} s at radius "
             f"{radius_m * 1e3:.2f} mm (last force {force_n} N)"

@@ -162,13 +162,11 @@ class Executor:
         self.workspace = None if workspace is None else np.asarray(workspace, dtype=np.float64)
         params = {**model.spiral, **(spiral or {})}
         params.setdefault("force_limit_n", self.force_limit_n)
-        self.spiral = SpiralSearch(**params)  # type: ignore[arg-type]
+        self.spiral = SpiralSearch(**params)
         self.dt_nominal = float(model.info.get("sample_period_s", model.dmp.dt_))
         self.max_step = self.max_speed * self.dt_nominal
         self.status = ExecutorStatus(stage=model.stage_names[0])
-        self.log = (
-            ExecutionLog(model.stage_names, extra=extra_log_columns) if log else None
-        )
+        self.log = ExecutionLog(model.stage_names, extra=extra_log_columns) if log else None
         # DMP goal: the demo's DMP goal moved with this execution's goal
         self._dmp_goal = model.dmp.goal_ + (self.goal - model.goal)
         self._started = False
@@ -235,7 +233,7 @@ class Executor:
         out = self._cmd + delta
         if self.workspace is not None:
             out = np.clip(out, self.workspace[0], self.workspace[1])
-        return out  # type: ignore[no-any-return]
+        return out
 
     # ---------------------------------------------------------------- tick
     def step(self, obs: Observation) -> Command:
@@ -320,7 +318,11 @@ class Executor:
             self._event(t, "failure", what + "; recovery is off, continuing the DMP")
             return DMP
         if st.recovery_attempts >= self.max_recoveries:
-            self._abort(t, "repeated_failure", what + f" after {st.recovery_attempts} recoveries: retracting")
+            self._abort(
+                t,
+                "repeated_failure",
+                what + f" after {st.recovery_attempts} recoveries: retracting",
+            )
             return ABORTED
         st.recovery_attempts += 1
         st.mode = RECOVERY
@@ -360,7 +362,9 @@ class Executor:
             return res.position
         st = self.status
         st.recovery_duration_s += self.spiral.elapsed
-        st.recovery_radius_m = float(np.hypot(*self.spiral.offset)) if res.reason == "aligned" else self.spiral.radius
+        st.recovery_radius_m = (
+            float(np.hypot(*self.spiral.offset)) if res.reason == "aligned" else self.spiral.radius
+        )
         if res.reason == "aligned":
             offset = self.spiral.offset
             st.recovery_succeeded = True
@@ -398,7 +402,7 @@ class Executor:
         self.dmp.resume(p, goal_shift=shift, time=t_resume)
         self._hold_xy = np.array(p[:2], dtype=np.float64)
 
-    def _command(self, t: float, vel: FloatArray, log_obs: tuple | None) -> Command:  # type: ignore[type-arg]
+    def _command(self, t: float, vel: FloatArray, log_obs: tuple | None) -> Command:
         cmd = Command(t, self._cmd.copy(), vel, self.status.mode, self.status.stage)
         if self.log is not None and log_obs is not None:
             p, v, f, post, d, thr, failure = log_obs

@@ -172,7 +172,9 @@ class TaskModel:
             "samples_per_stage": demo.samples_per_stage(),
             "reproduction_rmse_m": [float(v) for v in rmse],
             "thresholds": model.thresholds(),
-            "stiffness": None if stiffness is None else [float(v) for v in np.broadcast_to(stiffness, (3,))],
+            "stiffness": None
+            if stiffness is None
+            else [float(v) for v in np.broadcast_to(stiffness, (3,))],
             "tadmp_version": __version__,
             "source": demo.source,
         }
@@ -182,12 +184,13 @@ class TaskModel:
         """Per-axis RMSE (m) of the open-loop rollout against ``target`` (n, 3) at times ``t``."""
         roll = self.dmp.rollout(start=target[0], goal=self.dmp.goal_)
         pos = np.column_stack([np.interp(t, roll.t, roll.position[:, j]) for j in range(3)])
-        return np.sqrt(np.mean((pos - target) ** 2, axis=0))  # type: ignore[no-any-return]
+        return np.sqrt(np.mean((pos - target) ** 2, axis=0))
 
     def thresholds(self) -> dict[str, float]:
         """Failure threshold ``mu_d + n_sigma sigma_d`` per stage."""
         return {
-            name: float(v) for name, v in zip(self.stage_names, self.detector.thresholds_, strict=True)
+            name: float(v)
+            for name, v in zip(self.stage_names, self.detector.thresholds_, strict=True)
         }
 
     # ----------------------------------------------------------- save/load
@@ -197,7 +200,11 @@ class TaskModel:
             "stage_starts": self.stage_starts,
             "stage_start_positions": self.stage_start_positions,
         }
-        for prefix, part in (("dmp", self.dmp), ("classifier", self.classifier), ("detector", self.detector)):
+        for prefix, part in (
+            ("dmp", self.dmp),
+            ("classifier", self.classifier),
+            ("detector", self.detector),
+        ):
             for name, arr in part.fitted_arrays().items():
                 arrays[f"{prefix}.{name}"] = np.asarray(arr, dtype=np.float64)
         return arrays
@@ -218,7 +225,9 @@ class TaskModel:
                 "resume_stage": self.resume_stage,
             },
             "info": self.info,
-            "arrays": {name: {"shape": list(a.shape), "sha256": _sha256(a)} for name, a in arrays.items()},
+            "arrays": {
+                name: {"shape": list(a.shape), "sha256": _sha256(a)} for name, a in arrays.items()
+            },
         }
         blob = np.frombuffer(json.dumps(meta, sort_keys=True).encode("utf-8"), dtype=np.uint8)
         with atomic_write(path, "wb") as fh:
@@ -228,6 +237,18 @@ class TaskModel:
     def load(cls, path: str | os.PathLike[str]) -> TaskModel:
         """Read and verify a model file; any problem raises :class:`ModelFileError`."""
         src = str(path)
+        try:
+            with open(path, "rb") as fh:
+                magic = fh.read(4)
+        except FileNotFoundError:
+            raise ModelFileError("no such model file", path=src) from None
+        except OSError as exc:
+            raise ModelFileError(f"cannot read the model file ({exc.strerror})", path=src) from None
+        if magic[:2] != b"PK":
+            raise ModelFileError(
+                "not a tadmp model file (not an NPZ archive; write one with 'tadmp train')",
+                path=src,
+            )
         try:
             with np.load(path, allow_pickle=False) as z:
                 files = list(z.files)
@@ -241,7 +262,9 @@ class TaskModel:
                     "arrays and refuse pickles", path=src) from None  # fmt: skip
             raise ModelFileError(f"not a tadmp model file ({exc})", path=src) from None
         except (OSError, zipfile.BadZipFile, EOFError, KeyError) as exc:
-            raise ModelFileError(f"not a readable model file (truncated or corrupt: {exc})", path=src) from None
+            raise ModelFileError(
+                f"not a readable model file (truncated or corrupt: {exc})", path=src
+            ) from None
         if "__meta__" not in data:
             raise ModelFileError("no '__meta__' record: not a tadmp model file", path=src)
         try:
@@ -249,7 +272,10 @@ class TaskModel:
         except (UnicodeDecodeError, json.JSONDecodeError, AttributeError) as exc:
             raise ModelFileError(f"metadata is not valid JSON ({exc})", path=src) from None
         if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
-            raise ModelFileError(f"format is {meta.get('format') if isinstance(meta, dict) else None!r}, expected {FORMAT_NAME!r}", path=src)
+            raise ModelFileError(
+                f"format is {meta.get('format') if isinstance(meta, dict) else None!r}, expected {FORMAT_NAME!r}",
+                path=src,
+            )
         version = meta.get("schema_version")
         if not isinstance(version, int) or version > SCHEMA_VERSION or version < 1:
             raise ModelFileError(
@@ -262,7 +288,9 @@ class TaskModel:
             )
         for name, arr in data.items():
             if arr.dtype != np.float64 or _sha256(arr) != listed[name].get("sha256"):
-                raise ModelFileError(f"array {name!r} does not match its checksum (tampered?)", path=src)
+                raise ModelFileError(
+                    f"array {name!r} does not match its checksum (tampered?)", path=src
+                )
         try:
             return cls._from_parts(meta, data)
         except (TadmpError, KeyError, TypeError, ValueError, IndexError) as exc:

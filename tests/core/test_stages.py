@@ -45,7 +45,7 @@ def test_temporal_filter_removes_flicker(xy):
     Xn = X + rng.normal(0, 0.5, X.shape) * X.std(axis=0)  # a noisy execution
     pred = filt.predict(Xn)
     plain = StageClassifier().fit(X, y).predict(Xn)
-    switches = lambda p: int(np.count_nonzero(np.diff(p)))  # noqa: E731
+    switches = lambda p: int(np.count_nonzero(np.diff(p)))
     assert switches(pred) < switches(plain) / 3
     # on this heavy noise the filter trades no accuracy for the smoother sequence
     assert accuracy(y, pred) > accuracy(y, plain) - 0.01
@@ -76,4 +76,6 @@ def test_errors():
     with pytest.raises(NotFittedError):
         StageClassifier().predict(np.zeros((1, 9)))
     with pytest.raises(DataError, match="at least 2"):
-        StageClassifier().fit(np.random.default_rng(0).normal(size=(10, 9)), np.r_[np.zeros(9), 1].astype(int))
+        StageClassifier().fit(
+            np.random.default_rng(0).normal(size=(10, 9)), np.r_[np.zeros(9), 1].astype(int)
+        )

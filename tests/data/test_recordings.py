@@ -82,13 +82,22 @@ def test_bad_csv_gets_a_data_error_naming_line_and_problem(tmp_path, text, match
 @pytest.mark.parametrize(
     ("yaml_text", "match"),
     [
-        ("stages:\n- {name: a, start: 0, end: 0.1}\n- {name: b, start: 0.05, end: 0.19}\n", "overlap"),
+        (
+            "stages:\n- {name: a, start: 0, end: 0.1}\n- {name: b, start: 0.05, end: 0.19}\n",
+            "overlap",
+        ),
         ("stages:\n- {name: a, start: 0, end: 0.05}\n- {name: b, start: 0.1, end: 0.19}\n", "gap"),
         ("stages:\n- {name: a, start: 0, end: 0.1}\n- {name: b, start: 0.1, end: 5.0}\n", "span"),
-        ("stages:\n- {name: a, start: 0, end: 0.1}\n- {name: a, start: 0.1, end: 0.19}\n", "named twice"),
+        (
+            "stages:\n- {name: a, start: 0, end: 0.1}\n- {name: a, start: 0.1, end: 0.19}\n",
+            "named twice",
+        ),
         ("stages:\n- {name: a, start: 0, end: 0.19}\n", "at least 2"),
         ("stages: [oops\n", "not valid YAML"),
-        ("stages:\n- {name: a, start: x, end: 0.1}\n- {name: b, start: 0.1, end: 0.19}\n", "numbers"),
+        (
+            "stages:\n- {name: a, start: x, end: 0.1}\n- {name: b, start: 0.1, end: 0.19}\n",
+            "numbers",
+        ),
     ],
 )
 def test_bad_labels(tmp_path, yaml_text, match):
@@ -99,7 +108,11 @@ def test_bad_labels(tmp_path, yaml_text, match):
 
 
 def test_unknown_stage_column_and_file_type(tmp_path):
-    text = HEADER + ",stage\n" + rows(20, lambda i: f"{i * 0.01},0,0,0,0,0,0,0,0,0,{'a' if i < 10 else 'b'}")
+    text = (
+        HEADER
+        + ",stage\n"
+        + rows(20, lambda i: f"{i * 0.01},0,0,0,0,0,0,0,0,0,{'a' if i < 10 else 'b'}")
+    )
     demo = load_demonstration(write(tmp_path, text))
     assert demo.stage_names == ("a", "b")
     with pytest.raises(DataError, match="unknown recording type"):
@@ -109,7 +122,9 @@ def test_unknown_stage_column_and_file_type(tmp_path):
 
 
 def test_millimetres_are_warned(tmp_path):
-    p = write(tmp_path, HEADER + "\n" + rows(20, lambda i: f"{i * 0.01},-400,0,{300 - i},0,0,0,0,0,1"))
+    p = write(
+        tmp_path, HEADER + "\n" + rows(20, lambda i: f"{i * 0.01},-400,0,{300 - i},0,0,0,0,0,1")
+    )
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         load_demonstration(p)

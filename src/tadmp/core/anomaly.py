@@ -76,7 +76,9 @@ class FailureDetector:
         self.transition_tolerant = transition_tolerant
         self._count = 0
 
-    def fit(self, force: FloatArray, labels: IntArray, n_stages: int | None = None) -> FailureDetector:
+    def fit(
+        self, force: FloatArray, labels: IntArray, n_stages: int | None = None
+    ) -> FailureDetector:
         """Fit on the demonstration's force (n, 3) (N) and stage indices (n,)."""
         check_positive(self.n_sigma, "n_sigma")
         check_range(self.noise_floor_n, "noise_floor_n", 0.0, 1e6)
@@ -91,7 +93,9 @@ class FailureDetector:
         force = np.asarray(force, dtype=np.float64)
         labels = np.asarray(labels, dtype=np.int64)
         if force.ndim != 2 or force.shape[1] != 3 or labels.shape != (force.shape[0],):
-            raise DataError(f"force must be (n, 3) and labels (n,), got {force.shape}, {labels.shape}")
+            raise DataError(
+                f"force must be (n, 3) and labels (n,), got {force.shape}, {labels.shape}"
+            )
         K = int(labels.max()) + 1 if n_stages is None else int(n_stages)
         self.means_ = np.zeros((K, 3))
         self.covariances_ = np.zeros((K, 3, 3))
@@ -125,7 +129,9 @@ class FailureDetector:
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "means_"):
-            raise NotFittedError("this FailureDetector is not fitted; call fit(force, labels) first")
+            raise NotFittedError(
+                "this FailureDetector is not fitted; call fit(force, labels) first"
+            )
 
     # ---------------------------------------------------------------- batch
     def distance(self, force: FloatArray, stage: IntArray | int) -> FloatArray:
@@ -134,16 +140,14 @@ class FailureDetector:
         f = np.atleast_2d(np.asarray(force, dtype=np.float64))
         k = np.broadcast_to(np.asarray(stage, dtype=np.int64), (f.shape[0],))
         diff = f - self.means_[k]
-        return np.einsum("ni,nij,nj->n", diff, self.precisions_[k], diff)  # type: ignore[no-any-return]
+        return np.einsum("ni,nij,nj->n", diff, self.precisions_[k], diff)
 
     def threshold(self, stage: IntArray | int) -> FloatArray:
         """Eq. (10)'s right-hand side for each stage index given."""
         self._check_fitted()
-        return self.thresholds_[np.asarray(stage, dtype=np.int64)]  # type: ignore[no-any-return]
+        return self.thresholds_[np.asarray(stage, dtype=np.int64)]
 
-    def evaluate(
-        self, force: FloatArray, stage: IntArray | int
-    ) -> tuple[FloatArray, FloatArray]:
+    def evaluate(self, force: FloatArray, stage: IntArray | int) -> tuple[FloatArray, FloatArray]:
         """Distance and threshold per sample, (n,) each, after the transition rule.
 
         With ``transition_tolerant`` the stage among ``k-1, k, k+1`` with the smallest
@@ -171,7 +175,7 @@ class FailureDetector:
         # run length of consecutive exceedances ending at each sample
         idx = np.arange(over.shape[0])
         last_false = np.maximum.accumulate(np.where(~over, idx, -1))
-        return (idx - last_false) >= m  # type: ignore[no-any-return]
+        return (idx - last_false) >= m
 
     # --------------------------------------------------------------- online
     def reset(self) -> None:
@@ -215,8 +219,6 @@ class FailureDetector:
             "shrinkage": float(self.shrinkage),
             "transition_tolerant": bool(self.transition_tolerant),
         }
-
-
 
     def fitted_arrays(self) -> dict[str, FloatArray]:
         self._check_fitted()

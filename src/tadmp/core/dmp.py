@@ -260,7 +260,7 @@ class DMP:
             psi = np.exp(-self.widths_ * (s - self.centers_) ** 2)
             f = (self.weights_ @ psi) * (s / max(float(psi.sum()), 1e-300)) * st.amplitude
             acc = acc + f / T**2
-        return acc  # type: ignore[no-any-return]
+        return acc
 
     def step(self, dt: float) -> tuple[FloatArray, FloatArray]:
         """Advance one control tick of ``dt`` seconds (semi-implicit Euler).

@@ -111,9 +111,7 @@ def transition_times(t: FloatArray, labels: IntArray, n_stages: int) -> FloatArr
     return out
 
 
-def transition_errors(
-    t: FloatArray, true: IntArray, pred: IntArray, n_stages: int
-) -> FloatArray:
+def transition_errors(t: FloatArray, true: IntArray, pred: IntArray, n_stages: int) -> FloatArray:
     """Predicted minus true transition time (s) per boundary, shape (n_stages - 1,)."""
     return transition_times(t, pred, n_stages) - transition_times(t, true, n_stages)
 

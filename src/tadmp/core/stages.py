@@ -184,12 +184,12 @@ class StageClassifier:
         if not self.temporal_filter:
             lp = ll + self.log_priors_
             p = np.exp(lp - lp.max())
-            return p / p.sum()  # type: ignore[no-any-return]
+            return p / p.sum()
         if self._belief is None:
             self._belief = self._initial_belief()
         log_a = self._log_transitions(self._train_dt() if dt is None else dt)
         self._belief = self._filter_step(self._belief, ll, log_a)
-        return np.exp(self._belief)  # type: ignore[no-any-return]
+        return np.exp(self._belief)
 
     # ---------------------------------------------------------------- filter
     def _train_dt(self) -> float:
@@ -215,7 +215,7 @@ class StageClassifier:
         prior = belief + stay
         prior[1:] = np.logaddexp(prior[1:], belief[:-1] + move[:-1])
         post = prior + ll
-        return post - logsumexp(post)  # type: ignore[no-any-return]
+        return post - logsumexp(post)
 
     # ---------------------------------------------------------- persistence
     def get_params(self) -> dict[str, object]:

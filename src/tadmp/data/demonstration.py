@@ -97,7 +97,9 @@ class Demonstration:
             _finite(name, arr, src)
             arrays[name] = arr
         if "velocity" not in arrays:
-            arrays["velocity"] = smooth_derivatives(t, arrays["position"], self.velocity_window_s)[1]
+            arrays["velocity"] = smooth_derivatives(t, arrays["position"], self.velocity_window_s)[
+                1
+            ]
         names = tuple(str(s) for s in self.stage_names)
         if len(names) < 2 or len(set(names)) != len(names):
             raise DataError(f"stage_names must be 2 or more distinct names, got {names}", path=src)
@@ -173,7 +175,7 @@ class Demonstration:
 
     def replace(self, **changes: object) -> Demonstration:
         """A copy with some fields replaced (validated again)."""
-        fields = {
+        fields: dict[str, object] = {
             "t": self.t,
             "position": self.position,
             "velocity": self.velocity,
@@ -187,9 +189,7 @@ class Demonstration:
         return Demonstration(**fields)  # type: ignore[arg-type]
 
 
-def _label_indices(
-    labels: object, names: tuple[str, ...], n: int, src: str | None
-) -> IntArray:
+def _label_indices(labels: object, names: tuple[str, ...], n: int, src: str | None) -> IntArray:
     arr = np.asarray(labels)
     if arr.shape != (n,):
         raise DataError(f"labels must have shape ({n},), got {arr.shape}", path=src)
@@ -210,4 +210,3 @@ def _label_indices(
     if out.min() < 0 or out.max() >= len(names):
         raise DataError(f"label indices must be in [0, {len(names) - 1}]", path=src)
     return out
-

@@ -14,6 +14,7 @@ recording's first sample.
 
 from __future__ import annotations
 
+import itertools
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -44,11 +45,15 @@ def read_labels(path: str | os.PathLike[str]) -> list[StageInterval]:
             "not valid YAML", path=src, line=None if line is None else line + 1
         ) from exc
     if not isinstance(doc, dict) or not isinstance(doc.get("stages"), list):
-        raise DataError("expected a mapping with a list 'stages: [{name, start, end}, ...]'", path=src)
+        raise DataError(
+            "expected a mapping with a list 'stages: [{name, start, end}, ...]'", path=src
+        )
     out: list[StageInterval] = []
     for i, item in enumerate(doc["stages"]):
         if not isinstance(item, dict) or not {"name", "start", "end"} <= set(item):
-            raise DataError(f"stage entry {i} must have name, start and end; got {item!r}", path=src)
+            raise DataError(
+                f"stage entry {i} must have name, start and end; got {item!r}", path=src
+            )
         try:
             start, end = float(item["start"]), float(item["end"])
         except (TypeError, ValueError):
@@ -89,7 +94,7 @@ def labels_from_intervals(
     """
     _check_names(intervals, source)
     tol = float(np.median(np.diff(t))) * 1.001 if t.shape[0] > 1 else 0.0
-    for prev, cur in zip(intervals, intervals[1:], strict=False):
+    for prev, cur in itertools.pairwise(intervals):
         if cur.start < prev.end - tol:
             raise DataError(
                 f"stages {prev.name!r} ({prev.start}..{prev.end} s) and {cur.name!r} "

@@ -1,0 +1,113 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from tadmp import __version__
+from tadmp.cli import main
+from tadmp.data.io import save_demonstration
+from tadmp.data.labels import write_labels
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory, demo):
+    d = tmp_path_factory.mktemp("cli")
+    save_demonstration(demo.replace(labels=None), d / "demo.csv")
+    write_labels(demo.stage_intervals(), d / "labels.yaml")
+    return d
+
+
+def run_cli(capsys, *args):
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_train_and_classify_json(files, capsys):
+    code, out, _ = run_cli(capsys, "train", files / "demo.csv", "--labels", files / "labels.yaml",
+                           "--out", files / "m.npz", "--stiffness", "3000,3000,2000", "--json")  # fmt: skip
+    assert code == 0
+    rec = json.loads(out)
+    assert set(rec) >= {"n_samples", "stages", "n_basis", "reproduction_rmse_mm", "thresholds"}
+    assert rec["stages"] == {"approach": 17000, "alignment": 15800, "insertion": 5201}
+    assert len(rec["reproduction_rmse_mm"]) == 3 and max(rec["reproduction_rmse_mm"]) < 1.0
+    code, out, _ = run_cli(capsys, "classify", files / "m.npz", files / "demo.csv", "--labels",
+                           files / "labels.yaml", "--out", files / "c.csv", "--json")  # fmt: skip
+    assert code == 0
+    rec = json.loads(out)
+    keys = {"accuracy", "n_samples", "intervals", "confusion", "failure_detected",
+            "first_failure_s", "max_distance_over_threshold"}  # fmt: skip
+    assert keys <= set(rec)
+    assert rec["accuracy"] > 0.95
+    assert [iv["stage"] for iv in rec["intervals"]] == ["approach", "alignment", "insertion"]
+    assert abs(rec["intervals"][1]["start_s"] - 17.0) < 0.5
+    assert (files / "c.csv").read_text().startswith("t,stage,p_approach")
+    code, out, _ = run_cli(capsys, "classify", files / "m.npz", files / "demo.csv", "--json")
+    assert json.loads(out)["accuracy"] is None
+
+
+def test_text_output_is_readable(files, capsys):
+    run_cli(
+        capsys,
+        "train",
+        files / "demo.csv",
+        "--labels",
+        files / "labels.yaml",
+        "--out",
+        files / "m2.npz",
+    )
+    code, out, _ = run_cli(capsys, "classify", files / "m2.npz", files / "demo.csv")
+    assert code == 0 and "approach" in out and "samples" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["train", "missing.csv", "--out", "m.npz"], "no such file"),
+        (["train", "{d}/demo.csv", "--out", "{d}/x.npz"], "no stage labels"),
+        (["classify", "{d}/demo.csv", "{d}/demo.csv"], "not a"),
+        (["train", "{d}/demo.csv", "--goal", "1,2", "--out", "x"], "3 finite numbers"),
+        (["frobnicate"], "invalid choice"),
+    ],
+)
+def test_errors_exit_2_with_one_line(files, capsys, args, needle):
+    with (
+        pytest.raises(SystemExit)
+        if args[0] == "frobnicate" or "--goal" in args
+        else _nullctx() as exc
+    ):
+        code, out, err = run_cli(capsys, *[a.format(d=files) for a in args])
+    if exc is not None and hasattr(exc, "value"):
+        assert exc.value.code == 2
+        err = capsys.readouterr().err
+    else:
+        assert code == 2
+        assert len(err.strip().splitlines()) == 1
+        assert "Traceback" not in err
+    assert needle in err
+
+
+class _nullctx:
+    def __enter__(self):
+        return None
+
+    def __exit__(self, *a):
+        return False
+
+
+def test_console_script_version_and_help():
+    out = subprocess.run(
+        [sys.executable, "-m", "tadmp.cli", "--version"], capture_output=True, text=True
+    )
+    assert out.stdout.strip() == f"tadmp {__version__}"
+    for cmd in ([], ["train"], ["classify"]):
+        res = subprocess.run(
+            [sys.executable, "-m", "tadmp.cli", *cmd, "--help"], capture_output=True, text=True
+        )
+        assert res.returncode == 0 and "example:" in res.stdout
+
+
+def test_debug_shows_traceback(files, capsys):
+    code, out, err = run_cli(capsys, "train", "missing.csv", "--out", "m.npz", "--debug")
+    assert code == 2 and "Traceback" in err
