@@ -1,0 +1,78 @@
+"""Time one online tick of the executor, and check the fast posterior against scikit-learn.
+
+Run: python benchmarks/online_tick.py [--ticks N]
+Prints one JSON object: median and p99 of Executor.step (features + posterior + distance + DMP
+step + mode logic + log row), its parts, and the largest |fast - predict_proba| difference.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from fake_robot import K  # noqa: E402
+from synthetic import synthetic_demo  # noqa: E402
+
+from tadmp import Executor, Observation, TaskModel  # noqa: E402
+from tadmp.core.features import stage_features  # noqa: E402
+
+
+def percentiles(samples_ns: list[int]) -> dict[str, float]:
+    a = np.asarray(samples_ns) / 1e3
+    return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99))}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--ticks", type=int, default=38000)
+    args = ap.parse_args()
+    demo = synthetic_demo()
+    t0 = time.perf_counter()
+    model = TaskModel.learn(demo, stiffness=K)
+    learn_s = time.perf_counter() - t0
+    n = min(args.ticks, demo.n_samples)
+    obs = [Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]) for i in range(n)]
+    ex = Executor(model)
+    tick = []
+    for o in obs:
+        a = time.perf_counter_ns()
+        ex.step(o)
+        tick.append(time.perf_counter_ns() - a)
+    X = stage_features(demo.position, demo.force + 0.3, demo.v, demo.goal)
+    clf = model.classifier
+    ref = clf.qda_.predict_proba((X - clf.scaler_mean_) / clf.scaler_scale_)
+    err_batch = float(np.max(np.abs(clf.predict_proba(X) - ref)))
+    err_online = float(max(np.max(np.abs(clf.update(X[i]) - ref[i])) for i in range(0, len(X), 37)))
+    parts: dict[str, list[int]] = {"posterior": [], "distance": [], "dmp_step": []}
+    model.dmp.reset()
+    for i in range(0, n, 4):
+        u = X[i]
+        a = time.perf_counter_ns()
+        post = clf.update(u)
+        b = time.perf_counter_ns()
+        model.detector.update(demo.force[i], int(np.argmax(post)))
+        c = time.perf_counter_ns()
+        model.dmp.step(1e-3)
+        d = time.perf_counter_ns()
+        parts["posterior"].append(b - a)
+        parts["distance"].append(c - b)
+        parts["dmp_step"].append(d - c)
+    print(json.dumps({
+        "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}",
+        "ticks": n,
+        "executor_step": percentiles(tick),
+        "parts": {k: percentiles(v) for k, v in parts.items()},
+        "posterior_max_abs_error_vs_sklearn": {"batch": err_batch, "online": err_online},
+        "learn_s_including_rmse_rollout": learn_s,
+    }, indent=2))  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
