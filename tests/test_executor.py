@@ -55,6 +55,7 @@ def test_nine_mm_offset_exhausts_radius_and_retracts(model, demo):
     ex, robot, cmds = execute(model, demo, offset=(0.0, -0.009))
     assert ex.status.mode == "aborted"
     assert ex.status.abort_reason == "radius_exhausted"
+    assert ex.status.error is not None and ex.status.error.radius_m > 8e-3
     i_abort = next(i for i, c in enumerate(cmds) if c.mode == "aborted")
     assert cmds[-1].position[2] == pytest.approx(cmds[i_abort].position[2] + ex.retract_m, abs=1e-4)
     check_commands(ex, cmds)

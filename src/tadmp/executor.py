@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from tadmp._validation import as_vector3, check_positive
 from tadmp.core.spiral import SpiralSearch
 from tadmp.data.log import MODES, ExecutionLog
-from tadmp.errors import DataError
+from tadmp.errors import DataError, RecoveryFailed
 from tadmp.model import TaskModel
 
 __all__ = ["ABORT_REASONS", "Command", "Executor", "ExecutorStatus", "Observation"]
@@ -77,9 +77,13 @@ class ExecutorStatus:
     recovery_duration_s: float = 0.0
     recovery_radius_m: float = 0.0
     recovery_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    error: RecoveryFailed | None = None
+    """The evidence of a failed search (reason, radius, duration, last force)."""
 
     def as_dict(self) -> dict[str, object]:
-        return dict(self.__dict__)
+        out = dict(self.__dict__)
+        out["error"] = None if self.error is None else str(self.error)
+        return out
 
 
 class Executor:
@@ -376,6 +380,12 @@ class Executor:
                         "resuming the demonstrated insertion")  # fmt: skip
             return p.copy()
         st.recovery_succeeded = False
+        st.error = RecoveryFailed(
+            res.reason or "timeout",
+            radius_m=self.spiral.radius,
+            duration_s=self.spiral.elapsed,
+            force_n=np.round(self.spiral.last_force, 2).tolist(),
+        )
         self._abort(t, res.reason or "timeout", f"spiral search ended ({res.reason}) after "
                     f"{self.spiral.elapsed:.1f} s at r = {1e3 * self.spiral.radius:.1f} mm without "
                     "finding the hole: retracting")  # fmt: skip

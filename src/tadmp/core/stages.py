@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 from numpy.typing import NDArray
 from scipy.special import logsumexp
@@ -273,11 +271,3 @@ class StageClassifier:
         clf.dt_ = float(arrays["dt"][0])
         clf._prepare()
         return clf
-
-
-def stage_index(names: Sequence[str], name: str) -> int:
-    """Index of ``name`` in ``names``, or a DataError listing the stages."""
-    try:
-        return list(names).index(name)
-    except ValueError:
-        raise DataError(f"unknown stage {name!r}; stages in this model: {list(names)}") from None
