@@ -180,8 +180,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--persistence", type=int, default=1,
                    help="consecutive samples over the threshold that make a failure (default 1)")  # fmt: skip
-    p.add_argument("--noise-floor", type=float, default=0.3,
-                   help="force noise floor added to each stage covariance, N (default 0.3)")  # fmt: skip
+    p.add_argument("--noise-floor", type=float, default=1.0,
+                   help="force noise floor added to each stage covariance, N (default 1.0)")  # fmt: skip
     p.add_argument("--temporal-filter", action="store_true",
                    help="forward-filter the stage posterior (left-to-right stages)")  # fmt: skip
     p.add_argument("--paper-detector", action="store_true",

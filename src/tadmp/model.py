@@ -98,7 +98,7 @@ class TaskModel:
         reg_param: float = 0.01,
         temporal_filter: bool = False,
         n_sigma: float = 6.0,
-        noise_floor_n: float = 0.3,
+        noise_floor_n: float = 1.0,
         min_sigma_d: float = 1.0,
         statistics: str = "per_stage",
         persistence: int = 1,

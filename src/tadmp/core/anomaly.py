@@ -44,7 +44,9 @@ class FailureDetector:
     n_sigma : float
         Threshold factor (the paper: 6).
     noise_floor_n : float
-        Force noise standard deviation added to each covariance (N).
+        Force standard deviation added to each covariance (N). The default 1 N covers more than the
+        sensor noise: forces vary more between executions than within one, and the light first
+        contact (0.5-1 N, before the demonstrated press) is neither free space nor pressing.
     min_sigma_d : float
         Smallest ``sigma_d`` allowed.
     statistics : "per_stage" or "pooled"
@@ -60,7 +62,7 @@ class FailureDetector:
         self,
         *,
         n_sigma: float = 6.0,
-        noise_floor_n: float = 0.3,
+        noise_floor_n: float = 1.0,
         min_sigma_d: float = 1.0,
         statistics: str = "per_stage",
         persistence: int = 1,

@@ -53,6 +53,7 @@ class ExecutionLog:
         chunk_rows: int = 8192,
     ) -> None:
         self.stage_names = tuple(stage_names)
+        self.extra = tuple(extra)
         fields = [
             ("t", 1),
             ("position", 3),
@@ -76,14 +77,14 @@ class ExecutionLog:
         self.width = start
         self._chunk_rows = int(chunk_rows)
         self._chunks: list[FloatArray] = []
-        self._n_in_last = self._chunk_rows
+        self._n_in_last = 0
         self._n = 0
         self._joined: FloatArray | None = None
         self.events: list[Event] = []
 
     def next_row(self) -> FloatArray:
         """A zeroed row of width ``self.width`` to fill in place (a view into the current chunk)."""
-        if self._n_in_last == self._chunk_rows:
+        if not self._chunks or self._n_in_last == self._chunks[-1].shape[0]:
             self._chunks.append(np.zeros((self._chunk_rows, self.width)))
             self._n_in_last = 0
         row = self._chunks[-1][self._n_in_last]
@@ -120,6 +121,36 @@ class ExecutionLog:
             raise KeyError(f"no column {name!r}; columns: {list(self.columns)}") from None
         block = self.array()[:, sl]
         return block[:, 0] if sl.stop - sl.start == 1 else block
+
+    def with_columns(self, columns: dict[str, FloatArray]) -> ExecutionLog:
+        """A copy with extra width-1 columns (each shape (n_ticks,)) appended."""
+        n = len(self)
+        for name, col in columns.items():
+            if np.shape(col) != (n,):
+                raise DataError(f"column {name!r} has shape {np.shape(col)}, expected ({n},)")
+        out = ExecutionLog(
+            self.stage_names, extra=[*self.extra, *((k, 1) for k in columns)], chunk_rows=max(n, 1)
+        )
+        if n:
+            block = out.next_rows(n)
+            block[:, : self.width] = self.array()
+            for name, col in columns.items():
+                block[:, out.columns[name]] = np.asarray(col, dtype=np.float64)[:, None]
+        out.events = list(self.events)
+        return out
+
+    def next_rows(self, n: int) -> FloatArray:
+        """``n`` zeroed rows to fill in place, as one block (n, width)."""
+        if not self._chunks or self._n_in_last + n > self._chunks[-1].shape[0]:
+            if self._chunks:  # keep only the used rows of the current chunk
+                self._chunks[-1] = self._chunks[-1][: self._n_in_last]
+            self._chunks.append(np.zeros((max(n, self._chunk_rows), self.width)))
+            self._n_in_last = 0
+        block = self._chunks[-1][self._n_in_last : self._n_in_last + n]
+        self._n_in_last += n
+        self._n += n
+        self._joined = None
+        return block
 
     def stage_names_per_tick(self) -> list[str]:
         return [self.stage_names[int(i)] for i in self["stage"]]

@@ -1,0 +1,159 @@
+"""PegInHoleEnv: the MuJoCo physics of the scene, stepped at 1 kHz under a position setpoint.
+
+Physics only: it knows geometry, contacts and sensors, not stages of a model or the executor. It
+reports a :class:`tadmp.Observation` (the robot's measured TCP pose, velocity and the tared
+world-frame force of the flange sensor, with Gaussian noise and bias) and a :class:`GroundTruth`
+per tick: the stage from contact and geometry (``approach`` until the first peg-fixture contact,
+``alignment`` until the peg tip is below the hole's top surface, ``insertion`` after), the contact
+state, the tip depth and the contact force.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp.executor import Observation
+from tadmp.sim.scene import SceneParams, build_scene_xml
+
+__all__ = ["STAGES", "GroundTruth", "PegInHoleEnv", "SensorParams"]
+
+FloatArray = NDArray[np.float64]
+
+STAGES = ("approach", "alignment", "insertion")
+
+INSERTED_M = 0.0005
+"""Tip depth below the top surface that counts as inside the hole (m); the rim's compliance lets
+the tip sink about 0.4 mm into it at 60 N, which must not count."""
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """Force sensor noise: standard deviation (N) and a constant bias (N, world frame)."""
+
+    noise_n: float = 0.05
+    bias_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """What really happened on a tick (only a simulator knows it)."""
+
+    stage: int
+    contact: bool
+    depth: float  # peg tip below the top surface (m); negative above it
+    tip: FloatArray  # peg tip position, world (m)
+    contact_force: float  # |force| from the sensor, noise-free (N)
+
+
+class PegInHoleEnv:
+    """The scene under a Cartesian impedance controller, at 1 kHz.
+
+    Parameters
+    ----------
+    scene : SceneParams
+    sensor : SensorParams
+    seed : int or numpy.random.Generator
+        Seeds the sensor noise; the same seed gives the same run, bit for bit.
+    control_dt : float
+        Controller period (s); physics substeps of ``scene.timestep`` run inside it.
+    """
+
+    def __init__(
+        self,
+        scene: SceneParams | None = None,
+        sensor: SensorParams | None = None,
+        seed: int | np.random.Generator | None = 0,
+        control_dt: float = 0.001,
+    ) -> None:
+        import mujoco
+
+        self._mj = mujoco
+        self.scene = (scene or SceneParams()).validated()
+        self.sensor = sensor or SensorParams()
+        self.rng = np.random.default_rng(seed)
+        self.model = mujoco.MjModel.from_xml_string(build_scene_xml(self.scene))
+        self.data = mujoco.MjData(self.model)
+        self.n_sub = max(1, int(round(control_dt / self.scene.timestep)))
+        self.control_dt = self.n_sub * self.scene.timestep
+        self._adr = int(self.model.sensor("F").adr[0])
+        self._site = int(self.model.site("ft").id)
+        self._tip = int(self.model.site("tip").id)
+        self._peg_geom = int(self.model.geom("peg").id)
+        fixture = int(self.model.body("fixture").id)
+        self._fixture_geoms = {
+            g for g in range(self.model.ngeom) if int(self.model.geom_bodyid[g]) == fixture
+        }
+        self._bias = np.asarray(self.sensor.bias_n, dtype=np.float64)
+        self.reset(np.array(self.scene.goal) + np.array([0.0, 0.0, 0.06]))
+
+    # ------------------------------------------------------------------ run
+    def reset(self, start: FloatArray) -> Observation:
+        """Put the TCP at rest at ``start`` (3,) (m), tare the sensor, return the observation."""
+        mj = self._mj
+        mj.mj_resetData(self.model, self.data)
+        self.data.qpos[:3] = start
+        self.data.ctrl[:3] = start
+        mj.mj_forward(self.model, self.data)
+        for _ in range(50):  # settle, then tare at rest in free space
+            mj.mj_step(self.model, self.data)
+        self._tare = self._raw_force()
+        self.t = 0.0
+        self._stage = 0
+        self.max_force = 0.0
+        self._setpoint = np.array(start, dtype=np.float64)
+        return self.observe()
+
+    def _raw_force(self) -> FloatArray:
+        R = self.data.site_xmat[self._site].reshape(3, 3)
+        return R @ self.data.sensordata[self._adr : self._adr + 3]  # type: ignore[no-any-return]
+
+    def true_force(self) -> FloatArray:
+        """Tared force the environment applies to the tool, world frame, no noise (N)."""
+        return -(self._raw_force() - self._tare)  # type: ignore[no-any-return]
+
+    def step(self, setpoint: FloatArray) -> Observation:
+        """Hold ``setpoint`` (3,) (m) for one control period and return the new observation."""
+        self._setpoint = np.asarray(setpoint, dtype=np.float64)
+        self.data.ctrl[:3] = self._setpoint
+        for _ in range(self.n_sub):
+            self._mj.mj_step(self.model, self.data)
+        self.t += self.control_dt
+        return self.observe()
+
+    def observe(self) -> Observation:
+        """The robot's measurement now."""
+        f = self.true_force()
+        self.max_force = max(self.max_force, float(np.linalg.norm(f)))
+        noisy = f + self._bias + self.rng.normal(0.0, self.sensor.noise_n, 3)
+        return Observation(
+            self.t, self.data.qpos[:3].copy(), self.data.qvel[:3].copy(), noisy
+        )
+
+    # ---------------------------------------------------------- ground truth
+    def in_contact(self) -> bool:
+        """Any contact between the peg and the fixture."""
+        d = self.data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if (g1 == self._peg_geom and g2 in self._fixture_geoms) or (
+                g2 == self._peg_geom and g1 in self._fixture_geoms
+            ):
+                return True
+        return False
+
+    def ground_truth(self) -> GroundTruth:
+        """Stage from contact and geometry; it only moves forward."""
+        tip = self.data.site_xpos[self._tip].copy()
+        depth = self.scene.z_top - float(tip[2])
+        contact = self.in_contact()
+        if self._stage == 0 and contact:
+            self._stage = 1
+        if depth > INSERTED_M:  # also straight from approach when the peg never touched the rim
+            self._stage = 2
+        return GroundTruth(
+            self._stage, contact, depth, tip, float(np.linalg.norm(self.true_force()))
+        )

@@ -1,0 +1,127 @@
+"""SimRobot: drives a :class:`PegInHoleEnv` with an :class:`tadmp.Executor`, one tick per 1 ms.
+
+Observation in, command out: the adapter never reaches into the executor's internals. It records
+the simulator's ground truth beside the executor's log and sums the run up.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp.core.segments import accuracy
+from tadmp.data.log import ExecutionLog
+from tadmp.executor import Executor, Observation
+from tadmp.sim.env import PegInHoleEnv
+
+__all__ = ["SimRobot", "SimRun"]
+
+FloatArray = NDArray[np.float64]
+
+GT_COLUMNS = ("gt_stage", "gt_contact", "gt_depth", "tip_x", "tip_y", "tip_z")
+
+
+@dataclass
+class SimRun:
+    """One simulated execution: the executor's log with ground-truth columns, and its summary."""
+
+    log: ExecutionLog
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+class SimRobot:
+    """Adapter between the simulator and the executor.
+
+    Parameters
+    ----------
+    env : PegInHoleEnv
+    fault : callable, optional
+        ``fault(obs) -> obs``, applied to every observation before the executor sees it (fault
+        injection: dropouts, NaN, spikes).
+    """
+
+    def __init__(
+        self, env: PegInHoleEnv, fault: Callable[[Observation], Observation | None] | None = None
+    ) -> None:
+        self.env = env
+        self.fault = fault
+
+    def run(
+        self,
+        executor: Executor,
+        start: FloatArray,
+        *,
+        max_time: float | None = None,
+        after_end_s: float = 0.3,
+        progress: Callable[[float], None] | None = None,
+    ) -> SimRun:
+        """Execute from ``start`` (3,) (m) until done/aborted (plus ``after_end_s``) or ``max_time``.
+
+        ``max_time`` defaults to the DMP's duration times tau, plus 60 s for recoveries.
+        """
+        env = self.env
+        limit = (
+            max_time
+            if max_time is not None
+            else executor.tau * executor.model.dmp.duration_ + 60.0
+        )
+        obs: Observation | None = env.reset(np.asarray(start, dtype=np.float64))
+        gt_rows: list[tuple[float, ...]] = []
+        log = executor.log
+        end_t: float | None = None
+        last_cmd = np.asarray(start, dtype=np.float64)
+        while env.t < limit:
+            seen = obs if self.fault is None or obs is None else self.fault(obs)
+            if seen is not None:
+                n = len(log) if log is not None else 0
+                cmd = executor.step(seen)
+                last_cmd = cmd.position
+                if log is not None and len(log) > n:
+                    g = env.ground_truth()
+                    gt_rows.append(
+                        (g.stage, float(g.contact), g.depth, g.tip[0], g.tip[1], g.tip[2])
+                    )
+            if executor.finished and end_t is None:
+                end_t = env.t
+            if end_t is not None and env.t - end_t >= after_end_s:
+                break
+            if progress is not None and int(env.t * 1000) % 500 == 0:
+                progress(env.t)
+            obs = env.step(last_cmd)
+        if log is None:
+            raise ValueError("SimRobot.run needs an executor with log=True")
+        gt = np.array(gt_rows, dtype=np.float64).reshape(-1, len(GT_COLUMNS))
+        full = log.with_columns({name: gt[:, i] for i, name in enumerate(GT_COLUMNS)})
+        return SimRun(full, self._summary(executor, full))
+
+    def _summary(self, executor: Executor, log: ExecutionLog) -> dict[str, Any]:
+        env = self.env
+        st = executor.status
+        depth = log["gt_depth"]
+        final_depth = float(depth[-1]) if depth.size else 0.0
+        target = env.scene.insertion_depth
+        success = final_depth >= 0.95 * target and st.mode != "aborted"
+        pred, true = log["stage"].astype(int), log["gt_stage"].astype(int)
+        return {
+            "success": bool(success),
+            "status": st.mode,
+            "abort_reason": st.abort_reason,
+            "message": st.message,
+            "final_depth_mm": 1e3 * final_depth,
+            "failure_detected": st.failure_detected,
+            "detection_time_s": st.detection_time_s,
+            "recovery": {
+                "attempted": st.recovery_attempts > 0,
+                "succeeded": st.recovery_succeeded,
+                "duration_s": st.recovery_duration_s,
+                "radius_mm": 1e3 * st.recovery_radius_m,
+            },
+            "stage_accuracy": accuracy(true, pred) if true.size else None,
+            "max_force_n": env.max_force,
+            "duration_s": float(log["t"][-1] - log["t"][0]) if len(log) else 0.0,
+            "events": [{"t": round(e.t, 3), "kind": e.kind, "message": e.message} for e in log.events],
+        }

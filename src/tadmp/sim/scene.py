@@ -1,0 +1,199 @@
+"""The paper's peg-in-hole scene as MuJoCo XML, built from parameters.
+
+A 33 x 33 mm square peg (an 8-vertex convex mesh: a box geom flickers between 1 and 4 contacts)
+into a square hole of 33 + 2 * clearance mm, ``hole_depth`` deep, with no chamfer, in a rigid
+fixture centred under the goal. The tool frame (TCP) is the nominal peg tip: at full insertion the
+TCP is at the goal and the tip is ``insertion_depth`` below the hole's top surface. The peg is held
+with a grasp offset (dx, dy) and a yaw error, which the robot does not know: the failure cause.
+
+The end effector hangs on three slide joints (and optionally three hinges for rotational compliance)
+driven by position actuators with gravity compensation: a Cartesian impedance controller whose
+setpoint is the actuator's ``ctrl``. Contact settings come from the feasibility study (DESIGN §5):
+``implicitfast``, elliptic cones, multi-CCD, zero margin, ``solref 0.01 1``,
+``solimp 0.95 0.99 0.001``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp._validation import check_positive, check_range
+from tadmp.errors import ConfigError
+
+__all__ = ["SceneParams", "build_scene_xml"]
+
+FloatArray = NDArray[np.float64]
+
+PAPER_GOAL = (-0.400, 0.000, 0.200)
+
+
+@dataclass(frozen=True)
+class SceneParams:
+    """Geometry, robot and contact parameters of the simulated set-up (SI units).
+
+    Attributes
+    ----------
+    goal : (3,) tuple
+        TCP position at full insertion (m); the fixture follows it.
+    peg_size : float
+        Side of the square peg (m), 33 mm in the paper.
+    clearance : float
+        Gap per side between peg and hole (m), 1 mm in the paper.
+    hole_depth, insertion_depth : float
+        Depth of the hole and of full insertion below the top surface (m).
+    peg_length : float
+        Peg length below the flange (m).
+    grasp_offset : (2,) tuple
+        Peg displacement in the gripper, x and y (m).
+    grasp_yaw : float
+        Peg rotation about z in the gripper (rad).
+    friction : float
+        Sliding friction coefficient.
+    stiffness, damping : (3,) tuple
+        Translational impedance (N/m, N s/m).
+    rot_stiffness, rot_damping : float or None
+        Rotational compliance about x, y, z (N m/rad, N m s/rad); ``None`` holds orientation rigid.
+    peg_mass : float
+        Peg mass (kg).
+    timestep : float
+        Physics step (s); the controller runs at 1 kHz.
+    """
+
+    goal: tuple[float, float, float] = PAPER_GOAL
+    peg_size: float = 0.033
+    clearance: float = 0.001
+    hole_depth: float = 0.032
+    insertion_depth: float = 0.030
+    peg_length: float = 0.060
+    grasp_offset: tuple[float, float] = (0.0, 0.0)
+    grasp_yaw: float = 0.0
+    friction: float = 0.3
+    stiffness: tuple[float, float, float] = (3000.0, 3000.0, 2000.0)
+    damping: tuple[float, float, float] = (120.0, 120.0, 100.0)
+    rot_stiffness: float | None = 100.0
+    rot_damping: float = 1.0
+    peg_mass: float = 0.18
+    timestep: float = 0.001
+    extra: dict[str, float] = field(default_factory=dict)
+
+    def validated(self) -> SceneParams:
+        """Check ranges; raise ConfigError naming the parameter."""
+        check_positive(self.peg_size, "peg_size")
+        check_range(self.clearance, "clearance", 0.0, 0.02)
+        check_positive(self.hole_depth, "hole_depth")
+        check_range(self.insertion_depth, "insertion_depth", 0.0, self.hole_depth)
+        check_range(self.friction, "friction", 0.0, 3.0)
+        check_positive(self.timestep, "timestep")
+        if len(self.goal) != 3 or len(self.grasp_offset) != 2:
+            raise ConfigError("goal must have 3 values and grasp_offset 2")
+        for k in (*self.stiffness, *self.damping):
+            check_positive(k, "stiffness/damping")
+        lim = self.peg_size / 2
+        if max(abs(self.grasp_offset[0]), abs(self.grasp_offset[1])) > lim:
+            raise ConfigError(f"grasp_offset must be within +-{lim} m, got {self.grasp_offset}")
+        return self
+
+    def with_(self, **changes: object) -> SceneParams:
+        return replace(self, **changes)  # type: ignore[arg-type]
+
+    @property
+    def z_top(self) -> float:
+        """Height of the hole's top surface (m)."""
+        return self.goal[2] + self.insertion_depth
+
+    @property
+    def hole_size(self) -> float:
+        return self.peg_size + 2 * self.clearance
+
+
+def build_scene_xml(p: SceneParams) -> str:
+    """MuJoCo XML of the scene (see the module docstring)."""
+    p = p.validated()
+    h = p.peg_size / 2
+    L = p.peg_length
+    verts = " ".join(
+        f"{x:.6f} {y:.6f} {z:.6f}" for x in (-h, h) for y in (-h, h) for z in (0.0, L)
+    )
+    half_hole = p.hole_size / 2
+    wall = 0.035  # wall thickness: room for an 8 mm spiral around the hole
+    top = p.z_top
+    floor_z = top - p.hole_depth
+    gx, gy, _ = p.goal
+    wh = (top - floor_z) / 2  # wall half height above the floor
+    wz = floor_z + wh
+    span = half_hole + wall
+    walls = [
+        ("wall_px", (gx + half_hole + wall / 2, gy), (wall / 2, span)),
+        ("wall_nx", (gx - half_hole - wall / 2, gy), (wall / 2, span)),
+        ("wall_py", (gx, gy + half_hole + wall / 2), (half_hole, wall / 2)),
+        ("wall_ny", (gx, gy - half_hole - wall / 2), (half_hole, wall / 2)),
+    ]
+    wall_xml = "\n".join(
+        f'      <geom name="{n}" type="box" pos="{x:.6f} {y:.6f} {wz:.6f}" '
+        f'size="{sx:.6f} {sy:.6f} {wh:.6f}" class="fixture"/>'
+        for n, (x, y), (sx, sy) in walls
+    )
+    kx, ky, kz = p.stiffness
+    dx, dy, dz = p.damping
+    hinges = ""
+    rot_act = ""
+    if p.rot_stiffness is not None:
+        hinges = "\n".join(
+            f'      <joint name="r{a}" type="hinge" axis="{ax}" damping="0"/>'
+            for a, ax in (("x", "1 0 0"), ("y", "0 1 0"), ("z", "0 0 1"))
+        )
+        rot_act = "\n".join(
+            f'    <position name="ar{a}" joint="r{a}" kp="{p.rot_stiffness}" kv="{p.rot_damping}"/>'
+            for a in "xyz"
+        )
+    ox, oy = p.grasp_offset
+    friction = f"{p.friction} 0.005 0.0001"
+    return f"""<mujoco model="tadmp_peg_in_hole">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{p.timestep}" integrator="implicitfast" cone="elliptic" impratio="1"
+          solver="Newton" iterations="50" tolerance="1e-10"><flag multiccd="enable"/></option>
+  <asset><mesh name="pegmesh" vertex="{verts}"/></asset>
+  <default>
+    <geom condim="3" friction="{friction}" solref="0.01 1" solimp="0.95 0.99 0.001"
+          margin="0" gap="0"/>
+    <default class="fixture"><geom rgba=".75 .75 .78 1"/></default>
+    <default class="visual"><geom contype="0" conaffinity="0" group="2"/></default>
+  </default>
+  <worldbody>
+    <light pos="{gx} {gy} 1.0"/>
+    <geom name="table" type="plane" pos="{gx} {gy} {floor_z - 0.01:.6f}" size="0.4 0.4 0.01"
+          rgba=".85 .85 .85 1"/>
+    <body name="fixture" pos="0 0 0">
+      <geom name="floor" type="box" pos="{gx} {gy} {floor_z - 0.005:.6f}"
+            size="{span:.6f} {span:.6f} 0.005" class="fixture"/>
+{wall_xml}
+    </body>
+    <body name="ee" pos="0 0 0" gravcomp="1">
+      <joint name="x" type="slide" axis="1 0 0" damping="0"/>
+      <joint name="y" type="slide" axis="0 1 0" damping="0"/>
+      <joint name="z" type="slide" axis="0 0 1" damping="0"/>
+{hinges}
+      <site name="tcp" pos="0 0 0" size="0.002"/>
+      <geom class="visual" type="cylinder" pos="0 0 {L + 0.02}" size="0.03 0.02" mass="1.0"/>
+      <body name="peg" pos="{ox} {oy} 0" euler="0 0 {p.grasp_yaw}" gravcomp="1">
+        <site name="ft" pos="0 0 {L}" size="0.003"/>
+        <site name="tip" pos="0 0 0" size="0.002"/>
+        <geom name="peg" type="mesh" mesh="pegmesh" mass="{p.peg_mass}" rgba=".2 .4 .9 1"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <position name="ax" joint="x" kp="{kx}" kv="{dx}" ctrllimited="false"/>
+    <position name="ay" joint="y" kp="{ky}" kv="{dy}" ctrllimited="false"/>
+    <position name="az" joint="z" kp="{kz}" kv="{dz}" ctrllimited="false"/>
+{rot_act}
+  </actuator>
+  <sensor>
+    <force name="F" site="ft"/>
+    <torque name="T" site="ft"/>
+  </sensor>
+</mujoco>
+"""

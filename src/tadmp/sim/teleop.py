@@ -1,0 +1,141 @@
+"""A simulated teleoperator that demonstrates the insertion once, like the paper's operator.
+
+The operator moves the impedance setpoint (as a haptic master in velocity mode would): a slow
+minimum-jerk approach from a home pose to just above the hole with an imperfect lateral aim, a slow
+descent until the peg touches the rim, then a search under contact (pressing a few newtons and
+sliding towards the hole with a side-to-side wobble) until the peg drops in, and after a reaction
+time the insertion to full depth. Hand tremor (6-11 Hz, tens of micrometres) and a slow drift ride
+on the setpoint. Stage labels come from the simulator's ground truth, not from the script's clock.
+Timing and aim vary with the seed; about 17 s approach, 16 s alignment and 5 s insertion.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp.data.demonstration import Demonstration
+from tadmp.sim.env import STAGES, PegInHoleEnv, SensorParams
+from tadmp.sim.scene import SceneParams
+
+__all__ = ["teleop_demonstration"]
+
+FloatArray = NDArray[np.float64]
+
+
+def _minjerk(u: float) -> float:
+    u = min(max(u, 0.0), 1.0)
+    return u**3 * (10 - 15 * u + 6 * u * u)
+
+
+class _Tremor:
+    """Band-limited tremor plus slow drift on each axis (m)."""
+
+    def __init__(self, rng: np.random.Generator, amp: float = 3e-5, drift: float = 1e-4) -> None:
+        self.freqs = rng.uniform(6.0, 11.0, (3, 3))
+        self.phases = rng.uniform(0, 2 * math.pi, (3, 3))
+        self.amp = amp * rng.uniform(0.7, 1.3, 3)
+        self.drift_f = rng.uniform(0.1, 0.3, 3)
+        self.drift_p = rng.uniform(0, 2 * math.pi, 3)
+        self.drift = drift
+
+    def __call__(self, t: float, scale: float = 1.0) -> FloatArray:
+        fast = np.sum(np.sin(2 * math.pi * self.freqs * t + self.phases), axis=1) / 3
+        slow = np.sin(2 * math.pi * self.drift_f * t + self.drift_p)
+        return scale * (self.amp * fast + self.drift * slow)  # type: ignore[no-any-return]
+
+
+def teleop_demonstration(
+    seed: int = 0,
+    scene: SceneParams | None = None,
+    sensor: SensorParams | None = None,
+    max_time: float = 60.0,
+) -> Demonstration:
+    """Record one simulated teleoperated demonstration at 1 kHz, labelled by ground truth.
+
+    Parameters
+    ----------
+    seed : int
+        Varies the home pose, aim error, timing, tremor and sensor noise.
+    scene, sensor : optional
+        The set-up (default: the paper's peg and hole at the nominal goal, no grasp offset).
+    """
+    rng = np.random.default_rng(seed)
+    scene = scene or SceneParams()
+    env = PegInHoleEnv(scene, sensor, seed=rng)
+    goal = np.array(scene.goal, dtype=np.float64)
+    kz = scene.stiffness[2]
+    ang = rng.uniform(0, 2 * math.pi)
+    home = goal + np.array([0.08 * math.cos(ang), 0.05 * math.sin(ang), rng.uniform(0.10, 0.13)])
+    aim_dir = rng.uniform(0, 2 * math.pi)
+    aim = goal[:2] + rng.uniform(1.8e-3, 2.6e-3) * np.array([math.cos(aim_dir), math.sin(aim_dir)])
+    hover = np.array([aim[0], aim[1], scene.z_top + rng.uniform(0.004, 0.006)])
+    t_move = rng.uniform(13.8, 15.0)
+    descent_speed = rng.uniform(1.5e-3, 2.5e-3)
+    press_n = rng.uniform(4.0, 6.0)
+    t_search = rng.uniform(20.0, 23.0)
+    wobble = rng.uniform(0.2e-3, 0.4e-3)
+    wobble_f = rng.uniform(0.15, 0.3)
+    react_s = rng.uniform(0.15, 0.3)
+    t_insert = rng.uniform(4.3, 5.0)
+    tremor = _Tremor(rng)
+
+    obs = env.reset(home)
+    rows_t, rows_p, rows_v, rows_f, labels = [], [], [], [], []
+    phase = "move"
+    t_phase = 0.0
+    sp = home.copy()
+    contact_sp = sp.copy()
+    drop_t = 0.0
+    insert_from = sp.copy()
+    while env.t < max_time:
+        t = env.t
+        gt = env.ground_truth()
+        rows_t.append(t)
+        rows_p.append(obs.position)
+        rows_v.append(obs.velocity)
+        rows_f.append(obs.force)
+        labels.append(gt.stage)
+        if phase == "move":
+            sp = home + _minjerk(t / t_move) * (hover - home)
+            if t >= t_move:
+                phase, t_phase = "descend", t
+        elif phase == "descend":
+            sp = hover - np.array([0, 0, descent_speed * (t - t_phase)])
+            if gt.contact and obs.force[2] > 1.0:
+                phase, t_phase, contact_sp = "search", t, sp.copy()
+        elif phase == "search":
+            u = (t - t_phase) / t_search
+            press = contact_sp[2] - press_n / kz * _minjerk((t - t_phase) / 0.5)
+            # slide from the aim point towards the hole, to 0.4 mm inside the clearance edge
+            d = goal[:2] - aim
+            dist = float(np.linalg.norm(d))
+            edge = max(dist - scene.clearance * 0.6, 0.0) / dist
+            along = aim + d * edge * _minjerk(u)
+            side = np.array([-d[1], d[0]]) / dist * wobble * math.sin(2 * math.pi * wobble_f * (t - t_phase))
+            sp = np.array([*(along + side * (1 - _minjerk(u))), press])
+            if gt.stage == 2:
+                phase, drop_t = "react", t
+            elif u > 1.2:  # the search drags on: push straight over the hole
+                sp = np.array([goal[0], goal[1], press])
+        elif phase == "react":
+            if t - drop_t >= react_s:
+                phase, t_phase, insert_from = "insert", t, sp.copy()
+        elif phase == "insert":
+            u = _minjerk((t - t_phase) / t_insert)
+            sp = insert_from + u * (goal - insert_from)
+            if t - t_phase >= t_insert + 0.3:
+                break
+        obs = env.step(sp + tremor(t, 1.0 if phase != "insert" else 0.5))
+    return Demonstration(
+        t=np.array(rows_t),
+        position=np.array(rows_p),
+        velocity=np.array(rows_v),
+        force=np.array(rows_f),
+        labels=np.array(labels, dtype=np.int64),
+        stage_names=STAGES,
+        goal=goal,
+        source=f"simulated teleoperation (seed {seed})",
+    )
