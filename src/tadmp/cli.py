@@ -139,6 +139,113 @@ def _write_classification(result: Any, path: Path) -> None:
             w.writerow(row)
 
 
+# ---------------------------------------------------------------- sim-demo
+def _mm_vector(text: str) -> np.ndarray:
+    return _vector3(text) * 1e-3
+
+
+def cmd_sim_demo(args: argparse.Namespace) -> int:
+    from tadmp.data.io import save_demonstration
+    from tadmp.data.labels import write_labels
+    from tadmp.sim.teleop import teleop_demonstration
+
+    demo = teleop_demonstration(args.seed)
+    save_demonstration(demo, args.out)
+    if args.labels_out:
+        write_labels(demo.stage_intervals(), args.labels_out)
+    ivs = demo.stage_intervals()
+    record = {
+        "out": str(args.out),
+        "labels_out": None if args.labels_out is None else str(args.labels_out),
+        "n_samples": demo.n_samples,
+        "duration_s": demo.duration,
+        "stages": [{"stage": iv.name, "start_s": iv.start, "end_s": iv.end} for iv in ivs],
+    }
+    lines = [f"simulated teleoperated demonstration (seed {args.seed}): {demo.duration:.1f} s, "
+             f"{demo.n_samples} samples at 1 kHz"]  # fmt: skip
+    lines += [f"  {iv.name:<12} {iv.start:7.2f} .. {iv.end:7.2f} s" for iv in ivs]
+    lines.append(f"written to {args.out}" + (f" and {args.labels_out}" if args.labels_out else ""))
+    _emit(args, record, lines)
+    return 0
+
+
+# --------------------------------------------------------------------- run
+def cmd_run(args: argparse.Namespace) -> int:
+    from tadmp.errors import ConfigError
+
+    if not args.sim:
+        raise ConfigError("tadmp run needs --sim (a robot runs the model through 'tadmp ros2 run')")
+    from tadmp.eval.simrun import SimCase, run_case
+    from tadmp.model import TaskModel
+
+    model = TaskModel.load(args.model)
+    case = SimCase(
+        offset_m=args.offset_mm * 1e-3,
+        direction_deg=args.direction_deg,
+        goal=None if args.goal_mm is None else tuple(float(v) for v in args.goal_mm),
+        friction=args.friction,
+        noise_n=args.noise_n,
+        seed=args.seed,
+        recovery=not args.no_recovery,
+    )
+    run = run_case(model, case)
+    s = run.summary
+    if args.out:
+        from tadmp.eval.figures import run_figures
+
+        run.log.to_csv(args.out / "log.csv")
+        run_figures(run.log, args.out)
+        with _atomic(args.out / "summary.json") as fh:
+            json.dump(s, fh, indent=2, default=_jsonable)
+        s = {**s, "out": str(args.out)}
+    lines = [f"{'SUCCESS' if s['success'] else 'FAILED'}: {s['message']}",
+             f"  depth {s['final_depth_mm']:.1f} mm, max force {s['max_force_n']:.1f} N, "
+             f"{s['duration_s']:.1f} s, stage accuracy {100 * (s['stage_accuracy'] or 0):.1f} %"]  # fmt: skip
+    lines += [f"  {e['t']:6.2f} s  {e['message']}" for e in s["events"]]
+    if args.out:
+        lines.append(f"log and figures in {args.out}")
+    _emit(args, {k: v for k, v in s.items()}, lines)
+    return 0
+
+
+def _atomic(path: Path) -> Any:
+    from tadmp._files import atomic_write
+
+    return atomic_write(path, "w")
+
+
+# -------------------------------------------------------------------- demo
+def cmd_demo(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from tadmp.eval.showcase import DEMO_RUNS, run_showcase
+
+    steps = ["demonstration", "train", *[name for name, _, _ in DEMO_RUNS]]
+    bar = tqdm(total=len(steps), unit="step", disable=args.json or None, file=sys.stderr,
+               bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}]")  # fmt: skip
+    current = {"name": ""}
+
+    def progress(name: str, sim_s: float) -> None:
+        if name != current["name"]:
+            if current["name"]:
+                bar.update(1)
+            current["name"] = name
+        bar.set_description(f"{name} ({sim_s:.0f} s simulated)")
+
+    record = run_showcase(args.out, seed=args.seed, progress=progress)
+    bar.update(1)
+    bar.close()
+    lines = [f"{'run':<28} {'success':<8} {'depth':>8} {'detected':>9} {'accuracy':>9}"]
+    for name, s in record["runs"].items():
+        det = f"{s['detection_time_s']:.1f} s" if s["failure_detected"] else "no"
+        lines.append(f"{name:<28} {('yes' if s['success'] else 'no'):<8} "
+                     f"{s['final_depth_mm']:5.1f} mm {det:>9} {100 * s['stage_accuracy']:8.1f}%")  # fmt: skip
+    lines.append(f"summary: {Path(args.out) / 'summary.md'}")
+    lines.append(f"results in {Path(args.out).resolve()}")
+    _emit(args, record, lines)
+    return 0
+
+
 # ------------------------------------------------------------------ parser
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
@@ -206,6 +313,53 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=Path, help="write per-sample results to this CSV")
     p.set_defaults(func=cmd_classify)
+
+    p = sub.add_parser(
+        "sim-demo",
+        parents=[common],
+        help="record a simulated teleoperated demonstration (MuJoCo)",
+        description="Record one simulated teleoperated demonstration of the paper's peg-in-hole "
+        "(about 38 s at 1 kHz) with ground-truth stage labels.",
+        epilog="example: tadmp sim-demo --out demo.csv --labels-out labels.yaml --seed 3",
+    )
+    p.add_argument("--out", type=Path, required=True, help="recording to write (.csv or .npz)")
+    p.add_argument("--labels-out", type=Path, help="also write the stage labels as YAML")
+    p.add_argument("--seed", type=int, default=0, help="varies aim, timing, tremor (default 0)")
+    p.set_defaults(func=cmd_sim_demo)
+
+    p = sub.add_parser(
+        "run",
+        parents=[common],
+        help="execute a model once in the simulator (misalignment, goal, friction, noise)",
+        description="Execute a model in the MuJoCo peg-in-hole and report success, detection and "
+        "recovery. The peg sits OFFSET mm off-centre in the gripper at DIRECTION degrees.",
+        epilog="example: tadmp run model.npz --sim --offset-mm 3 --direction-deg 45 --out run3mm",
+    )
+    p.add_argument("model", type=Path, help="model file from 'tadmp train'")
+    p.add_argument("--sim", action="store_true", help="run in the MuJoCo simulator")
+    p.add_argument("--offset-mm", type=float, default=0.0, help="grasp offset, mm (default 0)")
+    p.add_argument("--direction-deg", type=float, default=0.0, help="offset direction, deg")
+    p.add_argument("--goal-mm", type=_mm_vector, help="goal X,Y,Z in mm (default: the model's)")
+    p.add_argument("--friction", type=float, default=0.3, help="friction coefficient (0.3)")
+    p.add_argument("--noise-n", type=float, default=0.05, help="force sensor noise, N (0.05)")
+    p.add_argument("--seed", type=int, default=1, help="sensor noise seed (default 1)")
+    p.add_argument("--no-recovery", action="store_true", help="detect failures but do not recover")
+    p.add_argument("--out", type=Path, help="folder for the execution log (CSV) and figures")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser(
+        "demo",
+        parents=[common],
+        help="the showcase: simulated demonstration, training and four executions with figures",
+        description="Simulated teleoperated demonstration -> train -> nominal run -> shifted-goal "
+        "run -> 3 mm misaligned run with detection and recovery (and the same without recovery). "
+        "Writes figures, logs and summary.md.",
+        epilog="example: tadmp demo --out tadmp-demo",
+    )
+    p.add_argument("--out", type=Path, default=Path("tadmp-demo"),
+                   help="output folder (default ./tadmp-demo)")  # fmt: skip
+    p.add_argument("--seed", type=int, default=0, help="demonstration seed (default 0)")
+    p.set_defaults(func=cmd_demo)
     return parser
 
 

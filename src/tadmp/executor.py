@@ -184,6 +184,7 @@ class Executor:
         self._last_posterior = np.zeros(len(model.stage_names))
         self._stage = 0
         self._failure_stage = 0
+        self._failure_count = 0
         self._hold_xy: FloatArray | None = None
         self.last_row: FloatArray | None = None
 
@@ -319,7 +320,9 @@ class Executor:
         what = (f"contact failure detected {into:.1f} s into the execution during {stage} "
                 f"(force distance {d:.1f} > threshold {thr:.1f})")  # fmt: skip
         if not self.recovery:
-            self._event(t, "failure", what + "; recovery is off, continuing the DMP")
+            if self._failure_count == 0:
+                self._event(t, "failure", what + "; recovery is off, continuing the DMP")
+            self._failure_count += 1
             return DMP
         if st.recovery_attempts >= self.max_recoveries:
             self._abort(

@@ -128,9 +128,7 @@ class PegInHoleEnv:
         f = self.true_force()
         self.max_force = max(self.max_force, float(np.linalg.norm(f)))
         noisy = f + self._bias + self.rng.normal(0.0, self.sensor.noise_n, 3)
-        return Observation(
-            self.t, self.data.qpos[:3].copy(), self.data.qvel[:3].copy(), noisy
-        )
+        return Observation(self.t, self.data.qpos[:3].copy(), self.data.qvel[:3].copy(), noisy)
 
     # ---------------------------------------------------------- ground truth
     def in_contact(self) -> bool:

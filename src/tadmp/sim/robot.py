@@ -65,9 +65,7 @@ class SimRobot:
         """
         env = self.env
         limit = (
-            max_time
-            if max_time is not None
-            else executor.tau * executor.model.dmp.duration_ + 60.0
+            max_time if max_time is not None else executor.tau * executor.model.dmp.duration_ + 60.0
         )
         obs: Observation | None = env.reset(np.asarray(start, dtype=np.float64))
         gt_rows: list[tuple[float, ...]] = []
@@ -123,5 +121,7 @@ class SimRobot:
             "stage_accuracy": accuracy(true, pred) if true.size else None,
             "max_force_n": env.max_force,
             "duration_s": float(log["t"][-1] - log["t"][0]) if len(log) else 0.0,
-            "events": [{"t": round(e.t, 3), "kind": e.kind, "message": e.message} for e in log.events],
+            "events": [
+                {"t": round(e.t, 3), "kind": e.kind, "message": e.message} for e in log.events
+            ],
         }

@@ -114,9 +114,7 @@ def build_scene_xml(p: SceneParams) -> str:
     p = p.validated()
     h = p.peg_size / 2
     L = p.peg_length
-    verts = " ".join(
-        f"{x:.6f} {y:.6f} {z:.6f}" for x in (-h, h) for y in (-h, h) for z in (0.0, L)
-    )
+    verts = " ".join(f"{x:.6f} {y:.6f} {z:.6f}" for x in (-h, h) for y in (-h, h) for z in (0.0, L))
     half_hole = p.hole_size / 2
     wall = 0.035  # wall thickness: room for an 8 mm spiral around the hole
     top = p.z_top

@@ -114,7 +114,12 @@ def teleop_demonstration(
             dist = float(np.linalg.norm(d))
             edge = max(dist - scene.clearance * 0.6, 0.0) / dist
             along = aim + d * edge * _minjerk(u)
-            side = np.array([-d[1], d[0]]) / dist * wobble * math.sin(2 * math.pi * wobble_f * (t - t_phase))
+            side = (
+                np.array([-d[1], d[0]])
+                / dist
+                * wobble
+                * math.sin(2 * math.pi * wobble_f * (t - t_phase))
+            )
             sp = np.array([*(along + side * (1 - _minjerk(u))), press])
             if gt.stage == 2:
                 phase, drop_t = "react", t

@@ -1,0 +1,130 @@
+"""``tadmp demo``: simulated demonstration -> train -> nominal, shifted-goal and misaligned runs."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from tadmp._files import atomic_write
+from tadmp.data.io import save_demonstration
+from tadmp.data.labels import write_labels
+from tadmp.eval.figures import demonstration_figure, run_figures
+from tadmp.eval.simrun import SimCase, run_case
+from tadmp.model import TaskModel
+from tadmp.sim.scene import SceneParams
+from tadmp.sim.teleop import teleop_demonstration
+
+__all__ = ["DEMO_RUNS", "run_showcase"]
+
+DEMO_RUNS: tuple[tuple[str, str, SimCase], ...] = (
+    ("nominal", "nominal goal, peg centred in the gripper", SimCase()),
+    ("shifted_goal", "goal moved to (-400, -100, 200) mm, no retraining",
+     SimCase(goal=(-0.400, -0.100, 0.200))),
+    ("misaligned_3mm", "peg 3 mm off in the gripper, with recovery", SimCase(offset_m=0.003)),
+    ("misaligned_3mm_no_recovery", "peg 3 mm off, recovery switched off",
+     SimCase(offset_m=0.003, recovery=False)),
+)  # fmt: skip
+
+
+def _row(name: str, s: dict[str, Any]) -> str:
+    rec = s["recovery"]
+    det = f"{s['detection_time_s']:.2f} s" if s["failure_detected"] else "no"
+    recov = (f"found at r = {rec['radius_mm']:.1f} mm in {rec['duration_s']:.1f} s"
+             if rec["succeeded"] else ("failed" if rec["attempted"] else "-"))  # fmt: skip
+    acc = "-" if s["stage_accuracy"] is None else f"{100 * s['stage_accuracy']:.1f} %"
+    return (f"| {name} | {'yes' if s['success'] else 'NO'} | {s['status']}"
+            f"{' (' + s['abort_reason'] + ')' if s['abort_reason'] else ''} | "
+            f"{s['final_depth_mm']:.1f} | {det} | {recov} | {acc} | {s['max_force_n']:.1f} | "
+            f"{s['duration_s']:.1f} |")  # fmt: skip
+
+
+def run_showcase(
+    out_dir: str | os.PathLike[str],
+    *,
+    seed: int = 0,
+    progress: Callable[[str, float], None] | None = None,
+) -> dict[str, Any]:
+    """Run the whole showcase into ``out_dir``; return the summary record."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t_wall = time.perf_counter()
+    scene = SceneParams()
+    say = progress or (lambda stage, sim_s: None)
+    say("demonstration", 0.0)
+    demo = teleop_demonstration(seed, scene)
+    save_demonstration(demo, out / "demonstration.csv")
+    write_labels(demo.stage_intervals(), out / "labels.yaml")
+    demonstration_figure(demo, out / "demonstration.png")
+    say("train", demo.duration)
+    model = TaskModel.learn(demo, stiffness=scene.stiffness)
+    model.save(out / "model.npz")
+    runs: dict[str, Any] = {}
+    for name, what, case in DEMO_RUNS:
+        run = run_case(model, case, progress=lambda t, n=name: say(n, t))
+        d = out / name
+        run.log.to_csv(d / "log.csv")
+        run_figures(run.log, d, title=f"({name})", reference=demo)
+        run.summary["description"] = what
+        runs[name] = run.summary
+        with atomic_write(d / "summary.json", "w") as fh:
+            json.dump(run.summary, fh, indent=2)
+    record = {
+        "out_dir": str(out),
+        "demonstration": {
+            "duration_s": demo.duration,
+            "stages": [
+                {"stage": iv.name, "start_s": iv.start, "end_s": iv.end}
+                for iv in demo.stage_intervals()
+            ],  # fmt: skip
+        },
+        "model": {
+            "reproduction_rmse_mm": [1e3 * v for v in model.info["reproduction_rmse_m"]],
+            "thresholds": model.thresholds(),
+        },
+        "runs": runs,
+        "wall_time_s": time.perf_counter() - t_wall,
+    }
+    _write_summary(out, record)
+    with atomic_write(out / "summary.json", "w") as fh:
+        json.dump(record, fh, indent=2)
+    return record
+
+
+def _write_summary(out: Path, record: dict[str, Any]) -> None:
+    demo = record["demonstration"]
+    stages = ", ".join(
+        f"{s['stage']} {s['start_s']:.1f}-{s['end_s']:.1f} s" for s in demo["stages"]
+    )
+    rmse = " / ".join(f"{v:.3f}" for v in record["model"]["reproduction_rmse_mm"])
+    lines = [
+        "# tadmp demo",
+        "",
+        f"One simulated teleoperated demonstration ({demo['duration_s']:.1f} s: {stages}) trained "
+        f"a DMP per axis (reproduction RMSE x/y/z {rmse} mm), a QDA stage classifier and a "
+        "Mahalanobis failure detector; then four executions in the MuJoCo peg-in-hole "
+        "(33 mm peg, 35 mm hole).",
+        "",
+        "![demonstration](demonstration.png)",
+        "",
+        "| run | success | status | depth [mm] | failure detected | recovery | stage accuracy "
+        "| max force [N] | duration [s] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, s in record["runs"].items():
+        lines.append(_row(name, s))
+    lines += ["", "What happened, in the executor's words:", ""]
+    for name, s in record["runs"].items():
+        lines.append(f"- **{name}** ({s['description']}):")
+        lines += [f"  - {e['t']:.1f} s: {e['message']}" for e in s["events"]]
+    lines += ["", "Figures per run: `trajectory.png`, `forces.png`, `stages.png`, `distance.png`, "
+              "`spiral.png` in the run's folder.", ""]  # fmt: skip
+    for name in record["runs"]:
+        lines += [f"### {name}", "", f"![stages]({name}/stages.png)",
+                  f"![distance]({name}/distance.png)", ""]  # fmt: skip
+    lines.append(f"Wall time: {record['wall_time_s']:.1f} s.")
+    with atomic_write(out / "summary.md", "w") as fh:
+        fh.write("\n".join(lines) + "\n")

@@ -1,0 +1,71 @@
+"""One simulated execution of a model, from the command line's options."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp.executor import Executor
+from tadmp.model import TaskModel
+from tadmp.sim.env import PegInHoleEnv, SensorParams
+from tadmp.sim.robot import SimRobot, SimRun
+from tadmp.sim.scene import SceneParams
+
+__all__ = ["SimCase", "run_case"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SimCase:
+    """A simulated execution: grasp offset (m) at an angle (deg), goal, friction, noise, seed."""
+
+    offset_m: float = 0.0
+    direction_deg: float = 0.0
+    goal: tuple[float, float, float] | None = None
+    friction: float = 0.3
+    noise_n: float = 0.05
+    seed: int = 1
+    recovery: bool = True
+    spiral: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def grasp_offset(self) -> tuple[float, float]:
+        a = math.radians(self.direction_deg)
+        return (self.offset_m * math.cos(a), self.offset_m * math.sin(a))
+
+
+def run_case(
+    model: TaskModel,
+    case: SimCase,
+    *,
+    start: FloatArray | None = None,
+    scene: SceneParams | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> SimRun:
+    """Run ``model`` in the simulator under ``case``; the fixture follows the case's goal.
+
+    ``start`` defaults to the DMP's demonstrated start (the same home pose for any goal).
+    """
+    base = scene or SceneParams()
+    goal = tuple(model.goal) if case.goal is None else case.goal
+    sc = base.with_(goal=tuple(float(v) for v in goal), grasp_offset=case.grasp_offset,
+                    friction=case.friction)  # fmt: skip
+    env = PegInHoleEnv(sc, SensorParams(noise_n=case.noise_n), seed=case.seed)
+    ex = Executor(model, goal=np.array(goal), recovery=case.recovery, spiral=dict(case.spiral))
+    p0 = model.dmp.start_ if start is None else np.asarray(start, dtype=np.float64)
+    run = SimRobot(env).run(ex, p0, progress=progress)
+    run.summary["case"] = {
+        "offset_mm": 1e3 * case.offset_m,
+        "direction_deg": case.direction_deg,
+        "goal_mm": [1e3 * v for v in goal],
+        "friction": case.friction,
+        "noise_n": case.noise_n,
+        "seed": case.seed,
+        "recovery": case.recovery,
+    }
+    return run
