@@ -182,7 +182,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     case = SimCase(
         offset_m=args.offset_mm * 1e-3,
         direction_deg=args.direction_deg,
-        goal=None if args.goal_mm is None else tuple(float(v) for v in args.goal_mm),
+        goal=None
+        if args.goal_mm is None
+        else (float(args.goal_mm[0]), float(args.goal_mm[1]), float(args.goal_mm[2])),
         friction=args.friction,
         noise_n=args.noise_n,
         seed=args.seed,

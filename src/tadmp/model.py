@@ -94,7 +94,7 @@ class TaskModel:
         n_basis: int = 200,
         alpha: float = 48.0,
         scaled_forcing: bool = False,
-        stiffness: FloatArray | None = None,
+        stiffness: FloatArray | tuple[float, float, float] | None = None,
         reg_param: float = 0.01,
         temporal_filter: bool = False,
         n_sigma: float = 6.0,

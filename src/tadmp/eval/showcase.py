@@ -9,6 +9,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from tadmp._files import atomic_write
 from tadmp.data.io import save_demonstration
 from tadmp.data.labels import write_labels
@@ -60,11 +62,15 @@ def run_showcase(
     write_labels(demo.stage_intervals(), out / "labels.yaml")
     demonstration_figure(demo, out / "demonstration.png")
     say("train", demo.duration)
-    model = TaskModel.learn(demo, stiffness=scene.stiffness)
+    model = TaskModel.learn(demo, stiffness=np.array(scene.stiffness))
     model.save(out / "model.npz")
     runs: dict[str, Any] = {}
     for name, what, case in DEMO_RUNS:
-        run = run_case(model, case, progress=lambda t, n=name: say(n, t))
+
+        def tick(t: float, n: str = name) -> None:
+            say(n, t)
+
+        run = run_case(model, case, progress=tick)
         d = out / name
         run.log.to_csv(d / "log.csv")
         run_figures(run.log, d, title=f"({name})", reference=demo)

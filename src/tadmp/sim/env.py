@@ -108,11 +108,11 @@ class PegInHoleEnv:
 
     def _raw_force(self) -> FloatArray:
         R = self.data.site_xmat[self._site].reshape(3, 3)
-        return R @ self.data.sensordata[self._adr : self._adr + 3]  # type: ignore[no-any-return]
+        return R @ self.data.sensordata[self._adr : self._adr + 3]
 
     def true_force(self) -> FloatArray:
         """Tared force the environment applies to the tool, world frame, no noise (N)."""
-        return -(self._raw_force() - self._tare)  # type: ignore[no-any-return]
+        return -(self._raw_force() - self._tare)
 
     def step(self, setpoint: FloatArray) -> Observation:
         """Hold ``setpoint`` (3,) (m) for one control period and return the new observation."""

@@ -44,7 +44,7 @@ class _Tremor:
     def __call__(self, t: float, scale: float = 1.0) -> FloatArray:
         fast = np.sum(np.sin(2 * math.pi * self.freqs * t + self.phases), axis=1) / 3
         slow = np.sin(2 * math.pi * self.drift_f * t + self.drift_p)
-        return scale * (self.amp * fast + self.drift * slow)  # type: ignore[no-any-return]
+        return scale * (self.amp * fast + self.drift * slow)
 
 
 def teleop_demonstration(
