@@ -85,7 +85,7 @@ def run_showcase(
             "stages": [
                 {"stage": iv.name, "start_s": iv.start, "end_s": iv.end}
                 for iv in demo.stage_intervals()
-            ],  # fmt: skip
+            ],
         },
         "model": {
             "reproduction_rmse_mm": [1e3 * v for v in model.info["reproduction_rmse_m"]],
