@@ -10,11 +10,13 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import as_vector3, check_positive
+from tadmp.core import kernels as _kernels
 from tadmp.core.spiral import SpiralSearch
 from tadmp.data.log import MODES, ExecutionLog
 from tadmp.errors import DataError, RecoveryFailed
@@ -41,9 +43,11 @@ ABORT_REASONS = (
 _RETRACT = {"radius_exhausted", "force_limit", "timeout", "goal_not_reached", "repeated_failure"}
 
 
-@dataclass(frozen=True)
-class Observation:
-    """What the robot measured at time ``t`` (s): position (m), velocity (m/s), force (N), each (3,)."""
+class Observation(NamedTuple):
+    """What the robot measured at time ``t`` (s): position (m), velocity (m/s), force (N), each (3,).
+
+    Force is the wrench force the environment applies to the tool, world frame, tared.
+    """
 
     t: float
     position: FloatArray
@@ -51,8 +55,7 @@ class Observation:
     force: FloatArray
 
 
-@dataclass(frozen=True)
-class Command:
+class Command(NamedTuple):
     """Setpoint for the Cartesian controller: ``position`` (3,) (m), ``velocity`` (3,) (m/s)."""
 
     t: float
@@ -122,6 +125,9 @@ class Executor:
         Lower and upper bound of the allowed setpoints (m); a goal outside aborts with ``workspace``.
     log : bool
         Keep an :class:`ExecutionLog` (``executor.log``).
+    fast : bool
+        Use the compiled kernels of :mod:`tadmp.core.kernels` when numba is installed (compiled
+        here, in the constructor, never in the first tick); ``False`` runs the numpy reference.
     """
 
     def __init__(
@@ -144,6 +150,7 @@ class Executor:
         spiral: dict[str, object] | None = None,
         log: bool = True,
         extra_log_columns: tuple[tuple[str, int], ...] = (),
+        fast: bool = True,
     ) -> None:
         self.model = model
         # private copies: the online state of one execution never leaks into another
@@ -187,6 +194,27 @@ class Executor:
         self._failure_count = 0
         self._hold_xy: FloatArray | None = None
         self.last_row: FloatArray | None = None
+        self.fast = bool(fast) and _kernels.AVAILABLE
+        self.dmp.fast = self.fast
+        if self.fast:
+            self._prepare_kernels()
+
+    def _prepare_kernels(self) -> None:
+        """Fold the fitted arrays into the kernels' layout and compile them now."""
+        _kernels.warm_up()
+        clf, det = self.classifier, self.detector
+        inv = 1.0 / clf.scaler_scale_
+        w = clf._w_all * inv[:, None]  # standardisation folded into the whiteners: (9, K 9)
+        b = clf._b_all + (clf.scaler_mean_ * inv) @ clf._w_all
+        belief = np.full(clf.n_stages_, -np.inf)
+        belief[0] = 0.0
+        self._kc = (w, b, clf._const.copy(), clf.log_priors_.copy(), bool(clf.temporal_filter),
+                    belief, clf.dwell_s_ * clf.dwell_scale)  # fmt: skip
+        self._kd = (det.means_, det.precisions_, det.thresholds_, bool(det.transition_tolerant),
+                    int(det.persistence), np.zeros(1, dtype=np.int64))  # fmt: skip
+        self._post = np.zeros(clf.n_stages_)
+        self._out = np.zeros(4)
+        self._vel = np.zeros(3)
 
     # ------------------------------------------------------------ helpers
     @property
@@ -256,7 +284,10 @@ class Executor:
         dt = t - self._t_prev
         self._t_prev = t
         p, v, f = obs.position, obs.velocity, obs.force
-        finite = bool(np.isfinite(p).all() and np.isfinite(v).all() and np.isfinite(f).all())
+        if self.fast:
+            finite = bool(_kernels.all_finite(p, v, f))
+        else:
+            finite = bool(np.isfinite(p).all() and np.isfinite(v).all() and np.isfinite(f).all())
         if not self.finished:
             if t - self._t_good > self.sensor_timeout_s and finite:
                 self._abort(t, "sensor_timeout", f"no sensor data for {1e3 * (t - self._t_good):.0f} ms "
@@ -275,16 +306,36 @@ class Executor:
         self._bad_since = None
         return self._tick(t, dt, p, v, f)
 
-    def _tick(self, t: float, dt: float, p: FloatArray, v: FloatArray, f: FloatArray) -> Command:
-        model = self.model
+    def _perceive(
+        self, dt: float, p: FloatArray, v: FloatArray, f: FloatArray
+    ) -> tuple[FloatArray, int, float, float, bool, float]:
+        """Posterior, stage, distance, threshold, failure, |F|: compiled or numpy reference."""
+        if self.fast:
+            kc, kd = self._kc, self._kd
+            k = _kernels.perceive(p, v, f, self.goal, kc[0], kc[1], kc[2], kc[3], kc[4], kc[5],
+                                  kc[6], dt, kd[0], kd[1], kd[2], kd[3], kd[4], kd[5],
+                                  self._post, self._out)  # fmt: skip
+            out = self._out
+            return (
+                self._post,
+                int(k),
+                float(out[0]),
+                float(out[1]),
+                bool(out[2] > 0.0),
+                float(out[3]),
+            )
         u = np.concatenate((p - self.goal, f, v))
         post = self.classifier.update(u, dt)
         k = int(np.argmax(post))
         d, thr, failure = self.detector.update(f, k)
+        return post, k, d, thr, failure, math.sqrt(float(f @ f))
+
+    def _tick(self, t: float, dt: float, p: FloatArray, v: FloatArray, f: FloatArray) -> Command:
+        model = self.model
+        post, k, d, thr, failure, fmag = self._perceive(dt, p, v, f)
         self._stage, self._last_posterior = k, post
         self.status.stage = model.stage_names[k]
         mode = self.status.mode
-        fmag = math.sqrt(float(f @ f))
         if mode in (DMP, RECOVERY) and fmag > self.force_limit_n:
             self._abort(t, "force_limit", f"force {fmag:.1f} N exceeded the limit of "
                         f"{self.force_limit_n:.0f} N: retracting")  # fmt: skip
@@ -303,11 +354,18 @@ class Executor:
         else:
             target = self._cmd
         if self.status.mode == ABORTED and self._retract_target is not None:
-            new = self._limit(self._retract_target, self.retract_speed * self.dt_nominal)
+            target, step = self._retract_target, self.retract_speed * self.dt_nominal
         else:
-            new = self._limit(target, self.max_step)
-        vel = (new - self._cmd) / dt if dt > 0 else np.zeros(3)
-        self._cmd = new
+            step = self.max_step
+        # velocity over at least the nominal period: bounded by max_speed however close the stamps
+        dt_v = max(dt, self.dt_nominal)
+        if self.fast and self.workspace is None:
+            _kernels.limit_step(target, self._cmd, step, dt_v, self._vel)
+            vel = self._vel.copy()
+        else:
+            new = self._limit(target, step)
+            vel = (new - self._cmd) / dt_v
+            self._cmd = new
         return self._command(t, vel, log_obs=(p, v, f, post, d, thr, failure))
 
     def _on_failure(self, t: float, p: FloatArray, k: int, d: float, thr: float) -> str:
@@ -342,7 +400,7 @@ class Executor:
 
     def _dmp_tick(self, t: float, dt: float, p: FloatArray, v: FloatArray) -> FloatArray:
         dmp = self.dmp
-        x, _ = dmp.step(dt)
+        x = dmp.advance(dt)
         if self._hold_xy is not None:
             x = np.array([self._hold_xy[0], self._hold_xy[1], x[2]])
         if dmp.finished:
@@ -420,6 +478,12 @@ class Executor:
         if self.log is not None and log_obs is not None:
             p, v, f, post, d, thr, failure = log_obs
             row = self.log.next_row()
+            if self.fast:
+                _kernels.write_row(row, t, p, v, f, self._stage, post, d, thr,
+                                   1.0 if failure else 0.0, _MODE_CODE[self.status.mode],
+                                   self._cmd, vel)  # fmt: skip
+                self.last_row = row
+                return cmd
             c = self.log.columns
             row[0] = t
             row[c["position"]] = p

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import as_float_array, check_positive
+from tadmp.core import kernels as _kernels
 from tadmp.core.signal import smooth_derivatives
 from tadmp.errors import ConfigError, DataError, NotFittedError
 
@@ -97,6 +98,8 @@ class DMP:
         self.scaled_forcing = scaled_forcing
         self.regularization = regularization
         self.smoothing_s = smoothing_s
+        self.fast = True
+        """Use the compiled step of :mod:`tadmp.core.kernels` when numba is installed."""
         self._online: _OnlineState | None = None
 
     # ------------------------------------------------------------------ fit
@@ -262,6 +265,17 @@ class DMP:
             acc = acc + f / T**2
         return acc
 
+    def advance(self, dt: float) -> FloatArray:
+        """:meth:`step` for the control loop: returns the live position array (do not keep it)."""
+        st = self._online
+        if st is None or st.paused or dt <= 0 or not (self.fast and _kernels.AVAILABLE):
+            return self.step(dt)[0]
+        st.time = _kernels.dmp_step(
+            st.x, st.v, st.goal, st.amplitude, st.time, st.tau * self.duration_,
+            self.alpha, self.beta_, self.alpha_s, self.centers_, self.widths_, self.weights_, dt,
+        )  # fmt: skip
+        return st.x
+
     def step(self, dt: float) -> tuple[FloatArray, FloatArray]:
         """Advance one control tick of ``dt`` seconds (semi-implicit Euler).
 
@@ -271,6 +285,13 @@ class DMP:
         st = self._state()
         if st.paused or dt <= 0:
             return st.x, st.v
+        if self.fast and _kernels.AVAILABLE:
+            st.time = _kernels.dmp_step(
+                st.x, st.v, st.goal, st.amplitude, st.time, st.tau * self.duration_,
+                self.alpha, self.beta_, self.alpha_s, self.centers_, self.widths_,
+                self.weights_, dt,
+            )  # fmt: skip
+            return st.x.copy(), st.v.copy()
         st.a = self._acceleration(st)
         st.v = st.v + st.a * dt
         st.x = st.x + st.v * dt

@@ -1,0 +1,255 @@
+# mypy: disable-error-code="no-untyped-def"
+"""Compiled fast paths of the online tick (numba), each checked against the numpy reference.
+
+The numpy implementations in :mod:`tadmp.core.stages`, :mod:`tadmp.core.anomaly` and
+:mod:`tadmp.core.dmp` are the readable reference; these kernels compute the same numbers in one
+compiled call each, so that a whole control tick costs a few microseconds. They are used only when
+numba is installed (``pip install tadmp[fast]``, part of ``sim`` and ``ros2``); ``AVAILABLE`` tells.
+They are compiled ahead, when an executor is built (``warm_up``), and cached on disk, so the first
+control tick never pays for compilation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+__all__ = ["AVAILABLE", "all_finite", "dmp_step", "limit_step", "perceive", "warm_up", "write_row"]
+
+try:  # pragma: no cover - depends on the environment
+    import numba
+
+    AVAILABLE = True
+
+    def _jit(fn: Callable[..., Any]) -> Callable[..., Any]:
+        return numba.njit(cache=True, nogil=True)(fn)
+
+except ImportError:  # pragma: no cover - depends on the environment
+    AVAILABLE = False
+
+    def _jit(fn: Callable[..., Any]) -> Callable[..., Any]:
+        return fn
+
+
+@_jit
+def _quad(f, means, prec, k):
+    a0 = f[0] - means[k, 0]
+    a1 = f[1] - means[k, 1]
+    a2 = f[2] - means[k, 2]
+    return (
+        a0 * (prec[k, 0, 0] * a0 + prec[k, 0, 1] * a1 + prec[k, 0, 2] * a2)
+        + a1 * (prec[k, 1, 0] * a0 + prec[k, 1, 1] * a1 + prec[k, 1, 2] * a2)
+        + a2 * (prec[k, 2, 0] * a0 + prec[k, 2, 1] * a1 + prec[k, 2, 2] * a2)
+    )
+
+
+@_jit
+def perceive(
+    p,
+    v,
+    f,
+    goal,  # observation (3,) each, goal (3,)
+    w,
+    b,
+    const,
+    log_prior,  # classifier: (9, K*9), (K*9,), (K,), (K,)
+    use_filter,
+    belief,
+    dwell,
+    dt,  # filter: flag, log belief (K,) in/out, dwell (K,), s
+    means,
+    prec,
+    thr,
+    tolerant,
+    persistence,
+    count,  # detector; count (1,) in/out
+    post,
+    out,  # outputs: posterior (K,), [distance, threshold, failure, |F|]
+):
+    """Stage posterior (eq. 8, or forward-filtered) and failure test (eqs. 9-10); returns k."""
+    K = const.shape[0]
+    n = w.shape[0]
+    u = np.empty(n)
+    for i in range(3):
+        u[i] = p[i] - goal[i]
+        u[3 + i] = f[i]
+        u[6 + i] = v[i]
+    ll = np.empty(K)
+    for k in range(K):
+        acc = 0.0
+        for j in range(n):
+            y = -b[k * n + j]
+            for i in range(n):
+                y += u[i] * w[i, k * n + j]
+            acc += y * y
+        ll[k] = const[k] - 0.5 * acc
+    if use_filter:
+        prev = belief.copy()
+        for k in range(K):
+            ps = dt / max(dwell[k], dt)
+            ps = min(max(ps, 1e-12), 0.5)
+            if k == K - 1:
+                ps = 0.0
+            stay = prev[k] + (math.log1p(-ps))
+            if k > 0:
+                pm = dt / max(dwell[k - 1], dt)
+                pm = min(max(pm, 1e-12), 0.5)
+                move = prev[k - 1] + math.log(pm)
+                hi = max(stay, move)
+                stay = (
+                    hi + math.log(math.exp(stay - hi) + math.exp(move - hi)) if hi > -np.inf else hi
+                )
+            ll[k] += stay
+    else:
+        for k in range(K):
+            ll[k] += log_prior[k]
+    top = ll[0]
+    for k in range(1, K):
+        top = max(top, ll[k])
+    total = 0.0
+    for k in range(K):
+        post[k] = math.exp(ll[k] - top)
+        total += post[k]
+    best = 0
+    for k in range(K):
+        post[k] /= total
+        if post[k] > post[best]:
+            best = k
+    if use_filter:
+        lz = top + math.log(total)
+        for k in range(K):
+            belief[k] = ll[k] - lz
+    # detector: eq. (9) under the predicted stage and, tolerantly, its neighbours
+    d_best = _quad(f, means, prec, best)
+    t_best = thr[best]
+    if tolerant:
+        for side in range(2):
+            k = best - 1 if side == 0 else best + 1
+            if 0 <= k < K:
+                dk = _quad(f, means, prec, k)
+                if dk / thr[k] < d_best / t_best:
+                    d_best = dk
+                    t_best = thr[k]
+    count[0] = count[0] + 1 if d_best > t_best else 0
+    out[0] = d_best
+    out[1] = t_best
+    out[2] = 1.0 if count[0] >= persistence else 0.0
+    out[3] = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+    return best
+
+
+@_jit
+def all_finite(p, v, f):
+    """True when every value of the three 3-vectors is finite."""
+    for j in range(3):
+        if not (math.isfinite(p[j]) and math.isfinite(v[j]) and math.isfinite(f[j])):
+            return False
+    return True
+
+
+@_jit
+def dmp_step(
+    x,
+    v,
+    goal,
+    amp,  # state (3,) in/out, goal (3,), amplitude (3,)
+    time,
+    T,
+    alpha,
+    beta,
+    alpha_s,  # phase time (s), T = tau * duration
+    centers,
+    widths,
+    weights,  # (N,), (N,), (3, N)
+    dt,
+):
+    """One semi-implicit Euler step of eq. (1); returns the new phase time."""
+    c1 = alpha * beta / (T * T)
+    c2 = alpha / T
+    nd = x.shape[0]
+    f = np.zeros(nd)
+    if time < T:
+        s = math.exp(-alpha_s * time / T)
+        num = np.zeros(nd)
+        den = 0.0
+        for i in range(centers.shape[0]):
+            q = widths[i] * (s - centers[i]) ** 2
+            if q < 700.0:
+                psi = math.exp(-q)
+                den += psi
+                for j in range(nd):
+                    num[j] += weights[j, i] * psi
+        if den > 1e-300:
+            for j in range(nd):
+                f[j] = num[j] / den * s * amp[j] / (T * T)
+    for j in range(nd):
+        a = c1 * (goal[j] - x[j]) - c2 * v[j] + f[j]
+        v[j] = v[j] + a * dt
+        x[j] = x[j] + v[j] * dt
+    return time + dt
+
+
+@_jit
+def limit_step(target, cmd, max_step, dt, vel):
+    """Move ``cmd`` (3,) towards ``target`` by at most ``max_step`` (m); velocity into ``vel``."""
+    ok = True
+    for j in range(3):
+        if not math.isfinite(target[j]):
+            ok = False
+    d0 = target[0] - cmd[0] if ok else 0.0
+    d1 = target[1] - cmd[1] if ok else 0.0
+    d2 = target[2] - cmd[2] if ok else 0.0
+    n = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    scale = max_step / n if n > max_step else 1.0
+    d0 *= scale
+    d1 *= scale
+    d2 *= scale
+    cmd[0] += d0
+    cmd[1] += d1
+    cmd[2] += d2
+    vel[0] = d0 / dt
+    vel[1] = d1 / dt
+    vel[2] = d2 / dt
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel now, outside any control loop."""
+    if not AVAILABLE:
+        return
+    K, n = 2, 9
+    post, out, cnt = np.zeros(K), np.zeros(4), np.zeros(1, dtype=np.int64)
+    z3 = np.zeros(3)
+    perceive(z3, z3, z3, z3, np.eye(n, K * n), np.zeros(K * n), np.zeros(K), np.zeros(K),
+             True, np.zeros(K), np.ones(K), 1e-3, np.zeros((K, 3)),
+             np.stack([np.eye(3)] * K), np.ones(K), True, 1, cnt, post, out)  # fmt: skip
+    x, vv = np.zeros(3), np.zeros(3)
+    dmp_step(x, vv, z3, np.ones(3), 0.0, 1.0, 48.0, 12.0, 4.6, np.ones(4), np.ones(4),
+             np.zeros((3, 4)), 1e-3)  # fmt: skip
+    limit_step(z3.copy(), np.zeros(3), 1e-4, 1e-3, np.zeros(3))
+    all_finite(z3, z3, z3)
+    write_row(np.zeros(11 + K + 10), 0.0, z3, z3, z3, 0, post, 0.0, 1.0, 0.0, 0.0, z3, z3)
+
+
+@_jit
+def write_row(row, t, p, v, f, k, post, d, thr, failure, mode, cmd, vel):
+    """Fill an ExecutionLog row in its column order (see tadmp.data.log.ExecutionLog)."""
+    row[0] = t
+    for j in range(3):
+        row[1 + j] = p[j]
+        row[4 + j] = v[j]
+        row[7 + j] = f[j]
+    row[10] = k
+    K = post.shape[0]
+    for j in range(K):
+        row[11 + j] = post[j]
+    i = 11 + K
+    row[i] = d
+    row[i + 1] = thr
+    row[i + 2] = failure
+    row[i + 3] = mode
+    for j in range(3):
+        row[i + 4 + j] = cmd[j]
+        row[i + 7 + j] = vel[j]

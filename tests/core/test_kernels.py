@@ -1,0 +1,42 @@
+"""The compiled fast paths equal their numpy references."""
+
+import numpy as np
+import pytest
+from fake_robot import FakeRobot, run
+
+from tadmp import DMP, Executor
+from tadmp.core import kernels
+
+pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
+
+
+def test_compiled_dmp_step_equals_numpy(demo):
+    fast = DMP(n_basis=150).fit(demo.t, demo.position)
+    slow = DMP(n_basis=150).fit(demo.t, demo.position)
+    slow.fast = False
+    for d in (fast, slow):
+        d.reset(goal=demo.goal + 0.01)
+    for _ in range(40000):  # past the end of the phase
+        a, _ = fast.step(1e-3)
+        b, _ = slow.step(1e-3)
+    np.testing.assert_allclose(a, b, atol=1e-12)
+    np.testing.assert_allclose(fast.velocity, slow.velocity, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("temporal_filter", "offset"), [(False, (0.0, 0.0)), (True, (0.0, 0.0)), (False, (0.003, 0.0))]
+)
+def test_compiled_executor_equals_reference(model, demo, temporal_filter, offset):
+    logs = []
+    model.classifier.temporal_filter = temporal_filter
+    try:
+        for fast in (True, False):
+            ex = Executor(model, fast=fast)
+            assert ex.fast is fast
+            run(ex, FakeRobot(demo.position[0], hole_offset=offset), max_time=45.0)
+            logs.append(ex.log.array())
+    finally:
+        model.classifier.temporal_filter = False
+    a, b = logs
+    assert a.shape == b.shape
+    np.testing.assert_allclose(a, b, atol=1e-9)
