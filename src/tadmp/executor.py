@@ -121,6 +121,14 @@ class Executor:
         How far (m) and how fast (m/s) to back off along +z after an abort that retracts.
     max_recoveries : int
         Failures beyond this many recoveries abort with ``repeated_failure``.
+    goal_ramp_s : float or None
+        Beyond the paper: the DMP replays the demonstration in a frame that starts at the offset of
+        this execution's start from the demonstrated one and moves smoothly (minimum jerk) to the
+        goal's offset over this time (s). The classifier sees the features in that moving frame
+        (position relative to the moving goal, velocity relative to the frame's motion), so they
+        stay like the demonstrated ones. Default: 80 % of the demonstrated first stage. ``0`` uses
+        the paper's adaptation instead: the DMP of eq. (1) starts at the measured start and heads
+        for the new goal, whose fast lateral motion leaves the demonstrated velocities.
     workspace : ndarray, shape (2, 3), optional
         Lower and upper bound of the allowed setpoints (m); a goal outside aborts with ``workspace``.
     log : bool
@@ -146,6 +154,7 @@ class Executor:
         retract_m: float = 0.02,
         retract_speed: float = 0.01,
         max_recoveries: int = 3,
+        goal_ramp_s: float | None = None,
         workspace: FloatArray | None = None,
         spiral: dict[str, object] | None = None,
         log: bool = True,
@@ -178,8 +187,20 @@ class Executor:
         self.max_step = self.max_speed * self.dt_nominal
         self.status = ExecutorStatus(stage=model.stage_names[0])
         self.log = ExecutionLog(model.stage_names, extra=extra_log_columns) if log else None
-        # DMP goal: the demo's DMP goal moved with this execution's goal
-        self._dmp_goal = model.dmp.goal_ + (self.goal - model.goal)
+        # Frames: world = DMP frame + self._frame. With a ramp the DMP keeps the demonstrated goal
+        # and the frame moves by the goal shift; without, the DMP's goal moves at once.
+        first = float(model.stage_starts[1]) if len(model.stage_starts) > 1 else 0.0
+        self.goal_ramp_s = 0.8 * first if goal_ramp_s is None else float(goal_ramp_s)
+        self._shift = self.goal - model.goal
+        self._moving_frame = self.goal_ramp_s > 0
+        self._ramp = self._moving_frame
+        self._frame0 = np.zeros(3)  # the start's offset from the demonstrated start (at _begin)
+        self._frame = np.zeros(3)
+        self._frame_rate = np.zeros(3)
+        self._dmp_goal = model.dmp.goal_ + (0.0 if self._moving_frame else self._shift)
+        # the DMP's goal is the equilibrium's; the features use the measured one
+        self._eq_offset = model.dmp.goal_ - model.goal
+        self._feature_goal = self.goal.copy()
         self._started = False
         self._cmd = np.zeros(3)
         self._t_prev = -math.inf
@@ -229,7 +250,11 @@ class Executor:
     def _begin(self, obs: Observation) -> None:
         self._started = True
         self._cmd = np.array(obs.position, dtype=np.float64)
-        self.dmp.reset(start=self._cmd, goal=self._dmp_goal, tau=self.tau)
+        if self._moving_frame:  # the DMP replays the demonstration; its frame carries the shift
+            self._frame0 = self._cmd - self.model.dmp.start_
+            self._frame = self._frame0.copy()
+        self.dmp.reset(start=self._cmd - self._frame, goal=self._dmp_goal, tau=self.tau)
+        self._sync_feature_goal()
         self.classifier.reset()
         self.detector.reset()
         self._t_prev = self._t_good = float(obs.t)
@@ -312,7 +337,9 @@ class Executor:
         """Posterior, stage, distance, threshold, failure, |F|: compiled or numpy reference."""
         if self.fast:
             kc, kd = self._kc, self._kd
-            k = _kernels.perceive(p, v, f, self.goal, kc[0], kc[1], kc[2], kc[3], kc[4], kc[5],
+            if self._ramp:
+                v = v - self._frame_rate
+            k = _kernels.perceive(p, v, f, self._feature_goal, kc[0], kc[1], kc[2], kc[3], kc[4], kc[5],
                                   kc[6], dt, kd[0], kd[1], kd[2], kd[3], kd[4], kd[5],
                                   self._post, self._out)  # fmt: skip
             out = self._out
@@ -324,7 +351,7 @@ class Executor:
                 bool(out[2] > 0.0),
                 float(out[3]),
             )
-        u = np.concatenate((p - self.goal, f, v))
+        u = np.concatenate((p - self._feature_goal, f, v - self._frame_rate))
         post = self.classifier.update(u, dt)
         k = int(np.argmax(post))
         d, thr, failure = self.detector.update(f, k)
@@ -400,12 +427,13 @@ class Executor:
 
     def _dmp_tick(self, t: float, dt: float, p: FloatArray, v: FloatArray) -> FloatArray:
         dmp = self.dmp
-        x = dmp.advance(dt)
+        if self._ramp:
+            self._move_frame()
+        x = dmp.advance(dt) + self._frame
         if self._hold_xy is not None:
             x = np.array([self._hold_xy[0], self._hold_xy[1], x[2]])
         if dmp.finished:
-            shift = dmp.goal - self._dmp_goal  # goal shift found by a recovery
-            miss = p - self.goal - shift
+            miss = p - self._feature_goal
             err = float(np.linalg.norm(miss))
             speed = math.sqrt(float(v @ v))
             if (
@@ -452,6 +480,22 @@ class Executor:
                     "finding the hole: retracting")  # fmt: skip
         return self._cmd
 
+    def _move_frame(self) -> None:
+        """Minimum-jerk motion of the DMP frame towards the goal shift, in the DMP's time."""
+        T = self.tau * self.goal_ramp_s
+        u = min(self.dmp.time / T, 1.0)
+        span = self._shift - self._frame0
+        self._frame = self._frame0 + (u**3 * (10 - 15 * u + 6 * u * u)) * span
+        self._frame_rate = (30 * u * u * (1 - u) ** 2 / T) * span
+        self._sync_feature_goal()
+        if u >= 1.0:
+            self._ramp = False
+            self._frame_rate = np.zeros(3)
+
+    def _sync_feature_goal(self) -> None:
+        """Goal of the features, world frame: the DMP's goal, moved by the frame, as measured."""
+        self._feature_goal[:] = self.dmp.goal + self._frame - self._eq_offset
+
     def _resume_after_search(self, p: FloatArray, offset: FloatArray) -> None:
         """Resume the DMP at the insertion (or the next stage), right above where the peg is."""
         model = self.model
@@ -461,16 +505,19 @@ class Executor:
             if model.resume_stage is not None
             else min(self._failure_stage + 1, len(names) - 1)
         )
+        p_dmp = p - self._frame
         if self._failure_stage > k:
             # the failure came after that stage: continue where it paused, shifted by the offset
-            self.dmp.resume(p, goal_shift=np.array([offset[0], offset[1], 0.0]))
+            self.dmp.resume(p_dmp, goal_shift=np.array([offset[0], offset[1], 0.0]))
+            self._sync_feature_goal()
             return
         # replay the demonstrated stage from its start (even if the jam came during it), from
         # where the peg now is; the lateral setpoint holds where the search found the hole (the
         # peg is inside it: the demonstration's lateral motion there would push it on a wall)
         t_resume = float(model.stage_starts[k])
-        shift = np.array([p[0] - self.dmp.goal[0], p[1] - self.dmp.goal[1], 0.0])
-        self.dmp.resume(p, goal_shift=shift, time=t_resume)
+        shift = np.array([p_dmp[0] - self.dmp.goal[0], p_dmp[1] - self.dmp.goal[1], 0.0])
+        self.dmp.resume(p_dmp, goal_shift=shift, time=t_resume)
+        self._sync_feature_goal()
         self._hold_xy = np.array(p[:2], dtype=np.float64)
 
     def _command(self, t: float, vel: FloatArray, log_obs: tuple | None) -> Command:

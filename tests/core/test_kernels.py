@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from fake_robot import FakeRobot, run
 
+from fake_robot import FakeRobot, run
 from tadmp import DMP, Executor
 from tadmp.core import kernels
 

@@ -10,6 +10,7 @@ state, the tip depth and the contact force.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,12 +82,10 @@ class PegInHoleEnv:
         self._adr = int(self.model.sensor("F").adr[0])
         self._site = int(self.model.site("ft").id)
         self._tip = int(self.model.site("tip").id)
-        self._peg_geom = int(self.model.geom("peg").id)
-        fixture = int(self.model.body("fixture").id)
-        self._fixture_geoms = {
-            g for g in range(self.model.ngeom) if int(self.model.geom_bodyid[g]) == fixture
-        }
+        self._table = int(self.model.geom("table").id)
         self._bias = np.asarray(self.sensor.bias_n, dtype=np.float64)
+        self._noise = np.zeros((0, 3))
+        self._noise_i = 0
         self.reset(np.array(self.scene.goal) + np.array([0.0, 0.0, 0.06]))
 
     # ------------------------------------------------------------------ run
@@ -100,9 +99,10 @@ class PegInHoleEnv:
         for _ in range(50):  # settle, then tare at rest in free space
             mj.mj_step(self.model, self.data)
         self._tare = self._raw_force()
+        self._force = np.zeros(3)
         self.t = 0.0
         self._stage = 0
-        self.max_force = 0.0
+        self._max_f2 = 0.0
         self._setpoint = np.array(start, dtype=np.float64)
         return self.observe()
 
@@ -112,7 +112,27 @@ class PegInHoleEnv:
 
     def true_force(self) -> FloatArray:
         """Tared force the environment applies to the tool, world frame, no noise (N)."""
-        return -(self._raw_force() - self._tare)
+        return self._force.copy()
+
+    @property
+    def max_force(self) -> float:
+        """Largest noise-free ``|F|`` since the reset (N)."""
+        return math.sqrt(self._max_f2)
+
+    def _update_force(self) -> None:
+        f = self._tare - self._raw_force()
+        self._force = f
+        f2 = float(f @ f)
+        if f2 > self._max_f2:
+            self._max_f2 = f2
+
+    def _next_noise(self) -> FloatArray:
+        if self._noise_i >= self._noise.shape[0]:  # draw in blocks: same sequence, less overhead
+            self._noise = self.rng.normal(0.0, self.sensor.noise_n, (4096, 3))
+            self._noise_i = 0
+        n = self._noise[self._noise_i]
+        self._noise_i += 1
+        return n  # type: ignore[no-any-return]
 
     def step(self, setpoint: FloatArray) -> Observation:
         """Hold ``setpoint`` (3,) (m) for one control period and return the new observation."""
@@ -121,27 +141,23 @@ class PegInHoleEnv:
         for _ in range(self.n_sub):
             self._mj.mj_step(self.model, self.data)
         self.t += self.control_dt
+        self._update_force()
         return self.observe()
 
     def observe(self) -> Observation:
         """The robot's measurement now."""
-        f = self.true_force()
-        self.max_force = max(self.max_force, float(np.linalg.norm(f)))
-        noisy = f + self._bias + self.rng.normal(0.0, self.sensor.noise_n, 3)
+        noisy = self._force + self._bias + self._next_noise()
         return Observation(self.t, self.data.qpos[:3].copy(), self.data.qvel[:3].copy(), noisy)
 
     # ---------------------------------------------------------- ground truth
     def in_contact(self) -> bool:
         """Any contact between the peg and the fixture."""
         d = self.data
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if (g1 == self._peg_geom and g2 in self._fixture_geoms) or (
-                g2 == self._peg_geom and g1 in self._fixture_geoms
-            ):
-                return True
-        return False
+        if d.ncon == 0:
+            return False
+        # only the peg moves: every contact involves it, and the table is the one non-fixture geom
+        geoms = d.contact.geom[: d.ncon]
+        return bool(np.any((geoms != self._table).all(axis=1)))
 
     def ground_truth(self) -> GroundTruth:
         """Stage from contact and geometry; it only moves forward."""
@@ -152,6 +168,5 @@ class PegInHoleEnv:
             self._stage = 1
         if depth > INSERTED_M:  # also straight from approach when the peg never touched the rim
             self._stage = 2
-        return GroundTruth(
-            self._stage, contact, depth, tip, float(np.linalg.norm(self.true_force()))
-        )
+        f = self._force
+        return GroundTruth(self._stage, contact, depth, tip, math.sqrt(float(f @ f)))

@@ -152,7 +152,7 @@ def build_scene_xml(p: SceneParams) -> str:
     return f"""<mujoco model="tadmp_peg_in_hole">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{p.timestep}" integrator="implicitfast" cone="elliptic" impratio="1"
-          solver="Newton" iterations="50" tolerance="1e-10"><flag multiccd="enable"/></option>
+          solver="Newton" iterations="50" tolerance="1e-8"><flag multiccd="enable"/></option>
   <asset><mesh name="pegmesh" vertex="{verts}"/></asset>
   <default>
     <geom condim="3" friction="{friction}" solref="0.01 1" solimp="0.95 0.99 0.001"
