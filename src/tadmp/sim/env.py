@@ -132,7 +132,7 @@ class PegInHoleEnv:
             self._noise_i = 0
         n = self._noise[self._noise_i]
         self._noise_i += 1
-        return n  # type: ignore[no-any-return]
+        return n
 
     def step(self, setpoint: FloatArray) -> Observation:
         """Hold ``setpoint`` (3,) (m) for one control period and return the new observation."""
