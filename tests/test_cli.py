@@ -111,3 +111,42 @@ def test_console_script_version_and_help():
 def test_debug_shows_traceback(files, capsys):
     code, out, err = run_cli(capsys, "train", "missing.csv", "--out", "m.npz", "--debug")
     assert code == 2 and "Traceback" in err
+
+
+def test_sim_demo_run_and_demo(tmp_path, capsys):
+    pytest.importorskip("mujoco")
+    pytest.importorskip("matplotlib")
+    code, out, _ = run_cli(capsys, "sim-demo", "--out", tmp_path / "d.csv", "--labels-out",
+                           tmp_path / "l.yaml", "--seed", "2", "--json")  # fmt: skip
+    assert code == 0 and json.loads(out)["n_samples"] > 30000
+    code, out, _ = run_cli(capsys, "train", tmp_path / "d.csv", "--labels", tmp_path / "l.yaml",
+                           "--out", tmp_path / "m.npz", "--stiffness", "3000,3000,2000")  # fmt: skip
+    assert code == 0
+    code, out, _ = run_cli(capsys, "run", tmp_path / "m.npz", "--sim", "--offset-mm", "3",
+                           "--direction-deg", "45", "--out", tmp_path / "run", "--json")  # fmt: skip
+    assert code == 0
+    rec = json.loads(out)
+    keys = {"success", "status", "abort_reason", "final_depth_mm", "failure_detected",
+            "detection_time_s", "recovery", "stage_accuracy", "max_force_n", "duration_s"}  # fmt: skip
+    assert keys <= set(rec)
+    assert set(rec["recovery"]) == {"attempted", "succeeded", "duration_s", "radius_mm"}
+    assert (tmp_path / "run" / "log.csv").exists() and (tmp_path / "run" / "spiral.png").exists()
+    code, _, err = run_cli(capsys, "run", tmp_path / "m.npz")
+    assert code == 2 and "--sim" in err
+
+
+def test_demo_main_job(tmp_path, capsys):
+    pytest.importorskip("mujoco")
+    pytest.importorskip("matplotlib")
+    code, out, _ = run_cli(capsys, "demo", "--out", tmp_path / "demo", "--json")
+    assert code == 0
+    rec = json.loads(out)
+    runs = rec["runs"]
+    assert runs["nominal"]["success"] and runs["shifted_goal"]["success"]
+    assert runs["misaligned_3mm"]["success"] and runs["misaligned_3mm"]["failure_detected"]
+    assert not runs["misaligned_3mm_no_recovery"]["success"]
+    summary = (tmp_path / "demo" / "summary.md").read_text()
+    assert "| nominal | yes |" in summary
+    for name in runs:
+        for fig in ("trajectory", "forces", "stages", "distance", "spiral"):
+            assert (tmp_path / "demo" / name / f"{fig}.png").exists()

@@ -16,7 +16,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import as_vector3, check_positive
-from tadmp.core import kernels as _kernels
 from tadmp.core.spiral import SpiralSearch
 from tadmp.data.log import MODES, ExecutionLog
 from tadmp.errors import DataError, RecoveryFailed
@@ -215,14 +214,16 @@ class Executor:
         self._failure_count = 0
         self._hold_xy: FloatArray | None = None
         self.last_row: FloatArray | None = None
-        self.fast = bool(fast) and _kernels.AVAILABLE
-        self.dmp.fast = self.fast
+        self.fast = bool(fast) and self.dmp.use_kernels(bool(fast))
         if self.fast:
             self._prepare_kernels()
 
     def _prepare_kernels(self) -> None:
         """Fold the fitted arrays into the kernels' layout and compile them now."""
-        _kernels.warm_up()
+        from tadmp.core import kernels
+
+        kernels.warm_up()
+        self._k = kernels
         clf, det = self.classifier, self.detector
         inv = 1.0 / clf.scaler_scale_
         w = clf._w_all * inv[:, None]  # standardisation folded into the whiteners: (9, K 9)
@@ -253,6 +254,8 @@ class Executor:
         if self._moving_frame:  # the DMP replays the demonstration; its frame carries the shift
             self._frame0 = self._cmd - self.model.dmp.start_
             self._frame = self._frame0.copy()
+            if float(np.max(np.abs(self._shift - self._frame0))) < 1e-6:  # a pure translation
+                self._ramp = False
         self.dmp.reset(start=self._cmd - self._frame, goal=self._dmp_goal, tau=self.tau)
         self._sync_feature_goal()
         self.classifier.reset()
@@ -310,7 +313,7 @@ class Executor:
         self._t_prev = t
         p, v, f = obs.position, obs.velocity, obs.force
         if self.fast:
-            finite = bool(_kernels.all_finite(p, v, f))
+            finite = bool(self._k.all_finite(p, v, f))
         else:
             finite = bool(np.isfinite(p).all() and np.isfinite(v).all() and np.isfinite(f).all())
         if not self.finished:
@@ -339,7 +342,7 @@ class Executor:
             kc, kd = self._kc, self._kd
             if self._ramp:
                 v = v - self._frame_rate
-            k = _kernels.perceive(p, v, f, self._feature_goal, kc[0], kc[1], kc[2], kc[3], kc[4], kc[5],
+            k = self._k.perceive(p, v, f, self._feature_goal, kc[0], kc[1], kc[2], kc[3], kc[4], kc[5],
                                   kc[6], dt, kd[0], kd[1], kd[2], kd[3], kd[4], kd[5],
                                   self._post, self._out)  # fmt: skip
             out = self._out
@@ -387,7 +390,7 @@ class Executor:
         # velocity over at least the nominal period: bounded by max_speed however close the stamps
         dt_v = max(dt, self.dt_nominal)
         if self.fast and self.workspace is None:
-            _kernels.limit_step(target, self._cmd, step, dt_v, self._vel)
+            self._k.limit_step(target, self._cmd, step, dt_v, self._vel)
             vel = self._vel.copy()
         else:
             new = self._limit(target, step)
@@ -483,14 +486,19 @@ class Executor:
     def _move_frame(self) -> None:
         """Minimum-jerk motion of the DMP frame towards the goal shift, in the DMP's time."""
         T = self.tau * self.goal_ramp_s
-        u = min(self.dmp.time / T, 1.0)
         span = self._shift - self._frame0
-        self._frame = self._frame0 + (u**3 * (10 - 15 * u + 6 * u * u)) * span
-        self._frame_rate = (30 * u * u * (1 - u) ** 2 / T) * span
-        self._sync_feature_goal()
-        if u >= 1.0:
+        if self.fast:
+            done = self._k.move_frame(self._frame0, span, self.dmp.time, T, self.dmp.goal,
+                                      self._eq_offset, self._frame, self._frame_rate,
+                                      self._feature_goal)  # fmt: skip
+        else:
+            u = min(self.dmp.time / T, 1.0)
+            self._frame = self._frame0 + (u**3 * (10 - 15 * u + 6 * u * u)) * span
+            self._frame_rate = (30 * u * u * (1 - u) ** 2 / T) * span * (u < 1.0)
+            self._sync_feature_goal()
+            done = u >= 1.0
+        if done:
             self._ramp = False
-            self._frame_rate = np.zeros(3)
 
     def _sync_feature_goal(self) -> None:
         """Goal of the features, world frame: the DMP's goal, moved by the frame, as measured."""
@@ -526,7 +534,7 @@ class Executor:
             p, v, f, post, d, thr, failure = log_obs
             row = self.log.next_row()
             if self.fast:
-                _kernels.write_row(row, t, p, v, f, self._stage, post, d, thr,
+                self._k.write_row(row, t, p, v, f, self._stage, post, d, thr,
                                    1.0 if failure else 0.0, _MODE_CODE[self.status.mode],
                                    self._cmd, vel)  # fmt: skip
                 self.last_row = row

@@ -12,8 +12,8 @@ pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not inst
 
 def test_compiled_dmp_step_equals_numpy(demo):
     fast = DMP(n_basis=150).fit(demo.t, demo.position)
+    assert fast.use_kernels()
     slow = DMP(n_basis=150).fit(demo.t, demo.position)
-    slow.fast = False
     for d in (fast, slow):
         d.reset(goal=demo.goal + 0.01)
     for _ in range(40000):  # past the end of the phase

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import as_float_array, check_positive
-from tadmp.core import kernels as _kernels
 from tadmp.core.signal import smooth_derivatives
 from tadmp.errors import ConfigError, DataError, NotFittedError
 
@@ -98,8 +98,7 @@ class DMP:
         self.scaled_forcing = scaled_forcing
         self.regularization = regularization
         self.smoothing_s = smoothing_s
-        self.fast = True
-        """Use the compiled step of :mod:`tadmp.core.kernels` when numba is installed."""
+        self._kstep: Any = None  # compiled step, see use_kernels()
         self._online: _OnlineState | None = None
 
     # ------------------------------------------------------------------ fit
@@ -265,12 +264,27 @@ class DMP:
             acc = acc + f / T**2
         return acc
 
+    def use_kernels(self, enable: bool = True) -> bool:
+        """Step with the compiled kernel of :mod:`tadmp.core.kernels` (numba); True if in use.
+
+        Off by default, so that importing and using the DMP never imports numba; the executor
+        turns it on (and compiles the kernels) when it is built.
+        """
+        self._kstep = None
+        if enable:
+            from tadmp.core import kernels
+
+            if kernels.AVAILABLE:
+                kernels.warm_up()
+                self._kstep = kernels.dmp_step
+        return self._kstep is not None
+
     def advance(self, dt: float) -> FloatArray:
         """:meth:`step` for the control loop: returns the live position array (do not keep it)."""
         st = self._online
-        if st is None or st.paused or dt <= 0 or not (self.fast and _kernels.AVAILABLE):
+        if st is None or st.paused or dt <= 0 or self._kstep is None:
             return self.step(dt)[0]
-        st.time = _kernels.dmp_step(
+        st.time = self._kstep(
             st.x, st.v, st.goal, st.amplitude, st.time, st.tau * self.duration_,
             self.alpha, self.beta_, self.alpha_s, self.centers_, self.widths_, self.weights_, dt,
         )  # fmt: skip
@@ -285,8 +299,8 @@ class DMP:
         st = self._state()
         if st.paused or dt <= 0:
             return st.x, st.v
-        if self.fast and _kernels.AVAILABLE:
-            st.time = _kernels.dmp_step(
+        if self._kstep is not None:
+            st.time = self._kstep(
                 st.x, st.v, st.goal, st.amplitude, st.time, st.tau * self.duration_,
                 self.alpha, self.beta_, self.alpha_s, self.centers_, self.widths_,
                 self.weights_, dt,

@@ -17,7 +17,16 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["AVAILABLE", "all_finite", "dmp_step", "limit_step", "perceive", "warm_up", "write_row"]
+__all__ = [
+    "AVAILABLE",
+    "all_finite",
+    "dmp_step",
+    "limit_step",
+    "move_frame",
+    "perceive",
+    "warm_up",
+    "write_row",
+]
 
 try:  # pragma: no cover - depends on the environment
     import numba
@@ -230,6 +239,7 @@ def warm_up() -> None:
              np.zeros((3, 4)), 1e-3)  # fmt: skip
     limit_step(z3.copy(), np.zeros(3), 1e-4, 1e-3, np.zeros(3))
     all_finite(z3, z3, z3)
+    move_frame(z3, z3, 0.5, 1.0, z3, z3, np.zeros(3), np.zeros(3), np.zeros(3))
     write_row(np.zeros(11 + K + 10), 0.0, z3, z3, z3, 0, post, 0.0, 1.0, 0.0, 0.0, z3, z3)
 
 
@@ -253,3 +263,17 @@ def write_row(row, t, p, v, f, k, post, d, thr, failure, mode, cmd, vel):
     for j in range(3):
         row[i + 4 + j] = cmd[j]
         row[i + 7 + j] = vel[j]
+
+
+@_jit
+def move_frame(frame0, span, time, T, dmp_goal, eq_offset, frame, rate, feature_goal):
+    """Minimum-jerk frame ``frame0 + s(u) span`` at ``u = time / T``, its rate, and the features'
+    goal ``dmp_goal + frame - eq_offset``; returns True once the ramp is complete."""
+    u = min(time / T, 1.0)
+    shape = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+    dshape = 30.0 * u * u * (1.0 - u) * (1.0 - u) / T
+    for j in range(3):
+        frame[j] = frame0[j] + shape * span[j]
+        rate[j] = dshape * span[j] if u < 1.0 else 0.0
+        feature_goal[j] = dmp_goal[j] + frame[j] - eq_offset[j]
+    return u >= 1.0

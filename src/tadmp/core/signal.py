@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import savgol_filter
 
 __all__ = ["is_uniform", "smooth_derivatives"]
 
@@ -53,6 +52,8 @@ def smooth_derivatives(
     y_s, yd, ydd : ndarray, shape (n, d)
         Smoothed signal and its derivatives (units of y per s and per s^2).
     """
+    from scipy.signal import savgol_filter  # scipy.signal takes a second to import: only here
+
     y = np.asarray(y, dtype=np.float64)
     squeeze = y.ndim == 1
     if squeeze:

@@ -1,0 +1,112 @@
+"""Contract tests of the simulator, parametrised over scenarios."""
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from tadmp.errors import ConfigError
+from tadmp.sim.env import PegInHoleEnv, SensorParams
+from tadmp.sim.scene import SceneParams, build_scene_xml
+
+GOAL = np.array(SceneParams().goal)
+
+
+def scripted_insertion(env, speed=0.01, t_max=6.0):
+    """Straight down from 20 mm above the hole to full insertion at `speed` (m/s)."""
+    start = GOAL + np.array([0, 0, 0.05])
+    obs = env.reset(start)
+    rows = []
+    while env.t < t_max:
+        z = max(start[2] - speed * env.t, GOAL[2])
+        obs = env.step(np.array([GOAL[0], GOAL[1], z]))
+        g = env.ground_truth()
+        rows.append((env.t, *obs.position, *obs.force, g.stage, g.depth, g.contact))
+    return np.array(rows)
+
+
+SCENARIOS = {
+    "nominal": SceneParams(),
+    "offset_3mm": SceneParams(grasp_offset=(0.003, 0.0)),
+    "offset_diag": SceneParams(grasp_offset=(0.002, -0.002)),
+    "yaw_and_friction": SceneParams(grasp_yaw=0.02, friction=0.5),
+    "shifted_goal": SceneParams(goal=(-0.4, -0.1, 0.2)),
+    "rigid_orientation": SceneParams(rot_stiffness=None),
+}
+
+
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_no_nan_and_bounded(name):
+    sc = SCENARIOS[name]
+    env = PegInHoleEnv(sc, seed=0)
+    global GOAL
+    GOAL = np.array(sc.goal)
+    rows = scripted_insertion(env, t_max=4.0)
+    GOAL = np.array(SceneParams().goal)
+    assert np.all(np.isfinite(rows))
+    assert np.max(np.abs(rows[:, 4:7])) < 200.0
+
+
+def test_nominal_insertion_goes_in_with_small_force():
+    env = PegInHoleEnv(SceneParams(), SensorParams(noise_n=0.0), seed=0)
+    rows = scripted_insertion(env)
+    depth = rows[:, 8]
+    assert depth[-1] > 0.95 * 0.030
+    assert rows[-1, 7] == 2  # insertion
+    assert env.max_force < 25.0
+
+
+def test_three_mm_offset_jams_with_growing_force():
+    env = PegInHoleEnv(SceneParams(grasp_offset=(0.003, 0.0)), SensorParams(noise_n=0.0), seed=0)
+    rows = scripted_insertion(env, t_max=4.0)
+    assert rows[-1, 8] < 0.001  # still on the rim
+    assert rows[-1, 7] == 1  # alignment: in contact, never inside
+    fz = rows[:, 6]
+    t = rows[:, 0]
+    late = (t > 2.5) & (t < 3.5)
+    slope = np.polyfit(t[late], fz[late], 1)[0]
+    assert 10.0 < slope < 30.0  # ~ stiffness x speed = 20 N/s
+
+
+def test_penetration_under_60_newtons_is_below_half_a_millimetre():
+    env = PegInHoleEnv(SceneParams(grasp_offset=(0.004, 0.0)), SensorParams(noise_n=0.0), seed=0)
+    sc = env.scene
+    env.reset(GOAL + np.array([0, 0, 0.035]))
+    z_press = sc.z_top - 60.0 / sc.stiffness[2]  # equilibrium that presses 60 N
+    for _ in range(3000):
+        env.step(np.array([GOAL[0], GOAL[1], z_press]))
+    f = env.true_force()
+    assert f[2] == pytest.approx(60.0, rel=0.05)
+    g = env.ground_truth()
+    assert g.depth < 0.0005
+
+
+def test_same_seed_same_run_bit_for_bit():
+    runs = [scripted_insertion(PegInHoleEnv(SceneParams(grasp_offset=(0.003, 0)), seed=7), t_max=3.0)
+            for _ in range(2)]  # fmt: skip
+    np.testing.assert_array_equal(runs[0], runs[1])
+    other = scripted_insertion(PegInHoleEnv(SceneParams(grasp_offset=(0.003, 0)), seed=8), t_max=3.0)
+    assert not np.array_equal(runs[0][:, 4:7], other[:, 4:7])
+
+
+def test_sensor_is_tared_and_noise_and_bias_apply():
+    env = PegInHoleEnv(SceneParams(), SensorParams(noise_n=0.0, bias_n=(0.0, 0.0, 0.5)), seed=0)
+    obs = env.reset(GOAL + np.array([0, 0, 0.05]))
+    np.testing.assert_allclose(obs.force, [0, 0, 0.5], atol=1e-6)  # weight tared, bias remains
+    noisy = PegInHoleEnv(SceneParams(), SensorParams(noise_n=0.2), seed=0)
+    fs = np.array([noisy.step(GOAL + np.array([0, 0, 0.05])).force for _ in range(2000)])
+    assert np.std(fs[:, 0]) == pytest.approx(0.2, rel=0.1)
+
+
+def test_scene_geometry_and_bad_parameters():
+    sc = SceneParams()
+    assert sc.hole_size == pytest.approx(0.035)
+    assert sc.z_top == pytest.approx(0.230)
+    assert 'mesh="pegmesh"' in build_scene_xml(sc)
+    with pytest.raises(ConfigError, match="grasp_offset"):
+        PegInHoleEnv(SceneParams(grasp_offset=(0.02, 0.0)))
+    with pytest.raises(ConfigError, match="friction"):
+        SceneParams(friction=-1).validated()
+    assert math.isclose(PegInHoleEnv(sc).control_dt, 0.001)

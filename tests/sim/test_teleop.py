@@ -1,0 +1,37 @@
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from tadmp.sim.teleop import teleop_demonstration
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return [teleop_demonstration(seed) for seed in (0, 1)]
+
+
+def test_demonstration_looks_like_the_papers(demos):
+    for demo in demos:
+        assert 32.0 < demo.duration < 44.0
+        ivs = {iv.name: iv.end - iv.start for iv in demo.stage_intervals()}
+        assert list(ivs) == ["approach", "alignment", "insertion"]
+        assert 14.0 < ivs["approach"] < 20.0
+        assert 10.0 < ivs["alignment"] < 20.0
+        assert 3.5 < ivs["insertion"] < 7.0
+        align = demo.labels == 1
+        assert np.median(demo.force[align, 2]) > 2.0  # pressing on the rim while searching
+        np.testing.assert_allclose(demo.position[-1], demo.goal, atol=5e-4)
+
+
+def test_human_like_and_seeded(demos):
+    a, b = demos
+    assert not np.allclose(a.position[:1000], b.position[:1000])
+    again = teleop_demonstration(0)
+    np.testing.assert_array_equal(again.position, a.position)
+    # tremor: small high-frequency motion on top of the smooth path (free space, first 14 s)
+    from scipy.signal import savgol_filter
+
+    y = a.position[:14000, 1]
+    wiggle = y - savgol_filter(y, 501, 3)
+    assert 2e-6 < np.std(wiggle) < 2e-4
