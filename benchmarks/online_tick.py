@@ -17,11 +17,10 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from fake_robot import K  # noqa: E402
-from synthetic import synthetic_demo  # noqa: E402
-
-from tadmp import Executor, Observation, TaskModel  # noqa: E402
-from tadmp.core.features import stage_features  # noqa: E402
+from fake_robot import K
+from synthetic import synthetic_demo
+from tadmp import Executor, Observation, TaskModel
+from tadmp.core.features import stage_features
 
 
 def percentiles(samples_ns: list[int]) -> dict[str, float]:

@@ -120,6 +120,9 @@ class Executor:
         How far (m) and how fast (m/s) to back off along +z after an abort that retracts.
     max_recoveries : int
         Failures beyond this many recoveries abort with ``repeated_failure``.
+    grace_s : float
+        After a search has found the hole, failures are not acted on for this long (s): the peg
+        dropping in gives a short force transient that is not a new jam.
     goal_ramp_s : float or None
         Beyond the paper: the DMP replays the demonstration in a frame that starts at the offset of
         this execution's start from the demonstrated one and moves smoothly (minimum jerk) to the
@@ -153,6 +156,7 @@ class Executor:
         retract_m: float = 0.02,
         retract_speed: float = 0.01,
         max_recoveries: int = 3,
+        grace_s: float = 0.5,
         goal_ramp_s: float | None = None,
         workspace: FloatArray | None = None,
         spiral: dict[str, object] | None = None,
@@ -178,6 +182,8 @@ class Executor:
         self.retract_m = float(retract_m)
         self.retract_speed = check_positive(retract_speed, "retract_speed")
         self.max_recoveries = int(max_recoveries)
+        self.grace_s = float(grace_s)
+        self._grace_until = -math.inf
         self.workspace = None if workspace is None else np.asarray(workspace, dtype=np.float64)
         params = {**model.spiral, **(spiral or {})}
         params.setdefault("force_limit_n", self.force_limit_n)
@@ -371,7 +377,7 @@ class Executor:
                         f"{self.force_limit_n:.0f} N: retracting")  # fmt: skip
             mode = ABORTED
         if mode == DMP:
-            if failure:
+            if failure and t >= self._grace_until:
                 mode = self._on_failure(t, p, k, d, thr)
             if mode == DMP:
                 target = self._dmp_tick(t, dt, p, v)
@@ -466,6 +472,7 @@ class Executor:
             st.recovery_succeeded = True
             st.recovery_offset_m = [float(offset[0]), float(offset[1])]
             st.mode = DMP
+            self._grace_until = t + self.grace_s
             self._resume_after_search(p, offset)
             self._event(t, "recovered", f"spiral search found the hole at r = "
                         f"{1e3 * st.recovery_radius_m:.1f} mm after {self.spiral.elapsed:.1f} s; "
