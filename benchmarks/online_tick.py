@@ -38,12 +38,17 @@ def main() -> None:
     learn_s = time.perf_counter() - t0
     n = min(args.ticks, demo.n_samples)
     obs = [Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]) for i in range(n)]
-    ex = Executor(model)
-    tick = []
-    for o in obs:
-        a = time.perf_counter_ns()
-        ex.step(o)
-        tick.append(time.perf_counter_ns() - a)
+    def time_executor(fast: bool) -> tuple[list[int], bool]:
+        ex = Executor(model, fast=fast)
+        out = []
+        for o in obs:
+            a = time.perf_counter_ns()
+            ex.step(o)
+            out.append(time.perf_counter_ns() - a)
+        return out, ex.fast
+
+    tick, compiled = time_executor(True)
+    ref_ticks, _ = time_executor(False)
     X = stage_features(demo.position, demo.force + 0.3, demo.v, demo.goal)
     clf = model.classifier
     ref = clf.qda_.predict_proba((X - clf.scaler_mean_) / clf.scaler_scale_)
@@ -66,7 +71,9 @@ def main() -> None:
     print(json.dumps({
         "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}",
         "ticks": n,
-        "executor_step": percentiles(tick),
+        "executor_step": {**percentiles(tick), "compiled_kernels": compiled},
+        "executor_step_numpy_reference": percentiles(ref_ticks),
+        "speedup_median": float(np.median(ref_ticks) / np.median(tick)),
         "parts": {k: percentiles(v) for k, v in parts.items()},
         "posterior_max_abs_error_vs_sklearn": {"batch": err_batch, "online": err_online},
         "learn_s_including_rmse_rollout": learn_s,

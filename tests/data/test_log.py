@@ -18,3 +18,17 @@ def test_log_grows_in_chunks_and_round_trips(tmp_path):
     back = ExecutionLog.from_csv(tmp_path / "log.csv")
     np.testing.assert_allclose(back.array(), log.array())
     assert back.stage_names_per_tick()[:3] == ["a", "b", "a"]
+
+
+def test_atomic_write_gives_usual_permissions(tmp_path):
+    import os
+    import stat
+
+    from tadmp._files import atomic_write
+
+    with atomic_write(tmp_path / "x.txt", "w") as fh:
+        fh.write("hi")
+    mode = stat.S_IMODE(os.stat(tmp_path / "x.txt").st_mode)
+    mask = os.umask(0)
+    os.umask(mask)
+    assert mode == 0o666 & ~mask
