@@ -64,3 +64,10 @@ def test_run_log_has_ground_truth_and_figures(sim_model, tmp_path):
     assert [f.name for f in files] == ["trajectory.png", "forces.png", "stages.png",
                                        "distance.png", "spiral.png"]  # fmt: skip
     assert all(f.stat().st_size > 10_000 for f in files)
+
+
+def test_closed_loop_is_deterministic(sim_model):
+    case = SimCase(offset_m=0.003, direction_deg=30.0, seed=5)
+    a = run_case(sim_model, case).log.array()
+    b = run_case(sim_model, case).log.array()
+    np.testing.assert_array_equal(a, b)
