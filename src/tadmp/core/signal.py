@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["is_uniform", "smooth_derivatives"]
+__all__ = ["is_uniform", "jump_segments", "smooth_derivatives"]
 
 FloatArray = NDArray[np.float64]
 
@@ -31,8 +31,24 @@ def _window_samples(window_s: float, dt: float, n: int, polyorder: int) -> int:
     return w
 
 
+def jump_segments(t: FloatArray, y: FloatArray, jump_speed: float) -> list[slice]:
+    """Split at steps faster than ``jump_speed`` (units of y per s) between two samples.
+
+    Real recordings jump (a controller switching its tool frame moved one logged pose 55 mm in
+    5 ms); differentiating across such a step turns it into a velocity spike of metres per second.
+    """
+    step = np.linalg.norm(np.diff(np.atleast_2d(y.T).T, axis=0), axis=1) / np.diff(t)
+    cuts = np.flatnonzero(step > jump_speed) + 1
+    bounds = [0, *cuts.tolist(), t.shape[0]]
+    return [slice(a, b) for a, b in zip(bounds, bounds[1:], strict=False) if b > a]
+
+
 def smooth_derivatives(
-    t: FloatArray, y: FloatArray, window_s: float = 0.05, polyorder: int = 3
+    t: FloatArray,
+    y: FloatArray,
+    window_s: float = 0.05,
+    polyorder: int = 3,
+    jump_speed: float | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Smoothed signal, first and second derivative.
 
@@ -46,6 +62,9 @@ def smooth_derivatives(
         Savitzky-Golay window length (s). 0 disables smoothing (central differences only).
     polyorder : int
         Polynomial order of the local fit.
+    jump_speed : float, optional
+        Treat steps faster than this (units of y per s) as discontinuities: each piece between
+        them is differentiated on its own (see :func:`jump_segments`).
 
     Returns
     -------
@@ -55,6 +74,11 @@ def smooth_derivatives(
     from scipy.signal import savgol_filter  # scipy.signal takes a second to import: only here
 
     y = np.asarray(y, dtype=np.float64)
+    if jump_speed is not None:
+        parts = jump_segments(t, y, jump_speed)
+        if len(parts) > 1:  # differentiate each piece on its own; a jump has no velocity
+            outs = [smooth_derivatives(t[sl], y[sl], window_s, polyorder) for sl in parts]
+            return tuple(np.concatenate([o[i] for o in outs]) for i in range(3))  # type: ignore[return-value]
     squeeze = y.ndim == 1
     if squeeze:
         y = y[:, None]

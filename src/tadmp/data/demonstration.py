@@ -21,6 +21,10 @@ MIN_SAMPLES = 10
 
 DEFAULT_STAGES = ("approach", "alignment", "insertion")
 
+JUMP_SPEED = 2.0
+"""m/s: a faster step between two samples is a discontinuity of the recording, not motion; the
+estimated velocity does not differentiate across it."""
+
 
 def _finite(name: str, arr: FloatArray, source: str | None) -> None:
     bad = ~np.isfinite(arr)
@@ -45,7 +49,8 @@ class Demonstration:
         End-effector position in the world frame (m).
     velocity : ndarray, shape (n, 3)
         End-effector velocity (m/s). Pass ``None`` to estimate it from position with a
-        Savitzky-Golay filter of ``velocity_window_s`` (see :mod:`tadmp.core.signal`).
+        Savitzky-Golay filter of ``velocity_window_s`` (see :mod:`tadmp.core.signal`), piecewise
+        between discontinuities faster than ``JUMP_SPEED``.
     force : ndarray, shape (n, 3)
         Wrench force the environment applies to the tool, world frame, tared (N).
     labels : ndarray of int, shape (n,), optional
@@ -97,9 +102,9 @@ class Demonstration:
             _finite(name, arr, src)
             arrays[name] = arr
         if "velocity" not in arrays:
-            arrays["velocity"] = smooth_derivatives(t, arrays["position"], self.velocity_window_s)[
-                1
-            ]
+            arrays["velocity"] = smooth_derivatives(
+                t, arrays["position"], self.velocity_window_s, jump_speed=JUMP_SPEED
+            )[1]
         names = tuple(str(s) for s in self.stage_names)
         if len(names) < 2 or len(set(names)) != len(names):
             raise DataError(f"stage_names must be 2 or more distinct names, got {names}", path=src)

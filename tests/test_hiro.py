@@ -1,0 +1,63 @@
+"""Real robot data (HIRO snap assembly), read from ../shared/data/hiro; skipped when absent."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT.parent / "shared" / "data" / "hiro"
+pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason="../shared/data/hiro is not here")
+sys.path.insert(0, str(ROOT / "examples"))
+
+from tadmp import DataError, TaskModel  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def hiro():
+    import hiro_real_data
+
+    return hiro_real_data
+
+
+def test_trials_load_with_four_stages_and_the_mating_goal(hiro):
+    demo = hiro.load_hiro_trial(DATA / "success" / "20121127-HIROSA-S-02")
+    assert demo.stage_names == hiro.STAGES
+    assert abs(demo.sample_period - 0.005) < 1e-6
+    counts = demo.samples_per_stage()
+    assert all(n > 100 for n in counts.values())
+    # the goal is where mating starts, not the last sample (the arm moves away afterwards)
+    assert np.linalg.norm(demo.position[-1] - demo.goal) > 0.05
+    # the logged pose jumps 55 mm at the rotation start: velocity must not spike there
+    assert np.max(np.linalg.norm(demo.v, axis=1)) < 0.5
+
+
+def test_one_sample_stage_loads_but_cannot_be_learnt(hiro):
+    demo = hiro.load_hiro_trial(DATA / "success" / "20121127-HIROSA-S-30")
+    assert demo.samples_per_stage()["rotation"] == 1
+    with pytest.raises(DataError, match="rotation"):
+        TaskModel.learn(demo)
+
+
+def test_orientation_unwraps(hiro):
+    raw = np.loadtxt(DATA / "success" / "20121127-HIROSA-S-02" / "R_CartPos.dat")[:, 4:7]
+    rpy = hiro.load_hiro_orientation(DATA / "success" / "20121127-HIROSA-S-02")
+    assert np.max(np.abs(np.diff(rpy, axis=0))) < 1.0
+    assert np.max(np.abs(np.diff(raw, axis=0))) >= np.max(np.abs(np.diff(rpy, axis=0)))
+
+
+def test_one_demonstration_classifies_and_detects(hiro):
+    res = hiro.evaluate(DATA)
+    paper = res["detectors"]["paper: 0.3 N floor, 1 sample, predicted stage only"]
+    tadmp_default = res["detectors"]["tadmp default: 1 N floor, 1 sample, transition tolerant"]
+    high = res["detectors"]["+ 12 sigma, persistence 10"]
+    # stage classification: the other 2012 success with the same stage structure
+    assert paper["trials"]["success/20121127-HIROSA-S-10"]["accuracy"] > 0.9
+    # the paper's detector read naively alarms on every real success, as expected
+    assert paper["false_alarms_on_successes"] == paper["successes"]
+    # every detector still flags both failures during contact
+    for d in (paper, tadmp_default, high):
+        assert d["failures_flagged_in_contact"] == d["failures"]
+    # a 12-sigma, 50 ms threshold quiets the success with the demonstrated stage structure
+    assert not high["trials"]["success/20121127-HIROSA-S-10"]["flagged"]
