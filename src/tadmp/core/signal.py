@@ -8,6 +8,8 @@ interpolated onto a uniform grid at the median sample period, filtered, and inte
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -40,7 +42,7 @@ def jump_segments(t: FloatArray, y: FloatArray, jump_speed: float) -> list[slice
     step = np.linalg.norm(np.diff(np.atleast_2d(y.T).T, axis=0), axis=1) / np.diff(t)
     cuts = np.flatnonzero(step > jump_speed) + 1
     bounds = [0, *cuts.tolist(), t.shape[0]]
-    return [slice(a, b) for a, b in zip(bounds, bounds[1:], strict=False) if b > a]
+    return [slice(a, b) for a, b in itertools.pairwise(bounds) if b > a]
 
 
 def smooth_derivatives(

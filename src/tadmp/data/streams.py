@@ -46,7 +46,7 @@ def align_to(t: FloatArray, t_src: FloatArray, values: FloatArray) -> FloatArray
 def unwrap_angles(angles: FloatArray) -> FloatArray:
     """Remove 2 pi jumps from angle columns (rad), shape (n, k): near a singularity (pitch close
     to -pi/2) roll and yaw of an RPY pose jump by 2 pi between samples."""
-    return np.unwrap(np.asarray(angles, dtype=np.float64), axis=0)  # type: ignore[no-any-return]
+    return np.unwrap(np.asarray(angles, dtype=np.float64), axis=0)
 
 
 def tare_force(demo: Demonstration, window_s: float = 0.5) -> Demonstration:
