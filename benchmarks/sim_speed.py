@@ -21,7 +21,8 @@ from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
 
 
-def main() -> None:
+def measure() -> dict[str, object]:
+    """Time every tick of the 3 mm misaligned execution; see the module docstring."""
     scene = SceneParams()
     demo = teleop_demonstration(0, scene)
     model = TaskModel.learn(demo, stiffness=np.array(scene.stiffness))
@@ -62,7 +63,7 @@ def main() -> None:
             "real_time_factor": float(1e3 / np.mean(x)),
         }
 
-    print(json.dumps({
+    return {
         "machine": f"{platform.machine()}, Python {platform.python_version()}, executor fast={ex.fast}",
         "ticks": int(tick.size),
         "in_contact_ticks": int(inc.sum()),
@@ -71,7 +72,11 @@ def main() -> None:
         "sim_plus_executor_all": stats(tick),
         "env_step_in_contact": stats(phys[inc]),
         "mj_step_alone_in_contact": stats(mj_arr),
-    }, indent=2))  # fmt: skip
+    }
+
+
+def main() -> None:
+    print(json.dumps(measure(), indent=2))
 
 
 if __name__ == "__main__":

@@ -136,13 +136,21 @@ class FailureDetector:
             )
 
     # ---------------------------------------------------------------- batch
-    def distance(self, force: FloatArray, stage: IntArray | int) -> FloatArray:
-        """Eq. (9) per sample: force (n, 3) (N), stage index per sample (n,) or one int -> (n,)."""
+    def distances(self, force: FloatArray) -> FloatArray:
+        """Eq. (9) under every stage: force (n, 3) (N) -> (n, n_stages)."""
         self._check_fitted()
         f = np.atleast_2d(np.asarray(force, dtype=np.float64))
-        k = np.broadcast_to(np.asarray(stage, dtype=np.int64), (f.shape[0],))
-        diff = f - self.means_[k]
-        return np.einsum("ni,nij,nj->n", diff, self.precisions_[k], diff)
+        out = np.empty((f.shape[0], self.means_.shape[0]))
+        for k in range(self.means_.shape[0]):
+            diff = f - self.means_[k]
+            out[:, k] = np.sum((diff @ self.precisions_[k]) * diff, axis=1)
+        return out
+
+    def distance(self, force: FloatArray, stage: IntArray | int) -> FloatArray:
+        """Eq. (9) per sample: force (n, 3) (N), stage index per sample (n,) or one int -> (n,)."""
+        all_d = self.distances(force)
+        k = np.broadcast_to(np.asarray(stage, dtype=np.int64), (all_d.shape[0],))
+        return all_d[np.arange(all_d.shape[0]), k]
 
     def threshold(self, stage: IntArray | int) -> FloatArray:
         """Eq. (10)'s right-hand side for each stage index given."""
@@ -155,16 +163,17 @@ class FailureDetector:
         With ``transition_tolerant`` the stage among ``k-1, k, k+1`` with the smallest
         ``d / threshold`` is the one reported; otherwise the predicted stage's.
         """
-        f = np.atleast_2d(np.asarray(force, dtype=np.float64))
-        k = np.broadcast_to(np.asarray(stage, dtype=np.int64), (f.shape[0],))
+        all_d = self.distances(force)  # (n, K)
+        n, K = all_d.shape
+        k = np.broadcast_to(np.asarray(stage, dtype=np.int64), (n,))
+        rows = np.arange(n)
         if not self.transition_tolerant:
-            return self.distance(f, k), self.thresholds_[k]
-        K = self.means_.shape[0]
+            return all_d[rows, k], self.thresholds_[k]
         cands = np.stack([np.clip(k + o, 0, K - 1) for o in (-1, 0, 1)])  # (3, n)
-        d = np.stack([self.distance(f, c) for c in cands])
+        d = all_d[rows[None, :], cands]
         thr = self.thresholds_[cands]
         best = np.argmin(d / thr, axis=0)
-        cols = np.arange(f.shape[0])
+        cols = rows
         return d[best, cols], thr[best, cols]
 
     def is_failure(self, force: FloatArray, stage: IntArray | int) -> NDArray[np.bool_]:

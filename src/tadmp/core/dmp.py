@@ -139,8 +139,8 @@ class DMP:
         s = np.exp(-self.alpha_s * (t - t[0]) / T)
         f_target = T**2 * ydd - self.alpha * (self.beta_ * (self.goal_ - y) - T * yd)
         f_target /= self._amplitude(self.start_, self.goal_)
-        phi = self._features(s)  # (n, n_basis)
-        A = phi.T @ phi
+        phi = self._features(s)  # sparse (n, n_basis)
+        A = (phi.T @ phi).toarray()
         lam = self.regularization * float(np.mean(np.diag(A)))
         self.weights_ = np.linalg.solve(A + lam * np.eye(A.shape[0]), phi.T @ f_target).T
         return self  # weights_: (n_dims, n_basis)
@@ -157,9 +157,26 @@ class DMP:
         amp = goal - start
         return np.where(np.abs(amp) > 1e-9, amp, 1.0)
 
-    def _features(self, s: FloatArray) -> FloatArray:
-        psi = np.exp(-self.widths_ * (s[:, None] - self.centers_) ** 2)
-        return psi * (s / np.maximum(psi.sum(axis=1), 1e-300))[:, None]
+    def _features(self, s: FloatArray) -> Any:
+        """Normalised basis times phase, ``psi_i(s) s / sum_j psi_j(s)``: sparse (n, n_basis).
+
+        Each basis function is evaluated only within 8 centre spacings of the sample (beyond that
+        psi < 1e-19 of its peak), so the cost grows with n, not with n x n_basis.
+        """
+        n, N = s.shape[0], self.centers_.shape[0]
+        # centres are evenly spaced in time: the nearest one from the phase's time
+        u = -np.log(np.clip(s, 1e-300, None)) / self.alpha_s * (N - 1)
+        idx = np.clip(np.rint(u).astype(np.int64), 0, N - 1)
+        offs = np.arange(-8, 9)
+        cols = np.clip(idx[:, None] + offs[None, :], 0, N - 1)  # (n, 17)
+        valid = (idx[:, None] + offs[None, :] >= 0) & (idx[:, None] + offs[None, :] < N)
+        psi = np.exp(-self.widths_[cols] * (s[:, None] - self.centers_[cols]) ** 2) * valid
+        from scipy.sparse import csr_matrix
+
+        scale = s / np.maximum(psi.sum(axis=1), 1e-300)
+        rows = np.repeat(np.arange(n), offs.size)
+        # duplicate (row, col) pairs from clipping carry psi = 0 and are summed away
+        return csr_matrix(((psi * scale[:, None]).ravel(), (rows, cols.ravel())), shape=(n, N))
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "weights_"):
@@ -206,24 +223,45 @@ class DMP:
             F[sl] = self._features(np.exp(-self.alpha_s * times[sl] / T)) @ self.weights_.T
         F *= st.amplitude
         c1, c2 = self.alpha * self.beta_ / T**2, self.alpha / T
-        P = np.empty((n, self.n_dims_))
-        V = np.empty_like(P)
-        A = np.empty_like(P)
-        for j in range(self.n_dims_):
-            x, v, g = float(st.x[j]), float(st.v[j]), float(st.goal[j])
-            fj = (F[:, j] / T**2).tolist()
-            pj, vj, aj = [x], [v], []
-            for i in range(n - 1):  # semi-implicit Euler, the same arithmetic as step()
-                a = c1 * (g - x) - c2 * v + fj[i]
-                v = v + a * h
-                x = x + v * h
-                aj.append(a)
-                pj.append(x)
-                vj.append(v)
-            aj.append(c1 * (g - x) - c2 * v + fj[-1])
-            P[:, j], V[:, j], A[:, j] = pj, vj, aj
+        P, V, A = self._integrate(st.x, st.v, st.goal, F / T**2, c1, c2, h)
         st.x, st.v, st.a, st.time = P[-1].copy(), V[-1].copy(), A[-1].copy(), (n - 1) * h
         return Rollout(times, P, V, A)
+
+    @staticmethod
+    def _integrate(
+        x0: FloatArray,
+        v0: FloatArray,
+        goal: FloatArray,
+        u: FloatArray,
+        c1: float,
+        c2: float,
+        h: float,
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Semi-implicit Euler of eq. (1) for all steps at once, as a second-order linear filter.
+
+        ``v' = v + h (c1 (g - x) - c2 v + u)``, ``x' = x + h v'`` gives
+        ``x[n+2] - (2 - h^2 c1 - h c2) x[n+1] + (1 - h c2) x[n] = h^2 (c1 g + u[n+1])``, the same
+        arithmetic as :meth:`step` up to rounding; ``v[n] = (x[n] - x[n-1]) / h``.
+        """
+        from scipy.signal import lfilter, lfiltic
+
+        n, d = u.shape
+        P = np.empty((n, d))
+        V = np.empty((n, d))
+        a = np.array([1.0, -(2.0 - h * h * c1 - h * c2), 1.0 - h * c2])
+        for j in range(d):
+            w = c1 * goal[j] + u[:, j]  # (n,)
+            x1_v = v0[j] + h * (c1 * (goal[j] - x0[j]) - c2 * v0[j] + u[0, j])
+            x1 = x0[j] + h * x1_v
+            P[0, j], V[0, j] = x0[j], v0[j]
+            if n > 1:
+                P[1, j], V[1, j] = x1, x1_v
+            if n > 2:
+                zi = lfiltic([1.0], a, [x1, x0[j]])
+                P[2:, j] = lfilter([1.0], a, h * h * w[1 : n - 1], zi=zi)[0]
+                V[2:, j] = np.diff(P[1:, j]) / h
+        A = c1 * (goal - P) - c2 * V + u
+        return P, V, A
 
     # --------------------------------------------------------------- online
     def reset(

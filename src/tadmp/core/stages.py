@@ -126,6 +126,9 @@ class StageClassifier:
         )  # (K d,)
         self._const = -0.5 * self.log_det_  # (K,)
         self._inv_scale = 1.0 / self.scaler_scale_
+        self._w_folded = self._w_all * self._inv_scale[:, None]  # (d, K d)
+        self._b_folded = self._b_all + (self.scaler_mean_ * self._inv_scale) @ self._w_all
+        self._block_sum = np.kron(np.eye(K), np.ones((d, 1)))  # (K d, K)
         self._belief = None
 
     def _check_fitted(self) -> None:
@@ -139,9 +142,10 @@ class StageClassifier:
         X = np.atleast_2d(np.asarray(X, dtype=np.float64))
         if X.shape[1] != self.n_features_in_:
             raise DataError(f"expected {self.n_features_in_} features, got {X.shape[1]}")
-        Z = (X - self.scaler_mean_) * self._inv_scale
-        Y = Z @ self._w_all - self._b_all  # (n, K d)
-        norm2 = (Y * Y).reshape(X.shape[0], self.n_stages_, -1).sum(axis=2)
+        Y = X @ self._w_folded  # (n, K d): standardisation folded into the whiteners
+        Y -= self._b_folded
+        Y *= Y
+        norm2 = Y @ self._block_sum  # (n, K): sum of squares per class, as one product
         return -0.5 * norm2 + self._const
 
     def predict_proba(self, X: FloatArray, *, dt: float | None = None) -> FloatArray:
@@ -153,7 +157,10 @@ class StageClassifier:
         ll = self.log_likelihood(X)
         if not self.temporal_filter:
             lp = ll + self.log_priors_
-            return np.exp(lp - logsumexp(lp, axis=1, keepdims=True))
+            lp -= lp.max(axis=1, keepdims=True)
+            p = np.exp(lp)
+            p /= p.sum(axis=1, keepdims=True)
+            return p
         log_a = self._log_transitions(self._train_dt() if dt is None else dt)
         out = np.empty_like(ll)
         belief = self._initial_belief()
