@@ -248,6 +248,37 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------- evaluate
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from tadmp.eval.experiments import evaluate
+
+    bar = tqdm(total=1, unit="trial", disable=args.json or None, file=sys.stderr)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.n = done
+        bar.refresh()
+
+    metrics = evaluate(
+        args.out, quick=args.quick, jobs=args.jobs, seeds=args.seeds, progress=progress
+    )
+    bar.close()
+    lines = [f"{'quantity':<46} {'paper':<26} ours"]
+    lines += [
+        f"{r['quantity'][:45]:<46} {r['paper'][:25]:<26} {r['ours']}" for r in metrics["summary"]
+    ]
+    lines.append(f"report: {args.out / 'report.md'}  metrics: {args.out / 'metrics.json'}")
+    record = {
+        "out": str(args.out),
+        "summary": metrics["summary"],
+        "wall_time_s": metrics["wall_time_s"],
+    }
+    _emit(args, record, lines)
+    return 0
+
+
 # ------------------------------------------------------------------ parser
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
@@ -362,6 +393,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default ./tadmp-demo)")  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="demonstration seed (default 0)")
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser(
+        "evaluate",
+        parents=[common],
+        help="reproduce the paper's evidence in simulation: statistics, baselines, figures",
+        description="Run the evaluation trials in parallel (resumable: finished trials are kept) "
+        "and write report.md, metrics.json and figures.",
+        epilog="example: tadmp evaluate --quick --out tadmp-eval",
+    )
+    p.add_argument("--out", type=Path, default=Path("tadmp-eval"), help="output folder")
+    p.add_argument("--quick", action="store_true", help="few trials (about a minute)")
+    p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: all cores)")
+    p.add_argument("--seeds", type=int, default=20, help="classification trials (default 20)")
+    p.set_defaults(func=cmd_evaluate)
     return parser
 
 

@@ -1,4 +1,3 @@
-# mypy: disable-error-code="no-untyped-def"
 """Compiled fast paths of the online tick (numba), each checked against the numpy reference.
 
 The numpy implementations in :mod:`tadmp.core.stages`, :mod:`tadmp.core.anomaly` and
@@ -8,6 +7,8 @@ numba is installed (``pip install tadmp[fast]``, part of ``sim`` and ``ros2``); 
 They are compiled ahead, when an executor is built (``warm_up``), and cached on disk, so the first
 control tick never pays for compilation.
 """
+
+# mypy: disable-error-code="no-untyped-def"
 
 from __future__ import annotations
 

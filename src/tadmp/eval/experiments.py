@@ -1,0 +1,324 @@
+"""``tadmp evaluate``: the paper's evidence regenerated in simulation, with statistics and baselines.
+
+Sections (each a part of ``report.md`` and a key of ``metrics.json``): demonstration, stage
+classification across trials, stage intervals, goal generalisation, failure detection, recovery,
+and a summary against the paper's numbers.
+"""
+
+# mypy: disable-error-code="no-untyped-def"
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tadmp._files import atomic_write
+from tadmp.core.anomaly import FailureDetector
+from tadmp.core.features import stage_features
+from tadmp.core.segments import accuracy, monotone_intervals, transition_errors
+from tadmp.data.demonstration import Demonstration
+from tadmp.eval.baselines import fit_baselines
+from tadmp.eval.stats import summarise, wilson
+from tadmp.eval.trials import TrialSpec, load_arrays, run_all
+from tadmp.model import TaskModel
+from tadmp.sim.scene import SceneParams
+from tadmp.sim.teleop import teleop_demonstration
+
+__all__ = ["build_specs", "evaluate"]
+
+NOMINAL_GOAL_MM = (-400.0, 0.0, 200.0)
+PAPER = {
+    "overall_accuracy_pct": 95.0,
+    "trial_accuracy_mean_pct": 91.8,
+    "trial_accuracy_std_pct": 5.4,
+    "recovery_up_to_mm": 3.0,
+    "intervals_s": {
+        "approach": (0.0, 16.36),
+        "alignment": (16.36, 32.34),
+        "insertion": (32.34, 38.0),
+    },
+    "true_intervals_s": {
+        "approach": (0.0, 17.0),
+        "alignment": (17.0, 32.8),
+        "insertion": (32.8, 38.0),
+    },
+}
+
+
+def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
+    """Every trial of the evaluation; the same arguments give the same list."""
+    specs: list[TrialSpec] = []
+    n_cls = min(seeds, 4) if quick else seeds
+    for i in range(n_cls):
+        rng = np.random.default_rng(1000 + i)
+        specs.append(TrialSpec(
+            "classification", f"trial{i:02d}", offset_mm=float(rng.uniform(0.0, 0.8)),
+            direction_deg=float(rng.uniform(0, 360)), friction=0.3 * float(rng.uniform(0.8, 1.2)),
+            noise_n=float(rng.uniform(0.02, 0.2)), seed=i, keep_arrays=True))  # fmt: skip
+    goals = [(-400.0, -100.0, 200.0)]
+    if not quick:
+        goals += [(-250.0, 0.0, 200.0), (-550.0, 0.0, 200.0), (-400.0, 150.0, 200.0),
+                  (-400.0, -150.0, 200.0), (-400.0, 0.0, 250.0), (-400.0, 0.0, 150.0)]  # fmt: skip
+    for g in goals:
+        specs.append(TrialSpec("goal", "goal_{:+.0f}_{:+.0f}_{:+.0f}".format(*g), goal_mm=g,
+                               seed=7, keep_arrays=True))  # fmt: skip
+    offsets = [0.0, 3.0, 6.0] if quick else [float(v) for v in range(9)]
+    dirs = [0.0, 135.0] if quick else [45.0 * k for k in range(8)]
+    dirs4 = dirs[:1] if quick else dirs[::2]
+    for off in offsets:
+        for d in dirs:
+            specs.append(TrialSpec("recovery", f"paper_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
+                                   direction_deg=d, seed=11))  # fmt: skip
+        for d in dirs4:
+            specs.append(TrialSpec("recovery", f"norecovery_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
+                                   direction_deg=d, seed=11, recovery=False, keep_arrays=True))  # fmt: skip
+            specs.append(TrialSpec("recovery", f"constant_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
+                                   direction_deg=d, seed=11,
+                                   spiral=(("pattern", "constant_speed"),)))  # fmt: skip
+    return specs
+
+
+def _by(
+    results: dict[str, dict[str, Any]], specs: list[TrialSpec], experiment: str, prefix: str = ""
+):
+    return [
+        (s, results[s.key])
+        for s in specs
+        if s.experiment == experiment and s.name.startswith(prefix)
+    ]
+
+
+# ------------------------------------------------------------------ sections
+def _classification(
+    model: TaskModel, demo: Demonstration, out: Path, specs, results
+) -> dict[str, Any]:
+    predictors = fit_baselines(demo)
+    per: dict[str, list[float]] = {name: [] for name in predictors}
+    trans_err: list[np.ndarray] = []
+    rows = []
+    for s, _rec in _by(results, specs, "classification"):
+        a = load_arrays(out, s)
+        X = stage_features(a["position"], a["force"], a["velocity"], model.goal)
+        true = a["gt_stage"].astype(int)
+        dt = float(np.median(np.diff(a["t"])))
+        row = {
+            "trial": s.name,
+            "noise_n": s.noise_n,
+            "friction": s.friction,
+            "offset_mm": s.offset_mm,
+        }
+        for name, pred_fn in predictors.items():
+            pred = pred_fn(X, dt)
+            acc = accuracy(true, pred)
+            per[name].append(acc)
+            row[name] = acc
+            if name.startswith("QDA (paper"):
+                trans_err.append(transition_errors(a["t"], true, pred, len(model.stage_names)))
+        rows.append(row)
+    errs = np.array(trans_err)
+    return {
+        "trials": rows,
+        "accuracy": {name: summarise(np.array(v)) for name, v in per.items()},
+        "transition_error_s": {
+            f"{model.stage_names[j]}->{model.stage_names[j + 1]}": {
+                "median_abs": float(np.nanmedian(np.abs(errs[:, j]))),
+                "max_abs": float(np.nanmax(np.abs(errs[:, j]))),
+            }
+            for j in range(errs.shape[1])
+        },
+    }
+
+
+def _intervals(model: TaskModel, out: Path, specs, results) -> dict[str, Any]:
+    s, _ = _by(results, specs, "classification")[0]
+    a = load_arrays(out, s)
+    names = model.stage_names
+    X = stage_features(a["position"], a["force"], a["velocity"], model.goal)
+    pred = model.classifier.predict(X)
+    true = a["gt_stage"].astype(int)
+    t = a["t"] - a["t"][0]
+    fmt = lambda ivs: {iv.name: [round(iv.start, 2), round(iv.end, 2)] for iv in ivs}
+    return {
+        "trial": s.name,
+        "true_s": fmt(monotone_intervals(t, true, names)),
+        "predicted_s": fmt(monotone_intervals(t, pred, names)),
+        "accuracy": accuracy(true, pred),
+    }
+
+
+def _goals(model: TaskModel, out: Path, specs, results, nominal_acc: float) -> dict[str, Any]:
+    rows = []
+    for s, rec in _by(results, specs, "goal"):
+        summ = rec["summary"]
+        rows.append({"goal_mm": list(s.goal_mm or ()), "success": summ["success"],
+                     "stage_accuracy": summ["stage_accuracy"],
+                     "failure_detected": summ["failure_detected"]})  # fmt: skip
+    accs = np.array([r["stage_accuracy"] for r in rows])
+    return {
+        "runs": rows,
+        "nominal_accuracy_mean": nominal_acc,
+        "success_rate": float(np.mean([r["success"] for r in rows])),
+        "accuracy": summarise(accs),
+    }
+
+
+def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results) -> dict[str, Any]:
+    """Offline on the logged force and predicted stage: nominal runs (false alarms) and
+    no-recovery misaligned runs (detections), for several detector settings."""
+    labels = demo.require_labels()
+    variants: dict[str, dict[str, Any]] = {
+        "paper (per stage, 1 sample, predicted stage only)": dict(transition_tolerant=False),
+        "tadmp default (transition tolerant)": dict(),
+        "pooled statistics": dict(statistics="pooled"),
+        "persistence 10 samples": dict(persistence=10),
+        "persistence 50 samples": dict(persistence=50),
+    }
+    ins = model.stage_names.index("insertion") if "insertion" in model.stage_names else -1
+    jam_onset = float(model.stage_starts[ins])
+    nominal = [load_arrays(out, s) for s, _ in _by(results, specs, "classification")]
+    jams = [(s, load_arrays(out, s)) for s, _ in _by(results, specs, "recovery", "norecovery")]
+    jams = [(s, a) for s, a in jams if s.offset_mm >= 1.5]
+    res: dict[str, Any] = {"jam_onset_s": jam_onset, "variants": {}, "n_sigma_sweep": []}
+
+    def flags(det: FailureDetector, a: dict[str, np.ndarray]) -> np.ndarray:
+        return det.is_failure(a["force"], a["stage"].astype(int))
+
+    base: dict[str, Any] = {**model.detector.get_params()}
+    for name, kw in variants.items():
+        det = FailureDetector(**{**base, **kw}).fit(demo.force, labels, len(model.stage_names))
+        fa = [bool(flags(det, a).any()) for a in nominal]
+        lat, hit = [], []
+        for _s, a in jams:
+            f = flags(det, a)
+            hit.append(bool(f.any()))
+            if f.any():
+                lat.append(float(a["t"][np.argmax(f)] - a["t"][0]) - jam_onset)
+        res["variants"][name] = {
+            "false_alarm_rate": float(np.mean(fa)) if fa else math.nan,
+            "false_alarm_ci95": list(wilson(sum(fa), len(fa))),
+            "detection_rate": float(np.mean(hit)) if hit else math.nan,
+            "detection_ci95": list(wilson(sum(hit), len(hit))),
+            "latency_s_median": float(np.median(lat)) if lat else math.nan,
+            "latency_s_max": float(np.max(lat)) if lat else math.nan,
+            "n_nominal": len(fa),
+            "n_jams": len(hit),
+        }
+    for n_sigma in (3, 4, 5, 6, 7, 8, 10):
+        det = FailureDetector(**{**base, "n_sigma": float(n_sigma)}).fit(
+            demo.force, labels, len(model.stage_names)
+        )
+        fa = [bool(flags(det, a).any()) for a in nominal]
+        hit = [bool(flags(det, a).any()) for _s, a in jams]
+        res["n_sigma_sweep"].append({"n_sigma": n_sigma, "false_alarm_rate": float(np.mean(fa)) if fa else math.nan,
+                                     "detection_rate": float(np.mean(hit)) if hit else math.nan})  # fmt: skip
+    return res
+
+
+def _recovery(specs, results) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for mode in ("paper", "norecovery", "constant"):
+        per: dict[float, list[dict[str, Any]]] = {}
+        for s, rec in _by(results, specs, "recovery", mode + "_"):
+            per.setdefault(s.offset_mm, []).append(rec["summary"])
+        rows = []
+        for off in sorted(per):
+            runs = per[off]
+            ok = sum(r["success"] for r in runs)
+            rec_t = [r["recovery"]["duration_s"] for r in runs if r["recovery"]["succeeded"]]
+            rows.append({
+                "offset_mm": off, "runs": len(runs), "success_rate": ok / len(runs),
+                "success_ci95": list(wilson(ok, len(runs))),
+                "recovery_time_s_median": float(np.median(rec_t)) if rec_t else None,
+                "final_depth_mm_median": float(np.median([r["final_depth_mm"] for r in runs])),
+                "max_force_n_max": float(np.max([r["max_force_n"] for r in runs])),
+                "abort_reasons": sorted({r["abort_reason"] for r in runs if r["abort_reason"]}),
+            })  # fmt: skip
+        out[mode] = rows
+    full = [r["offset_mm"] for r in out["paper"] if r["success_rate"] == 1.0]
+    # the largest offset up to which every run of every smaller offset succeeded
+    limit = 0.0
+    for r in out["paper"]:
+        if r["success_rate"] < 1.0:
+            break
+        limit = r["offset_mm"]
+    out["all_succeed_up_to_mm"] = limit
+    out["offsets_all_succeeded"] = full
+    return out
+
+
+# ------------------------------------------------------------------ driver
+def evaluate(
+    out_dir: Path,
+    *,
+    quick: bool = False,
+    jobs: int | None = None,
+    seeds: int = 20,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Run (or resume) the evaluation into ``out_dir``; write ``report.md``, ``metrics.json``,
+    figures; return the metrics."""
+    from tadmp.eval.report import write_report
+
+    t0 = time.perf_counter()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    scene = SceneParams()
+    demo = teleop_demonstration(0, scene)
+    model_path = out_dir / "model.npz"
+    model = TaskModel.learn(demo, stiffness=np.array(scene.stiffness))
+    model.save(model_path)
+    specs = build_specs(quick, seeds)
+    # trials are kept per model: a changed model never mixes with results of an older one
+    digest = hashlib.sha256(model_path.read_bytes()).hexdigest()[:12]
+    trials_dir = out_dir / "trials" / digest
+    results = run_all(model_path, specs, trials_dir, jobs=jobs, progress=progress)
+    metrics: dict[str, Any] = {"quick": quick, "n_trials": len(specs), "model_sha256_12": digest}
+    metrics["demonstration"] = {
+        "duration_s": demo.duration,
+        "intervals_s": {
+            iv.name: [round(iv.start, 2), round(iv.end, 2)] for iv in demo.stage_intervals()
+        },
+    }
+    metrics["classification"] = _classification(model, demo, trials_dir, specs, results)
+    metrics["intervals"] = _intervals(model, trials_dir, specs, results)
+    qda_mean = metrics["classification"]["accuracy"]["QDA (paper, per sample)"]["mean"]
+    metrics["goals"] = _goals(model, trials_dir, specs, results, qda_mean)
+    metrics["detection"] = _detection(model, demo, trials_dir, specs, results)
+    metrics["recovery"] = _recovery(specs, results)
+    metrics["summary"] = _summary(metrics)
+    metrics["wall_time_s"] = time.perf_counter() - t0
+    write_report(out_dir, metrics, demo, model, specs, trials_dir)
+    with atomic_write(out_dir / "metrics.json", "w") as fh:
+        json.dump(metrics, fh, indent=2, default=float)
+    return metrics
+
+
+def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
+    acc = m["classification"]["accuracy"]
+    q = acc["QDA (paper, per sample)"]
+    f = acc["QDA + left-to-right filter (tadmp)"]
+    rec = m["recovery"]
+    three = next((r for r in rec["paper"] if r["offset_mm"] == 3.0), None)
+    ours_iv = m["intervals"]["predicted_s"]
+    return [
+        {"quantity": "overall stage accuracy, one trial (Table II)", "paper": "95 %",
+         "ours": f"{100 * m['intervals']['accuracy']:.1f} % (QDA, trial {m['intervals']['trial']})",
+         "how": "per-sample QDA against ground truth from contact and geometry"},
+        {"quantity": "accuracy across trials (Table I)", "paper": "91.8 +- 5.4 % (6 trials)",
+         "ours": f"{100 * q['mean']:.1f} +- {100 * q['std']:.1f} % (n = {q['n']}); with the filter "
+                 f"{100 * f['mean']:.1f} +- {100 * f['std']:.1f} %",
+         "how": "nominal runs varied by noise, friction +-20 %, grasp offset within the clearance"},
+        {"quantity": "recovery under misalignment", "paper": "up to 3 mm",
+         "ours": f"every run succeeded up to {rec['all_succeed_up_to_mm']:.0f} mm; at 3 mm "
+                 + (f"{100 * three['success_rate']:.0f} % of {three['runs']}" if three else "n/a"),
+         "how": "grasp offsets in 1 mm steps, 8 directions, paper spiral"},
+        {"quantity": "Table II predicted intervals", "paper": "approach 0-16.36, alignment 16.36-32.34, "
+         "insertion 32.34-38.0 s", "ours": ", ".join(f"{k} {v[0]}-{v[1]}" for k, v in ours_iv.items()) + " s",
+         "how": "monotone fit of the per-sample prediction of one trial"},
+    ]  # fmt: skip

@@ -1,0 +1,248 @@
+"""The evaluation report: figures (PNG) and ``report.md``, written from the metrics record."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tadmp._files import atomic_write
+from tadmp.data.demonstration import Demonstration
+from tadmp.eval.figures import _plt, _save, demonstration_figure
+from tadmp.eval.trials import TrialSpec, load_arrays
+from tadmp.model import TaskModel
+
+__all__ = ["write_report"]
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None or x != x else f"{100 * x:.1f} %"
+
+
+def _figures(
+    out: Path, m: dict[str, Any], model: TaskModel, specs: list[TrialSpec], trials: Path
+) -> dict[str, str]:
+    plt = _plt()
+    figs: dict[str, str] = {}
+    acc = m["classification"]["accuracy"]
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    names = list(acc)
+    rows = m["classification"]["trials"]
+    data = [[100 * r[n] for r in rows] for n in names]
+    ax.boxplot(data, orientation="horizontal")
+    ax.set_yticks(range(1, len(names) + 1), names, fontsize=8)
+    ax.set_xlabel("per-trial stage accuracy [%]")
+    ax.set_title("Stage classification across trials")
+    figs["classification"] = "classification.png"
+    _save(fig, out / figs["classification"])
+
+    sweep = m["detection"]["n_sigma_sweep"]
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    ax.plot(
+        [s["n_sigma"] for s in sweep],
+        [100 * s["false_alarm_rate"] for s in sweep],
+        "o-",
+        label="false alarms (nominal)",
+    )
+    ax.plot(
+        [s["n_sigma"] for s in sweep],
+        [100 * s["detection_rate"] for s in sweep],
+        "s-",
+        label="detections (jams)",
+    )
+    ax.set_xlabel("n_sigma")
+    ax.set_ylabel("runs [%]")
+    ax.legend(fontsize=8)
+    ax.set_title("Threshold trade-off")
+    figs["n_sigma"] = "n_sigma_sweep.png"
+    _save(fig, out / figs["n_sigma"])
+
+    jam = next((s for s in specs if s.name.startswith("norecovery_3mm")), None)
+    if jam is not None:
+        a = load_arrays(trials, jam)
+        fig, ax = plt.subplots(figsize=(8, 3.2))
+        t = a["t"] - a["t"][0]
+        ax.semilogy(t, np.maximum(a["distance"], 1e-3), lw=0.8, label="d(F)")
+        ax.semilogy(t, a["threshold"], color="C3", lw=1.2, label="mu_d + 6 sigma_d")
+        ax.set_xlabel("time [s]")
+        ax.legend(fontsize=8)
+        ax.set_title("Mahalanobis distance, 3 mm misalignment (recovery off)")
+        figs["distance"] = "distance_3mm.png"
+        _save(fig, out / figs["distance"])
+
+    rec = m["recovery"]
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for mode, label in (
+        ("paper", "paper spiral"),
+        ("constant", "constant-speed spiral"),
+        ("norecovery", "no recovery"),
+    ):
+        rows = rec[mode]
+        ax.plot(
+            [r["offset_mm"] for r in rows],
+            [100 * r["success_rate"] for r in rows],
+            "o-",
+            label=label,
+        )
+    ax.axvline(3.0, color="grey", ls=":", label="paper: up to 3 mm")
+    ax.set_xlabel("grasp offset [mm]")
+    ax.set_ylabel("success [%]")
+    ax.legend(fontsize=8)
+    ax.set_title("Recovery")
+    figs["recovery"] = "recovery.png"
+    _save(fig, out / figs["recovery"])
+
+    fig, ax = plt.subplots(figsize=(5, 5))
+    for s in specs:
+        if s.experiment == "goal":
+            a = load_arrays(trials, s)
+            ax.plot(
+                1e3 * a["position"][:, 0], 1e3 * a["position"][:, 1], lw=0.8, label=str(s.goal_mm)
+            )
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=6)
+    ax.set_title("Executions towards shifted goals (top view)")
+    figs["goals"] = "goals.png"
+    _save(fig, out / figs["goals"])
+    return figs
+
+
+def write_report(
+    out: Path,
+    m: dict[str, Any],
+    demo: Demonstration,
+    model: TaskModel,
+    specs: list[TrialSpec],
+    trials: Path,
+) -> None:
+    """Figures and ``report.md`` into ``out`` from the metrics ``m`` and the trial arrays."""
+    demonstration_figure(demo, out / "demonstration.png")
+    figs = _figures(out, m, model, specs, trials)
+    L: list[str] = ["# tadmp evaluate", ""]
+    L += [
+        f"{'Quick run' if m['quick'] else 'Full run'}: {m['n_trials']} simulated trials, one demonstration, "
+        f"{m['wall_time_s']:.0f} s. Every number below is in `metrics.json` under the key in brackets.",
+        "",
+    ]
+    L += [
+        "## 7. Summary against the paper (`summary`)",
+        "",
+        "| quantity | paper | ours | how measured |",
+        "|---|---|---|---|",
+    ]
+    L += [f"| {r['quantity']} | {r['paper']} | {r['ours']} | {r['how']} |" for r in m["summary"]]
+    L += [
+        "",
+        "## 1. Demonstration (`demonstration`)",
+        "",
+        "![demonstration](demonstration.png)",
+        "",
+    ]
+    L += [f"- {k}: {v[0]}-{v[1]} s" for k, v in m["demonstration"]["intervals_s"].items()]
+    c = m["classification"]
+    L += [
+        "",
+        "## 2. Stage classification across trials (`classification`)",
+        "",
+        f"![classification]({figs['classification']})",
+        "",
+        "| classifier | mean +- std | 95 % CI of the mean | min |",
+        "|---|---|---|---|",
+    ]
+    for name, s in c["accuracy"].items():
+        L.append(
+            f"| {name} | {100 * s['mean']:.1f} +- {100 * s['std']:.1f} % | "
+            f"{100 * s['ci95'][0]:.1f}-{100 * s['ci95'][1]:.1f} % | {100 * s['min']:.1f} % |"
+        )
+    iv = m["intervals"]
+    L += [
+        "",
+        "## 3. Stage intervals (`intervals`, `classification.transition_error_s`)",
+        "",
+        f"Trial {iv['trial']}, accuracy {_pct(iv['accuracy'])}:",
+        "",
+        "| stage | true [s] | predicted [s] |",
+        "|---|---|---|",
+    ]
+    for k in iv["true_s"]:
+        p = iv["predicted_s"].get(k, ["-", "-"])
+        L.append(f"| {k} | {iv['true_s'][k][0]}-{iv['true_s'][k][1]} | {p[0]}-{p[1]} |")
+    L += [
+        "",
+        "Transition-time errors over all trials (QDA): "
+        + ", ".join(
+            f"{k} median {v['median_abs']:.2f} s, max {v['max_abs']:.2f} s"
+            for k, v in c["transition_error_s"].items()
+        ),
+        "",
+    ]
+    g = m["goals"]
+    L += [
+        "## 4. Goal generalisation without retraining (`goals`)",
+        "",
+        f"![goals]({figs['goals']})",
+        "",
+        "| goal [mm] | success | stage accuracy |",
+        "|---|---|---|",
+    ]
+    L += [
+        f"| {tuple(r['goal_mm'])} | {'yes' if r['success'] else 'no'} | {_pct(r['stage_accuracy'])} |"
+        for r in g["runs"]
+    ]
+    L += [
+        "",
+        f"Nominal-goal accuracy (mean of section 2): {_pct(g['nominal_accuracy_mean'])}; success rate "
+        f"{_pct(g['success_rate'])}.",
+        "",
+    ]
+    d = m["detection"]
+    L += ["## 5. Failure detection (`detection`)", ""]
+    if "distance" in figs:
+        L += [f"![distance]({figs['distance']})", ""]
+    L += [
+        f"Offline on the logged force and predicted stage. Jams: no-recovery runs with offsets >= 1.5 mm; "
+        f"latency from the demonstrated insertion start ({d['jam_onset_s']:.1f} s), when the jam begins.",
+        "",
+        "| detector | false alarms (nominal) | detection (jams) | latency median / max [s] |",
+        "|---|---|---|---|",
+    ]
+    for name, v in d["variants"].items():
+        L.append(
+            f"| {name} | {_pct(v['false_alarm_rate'])} (CI {_pct(v['false_alarm_ci95'][0])}-{_pct(v['false_alarm_ci95'][1])}, n={v['n_nominal']}) | "
+            f"{_pct(v['detection_rate'])} (CI {_pct(v['detection_ci95'][0])}-{_pct(v['detection_ci95'][1])}, n={v['n_jams']}) | "
+            f"{v['latency_s_median']:.2f} / {v['latency_s_max']:.2f} |"
+        )
+    L += ["", f"![n_sigma]({figs['n_sigma']})", ""]
+    r = m["recovery"]
+    L += [
+        "## 6. Recovery (`recovery`)",
+        "",
+        f"![recovery]({figs['recovery']})",
+        "",
+        "| offset [mm] | paper spiral | constant speed | no recovery | recovery time (paper, median) [s] | max force [N] |",
+        "|---|---|---|---|---|---|",
+    ]
+    by = {
+        mode: {row["offset_mm"]: row for row in r[mode]}
+        for mode in ("paper", "constant", "norecovery")
+    }
+    for off, row in by["paper"].items():
+        cs, nr = by["constant"].get(off), by["norecovery"].get(off)
+        rt = row["recovery_time_s_median"]
+        L.append(
+            f"| {off:.0f} | {_pct(row['success_rate'])} of {row['runs']} | "
+            f"{_pct(cs['success_rate']) if cs else '-'} | {_pct(nr['success_rate']) if nr else '-'} | "
+            f"{'-' if rt is None else f'{rt:.1f}'} | {row['max_force_n_max']:.1f} |"
+        )
+    L += [
+        "",
+        f"Every run succeeds up to {r['all_succeed_up_to_mm']:.0f} mm. The search covers radius k t at "
+        "k = 0.2 mm/s, so larger offsets cost proportionally more time; past about 7 mm (8 mm radius minus "
+        "the 1 mm clearance) it is exhausted.",
+        "",
+    ]
+    with atomic_write(out / "report.md", "w") as fh:
+        fh.write("\n".join(L) + "\n")

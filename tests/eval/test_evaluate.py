@@ -1,0 +1,63 @@
+"""`tadmp evaluate --quick`: report structure, metrics sections, determinism of the plan, resume."""
+
+import json
+
+import pytest
+
+pytest.importorskip("mujoco")
+pytest.importorskip("matplotlib")
+pytest.importorskip("hmmlearn")
+
+from tadmp.cli import main
+from tadmp.eval.experiments import build_specs
+
+SECTIONS = ("demonstration", "classification", "intervals", "goals", "detection", "recovery", "summary")
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("eval")
+    assert main(["evaluate", "--quick", "--out", str(out), "--json"]) == 0
+    return out
+
+
+def test_report_and_metrics_hold_every_section(quick):
+    metrics = json.loads((quick / "metrics.json").read_text())
+    for key in SECTIONS:
+        assert key in metrics, key
+    report = (quick / "report.md").read_text()
+    for title in ("## 1. Demonstration", "## 2. Stage classification", "## 3. Stage intervals",
+                  "## 4. Goal generalisation", "## 5. Failure detection", "## 6. Recovery",
+                  "## 7. Summary"):  # fmt: skip
+        assert title in report
+    # the report references every figure it wrote, and every figure exists
+    for png in quick.glob("*.png"):
+        assert f"({png.name})" in report, png.name
+    for name in ("classification.png", "recovery.png", "n_sigma_sweep.png", "goals.png", "demonstration.png"):
+        assert (quick / name).stat().st_size > 5000
+    acc = metrics["classification"]["accuracy"]
+    assert set(acc) >= {"QDA (paper, per sample)", "QDA + left-to-right filter (tadmp)", "LDA",
+                        "Gaussian naive Bayes", "left-to-right HMM (hmmlearn, Viterbi, offline)"}  # fmt: skip
+    assert acc["QDA (paper, per sample)"]["mean"] > 0.9
+    by_offset = {r["offset_mm"]: r for r in metrics["recovery"]["norecovery"]}
+    assert by_offset[3.0]["success_rate"] == 0.0  # a 3 mm offset jams without recovery
+    assert {r["offset_mm"]: r for r in metrics["recovery"]["paper"]}[3.0]["success_rate"] == 1.0
+
+
+def test_resume_runs_nothing_again(quick, capsys):
+    trial_files = sorted(quick.glob("trials/*/*.json"))
+    assert trial_files
+    stamps = {p: p.stat().st_mtime_ns for p in trial_files}
+    assert main(["evaluate", "--quick", "--out", str(quick), "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert rec["wall_time_s"] < 60
+    assert {p: p.stat().st_mtime_ns for p in trial_files} == stamps
+
+
+def test_plan_is_deterministic_and_picklable():
+    import pickle
+
+    a, b = build_specs(False, 20), build_specs(False, 20)
+    assert a == b
+    assert len({s.key for s in a}) == len(a)
+    assert pickle.loads(pickle.dumps(a[0])) == a[0]
