@@ -64,9 +64,9 @@ def trials(data: Path) -> dict[str, Demonstration]:
 DETECTORS = {
     "paper: 0.3 N floor, 1 sample, predicted stage only": dict(
         noise_floor_n=0.3, persistence=1, transition_tolerant=False),
-    "tadmp default: 1 N floor, 1 sample, transition tolerant": dict(),
-    "+ persistence 10 samples (50 ms)": dict(persistence=10),
-    "+ 2 N floor": dict(noise_floor_n=2.0),
+    "1 N floor, 1 sample, transition tolerant": dict(persistence=1),
+    "tadmp default: + persistence 10 samples (50 ms here)": dict(),
+    "+ 2 N floor, 1 sample": dict(noise_floor_n=2.0, persistence=1),
     "+ 2 N floor, persistence 10": dict(noise_floor_n=2.0, persistence=10),
     "+ 3 N floor, persistence 10": dict(noise_floor_n=3.0, persistence=10),
     "+ shrinkage 0.5, persistence 10": dict(shrinkage=0.5, persistence=10),

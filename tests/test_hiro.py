@@ -50,7 +50,7 @@ def test_orientation_unwraps(hiro):
 def test_one_demonstration_classifies_and_detects(hiro):
     res = hiro.evaluate(DATA)
     paper = res["detectors"]["paper: 0.3 N floor, 1 sample, predicted stage only"]
-    tadmp_default = res["detectors"]["tadmp default: 1 N floor, 1 sample, transition tolerant"]
+    tadmp_default = res["detectors"]["tadmp default: + persistence 10 samples (50 ms here)"]
     high = res["detectors"]["+ 12 sigma, persistence 10"]
     # stage classification: the other 2012 success with the same stage structure
     assert paper["trials"]["success/20121127-HIROSA-S-10"]["accuracy"] > 0.9

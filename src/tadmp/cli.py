@@ -59,7 +59,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         reg_param=args.reg_param,
         temporal_filter=args.temporal_filter,
         n_sigma=args.n_sigma,
-        persistence=args.persistence,
+        persistence=1 if args.paper_detector else args.persistence,
         noise_floor_n=args.noise_floor,
         transition_tolerant=not args.paper_detector,
         stiffness=args.stiffness,
@@ -318,14 +318,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--n-sigma", type=float, default=6.0, help="failure threshold in sigma (default 6)"
     )
-    p.add_argument("--persistence", type=int, default=1,
-                   help="consecutive samples over the threshold that make a failure (default 1)")  # fmt: skip
+    p.add_argument("--persistence", type=int, default=10,
+                   help="consecutive samples over the threshold that make a failure (default 10; "
+                   "the paper: 1)")  # fmt: skip
     p.add_argument("--noise-floor", type=float, default=1.0,
                    help="force noise floor added to each stage covariance, N (default 1.0)")  # fmt: skip
     p.add_argument("--temporal-filter", action="store_true",
                    help="forward-filter the stage posterior (left-to-right stages)")  # fmt: skip
     p.add_argument("--paper-detector", action="store_true",
-                   help="judge force only under the predicted stage (the paper's rule)")  # fmt: skip
+                   help="the paper's rule: force judged only under the predicted stage, one sample "
+                   "over the threshold is a failure")  # fmt: skip
     p.add_argument("--stiffness", type=_vector3,
                    help="controller stiffness KX,KY,KZ (N/m): learn the impedance equilibrium")  # fmt: skip
     p.set_defaults(func=cmd_train)

@@ -101,7 +101,7 @@ class TaskModel:
         noise_floor_n: float = 1.0,
         min_sigma_d: float = 1.0,
         statistics: str = "per_stage",
-        persistence: int = 1,
+        persistence: int = 10,
         shrinkage: float = 0.0,
         transition_tolerant: bool = True,
         spiral: dict[str, Any] | None = None,
@@ -118,6 +118,10 @@ class TaskModel:
             the measured positions, so that replaying it presses on the part as the demonstrator
             did (the force is smoothed over 0.1 s first). ``None`` (the paper) learns the measured
             positions.
+        persistence : int
+            Consecutive samples over the threshold that make a failure. The default 10 (10 ms at
+            1 kHz) is tadmp's: over 20 varied nominal simulated runs it took the false alarms from
+            45 % to 0 % and still flagged all 28 jams (``tadmp evaluate``); 1 is the paper's rule.
         Other parameters go to :class:`DMP`, :class:`StageClassifier` and :class:`FailureDetector`.
         """
         labels = demo.require_labels()

@@ -40,3 +40,27 @@ def test_compiled_executor_equals_reference(model, demo, temporal_filter, offset
     a, b = logs
     assert a.shape == b.shape
     np.testing.assert_allclose(a, b, atol=1e-9)
+
+
+def test_compiled_filter_and_monotone_fit_equal_numpy(demo):
+    from tadmp import StageClassifier
+    from tadmp.core import segments
+    from tadmp.core.features import stage_features
+
+    X = stage_features(demo.position, demo.force, demo.v, demo.goal)
+    rng = np.random.default_rng(3)
+    Xn = X + rng.normal(0, 0.5, X.shape) * X.std(axis=0)
+    clf = StageClassifier(temporal_filter=True).fit(X, demo.labels)
+    fast = clf.predict_proba(Xn[:5000])
+    clf.fast_batch = False
+    np.testing.assert_allclose(fast, clf.predict_proba(Xn[:5000]), atol=1e-12)
+    noisy = StageClassifier().fit(X, demo.labels).predict(Xn)
+    compiled = segments.monotone_fit(noisy, 3)
+    available = kernels.AVAILABLE
+    try:
+        kernels.AVAILABLE = False
+        reference = segments.monotone_fit(noisy, 3)
+    finally:
+        kernels.AVAILABLE = available
+    np.testing.assert_array_equal(compiled, reference)
+    assert len(np.unique(compiled)) == 3

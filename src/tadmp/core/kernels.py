@@ -278,3 +278,61 @@ def move_frame(frame0, span, time, T, dmp_goal, eq_offset, frame, rate, feature_
         rate[j] = dshape * span[j] if u < 1.0 else 0.0
         feature_goal[j] = dmp_goal[j] + frame[j] - eq_offset[j]
     return u >= 1.0
+
+
+@_jit
+def filter_sequence(ll, log_stay, log_move, belief, out):
+    """Forward filtering of a left-to-right chain over log-likelihoods ``ll`` (n, K), from the log
+    ``belief`` (K,); posteriors into ``out`` (n, K). The loop of StageClassifier.predict_proba."""
+    n, K = ll.shape
+    b = belief.copy()
+    prior = np.empty(K)
+    for i in range(n):
+        for k in range(K):
+            stay = b[k] + log_stay[k]
+            if k > 0:
+                move = b[k - 1] + log_move[k - 1]
+                hi = max(stay, move)
+                if hi > -np.inf:
+                    stay = hi + math.log(math.exp(stay - hi) + math.exp(move - hi))
+            prior[k] = stay + ll[i, k]
+        top = prior[0]
+        for k in range(1, K):
+            top = max(top, prior[k])
+        total = 0.0
+        for k in range(K):
+            total += math.exp(prior[k] - top)
+        lz = top + math.log(total)
+        for k in range(K):
+            b[k] = prior[k] - lz
+            out[i, k] = math.exp(b[k])
+
+
+@_jit
+def monotone_fit(labels, K, out):
+    """Dynamic programme of tadmp.core.segments.monotone_fit (see there)."""
+    n = labels.shape[0]
+    cost = np.empty((n, K), dtype=np.int64)
+    back = np.zeros((n, K), dtype=np.bool_)
+    for k in range(K):
+        cost[0, k] = 0 if labels[0] == k else 1
+    for i in range(1, n):
+        run = cost[i - 1, 0]
+        for k in range(K):
+            prev = cost[i - 1, k]
+            if prev < run:
+                run = prev
+            back[i, k] = run < prev  # cheaper to have entered k from an earlier stage
+            cost[i, k] = run + (0 if labels[i] == k else 1)
+    k = 0
+    for j in range(1, K):
+        if cost[n - 1, j] < cost[n - 1, k]:
+            k = j
+    for i in range(n - 1, -1, -1):
+        out[i] = k
+        if i > 0 and back[i, k]:
+            kk = 0
+            for j in range(1, k + 1):
+                if cost[i - 1, j] < cost[i - 1, kk]:
+                    kk = j
+            k = kk

@@ -77,6 +77,12 @@ def monotone_fit(labels: IntArray, n_stages: int) -> IntArray:
     n, K = y.shape[0], int(n_stages)
     if n == 0:
         return y.copy()
+    from tadmp.core import kernels
+
+    if kernels.AVAILABLE:  # the same programme, compiled
+        out_k = np.empty(n, dtype=np.int64)
+        kernels.monotone_fit(y, K, out_k)
+        return out_k
     mismatch = (y[:, None] != np.arange(K)[None, :]).astype(np.int64)  # (n, K)
     back = np.zeros((n, K), dtype=bool)  # True: stage k was entered at this sample
     cost = np.empty((n, K), dtype=np.int64)

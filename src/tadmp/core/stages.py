@@ -71,6 +71,7 @@ class StageClassifier:
         self.temporal_filter = temporal_filter
         self.dwell_scale = dwell_scale
         self.priors = priors
+        self.fast_batch = True  # compiled filter recursion in predict_proba when numba is there
         self._belief: FloatArray | None = None
 
     # ------------------------------------------------------------------ fit
@@ -164,6 +165,11 @@ class StageClassifier:
         log_a = self._log_transitions(self._train_dt() if dt is None else dt)
         out = np.empty_like(ll)
         belief = self._initial_belief()
+        from tadmp.core import kernels
+
+        if kernels.AVAILABLE and self.fast_batch:  # the same recursion, compiled
+            kernels.filter_sequence(ll, log_a[0], log_a[1], belief, out)
+            return out
         for i in range(ll.shape[0]):
             belief = self._filter_step(belief, ll[i], log_a)
             out[i] = np.exp(belief)

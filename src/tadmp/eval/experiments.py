@@ -174,11 +174,13 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
     no-recovery misaligned runs (detections), for several detector settings."""
     labels = demo.require_labels()
     variants: dict[str, dict[str, Any]] = {
-        "paper (per stage, 1 sample, predicted stage only)": dict(transition_tolerant=False),
-        "tadmp default (transition tolerant)": dict(),
-        "pooled statistics": dict(statistics="pooled"),
-        "persistence 10 samples": dict(persistence=10),
-        "persistence 50 samples": dict(persistence=50),
+        "paper (per stage, 1 sample, predicted stage only)": dict(
+            transition_tolerant=False, persistence=1
+        ),
+        "transition tolerant, 1 sample": dict(persistence=1),
+        "tadmp default (transition tolerant, 10 samples)": dict(persistence=10),
+        "pooled statistics, 10 samples": dict(statistics="pooled", persistence=10),
+        "transition tolerant, 50 samples": dict(persistence=50),
     }
     ins = model.stage_names.index("insertion") if "insertion" in model.stage_names else -1
     jam_onset = float(model.stage_starts[ins])

@@ -157,6 +157,20 @@ def write_report(
             f"| {name} | {100 * s['mean']:.1f} +- {100 * s['std']:.1f} % | "
             f"{100 * s['ci95'][0]:.1f}-{100 * s['ci95'][1]:.1f} % | {100 * s['min']:.1f} % |"
         )
+    L += [
+        "",
+        "Per trial (`classification.trials`):",
+        "",
+        "| trial | noise [N] | friction | grasp offset [mm] | QDA | QDA + filter | LDA | GNB | HMM |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in c["trials"]:
+        vals = [r.get(n) for n in c["accuracy"]]
+        L.append(
+            f"| {r['trial']} | {r['noise_n']:.2f} | {r['friction']:.2f} | {r['offset_mm']:.2f} | "
+            + " | ".join(_pct(v) for v in vals)
+            + " |"
+        )
     iv = m["intervals"]
     L += [
         "",
