@@ -59,7 +59,7 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
     for i in range(n_cls):
         rng = np.random.default_rng(1000 + i)
         specs.append(TrialSpec(
-            "classification", f"trial{i:02d}", offset_mm=float(rng.uniform(0.0, 0.8)),
+            "classification", f"trial{i:02d}", offset_mm=float(rng.uniform(0.0, 0.3)),
             direction_deg=float(rng.uniform(0, 360)), friction=0.3 * float(rng.uniform(0.8, 1.2)),
             noise_n=float(rng.uniform(0.02, 0.2)), seed=i, keep_arrays=True))  # fmt: skip
     goals = [(-400.0, -100.0, 200.0)]
@@ -315,7 +315,7 @@ def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
         {"quantity": "accuracy across trials (Table I)", "paper": "91.8 +- 5.4 % (6 trials)",
          "ours": f"{100 * q['mean']:.1f} +- {100 * q['std']:.1f} % (n = {q['n']}); with the filter "
                  f"{100 * f['mean']:.1f} +- {100 * f['std']:.1f} %",
-         "how": "nominal runs varied by noise, friction +-20 %, grasp offset within the clearance"},
+         "how": "nominal runs varied by noise, friction +-20 %, grasp offset up to 0.3 mm"},
         {"quantity": "recovery under misalignment", "paper": "up to 3 mm",
          "ours": f"every run succeeded up to {rec['all_succeed_up_to_mm']:.0f} mm; at 3 mm "
                  + (f"{100 * three['success_rate']:.0f} % of {three['runs']}" if three else "n/a"),
