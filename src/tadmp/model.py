@@ -120,8 +120,8 @@ class TaskModel:
             positions.
         persistence : int
             Consecutive samples over the threshold that make a failure. The default 10 (10 ms at
-            1 kHz) is tadmp's: over 20 varied nominal simulated runs it took the false alarms from
-            45 % to 0 % and still flagged all 28 jams (``tadmp evaluate``); 1 is the paper's rule.
+            1 kHz) is tadmp's; 1 is the paper's rule. ``tadmp evaluate`` (section 5) measures the
+            trade-off: false alarms on nominal runs against detections of jams and their latency.
         Other parameters go to :class:`DMP`, :class:`StageClassifier` and :class:`FailureDetector`.
         """
         labels = demo.require_labels()

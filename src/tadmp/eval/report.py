@@ -251,11 +251,20 @@ def write_report(
             f"{_pct(cs['success_rate']) if cs else '-'} | {_pct(nr['success_rate']) if nr else '-'} | "
             f"{'-' if rt is None else f'{rt:.1f}'} | {row['max_force_n_max']:.1f} |"
         )
+    first_fail = next((row for row in r["paper"] if row["success_rate"] < 1.0), None)
+    why = ""
+    if first_fail is not None:
+        why = (
+            f" It first fails at {first_fail['offset_mm']:.0f} mm ({_pct(first_fail['success_rate'])} of "
+            f"{first_fail['runs']}; abort reasons: {', '.join(first_fail['abort_reasons']) or 'none'})."
+        )
     L += [
         "",
-        f"Every run succeeds up to {r['all_succeed_up_to_mm']:.0f} mm. The search covers radius k t at "
-        "k = 0.2 mm/s, so larger offsets cost proportionally more time; past about 7 mm (8 mm radius minus "
-        "the 1 mm clearance) it is exhausted.",
+        f"Every run succeeds up to {r['all_succeed_up_to_mm']:.0f} mm (`recovery.all_succeed_up_to_mm`); the "
+        f"paper claims 3 mm.{why} Why: the spiral's radius grows as k t with k = 0.2 mm/s, so the time to reach "
+        "an offset grows with it (median recovery time above), and the 8 mm bound on the radius, less the 1 mm "
+        "clearance, ends the search (`radius_exhausted`) past about 7 mm, depending on where the demonstrated "
+        "slide left the peg. Final depths and abort reasons per offset: `recovery.paper`.",
         "",
     ]
     with atomic_write(out / "report.md", "w") as fh:
