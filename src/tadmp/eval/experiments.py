@@ -64,8 +64,12 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
             noise_n=float(rng.uniform(0.02, 0.2)), seed=i, keep_arrays=True))  # fmt: skip
     goals = [(-400.0, -100.0, 200.0)]
     if not quick:
-        goals += [(-250.0, 0.0, 200.0), (-550.0, 0.0, 200.0), (-400.0, 150.0, 200.0),
-                  (-400.0, -150.0, 200.0), (-400.0, 0.0, 250.0), (-400.0, 0.0, 150.0)]  # fmt: skip
+        # +-150 mm in x and y (the four corners and the axis points) and +-50 mm in z
+        for dx in (-150.0, 0.0, 150.0):
+            for dy in (-150.0, 0.0, 150.0):
+                if dx or dy:
+                    goals.append((-400.0 + dx, dy, 200.0))
+        goals += [(-400.0, 0.0, 250.0), (-400.0, 0.0, 150.0)]
     for g in goals:
         specs.append(TrialSpec("goal", "goal_{:+.0f}_{:+.0f}_{:+.0f}".format(*g), goal_mm=g,
                                seed=7, keep_arrays=True))  # fmt: skip
@@ -76,9 +80,10 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
         for d in dirs:
             specs.append(TrialSpec("recovery", f"paper_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11))  # fmt: skip
-        for d in dirs4:
+        for d in dirs:
             specs.append(TrialSpec("recovery", f"norecovery_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11, recovery=False, keep_arrays=True))  # fmt: skip
+        for d in dirs4:
             specs.append(TrialSpec("recovery", f"constant_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11,
                                    spiral=(("pattern", "constant_speed"),)))  # fmt: skip
