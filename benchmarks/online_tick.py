@@ -23,6 +23,17 @@ from tadmp import Executor, Observation, TaskModel
 from tadmp.core.features import stage_features
 
 
+def time_executor(model: TaskModel, obs: list[Observation], fast: bool) -> tuple[list[int], bool]:
+    """Nanoseconds of every Executor.step over ``obs``, and whether the kernels were used."""
+    ex = Executor(model, fast=fast)
+    out = []
+    for o in obs:
+        a = time.perf_counter_ns()
+        ex.step(o)
+        out.append(time.perf_counter_ns() - a)
+    return out, ex.fast
+
+
 def percentiles(samples_ns: list[int]) -> dict[str, float]:
     a = np.asarray(samples_ns) / 1e3
     return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99))}
@@ -38,17 +49,8 @@ def main() -> None:
     learn_s = time.perf_counter() - t0
     n = min(args.ticks, demo.n_samples)
     obs = [Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]) for i in range(n)]
-    def time_executor(fast: bool) -> tuple[list[int], bool]:
-        ex = Executor(model, fast=fast)
-        out = []
-        for o in obs:
-            a = time.perf_counter_ns()
-            ex.step(o)
-            out.append(time.perf_counter_ns() - a)
-        return out, ex.fast
-
-    tick, compiled = time_executor(True)
-    ref_ticks, _ = time_executor(False)
+    tick, compiled = time_executor(model, obs, fast=True)
+    ref_ticks, _ = time_executor(model, obs, fast=False)
     X = stage_features(demo.position, demo.force + 0.3, demo.v, demo.goal)
     clf = model.classifier
     ref = clf.qda_.predict_proba((X - clf.scaler_mean_) / clf.scaler_scale_)

@@ -23,15 +23,12 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 sys.path.insert(0, str(HERE))
 
+from online_tick import percentiles, time_executor  # noqa: E402
+
 from fake_robot import K  # noqa: E402
 from synthetic import synthetic_demo  # noqa: E402
 from tadmp import DMP, Executor, Observation, TaskModel  # noqa: E402
 from tadmp.core.features import stage_features  # noqa: E402
-
-
-def med_us(samples_ns: list[int]) -> dict[str, float]:
-    a = np.asarray(samples_ns) / 1e3
-    return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99))}
 
 
 def timed_ms(fn: Any, repeats: int = 5) -> float:
@@ -49,13 +46,8 @@ def online(demo: Any, model: TaskModel, n: int) -> dict[str, Any]:
     obs = [Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]) for i in range(n)]
     res: dict[str, Any] = {}
     for fast in (True, False):
-        ex = Executor(model, fast=fast)
-        ticks = []
-        for o in obs:
-            a = time.perf_counter_ns()
-            ex.step(o)
-            ticks.append(time.perf_counter_ns() - a)
-        res["tadmp_compiled" if fast else "tadmp_numpy"] = med_us(ticks)
+        ticks, _ = time_executor(model, obs, fast)
+        res["tadmp_compiled" if fast else "tadmp_numpy"] = percentiles(ticks)
     # the baseline: scikit-learn predict_proba per sample + movement_primitives DMP.step
     clf = model.classifier
     X = (stage_features(demo.position, demo.force, demo.v, demo.goal) - clf.scaler_mean_) / clf.scaler_scale_
@@ -69,7 +61,7 @@ def online(demo: Any, model: TaskModel, n: int) -> dict[str, Any]:
         clf.qda_.predict_proba(X[i : i + 1])
         y, yd = mp.step(y, yd)
         base.append(time.perf_counter_ns() - a)
-    res["baseline_sklearn_plus_movement_primitives"] = med_us(base)
+    res["baseline_sklearn_plus_movement_primitives"] = percentiles(base)
     res["ratio_baseline_over_tadmp"] = (
         res["baseline_sklearn_plus_movement_primitives"]["median_us"] / res["tadmp_compiled"]["median_us"]
     )

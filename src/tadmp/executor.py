@@ -213,13 +213,10 @@ class Executor:
         self._bad_since: float | None = None
         self._retract_target: FloatArray | None = None
         self._done_time: float | None = None
-        self._recovery_start = 0.0
-        self._last_posterior = np.zeros(len(model.stage_names))
         self._stage = 0
         self._failure_stage = 0
         self._failure_count = 0
         self._hold_xy: FloatArray | None = None
-        self.last_row: FloatArray | None = None
         self.fast = bool(fast) and self.dmp.use_kernels(bool(fast))
         if self.fast:
             self._prepare_kernels()
@@ -369,7 +366,7 @@ class Executor:
     def _tick(self, t: float, dt: float, p: FloatArray, v: FloatArray, f: FloatArray) -> Command:
         model = self.model
         post, k, d, thr, failure, fmag = self._perceive(dt, p, v, f)
-        self._stage, self._last_posterior = k, post
+        self._stage = k
         self.status.stage = model.stage_names[k]
         mode = self.status.mode
         if mode in (DMP, RECOVERY) and fmag > self.force_limit_n:
@@ -428,7 +425,6 @@ class Executor:
         st.recovery_attempts += 1
         st.mode = RECOVERY
         self.dmp.pause()
-        self._recovery_start = t
         self._failure_stage = k
         self.spiral.start(t, p, float(self._cmd[2]))
         self._event(t, "failure", what + "; pausing the DMP and starting a spiral search")
@@ -544,7 +540,6 @@ class Executor:
                 self._k.write_row(row, t, p, v, f, self._stage, post, d, thr,
                                    1.0 if failure else 0.0, _MODE_CODE[self.status.mode],
                                    self._cmd, vel)  # fmt: skip
-                self.last_row = row
                 return cmd
             c = self.log.columns
             row[0] = t
@@ -559,5 +554,4 @@ class Executor:
             row[c["mode"]] = _MODE_CODE[self.status.mode]
             row[c["command_position"]] = self._cmd
             row[c["command_velocity"]] = vel
-            self.last_row = row
         return cmd
