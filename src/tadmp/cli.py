@@ -32,6 +32,25 @@ def _vector3(text: str) -> np.ndarray:
     return np.array(parts)
 
 
+def _topics(pairs: Sequence[str] | None) -> Any:
+    """``--topic KEY=NAME`` options as a :class:`tadmp.data.bag.BagTopics` (None when none)."""
+    if not pairs:
+        return None
+    from dataclasses import fields
+
+    from tadmp.data.bag import BagTopics
+    from tadmp.errors import ConfigError
+
+    keys = [f.name for f in fields(BagTopics)]
+    names: dict[str, str] = {}
+    for pair in pairs:
+        key, sep, name = pair.partition("=")
+        if not sep or key not in keys or not name:
+            raise ConfigError(f"--topic expects KEY=NAME with KEY one of {keys}, got {pair!r}")
+        names[key] = name
+    return BagTopics(**names)
+
+
 def _emit(args: argparse.Namespace, record: dict[str, Any], lines: Sequence[str]) -> None:
     if args.json:
         print(json.dumps(record, default=_jsonable))
@@ -52,7 +71,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     from tadmp.data.io import load_demonstration
     from tadmp.model import TaskModel
 
-    demo = load_demonstration(args.recording, labels=args.labels, goal=args.goal)
+    demo = load_demonstration(
+        args.recording, labels=args.labels, goal=args.goal, topics=_topics(args.topic)
+    )
     model = TaskModel.learn(
         demo,
         n_basis=args.n_basis,
@@ -92,7 +113,7 @@ def cmd_classify(args: argparse.Namespace) -> int:
     from tadmp.model import TaskModel
 
     model = TaskModel.load(args.model)
-    demo = load_demonstration(args.recording, labels=args.labels)
+    demo = load_demonstration(args.recording, labels=args.labels, topics=_topics(args.topic))
     result = classify_recording(model, demo, goal=args.goal)
     record = result.summary()
     if args.out:
@@ -289,6 +310,10 @@ def build_parser() -> argparse.ArgumentParser:
     common = _Parser(add_help=False)
     common.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     common.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    bag = _Parser(add_help=False)
+    bag.add_argument("--topic", action="append", metavar="KEY=NAME",
+                     help="topic of a bag recording, KEY one of pose, twist, wrench, stage "
+                     "(default /current_pose, /current_twist, /ft_sensor_wrench, /stage)")  # fmt: skip
 
     parser = _Parser(
         prog="tadmp",
@@ -301,13 +326,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "train",
-        parents=[common],
+        parents=[common, bag],
         help="learn a model (DMP + stage classifier + failure detector) from one demonstration",
-        description="Learn a task model from one labelled demonstration (CSV or NPZ) and write "
-        "the model file.",
+        description="Learn a task model from one labelled demonstration (CSV, NPZ or a ROS 2 "
+        "bag: .mcap, .db3 or a bag folder) and write the model file.",
         epilog="example: tadmp train demo.csv --labels labels.yaml --out model.npz",
     )
-    p.add_argument("recording", type=Path, help="the demonstration (.csv or .npz)")
+    p.add_argument("recording", type=Path, help="the demonstration (.csv, .npz, .mcap, .db3 or bag folder)")
     p.add_argument("--labels", type=Path, help="labels YAML (stage intervals, s)")
     p.add_argument("--goal", type=_vector3, help="goal X,Y,Z in metres (default: last position)")
     p.add_argument("--out", type=Path, required=True, help="model file to write (.npz)")
@@ -334,14 +359,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "classify",
-        parents=[common],
+        parents=[common, bag],
         help="tell the stage of every sample of a recording and flag failures",
         description="Classify every sample of a recording with a model; report accuracy (with "
         "labels), stage intervals (running maximum of the predicted stage) and failures.",
         epilog="example: tadmp classify model.npz run.csv --labels labels.yaml --json",
     )
     p.add_argument("model", type=Path, help="model file from 'tadmp train'")
-    p.add_argument("recording", type=Path, help="recording to classify (.csv or .npz)")
+    p.add_argument("recording", type=Path, help="recording to classify (.csv, .npz, .mcap, .db3 or bag folder)")
     p.add_argument("--labels", type=Path, help="labels YAML, for accuracy")
     p.add_argument(
         "--goal", type=_vector3, help="goal X,Y,Z of the recording, m (default: the model's)"
@@ -357,7 +382,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(about 38 s at 1 kHz) with ground-truth stage labels.",
         epilog="example: tadmp sim-demo --out demo.csv --labels-out labels.yaml --seed 3",
     )
-    p.add_argument("--out", type=Path, required=True, help="recording to write (.csv or .npz)")
+    p.add_argument("--out", type=Path, required=True, help="recording to write (.csv, .npz, .mcap, .db3; no extension: a bag folder)")
     p.add_argument("--labels-out", type=Path, help="also write the stage labels as YAML")
     p.add_argument("--seed", type=int, default=0, help="varies aim, timing, tremor (default 0)")
     p.set_defaults(func=cmd_sim_demo)

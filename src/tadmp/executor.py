@@ -299,6 +299,15 @@ class Executor:
             out = np.clip(out, self.workspace[0], self.workspace[1])
         return out
 
+    def halt(self, t: float, reason: str, message: str) -> None:
+        """Stop the execution from outside the loop and hold position (``aborted`` with
+        ``reason``), e.g. a stop request or a sensor stream that fell silent. Nothing happens once
+        the execution has finished."""
+        if reason not in ABORT_REASONS:
+            raise ValueError(f"unknown abort reason {reason!r}; reasons: {list(ABORT_REASONS)}")
+        if not self.finished:
+            self._abort(float(t), reason, message)
+
     # ---------------------------------------------------------------- tick
     def step(self, obs: Observation) -> Command:
         """One control tick: observation in, command out (appended to the log)."""

@@ -1,4 +1,5 @@
-"""Load and save recordings by file type: ``.csv``, ``.npz`` (ROS 2 bags come with the ros2 extra)."""
+"""Load and save recordings by file type: ``.csv``, ``.npz``, or a ROS 2 bag (``.mcap``, ``.db3``
+or a bag folder; the ``ros2`` extra)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from tadmp.data.bag import BAG_SUFFIXES, BagTopics, is_bag, read_bag, write_bag
 from tadmp.data.csv import read_csv, write_csv
 from tadmp.data.demonstration import Demonstration
 from tadmp.data.labels import labels_from_intervals, read_labels
@@ -16,7 +18,7 @@ from tadmp.errors import DataError
 
 __all__ = ["load_demonstration", "save_demonstration"]
 
-FORMATS = (".csv", ".npz")
+FORMATS = (".csv", ".npz", *BAG_SUFFIXES, "bag folder")
 
 
 def load_demonstration(
@@ -24,10 +26,12 @@ def load_demonstration(
     *,
     labels: str | os.PathLike[str] | None = None,
     goal: NDArray[np.float64] | None = None,
+    topics: BagTopics | None = None,
 ) -> Demonstration:
     """Read a recording, optionally with a labels YAML and an explicit goal (m).
 
-    A labels YAML overrides any stage column in the file.
+    A labels YAML overrides any stage column (or stage topic) in the file. ``topics`` names the
+    topics of a bag (:class:`tadmp.data.bag.BagTopics`).
     """
     p = Path(path)
     if not p.exists():
@@ -39,6 +43,8 @@ def load_demonstration(
         demo = read_npz(p)
         if goal is not None:
             demo = demo.replace(goal=goal)
+    elif is_bag(p):
+        demo = read_bag(p, topics=topics, goal=goal)
     else:
         raise DataError(
             f"unknown recording type {suffix or '(no extension)'!r}; supported: {list(FORMATS)}",
@@ -52,12 +58,15 @@ def load_demonstration(
 
 
 def save_demonstration(demo: Demonstration, path: str | os.PathLike[str]) -> None:
-    """Write a recording; the type follows the extension (``.csv`` or ``.npz``)."""
+    """Write a recording; the type follows the extension (``.csv``, ``.npz``, ``.mcap``,
+    ``.db3``; no extension: a bag folder)."""
     suffix = Path(path).suffix.lower()
     if suffix == ".csv":
         write_csv(demo, path)
     elif suffix == ".npz":
         write_npz(demo, path)
+    elif suffix in BAG_SUFFIXES or suffix == "":
+        write_bag(demo, path)
     else:
         raise DataError(
             f"unknown recording type {suffix!r}; supported: {list(FORMATS)}", path=str(path)
