@@ -300,6 +300,72 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+# -------------------------------------------------------------------- ros2
+def _ros2_overrides(args: argparse.Namespace, names: Sequence[str]) -> dict[str, Any]:
+    """The node parameters given as command-line options (``--ros-args -p`` sets the rest)."""
+    out: dict[str, Any] = {}
+    for name in names:
+        value = getattr(args, name, None)
+        if value is None:
+            continue
+        if isinstance(value, np.ndarray):
+            value = [float(v) for v in value]
+        out[name] = value
+    return out
+
+
+def cmd_ros2_run(args: argparse.Namespace) -> int:
+    from tadmp.ros2.launch import run_executor_node
+
+    params = _ros2_overrides(args, ("command_mode", "goal"))
+    if args.autostart:
+        params["autostart"] = True
+    if args.exit_on_finish:
+        params["exit_on_finish"] = True
+    if args.no_recovery:
+        params["recovery"] = False
+    status = run_executor_node(args.model, args.ros_args, params)
+    _emit(args, status, [f"tadmp executor node ended: {status['mode']} - {status['message']}"])
+    return 0
+
+
+def cmd_ros2_sim(args: argparse.Namespace) -> int:
+    from tadmp.ros2.launch import run_sim_node
+
+    params = _ros2_overrides(
+        args, ("offset_mm", "direction_deg", "friction", "noise_n", "seed", "rate_hz")
+    )
+    if args.model is not None:
+        from tadmp.model import TaskModel
+
+        model = TaskModel.load(args.model)
+        params.setdefault("start", [float(v) for v in model.dmp.start_])
+        params.setdefault("goal", [float(v) for v in model.goal])
+    if args.goal_mm is not None:
+        params["goal"] = [float(v) for v in args.goal_mm]
+    if args.start_mm is not None:
+        params["start"] = [float(v) for v in args.start_mm]
+    state = run_sim_node(args.ros_args, params)
+    _emit(args, state, [f"tadmp sim node ended at t = {state['t']:.2f} s: stage {state['stage']}, "
+                        f"depth {state['depth_mm']:.1f} mm, peak force {state['max_force_n']:.1f} N"])  # fmt: skip
+    return 0
+
+
+def cmd_ros2_record(args: argparse.Namespace) -> int:
+    from tadmp.ros2.launch import record_bag
+
+    if args.duration is not None and not args.duration > 0:
+        from tadmp.errors import ConfigError
+
+        raise ConfigError(f"--duration must be positive, got {args.duration}")
+    topics = _topics(args.topic)
+    result = record_bag(args.out, duration_s=args.duration, topics=topics, ros_args=args.ros_args)
+    lines = [f"recorded {result['duration_s']:.1f} s into {result['out']}"]
+    lines += [f"  {topic:<24} {n:>8} messages" for topic, n in result["messages"].items()]
+    _emit(args, result, lines)
+    return 0
+
+
 # ------------------------------------------------------------------ parser
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
@@ -434,12 +500,77 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: all cores)")
     p.add_argument("--seeds", type=int, default=20, help="classification trials (default 20)")
     p.set_defaults(func=cmd_evaluate)
+
+    ros2 = sub.add_parser(
+        "ros2",
+        help="ROS 2: the executor node, the simulated robot node, bag recording",
+        description="ROS 2 nodes (extra 'ros2'). Options after --ros-args go to ROS "
+        "(remapping, parameters).",
+        epilog="example: tadmp ros2 run model.npz --ros-args -p command_mode:=twist",
+    )
+    rsub = ros2.add_subparsers(dest="ros2_command", metavar="ROS2_COMMAND", parser_class=_Parser)
+    p = rsub.add_parser(
+        "run",
+        parents=[common],
+        help="run a model as an rclpy node beside a Cartesian controller",
+        description="Subscribe current_pose, current_twist, ft_sensor_wrench; publish "
+        "target_frame (pose mode) or target_twist (twist mode), stage and status (JSON); "
+        "services start and stop. Parameters: model_path, goal, command_mode, rate_hz, "
+        "sensor_timeout_s, autostart, recovery, max_speed, force_limit_n, exit_on_finish.",
+        epilog="example: tadmp ros2 run model.npz --autostart --ros-args -r __ns:=/robot",
+    )
+    p.add_argument("model", type=Path, help="model file from 'tadmp train'")
+    p.add_argument("--command-mode", choices=("pose", "twist"), help="command topic (default pose)")
+    p.add_argument("--goal", type=_vector3, help="goal X,Y,Z in metres (default: the model's)")
+    p.add_argument("--autostart", action="store_true", help="start without the start service")
+    p.add_argument("--exit-on-finish", action="store_true",
+                   help="end the node when the execution is done or aborted")  # fmt: skip
+    p.add_argument("--no-recovery", action="store_true", help="detect failures but do not recover")
+    p.set_defaults(func=cmd_ros2_run)
+
+    p = rsub.add_parser(
+        "sim",
+        parents=[common],
+        help="the MuJoCo peg-in-hole as a ROS 2 robot (1 kHz pose, twist, wrench)",
+        description="Publish current_pose, current_twist, ft_sensor_wrench at 1 kHz and follow "
+        "target_frame or target_twist; ground truth on sim_state (JSON). Ends on Ctrl-C.",
+        epilog="example: tadmp ros2 sim --model model.npz --offset-mm 3",
+    )
+    p.add_argument("--model", type=Path, help="take the start pose and goal from this model")
+    p.add_argument("--offset-mm", type=float, help="grasp offset, mm (default 0)")
+    p.add_argument("--direction-deg", type=float, help="offset direction, deg (default 0)")
+    p.add_argument("--goal-mm", type=_mm_vector, help="goal X,Y,Z in mm (the fixture follows)")
+    p.add_argument("--start-mm", type=_mm_vector, help="start X,Y,Z in mm")
+    p.add_argument("--friction", type=float, help="friction coefficient (default 0.3)")
+    p.add_argument("--noise-n", type=float, help="force sensor noise, N (default 0.05)")
+    p.add_argument("--seed", type=int, help="sensor noise seed (default 1)")
+    p.add_argument("--rate-hz", type=float, help="publish and physics rate (default 1000)")
+    p.set_defaults(func=cmd_ros2_sim)
+
+    p = rsub.add_parser(
+        "record",
+        parents=[common, bag],
+        help="record pose, twist, wrench (and stage) topics into a bag",
+        description="Record the robot's topics into a ROS 2 bag with rosbags (the PyPI wheels "
+        "have no 'ros2 bag'). .mcap/.db3 write one file, other names a bag folder. Ends after "
+        "--duration or on Ctrl-C; the bag appears only when the recording ends.",
+        epilog="example: tadmp ros2 record --out demo.mcap --duration 40",
+    )
+    p.add_argument("--out", type=Path, required=True, help="bag to write")
+    p.add_argument("--duration", type=float, help="seconds to record (default: until Ctrl-C)")
+    p.set_defaults(func=cmd_ros2_record)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args: list[str] = []
+    if "--ros-args" in argv:  # everything from --ros-args on belongs to ROS
+        i = argv.index("--ros-args")
+        argv, ros_args = argv[:i], argv[i:]
     args = parser.parse_args(argv)
+    args.ros_args = ros_args
     func: Callable[[argparse.Namespace], int] | None = getattr(args, "func", None)
     if func is None:
         parser.print_help()

@@ -74,7 +74,7 @@ class BagTopics:
     status: str = "/status"
 
 
-def _topic(name: str) -> str:
+def topic_name(name: str) -> str:
     return name if name.startswith("/") else "/" + name
 
 
@@ -84,7 +84,7 @@ def is_bag(path: str | os.PathLike[str]) -> bool:
     return p.suffix.lower() in BAG_SUFFIXES or (p.is_dir() and (p / "metadata.yaml").is_file())
 
 
-def _typestore() -> Any:
+def typestore() -> Any:
     try:
         from rosbags.typesys import Stores, get_typestore
     except ImportError as exc:  # pragma: no cover - depends on the environment
@@ -114,16 +114,16 @@ def _read_streams(path: Path, topics: BagTopics) -> tuple[dict[str, _Stream], di
     """Deserialize the wanted topics; every failure of the file becomes a DataError."""
     from rosbags.rosbag2 import Reader
 
-    store = _typestore()
+    store = typestore()
     src = str(path)
     wanted = {
-        "pose": (_topic(topics.pose), POSE, True),
-        "wrench": (_topic(topics.wrench), WRENCH, True),
+        "pose": (topic_name(topics.pose), POSE, True),
+        "wrench": (topic_name(topics.wrench), WRENCH, True),
     }
     if topics.twist is not None:
-        wanted["twist"] = (_topic(topics.twist), TWIST, False)
+        wanted["twist"] = (topic_name(topics.twist), TWIST, False)
     if topics.stage is not None:
-        wanted["stage"] = (_topic(topics.stage), STRING, False)
+        wanted["stage"] = (topic_name(topics.stage), STRING, False)
     stage_names: list[str] = []
     try:
         reader = Reader(path)
@@ -312,7 +312,7 @@ def _storage(path: Path) -> Any:
 
 
 @contextlib.contextmanager
-def _atomic_bag(path: str | os.PathLike[str], version: int) -> Iterator[Any]:
+def atomic_bag(path: str | os.PathLike[str], version: int) -> Iterator[Any]:
     """A rosbags Writer on a temporary bag beside ``path``, moved onto ``path`` on success.
 
     ``.mcap`` / ``.db3`` give a single storage file; any other path a bag folder (mcap inside).
@@ -418,16 +418,16 @@ def write_bag(
     as it was.
     """
     tp = topics or BagTopics()
-    store = _typestore()
+    store = typestore()
     msgs = _Messages(store, frame_id)
     ns = _stamps_ns(demo.t)
-    with _atomic_bag(path, version) as w:
-        cp = w.add_connection(_topic(tp.pose), POSE, typestore=store)
-        ct = w.add_connection(_topic(tp.twist), TWIST, typestore=store) if tp.twist else None
-        cw = w.add_connection(_topic(tp.wrench), WRENCH, typestore=store)
+    with atomic_bag(path, version) as w:
+        cp = w.add_connection(topic_name(tp.pose), POSE, typestore=store)
+        ct = w.add_connection(topic_name(tp.twist), TWIST, typestore=store) if tp.twist else None
+        cw = w.add_connection(topic_name(tp.wrench), WRENCH, typestore=store)
         cs = None
         if demo.labels is not None and tp.stage:
-            cs = w.add_connection(_topic(tp.stage), STRING, typestore=store)
+            cs = w.add_connection(topic_name(tp.stage), STRING, typestore=store)
         v = demo.v
         for i in range(demo.n_samples):
             k = int(ns[i])
@@ -455,19 +455,19 @@ def write_log_bag(
     if len(log) == 0:
         raise DataError("the execution log is empty: nothing to write")
     tp = topics or BagTopics()
-    store = _typestore()
+    store = typestore()
     msgs = _Messages(store, frame_id)
     ns = _stamps_ns(log["t"])
     pos, vel, force = log["position"], log["velocity"], log["force"]
     cpos, cvel = log["command_position"], log["command_velocity"]
-    with _atomic_bag(path, version) as w:
-        cp = w.add_connection(_topic(tp.pose), POSE, typestore=store)
-        ct = w.add_connection(_topic(tp.twist or "/current_twist"), TWIST, typestore=store)
-        cw = w.add_connection(_topic(tp.wrench), WRENCH, typestore=store)
-        cf = w.add_connection(_topic(tp.target_frame), POSE, typestore=store)
-        cv = w.add_connection(_topic(tp.target_twist), TWIST, typestore=store)
-        cs = w.add_connection(_topic(tp.stage or "/stage"), STRING, typestore=store)
-        cm = w.add_connection(_topic(tp.status), STRING, typestore=store)
+    with atomic_bag(path, version) as w:
+        cp = w.add_connection(topic_name(tp.pose), POSE, typestore=store)
+        ct = w.add_connection(topic_name(tp.twist or "/current_twist"), TWIST, typestore=store)
+        cw = w.add_connection(topic_name(tp.wrench), WRENCH, typestore=store)
+        cf = w.add_connection(topic_name(tp.target_frame), POSE, typestore=store)
+        cv = w.add_connection(topic_name(tp.target_twist), TWIST, typestore=store)
+        cs = w.add_connection(topic_name(tp.stage or "/stage"), STRING, typestore=store)
+        cm = w.add_connection(topic_name(tp.status), STRING, typestore=store)
         for i in range(len(log)):
             k = int(ns[i])
             w.write(cp, k, msgs.pose(k, pos[i]))

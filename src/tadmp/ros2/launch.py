@@ -1,0 +1,147 @@
+"""Start, spin and end the ROS 2 nodes: what ``tadmp ros2 run / sim / record`` do.
+
+Each function initialises rclpy with the given ``--ros-args``, spins until Ctrl-C or SIGTERM (or
+the node's own end), shuts down cleanly and returns a summary dict.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import time
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+from tadmp.data.bag import BagTopics
+from tadmp.ros2.messages import import_rclpy
+
+__all__ = ["record_bag", "run_executor_node", "run_sim_node"]
+
+
+@contextlib.contextmanager
+def _ros(ros_args: Sequence[str]) -> Iterator[Any]:
+    """rclpy initialised for this process. Ctrl-C and SIGTERM raise KeyboardInterrupt in the main
+    thread (rclpy's own handlers are off: they would not end a loop of ``spin_once``)."""
+    rclpy = import_rclpy()
+    from rclpy.context import Context
+    from rclpy.signals import SignalHandlerOptions
+
+    context = Context()
+    rclpy.init(args=["tadmp", *ros_args], context=context,
+               signal_handler_options=SignalHandlerOptions.NO)  # fmt: skip
+
+    def _interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield context
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        with contextlib.suppress(Exception):
+            context.try_shutdown()
+
+
+def _executor(context: Any) -> Any:
+    """rclpy's events executor (callbacks dispatched from C++, several times less overhead per
+    message than the Python executors: it is what lets Python keep up with three 1 kHz streams),
+    or the single-threaded one where it is missing."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:  # pragma: no cover - older rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
+def _spin(node: Any, context: Any, until: Callable[[], bool] | None = None) -> None:
+    from rclpy.executors import ExternalShutdownException
+
+    executor = _executor(context)
+    executor.add_node(node)
+    try:
+        while context.ok() and not (until is not None and until()):
+            executor.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.remove_node(node)
+        executor.shutdown(timeout_sec=0.5)
+
+
+def run_executor_node(
+    model_path: str | os.PathLike[str] | None,
+    ros_args: Sequence[str] = (),
+    overrides: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Run the executor node until stopped (or, with ``exit_on_finish``, until the execution
+    ends); return its last status."""
+    with _ros(ros_args) as context:
+        from rclpy.parameter import Parameter
+
+        from tadmp.ros2.node import ExecutorNode
+
+        params = dict(overrides or {})
+        if model_path is not None:
+            params["model_path"] = str(model_path)
+        node = ExecutorNode(
+            parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
+            context=context,
+        )
+        try:
+
+            def finished() -> bool:
+                return (node.exit_on_finish and node.finished_at is not None
+                        and time.monotonic() - node.finished_at > 0.3)  # fmt: skip
+
+            _spin(node, context, until=finished)
+            node.publish_status()
+            return node.status()
+        finally:
+            node.destroy_node()
+
+
+def run_sim_node(ros_args: Sequence[str] = (), overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Run the simulated robot until stopped; return its final ground truth."""
+    with _ros(ros_args) as context:
+        from rclpy.parameter import Parameter
+
+        from tadmp.ros2.sim_node import SimNode
+
+        node = SimNode(
+            parameter_overrides=[Parameter(k, value=v) for k, v in (overrides or {}).items()],
+            context=context,
+        )
+        try:
+            node.start_publishing()
+            _spin(node, context)
+        finally:
+            node.stop_publishing()
+            state = node.state()
+            node.destroy_node()
+        return state
+
+
+def record_bag(
+    out: str | os.PathLike[str],
+    *,
+    duration_s: float | None = None,
+    topics: BagTopics | None = None,
+    ros_args: Sequence[str] = (),
+) -> dict[str, Any]:
+    """Record into the bag ``out`` for ``duration_s`` seconds (or until Ctrl-C / SIGTERM)."""
+    with _ros(ros_args) as context:
+        from tadmp.ros2.record import BagRecorder
+
+        recorder = BagRecorder(out, topics=topics, context=context)
+        t0 = time.monotonic()
+        try:
+            with recorder:
+                _spin(recorder, context, until=None if duration_s is None
+                      else (lambda: time.monotonic() - t0 >= duration_s))  # fmt: skip
+        finally:
+            recorder.destroy_node()
+        return {"out": str(out), "duration_s": time.monotonic() - t0, "messages": recorder.counts}

@@ -1,0 +1,98 @@
+"""Conversions between ROS 2 messages and the executor's arrays, and the rclpy import."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp.errors import ConfigError
+
+__all__ = [
+    "import_rclpy",
+    "pose_msg",
+    "position_of",
+    "stamp_msg",
+    "stamp_s",
+    "twist_msg",
+    "vector_of",
+    "wrench_msg",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+def import_rclpy() -> Any:
+    """Import rclpy with the middleware named (``RMW_IMPLEMENTATION`` defaults to Fast DDS)."""
+    from tadmp.ros2 import DEFAULT_RMW
+
+    os.environ.setdefault("RMW_IMPLEMENTATION", DEFAULT_RMW)
+    try:
+        import rclpy
+    except ImportError as exc:
+        raise ConfigError(
+            "the ROS 2 nodes need rclpy: pip install 'tadmp[ros2]' (ROS 2 Jazzy wheels)"
+        ) from exc
+    return rclpy
+
+
+def stamp_s(msg: Any) -> float:
+    """Header stamp of a stamped message (s)."""
+    st = msg.header.stamp
+    return float(st.sec) + 1e-9 * float(st.nanosec)
+
+
+def stamp_msg(time_s: float) -> Any:
+    """``builtin_interfaces/Time`` for ``time_s`` seconds."""
+    from builtin_interfaces.msg import Time
+
+    ns = int(round(time_s * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def position_of(msg: Any) -> FloatArray:
+    """Position (3,) of a PoseStamped (m)."""
+    p = msg.pose.position
+    return np.array([p.x, p.y, p.z])
+
+
+def vector_of(v: Any) -> FloatArray:
+    """A geometry_msgs Vector3 as an array (3,)."""
+    return np.array([v.x, v.y, v.z])
+
+
+def pose_msg(time_s: float, position: FloatArray, orientation: Any = None, frame: str = "world") -> Any:
+    """PoseStamped at ``position`` (m); ``orientation`` a Quaternion message (identity if None)."""
+    from geometry_msgs.msg import PoseStamped
+
+    m = PoseStamped()
+    m.header.stamp = stamp_msg(time_s)
+    m.header.frame_id = frame
+    m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(c) for c in position)
+    if orientation is not None:
+        m.pose.orientation = orientation
+    return m
+
+
+def twist_msg(time_s: float, linear: FloatArray, frame: str = "world") -> Any:
+    """TwistStamped with linear velocity ``linear`` (m/s) and no rotation."""
+    from geometry_msgs.msg import TwistStamped
+
+    m = TwistStamped()
+    m.header.stamp = stamp_msg(time_s)
+    m.header.frame_id = frame
+    m.twist.linear.x, m.twist.linear.y, m.twist.linear.z = (float(c) for c in linear)
+    return m
+
+
+def wrench_msg(time_s: float, force: FloatArray, frame: str = "world") -> Any:
+    """WrenchStamped with force ``force`` (N) and no torque."""
+    from geometry_msgs.msg import WrenchStamped
+
+    m = WrenchStamped()
+    m.header.stamp = stamp_msg(time_s)
+    m.header.frame_id = frame
+    m.wrench.force.x, m.wrench.force.y, m.wrench.force.z = (float(c) for c in force)
+    return m

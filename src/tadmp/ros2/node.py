@@ -1,0 +1,294 @@
+"""The executor as an rclpy node beside a Cartesian controller (DESIGN §6).
+
+Subscribes ``current_pose`` (PoseStamped), ``current_twist`` (TwistStamped, optional: without it
+the velocity is estimated from the poses) and ``ft_sensor_wrench`` (WrenchStamped, the tared force
+in the world frame). Publishes ``target_frame`` (PoseStamped, ``command_mode:=pose``) or
+``target_twist`` (TwistStamped, ``command_mode:=twist``, the paper's velocity mode), ``stage``
+(String) and ``status`` (String, JSON). Services ``start`` and ``stop`` (std_srvs/Trigger). All
+names are relative, so ``--ros-args -r`` remaps them and ``-r __ns:=/robot`` moves them.
+
+Parameters: ``model_path``, ``goal`` (x, y, z in m; default the model's), ``command_mode``,
+``rate_hz`` (most control ticks a second), ``sensor_timeout_s``, ``autostart``, ``recovery``,
+``max_speed``, ``force_limit_n``, ``exit_on_finish``.
+
+The wrench stream is the clock: each wrench message (at most ``rate_hz`` of them a second) is one
+executor tick with the latest pose and twist, so a command leaves as soon as the force that caused
+it arrives. Messages whose stamp is not newer than the last one of their stream are ignored and
+counted. A watchdog holds position (``sensor_timeout``) when the wrench or pose stream is silent
+longer than ``sensor_timeout_s``; the status says why.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp._validation import as_vector3
+from tadmp.errors import ConfigError
+from tadmp.executor import Command, Executor, Observation
+from tadmp.model import TaskModel
+from tadmp.ros2.messages import (
+    import_rclpy,
+    pose_msg,
+    position_of,
+    stamp_s,
+    twist_msg,
+    vector_of,
+)
+
+__all__ = ["COMMAND_MODES", "ExecutorNode"]
+
+FloatArray = NDArray[np.float64]
+
+COMMAND_MODES = ("pose", "twist")
+_LATENCY_WINDOW = 4096  # most recent ticks the latency statistics cover
+
+
+def _node_base() -> Any:
+    import_rclpy()
+    from rclpy.node import Node
+
+    return Node
+
+
+class ExecutorNode(_node_base()):  # type: ignore[misc]
+    """rclpy node running a :class:`tadmp.Executor` on the robot's streams.
+
+    Parameters
+    ----------
+    model : TaskModel, optional
+        The model; otherwise loaded from the ``model_path`` parameter.
+    node_name : str
+    parameter_overrides : list of rclpy.parameter.Parameter, optional
+        Parameter values given in code (``--ros-args -p`` does the same from the command line).
+    """
+
+    def __init__(
+        self,
+        model: TaskModel | None = None,
+        *,
+        node_name: str = "tadmp_executor",
+        parameter_overrides: list[Any] | None = None,
+        context: Any = None,
+    ) -> None:
+        super().__init__(node_name, parameter_overrides=parameter_overrides or [], context=context)
+        from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+        from rclpy.parameter import Parameter
+        from rclpy.qos import qos_profile_sensor_data
+        from std_msgs.msg import String
+        from std_srvs.srv import Trigger
+
+        self._String = String
+        par = self.declare_parameter
+        model_path = str(par("model_path", "").value)
+        goal = par("goal", Parameter.Type.DOUBLE_ARRAY).value
+        self.command_mode = str(par("command_mode", "pose").value)
+        self.rate_hz = float(par("rate_hz", 1000.0).value)
+        self.sensor_timeout_s = float(par("sensor_timeout_s", 0.02).value)
+        self.autostart = bool(par("autostart", False).value)
+        self.recovery = bool(par("recovery", True).value)
+        self.max_speed = float(par("max_speed", 0.1).value)
+        self.force_limit_n = float(par("force_limit_n", 60.0).value)
+        self.exit_on_finish = bool(par("exit_on_finish", False).value)
+        if self.command_mode not in COMMAND_MODES:
+            raise ConfigError(f"command_mode must be one of {list(COMMAND_MODES)}, got {self.command_mode!r}")
+        if not self.rate_hz > 0 or not self.sensor_timeout_s > 0:
+            raise ConfigError(f"rate_hz and sensor_timeout_s must be positive, got {self.rate_hz}, "
+                              f"{self.sensor_timeout_s}")  # fmt: skip
+        if model is None:
+            if not model_path:
+                raise ConfigError("no model: give the model file (tadmp ros2 run MODEL, or -p model_path:=FILE)")
+            model = TaskModel.load(model_path)
+        self.model = model
+        self.goal = model.goal.copy() if not goal else as_vector3(np.array(goal), "goal")
+        self.execution: Executor | None = None
+        self.running = False
+
+        self._pos: FloatArray | None = None
+        self._orientation: Any = None
+        self._vel = np.zeros(3)
+        self._twist_wall = -math.inf
+        self._t = {"pose": -math.inf, "twist": -math.inf, "wrench": -math.inf}
+        self._wall = {"pose": -math.inf, "wrench": -math.inf}
+        self.ignored = {"pose": 0, "twist": 0, "wrench": 0}
+        self._t_step = -math.inf
+        self._hold_orientation: Any = None
+        self._last_cmd: Command | None = None
+        self._last_said: tuple[str, str, str] = ("", "", "")
+        self.ticks = 0
+        self._lat = np.zeros(_LATENCY_WINDOW)
+        self._tick_t = np.zeros(_LATENCY_WINDOW)
+        self.finished_at: float | None = None
+
+        self.create_subscription(PoseStamped, "current_pose", self._on_pose, qos_profile_sensor_data)
+        self.create_subscription(TwistStamped, "current_twist", self._on_twist, qos_profile_sensor_data)
+        self.create_subscription(WrenchStamped, "ft_sensor_wrench", self._on_wrench, qos_profile_sensor_data)
+        if self.command_mode == "pose":
+            self._cmd_pub = self.create_publisher(PoseStamped, "target_frame", 10)
+        else:
+            self._cmd_pub = self.create_publisher(TwistStamped, "target_twist", 10)
+        self._stage_pub = self.create_publisher(String, "stage", 10)
+        self._status_pub = self.create_publisher(String, "status", 10)
+        self.create_service(Trigger, "start", self._srv_start)
+        self.create_service(Trigger, "stop", self._srv_stop)
+        self.create_timer(0.1, self.publish_status)
+        self.create_timer(min(0.005, self.sensor_timeout_s / 2), self._watchdog)
+        self.message = "waiting for the start service" if not self.autostart else "starting"
+        if self.autostart:
+            self.start()
+
+    # ------------------------------------------------------------ control
+    def start(self) -> tuple[bool, str]:
+        """Begin a new execution (a fresh Executor); refused while one runs."""
+        if self.running and self.execution is not None and not self.execution.finished:
+            return False, "an execution is already running"
+        self.execution = Executor(
+            self.model, goal=self.goal, recovery=self.recovery, sensor_timeout_s=self.sensor_timeout_s,
+            force_limit_n=self.force_limit_n, max_speed=self.max_speed, log=False,
+        )  # fmt: skip
+        self.running = True
+        self.ticks = 0
+        self.finished_at = None
+        self._t_step = -math.inf
+        self.message = "started: waiting for current_pose and ft_sensor_wrench"
+        self.publish_status()
+        return True, "started"
+
+    def stop(self, reason: str = "stopped", message: str = "stopped by the stop service: holding position") -> None:
+        """Halt the running execution and hold position."""
+        if self.execution is None or not self.running:
+            return
+        self.execution.halt(self._now(), reason, message)
+        self._publish_hold()
+        self.publish_status()
+
+    def _srv_start(self, request: Any, response: Any) -> Any:
+        response.success, response.message = self.start()
+        return response
+
+    def _srv_stop(self, request: Any, response: Any) -> Any:
+        if self.execution is None or not self.running or self.execution.finished:
+            response.success, response.message = False, "no execution is running"
+        else:
+            self.stop()
+            response.success, response.message = True, "stopped: holding position"
+        return response
+
+    def _now(self) -> float:
+        return float(self.get_clock().now().nanoseconds) * 1e-9
+
+    # ---------------------------------------------------------- callbacks
+    def _fresh(self, stream: str, t: float) -> bool:
+        if not t > self._t[stream]:
+            self.ignored[stream] += 1
+            return False
+        self._t[stream] = t
+        return True
+
+    def _on_pose(self, msg: Any) -> None:
+        t = stamp_s(msg)
+        t_prev, p_prev = self._t["pose"], self._pos
+        if not self._fresh("pose", t):
+            return
+        self._wall["pose"] = time.monotonic()
+        self._pos = position_of(msg)
+        self._orientation = msg.pose.orientation
+        if p_prev is not None and time.monotonic() - self._twist_wall > self.sensor_timeout_s:
+            # no twist stream: first-order filtered finite difference (time constant 10 ms)
+            dt = t - t_prev
+            if 0 < dt < 0.1:
+                a = dt / (dt + 0.01)
+                self._vel = (1 - a) * self._vel + a * (self._pos - p_prev) / dt
+
+    def _on_twist(self, msg: Any) -> None:
+        if self._fresh("twist", stamp_s(msg)):
+            self._twist_wall = time.monotonic()
+            self._vel = vector_of(msg.twist.linear)
+
+    def _on_wrench(self, msg: Any) -> None:
+        t = stamp_s(msg)
+        if not self._fresh("wrench", t):
+            return
+        self._wall["wrench"] = time.monotonic()
+        ex = self.execution
+        if not self.running or ex is None or self._pos is None:
+            return
+        if t - self._t_step < 0.5 / self.rate_hz:  # faster than rate_hz: decimate
+            return
+        self._t_step = t
+        if self._hold_orientation is None:
+            self._hold_orientation = self._orientation
+        cmd = ex.step(Observation(t, self._pos, self._vel, vector_of(msg.wrench.force)))
+        self._publish_command(cmd)
+        i = self.ticks % _LATENCY_WINDOW
+        self._lat[i] = self._now() - t
+        self._tick_t[i] = time.monotonic()
+        self.ticks += 1
+        said = (ex.status.mode, ex.status.stage, ex.status.message)
+        if said != self._last_said:  # every change of mode, stage or message, at once
+            if said[1] != self._last_said[1]:
+                self._stage_pub.publish(self._String(data=said[1]))
+            self._last_said = said
+            self.publish_status()
+        if ex.finished and self.finished_at is None:
+            self.finished_at = time.monotonic()
+
+    def _watchdog(self) -> None:
+        ex = self.execution
+        if not self.running or ex is None or ex.finished or self.ticks == 0:
+            return
+        now = time.monotonic()
+        for stream in ("wrench", "pose"):
+            silent = now - self._wall[stream]
+            if silent > self.sensor_timeout_s:
+                self.stop("sensor_timeout", f"no {stream} message for {1e3 * silent:.0f} ms "
+                          f"(limit {1e3 * self.sensor_timeout_s:.0f} ms): holding position")  # fmt: skip
+                return
+
+    # ---------------------------------------------------------- publishing
+    def _publish_command(self, cmd: Command) -> None:
+        self._last_cmd = cmd
+        now = self._now()
+        if self.command_mode == "pose":
+            self._cmd_pub.publish(pose_msg(now, cmd.position, self._hold_orientation))
+        else:
+            self._cmd_pub.publish(twist_msg(now, cmd.velocity))
+
+    def _publish_hold(self) -> None:
+        if self._last_cmd is None:
+            return
+        now = self._now()
+        if self.command_mode == "pose":
+            self._cmd_pub.publish(pose_msg(now, self._last_cmd.position, self._hold_orientation))
+        else:
+            self._cmd_pub.publish(twist_msg(now, np.zeros(3)))
+
+    def status(self) -> dict[str, Any]:
+        """The status JSON's content: the executor's status, counters, rate and latency."""
+        out: dict[str, Any] = {"running": self.running, "command_mode": self.command_mode,
+                               "ticks": self.ticks, "ignored_stale": dict(self.ignored)}  # fmt: skip
+        ex = self.execution
+        if ex is None:
+            out.update(mode="idle", stage="", abort_reason=None, message=self.message)
+        else:
+            st = ex.status.as_dict()
+            if ex.status.mode == "dmp" and self.ticks == 0:
+                st["message"] = self.message
+            out.update(st)
+        n = min(self.ticks, _LATENCY_WINDOW)
+        if n >= 2:
+            lat = 1e6 * self._lat[:n]
+            stamps = np.sort(self._tick_t[:n])
+            span = stamps[-1] - stamps[0]
+            out["rate_hz"] = (n - 1) / span if span > 0 else None
+            out["latency_us"] = {"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99))}
+        return out
+
+    def publish_status(self) -> None:
+        """Publish the status JSON (10 Hz, and at once on every change)."""
+        self._status_pub.publish(self._String(data=json.dumps(self.status())))

@@ -1,0 +1,162 @@
+"""The MuJoCo peg-in-hole as a ROS 2 "robot" node, so the whole loop runs over ROS 2.
+
+Publishes ``current_pose``, ``current_twist`` and ``ft_sensor_wrench`` at ``rate_hz`` (1 kHz) from a
+publish thread of its own with absolute deadlines (an rclpy timer does not hold 1 kHz in Python),
+stamped with the ROS clock at publication. Follows ``target_frame`` (PoseStamped: the impedance
+controller's setpoint) or ``target_twist`` (TwistStamped: integrated into the setpoint), whichever
+arrives. Publishes the simulator's ground truth on ``sim_state`` (String, JSON, 20 Hz): time,
+stage, contact, tip depth, whether the peg is inserted, the peak force.
+
+Parameters: ``offset_mm``, ``direction_deg`` (grasp offset, the failure cause), ``goal`` (m; the
+fixture follows it), ``start`` (m), ``friction``, ``noise_n``, ``seed``, ``rate_hz``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp.errors import ConfigError
+from tadmp.ros2.messages import (
+    import_rclpy,
+    pose_msg,
+    position_of,
+    twist_msg,
+    vector_of,
+    wrench_msg,
+)
+
+__all__ = ["SimNode"]
+
+FloatArray = NDArray[np.float64]
+
+_LATE_RESET_S = 0.1
+"""A publish thread this far behind its deadline (a stalled process) restarts its schedule
+instead of bursting to catch up."""
+
+
+def _node_base() -> Any:
+    import_rclpy()
+    from rclpy.node import Node
+
+    return Node
+
+
+class SimNode(_node_base()):  # type: ignore[misc]
+    """rclpy node that steps a :class:`tadmp.sim.PegInHoleEnv` in real time."""
+
+    def __init__(
+        self, *, node_name: str = "tadmp_sim", parameter_overrides: list[Any] | None = None,
+        context: Any = None,
+    ) -> None:
+        super().__init__(node_name, parameter_overrides=parameter_overrides or [], context=context)
+        from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+        from rclpy.qos import qos_profile_sensor_data
+        from std_msgs.msg import String
+
+        from tadmp.sim.env import PegInHoleEnv, SensorParams
+        from tadmp.sim.scene import PAPER_GOAL, SceneParams
+
+        par = self.declare_parameter
+        offset = float(par("offset_mm", 0.0).value) * 1e-3
+        direction = math.radians(float(par("direction_deg", 0.0).value))
+        goal = np.array(par("goal", list(PAPER_GOAL)).value, dtype=np.float64)
+        start = np.array(par("start", list(goal + np.array([0.08, 0.0, 0.12]))).value, dtype=np.float64)
+        friction = float(par("friction", 0.3).value)
+        noise = float(par("noise_n", 0.05).value)
+        seed = int(par("seed", 1).value)
+        self.rate_hz = float(par("rate_hz", 1000.0).value)
+        if goal.shape != (3,) or start.shape != (3,):
+            raise ConfigError(f"goal and start need 3 numbers (m), got {goal.tolist()}, {start.tolist()}")
+        if not self.rate_hz > 0:
+            raise ConfigError(f"rate_hz must be positive, got {self.rate_hz}")
+        scene = SceneParams(goal=(goal[0], goal[1], goal[2]), friction=friction,
+                            grasp_offset=(offset * math.cos(direction), offset * math.sin(direction)))  # fmt: skip
+        self.env = PegInHoleEnv(scene, SensorParams(noise_n=noise), seed=seed,
+                                control_dt=1.0 / self.rate_hz)  # fmt: skip
+        self._obs = self.env.reset(start)
+        self._setpoint = start.copy()
+        self._twist = np.zeros(3)
+        self._lock = threading.Lock()
+        self._String = String
+        self._pub_pose = self.create_publisher(PoseStamped, "current_pose", qos_profile_sensor_data)
+        self._pub_twist = self.create_publisher(TwistStamped, "current_twist", qos_profile_sensor_data)
+        self._pub_wrench = self.create_publisher(WrenchStamped, "ft_sensor_wrench", qos_profile_sensor_data)
+        self._pub_state = self.create_publisher(String, "sim_state", 10)
+        self.create_subscription(PoseStamped, "target_frame", self._on_frame, 10)
+        self.create_subscription(TwistStamped, "target_twist", self._on_twist, 10)
+        self.steps = 0
+        self.late_restarts = 0
+        self._running = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="tadmp-sim-publish", daemon=True)
+
+    def start_publishing(self) -> None:
+        """Start the publish thread (call before spinning)."""
+        self._running.set()
+        self._thread.start()
+
+    def stop_publishing(self) -> None:
+        self._running.clear()
+        if self._thread.is_alive():
+            self._thread.join(timeout=1.0)
+
+    def _on_frame(self, msg: Any) -> None:
+        p = position_of(msg)
+        if np.all(np.isfinite(p)):
+            with self._lock:
+                self._setpoint = p
+                self._twist = np.zeros(3)
+
+    def _on_twist(self, msg: Any) -> None:
+        v = vector_of(msg.twist.linear)
+        if np.all(np.isfinite(v)):
+            with self._lock:
+                self._twist = v
+
+    def _loop(self) -> None:
+        dt = 1.0 / self.rate_hz
+        env = self.env
+        next_t = time.perf_counter()
+        while self._running.is_set():
+            next_t += dt
+            wait = next_t - time.perf_counter()
+            if wait > 0:
+                time.sleep(wait)
+            elif wait < -_LATE_RESET_S:
+                next_t = time.perf_counter()
+                self.late_restarts += 1
+            with self._lock:
+                if self._twist.any():
+                    self._setpoint = self._setpoint + self._twist * env.control_dt
+                setpoint = self._setpoint
+            obs = env.step(setpoint)
+            now = float(self.get_clock().now().nanoseconds) * 1e-9
+            self._pub_pose.publish(pose_msg(now, obs.position))
+            self._pub_twist.publish(twist_msg(now, obs.velocity))
+            self._pub_wrench.publish(wrench_msg(now, obs.force))
+            self.steps += 1
+            if self.steps % max(1, int(self.rate_hz / 20)) == 0:
+                self._pub_state.publish(self._String(data=json.dumps(self.state())))
+
+    def state(self) -> dict[str, Any]:
+        """Ground truth now: sim time (s), stage, contact, tip depth (mm), inserted, peak |F| (N)."""
+        from tadmp.sim.env import STAGES
+
+        g = self.env.ground_truth()
+        depth_target = self.env.scene.insertion_depth
+        return {
+            "t": self.env.t,
+            "stage": STAGES[g.stage],
+            "contact": g.contact,
+            "depth_mm": 1e3 * g.depth,
+            "inserted": bool(g.depth >= 0.95 * depth_target),
+            "max_force_n": self.env.max_force,
+            "steps": self.steps,
+            "late_restarts": self.late_restarts,
+        }
