@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from tadmp.errors import ConfigError
 
 __all__ = [
+    "SENSOR_QOS",
     "import_rclpy",
     "pose_msg",
     "position_of",
@@ -36,6 +37,22 @@ def import_rclpy() -> Any:
             "the ROS 2 nodes need rclpy: pip install 'tadmp[ros2]' (ROS 2 Jazzy wheels)"
         ) from exc
     return rclpy
+
+
+SENSOR_QOS = ("reliable", "best_effort")
+
+
+def sensor_qos(kind: str) -> Any:
+    """QoS of the sensor streams: ``reliable`` (depth 10, what most drivers publish; measured
+    here, a best-effort subscription lost about a quarter of a 1 kHz stream on loopback) or
+    ``best_effort`` (``qos_profile_sensor_data``, for drivers that publish best effort)."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+    if kind == "reliable":
+        return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    if kind == "best_effort":
+        return qos_profile_sensor_data
+    raise ConfigError(f"sensor_qos must be one of {list(SENSOR_QOS)}, got {kind!r}")
 
 
 def stamp_s(msg: Any) -> float:

@@ -9,7 +9,8 @@ names are relative, so ``--ros-args -r`` remaps them and ``-r __ns:=/robot`` mov
 
 Parameters: ``model_path``, ``goal`` (x, y, z in m; default the model's), ``command_mode``,
 ``rate_hz`` (most control ticks a second), ``sensor_timeout_s``, ``autostart``, ``recovery``,
-``max_speed``, ``force_limit_n``, ``exit_on_finish``.
+``max_speed``, ``force_limit_n``, ``exit_on_finish``, ``sensor_qos`` (``reliable`` or
+``best_effort``, to match the driver's publishers).
 
 The wrench stream is the clock: each wrench message (at most ``rate_hz`` of them a second) is one
 executor tick with the latest pose and twist, so a command leaves as soon as the force that caused
@@ -36,6 +37,7 @@ from tadmp.ros2.messages import (
     import_rclpy,
     pose_msg,
     position_of,
+    sensor_qos,
     stamp_s,
     twist_msg,
     vector_of,
@@ -47,6 +49,8 @@ FloatArray = NDArray[np.float64]
 
 COMMAND_MODES = ("pose", "twist")
 _LATENCY_WINDOW = 4096  # most recent ticks the latency statistics cover
+TWIST_TIME_CONSTANT_S = 0.01
+"""Time constant (s) of the twist mode's correction towards the commanded position."""
 
 
 def _node_base() -> Any:
@@ -79,7 +83,6 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         super().__init__(node_name, parameter_overrides=parameter_overrides or [], context=context)
         from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
         from rclpy.parameter import Parameter
-        from rclpy.qos import qos_profile_sensor_data
         from std_msgs.msg import String
         from std_srvs.srv import Trigger
 
@@ -95,6 +98,7 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         self.max_speed = float(par("max_speed", 0.1).value)
         self.force_limit_n = float(par("force_limit_n", 60.0).value)
         self.exit_on_finish = bool(par("exit_on_finish", False).value)
+        qos = sensor_qos(str(par("sensor_qos", "reliable").value))
         if self.command_mode not in COMMAND_MODES:
             raise ConfigError(f"command_mode must be one of {list(COMMAND_MODES)}, got {self.command_mode!r}")
         if not self.rate_hz > 0 or not self.sensor_timeout_s > 0:
@@ -116,18 +120,21 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         self._t = {"pose": -math.inf, "twist": -math.inf, "wrench": -math.inf}
         self._wall = {"pose": -math.inf, "wrench": -math.inf}
         self.ignored = {"pose": 0, "twist": 0, "wrench": 0}
-        self._t_step = -math.inf
+        self._t_tick = -math.inf
         self._hold_orientation: Any = None
         self._last_cmd: Command | None = None
+        self._x_sent: FloatArray | None = None
+        self._v_sent = np.zeros(3)
+        self._t_sent = 0.0
         self._last_said: tuple[str, str, str] = ("", "", "")
         self.ticks = 0
         self._lat = np.zeros(_LATENCY_WINDOW)
         self._tick_t = np.zeros(_LATENCY_WINDOW)
         self.finished_at: float | None = None
 
-        self.create_subscription(PoseStamped, "current_pose", self._on_pose, qos_profile_sensor_data)
-        self.create_subscription(TwistStamped, "current_twist", self._on_twist, qos_profile_sensor_data)
-        self.create_subscription(WrenchStamped, "ft_sensor_wrench", self._on_wrench, qos_profile_sensor_data)
+        self.create_subscription(PoseStamped, "current_pose", self._on_pose, qos)
+        self.create_subscription(TwistStamped, "current_twist", self._on_twist, qos)
+        self.create_subscription(WrenchStamped, "ft_sensor_wrench", self._on_wrench, qos)
         if self.command_mode == "pose":
             self._cmd_pub = self.create_publisher(PoseStamped, "target_frame", 10)
         else:
@@ -154,7 +161,8 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         self.running = True
         self.ticks = 0
         self.finished_at = None
-        self._t_step = -math.inf
+        self._t_tick = -math.inf
+        self._x_sent = None
         self.message = "started: waiting for current_pose and ft_sensor_wrench"
         self.publish_status()
         return True, "started"
@@ -218,9 +226,10 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         ex = self.execution
         if not self.running or ex is None or self._pos is None:
             return
-        if t - self._t_step < 0.5 / self.rate_hz:  # faster than rate_hz: decimate
+        # a stream much faster than rate_hz is decimated; a 1 kHz stream's jitter is not
+        if t - self._t_tick < 0.6 / self.rate_hz:
             return
-        self._t_step = t
+        self._t_tick = t
         if self._hold_orientation is None:
             self._hold_orientation = self._orientation
         cmd = ex.step(Observation(t, self._pos, self._vel, vector_of(msg.wrench.force)))
@@ -257,7 +266,28 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         if self.command_mode == "pose":
             self._cmd_pub.publish(pose_msg(now, cmd.position, self._hold_orientation))
         else:
-            self._cmd_pub.publish(twist_msg(now, cmd.velocity))
+            self._cmd_pub.publish(twist_msg(now, self._twist_for(cmd, time.monotonic())))
+
+    def _twist_for(self, cmd: Command, now: float) -> FloatArray:
+        """Twist that makes the controller's setpoint follow ``cmd.position``.
+
+        A velocity-mode controller integrates the twists it receives. The node integrates the
+        twists it sent the same way (dead reckoning of the controller's setpoint) and adds to the
+        executor's velocity a correction of the difference over ``TWIST_TIME_CONSTANT_S``: without
+        it, jitter between the ticks' stamps and the controller's clock would drift the setpoint.
+        The correction is stable for gaps up to twice the time constant (longer ones stop the
+        execution: ``sensor_timeout``). The result is bounded by ``max_speed``.
+        """
+        if self._x_sent is None:
+            self._x_sent = np.array(cmd.position, dtype=np.float64)
+        else:
+            self._x_sent = self._x_sent + self._v_sent * (now - self._t_sent)
+        v = cmd.velocity + (cmd.position - self._x_sent) / TWIST_TIME_CONSTANT_S
+        speed = float(np.sqrt(v @ v))
+        if speed > self.max_speed:
+            v = v * (self.max_speed / speed)
+        self._v_sent, self._t_sent = v, now
+        return v
 
     def _publish_hold(self) -> None:
         if self._last_cmd is None:
@@ -266,6 +296,7 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         if self.command_mode == "pose":
             self._cmd_pub.publish(pose_msg(now, self._last_cmd.position, self._hold_orientation))
         else:
+            self._v_sent = np.zeros(3)
             self._cmd_pub.publish(twist_msg(now, np.zeros(3)))
 
     def status(self) -> dict[str, Any]:

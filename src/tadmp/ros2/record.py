@@ -14,7 +14,7 @@ from typing import Any
 
 from tadmp.data.bag import POSE, STRING, TWIST, WRENCH, BagTopics, atomic_bag, topic_name, typestore
 from tadmp.errors import DataError
-from tadmp.ros2.messages import import_rclpy
+from tadmp.ros2.messages import import_rclpy, sensor_qos
 
 __all__ = ["BagRecorder"]
 
@@ -38,12 +38,12 @@ class BagRecorder(_node_base()):  # type: ignore[misc]
         *,
         topics: BagTopics | None = None,
         version: int = 9,
+        qos: str = "reliable",
         node_name: str = "tadmp_record",
         context: Any = None,
     ) -> None:
         super().__init__(node_name, context=context)
         from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
-        from rclpy.qos import qos_profile_sensor_data
         from std_msgs.msg import String
 
         self.out = Path(out)
@@ -60,7 +60,7 @@ class BagRecorder(_node_base()):  # type: ignore[misc]
         self._ctx: Any = None
         self._writer: Any = None
         self._conns: dict[str, Any] = {}
-        self._qos = qos_profile_sensor_data
+        self._qos = sensor_qos(qos)
 
     def __enter__(self) -> BagRecorder:
         self._ctx = atomic_bag(self.out, self._version)

@@ -27,6 +27,7 @@ from tadmp.ros2.messages import (
     import_rclpy,
     pose_msg,
     position_of,
+    sensor_qos,
     twist_msg,
     vector_of,
     wrench_msg,
@@ -39,6 +40,10 @@ FloatArray = NDArray[np.float64]
 _LATE_RESET_S = 0.1
 """A publish thread this far behind its deadline (a stalled process) restarts its schedule
 instead of bursting to catch up."""
+
+
+TWIST_TIMEOUT_S = 0.05
+"""A twist older than this is dropped (the setpoint stops)."""
 
 
 def _node_base() -> Any:
@@ -57,7 +62,6 @@ class SimNode(_node_base()):  # type: ignore[misc]
     ) -> None:
         super().__init__(node_name, parameter_overrides=parameter_overrides or [], context=context)
         from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
-        from rclpy.qos import qos_profile_sensor_data
         from std_msgs.msg import String
 
         from tadmp.sim.env import PegInHoleEnv, SensorParams
@@ -83,11 +87,13 @@ class SimNode(_node_base()):  # type: ignore[misc]
         self._obs = self.env.reset(start)
         self._setpoint = start.copy()
         self._twist = np.zeros(3)
+        self._twist_at = -math.inf
         self._lock = threading.Lock()
         self._String = String
-        self._pub_pose = self.create_publisher(PoseStamped, "current_pose", qos_profile_sensor_data)
-        self._pub_twist = self.create_publisher(TwistStamped, "current_twist", qos_profile_sensor_data)
-        self._pub_wrench = self.create_publisher(WrenchStamped, "ft_sensor_wrench", qos_profile_sensor_data)
+        qos = sensor_qos("reliable")
+        self._pub_pose = self.create_publisher(PoseStamped, "current_pose", qos)
+        self._pub_twist = self.create_publisher(TwistStamped, "current_twist", qos)
+        self._pub_wrench = self.create_publisher(WrenchStamped, "ft_sensor_wrench", qos)
         self._pub_state = self.create_publisher(String, "sim_state", 10)
         self.create_subscription(PoseStamped, "target_frame", self._on_frame, 10)
         self.create_subscription(TwistStamped, "target_twist", self._on_twist, 10)
@@ -118,6 +124,7 @@ class SimNode(_node_base()):  # type: ignore[misc]
         if np.all(np.isfinite(v)):
             with self._lock:
                 self._twist = v
+                self._twist_at = time.perf_counter()
 
     def _loop(self) -> None:
         dt = 1.0 / self.rate_hz
@@ -133,6 +140,8 @@ class SimNode(_node_base()):  # type: ignore[misc]
                 self.late_restarts += 1
             with self._lock:
                 if self._twist.any():
+                    if time.perf_counter() - self._twist_at > TWIST_TIMEOUT_S:
+                        self._twist = np.zeros(3)  # as a velocity controller does: no command, stop
                     self._setpoint = self._setpoint + self._twist * env.control_dt
                 setpoint = self._setpoint
             obs = env.step(setpoint)

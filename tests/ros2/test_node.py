@@ -1,0 +1,169 @@
+"""The executor node in-process: parameters, services, stale messages, watchdog, twist mode."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from geometry_msgs.msg import TwistStamped  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from tadmp.errors import ConfigError, ModelFileError  # noqa: E402
+from tadmp.executor import Command  # noqa: E402
+from tadmp.ros2.messages import pose_msg, twist_msg, wrench_msg  # noqa: E402
+from tadmp.ros2.node import ExecutorNode  # noqa: E402
+
+
+@pytest.fixture
+def context():
+    ctx = Context()
+    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    yield ctx
+    ctx.try_shutdown()
+
+
+@pytest.fixture
+def make_node(context, sim_model):
+    nodes = []
+
+    def make(**params):
+        node = ExecutorNode(sim_model[0], context=context,
+                            parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])  # fmt: skip
+        sent = []
+        node._cmd_pub.publish = sent.append  # what the node commands, in order
+        node.sent = sent
+        nodes.append(node)
+        return node
+
+    yield make
+    for n in nodes:
+        n.destroy_node()
+
+
+def feed(node, start, t0, n, dt=0.001, force=(0.0, 0.0, 0.0)):
+    """n ticks at rest at ``start``: pose, twist, wrench per tick, stamps t0 + i dt."""
+    for i in range(n):
+        t = t0 + i * dt
+        node._on_pose(pose_msg(t, start))
+        node._on_twist(twist_msg(t, np.zeros(3)))
+        node._on_wrench(wrench_msg(t, np.array(force)))
+
+
+def trigger(handler):
+    return handler(Trigger.Request(), Trigger.Response())
+
+
+def test_bad_parameters_give_clear_errors(context, sim_model, tmp_path):
+    model, _ = sim_model
+    with pytest.raises(ConfigError, match="command_mode must be one of"):
+        ExecutorNode(model, context=context, parameter_overrides=[Parameter("command_mode", value="joint")])
+    with pytest.raises(ConfigError, match="no model"):
+        ExecutorNode(context=context)
+    with pytest.raises(ModelFileError):
+        ExecutorNode(context=context, parameter_overrides=[Parameter("model_path", value=str(tmp_path / "none.npz"))])
+    with pytest.raises(ConfigError, match="positive"):
+        ExecutorNode(model, context=context, parameter_overrides=[Parameter("sensor_timeout_s", value=0.0)])
+
+
+def test_start_stop_services_and_a_fresh_execution(make_node, sim_model):
+    model, _ = sim_model
+    node = make_node()
+    assert node.status()["mode"] == "idle"
+    feed(node, model.dmp.start_, 1.0, 5)
+    assert node.ticks == 0 and not node.sent  # nothing commanded before start
+    assert trigger(node._srv_stop).success is False
+    r = trigger(node._srv_start)
+    assert r.success and r.message == "started"
+    assert trigger(node._srv_start).success is False  # one execution at a time
+    feed(node, model.dmp.start_, 2.0, 50)
+    assert node.ticks == 50 and len(node.sent) == 50
+    assert node.status()["mode"] == "dmp"
+    r = trigger(node._srv_stop)
+    assert r.success
+    st = node.status()
+    assert st["mode"] == "aborted" and st["abort_reason"] == "stopped"
+    assert "stop service" in st["message"]
+    # the hold command repeats the last setpoint
+    np.testing.assert_allclose(
+        [node.sent[-1].pose.position.x, node.sent[-1].pose.position.y, node.sent[-1].pose.position.z],
+        [node.sent[-2].pose.position.x, node.sent[-2].pose.position.y, node.sent[-2].pose.position.z],
+    )
+    assert trigger(node._srv_start).success  # a new execution after the stop
+    assert node.status()["mode"] == "dmp" and node.ticks == 0
+
+
+def test_stale_and_out_of_order_messages_are_ignored(make_node, sim_model):
+    model, _ = sim_model
+    node = make_node(autostart=True)
+    feed(node, model.dmp.start_, 5.0, 10)
+    node._on_wrench(wrench_msg(5.003, np.zeros(3)))  # older than the last (5.009)
+    node._on_wrench(wrench_msg(5.009, np.zeros(3)))  # repeated stamp
+    node._on_pose(pose_msg(4.0, model.dmp.start_ + 1.0))  # an old pose far away
+    assert node.ticks == 10
+    assert node.status()["ignored_stale"] == {"pose": 1, "twist": 0, "wrench": 2}
+    np.testing.assert_allclose(node._pos, model.dmp.start_)
+
+
+def test_faster_wrench_stream_is_decimated_to_rate_hz(make_node, sim_model):
+    node = make_node(autostart=True, rate_hz=500.0)
+    feed(node, sim_model[0].dmp.start_, 1.0, 100, dt=0.001)
+    assert node.ticks == 50
+
+
+@pytest.mark.parametrize("mode", ["pose", "twist"])
+def test_silent_wrench_stream_holds_and_says_why(make_node, sim_model, mode):
+    node = make_node(autostart=True, command_mode=mode, sensor_timeout_s=0.02)
+    feed(node, sim_model[0].dmp.start_, 1.0, 20)
+    node._watchdog()
+    assert node.status()["mode"] == "dmp"  # fresh data: nothing happens
+    node._wall["wrench"] = time.monotonic() - 0.05
+    node._watchdog()
+    st = node.status()
+    assert st["mode"] == "aborted" and st["abort_reason"] == "sensor_timeout"
+    assert st["message"].startswith("no wrench message for") and "holding position" in st["message"]
+    hold = node.sent[-1]
+    if mode == "twist":
+        assert isinstance(hold, TwistStamped)
+        assert (hold.twist.linear.x, hold.twist.linear.y, hold.twist.linear.z) == (0.0, 0.0, 0.0)
+    published = json.loads(json.dumps(st))  # the status is JSON as published
+    assert published["abort_reason"] == "sensor_timeout"
+
+
+def test_twist_mode_tracks_the_commanded_position_under_jitter(make_node):
+    node = make_node(command_mode="twist", max_speed=0.1)
+    rng = np.random.default_rng(0)
+    t, x_robot, v_prev = 0.0, None, np.zeros(3)
+    for i in range(3000):  # 3 s of a 20 mm/s ramp, ticks 0.5..1.5 ms apart
+        t += rng.uniform(0.0005, 0.0015)
+        p = np.array([0.02 * t, 0.0, 0.3])
+        v = node._twist_for(Command(t, p, np.array([0.02, 0.0, 0.0]), "dmp", "approach"), now=t)
+        assert np.linalg.norm(v) <= 0.1 + 1e-12
+        # the controller integrates each twist until the next one arrives (transport jitter too)
+        x_robot = p.copy() if x_robot is None else x_robot + v_prev * (t - t_prev)
+        v_prev, t_prev = v, t
+    assert abs(x_robot[0] - 0.02 * t) < 2e-5  # 20 um after 3000 jittered ticks
+
+
+def test_velocity_is_estimated_without_a_twist_stream(make_node):
+    node = make_node(autostart=True)
+    for i in range(200):
+        t = 1.0 + 0.001 * i
+        node._on_pose(pose_msg(t, np.array([0.01 * t, 0.0, 0.3])))
+    np.testing.assert_allclose(node._vel, [0.01, 0.0, 0.0], atol=1e-6)
+
+
+def test_status_reports_rate_and_latency(make_node, sim_model):
+    node = make_node(autostart=True)
+    now = node._now()
+    feed(node, sim_model[0].dmp.start_, now, 200)
+    st = node.status()
+    assert st["ticks"] == 200
+    assert st["rate_hz"] > 0 and st["latency_us"]["median"] <= st["latency_us"]["p99"]
