@@ -1,3 +1,4 @@
+import importlib.util
 import json
 import subprocess
 import sys
@@ -15,6 +16,9 @@ def files(tmp_path_factory, demo):
     d = tmp_path_factory.mktemp("cli")
     save_demonstration(demo.replace(labels=None), d / "demo.csv")
     write_labels(demo.stage_intervals(), d / "labels.yaml")
+    if importlib.util.find_spec("rosbags") is not None:
+        save_demonstration(demo, d / "demo.mcap")
+        (d / "bad.mcap").write_bytes(b"\x89MCAP0\r\n" + bytes(300))
     return d
 
 
@@ -47,6 +51,25 @@ def test_train_and_classify_json(files, capsys):
     assert json.loads(out)["accuracy"] is None
 
 
+@pytest.mark.skipif(importlib.util.find_spec("rosbags") is None, reason="needs the ros2 extra")
+def test_bags_wherever_csv_is_accepted(files, capsys, tmp_path):
+    code, out, _ = run_cli(capsys, "train", files / "demo.mcap", "--out", tmp_path / "m.npz",
+                           "--stiffness", "3000,3000,2000", "--json")  # fmt: skip
+    assert code == 0
+    assert json.loads(out)["stages"] == {"approach": 17000, "alignment": 15800, "insertion": 5201}
+    code, out, _ = run_cli(capsys, "classify", tmp_path / "m.npz", files / "demo.mcap", "--json")
+    assert code == 0 and json.loads(out)["accuracy"] > 0.95  # labels from the stage topic
+    # a bag folder with custom topic names
+    from tadmp.data.bag import BagTopics, write_bag
+    from tadmp.data.io import load_demonstration
+
+    write_bag(load_demonstration(files / "demo.mcap"), tmp_path / "folder",
+              topics=BagTopics(pose="/arm/pose", wrench="/arm/ft"))  # fmt: skip
+    code, out, _ = run_cli(capsys, "classify", tmp_path / "m.npz", tmp_path / "folder",
+                           "--topic", "pose=/arm/pose", "--topic", "wrench=/arm/ft", "--json")  # fmt: skip
+    assert code == 0 and json.loads(out)["accuracy"] > 0.95
+
+
 def test_text_output_is_readable(files, capsys):
     run_cli(
         capsys,
@@ -69,6 +92,10 @@ def test_text_output_is_readable(files, capsys):
         (["classify", "{d}/demo.csv", "{d}/demo.csv"], "not a"),
         (["train", "{d}/demo.csv", "--goal", "1,2", "--out", "x"], "3 finite numbers"),
         (["frobnicate"], "invalid choice"),
+        (["train", "{d}/bad.mcap", "--out", "{d}/x.npz"], "not a readable ROS 2 bag"),
+        (["train", "{d}/demo.mcap", "--topic", "pose=/robot/pose", "--out", "{d}/x.npz"],
+         "no topic '/robot/pose' in the bag; topics present: /current_pose"),
+        (["train", "{d}/demo.mcap", "--topic", "elbow=/x", "--out", "{d}/x.npz"], "--topic expects KEY=NAME"),
     ],
 )
 def test_errors_exit_2_with_one_line(files, capsys, args, needle):

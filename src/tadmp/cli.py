@@ -398,7 +398,9 @@ def build_parser() -> argparse.ArgumentParser:
         "bag: .mcap, .db3 or a bag folder) and write the model file.",
         epilog="example: tadmp train demo.csv --labels labels.yaml --out model.npz",
     )
-    p.add_argument("recording", type=Path, help="the demonstration (.csv, .npz, .mcap, .db3 or bag folder)")
+    p.add_argument(
+        "recording", type=Path, help="the demonstration (.csv, .npz, .mcap, .db3 or bag folder)"
+    )
     p.add_argument("--labels", type=Path, help="labels YAML (stage intervals, s)")
     p.add_argument("--goal", type=_vector3, help="goal X,Y,Z in metres (default: last position)")
     p.add_argument("--out", type=Path, required=True, help="model file to write (.npz)")
@@ -432,7 +434,9 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="example: tadmp classify model.npz run.csv --labels labels.yaml --json",
     )
     p.add_argument("model", type=Path, help="model file from 'tadmp train'")
-    p.add_argument("recording", type=Path, help="recording to classify (.csv, .npz, .mcap, .db3 or bag folder)")
+    p.add_argument(
+        "recording", type=Path, help="recording to classify (.csv, .npz, .mcap, .db3 or bag folder)"
+    )
     p.add_argument("--labels", type=Path, help="labels YAML, for accuracy")
     p.add_argument(
         "--goal", type=_vector3, help="goal X,Y,Z of the recording, m (default: the model's)"
@@ -448,7 +452,12 @@ def build_parser() -> argparse.ArgumentParser:
         "(about 38 s at 1 kHz) with ground-truth stage labels.",
         epilog="example: tadmp sim-demo --out demo.csv --labels-out labels.yaml --seed 3",
     )
-    p.add_argument("--out", type=Path, required=True, help="recording to write (.csv, .npz, .mcap, .db3; no extension: a bag folder)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="recording to write (.csv, .npz, .mcap, .db3; no extension: a bag folder)",
+    )
     p.add_argument("--labels-out", type=Path, help="also write the stage labels as YAML")
     p.add_argument("--seed", type=int, default=0, help="varies aim, timing, tremor (default 0)")
     p.set_defaults(func=cmd_sim_demo)

@@ -9,12 +9,12 @@ import pytest
 
 pytest.importorskip("rosbags")
 
-from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: E402
-from rosbags.typesys import Stores, get_typestore  # noqa: E402
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
 
-from tadmp import DataError, Demonstration, load_demonstration, save_demonstration  # noqa: E402
-from tadmp.data.bag import BagTopics, is_bag, read_bag, write_bag, write_log_bag  # noqa: E402
-from tadmp.data.log import ExecutionLog  # noqa: E402
+from tadmp import DataError, Demonstration, load_demonstration, save_demonstration
+from tadmp.data.bag import BagTopics, is_bag, read_bag, write_bag, write_log_bag
+from tadmp.data.log import ExecutionLog
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 T = STORE.types
@@ -151,13 +151,18 @@ def test_tool_frame_force_is_rotated_into_the_world(tmp_path):
     }  # fmt: skip
     path = write_raw(tmp_path / "f.mcap", s)
     np.testing.assert_allclose(read_bag(path).force[0], [1, 0, 0], atol=1e-12)
-    np.testing.assert_allclose(read_bag(path, force_frame="tool").force, [[0, 1, 0]] * n, atol=1e-12)
+    np.testing.assert_allclose(
+        read_bag(path, force_frame="tool").force, [[0, 1, 0]] * n, atol=1e-12
+    )
 
 
 def test_stage_topic_gives_labels(tmp_path):
     s = linear_streams(dur=0.5)
     string = "std_msgs/msg/String"
-    s["/stage"] = (string, [(0, T[string](data="approach")), (int(0.2e9), T[string](data="insertion"))])
+    s["/stage"] = (
+        string,
+        [(0, T[string](data="approach")), (int(0.2e9), T[string](data="insertion"))],
+    )
     d = read_bag(write_raw(tmp_path / "s.mcap", s))
     assert d.stage_names == ("approach", "insertion")
     assert d.labels[d.t < 0.2].max() == 0 and d.labels[d.t >= 0.2].min() == 1
@@ -172,7 +177,10 @@ def test_custom_topic_names(tmp_path):
     back = read_bag(tmp_path / "c.mcap", topics=topics)
     np.testing.assert_array_equal(back.position, demo.position)
     assert back.labels is None
-    with pytest.raises(DataError, match="no topic '/current_pose'.*present: /ft \\[geometry_msgs/msg/WrenchStamped\\]"):
+    with pytest.raises(
+        DataError,
+        match="no topic '/current_pose'.*present: /ft \\[geometry_msgs/msg/WrenchStamped\\]",
+    ):
         read_bag(tmp_path / "c.mcap")
 
 
@@ -180,7 +188,10 @@ def test_custom_topic_names(tmp_path):
 def test_wrong_message_type(tmp_path):
     s = linear_streams(dur=0.1)
     s["/current_pose"] = ("geometry_msgs/msg/WrenchStamped", s["/ft_sensor_wrench"][1])
-    with pytest.raises(DataError, match="'/current_pose' has type geometry_msgs/msg/WrenchStamped, expected geometry_msgs/msg/PoseStamped"):
+    with pytest.raises(
+        DataError,
+        match="'/current_pose' has type geometry_msgs/msg/WrenchStamped, expected geometry_msgs/msg/PoseStamped",
+    ):
         read_bag(write_raw(tmp_path / "w.mcap", s))
 
 

@@ -64,13 +64,20 @@ def trigger(handler):
 def test_bad_parameters_give_clear_errors(context, sim_model, tmp_path):
     model, _ = sim_model
     with pytest.raises(ConfigError, match="command_mode must be one of"):
-        ExecutorNode(model, context=context, parameter_overrides=[Parameter("command_mode", value="joint")])
+        ExecutorNode(
+            model, context=context, parameter_overrides=[Parameter("command_mode", value="joint")]
+        )
     with pytest.raises(ConfigError, match="no model"):
         ExecutorNode(context=context)
     with pytest.raises(ModelFileError):
-        ExecutorNode(context=context, parameter_overrides=[Parameter("model_path", value=str(tmp_path / "none.npz"))])
+        ExecutorNode(
+            context=context,
+            parameter_overrides=[Parameter("model_path", value=str(tmp_path / "none.npz"))],
+        )
     with pytest.raises(ConfigError, match="positive"):
-        ExecutorNode(model, context=context, parameter_overrides=[Parameter("sensor_timeout_s", value=0.0)])
+        ExecutorNode(
+            model, context=context, parameter_overrides=[Parameter("sensor_timeout_s", value=0.0)]
+        )
 
 
 def test_start_stop_services_and_a_fresh_execution(make_node, sim_model):
@@ -93,8 +100,16 @@ def test_start_stop_services_and_a_fresh_execution(make_node, sim_model):
     assert "stop service" in st["message"]
     # the hold command repeats the last setpoint
     np.testing.assert_allclose(
-        [node.sent[-1].pose.position.x, node.sent[-1].pose.position.y, node.sent[-1].pose.position.z],
-        [node.sent[-2].pose.position.x, node.sent[-2].pose.position.y, node.sent[-2].pose.position.z],
+        [
+            node.sent[-1].pose.position.x,
+            node.sent[-1].pose.position.y,
+            node.sent[-1].pose.position.z,
+        ],
+        [
+            node.sent[-2].pose.position.x,
+            node.sent[-2].pose.position.y,
+            node.sent[-2].pose.position.z,
+        ],
     )
     assert trigger(node._srv_start).success  # a new execution after the stop
     assert node.status()["mode"] == "dmp" and node.ticks == 0
@@ -140,8 +155,8 @@ def test_silent_wrench_stream_holds_and_says_why(make_node, sim_model, mode):
 def test_twist_mode_tracks_the_commanded_position_under_jitter(make_node):
     node = make_node(command_mode="twist", max_speed=0.1)
     rng = np.random.default_rng(0)
-    t, x_robot, v_prev = 0.0, None, np.zeros(3)
-    for i in range(3000):  # 3 s of a 20 mm/s ramp, ticks 0.5..1.5 ms apart
+    t, t_prev, x_robot, v_prev = 0.0, 0.0, None, np.zeros(3)
+    for _ in range(3000):  # 3 s of a 20 mm/s ramp, ticks 0.5..1.5 ms apart
         t += rng.uniform(0.0005, 0.0015)
         p = np.array([0.02 * t, 0.0, 0.3])
         v = node._twist_for(Command(t, p, np.array([0.02, 0.0, 0.0]), "dmp", "approach"), now=t)

@@ -88,9 +88,7 @@ def typestore() -> Any:
     try:
         from rosbags.typesys import Stores, get_typestore
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise DataError(
-            "ROS 2 bags need the rosbags library: pip install 'tadmp[ros2]'"
-        ) from exc
+        raise DataError("ROS 2 bags need the rosbags library: pip install 'tadmp[ros2]'") from exc
     return get_typestore(Stores.ROS2_JAZZY)
 
 
@@ -131,7 +129,9 @@ def _read_streams(path: Path, topics: BagTopics) -> tuple[dict[str, _Stream], di
     except DataError:
         raise
     except Exception as exc:  # a corrupt or truncated file fails in many ways inside rosbags
-        raise DataError(f"not a readable ROS 2 bag ({type(exc).__name__}: {exc})", path=src) from exc
+        raise DataError(
+            f"not a readable ROS 2 bag ({type(exc).__name__}: {exc})", path=src
+        ) from exc
     try:
         present = {c.topic: c.msgtype for c in reader.connections}
         listing = ", ".join(f"{k} [{v}]" for k, v in sorted(present.items())) or "none"
@@ -278,7 +278,9 @@ def _rotate_to_world(
 
     norms = np.linalg.norm(quat_xyzw, axis=1)
     if np.any(norms < 1e-6):
-        raise DataError("a pose has a zero quaternion: cannot rotate the force to the world", path=src)
+        raise DataError(
+            "a pose has a zero quaternion: cannot rotate the force to the world", path=src
+        )
     if t_pose.size == 1:
         rot = Rotation.from_quat(np.repeat(quat_xyzw, t.size, axis=0))
     else:
@@ -298,7 +300,9 @@ def _stage_labels(
     index = {n: i for i, n in enumerate(names)}
     unknown = sorted(set(names_seen) - set(index))
     if unknown:
-        raise DataError(f"the stage topic names unknown stages {unknown}; stages: {list(names)}", path=src)
+        raise DataError(
+            f"the stage topic names unknown stages {unknown}; stages: {list(names)}", path=src
+        )
     per_msg = np.array([index[names_seen[int(i)]] for i in stream.values[:, 0]], dtype=np.int64)
     at = np.searchsorted(stream.t_ns, clock, side="right") - 1
     return per_msg[np.clip(at, 0, None)], names
@@ -350,7 +354,9 @@ def atomic_bag(path: str | os.PathLike[str], version: int) -> Iterator[Any]:
 
 
 def _stamp(store: Any, ns: int) -> Any:
-    return store.types["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return store.types["builtin_interfaces/msg/Time"](
+        sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
+    )
 
 
 def _stamps_ns(t: FloatArray) -> NDArray[np.int64]:
@@ -377,24 +383,32 @@ class _Messages:
 
     def pose(self, ns: int, p: FloatArray) -> memoryview:
         ty = self.store.types
-        pose = ty["geometry_msgs/msg/Pose"](position=self.Point(x=float(p[0]), y=float(p[1]), z=float(p[2])), orientation=self.ident)
+        pose = ty["geometry_msgs/msg/Pose"](
+            position=self.Point(x=float(p[0]), y=float(p[1]), z=float(p[2])), orientation=self.ident
+        )
         return self.store.serialize_cdr(ty[POSE](header=self.header(ns), pose=pose), POSE)
 
     def twist(self, ns: int, v: FloatArray) -> memoryview:
         ty = self.store.types
-        tw = ty["geometry_msgs/msg/Twist"](linear=self.Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2])), angular=self.zero)
+        tw = ty["geometry_msgs/msg/Twist"](
+            linear=self.Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2])), angular=self.zero
+        )
         return self.store.serialize_cdr(ty[TWIST](header=self.header(ns), twist=tw), TWIST)
 
     def wrench(self, ns: int, f: FloatArray) -> memoryview:
         ty = self.store.types
-        w = ty["geometry_msgs/msg/Wrench"](force=self.Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2])), torque=self.zero)
+        w = ty["geometry_msgs/msg/Wrench"](
+            force=self.Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2])), torque=self.zero
+        )
         return self.store.serialize_cdr(ty[WRENCH](header=self.header(ns), wrench=w), WRENCH)
 
     def string(self, text: str) -> memoryview:
         return self.store.serialize_cdr(self.store.types[STRING](data=text), STRING)
 
 
-def _write_changes(writer: Any, conn: Any, msgs: _Messages, ns: NDArray[np.int64], codes: FloatArray, text: Any) -> None:
+def _write_changes(
+    writer: Any, conn: Any, msgs: _Messages, ns: NDArray[np.int64], codes: NDArray[Any], text: Any
+) -> None:
     """A String message at the first sample and wherever ``codes`` changes."""
     last = None
     for i, c in enumerate(codes):

@@ -104,7 +104,9 @@ def run_executor_node(
             node.destroy_node()
 
 
-def run_sim_node(ros_args: Sequence[str] = (), overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+def run_sim_node(
+    ros_args: Sequence[str] = (), overrides: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """Run the simulated robot until stopped; return its final ground truth."""
     with _ros(ros_args) as context:
         from rclpy.parameter import Parameter

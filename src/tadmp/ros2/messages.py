@@ -80,7 +80,9 @@ def vector_of(v: Any) -> FloatArray:
     return np.array([v.x, v.y, v.z])
 
 
-def pose_msg(time_s: float, position: FloatArray, orientation: Any = None, frame: str = "world") -> Any:
+def pose_msg(
+    time_s: float, position: FloatArray, orientation: Any = None, frame: str = "world"
+) -> Any:
     """PoseStamped at ``position`` (m); ``orientation`` a Quaternion message (identity if None)."""
     from geometry_msgs.msg import PoseStamped
 

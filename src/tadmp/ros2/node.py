@@ -100,13 +100,17 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         self.exit_on_finish = bool(par("exit_on_finish", False).value)
         qos = sensor_qos(str(par("sensor_qos", "reliable").value))
         if self.command_mode not in COMMAND_MODES:
-            raise ConfigError(f"command_mode must be one of {list(COMMAND_MODES)}, got {self.command_mode!r}")
+            raise ConfigError(
+                f"command_mode must be one of {list(COMMAND_MODES)}, got {self.command_mode!r}"
+            )
         if not self.rate_hz > 0 or not self.sensor_timeout_s > 0:
             raise ConfigError(f"rate_hz and sensor_timeout_s must be positive, got {self.rate_hz}, "
                               f"{self.sensor_timeout_s}")  # fmt: skip
         if model is None:
             if not model_path:
-                raise ConfigError("no model: give the model file (tadmp ros2 run MODEL, or -p model_path:=FILE)")
+                raise ConfigError(
+                    "no model: give the model file (tadmp ros2 run MODEL, or -p model_path:=FILE)"
+                )
             model = TaskModel.load(model_path)
         self.model = model
         self.goal = model.goal.copy() if not goal else as_vector3(np.array(goal), "goal")
@@ -167,7 +171,11 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         self.publish_status()
         return True, "started"
 
-    def stop(self, reason: str = "stopped", message: str = "stopped by the stop service: holding position") -> None:
+    def stop(
+        self,
+        reason: str = "stopped",
+        message: str = "stopped by the stop service: holding position",
+    ) -> None:
         """Halt the running execution and hold position."""
         if self.execution is None or not self.running:
             return
@@ -317,7 +325,10 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
             stamps = np.sort(self._tick_t[:n])
             span = stamps[-1] - stamps[0]
             out["rate_hz"] = (n - 1) / span if span > 0 else None
-            out["latency_us"] = {"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99))}
+            out["latency_us"] = {
+                "median": float(np.median(lat)),
+                "p99": float(np.percentile(lat, 99)),
+            }
         return out
 
     def publish_status(self) -> None:

@@ -50,7 +50,10 @@ class BagRecorder(_node_base()):  # type: ignore[misc]
         self.topics = topics or BagTopics()
         self._version = version
         self._store = typestore()
-        wanted = [(self.topics.pose, POSE, PoseStamped), (self.topics.wrench, WRENCH, WrenchStamped)]
+        wanted = [
+            (self.topics.pose, POSE, PoseStamped),
+            (self.topics.wrench, WRENCH, WrenchStamped),
+        ]
         if self.topics.twist:
             wanted.append((self.topics.twist, TWIST, TwistStamped))
         if self.topics.stage:

@@ -57,7 +57,10 @@ class SimNode(_node_base()):  # type: ignore[misc]
     """rclpy node that steps a :class:`tadmp.sim.PegInHoleEnv` in real time."""
 
     def __init__(
-        self, *, node_name: str = "tadmp_sim", parameter_overrides: list[Any] | None = None,
+        self,
+        *,
+        node_name: str = "tadmp_sim",
+        parameter_overrides: list[Any] | None = None,
         context: Any = None,
     ) -> None:
         super().__init__(node_name, parameter_overrides=parameter_overrides or [], context=context)
@@ -71,13 +74,17 @@ class SimNode(_node_base()):  # type: ignore[misc]
         offset = float(par("offset_mm", 0.0).value) * 1e-3
         direction = math.radians(float(par("direction_deg", 0.0).value))
         goal = np.array(par("goal", list(PAPER_GOAL)).value, dtype=np.float64)
-        start = np.array(par("start", list(goal + np.array([0.08, 0.0, 0.12]))).value, dtype=np.float64)
+        start = np.array(
+            par("start", list(goal + np.array([0.08, 0.0, 0.12]))).value, dtype=np.float64
+        )
         friction = float(par("friction", 0.3).value)
         noise = float(par("noise_n", 0.05).value)
         seed = int(par("seed", 1).value)
         self.rate_hz = float(par("rate_hz", 1000.0).value)
         if goal.shape != (3,) or start.shape != (3,):
-            raise ConfigError(f"goal and start need 3 numbers (m), got {goal.tolist()}, {start.tolist()}")
+            raise ConfigError(
+                f"goal and start need 3 numbers (m), got {goal.tolist()}, {start.tolist()}"
+            )
         if not self.rate_hz > 0:
             raise ConfigError(f"rate_hz must be positive, got {self.rate_hz}")
         scene = SceneParams(goal=(goal[0], goal[1], goal[2]), friction=friction,

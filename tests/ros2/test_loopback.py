@@ -1,0 +1,234 @@
+"""Two processes over loopback: ``tadmp ros2 sim`` (the robot) and ``tadmp ros2 run`` (the
+executor), with the test process listening to the status and ground-truth topics.
+
+Each scenario runs in a ROS domain of its own, with discovery on this host only (conftest).
+The sensor timeout is 50 ms here instead of the default 20 ms: three Python processes share this
+machine's two cores with the rest of the test suite.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("mujoco")
+
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+TADMP = [sys.executable, "-m", "tadmp.cli"]
+ROS_TIMEOUT = ["-p", "sensor_timeout_s:=0.05"]
+
+
+BASE_DOMAIN = int(os.environ["ROS_DOMAIN_ID"])  # this test process's (conftest)
+
+
+def domain(offset: int) -> str:
+    return str((BASE_DOMAIN + 60 * offset) % 230 + 1)
+
+
+class Listener:
+    """Subscribes status and sim_state in this process, on its own rclpy context."""
+
+    def __init__(self, domain_id: str) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=int(domain_id),
+                   signal_handler_options=SignalHandlerOptions.NO)  # fmt: skip
+        self.node = Node("tadmp_test_listener", context=self.context)
+        self.status: list[dict] = []
+        self.state: list[dict] = []
+        self.node.create_subscription(
+            String, "status", lambda m: self.status.append(json.loads(m.data)), 100
+        )
+        self.node.create_subscription(
+            String, "sim_state", lambda m: self.state.append(json.loads(m.data)), 100
+        )
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def call(self, service: str) -> Trigger.Response:
+        client = self.node.create_client(Trigger, service)
+        assert client.wait_for_service(timeout_sec=20), f"no {service} service"
+        future = client.call_async(Trigger.Request())
+        t0 = time.monotonic()
+        while not future.done() and time.monotonic() - t0 < 10:
+            time.sleep(0.01)
+        return future.result()
+
+    def wait_for(self, predicate, timeout: float, what: str) -> dict:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout:
+            for s in list(self.status):
+                if predicate(s):
+                    return s
+            time.sleep(0.05)
+        last = self.status[-1] if self.status else None
+        raise AssertionError(f"timed out waiting for {what}; last status: {last}")
+
+    def modes(self) -> list[str]:
+        out: list[str] = []
+        for s in self.status:
+            if not out or out[-1] != s["mode"]:
+                out.append(s["mode"])
+        return out
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def start(args: list[str], domain_id: str, log: Path) -> subprocess.Popen:
+    env = {**os.environ, "ROS_DOMAIN_ID": domain_id, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    return subprocess.Popen([*TADMP, *args], env=env, stdout=subprocess.PIPE,
+                            stderr=log.open("w"), text=True)  # fmt: skip
+
+
+def end(proc: subprocess.Popen, timeout: float = 20) -> str:
+    """Ctrl-C the process we started (by its PID) and return its stdout."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+        raise AssertionError("the process did not end on Ctrl-C") from None
+    return out
+
+
+@pytest.fixture
+def loop(tmp_path, sim_model):
+    """Start sim + listener for a scenario; yields a function that starts the executor node."""
+    procs: list[subprocess.Popen] = []
+    listeners: list[Listener] = []
+
+    def run(offset: int, sim_args: list[str], run_args: list[str]):
+        dom = domain(offset)
+        listener = Listener(dom)
+        listeners.append(listener)
+        sim = start(["ros2", "sim", "--model", str(sim_model[1]), "--json", *sim_args], dom,
+                    tmp_path / f"sim{offset}.err")  # fmt: skip
+        procs.append(sim)
+        ex = start(["ros2", "run", str(sim_model[1]), "--json", *run_args, "--ros-args", *ROS_TIMEOUT],
+                   dom, tmp_path / f"run{offset}.err")  # fmt: skip
+        procs.append(ex)
+        return listener, sim, ex
+
+    yield run
+    for p in procs:
+        if p.poll() is None:
+            end(p)
+    for lst in listeners:
+        lst.close()
+
+
+def finish(listener, sim, ex, timeout: float):
+    try:
+        out, _ = ex.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        raise AssertionError(f"no end in {timeout} s; last status {listener.status[-1:]}") from None
+    assert ex.returncode == 0, out
+    final = json.loads(out)
+    state = json.loads(end(sim))
+    return final, state
+
+
+def test_nominal_insertion_over_ros2_in_twist_mode(loop):
+    listener, sim, ex = loop(1, [], ["--autostart", "--exit-on-finish", "--command-mode", "twist"])
+    final, state = finish(listener, sim, ex, timeout=120)
+    assert final["mode"] == "done", final["message"]
+    assert final["command_mode"] == "twist"
+    assert not final["failure_detected"]
+    assert state["inserted"] and state["depth_mm"] > 0.95 * 30
+    assert final["ignored_stale"] == {"pose": 0, "twist": 0, "wrench": 0}
+    assert listener.modes()[-2:] == ["dmp", "done"]
+    stages = [s["stage"] for s in listener.status]
+    assert {"approach", "alignment", "insertion"} <= set(stages)
+    assert final["rate_hz"] > 500  # the benchmark measures it; this only catches a broken loop
+
+
+def test_misaligned_insertion_recovers_over_ros2(loop):
+    listener, sim, ex = loop(2, ["--offset-mm", "3"], ["--autostart", "--exit-on-finish"])
+    final, state = finish(listener, sim, ex, timeout=150)
+    assert final["mode"] == "done", final["message"]
+    assert final["failure_detected"] and final["recovery_succeeded"]
+    assert state["inserted"]
+    assert listener.modes()[-4:] == ["dmp", "recovery", "dmp", "done"]
+    said = [s["message"] for s in listener.status]
+    assert any("spiral" in m for m in said), said[-5:]
+
+
+def test_services_and_a_silent_robot(loop):
+    listener, sim, ex = loop(3, [], [])
+    listener.wait_for(lambda s: s["mode"] == "idle", 30, "the idle node")
+    r = listener.call("start")
+    assert r.success, r.message
+    listener.wait_for(lambda s: s["mode"] == "dmp" and s["ticks"] > 200, 30, "ticks")
+    assert listener.call("start").success is False
+    r = listener.call("stop")
+    assert r.success
+    listener.wait_for(lambda s: s.get("abort_reason") == "stopped", 10, "the stop")
+    assert listener.call("start").success  # a new execution
+    listener.wait_for(lambda s: s["mode"] == "dmp" and s["ticks"] > 200, 30, "ticks again")
+    end(sim)  # the robot falls silent
+    st = listener.wait_for(lambda s: s.get("abort_reason") == "sensor_timeout", 10, "the timeout")
+    assert "no wrench message" in st["message"] and "holding position" in st["message"]
+    out = json.loads(end(ex))
+    assert out["abort_reason"] == "sensor_timeout"
+
+
+def test_record_a_bag_from_the_robot_and_train_on_it(tmp_path, sim_model):
+    from tadmp import load_demonstration
+
+    dom = domain(4)
+    sim = start(["ros2", "sim", "--model", str(sim_model[1])], dom, tmp_path / "sim.err")
+    try:
+        bag = tmp_path / "rec.mcap"
+        rec = subprocess.run([*TADMP, "ros2", "record", "--out", str(bag), "--duration", "3", "--json"],
+                             env={**os.environ, "ROS_DOMAIN_ID": dom}, capture_output=True, text=True,
+                             timeout=60)  # fmt: skip
+        assert rec.returncode == 0, rec.stderr
+        counts = json.loads(rec.stdout)["messages"]
+        assert counts["/current_pose"] > 1000 and counts["/ft_sensor_wrench"] > 1000
+        assert counts["/stage"] == 0  # optional: nobody published it
+        demo = load_demonstration(bag)
+        assert demo.n_samples > 1000
+        assert abs(demo.t[-1] - demo.t[0] - demo.n_samples * 1e-3) < 0.5  # 1 kHz stamps
+        assert abs(demo.position - sim_model[0].dmp.start_).max() < 1e-3  # the robot at rest
+        assert demo.labels is None
+    finally:
+        end(sim)
+    # nobody publishes in this domain: nothing is written, one line says why
+    empty = tmp_path / "empty.mcap"
+    rec = subprocess.run([*TADMP, "ros2", "record", "--out", str(empty), "--duration", "1"],
+                         env={**os.environ, "ROS_DOMAIN_ID": domain(5)}, capture_output=True,
+                         text=True, timeout=60)  # fmt: skip
+    assert rec.returncode == 2
+    assert "no messages on ['/current_pose', '/ft_sensor_wrench']" in rec.stderr
+    assert len(rec.stderr.strip().splitlines()) == 1
+    assert (
+        not empty.exists()
+        and sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+    )
