@@ -128,9 +128,22 @@ def test_stale_and_out_of_order_messages_are_ignored(make_node, sim_model):
 
 
 def test_faster_wrench_stream_is_decimated_to_rate_hz(make_node, sim_model):
-    node = make_node(autostart=True, rate_hz=500.0)
-    feed(node, sim_model[0].dmp.start_, 1.0, 100, dt=0.001)
+    node = make_node(rate_hz=500.0)
+    feed(node, sim_model[0].dmp.start_, 1.0, 128, dt=0.001)  # the node learns the stream's rate
+    trigger(node._srv_start)
+    feed(node, sim_model[0].dmp.start_, 2.0, 100, dt=0.001)
     assert node.ticks == 50
+
+
+def test_a_jittery_stream_at_rate_hz_ticks_on_every_message(make_node, sim_model):
+    node = make_node(autostart=True)
+    rng = np.random.default_rng(1)
+    t = 1.0
+    for _ in range(500):  # late wake-ups and the bursts that catch up: 0.2 .. 1.8 ms apart
+        t += rng.uniform(0.0002, 0.0018)
+        node._on_pose(pose_msg(t, sim_model[0].dmp.start_))
+        node._on_wrench(wrench_msg(t, np.zeros(3)))
+    assert node.ticks == 500
 
 
 @pytest.mark.parametrize("mode", ["pose", "twist"])
@@ -182,3 +195,21 @@ def test_status_reports_rate_and_latency(make_node, sim_model):
     st = node.status()
     assert st["ticks"] == 200
     assert st["rate_hz"] > 0 and st["latency_us"]["median"] <= st["latency_us"]["p99"]
+
+
+def test_topics_are_remappable_and_namespaced(sim_model):
+    ctx = Context()
+    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO,
+               args=["--ros-args", "-r", "__ns:=/robot", "-r", "ft_sensor_wrench:=/ati/wrench",
+                     "-p", "command_mode:=twist"])  # fmt: skip
+    try:
+        node = ExecutorNode(sim_model[0], context=ctx)
+        subs = {s.topic_name for s in node.subscriptions}
+        pubs = {p.topic_name for p in node.publishers}
+        assert subs == {"/robot/current_pose", "/robot/current_twist", "/ati/wrench"}
+        assert "/robot/target_twist" in pubs and "/robot/status" in pubs and "/robot/stage" in pubs
+        services = {name for name, _ in node.get_service_names_and_types_by_node(node.get_name(), "/robot")}
+        assert services >= {"/robot/start", "/robot/stop"}
+        node.destroy_node()
+    finally:
+        ctx.try_shutdown()

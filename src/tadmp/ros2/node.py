@@ -10,7 +10,8 @@ names are relative, so ``--ros-args -r`` remaps them and ``-r __ns:=/robot`` mov
 Parameters: ``model_path``, ``goal`` (x, y, z in m; default the model's), ``command_mode``,
 ``rate_hz`` (most control ticks a second), ``sensor_timeout_s``, ``autostart``, ``recovery``,
 ``max_speed``, ``force_limit_n``, ``exit_on_finish``, ``sensor_qos`` (``reliable`` or
-``best_effort``, to match the driver's publishers).
+``best_effort``, to match the driver's publishers), ``stats_window`` (ticks behind the status's
+``rate_hz`` and ``latency_us``: wrench stamp to command publication).
 
 The wrench stream is the clock: each wrench message (at most ``rate_hz`` of them a second) is one
 executor tick with the latest pose and twist, so a command leaves as soon as the force that caused
@@ -48,7 +49,6 @@ __all__ = ["COMMAND_MODES", "ExecutorNode"]
 FloatArray = NDArray[np.float64]
 
 COMMAND_MODES = ("pose", "twist")
-_LATENCY_WINDOW = 4096  # most recent ticks the latency statistics cover
 TWIST_TIME_CONSTANT_S = 0.01
 """Time constant (s) of the twist mode's correction towards the commanded position."""
 
@@ -99,6 +99,7 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         self.force_limit_n = float(par("force_limit_n", 60.0).value)
         self.exit_on_finish = bool(par("exit_on_finish", False).value)
         qos = sensor_qos(str(par("sensor_qos", "reliable").value))
+        self.stats_window = int(par("stats_window", 4096).value)  # ticks behind rate and latency
         if self.command_mode not in COMMAND_MODES:
             raise ConfigError(
                 f"command_mode must be one of {list(COMMAND_MODES)}, got {self.command_mode!r}"
@@ -124,7 +125,10 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         self._t = {"pose": -math.inf, "twist": -math.inf, "wrench": -math.inf}
         self._wall = {"pose": -math.inf, "wrench": -math.inf}
         self.ignored = {"pose": 0, "twist": 0, "wrench": 0}
-        self._t_tick = -math.inf
+        self._wrench_dt = np.full(64, 1.0 / self.rate_hz)  # recent wrench intervals (s)
+        self._n_wrench = 0
+        self._every = 1
+        self._t_last_wrench = -math.inf
         self._hold_orientation: Any = None
         self._last_cmd: Command | None = None
         self._x_sent: FloatArray | None = None
@@ -132,8 +136,9 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         self._t_sent = 0.0
         self._last_said: tuple[str, str, str] = ("", "", "")
         self.ticks = 0
-        self._lat = np.zeros(_LATENCY_WINDOW)
-        self._tick_t = np.zeros(_LATENCY_WINDOW)
+        self._lat = np.zeros(max(2, self.stats_window))
+        self._lat_rx = np.zeros(max(2, self.stats_window))
+        self._tick_t = np.zeros(max(2, self.stats_window))
         self.finished_at: float | None = None
 
         self.create_subscription(PoseStamped, "current_pose", self._on_pose, qos)
@@ -165,7 +170,6 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         self.running = True
         self.ticks = 0
         self.finished_at = None
-        self._t_tick = -math.inf
         self._x_sent = None
         self.message = "started: waiting for current_pose and ft_sensor_wrench"
         self.publish_status()
@@ -227,23 +231,22 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
             self._vel = vector_of(msg.twist.linear)
 
     def _on_wrench(self, msg: Any) -> None:
+        received = self._now()
         t = stamp_s(msg)
         if not self._fresh("wrench", t):
             return
         self._wall["wrench"] = time.monotonic()
+        tick = self._decimate(t)
         ex = self.execution
-        if not self.running or ex is None or self._pos is None:
+        if not tick or not self.running or ex is None or self._pos is None:
             return
-        # a stream much faster than rate_hz is decimated; a 1 kHz stream's jitter is not
-        if t - self._t_tick < 0.6 / self.rate_hz:
-            return
-        self._t_tick = t
         if self._hold_orientation is None:
             self._hold_orientation = self._orientation
         cmd = ex.step(Observation(t, self._pos, self._vel, vector_of(msg.wrench.force)))
         self._publish_command(cmd)
-        i = self.ticks % _LATENCY_WINDOW
+        i = self.ticks % self._lat.size
         self._lat[i] = self._now() - t
+        self._lat_rx[i] = received - t
         self._tick_t[i] = time.monotonic()
         self.ticks += 1
         said = (ex.status.mode, ex.status.stage, ex.status.message)
@@ -254,6 +257,20 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
             self.publish_status()
         if ex.finished and self.finished_at is None:
             self.finished_at = time.monotonic()
+
+    def _decimate(self, t: float) -> bool:
+        """Tick on this wrench message? A stream at about ``rate_hz`` ticks on every message (its
+        jitter and bursts do not matter); one at k times ``rate_hz`` or more on every k-th, k from
+        the median interval of the last 64 messages."""
+        dt = t - self._t_last_wrench
+        self._t_last_wrench = t
+        if 0 < dt < 1.0:
+            self._wrench_dt[self._n_wrench % self._wrench_dt.size] = dt
+        self._n_wrench += 1
+        if self._n_wrench % self._wrench_dt.size == 0:
+            ratio = 1.0 / (float(np.median(self._wrench_dt)) * self.rate_hz)
+            self._every = max(1, int(ratio + 0.25))  # 1.75x rate_hz and up: every 2nd, ...
+        return self._n_wrench % self._every == 0
 
     def _watchdog(self) -> None:
         ex = self.execution
@@ -319,16 +336,15 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
             if ex.status.mode == "dmp" and self.ticks == 0:
                 st["message"] = self.message
             out.update(st)
-        n = min(self.ticks, _LATENCY_WINDOW)
+        n = min(self.ticks, self._lat.size)
         if n >= 2:
             lat = 1e6 * self._lat[:n]
             stamps = np.sort(self._tick_t[:n])
             span = stamps[-1] - stamps[0]
             out["rate_hz"] = (n - 1) / span if span > 0 else None
-            out["latency_us"] = {
-                "median": float(np.median(lat)),
-                "p99": float(np.percentile(lat, 99)),
-            }
+            rx = 1e6 * self._lat_rx[:n]  # of which before the callback: transport and queueing
+            for key, v in (("latency_us", lat), ("receive_latency_us", rx)):
+                out[key] = {"median": float(np.median(v)), "p99": float(np.percentile(v, 99))}
         return out
 
     def publish_status(self) -> None:
