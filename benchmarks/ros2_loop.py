@@ -100,6 +100,7 @@ def measure(seconds: float, mode: str) -> dict:
         "receive_latency_us": last.get("receive_latency_us"),
         "listener_commands_per_s": (c1["command"] - c0["command"]) / elapsed,
         "mode_at_end": last["mode"],
+        "message_at_end": last["message"],
     }
 
 
