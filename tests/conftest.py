@@ -20,3 +20,15 @@ def demo():
 @pytest.fixture(scope="session")
 def model(demo):
     return TaskModel.learn(demo, stiffness=K)
+
+
+@pytest.fixture(scope="session")
+def teleop_model():
+    """A model learnt from the simulated teleoperated demonstration (seed 0), as `tadmp demo` does."""
+    pytest.importorskip("mujoco")
+    import numpy as np
+
+    from tadmp.sim.scene import SceneParams
+    from tadmp.sim.teleop import teleop_demonstration
+
+    return TaskModel.learn(teleop_demonstration(0), stiffness=np.array(SceneParams().stiffness))

@@ -210,6 +210,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         noise_n=args.noise_n,
         seed=args.seed,
         recovery=not args.no_recovery,
+        fault=args.fault,
     )
     run = run_case(model, case)
     s = run.summary
@@ -479,6 +480,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--noise-n", type=float, default=0.05, help="force sensor noise, N (0.05)")
     p.add_argument("--seed", type=int, default=1, help="sensor noise seed (default 1)")
     p.add_argument("--no-recovery", action="store_true", help="detect failures but do not recover")
+    p.add_argument("--fault", metavar="KIND[@T[:D]]",
+                   help="inject a fault at T s for D s: dropout, stale, nan, inf, spike, workspace "
+                   "(e.g. nan@12:0.1)")  # fmt: skip
     p.add_argument("--out", type=Path, help="folder for the execution log (CSV) and figures")
     p.set_defaults(func=cmd_run)
 

@@ -16,16 +16,8 @@ os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
 
 @pytest.fixture(scope="session")
-def sim_model(tmp_path_factory):
-    """A model learnt from the simulated teleoperated demonstration (seed 0), saved."""
-    import numpy as np
-
-    from tadmp import TaskModel
-    from tadmp.sim.scene import SceneParams
-    from tadmp.sim.teleop import teleop_demonstration
-
-    demo = teleop_demonstration(0)
-    model = TaskModel.learn(demo, stiffness=np.array(SceneParams().stiffness))
+def sim_model(teleop_model, tmp_path_factory):
+    """The teleoperation model and its saved file."""
     path = tmp_path_factory.mktemp("ros2") / "model.npz"
-    model.save(path)
-    return model, path
+    teleop_model.save(path)
+    return teleop_model, path

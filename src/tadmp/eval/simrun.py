@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from tadmp.executor import Executor
 from tadmp.model import TaskModel
 from tadmp.sim.env import PegInHoleEnv, SensorParams
+from tadmp.sim.faults import parse_fault
 from tadmp.sim.robot import SimRobot, SimRun
 from tadmp.sim.scene import SceneParams
 
@@ -32,6 +33,8 @@ class SimCase:
     seed: int = 1
     recovery: bool = True
     spiral: tuple[tuple[str, object], ...] = ()
+    fault: str | None = None
+    """``KIND[@START[:DURATION]]`` (:mod:`tadmp.sim.faults`)."""
 
     @property
     def grasp_offset(self) -> tuple[float, float]:
@@ -56,9 +59,15 @@ def run_case(
     sc = base.with_(goal=tuple(float(v) for v in goal), grasp_offset=case.grasp_offset,
                     friction=case.friction)  # fmt: skip
     env = PegInHoleEnv(sc, SensorParams(noise_n=case.noise_n), seed=case.seed)
-    ex = Executor(model, goal=np.array(goal), recovery=case.recovery, spiral=dict(case.spiral))
+    fault = None if case.fault is None else parse_fault(case.fault)
     p0 = model.dmp.start_ if start is None else np.asarray(start, dtype=np.float64)
-    run = SimRobot(env).run(ex, p0, progress=progress)
+    workspace = None
+    if fault is not None and fault.kind == "workspace":  # a box that ends 10 mm above the goal
+        workspace = np.array([[-2.0, -2.0, goal[2] + 0.01], [2.0, 2.0, 2.0]])
+    ex = Executor(model, goal=np.array(goal), recovery=case.recovery, spiral=dict(case.spiral),
+                  workspace=workspace)  # fmt: skip
+    injector = None if fault is None or fault.kind == "workspace" else fault.injector()
+    run = SimRobot(env, fault=injector).run(ex, p0, progress=progress)
     run.summary["case"] = {
         "offset_mm": 1e3 * case.offset_m,
         "direction_deg": case.direction_deg,
@@ -67,5 +76,6 @@ def run_case(
         "noise_n": case.noise_n,
         "seed": case.seed,
         "recovery": case.recovery,
+        "fault": None if fault is None else str(fault),
     }
     return run

@@ -40,6 +40,7 @@ class TrialSpec:
     recovery: bool = True
     spiral: tuple[tuple[str, Any], ...] = ()
     keep_arrays: bool = False
+    fault: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -63,6 +64,7 @@ def run_trial(model_path: str, spec: TrialSpec, out_dir: str) -> dict[str, Any]:
         seed=spec.seed,
         recovery=spec.recovery,
         spiral=spec.spiral,
+        fault=spec.fault,
     )
     run = run_case(model, case)
     record = {"spec": asdict(spec), "summary": run.summary}

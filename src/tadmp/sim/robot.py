@@ -120,6 +120,10 @@ class SimRobot:
             },
             "stage_accuracy": accuracy(true, pred) if true.size else None,
             "max_force_n": env.max_force,
+            "finite_commands": bool(
+                np.isfinite(log["command_position"]).all()
+                and np.isfinite(log["command_velocity"]).all()
+            ),
             "duration_s": float(log["t"][-1] - log["t"][0]) if len(log) else 0.0,
             "events": [
                 {"t": round(e.t, 3), "kind": e.kind, "message": e.message} for e in log.events

@@ -1,0 +1,74 @@
+"""Every runtime fault, injected into the simulator end to end, ends in its defined transition."""
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from tadmp.errors import ConfigError
+from tadmp.eval.simrun import SimCase, run_case
+from tadmp.sim.faults import FAULT_KINDS, Fault, parse_fault
+from tadmp.executor import Observation
+
+
+@pytest.mark.parametrize(
+    ("fault", "reason", "event"),
+    [
+        ("dropout@5:0.1", "sensor_timeout", "no sensor data for"),
+        ("stale@5:0.1", "sensor_timeout", "no sensor data for"),
+        ("nan@5:0.1", "sensor_fault", "sensor data is NaN or infinite: holding position"),
+        ("inf@5:0.1", "sensor_fault", "sensor data is NaN or infinite: holding position"),
+        ("spike@5:0.01", "force_limit", "exceeded the limit of 60 N: retracting"),
+        ("workspace", "workspace", "is outside the workspace"),
+    ],
+)
+def test_fault_ends_in_its_transition(teleop_model, fault, reason, event):
+    s = run_case(teleop_model, SimCase(fault=fault)).summary
+    assert s["status"] == "aborted" and s["abort_reason"] == reason, s["message"]
+    assert not s["success"]
+    assert s["finite_commands"]
+    assert any(event in e["message"] for e in s["events"]), s["events"]
+    assert s["case"]["fault"].startswith(fault.split("@")[0])
+
+
+def test_retraction_after_a_force_spike(teleop_model):
+    run = run_case(teleop_model, SimCase(fault="spike@5:0.01"))
+    z = run.log["command_position"][:, 2]
+    t = run.log["t"]
+    at = int(np.searchsorted(t, 5.0))
+    assert z[-1] - z[at] > 0.002  # moving up, at the retract speed (10 mm/s) until the run ends
+
+
+@pytest.mark.parametrize("fault", ["dropout@5:0.01", "stale@5:0.01", "nan@5:0.01"])
+def test_faults_shorter_than_the_timeout_are_ridden_out(teleop_model, fault):
+    s = run_case(teleop_model, SimCase(fault=fault)).summary
+    assert s["success"] and s["status"] == "done", s["message"]
+    assert s["finite_commands"]
+
+
+def test_recovery_that_does_not_converge_retracts(teleop_model):
+    # the hole 3 mm away, the spiral allowed 1.5 mm: the search cannot converge
+    s = run_case(teleop_model, SimCase(offset_m=0.003, spiral=(("max_radius", 0.0015),))).summary
+    assert s["status"] == "aborted" and s["abort_reason"] == "radius_exhausted"
+    assert s["failure_detected"] and s["recovery"]["attempted"] and not s["recovery"]["succeeded"]
+    assert any("retract" in e["message"] for e in s["events"])
+
+
+def test_fault_specs_and_injector():
+    assert parse_fault("nan@12:0.25") == Fault("nan", 12.0, 0.25)
+    assert parse_fault("spike").duration == 0.01 and parse_fault("spike").start_s == 5.0
+    assert str(parse_fault("dropout@3")) == "dropout@3:0.1"
+    for bad, msg in [("lightning", "unknown fault"), ("nan@x", "KIND\\[@START"),
+                     ("nan@-1", ">= 0"), ("nan@1:0", "positive")]:  # fmt: skip
+        with pytest.raises(ConfigError, match=msg):
+            parse_fault(bad)
+    assert set(FAULT_KINDS) == {"dropout", "stale", "nan", "inf", "spike", "workspace"}
+    inj = Fault("stale", 1.0, 0.5).injector()
+    o = lambda t: Observation(t, np.zeros(3), np.zeros(3), np.ones(3))  # noqa: E731
+    assert inj(o(0.9)).t == 0.9
+    assert inj(o(1.2)).t == 0.9  # the last good one, repeated
+    assert inj(o(1.6)).t == 1.6
+    nan = Fault("nan", 0.0, 1.0).injector()(o(0.5))
+    assert math.isnan(nan.force[0]) and math.isnan(nan.velocity[2])
