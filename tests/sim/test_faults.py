@@ -9,8 +9,8 @@ pytest.importorskip("mujoco")
 
 from tadmp.errors import ConfigError
 from tadmp.eval.simrun import SimCase, run_case
-from tadmp.sim.faults import FAULT_KINDS, Fault, parse_fault
 from tadmp.executor import Observation
+from tadmp.sim.faults import FAULT_KINDS, Fault, parse_fault
 
 
 @pytest.mark.parametrize(
@@ -66,7 +66,7 @@ def test_fault_specs_and_injector():
             parse_fault(bad)
     assert set(FAULT_KINDS) == {"dropout", "stale", "nan", "inf", "spike", "workspace"}
     inj = Fault("stale", 1.0, 0.5).injector()
-    o = lambda t: Observation(t, np.zeros(3), np.zeros(3), np.ones(3))  # noqa: E731
+    o = lambda t: Observation(t, np.zeros(3), np.zeros(3), np.ones(3))
     assert inj(o(0.9)).t == 0.9
     assert inj(o(1.2)).t == 0.9  # the last good one, repeated
     assert inj(o(1.6)).t == 1.6
