@@ -1,0 +1,105 @@
+"""Soak: many simulated executions with random grasp offsets, directions and seeds (and a share of
+injected sensor faults), through the evaluate machinery (resumable, all cores). Not run in CI.
+
+Run: python benchmarks/soak.py [--n 1000] [--out tadmp-soak] [--jobs 2] [--fault-share 0.1]
+
+Every run must end ``done``, or ``aborted`` with a reason, with no exception and no non-finite
+command; the script prints and writes (``soak.json``) the counts and exits 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tadmp import TaskModel
+from tadmp.eval.trials import TrialSpec, run_all
+from tadmp.sim.faults import FAULT_KINDS
+from tadmp.sim.scene import SceneParams
+from tadmp.sim.teleop import teleop_demonstration
+
+
+def specs(n: int, fault_share: float, seed: int = 7) -> list[TrialSpec]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        fault = None
+        if rng.random() < fault_share:
+            kind = str(rng.choice(FAULT_KINDS))
+            fault = kind if kind == "workspace" else f"{kind}@{rng.uniform(1, 35):.2f}:{rng.choice([0.005, 0.05, 0.2])}"
+        out.append(TrialSpec(
+            experiment="soak", name=f"{i:04d}",
+            offset_mm=float(rng.uniform(0.0, 8.0)), direction_deg=float(rng.uniform(0.0, 360.0)),
+            seed=int(rng.integers(1, 1_000_000)), fault=fault,
+        ))  # fmt: skip
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=1000)
+    ap.add_argument("--out", type=Path, default=Path("tadmp-soak"))
+    ap.add_argument("--jobs", type=int, default=None)
+    ap.add_argument("--fault-share", type=float, default=0.1)
+    args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    model_path = args.out / "model.npz"
+    if not model_path.exists():
+        model = TaskModel.learn(teleop_demonstration(0), stiffness=np.array(SceneParams().stiffness))
+        model.save(model_path)
+    todo = specs(args.n, args.fault_share)
+    t0 = time.perf_counter()
+
+    def progress(done: int, total: int) -> None:
+        if done % 50 == 0 or done == total:
+            print(f"{done}/{total} runs, {time.perf_counter() - t0:.0f} s", flush=True)
+
+    errors: list[str] = []
+    try:
+        results = run_all(model_path, todo, args.out / "trials", jobs=args.jobs, progress=progress)
+    except Exception as exc:  # a soak reports what broke instead of dying with a traceback
+        errors.append(f"{type(exc).__name__}: {exc}")
+        results = {}
+    ends: collections.Counter[str] = collections.Counter()
+    bad: list[str] = []
+    for spec in todo:
+        rec = results.get(spec.key)
+        if rec is None:
+            continue
+        s = rec["summary"]
+        end = s["status"] if s["status"] == "done" else f"aborted: {s['abort_reason']}"
+        ends[end + (" (fault)" if spec.fault else "")] += 1
+        if not s["finite_commands"] or (s["status"] == "aborted" and not s["abort_reason"]):
+            bad.append(spec.key)
+        if s["status"] not in ("done", "aborted"):
+            bad.append(spec.key)
+    no_fault = [results[s.key]["summary"] for s in todo if s.key in results and not s.fault]
+    by_offset = collections.defaultdict(list)
+    for s in todo:
+        if s.key in results and not s.fault:
+            by_offset[math.floor(s.offset_mm)].append(results[s.key]["summary"]["success"])
+    report = {
+        "runs": len(results),
+        "requested": len(todo),
+        "wall_s": round(time.perf_counter() - t0, 1),
+        "exceptions": errors,
+        "ends": dict(sorted(ends.items())),
+        "bad_runs": bad,
+        "success_without_fault": sum(s["success"] for s in no_fault) / max(1, len(no_fault)),
+        "success_by_offset_mm": {f"{k}-{k + 1}": round(float(np.mean(v)), 3) for k, v in sorted(by_offset.items())},
+    }
+    text = json.dumps(report, indent=2)
+    print(text)
+    (args.out / "soak.json").write_text(text + "\n")
+    return 0 if not errors and not bad and len(results) == len(todo) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
