@@ -24,7 +24,7 @@ header = st.one_of(
     st.just(HEADER + ",stage"),
     st.just("t,x,y,z,fx,fy,fz"),
     st.lists(st.sampled_from(["t", "x", "y", "z", "vx", "fx", "fy", "fz", "stage", "T", "x "]),
-             max_size=11).map(",".join),  # fmt: skip
+             max_size=11).map(",".join),
     st.text(max_size=40),
 )
 csv_text = st.tuples(header, st.lists(row, max_size=30)).map(lambda hr: "\n".join([hr[0], *hr[1]]))
