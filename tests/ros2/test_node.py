@@ -213,3 +213,16 @@ def test_topics_are_remappable_and_namespaced(sim_model):
         node.destroy_node()
     finally:
         ctx.try_shutdown()
+
+
+def test_goal_outside_the_workspace_aborts_and_holds(make_node, sim_model):
+    model = sim_model[0]
+    lo, hi = model.dmp.start_ - 0.2, model.dmp.start_ + 0.2
+    lo[2] = model.goal[2] + 0.01  # the table top is above the goal
+    node = make_node(autostart=True, workspace=[*lo, *hi])
+    feed(node, model.dmp.start_, 1.0, 5)
+    st = node.status()
+    assert st["mode"] == "aborted" and st["abort_reason"] == "workspace"
+    assert "outside the workspace" in st["message"]
+    with pytest.raises(ConfigError, match="6 numbers"):
+        make_node(workspace=[0.0, 0.0, 0.0])

@@ -7,7 +7,9 @@ in the world frame). Publishes ``target_frame`` (PoseStamped, ``command_mode:=po
 (String) and ``status`` (String, JSON). Services ``start`` and ``stop`` (std_srvs/Trigger). All
 names are relative, so ``--ros-args -r`` remaps them and ``-r __ns:=/robot`` moves them.
 
-Parameters: ``model_path``, ``goal`` (x, y, z in m; default the model's), ``command_mode``,
+Parameters: ``model_path``, ``goal`` (x, y, z in m; default the model's), ``workspace`` (xmin,
+ymin, zmin, xmax, ymax, zmax in m: setpoints are clipped to it, a goal outside aborts),
+``command_mode``,
 ``rate_hz`` (most control ticks a second), ``sensor_timeout_s``, ``autostart``, ``recovery``,
 ``max_speed``, ``force_limit_n``, ``exit_on_finish``, ``sensor_qos`` (``reliable`` or
 ``best_effort``, to match the driver's publishers), ``stats_window`` (ticks behind the status's
@@ -90,6 +92,7 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         par = self.declare_parameter
         model_path = str(par("model_path", "").value)
         goal = par("goal", Parameter.Type.DOUBLE_ARRAY).value
+        workspace = par("workspace", Parameter.Type.DOUBLE_ARRAY).value
         self.command_mode = str(par("command_mode", "pose").value)
         self.rate_hz = float(par("rate_hz", 1000.0).value)
         self.sensor_timeout_s = float(par("sensor_timeout_s", 0.02).value)
@@ -115,6 +118,13 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
             model = TaskModel.load(model_path)
         self.model = model
         self.goal = model.goal.copy() if not goal else as_vector3(np.array(goal), "goal")
+        self.workspace = None
+        if workspace:
+            box = np.array(workspace, dtype=np.float64)
+            if box.shape != (6,) or not np.all(box[:3] < box[3:]):
+                raise ConfigError("workspace needs 6 numbers [xmin, ymin, zmin, xmax, ymax, zmax] (m) "
+                                  f"with min < max, got {list(workspace)}")  # fmt: skip
+            self.workspace = box.reshape(2, 3)
         self.execution: Executor | None = None
         self.running = False
 
@@ -165,7 +175,8 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
             return False, "an execution is already running"
         self.execution = Executor(
             self.model, goal=self.goal, recovery=self.recovery, sensor_timeout_s=self.sensor_timeout_s,
-            force_limit_n=self.force_limit_n, max_speed=self.max_speed, log=False,
+            force_limit_n=self.force_limit_n, max_speed=self.max_speed, workspace=self.workspace,
+            log=False,
         )  # fmt: skip
         self.running = True
         self.ticks = 0
