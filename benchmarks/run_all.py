@@ -32,6 +32,7 @@ from tadmp.core.features import stage_features  # noqa: E402
 
 
 def timed_ms(fn: Any, repeats: int = 5) -> float:
+    fn()  # compiled kernels load from their cache, worker threads start: not part of the timing
     out = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -80,9 +81,9 @@ def batch(demo: Any, model: TaskModel) -> dict[str, Any]:
 
     return {
         "samples": int(X.shape[0]),
-        "tadmp_posterior_plus_distances_ms": timed_ms(ours),
-        "tadmp_posterior_only_ms": timed_ms(lambda: clf.predict_proba(X)),
-        "baseline_sklearn_predict_proba_ms": timed_ms(lambda: clf.qda_.predict_proba(Z)),
+        "tadmp_posterior_plus_distances_ms": timed_ms(ours, 30),
+        "tadmp_posterior_only_ms": timed_ms(lambda: clf.predict_proba(X), 30),
+        "baseline_sklearn_predict_proba_ms": timed_ms(lambda: clf.qda_.predict_proba(Z), 30),
     }
 
 

@@ -64,3 +64,31 @@ def test_compiled_filter_and_monotone_fit_equal_numpy(demo):
         kernels.AVAILABLE = available
     np.testing.assert_array_equal(compiled, reference)
     assert len(np.unique(compiled)) == 3
+
+
+@pytest.mark.parametrize("tolerant", [True, False])
+def test_compiled_batch_equals_numpy_and_sklearn(model, demo, tolerant):
+    import copy
+
+    from tadmp.core.features import stage_features
+
+    clf, det = copy.copy(model.classifier), copy.copy(model.detector)
+    det.transition_tolerant = tolerant
+    X = stage_features(demo.position, demo.force, demo.v, demo.goal)
+    fast = clf.predict_proba(X)
+    clf.fast_batch = False
+    slow = clf.predict_proba(X)
+    ref = clf.qda_.predict_proba((X - clf.scaler_mean_) / clf.scaler_scale_)
+    assert np.abs(fast - slow).max() < 1e-9 and np.abs(fast - ref).max() < 1e-9
+    # the folded Cholesky form is the same quadratic form as the whitener's
+    clf.fast_batch = True
+    ll_fast = clf.log_likelihood(X)
+    clf.fast_batch = False
+    np.testing.assert_allclose(ll_fast, clf.log_likelihood(X), rtol=1e-9, atol=1e-7)
+    pred = np.argmax(fast, axis=1)
+    d_fast, t_fast = det.evaluate(demo.force, pred)
+    det.fast_batch = False
+    d_slow, t_slow = det.evaluate(demo.force, pred)
+    np.testing.assert_allclose(d_fast, d_slow, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(t_fast, t_slow)
+    assert kernels.AVAILABLE  # the test extra has numba: the fast path was the one measured

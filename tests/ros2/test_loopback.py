@@ -194,7 +194,8 @@ def test_services_and_a_silent_robot(loop):
     listener.wait_for(lambda s: s["mode"] == "dmp" and s["ticks"] > 200, 30, "ticks again")
     end(sim)  # the robot falls silent
     st = listener.wait_for(lambda s: s.get("abort_reason") == "sensor_timeout", 10, "the timeout")
-    assert "no wrench message" in st["message"] and "holding position" in st["message"]
+    assert st["message"].startswith("no ") and "holding position" in st["message"], st["message"]
+    assert "wrench" in st["message"] or "pose" in st["message"]
     out = json.loads(end(ex))
     assert out["abort_reason"] == "sensor_timeout"
 

@@ -76,6 +76,7 @@ class FailureDetector:
         self.persistence = persistence
         self.shrinkage = shrinkage
         self.transition_tolerant = transition_tolerant
+        self.fast_batch = True  # compiled evaluate() when numba is there
         self._count = 0
 
     def fit(
@@ -163,9 +164,18 @@ class FailureDetector:
         With ``transition_tolerant`` the stage among ``k-1, k, k+1`` with the smallest
         ``d / threshold`` is the one reported; otherwise the predicted stage's.
         """
-        all_d = self.distances(force)  # (n, K)
+        f = np.ascontiguousarray(np.atleast_2d(np.asarray(force, dtype=np.float64)))
+        k = np.ascontiguousarray(np.broadcast_to(np.asarray(stage, dtype=np.int64), (f.shape[0],)))
+        from tadmp.core import kernels
+
+        if kernels.AVAILABLE and self.fast_batch:
+            self._check_fitted()
+            d_out, t_out = np.empty(f.shape[0]), np.empty(f.shape[0])
+            kernels.detect_batch(f, k, self.means_, self.precisions_, self.thresholds_,
+                                 bool(self.transition_tolerant), d_out, t_out)  # fmt: skip
+            return d_out, t_out
+        all_d = self.distances(f)  # (n, K)
         n, K = all_d.shape
-        k = np.broadcast_to(np.asarray(stage, dtype=np.int64), (n,))
         rows = np.arange(n)
         if not self.transition_tolerant:
             return all_d[rows, k], self.thresholds_[k]
@@ -178,7 +188,10 @@ class FailureDetector:
 
     def is_failure(self, force: FloatArray, stage: IntArray | int) -> NDArray[np.bool_]:
         """Failure flag per sample, with ``persistence`` (n,)."""
-        d, thr = self.evaluate(force, stage)
+        return self.failures(*self.evaluate(force, stage))
+
+    def failures(self, d: FloatArray, thr: FloatArray) -> NDArray[np.bool_]:
+        """Failure flags (n,) from :meth:`evaluate`'s distances and thresholds, with persistence."""
         over = d > thr
         m = int(self.persistence)
         if m == 1:

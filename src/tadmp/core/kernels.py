@@ -21,6 +21,8 @@ import numpy as np
 __all__ = [
     "AVAILABLE",
     "all_finite",
+    "detect_batch",
+    "log_likelihood_batch",
     "dmp_step",
     "limit_step",
     "move_frame",
@@ -37,11 +39,19 @@ try:  # pragma: no cover - depends on the environment
     def _jit(fn: Callable[..., Any]) -> Callable[..., Any]:
         return numba.njit(cache=True, nogil=True)(fn)
 
+    def _jit_parallel(fn: Callable[..., Any]) -> Callable[..., Any]:
+        return numba.njit(cache=True, nogil=True, parallel=True, fastmath=False)(fn)
+
+    _range = numba.prange
+
 except ImportError:  # pragma: no cover - depends on the environment
     AVAILABLE = False
 
     def _jit(fn: Callable[..., Any]) -> Callable[..., Any]:
         return fn
+
+    _jit_parallel = _jit
+    _range = range
 
 
 @_jit
@@ -242,6 +252,11 @@ def warm_up() -> None:
     all_finite(z3, z3, z3)
     move_frame(z3, z3, 0.5, 1.0, z3, z3, np.zeros(3), np.zeros(3), np.zeros(3))
     write_row(np.zeros(11 + K + 10), 0.0, z3, z3, z3, 0, post, 0.0, 1.0, 0.0, 0.0, z3, z3)
+    X = np.zeros((2, n))
+    log_likelihood_batch(X, np.zeros((n, K * n)), np.zeros(K * n), np.kron(np.eye(K), np.ones((n, 1))),
+                         np.zeros(K), True, np.zeros((2, K)))  # fmt: skip
+    detect_batch(X[:, :3].copy(), np.zeros(2, dtype=np.int64), np.zeros((K, 3)),
+                 np.stack([np.eye(3)] * K), np.ones(K), True, np.zeros(2), np.zeros(2))  # fmt: skip
 
 
 @_jit
@@ -336,3 +351,65 @@ def monotone_fit(labels, K, out):
                 if cost[i - 1, j] < cost[i - 1, kk]:
                     kk = j
             k = kk
+
+
+# ---------------------------------------------------------------------------------- batch
+@_jit_parallel
+def log_likelihood_batch(X, w, b, block_sum, const, normalise, out):
+    """QDA log-likelihood of every sample under every stage (``normalise``: the posterior of
+    eq. 8 instead, with ``const`` holding the log priors too), in blocks of 1024 samples that run
+    in parallel and stay in cache.
+
+    ``X`` (n, d) raw features; ``w`` (d, K d) and ``b`` (K d,) the whiteners with the
+    standardisation folded in; ``block_sum`` (K d, K) sums each stage's squares; ``const`` (K,).
+    ``out`` (n, K) = ``const_k - 0.5 * ||x W_k - b_k||^2``, or its softmax over k.
+    """
+    n = X.shape[0]
+    K = const.shape[0]
+    size = 1024
+    for blk in _range((n + size - 1) // size):
+        s = blk * size
+        e = min(n, s + size)
+        y = X[s:e] @ w
+        y -= b
+        y *= y
+        ll = y @ block_sum
+        for r in range(e - s):
+            top = -np.inf
+            for k in range(K):
+                ll[r, k] = const[k] - 0.5 * ll[r, k]
+                top = max(top, ll[r, k])
+            if not normalise:
+                for k in range(K):
+                    out[s + r, k] = ll[r, k]
+                continue
+            total = 0.0
+            for k in range(K):
+                v = math.exp(ll[r, k] - top)
+                out[s + r, k] = v
+                total += v
+            for k in range(K):
+                out[s + r, k] /= total
+
+
+@_jit_parallel
+def detect_batch(F, stage, means, prec, thr, tolerant, d_out, t_out):
+    """Eq. (9) under the given stage per sample (and, tolerantly, the neighbour with the smaller
+    distance over threshold), samples in parallel: ``F`` (n, 3), ``stage`` (n,) -> d, thr (n,)."""
+    n = F.shape[0]
+    K = thr.shape[0]
+    for i in _range(n):
+        f = F[i]
+        best = stage[i]
+        d_best = _quad(f, means, prec, best)
+        t_best = thr[best]
+        if tolerant:
+            for side in range(2):
+                k = best - 1 if side == 0 else best + 1
+                if 0 <= k < K:
+                    dk = _quad(f, means, prec, k)
+                    if dk / thr[k] < d_best / t_best:
+                        d_best = dk
+                        t_best = thr[k]
+        d_out[i] = d_best
+        t_out[i] = t_best

@@ -71,7 +71,9 @@ class StageClassifier:
         self.temporal_filter = temporal_filter
         self.dwell_scale = dwell_scale
         self.priors = priors
-        self.fast_batch = True  # compiled filter recursion in predict_proba when numba is there
+        self.fast_batch = (
+            True  # compiled batch kernels (log-likelihood, filter) when numba is there
+        )
         self._belief: FloatArray | None = None
 
     # ------------------------------------------------------------------ fit
@@ -143,6 +145,13 @@ class StageClassifier:
         X = np.atleast_2d(np.asarray(X, dtype=np.float64))
         if X.shape[1] != self.n_features_in_:
             raise DataError(f"expected {self.n_features_in_} features, got {X.shape[1]}")
+        from tadmp.core import kernels
+
+        if kernels.AVAILABLE and self.fast_batch:
+            out = np.empty((X.shape[0], self.n_stages_))
+            kernels.log_likelihood_batch(np.ascontiguousarray(X), self._w_folded, self._b_folded,
+                                         self._block_sum, self._const, False, out)  # fmt: skip
+            return out
         Y = X @ self._w_folded  # (n, K d): standardisation folded into the whiteners
         Y -= self._b_folded
         Y *= Y
@@ -155,6 +164,17 @@ class StageClassifier:
         Per sample (the paper) unless ``temporal_filter``; then the filtered posterior of the
         sequence ``X`` (in time order, sample period ``dt``, default the training one).
         """
+        from tadmp.core import kernels
+
+        if kernels.AVAILABLE and self.fast_batch and not self.temporal_filter:
+            self._check_fitted()
+            X = np.ascontiguousarray(np.atleast_2d(np.asarray(X, dtype=np.float64)))
+            if X.shape[1] != self.n_features_in_:
+                raise DataError(f"expected {self.n_features_in_} features, got {X.shape[1]}")
+            post = np.empty((X.shape[0], self.n_stages_))
+            kernels.log_likelihood_batch(X, self._w_folded, self._b_folded, self._block_sum,
+                                         self._const + self.log_priors_, True, post)  # fmt: skip
+            return post
         ll = self.log_likelihood(X)
         if not self.temporal_filter:
             lp = ll + self.log_priors_
@@ -165,8 +185,6 @@ class StageClassifier:
         log_a = self._log_transitions(self._train_dt() if dt is None else dt)
         out = np.empty_like(ll)
         belief = self._initial_belief()
-        from tadmp.core import kernels
-
         if kernels.AVAILABLE and self.fast_batch:  # the same recursion, compiled
             kernels.filter_sequence(ll, log_a[0], log_a[1], belief, out)
             return out

@@ -288,12 +288,13 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         if not self.running or ex is None or ex.finished or self.ticks == 0:
             return
         now = time.monotonic()
-        for stream in ("wrench", "pose"):
-            silent = now - self._wall[stream]
-            if silent > self.sensor_timeout_s:
-                self.stop("sensor_timeout", f"no {stream} message for {1e3 * silent:.0f} ms "
-                          f"(limit {1e3 * self.sensor_timeout_s:.0f} ms): holding position")  # fmt: skip
-                return
+        silent = {k: now - self._wall[k] for k in ("wrench", "pose")}
+        late = [k for k, dt in silent.items() if dt > self.sensor_timeout_s]
+        if late:
+            what = " and ".join(late) + (" messages" if len(late) > 1 else " message")
+            ms = 1e3 * max(silent[k] for k in late)
+            self.stop("sensor_timeout", f"no {what} for {ms:.0f} ms "
+                      f"(limit {1e3 * self.sensor_timeout_s:.0f} ms): holding position")  # fmt: skip
 
     # ---------------------------------------------------------- publishing
     def _publish_command(self, cmd: Command) -> None:
