@@ -22,9 +22,9 @@ __all__ = [
     "AVAILABLE",
     "all_finite",
     "detect_batch",
-    "log_likelihood_batch",
     "dmp_step",
     "limit_step",
+    "log_likelihood_batch",
     "move_frame",
     "perceive",
     "warm_up",
@@ -40,9 +40,9 @@ try:  # pragma: no cover - depends on the environment
         return numba.njit(cache=True, nogil=True)(fn)
 
     def _jit_parallel(fn: Callable[..., Any]) -> Callable[..., Any]:
-        return numba.njit(cache=True, nogil=True, parallel=True, fastmath=False)(fn)
+        return numba.njit(cache=True, nogil=True, parallel=True)(fn)
 
-    _range = numba.prange
+    _range: Any = numba.prange
 
 except ImportError:  # pragma: no cover - depends on the environment
     AVAILABLE = False
@@ -51,7 +51,7 @@ except ImportError:  # pragma: no cover - depends on the environment
         return fn
 
     _jit_parallel = _jit
-    _range = range
+    _range = range  # type: ignore[misc]
 
 
 @_jit
