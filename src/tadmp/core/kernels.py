@@ -51,7 +51,7 @@ except ImportError:  # pragma: no cover - depends on the environment
         return fn
 
     _jit_parallel = _jit
-    _range = range  # type: ignore[misc]
+    _range = range
 
 
 @_jit
