@@ -233,10 +233,12 @@ class Executor:
         b = clf._b_all + (clf.scaler_mean_ * inv) @ clf._w_all
         belief = np.full(clf.n_stages_, -np.inf)
         belief[0] = 0.0
-        self._kc = (w, b, clf._const.copy(), clf.log_priors_.copy(), bool(clf.temporal_filter),
-                    belief, clf.dwell_s_ * clf.dwell_scale)  # fmt: skip
-        self._kd = (det.means_, det.precisions_, det.thresholds_, bool(det.transition_tolerant),
-                    int(det.persistence), np.zeros(1, dtype=np.int64))  # fmt: skip
+        c = np.ascontiguousarray  # the layout the kernels were compiled for (no compile at tick 1)
+        self._kc = (c(w), c(b), c(clf._const), c(clf.log_priors_), bool(clf.temporal_filter),
+                    belief, c(clf.dwell_s_ * clf.dwell_scale, dtype=np.float64))  # fmt: skip
+        self._kd = (c(det.means_), c(det.precisions_), c(det.thresholds_),
+                    bool(det.transition_tolerant), int(det.persistence),
+                    np.zeros(1, dtype=np.int64))  # fmt: skip
         self._post = np.zeros(clf.n_stages_)
         self._out = np.zeros(4)
         self._vel = np.zeros(3)

@@ -92,3 +92,16 @@ def test_compiled_batch_equals_numpy_and_sklearn(model, demo, tolerant):
     np.testing.assert_allclose(d_fast, d_slow, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(t_fast, t_slow)
     assert kernels.AVAILABLE  # the test extra has numba: the fast path was the one measured
+
+
+def test_no_kernel_compiles_inside_the_control_loop(model, demo):
+    """Every kernel the tick calls was compiled (or loaded) when the executor was built, for the
+    very layouts and types the tick passes: a new signature would mean a compile at tick 1."""
+    from tadmp import Observation
+
+    ex = Executor(model)
+    jitted = {n: getattr(kernels, n) for n in dir(kernels) if hasattr(getattr(kernels, n), "signatures")}
+    before = {n: len(k.signatures) for n, k in jitted.items()}
+    for i in range(0, 38000, 7):  # through every stage, with the posterior, DMP and log kernels
+        ex.step(Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]))
+    assert {n: len(k.signatures) for n, k in jitted.items()} == before

@@ -314,6 +314,11 @@ class DMP:
 
             if kernels.AVAILABLE:
                 kernels.warm_up()
+                # the kernel was compiled for C-ordered arrays: another layout would compile
+                # again at the first tick
+                for name in ("centers_", "widths_", "weights_"):
+                    if hasattr(self, name):
+                        setattr(self, name, np.ascontiguousarray(getattr(self, name)))
                 self._kstep = kernels.dmp_step
         return self._kstep is not None
 
