@@ -1,6 +1,6 @@
 """Time one online tick of the executor, and check the fast posterior against scikit-learn.
 
-Run: python benchmarks/online_tick.py [--ticks N]
+Run: python benchmarks/online_tick.py [--runs 3]
 Prints one JSON object: median and p99 of Executor.step (features + posterior + distance + DMP
 step + mode logic + log row), its parts, and the largest |fast - predict_proba| difference.
 """
@@ -23,14 +23,18 @@ from tadmp import Executor, Observation, TaskModel
 from tadmp.core.features import stage_features
 
 
-def time_executor(model: TaskModel, obs: list[Observation], fast: bool) -> tuple[list[int], bool]:
-    """Nanoseconds of every Executor.step over ``obs``, and whether the kernels were used."""
-    ex = Executor(model, fast=fast)
+def time_executor(
+    model: TaskModel, obs: list[Observation], fast: bool, runs: int = 1
+) -> tuple[list[int], bool]:
+    """Nanoseconds of every Executor.step over ``obs``, ``runs`` executions one after the other
+    (a fresh Executor each), and whether the kernels were used."""
     out = []
-    for o in obs:
-        a = time.perf_counter_ns()
-        ex.step(o)
-        out.append(time.perf_counter_ns() - a)
+    for _ in range(runs):
+        ex = Executor(model, fast=fast)
+        for o in obs:
+            a = time.perf_counter_ns()
+            ex.step(o)
+            out.append(time.perf_counter_ns() - a)
     return out, ex.fast
 
 
@@ -41,15 +45,15 @@ def percentiles(samples_ns: list[int]) -> dict[str, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--ticks", type=int, default=38000)
+    ap.add_argument("--runs", type=int, default=3, help="executions of the 38 s demo (3: 114k ticks)")
     args = ap.parse_args()
     demo = synthetic_demo()
     t0 = time.perf_counter()
     model = TaskModel.learn(demo, stiffness=K)
     learn_s = time.perf_counter() - t0
-    n = min(args.ticks, demo.n_samples)
+    n = demo.n_samples
     obs = [Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]) for i in range(n)]
-    tick, compiled = time_executor(model, obs, fast=True)
+    tick, compiled = time_executor(model, obs, fast=True, runs=args.runs)
     ref_ticks, _ = time_executor(model, obs, fast=False)
     X = stage_features(demo.position, demo.force + 0.3, demo.v, demo.goal)
     clf = model.classifier
@@ -72,7 +76,7 @@ def main() -> None:
         parts["dmp_step"].append(d - c)
     print(json.dumps({
         "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}",
-        "ticks": n,
+        "ticks": len(tick),
         "executor_step": {**percentiles(tick), "compiled_kernels": compiled},
         "executor_step_numpy_reference": percentiles(ref_ticks),
         "speedup_median": float(np.median(ref_ticks) / np.median(tick)),

@@ -41,14 +41,15 @@ def timed_ms(fn: Any, repeats: int = 5) -> float:
     return float(np.median(out) * 1e3)
 
 
-def online(demo: Any, model: TaskModel, n: int) -> dict[str, Any]:
+def online(demo: Any, model: TaskModel, n: int, runs: int) -> dict[str, Any]:
     from movement_primitives.dmp import DMP as MPDMP
 
     obs = [Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]) for i in range(n)]
     res: dict[str, Any] = {}
     for fast in (True, False):
-        ticks, _ = time_executor(model, obs, fast)
+        ticks, _ = time_executor(model, obs, fast, runs=runs if fast else 1)
         res["tadmp_compiled" if fast else "tadmp_numpy"] = percentiles(ticks)
+    res["ticks_compiled"] = runs * n
     # the baseline: scikit-learn predict_proba per sample + movement_primitives DMP.step
     clf = model.classifier
     X = (stage_features(demo.position, demo.force, demo.v, demo.goal) - clf.scaler_mean_) / clf.scaler_scale_
@@ -127,7 +128,7 @@ def main() -> None:
     demo = synthetic_demo()
     model = TaskModel.learn(demo, stiffness=K)
     out: dict[str, Any] = {"machine": f"{platform.machine()}, {platform.python_version()}, 2 cores"}
-    out["online_tick"] = online(demo, model, 10_000 if args.quick else 38_000)
+    out["online_tick"] = online(demo, model, 10_000 if args.quick else 38_000, 1 if args.quick else 3)
     out["batch_38s_1kHz"] = batch(demo, model)
     out["training_38s_1kHz"] = training(demo)
     if not args.quick:
