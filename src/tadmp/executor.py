@@ -242,6 +242,7 @@ class Executor:
         self._post = np.zeros(clf.n_stages_)
         self._out = np.zeros(4)
         self._vel = np.zeros(3)
+        self._row = ExecutionLog(self.model.stage_names).next_row().copy()  # when not logging
 
     # ------------------------------------------------------------ helpers
     @property
@@ -403,9 +404,13 @@ class Executor:
             step = self.max_step
         # velocity over at least the nominal period: bounded by max_speed however close the stamps
         dt_v = max(dt, self.dt_nominal)
-        if self.fast and self.workspace is None:
-            self._k.limit_step(target, self._cmd, step, dt_v, self._vel)
-            vel = self._vel.copy()
+        if self.fast and self.workspace is None:  # limit, log and command in one compiled call
+            row = self.log.next_row() if self.log is not None else self._row
+            self._k.finish_tick(target, self._cmd, step, dt_v, self._vel, row, t, p, v, f,
+                                self._stage, post, d, thr, 1.0 if failure else 0.0,
+                                _MODE_CODE[self.status.mode])  # fmt: skip
+            st = self.status
+            return Command(t, self._cmd.copy(), self._vel.copy(), st.mode, st.stage)
         else:
             new = self._limit(target, step)
             vel = (new - self._cmd) / dt_v

@@ -23,6 +23,7 @@ __all__ = [
     "all_finite",
     "detect_batch",
     "dmp_step",
+    "finish_tick",
     "limit_step",
     "log_likelihood_batch",
     "move_frame",
@@ -252,6 +253,8 @@ def warm_up() -> None:
     all_finite(z3, z3, z3)
     move_frame(z3, z3, 0.5, 1.0, z3, z3, np.zeros(3), np.zeros(3), np.zeros(3))
     write_row(np.zeros(11 + K + 10), 0.0, z3, z3, z3, 0, post, 0.0, 1.0, 0.0, 0.0, z3, z3)
+    finish_tick(z3.copy(), np.zeros(3), 1e-4, 1e-3, np.zeros(3), np.zeros(11 + K + 10), 0.0, z3, z3,
+                z3, 0, post, 0.0, 1.0, 0.0, 0.0)  # fmt: skip
     X = np.zeros((2, n))
     log_likelihood_batch(X, np.zeros((n, K * n)), np.zeros(K * n), np.kron(np.eye(K), np.ones((n, 1))),
                          np.zeros(K), True, np.zeros((2, K)))  # fmt: skip
@@ -279,6 +282,13 @@ def write_row(row, t, p, v, f, k, post, d, thr, failure, mode, cmd, vel):
     for j in range(3):
         row[i + 4 + j] = cmd[j]
         row[i + 7 + j] = vel[j]
+
+
+@_jit
+def finish_tick(target, cmd, max_step, dt, vel, row, t, p, v, f, k, post, d, thr, failure, mode):
+    """:func:`limit_step` then :func:`write_row` of the new command, in one call (the tick's end)."""
+    limit_step(target, cmd, max_step, dt, vel)
+    write_row(row, t, p, v, f, k, post, d, thr, failure, mode, cmd, vel)
 
 
 @_jit
