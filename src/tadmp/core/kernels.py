@@ -68,6 +68,24 @@ def _quad(f, means, prec, k):
 
 
 @_jit
+def _judge(f, means, prec, thr, best, tolerant):
+    """Eq. (9) under stage ``best`` and, ``tolerant``, under a neighbour whose distance over its
+    threshold is smaller: (distance, threshold)."""
+    K = thr.shape[0]
+    d_best = _quad(f, means, prec, best)
+    t_best = thr[best]
+    if tolerant:
+        for side in range(2):
+            k = best - 1 if side == 0 else best + 1
+            if 0 <= k < K:
+                dk = _quad(f, means, prec, k)
+                if dk / thr[k] < d_best / t_best:
+                    d_best = dk
+                    t_best = thr[k]
+    return d_best, t_best
+
+
+@_jit
 def perceive(
     p,
     v,
@@ -143,17 +161,7 @@ def perceive(
         lz = top + math.log(total)
         for k in range(K):
             belief[k] = ll[k] - lz
-    # detector: eq. (9) under the predicted stage and, tolerantly, its neighbours
-    d_best = _quad(f, means, prec, best)
-    t_best = thr[best]
-    if tolerant:
-        for side in range(2):
-            k = best - 1 if side == 0 else best + 1
-            if 0 <= k < K:
-                dk = _quad(f, means, prec, k)
-                if dk / thr[k] < d_best / t_best:
-                    d_best = dk
-                    t_best = thr[k]
+    d_best, t_best = _judge(f, means, prec, thr, best, tolerant)
     count[0] = count[0] + 1 if d_best > t_best else 0
     out[0] = d_best
     out[1] = t_best
@@ -407,19 +415,7 @@ def detect_batch(F, stage, means, prec, thr, tolerant, d_out, t_out):
     """Eq. (9) under the given stage per sample (and, tolerantly, the neighbour with the smaller
     distance over threshold), samples in parallel: ``F`` (n, 3), ``stage`` (n,) -> d, thr (n,)."""
     n = F.shape[0]
-    K = thr.shape[0]
     for i in _range(n):
-        f = F[i]
-        best = stage[i]
-        d_best = _quad(f, means, prec, best)
-        t_best = thr[best]
-        if tolerant:
-            for side in range(2):
-                k = best - 1 if side == 0 else best + 1
-                if 0 <= k < K:
-                    dk = _quad(f, means, prec, k)
-                    if dk / thr[k] < d_best / t_best:
-                        d_best = dk
-                        t_best = thr[k]
+        d_best, t_best = _judge(F[i], means, prec, thr, stage[i], tolerant)
         d_out[i] = d_best
         t_out[i] = t_best

@@ -80,16 +80,25 @@ def vector_of(v: Any) -> FloatArray:
     return np.array([v.x, v.y, v.z])
 
 
+def _stamped(cls: Any, time_s: float, frame: str) -> Any:
+    m = cls()
+    m.header.stamp = stamp_msg(time_s)
+    m.header.frame_id = frame
+    return m
+
+
+def _fill(vector: Any, values: FloatArray) -> None:
+    vector.x, vector.y, vector.z = (float(c) for c in values)
+
+
 def pose_msg(
     time_s: float, position: FloatArray, orientation: Any = None, frame: str = "world"
 ) -> Any:
     """PoseStamped at ``position`` (m); ``orientation`` a Quaternion message (identity if None)."""
     from geometry_msgs.msg import PoseStamped
 
-    m = PoseStamped()
-    m.header.stamp = stamp_msg(time_s)
-    m.header.frame_id = frame
-    m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(c) for c in position)
+    m = _stamped(PoseStamped, time_s, frame)
+    _fill(m.pose.position, position)
     if orientation is not None:
         m.pose.orientation = orientation
     return m
@@ -99,10 +108,8 @@ def twist_msg(time_s: float, linear: FloatArray, frame: str = "world") -> Any:
     """TwistStamped with linear velocity ``linear`` (m/s) and no rotation."""
     from geometry_msgs.msg import TwistStamped
 
-    m = TwistStamped()
-    m.header.stamp = stamp_msg(time_s)
-    m.header.frame_id = frame
-    m.twist.linear.x, m.twist.linear.y, m.twist.linear.z = (float(c) for c in linear)
+    m = _stamped(TwistStamped, time_s, frame)
+    _fill(m.twist.linear, linear)
     return m
 
 
@@ -110,8 +117,6 @@ def wrench_msg(time_s: float, force: FloatArray, frame: str = "world") -> Any:
     """WrenchStamped with force ``force`` (N) and no torque."""
     from geometry_msgs.msg import WrenchStamped
 
-    m = WrenchStamped()
-    m.header.stamp = stamp_msg(time_s)
-    m.header.frame_id = frame
-    m.wrench.force.x, m.wrench.force.y, m.wrench.force.z = (float(c) for c in force)
+    m = _stamped(WrenchStamped, time_s, frame)
+    _fill(m.wrench.force, force)
     return m
