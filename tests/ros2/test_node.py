@@ -226,3 +226,18 @@ def test_goal_outside_the_workspace_aborts_and_holds(make_node, sim_model):
     assert "outside the workspace" in st["message"]
     with pytest.raises(ConfigError, match="6 numbers"):
         make_node(workspace=[0.0, 0.0, 0.0])
+
+
+def test_nan_and_force_spikes_from_the_driver_end_in_their_transitions(make_node, sim_model):
+    start = sim_model[0].dmp.start_
+    node = make_node(autostart=True, sensor_timeout_s=0.02)
+    feed(node, start, 1.0, 20)
+    feed(node, start, 1.02, 30, force=(float("nan"), 0.0, 0.0))  # 30 ms of NaN force
+    st = node.status()
+    assert st["mode"] == "aborted" and st["abort_reason"] == "sensor_fault", st["message"]
+    assert all(np.isfinite([m.pose.position.x, m.pose.position.y, m.pose.position.z]).all() for m in node.sent)
+    node = make_node(autostart=True)
+    feed(node, start, 1.0, 20)
+    feed(node, start, 1.02, 2, force=(0.0, 0.0, 100.0))  # a 100 N spike
+    st = node.status()
+    assert st["abort_reason"] == "force_limit" and "retracting" in st["message"]
