@@ -334,7 +334,7 @@ def cmd_ros2_sim(args: argparse.Namespace) -> int:
     from tadmp.ros2.launch import run_sim_node
 
     params = _ros2_overrides(
-        args, ("offset_mm", "direction_deg", "friction", "noise_n", "seed", "rate_hz")
+        args, ("offset_mm", "direction_deg", "friction", "noise_n", "seed", "rate_hz", "fault")
     )
     if args.model is not None:
         from tadmp.model import TaskModel
@@ -558,6 +558,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--noise-n", type=float, help="force sensor noise, N (default 0.05)")
     p.add_argument("--seed", type=int, help="sensor noise seed (default 1)")
     p.add_argument("--rate-hz", type=float, help="publish and physics rate (default 1000)")
+    p.add_argument("--fault", metavar="KIND[@T[:D]]",
+                   help="inject a sensor fault: dropout, stale, nan, inf, spike (e.g. nan@5:0.1)")  # fmt: skip
     p.set_defaults(func=cmd_ros2_sim)
 
     p = rsub.add_parser(

@@ -233,3 +233,15 @@ def test_record_a_bag_from_the_robot_and_train_on_it(tmp_path, sim_model):
         not empty.exists()
         and sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
     )
+
+
+@pytest.mark.parametrize(
+    ("offset", "fault", "reason"),
+    [(6, "nan@3:0.2", "sensor_fault"), (7, "stale@3:0.2", "sensor_timeout"),
+     (8, "spike@3:0.01", "force_limit")],
+)  # fmt: skip
+def test_robot_faults_over_ros2(loop, offset, fault, reason):
+    listener, sim, ex = loop(offset, ["--fault", fault], ["--autostart", "--exit-on-finish"])
+    final, _ = finish(listener, sim, ex, timeout=60)
+    assert final["mode"] == "aborted" and final["abort_reason"] == reason, final["message"]
+    assert any(s.get("abort_reason") == reason for s in listener.status)  # said on the topic

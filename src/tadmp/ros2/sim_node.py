@@ -8,7 +8,10 @@ arrives. Publishes the simulator's ground truth on ``sim_state`` (String, JSON, 
 stage, contact, tip depth, whether the peg is inserted, the peak force.
 
 Parameters: ``offset_mm``, ``direction_deg`` (grasp offset, the failure cause), ``goal`` (m; the
-fixture follows it), ``start`` (m), ``friction``, ``noise_n``, ``seed``, ``rate_hz``.
+fixture follows it), ``start`` (m), ``friction``, ``noise_n``, ``seed``, ``rate_hz``, ``fault``
+(``KIND[@START[:DURATION]]`` of :mod:`tadmp.sim.faults`, in simulated seconds: ``dropout`` stops
+publishing, ``stale`` repeats the last messages with their old stamps, ``nan``, ``inf``,
+``spike`` corrupt the wrench).
 """
 
 from __future__ import annotations
@@ -81,6 +84,7 @@ class SimNode(_node_base()):  # type: ignore[misc]
         noise = float(par("noise_n", 0.05).value)
         seed = int(par("seed", 1).value)
         self.rate_hz = float(par("rate_hz", 1000.0).value)
+        fault_text = str(par("fault", "").value)
         if goal.shape != (3,) or start.shape != (3,):
             raise ConfigError(
                 f"goal and start need 3 numbers (m), got {goal.tolist()}, {start.tolist()}"
@@ -92,6 +96,15 @@ class SimNode(_node_base()):  # type: ignore[misc]
         self.env = PegInHoleEnv(scene, SensorParams(noise_n=noise), seed=seed,
                                 control_dt=1.0 / self.rate_hz)  # fmt: skip
         self._obs = self.env.reset(start)
+        self._fault = None
+        if fault_text:
+            from tadmp.sim.faults import parse_fault
+
+            fault = parse_fault(fault_text)
+            if fault.kind == "workspace":
+                raise ConfigError("the workspace fault belongs to the executor (its workspace "
+                                  "parameter), not to the robot")  # fmt: skip
+            self._fault = fault.injector()
         self._setpoint = start.copy()
         self._twist = np.zeros(3)
         self._twist_at = -math.inf
@@ -153,9 +166,14 @@ class SimNode(_node_base()):  # type: ignore[misc]
                 setpoint = self._setpoint
             obs = env.step(setpoint)
             now = float(self.get_clock().now().nanoseconds) * 1e-9
-            self._pub_pose.publish(pose_msg(now, obs.position))
-            self._pub_twist.publish(twist_msg(now, obs.velocity))
-            self._pub_wrench.publish(wrench_msg(now, obs.force))
+            seen = obs._replace(t=now)
+            if self._fault is not None:  # faults act in the simulator's time, stamps are ROS time
+                faulty = self._fault(obs)
+                seen = None if faulty is None else faulty._replace(t=now - (obs.t - faulty.t))
+            if seen is not None:
+                self._pub_pose.publish(pose_msg(seen.t, seen.position))
+                self._pub_twist.publish(twist_msg(seen.t, seen.velocity))
+                self._pub_wrench.publish(wrench_msg(seen.t, seen.force))
             self.steps += 1
             if self.steps % max(1, int(self.rate_hz / 20)) == 0:
                 self._pub_state.publish(self._String(data=json.dumps(self.state())))
