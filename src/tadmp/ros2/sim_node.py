@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp.errors import ConfigError
+from tadmp.executor import Observation
 from tadmp.ros2.messages import (
     import_rclpy,
     pose_msg,
@@ -166,7 +167,7 @@ class SimNode(_node_base()):  # type: ignore[misc]
                 setpoint = self._setpoint
             obs = env.step(setpoint)
             now = float(self.get_clock().now().nanoseconds) * 1e-9
-            seen = obs._replace(t=now)
+            seen: Observation | None = obs._replace(t=now)
             if self._fault is not None:  # faults act in the simulator's time, stamps are ROS time
                 faulty = self._fault(obs)
                 seen = None if faulty is None else faulty._replace(t=now - (obs.t - faulty.t))
