@@ -8,6 +8,7 @@ engine later) can run it. A trial whose result file exists is not run again.
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -124,7 +125,10 @@ def run_all(
             if progress:
                 progress(done, len(specs))
     else:
-        with ProcessPoolExecutor(max_workers=n_jobs) as pool:
+        # fresh interpreters, not forks: a fork of a process whose compiled kernels already run
+        # an OpenMP thread pool (numba's parallel batch kernels) dies in the child
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=context) as pool:
             futures = {pool.submit(run_trial, str(model_path), s, str(out_dir)): s for s in todo}
             for fut in as_completed(futures):
                 s = futures[fut]

@@ -9,7 +9,8 @@ stage, contact, tip depth, whether the peg is inserted, the peak force.
 
 Parameters: ``offset_mm``, ``direction_deg`` (grasp offset, the failure cause), ``goal`` (m; the
 fixture follows it), ``start`` (m), ``friction``, ``noise_n``, ``seed``, ``rate_hz``, ``fault``
-(``KIND[@START[:DURATION]]`` of :mod:`tadmp.sim.faults`, in simulated seconds: ``dropout`` stops
+(``KIND[@START[:DURATION]]`` of :mod:`tadmp.sim.faults`, seconds of simulated time from the first
+command received: ``dropout`` stops
 publishing, ``stale`` repeats the last messages with their old stamps, ``nan``, ``inf``,
 ``spike`` corrupt the wrench).
 """
@@ -109,6 +110,7 @@ class SimNode(_node_base()):  # type: ignore[misc]
         self._setpoint = start.copy()
         self._twist = np.zeros(3)
         self._twist_at = -math.inf
+        self._t_first_command: float | None = None
         self._lock = threading.Lock()
         self._String = String
         qos = sensor_qos("reliable")
@@ -133,7 +135,12 @@ class SimNode(_node_base()):  # type: ignore[misc]
         if self._thread.is_alive():
             self._thread.join(timeout=1.0)
 
+    def _first_command(self) -> None:
+        if self._t_first_command is None:
+            self._t_first_command = self.env.t
+
     def _on_frame(self, msg: Any) -> None:
+        self._first_command()
         p = position_of(msg)
         if np.all(np.isfinite(p)):
             with self._lock:
@@ -141,6 +148,7 @@ class SimNode(_node_base()):  # type: ignore[misc]
                 self._twist = np.zeros(3)
 
     def _on_twist(self, msg: Any) -> None:
+        self._first_command()
         v = vector_of(msg.twist.linear)
         if np.all(np.isfinite(v)):
             with self._lock:
@@ -168,9 +176,12 @@ class SimNode(_node_base()):  # type: ignore[misc]
             obs = env.step(setpoint)
             now = float(self.get_clock().now().nanoseconds) * 1e-9
             seen: Observation | None = obs._replace(t=now)
-            if self._fault is not None:  # faults act in the simulator's time, stamps are ROS time
-                faulty = self._fault(obs)
-                seen = None if faulty is None else faulty._replace(t=now - (obs.t - faulty.t))
+            if self._fault is not None and self._t_first_command is not None:
+                # a fault's time counts from the first command (the execution's start); the
+                # stamps are ROS time, a stale observation keeps its old stamp
+                rel = obs._replace(t=obs.t - self._t_first_command)
+                faulty = self._fault(rel)
+                seen = None if faulty is None else faulty._replace(t=now - (rel.t - faulty.t))
             if seen is not None:
                 self._pub_pose.publish(pose_msg(seen.t, seen.position))
                 self._pub_twist.publish(twist_msg(seen.t, seen.velocity))
