@@ -72,6 +72,9 @@ DETECTORS = {
     "+ shrinkage 0.5, persistence 10": dict(shrinkage=0.5, persistence=10),
     "+ 12 sigma, persistence 10": dict(n_sigma=12.0, persistence=10),
     "+ 20 sigma, persistence 10": dict(n_sigma=20.0, persistence=10),
+    "real-data setting: default + force margin 1.25": dict(force_margin=1.25),
+    "default + force margin 1.1": dict(force_margin=1.1),
+    "default + force margin 1.5": dict(force_margin=1.5),
 }  # fmt: skip
 """Detector settings measured (keyword arguments of TaskModel.learn)."""
 

@@ -61,3 +61,14 @@ def test_one_demonstration_classifies_and_detects(hiro):
         assert d["failures_flagged_in_contact"] == d["failures"]
     # a 12-sigma, 50 ms threshold quiets the success with the demonstrated stage structure
     assert not high["trials"]["success/20121127-HIROSA-S-10"]["flagged"]
+
+
+def test_force_margin_quiets_real_successes_and_flags_failures_in_contact(hiro):
+    res = hiro.evaluate(DATA)
+    d = res["detectors"]["real-data setting: default + force margin 1.25"]
+    assert d["false_alarms_on_successes"] == 0
+    assert d["failures_flagged_in_contact"] == d["failures"] == 2
+    for key, r in d["trials"].items():
+        if key.startswith("failure"):
+            # flagged while pushing in contact (insertion starts at 3.37 s), not at the start
+            assert r["first_flag_s"] > 3.4

@@ -83,6 +83,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         persistence=1 if args.paper_detector else args.persistence,
         noise_floor_n=args.noise_floor,
         transition_tolerant=not args.paper_detector,
+        force_margin=args.force_margin,
         stiffness=args.stiffness,
     )
     model.save(args.out)
@@ -422,6 +423,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--paper-detector", action="store_true",
                    help="the paper's rule: force judged only under the predicted stage, one sample "
                    "over the threshold is a failure")  # fmt: skip
+    p.add_argument("--force-margin", type=float,
+                   help="also require |F| over this many times the demonstration's largest |F| "
+                   "(real data: 1.25; default off)")  # fmt: skip
     p.add_argument("--stiffness", type=_vector3,
                    help="controller stiffness KX,KY,KZ (N/m): learn the impedance equilibrium")  # fmt: skip
     p.set_defaults(func=cmd_train)

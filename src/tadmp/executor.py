@@ -238,7 +238,7 @@ class Executor:
                     belief, c(clf.dwell_s_ * clf.dwell_scale, dtype=np.float64))  # fmt: skip
         self._kd = (c(det.means_), c(det.precisions_), c(det.thresholds_),
                     bool(det.transition_tolerant), int(det.persistence),
-                    np.zeros(1, dtype=np.int64))  # fmt: skip
+                    np.zeros(1, dtype=np.int64), float(det.min_failure_force_n_))  # fmt: skip
         self._post = np.zeros(clf.n_stages_)
         self._out = np.zeros(4)
         self._vel = np.zeros(3)
@@ -358,7 +358,7 @@ class Executor:
             if self._ramp:
                 v = v - self._frame_rate
             k = self._k.perceive(p, v, f, self._feature_goal, kc[0], kc[1], kc[2], kc[3], kc[4], kc[5],
-                                  kc[6], dt, kd[0], kd[1], kd[2], kd[3], kd[4], kd[5],
+                                  kc[6], dt, kd[0], kd[1], kd[2], kd[3], kd[4], kd[5], kd[6],
                                   self._post, self._out)  # fmt: skip
             out = self._out
             return (

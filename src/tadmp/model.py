@@ -104,6 +104,7 @@ class TaskModel:
         persistence: int = 10,
         shrinkage: float = 0.0,
         transition_tolerant: bool = True,
+        force_margin: float | None = None,
         spiral: dict[str, Any] | None = None,
     ) -> TaskModel:
         """Learn every part from one labelled demonstration.
@@ -155,6 +156,7 @@ class TaskModel:
             persistence=persistence,
             shrinkage=shrinkage,
             transition_tolerant=transition_tolerant,
+            force_margin=force_margin,
         ).fit(demo.force, labels, n_stages=len(demo.stage_names))
         first = np.array([np.argmax(labels == k) for k in range(len(demo.stage_names))])
         model = cls(

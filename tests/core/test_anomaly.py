@@ -72,3 +72,31 @@ def test_invalid_parameters():
         FailureDetector(statistics="median").fit(np.zeros((4, 3)), np.array([0, 0, 1, 1]))
     with pytest.raises(ConfigError, match="persistence"):
         FailureDetector(persistence=0).fit(np.zeros((4, 3)), np.array([0, 0, 1, 1]))
+
+
+def test_force_margin_requires_force_beyond_the_demonstrated_peak(demo, tmp_path):
+    from tadmp import TaskModel
+
+    base = TaskModel.learn(demo)
+    model = TaskModel.learn(demo, force_margin=1.2)
+    det = model.detector
+    peak = float(np.linalg.norm(demo.force, axis=1).max())
+    assert det.max_force_n_ == pytest.approx(peak)
+    assert det.min_failure_force_n_ == pytest.approx(1.2 * peak)
+    # an odd but weak force: the distance alone flags it, the margin does not
+    weird = np.tile([[3.0, -3.0, 0.5]], (50, 1))
+    stage = np.zeros(50, dtype=np.int64)
+    assert base.detector.is_failure(weird, stage).any()
+    assert not det.is_failure(weird, stage).any()
+    # a push harder than anything demonstrated is still a failure, online as in batch
+    hard = np.tile([[0.0, 0.0, 1.5 * peak]], (50, 1))
+    batch = det.is_failure(hard, stage)
+    det.reset()
+    online = np.array([det.update(f, 0)[2] for f in hard])
+    assert batch.any() and np.array_equal(batch, online)
+    # saved and loaded with the model
+    model.save(tmp_path / "m.npz")
+    back = TaskModel.load(tmp_path / "m.npz").detector
+    assert back.force_margin == 1.2 and back.min_failure_force_n_ == pytest.approx(1.2 * peak)
+    with pytest.raises(ValueError, match="needs the force"):
+        det.failures(np.ones(3), np.zeros(3))

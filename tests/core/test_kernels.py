@@ -105,3 +105,17 @@ def test_no_kernel_compiles_inside_the_control_loop(model, demo):
     for i in range(0, 38000, 7):  # through every stage, with the posterior, DMP and log kernels
         ex.step(Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]))
     assert {n: len(k.signatures) for n, k in jitted.items()} == before
+
+
+def test_compiled_executor_with_force_margin_equals_reference(demo):
+    from fake_robot import K as STIFFNESS
+    from tadmp import TaskModel
+
+    model = TaskModel.learn(demo, stiffness=STIFFNESS, force_margin=1.1)
+    logs = []
+    for fast in (True, False):
+        ex = Executor(model, fast=fast)
+        run(ex, FakeRobot(demo.position[0], hole_offset=(0.003, 0.0)), max_time=45.0)
+        logs.append(ex.log.array())
+    assert logs[0].shape == logs[1].shape
+    np.testing.assert_allclose(logs[0], logs[1], atol=1e-9)

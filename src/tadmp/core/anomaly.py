@@ -56,6 +56,12 @@ class FailureDetector:
         Covariance shrinkage towards ``trace(Sigma)/3 I``.
     transition_tolerant : bool
         Also accept the force under the neighbouring stages (see above).
+    force_margin : float or None
+        Beyond the paper, for real data: a sample counts as over the threshold only if, besides,
+        ``|F|`` exceeds ``force_margin`` times the largest ``|F|`` of the demonstration ("abnormal
+        and harder than anything demonstrated"). Real successes vary more between trials than one
+        demonstration's 6-sigma envelope, but do not push harder than it did; jams do. ``None``
+        (default): the distance alone.
     """
 
     def __init__(
@@ -68,6 +74,7 @@ class FailureDetector:
         persistence: int = 1,
         shrinkage: float = 0.0,
         transition_tolerant: bool = True,
+        force_margin: float | None = None,
     ) -> None:
         self.n_sigma = n_sigma
         self.noise_floor_n = noise_floor_n
@@ -76,6 +83,7 @@ class FailureDetector:
         self.persistence = persistence
         self.shrinkage = shrinkage
         self.transition_tolerant = transition_tolerant
+        self.force_margin = force_margin
         self.fast_batch = True  # compiled evaluate() when numba is there
         self._count = 0
 
@@ -93,6 +101,8 @@ class FailureDetector:
             )
         if int(self.persistence) < 1:
             raise ConfigError(f"persistence must be >= 1 sample, got {self.persistence!r}")
+        if self.force_margin is not None:
+            check_positive(self.force_margin, "force_margin")
         force = np.asarray(force, dtype=np.float64)
         labels = np.asarray(labels, dtype=np.int64)
         if force.ndim != 2 or force.shape[1] != 3 or labels.shape != (force.shape[0],):
@@ -120,6 +130,7 @@ class FailureDetector:
             sd = np.array([d[labels == k].std() for k in range(K)])
         self.mu_d_ = mu
         self.sigma_d_ = np.maximum(sd, self.min_sigma_d)
+        self.max_force_n_ = float(np.sqrt(np.einsum("ij,ij->i", force, force)).max())
         self._finish()
         return self
 
@@ -128,6 +139,9 @@ class FailureDetector:
         self._mu_list = [tuple(float(v) for v in m) for m in self.means_]
         self._prec_list = [tuple(float(v) for v in p.ravel()) for p in self.precisions_]
         self._thr_list = [float(v) for v in self.thresholds_]
+        self.min_failure_force_n_ = (
+            0.0 if self.force_margin is None else float(self.force_margin) * self.max_force_n_
+        )
         self._count = 0
 
     def _check_fitted(self) -> None:
@@ -188,11 +202,19 @@ class FailureDetector:
 
     def is_failure(self, force: FloatArray, stage: IntArray | int) -> NDArray[np.bool_]:
         """Failure flag per sample, with ``persistence`` (n,)."""
-        return self.failures(*self.evaluate(force, stage))
+        return self.failures(*self.evaluate(force, stage), force=force)
 
-    def failures(self, d: FloatArray, thr: FloatArray) -> NDArray[np.bool_]:
-        """Failure flags (n,) from :meth:`evaluate`'s distances and thresholds, with persistence."""
+    def failures(
+        self, d: FloatArray, thr: FloatArray, *, force: FloatArray | None = None
+    ) -> NDArray[np.bool_]:
+        """Failure flags (n,) from :meth:`evaluate`'s distances and thresholds, with persistence;
+        ``force`` (n, 3) is needed with ``force_margin``."""
         over = d > thr
+        if self.min_failure_force_n_ > 0.0:
+            if force is None:
+                raise ValueError("failures() needs the force when force_margin is set")
+            f = np.asarray(force, dtype=np.float64)
+            over &= np.sqrt(np.einsum("ij,ij->i", f, f)) > self.min_failure_force_n_
         m = int(self.persistence)
         if m == 1:
             return over
@@ -219,7 +241,8 @@ class FailureDetector:
                     dk, tk = self._quad(f0, f1, f2, k), self._thr_list[k]
                     if dk / tk < d / thr:
                         d, thr = dk, tk
-        self._count = self._count + 1 if d > thr else 0
+        over = d > thr and (f0 * f0 + f1 * f1 + f2 * f2) > self.min_failure_force_n_**2
+        self._count = self._count + 1 if over else 0
         return d, thr, self._count >= self.persistence
 
     def _quad(self, f0: float, f1: float, f2: float, k: int) -> float:
@@ -242,6 +265,7 @@ class FailureDetector:
             "persistence": int(self.persistence),
             "shrinkage": float(self.shrinkage),
             "transition_tolerant": bool(self.transition_tolerant),
+            "force_margin": None if self.force_margin is None else float(self.force_margin),
         }
 
     def fitted_arrays(self) -> dict[str, FloatArray]:
@@ -251,6 +275,7 @@ class FailureDetector:
             "covariances": self.covariances_,
             "mu_d": self.mu_d_,
             "sigma_d": self.sigma_d_,
+            "max_force": np.array([self.max_force_n_]),
         }
 
     @classmethod
@@ -273,6 +298,12 @@ class FailureDetector:
             raise DataError("detector covariances are singular") from None
         det.mu_d_ = np.asarray(arrays["mu_d"], dtype=np.float64)
         det.sigma_d_ = np.asarray(arrays["sigma_d"], dtype=np.float64)
+        max_force = np.asarray(arrays.get("max_force", [np.inf]), dtype=np.float64).ravel()
+        if max_force.shape != (1,):
+            raise DataError(
+                f"detector array 'max_force' has shape {max_force.shape}, expected (1,)"
+            )
+        det.max_force_n_ = float(max_force[0])
         det._finish()
         return det
 

@@ -105,6 +105,7 @@ def perceive(
     tolerant,
     persistence,
     count,  # detector; count (1,) in/out
+    min_force,  # |F| a failure needs besides the distance (N; 0: none)
     post,
     out,  # outputs: posterior (K,), [distance, threshold, failure, |F|]
 ):
@@ -162,11 +163,12 @@ def perceive(
         for k in range(K):
             belief[k] = ll[k] - lz
     d_best, t_best = _judge(f, means, prec, thr, best, tolerant)
-    count[0] = count[0] + 1 if d_best > t_best else 0
+    fmag = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+    count[0] = count[0] + 1 if d_best > t_best and fmag > min_force else 0
     out[0] = d_best
     out[1] = t_best
     out[2] = 1.0 if count[0] >= persistence else 0.0
-    out[3] = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+    out[3] = fmag
     return best
 
 
@@ -253,7 +255,7 @@ def warm_up() -> None:
     z3 = np.zeros(3)
     perceive(z3, z3, z3, z3, np.eye(n, K * n), np.zeros(K * n), np.zeros(K), np.zeros(K),
              True, np.zeros(K), np.ones(K), 1e-3, np.zeros((K, 3)),
-             np.stack([np.eye(3)] * K), np.ones(K), True, 1, cnt, post, out)  # fmt: skip
+             np.stack([np.eye(3)] * K), np.ones(K), True, 1, cnt, 0.0, post, out)  # fmt: skip
     x, vv = np.zeros(3), np.zeros(3)
     dmp_step(x, vv, z3, np.ones(3), 0.0, 1.0, 48.0, 12.0, 4.6, np.ones(4), np.ones(4),
              np.zeros((3, 4)), 1e-3)  # fmt: skip

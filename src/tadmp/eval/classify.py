@@ -97,5 +97,5 @@ def classify_recording(
     post = model.classifier.predict_proba(X, dt=demo.sample_period)
     pred = np.argmax(post, axis=1).astype(np.int64)
     d, thr = model.detector.evaluate(demo.force, pred)
-    fail = model.detector.failures(d, thr)
+    fail = model.detector.failures(d, thr, force=demo.force)
     return Classification(t, model.stage_names, post, pred, d, thr, fail, true)
