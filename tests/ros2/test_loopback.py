@@ -2,8 +2,8 @@
 executor), with the test process listening to the status and ground-truth topics.
 
 Each scenario runs in a ROS domain of its own, with discovery on this host only (conftest).
-The sensor timeout is 200 ms here instead of the default 20 ms: three Python processes share this
-machine's two cores with the rest of the test suite, and a CI run saw a 52 ms stall.
+The sensor timeout is 500 ms here instead of the default 20 ms: three Python processes share this
+machine's two cores with the rest of the test suite, and CI runs saw stalls of 52 and 200 ms.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from std_msgs.msg import String  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 TADMP = [sys.executable, "-m", "tadmp.cli"]
-ROS_TIMEOUT = ["-p", "sensor_timeout_s:=0.2"]
+ROS_TIMEOUT = ["-p", "sensor_timeout_s:=0.5"]
 
 
 BASE_DOMAIN = int(os.environ["ROS_DOMAIN_ID"])  # this test process's (conftest)
@@ -237,7 +237,7 @@ def test_record_a_bag_from_the_robot_and_train_on_it(tmp_path, sim_model):
 
 @pytest.mark.parametrize(
     ("offset", "fault", "reason"),
-    [(6, "nan@3:0.5", "sensor_fault"), (7, "stale@3:0.5", "sensor_timeout"),
+    [(6, "nan@3:1.0", "sensor_fault"), (7, "stale@3:1.0", "sensor_timeout"),
      (8, "spike@3:0.01", "force_limit")],
 )  # fmt: skip
 def test_robot_faults_over_ros2(loop, offset, fault, reason):

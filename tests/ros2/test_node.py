@@ -153,6 +153,9 @@ def test_silent_wrench_stream_holds_and_says_why(make_node, sim_model, mode):
     node._watchdog()
     assert node.status()["mode"] == "dmp"  # fresh data: nothing happens
     node._wall["wrench"] = time.monotonic() - 0.05
+    node._watchdog_at = time.monotonic() - 0.05  # the watchdog itself ran late: it waits a round
+    node._watchdog()
+    assert node.status()["mode"] == "dmp"
     node._watchdog()
     st = node.status()
     assert st["mode"] == "aborted" and st["abort_reason"] == "sensor_timeout"

@@ -19,7 +19,8 @@ The wrench stream is the clock: each wrench message (at most ``rate_hz`` of them
 executor tick with the latest pose and twist, so a command leaves as soon as the force that caused
 it arrives. Messages whose stamp is not newer than the last one of their stream are ignored and
 counted. A watchdog holds position (``sensor_timeout``) when the wrench or pose stream is silent
-longer than ``sensor_timeout_s``; the status says why.
+longer than ``sensor_timeout_s``; the status says why. A watchdog that itself ran late (the
+node's process was not scheduled for longer than the timeout) first lets the queued messages in.
 """
 
 from __future__ import annotations
@@ -163,6 +164,7 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         self.create_service(Trigger, "start", self._srv_start)
         self.create_service(Trigger, "stop", self._srv_stop)
         self.create_timer(0.1, self.publish_status)
+        self._watchdog_at = time.monotonic()
         self.create_timer(min(0.005, self.sensor_timeout_s / 2), self._watchdog)
         self.message = "waiting for the start service" if not self.autostart else "starting"
         if self.autostart:
@@ -285,9 +287,15 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
 
     def _watchdog(self) -> None:
         ex = self.execution
+        now = time.monotonic()
+        stalled = now - self._watchdog_at > self.sensor_timeout_s
+        self._watchdog_at = now
         if not self.running or ex is None or ex.finished or self.ticks == 0:
             return
-        now = time.monotonic()
+        if stalled:
+            # this process itself did not run for longer than the timeout (scheduling, a pause):
+            # messages may be waiting in its queue; judge the streams once they have been taken
+            return
         silent = {k: now - self._wall[k] for k in ("wrench", "pose")}
         late = [k for k, dt in silent.items() if dt > self.sensor_timeout_s]
         if late:
