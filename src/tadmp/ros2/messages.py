@@ -13,6 +13,7 @@ from tadmp.errors import ConfigError
 __all__ = [
     "SENSOR_QOS",
     "import_rclpy",
+    "node_class",
     "pose_msg",
     "position_of",
     "stamp_msg",
@@ -53,6 +54,14 @@ def sensor_qos(kind: str) -> Any:
     if kind == "best_effort":
         return qos_profile_sensor_data
     raise ConfigError(f"sensor_qos must be one of {list(SENSOR_QOS)}, got {kind!r}")
+
+
+def node_class() -> Any:
+    """``rclpy.node.Node``, imported with the middleware named: the base of tadmp's nodes."""
+    import_rclpy()
+    from rclpy.node import Node
+
+    return Node
 
 
 def stamp_s(msg: Any) -> float:

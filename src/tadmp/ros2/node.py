@@ -38,7 +38,7 @@ from tadmp.errors import ConfigError
 from tadmp.executor import Command, Executor, Observation
 from tadmp.model import TaskModel
 from tadmp.ros2.messages import (
-    import_rclpy,
+    node_class,
     pose_msg,
     position_of,
     sensor_qos,
@@ -56,14 +56,7 @@ TWIST_TIME_CONSTANT_S = 0.01
 """Time constant (s) of the twist mode's correction towards the commanded position."""
 
 
-def _node_base() -> Any:
-    import_rclpy()
-    from rclpy.node import Node
-
-    return Node
-
-
-class ExecutorNode(_node_base()):  # type: ignore[misc]
+class ExecutorNode(node_class()):  # type: ignore[misc]
     """rclpy node running a :class:`tadmp.Executor` on the robot's streams.
 
     Parameters
@@ -359,8 +352,8 @@ class ExecutorNode(_node_base()):  # type: ignore[misc]
         n = min(self.ticks, self._lat.size)
         if n >= 2:
             lat = 1e6 * self._lat[:n]
-            stamps = np.sort(self._tick_t[:n])
-            span = stamps[-1] - stamps[0]
+            stamps = self._tick_t[:n]  # a ring: the span is its largest minus its smallest
+            span = float(stamps.max() - stamps.min())
             out["rate_hz"] = (n - 1) / span if span > 0 else None
             rx = 1e6 * self._lat_rx[:n]  # of which before the callback: transport and queueing
             for key, v in (("latency_us", lat), ("receive_latency_us", rx)):

@@ -14,19 +14,12 @@ from typing import Any
 
 from tadmp.data.bag import POSE, STRING, TWIST, WRENCH, BagTopics, atomic_bag, topic_name, typestore
 from tadmp.errors import DataError
-from tadmp.ros2.messages import import_rclpy, sensor_qos
+from tadmp.ros2.messages import node_class, sensor_qos
 
 __all__ = ["BagRecorder"]
 
 
-def _node_base() -> Any:
-    import_rclpy()
-    from rclpy.node import Node
-
-    return Node
-
-
-class BagRecorder(_node_base()):  # type: ignore[misc]
+class BagRecorder(node_class()):  # type: ignore[misc]
     """Node that writes pose, twist, wrench (and stage, when published) into a bag.
 
     Use as a context manager: the bag is finished on exit, or discarded on an error.

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from tadmp.errors import ConfigError
 from tadmp.executor import Observation
 from tadmp.ros2.messages import (
-    import_rclpy,
+    node_class,
     pose_msg,
     position_of,
     sensor_qos,
@@ -51,14 +51,7 @@ TWIST_TIMEOUT_S = 0.05
 """A twist older than this is dropped (the setpoint stops)."""
 
 
-def _node_base() -> Any:
-    import_rclpy()
-    from rclpy.node import Node
-
-    return Node
-
-
-class SimNode(_node_base()):  # type: ignore[misc]
+class SimNode(node_class()):  # type: ignore[misc]
     """rclpy node that steps a :class:`tadmp.sim.PegInHoleEnv` in real time."""
 
     def __init__(
