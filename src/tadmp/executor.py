@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -40,6 +41,10 @@ ABORT_REASONS = (
     "stopped",
 )
 _RETRACT = {"radius_exhausted", "force_limit", "timeout", "goal_not_reached", "repeated_failure"}
+
+
+def _no_fused_tick(*args: object) -> int:
+    raise RuntimeError("the fused tick is not available (numba is not installed)")
 
 
 class Observation(NamedTuple):
@@ -217,6 +222,10 @@ class Executor:
         self._failure_stage = 0
         self._failure_count = 0
         self._hold_xy: FloatArray | None = None
+        self._names = model.stage_names
+        self._packed = False  # True while the fused tick's vector S holds the online state
+        self._fused: Callable[..., int] = _no_fused_tick
+        self._has_fused = False
         self.fast = bool(fast) and self.dmp.use_kernels(bool(fast))
         if self.fast:
             self._prepare_kernels()
@@ -239,10 +248,123 @@ class Executor:
         self._kd = (c(det.means_), c(det.precisions_), c(det.thresholds_),
                     bool(det.transition_tolerant), int(det.persistence),
                     np.zeros(1, dtype=np.int64), float(det.min_failure_force_n_))  # fmt: skip
+        self._belief0 = belief.copy()
         self._post = np.zeros(clf.n_stages_)
         self._out = np.zeros(4)
         self._vel = np.zeros(3)
         self._row = ExecutionLog(self.model.stage_names).next_row().copy()  # when not logging
+        self._prepare_fused(w, b)
+
+    def _prepare_fused(self, w: FloatArray, b: FloatArray) -> None:
+        """Pack the constants of the fused steady tick (:mod:`tadmp.core.tick`) and compile it."""
+        from tadmp.core import tick
+
+        tick.warm_up()
+        clf, det, dmp = self.classifier, self.detector, self.dmp
+        L = tick.TickLayout(clf.n_stages_, dmp.centers_.shape[0], w.shape[0])
+        C = np.zeros(L.c_size)
+        C[tick.CF_FILTER] = float(clf.temporal_filter)
+        C[tick.CF_TOLERANT] = float(det.transition_tolerant)
+        C[tick.CF_PERSIST] = float(det.persistence)
+        C[tick.CF_MIN_FORCE] = float(det.min_failure_force_n_)
+        C[tick.CF_FORCE_LIMIT] = self.force_limit_n
+        C[tick.CF_TIMEOUT] = self.sensor_timeout_s
+        C[tick.CF_MAX_STEP] = self.max_step
+        C[tick.CF_DT_NOM] = self.dt_nominal
+        C[tick.CF_ALPHA] = dmp.alpha
+        C[tick.CF_BETA] = dmp.beta_
+        C[tick.CF_ALPHA_S] = dmp.alpha_s
+        C[tick.CF_LOG] = float(self.log is not None)
+        C[tick.CF_HAS_WS] = float(self.workspace is not None)
+        C[tick.CF_MODE] = _MODE_CODE[DMP]
+        kc, kd = self._kc, self._kd
+        for name, value in (("w", w), ("b", b), ("const", kc[2]), ("prior", kc[3]),
+                            ("dwell", kc[6]), ("means", kd[0]), ("prec", kd[1]), ("thr", kd[2]),
+                            ("centers", dmp.centers_), ("widths", dmp.widths_),
+                            ("weights", dmp.weights_)):  # fmt: skip
+            C[L.c(name)] = np.ravel(value)
+        if self.workspace is not None:
+            C[L.c("ws")] = np.ravel(self.workspace)
+        self._tick_mod, self._L, self._C, self._at = tick, L, C, L.offsets
+        self._S = np.zeros(L.s_size)
+        self._S_cmd = self._S[L.s("cmd")]
+        self._S_vel = self._S[L.s("vel")]
+        self._fused = tick.dmp_tick
+        self._has_fused = True
+
+    def _steady(self) -> bool:
+        """The fused tick can take over: following the DMP, not paused, phase not over."""
+        dmp = self.dmp
+        return self._started and self.status.mode == DMP and not dmp.paused and not dmp.finished
+
+    def _pack(self) -> None:
+        """Hand the online state to the fused tick (its vector S is the truth until _unpack)."""
+        tk, L, S = self._tick_mod, self._L, self._S
+        st = self.dmp._state()
+        S[tk.SF_T_PREV] = self._t_prev
+        S[tk.SF_T_GOOD] = self._t_good
+        S[tk.SF_TIME] = st.time
+        S[tk.SF_T_DMP] = st.tau * self.dmp.duration_
+        S[tk.SF_T_RAMP] = self.tau * self.goal_ramp_s
+        S[tk.SF_GRACE] = self._grace_until
+        S[tk.SF_COUNT] = float(self._kd[5][0])
+        S[tk.SF_RAMP] = float(self._ramp)
+        S[tk.SF_HOLD] = float(self._hold_xy is not None)
+        for name, value in (("belief", self._kc[5]), ("post", self._post),
+                            ("goal_f", self._feature_goal), ("frame", self._frame),
+                            ("rate", self._frame_rate), ("frame0", self._frame0),
+                            ("span", self._shift - self._frame0), ("eq", self._eq_offset),
+                            ("x", st.x), ("v", st.v), ("goal", st.goal), ("amp", st.amplitude),
+                            ("cmd", self._cmd), ("vel", self._vel)):  # fmt: skip
+            S[L.s(name)] = value
+        if self._hold_xy is not None:
+            S[L.s("hold")] = self._hold_xy
+        self._packed = True
+
+    def _unpack(self) -> None:
+        """Take the online state back from the fused tick's vector S."""
+        tk, L, S = self._tick_mod, self._L, self._S
+        st = self.dmp._state()
+        self._t_prev = float(S[tk.SF_T_PREV])
+        self._t_good = float(S[tk.SF_T_GOOD])
+        st.time = float(S[tk.SF_TIME])
+        self._kd[5][0] = int(S[tk.SF_COUNT])
+        self._ramp = bool(S[tk.SF_RAMP] > 0.0)
+        self._stage = int(S[tk.SF_K])
+        self._kc[5][:] = S[L.s("belief")]
+        self._post[:] = S[L.s("post")]
+        self._out[:] = S[tk.SF_D : tk.SF_D + 4]
+        self._feature_goal[:] = S[L.s("goal_f")]
+        self._frame = S[L.s("frame")].copy()
+        self._frame_rate = S[L.s("rate")].copy()
+        st.x = S[L.s("x")].copy()
+        st.v = S[L.s("v")].copy()
+        self._cmd = S[L.s("cmd")].copy()
+        self._vel = S[L.s("vel")].copy()
+        self._packed = False
+
+    def _hand_back(self, code: int, obs: Observation) -> Command:
+        """Finish a tick the fused kernel handed back (see tadmp.core.tick), in Python."""
+        tk, S = self._tick_mod, self._S
+        self._unpack()
+        if code == tk.UNUSUAL:  # nothing changed: the Python tick takes it from the start
+            cmd = self._step(obs)
+        else:
+            self._bad_since = None
+            t, dt = float(obs.t), float(S[tk.SF_DT])
+            p, v, f = obs.position, obs.velocity, obs.force
+            d, thr, failure, fmag = (float(x) for x in S[tk.SF_D : tk.SF_D + 4])
+            k = self._stage
+            if code == tk.ACT:  # force limit or a failure to act on
+                cmd = self._act(t, dt, p, v, f, self._post, k, d, thr, failure > 0.0, fmag)
+            else:  # END: the DMP stepped and its phase ran out
+                self.status.stage = self._names[k]
+                target = S[self._L.s("target")].copy()
+                self._check_end(t, p, v)
+                cmd = self._finish(t, dt, target, p, v, f, self._post, d, thr, failure > 0.0)
+        if self._steady():
+            self._pack()
+        return cmd
 
     # ------------------------------------------------------------ helpers
     @property
@@ -266,6 +388,9 @@ class Executor:
         self._sync_feature_goal()
         self.classifier.reset()
         self.detector.reset()
+        if self.fast:
+            self._kc[5][:] = self._belief0
+            self._kd[5][0] = 0
         self._t_prev = self._t_good = float(obs.t)
         self._t0 = float(obs.t)
         self.status.message = "executing the demonstrated motion"
@@ -308,12 +433,34 @@ class Executor:
         the execution has finished."""
         if reason not in ABORT_REASONS:
             raise ValueError(f"unknown abort reason {reason!r}; reasons: {list(ABORT_REASONS)}")
+        if self._packed:
+            self._unpack()
         if not self.finished:
             self._abort(float(t), reason, message)
 
     # ---------------------------------------------------------------- tick
     def step(self, obs: Observation) -> Command:
         """One control tick: observation in, command out (appended to the log)."""
+        if self._packed:  # the steady DMP tick, in one compiled call (tadmp.core.tick)
+            log = self.log
+            t = float(obs.t)
+            row = log.pending_row() if log is not None else self._row
+            k = self._fused(
+                self._C, self._at, self._S, obs.position, obs.velocity, obs.force, t, row
+            )
+            if k >= 0:
+                if log is not None:
+                    log.commit_row()
+                st = self.status
+                st.stage = self._names[k]
+                return Command(t, self._S_cmd.copy(), self._S_vel.copy(), DMP, st.stage)
+            return self._hand_back(k, obs)
+        cmd = self._step(obs)
+        if self._has_fused and self._steady():
+            self._pack()
+        return cmd
+
+    def _step(self, obs: Observation) -> Command:
         t = float(obs.t)
         if not self._started:
             if not (np.isfinite(obs.position).all() and np.isfinite(t)):
@@ -376,10 +523,25 @@ class Executor:
         return post, k, d, thr, failure, math.sqrt(float(f @ f))
 
     def _tick(self, t: float, dt: float, p: FloatArray, v: FloatArray, f: FloatArray) -> Command:
-        model = self.model
-        post, k, d, thr, failure, fmag = self._perceive(dt, p, v, f)
+        return self._act(t, dt, p, v, f, *self._perceive(dt, p, v, f))
+
+    def _act(
+        self,
+        t: float,
+        dt: float,
+        p: FloatArray,
+        v: FloatArray,
+        f: FloatArray,
+        post: FloatArray,
+        k: int,
+        d: float,
+        thr: float,
+        failure: bool,
+        fmag: float,
+    ) -> Command:
+        """The tick after perception: mode logic, target, then :meth:`_finish`."""
         self._stage = k
-        self.status.stage = model.stage_names[k]
+        self.status.stage = self._names[k]
         mode = self.status.mode
         if mode in (DMP, RECOVERY) and fmag > self.force_limit_n:
             self._abort(t, "force_limit", f"force {fmag:.1f} N exceeded the limit of "
@@ -398,6 +560,22 @@ class Executor:
             target = self._recovery_tick(t, p, f)
         else:
             target = self._cmd
+        return self._finish(t, dt, target, p, v, f, post, d, thr, failure)
+
+    def _finish(
+        self,
+        t: float,
+        dt: float,
+        target: FloatArray,
+        p: FloatArray,
+        v: FloatArray,
+        f: FloatArray,
+        post: FloatArray,
+        d: float,
+        thr: float,
+        failure: bool,
+    ) -> Command:
+        """Bound the step to ``target`` (or retract), log the row, return the command."""
         if self.status.mode == ABORTED and self._retract_target is not None:
             target, step = self._retract_target, self.retract_speed * self.dt_nominal
         else:
@@ -447,28 +625,32 @@ class Executor:
         return RECOVERY
 
     def _dmp_tick(self, t: float, dt: float, p: FloatArray, v: FloatArray) -> FloatArray:
-        dmp = self.dmp
         if self._ramp:
             self._move_frame()
-        x = dmp.advance(dt) + self._frame
+        x = self.dmp.advance(dt) + self._frame
         if self._hold_xy is not None:
             x = np.array([self._hold_xy[0], self._hold_xy[1], x[2]])
-        if dmp.finished:
-            miss = p - self._feature_goal
-            err = float(np.linalg.norm(miss))
-            speed = math.sqrt(float(v @ v))
-            if (
-                abs(miss[2]) < self.goal_tolerance_m
-                and math.hypot(miss[0], miss[1]) < self.lateral_tolerance_m
-                and speed < self.done_speed
-            ):
-                self.status.mode = DONE
-                self._event(t, "done", f"insertion complete {t - self._t0:.1f} s after the start "
-                            f"({1e3 * err:.1f} mm from the goal)")  # fmt: skip
-            elif dmp.time > self.tau * dmp.duration_ + self.settle_s:
-                self._abort(t, "goal_not_reached", f"the goal was not reached: {1e3 * err:.1f} mm "
-                            f"away {self.settle_s:.0f} s after the motion ended: retracting")  # fmt: skip
+        if self.dmp.finished:
+            self._check_end(t, p, v)
         return x
+
+    def _check_end(self, t: float, p: FloatArray, v: FloatArray) -> None:
+        """Once the phase has run out: done at the goal and at rest, or ``goal_not_reached``."""
+        dmp = self.dmp
+        miss = p - self._feature_goal
+        err = float(np.linalg.norm(miss))
+        speed = math.sqrt(float(v @ v))
+        if (
+            abs(miss[2]) < self.goal_tolerance_m
+            and math.hypot(miss[0], miss[1]) < self.lateral_tolerance_m
+            and speed < self.done_speed
+        ):
+            self.status.mode = DONE
+            self._event(t, "done", f"insertion complete {t - self._t0:.1f} s after the start "
+                        f"({1e3 * err:.1f} mm from the goal)")  # fmt: skip
+        elif dmp.time > self.tau * dmp.duration_ + self.settle_s:
+            self._abort(t, "goal_not_reached", f"the goal was not reached: {1e3 * err:.1f} mm "
+                        f"away {self.settle_s:.0f} s after the motion ended: retracting")  # fmt: skip
 
     def _recovery_tick(self, t: float, p: FloatArray, f: FloatArray) -> FloatArray:
         res = self.spiral.step(t, p, f)

@@ -98,9 +98,16 @@ def test_no_kernel_compiles_inside_the_control_loop(model, demo):
     """Every kernel the tick calls was compiled (or loaded) when the executor was built, for the
     very layouts and types the tick passes: a new signature would mean a compile at tick 1."""
     from tadmp import Observation
+    from tadmp.core import tick
 
     ex = Executor(model)
-    jitted = {n: getattr(kernels, n) for n in dir(kernels) if hasattr(getattr(kernels, n), "signatures")}
+    jitted = {
+        f"{mod.__name__}.{n}": getattr(mod, n)
+        for mod in (kernels, tick)
+        for n in dir(mod)
+        if hasattr(getattr(mod, n), "signatures")
+    }
+    assert "tadmp.core.tick.dmp_tick" in jitted
     before = {n: len(k.signatures) for n, k in jitted.items()}
     for i in range(0, 38000, 7):  # through every stage, with the posterior, DMP and log kernels
         ex.step(Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]))

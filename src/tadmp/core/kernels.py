@@ -110,6 +110,13 @@ def perceive(
     out,  # outputs: posterior (K,), [distance, threshold, failure, |F|]
 ):
     """Stage posterior (eq. 8, or forward-filtered) and failure test (eqs. 9-10); returns k."""
+    return _perceive(p, v, f, goal, w, b, const, log_prior, use_filter, belief, dwell, dt, means,
+                     prec, thr, tolerant, persistence, count, min_force, post, out)  # fmt: skip
+
+
+@_jit
+def _perceive(p, v, f, goal, w, b, const, log_prior, use_filter, belief, dwell, dt, means, prec,
+              thr, tolerant, persistence, count, min_force, post, out):  # fmt: skip
     K = const.shape[0]
     n = w.shape[0]
     u = np.empty(n)

@@ -84,14 +84,23 @@ class ExecutionLog:
 
     def next_row(self) -> FloatArray:
         """A zeroed row of width ``self.width`` to fill in place (a view into the current chunk)."""
+        row = self.pending_row()
+        self.commit_row()
+        return row
+
+    def pending_row(self) -> FloatArray:
+        """The zeroed row that :meth:`next_row` would return, without taking it: a compiled tick
+        may fill it and then :meth:`commit_row`, or leave it for the next ``next_row``."""
         if not self._chunks or self._n_in_last == self._chunks[-1].shape[0]:
             self._chunks.append(np.zeros((self._chunk_rows, self.width)))
             self._n_in_last = 0
-        row = self._chunks[-1][self._n_in_last]
+        return self._chunks[-1][self._n_in_last]
+
+    def commit_row(self) -> None:
+        """Take the row :meth:`pending_row` returned (it was filled)."""
         self._n_in_last += 1
         self._n += 1
         self._joined = None
-        return row
 
     def event(self, t: float, kind: str, message: str) -> None:
         self.events.append(Event(float(t), kind, message))

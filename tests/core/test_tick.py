@@ -1,0 +1,163 @@
+"""The fused steady tick (tadmp.core.tick) gives the same execution as the Python executor.
+
+Three executors run the same scenario: the fused tick (default), the per-part compiled kernels
+(fused tick off) and the numpy reference (``fast=False``); their logs, events and status must agree.
+The scenarios reach every hand-back of the fused tick: a sensor gap, NaN and stale samples
+(UNUSUAL), a force spike and a jam (ACT), the end of the phase (END), and the re-packing after a
+recovery (held lateral setpoint, grace period) and during a moving goal frame.
+"""
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from fake_robot import FakeRobot, run
+from tadmp import Executor
+from tadmp.core import kernels, tick
+
+pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
+
+
+class Faulty(FakeRobot):
+    """FakeRobot whose observations are damaged at given times (s): kind in nan/stale/spike/gap."""
+
+    def __init__(self, *a, faults=(), **kw):
+        super().__init__(*a, **kw)
+        self.faults = list(faults)
+        self.last = None
+
+    def observe(self):
+        obs = super().observe()
+        for t0, t1, kind in self.faults:
+            if t0 <= obs.t < t1:
+                if kind == "nan":
+                    obs = obs._replace(force=np.full(3, np.nan))
+                elif kind == "stale" and self.last is not None:
+                    obs = self.last
+                elif kind == "spike":
+                    obs = obs._replace(force=np.array([0.0, 0.0, 100.0]))
+                elif kind == "gap":
+                    obs = obs._replace(t=obs.t + 0.03)
+        self.last = obs
+        return obs
+
+
+def _count_codes(ex):
+    codes = Counter()
+    fused = ex._fused
+
+    def counting(*args):
+        k = fused(*args)
+        codes[k if k < 0 else "tick"] += 1
+        return k
+
+    ex._fused = counting
+    return codes
+
+
+def _run_three(model, make_robot, max_time=45.0, **kw):
+    out = []
+    for variant in ("fused", "kernels", "numpy"):
+        ex = Executor(model, fast=variant != "numpy", **kw)
+        codes = _count_codes(ex) if variant == "fused" else None
+        if variant == "kernels":
+            ex._has_fused = False
+        run(ex, make_robot(), max_time=max_time)
+        out.append((ex, codes))
+    return out
+
+
+def _assert_same(results):
+    (a, codes), (b, _), (c, _) = results
+    la, lb, lc = a.log.array(), b.log.array(), c.log.array()
+    assert la.shape == lb.shape == lc.shape
+    np.testing.assert_allclose(la, lb, atol=1e-9)
+    np.testing.assert_allclose(la, lc, atol=1e-9)
+    ev = [[(round(e.t, 6), e.kind) for e in x.log.events] for x in (a, b, c)]
+    assert ev[0] == ev[1] == ev[2]
+    assert a.status.as_dict() == b.status.as_dict()
+    return codes
+
+
+def test_nominal_run_is_fused_and_equal(model, demo):
+    codes = _assert_same(_run_three(model, lambda: FakeRobot(demo.position[0])))
+    assert codes[tick.END] == 1  # the phase ran out once; the settling tail runs in Python
+    assert codes["tick"] > 0.9 * demo.n_samples
+
+
+def test_jam_recovery_and_resume_are_equal(model, demo):
+    robot = lambda: FakeRobot(demo.position[0], hole_offset=(0.003, 0.0))
+    results = _run_three(model, robot, max_time=90.0)
+    codes = _assert_same(results)
+    ex = results[0][0]
+    assert ex.status.recovery_succeeded and ex.status.mode == "done"
+    assert codes[tick.ACT] >= 1 and codes["tick"] > 0.5 * demo.n_samples
+
+
+def test_moving_goal_frame_is_equal(model, demo):
+    shift = np.array([0.004, -0.003, 0.0])
+    results = _run_three(
+        model,
+        lambda: FakeRobot(demo.position[0], hole_offset=tuple(shift[:2])),
+        goal=model.goal + shift,
+    )
+    codes = _assert_same(results)
+    assert results[0][0].status.mode == "done" and codes["tick"] > 0.9 * demo.n_samples
+
+
+@pytest.mark.parametrize(
+    ("faults", "mode"),
+    [
+        ([(5.0, 5.005, "nan"), (6.0, 6.01, "stale")], "done"),  # ridden out
+        ([(5.0, 5.001, "gap")], "aborted"),  # sensor_timeout
+        ([(5.0, 5.1, "nan")], "aborted"),  # sensor_fault
+        ([(5.0, 5.001, "spike")], "aborted"),  # force_limit
+    ],
+)
+def test_faults_hand_back_and_stay_equal(model, demo, faults, mode):
+    results = _run_three(model, lambda: Faulty(demo.position[0], faults=faults))
+    codes = _assert_same(results)
+    assert results[0][0].status.mode == mode
+    assert codes[tick.UNUSUAL] + codes[tick.ACT] >= 1
+
+
+def test_workspace_clip_is_equal(model, demo):
+    lo = demo.position.min(axis=0) - 0.01
+    hi = demo.position.max(axis=0) + 0.01
+    hi[0] = np.percentile(demo.position[:, 0], 60)  # the setpoint must be clipped in x
+    results = _run_three(model, lambda: FakeRobot(demo.position[0]), max_time=10.0,
+                         workspace=np.array([lo, hi]), sensor_timeout_s=1.0)  # fmt: skip
+    _assert_same(results)
+    cmd = results[0][0].log["command_position"]
+    assert cmd[:, 0].max() <= hi[0] + 1e-12 and np.isclose(cmd[:, 0].max(), hi[0])
+
+
+def test_halt_while_fused_takes_the_state_back(model, demo):
+    ex = Executor(model)
+    robot = FakeRobot(demo.position[0])
+    obs = robot.observe()
+    for _ in range(2000):
+        obs = robot.apply(ex.step(obs).position)
+    assert ex._packed
+    before = ex.log["command_position"][-1].copy()
+    ex.halt(obs.t, "stopped", "stop requested")
+    cmd = ex.step(robot.apply(before))
+    assert ex.status.mode == "aborted" and ex.status.abort_reason == "stopped"
+    np.testing.assert_allclose(cmd.position, before, atol=1e-12)  # holds where it was
+
+
+def test_fused_layout_round_trips(model, demo):
+    """Pack then unpack leaves the executor's state as it was."""
+    ex = Executor(model)
+    robot = FakeRobot(demo.position[0])
+    obs = robot.observe()
+    for _ in range(500):
+        obs = robot.apply(ex.step(obs).position)
+    ex._unpack()
+    state = (ex._t_prev, ex.dmp.time, ex._cmd.copy(), ex._kc[5].copy(), ex.dmp.position.copy())
+    ex._pack()
+    ex._unpack()
+    assert ex._t_prev == state[0] and ex.dmp.time == state[1]
+    for x, y in zip((ex._cmd, ex._kc[5], ex.dmp.position), state[2:], strict=True):
+        np.testing.assert_array_equal(x, y)
