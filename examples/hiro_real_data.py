@@ -63,18 +63,18 @@ def trials(data: Path) -> dict[str, Demonstration]:
 
 DETECTORS = {
     "paper: 0.3 N floor, 1 sample, predicted stage only": dict(
-        noise_floor_n=0.3, persistence=1, transition_tolerant=False),
-    "1 N floor, 1 sample, transition tolerant": dict(persistence=1),
-    "tadmp default: + persistence 10 samples (50 ms here)": dict(),
-    "+ 2 N floor, 1 sample": dict(noise_floor_n=2.0, persistence=1),
-    "+ 2 N floor, persistence 10": dict(noise_floor_n=2.0, persistence=10),
-    "+ 3 N floor, persistence 10": dict(noise_floor_n=3.0, persistence=10),
-    "+ shrinkage 0.5, persistence 10": dict(shrinkage=0.5, persistence=10),
-    "+ 12 sigma, persistence 10": dict(n_sigma=12.0, persistence=10),
-    "+ 20 sigma, persistence 10": dict(n_sigma=20.0, persistence=10),
-    "real-data setting: default + force margin 1.25": dict(force_margin=1.25),
-    "default + force margin 1.1": dict(force_margin=1.1),
-    "default + force margin 1.5": dict(force_margin=1.5),
+        noise_floor_n=0.3, persistence=1, transition_tolerant=False, force_margin=None),
+    "1 N floor, 1 sample, transition tolerant": dict(persistence=1, force_margin=None),
+    "distance only: + persistence 10 samples (50 ms here)": dict(force_margin=None),
+    "+ 2 N floor, 1 sample": dict(noise_floor_n=2.0, persistence=1, force_margin=None),
+    "+ 2 N floor, persistence 10": dict(noise_floor_n=2.0, force_margin=None),
+    "+ 3 N floor, persistence 10": dict(noise_floor_n=3.0, force_margin=None),
+    "+ shrinkage 0.5, persistence 10": dict(shrinkage=0.5, force_margin=None),
+    "+ 12 sigma, persistence 10": dict(n_sigma=12.0, force_margin=None),
+    "+ 20 sigma, persistence 10": dict(n_sigma=20.0, force_margin=None),
+    "tadmp default: persistence 10 + force margin 1.25": dict(),
+    "persistence 10 + force margin 1.1": dict(force_margin=1.1),
+    "persistence 10 + force margin 1.5": dict(force_margin=1.5),
 }  # fmt: skip
 """Detector settings measured (keyword arguments of TaskModel.learn)."""
 

@@ -51,6 +51,20 @@ def test_train_and_classify_json(files, capsys):
     assert json.loads(out)["accuracy"] is None
 
 
+@pytest.mark.parametrize(
+    ("args", "margin"),
+    [((), 1.25), (("--force-margin", "1.5"), 1.5), (("--force-margin", "0"), None),
+     (("--paper-detector",), None)],
+)  # fmt: skip
+def test_train_force_margin_default_and_off(files, capsys, tmp_path, args, margin):
+    from tadmp import TaskModel
+
+    code, _, _ = run_cli(capsys, "train", files / "demo.csv", "--labels", files / "labels.yaml",
+                         "--out", tmp_path / "m.npz", "--n-basis", "50", *args)  # fmt: skip
+    assert code == 0
+    assert TaskModel.load(tmp_path / "m.npz").detector.force_margin == margin
+
+
 @pytest.mark.skipif(importlib.util.find_spec("rosbags") is None, reason="needs the ros2 extra")
 def test_bags_wherever_csv_is_accepted(files, capsys, tmp_path):
     code, out, _ = run_cli(capsys, "train", files / "demo.mcap", "--out", tmp_path / "m.npz",

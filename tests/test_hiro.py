@@ -50,14 +50,14 @@ def test_orientation_unwraps(hiro):
 def test_one_demonstration_classifies_and_detects(hiro):
     res = hiro.evaluate(DATA)
     paper = res["detectors"]["paper: 0.3 N floor, 1 sample, predicted stage only"]
-    tadmp_default = res["detectors"]["tadmp default: + persistence 10 samples (50 ms here)"]
+    distance_only = res["detectors"]["distance only: + persistence 10 samples (50 ms here)"]
     high = res["detectors"]["+ 12 sigma, persistence 10"]
     # stage classification: the other 2012 success with the same stage structure
     assert paper["trials"]["success/20121127-HIROSA-S-10"]["accuracy"] > 0.9
     # the paper's detector read naively alarms on every real success, as expected
     assert paper["false_alarms_on_successes"] == paper["successes"]
     # every detector still flags both failures during contact
-    for d in (paper, tadmp_default, high):
+    for d in (paper, distance_only, high):
         assert d["failures_flagged_in_contact"] == d["failures"]
     # a 12-sigma, 50 ms threshold quiets the success with the demonstrated stage structure
     assert not high["trials"]["success/20121127-HIROSA-S-10"]["flagged"]
@@ -65,7 +65,7 @@ def test_one_demonstration_classifies_and_detects(hiro):
 
 def test_force_margin_quiets_real_successes_and_flags_failures_in_contact(hiro):
     res = hiro.evaluate(DATA)
-    d = res["detectors"]["real-data setting: default + force margin 1.25"]
+    d = res["detectors"]["tadmp default: persistence 10 + force margin 1.25"]
     assert d["false_alarms_on_successes"] == 0
     assert d["failures_flagged_in_contact"] == d["failures"] == 2
     for key, r in d["trials"].items():

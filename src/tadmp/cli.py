@@ -18,8 +18,14 @@ import numpy as np
 
 from tadmp import __version__
 from tadmp.errors import TadmpError
+from tadmp.model import DEFAULT_FORCE_MARGIN
 
 EXIT_USAGE = 2
+
+
+def _margin(value: float) -> float | None:
+    """``--force-margin``: 0 turns the margin off (the paper's distance alone)."""
+    return None if value == 0 else value
 
 
 def _vector3(text: str) -> np.ndarray:
@@ -83,7 +89,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         persistence=1 if args.paper_detector else args.persistence,
         noise_floor_n=args.noise_floor,
         transition_tolerant=not args.paper_detector,
-        force_margin=args.force_margin,
+        force_margin=None if args.paper_detector else _margin(args.force_margin),
         stiffness=args.stiffness,
     )
     model.save(args.out)
@@ -285,7 +291,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         bar.refresh()
 
     metrics = evaluate(
-        args.out, quick=args.quick, jobs=args.jobs, seeds=args.seeds, progress=progress
+        args.out,
+        quick=args.quick,
+        jobs=args.jobs,
+        seeds=args.seeds,
+        force_margin=_margin(args.force_margin),
+        progress=progress,
     )
     bar.close()
     lines = [f"{'quantity':<46} {'paper':<26} ours"]
@@ -423,9 +434,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--paper-detector", action="store_true",
                    help="the paper's rule: force judged only under the predicted stage, one sample "
                    "over the threshold is a failure")  # fmt: skip
-    p.add_argument("--force-margin", type=float,
-                   help="also require |F| over this many times the demonstration's largest |F| "
-                   "(real data: 1.25; default off)")  # fmt: skip
+    p.add_argument("--force-margin", type=float, default=DEFAULT_FORCE_MARGIN,
+                   help="a failure must also push harder than this many times the "
+                   "demonstration's largest |F| (default 1.25; 0: off, the paper's detector)")  # fmt: skip
     p.add_argument("--stiffness", type=_vector3,
                    help="controller stiffness KX,KY,KZ (N/m): learn the impedance equilibrium")  # fmt: skip
     p.set_defaults(func=cmd_train)
@@ -516,6 +527,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="few trials (about a minute)")
     p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: all cores)")
     p.add_argument("--seeds", type=int, default=20, help="classification trials (default 20)")
+    p.add_argument("--force-margin", type=float, default=DEFAULT_FORCE_MARGIN,
+                   help="the detector's force margin (see 'tadmp train'; default 1.25, 0: off)")  # fmt: skip
     p.set_defaults(func=cmd_evaluate)
 
     ros2 = sub.add_parser(

@@ -29,12 +29,14 @@ from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import DataError, ModelFileError, TadmpError
 
-__all__ = ["FORMAT_NAME", "SCHEMA_VERSION", "TaskModel"]
+__all__ = ["DEFAULT_FORCE_MARGIN", "FORMAT_NAME", "SCHEMA_VERSION", "TaskModel"]
 
 FloatArray = NDArray[np.float64]
 
 FORMAT_NAME = "tadmp-model"
 SCHEMA_VERSION = 1
+DEFAULT_FORCE_MARGIN = 1.25
+"""tadmp's detector default: a failure also pushes harder than 1.25 x the demonstration's peak |F|."""
 
 
 def _sha256(arr: np.ndarray) -> str:
@@ -104,7 +106,7 @@ class TaskModel:
         persistence: int = 10,
         shrinkage: float = 0.0,
         transition_tolerant: bool = True,
-        force_margin: float | None = None,
+        force_margin: float | None = DEFAULT_FORCE_MARGIN,
         spiral: dict[str, Any] | None = None,
     ) -> TaskModel:
         """Learn every part from one labelled demonstration.
@@ -123,6 +125,11 @@ class TaskModel:
             Consecutive samples over the threshold that make a failure. The default 10 (10 ms at
             1 kHz) is tadmp's; 1 is the paper's rule. ``tadmp evaluate`` (section 5) measures the
             trade-off: false alarms on nominal runs against detections of jams and their latency.
+        force_margin : float or None
+            A failure must also push harder than this many times the demonstration's largest
+            ``|F|`` (tadmp's default 1.25; ``None``: the distance alone, as in the paper). On the
+            real HIRO trials it removes the false alarms on successes (2/2 -> 0/2) and flags both
+            failures; in simulation every jam is still flagged (``tadmp evaluate``, section 5).
         Other parameters go to :class:`DMP`, :class:`StageClassifier` and :class:`FailureDetector`.
         """
         labels = demo.require_labels()

@@ -77,7 +77,8 @@ def test_invalid_parameters():
 def test_force_margin_requires_force_beyond_the_demonstrated_peak(demo, tmp_path):
     from tadmp import TaskModel
 
-    base = TaskModel.learn(demo)
+    base = TaskModel.learn(demo, force_margin=None)
+    assert TaskModel.learn(demo).detector.force_margin == 1.25  # tadmp's default
     model = TaskModel.learn(demo, force_margin=1.2)
     det = model.detector
     peak = float(np.linalg.norm(demo.force, axis=1).max())

@@ -27,7 +27,7 @@ from tadmp.data.demonstration import Demonstration
 from tadmp.eval.baselines import fit_baselines
 from tadmp.eval.stats import summarise, wilson
 from tadmp.eval.trials import TrialSpec, load_arrays, run_all
-from tadmp.model import TaskModel
+from tadmp.model import DEFAULT_FORCE_MARGIN, TaskModel
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
 
@@ -180,18 +180,26 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
     labels = demo.require_labels()
     variants: dict[str, dict[str, Any]] = {
         "paper (per stage, 1 sample, predicted stage only)": dict(
-            transition_tolerant=False, persistence=1
+            transition_tolerant=False, persistence=1, force_margin=None
         ),
-        "transition tolerant, 1 sample": dict(persistence=1),
-        "tadmp default (transition tolerant, 10 samples)": dict(persistence=10),
-        "pooled statistics, 10 samples": dict(statistics="pooled", persistence=10),
-        "transition tolerant, 50 samples": dict(persistence=50),
+        "transition tolerant, 1 sample": dict(persistence=1, force_margin=None),
+        "transition tolerant, 10 samples": dict(persistence=10, force_margin=None),
+        "pooled statistics, 10 samples": dict(
+            statistics="pooled", persistence=10, force_margin=None
+        ),
+        "transition tolerant, 50 samples": dict(persistence=50, force_margin=None),
+        "tadmp default (10 samples, force margin 1.25)": dict(
+            persistence=10, force_margin=DEFAULT_FORCE_MARGIN
+        ),
     }
     ins = model.stage_names.index("insertion") if "insertion" in model.stage_names else -1
     jam_onset = float(model.stage_starts[ins])
     nominal = [load_arrays(out, s) for s, _ in _by(results, specs, "classification")]
-    jams = [(s, load_arrays(out, s)) for s, _ in _by(results, specs, "recovery", "norecovery")]
-    jams = [(s, a) for s, a in jams if s.offset_mm >= 1.5]
+    runs = [(s, r, load_arrays(out, s)) for s, r in _by(results, specs, "recovery", "norecovery")]
+    runs = [(s, r, a) for s, r, a in runs if s.offset_mm >= 1.5]
+    # without recovery, a misaligned run that still went in did not jam: flagging it is not a hit
+    jams = [(s, a) for s, r, a in runs if not r["summary"]["success"]]
+    went_in = [a for _s, r, a in runs if r["summary"]["success"]]
     res: dict[str, Any] = {"jam_onset_s": jam_onset, "variants": {}, "n_sigma_sweep": []}
 
     def flags(det: FailureDetector, a: dict[str, np.ndarray]) -> np.ndarray:
@@ -207,6 +215,7 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
             hit.append(bool(f.any()))
             if f.any():
                 lat.append(float(a["t"][np.argmax(f)] - a["t"][0]) - jam_onset)
+        flagged_in = [bool(flags(det, a).any()) for a in went_in]
         res["variants"][name] = {
             "false_alarm_rate": float(np.mean(fa)) if fa else math.nan,
             "false_alarm_ci95": list(wilson(sum(fa), len(fa))),
@@ -214,8 +223,10 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
             "detection_ci95": list(wilson(sum(hit), len(hit))),
             "latency_s_median": float(np.median(lat)) if lat else math.nan,
             "latency_s_max": float(np.max(lat)) if lat else math.nan,
+            "went_in_flagged": int(sum(flagged_in)),
             "n_nominal": len(fa),
             "n_jams": len(hit),
+            "n_went_in": len(flagged_in),
         }
     for n_sigma in (3, 4, 5, 6, 7, 8, 10):
         det = FailureDetector(**{**base, "n_sigma": float(n_sigma)}).fit(
@@ -267,10 +278,12 @@ def evaluate(
     quick: bool = False,
     jobs: int | None = None,
     seeds: int = 20,
+    force_margin: float | None = DEFAULT_FORCE_MARGIN,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the evaluation into ``out_dir``; write ``report.md``, ``metrics.json``,
-    figures; return the metrics."""
+    figures; return the metrics. ``force_margin`` goes to the detector of the trained model (see
+    :class:`tadmp.core.anomaly.FailureDetector`)."""
     from tadmp.eval.report import write_report
 
     t0 = time.perf_counter()
@@ -278,7 +291,7 @@ def evaluate(
     scene = SceneParams()
     demo = teleop_demonstration(0, scene)
     model_path = out_dir / "model.npz"
-    model = TaskModel.learn(demo, stiffness=np.array(scene.stiffness))
+    model = TaskModel.learn(demo, stiffness=np.array(scene.stiffness), force_margin=force_margin)
     model.save(model_path)
     specs = build_specs(quick, seeds)
     # trials are kept per model: a changed model never mixes with results of an older one

@@ -217,16 +217,19 @@ def write_report(
     if "distance" in figs:
         L += [f"![distance]({figs['distance']})", ""]
     L += [
-        f"Offline on the logged force and predicted stage. Jams: no-recovery runs with offsets >= 1.5 mm; "
-        f"latency from the demonstrated insertion start ({d['jam_onset_s']:.1f} s), when the jam begins.",
+        f"Offline on the logged force and predicted stage. Jams: no-recovery runs with offsets >= 1.5 mm "
+        f"that did not go in; misaligned runs that went in anyway are counted apart (flagging them "
+        f"starts a needless search); latency from the demonstrated insertion start "
+        f"({d['jam_onset_s']:.1f} s), when the jam begins.",
         "",
-        "| detector | false alarms (nominal) | detection (jams) | latency median / max [s] |",
-        "|---|---|---|---|",
+        "| detector | false alarms (nominal) | detection (jams) | flagged, went in anyway | latency median / max [s] |",
+        "|---|---|---|---|---|",
     ]
     for name, v in d["variants"].items():
         L.append(
             f"| {name} | {_pct(v['false_alarm_rate'])} (CI {_pct(v['false_alarm_ci95'][0])}-{_pct(v['false_alarm_ci95'][1])}, n={v['n_nominal']}) | "
             f"{_pct(v['detection_rate'])} (CI {_pct(v['detection_ci95'][0])}-{_pct(v['detection_ci95'][1])}, n={v['n_jams']}) | "
+            f"{v.get('went_in_flagged', 0)}/{v.get('n_went_in', 0)} | "
             f"{v['latency_s_median']:.2f} / {v['latency_s_max']:.2f} |"
         )
     L += ["", f"![n_sigma]({figs['n_sigma']})", ""]

@@ -86,6 +86,14 @@ class PegInHoleEnv:
         self._bias = np.asarray(self.sensor.bias_n, dtype=np.float64)
         self._noise = np.zeros((0, 3))
         self._noise_i = 0
+        # views into MjData's buffers (fixed for the data's lifetime): no lookup per tick
+        d = self.data
+        self._step_fn = mujoco.mj_step
+        self._ctrl3 = d.ctrl[:3]
+        self._qpos3 = d.qpos[:3]
+        self._qvel3 = d.qvel[:3]
+        self._sensor = d.sensordata[self._adr : self._adr + 3]
+        self._R = d.site_xmat[self._site].reshape(3, 3)
         self.reset(np.array(self.scene.goal) + np.array([0.0, 0.0, 0.06]))
 
     # ------------------------------------------------------------------ run
@@ -93,8 +101,8 @@ class PegInHoleEnv:
         """Put the TCP at rest at ``start`` (3,) (m), tare the sensor, return the observation."""
         mj = self._mj
         mj.mj_resetData(self.model, self.data)
-        self.data.qpos[:3] = start
-        self.data.ctrl[:3] = start
+        self._qpos3[:] = start
+        self._ctrl3[:] = start
         mj.mj_forward(self.model, self.data)
         for _ in range(50):  # settle, then tare at rest in free space
             mj.mj_step(self.model, self.data)
@@ -103,12 +111,11 @@ class PegInHoleEnv:
         self.t = 0.0
         self._stage = 0
         self._max_f2 = 0.0
-        self._setpoint = np.array(start, dtype=np.float64)
         return self.observe()
 
     def _raw_force(self) -> FloatArray:
-        R = self.data.site_xmat[self._site].reshape(3, 3)
-        return R @ self.data.sensordata[self._adr : self._adr + 3]
+        """The sensor's force, rotated from the flange frame into the world (N)."""
+        return self._R @ self._sensor
 
     def true_force(self) -> FloatArray:
         """Tared force the environment applies to the tool, world frame, no noise (N)."""
@@ -120,15 +127,16 @@ class PegInHoleEnv:
         return math.sqrt(self._max_f2)
 
     def _update_force(self) -> None:
-        f = self._tare - self._raw_force()
+        f = self._tare - self._R @ self._sensor
         self._force = f
         f2 = float(f @ f)
         if f2 > self._max_f2:
             self._max_f2 = f2
 
-    def _next_noise(self) -> FloatArray:
+    def _next_error(self) -> FloatArray:
+        """The sensor's error on this sample: bias plus Gaussian noise (3,) (N)."""
         if self._noise_i >= self._noise.shape[0]:  # draw in blocks: same sequence, less overhead
-            self._noise = self.rng.normal(0.0, self.sensor.noise_n, (4096, 3))
+            self._noise = self.rng.normal(0.0, self.sensor.noise_n, (4096, 3)) + self._bias
             self._noise_i = 0
         n = self._noise[self._noise_i]
         self._noise_i += 1
@@ -136,18 +144,17 @@ class PegInHoleEnv:
 
     def step(self, setpoint: FloatArray) -> Observation:
         """Hold ``setpoint`` (3,) (m) for one control period and return the new observation."""
-        self._setpoint = np.asarray(setpoint, dtype=np.float64)
-        self.data.ctrl[:3] = self._setpoint
+        self._ctrl3[:] = setpoint
         for _ in range(self.n_sub):
-            self._mj.mj_step(self.model, self.data)
+            self._step_fn(self.model, self.data)
         self.t += self.control_dt
         self._update_force()
         return self.observe()
 
     def observe(self) -> Observation:
         """The robot's measurement now."""
-        noisy = self._force + self._bias + self._next_noise()
-        return Observation(self.t, self.data.qpos[:3].copy(), self.data.qvel[:3].copy(), noisy)
+        noisy = self._force + self._next_error()
+        return Observation(self.t, self._qpos3.copy(), self._qvel3.copy(), noisy)
 
     # ---------------------------------------------------------- ground truth
     def in_contact(self) -> bool:
