@@ -11,7 +11,7 @@ import copy
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -276,7 +276,20 @@ class Executor:
         C[tick.CF_ALPHA_S] = dmp.alpha_s
         C[tick.CF_LOG] = float(self.log is not None)
         C[tick.CF_HAS_WS] = float(self.workspace is not None)
-        C[tick.CF_MODE] = _MODE_CODE[DMP]
+        sp = self.spiral
+        spiral_slots: tuple[tuple[int, float], ...] = ((tick.CF_SP_K, sp.k), (tick.CF_SP_OMEGA, sp.omega),
+                            (tick.CF_SP_MAX_R, sp.max_radius),
+                            (tick.CF_SP_CONSTANT, float(sp.pattern == "constant_speed")),
+                            (tick.CF_SP_SPEED, sp.speed), (tick.CF_SP_FORCE, sp.contact_force_n),
+                            (tick.CF_SP_GAIN, sp.force_gain), (tick.CF_SP_Z_RATE, sp.max_z_rate),
+                            (tick.CF_SP_AXIAL, sp.align_axial_n),
+                            (tick.CF_SP_LATERAL, sp.align_lateral_n),
+                            (tick.CF_SP_HOLD, sp.align_hold_s), (tick.CF_SP_DROP, sp.drop_m),
+                            (tick.CF_SP_LIMIT, sp.force_limit_n),
+                            (tick.CF_SP_TIMEOUT, sp.timeout_s))  # fmt: skip
+        for slot, number in spiral_slots:
+            C[slot] = number
+        assert _MODE_CODE[DMP] == tick.MODE_DMP and _MODE_CODE[RECOVERY] == tick.MODE_RECOVERY
         kc, kd = self._kc, self._kd
         for name, value in (("w", w), ("b", b), ("const", kc[2]), ("prior", kc[3]),
                             ("dwell", kc[6]), ("means", kd[0]), ("prec", kd[1]), ("thr", kd[2]),
@@ -289,13 +302,18 @@ class Executor:
         self._S = np.zeros(L.s_size)
         self._S_cmd = self._S[L.s("cmd")]
         self._S_vel = self._S[L.s("vel")]
-        self._fused = tick.dmp_tick
+        self._fused = tick.steady_tick
         self._has_fused = True
 
     def _steady(self) -> bool:
-        """The fused tick can take over: following the DMP, not paused, phase not over."""
-        dmp = self.dmp
-        return self._started and self.status.mode == DMP and not dmp.paused and not dmp.finished
+        """The fused tick can take over: following the DMP (not paused, phase not over) or
+        searching."""
+        if not self._started:
+            return False
+        mode = self.status.mode
+        if mode == DMP:
+            return not self.dmp.paused and not self.dmp.finished
+        return mode == RECOVERY and self.spiral.active
 
     def _pack(self) -> None:
         """Hand the online state to the fused tick (its vector S is the truth until _unpack)."""
@@ -310,6 +328,18 @@ class Executor:
         S[tk.SF_COUNT] = float(self._kd[5][0])
         S[tk.SF_RAMP] = float(self._ramp)
         S[tk.SF_HOLD] = float(self._hold_xy is not None)
+        recovery = self.status.mode == RECOVERY
+        S[tk.SF_MODE] = tk.MODE_RECOVERY if recovery else tk.MODE_DMP
+        if recovery:
+            sp: dict[str, Any] = self.spiral.get_state()
+            for slot, name in ((tk.SP_T0, "t0"), (tk.SP_T_PREV, "t_prev"),
+                               (tk.SP_Z_START, "z_start"), (tk.SP_Z_SET, "z_set"),
+                               (tk.SP_S_TIME, "s_time"), (tk.SP_THETA, "theta"),
+                               (tk.SP_RADIUS, "radius")):  # fmt: skip
+                S[slot] = sp[name]
+            S[tk.SP_COND] = math.nan if sp["cond_since"] is None else sp["cond_since"]
+            S[L.s("center")] = sp["center"]
+            S[L.s("last_force")] = sp["last_force"]
         for name, value in (("belief", self._kc[5]), ("post", self._post),
                             ("goal_f", self._feature_goal), ("frame", self._frame),
                             ("rate", self._frame_rate), ("frame0", self._frame0),
@@ -341,6 +371,14 @@ class Executor:
         st.v = S[L.s("v")].copy()
         self._cmd = S[L.s("cmd")].copy()
         self._vel = S[L.s("vel")].copy()
+        if S[tk.SF_MODE] == tk.MODE_RECOVERY:
+            cond = float(S[tk.SP_COND])
+            self.spiral.set_state({
+                "t0": S[tk.SP_T0], "t_prev": S[tk.SP_T_PREV], "z_start": S[tk.SP_Z_START],
+                "z_set": S[tk.SP_Z_SET], "s_time": S[tk.SP_S_TIME], "theta": S[tk.SP_THETA],
+                "radius": S[tk.SP_RADIUS], "cond_since": None if math.isnan(cond) else cond,
+                "center": S[L.s("center")], "last_force": S[L.s("last_force")],
+            })  # fmt: skip
         self._packed = False
 
     def _hand_back(self, code: int, obs: Observation) -> Command:
@@ -453,7 +491,7 @@ class Executor:
                     log.commit_row()
                 st = self.status
                 st.stage = self._names[k]
-                return Command(t, self._S_cmd.copy(), self._S_vel.copy(), DMP, st.stage)
+                return Command(t, self._S_cmd.copy(), self._S_vel.copy(), st.mode, st.stage)
             return self._hand_back(k, obs)
         cmd = self._step(obs)
         if self._has_fused and self._steady():

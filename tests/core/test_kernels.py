@@ -107,7 +107,7 @@ def test_no_kernel_compiles_inside_the_control_loop(model, demo):
         for n in dir(mod)
         if hasattr(getattr(mod, n), "signatures")
     }
-    assert "tadmp.core.tick.dmp_tick" in jitted
+    assert "tadmp.core.tick.steady_tick" in jitted
     before = {n: len(k.signatures) for n, k in jitted.items()}
     for i in range(0, 38000, 7):  # through every stage, with the posterior, DMP and log kernels
         ex.step(Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]))

@@ -3,8 +3,9 @@
 Three executors run the same scenario: the fused tick (default), the per-part compiled kernels
 (fused tick off) and the numpy reference (``fast=False``); their logs, events and status must agree.
 The scenarios reach every hand-back of the fused tick: a sensor gap, NaN and stale samples
-(UNUSUAL), a force spike and a jam (ACT), the end of the phase (END), and the re-packing after a
-recovery (held lateral setpoint, grace period) and during a moving goal frame.
+(UNUSUAL), a force spike, a jam and each end of a spiral search (ACT), the end of the phase (END),
+and the re-packing into a search, after it (held lateral setpoint, grace period) and during a
+moving goal frame.
 """
 
 from collections import Counter
@@ -47,9 +48,10 @@ def _count_codes(ex):
     codes = Counter()
     fused = ex._fused
 
-    def counting(*args):
-        k = fused(*args)
-        codes[k if k < 0 else "tick"] += 1
+    def counting(C, at, S, *rest):
+        searching = S[tick.SF_MODE] == tick.MODE_RECOVERY
+        k = fused(C, at, S, *rest)
+        codes[k if k < 0 else ("search" if searching else "tick")] += 1
         return k
 
     ex._fused = counting
@@ -92,7 +94,24 @@ def test_jam_recovery_and_resume_are_equal(model, demo):
     codes = _assert_same(results)
     ex = results[0][0]
     assert ex.status.recovery_succeeded and ex.status.mode == "done"
-    assert codes[tick.ACT] >= 1 and codes["tick"] > 0.5 * demo.n_samples
+    assert codes[tick.ACT] >= 2  # the failure, and the tick the search found the hole
+    assert codes["tick"] > 0.5 * demo.n_samples
+    assert codes["search"] > 0.9 * 1e3 * ex.status.recovery_duration_s
+
+
+@pytest.mark.parametrize(
+    ("spiral", "reason"),
+    [({"pattern": "constant_speed"}, None), ({"max_radius": 1.5e-3}, "radius_exhausted"),
+     ({"timeout_s": 2.0}, "timeout")],
+)  # fmt: skip
+def test_search_variants_and_their_ends_are_equal(model, demo, spiral, reason):
+    robot = lambda: FakeRobot(demo.position[0], hole_offset=(0.003, 0.0))
+    results = _run_three(model, robot, max_time=90.0, spiral=spiral)
+    codes = _assert_same(results)
+    st = results[0][0].status
+    assert st.abort_reason == reason and codes["search"] > 1000
+    if reason is not None:
+        assert str(st.error) == str(results[2][0].status.error)
 
 
 def test_moving_goal_frame_is_equal(model, demo):

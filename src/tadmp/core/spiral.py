@@ -128,6 +128,38 @@ class SpiralSearch:
         self.offset = np.zeros(2)
         self.last_force = np.zeros(3)
 
+    STATE = ("t0", "t_prev", "center", "z_start", "z_set", "s_time", "theta", "radius",
+             "cond_since", "last_force")  # fmt: skip
+    """Names of the online state of a search (:meth:`get_state`)."""
+
+    def get_state(self) -> dict[str, object]:
+        """The online state of the running search (for a compiled tick to carry on)."""
+        if not self._active:
+            raise NotFittedError("call start() before get_state()")
+        return {"t0": self.t0, "t_prev": self._t_prev, "center": self.center.copy(),
+                "z_start": self.z_start, "z_set": self.z_set, "s_time": self.s_time,
+                "theta": self.theta, "radius": self.radius, "cond_since": self._cond_since,
+                "last_force": self.last_force.copy()}  # fmt: skip
+
+    def set_state(self, state: dict[str, object]) -> None:
+        """Continue from a state :meth:`get_state` gave (and a compiled tick advanced)."""
+        self.t0 = float(state["t0"])  # type: ignore[arg-type]
+        self._t_prev = float(state["t_prev"])  # type: ignore[arg-type]
+        self.center = np.array(state["center"], dtype=np.float64)
+        self.z_start = float(state["z_start"])  # type: ignore[arg-type]
+        self.z_set = float(state["z_set"])  # type: ignore[arg-type]
+        self.s_time = float(state["s_time"])  # type: ignore[arg-type]
+        self.theta = float(state["theta"])  # type: ignore[arg-type]
+        self.radius = float(state["radius"])  # type: ignore[arg-type]
+        cond = state["cond_since"]
+        self._cond_since = None if cond is None else float(cond)  # type: ignore[arg-type]
+        self.last_force = np.array(state["last_force"], dtype=np.float64)
+
+    @property
+    def active(self) -> bool:
+        """A search has started and not ended."""
+        return self._active
+
     @property
     def elapsed(self) -> float:
         """Search time so far (s)."""

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from tadmp.core.kernels import _jit
 from tadmp.executor import Observation
 from tadmp.sim.scene import SceneParams, build_scene_xml
 
@@ -47,6 +48,22 @@ class GroundTruth:
     depth: float  # peg tip below the top surface (m); negative above it
     tip: FloatArray  # peg tip position, world (m)
     contact_force: float  # |force| from the sensor, noise-free (N)
+
+
+@_jit
+def _sense(R, sensor, tare, error, i, qpos, qvel, force, max_f2, out):  # type: ignore[no-untyped-def]
+    """The flange sensor's force rotated into the world and tared, into ``force`` (3,), its
+    largest square into ``max_f2`` (1,); the measurement into ``out`` (9,): position, velocity,
+    force plus ``error[i]`` (bias and noise)."""
+    f2 = 0.0
+    for j in range(3):
+        force[j] = tare[j] - (R[j, 0] * sensor[0] + R[j, 1] * sensor[1] + R[j, 2] * sensor[2])
+        f2 += force[j] * force[j]
+        out[j] = qpos[j]
+        out[3 + j] = qvel[j]
+        out[6 + j] = force[j] + error[i, j]
+    if f2 > max_f2[0]:
+        max_f2[0] = f2
 
 
 class PegInHoleEnv:
@@ -110,7 +127,7 @@ class PegInHoleEnv:
         self._force = np.zeros(3)
         self.t = 0.0
         self._stage = 0
-        self._max_f2 = 0.0
+        self._max_f2 = np.zeros(1)
         return self.observe()
 
     def _raw_force(self) -> FloatArray:
@@ -124,23 +141,7 @@ class PegInHoleEnv:
     @property
     def max_force(self) -> float:
         """Largest noise-free ``|F|`` since the reset (N)."""
-        return math.sqrt(self._max_f2)
-
-    def _update_force(self) -> None:
-        f = self._tare - self._R @ self._sensor
-        self._force = f
-        f2 = float(f @ f)
-        if f2 > self._max_f2:
-            self._max_f2 = f2
-
-    def _next_error(self) -> FloatArray:
-        """The sensor's error on this sample: bias plus Gaussian noise (3,) (N)."""
-        if self._noise_i >= self._noise.shape[0]:  # draw in blocks: same sequence, less overhead
-            self._noise = self.rng.normal(0.0, self.sensor.noise_n, (4096, 3)) + self._bias
-            self._noise_i = 0
-        n = self._noise[self._noise_i]
-        self._noise_i += 1
-        return n
+        return math.sqrt(float(self._max_f2[0]))
 
     def step(self, setpoint: FloatArray) -> Observation:
         """Hold ``setpoint`` (3,) (m) for one control period and return the new observation."""
@@ -148,13 +149,19 @@ class PegInHoleEnv:
         for _ in range(self.n_sub):
             self._step_fn(self.model, self.data)
         self.t += self.control_dt
-        self._update_force()
         return self.observe()
 
     def observe(self) -> Observation:
-        """The robot's measurement now."""
-        noisy = self._force + self._next_error()
-        return Observation(self.t, self._qpos3.copy(), self._qvel3.copy(), noisy)
+        """The robot's measurement now: TCP position (m), velocity (m/s) and the tared
+        world-frame force with the sensor's bias and Gaussian noise (N)."""
+        if self._noise_i >= self._noise.shape[0]:  # draw in blocks: same sequence, less overhead
+            self._noise = self.rng.normal(0.0, self.sensor.noise_n, (4096, 3)) + self._bias
+            self._noise_i = 0
+        out = np.empty(9)
+        _sense(self._R, self._sensor, self._tare, self._noise, self._noise_i, self._qpos3,
+               self._qvel3, self._force, self._max_f2, out)  # fmt: skip
+        self._noise_i += 1
+        return Observation(self.t, out[:3], out[3:6], out[6:])
 
     # ---------------------------------------------------------- ground truth
     def in_contact(self) -> bool:
