@@ -28,6 +28,7 @@ from online_tick import percentiles, time_executor  # noqa: E402
 from fake_robot import K  # noqa: E402
 from synthetic import synthetic_demo  # noqa: E402
 from tadmp import DMP, Executor, Observation, TaskModel  # noqa: E402
+from tadmp._files import atomic_write  # noqa: E402
 from tadmp.core.features import stage_features  # noqa: E402
 
 
@@ -100,23 +101,36 @@ def training(demo: Any) -> dict[str, Any]:
     }
 
 
+def _rss_mb() -> float:
+    """Resident set size of this process now (MB), from /proc."""
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1e3
+    return float("nan")
+
+
 def memory(model: TaskModel, minutes: float) -> dict[str, Any]:
+    """A long execution: the log grows by its preallocated chunks and nothing else grows."""
     ex = Executor(model)
     n = int(minutes * 60_000)
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     p = model.dmp.start_.copy()
     zero = np.zeros(3)
+    rss = [_rss_mb()]
     for i in range(n):
         ex.step(Observation(i * 1e-3, p, zero, zero))
-    rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        if (i + 1) % 60_000 == 0:
+            rss.append(_rss_mb())
     log = ex.log
     assert log is not None
+    growth = rss[-1] - rss[0]
     return {
         "ticks": n,
         "log_mb": log.nbytes / 1e6,
         "log_bytes_per_tick": log.nbytes / n,
-        "peak_rss_growth_mb": (rss1 - rss0) / 1e3,
-        "peak_rss_mb": rss1 / 1e3,
+        "rss_mb_each_minute": rss,
+        "rss_growth_mb": growth,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3,
     }
 
 
@@ -137,7 +151,8 @@ def main() -> None:
         out["simulation"] = sim_speed.measure()
     out["memory_execution_log"] = memory(model, 1.0 if args.quick else 10.0)
     text = json.dumps(out, indent=2)
-    args.out.write_text(text + "\n")
+    with atomic_write(args.out, "w") as fh:
+        fh.write(text + "\n")
     print(text)
 
 

@@ -152,12 +152,18 @@ def test_workspace_clip_is_equal(model, demo):
     assert cmd[:, 0].max() <= hi[0] + 1e-12 and np.isclose(cmd[:, 0].max(), hi[0])
 
 
-def test_halt_while_fused_takes_the_state_back(model, demo):
+def _drive(model, demo, ticks):
+    """An executor and its robot after ``ticks`` fused ticks; the last observation."""
     ex = Executor(model)
     robot = FakeRobot(demo.position[0])
     obs = robot.observe()
-    for _ in range(2000):
+    for _ in range(ticks):
         obs = robot.apply(ex.step(obs).position)
+    return ex, robot, obs
+
+
+def test_halt_while_fused_takes_the_state_back(model, demo):
+    ex, robot, obs = _drive(model, demo, 2000)
     assert ex._packed
     before = ex.log["command_position"][-1].copy()
     ex.halt(obs.t, "stopped", "stop requested")
@@ -168,11 +174,7 @@ def test_halt_while_fused_takes_the_state_back(model, demo):
 
 def test_fused_layout_round_trips(model, demo):
     """Pack then unpack leaves the executor's state as it was."""
-    ex = Executor(model)
-    robot = FakeRobot(demo.position[0])
-    obs = robot.observe()
-    for _ in range(500):
-        obs = robot.apply(ex.step(obs).position)
+    ex, _, _ = _drive(model, demo, 500)
     ex._unpack()
     state = (ex._t_prev, ex.dmp.time, ex._cmd.copy(), ex._kc[5].copy(), ex.dmp.position.copy())
     ex._pack()

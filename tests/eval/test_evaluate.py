@@ -42,6 +42,14 @@ def test_report_and_metrics_hold_every_section(quick):
     by_offset = {r["offset_mm"]: r for r in metrics["recovery"]["norecovery"]}
     assert by_offset[3.0]["success_rate"] == 0.0  # a 3 mm offset jams without recovery
     assert {r["offset_mm"]: r for r in metrics["recovery"]["paper"]}[3.0]["success_rate"] == 1.0
+    # detection: jams are the misaligned no-recovery runs that did not go in, counted apart
+    det = metrics["detection"]["variants"]
+    default = det["tadmp default (10 samples, force margin 1.25)"]
+    went_in = sum(r["runs"] * r["success_rate"] for r in metrics["recovery"]["norecovery"]
+                  if r["offset_mm"] >= 1.5)  # fmt: skip
+    assert default["n_went_in"] == round(went_in) and default["n_jams"] >= 1
+    assert default["detection_rate"] == 1.0
+    assert default["went_in_flagged"] <= det["transition tolerant, 10 samples"]["went_in_flagged"]
 
 
 def test_resume_runs_nothing_again(quick, capsys):
