@@ -11,7 +11,7 @@ from tadmp.sim.teleop import teleop_demonstration
 
 demo = teleop_demonstration(seed=0)  # or tadmp.load_demonstration("demo.csv", labels="l.yaml")
 model = TaskModel.learn(demo, stiffness=np.array([3000.0, 3000.0, 2000.0]))  # N/m of the robot
-run = run_case(model, SimCase(offset_m=0.003, direction_deg=45.0))  # peg 3 mm off in the gripper
+run = run_case(model, SimCase(offset_m=0.003, direction_deg=0.0))  # peg 3 mm off in the gripper
 s = run.summary
 print(f"success={s['success']} depth={s['final_depth_mm']:.1f} mm stage accuracy "
       f"{100 * s['stage_accuracy']:.1f} %")  # fmt: skip
