@@ -110,3 +110,25 @@ def test_scene_geometry_and_bad_parameters():
     with pytest.raises(ConfigError, match="friction"):
         SceneParams(friction=-1).validated()
     assert math.isclose(PegInHoleEnv(sc).control_dt, 0.001)
+
+
+def test_contact_shortcut_equals_the_full_geom_check():
+    """in_contact skips reading the contact list when the table is out of reach: it must agree
+    with the full check on every tick, on the rim, in the hole and next to the fixture."""
+    env = PegInHoleEnv(SceneParams(grasp_offset=(0.003, 0.0)), seed=0)
+    d = env.data
+
+    def full_check():
+        return d.ncon > 0 and bool(np.any((d.contact.geom[: d.ncon] != env._table).all(axis=1)))
+
+    seen = set()
+    for xy in ((0.0, 0.0), (0.003, 0.0), (0.09, 0.0)):  # in, on the rim, beside the fixture
+        env.reset(GOAL + np.array([xy[0], xy[1], 0.05]))
+        for i in range(3000):
+            z = GOAL[2] + 0.05 - 0.03 * i / 1000
+            env.step(np.array([GOAL[0] + xy[0], GOAL[1] + xy[1], z]))
+            assert env.in_contact() == full_check()
+            row = env.truth_row()
+            seen.add((row[1], d.ncon > 0))
+    assert (True, True) in seen and (False, False) in seen
+    assert (False, True) in seen  # beside the fixture the peg lands on the table: not a contact

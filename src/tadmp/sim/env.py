@@ -111,6 +111,10 @@ class PegInHoleEnv:
         self._qvel3 = d.qvel[:3]
         self._sensor = d.sensordata[self._adr : self._adr + 3]
         self._R = d.site_xmat[self._site].reshape(3, 3)
+        self._tip_xyz = d.site_xpos[self._tip]
+        self._z_top = self.scene.z_top
+        # above this height the peg's tip (its lowest point, but for a tilt) is far off the table
+        self._table_clear_z = float(self.model.geom_pos[self._table][2]) + 0.005
         self.reset(np.array(self.scene.goal) + np.array([0.0, 0.0, 0.06]))
 
     # ------------------------------------------------------------------ run
@@ -169,18 +173,26 @@ class PegInHoleEnv:
         d = self.data
         if d.ncon == 0:
             return False
+        if self._tip_xyz[2] > self._table_clear_z:  # the peg cannot reach the table from here
+            return True
         # only the peg moves: every contact involves it, and the table is the one non-fixture geom
         geoms = d.contact.geom[: d.ncon]
         return bool(np.any((geoms != self._table).all(axis=1)))
 
-    def ground_truth(self) -> GroundTruth:
-        """Stage from contact and geometry; it only moves forward."""
-        tip = self.data.site_xpos[self._tip].copy()
-        depth = self.scene.z_top - float(tip[2])
+    def truth_row(self) -> tuple[int, bool, float, float, float, float]:
+        """:meth:`ground_truth` as a plain tuple, for a loop that records every tick: stage,
+        contact, depth (m), tip position (m)."""
+        x, y, z = self._tip_xyz
+        depth = self._z_top - float(z)
         contact = self.in_contact()
         if self._stage == 0 and contact:
             self._stage = 1
         if depth > INSERTED_M:  # also straight from approach when the peg never touched the rim
             self._stage = 2
+        return self._stage, contact, depth, float(x), float(y), float(z)
+
+    def ground_truth(self) -> GroundTruth:
+        """Stage from contact and geometry; it only moves forward."""
+        stage, contact, depth, x, y, z = self.truth_row()
         f = self._force
-        return GroundTruth(self._stage, contact, depth, tip, math.sqrt(float(f @ f)))
+        return GroundTruth(stage, contact, depth, np.array([x, y, z]), math.sqrt(float(f @ f)))

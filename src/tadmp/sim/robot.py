@@ -68,7 +68,7 @@ class SimRobot:
             max_time if max_time is not None else executor.tau * executor.model.dmp.duration_ + 60.0
         )
         obs: Observation | None = env.reset(np.asarray(start, dtype=np.float64))
-        gt_rows: list[tuple[float, ...]] = []
+        gt_rows: list[tuple[int, bool, float, float, float, float]] = []
         log = executor.log
         end_t: float | None = None
         last_cmd = np.asarray(start, dtype=np.float64)
@@ -79,10 +79,7 @@ class SimRobot:
                 cmd = executor.step(seen)
                 last_cmd = cmd.position
                 if log is not None and len(log) > n:
-                    g = env.ground_truth()
-                    gt_rows.append(
-                        (g.stage, float(g.contact), g.depth, g.tip[0], g.tip[1], g.tip[2])
-                    )
+                    gt_rows.append(env.truth_row())
             if executor.finished and end_t is None:
                 end_t = env.t
             if end_t is not None and env.t - end_t >= after_end_s:
