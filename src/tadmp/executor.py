@@ -255,6 +255,10 @@ class Executor:
         self._row = ExecutionLog(self.model.stage_names).next_row().copy()  # when not logging
         self._prepare_fused(w, b)
 
+    # ------------------------------------------- the fused steady tick (tadmp.core.tick)
+    # While _packed, the vector _S holds the online state (DMP, frame, filter, detector count,
+    # spiral, command); _pack and _unpack move it between _S and the Python objects, which are
+    # the truth otherwise. Every tick the kernel hands back is finished by the Python code.
     def _prepare_fused(self, w: FloatArray, b: FloatArray) -> None:
         """Pack the constants of the fused steady tick (:mod:`tadmp.core.tick`) and compile it."""
         from tadmp.core import tick
