@@ -11,7 +11,7 @@ import copy
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -280,20 +280,10 @@ class Executor:
         C[tick.CF_ALPHA_S] = dmp.alpha_s
         C[tick.CF_LOG] = float(self.log is not None)
         C[tick.CF_HAS_WS] = float(self.workspace is not None)
-        sp = self.spiral
-        spiral_slots: tuple[tuple[int, float], ...] = ((tick.CF_SP_K, sp.k), (tick.CF_SP_OMEGA, sp.omega),
-                            (tick.CF_SP_MAX_R, sp.max_radius),
-                            (tick.CF_SP_CONSTANT, float(sp.pattern == "constant_speed")),
-                            (tick.CF_SP_SPEED, sp.speed), (tick.CF_SP_FORCE, sp.contact_force_n),
-                            (tick.CF_SP_GAIN, sp.force_gain), (tick.CF_SP_Z_RATE, sp.max_z_rate),
-                            (tick.CF_SP_AXIAL, sp.align_axial_n),
-                            (tick.CF_SP_LATERAL, sp.align_lateral_n),
-                            (tick.CF_SP_HOLD, sp.align_hold_s), (tick.CF_SP_DROP, sp.drop_m),
-                            (tick.CF_SP_LIMIT, sp.force_limit_n),
-                            (tick.CF_SP_TIMEOUT, sp.timeout_s))  # fmt: skip
-        for slot, number in spiral_slots:
-            C[slot] = number
-        assert _MODE_CODE[DMP] == tick.MODE_DMP and _MODE_CODE[RECOVERY] == tick.MODE_RECOVERY
+        for name, slot in tick.SPIRAL_PARAMS.items():
+            value = getattr(self.spiral, name)
+            C[slot] = float(value == "constant_speed") if name == "pattern" else value
+        C[tick.CF_RECOVERY_CODE] = _MODE_CODE[RECOVERY]
         kc, kd = self._kc, self._kd
         for name, value in (("w", w), ("b", b), ("const", kc[2]), ("prior", kc[3]),
                             ("dwell", kc[6]), ("means", kd[0]), ("prec", kd[1]), ("thr", kd[2]),
@@ -332,18 +322,13 @@ class Executor:
         S[tk.SF_COUNT] = float(self._kd[5][0])
         S[tk.SF_RAMP] = float(self._ramp)
         S[tk.SF_HOLD] = float(self._hold_xy is not None)
-        recovery = self.status.mode == RECOVERY
-        S[tk.SF_MODE] = tk.MODE_RECOVERY if recovery else tk.MODE_DMP
-        if recovery:
-            sp: dict[str, Any] = self.spiral.get_state()
-            for slot, name in ((tk.SP_T0, "t0"), (tk.SP_T_PREV, "t_prev"),
-                               (tk.SP_Z_START, "z_start"), (tk.SP_Z_SET, "z_set"),
-                               (tk.SP_S_TIME, "s_time"), (tk.SP_THETA, "theta"),
-                               (tk.SP_RADIUS, "radius")):  # fmt: skip
-                S[slot] = sp[name]
-            S[tk.SP_COND] = math.nan if sp["cond_since"] is None else sp["cond_since"]
-            S[L.s("center")] = sp["center"]
-            S[L.s("last_force")] = sp["last_force"]
+        S[tk.SF_MODE] = _MODE_CODE[self.status.mode]
+        if self.status.mode == RECOVERY:
+            for name, value in self.spiral.get_state().items():
+                if name in tk.SPIRAL_SCALARS:
+                    S[tk.SPIRAL_SCALARS[name]] = math.nan if value is None else value
+                else:  # center, last_force
+                    S[L.s(name)] = value
         for name, value in (("belief", self._kc[5]), ("post", self._post),
                             ("goal_f", self._feature_goal), ("frame", self._frame),
                             ("rate", self._frame_rate), ("frame0", self._frame0),
@@ -375,14 +360,15 @@ class Executor:
         st.v = S[L.s("v")].copy()
         self._cmd = S[L.s("cmd")].copy()
         self._vel = S[L.s("vel")].copy()
-        if S[tk.SF_MODE] == tk.MODE_RECOVERY:
-            cond = float(S[tk.SP_COND])
-            self.spiral.set_state({
-                "t0": S[tk.SP_T0], "t_prev": S[tk.SP_T_PREV], "z_start": S[tk.SP_Z_START],
-                "z_set": S[tk.SP_Z_SET], "s_time": S[tk.SP_S_TIME], "theta": S[tk.SP_THETA],
-                "radius": S[tk.SP_RADIUS], "cond_since": None if math.isnan(cond) else cond,
-                "center": S[L.s("center")], "last_force": S[L.s("last_force")],
-            })  # fmt: skip
+        if S[tk.SF_MODE] == _MODE_CODE[RECOVERY]:
+            state: dict[str, object] = {
+                name: float(S[slot]) for name, slot in tk.SPIRAL_SCALARS.items()
+            }
+            if math.isnan(float(S[tk.SP_COND])):
+                state["cond_since"] = None
+            state["center"] = S[L.s("center")]
+            state["last_force"] = S[L.s("last_force")]
+            self.spiral.set_state(state)
         self._packed = False
 
     def _hand_back(self, code: int, obs: Observation) -> Command:

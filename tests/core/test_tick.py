@@ -49,7 +49,7 @@ def _count_codes(ex):
     fused = ex._fused
 
     def counting(C, at, S, *rest):
-        searching = S[tick.SF_MODE] == tick.MODE_RECOVERY
+        searching = S[tick.SF_MODE] == C[tick.CF_RECOVERY_CODE]
         k = fused(C, at, S, *rest)
         codes[k if k < 0 else ("search" if searching else "tick")] += 1
         return k

@@ -21,6 +21,7 @@ import numpy as np
 __all__ = [
     "AVAILABLE",
     "all_finite",
+    "bounded_delta",
     "detect_batch",
     "dmp_step",
     "finish_tick",
@@ -231,8 +232,9 @@ def dmp_step(
 
 
 @_jit
-def limit_step(target, cmd, max_step, dt, vel):
-    """Move ``cmd`` (3,) towards ``target`` by at most ``max_step`` (m); velocity into ``vel``."""
+def bounded_delta(target, cmd, max_step):
+    """The step from ``cmd`` (3,) towards ``target`` (3,), at most ``max_step`` (m) long; zero for
+    a non-finite target (the setpoint holds)."""
     ok = True
     for j in range(3):
         if not math.isfinite(target[j]):
@@ -242,15 +244,16 @@ def limit_step(target, cmd, max_step, dt, vel):
     d2 = target[2] - cmd[2] if ok else 0.0
     n = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
     scale = max_step / n if n > max_step else 1.0
-    d0 *= scale
-    d1 *= scale
-    d2 *= scale
-    cmd[0] += d0
-    cmd[1] += d1
-    cmd[2] += d2
-    vel[0] = d0 / dt
-    vel[1] = d1 / dt
-    vel[2] = d2 / dt
+    return d0 * scale, d1 * scale, d2 * scale
+
+
+@_jit
+def limit_step(target, cmd, max_step, dt, vel):
+    """Move ``cmd`` (3,) towards ``target`` by at most ``max_step`` (m); velocity into ``vel``."""
+    delta = bounded_delta(target, cmd, max_step)
+    for j in range(3):
+        cmd[j] += delta[j]
+        vel[j] = delta[j] / dt
 
 
 def warm_up() -> None:

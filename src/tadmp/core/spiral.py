@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -128,11 +129,7 @@ class SpiralSearch:
         self.offset = np.zeros(2)
         self.last_force = np.zeros(3)
 
-    STATE = ("t0", "t_prev", "center", "z_start", "z_set", "s_time", "theta", "radius",
-             "cond_since", "last_force")  # fmt: skip
-    """Names of the online state of a search (:meth:`get_state`)."""
-
-    def get_state(self) -> dict[str, object]:
+    def get_state(self) -> dict[str, Any]:
         """The online state of the running search (for a compiled tick to carry on)."""
         if not self._active:
             raise NotFittedError("call start() before get_state()")

@@ -28,7 +28,15 @@ import math
 
 import numpy as np
 
-from tadmp.core.kernels import _jit, _perceive, all_finite, dmp_step, move_frame, write_row
+from tadmp.core.kernels import (
+    _jit,
+    _perceive,
+    all_finite,
+    bounded_delta,
+    dmp_step,
+    move_frame,
+    write_row,
+)
 
 __all__ = ["ACT", "END", "UNUSUAL", "TickLayout", "steady_tick"]
 
@@ -38,16 +46,28 @@ UNUSUAL, ACT, END = -1, -2, -3
 (CF_FILTER, CF_TOLERANT, CF_PERSIST, CF_MIN_FORCE, CF_FORCE_LIMIT, CF_TIMEOUT, CF_MAX_STEP,
  CF_DT_NOM, CF_ALPHA, CF_BETA, CF_ALPHA_S, CF_LOG, CF_HAS_WS, CF_SP_K, CF_SP_OMEGA, CF_SP_MAX_R,
  CF_SP_CONSTANT, CF_SP_SPEED, CF_SP_FORCE, CF_SP_GAIN, CF_SP_Z_RATE, CF_SP_AXIAL, CF_SP_LATERAL,
- CF_SP_HOLD, CF_SP_DROP, CF_SP_LIMIT, CF_SP_TIMEOUT) = range(27)  # fmt: skip
-C_SCALARS = 27
-# scalar slots of S: SF_D..SF_FMAG are the perception's outputs (contiguous), SF_MODE the mode
-# code of the log (MODE_DMP or MODE_RECOVERY), SP_* the spiral's state (SP_COND NaN: no
-# aligned-looking force yet)
+ CF_SP_HOLD, CF_SP_DROP, CF_SP_LIMIT, CF_SP_TIMEOUT, CF_RECOVERY_CODE) = range(28)  # fmt: skip
+C_SCALARS = 28
+# scalar slots of S: SF_D..SF_FMAG are the perception's outputs (contiguous), SF_MODE the log's
+# mode code (searching when it equals C[CF_RECOVERY_CODE]), SP_* the spiral's state (SP_COND NaN:
+# no aligned-looking force yet)
 (SF_T_PREV, SF_T_GOOD, SF_DT, SF_TIME, SF_T_DMP, SF_T_RAMP, SF_GRACE, SF_COUNT, SF_RAMP, SF_HOLD,
  SF_K, SF_D, SF_THR, SF_FAIL, SF_FMAG, SF_MODE, SP_T0, SP_T_PREV, SP_Z_START, SP_Z_SET, SP_S_TIME,
  SP_THETA, SP_RADIUS, SP_COND) = range(24)  # fmt: skip
 S_SCALARS = 24
-MODE_DMP, MODE_RECOVERY = 0.0, 1.0  # tadmp.data.log.MODES codes
+
+SPIRAL_PARAMS = {"k": CF_SP_K, "omega": CF_SP_OMEGA, "max_radius": CF_SP_MAX_R,
+                 "pattern": CF_SP_CONSTANT, "speed": CF_SP_SPEED, "contact_force_n": CF_SP_FORCE,
+                 "force_gain": CF_SP_GAIN, "max_z_rate": CF_SP_Z_RATE,
+                 "align_axial_n": CF_SP_AXIAL, "align_lateral_n": CF_SP_LATERAL,
+                 "align_hold_s": CF_SP_HOLD, "drop_m": CF_SP_DROP, "force_limit_n": CF_SP_LIMIT,
+                 "timeout_s": CF_SP_TIMEOUT}  # fmt: skip
+"""SpiralSearch.get_params() names -> slots of C (``pattern``: 1 for the constant-speed spiral)."""
+SPIRAL_SCALARS = {"t0": SP_T0, "t_prev": SP_T_PREV, "z_start": SP_Z_START, "z_set": SP_Z_SET,
+                  "s_time": SP_S_TIME, "theta": SP_THETA, "radius": SP_RADIUS,
+                  "cond_since": SP_COND}  # fmt: skip
+"""SpiralSearch.get_state() scalar names -> slots of S (``cond_since`` None <-> NaN); ``center``
+and ``last_force`` are array blocks of the same names."""
 
 C_ARRAYS = ("w", "b", "const", "prior", "dwell", "means", "prec", "thr", "centers", "widths",
             "weights", "ws")  # fmt: skip
@@ -141,7 +161,7 @@ def steady_tick(C, at, S, p, v, f, t, row):
         return ACT
     # 3. the target: the DMP in its frame, or the spiral search
     target = _block(S, at, OS_TARGET, 3)
-    if S[SF_MODE] == MODE_RECOVERY:
+    if S[SF_MODE] == C[CF_RECOVERY_CODE]:
         if not _spiral_step(C, at, S, p, f, t, target):
             return ACT
     elif S[SF_FAIL] > 0.0 and t >= S[SF_GRACE]:
@@ -152,14 +172,7 @@ def steady_tick(C, at, S, p, v, f, t, row):
     cmd = _block(S, at, OS_CMD, 3)
     vel = _block(S, at, OS_VEL, 3)
     dt_v = max(dt, C[CF_DT_NOM])
-    ok = all_finite(target, target, target)  # never pass a non-finite target on
-    d0 = target[0] - cmd[0] if ok else 0.0
-    d1 = target[1] - cmd[1] if ok else 0.0
-    d2 = target[2] - cmd[2] if ok else 0.0
-    norm = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-    max_step = C[CF_MAX_STEP]
-    scale = max_step / norm if norm > max_step else 1.0
-    delta = (d0 * scale, d1 * scale, d2 * scale)
+    delta = bounded_delta(target, cmd, C[CF_MAX_STEP])  # zero for a non-finite target
     if C[CF_HAS_WS] > 0.0:
         ws = at[OC_WS]
         for j in range(3):
@@ -261,6 +274,7 @@ def warm_up() -> None:
     C[L.c("dwell")] = 1.0
     C[L.c("thr")] = 1.0
     C[CF_TIMEOUT] = 1.0
+    C[CF_RECOVERY_CODE] = 1.0
     S = np.zeros(L.s_size)
     S[SF_T_PREV] = -1.0
     S[SF_T_DMP] = 1.0
