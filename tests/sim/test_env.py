@@ -132,3 +132,25 @@ def test_contact_shortcut_equals_the_full_geom_check():
             seen.add((row[1], d.ncon > 0))
     assert (True, True) in seen and (False, False) in seen
     assert (False, True) in seen  # beside the fixture the peg lands on the table: not a contact
+
+
+def test_islands_off_is_the_same_physics_bit_for_bit():
+    """The scene turns MuJoCo's constraint islands off for speed: with one moving body the contact
+    solution must not change at all, on the rim and while sliding along it."""
+    import mujoco
+
+    env = PegInHoleEnv(SceneParams(grasp_offset=(0.003, 0.0)), SensorParams(noise_n=0.0), seed=0)
+    assert env.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_ISLAND
+    on = PegInHoleEnv(SceneParams(grasp_offset=(0.003, 0.0)), SensorParams(noise_n=0.0), seed=0)
+    on.model.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+    start = GOAL + np.array([0.0, 0.0, 0.035])
+    forces = []
+    for e in (env, on):
+        e.reset(start)
+        rows = []
+        for i in range(2000):  # press on the rim, then circle 2 mm on it
+            w = 2 * math.pi * max(i - 800, 0) / 1000
+            rows.append(e.step(start + np.array([0.002 * math.sin(w), 0.0, -0.012])).force)
+        forces.append(np.array(rows))
+    assert env.data.ncon >= 4 and abs(forces[0][-1, 2]) > 5.0  # really in contact
+    np.testing.assert_array_equal(forces[0], forces[1])

@@ -10,7 +10,9 @@ The end effector hangs on three slide joints (and optionally three hinges for ro
 driven by position actuators with gravity compensation: a Cartesian impedance controller whose
 setpoint is the actuator's ``ctrl``. Contact settings come from the feasibility study (DESIGN §5):
 ``implicitfast``, elliptic cones, multi-CCD, zero margin, ``solref 0.01 1``,
-``solimp 0.95 0.99 0.001``.
+``solimp 0.95 0.99 0.001``. Constraint islands are off: the scene has one moving body, so there is
+one island and the solution is the same bit for bit, and finding it was 5 % of a contact step
+(valgrind instruction count).
 """
 
 from __future__ import annotations
@@ -152,7 +154,9 @@ def build_scene_xml(p: SceneParams) -> str:
     return f"""<mujoco model="tadmp_peg_in_hole">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{p.timestep}" integrator="implicitfast" cone="elliptic" impratio="1"
-          solver="Newton" iterations="50" tolerance="1e-8"><flag multiccd="enable"/></option>
+          solver="Newton" iterations="50" tolerance="1e-8">
+    <flag multiccd="enable" island="disable"/>
+  </option>
   <asset><mesh name="pegmesh" vertex="{verts}"/></asset>
   <default>
     <geom condim="3" friction="{friction}" solref="0.01 1" solimp="0.95 0.99 0.001"
