@@ -50,20 +50,26 @@ class GroundTruth:
     contact_force: float  # |force| from the sensor, noise-free (N)
 
 
+BLOCK_TICKS = 4096
+"""Ticks per block of sensor noise and observation buffers."""
+
+
 @_jit
-def _sense(R, sensor, tare, error, i, qpos, qvel, force, max_f2, out):  # type: ignore[no-untyped-def]
-    """The flange sensor's force rotated into the world and tared, into ``force`` (3,), its
-    largest square into ``max_f2`` (1,); the measurement into ``out`` (9,): position, velocity,
-    force plus ``error[i]`` (bias and noise)."""
+def _sense(R, sensor, qpos, qvel, state, block, i):  # type: ignore[no-untyped-def]
+    """One measurement, into row ``i`` of ``block`` (4, BLOCK_TICKS, 3): position, velocity and
+    force plus the noise ``block[0, i]`` (bias and Gaussian noise) in ``block[1:, i]``. The
+    flange sensor's force is rotated into the world and tared with ``state[0:3]``; the true force
+    goes into ``state[3:6]`` and the largest ``|F|^2`` so far into ``state[6]``."""
     f2 = 0.0
     for j in range(3):
-        force[j] = tare[j] - (R[j, 0] * sensor[0] + R[j, 1] * sensor[1] + R[j, 2] * sensor[2])
-        f2 += force[j] * force[j]
-        out[j] = qpos[j]
-        out[3 + j] = qvel[j]
-        out[6 + j] = force[j] + error[i, j]
-    if f2 > max_f2[0]:
-        max_f2[0] = f2
+        f = state[j] - (R[j, 0] * sensor[0] + R[j, 1] * sensor[1] + R[j, 2] * sensor[2])
+        state[3 + j] = f
+        f2 += f * f
+        block[1, i, j] = qpos[j]
+        block[2, i, j] = qvel[j]
+        block[3, i, j] = f + block[0, i, j]
+    if f2 > state[6]:
+        state[6] = f2
 
 
 class PegInHoleEnv:
@@ -101,8 +107,12 @@ class PegInHoleEnv:
         self._tip = int(self.model.site("tip").id)
         self._table = int(self.model.geom("table").id)
         self._bias = np.asarray(self.sensor.bias_n, dtype=np.float64)
-        self._noise = np.zeros((0, 3))
-        self._noise_i = 0
+        # tare (3), true force (3), largest |F|^2 (1); noise and observations come in blocks
+        self._state = np.zeros(7)
+        self._tare, self._force, self._max_f2 = self._state[0:3], self._state[3:6], self._state[6:]
+        self._block = np.zeros((4, 0, 3))
+        self._obs_p, self._obs_v, self._obs_f = self._block[1], self._block[2], self._block[3]
+        self._block_i = 0
         # views into MjData's buffers (fixed for the data's lifetime): no lookup per tick
         d = self.data
         self._step_fn = mujoco.mj_step
@@ -127,11 +137,10 @@ class PegInHoleEnv:
         mj.mj_forward(self.model, self.data)
         for _ in range(50):  # settle, then tare at rest in free space
             mj.mj_step(self.model, self.data)
-        self._tare = self._raw_force()
-        self._force = np.zeros(3)
+        self._state[:] = 0.0
+        self._tare[:] = self._raw_force()
         self.t = 0.0
         self._stage = 0
-        self._max_f2 = np.zeros(1)
         return self.observe()
 
     def _raw_force(self) -> FloatArray:
@@ -149,23 +158,29 @@ class PegInHoleEnv:
 
     def step(self, setpoint: FloatArray) -> Observation:
         """Hold ``setpoint`` (3,) (m) for one control period and return the new observation."""
-        self._ctrl3[:] = setpoint
-        for _ in range(self.n_sub):
+        self._ctrl3[...] = setpoint
+        if self.n_sub == 1:
             self._step_fn(self.model, self.data)
+        else:
+            for _ in range(self.n_sub):
+                self._step_fn(self.model, self.data)
         self.t += self.control_dt
         return self.observe()
 
     def observe(self) -> Observation:
         """The robot's measurement now: TCP position (m), velocity (m/s) and the tared
         world-frame force with the sensor's bias and Gaussian noise (N)."""
-        if self._noise_i >= self._noise.shape[0]:  # draw in blocks: same sequence, less overhead
-            self._noise = self.rng.normal(0.0, self.sensor.noise_n, (4096, 3)) + self._bias
-            self._noise_i = 0
-        out = np.empty(9)
-        _sense(self._R, self._sensor, self._tare, self._noise, self._noise_i, self._qpos3,
-               self._qvel3, self._force, self._max_f2, out)  # fmt: skip
-        self._noise_i += 1
-        return Observation(self.t, out[:3], out[3:6], out[6:])
+        i = self._block_i
+        if i >= self._block.shape[1]:  # a new block: the same noise sequence, less overhead
+            self._block = np.empty((4, BLOCK_TICKS, 3))
+            self._block[0] = self.rng.normal(0.0, self.sensor.noise_n, (BLOCK_TICKS, 3))
+            self._block[0] += self._bias
+            self._obs_p, self._obs_v, self._obs_f = self._block[1], self._block[2], self._block[3]
+            i = 0
+        self._block_i = i + 1
+        _sense(self._R, self._sensor, self._qpos3, self._qvel3, self._state, self._block, i)
+        # rows of the block: each observation keeps its own values (the block is never reused)
+        return Observation(self.t, self._obs_p[i], self._obs_v[i], self._obs_f[i])
 
     # ---------------------------------------------------------- ground truth
     def in_contact(self) -> bool:
