@@ -1,15 +1,20 @@
 """Simulator + executor speed: steps per second and real-time factor, in contact and overall.
 
-Run: python benchmarks/sim_speed.py
+Run: python benchmarks/sim_speed.py [--repeats 5]
 Trains on a simulated demonstration, then executes the 3 mm misaligned case (a long spiral search
-under contact) and times every 1 ms control tick (physics step + observation + executor step).
-Prints one JSON object. A second, identical run also times the physics step alone (``mj_step``
-inside ``env.step``): it bounds the real-time factor any controller could reach with this scene.
+under contact) ``repeats`` times and times every 1 ms control tick (physics step + observation +
+executor step), on one core (the process is pinned to one CPU). Prints one JSON object: the
+statistics over all repeats, and the in-contact real-time factor of each repeat (this VM's speed
+drifts by up to 1.5x within minutes). One more identical run also times the physics step alone
+(``mj_step`` inside ``env.step``): it bounds the real-time factor any controller could reach with
+this scene.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import os
 import platform
 import time
 
@@ -53,15 +58,32 @@ def _execute(model: TaskModel, scene: SceneParams, wrap_physics: bool) -> dict[s
             "status": ex.status.mode, "fast": ex.fast}  # fmt: skip
 
 
-def measure() -> dict[str, object]:
-    """Time every tick of the 3 mm misaligned execution; see the module docstring."""
+def measure(repeats: int = 5) -> dict[str, object]:
+    """Time every tick of the 3 mm misaligned execution on one CPU; see the module docstring."""
+    if not hasattr(os, "sched_setaffinity"):  # not Linux: unpinned
+        return _measure(repeats, None)
+    allowed = os.sched_getaffinity(0)
+    cpu = max(allowed)
+    os.sched_setaffinity(0, {cpu})
+    try:
+        return _measure(repeats, cpu)
+    finally:
+        os.sched_setaffinity(0, allowed)
+
+
+def _measure(repeats: int, cpu: int | None) -> dict[str, object]:
     scene = SceneParams()
     demo = teleop_demonstration(0, scene)
     model = TaskModel.learn(demo, stiffness=np.array(scene.stiffness))
-    plain = _execute(model, scene, wrap_physics=False)
+    runs = [_execute(model, scene, wrap_physics=False) for _ in range(max(1, repeats))]
     timed = _execute(model, scene, wrap_physics=True)
+    inc = runs[0]["contact"]
+    for r in runs:  # the same deterministic run each time
+        if not np.array_equal(r["contact"], timed["contact"]):
+            raise RuntimeError("the repeated executions differ: the simulation is not deterministic")
+    plain = {key: np.concatenate([r[key] for r in runs]) for key in ("tick", "env", "contact")}
+    plain.update(status=runs[0]["status"], fast=runs[0]["fast"])
     inc = plain["contact"]
-    assert np.array_equal(inc, timed["contact"])  # the same deterministic run
 
     def stats(x: np.ndarray) -> dict[str, float]:
         return {
@@ -74,20 +96,26 @@ def measure() -> dict[str, object]:
     tick, env = plain["tick"], plain["env"]
     return {
         "machine": f"{platform.machine()}, Python {platform.python_version()}, "
-        f"executor fast={plain['fast']}",
+        f"executor fast={plain['fast']}, pinned to CPU {cpu}",
+        "repeats": len(runs),
         "ticks": int(tick.size),
         "in_contact_ticks": int(inc.sum()),
+        "in_contact_real_time_factor_each_repeat": [
+            round(1e3 / float(np.mean(r["tick"][r["contact"]])), 1) for r in runs
+        ],
         "status": plain["status"],
         "sim_plus_executor_in_contact": stats(tick[inc]),
         "sim_plus_executor_all": stats(tick),
         "env_step_in_contact": stats(env[inc]),
         "executor_in_contact": stats(tick[inc] - env[inc]),
-        "mj_step_alone_in_contact": stats(timed["physics"][inc]),
+        "mj_step_alone_in_contact": stats(timed["physics"][timed["contact"]]),
     }
 
 
 def main() -> None:
-    print(json.dumps(measure(), indent=2))
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--repeats", type=int, default=5, help="timed executions (default 5)")
+    print(json.dumps(measure(ap.parse_args().repeats), indent=2))
 
 
 if __name__ == "__main__":
