@@ -24,6 +24,18 @@ def test_reproduction_rmse_under_half_a_millimetre(demo, n_basis):
     assert np.all(rmse <= 0.5e-3), rmse
 
 
+@pytest.mark.parametrize("n_basis", [50, 200])
+def test_forcing_window_equals_the_full_sum(demo, n_basis):
+    """The forcing term sums BASIS_WINDOW basis functions each side of the phase: the same as all
+    of them, to rounding."""
+    dmp = DMP(n_basis=n_basis).fit(demo.t, demo.position)
+    s = np.exp(-dmp.alpha_s * np.linspace(0.0, 1.0, 3001))
+    psi = np.exp(-dmp.widths_[None, :] * (s[:, None] - dmp.centers_[None, :]) ** 2)
+    full = (psi @ dmp.weights_.T) * (s / psi.sum(axis=1))[:, None]
+    scale = np.abs(dmp.weights_).max()
+    np.testing.assert_allclose(dmp.forcing(s), full, rtol=0, atol=1e-10 * scale)
+
+
 def test_too_few_basis_functions_do_not_reproduce(demo):
     # the check above can fail: 5 basis functions cannot follow a 38 s contact-rich motion
     roll = DMP(n_basis=5).fit(demo.t, demo.position).rollout()

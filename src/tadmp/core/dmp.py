@@ -17,6 +17,11 @@ __all__ = ["DMP", "Rollout"]
 
 FloatArray = NDArray[np.float64]
 
+BASIS_WINDOW = 8
+"""Basis functions each side of the phase's nearest centre that the forcing term sums (eq. 2).
+Beyond them every Gaussian of eq. (3) is below 6e-12 of the largest one with 50 basis functions,
+and below 1e-18 with the default 200 (psi is 0.5 at the neighbour's centre)."""
+
 
 @dataclass(frozen=True)
 class Rollout:
@@ -160,14 +165,15 @@ class DMP:
     def _features(self, s: FloatArray) -> Any:
         """Normalised basis times phase, ``psi_i(s) s / sum_j psi_j(s)``: sparse (n, n_basis).
 
-        Each basis function is evaluated only within 8 centre spacings of the sample (beyond that
-        psi < 1e-19 of its peak), so the cost grows with n, not with n x n_basis.
+        Each basis function is evaluated only within :data:`BASIS_WINDOW` centre spacings of the
+        sample (beyond that psi is below 1e-11 of the largest), so the cost grows with n, not with n x
+        n_basis. The online step sums the same window.
         """
         n, N = s.shape[0], self.centers_.shape[0]
         # centres are evenly spaced in time: the nearest one from the phase's time
         u = -np.log(np.clip(s, 1e-300, None)) / self.alpha_s * (N - 1)
         idx = np.clip(np.rint(u).astype(np.int64), 0, N - 1)
-        offs = np.arange(-8, 9)
+        offs = np.arange(-BASIS_WINDOW, BASIS_WINDOW + 1)
         cols = np.clip(idx[:, None] + offs[None, :], 0, N - 1)  # (n, 17)
         valid = (idx[:, None] + offs[None, :] >= 0) & (idx[:, None] + offs[None, :] < N)
         psi = np.exp(-self.widths_[cols] * (s[:, None] - self.centers_[cols]) ** 2) * valid
@@ -297,8 +303,11 @@ class DMP:
         acc = c1 * (st.goal - st.x) - c2 * st.v
         if st.time < T:  # the forcing term lives on the demonstrated phase only
             s = math.exp(-self.alpha_s * st.time / T)
-            psi = np.exp(-self.widths_ * (s - self.centers_) ** 2)
-            f = (self.weights_ @ psi) * (s / max(float(psi.sum()), 1e-300)) * st.amplitude
+            N = self.centers_.shape[0]
+            mid = math.floor(st.time / T * (N - 1) + 0.5)  # the nearest centre (as in _features)
+            sl = slice(max(mid - BASIS_WINDOW, 0), min(mid + BASIS_WINDOW + 1, N))
+            psi = np.exp(-self.widths_[sl] * (s - self.centers_[sl]) ** 2)
+            f = (self.weights_[:, sl] @ psi) * (s / max(float(psi.sum()), 1e-300)) * st.amplitude
             acc = acc + f / T**2
         return acc
 
@@ -330,6 +339,7 @@ class DMP:
         st.time = self._kstep(
             st.x, st.v, st.goal, st.amplitude, st.time, st.tau * self.duration_,
             self.alpha, self.beta_, self.alpha_s, self.centers_, self.widths_, self.weights_, dt,
+            BASIS_WINDOW,
         )  # fmt: skip
         return st.x
 
@@ -346,7 +356,7 @@ class DMP:
             st.time = self._kstep(
                 st.x, st.v, st.goal, st.amplitude, st.time, st.tau * self.duration_,
                 self.alpha, self.beta_, self.alpha_s, self.centers_, self.widths_,
-                self.weights_, dt,
+                self.weights_, dt, BASIS_WINDOW,
             )  # fmt: skip
             return st.x.copy(), st.v.copy()
         st.a = self._acceleration(st)

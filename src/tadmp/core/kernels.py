@@ -204,23 +204,25 @@ def dmp_step(
     widths,
     weights,  # (N,), (N,), (3, N)
     dt,
+    window,  # basis functions each side of the nearest centre (DMP.BASIS_WINDOW)
 ):
-    """One semi-implicit Euler step of eq. (1); returns the new phase time."""
+    """One semi-implicit Euler step of eq. (1); returns the new phase time. The forcing term sums
+    the basis functions within ``window`` centres of the phase, as the fit does."""
     c1 = alpha * beta / (T * T)
     c2 = alpha / T
     nd = x.shape[0]
     f = np.zeros(nd)
     if time < T:
         s = math.exp(-alpha_s * time / T)
+        N = centers.shape[0]
+        mid = int(math.floor(time / T * (N - 1) + 0.5))  # centres are evenly spaced in time
         num = np.zeros(nd)
         den = 0.0
-        for i in range(centers.shape[0]):
-            q = widths[i] * (s - centers[i]) ** 2
-            if q < 700.0:
-                psi = math.exp(-q)
-                den += psi
-                for j in range(nd):
-                    num[j] += weights[j, i] * psi
+        for i in range(max(mid - window, 0), min(mid + window + 1, N)):
+            psi = math.exp(-widths[i] * (s - centers[i]) ** 2)
+            den += psi
+            for j in range(nd):
+                num[j] += weights[j, i] * psi
         if den > 1e-300:
             for j in range(nd):
                 f[j] = num[j] / den * s * amp[j] / (T * T)
@@ -268,7 +270,7 @@ def warm_up() -> None:
              np.stack([np.eye(3)] * K), np.ones(K), True, 1, cnt, 0.0, post, out)  # fmt: skip
     x, vv = np.zeros(3), np.zeros(3)
     dmp_step(x, vv, z3, np.ones(3), 0.0, 1.0, 48.0, 12.0, 4.6, np.ones(4), np.ones(4),
-             np.zeros((3, 4)), 1e-3)  # fmt: skip
+             np.zeros((3, 4)), 1e-3, 8)  # fmt: skip
     limit_step(z3.copy(), np.zeros(3), 1e-4, 1e-3, np.zeros(3))
     all_finite(z3, z3, z3)
     move_frame(z3, z3, 0.5, 1.0, z3, z3, np.zeros(3), np.zeros(3), np.zeros(3))

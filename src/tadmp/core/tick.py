@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 
+from tadmp.core.dmp import BASIS_WINDOW
 from tadmp.core.kernels import (
     _jit,
     _perceive,
@@ -208,6 +209,7 @@ def _dmp_target(C, at, S, dt, target):
         x, _block(S, at, OS_V, 3), goal, _block(S, at, OS_AMP, 3), S[SF_TIME], S[SF_T_DMP],
         C[CF_ALPHA], C[CF_BETA], C[CF_ALPHA_S], _block(C, at, OC_CENTERS, N),
         _block(C, at, OC_WIDTHS, N), _block(C, at, OC_WEIGHTS, 3 * N).reshape((3, N)), dt,
+        BASIS_WINDOW,
     )  # fmt: skip
     for j in range(3):
         target[j] = x[j] + frame[j]
