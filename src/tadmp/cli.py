@@ -380,6 +380,27 @@ def cmd_ros2_record(args: argparse.Namespace) -> int:
 
 
 # ------------------------------------------------------------------ parser
+def _add_scene_options(p: argparse.ArgumentParser, *, with_defaults: bool) -> None:
+    """The simulated set-up's options of ``run --sim`` and ``ros2 sim``. Without defaults they
+    stay None when not given, so that the node's parameters (``--ros-args -p``) still apply."""
+
+    def default(value: float) -> float | None:
+        return value if with_defaults else None
+
+    p.add_argument("--offset-mm", type=float, default=default(0.0),
+                   help="grasp offset, mm (default 0)")  # fmt: skip
+    p.add_argument("--direction-deg", type=float, default=default(0.0),
+                   help="offset direction, deg (default 0)")  # fmt: skip
+    p.add_argument("--goal-mm", type=_mm_vector,
+                   help="goal X,Y,Z in mm; the fixture follows (default: the model's goal)")  # fmt: skip
+    p.add_argument("--friction", type=float, default=default(0.3),
+                   help="friction coefficient (default 0.3)")  # fmt: skip
+    p.add_argument("--noise-n", type=float, default=default(0.05),
+                   help="force sensor noise, N (default 0.05)")  # fmt: skip
+    p.add_argument("--seed", type=int, default=default(1), help="sensor noise seed (default 1)")
+
+
+# ------------------------------------------------------------------ parser
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n(see '{self.prog} --help')\n")
@@ -488,12 +509,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("model", type=Path, help="model file from 'tadmp train'")
     p.add_argument("--sim", action="store_true", help="run in the MuJoCo simulator")
-    p.add_argument("--offset-mm", type=float, default=0.0, help="grasp offset, mm (default 0)")
-    p.add_argument("--direction-deg", type=float, default=0.0, help="offset direction, deg")
-    p.add_argument("--goal-mm", type=_mm_vector, help="goal X,Y,Z in mm (default: the model's)")
-    p.add_argument("--friction", type=float, default=0.3, help="friction coefficient (0.3)")
-    p.add_argument("--noise-n", type=float, default=0.05, help="force sensor noise, N (0.05)")
-    p.add_argument("--seed", type=int, default=1, help="sensor noise seed (default 1)")
+    _add_scene_options(p, with_defaults=True)
     p.add_argument("--no-recovery", action="store_true", help="detect failures but do not recover")
     p.add_argument("--fault", metavar="KIND[@T[:D]]",
                    help="inject a fault at T s for D s: dropout, stale, nan, inf, spike, workspace "
@@ -567,13 +583,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="example: tadmp ros2 sim --model model.npz --offset-mm 3",
     )
     p.add_argument("--model", type=Path, help="take the start pose and goal from this model")
-    p.add_argument("--offset-mm", type=float, help="grasp offset, mm (default 0)")
-    p.add_argument("--direction-deg", type=float, help="offset direction, deg (default 0)")
-    p.add_argument("--goal-mm", type=_mm_vector, help="goal X,Y,Z in mm (the fixture follows)")
+    _add_scene_options(p, with_defaults=False)
     p.add_argument("--start-mm", type=_mm_vector, help="start X,Y,Z in mm")
-    p.add_argument("--friction", type=float, help="friction coefficient (default 0.3)")
-    p.add_argument("--noise-n", type=float, help="force sensor noise, N (default 0.05)")
-    p.add_argument("--seed", type=int, help="sensor noise seed (default 1)")
     p.add_argument("--rate-hz", type=float, help="publish and physics rate (default 1000)")
     p.add_argument("--fault", metavar="KIND[@T[:D]]",
                    help="inject a sensor fault: dropout, stale, nan, inf, spike (e.g. nan@5:0.1)")  # fmt: skip
