@@ -400,7 +400,6 @@ def _add_scene_options(p: argparse.ArgumentParser, *, with_defaults: bool) -> No
     p.add_argument("--seed", type=int, default=default(1), help="sensor noise seed (default 1)")
 
 
-# ------------------------------------------------------------------ parser
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n(see '{self.prog} --help')\n")

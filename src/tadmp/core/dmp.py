@@ -166,8 +166,8 @@ class DMP:
         """Normalised basis times phase, ``psi_i(s) s / sum_j psi_j(s)``: sparse (n, n_basis).
 
         Each basis function is evaluated only within :data:`BASIS_WINDOW` centre spacings of the
-        sample (beyond that psi is below 1e-11 of the largest), so the cost grows with n, not with n x
-        n_basis. The online step sums the same window.
+        sample (beyond that psi is below 1e-11 of the largest), so the cost grows with n, not
+        with n x n_basis. The online step sums the same window.
         """
         n, N = s.shape[0], self.centers_.shape[0]
         # centres are evenly spaced in time: the nearest one from the phase's time
