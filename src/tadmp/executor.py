@@ -224,8 +224,7 @@ class Executor:
         self._hold_xy: FloatArray | None = None
         self._names = model.stage_names
         self._packed = False  # True while the fused tick's vector S holds the online state
-        self._fused: Callable[..., int] = _no_fused_tick
-        self._has_fused = False
+        self._fused: Callable[..., int] = _no_fused_tick  # set with the kernels (fast)
         self.fast = bool(fast) and self.dmp.use_kernels(bool(fast))
         if self.fast:
             self._prepare_kernels()
@@ -297,7 +296,6 @@ class Executor:
         self._S_cmd = self._S[L.s("cmd")]
         self._S_vel = self._S[L.s("vel")]
         self._fused = tick.steady_tick
-        self._has_fused = True
 
     def _steady(self) -> bool:
         """The fused tick can take over: following the DMP (not paused, phase not over) or
@@ -469,7 +467,7 @@ class Executor:
     # ---------------------------------------------------------------- tick
     def step(self, obs: Observation) -> Command:
         """One control tick: observation in, command out (appended to the log)."""
-        if self._packed:  # the steady DMP tick, in one compiled call (tadmp.core.tick)
+        if self._packed:  # the steady tick (DMP or spiral), in one compiled call (tadmp.core.tick)
             log = self.log
             t = float(obs.t)
             row = log.pending_row() if log is not None else self._row
@@ -484,7 +482,7 @@ class Executor:
                 return Command(t, self._S_cmd.copy(), self._S_vel.copy(), st.mode, st.stage)
             return self._hand_back(k, obs)
         cmd = self._step(obs)
-        if self._has_fused and self._steady():
+        if self.fast and self._steady():
             self._pack()
         return cmd
 

@@ -25,6 +25,7 @@ __all__ = [
     "detect_batch",
     "dmp_step",
     "finish_tick",
+    "jit",
     "limit_step",
     "log_likelihood_batch",
     "move_frame",
@@ -38,7 +39,8 @@ try:  # pragma: no cover - depends on the environment
 
     AVAILABLE = True
 
-    def _jit(fn: Callable[..., Any]) -> Callable[..., Any]:
+    def jit(fn: Callable[..., Any]) -> Callable[..., Any]:
+        """``fn`` compiled by numba (nopython, cached on disk, without the GIL)."""
         return numba.njit(cache=True, nogil=True)(fn)
 
     def _jit_parallel(fn: Callable[..., Any]) -> Callable[..., Any]:
@@ -49,14 +51,15 @@ try:  # pragma: no cover - depends on the environment
 except ImportError:  # pragma: no cover - depends on the environment
     AVAILABLE = False
 
-    def _jit(fn: Callable[..., Any]) -> Callable[..., Any]:
+    def jit(fn: Callable[..., Any]) -> Callable[..., Any]:
+        """Without numba: ``fn`` itself (the kernels run as Python)."""
         return fn
 
-    _jit_parallel = _jit
+    _jit_parallel = jit
     _range = range
 
 
-@_jit
+@jit
 def _quad(f, means, prec, k):
     a0 = f[0] - means[k, 0]
     a1 = f[1] - means[k, 1]
@@ -68,7 +71,7 @@ def _quad(f, means, prec, k):
     )
 
 
-@_jit
+@jit
 def _judge(f, means, prec, thr, best, tolerant):
     """Eq. (9) under stage ``best`` and, ``tolerant``, under a neighbour whose distance over its
     threshold is smaller: (distance, threshold)."""
@@ -86,7 +89,7 @@ def _judge(f, means, prec, thr, best, tolerant):
     return d_best, t_best
 
 
-@_jit
+@jit
 def perceive(
     p,
     v,
@@ -111,13 +114,6 @@ def perceive(
     out,  # outputs: posterior (K,), [distance, threshold, failure, |F|]
 ):
     """Stage posterior (eq. 8, or forward-filtered) and failure test (eqs. 9-10); returns k."""
-    return _perceive(p, v, f, goal, w, b, const, log_prior, use_filter, belief, dwell, dt, means,
-                     prec, thr, tolerant, persistence, count, min_force, post, out)  # fmt: skip
-
-
-@_jit
-def _perceive(p, v, f, goal, w, b, const, log_prior, use_filter, belief, dwell, dt, means, prec,
-              thr, tolerant, persistence, count, min_force, post, out):  # fmt: skip
     K = const.shape[0]
     n = w.shape[0]
     u = np.empty(n)
@@ -180,7 +176,7 @@ def _perceive(p, v, f, goal, w, b, const, log_prior, use_filter, belief, dwell, 
     return best
 
 
-@_jit
+@jit
 def all_finite(p, v, f):
     """True when every value of the three 3-vectors is finite."""
     for j in range(3):
@@ -189,7 +185,7 @@ def all_finite(p, v, f):
     return True
 
 
-@_jit
+@jit
 def dmp_step(
     x,
     v,
@@ -233,7 +229,7 @@ def dmp_step(
     return time + dt
 
 
-@_jit
+@jit
 def bounded_delta(target, cmd, max_step):
     """The step from ``cmd`` (3,) towards ``target`` (3,), at most ``max_step`` (m) long; zero for
     a non-finite target (the setpoint holds)."""
@@ -249,7 +245,7 @@ def bounded_delta(target, cmd, max_step):
     return d0 * scale, d1 * scale, d2 * scale
 
 
-@_jit
+@jit
 def limit_step(target, cmd, max_step, dt, vel):
     """Move ``cmd`` (3,) towards ``target`` by at most ``max_step`` (m); velocity into ``vel``."""
     delta = bounded_delta(target, cmd, max_step)
@@ -284,7 +280,7 @@ def warm_up() -> None:
                  np.stack([np.eye(3)] * K), np.ones(K), True, np.zeros(2), np.zeros(2))  # fmt: skip
 
 
-@_jit
+@jit
 def write_row(row, t, p, v, f, k, post, d, thr, failure, mode, cmd, vel):
     """Fill an ExecutionLog row in its column order (see tadmp.data.log.ExecutionLog)."""
     row[0] = t
@@ -306,14 +302,14 @@ def write_row(row, t, p, v, f, k, post, d, thr, failure, mode, cmd, vel):
         row[i + 7 + j] = vel[j]
 
 
-@_jit
+@jit
 def finish_tick(target, cmd, max_step, dt, vel, row, t, p, v, f, k, post, d, thr, failure, mode):
     """:func:`limit_step` then :func:`write_row` of the new command, in one call (the tick's end)."""
     limit_step(target, cmd, max_step, dt, vel)
     write_row(row, t, p, v, f, k, post, d, thr, failure, mode, cmd, vel)
 
 
-@_jit
+@jit
 def move_frame(frame0, span, time, T, dmp_goal, eq_offset, frame, rate, feature_goal):
     """Minimum-jerk frame ``frame0 + s(u) span`` at ``u = time / T``, its rate, and the features'
     goal ``dmp_goal + frame - eq_offset``; returns True once the ramp is complete."""
@@ -327,7 +323,7 @@ def move_frame(frame0, span, time, T, dmp_goal, eq_offset, frame, rate, feature_
     return u >= 1.0
 
 
-@_jit
+@jit
 def filter_sequence(ll, log_stay, log_move, belief, out):
     """Forward filtering of a left-to-right chain over log-likelihoods ``ll`` (n, K), from the log
     ``belief`` (K,); posteriors into ``out`` (n, K). The loop of StageClassifier.predict_proba."""
@@ -355,7 +351,7 @@ def filter_sequence(ll, log_stay, log_move, belief, out):
             out[i, k] = math.exp(b[k])
 
 
-@_jit
+@jit
 def monotone_fit(labels, K, out):
     """Dynamic programme of tadmp.core.segments.monotone_fit (see there)."""
     n = labels.shape[0]

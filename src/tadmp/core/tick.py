@@ -30,12 +30,12 @@ import numpy as np
 
 from tadmp.core.dmp import BASIS_WINDOW
 from tadmp.core.kernels import (
-    _jit,
-    _perceive,
     all_finite,
     bounded_delta,
     dmp_step,
+    jit,
     move_frame,
+    perceive,
     write_row,
 )
 
@@ -121,13 +121,13 @@ class TickLayout:
         return self._s[name]
 
 
-@_jit
+@jit
 def _block(x, at, i, size):
     """The block ``i`` of ``x`` (size ``size``), a view."""
     return x[at[i] : at[i] + size]
 
 
-@_jit
+@jit
 def steady_tick(C, at, S, p, v, f, t, row):
     """One steady tick (see the module docstring): observation ``p, v, f`` (3,) at ``t`` (s);
     fills ``row`` (the log row) when ``C[CF_LOG]``; returns the stage or a hand-back code."""
@@ -148,7 +148,7 @@ def steady_tick(C, at, S, p, v, f, t, row):
         for j in range(3):
             vv[j] = v[j] - rate[j]
     post = _block(S, at, OS_POST, K)
-    k = _perceive(
+    k = perceive(
         p, vv, f, _block(S, at, OS_GOAL_F, 3), _block(C, at, OC_W, n * K * n).reshape((n, K * n)),
         _block(C, at, OC_B, K * n), _block(C, at, OC_CONST, K), _block(C, at, OC_PRIOR, K),
         C[CF_FILTER] > 0.0, _block(S, at, OS_BELIEF, K), _block(C, at, OC_DWELL, K), dt,
@@ -189,7 +189,7 @@ def steady_tick(C, at, S, p, v, f, t, row):
     return k
 
 
-@_jit
+@jit
 def _dmp_target(C, at, S, dt, target):
     """The moving frame, one DMP step (eq. 1), its setpoint into ``target`` (the held lateral
     position after a search); True once the phase has run out."""
@@ -220,7 +220,7 @@ def _dmp_target(C, at, S, dt, target):
     return S[SF_TIME] >= S[SF_T_DMP]
 
 
-@_jit
+@jit
 def _spiral_step(C, at, S, p, f, t, target):
     """:meth:`SpiralSearch.step` on the packed state: True and the setpoint into ``target``, or
     False with nothing changed when this tick ends the search (force limit, aligned, radius,

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from tadmp.core.kernels import _jit
+from tadmp.core.kernels import jit
 from tadmp.executor import Observation
 from tadmp.sim.scene import SceneParams, build_scene_xml
 
@@ -54,7 +54,7 @@ BLOCK_TICKS = 4096
 """Ticks per block of sensor noise and observation buffers."""
 
 
-@_jit
+@jit
 def _sense(R, sensor, qpos, qvel, state, block, i):  # type: ignore[no-untyped-def]
     """One measurement, into row ``i`` of ``block`` (4, BLOCK_TICKS, 3): position, velocity and
     force plus the noise ``block[0, i]`` (bias and Gaussian noise) in ``block[1:, i]``. The
