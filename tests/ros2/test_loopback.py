@@ -238,9 +238,12 @@ def test_record_a_bag_from_the_robot_and_train_on_it(tmp_path, sim_model):
 @pytest.mark.parametrize(
     ("offset", "fault", "reason"),
     [(6, "nan@3:1.0", "sensor_fault"), (7, "stale@3:1.0", "sensor_timeout"),
-     (8, "spike@3:0.01", "force_limit")],
+     (8, "spike@3:1.0", "force_limit")],
 )  # fmt: skip
 def test_robot_faults_over_ros2(loop, offset, fault, reason):
+    # Each fault lasts 1 s of the robot's time. A 10 ms spike is 10 wrench messages and the sensor
+    # QoS keeps the last 10: an executor process held off the loaded CI machine's cores for some
+    # 20 ms can miss them all (a CI run saw the execution finish without noticing the spike).
     listener, sim, ex = loop(offset, ["--fault", fault], ["--autostart", "--exit-on-finish"])
     final, _ = finish(listener, sim, ex, timeout=60)
     assert final["mode"] == "aborted" and final["abort_reason"] == reason, final["message"]
