@@ -144,6 +144,20 @@ def test_a_jittery_stream_at_rate_hz_ticks_on_every_message(make_node, sim_model
         node._on_pose(pose_msg(t, sim_model[0].dmp.start_))
         node._on_wrench(wrench_msg(t, np.zeros(3)))
     assert node.ticks == 500
+    assert node.status()["wrench_gaps"]["count"] == 0
+
+
+def test_gaps_in_the_wrench_stream_are_counted(make_node, sim_model):
+    node = make_node(autostart=True)
+    start = sim_model[0].dmp.start_
+    feed(node, start, 1.0, 100)
+    feed(node, start, 1.0 + 0.001 * 120, 100)  # 20 messages missing: a 21 ms interval
+    feed(node, start, 1.0 + 0.001 * 221, 100)  # 1 missing: 2 ms, jitter rather than a gap
+    gaps = node.status()["wrench_gaps"]
+    assert gaps["count"] == 1 and gaps["longest_ms"] == pytest.approx(21.0)
+    trigger(node._srv_stop)
+    trigger(node._srv_start)  # a new execution counts its own
+    assert node.status()["wrench_gaps"] == {"count": 0, "longest_ms": 0.0}
 
 
 @pytest.mark.parametrize("mode", ["pose", "twist"])

@@ -18,7 +18,10 @@ ymin, zmin, xmax, ymax, zmax in m: setpoints are clipped to it, a goal outside a
 The wrench stream is the clock: each wrench message (at most ``rate_hz`` of them a second) is one
 executor tick with the latest pose and twist, so a command leaves as soon as the force that caused
 it arrives. Messages whose stamp is not newer than the last one of their stream are ignored and
-counted. A watchdog holds position (``sensor_timeout``) when the wrench or pose stream is silent
+counted. Intervals between wrench stamps of more than ``GAP_FACTOR`` times the stream's median
+interval are counted as gaps (messages the robot sent late, or that this node lost when its
+process was held off the cores); the status gives their number and the longest. A watchdog holds
+position (``sensor_timeout``) when the wrench or pose stream is silent
 longer than ``sensor_timeout_s``; the status says why. A watchdog that itself ran late (the
 node's process was not scheduled for longer than the timeout) first lets the queued messages in.
 """
@@ -52,6 +55,8 @@ __all__ = ["COMMAND_MODES", "ExecutorNode"]
 FloatArray = NDArray[np.float64]
 
 COMMAND_MODES = ("pose", "twist")
+GAP_FACTOR = 3.0
+"""A wrench interval this many times the stream's median interval is a gap in the stream."""
 TWIST_TIME_CONSTANT_S = 0.01
 """Time constant (s) of the twist mode's correction towards the commanded position."""
 
@@ -132,7 +137,10 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self._wrench_dt = np.full(64, 1.0 / self.rate_hz)  # recent wrench intervals (s)
         self._n_wrench = 0
         self._every = 1
+        self._period = 1.0 / self.rate_hz  # the stream's median interval (s)
         self._t_last_wrench = -math.inf
+        self.gaps = 0
+        self.longest_gap_s = 0.0
         self._hold_orientation: Any = None
         self._last_cmd: Command | None = None
         self._x_sent: FloatArray | None = None
@@ -175,6 +183,8 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         )  # fmt: skip
         self.running = True
         self.ticks = 0
+        self.gaps = 0
+        self.longest_gap_s = 0.0
         self.finished_at = None
         self._x_sent = None
         self.message = "started: waiting for current_pose and ft_sensor_wrench"
@@ -272,9 +282,13 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self._t_last_wrench = t
         if 0 < dt < 1.0:
             self._wrench_dt[self._n_wrench % self._wrench_dt.size] = dt
+        if self.running and self.ticks > 0 and dt > GAP_FACTOR * self._period:
+            self.gaps += 1
+            self.longest_gap_s = max(self.longest_gap_s, dt)
         self._n_wrench += 1
         if self._n_wrench % self._wrench_dt.size == 0:
-            ratio = 1.0 / (float(np.median(self._wrench_dt)) * self.rate_hz)
+            self._period = float(np.median(self._wrench_dt))
+            ratio = 1.0 / (self._period * self.rate_hz)
             self._every = max(1, int(ratio + 0.25))  # 1.75x rate_hz and up: every 2nd, ...
         return self._n_wrench % self._every == 0
 
@@ -340,7 +354,9 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
     def status(self) -> dict[str, Any]:
         """The status JSON's content: the executor's status, counters, rate and latency."""
         out: dict[str, Any] = {"running": self.running, "command_mode": self.command_mode,
-                               "ticks": self.ticks, "ignored_stale": dict(self.ignored)}  # fmt: skip
+                               "ticks": self.ticks, "ignored_stale": dict(self.ignored),
+                               "wrench_gaps": {"count": self.gaps,
+                                               "longest_ms": 1e3 * self.longest_gap_s}}  # fmt: skip
         ex = self.execution
         if ex is None:
             out.update(mode="idle", stage="", abort_reason=None, message=self.message)
