@@ -98,6 +98,7 @@ def measure(seconds: float, mode: str) -> dict:
         "node_rate_hz": last.get("rate_hz"),
         "latency_us": last.get("latency_us"),
         "receive_latency_us": last.get("receive_latency_us"),
+        "wrench_gaps": last.get("wrench_gaps"),
         "listener_commands_per_s": (c1["command"] - c0["command"]) / elapsed,
         "mode_at_end": last["mode"],
         "message_at_end": last["message"],
