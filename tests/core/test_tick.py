@@ -63,8 +63,8 @@ def _run_three(model, make_robot, max_time=45.0, **kw):
     for variant in ("fused", "kernels", "numpy"):
         ex = Executor(model, fast=variant != "numpy", **kw)
         codes = _count_codes(ex) if variant == "fused" else None
-        if variant == "kernels":
-            ex._has_fused = False
+        if variant == "kernels":  # the per-part kernels only: the state is never packed
+            ex._pack = lambda: None
         run(ex, make_robot(), max_time=max_time)
         out.append((ex, codes))
     return out

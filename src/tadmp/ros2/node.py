@@ -20,10 +20,10 @@ executor tick with the latest pose and twist, so a command leaves as soon as the
 it arrives. Messages whose stamp is not newer than the last one of their stream are ignored and
 counted. Intervals between wrench stamps of more than ``GAP_FACTOR`` times the stream's median
 interval are counted as gaps (messages the robot sent late, or that this node lost when its
-process was held off the cores); the status gives their number and the longest. A watchdog holds
-position (``sensor_timeout``) when the wrench or pose stream is silent
-longer than ``sensor_timeout_s``; the status says why. A watchdog that itself ran late (the
-node's process was not scheduled for longer than the timeout) first lets the queued messages in.
+process was held off the cores); the status gives their number and the longest. A watchdog
+holds position (``sensor_timeout``) when the wrench or pose stream is silent longer than
+``sensor_timeout_s``; the status says why. A watchdog that itself ran late (the node's process
+was not scheduled for longer than the timeout) first lets the queued messages in.
 """
 
 from __future__ import annotations
@@ -252,7 +252,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         if not self._fresh("wrench", t):
             return
         self._wall["wrench"] = time.monotonic()
-        tick = self._decimate(t)
+        tick = self._track_wrench_stream(t)
         ex = self.execution
         if not tick or not self.running or ex is None or self._pos is None:
             return
@@ -274,10 +274,11 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         if ex.finished and self.finished_at is None:
             self.finished_at = time.monotonic()
 
-    def _decimate(self, t: float) -> bool:
-        """Tick on this wrench message? A stream at about ``rate_hz`` ticks on every message (its
-        jitter and bursts do not matter); one at k times ``rate_hz`` or more on every k-th, k from
-        the median interval of the last 64 messages."""
+    def _track_wrench_stream(self, t: float) -> bool:
+        """Learn the wrench stream's median interval from the stamps (of the last 64 messages),
+        count its gaps, and say whether to tick on this message: a stream at about ``rate_hz``
+        ticks on every message (its jitter and bursts do not matter), one at k times ``rate_hz``
+        or more on every k-th."""
         dt = t - self._t_last_wrench
         self._t_last_wrench = t
         if 0 < dt < 1.0:

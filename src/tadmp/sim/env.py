@@ -159,11 +159,8 @@ class PegInHoleEnv:
     def step(self, setpoint: FloatArray) -> Observation:
         """Hold ``setpoint`` (3,) (m) for one control period and return the new observation."""
         self._ctrl3[...] = setpoint
-        if self.n_sub == 1:
+        for _ in range(self.n_sub):
             self._step_fn(self.model, self.data)
-        else:
-            for _ in range(self.n_sub):
-                self._step_fn(self.model, self.data)
         self.t += self.control_dt
         return self.observe()
 
