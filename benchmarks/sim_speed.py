@@ -77,7 +77,6 @@ def _measure(repeats: int, cpu: int | None) -> dict[str, object]:
     model = TaskModel.learn(demo, stiffness=np.array(scene.stiffness))
     runs = [_execute(model, scene, wrap_physics=False) for _ in range(max(1, repeats))]
     timed = _execute(model, scene, wrap_physics=True)
-    inc = runs[0]["contact"]
     for r in runs:  # the same deterministic run each time
         if not np.array_equal(r["contact"], timed["contact"]):
             raise RuntimeError("the repeated executions differ: the simulation is not deterministic")
