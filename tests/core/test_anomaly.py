@@ -101,3 +101,53 @@ def test_force_margin_requires_force_beyond_the_demonstrated_peak(demo, tmp_path
     assert back.force_margin == 1.2 and back.min_failure_force_n_ == pytest.approx(1.2 * peak)
     with pytest.raises(ValueError, match="needs the force"):
         det.failures(np.ones(3), np.zeros(3))
+
+
+def test_pooled_statistics_are_the_mean_and_std_over_all_samples(demo):
+    det = FailureDetector(statistics="pooled", min_sigma_d=0.0).fit(demo.force, demo.labels)
+    d = det.distance(demo.force, demo.labels)
+    np.testing.assert_allclose(det.mu_d_, d.mean(), rtol=1e-12)
+    np.testing.assert_allclose(det.sigma_d_, d.std(), rtol=1e-12)
+    per = FailureDetector(min_sigma_d=0.0).fit(demo.force, demo.labels)
+    for k in range(3):
+        assert per.mu_d_[k] == pytest.approx(d[demo.labels == k].mean(), rel=1e-12)
+
+
+def test_noise_floor_is_added_to_every_force_covariance(demo):
+    quiet = np.zeros_like(demo.force)  # no force variance at all in any stage
+    quiet[:, 2] = np.where(demo.labels == 1, 4.0, 0.0) + 1e-6 * np.arange(demo.n_samples) % 1e-5
+    det = FailureDetector(noise_floor_n=1.0).fit(quiet, demo.labels)
+    for k in range(3):
+        assert np.all(np.diag(det.covariances_[k]) >= 1.0)
+    # a 1 N touch in free space is inside a 1 N floor's 6-sigma envelope, not without the floor
+    touch = np.array([[0.0, 0.0, 1.0]])
+    assert not det.is_failure(touch, 0).any()
+    assert FailureDetector(noise_floor_n=0.0, min_sigma_d=0.0).fit(quiet + 1e-9 * np.random.default_rng(0).normal(size=quiet.shape), demo.labels).is_failure(touch, 0).all()
+
+
+def test_shrinkage_pulls_the_covariance_towards_its_mean_variance(demo):
+    raw = FailureDetector(noise_floor_n=0.0).fit(demo.force, demo.labels)
+    half = FailureDetector(noise_floor_n=0.0, shrinkage=0.5).fit(demo.force, demo.labels)
+    for k in range(3):
+        c = raw.covariances_[k]
+        expected = 0.5 * c + 0.5 * np.trace(c) / 3 * np.eye(3)
+        np.testing.assert_allclose(half.covariances_[k], expected, rtol=1e-12)
+
+
+def test_tolerant_rule_keeps_the_predicted_stage_on_a_tie(demo):
+    """Batch (numpy and compiled) and online paths report the same stage's distance when the
+    predicted stage and a neighbour fit exactly as well (d / threshold equal)."""
+    det = FailureDetector().fit(demo.force, demo.labels)
+    det.means_[0] = det.means_[1]
+    det.precisions_[0] = 2.0 * det.precisions_[1]  # d_0 = 2 d_1 exactly
+    det.mu_d_[0], det.sigma_d_[0] = 2.0 * det.mu_d_[1], 2.0 * det.sigma_d_[1]  # thr_0 = 2 thr_1
+    det._finish()
+    f = np.array([[0.3, -0.2, 3.0]])
+    d1 = float(det.distance(f, 1)[0])
+    results = []
+    for fast in (False, True):
+        det.fast_batch = fast
+        d, thr = det.evaluate(f, 1)
+        results.append((float(d[0]), float(thr[0])))
+    results.append(det.update(f[0], 1)[:2])
+    assert results == [(d1, float(det.thresholds_[1]))] * 3

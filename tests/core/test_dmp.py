@@ -153,3 +153,18 @@ def test_errors_name_the_problem():
         DMP().fit(np.array([0, 1, 1, 2, 3.0]), np.zeros((5, 3)))
     with pytest.raises(DataError, match="non-finite"):
         DMP().fit(np.arange(5.0), np.full((5, 3), np.nan))
+
+
+@pytest.mark.parametrize("kernel", [False, True])
+def test_scaled_forcing_online_step_equals_rollout_for_a_new_goal(demo, kernel):
+    """The scaled variant multiplies the forcing term by (g - x0) / (g_demo - x0_demo): the online
+    step (numpy and compiled) must apply that amplitude as the rollout does."""
+    dmp = DMP(n_basis=200, scaled_forcing=True).fit(demo.t, demo.position)
+    goal = dmp.goal_ + np.array([0.02, 0.0, -0.01])
+    roll = dmp.rollout(goal=goal, dt=0.001)
+    assert np.ptp(dmp._amplitude(dmp.start_, goal)) > 0.01  # the amplitude is not 1
+    dmp.use_kernels(kernel)
+    dmp.reset(goal=goal)
+    for _ in range(20000):
+        dmp.step(0.001)
+    np.testing.assert_allclose(dmp.position, roll.position[20000], atol=1e-9)

@@ -50,7 +50,7 @@ def test_compiled_filter_and_monotone_fit_equal_numpy(demo):
     X = stage_features(demo.position, demo.force, demo.v, demo.goal)
     rng = np.random.default_rng(3)
     Xn = X + rng.normal(0, 0.5, X.shape) * X.std(axis=0)
-    clf = StageClassifier(temporal_filter=True).fit(X, demo.labels)
+    clf = StageClassifier(temporal_filter=True).fit(X, demo.labels, dt=1e-3)
     fast = clf.predict_proba(Xn[:5000])
     clf.fast_batch = False
     np.testing.assert_allclose(fast, clf.predict_proba(Xn[:5000]), atol=1e-12)

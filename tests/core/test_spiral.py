@@ -106,3 +106,13 @@ def test_bad_parameters():
         SpiralSearch(pattern="square")
     with pytest.raises(ConfigError, match="k"):
         SpiralSearch(k=-1)
+
+
+def test_low_force_without_the_tool_dropping_is_not_alignment():
+    """Alignment needs the confirming drop: the force condition alone, held for seconds, is not
+    enough (a peg that slid off the part's edge also feels no force)."""
+    force = lambda t, sp: np.array([0.1, 0.0, 0.5]) if t > 2.0 else np.array([1.0, 0.0, 7.0])
+    res, t, _ = run(SpiralSearch(), force, z_at=lambda t: Z0 - 0.0009)  # 0.9 mm: under drop_m
+    assert res.reason != "aligned"
+    res, t, _ = run(SpiralSearch(), force, z_at=lambda t: Z0 - 0.0011)
+    assert res.reason == "aligned" and t == pytest.approx(2.0 + 0.005, abs=2 * DT)

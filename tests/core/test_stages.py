@@ -4,7 +4,7 @@ import pytest
 from tadmp import StageClassifier
 from tadmp.core.features import stage_features
 from tadmp.core.segments import accuracy
-from tadmp.errors import DataError, NotFittedError
+from tadmp.errors import ConfigError, DataError, NotFittedError
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +40,7 @@ def test_goal_relative_features_need_no_retraining(clf, demo):
 
 def test_temporal_filter_removes_flicker(xy):
     X, y = xy
-    filt = StageClassifier(temporal_filter=True).fit(X, y)
+    filt = StageClassifier(temporal_filter=True).fit(X, y, dt=1e-3)
     rng = np.random.default_rng(1)
     Xn = X + rng.normal(0, 0.5, X.shape) * X.std(axis=0)  # a noisy execution
     pred = filt.predict(Xn)
@@ -79,3 +79,44 @@ def test_errors():
         StageClassifier().fit(
             np.random.default_rng(0).normal(size=(10, 9)), np.r_[np.zeros(9), 1].astype(int)
         )
+
+
+def test_uniform_priors_equal_sklearn_with_uniform_priors(xy):
+    from sklearn.discriminant_analysis import QuadraticDiscriminantAnalysis
+
+    X, y = xy
+    clf = StageClassifier(priors="uniform").fit(X, y)
+    np.testing.assert_allclose(clf.log_priors_, np.log(np.full(3, 1 / 3)), rtol=1e-12)
+    Z = (X - clf.scaler_mean_) / clf.scaler_scale_
+    ref = QuadraticDiscriminantAnalysis(reg_param=0.01, priors=np.full(3, 1 / 3)).fit(Z, y)
+    np.testing.assert_allclose(clf.predict_proba(X[::50]), ref.predict_proba(Z[::50]), atol=1e-9)
+    empirical = StageClassifier().fit(X, y)
+    assert np.max(np.abs(empirical.predict_proba(X[::50]) - clf.predict_proba(X[::50]))) > 1e-6
+
+
+def test_dwell_scale_sets_the_filter_transition_probability(xy):
+    """Leaving stage k has probability dt / (dwell_k * dwell_scale) per sample."""
+    X, y = xy
+    slow = StageClassifier(temporal_filter=True, dwell_scale=4.0).fit(X, y, dt=1e-3)
+    stay, move = slow._log_transitions(1e-3)
+    dwell = np.bincount(y) * 1e-3 * 4.0
+    np.testing.assert_allclose(np.exp(move[:-1]), 1e-3 / dwell[:-1], rtol=1e-12)
+    assert stay[-1] == 0.0
+    plain = StageClassifier(temporal_filter=True).fit(X, y, dt=1e-3)
+    # a slower chain stays longer in a stage: it enters alignment later than the plain one
+    first = [np.argmax(c.predict(X) == 1) for c in (plain, slow)]
+    assert first[1] >= first[0]
+    assert np.max(np.abs(plain.predict_proba(X[::10]) - slow.predict_proba(X[::10]))) > 1e-6
+
+
+def test_filter_dwell_times_follow_the_sample_period(xy):
+    """Dwell times are samples x the given period: 200 Hz data dwells 5x longer than 1 kHz."""
+    X, y = xy
+    a = StageClassifier(temporal_filter=True).fit(X, y, dt=1e-3)
+    b = StageClassifier(temporal_filter=True).fit(X, y, dt=5e-3)
+    np.testing.assert_allclose(b.dwell_s_, 5 * a.dwell_s_)
+
+
+def test_filter_without_a_sample_period_is_refused(xy):
+    with pytest.raises(ConfigError, match="sample period"):
+        StageClassifier(temporal_filter=True).fit(*xy)

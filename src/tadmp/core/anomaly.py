@@ -193,7 +193,9 @@ class FailureDetector:
         rows = np.arange(n)
         if not self.transition_tolerant:
             return all_d[rows, k], self.thresholds_[k]
-        cands = np.stack([np.clip(k + o, 0, K - 1) for o in (-1, 0, 1)])  # (3, n)
+        # the predicted stage first, then k-1, k+1: argmin keeps the first of equal fits, as the
+        # online rule (strictly better only) does
+        cands = np.stack([np.clip(k + o, 0, K - 1) for o in (0, -1, 1)])  # (3, n)
         d = all_d[rows[None, :], cands]
         thr = self.thresholds_[cands]
         best = np.argmin(d / thr, axis=0)

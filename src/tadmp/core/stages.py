@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import logsumexp
 
-from tadmp._validation import check_range
+from tadmp._validation import check_positive, check_range
 from tadmp.errors import ConfigError, DataError, NotFittedError
 
 __all__ = ["StageClassifier"]
@@ -80,11 +80,18 @@ class StageClassifier:
     def fit(self, X: FloatArray, y: IntArray, *, dt: float | None = None) -> StageClassifier:
         """Fit on features ``X`` (n, n_features) and stage indices ``y`` (n,) in 0..K-1.
 
-        ``dt`` (s) is the sample period, for the filter's dwell times (default 1 ms).
+        ``dt`` (s) is the sample period, for the filter's dwell times: the temporal filter needs
+        it (a 200 Hz recording taken for 1 kHz would dwell 5 times too briefly).
         """
         from sklearn.discriminant_analysis import QuadraticDiscriminantAnalysis
 
         check_range(self.reg_param, "reg_param", 0.0, 1.0)
+        if dt is None and self.temporal_filter:
+            raise ConfigError(
+                "the temporal filter needs the sample period: fit(X, y, dt=seconds_per_sample)"
+            )
+        if dt is not None:
+            check_positive(dt, "dt")
         if self.priors not in ("empirical", "uniform"):
             raise ConfigError(f"priors must be 'empirical' or 'uniform', got {self.priors!r}")
         X = np.asarray(X, dtype=np.float64)
