@@ -44,11 +44,21 @@ def test_three_mm_offset_jams_is_detected_recovered_and_completes(model, demo):
     assert any("spiral search found the hole" in e.message for e in ex.log.events)
 
 
-def test_same_offset_without_recovery_jams(model, demo):
+def test_same_offset_without_recovery_jams_until_the_force_limit(model, demo):
     ex, robot, cmds = execute(model, demo, offset=(0.003, 0.0), recovery=False)
-    assert ex.status.failure_detected
-    assert ex.status.mode == "aborted"
+    assert ex.status.failure_detected and ex.status.recovery_attempts == 0
+    assert ex.status.mode == "aborted" and ex.status.abort_reason == "force_limit"
     assert robot.p[2] > demo.goal[2] + 0.02  # stuck on the rim
+
+
+def test_a_goal_not_reached_settle_s_after_the_motion_aborts_and_retracts(model, demo):
+    ex, robot, cmds = execute(model, demo, offset=(0.003, 0.0), recovery=False, force_limit_n=100.0)
+    assert ex.status.mode == "aborted" and ex.status.abort_reason == "goal_not_reached"
+    assert robot.p[2] > demo.goal[2] + 0.02  # stuck on the rim
+    # the abort comes settle_s after the phase ran out, then the tool retracts
+    i_abort = next(i for i, c in enumerate(cmds) if c.mode == "aborted")
+    assert cmds[i_abort].t == pytest.approx(model.dmp.duration_ + ex.settle_s, abs=2e-3)
+    assert cmds[-1].position[2] == pytest.approx(cmds[i_abort].position[2] + ex.retract_m, abs=1e-4)
 
 
 def test_nine_mm_offset_exhausts_radius_and_retracts(model, demo):
@@ -110,9 +120,13 @@ def test_stale_observation_is_ignored(model, demo):
 def test_force_over_limit_aborts_and_retracts(model, demo):
     ex = Executor(model, force_limit_n=30.0)
     robot = FakeRobot(demo.position[0])
-    _drive_until(ex, robot, 2.0)
-    ex.step(Observation(robot.t + 1e-3, robot.p, robot.v, np.array([0, 0, 45.0])))
+    before = _drive_until(ex, robot, 2.0).position.copy()
+    cmd = ex.step(Observation(robot.t + 1e-3, robot.p, robot.v, np.array([0, 0, 45.0])))
     assert ex.status.abort_reason == "force_limit"
+    for _ in range(3000):  # 20 mm at 10 mm/s: 2 s
+        cmd = ex.step(robot.apply(cmd.position))
+    np.testing.assert_allclose(cmd.position[:2], before[:2], atol=ex.max_step)
+    assert cmd.position[2] == pytest.approx(before[2] + ex.retract_m, abs=ex.max_step)
 
 
 def test_first_observation_must_be_finite(model, demo):
@@ -163,3 +177,125 @@ def test_random_faulty_streams_never_emit_nan_or_jumps(model, demo, events):
     assert ex.status.mode in ("dmp", "aborted", "done")
     if ex.status.mode == "aborted":
         assert ex.status.abort_reason
+
+
+# ------------------------------------------------------------------ decisions of the mode machine
+class Pushed(FakeRobot):
+    """FakeRobot whose force reading gets ``push`` (N) added from ``t_from`` for ``length`` s."""
+
+    def __init__(self, *a, push=(25.0, 0.0, 0.0), **kw):
+        super().__init__(*a, **kw)
+        self.push, self.t_from, self.length = np.asarray(push, dtype=float), np.inf, 0.0
+
+    def observe(self):
+        obs = super().observe()
+        if self.t_from <= obs.t < self.t_from + self.length:
+            obs = obs._replace(force=obs.force + self.push)
+        return obs
+
+
+def _push_after_recovery(model, demo, delay, length=0.1, **kw):
+    """A 3 mm jam and its search; ``delay`` s after the hole is found, a 25 N lateral push
+    (under the force limit, far outside every stage's force model) for ``length`` s."""
+    ex = Executor(model, **kw)
+    robot = Pushed(demo.position[0], hole_offset=(0.003, 0.0))
+    obs = robot.observe()
+    while robot.t < 90.0 and not ex.finished:
+        was = ex.status.recovery_succeeded
+        cmd = ex.step(obs)
+        if ex.status.recovery_succeeded and not was:
+            robot.t_from, robot.length = obs.t + delay, length
+        obs = robot.apply(cmd.position)
+    return ex
+
+
+def test_failures_are_ignored_for_the_grace_period_after_a_search(model, demo):
+    inside = _push_after_recovery(model, demo, delay=0.2)  # within grace_s = 0.5 s
+    assert inside.status.recovery_attempts == 1 and inside.status.mode == "done"
+    no_grace = _push_after_recovery(model, demo, delay=0.2, grace_s=0.0)
+    assert no_grace.status.recovery_attempts == 2
+
+
+def test_a_failure_after_max_recoveries_aborts_with_repeated_failure(model, demo):
+    ex = _push_after_recovery(model, demo, delay=1.0, max_recoveries=1)  # after the grace
+    assert ex.status.recovery_attempts == 1
+    assert ex.status.mode == "aborted" and ex.status.abort_reason == "repeated_failure"
+    assert "after 1 recoveries" in ex.status.message and "retracting" in ex.status.message
+    again = _push_after_recovery(model, demo, delay=1.0, max_recoveries=2)
+    assert again.status.recovery_attempts == 2
+
+
+def test_max_recoveries_zero_never_searches(model, demo):
+    ex, robot, cmds = execute(model, demo, offset=(0.003, 0.0), max_recoveries=0)
+    assert ex.status.abort_reason == "repeated_failure" and ex.status.recovery_attempts == 0
+    assert "recovery" not in ex.log.mode_names_per_tick()
+
+
+def test_done_needs_the_lateral_position_within_tolerance(model, demo):
+    ex, robot, _ = execute(model, demo)
+    miss = float(np.hypot(*(robot.p[:2] - model.goal[:2])))
+    assert ex.status.mode == "done" and miss > 5e-5
+    tight, robot, _ = execute(model, demo, lateral_tolerance_m=miss / 2, recovery=False)
+    assert tight.status.abort_reason == "goal_not_reached"
+
+
+def test_after_a_search_the_insertion_replays_from_its_start_and_holds_laterally(model, demo):
+    """The resume policy: restart the phase at the demonstrated insertion, hold x-y where the
+    search found the hole (the demonstration's lateral motion there would push the peg on a wall)."""
+    ex = Executor(model)
+    robot = FakeRobot(demo.position[0], hole_offset=(0.003, 0.0))
+    obs, resumed_at, hold = robot.observe(), None, None
+    while robot.t < 90.0 and not ex.finished:
+        was = ex.status.recovery_succeeded
+        cmd = ex.step(obs)
+        if ex.status.recovery_succeeded and not was:
+            resumed_at = ex.dmp.time
+            hold = obs.position[:2].copy()
+        obs = robot.apply(cmd.position)
+    ins = model.stage_names.index("insertion")
+    assert resumed_at == pytest.approx(model.stage_starts[ins], abs=1e-12)
+    assert ex.status.mode == "done"
+    after = ex.log["t"] > ex.log.events[1].t + 0.05
+    np.testing.assert_allclose(ex.log["command_position"][after, :2], np.tile(hold, (after.sum(), 1)), atol=1e-12)
+
+
+def test_time_scale_tau_slows_the_execution(model, demo):
+    ex, robot, _ = execute(model, demo, tau=1.5)
+    assert ex.status.mode == "done" and robot.p[2] == pytest.approx(demo.goal[2], abs=1e-3)
+    done_t = ex.log.events[-1].t
+    assert 1.5 * model.dmp.duration_ <= done_t < 1.5 * model.dmp.duration_ + 2.0
+    assert np.mean(ex.log["stage"] == 0) == pytest.approx(np.mean(demo.labels == 0), abs=0.03)
+
+
+def test_paper_goal_adaptation_without_the_moving_frame_reaches_a_shifted_goal(model, demo):
+    shift = np.array([0.004, -0.003, 0.0])
+    ex = Executor(model, goal=model.goal + shift, goal_ramp_s=0.0)
+    robot = FakeRobot(demo.position[0], hole_offset=tuple(shift[:2]))
+    run(ex, robot)
+    assert ex.status.mode == "done" and not ex._moving_frame
+    np.testing.assert_allclose(robot.p, model.goal + shift, atol=1.5e-3)
+
+
+def _relabelled(demo, names, labels):
+    from tadmp.data import Demonstration
+
+    return Demonstration(t=demo.t, position=demo.position, velocity=demo.v, force=demo.force,
+                         labels=labels, stage_names=names, goal=demo.goal)  # fmt: skip
+
+
+@pytest.mark.parametrize("n_stages", [2, 4])
+def test_executor_runs_models_of_other_than_three_stages(demo, n_stages):
+    from fake_robot import K as STIFFNESS
+    from tadmp import TaskModel
+
+    if n_stages == 2:  # free space, then everything in contact; no "insertion": resume next stage
+        d = _relabelled(demo, ("free", "contact"), (demo.labels >= 1).astype(np.int64))
+    else:  # the insertion split in two
+        late = (demo.labels == 2) & (demo.t > 35.5)
+        d = _relabelled(demo, ("approach", "alignment", "insertion", "seating"), demo.labels + late)
+    model = TaskModel.learn(d, stiffness=STIFFNESS)
+    ex, robot, _ = execute(model, d)
+    assert ex.status.mode == "done" and ex.log["posterior"].shape[1] == n_stages
+    assert np.mean(ex.log["stage"][: d.n_samples] == d.labels[: len(ex.log)]) > 0.9
+    jam, robot, _ = execute(model, d, offset=(0.003, 0.0))
+    assert jam.status.recovery_succeeded and jam.status.mode == "done"

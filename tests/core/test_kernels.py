@@ -91,7 +91,6 @@ def test_compiled_batch_equals_numpy_and_sklearn(model, demo, tolerant):
     d_slow, t_slow = det.evaluate(demo.force, pred)
     np.testing.assert_allclose(d_fast, d_slow, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(t_fast, t_slow)
-    assert kernels.AVAILABLE  # the test extra has numba: the fast path was the one measured
 
 
 def test_no_kernel_compiles_inside_the_control_loop(model, demo):

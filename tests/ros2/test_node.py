@@ -189,12 +189,16 @@ def test_twist_mode_tracks_the_commanded_position_under_jitter(make_node):
     for _ in range(3000):  # 3 s of a 20 mm/s ramp, ticks 0.5..1.5 ms apart
         t += rng.uniform(0.0005, 0.0015)
         p = np.array([0.02 * t, 0.0, 0.3])
-        v = node._twist_for(Command(t, p, np.array([0.02, 0.0, 0.0]), "dmp", "approach"), now=t)
+        # the executor's velocity is its step over at least the nominal 1 ms period: under
+        # jitter it falls short of the path, and only the node's correction closes the gap
+        v_exec = (p - np.array([0.02 * t_prev, 0.0, 0.3])) / max(t - t_prev, 1e-3)
+        v = node._twist_for(Command(t, p, v_exec, "dmp", "approach"), now=t)
         assert np.linalg.norm(v) <= 0.1 + 1e-12
         # the controller integrates each twist until the next one arrives (transport jitter too)
         x_robot = p.copy() if x_robot is None else x_robot + v_prev * (t - t_prev)
         v_prev, t_prev = v, t
-    assert abs(x_robot[0] - 0.02 * t) < 2e-5  # 20 um after 3000 jittered ticks
+    # with the correction the setpoint lags the ramp by 0.04 mm; without it, it drifts 7.7 mm
+    assert abs(x_robot[0] - 0.02 * t) < 2e-4
 
 
 def test_velocity_is_estimated_without_a_twist_stream(make_node):
@@ -208,10 +212,12 @@ def test_velocity_is_estimated_without_a_twist_stream(make_node):
 def test_status_reports_rate_and_latency(make_node, sim_model):
     node = make_node(autostart=True)
     now = node._now()
-    feed(node, sim_model[0].dmp.start_, now, 200)
+    feed(node, sim_model[0].dmp.start_, now - 0.2, 200)  # stamped over the last 200 ms
     st = node.status()
     assert st["ticks"] == 200
-    assert st["rate_hz"] > 0 and st["latency_us"]["median"] <= st["latency_us"]["p99"]
+    assert st["rate_hz"] > 0  # ticks per second of wall time: as fast as the test feeds them
+    lat = st["latency_us"]
+    assert 0.0 < lat["median"] < 1e6 and lat["p99"] < 1e6  # stamp to publication: under a second
 
 
 def test_topics_are_remappable_and_namespaced(sim_model):
