@@ -1,6 +1,7 @@
 import json
 import pickle
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -144,3 +145,53 @@ def test_package_contains_no_pickle_use():
         text = py.read_text()
         assert "import pickle" not in text, py
         assert "allow_pickle=True" not in text, py
+
+
+FILES = Path(__file__).parent / "files"
+
+
+def test_a_schema_1_file_loads_as_the_spiral_and_runs_as_it_did(demo):
+    """tests/files/model_v1.npz was written by tadmp before the schema named its recovery strategy
+    (schema 1, spiral k = 0.3 mm/s); model_v1_runs.json holds what its executions did then."""
+    import json
+
+    from fake_robot import FakeRobot, run
+    from tadmp import Executor
+
+    old = TaskModel.load(FILES / "model_v1.npz")
+    assert old.recovery_strategy == "spiral" and old.recovery_params == {"k": 3e-4}
+    expected = json.loads((FILES / "model_v1_runs.json").read_text())
+    for name, offset in (("nominal", (0.0, 0.0)), ("offset_3mm", (0.003, 0.0))):
+        ex = Executor(old)
+        run(ex, FakeRobot(demo.position[0], hole_offset=offset), max_time=90)
+        want = expected[name]
+        assert ex.status.mode == want["mode"] and len(ex.log) == want["ticks"]
+        assert [e.kind for e in ex.log.events] == [k for _, k in want["events"]]
+        np.testing.assert_allclose([e.t for e in ex.log.events], [t for t, _ in want["events"]], atol=1e-9)
+        assert ex.status.recovery_radius_m == pytest.approx(want["recovery_radius_m"], abs=1e-9)
+        np.testing.assert_allclose(ex.log["command_position"][-1], want["final_command"], atol=1e-9)
+
+
+def test_schema_2_names_the_recovery_strategy(model, tmp_path):
+    import json
+
+    model.save(tmp_path / "m.npz")
+    with np.load(tmp_path / "m.npz") as z:
+        meta = json.loads(z["__meta__"].tobytes())
+    assert meta["schema_version"] == 2
+    assert meta["params"]["recovery"] == {"strategy": "spiral", "params": {}}
+    assert "spiral" not in meta["params"]
+    again = TaskModel.load(tmp_path / "m.npz")
+    assert again.recovery_strategy == "spiral"
+
+
+def test_an_unknown_recovery_strategy_is_refused(demo, model, tmp_path):
+    from tadmp.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="unknown recovery strategy 'tilt'; strategies: \\['spiral'\\]"):
+        TaskModel.learn(demo, recovery_strategy="tilt")
+    import dataclasses
+
+    dataclasses.replace(model, recovery_strategy="tilt").save(tmp_path / "m.npz")
+    with pytest.raises(ModelFileError, match="unknown recovery strategy 'tilt'"):
+        TaskModel.load(tmp_path / "m.npz")

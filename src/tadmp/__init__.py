@@ -11,7 +11,7 @@ __version__ = "0.1.0"
 
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
-from tadmp.core.spiral import SpiralSearch
+from tadmp.core.recovery import SpiralSearch
 from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
 from tadmp.data.io import load_demonstration, save_demonstration

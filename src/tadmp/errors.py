@@ -57,18 +57,30 @@ class ModelFileError(TadmpError):
 
 
 class RecoveryFailed(TadmpError):
-    """The spiral search ended without finding the hole.
+    """A recovery strategy ended without finding the hole.
 
     Attributes carry the evidence: the reason (``radius_exhausted``, ``force_limit``,
-    ``timeout``), the radius reached (m), the search time (s) and the last force (N).
+    ``timeout``, ...), the strategy's name, the search time (s), the radius reached (m), the last
+    force (N), and whatever else the strategy reports (``evidence``).
     """
 
-    def __init__(self, reason: str, *, radius_m: float, duration_s: float, force_n: Any) -> None:
+    def __init__(
+        self,
+        reason: str,
+        *,
+        duration_s: float,
+        force_n: Any,
+        radius_m: float = 0.0,
+        strategy: str = "spiral",
+        **evidence: Any,
+    ) -> None:
         super().__init__(
-            f"spiral search ended with {reason!r} after {duration_s:.2f} s at radius "
+            f"{strategy} search ended with {reason!r} after {duration_s:.2f} s at radius "
             f"{radius_m * 1e3:.2f} mm (last force {force_n} N)"
         )
         self.reason = reason
+        self.strategy = strategy
         self.radius_m = radius_m
         self.duration_s = duration_s
         self.force_n = force_n
+        self.evidence = dict(evidence)

@@ -24,17 +24,20 @@ from tadmp._files import atomic_write
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
 from tadmp.core.features import stage_features
+from tadmp.core.recovery import STRATEGIES
 from tadmp.core.signal import smooth_derivatives
 from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
-from tadmp.errors import DataError, ModelFileError, TadmpError
+from tadmp.errors import ConfigError, DataError, ModelFileError, TadmpError
 
 __all__ = ["DEFAULT_FORCE_MARGIN", "FORMAT_NAME", "SCHEMA_VERSION", "TaskModel"]
 
 FloatArray = NDArray[np.float64]
 
 FORMAT_NAME = "tadmp-model"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+"""2: the recovery strategy is named (``params.recovery``: strategy, params); 1 stored the spiral's
+parameters as ``params.spiral`` and loads as the spiral strategy with them."""
 DEFAULT_FORCE_MARGIN = 1.25
 """tadmp's detector default: a failure also pushes harder than 1.25 x the demonstration's peak |F|."""
 
@@ -66,12 +69,15 @@ class TaskModel:
     stage_starts : ndarray, shape (n_stages,)
         When each stage starts in the demonstration (s from its start).
     stage_start_positions : ndarray, shape (n_stages, 3)
-        The DMP's demonstrated position at each stage start (m), where a recovery resumes.
+        The DMP's demonstrated position at each stage start (m), for plots and reports.
     resume_stage : str or None
         Stage the DMP resumes at after a successful search: ``insertion`` when the model has it;
-        ``None`` resumes at the stage after the one where the failure was detected.
-    spiral : dict
-        Keyword arguments of :class:`tadmp.core.spiral.SpiralSearch`.
+        ``None`` resumes at the stage after the one where the failure was detected (see
+        :class:`tadmp.core.recovery.ResumePolicy`).
+    recovery_strategy : str
+        Name of the recovery strategy (a key of :data:`tadmp.core.recovery.STRATEGIES`).
+    recovery_params : dict
+        Its keyword arguments (for the spiral: :class:`tadmp.core.recovery.SpiralSearch`).
     info : dict
         Facts about the training (samples per stage, reproduction RMSE, thresholds, versions).
     """
@@ -84,7 +90,8 @@ class TaskModel:
     stage_starts: FloatArray
     stage_start_positions: FloatArray
     resume_stage: str | None = None
-    spiral: dict[str, Any] = field(default_factory=dict)
+    recovery_strategy: str = "spiral"
+    recovery_params: dict[str, Any] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
 
     # ---------------------------------------------------------------- learn
@@ -108,6 +115,7 @@ class TaskModel:
         transition_tolerant: bool = True,
         force_margin: float | None = DEFAULT_FORCE_MARGIN,
         spiral: dict[str, Any] | None = None,
+        recovery_strategy: str = "spiral",
     ) -> TaskModel:
         """Learn every part from one labelled demonstration.
 
@@ -130,8 +138,15 @@ class TaskModel:
             ``|F|`` (tadmp's default 1.25; ``None``: the distance alone, as in the paper). On the
             real HIRO trials it removes the false alarms on successes (2/2 -> 0/2) and flags both
             failures; in simulation every jam is still flagged (``tadmp evaluate``, section 5).
+        spiral : dict, optional
+            Parameters of the recovery strategy (named so for the spiral, the default).
+        recovery_strategy : str
+            The recovery strategy (:data:`tadmp.core.recovery.STRATEGIES`).
         Other parameters go to :class:`DMP`, :class:`StageClassifier` and :class:`FailureDetector`.
         """
+        if recovery_strategy not in STRATEGIES:
+            raise ConfigError(f"unknown recovery strategy {recovery_strategy!r}; strategies: "
+                            f"{sorted(STRATEGIES)}")  # fmt: skip
         labels = demo.require_labels()
         counts = np.bincount(labels, minlength=len(demo.stage_names))
         empty = [demo.stage_names[k] for k in range(len(counts)) if counts[k] < 2]
@@ -175,7 +190,8 @@ class TaskModel:
             stage_starts=t[first],
             stage_start_positions=target[first],
             resume_stage="insertion" if "insertion" in demo.stage_names else None,
-            spiral=dict(spiral or {}),
+            recovery_strategy=recovery_strategy,
+            recovery_params=dict(spiral or {}),
         )
         rmse = model.reproduction_rmse(target, t)
         model.info = {
@@ -234,7 +250,7 @@ class TaskModel:
                 "dmp": self.dmp.get_params(),
                 "classifier": self.classifier.get_params(),
                 "detector": self.detector.get_params(),
-                "spiral": self.spiral,
+                "recovery": {"strategy": self.recovery_strategy, "params": self.recovery_params},
                 "resume_stage": self.resume_stage,
             },
             "info": self.info,
@@ -329,6 +345,13 @@ class TaskModel:
         resume = params.get("resume_stage")
         if resume is not None and resume not in names:
             raise DataError(f"resume_stage {resume!r} is not one of {list(names)}")
+        if meta["schema_version"] == 1:  # the spiral was the only strategy
+            recovery = {"strategy": "spiral", "params": params.get("spiral", {})}
+        else:
+            recovery = params["recovery"]
+        if recovery["strategy"] not in STRATEGIES:
+            raise DataError(f"unknown recovery strategy {recovery['strategy']!r}; this tadmp "
+                            f"knows {sorted(STRATEGIES)}")  # fmt: skip
         return cls(
             dmp=dmp,
             classifier=clf,
@@ -338,6 +361,7 @@ class TaskModel:
             stage_starts=data["stage_starts"],
             stage_start_positions=data["stage_start_positions"],
             resume_stage=resume,
-            spiral=dict(params.get("spiral", {})),
+            recovery_strategy=str(recovery["strategy"]),
+            recovery_params=dict(recovery["params"]),
             info=dict(meta.get("info", {})),
         )

@@ -1,11 +1,11 @@
 """The fused steady tick (tadmp.core.tick) gives the same execution as the Python executor.
 
-Three executors run the same scenario: the fused tick (default), the per-part compiled kernels
-(fused tick off) and the numpy reference (``fast=False``); their logs, events and status must agree.
-The scenarios reach every hand-back of the fused tick: a sensor gap, NaN and stale samples
-(UNUSUAL), a force spike, a jam and each end of a spiral search (ACT), the end of the phase (END),
-and the re-packing into a search, after it (held lateral setpoint, grace period) and during a
-moving goal frame.
+Two executors run the same scenario: the fused tick (default) and the numpy reference
+(``fast=False``); their logs, events and status must agree. The scenarios reach every hand-back of
+the fused tick (tadmp.core.modes.HandBack): a sensor gap, NaN and stale samples (INPUT), a force
+spike (FORCE_LIMIT), a jam (FAILURE), each end of a spiral search (SEARCH_END), the end of the phase
+(PHASE_END), and the re-packing into a search, after it (held lateral setpoint, grace period) and
+during a moving goal frame.
 """
 
 from collections import Counter
@@ -16,6 +16,7 @@ import pytest
 from fake_robot import FakeRobot, run
 from tadmp import Executor
 from tadmp.core import kernels, tick
+from tadmp.core.modes import HandBack
 
 pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
 
@@ -51,50 +52,50 @@ def _count_codes(ex):
     def counting(C, at, S, *rest):
         searching = S[tick.SF_MODE] == C[tick.CF_RECOVERY_CODE]
         k = fused(C, at, S, *rest)
-        codes[k if k < 0 else ("search" if searching else "tick")] += 1
+        codes[HandBack(k) if k < 0 else ("search" if searching else "tick")] += 1
         return k
 
     ex._fused = counting
     return codes
 
 
-def _run_three(model, make_robot, max_time=45.0, **kw):
+def _run_two(model, make_robot, max_time=45.0, **kw):
     out = []
-    for variant in ("fused", "kernels", "numpy"):
-        ex = Executor(model, fast=variant != "numpy", **kw)
-        codes = _count_codes(ex) if variant == "fused" else None
-        if variant == "kernels":  # the per-part kernels only: the state is never packed
-            ex._pack = lambda: None
+    for fast in (True, False):
+        ex = Executor(model, fast=fast, **kw)
+        codes = _count_codes(ex) if fast else None
         run(ex, make_robot(), max_time=max_time)
         out.append((ex, codes))
     return out
 
 
 def _assert_same(results):
-    (a, codes), (b, _), (c, _) = results
-    la, lb, lc = a.log.array(), b.log.array(), c.log.array()
-    assert la.shape == lb.shape == lc.shape
+    (a, codes), (b, _) = results
+    la, lb = a.log.array(), b.log.array()
+    assert la.shape == lb.shape
     np.testing.assert_allclose(la, lb, atol=1e-9)
-    np.testing.assert_allclose(la, lc, atol=1e-9)
-    ev = [[(round(e.t, 6), e.kind) for e in x.log.events] for x in (a, b, c)]
-    assert ev[0] == ev[1] == ev[2]
-    assert a.status.as_dict() == b.status.as_dict()
+    ev = [[(round(e.t, 6), e.kind, e.message) for e in x.log.events] for x in (a, b)]
+    assert ev[0] == ev[1]
+    sa, sb = a.status.as_dict(), b.status.as_dict()
+    for key in ("recovery_duration_s", "recovery_radius_m", "detection_time_s", "recovery_offset_m"):
+        assert sa.pop(key) == pytest.approx(sb.pop(key), abs=1e-9)
+    assert sa == sb
     return codes
 
 
 def test_nominal_run_is_fused_and_equal(model, demo):
-    codes = _assert_same(_run_three(model, lambda: FakeRobot(demo.position[0])))
-    assert codes[tick.END] == 1  # the phase ran out once; the settling tail runs in Python
+    codes = _assert_same(_run_two(model, lambda: FakeRobot(demo.position[0])))
+    assert codes[HandBack.PHASE_END] == 1  # the phase ran out once; the settling tail in Python
     assert codes["tick"] > 0.9 * demo.n_samples
 
 
 def test_jam_recovery_and_resume_are_equal(model, demo):
     robot = lambda: FakeRobot(demo.position[0], hole_offset=(0.003, 0.0))
-    results = _run_three(model, robot, max_time=90.0)
+    results = _run_two(model, robot, max_time=90.0)
     codes = _assert_same(results)
     ex = results[0][0]
     assert ex.status.recovery_succeeded and ex.status.mode == "done"
-    assert codes[tick.ACT] >= 2  # the failure, and the tick the search found the hole
+    assert codes[HandBack.FAILURE] == 1 and codes[HandBack.SEARCH_END] == 1
     assert codes["tick"] > 0.5 * demo.n_samples
     assert codes["search"] > 0.9 * 1e3 * ex.status.recovery_duration_s
 
@@ -106,17 +107,17 @@ def test_jam_recovery_and_resume_are_equal(model, demo):
 )  # fmt: skip
 def test_search_variants_and_their_ends_are_equal(model, demo, spiral, reason):
     robot = lambda: FakeRobot(demo.position[0], hole_offset=(0.003, 0.0))
-    results = _run_three(model, robot, max_time=90.0, spiral=spiral)
+    results = _run_two(model, robot, max_time=90.0, spiral=spiral)
     codes = _assert_same(results)
     st = results[0][0].status
     assert st.abort_reason == reason and codes["search"] > 1000
     if reason is not None:
-        assert str(st.error) == str(results[2][0].status.error)
+        assert str(st.error) == str(results[1][0].status.error)
 
 
 def test_moving_goal_frame_is_equal(model, demo):
     shift = np.array([0.004, -0.003, 0.0])
-    results = _run_three(
+    results = _run_two(
         model,
         lambda: FakeRobot(demo.position[0], hole_offset=tuple(shift[:2])),
         goal=model.goal + shift,
@@ -135,17 +136,17 @@ def test_moving_goal_frame_is_equal(model, demo):
     ],
 )
 def test_faults_hand_back_and_stay_equal(model, demo, faults, mode):
-    results = _run_three(model, lambda: Faulty(demo.position[0], faults=faults))
+    results = _run_two(model, lambda: Faulty(demo.position[0], faults=faults))
     codes = _assert_same(results)
     assert results[0][0].status.mode == mode
-    assert codes[tick.UNUSUAL] + codes[tick.ACT] >= 1
+    assert codes[HandBack.INPUT] + codes[HandBack.FORCE_LIMIT] >= 1
 
 
 def test_workspace_clip_is_equal(model, demo):
     lo = demo.position.min(axis=0) - 0.01
     hi = demo.position.max(axis=0) + 0.01
     hi[0] = np.percentile(demo.position[:, 0], 60)  # the setpoint must be clipped in x
-    results = _run_three(model, lambda: FakeRobot(demo.position[0]), max_time=10.0,
+    results = _run_two(model, lambda: FakeRobot(demo.position[0]), max_time=10.0,
                          workspace=np.array([lo, hi]), sensor_timeout_s=1.0)  # fmt: skip
     _assert_same(results)
     cmd = results[0][0].log["command_position"]
@@ -176,9 +177,29 @@ def test_fused_layout_round_trips(model, demo):
     """Pack then unpack leaves the executor's state as it was."""
     ex, _, _ = _drive(model, demo, 500)
     ex._unpack()
-    state = (ex._t_prev, ex.dmp.time, ex._cmd.copy(), ex._kc[5].copy(), ex.dmp.position.copy())
+    state = (ex._t_prev, ex.dmp.time, ex._cmd.copy(), ex.detector._count, ex.dmp.position.copy())
     ex._pack()
     ex._unpack()
-    assert ex._t_prev == state[0] and ex.dmp.time == state[1]
-    for x, y in zip((ex._cmd, ex._kc[5], ex.dmp.position), state[2:], strict=True):
+    assert ex._t_prev == state[0] and ex.dmp.time == state[1] and ex.detector._count == state[3]
+    for x, y in zip((ex._cmd, ex.dmp.position), state[2:5:2], strict=True):
         np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize("searching", [False, True])
+def test_every_packed_entry_is_handed_over(model, demo, searching):
+    """The executor packs exactly the layout's "state" and "input" entries of S (and the spiral's
+    while searching): an entry added to one side and not the other fails here."""
+    ex = Executor(model)
+    robot = FakeRobot(demo.position[0], hole_offset=(0.003, 0.0) if searching else (0.0, 0.0))
+    obs = robot.observe()
+    while ex.status.mode != ("recovery" if searching else "dmp") or not ex._packed:
+        obs = robot.apply(ex.step(obs).position)
+    S = tick.LAYOUT.vectors["S"]
+    expected = set(S.names("state")) | set(S.names("input"))
+    if searching:
+        expected |= set(S.names("spiral"))
+    ex._unpack()
+    assert set(ex._packed_values()) == expected
+    C = tick.LAYOUT.vectors["C"]
+    assert set(tick.SPIRAL_PARAMS) == set(ex.strategy.get_params())
+    assert all(n in C.roles for n in ("w", "thr", "weights"))

@@ -1,18 +1,20 @@
-"""Pure algorithms on numpy arrays: DMP, features, stages, anomaly, spiral, segments."""
+"""Pure algorithms on numpy arrays: DMP, features, stages, anomaly, recovery, segments, modes."""
 
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP, Rollout
 from tadmp.core.features import FEATURE_NAMES, stage_features
-from tadmp.core.spiral import SpiralSearch, SpiralStep
+from tadmp.core.recovery import RecoveryStep, RecoveryStrategy, ResumePolicy, SpiralSearch
 from tadmp.core.stages import StageClassifier
 
 __all__ = [
     "DMP",
     "FEATURE_NAMES",
     "FailureDetector",
+    "RecoveryStep",
+    "RecoveryStrategy",
+    "ResumePolicy",
     "Rollout",
     "SpiralSearch",
-    "SpiralStep",
     "StageClassifier",
     "stage_features",
 ]

@@ -1,9 +1,10 @@
 """Compiled fast paths of the online tick (numba), each checked against the numpy reference.
 
-The numpy implementations in :mod:`tadmp.core.stages`, :mod:`tadmp.core.anomaly` and
-:mod:`tadmp.core.dmp` are the readable reference; these kernels compute the same numbers in one
-compiled call each, so that a whole control tick costs a few microseconds. They are used only when
-numba is installed (``pip install tadmp[fast]``, part of ``sim`` and ``ros2``); ``AVAILABLE`` tells.
+The numpy implementations in :mod:`tadmp.core.stages`, :mod:`tadmp.core.anomaly`,
+:mod:`tadmp.core.dmp` and :class:`tadmp.executor.Executor` are the readable reference; these
+kernels compute the same numbers, the online ones as parts of the fused tick
+(:mod:`tadmp.core.tick`), the batch ones over whole recordings. They are used only when numba is
+installed (``pip install tadmp[fast]``, part of ``sim``); ``AVAILABLE`` tells.
 They are compiled ahead, when an executor is built (``warm_up``), and cached on disk, so the first
 control tick never pays for compilation.
 """
@@ -24,9 +25,7 @@ __all__ = [
     "bounded_delta",
     "detect_batch",
     "dmp_step",
-    "finish_tick",
     "jit",
-    "limit_step",
     "log_likelihood_batch",
     "move_frame",
     "perceive",
@@ -245,15 +244,6 @@ def bounded_delta(target, cmd, max_step):
     return d0 * scale, d1 * scale, d2 * scale
 
 
-@jit
-def limit_step(target, cmd, max_step, dt, vel):
-    """Move ``cmd`` (3,) towards ``target`` by at most ``max_step`` (m); velocity into ``vel``."""
-    delta = bounded_delta(target, cmd, max_step)
-    for j in range(3):
-        cmd[j] += delta[j]
-        vel[j] = delta[j] / dt
-
-
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel now, outside any control loop."""
     if not AVAILABLE:
@@ -267,12 +257,9 @@ def warm_up() -> None:
     x, vv = np.zeros(3), np.zeros(3)
     dmp_step(x, vv, z3, np.ones(3), 0.0, 1.0, 48.0, 12.0, 4.6, np.ones(4), np.ones(4),
              np.zeros((3, 4)), 1e-3, 8)  # fmt: skip
-    limit_step(z3.copy(), np.zeros(3), 1e-4, 1e-3, np.zeros(3))
     all_finite(z3, z3, z3)
     move_frame(z3, z3, 0.5, 1.0, z3, z3, np.zeros(3), np.zeros(3), np.zeros(3))
     write_row(np.zeros(11 + K + 10), 0.0, z3, z3, z3, 0, post, 0.0, 1.0, 0.0, 0.0, z3, z3)
-    finish_tick(z3.copy(), np.zeros(3), 1e-4, 1e-3, np.zeros(3), np.zeros(11 + K + 10), 0.0, z3, z3,
-                z3, 0, post, 0.0, 1.0, 0.0, 0.0)  # fmt: skip
     X = np.zeros((2, n))
     log_likelihood_batch(X, np.zeros((n, K * n)), np.zeros(K * n), np.kron(np.eye(K), np.ones((n, 1))),
                          np.zeros(K), True, np.zeros((2, K)))  # fmt: skip
@@ -300,13 +287,6 @@ def write_row(row, t, p, v, f, k, post, d, thr, failure, mode, cmd, vel):
     for j in range(3):
         row[i + 4 + j] = cmd[j]
         row[i + 7 + j] = vel[j]
-
-
-@jit
-def finish_tick(target, cmd, max_step, dt, vel, row, t, p, v, f, k, post, d, thr, failure, mode):
-    """:func:`limit_step` then :func:`write_row` of the new command, in one call (the tick's end)."""
-    limit_step(target, cmd, max_step, dt, vel)
-    write_row(row, t, p, v, f, k, post, d, thr, failure, mode, cmd, vel)
 
 
 @jit

@@ -9,15 +9,17 @@ whole tick in one call on three packed vectors:
 
 - ``C`` (float64): constants of the model and the executor's settings (scalars, then arrays);
 - ``S`` (float64): the online state of the execution (scalars, then arrays);
-- ``at`` (int64): where each array block of ``C`` and ``S`` starts, then ``K``, ``N`` and ``n``.
+- ``at`` (int64): the dimensions ``K``, ``N``, ``n`` and where each array block starts.
 
-It returns the stage index (``>= 0``) after a complete tick, or a code that hands the tick back to
-the Python executor where the mode logic is needed: :data:`UNUSUAL` before anything changed
-(stale or non-finite sample, sensor gap), :data:`ACT` after the perception (force over the limit,
-a failure to act on, or a spiral tick that would end the search: the search's state is left
-untouched and the Python :class:`tadmp.core.spiral.SpiralSearch` ends it), :data:`END` after the
-DMP step (the phase has run out: the end-of-motion checks decide). The Python executor is the
-reference; ``tests/core/test_tick.py`` checks that both give the same log.
+It returns the stage index (``>= 0``) after a complete tick, or a negative
+:class:`tadmp.core.modes.HandBack` code where a row of the mode table may fire: the Python
+executor then finishes the tick. ``INPUT`` comes before anything changed (stale or non-finite
+sample, sensor gap); ``FORCE_LIMIT``, ``FAILURE`` and ``SEARCH_END`` after the perception (a
+spiral tick that would end the search leaves the search's state untouched: the Python
+:class:`tadmp.core.recovery.SpiralSearch` ends it); ``PHASE_END`` after the DMP step. The Python
+executor is the reference; ``tests/core/test_tick.py`` checks that both give the same log.
+
+The layout of ``C``, ``S`` and ``at`` is declared below, once, by name (:mod:`tadmp.core.layout`).
 """
 
 # mypy: disable-error-code="no-untyped-def"
@@ -38,87 +40,115 @@ from tadmp.core.kernels import (
     perceive,
     write_row,
 )
+from tadmp.core.layout import Layout
+from tadmp.core.modes import HandBack
 
-__all__ = ["ACT", "END", "UNUSUAL", "TickLayout", "steady_tick"]
+__all__ = ["LAYOUT", "SPIRAL_PARAMS", "SPIRAL_SCALARS", "steady_tick", "warm_up"]
 
-UNUSUAL, ACT, END = -1, -2, -3
+# hand-back codes (tadmp.core.modes.HandBack) as plain ints: compiled code reads them as constants
+INPUT, FORCE_LIMIT, FAILURE = int(HandBack.INPUT), int(HandBack.FORCE_LIMIT), int(HandBack.FAILURE)
+SEARCH_END, PHASE_END = int(HandBack.SEARCH_END), int(HandBack.PHASE_END)
 
-# scalar slots of C; CF_SP_* are the spiral search's parameters (tadmp.core.spiral)
-(CF_FILTER, CF_TOLERANT, CF_PERSIST, CF_MIN_FORCE, CF_FORCE_LIMIT, CF_TIMEOUT, CF_MAX_STEP,
- CF_DT_NOM, CF_ALPHA, CF_BETA, CF_ALPHA_S, CF_LOG, CF_HAS_WS, CF_SP_K, CF_SP_OMEGA, CF_SP_MAX_R,
- CF_SP_CONSTANT, CF_SP_SPEED, CF_SP_FORCE, CF_SP_GAIN, CF_SP_Z_RATE, CF_SP_AXIAL, CF_SP_LATERAL,
- CF_SP_HOLD, CF_SP_DROP, CF_SP_LIMIT, CF_SP_TIMEOUT, CF_RECOVERY_CODE) = range(28)  # fmt: skip
-C_SCALARS = 28
-# scalar slots of S: SF_D..SF_FMAG are the perception's outputs (contiguous), SF_MODE the log's
-# mode code (searching when it equals C[CF_RECOVERY_CODE]), SP_* the spiral's state (SP_COND NaN:
-# no aligned-looking force yet)
-(SF_T_PREV, SF_T_GOOD, SF_DT, SF_TIME, SF_T_DMP, SF_T_RAMP, SF_GRACE, SF_COUNT, SF_RAMP, SF_HOLD,
- SF_K, SF_D, SF_THR, SF_FAIL, SF_FMAG, SF_MODE, SP_T0, SP_T_PREV, SP_Z_START, SP_Z_SET, SP_S_TIME,
- SP_THETA, SP_RADIUS, SP_COND) = range(24)  # fmt: skip
-S_SCALARS = 24
+# ------------------------------------------------------------------------- the packed layout
+# Every slot is declared here, once, by name (tadmp.core.layout). Roles of S: "state" is packed by
+# the executor and taken back, "input" only packed, "output" written by the tick and read back,
+# "spiral" the spiral search's state (packed and taken back while searching).
+LAYOUT = Layout()
+DIM_K = LAYOUT.dim("K")  # stages
+DIM_N = LAYOUT.dim("N")  # basis functions
+DIM_NF = LAYOUT.dim("n")  # features (3 position + 3 force + 3 velocity)
+_C = LAYOUT.vector("C")  # constants of the model and the executor's settings
+_S = LAYOUT.vector("S")  # the online state of one execution
 
-SPIRAL_PARAMS = {"k": CF_SP_K, "omega": CF_SP_OMEGA, "max_radius": CF_SP_MAX_R,
-                 "pattern": CF_SP_CONSTANT, "speed": CF_SP_SPEED, "contact_force_n": CF_SP_FORCE,
-                 "force_gain": CF_SP_GAIN, "max_z_rate": CF_SP_Z_RATE,
-                 "align_axial_n": CF_SP_AXIAL, "align_lateral_n": CF_SP_LATERAL,
-                 "align_hold_s": CF_SP_HOLD, "drop_m": CF_SP_DROP, "force_limit_n": CF_SP_LIMIT,
-                 "timeout_s": CF_SP_TIMEOUT}  # fmt: skip
-"""SpiralSearch.get_params() names -> slots of C (``pattern``: 1 for the constant-speed spiral)."""
-SPIRAL_SCALARS = {"t0": SP_T0, "t_prev": SP_T_PREV, "z_start": SP_Z_START, "z_set": SP_Z_SET,
-                  "s_time": SP_S_TIME, "theta": SP_THETA, "radius": SP_RADIUS,
-                  "cond_since": SP_COND}  # fmt: skip
-"""SpiralSearch.get_state() scalar names -> slots of S (``cond_since`` None <-> NaN); ``center``
-and ``last_force`` are array blocks of the same names."""
+CF_FILTER = _C.scalar("filter")
+CF_TOLERANT = _C.scalar("tolerant")
+CF_PERSIST = _C.scalar("persistence")
+CF_MIN_FORCE = _C.scalar("min_force")
+CF_FORCE_LIMIT = _C.scalar("force_limit")
+CF_TIMEOUT = _C.scalar("sensor_timeout")
+CF_MAX_STEP = _C.scalar("max_step")
+CF_DT_NOM = _C.scalar("dt_nominal")
+CF_ALPHA = _C.scalar("alpha")
+CF_BETA = _C.scalar("beta")
+CF_ALPHA_S = _C.scalar("alpha_s")
+CF_LOG = _C.scalar("log")
+CF_HAS_WS = _C.scalar("has_workspace")
+CF_RECOVERY_CODE = _C.scalar("recovery_code")  # Mode.RECOVERY: S[SF_MODE] equal to it: searching
+# the spiral search's parameters, under SpiralSearch.get_params() names
+CF_SP_K = _C.scalar("spiral.k")
+CF_SP_OMEGA = _C.scalar("spiral.omega")
+CF_SP_MAX_R = _C.scalar("spiral.max_radius")
+CF_SP_CONSTANT = _C.scalar("spiral.pattern")  # 1 for the constant-speed spiral
+CF_SP_SPEED = _C.scalar("spiral.speed")
+CF_SP_FORCE = _C.scalar("spiral.contact_force_n")
+CF_SP_GAIN = _C.scalar("spiral.force_gain")
+CF_SP_Z_RATE = _C.scalar("spiral.max_z_rate")
+CF_SP_AXIAL = _C.scalar("spiral.align_axial_n")
+CF_SP_LATERAL = _C.scalar("spiral.align_lateral_n")
+CF_SP_HOLD = _C.scalar("spiral.align_hold_s")
+CF_SP_DROP = _C.scalar("spiral.drop_m")
+CF_SP_LIMIT = _C.scalar("spiral.force_limit_n")
+CF_SP_TIMEOUT = _C.scalar("spiral.timeout_s")
+OC_W = _C.block("w", ("n", "K", "n"))  # whiteners with the standardisation folded in
+OC_B = _C.block("b", ("K", "n"))
+OC_CONST = _C.block("const", "K")
+OC_PRIOR = _C.block("prior", "K")
+OC_DWELL = _C.block("dwell", "K")
+OC_MEANS = _C.block("means", ("K", 3))
+OC_PREC = _C.block("prec", ("K", 3, 3))
+OC_THR = _C.block("thr", "K")
+OC_CENTERS = _C.block("centers", "N")
+OC_WIDTHS = _C.block("widths", "N")
+OC_WEIGHTS = _C.block("weights", (3, "N"))
+OC_WS = _C.block("ws", 6)
 
-C_ARRAYS = ("w", "b", "const", "prior", "dwell", "means", "prec", "thr", "centers", "widths",
-            "weights", "ws")  # fmt: skip
-S_ARRAYS = ("belief", "post", "goal_f", "frame", "rate", "frame0", "span", "eq", "x", "v", "goal",
-            "amp", "cmd", "vel", "hold", "target", "center", "last_force")  # fmt: skip
-# indices into ``at``
-(OC_W, OC_B, OC_CONST, OC_PRIOR, OC_DWELL, OC_MEANS, OC_PREC, OC_THR, OC_CENTERS, OC_WIDTHS,
- OC_WEIGHTS, OC_WS) = range(12)  # fmt: skip
-(OS_BELIEF, OS_POST, OS_GOAL_F, OS_FRAME, OS_RATE, OS_FRAME0, OS_SPAN, OS_EQ, OS_X, OS_V, OS_GOAL,
- OS_AMP, OS_CMD, OS_VEL, OS_HOLD, OS_TARGET, OS_CENTER, OS_LAST_FORCE) = range(12, 30)  # fmt: skip
-O_K, O_N, O_NF = 30, 31, 32
+SF_T_PREV = _S.scalar("t_prev")
+SF_T_GOOD = _S.scalar("t_good")
+SF_TIME = _S.scalar("time")  # the DMP's phase time
+SF_COUNT = _S.scalar("count")  # the detector's run of samples over the threshold
+SF_RAMP = _S.scalar("ramp")  # 1 while the goal frame moves
+SF_T_DMP = _S.scalar("t_dmp", "input")  # tau * duration
+SF_T_RAMP = _S.scalar("t_ramp", "input")
+SF_GRACE = _S.scalar("grace", "input")
+SF_HOLD = _S.scalar("hold_flag", "input")
+SF_MODE = _S.scalar("mode", "input")  # the log's mode code
+SF_DT = _S.scalar("dt", "output")
+SF_K = _S.scalar("k", "output")
+SF_D = _S.scalar("distance", "output")  # SF_D..SF_FMAG: the perception's outputs, contiguous
+SF_THR = _S.scalar("threshold", "output")
+SF_FAIL = _S.scalar("failure", "output")
+SF_FMAG = _S.scalar("fmag", "output")
+SP_T0 = _S.scalar("spiral.t0", "spiral")
+SP_T_PREV = _S.scalar("spiral.t_prev", "spiral")
+SP_Z_START = _S.scalar("spiral.z_start", "spiral")
+SP_Z_SET = _S.scalar("spiral.z_set", "spiral")
+SP_S_TIME = _S.scalar("spiral.s_time", "spiral")
+SP_THETA = _S.scalar("spiral.theta", "spiral")
+SP_RADIUS = _S.scalar("spiral.radius", "spiral")
+SP_COND = _S.scalar("spiral.cond_since", "spiral")  # NaN: no aligned-looking force yet
+OS_BELIEF = _S.block("belief", "K")
+OS_GOAL_F = _S.block("goal_f", 3)
+OS_FRAME = _S.block("frame", 3)
+OS_RATE = _S.block("rate", 3)
+OS_X = _S.block("x", 3)
+OS_V = _S.block("v", 3)
+OS_CMD = _S.block("cmd", 3)
+OS_VEL = _S.block("vel", 3, "output")
+OS_FRAME0 = _S.block("frame0", 3, "input")
+OS_SPAN = _S.block("span", 3, "input")
+OS_EQ = _S.block("eq", 3, "input")
+OS_GOAL = _S.block("goal", 3, "input")
+OS_AMP = _S.block("amp", 3, "input")
+OS_HOLD = _S.block("hold", 2, "input")
+OS_POST = _S.block("post", "K", "output")
+OS_TARGET = _S.block("target", 3, "output")
+OS_CENTER = _S.block("spiral.center", 3, "spiral")
+OS_LAST_FORCE = _S.block("spiral.last_force", 3, "spiral")
 
-
-class TickLayout:
-    """Offsets of the blocks of ``C`` and ``S`` for ``K`` stages, ``N`` basis functions and
-    ``n`` features (3 position + 3 force + 3 velocity).
-
-    ``c(name)`` / ``s(name)`` are the slices of an array block, ``offsets`` is ``at``.
-    """
-
-    def __init__(self, K: int, N: int, n: int = 9) -> None:
-        self.K, self.N, self.n = K, N, n
-        c_sizes = {"w": n * K * n, "b": K * n, "const": K, "prior": K, "dwell": K,
-                   "means": 3 * K, "prec": 9 * K, "thr": K, "centers": N, "widths": N,
-                   "weights": 3 * N, "ws": 6}  # fmt: skip
-        s_sizes = {name: 3 for name in S_ARRAYS}
-        s_sizes.update(belief=K, post=K, hold=2)
-        self._c: dict[str, slice] = {}
-        self._s: dict[str, slice] = {}
-        o = [0] * 33
-        at = C_SCALARS
-        for i, name in enumerate(C_ARRAYS):
-            self._c[name] = slice(at, at + c_sizes[name])
-            o[i] = at
-            at += c_sizes[name]
-        self.c_size = at
-        at = S_SCALARS
-        for i, name in enumerate(S_ARRAYS):
-            self._s[name] = slice(at, at + s_sizes[name])
-            o[OS_BELIEF + i] = at
-            at += s_sizes[name]
-        self.s_size = at
-        o[O_K], o[O_N], o[O_NF] = K, N, n
-        self.offsets = np.array(o, dtype=np.int64)
-
-    def c(self, name: str) -> slice:
-        return self._c[name]
-
-    def s(self, name: str) -> slice:
-        return self._s[name]
+SPIRAL_PARAMS = {n[7:]: slot for n, slot in _C.scalars.items() if n.startswith("spiral.")}
+"""SpiralSearch.get_params() names -> slots of C."""
+SPIRAL_SCALARS = {n[7:]: slot for n, slot in _S.scalars.items() if n.startswith("spiral.")}
+"""SpiralSearch.get_state() scalar names -> slots of S (``cond_since`` None <-> NaN)."""
 
 
 @jit
@@ -131,11 +161,11 @@ def _block(x, at, i, size):
 def steady_tick(C, at, S, p, v, f, t, row):
     """One steady tick (see the module docstring): observation ``p, v, f`` (3,) at ``t`` (s);
     fills ``row`` (the log row) when ``C[CF_LOG]``; returns the stage or a hand-back code."""
-    K = at[O_K]
-    n = at[O_NF]
+    K = at[DIM_K]
+    n = at[DIM_NF]
     # 1. what the Python tick treats specially; nothing has changed yet
     if not t > S[SF_T_PREV] or not all_finite(p, v, f) or t - S[SF_T_GOOD] > C[CF_TIMEOUT]:
-        return UNUSUAL
+        return INPUT
     dt = t - S[SF_T_PREV]
     S[SF_T_PREV] = t
     S[SF_T_GOOD] = t
@@ -159,16 +189,16 @@ def steady_tick(C, at, S, p, v, f, t, row):
     )  # fmt: skip
     S[SF_K] = k
     if S[SF_FMAG] > C[CF_FORCE_LIMIT]:
-        return ACT
+        return FORCE_LIMIT
     # 3. the target: the DMP in its frame, or the spiral search
     target = _block(S, at, OS_TARGET, 3)
     if S[SF_MODE] == C[CF_RECOVERY_CODE]:
         if not _spiral_step(C, at, S, p, f, t, target):
-            return ACT
+            return SEARCH_END
     elif S[SF_FAIL] > 0.0 and t >= S[SF_GRACE]:
-        return ACT
+        return FAILURE
     elif _dmp_target(C, at, S, dt, target):
-        return END
+        return PHASE_END
     # 4. the setpoint step, bounded, inside the workspace; the log row
     cmd = _block(S, at, OS_CMD, 3)
     vel = _block(S, at, OS_VEL, 3)
@@ -193,7 +223,7 @@ def steady_tick(C, at, S, p, v, f, t, row):
 def _dmp_target(C, at, S, dt, target):
     """The moving frame, one DMP step (eq. 1), its setpoint into ``target`` (the held lateral
     position after a search); True once the phase has run out."""
-    N = at[O_N]
+    N = at[DIM_N]
     frame = _block(S, at, OS_FRAME, 3)
     goal = _block(S, at, OS_GOAL, 3)
     if S[SF_RAMP] > 0.0:
@@ -271,15 +301,14 @@ def _spiral_step(C, at, S, p, f, t, target):
 
 def warm_up() -> None:
     """Compile (or load from the cache) :func:`steady_tick` for the layout the executor uses."""
-    L = TickLayout(2, 4)
-    C = np.zeros(L.c_size)
-    C[L.c("dwell")] = 1.0
-    C[L.c("thr")] = 1.0
+    P = LAYOUT.build(K=2, N=4, n=9)
+    C, S = P.zeros("C"), P.zeros("S")
+    C[P.slice("C", "dwell")] = 1.0
+    C[P.slice("C", "thr")] = 1.0
     C[CF_TIMEOUT] = 1.0
     C[CF_RECOVERY_CODE] = 1.0
-    S = np.zeros(L.s_size)
     S[SF_T_PREV] = -1.0
     S[SF_T_DMP] = 1.0
     S[SF_T_RAMP] = 1.0
     z3 = np.zeros(3)
-    steady_tick(C, L.offsets, S, z3, z3, z3, 0.0, np.zeros(11 + 2 + 10))
+    steady_tick(C, P.at, S, z3, z3, z3, 0.0, np.zeros(11 + 2 + 10))

@@ -15,14 +15,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._files import atomic_write
+from tadmp.core.modes import MODES
 from tadmp.errors import DataError
 
 __all__ = ["MODES", "Event", "ExecutionLog"]
 
 FloatArray = NDArray[np.float64]
-
-MODES = ("dmp", "recovery", "done", "aborted")
-"""Executor modes, in the order of their integer codes in the log."""
 
 _XYZ = ("x", "y", "z")
 

@@ -1,34 +1,23 @@
-"""Force-guided spiral search under contact (paper §II-E, eq. 11)."""
+"""Force-guided spiral search under contact (paper §II-E, eq. 11): the first recovery strategy."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import check_positive
+from tadmp.core.recovery.base import ALIGNED, RecoveryStep, RecoveryStrategy
 from tadmp.errors import ConfigError, NotFittedError
 
-__all__ = ["SPIRAL_REASONS", "SpiralSearch", "SpiralStep"]
+__all__ = ["SpiralSearch"]
 
 FloatArray = NDArray[np.float64]
 
-SPIRAL_REASONS = ("aligned", "radius_exhausted", "force_limit", "timeout")
 
-
-@dataclass(frozen=True)
-class SpiralStep:
-    """One tick of the search: the position setpoint (3,) (m), and the reason once it ends."""
-
-    position: FloatArray
-    done: bool
-    reason: str | None
-
-
-class SpiralSearch:
+class SpiralSearch(RecoveryStrategy):
     r"""Spiral in the x-y plane around the point where the DMP paused, pressing down on the part.
 
     .. math::
@@ -51,6 +40,10 @@ class SpiralSearch:
     ``force_limit_n``) or ``timeout`` (``timeout_s``; default: the time to reach the maximum radius
     plus 5 s).
     """
+
+    name: ClassVar[str] = "spiral"
+    end_reasons: ClassVar[tuple[str, ...]] = ("radius_exhausted", "force_limit", "timeout")
+    compiled: ClassVar[bool] = True  # tadmp.core.tick._spiral_step
 
     def __init__(
         self,
@@ -99,7 +92,7 @@ class SpiralSearch:
         """Radial distance between turns (m)."""
         return 2 * math.pi * self.k / self.omega
 
-    def get_params(self) -> dict[str, object]:
+    def get_params(self) -> dict[str, Any]:
         return {
             name: getattr(self, name)
             for name in (
@@ -126,7 +119,7 @@ class SpiralSearch:
         self.radius = 0.0
         self._cond_since: float | None = None
         self.reason: str | None = None
-        self.offset = np.zeros(2)
+        self._offset = np.zeros(2)
         self.last_force = np.zeros(3)
 
     def get_state(self) -> dict[str, Any]:
@@ -138,18 +131,18 @@ class SpiralSearch:
                 "theta": self.theta, "radius": self.radius, "cond_since": self._cond_since,
                 "last_force": self.last_force.copy()}  # fmt: skip
 
-    def set_state(self, state: dict[str, object]) -> None:
+    def set_state(self, state: dict[str, Any]) -> None:
         """Continue from a state :meth:`get_state` gave (and a compiled tick advanced)."""
-        self.t0 = float(state["t0"])  # type: ignore[arg-type]
-        self._t_prev = float(state["t_prev"])  # type: ignore[arg-type]
+        self.t0 = float(state["t0"])
+        self._t_prev = float(state["t_prev"])
         self.center = np.array(state["center"], dtype=np.float64)
-        self.z_start = float(state["z_start"])  # type: ignore[arg-type]
-        self.z_set = float(state["z_set"])  # type: ignore[arg-type]
-        self.s_time = float(state["s_time"])  # type: ignore[arg-type]
-        self.theta = float(state["theta"])  # type: ignore[arg-type]
-        self.radius = float(state["radius"])  # type: ignore[arg-type]
+        self.z_start = float(state["z_start"])
+        self.z_set = float(state["z_set"])
+        self.s_time = float(state["s_time"])
+        self.theta = float(state["theta"])
+        self.radius = float(state["radius"])
         cond = state["cond_since"]
-        self._cond_since = None if cond is None else float(cond)  # type: ignore[arg-type]
+        self._cond_since = None if cond is None else float(cond)
         self.last_force = np.array(state["last_force"], dtype=np.float64)
 
     @property
@@ -162,6 +155,22 @@ class SpiralSearch:
         """Search time so far (s)."""
         return self._t_prev - self.t0
 
+    @property
+    def offset(self) -> FloatArray:
+        """Lateral offset (2,) (m) of the hole from where the search started, once ``aligned``."""
+        return self._offset
+
+    def evidence(self) -> dict[str, Any]:
+        """The radius reached (m) and the last force (N, rounded to 0.01 N)."""
+        return {"radius_m": self.radius, "force_n": np.round(self.last_force, 2).tolist()}
+
+    def describe(self, reason: str) -> str:
+        if reason == ALIGNED:
+            return (f"spiral search found the hole at r = {1e3 * math.hypot(*self._offset):.1f} mm "
+                    f"after {self.elapsed:.1f} s")  # fmt: skip
+        return (f"spiral search ended ({reason}) after {self.elapsed:.1f} s at r = "
+                f"{1e3 * self.radius:.1f} mm without finding the hole")  # fmt: skip
+
     def _advance(self, dt: float) -> None:
         if self.pattern == "paper":
             self.s_time += dt
@@ -172,7 +181,7 @@ class SpiralSearch:
             self.theta += self.speed * dt / math.hypot(b * self.theta, b)
             self.radius = b * self.theta
 
-    def step(self, t: float, position: FloatArray, force: FloatArray) -> SpiralStep:
+    def step(self, t: float, position: FloatArray, force: FloatArray) -> RecoveryStep:
         """One tick: measured position (3,) (m) and force (3,) (N) -> setpoint."""
         if not self._active:
             raise NotFittedError("call start() before step()")
@@ -191,8 +200,8 @@ class SpiralSearch:
         holding = self._cond_since is not None and t - self._cond_since >= self.align_hold_s
         dropped = float(position[2]) < self.z_start - self.drop_m
         if holding and dropped:
-            self.offset = np.asarray(position[:2], dtype=np.float64) - self.center[:2]
-            return self._end("aligned")
+            self._offset = np.asarray(position[:2], dtype=np.float64) - self.center[:2]
+            return self._end(ALIGNED)
         if self._cond_since is None:
             self._advance(dt)
         if self.radius > self.max_radius:
@@ -202,7 +211,7 @@ class SpiralSearch:
         dz = -self.force_gain * (self.contact_force_n - fz) * dt
         lim = self.max_z_rate * dt
         self.z_set += min(max(dz, -lim), lim)
-        return SpiralStep(self._setpoint(), False, None)
+        return RecoveryStep(self._setpoint(), False, None)
 
     def _setpoint(self) -> FloatArray:
         return np.array(
@@ -213,7 +222,7 @@ class SpiralSearch:
             ]
         )
 
-    def _end(self, reason: str) -> SpiralStep:
+    def _end(self, reason: str) -> RecoveryStep:
         self.reason = reason
         self._active = False
-        return SpiralStep(self._setpoint(), True, reason)
+        return RecoveryStep(self._setpoint(), True, reason)

@@ -1,0 +1,131 @@
+"""The executor's modes and every transition between them, in one table.
+
+An execution runs ``dmp -> recovery -> dmp (resumed) -> done``, or ends ``aborted`` with a reason.
+:data:`TRANSITIONS` is the whole machine: each row names the transition (its reason), the modes it
+leaves, the mode it enters, the guard (in words: the code that evaluates it is
+:class:`tadmp.executor.Executor`) and whether the tool retracts. Within one tick the rows are
+checked in the order of the table. ``docs/architecture.md`` prints the table.
+
+The compiled steady tick (:mod:`tadmp.core.tick`) evaluates no transition itself: when a guard
+may hold it hands the tick back to the Python executor with a :class:`HandBack` code that says
+which rows to check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+__all__ = [
+    "ABORT_REASONS",
+    "MODES",
+    "RETRACT_REASONS",
+    "TRANSITIONS",
+    "HandBack",
+    "Mode",
+    "Transition",
+    "transition",
+]
+
+
+class Mode(IntEnum):
+    """Executor modes; the value is the mode's code in the execution log."""
+
+    DMP = 0
+    RECOVERY = 1
+    DONE = 2
+    ABORTED = 3
+
+    @property
+    def label(self) -> str:
+        """The name users see (``status.mode``, the log, the ROS 2 status): ``"dmp"``, ..."""
+        return self.name.lower()
+
+
+MODES: tuple[str, ...] = tuple(m.label for m in Mode)
+"""Mode names in the order of their codes in the log."""
+
+
+@dataclass(frozen=True)
+class Transition:
+    """One row of the mode machine."""
+
+    reason: str
+    """Its name: the abort reason for a transition into ``aborted``, else the event kind."""
+    source: frozenset[Mode]
+    target: Mode
+    guard: str
+    """When it fires, in words."""
+    retract: bool = False
+    """Into ``aborted``: back off ``retract_m`` along +z (else hold position)."""
+
+
+_D, _R, _A = Mode.DMP, Mode.RECOVERY, Mode.ABORTED
+_RUNNING = frozenset({_D, _R})
+
+TRANSITIONS: tuple[Transition, ...] = (
+    Transition("workspace", frozenset({_D}), _A,
+               "first tick: the goal lies outside the workspace"),
+    Transition("sensor_timeout", _RUNNING, _A,
+               "a finite sample arrives more than sensor_timeout_s after the last one, or the "
+               "adapter's watchdog finds the stream silent"),
+    Transition("sensor_fault", _RUNNING, _A,
+               "samples stay non-finite for more than sensor_timeout_s (shorter: hold position)"),
+    Transition("force_limit", _RUNNING, _A,
+               "|F| > force_limit_n (the executor's limit, or the recovery strategy's own)",
+               retract=True),
+    Transition("repeated_failure", frozenset({_D}), _A,
+               "the detector flags a failure outside the grace period after max_recoveries "
+               "recoveries", retract=True),
+    Transition("failure", frozenset({_D}), _R,
+               "the detector flags a failure outside the grace period, recovery on: the DMP "
+               "pauses and the recovery strategy starts (recovery off: an event, the DMP goes on)"),
+    Transition("recovered", frozenset({_R}), _D,
+               "the strategy ends 'aligned': the resume policy restarts the DMP and a grace "
+               "period starts"),
+    Transition("radius_exhausted", frozenset({_R}), _A,
+               "the strategy ends 'radius_exhausted': the search covered its whole range",
+               retract=True),
+    Transition("timeout", frozenset({_R}), _A,
+               "the strategy ends 'timeout': its time budget ran out", retract=True),
+    Transition("done", frozenset({_D}), Mode.DONE,
+               "the phase has run out, the depth is within goal_tolerance_m, the lateral "
+               "position within lateral_tolerance_m and the speed under 5 mm/s"),
+    Transition("goal_not_reached", frozenset({_D}), _A,
+               "settle_s after the phase ran out, not done", retract=True),
+    Transition("stopped", _RUNNING, _A,
+               "halt() from outside the loop (the ROS 2 stop service)"),
+)  # fmt: skip
+
+_BY_REASON = {tr.reason: tr for tr in TRANSITIONS}
+
+ABORT_REASONS: tuple[str, ...] = tuple(tr.reason for tr in TRANSITIONS if tr.target is _A)
+RETRACT_REASONS: frozenset[str] = frozenset(tr.reason for tr in TRANSITIONS if tr.retract)
+
+
+def transition(reason: str) -> Transition:
+    """The row named ``reason``; a ``KeyError`` names the valid ones."""
+    try:
+        return _BY_REASON[reason]
+    except KeyError:
+        raise KeyError(f"no transition {reason!r}; transitions: {list(_BY_REASON)}") from None
+
+
+class HandBack(IntEnum):
+    """Why the compiled steady tick handed a tick back to the Python executor (its negative
+    return codes), and which rows of :data:`TRANSITIONS` the Python tick then checks."""
+
+    INPUT = -1
+    """Stale, non-finite or late sample; nothing changed yet: ignore it, hold, or
+    ``sensor_timeout`` / ``sensor_fault``."""
+    FORCE_LIMIT = -2
+    """After perception: ``|F|`` over the executor's limit: ``force_limit``."""
+    FAILURE = -3
+    """After perception: a failure outside the grace period: ``failure`` or
+    ``repeated_failure`` (or an event with recovery off)."""
+    SEARCH_END = -4
+    """After perception: the recovery strategy's step would end the search (its state is left
+    untouched): ``recovered`` or the strategy's end reason."""
+    PHASE_END = -5
+    """After the DMP step: the phase has run out: ``done``, or settling towards
+    ``goal_not_reached``."""

@@ -1,0 +1,39 @@
+"""Recovery strategies behind one interface, and the resume policy.
+
+A new strategy goes in its own module here: subclass :class:`RecoveryStrategy`, add its end
+reasons to the mode table (:data:`tadmp.core.modes.TRANSITIONS`) and register it in
+:data:`STRATEGIES`. ``docs/architecture.md`` walks through it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from tadmp.core.recovery.base import ALIGNED, RecoveryStep, RecoveryStrategy
+from tadmp.core.recovery.resume import ResumePlan, ResumePolicy
+from tadmp.core.recovery.spiral import SpiralSearch
+from tadmp.errors import ConfigError
+
+__all__ = [
+    "ALIGNED",
+    "STRATEGIES",
+    "RecoveryStep",
+    "RecoveryStrategy",
+    "ResumePlan",
+    "ResumePolicy",
+    "SpiralSearch",
+    "make_strategy",
+]
+
+STRATEGIES: dict[str, type[RecoveryStrategy]] = {SpiralSearch.name: SpiralSearch}
+"""Every strategy, by the name model files store."""
+
+
+def make_strategy(name: str, params: dict[str, Any] | None = None) -> RecoveryStrategy:
+    """The strategy ``name`` built with ``params`` (its keyword arguments)."""
+    if name not in STRATEGIES:
+        raise ConfigError(f"unknown recovery strategy {name!r}; strategies: {sorted(STRATEGIES)}")
+    try:
+        return STRATEGIES[name](**(params or {}))
+    except TypeError as exc:
+        raise ConfigError(f"bad parameters for the {name} strategy: {exc}") from None

@@ -1,0 +1,103 @@
+"""The interface every recovery strategy implements.
+
+A strategy takes over from the DMP when the detector flags a failure (the ``failure`` row of
+:data:`tadmp.core.modes.TRANSITIONS`). It owns its parameters, its online state, its end reasons
+and the evidence a failed search carries. The executor calls :meth:`RecoveryStrategy.start` once,
+then :meth:`RecoveryStrategy.step` every tick until the step says ``done``: with the reason
+``aligned`` the resume policy (:mod:`tadmp.core.recovery.resume`) restarts the DMP; any other
+reason must be one of the strategy's :attr:`RecoveryStrategy.end_reasons`, each a row of the mode
+table into ``aborted``.
+
+A strategy runs in Python by default; that mode then ticks in Python, well within a 1 kHz budget.
+One whose class sets ``compiled = True`` also has a step in the fused tick (:mod:`tadmp.core.tick`)
+and provides :meth:`RecoveryStrategy.get_state` / :meth:`RecoveryStrategy.set_state` so that the
+compiled step can carry its state on.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp.errors import RecoveryFailed
+
+__all__ = ["ALIGNED", "RecoveryStep", "RecoveryStrategy"]
+
+FloatArray = NDArray[np.float64]
+
+ALIGNED = "aligned"
+"""The end reason of a search that found the hole."""
+
+
+class RecoveryStep(NamedTuple):
+    """One tick of a search: the position setpoint (3,) (m), and the reason once it ends."""
+
+    position: FloatArray
+    done: bool
+    reason: str | None
+
+
+class RecoveryStrategy(ABC):
+    """A search that realigns the part under contact; see the module docstring."""
+
+    name: ClassVar[str]
+    """Its name in model files and messages (``"spiral"``)."""
+    end_reasons: ClassVar[tuple[str, ...]]
+    """Reasons it can end with besides ``aligned``; each is a row of the mode table."""
+    compiled: ClassVar[bool] = False
+    """The fused tick has a compiled step of this strategy."""
+
+    @abstractmethod
+    def get_params(self) -> dict[str, Any]:
+        """The constructor's keyword arguments (JSON-serialisable), as stored in a model file."""
+
+    @abstractmethod
+    def start(self, t: float, position: FloatArray, z_command: float) -> None:
+        """Begin at time ``t`` (s) at the measured ``position`` (3,) (m); ``z_command`` is the
+        last z setpoint sent, so that the setpoint continues without a jump."""
+
+    @abstractmethod
+    def step(self, t: float, position: FloatArray, force: FloatArray) -> RecoveryStep:
+        """One tick: measured position (3,) (m) and force (3,) (N) -> setpoint."""
+
+    @property
+    @abstractmethod
+    def active(self) -> bool:
+        """A search has started and not ended."""
+
+    @property
+    @abstractmethod
+    def elapsed(self) -> float:
+        """Search time so far (s)."""
+
+    @property
+    @abstractmethod
+    def offset(self) -> FloatArray:
+        """Lateral offset (2,) (m) from where the search started to where it found the hole."""
+
+    @abstractmethod
+    def evidence(self) -> dict[str, Any]:
+        """What the search reached, for a failure's :class:`RecoveryFailed` (``radius_m``, the
+        last force ``force_n``, ...)."""
+
+    @abstractmethod
+    def describe(self, reason: str) -> str:
+        """The search's end in words, e.g. ``spiral search found the hole at r = 1.4 mm after
+        8.1 s``."""
+
+    def failure(self, reason: str) -> RecoveryFailed:
+        """The typed error of a search that ended with ``reason``, carrying its evidence."""
+        return RecoveryFailed(
+            reason, strategy=self.name, duration_s=self.elapsed, **self.evidence()
+        )
+
+    def get_state(self) -> dict[str, Any]:
+        """The online state (compiled strategies only)."""
+        raise NotImplementedError(f"the {self.name} strategy has no compiled step")
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Continue from a state :meth:`get_state` gave (compiled strategies only)."""
+        raise NotImplementedError(f"the {self.name} strategy has no compiled step")
