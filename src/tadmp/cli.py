@@ -211,8 +211,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         offset_m=args.offset_mm * 1e-3,
         direction_deg=args.direction_deg,
         goal=None
-        if args.goal_mm is None
-        else (float(args.goal_mm[0]), float(args.goal_mm[1]), float(args.goal_mm[2])),
+        if args.goal is None
+        else (float(args.goal[0]), float(args.goal[1]), float(args.goal[2])),
         friction=args.friction,
         noise_n=args.noise_n,
         seed=args.seed,
@@ -354,10 +354,10 @@ def cmd_ros2_sim(args: argparse.Namespace) -> int:
         model = TaskModel.load(args.model)
         params.setdefault("start", [float(v) for v in model.dmp.start_])
         params.setdefault("goal", [float(v) for v in model.goal])
-    if args.goal_mm is not None:
-        params["goal"] = [float(v) for v in args.goal_mm]
-    if args.start_mm is not None:
-        params["start"] = [float(v) for v in args.start_mm]
+    if args.goal is not None:
+        params["goal"] = [float(v) for v in args.goal]
+    if args.start is not None:
+        params["start"] = [float(v) for v in args.start]
     state = run_sim_node(args.ros_args, params)
     _emit(args, state, [f"tadmp sim node ended at t = {state['t']:.2f} s: stage {state['stage']}, "
                         f"depth {state['depth_mm']:.1f} mm, peak force {state['max_force_n']:.1f} N"])  # fmt: skip
@@ -391,7 +391,7 @@ def _add_scene_options(p: argparse.ArgumentParser, *, with_defaults: bool) -> No
                    help="grasp offset, mm (default 0)")  # fmt: skip
     p.add_argument("--direction-deg", type=float, default=default(0.0),
                    help="offset direction, deg (default 0)")  # fmt: skip
-    p.add_argument("--goal-mm", type=_mm_vector,
+    p.add_argument("--goal-mm", type=_mm_vector, dest="goal",  # metres once parsed
                    help="goal X,Y,Z in mm; the fixture follows (default: the model's goal)")  # fmt: skip
     p.add_argument("--friction", type=float, default=default(0.3),
                    help="friction coefficient (default 0.3)")  # fmt: skip
@@ -466,7 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
         parents=[common, bag],
         help="tell the stage of every sample of a recording and flag failures",
         description="Classify every sample of a recording with a model; report accuracy (with "
-        "labels), stage intervals (running maximum of the predicted stage) and failures.",
+        "labels), stage intervals (the best left-to-right fit of the predicted stages) and failures.",
         epilog="example: tadmp classify model.npz run.csv --labels labels.yaml --json",
     )
     p.add_argument("model", type=Path, help="model file from 'tadmp train'")
@@ -583,7 +583,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--model", type=Path, help="take the start pose and goal from this model")
     _add_scene_options(p, with_defaults=False)
-    p.add_argument("--start-mm", type=_mm_vector, help="start X,Y,Z in mm")
+    p.add_argument("--start-mm", type=_mm_vector, dest="start", help="start X,Y,Z in mm")
     p.add_argument("--rate-hz", type=float, help="publish and physics rate (default 1000)")
     p.add_argument("--fault", metavar="KIND[@T[:D]]",
                    help="inject a sensor fault: dropout, stale, nan, inf, spike (e.g. nan@5:0.1)")  # fmt: skip

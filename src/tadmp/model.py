@@ -69,7 +69,8 @@ class TaskModel:
     stage_starts : ndarray, shape (n_stages,)
         When each stage starts in the demonstration (s from its start).
     stage_start_positions : ndarray, shape (n_stages, 3)
-        The DMP's demonstrated position at each stage start (m), for plots and reports.
+        The DMP's demonstrated position at each stage start (m); stored for the user, the
+        executor does not read it.
     resume_stage : str or None
         Stage the DMP resumes at after a successful search: ``insertion`` when the model has it;
         ``None`` resumes at the stage after the one where the failure was detected (see

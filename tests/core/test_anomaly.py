@@ -151,3 +151,17 @@ def test_tolerant_rule_keeps_the_predicted_stage_on_a_tie(demo):
         results.append((float(d[0]), float(thr[0])))
     results.append(det.update(f[0], 1)[:2])
     assert results == [(d1, float(det.thresholds_[1]))] * 3
+
+
+def test_a_margin_without_the_demonstrated_peak_force_is_refused(demo):
+    from tadmp.errors import DataError
+
+    det = FailureDetector(force_margin=1.25).fit(demo.force, demo.labels)
+    arrays = det.fitted_arrays()
+    del arrays["max_force"]
+    with pytest.raises(DataError, match="force margin .* no 'max_force'"):
+        FailureDetector.from_arrays(det.get_params(), arrays)
+    plain = FailureDetector().fit(demo.force, demo.labels)  # no margin: the peak is not needed
+    arrays = plain.fitted_arrays()
+    del arrays["max_force"]
+    assert FailureDetector.from_arrays(plain.get_params(), arrays).min_failure_force_n_ == 0.0

@@ -100,3 +100,13 @@ def test_every_row_of_the_table_fires(model, demo, reason):
         assert ex._retract_target is not None if tr.retract else ex._retract_target is None
     else:
         assert reason in kinds
+
+
+def test_the_architecture_page_prints_the_table_as_it_is():
+    from pathlib import Path
+
+    from tadmp.core.modes import markdown_table
+
+    page = (Path(__file__).parents[2] / "docs" / "architecture.md").read_text()
+    start = page.index("checks it -->\n") + len("checks it -->\n")
+    assert page[start : page.index("\n<!-- end of the table -->")] == markdown_table()

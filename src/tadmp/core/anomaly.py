@@ -300,6 +300,12 @@ class FailureDetector:
             raise DataError("detector covariances are singular") from None
         det.mu_d_ = np.asarray(arrays["mu_d"], dtype=np.float64)
         det.sigma_d_ = np.asarray(arrays["sigma_d"], dtype=np.float64)
+        if "max_force" not in arrays and det.force_margin is not None:
+            raise DataError(
+                f"the detector has a force margin ({det.force_margin}) but no 'max_force' array "
+                "(the demonstration's peak |F|): no failure could ever be flagged; train the "
+                "model again with 'tadmp train'"
+            )
         max_force = np.asarray(arrays.get("max_force", [np.inf]), dtype=np.float64).ravel()
         if max_force.shape != (1,):
             raise DataError(

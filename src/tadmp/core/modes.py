@@ -24,6 +24,7 @@ __all__ = [
     "HandBack",
     "Mode",
     "Transition",
+    "markdown_table",
     "transition",
 ]
 
@@ -109,6 +110,17 @@ def transition(reason: str) -> Transition:
         return _BY_REASON[reason]
     except KeyError:
         raise KeyError(f"no transition {reason!r}; transitions: {list(_BY_REASON)}") from None
+
+
+def markdown_table() -> str:
+    """:data:`TRANSITIONS` as the Markdown table of ``docs/architecture.md``."""
+    rows = ["| reason | from | to | retract | when |", "|---|---|---|---|---|"]
+    for tr in TRANSITIONS:
+        source = ", ".join(m.label for m in Mode if m in tr.source)
+        guard = tr.guard.replace("|", "\\|")
+        retract = "yes" if tr.retract else "no"
+        rows.append(f"| `{tr.reason}` | {source} | {tr.target.label} | {retract} | {guard} |")
+    return "\n".join(rows)
 
 
 class HandBack(IntEnum):

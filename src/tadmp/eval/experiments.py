@@ -33,24 +33,6 @@ from tadmp.sim.teleop import teleop_demonstration
 
 __all__ = ["build_specs", "evaluate"]
 
-NOMINAL_GOAL_MM = (-400.0, 0.0, 200.0)
-PAPER = {
-    "overall_accuracy_pct": 95.0,
-    "trial_accuracy_mean_pct": 91.8,
-    "trial_accuracy_std_pct": 5.4,
-    "recovery_up_to_mm": 3.0,
-    "intervals_s": {
-        "approach": (0.0, 16.36),
-        "alignment": (16.36, 32.34),
-        "insertion": (32.34, 38.0),
-    },
-    "true_intervals_s": {
-        "approach": (0.0, 17.0),
-        "alignment": (17.0, 32.8),
-        "insertion": (32.8, 38.0),
-    },
-}
-
 
 def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
     """Every trial of the evaluation; the same arguments give the same list."""

@@ -52,7 +52,7 @@ TWIST_TIMEOUT_S = 0.05
 
 
 class SimNode(node_class()):  # type: ignore[misc]
-    """rclpy node that steps a :class:`tadmp.sim.PegInHoleEnv` in real time."""
+    """rclpy node that steps a :class:`tadmp.sim.env.PegInHoleEnv` in real time."""
 
     def __init__(
         self,

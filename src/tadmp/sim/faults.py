@@ -67,7 +67,7 @@ class Fault:
         return f"{self.kind}@{self.start_s:g}:{self.duration:g}"
 
     def injector(self) -> _Injector:
-        """The observation filter for :class:`tadmp.sim.SimRobot` (a fresh one per run)."""
+        """The observation filter for :class:`tadmp.sim.robot.SimRobot` (a fresh one per run)."""
         return _Injector(self)
 
 

@@ -17,7 +17,7 @@ contact (``benchmarks/contact_instructions.py``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -79,7 +79,6 @@ class SceneParams:
     rot_damping: float = 1.0
     peg_mass: float = 0.18
     timestep: float = 0.001
-    extra: dict[str, float] = field(default_factory=dict)
 
     def validated(self) -> SceneParams:
         """Check ranges; raise ConfigError naming the parameter."""
