@@ -47,6 +47,7 @@ def test_three_mm_offset_jams_is_detected_recovered_and_completes(model, demo):
 def test_same_offset_without_recovery_jams_until_the_force_limit(model, demo):
     ex, robot, cmds = execute(model, demo, offset=(0.003, 0.0), recovery=False)
     assert ex.status.failure_detected and ex.status.recovery_attempts == 0
+    assert [e.kind for e in ex.log.events].count("failure") == 1  # said once, not every tick
     assert ex.status.mode == "aborted" and ex.status.abort_reason == "force_limit"
     assert robot.p[2] > demo.goal[2] + 0.02  # stuck on the rim
 
@@ -299,3 +300,34 @@ def test_executor_runs_models_of_other_than_three_stages(demo, n_stages):
     assert np.mean(ex.log["stage"][: d.n_samples] == d.labels[: len(ex.log)]) > 0.9
     jam, robot, _ = execute(model, d, offset=(0.003, 0.0))
     assert jam.status.recovery_succeeded and jam.status.mode == "done"
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_the_grace_period_holds_in_both_back_ends(model, demo, fast):
+    inside = _push_after_recovery(model, demo, delay=0.2, fast=fast)
+    assert inside.status.recovery_attempts == 1
+    no_grace = _push_after_recovery(model, demo, delay=0.2, grace_s=0.0, fast=fast)
+    assert no_grace.status.recovery_attempts == 2
+
+
+class Shaking(FakeRobot):
+    """FakeRobot that reports an extra 20 mm/s in z once ``after`` s have passed."""
+
+    def __init__(self, *a, after=38.0, **kw):
+        super().__init__(*a, **kw)
+        self.after = after
+
+    def observe(self):
+        obs = super().observe()
+        if obs.t > self.after:
+            obs = obs._replace(velocity=obs.velocity + np.array([0.0, 0.0, 0.02]))
+        return obs
+
+
+def test_done_needs_the_tool_at_rest(model, demo):
+    ex = Executor(model, recovery=False)
+    run(ex, Shaking(demo.position[0], after=model.dmp.duration_ - 0.5))
+    assert ex.status.abort_reason == "goal_not_reached"
+    ex = Executor(model, recovery=False)
+    run(ex, Shaking(demo.position[0], after=1e9))
+    assert ex.status.mode == "done"

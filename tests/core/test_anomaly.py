@@ -165,3 +165,13 @@ def test_a_margin_without_the_demonstrated_peak_force_is_refused(demo):
     arrays = plain.fitted_arrays()
     del arrays["max_force"]
     assert FailureDetector.from_arrays(plain.get_params(), arrays).min_failure_force_n_ == 0.0
+
+
+def test_online_rule_needs_the_force_margin_too(demo):
+    det = FailureDetector(force_margin=1.25, persistence=1).fit(demo.force, demo.labels)
+    limit = det.min_failure_force_n_
+    under = np.array([limit - 0.01, 0.0, 0.0])  # far from every stage's force, but not harder
+    over = np.array([limit + 0.01, 0.0, 0.0])
+    d, thr, failure = det.update(under, 0)
+    assert d > thr and not failure
+    assert det.update(over, 0)[2]
