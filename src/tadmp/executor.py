@@ -29,6 +29,7 @@ FloatArray = NDArray[np.float64]
 
 DMP, RECOVERY, DONE, ABORTED = (m.label for m in Mode)
 _RUNNING = (DMP, RECOVERY)
+_MODE = {m.label: m for m in Mode}  # status.mode (a name) -> Mode
 
 
 def _no_fused_tick(*args: object) -> int:
@@ -240,7 +241,7 @@ class Executor:
     def _go(self, t: float, reason: str, message: str) -> None:
         """Take the transition ``reason`` of :data:`tadmp.core.modes.TRANSITIONS` now."""
         tr = transition(reason)
-        mode = Mode[self.status.mode.upper()]
+        mode = _MODE[self.status.mode]
         if mode not in tr.source:
             raise RuntimeError(f"transition {reason!r} from mode {mode.label!r} is not in the mode "
                                f"table (it leaves {sorted(m.label for m in tr.source)})")  # fmt: skip
@@ -424,7 +425,7 @@ class Executor:
     def _dmp_tick(self, t: float, dt: float, p: FloatArray, v: FloatArray) -> FloatArray:
         if self._ramp:
             self._move_frame()
-        x = self.dmp.advance(dt) + self._frame
+        x = self.dmp.step(dt)[0] + self._frame
         if self._hold_xy is not None:
             x = np.array([self._hold_xy[0], self._hold_xy[1], x[2]])
         if self.dmp.finished:
@@ -555,7 +556,7 @@ class Executor:
             row[c["distance"]] = d
             row[c["threshold"]] = thr
             row[c["failure"]] = 1.0 if failure else 0.0
-            row[c["mode"]] = Mode[self.status.mode.upper()].value
+            row[c["mode"]] = _MODE[self.status.mode].value
             row[c["command_position"]] = self._cmd
             row[c["command_velocity"]] = vel
         return cmd
@@ -566,10 +567,9 @@ class Executor:
     # the truth otherwise. Both work by the names of tick.LAYOUT (_packed_values says which).
     def _prepare_fused(self) -> None:
         """Pack the constants of the fused steady tick and compile it (or load it from the cache)."""
-        from tadmp.core import kernels, tick
+        from tadmp.core import tick
 
-        kernels.warm_up()
-        tick.warm_up()
+        tick.warm_up()  # compiles every kernel the tick calls
         clf, det, dmp = self.classifier, self.detector, self.dmp
         P = tick.LAYOUT.build(K=clf.n_stages_, N=dmp.centers_.shape[0], n=clf.n_features_in_)
         C = P.zeros("C")
@@ -589,7 +589,7 @@ class Executor:
         }  # fmt: skip
         if self.strategy.compiled:
             for name, value in self.strategy.get_params().items():
-                scalars[f"spiral.{name}"] = (
+                scalars[tick.SPIRAL + name] = (
                     float(value == "constant_speed") if name == "pattern" else value
                 )
         for name, value in scalars.items():
@@ -614,6 +614,8 @@ class Executor:
     def _packed_values(self) -> dict[str, Any]:
         """Every "state" and "input" entry of S (tadmp.core.tick), and while searching the
         strategy's ("spiral"), by name."""
+        from tadmp.core import tick
+
         st = self.dmp._state()
         clf = self.classifier
         belief = clf._belief if clf._belief is not None else clf._initial_belief()
@@ -626,13 +628,13 @@ class Executor:
             # input: constant while packed
             "t_dmp": st.tau * self.dmp.duration_, "t_ramp": self.tau * self.goal_ramp_s,
             "grace": self._grace_until, "hold_flag": float(self._hold_xy is not None),
-            "mode": float(Mode[self.status.mode.upper()].value), "frame0": self._frame0,
+            "mode": float(_MODE[self.status.mode].value), "frame0": self._frame0,
             "span": self._shift - self._frame0, "eq": self._eq_offset, "goal": st.goal,
             "amp": st.amplitude, "hold": np.zeros(2) if self._hold_xy is None else self._hold_xy,
         }  # fmt: skip
         if self.status.mode == RECOVERY:
             for name, value in self.strategy.get_state().items():
-                values[f"spiral.{name}"] = math.nan if value is None else value
+                values[tick.SPIRAL + name] = math.nan if value is None else value
         return values
 
     def _pack(self) -> None:
@@ -645,6 +647,8 @@ class Executor:
     def _unpack(self) -> None:
         """Take the online state back from the fused tick's vector S (its "state" and "output"
         entries, and the strategy's while searching)."""
+        from tadmp.core import tick
+
         P, S = self._P, self._S
 
         def get(name: str) -> FloatArray:
@@ -664,13 +668,12 @@ class Executor:
         st.x, st.v, self._cmd = get("x"), get("v"), get("cmd")
         self._vel, self._post, self._stage = get("vel"), get("post"), int(scalar("k"))
         if self.status.mode == RECOVERY and self.strategy.compiled:
-            state: dict[str, object] = {
-                name[7:]: scalar(name) for name, _ in P.items("S") if name.startswith("spiral.")
+            state: dict[str, Any] = {
+                name: scalar(tick.SPIRAL + name) for name in tick.SPIRAL_SCALARS
             }
-            if math.isnan(float(state["cond_since"])):  # type: ignore[arg-type]
+            state.update((name, get(tick.SPIRAL + name)) for name in tick.SPIRAL_BLOCKS)
+            if math.isnan(state["cond_since"]):
                 state["cond_since"] = None
-            state["center"] = get("spiral.center")
-            state["last_force"] = get("spiral.last_force")
             self.strategy.set_state(state)
         self._packed = False
 

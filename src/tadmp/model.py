@@ -24,11 +24,11 @@ from tadmp._files import atomic_write
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
 from tadmp.core.features import stage_features
-from tadmp.core.recovery import STRATEGIES
+from tadmp.core.recovery import check_strategy
 from tadmp.core.signal import smooth_derivatives
 from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
-from tadmp.errors import ConfigError, DataError, ModelFileError, TadmpError
+from tadmp.errors import DataError, ModelFileError, TadmpError
 
 __all__ = ["DEFAULT_FORCE_MARGIN", "FORMAT_NAME", "SCHEMA_VERSION", "TaskModel"]
 
@@ -145,9 +145,7 @@ class TaskModel:
             The recovery strategy (:data:`tadmp.core.recovery.STRATEGIES`).
         Other parameters go to :class:`DMP`, :class:`StageClassifier` and :class:`FailureDetector`.
         """
-        if recovery_strategy not in STRATEGIES:
-            raise ConfigError(f"unknown recovery strategy {recovery_strategy!r}; strategies: "
-                            f"{sorted(STRATEGIES)}")  # fmt: skip
+        check_strategy(recovery_strategy)
         labels = demo.require_labels()
         counts = np.bincount(labels, minlength=len(demo.stage_names))
         empty = [demo.stage_names[k] for k in range(len(counts)) if counts[k] < 2]
@@ -350,9 +348,7 @@ class TaskModel:
             recovery = {"strategy": "spiral", "params": params.get("spiral", {})}
         else:
             recovery = params["recovery"]
-        if recovery["strategy"] not in STRATEGIES:
-            raise DataError(f"unknown recovery strategy {recovery['strategy']!r}; this tadmp "
-                            f"knows {sorted(STRATEGIES)}")  # fmt: skip
+        check_strategy(recovery["strategy"])  # a ConfigError: a ModelFileError to the caller
         return cls(
             dmp=dmp,
             classifier=clf,

@@ -163,8 +163,13 @@ def test_scaled_forcing_online_step_equals_rollout_for_a_new_goal(demo, kernel):
     goal = dmp.goal_ + np.array([0.02, 0.0, -0.01])
     roll = dmp.rollout(goal=goal, dt=0.001)
     assert np.ptp(dmp._amplitude(dmp.start_, goal)) > 0.01  # the amplitude is not 1
-    dmp.use_kernels(kernel)
     dmp.reset(goal=goal)
-    for _ in range(20000):
-        dmp.step(0.001)
-    np.testing.assert_allclose(dmp.position, roll.position[20000], atol=1e-9)
+    if kernel:
+        from dmp_kernel import kernel_steps
+
+        position, _ = kernel_steps(dmp, 20000)
+    else:
+        for _ in range(20000):
+            dmp.step(0.001)
+        position = dmp.position
+    np.testing.assert_allclose(position, roll.position[20000], atol=1e-9)

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from dmp_kernel import kernel_steps
 from fake_robot import FakeRobot, run
 from tadmp import DMP, Executor
 from tadmp.core import kernels
@@ -11,16 +12,13 @@ pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not inst
 
 
 def test_compiled_dmp_step_equals_numpy(demo):
-    fast = DMP(n_basis=150).fit(demo.t, demo.position)
-    assert fast.use_kernels()
     slow = DMP(n_basis=150).fit(demo.t, demo.position)
-    for d in (fast, slow):
-        d.reset(goal=demo.goal + 0.01)
-    for _ in range(40000):  # past the end of the phase
-        a, _ = fast.step(1e-3)
+    slow.reset(goal=demo.goal + 0.01)
+    a, va = kernel_steps(slow, 40000)  # past the end of the phase
+    for _ in range(40000):
         b, _ = slow.step(1e-3)
     np.testing.assert_allclose(a, b, atol=1e-12)
-    np.testing.assert_allclose(fast.velocity, slow.velocity, atol=1e-12)
+    np.testing.assert_allclose(va, slow.velocity, atol=1e-12)
 
 
 @pytest.mark.parametrize(

@@ -103,7 +103,6 @@ class DMP:
         self.scaled_forcing = scaled_forcing
         self.regularization = regularization
         self.smoothing_s = smoothing_s
-        self._kstep: Any = None  # compiled step, see use_kernels()
         self._online: _OnlineState | None = None
 
     # ------------------------------------------------------------------ fit
@@ -311,38 +310,6 @@ class DMP:
             acc = acc + f / T**2
         return acc
 
-    def use_kernels(self, enable: bool = True) -> bool:
-        """Step with the compiled kernel of :mod:`tadmp.core.kernels` (numba); True if in use.
-
-        Off by default, so that importing and using the DMP never imports numba; the executor
-        turns it on (and compiles the kernels) when it is built.
-        """
-        self._kstep = None
-        if enable:
-            from tadmp.core import kernels
-
-            if kernels.AVAILABLE:
-                kernels.warm_up()
-                # the kernel was compiled for C-ordered arrays: another layout would compile
-                # again at the first tick
-                for name in ("centers_", "widths_", "weights_"):
-                    if hasattr(self, name):
-                        setattr(self, name, np.ascontiguousarray(getattr(self, name)))
-                self._kstep = kernels.dmp_step
-        return self._kstep is not None
-
-    def advance(self, dt: float) -> FloatArray:
-        """:meth:`step` for the control loop: returns the live position array (do not keep it)."""
-        st = self._online
-        if st is None or st.paused or dt <= 0 or self._kstep is None:
-            return self.step(dt)[0]
-        st.time = self._kstep(
-            st.x, st.v, st.goal, st.amplitude, st.time, st.tau * self.duration_,
-            self.alpha, self.beta_, self.alpha_s, self.centers_, self.widths_, self.weights_, dt,
-            BASIS_WINDOW,
-        )  # fmt: skip
-        return st.x
-
     def step(self, dt: float) -> tuple[FloatArray, FloatArray]:
         """Advance one control tick of ``dt`` seconds (semi-implicit Euler).
 
@@ -352,13 +319,6 @@ class DMP:
         st = self._state()
         if st.paused or dt <= 0:
             return st.x, st.v
-        if self._kstep is not None:
-            st.time = self._kstep(
-                st.x, st.v, st.goal, st.amplitude, st.time, st.tau * self.duration_,
-                self.alpha, self.beta_, self.alpha_s, self.centers_, self.widths_,
-                self.weights_, dt, BASIS_WINDOW,
-            )  # fmt: skip
-            return st.x.copy(), st.v.copy()
         st.a = self._acceleration(st)
         st.v = st.v + st.a * dt
         st.x = st.x + st.v * dt

@@ -18,8 +18,7 @@ name)`` is how Python code reaches it.
 
 from __future__ import annotations
 
-import builtins
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -146,6 +145,3 @@ class Packed:
             raise KeyError(
                 f"{name!r} is not in vector {vector!r}; it holds {list(self._slices[vector])}"
             ) from None
-
-    def items(self, vector: str) -> Iterator[tuple[str, builtins.slice]]:
-        return iter(self._slices[vector].items())

@@ -43,7 +43,8 @@ from tadmp.core.kernels import (
 from tadmp.core.layout import Layout
 from tadmp.core.modes import HandBack
 
-__all__ = ["LAYOUT", "SPIRAL_PARAMS", "SPIRAL_SCALARS", "steady_tick", "warm_up"]
+__all__ = ["LAYOUT", "SPIRAL", "SPIRAL_BLOCKS", "SPIRAL_PARAMS", "SPIRAL_SCALARS", "steady_tick",
+           "warm_up"]  # fmt: skip
 
 # hand-back codes (tadmp.core.modes.HandBack) as plain ints: compiled code reads them as constants
 INPUT, FORCE_LIMIT, FAILURE = int(HandBack.INPUT), int(HandBack.FORCE_LIMIT), int(HandBack.FAILURE)
@@ -145,10 +146,14 @@ OS_TARGET = _S.block("target", 3, "output")
 OS_CENTER = _S.block("spiral.center", 3, "spiral")
 OS_LAST_FORCE = _S.block("spiral.last_force", 3, "spiral")
 
-SPIRAL_PARAMS = {n[7:]: slot for n, slot in _C.scalars.items() if n.startswith("spiral.")}
+SPIRAL = "spiral."
+"""Prefix of the spiral search's entries: ``SPIRAL + name`` for its parameter or state ``name``."""
+SPIRAL_PARAMS = {n.removeprefix(SPIRAL): i for n, i in _C.scalars.items() if n.startswith(SPIRAL)}
 """SpiralSearch.get_params() names -> slots of C."""
-SPIRAL_SCALARS = {n[7:]: slot for n, slot in _S.scalars.items() if n.startswith("spiral.")}
+SPIRAL_SCALARS = {n.removeprefix(SPIRAL): i for n, i in _S.scalars.items() if n.startswith(SPIRAL)}
 """SpiralSearch.get_state() scalar names -> slots of S (``cond_since`` None <-> NaN)."""
+SPIRAL_BLOCKS = tuple(n.removeprefix(SPIRAL) for n in _S.names("spiral") if n not in _S.scalars)
+"""SpiralSearch.get_state() array names, blocks of S."""
 
 
 @jit

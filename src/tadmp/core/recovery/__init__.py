@@ -22,6 +22,7 @@ __all__ = [
     "ResumePlan",
     "ResumePolicy",
     "SpiralSearch",
+    "check_strategy",
     "make_strategy",
 ]
 
@@ -29,10 +30,16 @@ STRATEGIES: dict[str, type[RecoveryStrategy]] = {SpiralSearch.name: SpiralSearch
 """Every strategy, by the name model files store."""
 
 
-def make_strategy(name: str, params: dict[str, Any] | None = None) -> RecoveryStrategy:
-    """The strategy ``name`` built with ``params`` (its keyword arguments)."""
+def check_strategy(name: str) -> str:
+    """``name`` if it is a strategy of :data:`STRATEGIES`, else a ``ConfigError`` naming them."""
     if name not in STRATEGIES:
         raise ConfigError(f"unknown recovery strategy {name!r}; strategies: {sorted(STRATEGIES)}")
+    return name
+
+
+def make_strategy(name: str, params: dict[str, Any] | None = None) -> RecoveryStrategy:
+    """The strategy ``name`` built with ``params`` (its keyword arguments)."""
+    check_strategy(name)
     try:
         return STRATEGIES[name](**(params or {}))
     except TypeError as exc:
