@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from tadmp import __version__
+from tadmp.config import LEARN, NODE, SIM
 from tadmp.errors import TadmpError
-from tadmp.model import DEFAULT_FORCE_MARGIN
 
 EXIT_USAGE = 2
 
@@ -393,11 +393,12 @@ def _add_scene_options(p: argparse.ArgumentParser, *, with_defaults: bool) -> No
                    help="offset direction, deg (default 0)")  # fmt: skip
     p.add_argument("--goal-mm", type=_mm_vector, dest="goal",  # metres once parsed
                    help="goal X,Y,Z in mm; the fixture follows (default: the model's goal)")  # fmt: skip
-    p.add_argument("--friction", type=float, default=default(0.3),
-                   help="friction coefficient (default 0.3)")  # fmt: skip
-    p.add_argument("--noise-n", type=float, default=default(0.05),
-                   help="force sensor noise, N (default 0.05)")  # fmt: skip
-    p.add_argument("--seed", type=int, default=default(1), help="sensor noise seed (default 1)")
+    p.add_argument("--friction", type=float, default=default(SIM.friction),
+                   help=f"friction coefficient (default {SIM.friction})")  # fmt: skip
+    p.add_argument("--noise-n", type=float, default=default(SIM.noise_n),
+                   help=f"force sensor noise, N (default {SIM.noise_n})")  # fmt: skip
+    p.add_argument("--seed", type=int, default=default(SIM.seed),
+                   help=f"sensor noise seed (default {SIM.seed})")  # fmt: skip
 
 
 class _Parser(argparse.ArgumentParser):
@@ -437,26 +438,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--labels", type=Path, help="labels YAML (stage intervals, s)")
     p.add_argument("--goal", type=_vector3, help="goal X,Y,Z in metres (default: last position)")
     p.add_argument("--out", type=Path, required=True, help="model file to write (.npz)")
-    p.add_argument("--n-basis", type=int, default=200, help="DMP basis functions (default 200)")
-    p.add_argument(
-        "--reg-param", type=float, default=0.01, help="QDA regularisation (default 0.01)"
-    )
-    p.add_argument(
-        "--n-sigma", type=float, default=6.0, help="failure threshold in sigma (default 6)"
-    )
-    p.add_argument("--persistence", type=int, default=10,
-                   help="consecutive samples over the threshold that make a failure (default 10; "
-                   "the paper: 1)")  # fmt: skip
-    p.add_argument("--noise-floor", type=float, default=1.0,
-                   help="force noise floor added to each stage covariance, N (default 1.0)")  # fmt: skip
+    p.add_argument("--n-basis", type=int, default=LEARN.n_basis,
+                   help=f"DMP basis functions (default {LEARN.n_basis})")  # fmt: skip
+    p.add_argument("--reg-param", type=float, default=LEARN.reg_param,
+                   help=f"QDA regularisation (default {LEARN.reg_param})")  # fmt: skip
+    p.add_argument("--n-sigma", type=float, default=LEARN.n_sigma,
+                   help=f"failure threshold in sigma (default {LEARN.n_sigma:g})")  # fmt: skip
+    p.add_argument("--persistence", type=int, default=LEARN.persistence,
+                   help="consecutive samples over the threshold that make a failure (default "
+                   f"{LEARN.persistence}; the paper: 1)")  # fmt: skip
+    p.add_argument("--noise-floor", type=float, default=LEARN.noise_floor_n,
+                   help="force noise floor added to each stage covariance, N (default "
+                   f"{LEARN.noise_floor_n})")  # fmt: skip
     p.add_argument("--temporal-filter", action="store_true",
                    help="forward-filter the stage posterior (left-to-right stages)")  # fmt: skip
     p.add_argument("--paper-detector", action="store_true",
                    help="the paper's rule: force judged only under the predicted stage, one sample "
                    "over the threshold is a failure")  # fmt: skip
-    p.add_argument("--force-margin", type=float, default=DEFAULT_FORCE_MARGIN,
+    p.add_argument("--force-margin", type=float, default=LEARN.force_margin,
                    help="a failure must also push harder than this many times the "
-                   "demonstration's largest |F| (default 1.25; 0: off, the paper's detector)")  # fmt: skip
+                   f"demonstration's largest |F| (default {LEARN.force_margin}; 0: off, the "
+                   "paper's detector)")  # fmt: skip
     p.add_argument("--stiffness", type=_vector3,
                    help="controller stiffness KX,KY,KZ (N/m): learn the impedance equilibrium")  # fmt: skip
     p.set_defaults(func=cmd_train)
@@ -542,8 +544,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="few trials (about a minute)")
     p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: all cores)")
     p.add_argument("--seeds", type=int, default=20, help="classification trials (default 20)")
-    p.add_argument("--force-margin", type=float, default=DEFAULT_FORCE_MARGIN,
-                   help="the detector's force margin (see 'tadmp train'; default 1.25, 0: off)")  # fmt: skip
+    p.add_argument("--force-margin", type=float, default=LEARN.force_margin,
+                   help="the detector's force margin (see 'tadmp train'; default "
+                   f"{LEARN.force_margin}, 0: off)")  # fmt: skip
     p.set_defaults(func=cmd_evaluate)
 
     ros2 = sub.add_parser(
@@ -565,7 +568,11 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="example: tadmp ros2 run model.npz --autostart --ros-args -r __ns:=/robot",
     )
     p.add_argument("model", type=Path, help="model file from 'tadmp train'")
-    p.add_argument("--command-mode", choices=("pose", "twist"), help="command topic (default pose)")
+    p.add_argument(
+        "--command-mode",
+        choices=("pose", "twist"),
+        help=f"command topic (default {NODE.command_mode})",
+    )
     p.add_argument("--goal", type=_vector3, help="goal X,Y,Z in metres (default: the model's)")
     p.add_argument("--autostart", action="store_true", help="start without the start service")
     p.add_argument("--exit-on-finish", action="store_true",
@@ -584,7 +591,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", type=Path, help="take the start pose and goal from this model")
     _add_scene_options(p, with_defaults=False)
     p.add_argument("--start-mm", type=_mm_vector, dest="start", help="start X,Y,Z in mm")
-    p.add_argument("--rate-hz", type=float, help="publish and physics rate (default 1000)")
+    p.add_argument(
+        "--rate-hz", type=float, help=f"publish and physics rate (default {SIM.rate_hz:g})"
+    )
     p.add_argument("--fault", metavar="KIND[@T[:D]]",
                    help="inject a sensor fault: dropout, stale, nan, inf, spike (e.g. nan@5:0.1)")  # fmt: skip
     p.set_defaults(func=cmd_ros2_sim)

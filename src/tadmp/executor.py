@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import as_vector3, check_positive
+from tadmp.config import EXECUTOR
 from tadmp.core.modes import ABORT_REASONS, HandBack, Mode, transition
 from tadmp.core.recovery import ALIGNED, ResumePlan, ResumePolicy, make_strategy
 from tadmp.data.log import ExecutionLog
@@ -109,8 +110,9 @@ class Executor:
     goal_tolerance_m, lateral_tolerance_m : float
         Once the DMP's phase has finished, the execution is done when the depth is within
         ``goal_tolerance_m`` of the goal and the lateral position within ``lateral_tolerance_m``
-        (the part's clearance lets the peg sit off the hole axis), and the tool has come to rest
-        (under 5 mm/s).
+        (the part's clearance lets the peg sit off the hole axis), and the tool has come to rest.
+    done_speed : float
+        The speed (m/s) under which the tool is at rest for ``done``.
     settle_s : float
         Time allowed after the phase ends to reach the goal before ``goal_not_reached``.
     retract_m, retract_speed : float
@@ -141,8 +143,10 @@ class Executor:
         constructor, never in the first tick). Every other tick, and every tick with ``False``,
         runs the numpy reference below, which the compiled tick is tested equal to.
 
-    The modes and their transitions are the table :data:`tadmp.core.modes.TRANSITIONS`; every mode
-    change goes through :meth:`_go`, which follows it.
+    Every default is :data:`tadmp.config.EXECUTOR`'s; ``Executor(model, **cfg.kwargs())`` takes an
+    :class:`~tadmp.config.ExecutorConfig` whole. The modes and their transitions are the table
+    :data:`tadmp.core.modes.TRANSITIONS`; every mode change goes through :meth:`_go`, which
+    follows it.
     """
 
     def __init__(
@@ -150,19 +154,20 @@ class Executor:
         model: TaskModel,
         goal: FloatArray | None = None,
         *,
-        tau: float = 1.0,
-        recovery: bool = True,
-        sensor_timeout_s: float = 0.02,
-        force_limit_n: float = 60.0,
-        max_speed: float = 0.1,
-        goal_tolerance_m: float = 1e-3,
-        lateral_tolerance_m: float = 3e-3,
-        settle_s: float = 5.0,
-        retract_m: float = 0.02,
-        retract_speed: float = 0.01,
-        max_recoveries: int = 3,
-        grace_s: float = 0.5,
-        goal_ramp_s: float | None = None,
+        tau: float = EXECUTOR.tau,
+        recovery: bool = EXECUTOR.recovery,
+        sensor_timeout_s: float = EXECUTOR.sensor_timeout_s,
+        force_limit_n: float = EXECUTOR.force_limit_n,
+        max_speed: float = EXECUTOR.max_speed,
+        goal_tolerance_m: float = EXECUTOR.goal_tolerance_m,
+        lateral_tolerance_m: float = EXECUTOR.lateral_tolerance_m,
+        done_speed: float = EXECUTOR.done_speed,
+        settle_s: float = EXECUTOR.settle_s,
+        retract_m: float = EXECUTOR.retract_m,
+        retract_speed: float = EXECUTOR.retract_speed,
+        max_recoveries: int = EXECUTOR.max_recoveries,
+        grace_s: float = EXECUTOR.grace_s,
+        goal_ramp_s: float | None = EXECUTOR.goal_ramp_s,
         workspace: FloatArray | None = None,
         spiral: dict[str, object] | None = None,
         log: bool = True,
@@ -182,7 +187,7 @@ class Executor:
         self.max_speed = check_positive(max_speed, "max_speed")
         self.goal_tolerance_m = check_positive(goal_tolerance_m, "goal_tolerance_m")
         self.lateral_tolerance_m = check_positive(lateral_tolerance_m, "lateral_tolerance_m")
-        self.done_speed = 5e-3  # m/s: the tool must have come to rest
+        self.done_speed = check_positive(done_speed, "done_speed")
         self.settle_s = float(settle_s)
         self.retract_m = float(retract_m)
         self.retract_speed = check_positive(retract_speed, "retract_speed")

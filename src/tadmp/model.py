@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from tadmp import __version__
 from tadmp._files import atomic_write
+from tadmp.config import LEARN
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
 from tadmp.core.features import stage_features
@@ -30,7 +31,7 @@ from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import DataError, ModelFileError, TadmpError
 
-__all__ = ["DEFAULT_FORCE_MARGIN", "FORMAT_NAME", "SCHEMA_VERSION", "TaskModel"]
+__all__ = ["FORMAT_NAME", "SCHEMA_VERSION", "TaskModel"]
 
 FloatArray = NDArray[np.float64]
 
@@ -38,8 +39,6 @@ FORMAT_NAME = "tadmp-model"
 SCHEMA_VERSION = 2
 """2: the recovery strategy is named (``params.recovery``: strategy, params); 1 stored the spiral's
 parameters as ``params.spiral`` and loads as the spiral strategy with them."""
-DEFAULT_FORCE_MARGIN = 1.25
-"""tadmp's detector default: a failure also pushes harder than 1.25 x the demonstration's peak |F|."""
 
 
 def _sha256(arr: np.ndarray) -> str:
@@ -101,22 +100,22 @@ class TaskModel:
         cls,
         demo: Demonstration,
         *,
-        n_basis: int = 200,
-        alpha: float = 48.0,
-        scaled_forcing: bool = False,
+        n_basis: int = LEARN.n_basis,
+        alpha: float = LEARN.alpha,
+        scaled_forcing: bool = LEARN.scaled_forcing,
         stiffness: FloatArray | tuple[float, float, float] | None = None,
-        reg_param: float = 0.01,
-        temporal_filter: bool = False,
-        n_sigma: float = 6.0,
-        noise_floor_n: float = 1.0,
-        min_sigma_d: float = 1.0,
-        statistics: str = "per_stage",
-        persistence: int = 10,
-        shrinkage: float = 0.0,
-        transition_tolerant: bool = True,
-        force_margin: float | None = DEFAULT_FORCE_MARGIN,
+        reg_param: float = LEARN.reg_param,
+        temporal_filter: bool = LEARN.temporal_filter,
+        n_sigma: float = LEARN.n_sigma,
+        noise_floor_n: float = LEARN.noise_floor_n,
+        min_sigma_d: float = LEARN.min_sigma_d,
+        statistics: str = LEARN.statistics,
+        persistence: int = LEARN.persistence,
+        shrinkage: float = LEARN.shrinkage,
+        transition_tolerant: bool = LEARN.transition_tolerant,
+        force_margin: float | None = LEARN.force_margin,
         spiral: dict[str, Any] | None = None,
-        recovery_strategy: str = "spiral",
+        recovery_strategy: str = LEARN.recovery_strategy,
     ) -> TaskModel:
         """Learn every part from one labelled demonstration.
 

@@ -16,6 +16,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
+from tadmp.config import EXECUTOR, NODE  # noqa: E402
 from tadmp.errors import ConfigError, ModelFileError  # noqa: E402
 from tadmp.executor import Command  # noqa: E402
 from tadmp.ros2.messages import pose_msg, twist_msg, wrench_msg  # noqa: E402
@@ -113,6 +114,19 @@ def test_start_stop_services_and_a_fresh_execution(make_node, sim_model):
     )
     assert trigger(node._srv_start).success  # a new execution after the stop
     assert node.status()["mode"] == "dmp" and node.ticks == 0
+
+
+def test_parameter_defaults_are_the_configs(make_node):
+    node = make_node()
+    for name, value in {**NODE.kwargs(), "recovery": EXECUTOR.recovery,
+                        "max_speed": EXECUTOR.max_speed, "force_limit_n": EXECUTOR.force_limit_n,
+                        "sensor_timeout_s": EXECUTOR.sensor_timeout_s}.items():  # fmt: skip
+        assert node.get_parameter(name).value == value, name
+    assert trigger(node._srv_start).success
+    ex = node.execution  # every executor default the node does not set is the config's too
+    for name, value in EXECUTOR.kwargs().items():
+        if name != "goal_ramp_s":
+            assert getattr(ex, name) == value, name
 
 
 def test_stale_and_out_of_order_messages_are_ignored(make_node, sim_model):

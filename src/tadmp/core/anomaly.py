@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import check_positive, check_range
+from tadmp.config import LEARN
 from tadmp.errors import ConfigError, DataError, NotFittedError
 
 __all__ = ["FailureDetector"]
@@ -67,14 +68,14 @@ class FailureDetector:
     def __init__(
         self,
         *,
-        n_sigma: float = 6.0,
-        noise_floor_n: float = 1.0,
-        min_sigma_d: float = 1.0,
-        statistics: str = "per_stage",
-        persistence: int = 1,
-        shrinkage: float = 0.0,
-        transition_tolerant: bool = True,
-        force_margin: float | None = None,
+        n_sigma: float = LEARN.n_sigma,
+        noise_floor_n: float = LEARN.noise_floor_n,
+        min_sigma_d: float = LEARN.min_sigma_d,
+        statistics: str = LEARN.statistics,
+        persistence: int = 1,  # the paper's rule; TaskModel.learn uses LEARN's
+        shrinkage: float = LEARN.shrinkage,
+        transition_tolerant: bool = LEARN.transition_tolerant,
+        force_margin: float | None = None,  # the paper's detector; TaskModel.learn uses LEARN's
     ) -> None:
         self.n_sigma = n_sigma
         self.noise_floor_n = noise_floor_n

@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import as_float_array, check_positive
+from tadmp.config import LEARN
 from tadmp.core.signal import smooth_derivatives
 from tadmp.errors import ConfigError, DataError, NotFittedError
 
@@ -88,11 +89,11 @@ class DMP:
     def __init__(
         self,
         *,
-        n_basis: int = 200,
-        alpha: float = 48.0,
+        n_basis: int = LEARN.n_basis,
+        alpha: float = LEARN.alpha,
         beta: float | None = None,
         alpha_s: float = math.log(100.0),
-        scaled_forcing: bool = False,
+        scaled_forcing: bool = LEARN.scaled_forcing,
         regularization: float = 1e-9,
         smoothing_s: float = 0.05,
     ) -> None:

@@ -7,6 +7,7 @@ from numpy.typing import NDArray
 from scipy.special import logsumexp
 
 from tadmp._validation import check_positive, check_range
+from tadmp.config import LEARN
 from tadmp.errors import ConfigError, DataError, NotFittedError
 
 __all__ = ["StageClassifier"]
@@ -62,8 +63,8 @@ class StageClassifier:
     def __init__(
         self,
         *,
-        reg_param: float = 0.01,
-        temporal_filter: bool = False,
+        reg_param: float = LEARN.reg_param,
+        temporal_filter: bool = LEARN.temporal_filter,
         dwell_scale: float = 1.0,
         priors: str = "empirical",
     ) -> None:

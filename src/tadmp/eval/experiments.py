@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from tadmp._files import atomic_write
+from tadmp.config import LEARN, SIM
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.features import stage_features
 from tadmp.core.segments import accuracy, monotone_intervals, transition_errors
@@ -27,7 +28,7 @@ from tadmp.data.demonstration import Demonstration
 from tadmp.eval.baselines import fit_baselines
 from tadmp.eval.stats import summarise, wilson
 from tadmp.eval.trials import TrialSpec, load_arrays, run_all
-from tadmp.model import DEFAULT_FORCE_MARGIN, TaskModel
+from tadmp.model import TaskModel
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
 
@@ -42,7 +43,7 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
         rng = np.random.default_rng(1000 + i)
         specs.append(TrialSpec(
             "classification", f"trial{i:02d}", offset_mm=float(rng.uniform(0.0, 0.3)),
-            direction_deg=float(rng.uniform(0, 360)), friction=0.3 * float(rng.uniform(0.8, 1.2)),
+            direction_deg=float(rng.uniform(0, 360)), friction=SIM.friction * float(rng.uniform(0.8, 1.2)),
             noise_n=float(rng.uniform(0.02, 0.2)), seed=i, keep_arrays=True))  # fmt: skip
     goals = [(-400.0, -100.0, 200.0)]
     if not quick:
@@ -170,8 +171,8 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
             statistics="pooled", persistence=10, force_margin=None
         ),
         "transition tolerant, 50 samples": dict(persistence=50, force_margin=None),
-        "tadmp default (10 samples, force margin 1.25)": dict(
-            persistence=10, force_margin=DEFAULT_FORCE_MARGIN
+        f"tadmp default ({LEARN.persistence} samples, force margin {LEARN.force_margin})": dict(
+            persistence=LEARN.persistence, force_margin=LEARN.force_margin
         ),
     }
     ins = model.stage_names.index("insertion") if "insertion" in model.stage_names else -1
@@ -260,7 +261,7 @@ def evaluate(
     quick: bool = False,
     jobs: int | None = None,
     seeds: int = 20,
-    force_margin: float | None = DEFAULT_FORCE_MARGIN,
+    force_margin: float | None = LEARN.force_margin,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the evaluation into ``out_dir``; write ``report.md``, ``metrics.json``,

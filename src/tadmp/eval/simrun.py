@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from tadmp.config import SIM
 from tadmp.executor import Executor
 from tadmp.model import TaskModel
 from tadmp.sim.env import PegInHoleEnv, SensorParams
@@ -28,9 +29,9 @@ class SimCase:
     offset_m: float = 0.0
     direction_deg: float = 0.0
     goal: tuple[float, float, float] | None = None
-    friction: float = 0.3
-    noise_n: float = 0.05
-    seed: int = 1
+    friction: float = SIM.friction
+    noise_n: float = SIM.noise_n
+    seed: int = SIM.seed
     recovery: bool = True
     spiral: tuple[tuple[str, object], ...] = ()
     fault: str | None = None

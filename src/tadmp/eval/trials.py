@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from tadmp._files import atomic_write
+from tadmp.config import SIM
 
 __all__ = ["TrialSpec", "load_result", "run_all", "run_trial"]
 
@@ -35,9 +36,9 @@ class TrialSpec:
     offset_mm: float = 0.0
     direction_deg: float = 0.0
     goal_mm: tuple[float, float, float] | None = None
-    friction: float = 0.3
-    noise_n: float = 0.05
-    seed: int = 1
+    friction: float = SIM.friction
+    noise_n: float = SIM.noise_n
+    seed: int = SIM.seed
     recovery: bool = True
     spiral: tuple[tuple[str, Any], ...] = ()
     keep_arrays: bool = False

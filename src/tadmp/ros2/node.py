@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import as_vector3
+from tadmp.config import EXECUTOR, NODE
 from tadmp.errors import ConfigError
 from tadmp.executor import Command, Executor, Observation
 from tadmp.model import TaskModel
@@ -92,16 +93,17 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         model_path = str(par("model_path", "").value)
         goal = par("goal", Parameter.Type.DOUBLE_ARRAY).value
         workspace = par("workspace", Parameter.Type.DOUBLE_ARRAY).value
-        self.command_mode = str(par("command_mode", "pose").value)
-        self.rate_hz = float(par("rate_hz", 1000.0).value)
-        self.sensor_timeout_s = float(par("sensor_timeout_s", 0.02).value)
+        self.command_mode = str(par("command_mode", NODE.command_mode).value)
+        self.rate_hz = float(par("rate_hz", NODE.rate_hz).value)
+        self.sensor_timeout_s = float(par("sensor_timeout_s", EXECUTOR.sensor_timeout_s).value)
         self.autostart = bool(par("autostart", False).value)
-        self.recovery = bool(par("recovery", True).value)
-        self.max_speed = float(par("max_speed", 0.1).value)
-        self.force_limit_n = float(par("force_limit_n", 60.0).value)
+        self.recovery = bool(par("recovery", EXECUTOR.recovery).value)
+        self.max_speed = float(par("max_speed", EXECUTOR.max_speed).value)
+        self.force_limit_n = float(par("force_limit_n", EXECUTOR.force_limit_n).value)
         self.exit_on_finish = bool(par("exit_on_finish", False).value)
-        qos = sensor_qos(str(par("sensor_qos", "reliable").value))
-        self.stats_window = int(par("stats_window", 4096).value)  # ticks behind rate and latency
+        qos = sensor_qos(str(par("sensor_qos", NODE.sensor_qos).value))
+        # ticks behind the rate and latency statistics
+        self.stats_window = int(par("stats_window", NODE.stats_window).value)
         if self.command_mode not in COMMAND_MODES:
             raise ConfigError(
                 f"command_mode must be one of {list(COMMAND_MODES)}, got {self.command_mode!r}"

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from tadmp.config import SIM
 from tadmp.errors import ConfigError
 from tadmp.executor import Observation
 from tadmp.ros2.messages import (
@@ -75,10 +76,10 @@ class SimNode(node_class()):  # type: ignore[misc]
         start = np.array(
             par("start", list(goal + np.array([0.08, 0.0, 0.12]))).value, dtype=np.float64
         )
-        friction = float(par("friction", 0.3).value)
-        noise = float(par("noise_n", 0.05).value)
-        seed = int(par("seed", 1).value)
-        self.rate_hz = float(par("rate_hz", 1000.0).value)
+        friction = float(par("friction", SIM.friction).value)
+        noise = float(par("noise_n", SIM.noise_n).value)
+        seed = int(par("seed", SIM.seed).value)
+        self.rate_hz = float(par("rate_hz", SIM.rate_hz).value)
         fault_text = str(par("fault", "").value)
         if goal.shape != (3,) or start.shape != (3,):
             raise ConfigError(

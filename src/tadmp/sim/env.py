@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from tadmp.config import SIM
 from tadmp.core.kernels import jit
 from tadmp.executor import Observation
 from tadmp.sim.scene import SceneParams, build_scene_xml
@@ -35,7 +36,7 @@ the tip sink about 0.4 mm into it at 60 N, which must not count."""
 class SensorParams:
     """Force sensor noise: standard deviation (N) and a constant bias (N, world frame)."""
 
-    noise_n: float = 0.05
+    noise_n: float = SIM.noise_n
     bias_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 

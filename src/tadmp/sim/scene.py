@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import check_positive, check_range
+from tadmp.config import SIM
 from tadmp.errors import ConfigError
 
 __all__ = ["SceneParams", "build_scene_xml"]
@@ -72,7 +73,7 @@ class SceneParams:
     peg_length: float = 0.060
     grasp_offset: tuple[float, float] = (0.0, 0.0)
     grasp_yaw: float = 0.0
-    friction: float = 0.3
+    friction: float = SIM.friction
     stiffness: tuple[float, float, float] = (3000.0, 3000.0, 2000.0)
     damping: tuple[float, float, float] = (120.0, 120.0, 100.0)
     rot_stiffness: float | None = 100.0

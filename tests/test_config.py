@@ -1,0 +1,91 @@
+"""Every default is stated once, in tadmp.config, and every entry point reads it."""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+
+import pytest
+
+from tadmp.cli import build_parser
+from tadmp.config import EXECUTOR, LEARN, SIM, ExecutorConfig, LearnConfig
+from tadmp.core.anomaly import FailureDetector
+from tadmp.core.dmp import DMP
+from tadmp.core.stages import StageClassifier
+from tadmp.eval.simrun import SimCase
+from tadmp.eval.trials import TrialSpec
+from tadmp.executor import Executor
+from tadmp.model import TaskModel
+from tadmp.sim.env import SensorParams
+from tadmp.sim.scene import SceneParams
+
+
+def defaults(fn) -> dict[str, object]:
+    """Keyword defaults of a function, or field defaults of a dataclass."""
+    if dataclasses.is_dataclass(fn):
+        return {f.name: f.default for f in dataclasses.fields(fn)
+                if f.default is not dataclasses.MISSING}  # fmt: skip
+    return {name: p.default for name, p in inspect.signature(fn).parameters.items()
+            if p.default is not inspect.Parameter.empty}  # fmt: skip
+
+
+def shared(fn, config) -> dict[str, tuple[object, object]]:
+    """(default, config value) of every parameter of ``fn`` that the config names."""
+    fields = config.kwargs()
+    return {k: (v, fields[k]) for k, v in defaults(fn).items() if k in fields}
+
+
+@pytest.mark.parametrize(("fn", "config", "complete"), [
+    (TaskModel.learn, LEARN, True),
+    (Executor.__init__, EXECUTOR, True),
+    (DMP.__init__, LEARN, False),
+    (StageClassifier.__init__, LEARN, False),
+    (SceneParams, SIM, False),
+    (SensorParams, SIM, False),
+    (SimCase, SIM, False),
+    (TrialSpec, SIM, False),
+])  # fmt: skip
+def test_entry_points_take_their_defaults_from_the_config(fn, config, complete):
+    pairs = shared(fn, config)
+    assert pairs, "the entry point shares no parameter with its config"
+    assert {k: d for k, (d, _) in pairs.items()} == {k: c for k, (_, c) in pairs.items()}
+    if complete:  # learn and the executor offer every field of their config
+        assert set(pairs) == set(config.kwargs())
+
+
+def test_the_detector_class_keeps_the_papers_rule_where_learn_differs():
+    pairs = shared(FailureDetector.__init__, LEARN)
+    # the estimator's own defaults are the paper's rule; TaskModel.learn passes tadmp's
+    assert pairs.pop("persistence") == (1, LEARN.persistence)
+    assert pairs.pop("force_margin") == (None, LEARN.force_margin)
+    assert all(d == c for d, c in pairs.values()), pairs
+
+
+def test_cli_defaults_are_the_configs():
+    parser = build_parser()
+    train = parser.parse_args(["train", "demo.csv", "--out", "m.npz"])
+    assert (train.n_basis, train.reg_param, train.n_sigma, train.persistence,
+            train.noise_floor, train.force_margin) == (
+        LEARN.n_basis, LEARN.reg_param, LEARN.n_sigma, LEARN.persistence,
+        LEARN.noise_floor_n, LEARN.force_margin)  # fmt: skip
+    run = parser.parse_args(["run", "m.npz", "--sim"])
+    assert (run.friction, run.noise_n, run.seed) == (SIM.friction, SIM.noise_n, SIM.seed)
+    # the ROS sim leaves them unset so that the node's parameters apply, whose defaults are SIM's
+    sim = parser.parse_args(["ros2", "sim"])
+    assert (sim.friction, sim.noise_n, sim.seed, sim.rate_hz) == (None, None, None, None)
+    assert parser.parse_args(["evaluate"]).force_margin == LEARN.force_margin
+
+
+def test_a_config_is_handed_over_whole(demo):
+    paper = LearnConfig(n_basis=60, persistence=1, force_margin=None)
+    model = TaskModel.learn(demo, **paper.kwargs())
+    assert model.dmp.n_basis == 60
+    assert (model.detector.persistence, model.detector.force_margin) == (1, None)
+    cautious = ExecutorConfig(max_recoveries=0, done_speed=1e-3, force_limit_n=30.0)
+    ex = Executor(model, **cautious.kwargs())
+    assert (ex.max_recoveries, ex.done_speed, ex.force_limit_n) == (0, 1e-3, 30.0)
+
+
+def test_configs_are_frozen():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        LEARN.n_basis = 3  # type: ignore[misc]
