@@ -1,3 +1,4 @@
+import dataclasses
 import json
 import pickle
 import zipfile
@@ -16,6 +17,16 @@ def test_learn_reports_rmse_and_thresholds(model, demo):
     assert max(model.info["reproduction_rmse_m"]) < 1e-3
     assert set(model.thresholds()) == set(demo.stage_names)
     assert model.resume_stage == "insertion"
+
+
+def test_the_dmp_is_fit_for_the_demonstrations_goal(demo):
+    # the hole lies 3 mm below where the recording stops: the DMP must be fit for that goal,
+    # not fit for the last sample and moved after (which replays a path 2.8 mm off in z)
+    goal = demo.position[-1] + np.array([0.0, 0.0, -3e-3])
+    model = TaskModel.learn(dataclasses.replace(demo, goal=goal))
+    np.testing.assert_allclose(model.dmp.goal_, goal, atol=1e-12)
+    rmse = model.reproduction_rmse(demo.position, demo.t - demo.t[0])
+    assert np.all(rmse < 2e-4), rmse
 
 
 def test_save_load_round_trip(model, demo, tmp_path):

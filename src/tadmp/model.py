@@ -162,9 +162,10 @@ class TaskModel:
             force = smooth_derivatives(demo.t, demo.force, 0.1)[0]
             target = demo.position - force / k
         t = demo.t - demo.t[0]
-        dmp = DMP(n_basis=n_basis, alpha=alpha, scaled_forcing=scaled_forcing).fit(t, target)
         # the DMP ends at the goal: its last target sample, shifted to the demo's goal if given
-        dmp.goal_ = demo.p_goal + (target[-1] - demo.position[-1])
+        goal = demo.p_goal + (target[-1] - demo.position[-1])
+        dmp = DMP(n_basis=n_basis, alpha=alpha, scaled_forcing=scaled_forcing)
+        dmp.fit(t, target, goal=goal)
         X = stage_features(demo.position, demo.force, demo.v, demo.p_goal)
         clf = StageClassifier(reg_param=reg_param, temporal_filter=temporal_filter)
         clf.fit(X, labels, dt=demo.sample_period)

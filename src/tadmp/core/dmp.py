@@ -107,7 +107,7 @@ class DMP:
         self._online: _OnlineState | None = None
 
     # ------------------------------------------------------------------ fit
-    def fit(self, t: FloatArray, Y: FloatArray) -> DMP:
+    def fit(self, t: FloatArray, Y: FloatArray, goal: FloatArray | None = None) -> DMP:
         """Learn the forcing terms from one demonstration.
 
         Parameters
@@ -116,6 +116,10 @@ class DMP:
             Strictly increasing time stamps (s).
         Y : ndarray, shape (n_samples, n_dims)
             Demonstrated positions (m).
+        goal : ndarray, shape (n_dims,), optional
+            The attractor ``g`` the forcing terms are fit for (eq. 1); the last sample when not
+            given. A goal known apart from the recording (the hole, when the measured tool stops
+            short of it) is fit here: setting ``goal_`` after the fit would replay another path.
 
         Returns
         -------
@@ -139,7 +143,10 @@ class DMP:
 
         y, yd, ydd = smooth_derivatives(t, Y, self.smoothing_s)
         self.start_ = Y[0].copy()
-        self.goal_ = Y[-1].copy()
+        if goal is None:
+            self.goal_ = Y[-1].copy()
+        else:
+            self.goal_ = as_float_array(goal, "goal", (Y.shape[1],)).copy()
         T = self.duration_
         s = np.exp(-self.alpha_s * (t - t[0]) / T)
         f_target = T**2 * ydd - self.alpha * (self.beta_ * (self.goal_ - y) - T * yd)
