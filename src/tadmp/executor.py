@@ -16,12 +16,12 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from tadmp._validation import as_vector3, check_positive
+from tadmp._validation import as_float_array, check_positive
 from tadmp.config import EXECUTOR
 from tadmp.core.modes import ABORT_REASONS, HandBack, Mode, transition
 from tadmp.core.recovery import ALIGNED, ResumePlan, ResumePolicy, make_strategy
 from tadmp.data.log import ExecutionLog
-from tadmp.errors import DataError, RecoveryFailed
+from tadmp.errors import ConfigError, DataError, RecoveryFailed
 from tadmp.model import TaskModel
 
 __all__ = ["ABORT_REASONS", "Command", "Executor", "ExecutorStatus", "Observation"]
@@ -38,7 +38,9 @@ def _no_fused_tick(*args: object) -> int:
 
 
 class Observation(NamedTuple):
-    """What the robot measured at time ``t`` (s): position (m), velocity (m/s), force (N), each (3,).
+    """What the robot measured at time ``t`` (s): position (m) and velocity (m/s), each
+    (:attr:`TaskModel.position_dim <tadmp.model.TaskModel.position_dim>`,), force (N)
+    (:attr:`~tadmp.model.TaskModel.force_dim`,); 3 each, x, y, z.
 
     Force is the wrench force the environment applies to the tool, world frame, tared.
     """
@@ -50,7 +52,8 @@ class Observation(NamedTuple):
 
 
 class Command(NamedTuple):
-    """Setpoint for the Cartesian controller: ``position`` (3,) (m), ``velocity`` (3,) (m/s)."""
+    """Setpoint for the Cartesian controller: ``position`` (m), ``velocity`` (m/s), each
+    (:attr:`TaskModel.position_dim <tadmp.model.TaskModel.position_dim>`,)."""
 
     t: float
     position: FloatArray
@@ -133,7 +136,7 @@ class Executor:
     spiral : dict, optional
         Parameters of the model's recovery strategy that override the model's (for the spiral:
         ``k``, ``omega``, ``max_radius``, ``pattern``, ...; see :class:`SpiralSearch`).
-    workspace : ndarray, shape (2, 3), optional
+    workspace : ndarray, shape (2, P), optional
         Lower and upper bound of the allowed setpoints (m); a goal outside aborts with ``workspace``.
     log : bool
         Keep an :class:`ExecutionLog` (``executor.log``).
@@ -179,7 +182,9 @@ class Executor:
         self.dmp = copy.copy(model.dmp)
         self.classifier = copy.copy(model.classifier)
         self.detector = copy.copy(model.detector)
-        self.goal = model.goal.copy() if goal is None else as_vector3(goal, "goal")
+        self.dims = {"P": model.position_dim, "F": model.force_dim}  # the packed layout's too
+        P = self.dims["P"]
+        self.goal = model.goal.copy() if goal is None else as_float_array(goal, "goal", (P,))
         self.tau = check_positive(tau, "tau")
         self.recovery = bool(recovery)
         self.sensor_timeout_s = check_positive(sensor_timeout_s, "sensor_timeout_s")
@@ -194,6 +199,9 @@ class Executor:
         self.max_recoveries = int(max_recoveries)
         self.grace_s = float(grace_s)
         self.workspace = None if workspace is None else np.asarray(workspace, dtype=np.float64)
+        if self.workspace is not None and self.workspace.shape != (2, P):
+            raise ConfigError(f"workspace must be (2, {P}): lower and upper bound (m), got shape "
+                              f"{self.workspace.shape}")  # fmt: skip
         params = {**model.recovery_params, **(spiral or {})}
         params.setdefault("force_limit_n", self.force_limit_n)
         self.strategy = make_strategy(model.recovery_strategy, params)
@@ -203,7 +211,8 @@ class Executor:
         self.status = ExecutorStatus(
             stage=model.stage_names[0], recovery_strategy=self.strategy.name
         )
-        self.log = ExecutionLog(model.stage_names, extra=extra_log_columns) if log else None
+        self.log = ExecutionLog(model.stage_names, position_dim=P, force_dim=self.dims["F"],
+                                extra=extra_log_columns) if log else None  # fmt: skip
         self._names = model.stage_names
         # Frames: world = DMP frame + self._frame. With a ramp the DMP keeps the demonstrated goal
         # and the frame moves by the goal shift; without, the DMP's goal moves at once.
@@ -212,17 +221,18 @@ class Executor:
         self._shift = self.goal - model.goal
         self._moving_frame = self.goal_ramp_s > 0
         self._ramp = self._moving_frame
-        self._frame0 = np.zeros(3)  # the start's offset from the demonstrated start (at _begin)
-        self._frame = np.zeros(3)
-        self._frame_rate = np.zeros(3)
+        self._frame0 = np.zeros(P)  # the start's offset from the demonstrated start (at _begin)
+        self._frame = np.zeros(P)
+        self._frame_rate = np.zeros(P)
         self._dmp_goal = model.dmp.goal_ + (0.0 if self._moving_frame else self._shift)
         # the DMP's goal is the equilibrium's; the features use the measured one
         self._eq_offset = model.dmp.goal_ - model.goal
         self._feature_goal = self.goal.copy()
         # the online state of the reference tick (the fused tick carries it while _packed)
         self._started = False
-        self._cmd = np.zeros(3)
-        self._vel = np.zeros(3)
+        self._cmd = np.zeros(P)
+        self._vel = np.zeros(P)
+        self._up = np.eye(P)[2]  # the approach axis, +z: retracting backs off along it
         self._t0 = 0.0
         self._t_prev = -math.inf
         self._t_good = -math.inf
@@ -257,7 +267,7 @@ class Executor:
         self.status.abort_reason = reason
         self.status.message = message
         if tr.retract:
-            self._retract_target = self._cmd + np.array([0.0, 0.0, self.retract_m])
+            self._retract_target = self._cmd + self.retract_m * self._up
         if self.log is not None:
             self.log.event(t, "aborted", message)
 
@@ -314,7 +324,7 @@ class Executor:
                 )
             self._begin(obs)
         if not t > self._t_prev:  # stale or out-of-order: ignore, repeat the last command
-            return self._command(t, np.zeros(3), log_obs=None)
+            return self._command(t, np.zeros(self.dims["P"]), log_obs=None)
         dt = t - self._t_prev
         self._t_prev = t
         p, v, f = obs.position, obs.velocity, obs.force
@@ -331,9 +341,9 @@ class Executor:
                 if gap > self.sensor_timeout_s:
                     self._go(t, "sensor_fault", "sensor data stayed NaN or infinite for "
                              f"{1e3 * gap:.0f} ms: holding position")  # fmt: skip
-                return self._command(t, np.zeros(3), log_obs=None)
+                return self._command(t, np.zeros(self.dims["P"]), log_obs=None)
         if not finite:
-            return self._command(t, np.zeros(3), log_obs=None)
+            return self._command(t, np.zeros(self.dims["P"]), log_obs=None)
         self._t_good = t
         self._bad_since = None
         return self._tick(t, dt, p, v, f)
@@ -432,7 +442,8 @@ class Executor:
             self._move_frame()
         x = self.dmp.step(dt)[0] + self._frame
         if self._hold_xy is not None:
-            x = np.array([self._hold_xy[0], self._hold_xy[1], x[2]])
+            x = x.copy()
+            x[:2] = self._hold_xy
         if self.dmp.finished:
             self._check_end(t, p, v)
         return x
@@ -576,7 +587,8 @@ class Executor:
 
         tick.warm_up()  # compiles every kernel the tick calls
         clf, det, dmp = self.classifier, self.detector, self.dmp
-        P = tick.LAYOUT.build(K=clf.n_stages_, N=dmp.centers_.shape[0], n=clf.n_features_in_)
+        P = tick.LAYOUT.build(K=clf.n_stages_, N=dmp.centers_.shape[0], n=clf.n_features_in_,
+                              **self.dims)  # fmt: skip
         C = P.zeros("C")
         scalars = {
             "filter": float(clf.temporal_filter), "tolerant": float(det.transition_tolerant),
@@ -590,7 +602,7 @@ class Executor:
             "prior": clf.log_priors_, "dwell": clf.dwell_s_ * clf.dwell_scale,
             "means": det.means_, "prec": det.precisions_, "thr": det.thresholds_,
             "centers": dmp.centers_, "widths": dmp.widths_, "weights": dmp.weights_,
-            "ws": np.zeros(6) if self.workspace is None else self.workspace,
+            "ws": np.zeros((2, self.dims["P"])) if self.workspace is None else self.workspace,
         }  # fmt: skip
         if self.strategy.compiled:
             for name, value in self.strategy.get_params().items():
@@ -603,7 +615,11 @@ class Executor:
         self._S = P.zeros("S")
         self._S_cmd = self._S[P.slice("S", "cmd")]
         self._S_vel = self._S[P.slice("S", "vel")]
-        self._row = ExecutionLog(self._names).next_row().copy()  # the row when not logging
+        self._row = (
+            ExecutionLog(self._names, position_dim=self.dims["P"], force_dim=self.dims["F"])
+            .next_row()
+            .copy()
+        )  # not logging; fmt: skip
         self._fused = tick.steady_tick
 
     def _steady(self) -> bool:

@@ -211,8 +211,20 @@ class TaskModel:
     def reproduction_rmse(self, target: FloatArray, t: FloatArray) -> FloatArray:
         """Per-axis RMSE (m) of the open-loop rollout against ``target`` (n, 3) at times ``t``."""
         roll = self.dmp.rollout(start=target[0], goal=self.dmp.goal_)
-        pos = np.column_stack([np.interp(t, roll.t, roll.position[:, j]) for j in range(3)])
+        pos = np.column_stack(
+            [np.interp(t, roll.t, roll.position[:, j]) for j in range(target.shape[1])]
+        )
         return np.sqrt(np.mean((pos - target) ** 2, axis=0))
+
+    @property
+    def position_dim(self) -> int:
+        """Position axes of the DMP, the observations and the commands (3: x, y, z)."""
+        return int(self.dmp.n_dims_)
+
+    @property
+    def force_dim(self) -> int:
+        """Force axes of the failure detector (3)."""
+        return int(self.detector.means_.shape[1])
 
     def thresholds(self) -> dict[str, float]:
         """Failure threshold ``mu_d + n_sigma sigma_d`` per stage."""

@@ -203,3 +203,51 @@ def test_every_packed_entry_is_handed_over(model, demo, searching):
     C = tick.LAYOUT.vectors["C"]
     assert set(tick.SPIRAL_PARAMS) == set(ex.strategy.get_params())
     assert all(n in C.roles for n in ("w", "thr", "weights"))
+
+
+def test_the_dimensions_come_from_the_model(demo):
+    """A model with a fourth position axis (a rail coupled to z, say): the packed layout, the
+    kernels, the reference and the log all take their widths from the model, and the fused tick
+    stays equal to the reference."""
+    from tadmp import Observation, TaskModel
+    from tadmp.core import DMP, FailureDetector, StageClassifier
+    from tadmp.core.features import stage_features
+
+    t = demo.t - demo.t[0]
+    pos = np.column_stack([demo.position, 0.5 * demo.position[:, 2]])
+    vel = np.column_stack([demo.v, 0.5 * demo.v[:, 2]])
+    goal = np.append(demo.p_goal, 0.5 * demo.p_goal[2])
+    labels = demo.require_labels()
+    clf = StageClassifier().fit(stage_features(pos, demo.force, vel, goal), labels,
+                                dt=demo.sample_period)  # fmt: skip
+    det = FailureDetector(persistence=10).fit(demo.force, labels, n_stages=3)
+    first = np.array([np.argmax(labels == k) for k in range(3)])
+    model = TaskModel(dmp=DMP().fit(t, pos), classifier=clf, detector=det,
+                      stage_names=demo.stage_names, goal=goal, stage_starts=t[first],
+                      stage_start_positions=pos[first], info={"sample_period_s": 1e-3})  # fmt: skip
+    assert (model.position_dim, model.force_dim) == (4, 3)
+
+    def replay(ex):
+        """A robot that follows the setpoint with a lag and feels the demonstrated force."""
+        p, obs = pos[0].copy(), None
+        for i in range(int(40 / 1e-3)):
+            force = demo.force[min(i, demo.n_samples - 1)]
+            obs = Observation(i * 1e-3, p.copy(), np.zeros(4) if obs is None else
+                              (p - obs.position) / 1e-3, force)  # fmt: skip
+            cmd = ex.step(obs)
+            if ex.finished:
+                break
+            p = p + 0.1 * (cmd.position - p)
+
+    logs, codes = [], Counter()
+    for fast in (True, False):
+        ex = Executor(model, fast=fast, recovery=False)
+        if fast:
+            codes = _count_codes(ex)
+        replay(ex)
+        assert ex.status.mode == "done", ex.status.message
+        logs.append(ex.log)
+    assert codes["tick"] > 0.9 * demo.n_samples  # the fused tick ran the 4 axes
+    assert logs[0].columns["command_position"].stop - logs[0].columns["command_position"].start == 4
+    np.testing.assert_allclose(logs[0].array(), logs[1].array(), atol=1e-9)
+    np.testing.assert_allclose(logs[0]["command_position"][-1], goal, atol=2e-3)

@@ -93,11 +93,11 @@ def perceive(
     p,
     v,
     f,
-    goal,  # observation (3,) each, goal (3,)
+    goal,  # observation: position (P,), velocity (P,), force (F,); goal (P,)
     w,
     b,
     const,
-    log_prior,  # classifier: (9, K*9), (K*9,), (K,), (K,)
+    log_prior,  # classifier: (n, K*n), (K*n,), (K,), (K,); n = 2 P + F features
     use_filter,
     belief,
     dwell,
@@ -115,11 +115,14 @@ def perceive(
     """Stage posterior (eq. 8, or forward-filtered) and failure test (eqs. 9-10); returns k."""
     K = const.shape[0]
     n = w.shape[0]
-    u = np.empty(n)
-    for i in range(3):
+    P = goal.shape[0]
+    F = f.shape[0]
+    u = np.empty(n)  # the features of tadmp.core.features.stage_features
+    for i in range(P):
         u[i] = p[i] - goal[i]
-        u[3 + i] = f[i]
-        u[6 + i] = v[i]
+        u[P + F + i] = v[i]
+    for i in range(F):
+        u[P + i] = f[i]
     ll = np.empty(K)
     for k in range(K):
         acc = 0.0
@@ -177,10 +180,11 @@ def perceive(
 
 @jit
 def all_finite(p, v, f):
-    """True when every value of the three 3-vectors is finite."""
-    for j in range(3):
-        if not (math.isfinite(p[j]) and math.isfinite(v[j]) and math.isfinite(f[j])):
-            return False
+    """True when every value of the three vectors is finite."""
+    for x in (p, v, f):
+        for j in range(x.shape[0]):
+            if not math.isfinite(x[j]):
+                return False
     return True
 
 
@@ -189,7 +193,7 @@ def dmp_step(
     x,
     v,
     goal,
-    amp,  # state (3,) in/out, goal (3,), amplitude (3,)
+    amp,  # state (P,) in/out, goal (P,), amplitude (P,)
     time,
     T,
     alpha,
@@ -197,7 +201,7 @@ def dmp_step(
     alpha_s,  # phase time (s), T = tau * duration
     centers,
     widths,
-    weights,  # (N,), (N,), (3, N)
+    weights,  # (N,), (N,), (P, N)
     dt,
     window,  # basis functions each side of the nearest centre (DMP.BASIS_WINDOW)
 ):
@@ -229,19 +233,21 @@ def dmp_step(
 
 
 @jit
-def bounded_delta(target, cmd, max_step):
-    """The step from ``cmd`` (3,) towards ``target`` (3,), at most ``max_step`` (m) long; zero for
-    a non-finite target (the setpoint holds)."""
+def bounded_delta(target, cmd, max_step, delta):
+    """The step from ``cmd`` (P,) towards ``target`` (P,) into ``delta`` (P,), at most
+    ``max_step`` (m) long; zero for a non-finite target (the setpoint holds)."""
     ok = True
-    for j in range(3):
+    for j in range(target.shape[0]):
         if not math.isfinite(target[j]):
             ok = False
-    d0 = target[0] - cmd[0] if ok else 0.0
-    d1 = target[1] - cmd[1] if ok else 0.0
-    d2 = target[2] - cmd[2] if ok else 0.0
-    n = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    sq = 0.0
+    for j in range(target.shape[0]):
+        delta[j] = target[j] - cmd[j] if ok else 0.0
+        sq += delta[j] * delta[j]
+    n = math.sqrt(sq)
     scale = max_step / n if n > max_step else 1.0
-    return d0 * scale, d1 * scale, d2 * scale
+    for j in range(target.shape[0]):
+        delta[j] *= scale
 
 
 def warm_up() -> None:
@@ -259,7 +265,7 @@ def warm_up() -> None:
              np.zeros((3, 4)), 1e-3, 8)  # fmt: skip
     all_finite(z3, z3, z3)
     move_frame(z3, z3, 0.5, 1.0, z3, z3, np.zeros(3), np.zeros(3), np.zeros(3))
-    write_row(np.zeros(11 + K + 10), 0.0, z3, z3, z3, 0, post, 0.0, 1.0, 0.0, 0.0, z3, z3)
+    write_row(np.zeros(1 + 9 + 1 + K + 4 + 6), 0.0, z3, z3, z3, 0, post, 0.0, 1.0, 0.0, 0.0, z3, z3)
     X = np.zeros((2, n))
     log_likelihood_batch(X, np.zeros((n, K * n)), np.zeros(K * n), np.kron(np.eye(K), np.ones((n, 1))),
                          np.zeros(K), True, np.zeros((2, K)))  # fmt: skip
@@ -269,24 +275,29 @@ def warm_up() -> None:
 
 @jit
 def write_row(row, t, p, v, f, k, post, d, thr, failure, mode, cmd, vel):
-    """Fill an ExecutionLog row in its column order (see tadmp.data.log.ExecutionLog)."""
-    row[0] = t
-    for j in range(3):
-        row[1 + j] = p[j]
-        row[4 + j] = v[j]
-        row[7 + j] = f[j]
-    row[10] = k
+    """Fill an ExecutionLog row in its column order (see tadmp.data.log.ExecutionLog); the widths
+    are the arrays' (position axes P, force axes F, stages K)."""
+    P = p.shape[0]
+    F = f.shape[0]
     K = post.shape[0]
+    row[0] = t
+    for j in range(P):
+        row[1 + j] = p[j]
+        row[1 + P + j] = v[j]
+    for j in range(F):
+        row[1 + 2 * P + j] = f[j]
+    i = 1 + 2 * P + F
+    row[i] = k
     for j in range(K):
-        row[11 + j] = post[j]
-    i = 11 + K
+        row[i + 1 + j] = post[j]
+    i += 1 + K
     row[i] = d
     row[i + 1] = thr
     row[i + 2] = failure
     row[i + 3] = mode
-    for j in range(3):
+    for j in range(P):
         row[i + 4 + j] = cmd[j]
-        row[i + 7 + j] = vel[j]
+        row[i + 4 + P + j] = vel[j]
 
 
 @jit
@@ -296,7 +307,7 @@ def move_frame(frame0, span, time, T, dmp_goal, eq_offset, frame, rate, feature_
     u = min(time / T, 1.0)
     shape = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
     dshape = 30.0 * u * u * (1.0 - u) * (1.0 - u) / T
-    for j in range(3):
+    for j in range(frame.shape[0]):
         frame[j] = frame0[j] + shape * span[j]
         rate[j] = dshape * span[j] if u < 1.0 else 0.0
         feature_goal[j] = dmp_goal[j] + frame[j] - eq_offset[j]

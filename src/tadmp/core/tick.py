@@ -57,7 +57,9 @@ SEARCH_END, PHASE_END = int(HandBack.SEARCH_END), int(HandBack.PHASE_END)
 LAYOUT = Layout()
 DIM_K = LAYOUT.dim("K")  # stages
 DIM_N = LAYOUT.dim("N")  # basis functions
-DIM_NF = LAYOUT.dim("n")  # features (3 position + 3 force + 3 velocity)
+DIM_NF = LAYOUT.dim("n")  # features (P position + F force + P velocity)
+DIM_P = LAYOUT.dim("P")  # position axes: the DMP's, the observation's, the command's
+DIM_F = LAYOUT.dim("F")  # force axes: the detector's
 _C = LAYOUT.vector("C")  # constants of the model and the executor's settings
 _S = LAYOUT.vector("S")  # the online state of one execution
 
@@ -95,13 +97,13 @@ OC_B = _C.block("b", ("K", "n"))
 OC_CONST = _C.block("const", "K")
 OC_PRIOR = _C.block("prior", "K")
 OC_DWELL = _C.block("dwell", "K")
-OC_MEANS = _C.block("means", ("K", 3))
-OC_PREC = _C.block("prec", ("K", 3, 3))
+OC_MEANS = _C.block("means", ("K", "F"))
+OC_PREC = _C.block("prec", ("K", "F", "F"))
 OC_THR = _C.block("thr", "K")
 OC_CENTERS = _C.block("centers", "N")
 OC_WIDTHS = _C.block("widths", "N")
-OC_WEIGHTS = _C.block("weights", (3, "N"))
-OC_WS = _C.block("ws", 6)
+OC_WEIGHTS = _C.block("weights", ("P", "N"))
+OC_WS = _C.block("ws", (2, "P"))  # lower, upper bound
 
 SF_T_PREV = _S.scalar("t_prev")
 SF_T_GOOD = _S.scalar("t_good")
@@ -128,23 +130,25 @@ SP_THETA = _S.scalar("spiral.theta", "spiral")
 SP_RADIUS = _S.scalar("spiral.radius", "spiral")
 SP_COND = _S.scalar("spiral.cond_since", "spiral")  # NaN: no aligned-looking force yet
 OS_BELIEF = _S.block("belief", "K")
-OS_GOAL_F = _S.block("goal_f", 3)
-OS_FRAME = _S.block("frame", 3)
-OS_RATE = _S.block("rate", 3)
-OS_X = _S.block("x", 3)
-OS_V = _S.block("v", 3)
-OS_CMD = _S.block("cmd", 3)
-OS_VEL = _S.block("vel", 3, "output")
-OS_FRAME0 = _S.block("frame0", 3, "input")
-OS_SPAN = _S.block("span", 3, "input")
-OS_EQ = _S.block("eq", 3, "input")
-OS_GOAL = _S.block("goal", 3, "input")
-OS_AMP = _S.block("amp", 3, "input")
+OS_GOAL_F = _S.block("goal_f", "P")
+OS_FRAME = _S.block("frame", "P")
+OS_RATE = _S.block("rate", "P")
+OS_X = _S.block("x", "P")
+OS_V = _S.block("v", "P")
+OS_CMD = _S.block("cmd", "P")
+OS_VEL = _S.block("vel", "P", "output")
+OS_FRAME0 = _S.block("frame0", "P", "input")
+OS_SPAN = _S.block("span", "P", "input")
+OS_EQ = _S.block("eq", "P", "input")
+OS_GOAL = _S.block("goal", "P", "input")
+OS_AMP = _S.block("amp", "P", "input")
 OS_HOLD = _S.block("hold", 2, "input")
 OS_POST = _S.block("post", "K", "output")
-OS_TARGET = _S.block("target", 3, "output")
-OS_CENTER = _S.block("spiral.center", 3, "spiral")
-OS_LAST_FORCE = _S.block("spiral.last_force", 3, "spiral")
+OS_V_REL = _S.block("v_rel", "P", "scratch")  # velocity relative to the moving goal frame
+OS_DELTA = _S.block("delta", "P", "scratch")  # the bounded setpoint step
+OS_TARGET = _S.block("target", "P", "output")
+OS_CENTER = _S.block("spiral.center", "P", "spiral")
+OS_LAST_FORCE = _S.block("spiral.last_force", "F", "spiral")
 
 SPIRAL = "spiral."
 """Prefix of the spiral search's entries: ``SPIRAL + name`` for its parameter or state ``name``."""
@@ -164,10 +168,12 @@ def _block(x, at, i, size):
 
 @jit
 def steady_tick(C, at, S, p, v, f, t, row):
-    """One steady tick (see the module docstring): observation ``p, v, f`` (3,) at ``t`` (s);
-    fills ``row`` (the log row) when ``C[CF_LOG]``; returns the stage or a hand-back code."""
+    """One steady tick (see the module docstring): observation ``p, v`` (P,), ``f`` (F,) at ``t``
+    (s); fills ``row`` (the log row) when ``C[CF_LOG]``; returns the stage or a hand-back code."""
     K = at[DIM_K]
     n = at[DIM_NF]
+    P = at[DIM_P]
+    F = at[DIM_F]
     # 1. what the Python tick treats specially; nothing has changed yet
     if not t > S[SF_T_PREV] or not all_finite(p, v, f) or t - S[SF_T_GOOD] > C[CF_TIMEOUT]:
         return INPUT
@@ -178,17 +184,17 @@ def steady_tick(C, at, S, p, v, f, t, row):
     # 2. perception: posterior (eq. 8 or filtered) and the failure test (eqs. 9-10)
     vv = v
     if S[SF_RAMP] > 0.0:  # velocity relative to the moving goal frame
-        rate = _block(S, at, OS_RATE, 3)
-        vv = np.empty(3)
-        for j in range(3):
+        rate = _block(S, at, OS_RATE, P)
+        vv = _block(S, at, OS_V_REL, P)
+        for j in range(P):
             vv[j] = v[j] - rate[j]
     post = _block(S, at, OS_POST, K)
     k = perceive(
-        p, vv, f, _block(S, at, OS_GOAL_F, 3), _block(C, at, OC_W, n * K * n).reshape((n, K * n)),
+        p, vv, f, _block(S, at, OS_GOAL_F, P), _block(C, at, OC_W, n * K * n).reshape((n, K * n)),
         _block(C, at, OC_B, K * n), _block(C, at, OC_CONST, K), _block(C, at, OC_PRIOR, K),
         C[CF_FILTER] > 0.0, _block(S, at, OS_BELIEF, K), _block(C, at, OC_DWELL, K), dt,
-        _block(C, at, OC_MEANS, 3 * K).reshape((K, 3)),
-        _block(C, at, OC_PREC, 9 * K).reshape((K, 3, 3)), _block(C, at, OC_THR, K),
+        _block(C, at, OC_MEANS, F * K).reshape((K, F)),
+        _block(C, at, OC_PREC, F * F * K).reshape((K, F, F)), _block(C, at, OC_THR, K),
         C[CF_TOLERANT] > 0.0, C[CF_PERSIST], S[SF_COUNT : SF_COUNT + 1], C[CF_MIN_FORCE], post,
         S[SF_D : SF_D + 4],
     )  # fmt: skip
@@ -196,7 +202,7 @@ def steady_tick(C, at, S, p, v, f, t, row):
     if S[SF_FMAG] > C[CF_FORCE_LIMIT]:
         return FORCE_LIMIT
     # 3. the target: the DMP in its frame, or the spiral search
-    target = _block(S, at, OS_TARGET, 3)
+    target = _block(S, at, OS_TARGET, P)
     if S[SF_MODE] == C[CF_RECOVERY_CODE]:
         if not _spiral_step(C, at, S, p, f, t, target):
             return SEARCH_END
@@ -205,18 +211,19 @@ def steady_tick(C, at, S, p, v, f, t, row):
     elif _dmp_target(C, at, S, dt, target):
         return PHASE_END
     # 4. the setpoint step, bounded, inside the workspace; the log row
-    cmd = _block(S, at, OS_CMD, 3)
-    vel = _block(S, at, OS_VEL, 3)
+    cmd = _block(S, at, OS_CMD, P)
+    vel = _block(S, at, OS_VEL, P)
     dt_v = max(dt, C[CF_DT_NOM])
-    delta = bounded_delta(target, cmd, C[CF_MAX_STEP])  # zero for a non-finite target
+    delta = _block(S, at, OS_DELTA, P)
+    bounded_delta(target, cmd, C[CF_MAX_STEP], delta)  # zero for a non-finite target
     if C[CF_HAS_WS] > 0.0:
         ws = at[OC_WS]
-        for j in range(3):
-            new = min(max(cmd[j] + delta[j], C[ws + j]), C[ws + 3 + j])
+        for j in range(P):
+            new = min(max(cmd[j] + delta[j], C[ws + j]), C[ws + P + j])
             vel[j] = (new - cmd[j]) / dt_v
             cmd[j] = new
     else:
-        for j in range(3):
+        for j in range(P):
             cmd[j] += delta[j]
             vel[j] = delta[j] / dt_v
     if C[CF_LOG] > 0.0:
@@ -229,24 +236,25 @@ def _dmp_target(C, at, S, dt, target):
     """The moving frame, one DMP step (eq. 1), its setpoint into ``target`` (the held lateral
     position after a search); True once the phase has run out."""
     N = at[DIM_N]
-    frame = _block(S, at, OS_FRAME, 3)
-    goal = _block(S, at, OS_GOAL, 3)
+    P = at[DIM_P]
+    frame = _block(S, at, OS_FRAME, P)
+    goal = _block(S, at, OS_GOAL, P)
     if S[SF_RAMP] > 0.0:
         done = move_frame(
-            _block(S, at, OS_FRAME0, 3), _block(S, at, OS_SPAN, 3), S[SF_TIME], S[SF_T_RAMP],
-            goal, _block(S, at, OS_EQ, 3), frame, _block(S, at, OS_RATE, 3),
-            _block(S, at, OS_GOAL_F, 3),
+            _block(S, at, OS_FRAME0, P), _block(S, at, OS_SPAN, P), S[SF_TIME], S[SF_T_RAMP],
+            goal, _block(S, at, OS_EQ, P), frame, _block(S, at, OS_RATE, P),
+            _block(S, at, OS_GOAL_F, P),
         )  # fmt: skip
         if done:
             S[SF_RAMP] = 0.0
-    x = _block(S, at, OS_X, 3)
+    x = _block(S, at, OS_X, P)
     S[SF_TIME] = dmp_step(
-        x, _block(S, at, OS_V, 3), goal, _block(S, at, OS_AMP, 3), S[SF_TIME], S[SF_T_DMP],
+        x, _block(S, at, OS_V, P), goal, _block(S, at, OS_AMP, P), S[SF_TIME], S[SF_T_DMP],
         C[CF_ALPHA], C[CF_BETA], C[CF_ALPHA_S], _block(C, at, OC_CENTERS, N),
-        _block(C, at, OC_WIDTHS, N), _block(C, at, OC_WEIGHTS, 3 * N).reshape((3, N)), dt,
+        _block(C, at, OC_WIDTHS, N), _block(C, at, OC_WEIGHTS, P * N).reshape((P, N)), dt,
         BASIS_WINDOW,
     )  # fmt: skip
-    for j in range(3):
+    for j in range(P):
         target[j] = x[j] + frame[j]
     if S[SF_HOLD] > 0.0:
         hold = _block(S, at, OS_HOLD, 2)
@@ -293,11 +301,10 @@ def _spiral_step(C, at, S, p, f, t, target):
     S[SP_S_TIME] = s_time
     S[SP_THETA] = theta
     S[SP_RADIUS] = radius
-    last = _block(S, at, OS_LAST_FORCE, 3)
-    last[0] = fx
-    last[1] = fy
-    last[2] = fz
-    center = _block(S, at, OS_CENTER, 3)
+    last = _block(S, at, OS_LAST_FORCE, at[DIM_F])
+    for j in range(at[DIM_F]):
+        last[j] = f[j]
+    center = _block(S, at, OS_CENTER, at[DIM_P])
     target[0] = center[0] + radius * math.cos(theta)
     target[1] = center[1] + radius * math.sin(theta)
     target[2] = S[SP_Z_SET]
@@ -306,7 +313,7 @@ def _spiral_step(C, at, S, p, f, t, target):
 
 def warm_up() -> None:
     """Compile (or load from the cache) :func:`steady_tick` for the layout the executor uses."""
-    P = LAYOUT.build(K=2, N=4, n=9)
+    P = LAYOUT.build(K=2, N=4, n=9, P=3, F=3)
     C, S = P.zeros("C"), P.zeros("S")
     C[P.slice("C", "dwell")] = 1.0
     C[P.slice("C", "thr")] = 1.0
@@ -316,4 +323,4 @@ def warm_up() -> None:
     S[SF_T_DMP] = 1.0
     S[SF_T_RAMP] = 1.0
     z3 = np.zeros(3)
-    steady_tick(C, P.at, S, z3, z3, z3, 0.0, np.zeros(11 + 2 + 10))
+    steady_tick(C, P.at, S, z3, z3, z3, 0.0, np.zeros(1 + 9 + 1 + 2 + 4 + 6))  # the log's row

@@ -37,10 +37,12 @@ class Event:
 class ExecutionLog:
     """Columnar per-tick log.
 
-    Columns (widths): ``t`` (1, s), ``position``, ``velocity``, ``force`` (3 each, measured),
+    Columns (widths): ``t`` (1, s), ``position``, ``velocity`` (``position_dim`` each),
+    ``force`` (``force_dim``; measured),
     ``stage`` (1, index into ``stage_names``), ``posterior`` (n_stages), ``distance`` (1, Mahalanobis
     distance, eq. 9), ``threshold`` (1), ``failure`` (1, 0/1), ``mode`` (1, index into
-    :data:`MODES`), ``command_position``, ``command_velocity`` (3 each), then any ``extra`` columns.
+    :data:`MODES`), ``command_position``, ``command_velocity`` (``position_dim`` each), then any
+    ``extra`` columns. The executor gives the model's dimensions (3 and 3: x, y, z).
     """
 
     def __init__(
@@ -49,22 +51,26 @@ class ExecutionLog:
         *,
         extra: Sequence[tuple[str, int]] = (),
         chunk_rows: int = 8192,
+        position_dim: int = len(_XYZ),
+        force_dim: int = len(_XYZ),
     ) -> None:
         self.stage_names = tuple(stage_names)
         self.extra = tuple(extra)
+        self.position_dim, self.force_dim = int(position_dim), int(force_dim)
+        P, F = self.position_dim, self.force_dim
         fields = [
             ("t", 1),
-            ("position", 3),
-            ("velocity", 3),
-            ("force", 3),
+            ("position", P),
+            ("velocity", P),
+            ("force", F),
             ("stage", 1),
             ("posterior", len(self.stage_names)),
             ("distance", 1),
             ("threshold", 1),
             ("failure", 1),
             ("mode", 1),
-            ("command_position", 3),
-            ("command_velocity", 3),
+            ("command_position", P),
+            ("command_velocity", P),
             *extra,
         ]
         self.columns: dict[str, slice] = {}
@@ -136,8 +142,9 @@ class ExecutionLog:
             if np.shape(col) != (n,):
                 raise DataError(f"column {name!r} has shape {np.shape(col)}, expected ({n},)")
         out = ExecutionLog(
-            self.stage_names, extra=[*self.extra, *((k, 1) for k in columns)], chunk_rows=max(n, 1)
-        )
+            self.stage_names, extra=[*self.extra, *((k, 1) for k in columns)],
+            chunk_rows=max(n, 1), position_dim=self.position_dim, force_dim=self.force_dim,
+        )  # fmt: skip
         if n:
             block = out.next_rows(n)
             block[:, : self.width] = self.array()
@@ -172,7 +179,7 @@ class ExecutionLog:
             width = sl.stop - sl.start
             if name == "posterior":
                 names += [f"p_{s}" for s in self.stage_names]
-            elif width == 3:
+            elif width == len(_XYZ):
                 prefix = {"position": "", "velocity": "v", "force": "f"}.get(name, f"{name}_")
                 names += [f"{prefix}{a}" for a in _XYZ]
             elif width == 1:
