@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import json
 import time
 
@@ -68,6 +70,10 @@ def test_bad_parameters_give_clear_errors(context, sim_model, tmp_path):
         ExecutorNode(
             model, context=context, parameter_overrides=[Parameter("command_mode", value="joint")]
         )
+    four = dataclasses.replace(model, dmp=copy.copy(model.dmp))
+    four.dmp.n_dims_ = 4  # a model with a fourth position axis cannot go through geometry_msgs
+    with pytest.raises(ConfigError, match="4 position and 3 force axes"):
+        ExecutorNode(four, context=context)
     with pytest.raises(ConfigError, match="no model"):
         ExecutorNode(context=context)
     with pytest.raises(ModelFileError):

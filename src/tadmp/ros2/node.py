@@ -117,6 +117,11 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
                     "no model: give the model file (tadmp ros2 run MODEL, or -p model_path:=FILE)"
                 )
             model = TaskModel.load(model_path)
+        if (model.position_dim, model.force_dim) != (3, 3):
+            raise ConfigError(
+                "the node sends and reads x, y, z (geometry_msgs); this model has "
+                f"{model.position_dim} position and {model.force_dim} force axes"
+            )
         self.model = model
         self.goal = model.goal.copy() if not goal else as_vector3(np.array(goal), "goal")
         self.workspace = None
