@@ -149,6 +149,17 @@ class SimNode(node_class()):  # type: ignore[misc]
                 self._twist = v
                 self._twist_at = time.perf_counter()
 
+    def _follow(self, wall: float) -> FloatArray:
+        """The setpoint of this physics step at wall time ``wall`` (s, perf_counter): the last
+        target_frame, or the last target_twist integrated over the step; a twist older than
+        :data:`TWIST_TIMEOUT_S` stops the setpoint, as a velocity controller does."""
+        with self._lock:
+            if self._twist.any():
+                if wall - self._twist_at > TWIST_TIMEOUT_S:
+                    self._twist = np.zeros(3)
+                self._setpoint = self._setpoint + self._twist * self.env.control_dt
+            return self._setpoint
+
     def _loop(self) -> None:
         dt = 1.0 / self.rate_hz
         env = self.env
@@ -161,13 +172,7 @@ class SimNode(node_class()):  # type: ignore[misc]
             elif wait < -_LATE_RESET_S:
                 next_t = time.perf_counter()
                 self.late_restarts += 1
-            with self._lock:
-                if self._twist.any():
-                    if time.perf_counter() - self._twist_at > TWIST_TIMEOUT_S:
-                        self._twist = np.zeros(3)  # as a velocity controller does: no command, stop
-                    self._setpoint = self._setpoint + self._twist * env.control_dt
-                setpoint = self._setpoint
-            obs = env.step(setpoint)
+            obs = env.step(self._follow(time.perf_counter()))
             now = float(self.get_clock().now().nanoseconds) * 1e-9
             seen: Observation | None = obs._replace(t=now)
             if self._fault is not None and self._t_first_command is not None:
