@@ -3,10 +3,11 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from tadmp import __version__
-from tadmp.cli import main
+from tadmp.cli import build_parser, main
 from tadmp.data.io import save_demonstration
 from tadmp.data.labels import write_labels
 
@@ -191,3 +192,23 @@ def test_demo_main_job(tmp_path, capsys):
     for name in runs:
         for fig in ("trajectory", "forces", "stages", "distance", "spiral"):
             assert (tmp_path / "demo" / name / f"{fig}.png").exists()
+
+
+@pytest.mark.parametrize(("command", "option", "dest", "scale"), [
+    (["train", "demo.csv", "--out", "m.npz"], "--goal", "goal", 1.0),
+    (["train", "demo.csv", "--out", "m.npz"], "--stiffness", "stiffness", 1.0),
+    (["classify", "m.npz", "demo.csv"], "--goal", "goal", 1.0),
+    (["run", "m.npz", "--sim"], "--goal-mm", "goal", 1e-3),
+    (["ros2", "run", "m.npz"], "--goal", "goal", 1.0),
+    (["ros2", "sim"], "--goal-mm", "goal", 1e-3),
+    (["ros2", "sim"], "--start-mm", "start", 1e-3),
+])  # fmt: skip
+def test_negative_numbers_parse_in_every_xyz_option(command, option, dest, scale):
+    parser = build_parser()
+    for value in ("-400,-100,200", "-0.4,-1e-1,.2"):
+        args = parser.parse_args([*command, option, value])
+        expected = np.array([float(v) for v in value.split(",")]) * scale
+        np.testing.assert_allclose(getattr(args, dest), expected)
+    # single negative numbers too, and the value is never taken for an option
+    args = parser.parse_args(["run", "m.npz", "--sim", "--offset-mm", "-3", "--direction-deg", "-90"])
+    assert (args.offset_mm, args.direction_deg) == (-3.0, -90.0)

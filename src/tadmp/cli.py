@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import traceback
 from collections.abc import Callable, Sequence
@@ -401,7 +402,34 @@ def _add_scene_options(p: argparse.ArgumentParser, *, with_defaults: bool) -> No
                    help=f"sensor noise seed (default {SIM.seed})")  # fmt: skip
 
 
+_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d)[\d.eE+\-]*(,\s*[+-]?(\d|\.\d)[\d.eE+\-]*)*$")
+"""A value that starts with a minus: ``-400,-100,200``, ``-3``, ``-1e-3,0,0``."""
+
+
 class _Parser(argparse.ArgumentParser):
+    def parse_known_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        """Negative values parse: ``--goal-mm -400,-100,200`` reads as ``--goal-mm=-400,...``
+        (argparse alone takes ``-400,-100,200`` for an option and refuses it)."""
+        tokens = list(sys.argv[1:] if args is None else args)
+        joined: list[str] = []
+        i = 0
+        while i < len(tokens):
+            tok = tokens[i]
+            action = self._option_string_actions.get(tok)
+            if (action is not None and action.nargs is None and i + 1 < len(tokens)
+                    and _NEGATIVE_VALUE.match(tokens[i + 1])):  # fmt: skip
+                joined.append(f"{tok}={tokens[i + 1]}")
+                i += 2
+                continue
+            if tok == "--":
+                joined += tokens[i:]
+                break
+            joined.append(tok)
+            i += 1
+        return super().parse_known_args(joined, namespace)
+
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n(see '{self.prog} --help')\n")
 
