@@ -331,3 +331,20 @@ def test_done_needs_the_tool_at_rest(model, demo):
     ex = Executor(model, recovery=False)
     run(ex, Shaking(demo.position[0], after=1e9))
     assert ex.status.mode == "done"
+
+
+def test_a_failure_after_the_resume_stage_continues_with_the_goal_moved_to_the_hole(model, demo):
+    """The resume policy's other branch: the failure came after the stage to replay, so the DMP
+    continues where it paused, its goal moved by the offset the search found, with no hold."""
+    import dataclasses
+
+    early = dataclasses.replace(model, resume_stage="approach")
+    ex, robot, _ = execute(early, demo, offset=(0.003, 0.0))
+    assert ex.status.recovery_succeeded and ex.status.mode == "done"
+    assert ex._hold_xy is None  # no lateral hold in this branch
+    # the goal moved with the hole: the setpoint ends in it, 3 mm from the demonstrated goal (an
+    # unmoved goal would leave the peg in the hole, but pressed on its wall by the setpoint)
+    hole = demo.goal[:2] + np.array([0.003, 0.0])
+    np.testing.assert_allclose(robot.p[:2], hole, atol=1.2e-3)
+    np.testing.assert_allclose(ex.log["command_position"][-1, :2], hole, atol=1.2e-3)
+    assert robot.p[2] == pytest.approx(demo.goal[2], abs=1e-3)

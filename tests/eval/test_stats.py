@@ -33,3 +33,37 @@ def test_summarise_uses_the_sample_std_and_drops_non_finite():
     assert s["n"] == 3 and s["mean"] == 2.0 and s["std"] == pytest.approx(1.0)
     assert s["min"] == 1.0 and s["max"] == 3.0
     assert summarise(np.array([]))["n"] == 0
+
+
+@pytest.mark.parametrize("stat", ["mean", "median"])
+def test_bootstrap_interval_matches_scipy(stat):
+    """The percentile interval of the mean or the median, against scipy.stats.bootstrap on a skewed
+    sample (the two statistics differ there); both resample, so they agree to a few % of the width."""
+    v = np.random.default_rng(3).exponential(2.0, 60)
+    v_with_gaps = np.append(v, [np.nan, np.inf, -np.inf])  # non-finite values are dropped
+    lo, hi = bootstrap_ci(v_with_gaps, stat, n_boot=20000, seed=0)
+    ref = sps.bootstrap((v,), np.mean if stat == "mean" else np.median, n_resamples=20000,
+                        method="percentile", confidence_level=0.95,
+                        random_state=np.random.default_rng(1)).confidence_interval  # fmt: skip
+    width = ref.high - ref.low
+    assert lo == pytest.approx(ref.low, abs=0.04 * width)
+    assert hi == pytest.approx(ref.high, abs=0.04 * width)
+    assert bootstrap_ci(v, stat, n_boot=500, seed=4) == bootstrap_ci(v, stat, n_boot=500, seed=4)
+    assert bootstrap_ci(v, stat, n_boot=500, seed=4) != bootstrap_ci(v, stat, n_boot=500, seed=5)
+    if stat == "mean":
+        assert bootstrap_ci(v) == bootstrap_ci(v, "mean", n_boot=2000, seed=0)  # the defaults
+    with pytest.raises(ValueError, match="mean' or 'median"):
+        bootstrap_ci(v, "mode")
+
+
+def test_summarise_reports_every_field():
+    s = summarise(np.array([4.0, 1.0, 2.0, 3.0, np.nan]))
+    assert s == {"n": 4, "mean": 2.5, "std": pytest.approx(np.std([1, 2, 3, 4], ddof=1)),
+                 "min": 1.0, "max": 4.0, "ci95": list(bootstrap_ci(np.array([1.0, 2, 3, 4])))}  # fmt: skip
+    assert summarise(np.array([1.0, 2.0]))["std"] == pytest.approx(math.sqrt(0.5))
+    one = summarise(np.array([7.0]))
+    assert one["n"] == 1 and one["std"] == 0.0 and one["ci95"] == [7.0, 7.0]
+    empty = summarise(np.array([np.nan]))
+    assert empty["n"] == 0 and set(empty) == set(s)
+    assert all(math.isnan(empty[k]) for k in ("mean", "std", "min", "max"))
+    assert all(math.isnan(x) for x in empty["ci95"])

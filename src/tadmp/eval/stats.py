@@ -25,6 +25,8 @@ def bootstrap_ci(
     values: np.ndarray, stat: str = "mean", n_boot: int = 2000, seed: int = 0
 ) -> tuple[float, float]:
     """95 % percentile bootstrap interval of the mean (or median) of ``values``."""
+    if stat not in ("mean", "median"):
+        raise ValueError(f"stat must be 'mean' or 'median', got {stat!r}")
     v = np.asarray(values, dtype=np.float64)
     v = v[np.isfinite(v)]
     if v.size == 0:
