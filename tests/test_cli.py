@@ -161,9 +161,24 @@ def test_sim_demo_run_and_demo(tmp_path, capsys):
     code, out, _ = run_cli(capsys, "sim-demo", "--out", tmp_path / "d.csv", "--labels-out",
                            tmp_path / "l.yaml", "--seed", "2", "--json")  # fmt: skip
     assert code == 0 and json.loads(out)["n_samples"] > 30000
-    code, out, _ = run_cli(capsys, "train", tmp_path / "d.csv", "--labels", tmp_path / "l.yaml",
-                           "--out", tmp_path / "m.npz", "--stiffness", "3000,3000,2000")  # fmt: skip
-    assert code == 0
+    # plain train, as a user types it first: the recording carries the simulated controller's
+    # stiffness, and the model replays its equilibrium (so that it presses as demonstrated)
+    code, out, err = run_cli(capsys, "train", tmp_path / "d.csv", "--labels", tmp_path / "l.yaml",
+                             "--out", tmp_path / "m.npz", "--json")  # fmt: skip
+    assert code == 0 and not err
+    rec = json.loads(out)
+    assert rec["stiffness_n_per_m"] == [3000.0, 3000.0, 2000.0]
+    assert rec["stiffness_from"] == "recording"
+    code, out, _ = run_cli(capsys, "run", tmp_path / "m.npz", "--sim", "--json")
+    assert code == 0 and json.loads(out)["stage_accuracy"] > 0.9
+    # without it the user is told, once, what the replay will do
+    code, out, err = run_cli(capsys, "train", tmp_path / "d.csv", "--labels", tmp_path / "l.yaml",
+                             "--out", tmp_path / "m0.npz", "--no-stiffness")  # fmt: skip
+    assert code == 0 and err.count("warning:") == 1
+    assert err.startswith("tadmp train: warning:") and "--stiffness KX,KY,KZ" in err
+    code, _, err = run_cli(capsys, "train", tmp_path / "d.csv", "--out", tmp_path / "m1.npz",
+                           "--no-stiffness", "--stiffness", "1,1,1")  # fmt: skip
+    assert code == 2 and "exclude each other" in err
     code, out, _ = run_cli(capsys, "run", tmp_path / "m.npz", "--sim", "--offset-mm", "3",
                            "--direction-deg", "45", "--out", tmp_path / "run", "--json")  # fmt: skip
     assert code == 0

@@ -206,3 +206,44 @@ def test_an_unknown_recovery_strategy_is_refused(demo, model, tmp_path):
     dataclasses.replace(model, recovery_strategy="tilt").save(tmp_path / "m.npz")
     with pytest.raises(ModelFileError, match="unknown recovery strategy 'tilt'"):
         TaskModel.load(tmp_path / "m.npz")
+
+
+def test_learn_replays_the_recorded_stiffness(demo):
+    import warnings
+
+    from fake_robot import K
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a recording that says its stiffness gives no warning
+        recorded = TaskModel.learn(demo.replace(stiffness=K))
+    assert recorded.info["stiffness"] == [float(k) for k in K]
+    given = TaskModel.learn(demo, stiffness=K)  # the same as the option
+    np.testing.assert_allclose(recorded.dmp.weights_, given.dmp.weights_)
+    # an explicit stiffness overrides the recording's
+    other = TaskModel.learn(demo.replace(stiffness=K), stiffness=2 * K)
+    assert other.info["stiffness"] == [float(k) for k in 2 * K]
+
+
+def test_a_pressing_demonstration_without_stiffness_warns_once(demo):
+    import warnings
+
+    from tadmp.errors import StiffnessWarning
+
+    def pressing(seconds):
+        """The demonstration with 5 N for ``seconds`` and 1 N elsewhere."""
+        f = np.zeros_like(demo.force)
+        f[:, 2] = 1.0
+        f[(demo.t >= 10.0) & (demo.t < 10.0 + seconds), 2] = 5.0
+        return demo.replace(force=f)
+
+    with pytest.warns(StiffnessWarning, match=r"presses \(\|F\| over 2 N for 1.1 s, up to 5.0 N\)"):
+        TaskModel.learn(pressing(1.1))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        TaskModel.learn(pressing(0.9))  # shorter than PRESS_TIME_S: not pressing
+        TaskModel.learn(pressing(5.0), stiffness=np.array([3000.0, 3000.0, 2000.0]))
+    assert not [w for w in caught if issubclass(w.category, StiffnessWarning)]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        TaskModel.learn(demo)  # the synthetic demonstration presses: one warning, not one per run
+    assert len([w for w in caught if issubclass(w.category, StiffnessWarning)]) == 1

@@ -11,6 +11,7 @@ import json
 import re
 import sys
 import traceback
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -19,7 +20,7 @@ import numpy as np
 
 from tadmp import __version__
 from tadmp.config import LEARN, NODE, SIM
-from tadmp.errors import TadmpError
+from tadmp.errors import ConfigError, TadmpError, TadmpWarning
 
 EXIT_USAGE = 2
 
@@ -46,7 +47,6 @@ def _topics(pairs: Sequence[str] | None) -> Any:
     from dataclasses import fields
 
     from tadmp.data.bag import BagTopics
-    from tadmp.errors import ConfigError
 
     keys = [f.name for f in fields(BagTopics)]
     names: dict[str, str] = {}
@@ -81,6 +81,10 @@ def cmd_train(args: argparse.Namespace) -> int:
     demo = load_demonstration(
         args.recording, labels=args.labels, goal=args.goal, topics=_topics(args.topic)
     )
+    if args.no_stiffness:
+        if args.stiffness is not None:
+            raise ConfigError("--stiffness and --no-stiffness exclude each other")
+        demo = demo.replace(stiffness=None)
     model = TaskModel.learn(
         demo,
         n_basis=args.n_basis,
@@ -102,13 +106,20 @@ def cmd_train(args: argparse.Namespace) -> int:
         "n_basis": args.n_basis,
         "reproduction_rmse_mm": rmse_mm,
         "thresholds": model.thresholds(),
+        "stiffness_n_per_m": model.info["stiffness"],
+        "stiffness_from": "option" if args.stiffness is not None
+        else "recording" if model.info["stiffness"] is not None else None,
         "model": str(args.out),
-    }
+    }  # fmt: skip
     lines = [f"learnt from {demo.n_samples} samples ({demo.duration:.1f} s) of {args.recording}"]
     lines += [f"  stage {name:<12} {n:>8} samples   threshold {model.thresholds()[name]:8.2f}"
               for name, n in counts.items()]  # fmt: skip
     lines.append(f"  DMP with {args.n_basis} basis functions, reproduction RMSE x/y/z = "
                  + " / ".join(f"{v:.3f}" for v in rmse_mm) + " mm")  # fmt: skip
+    if record["stiffness_from"] is not None:
+        k = ",".join(f"{v:g}" for v in model.info["stiffness"])
+        lines.append(f"  replays the controller's equilibrium, stiffness {k} N/m "
+                     f"(from the {record['stiffness_from']})")  # fmt: skip
     lines.append(f"model written to {args.out}")
     _emit(args, record, lines)
     return 0
@@ -200,8 +211,6 @@ def cmd_sim_demo(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------- run
 def cmd_run(args: argparse.Namespace) -> int:
-    from tadmp.errors import ConfigError
-
     if not args.sim:
         raise ConfigError("tadmp run needs --sim (a robot runs the model through 'tadmp ros2 run')")
     from tadmp.eval.simrun import SimCase, run_case
@@ -369,11 +378,10 @@ def cmd_ros2_record(args: argparse.Namespace) -> int:
     from tadmp.ros2.launch import record_bag
 
     if args.duration is not None and not args.duration > 0:
-        from tadmp.errors import ConfigError
-
         raise ConfigError(f"--duration must be positive, got {args.duration}")
     topics = _topics(args.topic)
-    result = record_bag(args.out, duration_s=args.duration, topics=topics, ros_args=args.ros_args)
+    result = record_bag(args.out, duration_s=args.duration, topics=topics, ros_args=args.ros_args,
+                        stiffness=None if args.stiffness is None else list(args.stiffness))  # fmt: skip
     lines = [f"recorded {result['duration_s']:.1f} s into {result['out']}"]
     lines += [f"  {topic:<24} {n:>8} messages" for topic, n in result["messages"].items()]
     _emit(args, result, lines)
@@ -488,7 +496,10 @@ def build_parser() -> argparse.ArgumentParser:
                    f"demonstration's largest |F| (default {LEARN.force_margin}; 0: off, the "
                    "paper's detector)")  # fmt: skip
     p.add_argument("--stiffness", type=_vector3,
-                   help="controller stiffness KX,KY,KZ (N/m): learn the impedance equilibrium")  # fmt: skip
+                   help="controller stiffness KX,KY,KZ (N/m): learn the impedance equilibrium "
+                   "(default: the recording's, when it gives one)")  # fmt: skip
+    p.add_argument("--no-stiffness", action="store_true",
+                   help="learn the measured positions even if the recording gives a stiffness")  # fmt: skip
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser(
@@ -637,6 +648,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=Path, required=True, help="bag to write")
     p.add_argument("--duration", type=float, help="seconds to record (default: until Ctrl-C)")
+    p.add_argument("--stiffness", type=_vector3,
+                   help="the Cartesian controller's stiffness KX,KY,KZ (N/m), stored for training")  # fmt: skip
     p.set_defaults(func=cmd_ros2_record)
     return parser
 
@@ -650,6 +663,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         argv, ros_args = argv[:i], argv[i:]
     args = parser.parse_args(argv)
     args.ros_args = ros_args
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning(args)
+        return _run(args, parser)
+
+
+def _show_warning(args: argparse.Namespace) -> Callable[..., None]:
+    """tadmp's warnings as one line on stderr, named by the command (others as Python shows)."""
+    default = warnings.showwarning
+
+    def show(message: Any, category: type[Warning], *rest: Any, **kw: Any) -> None:
+        if issubclass(category, TadmpWarning):
+            print(f"tadmp {args.command}: warning: {message}", file=sys.stderr)
+        else:
+            default(message, category, *rest, **kw)
+
+    return show
+
+
+def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     func: Callable[[argparse.Namespace], int] | None = getattr(args, "func", None)
     if func is None:
         parser.print_help()

@@ -14,12 +14,23 @@ __all__ = [
     "ModelFileError",
     "NotFittedError",
     "RecoveryFailed",
+    "StiffnessWarning",
     "TadmpError",
+    "TadmpWarning",
 ]
 
 
 class TadmpError(Exception):
     """Base class of every error raised by tadmp."""
+
+
+class TadmpWarning(UserWarning):
+    """Base class of tadmp's warnings: the input works, but not as its user likely expects."""
+
+
+class StiffnessWarning(TadmpWarning):
+    """A demonstration that presses on the part is learnt without the controller's stiffness: the
+    replay of the measured positions will not press as the demonstrator did."""
 
 
 class DataError(TadmpError, ValueError):

@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import warnings
 import zipfile
 from dataclasses import dataclass, field
 from typing import Any
@@ -29,9 +30,9 @@ from tadmp.core.recovery import check_strategy
 from tadmp.core.signal import smooth_derivatives
 from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
-from tadmp.errors import DataError, ModelFileError, TadmpError
+from tadmp.errors import DataError, ModelFileError, StiffnessWarning, TadmpError
 
-__all__ = ["FORMAT_NAME", "SCHEMA_VERSION", "TaskModel"]
+__all__ = ["FORMAT_NAME", "PRESS_FORCE_N", "PRESS_TIME_S", "SCHEMA_VERSION", "TaskModel"]
 
 FloatArray = NDArray[np.float64]
 
@@ -39,6 +40,33 @@ FORMAT_NAME = "tadmp-model"
 SCHEMA_VERSION = 2
 """2: the recovery strategy is named (``params.recovery``: strategy, params); 1 stored the spiral's
 parameters as ``params.spiral`` and loads as the spiral strategy with them."""
+
+
+PRESS_FORCE_N = 2.0
+PRESS_TIME_S = 1.0
+"""A demonstration presses when ``|F|`` stays over PRESS_FORCE_N (N) for PRESS_TIME_S (s)."""
+
+
+def _warn_if_pressing(demo: Demonstration) -> None:
+    """One :class:`StiffnessWarning` when ``demo`` pressed and no stiffness is known."""
+    over = np.linalg.norm(demo.force, axis=1) > PRESS_FORCE_N
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], over.astype(np.int8), [0]])))
+    first, last = edges[::2], edges[1::2] - 1  # each run of samples over the force
+    longest = float(np.max(demo.t[last] - demo.t[first])) if first.size else 0.0
+    if longest < PRESS_TIME_S:
+        return
+    peak = float(np.max(np.linalg.norm(demo.force, axis=1)))
+    where = f"{demo.source}: " if demo.source else ""
+    warnings.warn(
+        f"{where}the demonstration presses (|F| over {PRESS_FORCE_N:g} N for {longest:.1f} s, up "
+        f"to {peak:.1f} N) but the controller's stiffness is not known: the model replays the "
+        "measured positions, which will not press as the demonstrator did (the stages in contact "
+        "will be misread). Give the Cartesian controller's stiffness: tadmp train --stiffness "
+        "KX,KY,KZ (N/m), TaskModel.learn(..., stiffness=...), or record it with the "
+        "demonstration (tadmp ros2 record --stiffness)",
+        StiffnessWarning,
+        stacklevel=3,
+    )
 
 
 def _sha256(arr: np.ndarray) -> str:
@@ -127,8 +155,12 @@ class TaskModel:
             Translational stiffness of the robot's Cartesian impedance controller (N/m). When
             given, the DMP learns the controller's equilibrium trajectory ``p - F / K`` instead of
             the measured positions, so that replaying it presses on the part as the demonstrator
-            did (the force is smoothed over 0.1 s first). ``None`` (the paper) learns the measured
-            positions.
+            did (the force is smoothed over 0.1 s first). ``None``: the recording's
+            (``demo.stiffness``) when it carries one, else the measured positions (the paper),
+            with a :class:`~tadmp.errors.StiffnessWarning` when the demonstration pressed
+            (``|F|`` over :data:`PRESS_FORCE_N` for :data:`PRESS_TIME_S` or longer). To learn the
+            measured positions of a recording that carries a stiffness, drop it first:
+            ``demo.replace(stiffness=None)``.
         persistence : int
             Consecutive samples over the threshold that make a failure. The default 10 (10 ms at
             1 kHz) is tadmp's; 1 is the paper's rule. ``tadmp evaluate`` (section 5) measures the
@@ -155,6 +187,10 @@ class TaskModel:
                 path=demo.source,
             )
         target = demo.position
+        if stiffness is None:
+            stiffness = demo.stiffness
+        if stiffness is None:
+            _warn_if_pressing(demo)
         if stiffness is not None:
             k = np.broadcast_to(np.asarray(stiffness, dtype=np.float64), (3,))
             if np.any(k <= 0) or not np.all(np.isfinite(k)):

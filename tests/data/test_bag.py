@@ -280,3 +280,25 @@ def test_execution_log_bag_reads_as_a_recording(tmp_path):
     assert status == ['{"mode": "dmp"}', '{"mode": "done"}']
     with pytest.raises(DataError, match="empty"):
         write_log_bag(ExecutionLog(("a", "b")), tmp_path / "empty.mcap")
+
+
+@pytest.mark.parametrize("name", ["demo.mcap", "demo.db3", "demo_bag"])
+def test_the_controllers_stiffness_travels_in_the_bag(tmp_path, name):
+    demo = small_demo().replace(stiffness=np.array([3000.0, 3000.0, 2000.0]))
+    write_bag(demo, tmp_path / name)
+    np.testing.assert_array_equal(read_bag(tmp_path / name).stiffness, [3000.0, 3000.0, 2000.0])
+    write_bag(small_demo(), tmp_path / f"plain_{name}")
+    assert read_bag(tmp_path / f"plain_{name}").stiffness is None
+
+
+def test_a_bad_recording_info_message_is_refused(tmp_path):
+    streams = linear_streams()
+    info = T["std_msgs/msg/String"](data='{"stiffness_n_per_m": [1, 2]}')
+    streams["/recording_info"] = ("std_msgs/msg/String", [(0, info)])
+    with pytest.raises(DataError, match="stiffness_n_per_m must be 3 numbers"):
+        read_bag(write_raw(tmp_path / "short", streams))
+    streams["/recording_info"] = ("std_msgs/msg/String", [(0, T["std_msgs/msg/String"](data="{"))])
+    with pytest.raises(DataError, match="recording_info message is not JSON"):
+        read_bag(write_raw(tmp_path / "broken", streams))
+    streams["/recording_info"] = ("std_msgs/msg/String", [(0, T["std_msgs/msg/String"](data="{}"))])
+    assert read_bag(write_raw(tmp_path / "silent", streams)).stiffness is None

@@ -147,3 +147,35 @@ def test_demonstration_validates_arrays():
     with pytest.raises(DataError, match="unknown stage"):
         Demonstration(t=t, position=np.zeros((20, 3)), velocity=None, force=np.zeros((20, 3)),
                       labels=np.array(["approach"] * 19 + ["wiggle"]))  # fmt: skip
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".npz"])
+def test_the_controllers_stiffness_travels_with_the_recording(tmp_path, demo, suffix):
+    k = np.array([3000.0, 2500.0, 2000.0])
+    path = tmp_path / f"demo{suffix}"
+    save_demonstration(demo.replace(stiffness=k), path)
+    back = load_demonstration(path)
+    np.testing.assert_array_equal(back.stiffness, k)
+    save_demonstration(demo, tmp_path / f"plain{suffix}")  # none known: none written, none read
+    assert load_demonstration(tmp_path / f"plain{suffix}").stiffness is None
+
+
+def test_csv_stiffness_line_is_checked_and_line_numbers_count_it(tmp_path):
+    body = "t,x,y,z,fx,fy,fz\n" + "".join(f"{i * 1e-3},0,0,0,0,0,0\n" for i in range(20))
+    bad = tmp_path / "bad.csv"
+    bad.write_text("# recorded on the lab arm\n# stiffness_n_per_m: 3000,-1,2000\n" + body)
+    with pytest.raises(DataError, match=r"line 2: stiffness_n_per_m must be 3 positive"):
+        load_demonstration(bad)
+    # a bad cell after two comment lines is reported on its line of the file
+    cells = body.splitlines()
+    cells[5] = "0.004,0,zero,0,0,0,0"
+    shifted = tmp_path / "shifted.csv"
+    shifted.write_text("# a note\n# stiffness_n_per_m: 1,2,3\n" + "\n".join(cells) + "\n")
+    with pytest.raises(DataError, match=r"shifted.csv, line 8: column 'y': 'zero'"):
+        load_demonstration(shifted)
+
+
+def test_demonstration_refuses_a_bad_stiffness(demo):
+    for bad in ([1.0, 2.0], [1.0, 0.0, 3.0], [np.nan, 1.0, 1.0]):
+        with pytest.raises(DataError, match="stiffness must be 3 positive"):
+            demo.replace(stiffness=np.array(bad))

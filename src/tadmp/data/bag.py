@@ -69,6 +69,8 @@ class BagTopics:
     twist: str | None = "/current_twist"
     wrench: str = "/ft_sensor_wrench"
     stage: str | None = "/stage"
+    info: str | None = "/recording_info"
+    """std_msgs/String, one JSON object: what is known about the recording (``stiffness_n_per_m``)."""
     target_frame: str = "/target_frame"
     target_twist: str = "/target_twist"
     status: str = "/status"
@@ -122,6 +124,8 @@ def _read_streams(path: Path, topics: BagTopics) -> tuple[dict[str, _Stream], di
         wanted["twist"] = (topic_name(topics.twist), TWIST, False)
     if topics.stage is not None:
         wanted["stage"] = (topic_name(topics.stage), STRING, False)
+    if topics.info is not None:
+        wanted["info"] = (topic_name(topics.info), STRING, False)
     stage_names: list[str] = []
     try:
         reader = Reader(path)
@@ -156,7 +160,7 @@ def _read_streams(path: Path, topics: BagTopics) -> tuple[dict[str, _Stream], di
         for conn, log_ns, raw in reader.messages(connections=chosen):
             key = by_id[conn.id]
             msg = store.deserialize_cdr(raw, conn.msgtype)
-            if key == "stage":
+            if key in ("stage", "info"):
                 rows[key].append((0, log_ns, str(msg.data)))
                 continue
             st = msg.header.stamp
@@ -180,6 +184,7 @@ def _read_streams(path: Path, topics: BagTopics) -> tuple[dict[str, _Stream], di
         with contextlib.suppress(Exception):
             reader.close()
     streams: dict[str, _Stream] = {}
+    info: list[str] = [str(r[2]) for r in rows.pop("info", [])]
     for key, rs in rows.items():
         if key == "stage":
             stage_names = [str(r[2]) for r in rs]
@@ -193,7 +198,7 @@ def _read_streams(path: Path, topics: BagTopics) -> tuple[dict[str, _Stream], di
         h = np.array([r[0] for r in rs], dtype=np.int64)
         lg = np.array([r[1] for r in rs], dtype=np.int64)
         streams[key] = _Stream(_stamps(h, lg), np.array([r[2] for r in rs], dtype=np.float64))
-    return streams, {"stage": stage_names}
+    return streams, {"stage": stage_names, "info": info}
 
 
 def read_bag(
@@ -267,8 +272,28 @@ def read_bag(
     kwargs: dict[str, Any] = {"stage_names": names} if names is not None else {}
     return Demonstration(
         t=t, position=position, velocity=velocity, force=force, labels=labels, goal=goal,
-        source=src, **kwargs,
+        source=src, stiffness=_recorded_stiffness(extra["info"], src), **kwargs,
     )  # fmt: skip
+
+
+def _recorded_stiffness(info: list[str], src: str) -> FloatArray | None:
+    """The controller's stiffness (N/m) from the last ``/recording_info`` message, if it says."""
+    if not info:
+        return None
+    try:
+        record = json.loads(info[-1])
+    except json.JSONDecodeError as exc:
+        raise DataError(f"the recording_info message is not JSON ({exc})", path=src) from None
+    k = record.get("stiffness_n_per_m") if isinstance(record, dict) else None
+    if k is None:
+        return None
+    try:
+        arr = np.asarray(k, dtype=np.float64)
+    except (TypeError, ValueError):
+        arr = np.array([])
+    if arr.shape != (3,):
+        raise DataError(f"recording_info: stiffness_n_per_m must be 3 numbers, got {k!r}", path=src)
+    return arr
 
 
 def _rotate_to_world(
@@ -442,6 +467,10 @@ def write_bag(
         cs = None
         if demo.labels is not None and tp.stage:
             cs = w.add_connection(topic_name(tp.stage), STRING, typestore=store)
+        if demo.stiffness is not None and tp.info:
+            ci = w.add_connection(topic_name(tp.info), STRING, typestore=store)
+            record = {"stiffness_n_per_m": [float(k) for k in demo.stiffness]}
+            w.write(ci, int(ns[0]), msgs.string(json.dumps(record)))
         v = demo.v
         for i in range(demo.n_samples):
             k = int(ns[i])

@@ -18,21 +18,26 @@ from numpy.typing import NDArray
 
 from tadmp._files import atomic_write
 from tadmp.data.demonstration import DEFAULT_STAGES, MIN_SAMPLES, Demonstration
-from tadmp.errors import DataError
+from tadmp.errors import DataError, TadmpWarning
 
-__all__ = ["UnitsWarning", "read_csv", "write_csv"]
+__all__ = ["STIFFNESS_KEY", "UnitsWarning", "read_csv", "write_csv"]
 
 POSITION = ("x", "y", "z")
 VELOCITY = ("vx", "vy", "vz")
 FORCE = ("fx", "fy", "fz")
 REQUIRED = ("t", *POSITION, *FORCE)
+STIFFNESS_KEY = "stiffness_n_per_m"
+"""Key of the comment line before the header that gives the controller's stiffness (N/m)."""
 
 
-class UnitsWarning(UserWarning):
+class UnitsWarning(TadmpWarning):
     """Magnitudes suggest the file is not in SI units (e.g. millimetres)."""
 
 
-def _column(rows: list[list[str]], j: int, name: str, src: str) -> NDArray[np.float64]:
+def _column(
+    rows: list[list[str]], j: int, name: str, src: str, first: int = 2
+) -> NDArray[np.float64]:
+    """Column ``j`` of the body ``rows`` as numbers; ``first`` is the file line of the first row."""
     cells = [r[j] if j < len(r) else "" for r in rows]
     try:
         values = np.array(cells, dtype=np.float64)
@@ -42,13 +47,13 @@ def _column(rows: list[list[str]], j: int, name: str, src: str) -> NDArray[np.fl
                 float(cell)
             except ValueError:
                 raise DataError(
-                    f"column {name!r}: {cell!r} is not a number", path=src, line=i + 2
+                    f"column {name!r}: {cell!r} is not a number", path=src, line=first + i
                 ) from None
         raise  # pragma: no cover - one cell above must have failed
     bad = ~np.isfinite(values)
     if bad.any():
         i = int(np.argmax(bad))
-        raise DataError(f"column {name!r}: {cells[i]!r} is not finite", path=src, line=i + 2)
+        raise DataError(f"column {name!r}: {cells[i]!r} is not finite", path=src, line=first + i)
     return values
 
 
@@ -77,8 +82,13 @@ def read_csv(
         raise DataError(f"cannot read recording: {exc.strerror}", path=src) from exc
     except UnicodeDecodeError:
         raise DataError("not a text CSV file (binary content)", path=src) from None
+    lines = text.splitlines(keepends=True)
+    meta = 0  # "# key: value" lines before the header: what is known about the recording
+    while meta < len(lines) and lines[meta].lstrip().startswith("#"):
+        meta += 1
+    stiffness = _stiffness_line(lines[:meta], src)
     try:
-        rows = list(csv.reader(io.StringIO(text)))
+        rows = list(csv.reader(io.StringIO("".join(lines[meta:]))))
     except csv.Error as exc:
         raise DataError(f"malformed CSV: {exc}", path=src) from None
     rows = [r for r in rows if r and any(c.strip() for c in r)]
@@ -92,28 +102,30 @@ def read_csv(
             f"missing column(s) {missing}; the header has {header}, the recording needs "
             f"{list(REQUIRED)} (and optionally vx,vy,vz and stage)",
             path=src,
-            line=1,
+            line=meta + 1,
         )
     vel_present = [c for c in VELOCITY if c in header]
     if vel_present and len(vel_present) != 3:
         raise DataError(
             f"velocity columns must be all of {list(VELOCITY)} or none; found {vel_present}",
             path=src,
-            line=1,
+            line=meta + 1,
         )
     if len(body) < MIN_SAMPLES:
         raise DataError(f"too few samples: {len(body)}, need at least {MIN_SAMPLES}", path=src)
     for i, r in enumerate(body):
         if len(r) < len(header):
             raise DataError(
-                f"row has {len(r)} fields, the header has {len(header)}", path=src, line=i + 2
+                f"row has {len(r)} fields, the header has {len(header)}",
+                path=src,
+                line=meta + i + 2,
             )
     col = {name: j for j, name in enumerate(header)}
 
     def block(names: tuple[str, ...]) -> NDArray[np.float64]:
-        return np.column_stack([_column(body, col[c], c, src) for c in names])
+        return np.column_stack([_column(body, col[c], c, src, meta + 2) for c in names])
 
-    t = _column(body, col["t"], "t", src)
+    t = _column(body, col["t"], "t", src, meta + 2)
     dt = np.diff(t)
     if np.any(dt <= 0):
         i = int(np.argmax(dt <= 0)) + 1
@@ -121,7 +133,7 @@ def read_csv(
         raise DataError(
             f"time must increase strictly: t {what} {t[i]:.9g} s after {t[i - 1]:.9g} s",
             path=src,
-            line=i + 2,
+            line=meta + i + 2,
         )
     position, force = block(POSITION), block(FORCE)
     velocity = block(VELOCITY) if vel_present else None
@@ -132,7 +144,7 @@ def read_csv(
         raw = [r[col["stage"]].strip() for r in body]
         for i, s in enumerate(raw):
             if not s:
-                raise DataError("empty stage name", path=src, line=i + 2)
+                raise DataError("empty stage name", path=src, line=meta + i + 2)
         if stage_names is None:
             order = list(dict.fromkeys(raw))
             names = DEFAULT_STAGES if set(order) == set(DEFAULT_STAGES) else tuple(order)
@@ -140,7 +152,7 @@ def read_csv(
         if unknown:
             i = next(k for k, s in enumerate(raw) if s in unknown)
             raise DataError(
-                f"unknown stage {raw[i]!r}; stages: {list(names)}", path=src, line=i + 2
+                f"unknown stage {raw[i]!r}; stages: {list(names)}", path=src, line=meta + i + 2
             )
         labels = np.array(raw)
     return Demonstration(
@@ -152,7 +164,25 @@ def read_csv(
         stage_names=names,
         goal=goal,
         source=src,
+        stiffness=stiffness,
     )
+
+
+def _stiffness_line(lines: list[str], src: str) -> NDArray[np.float64] | None:
+    """The ``# stiffness_n_per_m: KX,KY,KZ`` line among the comment lines before the header."""
+    for i, line in enumerate(lines):
+        key, _, value = line.lstrip("# \t").partition(":")
+        if key.strip() != STIFFNESS_KEY:
+            continue
+        try:
+            k = np.array([float(v) for v in value.split(",")])
+        except ValueError:
+            k = np.array([])
+        if k.shape != (3,) or not np.all(np.isfinite(k)) or np.any(k <= 0):
+            raise DataError(f"{STIFFNESS_KEY} must be 3 positive numbers KX,KY,KZ (N/m), got "
+                            f"{value.strip()!r}", path=src, line=i + 1)  # fmt: skip
+        return k
+    return None
 
 
 def _warn_units(position: NDArray[np.float64], force: NDArray[np.float64], src: str) -> None:
@@ -178,6 +208,8 @@ def write_csv(demo: Demonstration, path: str | os.PathLike[str]) -> None:
     header = ["t", *POSITION, *VELOCITY, *FORCE]
     labels = demo.stage_label_names() if demo.has_labels else None
     with atomic_write(path, "w") as fh:
+        if demo.stiffness is not None:
+            fh.write(f"# {STIFFNESS_KEY}: {','.join(f'{k:.9g}' for k in demo.stiffness)}\n")
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow([*header, "stage"] if labels else header)
         for i, row in enumerate(data):

@@ -61,6 +61,12 @@ class Demonstration:
         Position at full insertion (m); the last position when not given.
     source : str, optional
         Where the data came from (a path), used in error messages.
+    stiffness : ndarray, shape (3,), optional
+        Translational stiffness of the Cartesian impedance controller that recorded it (N/m), when
+        known. :meth:`TaskModel.learn <tadmp.model.TaskModel.learn>` then learns the controller's
+        equilibrium (``p - F / K``), so that the replay presses as the demonstrator did. Every
+        recording format carries it (CSV: a ``# stiffness_n_per_m: KX,KY,KZ`` line before the
+        header; NPZ: ``stiffness``; bags: the ``/recording_info`` topic).
     """
 
     t: FloatArray
@@ -71,6 +77,7 @@ class Demonstration:
     stage_names: tuple[str, ...] = DEFAULT_STAGES
     goal: FloatArray | None = None
     source: str | None = None
+    stiffness: FloatArray | None = None
     velocity_window_s: float = field(default=0.05, repr=False)
 
     def __post_init__(self) -> None:
@@ -114,6 +121,13 @@ class Demonstration:
         goal = arrays["position"][-1].copy() if self.goal is None else np.asarray(self.goal, float)
         if goal.shape != (3,) or not np.all(np.isfinite(goal)):
             raise DataError(f"goal must be 3 finite numbers, got {self.goal!r}", path=src)
+        if self.stiffness is not None:
+            k = np.asarray(self.stiffness, dtype=np.float64)
+            if k.shape != (3,) or not np.all(np.isfinite(k)) or np.any(k <= 0):
+                raise DataError(
+                    f"stiffness must be 3 positive numbers (N/m), got {self.stiffness!r}", path=src
+                )
+            object.__setattr__(self, "stiffness", k)
         object.__setattr__(self, "t", t)
         for name, arr in arrays.items():
             object.__setattr__(self, name, arr)
@@ -189,6 +203,7 @@ class Demonstration:
             "stage_names": self.stage_names,
             "goal": self.goal,
             "source": self.source,
+            "stiffness": self.stiffness,
         }
         fields.update(changes)
         return Demonstration(**fields)  # type: ignore[arg-type]

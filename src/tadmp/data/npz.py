@@ -28,6 +28,8 @@ def write_npz(demo: Demonstration, path: str | os.PathLike[str]) -> None:
     }
     if demo.labels is not None:
         arrays["labels"] = demo.labels
+    if demo.stiffness is not None:
+        arrays["stiffness"] = demo.stiffness
     with atomic_write(path, "wb") as fh:
         np.savez(fh, **arrays)  # type: ignore[arg-type]
 
@@ -55,5 +57,6 @@ def read_npz(path: str | os.PathLike[str]) -> Demonstration:
         labels=data.get("labels"),
         goal=data.get("goal"),
         source=src,
+        stiffness=data.get("stiffness"),
         **kwargs,  # type: ignore[arg-type]
     )

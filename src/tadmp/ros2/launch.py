@@ -133,12 +133,14 @@ def record_bag(
     duration_s: float | None = None,
     topics: BagTopics | None = None,
     ros_args: Sequence[str] = (),
+    stiffness: Sequence[float] | None = None,
 ) -> dict[str, Any]:
-    """Record into the bag ``out`` for ``duration_s`` seconds (or until Ctrl-C / SIGTERM)."""
+    """Record into the bag ``out`` for ``duration_s`` seconds (or until Ctrl-C / SIGTERM);
+    ``stiffness`` (N/m), the controller's, is stored for training."""
     with _ros(ros_args) as context:
         from tadmp.ros2.record import BagRecorder
 
-        recorder = BagRecorder(out, topics=topics, context=context)
+        recorder = BagRecorder(out, topics=topics, stiffness=stiffness, context=context)
         t0 = time.monotonic()
         try:
             with recorder:

@@ -8,7 +8,10 @@ ends, so an interrupted recording leaves no half-written file at ``--out``.
 
 from __future__ import annotations
 
+import json
+import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +35,7 @@ class BagRecorder(node_class()):  # type: ignore[misc]
         topics: BagTopics | None = None,
         version: int = 9,
         qos: str = "reliable",
+        stiffness: Sequence[float] | None = None,
         node_name: str = "tadmp_record",
         context: Any = None,
     ) -> None:
@@ -57,6 +61,14 @@ class BagRecorder(node_class()):  # type: ignore[misc]
         self._writer: Any = None
         self._conns: dict[str, Any] = {}
         self._qos = sensor_qos(qos)
+        self._info = None
+        if (
+            stiffness is not None
+        ):  # the controller's, for TaskModel.learn (the recording_info topic)
+            k = [float(v) for v in stiffness]
+            if len(k) != 3 or not all(math.isfinite(v) and v > 0 for v in k):
+                raise DataError(f"stiffness must be 3 positive numbers (N/m), got {stiffness!r}")
+            self._info = json.dumps({"stiffness_n_per_m": k})
 
     def __enter__(self) -> BagRecorder:
         self._ctx = atomic_bag(self.out, self._version)
@@ -65,6 +77,11 @@ class BagRecorder(node_class()):  # type: ignore[misc]
             topic = topic_name(name)
             self._conns[topic] = self._writer.add_connection(topic, msgtype, typestore=self._store)
             self.create_subscription(cls, topic, self._callback(topic), self._qos, raw=True)
+        if self._info is not None and self.topics.info:
+            topic = topic_name(self.topics.info)
+            conn = self._writer.add_connection(topic, STRING, typestore=self._store)
+            msg = self._store.serialize_cdr(self._store.types[STRING](data=self._info), STRING)
+            self._writer.write(conn, self.get_clock().now().nanoseconds, msg)
         return self
 
     def _callback(self, topic: str) -> Any:

@@ -143,4 +143,5 @@ def teleop_demonstration(
         stage_names=STAGES,
         goal=goal,
         source=f"simulated teleoperation (seed {seed})",
+        stiffness=np.array(scene.stiffness),  # the simulated controller's, for TaskModel.learn
     )
