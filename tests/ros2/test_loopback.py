@@ -17,6 +17,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
@@ -207,7 +208,8 @@ def test_record_a_bag_from_the_robot_and_train_on_it(tmp_path, sim_model):
     sim = start(["ros2", "sim", "--model", str(sim_model[1])], dom, tmp_path / "sim.err")
     try:
         bag = tmp_path / "rec.mcap"
-        rec = subprocess.run([*TADMP, "ros2", "record", "--out", str(bag), "--duration", "3", "--json"],
+        rec = subprocess.run([*TADMP, "ros2", "record", "--out", str(bag), "--duration", "3", "--json",
+                              "--stiffness", "3000,3000,2000"],
                              env={**os.environ, "ROS_DOMAIN_ID": dom}, capture_output=True, text=True,
                              timeout=60)  # fmt: skip
         assert rec.returncode == 0, rec.stderr
@@ -219,6 +221,7 @@ def test_record_a_bag_from_the_robot_and_train_on_it(tmp_path, sim_model):
         assert abs(demo.t[-1] - demo.t[0] - demo.n_samples * 1e-3) < 0.5  # 1 kHz stamps
         assert abs(demo.position - sim_model[0].dmp.start_).max() < 1e-3  # the robot at rest
         assert demo.labels is None
+        np.testing.assert_array_equal(demo.stiffness, [3000.0, 3000.0, 2000.0])  # kept for learn
     finally:
         end(sim)
     # nobody publishes in this domain: nothing is written, one line says why
