@@ -85,7 +85,7 @@ def evaluate(data: Path, train_on: str = "success/20121127-HIROSA-S-02", tare_s:
     demo = all_trials[train_on]
     results: dict = {"trained_on": train_on, "detectors": {}}
     for name, kw in DETECTORS.items():
-        model = TaskModel.learn(demo, **kw)
+        model = TaskModel.learn(demo, measured_positions=True, **kw)  # HIRO is position-controlled
         rows = {}
         for key, trial in all_trials.items():
             if key == train_on:

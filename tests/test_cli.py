@@ -29,6 +29,14 @@ def run_cli(capsys, *args):
     return code, out, err
 
 
+def test_a_pressing_recording_without_stiffness_warns_once(files, capsys):
+    code, out, err = run_cli(capsys, "train", files / "demo.csv", "--labels", files / "labels.yaml",
+                             "--out", files / "plain.npz")  # fmt: skip
+    assert code == 0 and err.count("warning:") == 1
+    assert err.startswith("tadmp train: warning:") and "--stiffness KX,KY,KZ" in err
+    assert "will not press" in err and err.count("\n") == 1  # one line
+
+
 def test_train_and_classify_json(files, capsys):
     code, out, _ = run_cli(capsys, "train", files / "demo.csv", "--labels", files / "labels.yaml",
                            "--out", files / "m.npz", "--stiffness", "3000,3000,2000", "--json")  # fmt: skip
@@ -171,11 +179,10 @@ def test_sim_demo_run_and_demo(tmp_path, capsys):
     assert rec["stiffness_from"] == "recording"
     code, out, _ = run_cli(capsys, "run", tmp_path / "m.npz", "--sim", "--json")
     assert code == 0 and json.loads(out)["stage_accuracy"] > 0.9
-    # without it the user is told, once, what the replay will do
+    # measured positions when asked (a stiff robot): no stiffness and no warning
     code, out, err = run_cli(capsys, "train", tmp_path / "d.csv", "--labels", tmp_path / "l.yaml",
-                             "--out", tmp_path / "m0.npz", "--no-stiffness")  # fmt: skip
-    assert code == 0 and err.count("warning:") == 1
-    assert err.startswith("tadmp train: warning:") and "--stiffness KX,KY,KZ" in err
+                             "--out", tmp_path / "m0.npz", "--no-stiffness", "--json")  # fmt: skip
+    assert code == 0 and not err and json.loads(out)["stiffness_from"] is None
     code, _, err = run_cli(capsys, "train", tmp_path / "d.csv", "--out", tmp_path / "m1.npz",
                            "--no-stiffness", "--stiffness", "1,1,1")  # fmt: skip
     assert code == 2 and "exclude each other" in err

@@ -242,8 +242,17 @@ def test_a_pressing_demonstration_without_stiffness_warns_once(demo):
         warnings.simplefilter("always")
         TaskModel.learn(pressing(0.9))  # shorter than PRESS_TIME_S: not pressing
         TaskModel.learn(pressing(5.0), stiffness=np.array([3000.0, 3000.0, 2000.0]))
+        stiff = TaskModel.learn(pressing(5.0).replace(stiffness=np.ones(3)), measured_positions=True)
+    assert stiff.info["stiffness"] is None  # a stiff robot: the measured positions, as asked
     assert not [w for w in caught if issubclass(w.category, StiffnessWarning)]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         TaskModel.learn(demo)  # the synthetic demonstration presses: one warning, not one per run
     assert len([w for w in caught if issubclass(w.category, StiffnessWarning)]) == 1
+
+
+def test_measured_positions_exclude_a_stiffness(demo):
+    from tadmp.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="measured_positions excludes a stiffness"):
+        TaskModel.learn(demo, stiffness=np.ones(3), measured_positions=True)

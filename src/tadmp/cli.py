@@ -81,10 +81,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     demo = load_demonstration(
         args.recording, labels=args.labels, goal=args.goal, topics=_topics(args.topic)
     )
-    if args.no_stiffness:
-        if args.stiffness is not None:
-            raise ConfigError("--stiffness and --no-stiffness exclude each other")
-        demo = demo.replace(stiffness=None)
+    if args.no_stiffness and args.stiffness is not None:
+        raise ConfigError("--stiffness and --no-stiffness exclude each other")
     model = TaskModel.learn(
         demo,
         n_basis=args.n_basis,
@@ -96,6 +94,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         transition_tolerant=not args.paper_detector,
         force_margin=None if args.paper_detector else _margin(args.force_margin),
         stiffness=args.stiffness,
+        measured_positions=args.no_stiffness,
     )
     model.save(args.out)
     counts = model.info["samples_per_stage"]
@@ -499,7 +498,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="controller stiffness KX,KY,KZ (N/m): learn the impedance equilibrium "
                    "(default: the recording's, when it gives one)")  # fmt: skip
     p.add_argument("--no-stiffness", action="store_true",
-                   help="learn the measured positions even if the recording gives a stiffness")  # fmt: skip
+                   help="learn the measured positions (a stiff, position-controlled robot), even "
+                   "if the recording gives a stiffness")  # fmt: skip
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser(

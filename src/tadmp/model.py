@@ -30,7 +30,7 @@ from tadmp.core.recovery import check_strategy
 from tadmp.core.signal import smooth_derivatives
 from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
-from tadmp.errors import DataError, ModelFileError, StiffnessWarning, TadmpError
+from tadmp.errors import ConfigError, DataError, ModelFileError, StiffnessWarning, TadmpError
 
 __all__ = ["FORMAT_NAME", "PRESS_FORCE_N", "PRESS_TIME_S", "SCHEMA_VERSION", "TaskModel"]
 
@@ -63,7 +63,8 @@ def _warn_if_pressing(demo: Demonstration) -> None:
         "measured positions, which will not press as the demonstrator did (the stages in contact "
         "will be misread). Give the Cartesian controller's stiffness: tadmp train --stiffness "
         "KX,KY,KZ (N/m), TaskModel.learn(..., stiffness=...), or record it with the "
-        "demonstration (tadmp ros2 record --stiffness)",
+        "demonstration (tadmp ros2 record --stiffness); for a stiff, position-controlled robot, "
+        "say so: --no-stiffness (measured_positions=True)",
         StiffnessWarning,
         stacklevel=3,
     )
@@ -144,6 +145,7 @@ class TaskModel:
         force_margin: float | None = LEARN.force_margin,
         spiral: dict[str, Any] | None = None,
         recovery_strategy: str = LEARN.recovery_strategy,
+        measured_positions: bool = False,
     ) -> TaskModel:
         """Learn every part from one labelled demonstration.
 
@@ -159,8 +161,11 @@ class TaskModel:
             (``demo.stiffness``) when it carries one, else the measured positions (the paper),
             with a :class:`~tadmp.errors.StiffnessWarning` when the demonstration pressed
             (``|F|`` over :data:`PRESS_FORCE_N` for :data:`PRESS_TIME_S` or longer). To learn the
-            measured positions of a recording that carries a stiffness, drop it first:
-            ``demo.replace(stiffness=None)``.
+            measured positions instead, say so with ``measured_positions``.
+        measured_positions : bool
+            Learn the measured positions whatever the recording says, with no warning: for a stiff,
+            position-controlled robot (its measured path is the commanded one), or the paper's way.
+            Excludes ``stiffness``.
         persistence : int
             Consecutive samples over the threshold that make a failure. The default 10 (10 ms at
             1 kHz) is tadmp's; 1 is the paper's rule. ``tadmp evaluate`` (section 5) measures the
@@ -187,10 +192,13 @@ class TaskModel:
                 path=demo.source,
             )
         target = demo.position
-        if stiffness is None:
+        if measured_positions:
+            if stiffness is not None:
+                raise ConfigError("measured_positions excludes a stiffness: learn one or the other")
+        elif stiffness is None:
             stiffness = demo.stiffness
-        if stiffness is None:
-            _warn_if_pressing(demo)
+            if stiffness is None:
+                _warn_if_pressing(demo)
         if stiffness is not None:
             k = np.broadcast_to(np.asarray(stiffness, dtype=np.float64), (3,))
             if np.any(k <= 0) or not np.all(np.isfinite(k)):
