@@ -175,3 +175,33 @@ def test_online_rule_needs_the_force_margin_too(demo):
     d, thr, failure = det.update(under, 0)
     assert d > thr and not failure
     assert det.update(over, 0)[2]
+
+
+def test_threshold_scales_the_std_when_it_is_over_its_floor(demo):
+    """Eq. (10), mu_d + n_sigma sigma_d, where sigma_d is the distances' own std (not the floor)."""
+    det = FailureDetector(n_sigma=4.0, min_sigma_d=1e-3, noise_floor_n=0.0).fit(demo.force, demo.labels)
+    for k in range(3):
+        d = det.distance(demo.force[demo.labels == k], k)
+        assert d.std() > 1.5  # the floor does not hide the formula here
+        assert det.threshold(k) == pytest.approx(d.mean() + 4.0 * d.std())
+
+
+def test_tolerant_rule_takes_the_better_of_both_neighbours(demo):
+    """A force like the previous (or the next) stage's, under stage k: the tolerant rule judges it
+    under that neighbour, in the numpy and compiled batch paths and online; the strict rule does not."""
+    det = FailureDetector().fit(demo.force, demo.labels)
+    for neighbour in (0, 2):
+        f = det.means_[neighbour][None, :]
+        expected = (float(det.distance(f, neighbour)[0]), float(det.thresholds_[neighbour]))
+        for fast in (False, True):
+            det.fast_batch = fast
+            d, thr = det.evaluate(f, 1)
+            assert (float(d[0]), float(thr[0])) == pytest.approx(expected)
+        det.reset()
+        assert det.update(f[0], 1)[:2] == pytest.approx(expected)
+    strict = FailureDetector(transition_tolerant=False).fit(demo.force, demo.labels)
+    for fast in (False, True):
+        strict.fast_batch = fast
+        d, thr = strict.evaluate(det.means_[0][None, :], 1)
+        assert float(thr[0]) == float(strict.thresholds_[1])
+        assert float(d[0]) == pytest.approx(float(strict.distance(det.means_[0][None, :], 1)[0]))
