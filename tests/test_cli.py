@@ -234,3 +234,22 @@ def test_negative_numbers_parse_in_every_xyz_option(command, option, dest, scale
     # single negative numbers too, and the value is never taken for an option
     args = parser.parse_args(["run", "m.npz", "--sim", "--offset-mm", "-3", "--direction-deg", "-90"])
     assert (args.offset_mm, args.direction_deg) == (-3.0, -90.0)
+
+
+def test_train_on_several_recordings(files, capsys, tmp_path):
+    code, out, _ = run_cli(capsys, "train", files / "demo.csv", files / "demo.csv", "--labels",
+                           files / "labels.yaml", files / "labels.yaml", "--out", tmp_path / "two.npz",
+                           "--stiffness", "3000,3000,2000", "--reference", "1", "--json")  # fmt: skip
+    assert code == 0
+    rec = json.loads(out)
+    assert rec["n_demonstrations"] == 2 and rec["n_samples"] == 2 * 38001
+    assert rec["stages"] == {"approach": 34000, "alignment": 31600, "insertion": 10402}
+    code, _, err = run_cli(capsys, "train", files / "demo.csv", files / "demo.csv", "--labels",
+                           files / "labels.yaml", "--out", tmp_path / "bad.npz")  # fmt: skip
+    assert code == 2 and "2 recording(s) and 1 labels file(s)" in err
+    code, _, err = run_cli(capsys, "train", files / "demo.csv", files / "demo.csv", "--goal",
+                           "-0.4,0,0.2", "--out", tmp_path / "bad.npz")  # fmt: skip
+    assert code == 2 and "--goal needs one recording" in err
+    code, _, err = run_cli(capsys, "train", files / "demo.csv", "--labels", files / "labels.yaml",
+                           "--reference", "1", "--out", tmp_path / "bad.npz")  # fmt: skip
+    assert code == 2 and "--reference must be 0..0" in err

@@ -256,3 +256,50 @@ def test_measured_positions_exclude_a_stiffness(demo):
 
     with pytest.raises(ConfigError, match="measured_positions excludes a stiffness"):
         TaskModel.learn(demo, stiffness=np.ones(3), measured_positions=True)
+
+
+def test_learn_from_several_demonstrations(demo):
+    from fake_robot import K
+    from synthetic import synthetic_demo
+    from tadmp.core.features import stage_features
+
+    others = [synthetic_demo(seed=1, duration=34.0), synthetic_demo(seed=2, duration=41.0)]
+    demos = [d.replace(stiffness=K) for d in (demo, *others)]
+    model = TaskModel.learn(demos, reference=1)
+    assert model.info["n_demonstrations"] == 3 and model.info["reference"] == 1
+    assert model.info["n_samples"] == sum(d.n_samples for d in demos)
+    # the DMP, goal and stage starts are the reference's
+    alone = TaskModel.learn(demos[1])
+    np.testing.assert_allclose(model.dmp.weights_, alone.dmp.weights_)
+    np.testing.assert_allclose(model.stage_starts, alone.stage_starts)
+    assert model.dmp.duration_ == pytest.approx(34.0, abs=2e-3)
+    # the classifier and the detector learn from every sample, each to its own goal
+    X = np.vstack([stage_features(d.position, d.force, d.v, d.p_goal) for d in demos])
+    y = np.concatenate([d.labels for d in demos])
+    np.testing.assert_allclose(model.classifier.scaler_mean_, X.mean(axis=0))
+    forces = np.vstack([d.force for d in demos])
+    for k in range(3):
+        np.testing.assert_allclose(model.detector.means_[k], forces[y == k].mean(axis=0))
+    # dwell times are the mean over the demonstrations, not their sum
+    per_demo = np.array([[np.sum(d.labels == k) * 1e-3 for k in range(3)] for d in demos])
+    np.testing.assert_allclose(model.classifier.dwell_s_, per_demo.mean(axis=0))
+    assert model.detector.max_force_n_ == pytest.approx(np.linalg.norm(forces, axis=1).max())
+
+
+def test_demonstrations_that_cannot_be_learnt_together_are_refused(demo, tmp_path):
+    from synthetic import synthetic_demo
+    from tadmp.errors import ConfigError, DataError
+
+    slow = synthetic_demo(seed=1, rate_hz=200.0).replace(source="slow.csv")
+    with pytest.raises(DataError, match=r"slow.csv: sampled at 200 Hz, the reference demonstration at 1000 Hz"):
+        TaskModel.learn([demo, slow])
+    renamed = demo.replace(stage_names=("free", "touch", "in"), source="renamed.csv")
+    with pytest.raises(DataError, match=r"renamed.csv: its stages \['free', 'touch', 'in'\] differ"):
+        TaskModel.learn([demo, renamed])
+    unlabelled = demo.replace(labels=None, source="bare.csv")
+    with pytest.raises(DataError, match="bare.csv"):
+        TaskModel.learn([demo, unlabelled])
+    with pytest.raises(ConfigError, match="reference must index one of the 2"):
+        TaskModel.learn([demo, demo], reference=2)
+    with pytest.raises(DataError, match="no demonstration"):
+        TaskModel.learn([])

@@ -78,13 +78,24 @@ def cmd_train(args: argparse.Namespace) -> int:
     from tadmp.data.io import load_demonstration
     from tadmp.model import TaskModel
 
-    demo = load_demonstration(
-        args.recording, labels=args.labels, goal=args.goal, topics=_topics(args.topic)
-    )
+    recordings, labels = list(args.recording), list(args.labels or [])
+    if labels and len(labels) != len(recordings):
+        raise ConfigError(f"{len(recordings)} recording(s) and {len(labels)} labels file(s): give "
+                          "one labels file per recording, in order (or none: each recording's "
+                          "stage column)")  # fmt: skip
+    if args.goal is not None and len(recordings) > 1:
+        raise ConfigError("--goal needs one recording (with several, each one's goal is its last "
+                          "position)")  # fmt: skip
+    if not 0 <= args.reference < len(recordings):
+        raise ConfigError(f"--reference must be 0..{len(recordings) - 1}, got {args.reference}")
+    demos = [load_demonstration(rec, labels=labels[i] if labels else None, goal=args.goal,
+                                topics=_topics(args.topic)) for i, rec in enumerate(recordings)]  # fmt: skip
+    demo = demos[args.reference]
     if args.no_stiffness and args.stiffness is not None:
         raise ConfigError("--stiffness and --no-stiffness exclude each other")
     model = TaskModel.learn(
-        demo,
+        demos,
+        reference=args.reference,
         n_basis=args.n_basis,
         reg_param=args.reg_param,
         temporal_filter=args.temporal_filter,
@@ -100,7 +111,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     counts = model.info["samples_per_stage"]
     rmse_mm = [1e3 * v for v in model.info["reproduction_rmse_m"]]
     record = {
-        "n_samples": demo.n_samples,
+        "n_samples": model.info["n_samples"],
+        "n_demonstrations": len(demos),
+        "reference": str(recordings[args.reference]),
         "stages": counts,
         "n_basis": args.n_basis,
         "reproduction_rmse_mm": rmse_mm,
@@ -110,7 +123,11 @@ def cmd_train(args: argparse.Namespace) -> int:
         else "recording" if model.info["stiffness"] is not None else None,
         "model": str(args.out),
     }  # fmt: skip
-    lines = [f"learnt from {demo.n_samples} samples ({demo.duration:.1f} s) of {args.recording}"]
+    if len(demos) == 1:
+        lines = [f"learnt from {demo.n_samples} samples ({demo.duration:.1f} s) of {recordings[0]}"]
+    else:
+        lines = [f"learnt from {len(demos)} demonstrations, {model.info['n_samples']} samples; the "
+                 f"DMP from {recordings[args.reference]} ({demo.duration:.1f} s)"]  # fmt: skip
     lines += [f"  stage {name:<12} {n:>8} samples   threshold {model.thresholds()[name]:8.2f}"
               for name, n in counts.items()]  # fmt: skip
     lines.append(f"  DMP with {args.n_basis} basis functions, reproduction RMSE x/y/z = "
@@ -467,10 +484,13 @@ def build_parser() -> argparse.ArgumentParser:
         "bag: .mcap, .db3 or a bag folder) and write the model file.",
         epilog="example: tadmp train demo.csv --labels labels.yaml --out model.npz",
     )
-    p.add_argument(
-        "recording", type=Path, help="the demonstration (.csv, .npz, .mcap, .db3 or bag folder)"
-    )
-    p.add_argument("--labels", type=Path, help="labels YAML (stage intervals, s)")
+    p.add_argument("recording", type=Path, nargs="+",
+                   help="the demonstration(s) (.csv, .npz, .mcap, .db3 or bag folder)")  # fmt: skip
+    p.add_argument("--labels", type=Path, nargs="+",
+                   help="labels YAML (stage intervals, s), one per recording in order")  # fmt: skip
+    p.add_argument("--reference", type=int, default=0,
+                   help="the recording the DMP replays (index, default 0: the first); the "
+                   "classifier and detector learn from all")  # fmt: skip
     p.add_argument("--goal", type=_vector3, help="goal X,Y,Z in metres (default: last position)")
     p.add_argument("--out", type=Path, required=True, help="model file to write (.npz)")
     p.add_argument("--n-basis", type=int, default=LEARN.n_basis,

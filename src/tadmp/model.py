@@ -14,6 +14,7 @@ import json
 import os
 import warnings
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -68,6 +69,29 @@ def _warn_if_pressing(demo: Demonstration) -> None:
         StiffnessWarning,
         stacklevel=3,
     )
+
+
+def _check_together(demos: Sequence[Demonstration], ref: Demonstration) -> None:
+    """Demonstrations learnt together: labelled, every stage in each, one stage list, one rate."""
+    for d in demos:
+        labels = d.require_labels()
+        if d.stage_names != ref.stage_names:
+            raise DataError(f"its stages {list(d.stage_names)} differ from the reference "
+                            f"demonstration's {list(ref.stage_names)}", path=d.source)  # fmt: skip
+        counts = np.bincount(labels, minlength=len(d.stage_names))
+        empty = [d.stage_names[k] for k in range(len(counts)) if counts[k] < 2]
+        if empty:
+            raise DataError(
+                f"stage(s) {empty} have fewer than 2 labelled samples; every stage in "
+                f"{list(d.stage_names)} needs samples to be learnt",
+                path=d.source,
+            )
+        if abs(d.sample_period / ref.sample_period - 1.0) > 0.02:
+            raise DataError(
+                f"sampled at {1 / d.sample_period:.4g} Hz, the reference demonstration at "
+                f"{1 / ref.sample_period:.4g} Hz: resample one (read_bag(..., rate_hz=...))",
+                path=d.source,
+            )
 
 
 def _sha256(arr: np.ndarray) -> str:
@@ -127,8 +151,9 @@ class TaskModel:
     @classmethod
     def learn(
         cls,
-        demo: Demonstration,
+        demo: Demonstration | Sequence[Demonstration],
         *,
+        reference: int = 0,
         n_basis: int = LEARN.n_basis,
         alpha: float = LEARN.alpha,
         scaled_forcing: bool = LEARN.scaled_forcing,
@@ -147,12 +172,20 @@ class TaskModel:
         recovery_strategy: str = LEARN.recovery_strategy,
         measured_positions: bool = False,
     ) -> TaskModel:
-        """Learn every part from one labelled demonstration.
+        """Learn every part from one labelled demonstration, or from several.
 
         Parameters
         ----------
-        demo : Demonstration
-            Must carry stage labels.
+        demo : Demonstration or sequence of Demonstration
+            Labelled recordings of the task, each with every stage, the same stage names and the
+            same sample rate (within 2 %). With several, the DMP comes from the ``reference`` one
+            (a replay follows one demonstrated path; an average of time-aligned paths would smooth
+            away the contact details each one has), the classifier is fitted on the samples of
+            all of them (goal-relative features, each to its own goal), and the detector's
+            per-stage force statistics and distance thresholds come from all of them, so that the
+            variation between demonstrations is in the threshold.
+        reference : int
+            Index of the demonstration the DMP, the goal and the stage starts come from.
         stiffness : ndarray, shape (3,), optional
             Translational stiffness of the robot's Cartesian impedance controller (N/m). When
             given, the DMP learns the controller's equilibrium trajectory ``p - F / K`` instead of
@@ -182,15 +215,15 @@ class TaskModel:
         Other parameters go to :class:`DMP`, :class:`StageClassifier` and :class:`FailureDetector`.
         """
         check_strategy(recovery_strategy)
+        demos = [demo] if isinstance(demo, Demonstration) else list(demo)
+        if not demos:
+            raise DataError("no demonstration to learn from")
+        if not 0 <= reference < len(demos):
+            raise ConfigError(f"reference must index one of the {len(demos)} demonstrations, "
+                              f"got {reference}")  # fmt: skip
+        demo = demos[reference]
+        _check_together(demos, demo)
         labels = demo.require_labels()
-        counts = np.bincount(labels, minlength=len(demo.stage_names))
-        empty = [demo.stage_names[k] for k in range(len(counts)) if counts[k] < 2]
-        if empty:
-            raise DataError(
-                f"stage(s) {empty} have fewer than 2 labelled samples; every stage in "
-                f"{list(demo.stage_names)} needs samples to be learnt",
-                path=demo.source,
-            )
         target = demo.position
         if measured_positions:
             if stiffness is not None:
@@ -210,9 +243,11 @@ class TaskModel:
         goal = demo.p_goal + (target[-1] - demo.position[-1])
         dmp = DMP(n_basis=n_basis, alpha=alpha, scaled_forcing=scaled_forcing)
         dmp.fit(t, target, goal=goal)
-        X = stage_features(demo.position, demo.force, demo.v, demo.p_goal)
+        X = np.vstack([stage_features(d.position, d.force, d.v, d.p_goal) for d in demos])
+        y = np.concatenate([d.require_labels() for d in demos])
+        forces = np.vstack([d.force for d in demos])
         clf = StageClassifier(reg_param=reg_param, temporal_filter=temporal_filter)
-        clf.fit(X, labels, dt=demo.sample_period)
+        clf.fit(X, y, dt=demo.sample_period, n_recordings=len(demos))
         det = FailureDetector(
             n_sigma=n_sigma,
             noise_floor_n=noise_floor_n,
@@ -222,7 +257,7 @@ class TaskModel:
             shrinkage=shrinkage,
             transition_tolerant=transition_tolerant,
             force_margin=force_margin,
-        ).fit(demo.force, labels, n_stages=len(demo.stage_names))
+        ).fit(forces, y, n_stages=len(demo.stage_names))
         first = np.array([np.argmax(labels == k) for k in range(len(demo.stage_names))])
         model = cls(
             dmp=dmp,
@@ -238,10 +273,12 @@ class TaskModel:
         )
         rmse = model.reproduction_rmse(target, t)
         model.info = {
-            "n_samples": demo.n_samples,
+            "n_samples": int(y.shape[0]),  # over every demonstration; the rest: the reference's
             "duration_s": demo.duration,
             "sample_period_s": demo.sample_period,
-            "samples_per_stage": demo.samples_per_stage(),
+            "samples_per_stage": {
+                name: int(np.sum(y == k)) for k, name in enumerate(demo.stage_names)
+            },
             "reproduction_rmse_m": [float(v) for v in rmse],
             "thresholds": model.thresholds(),
             "stiffness": None
@@ -249,6 +286,9 @@ class TaskModel:
             else [float(v) for v in np.broadcast_to(stiffness, (3,))],
             "tadmp_version": __version__,
             "source": demo.source,
+            "n_demonstrations": len(demos),
+            "reference": reference,
+            "sources": [d.source for d in demos],
         }
         return model
 

@@ -78,11 +78,14 @@ class StageClassifier:
         self._belief: FloatArray | None = None
 
     # ------------------------------------------------------------------ fit
-    def fit(self, X: FloatArray, y: IntArray, *, dt: float | None = None) -> StageClassifier:
+    def fit(
+        self, X: FloatArray, y: IntArray, *, dt: float | None = None, n_recordings: int = 1
+    ) -> StageClassifier:
         """Fit on features ``X`` (n, n_features) and stage indices ``y`` (n,) in 0..K-1.
 
         ``dt`` (s) is the sample period, for the filter's dwell times: the temporal filter needs
-        it (a 200 Hz recording taken for 1 kHz would dwell 5 times too briefly).
+        it (a 200 Hz recording taken for 1 kHz would dwell 5 times too briefly). ``n_recordings``:
+        how many recordings ``X`` joins; a stage's dwell time is its mean over them.
         """
         from sklearn.discriminant_analysis import QuadraticDiscriminantAnalysis
 
@@ -123,7 +126,9 @@ class StageClassifier:
         self.log_det_ = np.array([np.sum(np.log(s)) for s in qda.scalings_])
         self.log_priors_ = np.log(np.asarray(qda.priors_, dtype=np.float64))
         self.dt_ = 1e-3 if dt is None else float(dt)
-        self.dwell_s_ = counts * self.dt_
+        if int(n_recordings) < 1:
+            raise ConfigError(f"n_recordings must be >= 1, got {n_recordings!r}")
+        self.dwell_s_ = counts * self.dt_ / int(n_recordings)
         self._prepare()
         return self
 
