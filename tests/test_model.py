@@ -299,6 +299,10 @@ def test_demonstrations_that_cannot_be_learnt_together_are_refused(demo, tmp_pat
     unlabelled = demo.replace(labels=None, source="bare.csv")
     with pytest.raises(DataError, match="bare.csv"):
         TaskModel.learn([demo, unlabelled])
+    no_alignment = demo.replace(labels=np.where(demo.labels == 1, 2, demo.labels), source="skip.csv")
+    assert TaskModel.learn([demo, no_alignment]).info["n_demonstrations"] == 2  # others may skip one
+    with pytest.raises(DataError, match=r"skip.csv: stage\(s\) \['alignment'\] have fewer than 2"):
+        TaskModel.learn([demo, no_alignment], reference=1)  # the reference shows every stage
     with pytest.raises(ConfigError, match="reference must index one of the 2"):
         TaskModel.learn([demo, demo], reference=2)
     with pytest.raises(DataError, match="no demonstration"):

@@ -72,7 +72,8 @@ def _warn_if_pressing(demo: Demonstration) -> None:
 
 
 def _check_together(demos: Sequence[Demonstration], ref: Demonstration) -> None:
-    """Demonstrations learnt together: labelled, every stage in each, one stage list, one rate."""
+    """Demonstrations learnt together: labelled, one stage list, one rate, and every stage in the
+    reference (the others may skip one: a batch of real trials without a rotation, say)."""
     for d in demos:
         labels = d.require_labels()
         if d.stage_names != ref.stage_names:
@@ -80,7 +81,7 @@ def _check_together(demos: Sequence[Demonstration], ref: Demonstration) -> None:
                             f"demonstration's {list(ref.stage_names)}", path=d.source)  # fmt: skip
         counts = np.bincount(labels, minlength=len(d.stage_names))
         empty = [d.stage_names[k] for k in range(len(counts)) if counts[k] < 2]
-        if empty:
+        if empty and d is ref:
             raise DataError(
                 f"stage(s) {empty} have fewer than 2 labelled samples; every stage in "
                 f"{list(d.stage_names)} needs samples to be learnt",
@@ -177,8 +178,8 @@ class TaskModel:
         Parameters
         ----------
         demo : Demonstration or sequence of Demonstration
-            Labelled recordings of the task, each with every stage, the same stage names and the
-            same sample rate (within 2 %). With several, the DMP comes from the ``reference`` one
+            Labelled recordings of the task with the same stage names and the same sample rate
+            (within 2 %); the reference shows every stage. With several, the DMP comes from the ``reference`` one
             (a replay follows one demonstrated path; an average of time-aligned paths would smooth
             away the contact details each one has), the classifier is fitted on the samples of
             all of them (goal-relative features, each to its own goal), and the detector's
