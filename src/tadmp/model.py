@@ -207,7 +207,7 @@ class TaskModel:
         force_margin : float or None
             A failure must also push harder than this many times the demonstration's largest
             ``|F|`` (tadmp's default 1.25; ``None``: the distance alone, as in the paper). On the
-            real HIRO trials it removes the false alarms on successes (2/2 -> 0/2) and flags both
+            real HIRO trials it removes the false alarms on successes (5/5 -> 0/5) and flags both
             failures; in simulation every jam is still flagged (``tadmp evaluate``, section 5).
         spiral : dict, optional
             Parameters of the recovery strategy (named so for the spiral, the default).
