@@ -67,6 +67,10 @@ def test_nine_mm_offset_exhausts_radius_and_retracts(model, demo):
     assert ex.status.mode == "aborted"
     assert ex.status.abort_reason == "radius_exhausted"
     assert ex.status.error is not None and ex.status.error.radius_m > 8e-3
+    # the status tells what the search did, in numbers and in words
+    assert ex.status.recovery_succeeded is False and ex.status.recovery_attempts == 1
+    assert ex.status.recovery_radius_m == pytest.approx(ex.status.error.radius_m)
+    assert "radius" in ex.status.message and ex.status.message.endswith(": retracting")
     i_abort = next(i for i, c in enumerate(cmds) if c.mode == "aborted")
     assert cmds[-1].position[2] == pytest.approx(cmds[i_abort].position[2] + ex.retract_m, abs=1e-4)
     check_commands(ex, cmds)
