@@ -47,7 +47,11 @@ def test_three_mm_offset_jams_is_detected_recovered_and_completes(model, demo):
 def test_same_offset_without_recovery_jams_until_the_force_limit(model, demo):
     ex, robot, cmds = execute(model, demo, offset=(0.003, 0.0), recovery=False)
     assert ex.status.failure_detected and ex.status.recovery_attempts == 0
-    assert [e.kind for e in ex.log.events].count("failure") == 1  # said once, not every tick
+    failures = [e for e in ex.log.events if e.kind == "failure"]
+    assert len(failures) == 1  # said once, not every tick: at the first detection
+    assert "recovery is off, continuing the DMP" in failures[0].message
+    first_flag = ex.log["t"][np.argmax(ex.log["failure"] > 0)]
+    assert failures[0].t == first_flag and ex.status.detection_time_s == pytest.approx(first_flag)
     assert ex.status.mode == "aborted" and ex.status.abort_reason == "force_limit"
     assert robot.p[2] > demo.goal[2] + 0.02  # stuck on the rim
 
@@ -242,6 +246,23 @@ def test_done_needs_the_lateral_position_within_tolerance(model, demo):
     assert ex.status.mode == "done" and miss > 5e-5
     tight, robot, _ = execute(model, demo, lateral_tolerance_m=miss / 2, recovery=False)
     assert tight.status.abort_reason == "goal_not_reached"
+
+
+@pytest.mark.parametrize(("bias_mm", "mode"), [((0.0, 4.0, 0.0), "aborted"), ((0.0, 2.0, 0.0), "done"),
+                                              ((4.0, 0.0, 0.0), "aborted")])  # fmt: skip
+def test_the_lateral_tolerance_takes_both_lateral_axes(model, demo, bias_mm, mode):
+    """The peg measured 4 mm off the hole axis in y (or x) alone is not done; 2 mm is (3 mm)."""
+
+    class Biased(FakeRobot):
+        def observe(self):
+            o = super().observe()
+            return o._replace(position=o.position + 1e-3 * np.array(bias_mm))
+
+    ex = Executor(model, recovery=False, settle_s=1.0)
+    run(ex, Biased(demo.position[0]))
+    assert ex.status.mode == mode
+    if mode == "aborted":
+        assert ex.status.abort_reason == "goal_not_reached"
 
 
 def test_after_a_search_the_insertion_replays_from_its_start_and_holds_laterally(model, demo):
