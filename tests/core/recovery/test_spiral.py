@@ -116,3 +116,16 @@ def test_low_force_without_the_tool_dropping_is_not_alignment():
     assert res.reason != "aligned"
     res, t, _ = run(SpiralSearch(), force, z_at=lambda t: Z0 - 0.0011)
     assert res.reason == "aligned" and t == pytest.approx(2.0 + 0.005, abs=2 * DT)
+
+
+@pytest.mark.parametrize("lateral", [(4.0, 0.0), (0.0, 4.0), (2.5, 2.5)])
+def test_alignment_needs_the_whole_lateral_force_low(lateral):
+    """The peg pressed sideways on the hole's wall (|F_xy| over align_lateral_n = 3 N, along x, y or
+    both) is not aligned, however low the axial force and the tool; with |F_xy| under it, it is."""
+    low = lambda t: Z0 - 0.002
+    wall = lambda t, sp: np.array([lateral[0], lateral[1], 0.1])
+    res, _, _ = run(SpiralSearch(), wall, z_at=low, t_max=5.0)
+    assert res.reason != "aligned"
+    free = lambda t, sp: np.array([0.5 * lateral[0] / 2, 0.5 * lateral[1] / 2, 0.1])
+    res, _, _ = run(SpiralSearch(), free, z_at=low, t_max=5.0)
+    assert res.reason == "aligned"
