@@ -373,3 +373,24 @@ def test_a_failure_after_the_resume_stage_continues_with_the_goal_moved_to_the_h
     np.testing.assert_allclose(robot.p[:2], hole, atol=1.2e-3)
     np.testing.assert_allclose(ex.log["command_position"][-1, :2], hole, atol=1.2e-3)
     assert robot.p[2] == pytest.approx(demo.goal[2], abs=1e-3)
+
+
+def test_a_failure_in_free_flight_is_no_jam_and_starts_no_search(model, demo):
+    """A sensor biased by 12 N from the start: the classifier reads contact, but the demonstration
+    was in free space there. No spiral (it would climb away from a part that is not there): the
+    execution aborts with free_space_failure and holds, saying what to check."""
+
+    class Biased(FakeRobot):
+        def observe(self):
+            o = super().observe()
+            return o._replace(force=o.force + np.array([3.0, -2.0, 12.0]))
+
+    ex = Executor(model)
+    cmds = run(ex, Biased(demo.position[0]), max_time=30.0)
+    assert ex.status.mode == "aborted" and ex.status.abort_reason == "free_space_failure"
+    assert "recovery" not in ex.log.mode_names_per_tick() and ex.status.recovery_attempts == 0
+    assert "check the force sensor" in ex.status.message and "holding" in ex.status.message
+    assert ex.status.detection_time_s < model.stage_starts[1]
+    assert ex._retract_target is None
+    i = next(i for i, c in enumerate(cmds) if c.mode == "aborted")
+    np.testing.assert_allclose([c.position for c in cmds[i:]], np.tile(cmds[i].position, (len(cmds) - i, 1)))

@@ -426,6 +426,16 @@ class Executor:
                 self._event(t, "failure", what + "; recovery is off, continuing the DMP")
             self._failure_count += 1
             return
+        phase_s = self.dmp.time / self.tau  # where the replay is, in demonstration seconds
+        free_until = float(self.model.stage_starts[1]) if len(self._names) > 1 else 0.0
+        if phase_s < free_until:  # the demonstration touched nothing here (whatever the
+            # classifier reads from a biased force)
+            self._go(t, "free_space_failure",
+                     what + f": the demonstration was still in free space ({self._names[0]}, "
+                     f"until {free_until:.1f} s; the replay is at {phase_s:.1f} s), so this is no "
+                     "jam: check the force sensor (tare, bias, frame) or look for a collision; "
+                     "holding")  # fmt: skip
+            return
         if st.recovery_attempts >= self.max_recoveries:
             self._go(t, "repeated_failure",
                      what + f" after {st.recovery_attempts} recoveries: retracting")  # fmt: skip

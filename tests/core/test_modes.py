@@ -69,6 +69,7 @@ SCENARIOS = {
     "sensor_fault": ({}, {"fault": ("nan", None)}),
     "force_limit": ({}, {"fault": ("force", (0.0, 0.0, 80.0))}),
     "failure": ({}, {"hole_offset": (0.003, 0.0)}),
+    "free_space_failure": ({}, {"fault": ("force", (3.0, -2.0, 12.0))}),  # a biased sensor
     "repeated_failure": ({"max_recoveries": 0}, {"hole_offset": (0.003, 0.0)}),
     "recovered": ({}, {"hole_offset": (0.003, 0.0)}),
     "radius_exhausted": ({}, {"hole_offset": (0.0, -0.009)}),

@@ -75,6 +75,10 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition("force_limit", _RUNNING, _A,
                "|F| > force_limit_n (the executor's limit, or the recovery strategy's own)",
                retract=True),
+    Transition("free_space_failure", frozenset({_D}), _A,
+               "the detector flags a failure while the replay is in the demonstration's first "
+               "stage (free flight), recovery on: a biased sensor or a collision, not a jam; no "
+               "contact search starts, the setpoint holds"),
     Transition("repeated_failure", frozenset({_D}), _A,
                "the detector flags a failure outside the grace period after max_recoveries "
                "recoveries", retract=True),
