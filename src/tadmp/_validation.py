@@ -40,6 +40,21 @@ def as_vector3(value: Any, name: str) -> FloatArray:
     return as_float_array(value, name, (3,))
 
 
+def as_stiffness(
+    value: Any, name: str = "stiffness", *, path: str | None = None, line: int | None = None
+) -> FloatArray:
+    """A translational stiffness: 3 positive finite numbers (N/m); a :class:`DataError` naming
+    ``path`` and ``line`` otherwise."""
+    try:
+        k = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        k = np.array([])
+    if k.shape != (3,) or not np.all(np.isfinite(k)) or np.any(k <= 0):
+        raise DataError(f"{name} must be 3 positive numbers (N/m), got {value!r}", path=path,
+                        line=line)  # fmt: skip
+    return k
+
+
 def check_positive(value: float, name: str) -> float:
     """A strictly positive finite float."""
     v = float(value)

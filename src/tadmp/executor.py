@@ -211,8 +211,7 @@ class Executor:
         self.status = ExecutorStatus(
             stage=model.stage_names[0], recovery_strategy=self.strategy.name
         )
-        self.log = ExecutionLog(model.stage_names, position_dim=P, force_dim=self.dims["F"],
-                                extra=extra_log_columns) if log else None  # fmt: skip
+        self.log = self._new_log(extra_log_columns) if log else None
         self._names = model.stage_names
         # Frames: world = DMP frame + self._frame. With a ramp the DMP keeps the demonstrated goal
         # and the frame moves by the goal shift; without, the DMP's goal moves at once.
@@ -251,6 +250,11 @@ class Executor:
         self.fast = bool(fast) and kernels.AVAILABLE
         if self.fast:
             self._prepare_fused()
+
+    def _new_log(self, extra: tuple[tuple[str, int], ...] = ()) -> ExecutionLog:
+        """An empty log of this model's stages and axes."""
+        return ExecutionLog(self.model.stage_names, position_dim=self.dims["P"],
+                            force_dim=self.dims["F"], extra=extra)  # fmt: skip
 
     # ------------------------------------------------------------------ the mode machine
     def _go(self, t: float, reason: str, message: str) -> None:
@@ -428,8 +432,7 @@ class Executor:
             return
         phase_s = self.dmp.time / self.tau  # where the replay is, in demonstration seconds
         free_until = float(self.model.stage_starts[1]) if len(self._names) > 1 else 0.0
-        if phase_s < free_until:  # the demonstration touched nothing here (whatever the
-            # classifier reads from a biased force)
+        if phase_s < free_until:  # nothing was touched here, whatever a biased force says
             self._go(t, "free_space_failure",
                      what + f": the demonstration was still in free space ({self._names[0]}, "
                      f"until {free_until:.1f} s; the replay is at {phase_s:.1f} s), so this is no "
@@ -625,11 +628,7 @@ class Executor:
         self._S = P.zeros("S")
         self._S_cmd = self._S[P.slice("S", "cmd")]
         self._S_vel = self._S[P.slice("S", "vel")]
-        self._row = (
-            ExecutionLog(self._names, position_dim=self.dims["P"], force_dim=self.dims["F"])
-            .next_row()
-            .copy()
-        )  # not logging; fmt: skip
+        self._row = self._new_log().next_row().copy()  # the row when not logging
         self._fused = tick.steady_tick
 
     def _steady(self) -> bool:

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from tadmp import __version__
 from tadmp._files import atomic_write
+from tadmp._validation import as_stiffness
 from tadmp.config import LEARN
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
@@ -179,12 +180,12 @@ class TaskModel:
         ----------
         demo : Demonstration or sequence of Demonstration
             Labelled recordings of the task with the same stage names and the same sample rate
-            (within 2 %); the reference shows every stage. With several, the DMP comes from the ``reference`` one
-            (a replay follows one demonstrated path; an average of time-aligned paths would smooth
-            away the contact details each one has), the classifier is fitted on the samples of
-            all of them (goal-relative features, each to its own goal), and the detector's
-            per-stage force statistics and distance thresholds come from all of them, so that the
-            variation between demonstrations is in the threshold.
+            (within 2 %); the reference shows every stage. With several, the DMP comes from the
+            ``reference`` one (a replay follows one demonstrated path; an average of time-aligned
+            paths would smooth away the contact details each one has), the classifier is fitted
+            on the samples of all of them (goal-relative features, each to its own goal), and
+            the detector's per-stage force statistics and distance thresholds come from all of
+            them, so that the variation between demonstrations is in the threshold.
         reference : int
             Index of the demonstration the DMP, the goal and the stage starts come from.
         stiffness : ndarray, shape (3,), optional
@@ -233,10 +234,8 @@ class TaskModel:
             stiffness = demo.stiffness
             if stiffness is None:
                 _warn_if_pressing(demo)
-        if stiffness is not None:
-            k = np.broadcast_to(np.asarray(stiffness, dtype=np.float64), (3,))
-            if np.any(k <= 0) or not np.all(np.isfinite(k)):
-                raise DataError(f"stiffness must be 3 positive numbers (N/m), got {stiffness!r}")
+        k = None if stiffness is None else as_stiffness(np.broadcast_to(stiffness, (3,)))
+        if k is not None:
             force = smooth_derivatives(demo.t, demo.force, 0.1)[0]
             target = demo.position - force / k
         t = demo.t - demo.t[0]
@@ -282,9 +281,7 @@ class TaskModel:
             },
             "reproduction_rmse_m": [float(v) for v in rmse],
             "thresholds": model.thresholds(),
-            "stiffness": None
-            if stiffness is None
-            else [float(v) for v in np.broadcast_to(stiffness, (3,))],
+            "stiffness": None if k is None else [float(v) for v in k],
             "tadmp_version": __version__,
             "source": demo.source,
             "n_demonstrations": len(demos),

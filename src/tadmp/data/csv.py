@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._files import atomic_write
+from tadmp._validation import as_stiffness
 from tadmp.data.demonstration import DEFAULT_STAGES, MIN_SAMPLES, Demonstration
 from tadmp.errors import DataError, TadmpWarning
 
@@ -175,13 +176,10 @@ def _stiffness_line(lines: list[str], src: str) -> NDArray[np.float64] | None:
         if key.strip() != STIFFNESS_KEY:
             continue
         try:
-            k = np.array([float(v) for v in value.split(",")])
+            numbers: list[float] | str = [float(v) for v in value.split(",")]
         except ValueError:
-            k = np.array([])
-        if k.shape != (3,) or not np.all(np.isfinite(k)) or np.any(k <= 0):
-            raise DataError(f"{STIFFNESS_KEY} must be 3 positive numbers KX,KY,KZ (N/m), got "
-                            f"{value.strip()!r}", path=src, line=i + 1)  # fmt: skip
-        return k
+            numbers = value.strip()
+        return as_stiffness(numbers, STIFFNESS_KEY, path=src, line=i + 1)
     return None
 
 

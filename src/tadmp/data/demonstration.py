@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from tadmp._validation import as_stiffness
 from tadmp.core.segments import StageInterval, intervals_from_labels
 from tadmp.core.signal import smooth_derivatives
 from tadmp.errors import DataError
@@ -122,12 +123,7 @@ class Demonstration:
         if goal.shape != (3,) or not np.all(np.isfinite(goal)):
             raise DataError(f"goal must be 3 finite numbers, got {self.goal!r}", path=src)
         if self.stiffness is not None:
-            k = np.asarray(self.stiffness, dtype=np.float64)
-            if k.shape != (3,) or not np.all(np.isfinite(k)) or np.any(k <= 0):
-                raise DataError(
-                    f"stiffness must be 3 positive numbers (N/m), got {self.stiffness!r}", path=src
-                )
-            object.__setattr__(self, "stiffness", k)
+            object.__setattr__(self, "stiffness", as_stiffness(self.stiffness, path=src))
         object.__setattr__(self, "t", t)
         for name, arr in arrays.items():
             object.__setattr__(self, name, arr)

@@ -9,12 +9,12 @@ ends, so an interrupted recording leaves no half-written file at ``--out``.
 from __future__ import annotations
 
 import json
-import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from tadmp._validation import as_stiffness
 from tadmp.data.bag import POSE, STRING, TWIST, WRENCH, BagTopics, atomic_bag, topic_name, typestore
 from tadmp.errors import DataError
 from tadmp.ros2.messages import node_class, sensor_qos
@@ -61,14 +61,10 @@ class BagRecorder(node_class()):  # type: ignore[misc]
         self._writer: Any = None
         self._conns: dict[str, Any] = {}
         self._qos = sensor_qos(qos)
-        self._info = None
-        if (
-            stiffness is not None
-        ):  # the controller's, for TaskModel.learn (the recording_info topic)
-            k = [float(v) for v in stiffness]
-            if len(k) != 3 or not all(math.isfinite(v) and v > 0 for v in k):
-                raise DataError(f"stiffness must be 3 positive numbers (N/m), got {stiffness!r}")
-            self._info = json.dumps({"stiffness_n_per_m": k})
+        self._info = None  # the controller's stiffness, for TaskModel.learn (recording_info)
+        if stiffness is not None:
+            k = as_stiffness(stiffness)
+            self._info = json.dumps({"stiffness_n_per_m": [float(v) for v in k]})
 
     def __enter__(self) -> BagRecorder:
         self._ctx = atomic_bag(self.out, self._version)
