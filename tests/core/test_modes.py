@@ -73,6 +73,9 @@ SCENARIOS = {
     "repeated_failure": ({"max_recoveries": 0}, {"hole_offset": (0.003, 0.0)}),
     "recovered": ({}, {"hole_offset": (0.003, 0.0)}),
     "radius_exhausted": ({}, {"hole_offset": (0.0, -0.009)}),
+    # a force bias that appears during the search: the force control would climb away
+    "search_bound": ({}, {"hole_offset": (0.003, 0.0), "fault": ("force", (0.0, 0.0, 15.0)),
+                          "t0": 35.0}),
     "timeout": ({"spiral": {"timeout_s": 2.0}}, {"hole_offset": (0.003, 0.0)}),
     "done": ({}, {}),
     "goal_not_reached": ({"recovery": False, "force_limit_n": 100.0}, {"hole_offset": (0.003, 0.0)}),

@@ -91,6 +91,10 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition("radius_exhausted", frozenset({_R}), _A,
                "the strategy ends 'radius_exhausted': the search covered its whole range",
                retract=True),
+    Transition("search_bound", frozenset({_R}), _A,
+               "the strategy ends 'search_bound': its setpoint or the measured position left the "
+               "travel bound around where it started (a force bias or an obstacle)",
+               retract=True),
     Transition("timeout", frozenset({_R}), _A,
                "the strategy ends 'timeout': its time budget ran out", retract=True),
     Transition("done", frozenset({_D}), Mode.DONE,

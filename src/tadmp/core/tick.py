@@ -91,6 +91,8 @@ CF_SP_LATERAL = _C.scalar("spiral.align_lateral_n")
 CF_SP_HOLD = _C.scalar("spiral.align_hold_s")
 CF_SP_DROP = _C.scalar("spiral.drop_m")
 CF_SP_LIMIT = _C.scalar("spiral.force_limit_n")
+CF_SP_AXIAL_BOUND = _C.scalar("spiral.axial_bound_m")
+CF_SP_LATERAL_BOUND = _C.scalar("spiral.lateral_bound_m")
 CF_SP_TIMEOUT = _C.scalar("spiral.timeout_s")
 OC_W = _C.block("w", ("n", "K", "n"))  # whiteners with the standardisation folded in
 OC_B = _C.block("b", ("K", "n"))
@@ -125,6 +127,7 @@ SP_T0 = _S.scalar("spiral.t0", "spiral")
 SP_T_PREV = _S.scalar("spiral.t_prev", "spiral")
 SP_Z_START = _S.scalar("spiral.z_start", "spiral")
 SP_Z_SET = _S.scalar("spiral.z_set", "spiral")
+SP_Z_SET0 = _S.scalar("spiral.z_set0", "spiral")  # the z setpoint when the search started
 SP_S_TIME = _S.scalar("spiral.s_time", "spiral")
 SP_THETA = _S.scalar("spiral.theta", "spiral")
 SP_RADIUS = _S.scalar("spiral.radius", "spiral")
@@ -266,8 +269,8 @@ def _dmp_target(C, at, S, dt, target):
 @jit
 def _spiral_step(C, at, S, p, f, t, target):
     """:meth:`SpiralSearch.step` on the packed state: True and the setpoint into ``target``, or
-    False with nothing changed when this tick ends the search (force limit, aligned, radius,
-    timeout): the Python search then ends it."""
+    False with nothing changed when this tick ends the search (force limit, aligned, travel bound,
+    radius, timeout): the Python search then ends it."""
     dt = max(t - S[SP_T_PREV], 0.0)
     fx, fy, fz = f[0], f[1], f[2]
     if math.sqrt(fx * fx + fy * fy + fz * fz) > C[CF_SP_LIMIT]:
@@ -279,8 +282,14 @@ def _spiral_step(C, at, S, p, f, t, target):
     else:
         cond = math.nan
     holding = not math.isnan(cond) and t - cond >= C[CF_SP_HOLD]
-    if holding and p[2] < S[SP_Z_START] - C[CF_SP_DROP]:
+    z0 = S[SP_Z_START]
+    if holding and p[2] < z0 - C[CF_SP_DROP]:
         return False
+    center = _block(S, at, OS_CENTER, at[DIM_P])
+    bound = C[CF_SP_AXIAL_BOUND]
+    if (abs(S[SP_Z_SET] - S[SP_Z_SET0]) > bound or abs(p[2] - z0) > bound
+            or math.hypot(p[0] - center[0], p[1] - center[1]) > C[CF_SP_LATERAL_BOUND]):  # fmt: skip
+        return False  # search_bound
     s_time, theta, radius = S[SP_S_TIME], S[SP_THETA], S[SP_RADIUS]
     if math.isnan(cond):  # eq. 11 (or the constant-speed spiral) advances
         if C[CF_SP_CONSTANT] > 0.0:
@@ -304,7 +313,6 @@ def _spiral_step(C, at, S, p, f, t, target):
     last = _block(S, at, OS_LAST_FORCE, at[DIM_F])
     for j in range(at[DIM_F]):
         last[j] = f[j]
-    center = _block(S, at, OS_CENTER, at[DIM_P])
     target[0] = center[0] + radius * math.cos(theta)
     target[1] = center[1] + radius * math.sin(theta)
     target[2] = S[SP_Z_SET]

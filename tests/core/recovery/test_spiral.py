@@ -129,3 +129,30 @@ def test_alignment_needs_the_whole_lateral_force_low(lateral):
     free = lambda t, sp: np.array([0.5 * lateral[0] / 2, 0.5 * lateral[1] / 2, 0.1])
     res, _, _ = run(SpiralSearch(), free, z_at=low, t_max=5.0)
     assert res.reason == "aligned"
+
+
+@pytest.mark.parametrize("bias", [15.0, -15.0])
+def test_a_force_bias_cannot_drive_the_search_beyond_its_travel_bound(bias):
+    # free space (no part): the reading is the bias alone. +15 N says "pressing too hard" and the
+    # force control climbs; -15 N says "not touching" and it descends
+    s = SpiralSearch()
+    res, t, path = run(s, lambda t, sp: np.array([0.0, 0.0, bias]))
+    assert res.reason == "search_bound"
+    z_set0 = Z0 - 0.002  # the setpoint the search started from (run's start)
+    assert np.abs(path[:, 2] - z_set0).max() <= s.axial_bound_m + 1e-4  # one tick past, no more
+    assert t < 2.0  # 10 mm at the z rate bound (10 mm/s), not the 45 s timeout
+    assert s.evidence()["z_travel_m"] == pytest.approx(np.sign(bias) * 0.01, abs=2e-4)
+    assert "travel bound" in s.describe("search_bound")
+
+
+def test_a_measured_position_pushed_away_ends_the_search():
+    s = SpiralSearch(lateral_bound_m=3e-3)
+    s.start(0.0, np.array([0.0, 0.0, Z0]), Z0 - 0.002)
+    res = s.step(1e-3, np.array([0.0, 2.9e-3, Z0]), np.array([0.0, 0.0, 7.0]))
+    assert not res.done
+    res = s.step(2e-3, np.array([0.0, 3.1e-3, Z0]), np.array([0.0, 0.0, 7.0]))
+    assert res.reason == "search_bound"
+    s.start(0.0, np.array([0.0, 0.0, Z0]), Z0 - 0.002)
+    res = s.step(1e-3, np.array([0.0, 0.0, Z0 + 0.011]), np.array([0.0, 0.0, 7.0]))
+    assert res.reason == "search_bound"
+    assert SpiralSearch(max_radius=5e-3).lateral_bound_m == pytest.approx(7e-3)

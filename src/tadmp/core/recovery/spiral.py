@@ -36,13 +36,22 @@ class SpiralSearch(RecoveryStrategy):
     ``drop_m`` below the height where the search started. While the force condition holds the spiral
     stops, so the peg can fall into the hole.
 
+    The search stays within a travel bound from where it started: the z setpoint within
+    ``axial_bound_m`` of the setpoint at the start (which already presses), the measured height
+    within ``axial_bound_m`` of the height at the start, the measured lateral position within
+    ``lateral_bound_m`` of the centre (default: ``max_radius`` plus 2 mm). A biased force reading
+    would otherwise let the force control climb away from the part (or push through it) without
+    limit.
+
     The search ends with a reason: ``aligned``, ``radius_exhausted``, ``force_limit`` (``|F|`` over
-    ``force_limit_n``) or ``timeout`` (``timeout_s``; default: the time to reach the maximum radius
-    plus 5 s).
+    ``force_limit_n``), ``search_bound`` (the travel bound) or ``timeout`` (``timeout_s``; default:
+    the time to reach the maximum radius plus 5 s).
     """
 
     name: ClassVar[str] = "spiral"
-    end_reasons: ClassVar[tuple[str, ...]] = ("radius_exhausted", "force_limit", "timeout")
+    end_reasons: ClassVar[tuple[str, ...]] = (
+        "radius_exhausted", "force_limit", "search_bound", "timeout",
+    )  # fmt: skip
     compiled: ClassVar[bool] = True  # tadmp.core.tick._spiral_step
 
     def __init__(
@@ -61,6 +70,8 @@ class SpiralSearch(RecoveryStrategy):
         align_hold_s: float = 0.005,
         drop_m: float = 1e-3,
         force_limit_n: float = 60.0,
+        axial_bound_m: float = 0.01,
+        lateral_bound_m: float | None = None,
         timeout_s: float | None = None,
     ) -> None:
         self.k = check_positive(k, "k")
@@ -78,6 +89,10 @@ class SpiralSearch(RecoveryStrategy):
         self.align_hold_s = float(align_hold_s)
         self.drop_m = check_positive(drop_m, "drop_m")
         self.force_limit_n = check_positive(force_limit_n, "force_limit_n")
+        self.axial_bound_m = check_positive(axial_bound_m, "axial_bound_m")
+        if lateral_bound_m is None:
+            lateral_bound_m = self.max_radius + 2e-3
+        self.lateral_bound_m = check_positive(lateral_bound_m, "lateral_bound_m")
         if timeout_s is None:
             # time to reach the maximum radius, plus 5 s
             if pattern == "paper":
@@ -98,7 +113,7 @@ class SpiralSearch(RecoveryStrategy):
             for name in (
                 "k", "omega", "max_radius", "pattern", "speed", "contact_force_n", "force_gain",
                 "max_z_rate", "align_axial_n", "align_lateral_n", "align_hold_s", "drop_m",
-                "force_limit_n", "timeout_s",
+                "force_limit_n", "axial_bound_m", "lateral_bound_m", "timeout_s",
             )
         }  # fmt: skip
 
@@ -114,6 +129,7 @@ class SpiralSearch(RecoveryStrategy):
         self.center = np.array(center, dtype=np.float64)
         self.z_start = float(center[2])
         self.z_set = float(z_command)
+        self.z_set0 = self.z_set
         self.s_time = 0.0  # spiral time of eq. 11, stops while aligned-looking
         self.theta = 0.0
         self.radius = 0.0
@@ -127,7 +143,8 @@ class SpiralSearch(RecoveryStrategy):
         if not self._active:
             raise NotFittedError("call start() before get_state()")
         return {"t0": self.t0, "t_prev": self._t_prev, "center": self.center.copy(),
-                "z_start": self.z_start, "z_set": self.z_set, "s_time": self.s_time,
+                "z_start": self.z_start, "z_set": self.z_set, "z_set0": self.z_set0,
+                "s_time": self.s_time,
                 "theta": self.theta, "radius": self.radius, "cond_since": self._cond_since,
                 "last_force": self.last_force.copy()}  # fmt: skip
 
@@ -138,6 +155,7 @@ class SpiralSearch(RecoveryStrategy):
         self.center = np.array(state["center"], dtype=np.float64)
         self.z_start = float(state["z_start"])
         self.z_set = float(state["z_set"])
+        self.z_set0 = float(state["z_set0"])
         self.s_time = float(state["s_time"])
         self.theta = float(state["theta"])
         self.radius = float(state["radius"])
@@ -161,13 +179,21 @@ class SpiralSearch(RecoveryStrategy):
         return self._offset
 
     def evidence(self) -> dict[str, Any]:
-        """The radius reached (m) and the last force (N, rounded to 0.01 N)."""
-        return {"radius_m": self.radius, "force_n": np.round(self.last_force, 2).tolist()}
+        """The radius reached (m), the last force (N, rounded to 0.01 N) and the z setpoint's
+        travel from where the search started (m, + up)."""
+        return {"radius_m": self.radius, "force_n": np.round(self.last_force, 2).tolist(),
+                "z_travel_m": round(self.z_set - self.z_set0, 6)}  # fmt: skip
 
     def describe(self, reason: str) -> str:
         if reason == ALIGNED:
             return (f"spiral search found the hole at r = {1e3 * math.hypot(*self._offset):.1f} mm "
                     f"after {self.elapsed:.1f} s")  # fmt: skip
+        if reason == "search_bound":
+            return (f"spiral search left its travel bound after {self.elapsed:.1f} s (z setpoint "
+                    f"{1e3 * (self.z_set - self.z_set0):+.1f} mm from the start, bound "
+                    f"{1e3 * self.axial_bound_m:.0f} mm; lateral bound "
+                    f"{1e3 * self.lateral_bound_m:.0f} mm): a force bias or an obstacle, not "
+                    "the hole")  # fmt: skip
         return (f"spiral search ended ({reason}) after {self.elapsed:.1f} s at r = "
                 f"{1e3 * self.radius:.1f} mm without finding the hole")  # fmt: skip
 
@@ -202,6 +228,8 @@ class SpiralSearch(RecoveryStrategy):
         if holding and dropped:
             self._offset = np.asarray(position[:2], dtype=np.float64) - self.center[:2]
             return self._end(ALIGNED)
+        if self._outside(position):
+            return self._end("search_bound")
         if self._cond_since is None:
             self._advance(dt)
         if self.radius > self.max_radius:
@@ -212,6 +240,15 @@ class SpiralSearch(RecoveryStrategy):
         lim = self.max_z_rate * dt
         self.z_set += min(max(dz, -lim), lim)
         return RecoveryStep(self._setpoint(), False, None)
+
+    def _outside(self, position: FloatArray) -> bool:
+        """The z setpoint or the measured position has left the travel bound."""
+        bound = self.axial_bound_m
+        dx, dy = float(position[0]) - self.center[0], float(position[1]) - self.center[1]
+        lateral = math.hypot(dx, dy)
+        return (abs(self.z_set - self.z_set0) > bound
+                or abs(float(position[2]) - self.z_start) > bound
+                or lateral > self.lateral_bound_m)  # fmt: skip
 
     def _setpoint(self) -> FloatArray:
         return np.array(
