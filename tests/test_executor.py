@@ -4,7 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fake_robot import FakeRobot, run
-from tadmp import DataError, Executor, Observation
+from tadmp import ConfigError, DataError, Executor, Observation
 
 
 def execute(model, demo, offset=(0.0, 0.0), **kw):
@@ -108,11 +108,48 @@ def test_sensor_faults_hold_then_abort(model, demo, fault):
         assert ex.status.abort_reason == "sensor_fault"
     else:
         obs = robot.observe()
-        out = ex.step(Observation(obs.t + 0.050, obs.position, obs.velocity, obs.force))
-        assert ex.status.abort_reason == "sensor_timeout"
+        out = ex.step(Observation(obs.t + 0.6, obs.position, obs.velocity, obs.force))
+        assert ex.status.abort_reason == "sensor_timeout"  # over resume_timeout_s (0.5 s)
     np.testing.assert_array_equal(out.position, held)
     assert ex.status.mode == "aborted"
     assert np.all(np.isfinite(out.position))
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_a_stall_holds_then_resumes_where_it_held(model, demo, fast):
+    ex = Executor(model, fast=fast)
+    robot = FakeRobot(demo.position[0])
+    cmd = _drive_until(ex, robot, 5.0)
+    held = cmd.position.copy()
+    for gap in (0.01, 0.05, 0.149):  # the adapter's watchdog while nothing arrives
+        ex.silent(gap, "wrench messages")
+    time_before = ex.dmp.time  # silent() took the state back from the compiled tick
+    assert ex.status.mode == "dmp" and ex.status.message.startswith("no wrench messages for 50 ms")
+    assert [e.kind for e in ex.log.events] == ["hold"]  # said once
+    robot.t += 0.149  # the robot held the last command meanwhile: 150 ms between samples
+    out = ex.step(robot.observe())
+    assert ex.status.mode == "dmp" and ex.status.stalls == 1
+    assert ex.status.message == "resumed after a 150 ms gap in the sensor data (limit 500 ms)"
+    assert np.linalg.norm(out.position - held) <= ex.max_step + 1e-12  # no jump
+    assert ex.dmp.time - time_before == pytest.approx(1e-3, abs=1e-9)  # one nominal tick
+    cmd = _drive_until(ex, robot, 60.0)
+    assert ex.status.mode == "done" and ex.status.stalls == 1
+
+
+def test_a_stall_longer_than_the_resume_timeout_ends_the_execution(model, demo):
+    ex = Executor(model, resume_timeout_s=0.2)
+    robot = FakeRobot(demo.position[0])
+    held = _drive_until(ex, robot, 5.0).position.copy()
+    ex.silent(0.19)
+    assert ex.status.mode == "dmp"
+    ex.silent(0.21, "pose messages")
+    assert ex.status.abort_reason == "sensor_timeout"
+    assert ex.status.message == ("no pose messages for 210 ms (limit 200 ms to resume): holding "
+                                 "position")  # fmt: skip
+    robot.t += 0.21
+    np.testing.assert_array_equal(ex.step(robot.observe()).position, held)  # holds
+    with pytest.raises(ConfigError, match="resume_timeout_s"):
+        Executor(model, sensor_timeout_s=0.1, resume_timeout_s=0.05)
 
 
 def test_stale_observation_is_ignored(model, demo):

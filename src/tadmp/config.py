@@ -88,6 +88,7 @@ class ExecutorConfig(_Kwargs):
     tau: float = 1.0
     recovery: bool = True
     sensor_timeout_s: float = 0.02
+    resume_timeout_s: float = 0.5
     force_limit_n: float = 60.0
     max_speed: float = 0.1
     goal_tolerance_m: float = 1e-3

@@ -80,6 +80,9 @@ class ExecutorStatus:
     """Lateral distance from where the search started to the hole, or the radius a failed
     search reached (m)."""
     recovery_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    stalls: int = 0
+    """Stalls of the sensor streams (longer than ``sensor_timeout_s``) the execution held through
+    and resumed after."""
     error: RecoveryFailed | None = None
     """The evidence of a failed search (reason, radius, duration, last force)."""
 
@@ -104,8 +107,14 @@ class Executor:
         Run the model's recovery strategy (the spiral search) on a detected failure (else the DMP
         goes on and the failure is only reported).
     sensor_timeout_s : float
-        Longest tolerated gap between valid observations (s); longer gives ``sensor_timeout``, and
-        non-finite data for longer gives ``sensor_fault``. Both hold position.
+        Longest gap between valid observations (s) that the execution rides out as if nothing
+        happened. Non-finite data for longer gives ``sensor_fault`` (hold position).
+    resume_timeout_s : float
+        A stall longer than ``sensor_timeout_s`` holds position; if the streams come back within
+        ``resume_timeout_s`` (s) the execution resumes where it held (event ``resumed``), else it
+        ends ``sensor_timeout`` (hold position). While no sample arrives, the adapter says how long
+        the streams have been silent with :meth:`silent`. ``resume_timeout_s = sensor_timeout_s``
+        turns resuming off.
     force_limit_n : float
         ``|F|`` over this aborts with ``force_limit`` and retracts.
     max_speed : float
@@ -160,6 +169,7 @@ class Executor:
         tau: float = EXECUTOR.tau,
         recovery: bool = EXECUTOR.recovery,
         sensor_timeout_s: float = EXECUTOR.sensor_timeout_s,
+        resume_timeout_s: float = EXECUTOR.resume_timeout_s,
         force_limit_n: float = EXECUTOR.force_limit_n,
         max_speed: float = EXECUTOR.max_speed,
         goal_tolerance_m: float = EXECUTOR.goal_tolerance_m,
@@ -188,6 +198,10 @@ class Executor:
         self.tau = check_positive(tau, "tau")
         self.recovery = bool(recovery)
         self.sensor_timeout_s = check_positive(sensor_timeout_s, "sensor_timeout_s")
+        self.resume_timeout_s = check_positive(resume_timeout_s, "resume_timeout_s")
+        if self.resume_timeout_s < self.sensor_timeout_s:
+            raise ConfigError(f"resume_timeout_s ({self.resume_timeout_s} s) must be at least "
+                              f"sensor_timeout_s ({self.sensor_timeout_s} s)")  # fmt: skip
         self.force_limit_n = check_positive(force_limit_n, "force_limit_n")
         self.max_speed = check_positive(max_speed, "max_speed")
         self.goal_tolerance_m = check_positive(goal_tolerance_m, "goal_tolerance_m")
@@ -236,6 +250,7 @@ class Executor:
         self._t_prev = -math.inf
         self._t_good = -math.inf
         self._bad_since: float | None = None
+        self._holding = False  # silent() found the streams stalled; the next sample resumes
         self._grace_until = -math.inf
         self._retract_target: FloatArray | None = None
         self._stage = 0
@@ -336,8 +351,12 @@ class Executor:
         if not self.finished:
             gap = t - self._t_good
             if gap > self.sensor_timeout_s and finite:
-                self._go(t, "sensor_timeout", f"no sensor data for {1e3 * gap:.0f} ms (limit "
-                         f"{1e3 * self.sensor_timeout_s:.0f} ms): holding position")  # fmt: skip
+                if gap > self.resume_timeout_s:
+                    self._go(t, "sensor_timeout", f"no sensor data for {1e3 * gap:.0f} ms "
+                             f"(limit {1e3 * self.resume_timeout_s:.0f} ms to resume): holding "
+                             "position")  # fmt: skip
+                else:
+                    dt = self._resume_stream(t, gap)
             elif not finite:
                 if self._bad_since is None:
                     self._bad_since = t
@@ -351,6 +370,47 @@ class Executor:
         self._t_good = t
         self._bad_since = None
         return self._tick(t, dt, p, v, f)
+
+    def silent(self, gap_s: float, what: str = "sensor data") -> None:
+        """The adapter's watchdog: no sample has arrived for ``gap_s`` (s), on its own clock.
+
+        Beyond ``sensor_timeout_s`` the execution holds position (event ``hold``, once) and the
+        status says so; beyond ``resume_timeout_s`` it ends ``sensor_timeout``. ``what`` names the
+        silent streams in the message. Nothing happens before the first sample or once the
+        execution has finished.
+        """
+        if not self._started or self.finished or not gap_s > self.sensor_timeout_s:
+            return
+        if self._packed:
+            self._unpack()
+        t = self._t_good + float(gap_s)
+        if gap_s > self.resume_timeout_s:
+            self._go(t, "sensor_timeout", f"no {what} for {1e3 * gap_s:.0f} ms (limit "
+                     f"{1e3 * self.resume_timeout_s:.0f} ms to resume): holding position")  # fmt: skip
+        elif not self._holding:
+            self._holding = True
+            self._event(t, "hold", f"no {what} for {1e3 * gap_s:.0f} ms: holding position; the "
+                        f"execution resumes if it returns within "
+                        f"{1e3 * self.resume_timeout_s:.0f} ms")  # fmt: skip
+
+    def _resume_stream(self, t: float, gap: float) -> float:
+        """A sample after a stall of ``gap`` s (over sensor_timeout_s, within resume_timeout_s):
+        continue from where the execution held, as if the stall had lasted one nominal tick.
+
+        The DMP restarts from rest at the held setpoint (the controller held the tool there), at
+        the phase where it stopped; a search's clock and the grace period skip the stall. Returns
+        the tick's time step (the nominal one)."""
+        lost = gap - self.dt_nominal
+        self._holding = False
+        if self.status.mode == DMP and not self.dmp.paused:
+            self.dmp.resume(self._cmd - self._frame)
+        elif self.status.mode == RECOVERY:
+            self.strategy.skip(lost)
+        self._grace_until += lost
+        self.status.stalls += 1
+        self._event(t, "resumed", f"resumed after a {1e3 * gap:.0f} ms gap in the sensor data "
+                    f"(limit {1e3 * self.resume_timeout_s:.0f} ms)")  # fmt: skip
+        return self.dt_nominal
 
     def _tick(self, t: float, dt: float, p: FloatArray, v: FloatArray, f: FloatArray) -> Command:
         """Perception (eqs. 8-10) on a valid sample, then :meth:`_act`."""

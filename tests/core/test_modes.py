@@ -65,7 +65,7 @@ class Scripted(FakeRobot):
 SCENARIOS = {
     # reason: (executor options, robot options)
     "workspace": ({"workspace": np.array([[-1, -1, 0.25], [1, 1, 1.0]])}, {}),
-    "sensor_timeout": ({}, {"fault": ("late", 0.05)}),
+    "sensor_timeout": ({}, {"fault": ("late", 0.6)}),
     "sensor_fault": ({}, {"fault": ("nan", None)}),
     "force_limit": ({}, {"fault": ("force", (0.0, 0.0, 80.0))}),
     "failure": ({}, {"hole_offset": (0.003, 0.0)}),

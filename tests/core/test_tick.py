@@ -41,6 +41,8 @@ class Faulty(FakeRobot):
                     obs = obs._replace(force=np.array([0.0, 0.0, 100.0]))
                 elif kind == "gap":
                     obs = obs._replace(t=obs.t + 0.03)
+                elif kind == "stall":
+                    obs = obs._replace(t=obs.t + 0.6)
         self.last = obs
         return obs
 
@@ -130,7 +132,8 @@ def test_moving_goal_frame_is_equal(model, demo):
     ("faults", "mode"),
     [
         ([(5.0, 5.005, "nan"), (6.0, 6.01, "stale")], "done"),  # ridden out
-        ([(5.0, 5.001, "gap")], "aborted"),  # sensor_timeout
+        ([(5.0, 5.001, "gap")], "done"),  # held, resumed
+        ([(5.0, 5.001, "stall")], "aborted"),  # sensor_timeout
         ([(5.0, 5.1, "nan")], "aborted"),  # sensor_fault
         ([(5.0, 5.001, "spike")], "aborted"),  # force_limit
     ],
@@ -147,7 +150,8 @@ def test_workspace_clip_is_equal(model, demo):
     hi = demo.position.max(axis=0) + 0.01
     hi[0] = np.percentile(demo.position[:, 0], 60)  # the setpoint must be clipped in x
     results = _run_two(model, lambda: FakeRobot(demo.position[0]), max_time=10.0,
-                         workspace=np.array([lo, hi]), sensor_timeout_s=1.0)  # fmt: skip
+                         workspace=np.array([lo, hi]), sensor_timeout_s=1.0,
+                         resume_timeout_s=1.0)  # fmt: skip
     _assert_same(results)
     cmd = results[0][0].log["command_position"]
     assert cmd[:, 0].max() <= hi[0] + 1e-12 and np.isclose(cmd[:, 0].max(), hi[0])

@@ -16,8 +16,8 @@ from tadmp.sim.faults import FAULT_KINDS, Fault, parse_fault
 @pytest.mark.parametrize(
     ("fault", "reason", "event"),
     [
-        ("dropout@5:0.1", "sensor_timeout", "no sensor data for"),
-        ("stale@5:0.1", "sensor_timeout", "no sensor data for"),
+        ("dropout@5:1.0", "sensor_timeout", "no sensor data for"),
+        ("stale@5:1.0", "sensor_timeout", "no sensor data for"),
         ("nan@5:0.1", "sensor_fault", "sensor data is NaN or infinite: holding position"),
         ("inf@5:0.1", "sensor_fault", "sensor data is NaN or infinite: holding position"),
         ("spike@5:0.01", "force_limit", "exceeded the limit of 60 N: retracting"),
@@ -46,6 +46,31 @@ def test_faults_shorter_than_the_timeout_are_ridden_out(teleop_model, fault):
     s = run_case(teleop_model, SimCase(fault=fault)).summary
     assert s["success"] and s["status"] == "done", s["message"]
     assert s["finite_commands"]
+
+
+@pytest.mark.parametrize(("fault", "offset_m"), [("dropout@5:0.15", 0.0), ("stale@5:0.15", 0.0),
+                                                ("dropout@36:0.15", 0.003)])  # fmt: skip
+def test_a_stall_within_the_resume_timeout_holds_then_resumes_without_a_jump(
+    teleop_model, fault, offset_m
+):
+    run = run_case(teleop_model, SimCase(fault=fault, offset_m=offset_m))
+    s = run.summary
+    assert s["success"] and s["status"] == "done", s["message"]
+    kinds = [e["kind"] for e in s["events"]]
+    assert "resumed" in kinds, s["events"]
+    resumed = next(e for e in s["events"] if e["kind"] == "resumed")
+    assert "resumed after a 15" in resumed["message"]  # 150-151 ms, the stamps' rounding
+    if fault.startswith("dropout"):  # the watchdog's part: it held, and said so, first
+        assert kinds.index("hold") < kinds.index("resumed")
+    cmd, t = run.log["command_position"], run.log["t"]
+    steps = np.linalg.norm(np.diff(cmd, axis=0), axis=1)
+    assert steps.max() <= 0.1 * 1e-3 + 1e-12  # max_speed x 1 ms: no jump across the gap
+    gap = int(np.argmax(np.diff(t)))
+    assert np.diff(t)[gap] > 0.14  # the stall is in the log as a gap
+    if offset_m:  # it stalled during the spiral search, which went on and found the hole
+        at = float(t[gap])
+        failure = next(e for e in s["events"] if e["kind"] == "failure")
+        assert failure["t"] < at < next(e for e in s["events"] if e["kind"] == "recovered")["t"]
 
 
 def test_recovery_that_does_not_converge_retracts(teleop_model):

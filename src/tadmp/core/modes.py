@@ -68,8 +68,9 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition("workspace", frozenset({_D}), _A,
                "first tick: the goal lies outside the workspace"),
     Transition("sensor_timeout", _RUNNING, _A,
-               "a finite sample arrives more than sensor_timeout_s after the last one, or the "
-               "adapter's watchdog finds the stream silent"),
+               "the streams are silent for more than resume_timeout_s: a finite sample arrives "
+               "that late, or the adapter's watchdog (Executor.silent) says so. A shorter stall "
+               "beyond sensor_timeout_s holds position and then resumes where it held"),
     Transition("sensor_fault", _RUNNING, _A,
                "samples stay non-finite for more than sensor_timeout_s (shorter: hold position)"),
     Transition("force_limit", _RUNNING, _A,

@@ -7,9 +7,12 @@ A fault is written ``KIND[@START[:DURATION]]`` (seconds from the start of the ex
 =============  ====================================================  ===========================
 kind           what happens                                          expected end
 =============  ====================================================  ===========================
-``dropout``    no observation at all for DURATION                    hold, ``sensor_timeout``
-``stale``      the last observation repeats, stamp and all            ignored; ``sensor_timeout``
-                                                                      if longer than the timeout
+``dropout``    no observation at all for DURATION                    hold, then ``resumed`` (up
+                                                                      to ``resume_timeout_s``) or
+                                                                      ``sensor_timeout``
+``stale``      the last observation repeats, stamp and all            ignored; longer than
+                                                                      ``sensor_timeout_s``: as
+                                                                      ``dropout``
 ``nan``        force and velocity NaN for DURATION                   hold, ``sensor_fault``
 ``inf``        force +inf for DURATION                               hold, ``sensor_fault``
 ``spike``      a force of MAGNITUDE N (default 100) for DURATION     retract, ``force_limit``

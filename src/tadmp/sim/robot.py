@@ -72,14 +72,18 @@ class SimRobot:
         log = executor.log
         end_t: float | None = None
         last_cmd = np.asarray(start, dtype=np.float64)
+        t_seen = env.t
         while env.t < limit:
             seen = obs if self.fault is None or obs is None else self.fault(obs)
             if seen is not None:
+                t_seen = env.t
                 n = len(log) if log is not None else 0
                 cmd = executor.step(seen)
                 last_cmd = cmd.position
                 if log is not None and len(log) > n:
                     gt_rows.append(env.truth_row())
+            else:  # nothing arrived: the watchdog's part (the controller holds the last command)
+                executor.silent(env.t - t_seen)
             if executor.finished and end_t is None:
                 end_t = env.t
             if end_t is not None and env.t - end_t >= after_end_s:

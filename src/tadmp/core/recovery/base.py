@@ -63,6 +63,12 @@ class RecoveryStrategy(ABC):
     def step(self, t: float, position: FloatArray, force: FloatArray) -> RecoveryStep:
         """One tick: measured position (3,) (m) and force (3,) (N) -> setpoint."""
 
+    @abstractmethod
+    def skip(self, seconds: float) -> None:
+        """The streams stalled and the execution held for ``seconds`` (s): move the search's
+        clock on by as much, so that its next step continues from where it held (its elapsed
+        time and time budget count the search, not the stall)."""
+
     @property
     @abstractmethod
     def active(self) -> bool:

@@ -163,6 +163,13 @@ class SpiralSearch(RecoveryStrategy):
         self._cond_since = None if cond is None else float(cond)
         self.last_force = np.array(state["last_force"], dtype=np.float64)
 
+    def skip(self, seconds: float) -> None:
+        """Move the search's clock on by ``seconds`` (s) of a stall (see the base class)."""
+        self.t0 += seconds
+        self._t_prev += seconds
+        if self._cond_since is not None:
+            self._cond_since += seconds
+
     @property
     def active(self) -> bool:
         """A search has started and not ended."""
