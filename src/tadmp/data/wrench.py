@@ -1,0 +1,219 @@
+"""A force/torque sensor's reading, brought to tadmp's convention: the world frame, tared, without
+the tool's weight.
+
+A sensor at the flange reads in its own frame, with a bias and the weight of what hangs below it.
+The convention (``f_env``: the force the environment applies to the tool, world frame, the force of
+an :class:`~tadmp.executor.Observation`):
+
+.. math::
+
+    f_s = R_{ws}^T (f_{env} + m g) + b_f, \\qquad
+    \\tau_s = R_{ws}^T (\\tau_{env} + (R_{ws} c) \\times m g) + b_\\tau
+
+with ``g = (0, 0, -9.81) m/s^2``, ``m`` the tool's mass, ``c`` its centre of mass (sensor frame),
+``b`` a constant bias and ``R_ws = R_wt R_ts`` the sensor's orientation in the world: the TCP's
+(the robot's pose) times the sensor's in the TCP frame. ``tau_env`` is the environment's torque
+about the sensor's origin; with ``offset_m`` (the sensor's origin in the TCP frame) it is moved to
+the TCP: ``tau_tcp = tau_env + (R_wt o) x f_env``. With ``frame="world"`` the sensor's frame is the
+world's (``R_ws = I``): a driver that already rotates, only the bias and the weight to remove.
+
+:meth:`SensorModel.tare` estimates ``b`` from readings taken while the tool hangs free and still
+(``f_env = 0``). The bag reader and the ROS 2 node use this module; the executor and the core see
+only ``f_env``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp._validation import as_float_array
+from tadmp.errors import ConfigError, DataError
+
+__all__ = ["GRAVITY", "WRENCH_FRAMES", "SensorModel", "quaternion_matrix"]
+
+FloatArray = NDArray[np.float64]
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+"""Gravity in the world frame (m/s^2)."""
+WRENCH_FRAMES = ("world", "tool")
+"""``world``: the reading is in the world frame. ``tool``: in a sensor frame fixed to the TCP."""
+
+
+def quaternion_matrix(q: FloatArray) -> FloatArray:
+    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4), x, y, z, w (ROS order).
+
+    Each quaternion is normalised first; a zero one is a :class:`DataError`. Tested equal to
+    ``scipy.spatial.transform.Rotation.from_quat(q).as_matrix()``.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    norm = np.linalg.norm(q, axis=-1, keepdims=True)
+    if q.shape[-1:] != (4,) or not np.all(norm > 1e-9):
+        raise DataError(f"quaternions must be (..., 4) x, y, z, w with a non-zero norm, got shape "
+                        f"{q.shape}")  # fmt: skip
+    x, y, z, w = np.moveaxis(q / norm, -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
+
+
+def _unit(q: FloatArray, name: str) -> FloatArray:
+    q = as_float_array(q, name, (4,))
+    n = float(np.linalg.norm(q))
+    if abs(n - 1.0) > 1e-3:
+        raise ConfigError(f"{name} must be a unit quaternion x, y, z, w, got {q.tolist()} "
+                          f"(norm {n:.4f})")  # fmt: skip
+    return q / n
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """Where the sensor sits, what hangs below it, and its bias; see the module docstring.
+
+    Attributes
+    ----------
+    frame : str
+        ``world`` or ``tool`` (:data:`WRENCH_FRAMES`).
+    rotation : ndarray, shape (4,)
+        The sensor frame's orientation in the TCP frame (x, y, z, w); ``tool`` only.
+    offset_m : ndarray, shape (3,)
+        The sensor's origin in the TCP frame (m); moves the torque to the TCP.
+    tool_mass_kg : float
+        Mass below the sensor (kg).
+    tool_com_m : ndarray, shape (3,)
+        Its centre of mass in the sensor frame (m).
+    bias : ndarray, shape (6,)
+        Force (N) and torque (N m) bias in the sensor frame; :meth:`tare` estimates it.
+    """
+
+    frame: str = "world"
+    rotation: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
+    offset_m: FloatArray = field(default_factory=lambda: np.zeros(3))
+    tool_mass_kg: float = 0.0
+    tool_com_m: FloatArray = field(default_factory=lambda: np.zeros(3))
+    bias: FloatArray = field(default_factory=lambda: np.zeros(6))
+
+    def __post_init__(self) -> None:
+        if self.frame not in WRENCH_FRAMES:
+            raise ConfigError(f"wrench_frame must be one of {list(WRENCH_FRAMES)}, got "
+                              f"{self.frame!r}")  # fmt: skip
+        mass = float(self.tool_mass_kg)
+        if not (math.isfinite(mass) and mass >= 0):
+            raise ConfigError(f"tool_mass_kg must be >= 0, got {self.tool_mass_kg!r}")
+        set_ = object.__setattr__
+        set_(self, "tool_mass_kg", mass)
+        set_(self, "rotation", _unit(self.rotation, "sensor_rotation"))
+        try:
+            set_(self, "offset_m", as_float_array(self.offset_m, "sensor_offset_m", (3,)))
+            set_(self, "tool_com_m", as_float_array(self.tool_com_m, "tool_com_m", (3,)))
+            set_(self, "bias", as_float_array(self.bias, "bias", (6,)))
+        except DataError as exc:
+            raise ConfigError(str(exc)) from None
+        set_(self, "_R_ts", quaternion_matrix(self.rotation))
+        set_(self, "_weight", self.tool_mass_kg * GRAVITY)
+        # for force_one: plain floats
+        set_(self, "_weight_z", float(self.tool_mass_kg * GRAVITY[2]))
+        set_(self, "_b3", tuple(float(v) for v in self.bias[:3]))
+        set_(self, "_R_ts_rows", tuple(tuple(float(v) for v in row) for row in self._R_ts))  # type: ignore[attr-defined]
+
+    @property
+    def identity(self) -> bool:
+        """Nothing to do: world frame, no tool mass, no bias (the reading is ``f_env``)."""
+        return self.frame == "world" and self.tool_mass_kg == 0.0 and not np.any(self.bias)
+
+    def with_bias(self, bias: FloatArray) -> SensorModel:
+        """The same sensor with another bias (6,)."""
+        return replace(self, bias=np.asarray(bias, dtype=np.float64))
+
+    def sensor_rotation(self, tcp_orientation: FloatArray | None) -> FloatArray:
+        """``R_ws`` (..., 3, 3) for TCP orientations (..., 4) (x, y, z, w); ``tool`` needs them."""
+        if self.frame == "world":
+            return np.eye(3)
+        if tcp_orientation is None:
+            raise DataError("wrench_frame 'tool' needs the TCP's orientation (the pose stream)")
+        R_ts: FloatArray = self._R_ts  # type: ignore[attr-defined]
+        return quaternion_matrix(tcp_orientation) @ R_ts
+
+    def force(self, force_s: FloatArray, tcp_orientation: FloatArray | None = None) -> FloatArray:
+        """``f_env`` (..., 3) (N, world) from the sensor's force (..., 3) (N, sensor frame) at the
+        TCP orientations (..., 4): ``R_ws (f_s - b_f) - m g``."""
+        R = self.sensor_rotation(tcp_orientation)
+        f = np.asarray(force_s, dtype=np.float64) - self.bias[:3]
+        weight: FloatArray = self._weight  # type: ignore[attr-defined]
+        return np.einsum("...ij,...j->...i", R, f) - weight
+
+    def force_one(
+        self, force_s: FloatArray, q: tuple[float, float, float, float] | None
+    ) -> FloatArray:
+        """:meth:`force` for one reading (3,) at one TCP orientation ``q`` (x, y, z, w): the
+        node's per-tick path, a few microseconds (``force`` takes about 40 us for one sample);
+        tested equal to :meth:`force`."""
+        b = self._b3  # type: ignore[attr-defined]
+        fx, fy, fz = float(force_s[0]) - b[0], float(force_s[1]) - b[1], float(force_s[2]) - b[2]
+        if self.frame == "tool":
+            if q is None:
+                raise DataError("wrench_frame 'tool' needs the TCP's orientation (the pose stream)")
+            x, y, z, w = q
+            n = x * x + y * y + z * z + w * w
+            s = 2.0 / n if n > 1e-18 else 0.0
+            # R_wt (the TCP's rotation) applied to R_ts f (the reading in the TCP frame)
+            (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = self._R_ts_rows  # type: ignore[attr-defined]
+            u = a0 * fx + a1 * fy + a2 * fz
+            v = b0 * fx + b1 * fy + b2 * fz
+            r = c0 * fx + c1 * fy + c2 * fz
+            fx = (1 - s * (y * y + z * z)) * u + s * (x * y - z * w) * v + s * (x * z + y * w) * r
+            fy = s * (x * y + z * w) * u + (1 - s * (x * x + z * z)) * v + s * (y * z - x * w) * r
+            fz = s * (x * z - y * w) * u + s * (y * z + x * w) * v + (1 - s * (x * x + y * y)) * r
+        return np.array([fx, fy, fz - self._weight_z])  # type: ignore[attr-defined]
+
+    def torque(
+        self,
+        force_s: FloatArray,
+        torque_s: FloatArray,
+        tcp_orientation: FloatArray | None = None,
+    ) -> FloatArray:
+        """``tau_env`` about the TCP (..., 3) (N m, world) from the sensor's reading: the tool's
+        weight's moment and the bias removed, rotated to the world, moved to the TCP."""
+        R = self.sensor_rotation(tcp_orientation)
+        tau = np.einsum(
+            "...ij,...j->...i", R, np.asarray(torque_s, dtype=np.float64) - self.bias[3:]
+        )
+        weight: FloatArray = self._weight  # type: ignore[attr-defined]
+        tau = tau - np.cross(np.einsum("...ij,...j->...i", R, self.tool_com_m), weight)
+        if np.any(self.offset_m):
+            R_wt = R @ self._R_ts.T if self.frame == "tool" else R  # type: ignore[attr-defined]
+            arm = np.einsum("...ij,...j->...i", R_wt, self.offset_m)
+            tau = tau + np.cross(arm, self.force(force_s, tcp_orientation))
+        return np.asarray(tau)
+
+    def tare(
+        self,
+        force_s: FloatArray,
+        torque_s: FloatArray | None = None,
+        tcp_orientation: FloatArray | None = None,
+    ) -> SensorModel:
+        """The sensor with the bias estimated from readings (n, 3) taken while the tool hung free
+        (``f_env = 0``) at the TCP orientations (n, 4): ``b = mean(f_s - R_ws^T m g)``.
+
+        Torque readings (n, 3) give the torque bias too (else it stays as it was).
+        """
+        f = as_float_array(force_s, "tare force", (None, 3))
+        if f.shape[0] == 0:
+            raise DataError("the tare needs at least one wrench reading")
+        R = np.broadcast_to(self.sensor_rotation(tcp_orientation), (f.shape[0], 3, 3))
+        weight: FloatArray = self._weight  # type: ignore[attr-defined]
+        g_s = np.einsum("nji,j->ni", R, weight)  # the weight in the sensor frame, R^T m g
+        bias = self.bias.copy()
+        bias[:3] = np.mean(f - g_s, axis=0)
+        if torque_s is not None:
+            tau = as_float_array(torque_s, "tare torque", (f.shape[0], 3))
+            bias[3:] = np.mean(tau - np.cross(self.tool_com_m, g_s), axis=0)
+        return self.with_bias(bias)
