@@ -654,7 +654,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--rate-hz", type=float, help=f"publish and physics rate (default {SIM.rate_hz:g})"
     )
     p.add_argument("--fault", metavar="KIND[@T[:D]]",
-                   help="inject a sensor fault: dropout, stale, nan, inf, spike (e.g. nan@5:0.1)")  # fmt: skip
+                   help="inject a sensor fault: dropout, stale, nan, inf, spike, bias (e.g. nan@5:0.1)")  # fmt: skip
     p.set_defaults(func=cmd_ros2_sim)
 
     p = rsub.add_parser(

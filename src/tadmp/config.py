@@ -117,13 +117,18 @@ class SimConfig(_Kwargs):
 class NodeConfig(_Kwargs):
     """The ROS 2 node around the executor (:mod:`tadmp.ros2.node`): the command topic (``pose``
     or ``twist``), the control rate (Hz), the sensor subscriptions' QoS (``reliable`` or
-    ``best_effort``) and the ticks behind its rate and latency statistics. The executor's
-    parameters come from :data:`EXECUTOR`."""
+    ``best_effort``), the ticks behind its rate and latency statistics, the wrench's frame
+    (``world`` or ``tool``, :mod:`tadmp.data.wrench`), the window of the tare and the start check
+    (s), and how far (m) the tool may move during it and still count as standing still. The
+    executor's parameters come from :data:`EXECUTOR`."""
 
     command_mode: str = "pose"
     rate_hz: float = 1000.0
     sensor_qos: str = "reliable"
     stats_window: int = 4096
+    wrench_frame: str = "world"
+    tare_s: float = 0.2
+    still_m: float = 5e-4
 
 
 LEARN = LearnConfig()

@@ -295,6 +295,11 @@ class Executor:
         return self.status.mode
 
     @property
+    def holding(self) -> bool:
+        """The streams are stalled (:meth:`silent`): holding position until they return."""
+        return self._holding and not self.finished
+
+    @property
     def finished(self) -> bool:
         """True in ``done`` and ``aborted``."""
         return self.status.mode in (DONE, ABORTED)

@@ -34,7 +34,8 @@ from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import ConfigError, DataError, ModelFileError, StiffnessWarning, TadmpError
 
-__all__ = ["FORMAT_NAME", "PRESS_FORCE_N", "PRESS_TIME_S", "SCHEMA_VERSION", "TaskModel"]
+__all__ = ["FORMAT_NAME", "PRESS_FORCE_N", "PRESS_TIME_S", "SCHEMA_VERSION", "START_FORCE_FLOOR_N",
+           "TaskModel"]  # fmt: skip
 
 FloatArray = NDArray[np.float64]
 
@@ -103,6 +104,10 @@ def _sha256(arr: np.ndarray) -> str:
     h.update(str(a.shape).encode())
     h.update(a.tobytes())
     return h.hexdigest()
+
+
+START_FORCE_FLOOR_N = 3.0
+"""Forces at the start up to this magnitude (N) always pass :meth:`TaskModel.free_space_check`."""
 
 
 @dataclass
@@ -307,6 +312,29 @@ class TaskModel:
     def force_dim(self) -> int:
         """Force axes of the failure detector (3)."""
         return int(self.detector.means_.shape[1])
+
+    def free_space_check(self, force: FloatArray) -> str | None:
+        """Why not to start with this ``force`` (F,) (N, world frame, tared) read while the robot
+        stands at the start in free space, or ``None`` if it is like the demonstration's.
+
+        The rule is the detector's test (eqs. 9-10) in the first stage, for a force of more than
+        :data:`START_FORCE_FLOOR_N`: a start whose force is already a failure there (a sensor not
+        tared, a wrong frame, the tool's weight, a contact) would be flagged at once and misread
+        by the classifier. Below the floor lie the residuals of a real sensor some time after its
+        tare.
+        """
+        f = np.asarray(force, dtype=np.float64)
+        d = float(self.detector.distance(f[None, :], 0)[0])
+        thr = float(self.detector.threshold(0))
+        if not np.isfinite(d):
+            return "the wrench is not finite: check the sensor"
+        if d <= thr or float(np.linalg.norm(f)) <= START_FORCE_FLOOR_N:
+            return None
+        seen = float(np.linalg.norm(self.detector.means_[0]))
+        return (f"the wrench reads {np.linalg.norm(f):.1f} N with the robot in free space (force "
+                f"{np.round(f, 1).tolist()} N; the demonstration's {self.stage_names[0]} read "
+                f"{seen:.1f} N on average, distance {d:.0f} > threshold {thr:.0f}): tare the "
+                "sensor or set wrench_frame (and tool_mass_kg) to match it")  # fmt: skip
 
     def thresholds(self) -> dict[str, float]:
         """Failure threshold ``mu_d + n_sigma sigma_d`` per stage."""

@@ -56,6 +56,17 @@ def test_the_environments_wrench_comes_back_from_the_reading():
     np.testing.assert_allclose(fast, s.force(f_s, q), atol=1e-12)
 
 
+def test_the_forward_reading_is_the_convention():
+    s = sensor()
+    rng = np.random.default_rng(5)
+    for tcp in Rotation.random(5, random_state=6):
+        f_env = rng.normal(0, 10, 3)
+        f_s, tau_s = s.reading(f_env, tcp.as_quat())
+        want_f, want_tau = reading(f_env, np.zeros(3), tcp)
+        np.testing.assert_allclose(f_s, want_f, atol=1e-12)
+        np.testing.assert_allclose(tau_s, want_tau, atol=1e-12)
+
+
 def test_tare_finds_the_bias_from_a_still_tool_hanging_free():
     tcp = DOWN * Rotation.from_euler("y", 3, degrees=True)
     f_s, tau_s = reading(np.zeros(3), np.zeros(3), tcp)

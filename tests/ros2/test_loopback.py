@@ -2,14 +2,17 @@
 executor), with the test process listening to the status and ground-truth topics.
 
 Each scenario runs in a ROS domain of its own, with discovery on this host only (conftest).
-The sensor timeout is 500 ms here instead of the default 20 ms: three Python processes share this
-machine's two cores with the rest of the test suite, and CI runs saw stalls of 52 and 200 ms.
+The sensor timeout is 50 ms here instead of the default 20 ms, and the streams may resume within
+1 s instead of 0.5 s: three Python processes share this machine's two cores with the rest of the
+test suite, and CI runs saw stalls of 52 and 200 ms (they hold, then resume).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -31,7 +34,15 @@ from std_msgs.msg import String  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 TADMP = [sys.executable, "-m", "tadmp.cli"]
-ROS_TIMEOUT = ["-p", "sensor_timeout_s:=0.5"]
+ROS_TIMEOUT = ["-p", "sensor_timeout_s:=0.05", "-p", "resume_timeout_s:=1.0"]
+
+# the issue's stand-in for a real arm's sensor: the tool points down (180 deg about x), the sensor
+# is turned 30 deg about the tool axis, its reading carries a bias and a 1.2 kg tool
+_Q30 = f"[0.0,0.0,{math.sin(math.radians(15)):.9f},{math.cos(math.radians(15)):.9f}]"
+SENSOR = ["-p", "wrench_frame:=tool", "-p", f"sensor_rotation:={_Q30}", "-p", "tool_mass_kg:=1.2",
+          "-p", "tool_com_m:=[0.0,0.0,0.05]"]  # fmt: skip
+RAW_ROBOT = ["--ros-args", *SENSOR, "-p", "tcp_orientation:=[1.0,0.0,0.0,0.0]",
+             "-p", "wrench_bias:=[3.0,-2.0,5.0,0.1,-0.1,0.0]", "-p", "frame_id:=base_link"]  # fmt: skip
 
 
 BASE_DOMAIN = int(os.environ["ROS_DOMAIN_ID"])  # this test process's (conftest)
@@ -125,15 +136,15 @@ def loop(tmp_path, sim_model):
     procs: list[subprocess.Popen] = []
     listeners: list[Listener] = []
 
-    def run(offset: int, sim_args: list[str], run_args: list[str]):
+    def run(offset: int, sim_args: list[str], run_args: list[str], params: list[str] = ()):
         dom = domain(offset)
         listener = Listener(dom)
         listeners.append(listener)
         sim = start(["ros2", "sim", "--model", str(sim_model[1]), "--json", *sim_args], dom,
                     tmp_path / f"sim{offset}.err")  # fmt: skip
         procs.append(sim)
-        ex = start(["ros2", "run", str(sim_model[1]), "--json", *run_args, "--ros-args", *ROS_TIMEOUT],
-                   dom, tmp_path / f"run{offset}.err")  # fmt: skip
+        ex = start(["ros2", "run", str(sim_model[1]), "--json", *run_args, "--ros-args", *ROS_TIMEOUT,
+                    *params], dom, tmp_path / f"run{offset}.err")  # fmt: skip
         procs.append(ex)
         return listener, sim, ex
 
@@ -240,7 +251,7 @@ def test_record_a_bag_from_the_robot_and_train_on_it(tmp_path, sim_model):
 
 @pytest.mark.parametrize(
     ("offset", "fault", "reason"),
-    [(6, "nan@3:1.0", "sensor_fault"), (7, "stale@3:1.0", "sensor_timeout"),
+    [(6, "nan@3:1.0", "sensor_fault"), (7, "stale@3:2.0", "sensor_timeout"),
      (8, "spike@3:1.0", "force_limit")],
 )  # fmt: skip
 def test_robot_faults_over_ros2(loop, offset, fault, reason):
@@ -251,3 +262,66 @@ def test_robot_faults_over_ros2(loop, offset, fault, reason):
     final, _ = finish(listener, sim, ex, timeout=60)
     assert final["mode"] == "aborted" and final["abort_reason"] == reason, final["message"]
     assert any(s.get("abort_reason") == reason for s in listener.status)  # said on the topic
+
+
+@pytest.mark.parametrize(("offset", "sim_args"), [(9, []), (10, ["--offset-mm", "3"])])
+def test_a_raw_sensor_in_a_rotated_frame_with_bias_and_tool_weight(loop, offset, sim_args):
+    # the node tares at the start and turns the reading into the world frame: the nominal run
+    # flags nothing, the jam is flagged and recovered, as with a world-frame, tared wrench
+    listener, sim, ex = loop(offset, [*sim_args, *RAW_ROBOT], ["--autostart", "--exit-on-finish"],
+                             SENSOR)  # fmt: skip
+    final, state = finish(listener, sim, ex, timeout=150)
+    assert final["mode"] == "done", final["message"]
+    assert state["inserted"]
+    bias = final["sensor"]["bias"]
+    np.testing.assert_allclose(bias[:3], [3.0, -2.0, 5.0], atol=0.2)  # the tare found it
+    if sim_args:
+        assert final["failure_detected"] and final["recovery_succeeded"]
+    else:
+        assert not final["failure_detected"], final["message"]
+
+
+@pytest.mark.parametrize(
+    ("offset", "fault", "mode"), [(11, "dropout@10:0.15", "done"), (12, "dropout@10:1.5", "aborted")]
+)
+def test_a_stalled_robot_resumes_or_times_out(loop, offset, fault, mode):
+    listener, sim, ex = loop(offset, ["--fault", fault], ["--autostart", "--exit-on-finish"])
+    final, _ = finish(listener, sim, ex, timeout=120)
+    assert final["mode"] == mode, final["message"]
+    if mode == "done":
+        assert final["stalls"] >= 1
+        said = [s["message"] for s in listener.status]
+        assert any(m.startswith("resumed after a 1") for m in said), said
+    else:
+        assert final["abort_reason"] == "sensor_timeout"
+        assert "to resume" in final["message"]
+
+
+def test_a_biased_sensor_is_refused_at_the_start_until_tared(loop):
+    bias = ["--ros-args", "-p", "wrench_bias:=[8.0,-5.0,12.0,0.0,0.0,0.0]"]
+    listener, sim, ex = loop(13, bias, ["--autostart"])
+    st = listener.wait_for(lambda s: s["message"].startswith("refused to start"), 30, "the refusal")
+    # |(8, -5, 12)| = 15.26 N, with the simulated sensor's noise
+    assert re.search(r"the wrench reads 15\.[23] N with the robot in free space", st["message"])
+    assert "tare the sensor or set wrench_frame" in st["message"]
+    assert st["mode"] == "idle" and st["ticks"] == 0
+    r = listener.call("start")
+    assert not r.success and re.search(r"reads 15\.[23] N", r.message)
+    r = listener.call("tare")
+    assert r.success and r.message.startswith("tared: force bias [8.0"), r.message
+    r = listener.call("start")
+    assert r.success, r.message
+    listener.wait_for(lambda s: s["mode"] == "dmp" and s["ticks"] > 200, 30, "ticks")
+    assert not listener.call("tare").success  # refused while an execution runs
+    out = json.loads(end(ex))
+    assert out["refusals"] == 2 and not out["failure_detected"]
+
+
+def test_the_search_bound_holds_under_a_force_bias_over_ros2(loop):
+    # 15 N appear on the sensor during the spiral search (36 s: the jam is flagged near 32 s)
+    listener, sim, ex = loop(14, ["--offset-mm", "3", "--fault", "bias@36"],
+                             ["--autostart", "--exit-on-finish"])  # fmt: skip
+    final, state = finish(listener, sim, ex, timeout=150)
+    assert final["abort_reason"] == "search_bound", final["message"]
+    assert "travel bound" in final["message"] and "bound 10 mm" in final["message"]
+    assert final["failure_detected"] and not final["recovery_succeeded"]

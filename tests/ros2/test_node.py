@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import re
 import time
 
 import numpy as np
@@ -126,8 +127,10 @@ def test_parameter_defaults_are_the_configs(make_node):
     node = make_node()
     for name, value in {**NODE.kwargs(), "recovery": EXECUTOR.recovery,
                         "max_speed": EXECUTOR.max_speed, "force_limit_n": EXECUTOR.force_limit_n,
-                        "sensor_timeout_s": EXECUTOR.sensor_timeout_s}.items():  # fmt: skip
+                        "sensor_timeout_s": EXECUTOR.sensor_timeout_s,
+                        "resume_timeout_s": EXECUTOR.resume_timeout_s}.items():  # fmt: skip
         assert node.get_parameter(name).value == value, name
+    feed(node, np.zeros(3), 1.0, 5)
     assert trigger(node._srv_start).success
     ex = node.execution  # every executor default the node does not set is the config's too
     for name, value in EXECUTOR.kwargs().items():
@@ -190,16 +193,38 @@ def test_silent_wrench_stream_holds_and_says_why(make_node, sim_model, mode):
     node._watchdog_at = time.monotonic() - 0.05  # the watchdog itself ran late: it waits a round
     node._watchdog()
     assert node.status()["mode"] == "dmp"
+    n_sent = len(node.sent)
     node._watchdog()
     st = node.status()
-    assert st["mode"] == "aborted" and st["abort_reason"] == "sensor_timeout"
-    assert st["message"].startswith("no wrench message for") and "holding position" in st["message"]
+    assert st["mode"] == "dmp"  # over sensor_timeout_s, within resume_timeout_s: a hold
+    assert st["message"].startswith("no wrench messages for") and "holding position" in st["message"]
+    assert len(node.sent) == n_sent + 1  # the hold command, once
     hold = node.sent[-1]
     if mode == "twist":
         assert isinstance(hold, TwistStamped)
         assert (hold.twist.linear.x, hold.twist.linear.y, hold.twist.linear.z) == (0.0, 0.0, 0.0)
+    node._watchdog()
+    assert len(node.sent) == n_sent + 1
+    node._wall["wrench"] = time.monotonic() - 0.6  # past resume_timeout_s (0.5 s)
+    node._watchdog()
+    st = node.status()
+    assert st["mode"] == "aborted" and st["abort_reason"] == "sensor_timeout"
+    assert st["message"].startswith("no wrench messages for 6") and "to resume" in st["message"]
     published = json.loads(json.dumps(st))  # the status is JSON as published
     assert published["abort_reason"] == "sensor_timeout"
+
+
+def test_streams_that_come_back_resume_the_execution(make_node, sim_model):
+    node = make_node(autostart=True, sensor_timeout_s=0.02)
+    start = sim_model[0].dmp.start_
+    feed(node, start, 1.0, 20)
+    node._wall["wrench"] = time.monotonic() - 0.15
+    node._watchdog()
+    assert node.execution.holding
+    feed(node, start, 1.169, 5)  # 150 ms after the last stamp
+    st = node.status()
+    assert st["mode"] == "dmp" and st["stalls"] == 1 and not node.execution.holding
+    assert node.ticks == 25
 
 
 def test_twist_mode_tracks_the_commanded_position_under_jitter(make_node):
@@ -284,3 +309,49 @@ def test_nan_and_force_spikes_from_the_driver_end_in_their_transitions(make_node
     feed(node, start, 1.02, 2, force=(0.0, 0.0, 100.0))  # a 100 N spike
     st = node.status()
     assert st["abort_reason"] == "force_limit" and "retracting" in st["message"]
+
+
+def test_commands_carry_the_poses_frame_id_or_the_parameter(make_node, sim_model):
+    start = sim_model[0].dmp.start_
+    node = make_node(autostart=True)
+    for i in range(5):
+        t = 1.0 + i * 1e-3
+        node._on_pose(pose_msg(t, start, frame="base_link"))
+        node._on_wrench(wrench_msg(t, np.zeros(3)))
+    assert node.sent and all(m.header.frame_id == "base_link" for m in node.sent)
+    node = make_node(autostart=True, frame_id="table")
+    feed(node, start, 1.0, 5)
+    assert node.sent and all(m.header.frame_id == "table" for m in node.sent)
+
+
+def test_a_biased_wrench_refuses_the_start_and_a_tare_fixes_it(make_node, sim_model):
+    start = sim_model[0].dmp.start_
+    node = make_node()
+    feed(node, start, 1.0, 300, force=(8.0, -5.0, 12.0))
+    r = trigger(node._srv_start)
+    assert not r.success
+    assert r.message.startswith("refused to start: the wrench reads 15.3 N with the robot in free")
+    assert node.status()["mode"] == "idle" and node.status()["message"] == r.message
+    r = trigger(node._srv_tare)
+    assert r.success and r.message.startswith("tared: force bias [8.0, -5.0, 12.0] N")
+    assert trigger(node._srv_start).success
+    feed(node, start, 1.3, 10, force=(8.0, -5.0, 12.0))
+    assert not node.execution.status.failure_detected and node.ticks == 10
+    assert not trigger(node._srv_tare).success  # not while an execution runs
+
+
+def test_the_tare_needs_a_still_robot_and_enough_data(make_node, sim_model):
+    start = sim_model[0].dmp.start_
+    node = make_node(wrench_frame="tool", tool_mass_kg=1.0)
+    assert node.tare_on_start  # the default with a sensor frame
+    r = trigger(node._srv_start)
+    assert r.success and r.message.startswith("starting once 0.2 s")  # waits for the data
+    assert node.execution is None
+    for i in range(300):  # moving 10 mm/s: no tare, no start
+        t = 1.0 + i * 1e-3
+        node._on_pose(pose_msg(t, start + np.array([0.01 * (t - 1.0), 0.0, 0.0])))
+        node._on_wrench(wrench_msg(t, np.array([0.0, 0.0, -9.81])))
+    assert node.execution is None
+    assert re.search(r"the robot moved 1\.\d mm during the 0\.2 s tare \(limit 0\.5 mm\)", node.message)
+    with pytest.raises(ConfigError, match="wrench_frame must be one of"):
+        make_node(wrench_frame="flange")

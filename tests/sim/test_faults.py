@@ -22,6 +22,7 @@ from tadmp.sim.faults import FAULT_KINDS, Fault, parse_fault
         ("inf@5:0.1", "sensor_fault", "sensor data is NaN or infinite: holding position"),
         ("spike@5:0.01", "force_limit", "exceeded the limit of 60 N: retracting"),
         ("workspace", "workspace", "is outside the workspace"),
+        ("bias@2", "free_space_failure", "check the force sensor"),
     ],
 )
 def test_fault_ends_in_its_transition(teleop_model, fault, reason, event):
@@ -73,6 +74,18 @@ def test_a_stall_within_the_resume_timeout_holds_then_resumes_without_a_jump(
         assert failure["t"] < at < next(e for e in s["events"] if e["kind"] == "recovered")["t"]
 
 
+def test_a_bias_during_the_search_is_held_by_the_travel_bound(teleop_model):
+    # 15 N appear on the sensor during the spiral: its force control would climb away
+    run = run_case(teleop_model, SimCase(offset_m=0.003, fault="bias@36"))
+    s = run.summary
+    assert s["status"] == "aborted" and s["abort_reason"] == "search_bound", s["message"]
+    z = run.log["command_position"][:, 2]
+    searching = run.log["mode"] == 1
+    z0 = z[np.argmax(searching)]
+    assert np.abs(z[searching] - z0).max() <= 0.0101  # the 10 mm bound, not 525 mm
+    assert "travel bound" in s["message"]
+
+
 def test_recovery_that_does_not_converge_retracts(teleop_model):
     # the hole 3 mm away, the spiral allowed 1.5 mm: the search cannot converge
     s = run_case(teleop_model, SimCase(offset_m=0.003, spiral=(("max_radius", 0.0015),))).summary
@@ -89,7 +102,7 @@ def test_fault_specs_and_injector():
                      ("nan@-1", ">= 0"), ("nan@1:0", "positive")]:  # fmt: skip
         with pytest.raises(ConfigError, match=msg):
             parse_fault(bad)
-    assert set(FAULT_KINDS) == {"dropout", "stale", "nan", "inf", "spike", "workspace"}
+    assert set(FAULT_KINDS) == {"dropout", "stale", "nan", "inf", "spike", "bias", "workspace"}
     inj = Fault("stale", 1.0, 0.5).injector()
     o = lambda t: Observation(t, np.zeros(3), np.zeros(3), np.ones(3))
     assert inj(o(0.9)).t == 0.9

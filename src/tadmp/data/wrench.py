@@ -151,7 +151,9 @@ class SensorModel:
         return np.einsum("...ij,...j->...i", R, f) - weight
 
     def force_one(
-        self, force_s: FloatArray, q: tuple[float, float, float, float] | None
+        self,
+        force_s: FloatArray | tuple[float, float, float],
+        q: tuple[float, float, float, float] | None,
     ) -> FloatArray:
         """:meth:`force` for one reading (3,) at one TCP orientation ``q`` (x, y, z, w): the
         node's per-tick path, a few microseconds (``force`` takes about 40 us for one sample);
@@ -193,6 +195,24 @@ class SensorModel:
             arm = np.einsum("...ij,...j->...i", R_wt, self.offset_m)
             tau = tau + np.cross(arm, self.force(force_s, tcp_orientation))
         return np.asarray(tau)
+
+    def reading(
+        self, force_env: FloatArray, tcp_orientation: FloatArray | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """What this sensor reads, force and torque (..., 3) (sensor frame), when the environment
+        applies ``force_env`` (..., 3) (N, world) at the TCP with no torque about it: the
+        convention of the module docstring run forwards (a simulated sensor; the tests)."""
+        R = self.sensor_rotation(tcp_orientation)
+        f = np.asarray(force_env, dtype=np.float64)
+        weight: FloatArray = self._weight  # type: ignore[attr-defined]
+        Rt = np.swapaxes(np.broadcast_to(R, (*f.shape[:-1], 3, 3)), -1, -2)
+        f_s = np.einsum("...ij,...j->...i", Rt, f + weight) + self.bias[:3]
+        tau = np.cross(np.einsum("...ij,...j->...i", R, self.tool_com_m), weight)
+        if np.any(self.offset_m):  # the force at the TCP has a moment about the sensor
+            R_wt = R @ self._R_ts.T if self.frame == "tool" else R  # type: ignore[attr-defined]
+            tau = tau - np.cross(np.einsum("...ij,...j->...i", R_wt, self.offset_m), f)
+        tau_s = np.einsum("...ij,...j->...i", Rt, tau) + self.bias[3:]
+        return f_s, tau_s
 
     def tare(
         self,

@@ -10,10 +10,23 @@ names are relative, so ``--ros-args -r`` remaps them and ``-r __ns:=/robot`` mov
 Parameters: ``model_path``, ``goal`` (x, y, z in m; default the model's), ``workspace`` (xmin,
 ymin, zmin, xmax, ymax, zmax in m: setpoints are clipped to it, a goal outside aborts),
 ``command_mode``,
-``rate_hz`` (most control ticks a second), ``sensor_timeout_s``, ``autostart``, ``recovery``,
-``max_speed``, ``force_limit_n``, ``exit_on_finish``, ``sensor_qos`` (``reliable`` or
-``best_effort``, to match the driver's publishers), ``stats_window`` (ticks behind the status's
-``rate_hz`` and ``latency_us``: wrench stamp to command publication).
+``rate_hz`` (most control ticks a second), ``sensor_timeout_s``, ``resume_timeout_s``,
+``autostart``, ``recovery``, ``max_speed``, ``force_limit_n``, ``exit_on_finish``, ``sensor_qos``
+(``reliable`` or ``best_effort``, to match the driver's publishers), ``stats_window`` (ticks
+behind the status's ``rate_hz`` and ``latency_us``: wrench stamp to command publication),
+``frame_id`` (of the published commands; default: the incoming ``current_pose``'s).
+
+The sensor (:mod:`tadmp.data.wrench`): ``wrench_frame`` (``world``: the wrench is in the pose's
+frame already; ``tool``: in a sensor frame fixed to the TCP of ``current_pose``, rotated into the
+pose's frame with the pose's orientation), ``sensor_rotation`` (x, y, z, w of the sensor in the TCP
+frame), ``sensor_offset_m``, ``tool_mass_kg``, ``tool_com_m`` (sensor frame), ``tare_on_start``
+(default true with ``tool``), ``tare_s`` and ``still_m``. Before an execution starts, the node takes the last
+``tare_s`` of the streams: with ``tare_on_start`` the robot must stand still (within ``still_m``) and the wrench's
+bias is estimated from them (the ``tare`` service does the same on request, refused while an
+execution runs); then the start is refused, with the reason, if the compensated wrench is far
+from what the demonstration read in free space (:meth:`TaskModel.free_space_check
+<tadmp.model.TaskModel.free_space_check>`). The start service answers at once; when the node has
+not yet seen ``tare_s`` of data, the start waits for it.
 
 The wrench stream is the clock: each wrench message (at most ``rate_hz`` of them a second) is one
 executor tick with the latest pose and twist, so a command leaves as soon as the force that caused
@@ -21,9 +34,11 @@ it arrives. Messages whose stamp is not newer than the last one of their stream 
 counted. Intervals between wrench stamps of more than ``GAP_FACTOR`` times the stream's median
 interval are counted as gaps (messages the robot sent late, or that this node lost when its
 process was held off the cores); the status gives their number and the longest. A watchdog
-holds position (``sensor_timeout``) when the wrench or pose stream is silent longer than
-``sensor_timeout_s``; the status says why. A watchdog that itself ran late (the node's process
-was not scheduled for longer than the timeout) first lets the queued messages in.
+holds position when the wrench or pose stream is silent longer than ``sensor_timeout_s``
+(:meth:`Executor.silent <tadmp.executor.Executor.silent>`): the execution resumes if the streams
+come back within ``resume_timeout_s`` and ends ``sensor_timeout`` otherwise; the status says why.
+A watchdog that itself ran late (the node's process was not scheduled for longer than the
+timeout) first lets the queued messages in.
 """
 
 from __future__ import annotations
@@ -38,7 +53,8 @@ from numpy.typing import NDArray
 
 from tadmp._validation import as_vector3
 from tadmp.config import EXECUTOR, NODE
-from tadmp.errors import ConfigError
+from tadmp.data.wrench import SensorModel
+from tadmp.errors import ConfigError, DataError
 from tadmp.executor import Command, Executor, Observation
 from tadmp.model import TaskModel
 from tadmp.ros2.messages import (
@@ -50,6 +66,7 @@ from tadmp.ros2.messages import (
     twist_msg,
     vector_of,
 )
+from tadmp.ros2.window import StreamWindow, WindowSamples
 
 __all__ = ["COMMAND_MODES", "ExecutorNode"]
 
@@ -96,11 +113,24 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self.command_mode = str(par("command_mode", NODE.command_mode).value)
         self.rate_hz = float(par("rate_hz", NODE.rate_hz).value)
         self.sensor_timeout_s = float(par("sensor_timeout_s", EXECUTOR.sensor_timeout_s).value)
+        self.resume_timeout_s = float(par("resume_timeout_s", EXECUTOR.resume_timeout_s).value)
         self.autostart = bool(par("autostart", False).value)
         self.recovery = bool(par("recovery", EXECUTOR.recovery).value)
         self.max_speed = float(par("max_speed", EXECUTOR.max_speed).value)
         self.force_limit_n = float(par("force_limit_n", EXECUTOR.force_limit_n).value)
         self.exit_on_finish = bool(par("exit_on_finish", False).value)
+        self.frame_id = str(par("frame_id", "").value)
+        wrench_frame = str(par("wrench_frame", NODE.wrench_frame).value)
+        self.sensor = SensorModel(
+            frame=wrench_frame,
+            rotation=np.array(par("sensor_rotation", [0.0, 0.0, 0.0, 1.0]).value),
+            offset_m=np.array(par("sensor_offset_m", [0.0, 0.0, 0.0]).value),
+            tool_mass_kg=float(par("tool_mass_kg", 0.0).value),
+            tool_com_m=np.array(par("tool_com_m", [0.0, 0.0, 0.0]).value),
+        )
+        self.tare_on_start = bool(par("tare_on_start", wrench_frame == "tool").value)
+        self.tare_s = float(par("tare_s", NODE.tare_s).value)
+        self.still_m = float(par("still_m", NODE.still_m).value)
         qos = sensor_qos(str(par("sensor_qos", NODE.sensor_qos).value))
         # ticks behind the rate and latency statistics
         self.stats_window = int(par("stats_window", NODE.stats_window).value)
@@ -108,9 +138,12 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             raise ConfigError(
                 f"command_mode must be one of {list(COMMAND_MODES)}, got {self.command_mode!r}"
             )
-        if not self.rate_hz > 0 or not self.sensor_timeout_s > 0:
-            raise ConfigError(f"rate_hz and sensor_timeout_s must be positive, got {self.rate_hz}, "
-                              f"{self.sensor_timeout_s}")  # fmt: skip
+        if not self.rate_hz > 0 or not self.sensor_timeout_s > 0 or not self.tare_s > 0:
+            raise ConfigError("rate_hz, sensor_timeout_s and tare_s must be positive, got "
+                              f"{self.rate_hz}, {self.sensor_timeout_s}, {self.tare_s}")  # fmt: skip
+        if self.resume_timeout_s < self.sensor_timeout_s:
+            raise ConfigError(f"resume_timeout_s ({self.resume_timeout_s} s) must be at least "
+                              f"sensor_timeout_s ({self.sensor_timeout_s} s)")  # fmt: skip
         if model is None:
             if not model_path:
                 raise ConfigError(
@@ -136,6 +169,13 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
 
         self._pos: FloatArray | None = None
         self._orientation: Any = None
+        self._q: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+        self._pose_frame = ""
+        self._window = StreamWindow(int(2 * self.tare_s * self.rate_hz) + 64)
+        self._pending_start = False
+        self._idle = True  # the status shows the node's message (waiting, refused), no execution
+        self._held = False
+        self.refusals = 0
         self._vel = np.zeros(3)
         self._twist_wall = -math.inf
         self._t = {"pose": -math.inf, "twist": -math.inf, "wrench": -math.inf}
@@ -171,6 +211,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self._status_pub = self.create_publisher(String, "status", 10)
         self.create_service(Trigger, "start", self._srv_start)
         self.create_service(Trigger, "stop", self._srv_stop)
+        self.create_service(Trigger, "tare", self._srv_tare)
         self.create_timer(0.1, self.publish_status)
         self._watchdog_at = time.monotonic()
         self.create_timer(min(0.005, self.sensor_timeout_s / 2), self._watchdog)
@@ -179,14 +220,38 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             self.start()
 
     # ------------------------------------------------------------ control
+    def _busy(self) -> bool:
+        return self.running and self.execution is not None and not self.execution.finished
+
     def start(self) -> tuple[bool, str]:
-        """Begin a new execution (a fresh Executor); refused while one runs."""
-        if self.running and self.execution is not None and not self.execution.finished:
+        """Begin a new execution (a fresh Executor) after the tare and the start check of the
+        last ``tare_s`` of the streams; refused while one runs, or with the check's reason.
+        Without data yet, the start waits for ``tare_s`` of it (``(True, "starting ...")``)."""
+        if self._busy():
             return False, "an execution is already running"
+        window = self._window.last(self.tare_s)
+        if window.span_s < (0.9 * self.tare_s if self.tare_on_start else 0.0) or not window.t.size:
+            self._pending_start = True
+            self._idle = True
+            self.message = (f"starting once {self.tare_s:.1f} s of current_pose and "
+                            "ft_sensor_wrench has arrived")  # fmt: skip
+            return True, self.message
+        self._pending_start = False
+        refusal = self._tare(window) if self.tare_on_start else None
+        if refusal is None:
+            f = self.sensor.force(window.force, self._orientations(window)).mean(axis=0)
+            refusal = self.model.free_space_check(f)
+        if refusal is not None:
+            self.refusals += 1
+            self._idle = True
+            self.message = "refused to start: " + refusal
+            self.get_logger().error(self.message)
+            self.publish_status()
+            return False, self.message
         self.execution = Executor(
             self.model, goal=self.goal, recovery=self.recovery, sensor_timeout_s=self.sensor_timeout_s,
-            force_limit_n=self.force_limit_n, max_speed=self.max_speed, workspace=self.workspace,
-            log=False,
+            resume_timeout_s=self.resume_timeout_s, force_limit_n=self.force_limit_n,
+            max_speed=self.max_speed, workspace=self.workspace, log=False,
         )  # fmt: skip
         self.running = True
         self.ticks = 0
@@ -194,9 +259,40 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self.longest_gap_s = 0.0
         self.finished_at = None
         self._x_sent = None
+        self._held = False
+        self._idle = False
         self.message = "started: waiting for current_pose and ft_sensor_wrench"
         self.publish_status()
         return True, "started"
+
+    def _orientations(self, window: WindowSamples) -> FloatArray | None:
+        return window.orientation if self.sensor.frame == "tool" else None
+
+    def _tare(self, window: WindowSamples) -> str | None:
+        """Estimate the wrench's bias from ``window`` (the robot standing still in free space);
+        the reason it cannot, or ``None``."""
+        if window.span_s < 0.9 * self.tare_s:
+            return (f"the tare needs {self.tare_s:.1f} s of current_pose and ft_sensor_wrench, "
+                    f"got {window.span_s:.2f} s")  # fmt: skip
+        if window.motion_m > self.still_m:
+            return (f"the robot moved {1e3 * window.motion_m:.1f} mm during the {self.tare_s:.1f} s "
+                    f"tare (limit {1e3 * self.still_m:.1f} mm): it must stand still in free space")  # fmt: skip
+        try:
+            self.sensor = self.sensor.tare(window.force, window.torque, self._orientations(window))
+        except DataError as exc:
+            return f"the tare failed: {exc}"
+        self.get_logger().info(f"tared: bias {np.round(self.sensor.bias, 3).tolist()} (N, N m)")
+        return None
+
+    def tare(self) -> tuple[bool, str]:
+        """Estimate the wrench's bias now from the last ``tare_s`` (the ``tare`` service)."""
+        if self._busy():
+            return False, "an execution is running: the tare needs the robot still in free space"
+        refusal = self._tare(self._window.last(self.tare_s))
+        if refusal is not None:
+            return False, refusal
+        b = np.round(self.sensor.bias, 3)
+        return True, f"tared: force bias {b[:3].tolist()} N, torque bias {b[3:].tolist()} N m"
 
     def stop(
         self,
@@ -212,6 +308,10 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
 
     def _srv_start(self, request: Any, response: Any) -> Any:
         response.success, response.message = self.start()
+        return response
+
+    def _srv_tare(self, request: Any, response: Any) -> Any:
+        response.success, response.message = self.tare()
         return response
 
     def _srv_stop(self, request: Any, response: Any) -> Any:
@@ -240,7 +340,9 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             return
         self._wall["pose"] = time.monotonic()
         self._pos = position_of(msg)
-        self._orientation = msg.pose.orientation
+        o = self._orientation = msg.pose.orientation
+        self._q = (o.x, o.y, o.z, o.w)
+        self._pose_frame = msg.header.frame_id
         if p_prev is not None and time.monotonic() - self._twist_wall > self.sensor_timeout_s:
             # no twist stream: first-order filtered finite difference (time constant 10 ms)
             dt = t - t_prev
@@ -260,12 +362,20 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             return
         self._wall["wrench"] = time.monotonic()
         tick = self._track_wrench_stream(t)
+        if self._pos is None:
+            return
+        w = msg.wrench
+        raw = (w.force.x, w.force.y, w.force.z)
+        self._window.add(t, raw, (w.torque.x, w.torque.y, w.torque.z), self._pos, self._q)
+        if self._pending_start:
+            self.start()
         ex = self.execution
-        if not tick or not self.running or ex is None or self._pos is None:
+        if not tick or not self.running or ex is None:
             return
         if self._hold_orientation is None:
             self._hold_orientation = self._orientation
-        cmd = ex.step(Observation(t, self._pos, self._vel, vector_of(msg.wrench.force)))
+        self._held = False
+        cmd = ex.step(Observation(t, self._pos, self._vel, self.sensor.force_one(raw, self._q)))
         self._publish_command(cmd)
         i = self.ticks % self._lat.size
         self._lat[i] = self._now() - t
@@ -314,19 +424,22 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         silent = {k: now - self._wall[k] for k in ("wrench", "pose")}
         late = [k for k, dt in silent.items() if dt > self.sensor_timeout_s]
         if late:
-            what = " and ".join(late) + (" messages" if len(late) > 1 else " message")
-            ms = 1e3 * max(silent[k] for k in late)
-            self.stop("sensor_timeout", f"no {what} for {ms:.0f} ms "
-                      f"(limit {1e3 * self.sensor_timeout_s:.0f} ms): holding position")  # fmt: skip
+            what = " and ".join(late) + " messages"
+            ex.silent(max(silent[k] for k in late), what)
+            if (ex.holding or ex.finished) and not self._held:
+                self._held = True
+                self._publish_hold()
+                self.publish_status()
 
     # ---------------------------------------------------------- publishing
     def _publish_command(self, cmd: Command) -> None:
         self._last_cmd = cmd
         now = self._now()
+        frame = self.frame_id or self._pose_frame or "world"
         if self.command_mode == "pose":
-            self._cmd_pub.publish(pose_msg(now, cmd.position, self._hold_orientation))
+            self._cmd_pub.publish(pose_msg(now, cmd.position, self._hold_orientation, frame))
         else:
-            self._cmd_pub.publish(twist_msg(now, self._twist_for(cmd, time.monotonic())))
+            self._cmd_pub.publish(twist_msg(now, self._twist_for(cmd, time.monotonic()), frame))
 
     def _twist_for(self, cmd: Command, now: float) -> FloatArray:
         """Twist that makes the controller's setpoint follow ``cmd.position``.
@@ -353,20 +466,32 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         if self._last_cmd is None:
             return
         now = self._now()
+        frame = self.frame_id or self._pose_frame or "world"
         if self.command_mode == "pose":
-            self._cmd_pub.publish(pose_msg(now, self._last_cmd.position, self._hold_orientation))
+            self._cmd_pub.publish(
+                pose_msg(now, self._last_cmd.position, self._hold_orientation, frame)
+            )
         else:
-            self._v_sent = np.zeros(3)
-            self._cmd_pub.publish(twist_msg(now, np.zeros(3)))
+            self._x_sent = (
+                None
+                if self._x_sent is None
+                else self._x_sent + self._v_sent * (time.monotonic() - self._t_sent)
+            )
+            self._v_sent, self._t_sent = np.zeros(3), time.monotonic()
+            self._cmd_pub.publish(twist_msg(now, np.zeros(3), frame))
 
     def status(self) -> dict[str, Any]:
         """The status JSON's content: the executor's status, counters, rate and latency."""
         out: dict[str, Any] = {"running": self.running, "command_mode": self.command_mode,
                                "ticks": self.ticks, "ignored_stale": dict(self.ignored),
+                               "sensor": {"wrench_frame": self.sensor.frame,
+                                          "tool_mass_kg": self.sensor.tool_mass_kg,
+                                          "bias": np.round(self.sensor.bias, 4).tolist()},
+                               "refusals": self.refusals,
                                "wrench_gaps": {"count": self.gaps,
                                                "longest_ms": 1e3 * self.longest_gap_s}}  # fmt: skip
         ex = self.execution
-        if ex is None:
+        if ex is None or self._idle:
             out.update(mode="idle", stage="", abort_reason=None, message=self.message)
         else:
             st = ex.status.as_dict()

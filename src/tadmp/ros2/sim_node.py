@@ -12,7 +12,13 @@ fixture follows it), ``start`` (m), ``friction``, ``noise_n``, ``seed``, ``rate_
 (``KIND[@START[:DURATION]]`` of :mod:`tadmp.sim.faults`, seconds of simulated time from the first
 command received: ``dropout`` stops
 publishing, ``stale`` repeats the last messages with their old stamps, ``nan``, ``inf``,
-``spike`` corrupt the wrench).
+``spike``, ``bias`` corrupt the wrench), ``frame_id`` (of everything it publishes).
+
+A raw sensor, as a real arm's (:mod:`tadmp.data.wrench`): ``wrench_frame`` (``world``, or
+``tool``: the wrench in a sensor frame fixed to the TCP), ``tcp_orientation`` (x, y, z, w: the
+TCP's orientation it publishes, constant: the simulated peg only translates), ``sensor_rotation``
+(the sensor in the TCP frame), ``tool_mass_kg``, ``tool_com_m`` and ``wrench_bias`` (force and
+torque, 6 numbers). The reading is then ``f_s = R_ws^T (f_env + m g) + b``.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp.config import SIM
+from tadmp.data.wrench import SensorModel
 from tadmp.errors import ConfigError
 from tadmp.executor import Observation
 from tadmp.ros2.messages import (
@@ -81,6 +88,24 @@ class SimNode(node_class()):  # type: ignore[misc]
         seed = int(par("seed", SIM.seed).value)
         self.rate_hz = float(par("rate_hz", SIM.rate_hz).value)
         fault_text = str(par("fault", "").value)
+        self.frame_id = str(par("frame_id", "world").value)
+        q = np.array(par("tcp_orientation", [0.0, 0.0, 0.0, 1.0]).value, dtype=np.float64)
+        self.sensor = SensorModel(
+            frame=str(par("wrench_frame", "world").value),
+            rotation=np.array(par("sensor_rotation", [0.0, 0.0, 0.0, 1.0]).value),
+            tool_mass_kg=float(par("tool_mass_kg", 0.0).value),
+            tool_com_m=np.array(par("tool_com_m", [0.0, 0.0, 0.0]).value),
+            bias=np.array(par("wrench_bias", [0.0] * 6).value),
+        )
+        if q.shape != (4,) or not abs(float(np.linalg.norm(q)) - 1.0) < 1e-3:
+            raise ConfigError(
+                f"tcp_orientation must be a unit quaternion x, y, z, w, got {q.tolist()}"
+            )
+        from geometry_msgs.msg import Quaternion
+
+        self._q = q
+        self._orientation = Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])
+        self._wrench_frame = "ft_sensor" if self.sensor.frame == "tool" else self.frame_id
         if goal.shape != (3,) or start.shape != (3,):
             raise ConfigError(
                 f"goal and start need 3 numbers (m), got {goal.tolist()}, {start.tolist()}"
@@ -182,12 +207,22 @@ class SimNode(node_class()):  # type: ignore[misc]
                 faulty = self._fault(rel)
                 seen = None if faulty is None else faulty._replace(t=now - (rel.t - faulty.t))
             if seen is not None:
-                self._pub_pose.publish(pose_msg(seen.t, seen.position))
-                self._pub_twist.publish(twist_msg(seen.t, seen.velocity))
-                self._pub_wrench.publish(wrench_msg(seen.t, seen.force))
+                frame = self.frame_id
+                self._pub_pose.publish(pose_msg(seen.t, seen.position, self._orientation, frame))
+                self._pub_twist.publish(twist_msg(seen.t, seen.velocity, frame))
+                self._pub_wrench.publish(self._wrench(seen))
             self.steps += 1
             if self.steps % max(1, int(self.rate_hz / 20)) == 0:
                 self._pub_state.publish(self._String(data=json.dumps(self.state())))
+
+    def _wrench(self, obs: Observation) -> Any:
+        """The wrench message of ``obs``: as the raw sensor reads the environment's force."""
+        if self.sensor.identity:
+            return wrench_msg(obs.t, obs.force, self.frame_id)
+        f_s, tau_s = self.sensor.reading(obs.force, self._q)
+        msg = wrench_msg(obs.t, f_s, self._wrench_frame)
+        msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = (float(v) for v in tau_s)
+        return msg
 
     def state(self) -> dict[str, Any]:
         """Ground truth now: sim time (s), stage, contact, tip depth (mm), inserted, peak |F| (N)."""

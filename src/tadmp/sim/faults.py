@@ -16,6 +16,9 @@ kind           what happens                                          expected en
 ``nan``        force and velocity NaN for DURATION                   hold, ``sensor_fault``
 ``inf``        force +inf for DURATION                               hold, ``sensor_fault``
 ``spike``      a force of MAGNITUDE N (default 100) for DURATION     retract, ``force_limit``
+``bias``       a force of MAGNITUDE N (default 15) up, from START    in free flight:
+               to the end (a sensor drift)                           ``free_space_failure``; in
+                                                                      a search: ``search_bound``
 ``workspace``  the goal lies outside the executor's workspace box    hold, ``workspace``
 =============  ====================================================  ===========================
 
@@ -36,9 +39,11 @@ from tadmp.executor import Observation
 
 __all__ = ["FAULT_KINDS", "Fault", "parse_fault"]
 
-FAULT_KINDS = ("dropout", "stale", "nan", "inf", "spike", "workspace")
+FAULT_KINDS = ("dropout", "stale", "nan", "inf", "spike", "bias", "workspace")
 
-_DEFAULT_DURATION = {"dropout": 0.1, "stale": 0.1, "nan": 0.1, "inf": 0.1, "spike": 0.01}
+_DEFAULT_DURATION = {"dropout": 0.1, "stale": 0.1, "nan": 0.1, "inf": 0.1, "spike": 0.01,
+                     "bias": math.inf}  # fmt: skip
+_DEFAULT_MAGNITUDE = {"spike": 100.0, "bias": 15.0}
 
 
 @dataclass(frozen=True)
@@ -48,7 +53,7 @@ class Fault:
     kind: str
     start_s: float = 5.0
     duration_s: float | None = None
-    magnitude_n: float = 100.0
+    magnitude_n: float | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in FAULT_KINDS:
@@ -65,6 +70,13 @@ class Fault:
             if self.duration_s is not None
             else _DEFAULT_DURATION.get(self.kind, 0.0)
         )
+
+    @property
+    def magnitude(self) -> float:
+        """The force (N) of a ``spike`` or ``bias``."""
+        if self.magnitude_n is not None:
+            return self.magnitude_n
+        return _DEFAULT_MAGNITUDE.get(self.kind, 0.0)
 
     def __str__(self) -> str:
         return f"{self.kind}@{self.start_s:g}:{self.duration:g}"
@@ -95,7 +107,7 @@ class _Injector:
             return obs._replace(velocity=np.full(3, np.nan), force=np.full(3, np.nan))
         if f.kind == "inf":
             return obs._replace(force=np.full(3, np.inf))
-        return obs._replace(force=obs.force + np.array([0.0, 0.0, f.magnitude_n]))  # spike
+        return obs._replace(force=obs.force + np.array([0.0, 0.0, f.magnitude]))  # spike, bias
 
 
 def parse_fault(text: str) -> Fault:
