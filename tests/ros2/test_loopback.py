@@ -308,7 +308,9 @@ def test_a_biased_sensor_is_refused_at_the_start_until_tared(loop):
     r = listener.call("start")
     assert not r.success and re.search(r"reads 15\.[23] N", r.message)
     r = listener.call("tare")
-    assert r.success and r.message.startswith("tared: force bias [8.0"), r.message
+    m = re.match(r"tared: force bias \[(\S+), (\S+), (\S+)\] N", r.message)
+    assert r.success and m, r.message
+    np.testing.assert_allclose([float(v) for v in m.groups()], [8.0, -5.0, 12.0], atol=0.05)
     r = listener.call("start")
     assert r.success, r.message
     listener.wait_for(lambda s: s["mode"] == "dmp" and s["ticks"] > 200, 30, "ticks")

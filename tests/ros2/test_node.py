@@ -38,9 +38,16 @@ def context():
 def make_node(context, sim_model):
     nodes = []
 
-    def make(**params):
+    def make(prefill=1.0, **params):
+        """The node; its stream window already holds 0.25 s of the robot standing still at the
+        start before t = ``prefill`` s (what the start check and tare read; ``None``: empty), so
+        that a start goes ahead on the first message a test feeds from then."""
         node = ExecutorNode(sim_model[0], context=context,
                             parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])  # fmt: skip
+        if prefill is not None:
+            for t in np.arange(prefill - 0.25, prefill, 0.001):
+                node._window.add(t, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), sim_model[0].dmp.start_,
+                                 (0.0, 0.0, 0.0, 1.0))  # fmt: skip
         sent = []
         node._cmd_pub.publish = sent.append  # what the node commands, in order
         node.sent = sent
@@ -98,8 +105,8 @@ def test_start_stop_services_and_a_fresh_execution(make_node, sim_model):
     r = trigger(node._srv_start)
     assert r.success and r.message == "started"
     assert trigger(node._srv_start).success is False  # one execution at a time
-    feed(node, model.dmp.start_, 2.0, 50)
-    assert node.ticks == 50 and len(node.sent) == 50
+    feed(node, model.dmp.start_, 2.0, 250)
+    assert node.ticks == 250 and len(node.sent) == 250
     assert node.status()["mode"] == "dmp"
     r = trigger(node._srv_stop)
     assert r.success
@@ -140,7 +147,7 @@ def test_parameter_defaults_are_the_configs(make_node):
 
 def test_stale_and_out_of_order_messages_are_ignored(make_node, sim_model):
     model, _ = sim_model
-    node = make_node(autostart=True)
+    node = make_node(autostart=True, prefill=5.0)
     feed(node, model.dmp.start_, 5.0, 10)
     node._on_wrench(wrench_msg(5.003, np.zeros(3)))  # older than the last (5.009)
     node._on_wrench(wrench_msg(5.009, np.zeros(3)))  # repeated stamp
@@ -255,8 +262,8 @@ def test_velocity_is_estimated_without_a_twist_stream(make_node):
 
 
 def test_status_reports_rate_and_latency(make_node, sim_model):
-    node = make_node(autostart=True)
-    now = node._now()
+    now = time.time()  # the ROS clock's time base
+    node = make_node(autostart=True, prefill=now - 0.2)
     feed(node, sim_model[0].dmp.start_, now - 0.2, 200)  # stamped over the last 200 ms
     st = node.status()
     assert st["ticks"] == 200
@@ -326,7 +333,7 @@ def test_commands_carry_the_poses_frame_id_or_the_parameter(make_node, sim_model
 
 def test_a_biased_wrench_refuses_the_start_and_a_tare_fixes_it(make_node, sim_model):
     start = sim_model[0].dmp.start_
-    node = make_node()
+    node = make_node(prefill=None)
     feed(node, start, 1.0, 300, force=(8.0, -5.0, 12.0))
     r = trigger(node._srv_start)
     assert not r.success
@@ -342,7 +349,7 @@ def test_a_biased_wrench_refuses_the_start_and_a_tare_fixes_it(make_node, sim_mo
 
 def test_the_tare_needs_a_still_robot_and_enough_data(make_node, sim_model):
     start = sim_model[0].dmp.start_
-    node = make_node(wrench_frame="tool", tool_mass_kg=1.0)
+    node = make_node(prefill=None, wrench_frame="tool", tool_mass_kg=1.0)
     assert node.tare_on_start  # the default with a sensor frame
     r = trigger(node._srv_start)
     assert r.success and r.message.startswith("starting once 0.2 s")  # waits for the data

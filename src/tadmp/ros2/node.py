@@ -230,7 +230,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         if self._busy():
             return False, "an execution is already running"
         window = self._window.last(self.tare_s)
-        if window.span_s < (0.9 * self.tare_s if self.tare_on_start else 0.0) or not window.t.size:
+        if window.span_s < 0.9 * self.tare_s:
             self._pending_start = True
             self._idle = True
             self.message = (f"starting once {self.tare_s:.1f} s of current_pose and "
