@@ -220,6 +220,8 @@ def test_demo_main_job(tmp_path, capsys):
     (["train", "demo.csv", "--out", "m.npz"], "--goal", "goal", 1.0),
     (["train", "demo.csv", "--out", "m.npz"], "--stiffness", "stiffness", 1.0),
     (["classify", "m.npz", "demo.csv"], "--goal", "goal", 1.0),
+    (["train", "demo.bag", "--out", "m.npz"], "--tool-com", "tool_com", 1.0),
+    (["classify", "m.npz", "demo.bag"], "--tool-com", "tool_com", 1.0),
     (["run", "m.npz", "--sim"], "--goal-mm", "goal", 1e-3),
     (["ros2", "run", "m.npz"], "--goal", "goal", 1.0),
     (["ros2", "sim"], "--goal-mm", "goal", 1e-3),
@@ -253,3 +255,28 @@ def test_train_on_several_recordings(files, capsys, tmp_path):
     code, _, err = run_cli(capsys, "train", files / "demo.csv", "--labels", files / "labels.yaml",
                            "--reference", "1", "--out", tmp_path / "bad.npz")  # fmt: skip
     assert code == 2 and "--reference must be 0..0" in err
+
+
+def test_train_and_classify_a_raw_sensors_recording(files, demo, capsys, tmp_path):
+    # the wrench as a world-aligned sensor reads it: a bias and a 1.2 kg tool's weight on top
+    raw = demo.replace(force=demo.force + np.array([3.0, -2.0, 5.0 - 1.2 * 9.81]))
+    save_demonstration(raw, tmp_path / "raw.csv")
+    base = ["--labels", files / "labels.yaml", "--stiffness", "3000,3000,2000", "--json"]
+    code, out, _ = run_cli(capsys, "train", files / "demo.csv", "--out", tmp_path / "clean.npz", *base)
+    assert code == 0
+    clean = json.loads(out)["thresholds"]
+    code, out, err = run_cli(capsys, "train", tmp_path / "raw.csv", "--out", tmp_path / "raw.npz",
+                             "--tool-mass", "1.2", "--tare", "0.2", *base)  # fmt: skip
+    assert code == 0, err
+    for name, thr in json.loads(out)["thresholds"].items():
+        assert thr == pytest.approx(clean[name], rel=0.05), name
+    code, out, _ = run_cli(capsys, "classify", tmp_path / "raw.npz", tmp_path / "raw.csv",
+                           "--labels", files / "labels.yaml", "--tool-mass", "1.2", "--tare", "0.2",
+                           "--json")  # fmt: skip
+    assert code == 0 and json.loads(out)["accuracy"] > 0.9
+    code, _, err = run_cli(capsys, "train", tmp_path / "raw.csv", "--out", tmp_path / "x.npz",
+                           "--wrench-frame", "tool")  # fmt: skip
+    assert code == 2 and "only a bag's pose messages carry" in err
+    args = build_parser().parse_args(["train", "r.mcap", "--out", "m.npz", "--sensor-rotation",
+                                      "-0.5,0.5,-0.5,0.5"])  # fmt: skip
+    np.testing.assert_allclose(args.sensor_rotation, [-0.5, 0.5, -0.5, 0.5])

@@ -40,6 +40,33 @@ def _vector3(text: str) -> np.ndarray:
     return np.array(parts)
 
 
+def _quaternion(text: str) -> np.ndarray:
+    try:
+        parts = [float(p) for p in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z,W numbers, got {text!r}") from None
+    if len(parts) != 4 or not all(np.isfinite(parts)):
+        raise argparse.ArgumentTypeError(f"expected 4 finite numbers X,Y,Z,W, got {text!r}")
+    return np.array(parts)
+
+
+def _sensor(args: argparse.Namespace) -> Any:
+    """The raw sensor of ``--wrench-frame``, ``--sensor-rotation``, ``--tool-mass``,
+    ``--tool-com`` (None when none is given: the recording's force is the environment's)."""
+    from tadmp.data.wrench import SensorModel
+
+    given = (args.wrench_frame, args.sensor_rotation, args.tool_mass, args.tool_com)
+    if all(v is None for v in given):
+        return None
+    return SensorModel(
+        frame=args.wrench_frame or "world",
+        rotation=np.array([0.0, 0.0, 0.0, 1.0]) if args.sensor_rotation is None
+        else args.sensor_rotation,
+        tool_mass_kg=args.tool_mass or 0.0,
+        tool_com_m=np.zeros(3) if args.tool_com is None else args.tool_com,
+    )  # fmt: skip
+
+
 def _topics(pairs: Sequence[str] | None) -> Any:
     """``--topic KEY=NAME`` options as a :class:`tadmp.data.bag.BagTopics` (None when none)."""
     if not pairs:
@@ -88,8 +115,10 @@ def cmd_train(args: argparse.Namespace) -> int:
                           "position)")  # fmt: skip
     if not 0 <= args.reference < len(recordings):
         raise ConfigError(f"--reference must be 0..{len(recordings) - 1}, got {args.reference}")
+    sensor = _sensor(args)
     demos = [load_demonstration(rec, labels=labels[i] if labels else None, goal=args.goal,
-                                topics=_topics(args.topic)) for i, rec in enumerate(recordings)]  # fmt: skip
+                                topics=_topics(args.topic), sensor=sensor, tare_s=args.tare)
+             for i, rec in enumerate(recordings)]  # fmt: skip
     demo = demos[args.reference]
     if args.no_stiffness and args.stiffness is not None:
         raise ConfigError("--stiffness and --no-stiffness exclude each other")
@@ -148,7 +177,8 @@ def cmd_classify(args: argparse.Namespace) -> int:
     from tadmp.model import TaskModel
 
     model = TaskModel.load(args.model)
-    demo = load_demonstration(args.recording, labels=args.labels, topics=_topics(args.topic))
+    demo = load_demonstration(args.recording, labels=args.labels, topics=_topics(args.topic),
+                              sensor=_sensor(args), tare_s=args.tare)  # fmt: skip
     result = classify_recording(model, demo, goal=args.goal)
     record = result.summary()
     if args.out:
@@ -466,6 +496,23 @@ def build_parser() -> argparse.ArgumentParser:
     bag.add_argument("--topic", action="append", metavar="KEY=NAME",
                      help="topic of a bag recording, KEY one of pose, twist, wrench, stage "
                      "(default /current_pose, /current_twist, /ft_sensor_wrench, /stage)")  # fmt: skip
+    sensor = _Parser(add_help=False)
+    raw = sensor.add_argument_group(
+        "raw sensor",
+        "a recording's wrench as a real sensor reads it: tadmp turns it into the "
+        "force the environment applies, in the world frame (f_s = R_ws^T (f_env + m g) + b)",
+    )
+    raw.add_argument("--wrench-frame", choices=("world", "tool"),
+                     help="frame of the recorded wrench: world (default), or tool: a sensor frame "
+                     "fixed to the TCP (a bag: rotated with the pose's orientation)")  # fmt: skip
+    raw.add_argument("--sensor-rotation", type=_quaternion, metavar="X,Y,Z,W",
+                     help="the sensor's orientation in the TCP frame (default 0,0,0,1)")  # fmt: skip
+    raw.add_argument("--tool-mass", type=float, metavar="KG", help="mass below the sensor (kg)")
+    raw.add_argument("--tool-com", type=_vector3, metavar="X,Y,Z",
+                     help="its centre of mass in the sensor frame (m)")  # fmt: skip
+    raw.add_argument("--tare", type=float, metavar="SECONDS",
+                     help="estimate the bias from the recording's first SECONDS (the tool still "
+                     "in free space)")  # fmt: skip
 
     parser = _Parser(
         prog="tadmp",
@@ -478,7 +525,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "train",
-        parents=[common, bag],
+        parents=[common, bag, sensor],
         help="learn a model (DMP + stage classifier + failure detector) from one demonstration",
         description="Learn a task model from one labelled demonstration (CSV, NPZ or a ROS 2 "
         "bag: .mcap, .db3 or a bag folder) and write the model file.",
@@ -524,7 +571,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "classify",
-        parents=[common, bag],
+        parents=[common, bag, sensor],
         help="tell the stage of every sample of a recording and flag failures",
         description="Classify every sample of a recording with a model; report accuracy (with "
         "labels), stage intervals (the best left-to-right fit of the predicted stages) and failures.",

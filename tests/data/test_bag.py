@@ -49,8 +49,8 @@ def pose_msg(ns, p, q=(0.0, 0.0, 0.0, 1.0)):
     return T["geometry_msgs/msg/PoseStamped"](header=header(ns), pose=pose)
 
 
-def wrench_msg(ns, f):
-    w = T["geometry_msgs/msg/Wrench"](force=vec(*f), torque=vec(0, 0, 0))
+def wrench_msg(ns, f, tau=(0, 0, 0)):
+    w = T["geometry_msgs/msg/Wrench"](force=vec(*f), torque=vec(*tau))
     return T["geometry_msgs/msg/WrenchStamped"](header=header(ns), wrench=w)
 
 
@@ -154,6 +154,50 @@ def test_tool_frame_force_is_rotated_into_the_world(tmp_path):
     np.testing.assert_allclose(
         read_bag(path, force_frame="tool").force, [[0, 1, 0]] * n, atol=1e-12
     )
+
+
+def test_a_raw_sensor_bag_reads_as_the_environments_force(tmp_path):
+    # a tool pointing down and turning about its axis, a sensor turned 30 deg on it, a 1.2 kg tool
+    # and a bias: the first 0.3 s still in free space (the tare), then a press of 5 N
+    from scipy.spatial.transform import Rotation
+
+    from tadmp.data.wrench import SensorModel
+
+    sensor = SensorModel(frame="tool", rotation=Rotation.from_euler("z", 30, degrees=True).as_quat(),
+                         tool_mass_kg=1.2, tool_com_m=np.array([0.0, 0.0, 0.05]),
+                         bias=np.array([3.0, -2.0, 5.0, 0.1, -0.1, 0.0]))  # fmt: skip
+    n = 1000
+    t = np.arange(n) * 1e-3
+    yaw = np.where(t < 0.3, 0.0, 90.0 * (t - 0.3))
+    q = (Rotation.from_euler("x", 180, degrees=True) * Rotation.from_euler("z", yaw[:, None], degrees=True)).as_quat()
+    f_env = np.where(t[:, None] < 0.3, 0.0, [0.0, 0.0, 5.0])
+    f_s, tau_s = sensor.reading(f_env, q)
+    s = {
+        "/current_pose": ("geometry_msgs/msg/PoseStamped",
+                          [(i * 10**6, pose_msg(i * 10**6, (0, 0, 0.3), tuple(q[i]))) for i in range(n)]),
+        "/ft_sensor_wrench": ("geometry_msgs/msg/WrenchStamped",
+                              [(i * 10**6, wrench_msg(i * 10**6, f_s[i], tau_s[i])) for i in range(n)]),
+    }  # fmt: skip
+    path = write_raw(tmp_path / "raw.mcap", s)
+    unknown_bias = SensorModel(frame="tool", rotation=sensor.rotation, tool_mass_kg=1.2,
+                               tool_com_m=sensor.tool_com_m)  # fmt: skip
+    demo = load_demonstration(path, sensor=unknown_bias, tare_s=0.2)
+    np.testing.assert_allclose(demo.force, f_env, atol=1e-6)
+    assert np.abs(read_bag(path).force - f_env).max() > 10  # read as it is, it is not
+    with pytest.raises(DataError, match="only a bag's pose messages carry"):
+        load_demonstration(save_csv(tmp_path, demo), sensor=unknown_bias)
+    moving = write_raw(tmp_path / "moving.mcap", {
+        "/current_pose": ("geometry_msgs/msg/PoseStamped",
+                          [(i * 10**6, pose_msg(i * 10**6, (0.01 * i * 1e-3, 0, 0.3))) for i in range(n)]),
+        "/ft_sensor_wrench": s["/ft_sensor_wrench"]})  # fmt: skip
+    with pytest.raises(DataError, match="the tool moved 2.0 mm in the first 0.2 s"):
+        read_bag(moving, tare_s=0.2)
+
+
+def save_csv(tmp_path, demo):
+    path = tmp_path / "d.csv"
+    save_demonstration(demo, path)
+    return path
 
 
 def test_stage_topic_gives_labels(tmp_path):

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 from tadmp.data.demonstration import MIN_SAMPLES, Demonstration
 from tadmp.data.log import MODES, ExecutionLog
 from tadmp.data.streams import align_to
+from tadmp.data.wrench import SensorModel, compensate
 from tadmp.errors import DataError
 
 __all__ = [
@@ -172,8 +173,8 @@ def _read_streams(path: Path, topics: BagTopics) -> tuple[dict[str, _Stream], di
                 v = msg.twist.linear
                 rows[key].append((h_ns, log_ns, (v.x, v.y, v.z)))
             else:
-                f = msg.wrench.force
-                rows[key].append((h_ns, log_ns, (f.x, f.y, f.z)))
+                f, tq = msg.wrench.force, msg.wrench.torque
+                rows[key].append((h_ns, log_ns, (f.x, f.y, f.z, tq.x, tq.y, tq.z)))
     except DataError:
         raise
     except Exception as exc:
@@ -209,6 +210,8 @@ def read_bag(
     force_frame: Literal["world", "tool"] = "world",
     stage_names: Sequence[str] | None = None,
     goal: FloatArray | None = None,
+    sensor: SensorModel | None = None,
+    tare_s: float | None = None,
 ) -> Demonstration:
     """Read a recording from a ROS 2 bag (folder, ``.mcap`` or ``.db3``).
 
@@ -220,7 +223,13 @@ def read_bag(
         Resample every stream onto a uniform clock at this rate; default: the wrench stamps.
     force_frame : {"world", "tool"}
         Frame of the wrench messages. ``"tool"`` rotates the force into the world frame with the
-        pose's orientation (interpolated by slerp).
+        pose's orientation (interpolated by slerp); short for ``sensor=SensorModel(frame="tool")``.
+    sensor : SensorModel, optional
+        The raw sensor (:mod:`tadmp.data.wrench`): its frame on the TCP, the tool's mass, a bias.
+        The force becomes the environment's, in the world frame.
+    tare_s : float, optional
+        Estimate the bias from the recording's first ``tare_s`` seconds (the tool still, in free
+        space).
     stage_names : sequence of str, optional
         The ordered stages of the stage topic; default: the order in which names first appear.
     goal : ndarray, shape (3,), optional
@@ -262,9 +271,17 @@ def read_bag(
         return align_to(t, (s.t_ns - t0) * 1e-9, s.values)
 
     position = on_clock(pose)[:, :3]
-    force = on_clock(wrench)
-    if force_frame == "tool":
-        force = _rotate_to_world(t, (pose.t_ns - t0) * 1e-9, pose.values[:, 3:], force, src)
+    raw = on_clock(wrench)
+    force = raw[:, :3]
+    if sensor is None and force_frame == "tool":
+        sensor = SensorModel(frame="tool")
+    if sensor is not None or tare_s is not None:
+        sensor = sensor or SensorModel()
+        quats = None
+        if sensor.frame == "tool":
+            quats = _orientation_on(t, (pose.t_ns - t0) * 1e-9, pose.values[:, 3:], src)
+        force = compensate(sensor, t, force, torque=raw[:, 3:], orientation=quats,
+                           position=position, tare_s=tare_s, source=src)  # fmt: skip
     velocity = on_clock(twist) if twist is not None else None
     labels, names = None, tuple(stage_names) if stage_names is not None else None
     if "stage" in streams and extra["stage"]:
@@ -296,9 +313,10 @@ def _recorded_stiffness(info: list[str], src: str) -> FloatArray | None:
     return arr
 
 
-def _rotate_to_world(
-    t: FloatArray, t_pose: FloatArray, quat_xyzw: FloatArray, force: FloatArray, src: str
+def _orientation_on(
+    t: FloatArray, t_pose: FloatArray, quat_xyzw: FloatArray, src: str
 ) -> FloatArray:
+    """The pose's orientation (x, y, z, w) at times ``t``, interpolated by slerp, (n, 4)."""
     from scipy.spatial.transform import Rotation, Slerp
 
     norms = np.linalg.norm(quat_xyzw, axis=1)
@@ -310,7 +328,7 @@ def _rotate_to_world(
         rot = Rotation.from_quat(np.repeat(quat_xyzw, t.size, axis=0))
     else:
         rot = Slerp(t_pose, Rotation.from_quat(quat_xyzw))(np.clip(t, t_pose[0], t_pose[-1]))
-    return np.asarray(rot.apply(force), dtype=np.float64)
+    return np.asarray(rot.as_quat(), dtype=np.float64)
 
 
 def _stage_labels(

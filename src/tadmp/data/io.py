@@ -14,6 +14,7 @@ from tadmp.data.csv import read_csv, write_csv
 from tadmp.data.demonstration import Demonstration
 from tadmp.data.labels import labels_from_intervals, read_labels
 from tadmp.data.npz import read_npz, write_npz
+from tadmp.data.wrench import SensorModel, compensate
 from tadmp.errors import DataError
 
 __all__ = ["load_demonstration", "save_demonstration"]
@@ -27,11 +28,15 @@ def load_demonstration(
     labels: str | os.PathLike[str] | None = None,
     goal: NDArray[np.float64] | None = None,
     topics: BagTopics | None = None,
+    sensor: SensorModel | None = None,
+    tare_s: float | None = None,
 ) -> Demonstration:
     """Read a recording, optionally with a labels YAML and an explicit goal (m).
 
     A labels YAML overrides any stage column (or stage topic) in the file. ``topics`` names the
-    topics of a bag (:class:`tadmp.data.bag.BagTopics`).
+    topics of a bag (:class:`tadmp.data.bag.BagTopics`). ``sensor`` and ``tare_s`` turn a raw
+    sensor's force into the environment's in the world frame (:func:`tadmp.data.wrench.compensate`;
+    a sensor frame on the tool needs a bag, whose poses carry the orientation).
     """
     p = Path(path)
     if not p.exists():
@@ -44,12 +49,17 @@ def load_demonstration(
         if goal is not None:
             demo = demo.replace(goal=goal)
     elif is_bag(p):
-        demo = read_bag(p, topics=topics, goal=goal)
+        demo = read_bag(p, topics=topics, goal=goal, sensor=sensor, tare_s=tare_s)
+        sensor = tare_s = None  # done
     else:
         raise DataError(
             f"unknown recording type {suffix or '(no extension)'!r}; supported: {list(FORMATS)}",
             path=str(p),
         )
+    if sensor is not None or tare_s is not None:  # a CSV's or NPZ's force
+        force = compensate(sensor or SensorModel(), demo.t, demo.force, position=demo.position,
+                           tare_s=tare_s, source=str(p))  # fmt: skip
+        demo = demo.replace(force=force)
     if labels is not None:
         intervals = read_labels(labels)
         idx, names = labels_from_intervals(demo.t - demo.t[0], intervals, source=str(labels))

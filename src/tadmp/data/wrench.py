@@ -33,12 +33,14 @@ from numpy.typing import NDArray
 from tadmp._validation import as_float_array
 from tadmp.errors import ConfigError, DataError
 
-__all__ = ["GRAVITY", "WRENCH_FRAMES", "SensorModel", "quaternion_matrix"]
+__all__ = ["GRAVITY", "STILL_M", "WRENCH_FRAMES", "SensorModel", "compensate", "quaternion_matrix"]
 
 FloatArray = NDArray[np.float64]
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 """Gravity in the world frame (m/s^2)."""
+STILL_M = 5e-4
+"""A recording's tare window must hold the tool within this (m) along every axis."""
 WRENCH_FRAMES = ("world", "tool")
 """``world``: the reading is in the world frame. ``tool``: in a sensor frame fixed to the TCP."""
 
@@ -237,3 +239,42 @@ class SensorModel:
             tau = as_float_array(torque_s, "tare torque", (f.shape[0], 3))
             bias[3:] = np.mean(tau - np.cross(self.tool_com_m, g_s), axis=0)
         return self.with_bias(bias)
+
+
+def compensate(
+    sensor: SensorModel,
+    t: FloatArray,
+    force: FloatArray,
+    *,
+    torque: FloatArray | None = None,
+    orientation: FloatArray | None = None,
+    position: FloatArray | None = None,
+    tare_s: float | None = None,
+    source: str | None = None,
+) -> FloatArray:
+    """A recording's raw force (n, 3) at times ``t`` (n,) (s) as ``f_env`` (n, 3) (N, world).
+
+    With ``tare_s`` the bias comes from the recording's first ``tare_s`` seconds, in which the
+    tool must hang free and stand still (``position`` (n, 3), within :data:`STILL_M`); the TCP
+    orientations (n, 4) are needed with a ``tool`` frame. A :class:`DataError` names ``source``.
+    """
+    if sensor.frame == "tool" and orientation is None:
+        raise DataError("wrench_frame 'tool' needs the TCP's orientation, which only a bag's pose "
+                        "messages carry (a CSV or NPZ recording's force must be in the world "
+                        "frame)", path=source)  # fmt: skip
+    if tare_s is not None:
+        if not tare_s > 0:
+            raise DataError(f"the tare time must be positive, got {tare_s}", path=source)
+        k = int(np.searchsorted(t, t[0] + tare_s, side="right"))
+        if t[-1] - t[0] < tare_s or k < 2:
+            raise DataError(f"the recording is shorter than the {tare_s} s tare", path=source)
+        if position is not None:
+            moved = float(np.ptp(position[:k], axis=0).max())
+            if moved > STILL_M:
+                raise DataError(f"the tool moved {1e3 * moved:.1f} mm in the first {tare_s} s "
+                                f"(limit {1e3 * STILL_M:.1f} mm): the tare needs it still in free "
+                                "space; record a still moment first or give a shorter --tare",
+                                path=source)  # fmt: skip
+        sensor = sensor.tare(force[:k], None if torque is None else torque[:k],
+                             None if orientation is None else orientation[:k])  # fmt: skip
+    return np.asarray(sensor.force(force, orientation), dtype=np.float64)
