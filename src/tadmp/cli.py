@@ -19,9 +19,11 @@ from typing import Any
 import numpy as np
 
 from tadmp import __version__
-from tadmp.config import LEARN, NODE, SIM
+from tadmp.config import EXECUTOR, LEARN, NODE, SIM
 from tadmp.errors import ConfigError, TadmpError, TadmpWarning
 
+EXIT_FAILED = 1
+"""A check that ran and found a problem (``tadmp ros2 check``)."""
 EXIT_USAGE = 2
 
 
@@ -420,6 +422,24 @@ def cmd_ros2_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_ros2_check(args: argparse.Namespace) -> int:
+    from tadmp.ros2.check import CheckConfig, Item, render
+    from tadmp.ros2.launch import check_robot
+
+    if not args.duration > 0 or (args.sign_check is not None and not args.sign_check > 0):
+        raise ConfigError("--duration and --sign-check need a positive number of seconds")
+    cfg = CheckConfig(min_rate_hz=args.min_rate_hz, max_interval_s=args.sensor_timeout)
+    result = check_robot(duration_s=args.duration, sensor=_sensor(args), model_path=args.model,
+                         config=cfg, sign_s=args.sign_check, tare=args.tare is not None,
+                         prompt=lambda text: print(text, file=sys.stderr, flush=True),
+                         ros_args=args.ros_args)  # fmt: skip
+    items = [Item(**it) for it in result["items"]]
+    verdict = "all checks passed" if result["passed"] else (
+        f"{sum(not it.ok for it in items)} of {len(items)} checks failed")  # fmt: skip
+    _emit(args, result, [*render(items), verdict])
+    return 0 if result["passed"] else EXIT_FAILED
+
+
 def cmd_ros2_record(args: argparse.Namespace) -> int:
     from tadmp.ros2.launch import record_bag
 
@@ -669,8 +689,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="run a model as an rclpy node beside a Cartesian controller",
         description="Subscribe current_pose, current_twist, ft_sensor_wrench; publish "
         "target_frame (pose mode) or target_twist (twist mode), stage and status (JSON); "
-        "services start and stop. Parameters: model_path, goal, command_mode, rate_hz, "
-        "sensor_timeout_s, autostart, recovery, max_speed, force_limit_n, exit_on_finish.",
+        "services start, stop and tare. Parameters: model_path, goal, workspace, command_mode, "
+        "rate_hz, sensor_timeout_s, resume_timeout_s, autostart, recovery, max_speed, "
+        "force_limit_n, exit_on_finish, sensor_qos, frame_id, wrench_frame, sensor_rotation, "
+        "sensor_offset_m, tool_mass_kg, tool_com_m, tare_on_start, tare_s, still_m.",
         epilog="example: tadmp ros2 run model.npz --autostart --ros-args -r __ns:=/robot",
     )
     p.add_argument("model", type=Path, help="model file from 'tadmp train'")
@@ -703,6 +725,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fault", metavar="KIND[@T[:D]]",
                    help="inject a sensor fault: dropout, stale, nan, inf, spike, bias (e.g. nan@5:0.1)")  # fmt: skip
     p.set_defaults(func=cmd_ros2_sim)
+
+    p = rsub.add_parser(
+        "check",
+        parents=[common, sensor],
+        help="listen to the robot's streams and check them, item by item, before a run",
+        description="Listen to current_pose, current_twist and ft_sensor_wrench (the robot "
+        "standing still in free space) and judge: each topic's rate and stamp jitter, frame_ids, "
+        "stamps in the future or far past, the wrench bias, gravity (with --tool-mass) and, with "
+        "--sign-check, the force's sign while you press the tool. With --tare the bias is judged as "
+        "the node's tare at its start removes it. Exit code 0 only if all pass.",
+        epilog="example: tadmp ros2 check --model model.npz --wrench-frame tool --tool-mass 1.2",
+    )
+    p.add_argument("--model", type=Path, help="judge the bias against this model's free space")
+    p.add_argument("--duration", type=float, default=3.0, help="seconds to listen (default 3)")
+    p.add_argument("--sign-check", type=float, metavar="SECONDS",
+                   help="then ask you to press the tool down for SECONDS: Fz must rise")  # fmt: skip
+    p.add_argument("--min-rate-hz", type=float, default=500.0,
+                   help="least rate of each stream (default 500 Hz)")  # fmt: skip
+    p.add_argument("--sensor-timeout", type=float, default=EXECUTOR.sensor_timeout_s,
+                   help="longest interval between messages, s (default: the node's "
+                   f"sensor_timeout_s, {EXECUTOR.sensor_timeout_s})")  # fmt: skip
+    p.set_defaults(func=cmd_ros2_check)
 
     p = rsub.add_parser(
         "record",

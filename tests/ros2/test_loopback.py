@@ -327,3 +327,33 @@ def test_the_search_bound_holds_under_a_force_bias_over_ros2(loop):
     assert final["abort_reason"] == "search_bound", final["message"]
     assert "travel bound" in final["message"] and "bound 10 mm" in final["message"]
     assert final["failure_detected"] and not final["recovery_succeeded"]
+
+
+@pytest.mark.parametrize(
+    ("offset", "robot", "check", "failing"),
+    [
+        (15, [], ["--model"], []),
+        (16, ["--ros-args", "-p", "wrench_bias:=[8.0,-5.0,12.0,0.0,0.0,0.0]"], ["--model"], ["bias"]),
+        (17, ["--ros-args", "-p", "stamp_offset_s:=-2.0"], [], ["stamps"]),
+        (18, RAW_ROBOT, ["--wrench-frame", "tool", "--sensor-rotation", _Q30.strip("[]"),
+                         "--tool-mass", "1.2", "--tool-com", "0,0,0.05", "--tare", "0.2"], []),
+    ],
+)  # fmt: skip
+def test_ros2_check_passes_a_good_robot_and_names_what_is_wrong(tmp_path, sim_model, offset, robot,
+                                                                check, failing):  # fmt: skip
+    dom = domain(offset)
+    sim = start(["ros2", "sim", "--model", str(sim_model[1]), *robot], dom, tmp_path / "sim.err")
+    try:
+        if check[:1] == ["--model"]:
+            check = ["--model", str(sim_model[1]), *check[1:]]
+        # a generous interval limit: the loaded CI machine's publish thread runs late at times
+        out = subprocess.run([*TADMP, "ros2", "check", "--duration", "2", "--sensor-timeout", "0.5",
+                              "--json", *check], env={**os.environ, "ROS_DOMAIN_ID": dom},
+                             capture_output=True, text=True, timeout=60)  # fmt: skip
+    finally:
+        end(sim)
+    result = json.loads(out.stdout)
+    bad = [it["name"] for it in result["items"] if not it["ok"]]
+    assert bad == failing, result["items"]
+    assert out.returncode == (1 if failing else 0) and result["passed"] == (not failing)
+    assert result["messages"]["ft_sensor_wrench"] > 1000

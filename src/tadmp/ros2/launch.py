@@ -16,7 +16,7 @@ from typing import Any
 from tadmp.data.bag import BagTopics
 from tadmp.ros2.messages import import_rclpy
 
-__all__ = ["record_bag", "run_executor_node", "run_sim_node"]
+__all__ = ["check_robot", "record_bag", "run_executor_node", "run_sim_node"]
 
 
 @contextlib.contextmanager
@@ -149,3 +149,45 @@ def record_bag(
         finally:
             recorder.destroy_node()
         return {"out": str(out), "duration_s": time.monotonic() - t0, "messages": recorder.counts}
+
+
+def check_robot(
+    *,
+    duration_s: float = 3.0,
+    sensor: Any = None,
+    model_path: str | os.PathLike[str] | None = None,
+    config: Any = None,
+    sign_s: float | None = None,
+    tare: bool = False,
+    prompt: Callable[[str], None] = print,
+    ros_args: Sequence[str] = (),
+) -> dict[str, Any]:
+    """Listen to the robot for ``duration_s`` (then, with ``sign_s``, ``prompt`` the user to
+    press the tool and listen that long again) and judge the streams
+    (:func:`tadmp.ros2.check.judge`): ``{"passed": bool, "items": [...]}``."""
+    from tadmp.model import TaskModel
+
+    model = None if model_path is None else TaskModel.load(model_path)
+    with _ros(ros_args) as context:
+        from tadmp.ros2.check import CheckNode, judge, listen
+
+        node = CheckNode(context=context)
+        executor = _executor(context)
+        executor.add_node(node)
+        try:
+            listen(node, lambda: executor.spin_once(timeout_sec=0.05), duration_s)
+            if sign_s is not None:
+                prompt(f"press the tool down onto a surface (or lift it from below) now, for "
+                       f"{sign_s:g} s: Fz must rise")  # fmt: skip
+                node.pressing = True
+                listen(node, lambda: executor.spin_once(timeout_sec=0.05), sign_s)
+        finally:
+            executor.remove_node(node)
+            executor.shutdown(timeout_sec=0.5)
+            heard = node.heard
+            node.destroy_node()
+    items = judge(heard, sensor=sensor, model=model, config=config, sign_check=sign_s is not None,
+                  tare=tare)  # fmt: skip
+    return {"passed": all(it.ok for it in items),
+            "items": [{"name": it.name, "ok": it.ok, "detail": it.detail} for it in items],
+            "messages": {k: len(v) for k, v in heard.stamps.items()}}  # fmt: skip

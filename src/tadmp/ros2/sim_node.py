@@ -12,7 +12,8 @@ fixture follows it), ``start`` (m), ``friction``, ``noise_n``, ``seed``, ``rate_
 (``KIND[@START[:DURATION]]`` of :mod:`tadmp.sim.faults`, seconds of simulated time from the first
 command received: ``dropout`` stops
 publishing, ``stale`` repeats the last messages with their old stamps, ``nan``, ``inf``,
-``spike``, ``bias`` corrupt the wrench), ``frame_id`` (of everything it publishes).
+``spike``, ``bias`` corrupt the wrench), ``frame_id`` (of everything it publishes),
+``stamp_offset_s`` (added to every stamp: a driver whose clock is off).
 
 A raw sensor, as a real arm's (:mod:`tadmp.data.wrench`): ``wrench_frame`` (``world``, or
 ``tool``: the wrench in a sensor frame fixed to the TCP), ``tcp_orientation`` (x, y, z, w: the
@@ -89,6 +90,7 @@ class SimNode(node_class()):  # type: ignore[misc]
         self.rate_hz = float(par("rate_hz", SIM.rate_hz).value)
         fault_text = str(par("fault", "").value)
         self.frame_id = str(par("frame_id", "world").value)
+        self.stamp_offset_s = float(par("stamp_offset_s", 0.0).value)
         q = np.array(par("tcp_orientation", [0.0, 0.0, 0.0, 1.0]).value, dtype=np.float64)
         self.sensor = SensorModel(
             frame=str(par("wrench_frame", "world").value),
@@ -198,7 +200,7 @@ class SimNode(node_class()):  # type: ignore[misc]
                 next_t = time.perf_counter()
                 self.late_restarts += 1
             obs = env.step(self._follow(time.perf_counter()))
-            now = float(self.get_clock().now().nanoseconds) * 1e-9
+            now = float(self.get_clock().now().nanoseconds) * 1e-9 + self.stamp_offset_s
             seen: Observation | None = obs._replace(t=now)
             if self._fault is not None and self._t_first_command is not None:
                 # a fault's time counts from the first command (the execution's start); the
