@@ -1,6 +1,12 @@
 """ROS 2 loop over loopback: rate held and command latency, over 10 s of a nominal insertion.
 
 Run: python benchmarks/ros2_loop.py [--seconds 10] [--out benchmarks/ros2_loop.json]
+
+Then, in the same run, with the same simulated robot and listener, a bare rclpy responder in the
+node's place (this file with ``--bare``): it subscribes the same three streams with the same QoS
+and executor and publishes a PoseStamped on every wrench, with nothing in between. The difference
+between the two is what tadmp's node costs; the rest is the transport and the machine.
+
 Needs the ros2 and sim extras. Starts ``tadmp ros2 sim`` and ``tadmp ros2 run`` as two processes
 (discovery on this host only, a ROS domain of their own), lets the execution run 3 s, then reads
 over the next ``--seconds``:
@@ -25,9 +31,10 @@ from pathlib import Path
 
 import numpy as np
 
-DOMAIN = str(150 + os.getpid() % 50)
+DOMAIN = os.environ.get("TADMP_BENCH_DOMAIN", str(150 + os.getpid() % 50))  # --bare: the parent's
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_DOMAIN_ID"] = DOMAIN
+os.environ["TADMP_BENCH_DOMAIN"] = DOMAIN
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
 
@@ -42,7 +49,9 @@ def train(folder: Path) -> Path:
     return path
 
 
-def measure(seconds: float, mode: str) -> dict:
+def measure(seconds: float, mode: str, bare: bool = False) -> dict:
+    """The loop with tadmp's node, or (``bare``) with the bare responder in its place; the same
+    robot and the same listener either way."""
     import rclpy
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from rclpy.executors import SingleThreadedExecutor
@@ -53,9 +62,13 @@ def measure(seconds: float, mode: str) -> dict:
     window = int(seconds * 1000)
     cli = [sys.executable, "-m", "tadmp.cli", "ros2"]
     sim = subprocess.Popen([*cli, "sim", "--model", str(model)], stderr=subprocess.DEVNULL)
-    ex = subprocess.Popen([*cli, "run", str(model), "--autostart", "--command-mode", mode,
-                           "--ros-args", "-p", f"stats_window:={window}"],
-                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    if bare:
+        ex = subprocess.Popen([sys.executable, __file__, "--bare", "--seconds", str(seconds)],
+                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)  # fmt: skip
+    else:
+        ex = subprocess.Popen([*cli, "run", str(model), "--autostart", "--command-mode", mode,
+                               "--ros-args", "-p", f"stats_window:={window}"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
     rclpy.init()
     node = rclpy.create_node("tadmp_bench_listener")
     counts = {"command": 0}
@@ -74,7 +87,8 @@ def measure(seconds: float, mode: str) -> dict:
     executor.add_node(node)
     try:
         t_end = time.monotonic() + 60
-        while time.monotonic() < t_end and not any(s.get("ticks", 0) > 0 for s in status):
+        while time.monotonic() < t_end and not (any(s.get("ticks", 0) > 0 for s in status)
+                                                or (bare and counts["command"] > 100)):  # fmt: skip
             executor.spin_once(timeout_sec=0.05)
         t_start = time.monotonic() + 3.0
         while time.monotonic() < t_start:
@@ -85,13 +99,18 @@ def measure(seconds: float, mode: str) -> dict:
             executor.spin_once(timeout_sec=0.05)
         elapsed = time.monotonic() - t0
         c1 = dict(counts)
-        last = status[-1]
+        last = status[-1] if status else {}
+        if bare:  # it measures its own 3 + seconds s and prints them
+            out, _ = ex.communicate(timeout=seconds + 60)
     finally:
         for p in (ex, sim):
-            p.send_signal(signal.SIGINT)
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
             p.wait(timeout=20)
         node.destroy_node()
         rclpy.shutdown()
+    if bare:
+        return {**json.loads(out), "listener_commands_per_s": (c1["command"] - c0["command"]) / elapsed}
     return {
         "command_mode": mode,
         "seconds": round(elapsed, 2),
@@ -100,9 +119,65 @@ def measure(seconds: float, mode: str) -> dict:
         "receive_latency_us": last.get("receive_latency_us"),
         "wrench_gaps": last.get("wrench_gaps"),
         "listener_commands_per_s": (c1["command"] - c0["command"]) / elapsed,
-        "mode_at_end": last["mode"],
-        "message_at_end": last["message"],
+        "mode_at_end": last.get("mode"),
+        "message_at_end": last.get("message"),
     }
+
+
+def bare_responder(seconds: float) -> dict:
+    """The bare pair's subscriber: on each wrench, one PoseStamped out; stamp -> publication."""
+    import rclpy
+    from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+    from rclpy.experimental import EventsExecutor
+
+    from tadmp.ros2.messages import sensor_qos
+
+    rclpy.init()
+    node = rclpy.create_node("tadmp_bench_bare")
+    pub = node.create_publisher(PoseStamped, "target_frame", 10)
+    out = PoseStamped()
+    lat: list[float] = []
+    rx: list[float] = []
+    state = {"p": None}
+
+    def on_pose(m) -> None:
+        state["p"] = m.pose.position
+
+    def on_wrench(m) -> None:
+        r = node.get_clock().now().nanoseconds
+        st = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        if state["p"] is not None:
+            out.pose.position = state["p"]
+        out.header.stamp = m.header.stamp
+        pub.publish(out)
+        done = node.get_clock().now().nanoseconds
+        rx.append((r - st) * 1e-3)
+        lat.append((done - st) * 1e-3)
+
+    qos = sensor_qos("reliable")
+    node.create_subscription(PoseStamped, "current_pose", on_pose, qos)
+    node.create_subscription(TwistStamped, "current_twist", lambda m: None, qos)
+    node.create_subscription(WrenchStamped, "ft_sensor_wrench", on_wrench, qos)
+    executor = EventsExecutor()
+    executor.add_node(node)
+    t_end = time.monotonic() + 60
+    while time.monotonic() < t_end and len(lat) < 100:  # the streams are up
+        executor.spin_once(timeout_sec=0.05)
+    lat.clear()
+    rx.clear()
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 3.0 + seconds:
+        executor.spin_once(timeout_sec=0.05)
+        if time.monotonic() - t0 < 3.0:
+            lat.clear()
+            rx.clear()
+    n = len(lat)
+    node.destroy_node()
+    rclpy.shutdown()
+    return {"responses_per_s": n / seconds,
+            "latency_us": {"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99))},
+            "receive_latency_us": {"median": float(np.median(rx)),
+                                   "p99": float(np.percentile(rx, 99))}}  # fmt: skip
 
 
 def main() -> None:
@@ -110,8 +185,13 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--mode", choices=("pose", "twist"), default="pose")
     ap.add_argument("--out", type=Path)
+    ap.add_argument("--bare", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.bare:
+        print(json.dumps(bare_responder(args.seconds)))
+        return
     res = measure(args.seconds, args.mode)
+    res["bare_rclpy_pair"] = measure(args.seconds, "pose", bare=True)
     text = json.dumps(res, indent=2)
     print(text)
     if args.out:

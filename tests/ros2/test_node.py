@@ -49,7 +49,8 @@ def make_node(context, sim_model):
                 node._window.add(t, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), sim_model[0].dmp.start_,
                                  (0.0, 0.0, 0.0, 1.0))  # fmt: skip
         sent = []
-        node._cmd_pub.publish = sent.append  # what the node commands, in order
+        # what the node commands, in order (copies: the node fills one message in place)
+        node._cmd_pub.publish = lambda m: sent.append(copy.deepcopy(m))
         node.sent = sent
         nodes.append(node)
         return node

@@ -166,6 +166,9 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             self.workspace = box.reshape(2, 3)
         self.execution: Executor | None = None
         self.running = False
+        # an executor built once here loads the compiled tick (about 0.4 s): a start inside a
+        # wrench callback then takes well under a millisecond instead of holding the streams off
+        Executor(model, goal=self.goal, log=False)
 
         self._pos: FloatArray | None = None
         self._orientation: Any = None
@@ -205,8 +208,10 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self.create_subscription(WrenchStamped, "ft_sensor_wrench", self._on_wrench, qos)
         if self.command_mode == "pose":
             self._cmd_pub = self.create_publisher(PoseStamped, "target_frame", 10)
+            self._cmd_msg: Any = PoseStamped()
         else:
             self._cmd_pub = self.create_publisher(TwistStamped, "target_twist", 10)
+            self._cmd_msg = TwistStamped()
         self._stage_pub = self.create_publisher(String, "stage", 10)
         self._status_pub = self.create_publisher(String, "status", 10)
         self.create_service(Trigger, "start", self._srv_start)
@@ -433,13 +438,24 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
 
     # ---------------------------------------------------------- publishing
     def _publish_command(self, cmd: Command) -> None:
+        """Publish ``cmd`` in the one command message of this node, filled in place (no message
+        is built per tick; ``publish`` serialises it at once)."""
         self._last_cmd = cmd
-        now = self._now()
-        frame = self.frame_id or self._pose_frame or "world"
+        m = self._cmd_msg
+        ns = self.get_clock().now().nanoseconds
+        m.header.stamp.sec, m.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+        m.header.frame_id = self.frame_id or self._pose_frame or "world"
         if self.command_mode == "pose":
-            self._cmd_pub.publish(pose_msg(now, cmd.position, self._hold_orientation, frame))
+            x = cmd.position
+            pos = m.pose.position
+            pos.x, pos.y, pos.z = float(x[0]), float(x[1]), float(x[2])
+            if self._hold_orientation is not None:
+                m.pose.orientation = self._hold_orientation
         else:
-            self._cmd_pub.publish(twist_msg(now, self._twist_for(cmd, time.monotonic()), frame))
+            v = self._twist_for(cmd, time.monotonic())
+            lin = m.twist.linear
+            lin.x, lin.y, lin.z = float(v[0]), float(v[1]), float(v[2])
+        self._cmd_pub.publish(m)
 
     def _twist_for(self, cmd: Command, now: float) -> FloatArray:
         """Twist that makes the controller's setpoint follow ``cmd.position``.
