@@ -353,6 +353,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         quick=args.quick,
         jobs=args.jobs,
         seeds=args.seeds,
+        demos=args.demos,
         force_margin=_margin(args.force_margin),
         progress=progress,
     )
@@ -670,6 +671,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="few trials (about a minute)")
     p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: all cores)")
     p.add_argument("--seeds", type=int, default=20, help="classification trials (default 20)")
+    p.add_argument("--demos", type=int, default=None,
+                   help="simulated demonstrations, each with its own model, every experiment on "
+                   "each (default 5; 2 with --quick)")  # fmt: skip
     p.add_argument("--force-margin", type=float, default=LEARN.force_margin,
                    help="the detector's force margin (see 'tadmp train'; default "
                    f"{LEARN.force_margin}, 0: off)")  # fmt: skip

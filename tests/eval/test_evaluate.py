@@ -11,7 +11,8 @@ pytest.importorskip("hmmlearn")
 from tadmp.cli import main
 from tadmp.eval.experiments import build_specs
 
-SECTIONS = ("demonstration", "classification", "intervals", "goals", "detection", "recovery", "summary")
+SECTIONS = ("demonstration", "classification", "intervals", "goals", "detection", "recovery", "summary",
+            "demonstrations", "across_demonstrations")
 
 
 @pytest.fixture(scope="module")
@@ -50,6 +51,29 @@ def test_report_and_metrics_hold_every_section(quick):
     assert default["n_went_in"] == round(went_in) and default["n_jams"] >= 1
     assert default["detection_rate"] == 1.0
     assert default["went_in_flagged"] <= det["transition tolerant, 10 samples"]["went_in_flagged"]
+
+
+def test_every_experiment_runs_on_several_demonstrations(quick):
+    metrics = json.loads((quick / "metrics.json").read_text())
+    demos = metrics["demonstrations"]
+    assert [d["seed"] for d in demos] == [0, 1]  # --quick: 2 by default
+    assert demos[0]["model_sha256_12"] != demos[1]["model_sha256_12"]  # each its own model
+    assert metrics["n_trials"] == 2 * len(build_specs(True, 20))
+    h0 = demos[0]["metrics"]
+    qda0 = metrics["classification"]["accuracy"]["QDA (paper, per sample)"]
+    assert h0["stage_accuracy_mean"] == qda0["mean"]  # the top level is demonstration 0's
+    across = metrics["across_demonstrations"]
+    accs = [d["metrics"]["stage_accuracy_mean"] for d in demos]
+    assert across["stage_accuracy_mean"]["mean"] == pytest.approx(sum(accs) / 2)
+    assert across["stage_accuracy_mean"]["min"] == min(accs)
+    fa = across["false_alarms"]
+    assert fa["of"] == sum(d["metrics"]["n_nominal"] for d in demos) == 8
+    assert fa["count"] == sum(d["metrics"]["false_alarms"] for d in demos)
+    assert across["jams_flagged"]["count"] == across["jams_flagged"]["of"]  # every jam flagged
+    report = (quick / "report.md").read_text()
+    assert "## 0. Across demonstrations" in report and "| seed 1 |" in report
+    assert any(r["quantity"].startswith("stage accuracy across 2 demonstrations")
+               for r in metrics["summary"])  # fmt: skip
 
 
 def test_resume_runs_nothing_again(quick, capsys):

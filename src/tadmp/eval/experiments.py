@@ -25,6 +25,7 @@ from tadmp.core.anomaly import FailureDetector
 from tadmp.core.features import stage_features
 from tadmp.core.segments import accuracy, monotone_intervals, transition_errors
 from tadmp.data.demonstration import Demonstration
+from tadmp.errors import ConfigError
 from tadmp.eval.baselines import fit_baselines
 from tadmp.eval.stats import summarise, wilson
 from tadmp.eval.trials import TrialSpec, load_arrays, run_all
@@ -32,7 +33,7 @@ from tadmp.model import TaskModel
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
 
-__all__ = ["build_specs", "evaluate"]
+__all__ = ["DEFAULT_DEMOS", "build_specs", "evaluate"]
 
 
 def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
@@ -255,25 +256,25 @@ def _recovery(specs, results) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------ driver
-def evaluate(
-    out_dir: Path,
-    *,
-    quick: bool = False,
-    jobs: int | None = None,
-    seeds: int = 20,
-    force_margin: float | None = LEARN.force_margin,
-    progress: Callable[[int, int], None] | None = None,
-) -> dict[str, Any]:
-    """Run (or resume) the evaluation into ``out_dir``; write ``report.md``, ``metrics.json``,
-    figures; return the metrics. ``force_margin`` goes to the detector of the trained model (see
-    :class:`tadmp.core.anomaly.FailureDetector`)."""
-    from tadmp.eval.report import write_report
+DEFAULT_DEMOS = {"full": 5, "quick": 2}
+"""Demonstrations ``evaluate`` runs its experiments on by default (simulated seeds 0, 1, ...)."""
 
-    t0 = time.perf_counter()
-    out_dir.mkdir(parents=True, exist_ok=True)
+
+def _evaluate_demo(
+    out_dir: Path,
+    seed: int,
+    *,
+    quick: bool,
+    jobs: int | None,
+    seeds: int,
+    force_margin: float | None,
+    progress: Callable[[int, int], None] | None,
+):
+    """Every experiment on the demonstration of teleoperation seed ``seed``: its metrics, and
+    what the report needs (demonstration, model, specs, trials folder)."""
     scene = SceneParams()
-    demo = teleop_demonstration(0, scene)
-    model_path = out_dir / "model.npz"
+    demo = teleop_demonstration(seed, scene)
+    model_path = out_dir / ("model.npz" if seed == 0 else f"model_demo{seed}.npz")
     model = TaskModel.learn(demo, stiffness=np.array(scene.stiffness), force_margin=force_margin)
     model.save(model_path)
     specs = build_specs(quick, seeds)
@@ -283,6 +284,7 @@ def evaluate(
     results = run_all(model_path, specs, trials_dir, jobs=jobs, progress=progress)
     metrics: dict[str, Any] = {"quick": quick, "n_trials": len(specs), "model_sha256_12": digest}
     metrics["demonstration"] = {
+        "seed": seed,
         "duration_s": demo.duration,
         "intervals_s": {
             iv.name: [round(iv.start, 2), round(iv.end, 2)] for iv in demo.stage_intervals()
@@ -294,12 +296,107 @@ def evaluate(
     metrics["goals"] = _goals(model, trials_dir, specs, results, qda_mean)
     metrics["detection"] = _detection(model, demo, trials_dir, specs, results)
     metrics["recovery"] = _recovery(specs, results)
+    return metrics, demo, model, specs, trials_dir
+
+
+TADMP_DETECTOR = f"tadmp default ({LEARN.persistence} samples, force margin {LEARN.force_margin})"
+
+
+def _headline(m: dict[str, Any]) -> dict[str, Any]:
+    """One demonstration's headline numbers (``metrics.json``: ``demonstrations[i].metrics``)."""
+    acc = m["classification"]["accuracy"]
+    det = m["detection"]["variants"].get(TADMP_DETECTOR)
+    three = next((r for r in m["recovery"]["paper"] if r["offset_mm"] == 3.0), None)
+    online = [r["stage_accuracy"] for r in m["goals"]["runs"]]
+    out: dict[str, Any] = {
+        "stage_accuracy_mean": acc["QDA (paper, per sample)"]["mean"],
+        "stage_accuracy_min": acc["QDA (paper, per sample)"]["min"],
+        "stage_accuracy_filter_mean": acc["QDA + left-to-right filter (tadmp)"]["mean"],
+        "goal_runs_succeeded": float(np.mean([r["success"] for r in m["goals"]["runs"]])),
+        "goal_runs_online_accuracy_min": float(np.min(online)) if online else math.nan,
+        "all_succeed_up_to_mm": m["recovery"]["all_succeed_up_to_mm"],
+        "success_3mm": three["success_rate"] if three else math.nan,
+        "recovery_time_3mm_median_s": three["recovery_time_s_median"] if three else None,
+    }
+    if det is not None:  # the model's detector (force margin as evaluated)
+        out.update(false_alarms=round(det["false_alarm_rate"] * det["n_nominal"]),
+                   n_nominal=det["n_nominal"],
+                   jams_flagged=round(det["detection_rate"] * det["n_jams"]) if det["n_jams"] else 0,
+                   n_jams=det["n_jams"])  # fmt: skip
+    return out
+
+
+def _across(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The headline numbers over the demonstrations: mean, min, max and a 95 % interval of the
+    mean for each quantity; counts pooled, with a Wilson interval."""
+    out: dict[str, Any] = {"n_demonstrations": len(rows)}
+    counts = {"false_alarms": "n_nominal", "jams_flagged": "n_jams"}
+    for key in rows[0]:
+        if key in counts.values():
+            continue
+        vals = np.array([np.nan if r.get(key) is None else r[key] for r in rows], dtype=float)
+        if key in counts:
+            k, n = int(np.nansum(vals)), int(sum(r[counts[key]] for r in rows))
+            out[key] = {"count": k, "of": n, "rate": k / n if n else math.nan,
+                        "ci95": list(wilson(k, n))}  # fmt: skip
+        else:
+            out[key] = summarise(vals)
+    return out
+
+
+def evaluate(
+    out_dir: Path,
+    *,
+    quick: bool = False,
+    jobs: int | None = None,
+    seeds: int = 20,
+    demos: int | None = None,
+    force_margin: float | None = LEARN.force_margin,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Run (or resume) the evaluation into ``out_dir``; write ``report.md``, ``metrics.json``,
+    figures; return the metrics. ``force_margin`` goes to the detector of the trained model (see
+    :class:`tadmp.core.anomaly.FailureDetector`).
+
+    Every experiment runs on each of ``demos`` simulated demonstrations (teleoperation seeds 0,
+    1, ...; default :data:`DEFAULT_DEMOS`), each with its own model. The sections of the report and
+    the top level of ``metrics.json`` are demonstration 0's (the paper's protocol: one
+    demonstration); ``demonstrations`` lists every one's headline numbers and
+    ``across_demonstrations`` sums them up.
+    """
+    from tadmp.eval.report import write_report
+
+    n_demos = DEFAULT_DEMOS["quick" if quick else "full"] if demos is None else int(demos)
+    if n_demos < 1:
+        raise ConfigError(f"demos must be at least 1, got {demos}")
+    t0 = time.perf_counter()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    per_demo = []
+    first = None
+    for seed in range(n_demos):
+        part = _evaluate_demo(out_dir, seed, quick=quick, jobs=jobs, seeds=seeds,
+                              force_margin=force_margin,
+                              progress=None if progress is None else _offset(progress, seed, n_demos))  # fmt: skip
+        if first is None:
+            first = part
+        per_demo.append({"seed": seed, "model_sha256_12": part[0]["model_sha256_12"],
+                         "metrics": _headline(part[0])})  # fmt: skip
+    assert first is not None
+    metrics, demo, model, specs, trials_dir = first
+    metrics["n_trials"] = len(specs) * n_demos
+    metrics["demonstrations"] = per_demo
+    metrics["across_demonstrations"] = _across([d["metrics"] for d in per_demo])
     metrics["summary"] = _summary(metrics)
     metrics["wall_time_s"] = time.perf_counter() - t0
     write_report(out_dir, metrics, demo, model, specs, trials_dir)
     with atomic_write(out_dir / "metrics.json", "w") as fh:
         json.dump(metrics, fh, indent=2, default=float)
     return metrics
+
+
+def _offset(progress: Callable[[int, int], None], i: int, n: int) -> Callable[[int, int], None]:
+    """Progress of demonstration ``i`` of ``n`` as progress over all of them."""
+    return lambda done, total: progress(i * total + done, n * total)
 
 
 def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
@@ -309,7 +406,33 @@ def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
     rec = m["recovery"]
     three = next((r for r in rec["paper"] if r["offset_mm"] == 3.0), None)
     ours_iv = m["intervals"]["predicted_s"]
-    return [
+    across = m.get("across_demonstrations")
+    rows = []
+    if across is not None:
+        n = across["n_demonstrations"]
+        a, fa, jam = (
+            across["stage_accuracy_mean"],
+            across.get("false_alarms"),
+            across.get("jams_flagged"),
+        )
+        s3 = across["success_3mm"]
+        rows = [
+            {"quantity": f"stage accuracy across {n} demonstrations", "paper": "one demonstration",
+             "ours": f"{100 * a['mean']:.1f} % mean (min {100 * a['min']:.1f} %, 95 % CI "
+                     f"{100 * a['ci95'][0]:.1f}-{100 * a['ci95'][1]:.1f} %); lowest trial "
+                     f"{100 * across['stage_accuracy_min']['min']:.1f} %",
+             "how": "each demonstration's model on its nominal trials (mean over trials, then over "
+                    "demonstrations)"},
+            {"quantity": f"false alarms / jams flagged, {n} demonstrations", "paper": "-",
+             "ours": "n/a" if fa is None or jam is None else
+                     f"{fa['count']}/{fa['of']} nominal runs; {jam['count']}/{jam['of']} jams",
+             "how": "tadmp's default detector, offline on the logged runs"},
+            {"quantity": f"recovery at 3 mm, {n} demonstrations", "paper": "up to 3 mm",
+             "ours": f"{100 * s3['mean']:.0f} % mean (min {100 * s3['min']:.0f} %); every run up "
+                     f"to {across['all_succeed_up_to_mm']['min']:.0f} mm in every demonstration",
+             "how": "the paper spiral, 8 directions (2 with --quick) per offset"},
+        ]  # fmt: skip
+    paper = [
         {"quantity": "overall stage accuracy, one trial (Table II)", "paper": "95 %",
          "ours": f"{100 * m['intervals']['accuracy']:.1f} % (QDA, trial {m['intervals']['trial']})",
          "how": "per-sample QDA against ground truth from contact and geometry"},
@@ -325,3 +448,4 @@ def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
          "insertion 32.34-38.0 s", "ours": ", ".join(f"{k} {v[0]}-{v[1]}" for k, v in ours_iv.items()) + " s",
          "how": "monotone fit of the per-sample prediction of one trial"},
     ]  # fmt: skip
+    return [*paper, *rows]

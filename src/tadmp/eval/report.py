@@ -122,11 +122,54 @@ def write_report(
     demonstration_figure(demo, out / "demonstration.png")
     figs = _figures(out, m, model, specs, trials)
     L: list[str] = ["# tadmp evaluate", ""]
+    demos = m.get("demonstrations", [])
     L += [
-        f"{'Quick run' if m['quick'] else 'Full run'}: {m['n_trials']} simulated trials, one demonstration, "
-        f"{m['wall_time_s']:.0f} s. Every number below is in `metrics.json` under the key in brackets.",
+        f"{'Quick run' if m['quick'] else 'Full run'}: {m['n_trials']} simulated trials over "
+        f"{max(len(demos), 1)} demonstration(s), {m['wall_time_s']:.0f} s. Sections 1-6 are "
+        "demonstration 0's (the paper's protocol: one demonstration); section 0 gives every "
+        "demonstration's. Every number below is in `metrics.json` under the key in brackets.",
         "",
     ]
+    if demos:
+        L += [
+            "## 0. Across demonstrations (`demonstrations`, `across_demonstrations`)",
+            "",
+            "Each simulated demonstration (teleoperation seed) trains its own model, which runs "
+            "every experiment.",
+            "",
+            "| demonstration | stage accuracy (mean, min over trials) | with the filter | false "
+            "alarms | jams flagged | all succeed up to | success at 3 mm | recovery time at 3 mm "
+            "(median) |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for d in demos:
+            h = d["metrics"]
+            t3 = h["recovery_time_3mm_median_s"]
+            L.append(
+                f"| seed {d['seed']} | {_pct(h['stage_accuracy_mean'])}, "
+                f"{_pct(h['stage_accuracy_min'])} | {_pct(h['stage_accuracy_filter_mean'])} | "
+                f"{h.get('false_alarms', '-')}/{h.get('n_nominal', '-')} | "
+                f"{h.get('jams_flagged', '-')}/{h.get('n_jams', '-')} | "
+                f"{h['all_succeed_up_to_mm']:.0f} mm | {_pct(h['success_3mm'])} | "
+                + ("-" if t3 is None else f"{t3:.1f} s")
+                + " |"
+            )
+        a = m["across_demonstrations"]
+        acc = a["stage_accuracy_mean"]
+        L += [
+            "",
+            f"Over the {a['n_demonstrations']} demonstrations: stage accuracy {_pct(acc['mean'])} "
+            f"mean (min {_pct(acc['min'])}, max {_pct(acc['max'])}, 95 % CI of the mean "
+            f"{_pct(acc['ci95'][0])}-{_pct(acc['ci95'][1])}); lowest single trial "
+            f"{_pct(a['stage_accuracy_min']['min'])}.",
+        ]
+        for key, what in (("false_alarms", "false alarms on nominal runs"),
+                          ("jams_flagged", "jams flagged")):  # fmt: skip
+            if key in a:
+                k = a[key]
+                L.append(f"{what[0].upper() + what[1:]}: {k['count']}/{k['of']} (95 % CI "
+                         f"{_pct(k['ci95'][0])}-{_pct(k['ci95'][1])}).")  # fmt: skip
+        L.append("")
     L += [
         "## 7. Summary against the paper (`summary`)",
         "",
