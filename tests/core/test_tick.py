@@ -105,7 +105,7 @@ def test_jam_recovery_and_resume_are_equal(model, demo):
 @pytest.mark.parametrize(
     ("spiral", "reason"),
     [({"pattern": "constant_speed"}, None), ({"max_radius": 1.5e-3}, "radius_exhausted"),
-     ({"timeout_s": 2.0}, "timeout"), ({"axial_bound_m": 1e-3}, "search_bound")],
+     ({"timeout_s": 2.0}, "timeout"), ({"descent_bound_m": 1e-3}, "search_bound")],
 )  # fmt: skip
 def test_search_variants_and_their_ends_are_equal(model, demo, spiral, reason):
     robot = lambda: FakeRobot(demo.position[0], hole_offset=(0.003, 0.0))

@@ -325,7 +325,7 @@ def test_the_search_bound_holds_under_a_force_bias_over_ros2(loop):
                              ["--autostart", "--exit-on-finish"])  # fmt: skip
     final, state = finish(listener, sim, ex, timeout=150)
     assert final["abort_reason"] == "search_bound", final["message"]
-    assert "travel bound" in final["message"] and "bound 10 mm" in final["message"]
+    assert "travel bound" in final["message"] and "bounds +10/-50 mm" in final["message"]
     assert final["failure_detected"] and not final["recovery_succeeded"]
 
 

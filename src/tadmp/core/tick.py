@@ -92,6 +92,7 @@ CF_SP_HOLD = _C.scalar("spiral.align_hold_s")
 CF_SP_DROP = _C.scalar("spiral.drop_m")
 CF_SP_LIMIT = _C.scalar("spiral.force_limit_n")
 CF_SP_AXIAL_BOUND = _C.scalar("spiral.axial_bound_m")
+CF_SP_DESCENT_BOUND = _C.scalar("spiral.descent_bound_m")
 CF_SP_LATERAL_BOUND = _C.scalar("spiral.lateral_bound_m")
 CF_SP_TIMEOUT = _C.scalar("spiral.timeout_s")
 OC_W = _C.block("w", ("n", "K", "n"))  # whiteners with the standardisation folded in
@@ -286,8 +287,8 @@ def _spiral_step(C, at, S, p, f, t, target):
     if holding and p[2] < z0 - C[CF_SP_DROP]:
         return False
     center = _block(S, at, OS_CENTER, at[DIM_P])
-    bound = C[CF_SP_AXIAL_BOUND]
-    if (abs(S[SP_Z_SET] - S[SP_Z_SET0]) > bound or abs(p[2] - z0) > bound
+    dz_set, dz = S[SP_Z_SET] - S[SP_Z_SET0], p[2] - z0
+    if (max(dz_set, dz) > C[CF_SP_AXIAL_BOUND] or min(dz_set, dz) < -C[CF_SP_DESCENT_BOUND]
             or math.hypot(p[0] - center[0], p[1] - center[1]) > C[CF_SP_LATERAL_BOUND]):  # fmt: skip
         return False  # search_bound
     s_time, theta, radius = S[SP_S_TIME], S[SP_THETA], S[SP_RADIUS]

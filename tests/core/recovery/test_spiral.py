@@ -131,18 +131,28 @@ def test_alignment_needs_the_whole_lateral_force_low(lateral):
     assert res.reason == "aligned"
 
 
-@pytest.mark.parametrize("bias", [15.0, -15.0])
-def test_a_force_bias_cannot_drive_the_search_beyond_its_travel_bound(bias):
+@pytest.mark.parametrize(("bias", "bound"), [(15.0, 0.01), (-15.0, -0.05)])
+def test_a_force_bias_cannot_drive_the_search_beyond_its_travel_bound(bias, bound):
     # free space (no part): the reading is the bias alone. +15 N says "pressing too hard" and the
-    # force control climbs; -15 N says "not touching" and it descends
+    # force control climbs (10 mm up at most); -15 N says "not touching" and it descends (50 mm)
     s = SpiralSearch()
     res, t, path = run(s, lambda t, sp: np.array([0.0, 0.0, bias]))
     assert res.reason == "search_bound"
     z_set0 = Z0 - 0.002  # the setpoint the search started from (run's start)
-    assert np.abs(path[:, 2] - z_set0).max() <= s.axial_bound_m + 1e-4  # one tick past, no more
-    assert t < 2.0  # 10 mm at the z rate bound (10 mm/s), not the 45 s timeout
-    assert s.evidence()["z_travel_m"] == pytest.approx(np.sign(bias) * 0.01, abs=2e-4)
+    assert np.abs(path[:, 2] - z_set0).max() <= abs(bound) + 1e-4  # one tick past, no more
+    assert t < abs(bound) / 0.01 + 0.1  # at the z rate bound (10 mm/s), not the 45 s timeout
+    assert s.evidence()["z_travel_m"] == pytest.approx(bound, abs=2e-4)
     assert "travel bound" in s.describe("search_bound")
+
+
+def test_a_peg_sliding_down_into_the_hole_is_no_bound():
+    # the measured height drops 20 mm (the peg slides in along a wall, forces still high)
+    s = SpiralSearch()
+    s.start(0.0, np.array([0.0, 0.0, Z0]), Z0 - 0.002)
+    res = s.step(1e-3, np.array([0.0, 0.0, Z0 - 0.02]), np.array([4.0, 0.0, 7.0]))
+    assert not res.done
+    res = s.step(2e-3, np.array([0.0, 0.0, Z0 - 0.051]), np.array([4.0, 0.0, 7.0]))
+    assert res.reason == "search_bound"  # deeper than 50 mm: not an insertion
 
 
 def test_a_measured_position_pushed_away_ends_the_search():
@@ -154,5 +164,5 @@ def test_a_measured_position_pushed_away_ends_the_search():
     assert res.reason == "search_bound"
     s.start(0.0, np.array([0.0, 0.0, Z0]), Z0 - 0.002)
     res = s.step(1e-3, np.array([0.0, 0.0, Z0 + 0.011]), np.array([0.0, 0.0, 7.0]))
-    assert res.reason == "search_bound"
+    assert res.reason == "search_bound"  # lifted 11 mm off the part
     assert SpiralSearch(max_radius=5e-3).lateral_bound_m == pytest.approx(7e-3)

@@ -36,12 +36,13 @@ class SpiralSearch(RecoveryStrategy):
     ``drop_m`` below the height where the search started. While the force condition holds the spiral
     stops, so the peg can fall into the hole.
 
-    The search stays within a travel bound from where it started: the z setpoint within
-    ``axial_bound_m`` of the setpoint at the start (which already presses), the measured height
-    within ``axial_bound_m`` of the height at the start, the measured lateral position within
-    ``lateral_bound_m`` of the centre (default: ``max_radius`` plus 2 mm). A biased force reading
-    would otherwise let the force control climb away from the part (or push through it) without
-    limit.
+    The search stays within a travel bound from where it started: the z setpoint (from the
+    setpoint at the start, which already presses) and the measured height (from the height at the
+    start) at most ``axial_bound_m`` up, away from the part, and at most ``descent_bound_m`` down
+    (a peg that found the hole may slide down along a wall before its forces settle: the bound
+    is deeper than an insertion), and the measured lateral position within ``lateral_bound_m`` of
+    the centre (default: ``max_radius`` plus 2 mm). A biased force reading would otherwise let the
+    force control climb away from the part, or descend through free space, without limit.
 
     The search ends with a reason: ``aligned``, ``radius_exhausted``, ``force_limit`` (``|F|`` over
     ``force_limit_n``), ``search_bound`` (the travel bound) or ``timeout`` (``timeout_s``; default:
@@ -71,6 +72,7 @@ class SpiralSearch(RecoveryStrategy):
         drop_m: float = 1e-3,
         force_limit_n: float = 60.0,
         axial_bound_m: float = 0.01,
+        descent_bound_m: float = 0.05,
         lateral_bound_m: float | None = None,
         timeout_s: float | None = None,
     ) -> None:
@@ -90,6 +92,7 @@ class SpiralSearch(RecoveryStrategy):
         self.drop_m = check_positive(drop_m, "drop_m")
         self.force_limit_n = check_positive(force_limit_n, "force_limit_n")
         self.axial_bound_m = check_positive(axial_bound_m, "axial_bound_m")
+        self.descent_bound_m = check_positive(descent_bound_m, "descent_bound_m")
         if lateral_bound_m is None:
             lateral_bound_m = self.max_radius + 2e-3
         self.lateral_bound_m = check_positive(lateral_bound_m, "lateral_bound_m")
@@ -113,7 +116,7 @@ class SpiralSearch(RecoveryStrategy):
             for name in (
                 "k", "omega", "max_radius", "pattern", "speed", "contact_force_n", "force_gain",
                 "max_z_rate", "align_axial_n", "align_lateral_n", "align_hold_s", "drop_m",
-                "force_limit_n", "axial_bound_m", "lateral_bound_m", "timeout_s",
+                "force_limit_n", "axial_bound_m", "descent_bound_m", "lateral_bound_m", "timeout_s",
             )
         }  # fmt: skip
 
@@ -197,8 +200,9 @@ class SpiralSearch(RecoveryStrategy):
                     f"after {self.elapsed:.1f} s")  # fmt: skip
         if reason == "search_bound":
             return (f"spiral search left its travel bound after {self.elapsed:.1f} s (z setpoint "
-                    f"{1e3 * (self.z_set - self.z_set0):+.1f} mm from the start, bound "
-                    f"{1e3 * self.axial_bound_m:.0f} mm; lateral bound "
+                    f"{1e3 * (self.z_set - self.z_set0):+.1f} mm from the start, bounds "
+                    f"+{1e3 * self.axial_bound_m:.0f}/-{1e3 * self.descent_bound_m:.0f} mm; "
+                    "lateral bound "
                     f"{1e3 * self.lateral_bound_m:.0f} mm): a force bias or an obstacle, not "
                     "the hole")  # fmt: skip
         return (f"spiral search ended ({reason}) after {self.elapsed:.1f} s at r = "
@@ -250,12 +254,10 @@ class SpiralSearch(RecoveryStrategy):
 
     def _outside(self, position: FloatArray) -> bool:
         """The z setpoint or the measured position has left the travel bound."""
-        bound = self.axial_bound_m
+        dz_set, dz = self.z_set - self.z_set0, float(position[2]) - self.z_start
         dx, dy = float(position[0]) - self.center[0], float(position[1]) - self.center[1]
-        lateral = math.hypot(dx, dy)
-        return (abs(self.z_set - self.z_set0) > bound
-                or abs(float(position[2]) - self.z_start) > bound
-                or lateral > self.lateral_bound_m)  # fmt: skip
+        return (max(dz_set, dz) > self.axial_bound_m or min(dz_set, dz) < -self.descent_bound_m
+                or math.hypot(dx, dy) > self.lateral_bound_m)  # fmt: skip
 
     def _setpoint(self) -> FloatArray:
         return np.array(
