@@ -32,24 +32,24 @@ def _margin(value: float) -> float | None:
     return None if value == 0 else value
 
 
-def _vector3(text: str) -> np.ndarray:
+def _numbers(text: str, names: str) -> np.ndarray:
+    """``text`` as the comma-separated finite numbers ``names`` (``"X,Y,Z"``) stand for."""
+    n = names.count(",") + 1
     try:
         parts = [float(p) for p in text.split(",")]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y,Z numbers, got {text!r}") from None
-    if len(parts) != 3 or not all(np.isfinite(parts)):
-        raise argparse.ArgumentTypeError(f"expected 3 finite numbers X,Y,Z, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected {names} numbers, got {text!r}") from None
+    if len(parts) != n or not all(np.isfinite(parts)):
+        raise argparse.ArgumentTypeError(f"expected {n} finite numbers {names}, got {text!r}")
     return np.array(parts)
+
+
+def _vector3(text: str) -> np.ndarray:
+    return _numbers(text, "X,Y,Z")
 
 
 def _quaternion(text: str) -> np.ndarray:
-    try:
-        parts = [float(p) for p in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y,Z,W numbers, got {text!r}") from None
-    if len(parts) != 4 or not all(np.isfinite(parts)):
-        raise argparse.ArgumentTypeError(f"expected 4 finite numbers X,Y,Z,W, got {text!r}")
-    return np.array(parts)
+    return _numbers(text, "X,Y,Z,W")
 
 
 def _sensor(args: argparse.Namespace) -> Any:
@@ -429,7 +429,8 @@ def cmd_ros2_check(args: argparse.Namespace) -> int:
 
     if not args.duration > 0 or (args.sign_check is not None and not args.sign_check > 0):
         raise ConfigError("--duration and --sign-check need a positive number of seconds")
-    cfg = CheckConfig(min_rate_hz=args.min_rate_hz, max_interval_s=args.sensor_timeout)
+    rate = {} if args.min_rate_hz is None else {"min_rate_hz": args.min_rate_hz}
+    cfg = CheckConfig(max_interval_s=args.sensor_timeout, **rate)
     result = check_robot(duration_s=args.duration, sensor=_sensor(args), model_path=args.model,
                          config=cfg, sign_s=args.sign_check, tare=args.tare is not None,
                          prompt=lambda text: print(text, file=sys.stderr, flush=True),
@@ -745,8 +746,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=3.0, help="seconds to listen (default 3)")
     p.add_argument("--sign-check", type=float, metavar="SECONDS",
                    help="then ask you to press the tool down for SECONDS: Fz must rise")  # fmt: skip
-    p.add_argument("--min-rate-hz", type=float, default=500.0,
-                   help="least rate of each stream (default 500 Hz)")  # fmt: skip
+    p.add_argument("--min-rate-hz", type=float,
+                   help="least rate of each stream (default: tadmp.ros2.check.CheckConfig's, "
+                   "500 Hz)")  # fmt: skip
     p.add_argument("--sensor-timeout", type=float, default=EXECUTOR.sensor_timeout_s,
                    help="longest interval between messages, s (default: the node's "
                    f"sensor_timeout_s, {EXECUTOR.sensor_timeout_s})")  # fmt: skip
