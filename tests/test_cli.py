@@ -276,7 +276,7 @@ def test_train_and_classify_a_raw_sensors_recording(files, demo, capsys, tmp_pat
     assert code == 0 and json.loads(out)["accuracy"] > 0.9
     code, _, err = run_cli(capsys, "train", tmp_path / "raw.csv", "--out", tmp_path / "x.npz",
                            "--wrench-frame", "tool")  # fmt: skip
-    assert code == 2 and "only a bag's pose messages carry" in err
+    assert code == 2 and "needs the TCP's orientation" in err
     args = build_parser().parse_args(["train", "r.mcap", "--out", "m.npz", "--sensor-rotation",
                                       "-0.5,0.5,-0.5,0.5"])  # fmt: skip
     np.testing.assert_allclose(args.sensor_rotation, [-0.5, 0.5, -0.5, 0.5])

@@ -184,8 +184,13 @@ def test_a_raw_sensor_bag_reads_as_the_environments_force(tmp_path):
     demo = load_demonstration(path, sensor=unknown_bias, tare_s=0.2)
     np.testing.assert_allclose(demo.force, f_env, atol=1e-6)
     assert np.abs(read_bag(path).force - f_env).max() > 10  # read as it is, it is not
-    with pytest.raises(DataError, match="only a bag's pose messages carry"):
-        load_demonstration(save_csv(tmp_path, demo), sensor=unknown_bias)
+    # the raw recording as a CSV with its orientation columns reads the same
+    raw = read_bag(path)
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", raw.orientation, q)), 1.0, atol=1e-9)
+    again = load_demonstration(save_csv(tmp_path, raw), sensor=unknown_bias, tare_s=0.2)
+    np.testing.assert_allclose(again.force, f_env, atol=1e-6)
+    with pytest.raises(DataError, match="needs the TCP's orientation"):
+        load_demonstration(save_csv(tmp_path, raw.replace(orientation=None)), sensor=unknown_bias)
     moving = write_raw(tmp_path / "moving.mcap", {
         "/current_pose": ("geometry_msgs/msg/PoseStamped",
                           [(i * 10**6, pose_msg(i * 10**6, (0.01 * i * 1e-3, 0, 0.3))) for i in range(n)]),
@@ -284,11 +289,11 @@ def test_failed_write_leaves_nothing(tmp_path, monkeypatch):
     calls = {"n": 0}
     real = bag._Messages.wrench
 
-    def failing(self, ns, f):
+    def failing(self, ns, f, tau=None):
         calls["n"] += 1
         if calls["n"] > 100:
             raise OSError("disk full")
-        return real(self, ns, f)
+        return real(self, ns, f, tau)
 
     monkeypatch.setattr(bag._Messages, "wrench", failing)
     with pytest.raises(OSError, match="disk full"):

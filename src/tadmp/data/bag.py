@@ -36,6 +36,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from tadmp.core.quaternion import UNIT_TOLERANCE, first_non_unit
 from tadmp.data.demonstration import MIN_SAMPLES, Demonstration
 from tadmp.data.log import MODES, ExecutionLog
 from tadmp.data.streams import align_to
@@ -273,15 +274,17 @@ def read_bag(
     position = on_clock(pose)[:, :3]
     raw = on_clock(wrench)
     force = raw[:, :3]
+    torque: FloatArray | None = raw[:, 3:]
+    quats = _pose_orientation(t, (pose.t_ns - t0) * 1e-9, pose.values[:, 3:], src)
     if sensor is None and force_frame == "tool":
         sensor = SensorModel(frame="tool")
     if sensor is not None or tare_s is not None:
         sensor = sensor or SensorModel()
-        quats = None
-        if sensor.frame == "tool":
-            quats = _orientation_on(t, (pose.t_ns - t0) * 1e-9, pose.values[:, 3:], src)
-        force = compensate(sensor, t, force, torque=raw[:, 3:], orientation=quats,
-                           position=position, tare_s=tare_s, source=src)  # fmt: skip
+        if sensor.frame == "tool" and quats is None:
+            raise DataError("the poses carry no orientation (zero quaternions): cannot rotate a "
+                            "tool-frame wrench into the world", path=src)  # fmt: skip
+        force, torque = compensate(sensor, t, force, torque=torque, orientation=quats,
+                                   position=position, tare_s=tare_s, source=src)  # fmt: skip
     velocity = on_clock(twist) if twist is not None else None
     labels, names = None, tuple(stage_names) if stage_names is not None else None
     if "stage" in streams and extra["stage"]:
@@ -289,7 +292,8 @@ def read_bag(
     kwargs: dict[str, Any] = {"stage_names": names} if names is not None else {}
     return Demonstration(
         t=t, position=position, velocity=velocity, force=force, labels=labels, goal=goal,
-        source=src, stiffness=_recorded_stiffness(extra["info"], src), **kwargs,
+        source=src, stiffness=_recorded_stiffness(extra["info"], src), orientation=quats,
+        torque=torque, **kwargs,
     )  # fmt: skip
 
 
@@ -313,17 +317,20 @@ def _recorded_stiffness(info: list[str], src: str) -> FloatArray | None:
     return arr
 
 
-def _orientation_on(
+def _pose_orientation(
     t: FloatArray, t_pose: FloatArray, quat_xyzw: FloatArray, src: str
-) -> FloatArray:
-    """The pose's orientation (x, y, z, w) at times ``t``, interpolated by slerp, (n, 4)."""
+) -> FloatArray | None:
+    """The pose's orientation (x, y, z, w) at times ``t``, interpolated by slerp, (n, 4); ``None``
+    when every pose's quaternion is zero (a driver that fills no orientation)."""
     from scipy.spatial.transform import Rotation, Slerp
 
     norms = np.linalg.norm(quat_xyzw, axis=1)
-    if np.any(norms < 1e-6):
-        raise DataError(
-            "a pose has a zero quaternion: cannot rotate the force to the world", path=src
-        )
+    if np.all(norms < 1e-6):
+        return None
+    bad = first_non_unit(quat_xyzw)
+    if bad is not None:
+        raise DataError(f"pose message {bad} has a quaternion of norm {norms[bad]:.4g}: not a unit "
+                        f"quaternion x, y, z, w (tolerance {UNIT_TOLERANCE})", path=src)  # fmt: skip
     if t_pose.size == 1:
         rot = Rotation.from_quat(np.repeat(quat_xyzw, t.size, axis=0))
     else:
@@ -424,10 +431,12 @@ class _Messages:
     def header(self, ns: int) -> Any:
         return self.Header(stamp=_stamp(self.store, ns), frame_id=self.frame_id)
 
-    def pose(self, ns: int, p: FloatArray) -> memoryview:
+    def pose(self, ns: int, p: FloatArray, q: FloatArray | None = None) -> memoryview:
         ty = self.store.types
+        quat = self.ident if q is None else self.Quat(x=float(q[0]), y=float(q[1]), z=float(q[2]),
+                                                       w=float(q[3]))  # fmt: skip
         pose = ty["geometry_msgs/msg/Pose"](
-            position=self.Point(x=float(p[0]), y=float(p[1]), z=float(p[2])), orientation=self.ident
+            position=self.Point(x=float(p[0]), y=float(p[1]), z=float(p[2])), orientation=quat
         )
         return self.store.serialize_cdr(ty[POSE](header=self.header(ns), pose=pose), POSE)
 
@@ -438,10 +447,12 @@ class _Messages:
         )
         return self.store.serialize_cdr(ty[TWIST](header=self.header(ns), twist=tw), TWIST)
 
-    def wrench(self, ns: int, f: FloatArray) -> memoryview:
+    def wrench(self, ns: int, f: FloatArray, tau: FloatArray | None = None) -> memoryview:
         ty = self.store.types
+        torque = self.zero if tau is None else self.Vector3(x=float(tau[0]), y=float(tau[1]),
+                                                            z=float(tau[2]))  # fmt: skip
         w = ty["geometry_msgs/msg/Wrench"](
-            force=self.Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2])), torque=self.zero
+            force=self.Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2])), torque=torque
         )
         return self.store.serialize_cdr(ty[WRENCH](header=self.header(ns), wrench=w), WRENCH)
 
@@ -471,8 +482,8 @@ def write_bag(
     """Write a Demonstration as a ROS 2 bag (pose, twist, wrench, and stage when labelled).
 
     The type follows ``path``: ``.mcap`` or ``.db3`` writes one storage file, anything else a bag
-    folder. Orientation is written as identity. Written atomically: on any failure ``path`` is left
-    as it was.
+    folder. Orientation and torque are written when the recording has them (else identity and
+    zero). Written atomically: on any failure ``path`` is left as it was.
     """
     tp = topics or BagTopics()
     store = typestore()
@@ -492,10 +503,12 @@ def write_bag(
         v = demo.v
         for i in range(demo.n_samples):
             k = int(ns[i])
-            w.write(cp, k, msgs.pose(k, demo.position[i]))
+            q = None if demo.orientation is None else demo.orientation[i]
+            w.write(cp, k, msgs.pose(k, demo.position[i], q))
             if ct is not None:
                 w.write(ct, k, msgs.twist(k, v[i]))
-            w.write(cw, k, msgs.wrench(k, demo.force[i]))
+            tau = None if demo.torque is None else demo.torque[i]
+            w.write(cw, k, msgs.wrench(k, demo.force[i], tau))
         if cs is not None and demo.labels is not None:
             names = demo.stage_names
             _write_changes(w, cs, msgs, ns, demo.labels, lambda c: names[int(c)])

@@ -1,8 +1,10 @@
 """Recording CSV (DESIGN §7): ``t,x,y,z,vx,vy,vz,fx,fy,fz`` in SI units, optional ``stage``.
 
 Extra columns are allowed and ignored. The velocity columns may be absent (all three); velocity is
-then estimated from position (:mod:`tadmp.core.signal`). Errors name the file, the line and the
-column.
+then estimated from position (:mod:`tadmp.core.signal`). Optional ``qx,qy,qz,qw``: the TCP's
+orientation, a unit quaternion, scalar last as in ROS, in the position's frame; optional
+``tx,ty,tz``: the torque (N m) about the TCP, in the force's frame and sign convention. Errors
+name the file, the line and the column.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from numpy.typing import NDArray
 
 from tadmp._files import atomic_write
 from tadmp._validation import as_stiffness
+from tadmp.core.quaternion import UNIT_TOLERANCE, first_non_unit
 from tadmp.data.demonstration import DEFAULT_STAGES, MIN_SAMPLES, Demonstration
 from tadmp.errors import DataError, TadmpWarning
 
@@ -26,6 +29,8 @@ __all__ = ["STIFFNESS_KEY", "UnitsWarning", "read_csv", "write_csv"]
 POSITION = ("x", "y", "z")
 VELOCITY = ("vx", "vy", "vz")
 FORCE = ("fx", "fy", "fz")
+ORIENTATION = ("qx", "qy", "qz", "qw")
+TORQUE = ("tx", "ty", "tz")
 REQUIRED = ("t", *POSITION, *FORCE)
 STIFFNESS_KEY = "stiffness_n_per_m"
 """Key of the comment line before the header that gives the controller's stiffness (N/m)."""
@@ -105,13 +110,14 @@ def read_csv(
             path=src,
             line=meta + 1,
         )
-    vel_present = [c for c in VELOCITY if c in header]
-    if vel_present and len(vel_present) != 3:
-        raise DataError(
-            f"velocity columns must be all of {list(VELOCITY)} or none; found {vel_present}",
-            path=src,
-            line=meta + 1,
-        )
+    present = {}
+    for what, group in (("velocity", VELOCITY), ("orientation", ORIENTATION), ("torque", TORQUE)):
+        found = [c for c in group if c in header]
+        if found and len(found) != len(group):
+            raise DataError(f"{what} columns must be all of {list(group)} or none; found {found}",
+                            path=src, line=meta + 1)  # fmt: skip
+        present[what] = bool(found)
+    vel_present = present["velocity"]
     if len(body) < MIN_SAMPLES:
         raise DataError(f"too few samples: {len(body)}, need at least {MIN_SAMPLES}", path=src)
     for i, r in enumerate(body):
@@ -138,6 +144,14 @@ def read_csv(
         )
     position, force = block(POSITION), block(FORCE)
     velocity = block(VELOCITY) if vel_present else None
+    torque = block(TORQUE) if present["torque"] else None
+    orientation = block(ORIENTATION) if present["orientation"] else None
+    if orientation is not None:
+        bad = first_non_unit(orientation)
+        if bad is not None:
+            raise DataError(f"columns {','.join(ORIENTATION)}: norm "
+                            f"{np.linalg.norm(orientation[bad]):.4g}, not a unit quaternion "
+                            f"(tolerance {UNIT_TOLERANCE})", path=src, line=meta + bad + 2)  # fmt: skip
     _warn_units(position, force, src)
     labels = None
     names = DEFAULT_STAGES if stage_names is None else tuple(stage_names)
@@ -166,6 +180,8 @@ def read_csv(
         goal=goal,
         source=src,
         stiffness=stiffness,
+        orientation=orientation,
+        torque=torque,
     )
 
 
@@ -202,8 +218,14 @@ def _warn_units(position: NDArray[np.float64], force: NDArray[np.float64], src: 
 def write_csv(demo: Demonstration, path: str | os.PathLike[str]) -> None:
     """Write a Demonstration as a recording CSV (with a ``stage`` column when labelled), atomically."""
     cols = [demo.t[:, None], demo.position, demo.v, demo.force]
-    data = np.hstack(cols)
     header = ["t", *POSITION, *VELOCITY, *FORCE]
+    if demo.orientation is not None:
+        cols.append(demo.orientation)
+        header += ORIENTATION
+    if demo.torque is not None:
+        cols.append(demo.torque)
+        header += TORQUE
+    data = np.hstack(cols)
     labels = demo.stage_label_names() if demo.has_labels else None
     with atomic_write(path, "w") as fh:
         if demo.stiffness is not None:

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import as_stiffness
+from tadmp.core.quaternion import UNIT_TOLERANCE, continuous, first_non_unit
 from tadmp.core.segments import StageInterval, intervals_from_labels
 from tadmp.core.signal import smooth_derivatives
 from tadmp.errors import DataError
@@ -68,6 +69,14 @@ class Demonstration:
         equilibrium (``p - F / K``), so that the replay presses as the demonstrator did. Every
         recording format carries it (CSV: a ``# stiffness_n_per_m: KX,KY,KZ`` line before the
         header; NPZ: ``stiffness``; bags: the ``/recording_info`` topic).
+    orientation : ndarray, shape (n, 4), optional
+        The TCP's orientation, unit quaternions x, y, z, w (scalar last, as in ROS), in the frame
+        of ``position``. Stored normalised and sign-continuous (``q`` and ``-q`` are one rotation;
+        :func:`tadmp.core.quaternion.continuous`); a quaternion off unit norm by more than
+        :data:`~tadmp.core.quaternion.UNIT_TOLERANCE` is a :class:`DataError`.
+    torque : ndarray, shape (n, 3), optional
+        The torque (N m) the environment applies about the TCP, in the frame and sign convention
+        of ``force``.
     """
 
     t: FloatArray
@@ -79,6 +88,8 @@ class Demonstration:
     goal: FloatArray | None = None
     source: str | None = None
     stiffness: FloatArray | None = None
+    orientation: FloatArray | None = None
+    torque: FloatArray | None = None
     velocity_window_s: float = field(default=0.05, repr=False)
 
     def __post_init__(self) -> None:
@@ -100,15 +111,23 @@ class Demonstration:
                 path=src,
             )
         arrays: dict[str, FloatArray] = {}
-        for name in ("position", "force", "velocity"):
+        for name, width in (("position", 3), ("force", 3), ("velocity", 3), ("torque", 3),
+                            ("orientation", 4)):  # fmt: skip
             value = getattr(self, name)
             if value is None:
                 continue
             arr = np.asarray(value, dtype=np.float64)
-            if arr.shape != (n, 3):
-                raise DataError(f"{name} must have shape ({n}, 3), got {arr.shape}", path=src)
+            if arr.shape != (n, width):
+                raise DataError(f"{name} must have shape ({n}, {width}), got {arr.shape}", path=src)
             _finite(name, arr, src)
             arrays[name] = arr
+        if "orientation" in arrays:
+            bad = first_non_unit(arrays["orientation"])
+            if bad is not None:
+                norm = float(np.linalg.norm(arrays["orientation"][bad]))
+                raise DataError(f"orientation at sample {bad} has norm {norm:.4g}: not a unit "
+                                f"quaternion x, y, z, w (tolerance {UNIT_TOLERANCE})", path=src)  # fmt: skip
+            arrays["orientation"] = continuous(arrays["orientation"])
         if "velocity" not in arrays:
             arrays["velocity"] = smooth_derivatives(
                 t, arrays["position"], self.velocity_window_s, jump_speed=JUMP_SPEED
@@ -200,6 +219,8 @@ class Demonstration:
             "goal": self.goal,
             "source": self.source,
             "stiffness": self.stiffness,
+            "orientation": self.orientation,
+            "torque": self.torque,
         }
         fields.update(changes)
         return Demonstration(**fields)  # type: ignore[arg-type]

@@ -57,9 +57,10 @@ def load_demonstration(
             path=str(p),
         )
     if sensor is not None or tare_s is not None:  # a CSV's or NPZ's force
-        force = compensate(sensor or SensorModel(), demo.t, demo.force, position=demo.position,
-                           tare_s=tare_s, source=str(p))  # fmt: skip
-        demo = demo.replace(force=force)
+        force, torque = compensate(sensor or SensorModel(), demo.t, demo.force,
+                                   torque=demo.torque, orientation=demo.orientation,
+                                   position=demo.position, tare_s=tare_s, source=str(p))  # fmt: skip
+        demo = demo.replace(force=force, torque=torque)
     if labels is not None:
         intervals = read_labels(labels)
         idx, names = labels_from_intervals(demo.t - demo.t[0], intervals, source=str(labels))

@@ -28,8 +28,10 @@ def write_npz(demo: Demonstration, path: str | os.PathLike[str]) -> None:
     }
     if demo.labels is not None:
         arrays["labels"] = demo.labels
-    if demo.stiffness is not None:
-        arrays["stiffness"] = demo.stiffness
+    for name in ("stiffness", "orientation", "torque"):
+        value = getattr(demo, name)
+        if value is not None:
+            arrays[name] = value
     with atomic_write(path, "wb") as fh:
         np.savez(fh, **arrays)  # type: ignore[arg-type]
 
@@ -58,5 +60,7 @@ def read_npz(path: str | os.PathLike[str]) -> Demonstration:
         goal=data.get("goal"),
         source=src,
         stiffness=data.get("stiffness"),
+        orientation=data.get("orientation"),
+        torque=data.get("torque"),
         **kwargs,  # type: ignore[arg-type]
     )

@@ -251,17 +251,18 @@ def compensate(
     position: FloatArray | None = None,
     tare_s: float | None = None,
     source: str | None = None,
-) -> FloatArray:
-    """A recording's raw force (n, 3) at times ``t`` (n,) (s) as ``f_env`` (n, 3) (N, world).
+) -> tuple[FloatArray, FloatArray | None]:
+    """A recording's raw force (n, 3) at times ``t`` (n,) (s) as ``f_env`` (n, 3) (N, world),
+    and its raw torque (n, 3), when given, as the environment's about the TCP (N m, world).
 
     With ``tare_s`` the bias comes from the recording's first ``tare_s`` seconds, in which the
     tool must hang free and stand still (``position`` (n, 3), within :data:`STILL_M`); the TCP
     orientations (n, 4) are needed with a ``tool`` frame. A :class:`DataError` names ``source``.
     """
     if sensor.frame == "tool" and orientation is None:
-        raise DataError("wrench_frame 'tool' needs the TCP's orientation, which only a bag's pose "
-                        "messages carry (a CSV or NPZ recording's force must be in the world "
-                        "frame)", path=source)  # fmt: skip
+        raise DataError("wrench_frame 'tool' needs the TCP's orientation: a bag's poses, or a "
+                        "recording's orientation (CSV columns qx,qy,qz,qw; NPZ 'orientation')",
+                        path=source)  # fmt: skip
     if tare_s is not None:
         if not tare_s > 0:
             raise DataError(f"the tare time must be positive, got {tare_s}", path=source)
@@ -277,4 +278,7 @@ def compensate(
                                 path=source)  # fmt: skip
         sensor = sensor.tare(force[:k], None if torque is None else torque[:k],
                              None if orientation is None else orientation[:k])  # fmt: skip
-    return np.asarray(sensor.force(force, orientation), dtype=np.float64)
+    f_env = np.asarray(sensor.force(force, orientation), dtype=np.float64)
+    if torque is None:
+        return f_env, None
+    return f_env, np.asarray(sensor.torque(force, torque, orientation), dtype=np.float64)

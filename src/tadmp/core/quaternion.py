@@ -1,0 +1,45 @@
+"""Unit quaternions as tadmp stores them: x, y, z, w (scalar last, as in ROS), arrays (n, 4).
+
+A recording's orientations come in with two ambiguities that this module removes: ``q`` and
+``-q`` are one rotation (a driver may flip the sign from one sample to the next), and a stored
+quaternion is only nearly unit (rounding). :func:`continuous` normalises and picks, sample by
+sample, the sign nearer the previous one; :func:`first_non_unit` finds a quaternion that is no
+rotation at all (zero, NaN, or a norm off by more than :data:`UNIT_TOLERANCE`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["UNIT_TOLERANCE", "continuous", "first_non_unit"]
+
+FloatArray = NDArray[np.float64]
+
+UNIT_TOLERANCE = 1e-2
+"""A stored quaternion whose norm is further than this from 1 is refused, not normalised: it is
+more likely not a quaternion (Euler angles, a wrong column order) than a rounded one."""
+
+
+def first_non_unit(q: FloatArray, tolerance: float = UNIT_TOLERANCE) -> int | None:
+    """Index of the first row of ``q`` (n, 4) that is not finite or whose norm is off 1 by more
+    than ``tolerance``; ``None`` when every row is a unit quaternion."""
+    q = np.asarray(q, dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        norm = np.linalg.norm(q, axis=1)
+    bad = ~np.isfinite(norm) | (np.abs(norm - 1.0) > tolerance)
+    return int(np.argmax(bad)) if bad.any() else None
+
+
+def continuous(q: FloatArray) -> FloatArray:
+    """``q`` (n, 4) normalised, each row's sign chosen so that it is at most 90 deg (in the
+    4-D sense: a non-negative dot product) from the row before; the first row keeps its sign.
+
+    Two recordings of one motion whose drivers flip signs differently give the same result.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    out = q / np.linalg.norm(q, axis=1, keepdims=True)
+    # the sign of row i relative to row i-1, accumulated: rows flip wherever the product is < 0
+    flips = np.einsum("ij,ij->i", out[1:], out[:-1]) < 0.0
+    sign = np.concatenate(([1.0], np.where(np.cumsum(flips) % 2 == 1, -1.0, 1.0)))
+    return out * sign[:, None]
