@@ -11,6 +11,7 @@ __version__ = "0.1.0"
 
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
+from tadmp.core.orientation import CartesianDMP
 from tadmp.core.recovery import SpiralSearch
 from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
@@ -29,6 +30,7 @@ from tadmp.model import TaskModel
 
 __all__ = [
     "DMP",
+    "CartesianDMP",
     "Command",
     "ConfigError",
     "DataError",

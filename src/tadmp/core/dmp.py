@@ -34,12 +34,18 @@ class Rollout:
         Time from the start (s).
     position, velocity, acceleration : ndarray, shape (n, n_dims)
         State of the transformation system (m, m/s, m/s^2).
+    orientation : ndarray, shape (n, 4), optional
+        Unit quaternions x, y, z, w (a :class:`~tadmp.core.orientation.CartesianDMP`'s).
+    angular_velocity : ndarray, shape (n, 3), optional
+        Angular velocity, world frame (rad/s).
     """
 
     t: FloatArray
     position: FloatArray
     velocity: FloatArray
     acceleration: FloatArray
+    orientation: FloatArray | None = None
+    angular_velocity: FloatArray | None = None
 
 
 class DMP:
