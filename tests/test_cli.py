@@ -280,3 +280,18 @@ def test_train_and_classify_a_raw_sensors_recording(files, demo, capsys, tmp_pat
     args = build_parser().parse_args(["train", "r.mcap", "--out", "m.npz", "--sensor-rotation",
                                       "-0.5,0.5,-0.5,0.5"])  # fmt: skip
     np.testing.assert_allclose(args.sensor_rotation, [-0.5, 0.5, -0.5, 0.5])
+
+
+def test_train_reports_the_orientation_rmse_when_the_recording_has_orientation(files, demo, capsys,
+                                                                               tmp_path):  # fmt: skip
+    from scipy.spatial.transform import Rotation
+
+    yaw = np.radians(5.0) * np.clip((demo.t - demo.t[0]) / 10.0, 0.0, 1.0)
+    save_demonstration(demo.replace(orientation=Rotation.from_euler("z", yaw[:, None]).as_quat()),
+                       tmp_path / "q.csv")  # fmt: skip
+    args = ["train", "--labels", files / "labels.yaml", "--stiffness", "3000,3000,2000", "--json"]
+    code, out, _ = run_cli(capsys, *args[:1], tmp_path / "q.csv", "--out", tmp_path / "q.npz", *args[1:])
+    assert code == 0
+    assert 0.0 <= json.loads(out)["orientation_rmse_deg"] < 0.1
+    code, out, _ = run_cli(capsys, *args[:1], files / "demo.csv", "--out", tmp_path / "p.npz", *args[1:])
+    assert json.loads(out)["orientation_rmse_deg"] is None

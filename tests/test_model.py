@@ -161,17 +161,20 @@ def test_package_contains_no_pickle_use():
 FILES = Path(__file__).parent / "files"
 
 
-def test_a_schema_1_file_loads_as_the_spiral_and_runs_as_it_did(demo):
+@pytest.mark.parametrize(("version", "spiral"), [(1, {"k": 3e-4}), (2, {})])
+def test_an_older_file_loads_and_runs_as_it_did(demo, version, spiral):
     """tests/files/model_v1.npz was written by tadmp before the schema named its recovery strategy
-    (schema 1, spiral k = 0.3 mm/s); model_v1_runs.json holds what its executions did then."""
+    (schema 1, spiral k = 0.3 mm/s), model_v2.npz by the release before the orientation part
+    (schema 2, position only); model_vN_runs.json holds what their executions did then."""
     import json
 
     from fake_robot import FakeRobot, run
     from tadmp import Executor
 
-    old = TaskModel.load(FILES / "model_v1.npz")
-    assert old.recovery_strategy == "spiral" and old.recovery_params == {"k": 3e-4}
-    expected = json.loads((FILES / "model_v1_runs.json").read_text())
+    old = TaskModel.load(FILES / f"model_v{version}.npz")
+    assert old.recovery_strategy == "spiral" and old.recovery_params == spiral
+    assert old.orientation_dmp is None
+    expected = json.loads((FILES / f"model_v{version}_runs.json").read_text())
     for name, offset in (("nominal", (0.0, 0.0)), ("offset_3mm", (0.003, 0.0))):
         ex = Executor(old)
         run(ex, FakeRobot(demo.position[0], hole_offset=offset), max_time=90)
@@ -183,13 +186,13 @@ def test_a_schema_1_file_loads_as_the_spiral_and_runs_as_it_did(demo):
         np.testing.assert_allclose(ex.log["command_position"][-1], want["final_command"], atol=1e-9)
 
 
-def test_schema_2_names_the_recovery_strategy(model, tmp_path):
+def test_the_schema_names_the_recovery_strategy(model, tmp_path):
     import json
 
     model.save(tmp_path / "m.npz")
     with np.load(tmp_path / "m.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
-    assert meta["schema_version"] == 2
+    assert meta["schema_version"] == 3 and meta["params"]["orientation"] is None
     assert meta["params"]["recovery"] == {"strategy": "spiral", "params": {}}
     assert "spiral" not in meta["params"]
     again = TaskModel.load(tmp_path / "m.npz")
@@ -307,3 +310,28 @@ def test_demonstrations_that_cannot_be_learnt_together_are_refused(demo, tmp_pat
         TaskModel.learn([demo, demo], reference=2)
     with pytest.raises(DataError, match="no demonstration"):
         TaskModel.learn([])
+
+
+def test_a_demonstration_with_orientation_learns_it_on_the_same_phase(demo, tmp_path):
+    from scipy.spatial.transform import Rotation
+
+    from fake_robot import K
+
+    n = demo.n_samples
+    yaw = np.radians(8.0) * np.clip((demo.t - demo.t[0]) / 20.0, 0.0, 1.0) ** 2  # turns, then holds
+    q = Rotation.from_euler("z", yaw[:, None]).as_quat()
+    model = TaskModel.learn(demo.replace(orientation=q), stiffness=K)
+    od = model.orientation_dmp
+    assert od is not None and od.dmp.n_dims_ == 6
+    assert model.info["orientation_rmse_deg"] < 0.05
+    np.testing.assert_allclose(od.dmp.weights_[:3], model.dmp.weights_, atol=1e-9)  # one fit
+    model.save(tmp_path / "m.npz")
+    again = TaskModel.load(tmp_path / "m.npz")
+    assert again.orientation_dmp is not None
+    a, b = od.rollout(), again.orientation_dmp.rollout()
+    np.testing.assert_allclose(a.orientation, b.orientation, atol=1e-12)
+    assert n == len(q)
+    # a position-only model's file stays as it was: no orientation arrays
+    TaskModel.learn(demo, stiffness=K).save(tmp_path / "p.npz")
+    with np.load(tmp_path / "p.npz") as z:
+        assert not [k for k in z.files if k.startswith("orientation.")]

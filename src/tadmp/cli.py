@@ -150,6 +150,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         "reproduction_rmse_mm": rmse_mm,
         "thresholds": model.thresholds(),
         "stiffness_n_per_m": model.info["stiffness"],
+        "orientation_rmse_deg": model.info.get("orientation_rmse_deg"),
         "stiffness_from": "option" if args.stiffness is not None
         else "recording" if model.info["stiffness"] is not None else None,
         "model": str(args.out),
@@ -163,6 +164,10 @@ def cmd_train(args: argparse.Namespace) -> int:
               for name, n in counts.items()]  # fmt: skip
     lines.append(f"  DMP with {args.n_basis} basis functions, reproduction RMSE x/y/z = "
                  + " / ".join(f"{v:.3f}" for v in rmse_mm) + " mm")  # fmt: skip
+    if record["orientation_rmse_deg"] is not None:
+        lines.append(f"  orientation on the same phase, reproduction RMSE "
+                     f"{record['orientation_rmse_deg']:.3f} deg (the executor holds the start "
+                     "orientation for now)")  # fmt: skip
     if record["stiffness_from"] is not None:
         k = ",".join(f"{v:g}" for v in model.info["stiffness"])
         lines.append(f"  replays the controller's equilibrium, stiffness {k} N/m "

@@ -28,6 +28,7 @@ from tadmp.config import LEARN
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
 from tadmp.core.features import stage_features
+from tadmp.core.orientation import CartesianDMP
 from tadmp.core.recovery import check_strategy
 from tadmp.core.signal import smooth_derivatives
 from tadmp.core.stages import StageClassifier
@@ -40,9 +41,11 @@ __all__ = ["FORMAT_NAME", "PRESS_FORCE_N", "PRESS_TIME_S", "SCHEMA_VERSION", "ST
 FloatArray = NDArray[np.float64]
 
 FORMAT_NAME = "tadmp-model"
-SCHEMA_VERSION = 2
-"""2: the recovery strategy is named (``params.recovery``: strategy, params); 1 stored the spiral's
-parameters as ``params.spiral`` and loads as the spiral strategy with them."""
+SCHEMA_VERSION = 3
+"""3: an optional orientation part (``params.orientation``, arrays ``orientation.*``: a
+:class:`~tadmp.core.orientation.CartesianDMP`); 2: the recovery strategy is named
+(``params.recovery``: strategy, params); 1 stored the spiral's parameters as ``params.spiral`` and
+loads as the spiral strategy with them. Files of schema 1 and 2 load as they were written."""
 
 
 PRESS_FORCE_N = 2.0
@@ -140,6 +143,10 @@ class TaskModel:
         Its keyword arguments (for the spiral: :class:`tadmp.core.recovery.SpiralSearch`).
     info : dict
         Facts about the training (samples per stage, reproduction RMSE, thresholds, versions).
+    orientation_dmp : CartesianDMP or None
+        With a reference demonstration that has orientation: position and orientation on one phase
+        (:class:`tadmp.core.orientation.CartesianDMP`), fitted on the same positions as ``dmp``.
+        Stored in the model file (schema 3); the executor does not follow it yet.
     """
 
     dmp: DMP
@@ -153,6 +160,7 @@ class TaskModel:
     recovery_strategy: str = "spiral"
     recovery_params: dict[str, Any] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
+    orientation_dmp: CartesianDMP | None = None
 
     # ---------------------------------------------------------------- learn
     @classmethod
@@ -276,6 +284,10 @@ class TaskModel:
             recovery_strategy=recovery_strategy,
             recovery_params=dict(spiral or {}),
         )
+        if demo.orientation is not None:
+            model.orientation_dmp = CartesianDMP(n_basis=n_basis, alpha=alpha,
+                                                 scaled_forcing=scaled_forcing)  # fmt: skip
+            model.orientation_dmp.fit(t, target, demo.orientation, goal=goal)
         rmse = model.reproduction_rmse(target, t)
         model.info = {
             "n_samples": int(y.shape[0]),  # over every demonstration; the rest: the reference's
@@ -293,6 +305,8 @@ class TaskModel:
             "reference": reference,
             "sources": [d.source for d in demos],
         }
+        if model.orientation_dmp is not None:
+            model.info["orientation_rmse_deg"] = model.orientation_dmp.orientation_rmse_deg()
         return model
 
     def reproduction_rmse(self, target: FloatArray, t: FloatArray) -> FloatArray:
@@ -357,6 +371,9 @@ class TaskModel:
         ):
             for name, arr in part.fitted_arrays().items():
                 arrays[f"{prefix}.{name}"] = np.asarray(arr, dtype=np.float64)
+        if self.orientation_dmp is not None:
+            for name, arr in self.orientation_dmp.fitted_arrays().items():
+                arrays[f"orientation.{name}"] = np.asarray(arr, dtype=np.float64)
         return arrays
 
     def save(self, path: str | os.PathLike[str]) -> None:
@@ -373,6 +390,9 @@ class TaskModel:
                 "detector": self.detector.get_params(),
                 "recovery": {"strategy": self.recovery_strategy, "params": self.recovery_params},
                 "resume_stage": self.resume_stage,
+                "orientation": None
+                if self.orientation_dmp is None
+                else self.orientation_dmp.get_params(),
             },
             "info": self.info,
             "arrays": {
@@ -483,4 +503,7 @@ class TaskModel:
             recovery_strategy=str(recovery["strategy"]),
             recovery_params=dict(recovery["params"]),
             info=dict(meta.get("info", {})),
+            orientation_dmp=None
+            if params.get("orientation") is None
+            else CartesianDMP.from_arrays(params["orientation"], part("orientation")),
         )

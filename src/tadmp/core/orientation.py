@@ -122,11 +122,53 @@ class CartesianDMP:
         self.dmp.fit(t, np.hstack([p, r]), goal=np.concatenate([g, np.zeros(3)]))
         self.start_orientation_ = q[0].copy()
         self.goal_orientation_ = qg.copy()
+        self._fit_t, self._fit_orientation = t - t[0], q
         return self
 
     @property
     def duration_(self) -> float:
         return self.dmp.duration_
+
+    def orientation_rmse_deg(self) -> float:
+        """RMSE (deg) of the rollout's orientation against the demonstration it was fit on
+        (kept as the fit's ``_fit_orientation``; ``nan`` for a loaded model)."""
+        q = getattr(self, "_fit_orientation", None)
+        if q is None:
+            return float("nan")
+        ro = self.rollout()  # at the demonstration's mean sample period
+        assert ro.orientation is not None
+        h = float(ro.t[1] - ro.t[0])
+        at = np.clip(np.rint(self._fit_t / h).astype(np.int64), 0, len(ro.t) - 1)  # nearest sample
+        err = (Rotation.from_quat(ro.orientation[at]) * Rotation.from_quat(q).inv()).magnitude()
+        return float(np.degrees(np.sqrt(np.mean(err**2))))
+
+    # ---------------------------------------------------------- persistence
+    def get_params(self) -> dict[str, Any]:
+        """Constructor parameters (those of its DMP; JSON-serialisable)."""
+        return self.dmp.get_params()
+
+    def fitted_arrays(self) -> dict[str, FloatArray]:
+        """The fitted state as arrays, for the model file."""
+        out = {f"dmp.{k}": v for k, v in self.dmp.fitted_arrays().items()}
+        out["start_orientation"] = self.start_orientation_
+        out["goal_orientation"] = self.goal_orientation_
+        return out
+
+    @classmethod
+    def from_arrays(cls, params: dict[str, Any], arrays: dict[str, FloatArray]) -> CartesianDMP:
+        """Rebuild a fitted Cartesian DMP from :meth:`get_params` and :meth:`fitted_arrays`."""
+        out = cls(**params)
+        sub = {k.split(".", 1)[1]: v for k, v in arrays.items() if k.startswith("dmp.")}
+        out.dmp = DMP.from_arrays(params, sub)
+        if out.dmp.n_dims_ != 6:
+            raise DataError(f"a Cartesian DMP has 6 dimensions, this one {out.dmp.n_dims_}")
+        out.start_orientation_ = _unit_quaternions(
+            arrays["start_orientation"], "start_orientation", None
+        )
+        out.goal_orientation_ = _unit_quaternions(
+            arrays["goal_orientation"], "goal_orientation", None
+        )
+        return out
 
     # -------------------------------------------------------------- rollout
     def _ends(
