@@ -254,8 +254,15 @@ class TaskModel:
         t = demo.t - demo.t[0]
         # the DMP ends at the goal: its last target sample, shifted to the demo's goal if given
         goal = demo.p_goal + (target[-1] - demo.position[-1])
-        dmp = DMP(n_basis=n_basis, alpha=alpha, scaled_forcing=scaled_forcing)
-        dmp.fit(t, target, goal=goal)
+        orientation_dmp = None
+        if demo.orientation is None:
+            dmp = DMP(n_basis=n_basis, alpha=alpha, scaled_forcing=scaled_forcing)
+            dmp.fit(t, target, goal=goal)
+        else:  # one fit: the position DMP is the Cartesian DMP's first three dimensions
+            orientation_dmp = CartesianDMP(n_basis=n_basis, alpha=alpha,
+                                           scaled_forcing=scaled_forcing)  # fmt: skip
+            orientation_dmp.fit(t, target, demo.orientation, goal=goal)
+            dmp = orientation_dmp.position_dmp()
         X = np.vstack([stage_features(d.position, d.force, d.v, d.p_goal) for d in demos])
         y = np.concatenate([d.require_labels() for d in demos])
         forces = np.vstack([d.force for d in demos])
@@ -284,10 +291,7 @@ class TaskModel:
             recovery_strategy=recovery_strategy,
             recovery_params=dict(spiral or {}),
         )
-        if demo.orientation is not None:
-            model.orientation_dmp = CartesianDMP(n_basis=n_basis, alpha=alpha,
-                                                 scaled_forcing=scaled_forcing)  # fmt: skip
-            model.orientation_dmp.fit(t, target, demo.orientation, goal=goal)
+        model.orientation_dmp = orientation_dmp
         rmse = model.reproduction_rmse(target, t)
         model.info = {
             "n_samples": int(y.shape[0]),  # over every demonstration; the rest: the reference's

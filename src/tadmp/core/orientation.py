@@ -129,6 +129,14 @@ class CartesianDMP:
     def duration_(self) -> float:
         return self.dmp.duration_
 
+    def position_dmp(self) -> DMP:
+        """The position part alone: a 3-D :class:`~tadmp.core.dmp.DMP` with the first three
+        dimensions' weights, start and goal (each dimension is fit on its own, so it equals a DMP
+        fit on the positions alone)."""
+        arrays = self.dmp.fitted_arrays()
+        part = {k: (v[:3] if k in ("weights", "start", "goal") else v) for k, v in arrays.items()}
+        return DMP.from_arrays(dict(self.dmp.get_params()), part)
+
     def orientation_rmse_deg(self) -> float:
         """RMSE (deg) of the rollout's orientation against the demonstration it was fit on
         (kept as the fit's ``_fit_orientation``; ``nan`` for a loaded model)."""
