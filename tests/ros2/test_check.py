@@ -57,6 +57,11 @@ def test_slow_and_gappy_streams_fail_their_rate():
     assert not failed(judge(heard(gap_at=1500), config=CheckConfig(max_interval_s=0.1)))
     items = judge(heard(twist=False))
     assert verdicts(items)["rate current_twist"] and "absent" in items[1].detail
+    assert [it.name for it in items[:3]] == [f"rate {t}" for t in TOPICS]  # the wrench still judged
+    slow_wrench = heard(twist=False)
+    for key in ("stamps", "received"):  # 100 Hz
+        getattr(slow_wrench, key)["ft_sensor_wrench"] = getattr(slow_wrench, key)["ft_sensor_wrench"][::10]
+    assert failed(judge(slow_wrench)) == ["rate ft_sensor_wrench"]
     h = heard()
     h.stamps["ft_sensor_wrench"] = []
     assert "rate ft_sensor_wrench" in failed(judge(h))
@@ -68,6 +73,12 @@ def test_frame_ids():
     tool = SensorModel(frame="tool")
     assert failed(judge(heard(frames=("base_link", "ft_sensor"), q=DOWN), sensor=tool)) == []
     assert failed(judge(heard(frames=("", "")))) == ["frame_id"]
+    for changing in ("current_pose", "ft_sensor_wrench"):  # a stream that changes its frame
+        h = heard()
+        h.frames[changing] = {"world", "base_link"}
+        items = judge(h)
+        assert failed(items) == ["frame_id"] and "changes its frame" in items[3].detail
+    assert judge(heard())[3].detail == "pose ['world'], wrench ['world']"
 
 
 @pytest.mark.parametrize(("age", "said"), [(-0.05, "in the future"), (2.0, "far in the past")])
