@@ -122,3 +122,22 @@ def test_the_sign_check_wants_fz_to_rise(teleop_model):
     assert failed(items) == ["sign"] and "sign or frame is wrong" in items[-1].detail
     h.sign_force = []
     assert failed(judge(h, sign_check=True)) == ["sign"]
+
+
+def test_the_bias_needs_wrenches_with_poses_and_a_tare_judges_what_it_removes():
+    h = heard()
+    h.force, h.orientation = [], []
+    items = judge(h)
+    assert items[-1].name == "bias" and not items[-1].ok and "no wrench" in items[-1].detail
+    h = heard()
+    h.orientation = h.orientation[:-1]  # a wrench without its pose
+    assert failed(judge(h)) == ["bias"]
+    # a tool-frame sensor upside down with a bias: the tare's bias is the sensor's own, and
+    # gravity is not judged (one orientation: weight and bias are one constant)
+    sensor = SensorModel(frame="tool", tool_mass_kg=1.2)
+    true_bias = np.array([3.0, -2.0, 5.0, 0.0, 0.0, 0.0])
+    f_s, _ = sensor.with_bias(true_bias).reading(np.zeros(3), np.array(DOWN))
+    items = judge(heard(force=f_s, q=DOWN, frames=("world", "ft_sensor")), sensor=sensor, tare=True)
+    by = {it.name: it for it in items}
+    assert by["bias"].ok and "removes [3.0, -2.0, 5.0] N" in by["bias"].detail
+    assert by["gravity"].ok and by["gravity"].detail.startswith("not judged")

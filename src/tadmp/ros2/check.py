@@ -178,7 +178,6 @@ def judge(
         bias = sensor.tare(raw, None, q if sensor.frame == "tool" else None).bias[:3]
         items.append(Item("bias", True, f"{said}; the tare at the start removes "
                           f"{np.round(bias, 2).tolist()} N"))  # fmt: skip
-        f = np.zeros(3)
     elif model is not None:
         refusal = model.free_space_check(f)
         items.append(Item("bias", refusal is None, said if refusal is None else refusal))
