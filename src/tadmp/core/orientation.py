@@ -22,7 +22,6 @@ demonstration and the start must be within 180 deg of their goal.
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -143,11 +142,10 @@ class CartesianDMP:
         q = getattr(self, "_fit_orientation", None)
         if q is None:
             return float("nan")
-        ro = self.rollout()  # at the demonstration's mean sample period
-        assert ro.orientation is not None
+        ro, orientation = self._rollout()  # at the demonstration's mean sample period
         h = float(ro.t[1] - ro.t[0])
         at = np.clip(np.rint(self._fit_t / h).astype(np.int64), 0, len(ro.t) - 1)  # nearest sample
-        err = (Rotation.from_quat(ro.orientation[at]) * Rotation.from_quat(q).inv()).magnitude()
+        err = (Rotation.from_quat(orientation[at]) * Rotation.from_quat(q).inv()).magnitude()
         return float(np.degrees(np.sqrt(np.mean(err**2))))
 
     # ---------------------------------------------------------- persistence
@@ -209,16 +207,29 @@ class CartesianDMP:
     ) -> Rollout:
         """Integrate open loop; the :class:`~tadmp.core.dmp.Rollout` of the position (n, 3) with
         ``orientation`` (n, 4; x, y, z, w) and ``angular_velocity`` (n, 3; rad/s, world frame)."""
+        return self._rollout(start, goal, start_orientation, goal_orientation, tau, dt,
+                             extra_time)[0]  # fmt: skip
+
+    def _rollout(
+        self,
+        start: FloatArray | None = None,
+        goal: FloatArray | None = None,
+        start_orientation: FloatArray | None = None,
+        goal_orientation: FloatArray | None = None,
+        tau: float | None = None,
+        dt: float | None = None,
+        extra_time: float = 0.0,
+    ) -> tuple[Rollout, FloatArray]:
+        """:meth:`rollout`, and its orientation (n, 4) apart (typed: never ``None``)."""
         x0, g, qg = self._ends(start, goal, start_orientation, goal_orientation)
         ro = self.dmp.rollout(start=x0, goal=g, tau=tau, dt=dt, extra_time=extra_time)
         self._qg = qg
         r, rd = ro.position[:, 3:], ro.velocity[:, 3:]
+        orientation = continuous(from_tangent(r, qg))
         omega = np.einsum("nij,nj->ni", left_jacobian(r), rd)
-        return replace(
-            Rollout(ro.t, ro.position[:, :3], ro.velocity[:, :3], ro.acceleration[:, :3]),
-            orientation=continuous(from_tangent(r, qg)),
-            angular_velocity=omega,
-        )
+        out = Rollout(ro.t, ro.position[:, :3], ro.velocity[:, :3], ro.acceleration[:, :3],
+                      orientation=orientation, angular_velocity=omega)  # fmt: skip
+        return out, orientation
 
     # --------------------------------------------------------------- online
     def reset(

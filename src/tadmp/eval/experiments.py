@@ -84,6 +84,10 @@ def _by(
     ]
 
 
+TADMP_DETECTOR = f"tadmp default ({LEARN.persistence} samples, force margin {LEARN.force_margin})"
+"""The name of tadmp's default detector among the detection section's variants."""
+
+
 # ------------------------------------------------------------------ sections
 def _classification(
     model: TaskModel, demo: Demonstration, out: Path, specs, results
@@ -172,9 +176,7 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
             statistics="pooled", persistence=10, force_margin=None
         ),
         "transition tolerant, 50 samples": dict(persistence=50, force_margin=None),
-        f"tadmp default ({LEARN.persistence} samples, force margin {LEARN.force_margin})": dict(
-            persistence=LEARN.persistence, force_margin=LEARN.force_margin
-        ),
+        TADMP_DETECTOR: dict(persistence=LEARN.persistence, force_margin=LEARN.force_margin),
     }
     ins = model.stage_names.index("insertion") if "insertion" in model.stage_names else -1
     jam_onset = float(model.stage_starts[ins])
@@ -299,9 +301,6 @@ def _evaluate_demo(
     return metrics, demo, model, specs, trials_dir
 
 
-TADMP_DETECTOR = f"tadmp default ({LEARN.persistence} samples, force margin {LEARN.force_margin})"
-
-
 def _headline(m: dict[str, Any]) -> dict[str, Any]:
     """One demonstration's headline numbers (``metrics.json``: ``demonstrations[i].metrics``)."""
     acc = m["classification"]["accuracy"]
@@ -371,18 +370,14 @@ def evaluate(
         raise ConfigError(f"demos must be at least 1, got {demos}")
     t0 = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
-    per_demo = []
-    first = None
-    for seed in range(n_demos):
-        part = _evaluate_demo(out_dir, seed, quick=quick, jobs=jobs, seeds=seeds,
-                              force_margin=force_margin,
-                              progress=None if progress is None else _offset(progress, seed, n_demos))  # fmt: skip
-        if first is None:
-            first = part
-        per_demo.append({"seed": seed, "model_sha256_12": part[0]["model_sha256_12"],
-                         "metrics": _headline(part[0])})  # fmt: skip
-    assert first is not None
-    metrics, demo, model, specs, trials_dir = first
+    parts = [
+        _evaluate_demo(out_dir, seed, quick=quick, jobs=jobs, seeds=seeds, force_margin=force_margin,
+                       progress=None if progress is None else _offset(progress, seed, n_demos))
+        for seed in range(n_demos)
+    ]  # fmt: skip
+    per_demo = [{"seed": seed, "model_sha256_12": part[0]["model_sha256_12"],
+                 "metrics": _headline(part[0])} for seed, part in enumerate(parts)]  # fmt: skip
+    metrics, demo, model, specs, trials_dir = parts[0]
     metrics["n_trials"] = len(specs) * n_demos
     metrics["demonstrations"] = per_demo
     metrics["across_demonstrations"] = _across([d["metrics"] for d in per_demo])
