@@ -1,5 +1,6 @@
-"""Soak: many simulated executions with random grasp offsets, directions and seeds (and a share of
-injected sensor faults), through the evaluate machinery (resumable, all cores). Not run in CI.
+"""Soak: many simulated executions with random grasp offsets, directions, grasp yaws and seeds (and
+a share of injected sensor faults), through the evaluate machinery (resumable, all cores), under
+the executor's default strategy rule. Not run in CI.
 
 Run: python benchmarks/soak.py [--n 1000] [--out tadmp-soak] [--jobs 2] [--fault-share 0.1]
 
@@ -37,6 +38,7 @@ def specs(n: int, fault_share: float, seed: int = 7) -> list[TrialSpec]:
         out.append(TrialSpec(
             experiment="soak", name=f"{i:04d}",
             offset_mm=float(rng.uniform(0.0, 8.0)), direction_deg=float(rng.uniform(0.0, 360.0)),
+            yaw_deg=float(rng.uniform(-10.0, 10.0)), strategy="auto",
             seed=int(rng.integers(1, 1_000_000)), fault=fault,
         ))  # fmt: skip
     return out

@@ -15,7 +15,7 @@ def test_quickstart(tmp_path):
                          capture_output=True, text=True, timeout=300)  # fmt: skip
     assert res.returncode == 0, res.stderr
     assert "success=True" in res.stdout
-    assert "spiral search found the hole" in res.stdout
+    assert "search found the hole" in res.stdout
     assert (tmp_path / "quickstart_run.csv").stat().st_size > 100_000
 
 

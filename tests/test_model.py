@@ -202,7 +202,7 @@ def test_the_schema_names_the_recovery_strategy(model, tmp_path):
 def test_an_unknown_recovery_strategy_is_refused(demo, model, tmp_path):
     from tadmp.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="unknown recovery strategy 'tilt'; strategies: \\['spiral'\\]"):
+    with pytest.raises(ConfigError, match="unknown recovery strategy 'tilt'; strategies: \\['rotational', 'spiral'\\]"):
         TaskModel.learn(demo, recovery_strategy="tilt")
     import dataclasses
 

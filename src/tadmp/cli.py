@@ -20,6 +20,7 @@ import numpy as np
 
 from tadmp import __version__
 from tadmp.config import EXECUTOR, LEARN, NODE, SIM
+from tadmp.core.recovery import STRATEGIES
 from tadmp.errors import ConfigError, TadmpError, TadmpWarning
 
 EXIT_FAILED = 1
@@ -273,6 +274,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     case = SimCase(
         offset_m=args.offset_mm * 1e-3,
         direction_deg=args.direction_deg,
+        yaw_deg=args.yaw_deg,
         goal=None
         if args.goal is None
         else (float(args.goal[0]), float(args.goal[1]), float(args.goal[2])),
@@ -280,6 +282,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         noise_n=args.noise_n,
         seed=args.seed,
         recovery=not args.no_recovery,
+        strategy=args.strategy,
         fault=args.fault,
     )
     run = run_case(model, case)
@@ -410,7 +413,17 @@ def cmd_ros2_sim(args: argparse.Namespace) -> int:
     from tadmp.ros2.launch import run_sim_node
 
     params = _ros2_overrides(
-        args, ("offset_mm", "direction_deg", "friction", "noise_n", "seed", "rate_hz", "fault")
+        args,
+        (
+            "offset_mm",
+            "direction_deg",
+            "yaw_deg",
+            "friction",
+            "noise_n",
+            "seed",
+            "rate_hz",
+            "fault",
+        ),
     )
     if args.model is not None:
         from tadmp.model import TaskModel
@@ -473,6 +486,9 @@ def _add_scene_options(p: argparse.ArgumentParser, *, with_defaults: bool) -> No
                    help="grasp offset, mm (default 0)")  # fmt: skip
     p.add_argument("--direction-deg", type=float, default=default(0.0),
                    help="offset direction, deg (default 0)")  # fmt: skip
+    p.add_argument("--yaw-deg", type=float, default=default(0.0),
+                   help="grasp yaw about the insertion axis, deg (default 0; the square peg "
+                   "jams beyond about 3.4)")  # fmt: skip
     p.add_argument("--goal-mm", type=_mm_vector, dest="goal",  # metres once parsed
                    help="goal X,Y,Z in mm; the fixture follows (default: the model's goal)")  # fmt: skip
     p.add_argument("--friction", type=float, default=default(SIM.friction),
@@ -645,18 +661,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sim", action="store_true", help="run in the MuJoCo simulator")
     _add_scene_options(p, with_defaults=True)
     p.add_argument("--no-recovery", action="store_true", help="detect failures but do not recover")
+    p.add_argument("--strategy", choices=("auto", "model", *STRATEGIES),
+                   default=EXECUTOR.strategy,
+                   help="recovery strategy: auto (default: the rotational search when the sensor "
+                   "gives torque, else the model's), model, or a strategy by name")  # fmt: skip
     p.add_argument("--fault", metavar="KIND[@T[:D]]",
-                   help="inject a fault at T s for D s: dropout, stale, nan, inf, spike, workspace "
-                   "(e.g. nan@12:0.1)")  # fmt: skip
+                   help="inject a fault at T s for D s: dropout, stale, nan, inf, spike, bias, "
+                   "workspace (e.g. nan@12:0.1)")  # fmt: skip
     p.add_argument("--out", type=Path, help="folder for the execution log (CSV) and figures")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser(
         "demo",
         parents=[common],
-        help="the showcase: simulated demonstration, training and four executions with figures",
+        help="the showcase: simulated demonstration, training and five executions with figures",
         description="Simulated teleoperated demonstration -> train -> nominal run -> shifted-goal "
-        "run -> 3 mm misaligned run with detection and recovery (and the same without recovery). "
+        "run -> 3 mm misaligned run with detection and recovery (and the same without recovery) "
+        "-> a peg turned 6 deg and 2 mm off in the gripper, recovered by the rotational search. "
         "Writes figures, logs and summary.md.",
         epilog="example: tadmp demo --out tadmp-demo",
     )

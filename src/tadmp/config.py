@@ -100,15 +100,19 @@ class ExecutorConfig(_Kwargs):
     max_recoveries: int = 3
     grace_s: float = 0.5
     goal_ramp_s: float | None = None
+    strategy: str = "auto"
+    max_angular_speed: float = 1.0
 
 
 @dataclass(frozen=True)
 class SimConfig(_Kwargs):
-    """The simulated set-up (MuJoCo): sliding friction, force sensor noise (N, std), noise seed,
+    """The simulated set-up (MuJoCo): sliding friction, force and torque sensor noise (N and N m,
+    std), noise seed,
     and the physics and publishing rate (Hz)."""
 
     friction: float = 0.3
     noise_n: float = 0.05
+    torque_noise_nm: float = 0.003
     seed: int = 1
     rate_hz: float = 1000.0
 
@@ -119,8 +123,9 @@ class NodeConfig(_Kwargs):
     or ``twist``), the control rate (Hz), the sensor subscriptions' QoS (``reliable`` or
     ``best_effort``), the ticks behind its rate and latency statistics, the wrench's frame
     (``world`` or ``tool``, :mod:`tadmp.data.wrench`), the window of the tare and the start check
-    (s), and how far (m) the tool may move during it and still count as standing still. The
-    executor's parameters come from :data:`EXECUTOR`."""
+    (s), how far (m) the tool may move during it and still count as standing still, and whether
+    the wrench's torque (about the TCP) goes to the executor. The executor's parameters come from
+    :data:`EXECUTOR`."""
 
     command_mode: str = "pose"
     rate_hz: float = 1000.0
@@ -129,6 +134,7 @@ class NodeConfig(_Kwargs):
     wrench_frame: str = "world"
     tare_s: float = 0.2
     still_m: float = 5e-4
+    use_torque: bool = False
 
 
 LEARN = LearnConfig()

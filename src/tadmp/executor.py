@@ -19,7 +19,15 @@ from numpy.typing import NDArray
 from tadmp._validation import as_float_array, check_positive
 from tadmp.config import EXECUTOR
 from tadmp.core.modes import ABORT_REASONS, HandBack, Mode, transition
-from tadmp.core.recovery import ALIGNED, ResumePlan, ResumePolicy, make_strategy
+from tadmp.core.quaternion import about_z, multiply
+from tadmp.core.recovery import (
+    ALIGNED,
+    STRATEGIES,
+    ResumePlan,
+    ResumePolicy,
+    RotationalSearch,
+    make_strategy,
+)
 from tadmp.data.log import ExecutionLog
 from tadmp.errors import ConfigError, DataError, RecoveryFailed
 from tadmp.model import TaskModel
@@ -42,24 +50,34 @@ class Observation(NamedTuple):
     (:attr:`TaskModel.position_dim <tadmp.model.TaskModel.position_dim>`,), force (N)
     (:attr:`~tadmp.model.TaskModel.force_dim`,); 3 each, x, y, z.
 
-    Force is the wrench force the environment applies to the tool, world frame, tared.
+    Force is the wrench force the environment applies to the tool, world frame, tared. Optional:
+    ``orientation`` (4,), the TCP's unit quaternion x, y, z, w in the frame of the position, and
+    ``torque`` (3,) (N m), the wrench's torque about the TCP in the same frame and convention as
+    the force. A rotational search (:class:`~tadmp.core.recovery.RotationalSearch`) centres the
+    part from the torque; the commands carry an orientation once the observations do.
     """
 
     t: float
     position: FloatArray
     velocity: FloatArray
     force: FloatArray
+    orientation: FloatArray | None = None
+    torque: FloatArray | None = None
 
 
 class Command(NamedTuple):
     """Setpoint for the Cartesian controller: ``position`` (m), ``velocity`` (m/s), each
-    (:attr:`TaskModel.position_dim <tadmp.model.TaskModel.position_dim>`,)."""
+    (:attr:`TaskModel.position_dim <tadmp.model.TaskModel.position_dim>`,); once the observations
+    carry an orientation, ``orientation`` (4,) (unit quaternion x, y, z, w: the first observed,
+    turned by a rotational search) and ``angular_velocity`` (3,) (rad/s), else ``None``."""
 
     t: float
     position: FloatArray
     velocity: FloatArray
     mode: str
     stage: str
+    orientation: FloatArray | None = None
+    angular_velocity: FloatArray | None = None
 
 
 @dataclass
@@ -80,6 +98,8 @@ class ExecutorStatus:
     """Lateral distance from where the search started to the hole, or the radius a failed
     search reached (m)."""
     recovery_offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    recovery_yaw_deg: float = 0.0
+    """The yaw about +z (deg) the last successful search turned the tool by (0 for a spiral)."""
     stalls: int = 0
     """Stalls of the sensor streams (longer than ``sensor_timeout_s``) the execution held through
     and resumed after."""
@@ -142,9 +162,22 @@ class Executor:
         stay like the demonstrated ones. Default: 80 % of the demonstrated first stage. ``0`` uses
         the paper's adaptation instead: the DMP of eq. (1) starts at the measured start and heads
         for the new goal, whose fast lateral motion leaves the demonstrated velocities.
+    strategy : str
+        The recovery strategy: ``"auto"`` (default) runs the rotational search
+        (:class:`~tadmp.core.recovery.RotationalSearch`: centring by the contact torque and a yaw
+        sweep) when the observation at the failure carries a finite torque, else the model's
+        strategy; ``"model"`` always the model's; or a name of
+        :data:`~tadmp.core.recovery.STRATEGIES`. Measured in simulation (``tadmp evaluate``,
+        section "rotational"): the rotational search recovers lateral offsets in about a tenth of
+        the spiral's time, and yaw errors that the spiral never recovers.
     spiral : dict, optional
         Parameters of the model's recovery strategy that override the model's (for the spiral:
         ``k``, ``omega``, ``max_radius``, ``pattern``, ...; see :class:`SpiralSearch`).
+    rotational : dict, optional
+        Parameters of the rotational search (``max_yaw``, ``yaw_period_s``, ...).
+    max_angular_speed : float
+        Bound on the commanded orientation's rate (rad/s); the yaw step per tick is at most
+        ``max_angular_speed * dt_nominal``.
     workspace : ndarray, shape (2, P), optional
         Lower and upper bound of the allowed setpoints (m); a goal outside aborts with ``workspace``.
     log : bool
@@ -182,7 +215,10 @@ class Executor:
         grace_s: float = EXECUTOR.grace_s,
         goal_ramp_s: float | None = EXECUTOR.goal_ramp_s,
         workspace: FloatArray | None = None,
+        strategy: str = EXECUTOR.strategy,
         spiral: dict[str, object] | None = None,
+        rotational: dict[str, object] | None = None,
+        max_angular_speed: float = EXECUTOR.max_angular_speed,
         log: bool = True,
         extra_log_columns: tuple[tuple[str, int], ...] = (),
         fast: bool = True,
@@ -218,10 +254,27 @@ class Executor:
                               f"{self.workspace.shape}")  # fmt: skip
         params = {**model.recovery_params, **(spiral or {})}
         params.setdefault("force_limit_n", self.force_limit_n)
-        self.strategy = make_strategy(model.recovery_strategy, params)
+        if strategy not in ("auto", "model", *STRATEGIES):
+            raise ConfigError(f"unknown recovery strategy {strategy!r}; choose 'auto', 'model' "
+                              f"or one of {sorted(STRATEGIES)}")  # fmt: skip
+        self.strategy_rule = strategy
+        # the model's strategy, and the rotational search that 'auto' may choose at a failure
+        self._strategies = {model.recovery_strategy: make_strategy(model.recovery_strategy, params)}
+        rot = {"force_limit_n": self.force_limit_n, **(rotational or {})}
+        if model.recovery_strategy == RotationalSearch.name:
+            rot = {**params, **(rotational or {})}
+        self._strategies[RotationalSearch.name] = make_strategy(RotationalSearch.name, rot)
+        if strategy not in ("auto", "model") and strategy not in self._strategies:
+            self._strategies[strategy] = make_strategy(
+                strategy, {"force_limit_n": self.force_limit_n}
+            )
+        chosen = model.recovery_strategy if strategy in ("auto", "model") else strategy
+        self.strategy = self._strategies[chosen]
+        self.max_angular_speed = check_positive(max_angular_speed, "max_angular_speed")
         self.resume_policy = ResumePolicy(model.resume_stage, self.grace_s)
         self.dt_nominal = float(model.info.get("sample_period_s", model.dmp.dt_))
         self.max_step = self.max_speed * self.dt_nominal
+        self.max_yaw_step = self.max_angular_speed * self.dt_nominal
         self.status = ExecutorStatus(
             stage=model.stage_names[0], recovery_strategy=self.strategy.name
         )
@@ -258,6 +311,16 @@ class Executor:
         self._failure_stage = 0
         self._failure_count = 0
         self._hold_xy: FloatArray | None = None
+        # orientation: the first observed (x, y, z, w), turned about +z by the commanded yaw
+        self._q0: FloatArray | None = None
+        self._q_cmd: FloatArray | None = None
+        self._yaw = 0.0  # commanded yaw (rad) about +z from the first observed orientation
+        self._yaw_search0 = 0.0  # the commanded yaw when the running search started
+        self._yaw_target = 0.0
+        self._yaw_rate = 0.0
+        self._torque: FloatArray | None = None
+        self.yaw_trace: list[tuple[float, float]] = []
+        """(t, commanded yaw (rad)) at the start and at every change of the commanded yaw."""
         self._packed = False  # True while the fused tick's vector S holds the online state
         self._fused: Callable[..., int] = _no_fused_tick
         from tadmp.core import kernels
@@ -330,7 +393,10 @@ class Executor:
                     log.commit_row()
                 st = self.status
                 st.stage = self._names[k]
-                return Command(t, self._S_cmd.copy(), self._S_vel.copy(), st.mode, st.stage)
+                if self._q_cmd is None:
+                    return Command(t, self._S_cmd.copy(), self._S_vel.copy(), st.mode, st.stage)
+                return Command(t, self._S_cmd.copy(), self._S_vel.copy(), st.mode, st.stage,
+                               self._q_cmd.copy(), np.zeros(3))  # fmt: skip
             return self._hand_back(HandBack(k), obs)
         cmd = self._step(obs)
         if self.fast and self._steady():
@@ -353,6 +419,9 @@ class Executor:
         self._t_prev = t
         p, v, f = obs.position, obs.velocity, obs.force
         finite = bool(np.isfinite(p).all() and np.isfinite(v).all() and np.isfinite(f).all())
+        if finite and self._q0 is not None and obs.orientation is not None:
+            finite = bool(np.isfinite(obs.orientation).all())
+        self._torque = self._valid_torque(obs)
         if not self.finished:
             gap = t - self._t_good
             if gap > self.sensor_timeout_s and finite:
@@ -375,6 +444,14 @@ class Executor:
         self._t_good = t
         self._bad_since = None
         return self._tick(t, dt, p, v, f)
+
+    @staticmethod
+    def _valid_torque(obs: Observation) -> FloatArray | None:
+        """The observation's torque when it has a finite one, else ``None``."""
+        tq = obs.torque
+        if tq is None or not np.isfinite(tq).all():
+            return None
+        return np.asarray(tq, dtype=np.float64)
 
     def silent(self, gap_s: float, what: str = "sensor data") -> None:
         """The adapter's watchdog: no sample has arrived for ``gap_s`` (s), on its own clock.
@@ -479,7 +556,22 @@ class Executor:
         new = self._limit(target, step)
         self._vel = (new - self._cmd) / dt_v
         self._cmd = new
+        if self._q0 is not None:
+            self._turn(t, dt_v)
         return self._command(t, self._vel, log_obs=(p, v, f, post, d, thr, failure))
+
+    def _turn(self, t: float, dt_v: float) -> None:
+        """Move the commanded yaw towards the search's (bounded by ``max_angular_speed``); it
+        holds where the search left it (and on an abort)."""
+        if self.status.mode != RECOVERY:
+            self._yaw_rate = 0.0
+            return
+        step = min(max(self._yaw_target - self._yaw, -self.max_yaw_step), self.max_yaw_step)
+        self._yaw_rate = step / dt_v
+        if step != 0.0:
+            self._yaw += step
+            self._q_cmd = multiply(about_z(self._yaw), self._q0)  # type: ignore[arg-type]
+            self.yaw_trace.append((t, self._yaw))
 
     def _on_failure(self, t: float, p: FloatArray, k: int, d: float, thr: float) -> None:
         """A failure outside the grace period: ``failure``, ``repeated_failure`` or an event."""
@@ -511,9 +603,22 @@ class Executor:
         st.recovery_attempts += 1
         self.dmp.pause()
         self._failure_stage = k
+        self.strategy = self._choose_strategy()
+        st.recovery_strategy = self.strategy.name
+        self._yaw_search0 = self._yaw
         self.strategy.start(t, p, float(self._cmd[2]))
         self._go(t, "failure",
                  what + f"; pausing the DMP and starting a {self.strategy.name} search")  # fmt: skip
+
+    def _choose_strategy(self) -> Any:
+        """The strategy of this failure (see ``strategy`` in the class docstring): with ``auto``,
+        the rotational search when the failure's observation has a finite torque."""
+        rule = self.strategy_rule
+        if rule == "auto":
+            rule = RotationalSearch.name if self._torque is not None else "model"
+        if rule == "model":
+            rule = self.model.recovery_strategy
+        return self._strategies[rule]
 
     def _dmp_tick(self, t: float, dt: float, p: FloatArray, v: FloatArray) -> FloatArray:
         if self._ramp:
@@ -546,7 +651,8 @@ class Executor:
     def _recovery_tick(self, t: float, p: FloatArray, f: FloatArray) -> FloatArray:
         """One tick of the recovery strategy; its end takes ``recovered`` or its end reason."""
         strategy = self.strategy
-        res = strategy.step(t, p, f)
+        res = strategy.step(t, p, f, self._torque)
+        self._yaw_target = self._yaw_search0 + res.yaw
         if not res.done:
             return res.position
         st = self.status
@@ -556,6 +662,7 @@ class Executor:
             st.recovery_radius_m = float(np.hypot(*offset))
             st.recovery_succeeded = True
             st.recovery_offset_m = [float(offset[0]), float(offset[1])]
+            st.recovery_yaw_deg = math.degrees(res.yaw)
             p_dmp = p - self._frame
             plan = self.resume_policy.plan(
                 stage_names=self._names, stage_starts=self.model.stage_starts,
@@ -599,6 +706,16 @@ class Executor:
     def _begin(self, obs: Observation) -> None:
         self._started = True
         self._cmd = np.array(obs.position, dtype=np.float64)
+        q = obs.orientation
+        if q is not None:
+            q = np.asarray(q, dtype=np.float64)
+            n = float(np.linalg.norm(q))
+            if not (np.isfinite(q).all() and n > 0.5):
+                raise DataError(f"the first observation's orientation must be a finite unit "
+                                f"quaternion (x, y, z, w), got {q.tolist()}")  # fmt: skip
+            self._q0 = q / n
+            self._q_cmd = self._q0.copy()
+            self.yaw_trace.append((float(obs.t), 0.0))
         if self._moving_frame:  # the DMP replays the demonstration; its frame carries the shift
             self._frame0 = self._cmd - self.model.dmp.start_
             self._frame = self._frame0.copy()
@@ -636,7 +753,11 @@ class Executor:
         return out
 
     def _command(self, t: float, vel: FloatArray, log_obs: tuple | None) -> Command:
-        cmd = Command(t, self._cmd.copy(), vel.copy(), self.status.mode, self.status.stage)
+        if self._q_cmd is None:
+            cmd = Command(t, self._cmd.copy(), vel.copy(), self.status.mode, self.status.stage)
+        else:
+            cmd = Command(t, self._cmd.copy(), vel.copy(), self.status.mode, self.status.stage,
+                          self._q_cmd.copy(), np.array([0.0, 0.0, self._yaw_rate]))  # fmt: skip
         if self.log is not None and log_obs is not None:
             p, v, f, post, d, thr, failure = log_obs
             row = self.log.next_row()
@@ -780,6 +901,7 @@ class Executor:
             cmd = self._step(obs)
         else:
             self._bad_since = None
+            self._torque = self._valid_torque(obs)
             t, dt = float(obs.t), float(S[P.slice("S", "dt")][0])
             p, v, f = obs.position, obs.velocity, obs.force
             d, thr, failure, fmag = (float(S[P.slice("S", n)][0])

@@ -54,6 +54,23 @@ def test_the_environments_wrench_comes_back_from_the_reading():
     np.testing.assert_allclose(s.torque(f_s, tau_s, q), tau_env, atol=1e-9)
     fast = np.array([s.force_one(f, tuple(qq)) for f, qq in zip(f_s, q, strict=True)])
     np.testing.assert_allclose(fast, s.force(f_s, q), atol=1e-12)
+    fast_tau = np.array([s.torque_one(tau, tuple(qq), s.force_one(f, tuple(qq)))
+                         for f, tau, qq in zip(f_s, tau_s, q, strict=True)])  # fmt: skip
+    np.testing.assert_allclose(fast_tau, tau_env, atol=1e-9)
+
+
+@pytest.mark.parametrize("frame", ["world", "tool"])
+@pytest.mark.parametrize("offset", [np.zeros(3), np.array([0.01, -0.02, 0.12])])
+def test_the_per_tick_torque_equals_the_reference(frame, offset):
+    rng = np.random.default_rng(4)
+    s = SensorModel(frame=frame, rotation=SENSOR.as_quat(), offset_m=offset, tool_mass_kg=MASS,
+                    tool_com_m=np.array([0.01, 0.0, 0.05]), bias=rng.normal(size=6))  # fmt: skip
+    for q in Rotation.random(10, random_state=7).as_quat():
+        f, tau = rng.normal(0, 10, 3), rng.normal(0, 1, 3)
+        qq = q if frame == "tool" else None
+        want = s.torque(f, tau, qq)
+        np.testing.assert_allclose(s.torque_one(tau, tuple(q), s.force_one(f, tuple(q))), want,
+                                   atol=1e-12)  # fmt: skip
 
 
 def test_the_forward_reading_is_the_convention():

@@ -284,6 +284,22 @@ def test_a_raw_sensor_in_a_rotated_frame_with_bias_and_tool_weight(loop, offset,
         assert not final["failure_detected"], final["message"]
 
 
+def test_a_yawed_grasp_is_recovered_over_ros2_from_the_raw_sensors_torque(loop):
+    # the raw sensor above, the peg turned 6 deg and 2 mm off in the gripper: the node moves the
+    # torque into the world, the rotational search centres the peg from it and turns the wrist
+    # through target_frame's orientation
+    robot = ["--yaw-deg", "6", "--offset-mm", "2", "--direction-deg", "90", *RAW_ROBOT]
+    listener, sim, ex = loop(19, robot, ["--autostart", "--exit-on-finish"],
+                             [*SENSOR, "-p", "use_torque:=true"])  # fmt: skip
+    final, state = finish(listener, sim, ex, timeout=150)
+    assert final["mode"] == "done", final["message"]
+    assert final["recovery_strategy"] == "rotational" and final["recovery_succeeded"]
+    assert abs(6.0 + final["recovery_yaw_deg"]) < 3.7  # within what the clearance allows
+    assert state["inserted"] and abs(6.0 + state["wrist_yaw_deg"]) < 3.7
+    said = [s["message"] for s in listener.status]
+    assert any("rotational search found the hole at yaw" in m for m in said), said[-5:]
+
+
 @pytest.mark.parametrize(
     ("offset", "fault", "mode"), [(11, "dropout@10:0.15", "done"), (12, "dropout@10:1.5", "aborted")]
 )

@@ -49,12 +49,15 @@ def test_faults_shorter_than_the_timeout_are_ridden_out(teleop_model, fault):
     assert s["finite_commands"]
 
 
-@pytest.mark.parametrize(("fault", "offset_m"), [("dropout@5:0.15", 0.0), ("stale@5:0.15", 0.0),
-                                                ("dropout@36:0.15", 0.003)])  # fmt: skip
+@pytest.mark.parametrize(("fault", "offset_m", "yaw_deg", "strategy"),
+                         [("dropout@5:0.15", 0.0, 0.0, "auto"), ("stale@5:0.15", 0.0, 0.0, "auto"),
+                          ("dropout@36:0.15", 0.003, 0.0, "spiral"),
+                          ("dropout@33:0.15", 0.0, 6.0, "auto")])  # fmt: skip
 def test_a_stall_within_the_resume_timeout_holds_then_resumes_without_a_jump(
-    teleop_model, fault, offset_m
+    teleop_model, fault, offset_m, yaw_deg, strategy
 ):
-    run = run_case(teleop_model, SimCase(fault=fault, offset_m=offset_m))
+    case = SimCase(fault=fault, offset_m=offset_m, yaw_deg=yaw_deg, strategy=strategy)
+    run = run_case(teleop_model, case)
     s = run.summary
     assert s["success"] and s["status"] == "done", s["message"]
     kinds = [e["kind"] for e in s["events"]]
@@ -68,15 +71,20 @@ def test_a_stall_within_the_resume_timeout_holds_then_resumes_without_a_jump(
     assert steps.max() <= 0.1 * 1e-3 + 1e-12  # max_speed x 1 ms: no jump across the gap
     gap = int(np.argmax(np.diff(t)))
     assert np.diff(t)[gap] > 0.14  # the stall is in the log as a gap
-    if offset_m:  # it stalled during the spiral search, which went on and found the hole
+    if offset_m or yaw_deg:  # it stalled during the search, which went on and found the hole
         at = float(t[gap])
         failure = next(e for e in s["events"] if e["kind"] == "failure")
         assert failure["t"] < at < next(e for e in s["events"] if e["kind"] == "recovered")["t"]
 
 
-def test_a_bias_during_the_search_is_held_by_the_travel_bound(teleop_model):
-    # 15 N appear on the sensor during the spiral: its force control would climb away
-    run = run_case(teleop_model, SimCase(offset_m=0.003, fault="bias@36"))
+@pytest.mark.parametrize(
+    "case",
+    [SimCase(offset_m=0.003, fault="bias@36", strategy="spiral"),
+     SimCase(yaw_deg=8.0, fault="bias@32.5")],  # the rotational search, 0.9 s into it
+)  # fmt: skip
+def test_a_bias_during_the_search_is_held_by_the_travel_bound(teleop_model, case):
+    # 15 N appear on the sensor during the search: its force control would climb away
+    run = run_case(teleop_model, case)
     s = run.summary
     assert s["status"] == "aborted" and s["abort_reason"] == "search_bound", s["message"]
     z = run.log["command_position"][:, 2]
@@ -88,7 +96,8 @@ def test_a_bias_during_the_search_is_held_by_the_travel_bound(teleop_model):
 
 def test_recovery_that_does_not_converge_retracts(teleop_model):
     # the hole 3 mm away, the spiral allowed 1.5 mm: the search cannot converge
-    s = run_case(teleop_model, SimCase(offset_m=0.003, spiral=(("max_radius", 0.0015),))).summary
+    case = SimCase(offset_m=0.003, strategy="spiral", spiral=(("max_radius", 0.0015),))
+    s = run_case(teleop_model, case).summary
     assert s["status"] == "aborted" and s["abort_reason"] == "radius_exhausted"
     assert s["failure_detected"] and s["recovery"]["attempted"] and not s["recovery"]["succeeded"]
     assert any("retract" in e["message"] for e in s["events"])

@@ -96,6 +96,10 @@ TRANSITIONS: tuple[Transition, ...] = (
                "the strategy ends 'search_bound': its setpoint or the measured position left the "
                "travel bound around where it started (a force bias or an obstacle)",
                retract=True),
+    Transition("sweep_exhausted", frozenset({_R}), _A,
+               "the strategy ends 'sweep_exhausted': the rotational search swept its whole yaw "
+               "range, centred by the contact torque, without the part dropping in",
+               retract=True),
     Transition("timeout", frozenset({_R}), _A,
                "the strategy ends 'timeout': its time budget ran out", retract=True),
     Transition("done", frozenset({_D}), Mode.DONE,

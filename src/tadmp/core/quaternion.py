@@ -9,10 +9,20 @@ rotation at all (zero, NaN, or a norm off by more than :data:`UNIT_TOLERANCE`).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["UNIT_TOLERANCE", "continuous", "first_non_unit"]
+__all__ = [
+    "UNIT_TOLERANCE",
+    "about_z",
+    "conjugate",
+    "continuous",
+    "first_non_unit",
+    "from_rotation_vector",
+    "multiply",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -43,3 +53,36 @@ def continuous(q: FloatArray) -> FloatArray:
     flips = np.einsum("ij,ij->i", out[1:], out[:-1]) < 0.0
     sign = np.concatenate(([1.0], np.where(np.cumsum(flips) % 2 == 1, -1.0, 1.0)))
     return out * sign[:, None]
+
+
+def multiply(a: FloatArray, b: FloatArray) -> FloatArray:
+    """The Hamilton product ``a * b`` (4,) of two quaternions (4,) (x, y, z, w): the rotation
+    ``b`` first, then ``a``. Plain floats: cheap enough for a control tick."""
+    ax, ay, az, aw = (float(v) for v in a)
+    bx, by, bz, bw = (float(v) for v in b)
+    return np.array([
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ])  # fmt: skip
+
+
+def conjugate(q: FloatArray) -> FloatArray:
+    """The inverse rotation of a unit quaternion (4,) (x, y, z, w)."""
+    return np.array([-float(q[0]), -float(q[1]), -float(q[2]), float(q[3])])
+
+
+def about_z(angle: float) -> FloatArray:
+    """The rotation by ``angle`` (rad) about +z, (4,) (x, y, z, w)."""
+    return np.array([0.0, 0.0, math.sin(0.5 * angle), math.cos(0.5 * angle)])
+
+
+def from_rotation_vector(r: FloatArray) -> FloatArray:
+    """The rotation by ``|r|`` (rad) about ``r`` (3,), (4,) (x, y, z, w)."""
+    x, y, z = (float(v) for v in r)
+    angle = math.sqrt(x * x + y * y + z * z)
+    if angle < 1e-12:
+        return np.array([0.5 * x, 0.5 * y, 0.5 * z, 1.0]) / math.sqrt(1 + 0.25 * angle * angle)
+    s = math.sin(0.5 * angle) / angle
+    return np.array([s * x, s * y, s * z, math.cos(0.5 * angle)])

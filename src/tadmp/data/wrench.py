@@ -67,6 +67,29 @@ def quaternion_matrix(q: FloatArray) -> FloatArray:
     )
 
 
+Rows = tuple[tuple[float, float, float], ...]
+
+
+def _rows(q: tuple[float, float, float, float] | None) -> Rows:
+    """The rotation matrix of ``q`` (x, y, z, w; any norm) as rows of floats."""
+    if q is None:
+        raise DataError("wrench_frame 'tool' needs the TCP's orientation (the pose stream)")
+    x, y, z, w = (float(v) for v in q)
+    n = x * x + y * y + z * z + w * w
+    s = 2.0 / n if n > 1e-18 else 0.0
+    return (
+        (1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)),
+        (s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w)),
+        (s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)),
+    )
+
+
+def _apply(R: Rows, v: tuple[float, float, float]) -> tuple[float, float, float]:
+    a, b, c = R
+    return (a[0] * v[0] + a[1] * v[1] + a[2] * v[2], b[0] * v[0] + b[1] * v[1] + b[2] * v[2],
+            c[0] * v[0] + c[1] * v[1] + c[2] * v[2])  # fmt: skip
+
+
 def _unit(q: FloatArray, name: str) -> FloatArray:
     q = as_float_array(q, name, (4,))
     n = float(np.linalg.norm(q))
@@ -125,6 +148,11 @@ class SensorModel:
         set_(self, "_weight_z", float(self.tool_mass_kg * GRAVITY[2]))
         set_(self, "_b3", tuple(float(v) for v in self.bias[:3]))
         set_(self, "_R_ts_rows", tuple(tuple(float(v) for v in row) for row in self._R_ts))  # type: ignore[attr-defined]
+        set_(self, "_bt3", tuple(float(v) for v in self.bias[3:]))
+        set_(self, "_com3", tuple(float(v) for v in self.tool_com_m))
+        set_(self, "_com_t", tuple(float(v) for v in self._R_ts @ self.tool_com_m))  # type: ignore[attr-defined]
+        set_(self, "_off3", tuple(float(v) for v in self.offset_m))
+        set_(self, "_has_offset", bool(np.any(self.offset_m)))
 
     @property
     def identity(self) -> bool:
@@ -198,18 +226,52 @@ class SensorModel:
             tau = tau + np.cross(arm, self.force(force_s, tcp_orientation))
         return np.asarray(tau)
 
+    def torque_one(
+        self,
+        torque_s: FloatArray | tuple[float, float, float],
+        q: tuple[float, float, float, float] | None,
+        force_env: FloatArray,
+    ) -> FloatArray:
+        """:meth:`torque` for one reading (3,) at one TCP orientation ``q`` (x, y, z, w), in plain
+        floats, given the reading's ``f_env`` (3,) from :meth:`force_one`: the node's per-tick
+        path; tested equal to :meth:`torque`."""
+        b = self._bt3  # type: ignore[attr-defined]
+        tau = (float(torque_s[0]) - b[0], float(torque_s[1]) - b[1], float(torque_s[2]) - b[2])
+        com: tuple[float, float, float] = self._com3  # type: ignore[attr-defined]
+        R_wt: Rows | None = None
+        if self.frame == "tool":  # R_ws = R_wt R_ts
+            R_wt = _rows(q)
+            tau = _apply(R_wt, _apply(self._R_ts_rows, tau))  # type: ignore[attr-defined]
+            com = _apply(R_wt, self._com_t)  # type: ignore[attr-defined]
+        tx, ty, tz = tau
+        wz = self._weight_z  # type: ignore[attr-defined]
+        if wz:  # the weight's moment: (R c) x (0, 0, m g_z)
+            tx, ty = tx - com[1] * wz, ty + com[0] * wz
+        if self._has_offset:  # type: ignore[attr-defined]
+            off = self._off3  # type: ignore[attr-defined]
+            ax, ay, az = off if R_wt is None else _apply(R_wt, off)
+            fx, fy, fz = float(force_env[0]), float(force_env[1]), float(force_env[2])
+            tx, ty, tz = tx + ay * fz - az * fy, ty + az * fx - ax * fz, tz + ax * fy - ay * fx
+        return np.array([tx, ty, tz])
+
     def reading(
-        self, force_env: FloatArray, tcp_orientation: FloatArray | None = None
+        self,
+        force_env: FloatArray,
+        tcp_orientation: FloatArray | None = None,
+        torque_env: FloatArray | None = None,
     ) -> tuple[FloatArray, FloatArray]:
         """What this sensor reads, force and torque (..., 3) (sensor frame), when the environment
-        applies ``force_env`` (..., 3) (N, world) at the TCP with no torque about it: the
-        convention of the module docstring run forwards (a simulated sensor; the tests)."""
+        applies ``force_env`` (..., 3) (N, world) at the TCP, with the torque ``torque_env``
+        (..., 3) (N m, world) about it (none if None): the convention of the module docstring run
+        forwards (a simulated sensor; the tests)."""
         R = self.sensor_rotation(tcp_orientation)
         f = np.asarray(force_env, dtype=np.float64)
         weight: FloatArray = self._weight  # type: ignore[attr-defined]
         Rt = np.swapaxes(np.broadcast_to(R, (*f.shape[:-1], 3, 3)), -1, -2)
         f_s = np.einsum("...ij,...j->...i", Rt, f + weight) + self.bias[:3]
         tau = np.cross(np.einsum("...ij,...j->...i", R, self.tool_com_m), weight)
+        if torque_env is not None:
+            tau = tau + np.asarray(torque_env, dtype=np.float64)
         if np.any(self.offset_m):  # the force at the TCP has a moment about the sensor
             R_wt = R @ self._R_ts.T if self.frame == "tool" else R  # type: ignore[attr-defined]
             tau = tau - np.cross(np.einsum("...ij,...j->...i", R_wt, self.offset_m), f)

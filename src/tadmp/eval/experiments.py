@@ -71,6 +71,33 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
             specs.append(TrialSpec("recovery", f"constant_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11,
                                    spiral=(("pattern", "constant_speed"),)))  # fmt: skip
+            specs.append(TrialSpec("recovery", f"auto_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
+                                   direction_deg=d, seed=11, strategy="auto"))  # fmt: skip
+    specs += _rotational_specs(quick)
+    return specs
+
+
+ROTATIONAL_GRID = {
+    "full": ([float(v) for v in range(-10, 11, 2)], [0.0, 2.0, 4.0], [0.0, 90.0, 180.0, 270.0]),
+    "quick": ([-6.0, 0.0, 6.0], [0.0, 4.0], [45.0]),
+}
+"""Grasp yaw (deg), lateral offsets (mm) and their directions (deg) of the rotational section."""
+
+
+def _rotational_specs(quick: bool) -> list[TrialSpec]:
+    """Grasp yaw x lateral offset: the executor's default rule (``auto``: the rotational search
+    with the sensor's torque), no recovery, and the paper's spiral on a few of the cases."""
+    yaws, offsets, dirs = ROTATIONAL_GRID["quick" if quick else "full"]
+    specs = []
+    for yaw in yaws:
+        for off in offsets:
+            for d in dirs if off else dirs[:1]:
+                name = f"{yaw:+.0f}deg_{off:.0f}mm_{d:.0f}deg"
+                kw = dict(offset_mm=off, direction_deg=d, yaw_deg=yaw, seed=13)
+                specs.append(TrialSpec("rotational", "auto_" + name, strategy="auto", **kw))  # type: ignore[arg-type]
+                specs.append(TrialSpec("rotational", "norecovery_" + name, recovery=False, **kw))  # type: ignore[arg-type]
+                if yaw in (0.0, 6.0) and d == dirs[0]:
+                    specs.append(TrialSpec("rotational", "spiral_" + name, strategy="spiral", **kw))  # type: ignore[arg-type]
     return specs
 
 
@@ -227,7 +254,7 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
 
 def _recovery(specs, results) -> dict[str, Any]:
     out: dict[str, Any] = {}
-    for mode in ("paper", "norecovery", "constant"):
+    for mode in ("paper", "norecovery", "constant", "auto"):
         per: dict[float, list[dict[str, Any]]] = {}
         for s, rec in _by(results, specs, "recovery", mode + "_"):
             per.setdefault(s.offset_mm, []).append(rec["summary"])
@@ -254,6 +281,52 @@ def _recovery(specs, results) -> dict[str, Any]:
         limit = r["offset_mm"]
     out["all_succeed_up_to_mm"] = limit
     out["offsets_all_succeeded"] = full
+    return out
+
+
+def _rotational(specs, results) -> dict[str, Any]:
+    """Success with the default rule (``auto``), without recovery and with the paper's spiral,
+    per grasp yaw and per lateral offset; recovery times; how the failures ended."""
+    runs: dict[str, list[tuple[TrialSpec, dict[str, Any]]]] = {}
+    for s, rec in _by(results, specs, "rotational"):
+        runs.setdefault(s.name.split("_", 1)[0], []).append((s, rec["summary"]))
+
+    def table(mode: str, key: str) -> list[dict[str, Any]]:
+        per: dict[float, list[dict[str, Any]]] = {}
+        for s, summ in runs.get(mode, []):
+            per.setdefault(getattr(s, key), []).append(summ)
+        rows = []
+        for value in sorted(per):
+            rs = per[value]
+            ok = sum(r["success"] for r in rs)
+            t = [r["recovery"]["duration_s"] for r in rs if r["recovery"]["succeeded"]]
+            rows.append({key: value, "runs": len(rs), "success_rate": ok / len(rs),
+                         "success_ci95": list(wilson(ok, len(rs))),
+                         "recovery_time_s_median": float(np.median(t)) if t else None,
+                         "recovery_time_s_max": float(np.max(t)) if t else None,
+                         "abort_reasons": sorted({r["abort_reason"] for r in rs
+                                                  if r["abort_reason"]})})  # fmt: skip
+        return rows
+
+    out: dict[str, Any] = {}
+    for mode in ("auto", "norecovery", "spiral"):
+        rs = [summ for _s, summ in runs.get(mode, [])]
+        if not rs:
+            continue
+        ok = sum(r["success"] for r in rs)
+        t = [r["recovery"]["duration_s"] for r in rs if r["recovery"]["succeeded"]]
+        out[mode] = {
+            "runs": len(rs), "success_rate": ok / len(rs), "success_ci95": list(wilson(ok, len(rs))),
+            "recovery_time_s_median": float(np.median(t)) if t else None,
+            "recovery_time_s_max": float(np.max(t)) if t else None,
+            "false_alarms": sum(1 for s, r in runs[mode] if r["failure_detected"]
+                                and s.offset_mm == 0 and abs(s.yaw_deg) < 3),
+            "by_yaw": table(mode, "yaw_deg"), "by_offset": table(mode, "offset_mm"),
+            "failures": [{"yaw_deg": s.yaw_deg, "offset_mm": s.offset_mm,
+                          "direction_deg": s.direction_deg, "abort_reason": r["abort_reason"],
+                          "message": r["message"]}
+                         for s, r in runs[mode] if not r["success"]],
+        }  # fmt: skip
     return out
 
 
@@ -298,6 +371,7 @@ def _evaluate_demo(
     metrics["goals"] = _goals(model, trials_dir, specs, results, qda_mean)
     metrics["detection"] = _detection(model, demo, trials_dir, specs, results)
     metrics["recovery"] = _recovery(specs, results)
+    metrics["rotational"] = _rotational(specs, results)
     return metrics, demo, model, specs, trials_dir
 
 
@@ -317,6 +391,15 @@ def _headline(m: dict[str, Any]) -> dict[str, Any]:
         "success_3mm": three["success_rate"] if three else math.nan,
         "recovery_time_3mm_median_s": three["recovery_time_s_median"] if three else None,
     }
+    auto3 = next((r for r in m["recovery"]["auto"] if r["offset_mm"] == 3.0), None)
+    if auto3 is not None:
+        out["auto_success_3mm"] = auto3["success_rate"]
+        out["auto_recovery_time_3mm_median_s"] = auto3["recovery_time_s_median"]
+    rot = m.get("rotational", {}).get("auto")
+    if rot is not None:
+        out["rotational_success"] = rot["success_rate"]
+        out["rotational_recovery_time_median_s"] = rot["recovery_time_s_median"]
+        out["rotational_recovery_time_max_s"] = rot["recovery_time_s_max"]
     if det is not None:  # the model's detector (force margin as evaluated)
         out.update(false_alarms=round(det["false_alarm_rate"] * det["n_nominal"]),
                    n_nominal=det["n_nominal"],
@@ -427,6 +510,16 @@ def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
                      f"to {across['all_succeed_up_to_mm']['min']:.0f} mm in every demonstration",
              "how": "the paper spiral, 8 directions (2 with --quick) per offset"},
         ]  # fmt: skip
+        rot, rt = across.get("rotational_success"), across.get("rotational_recovery_time_median_s")
+        if rot is not None and rt is not None:
+            rows.append({
+                "quantity": f"grasp yaw and offset, {n} demonstrations", "paper": "-",
+                "ours": f"{100 * rot['mean']:.1f} % mean success (min {100 * rot['min']:.1f} %), "
+                        f"median recovery {rt['mean']:.1f} s (max over demonstrations "
+                        f"{across['rotational_recovery_time_max_s']['max']:.1f} s)",
+                "how": "the default rule (rotational search from the torque), the yaw x offset "
+                       "grid of section 7",
+            })  # fmt: skip
     paper = [
         {"quantity": "overall stage accuracy, one trial (Table II)", "paper": "95 %",
          "ours": f"{100 * m['intervals']['accuracy']:.1f} % (QDA, trial {m['intervals']['trial']})",

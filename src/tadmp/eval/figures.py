@@ -75,7 +75,8 @@ def run_figures(
     title: str = "",
     reference: Demonstration | None = None,
 ) -> list[Path]:
-    """Five PNGs of one execution: trajectory, forces, stages, Mahalanobis distance, spiral path."""
+    """Six PNGs of one execution: trajectory, forces, stages, Mahalanobis distance, the search's
+    path (``spiral.png``) and the yaw over time (``yaw.png``)."""
     plt = _plt()
     d = Path(out_dir)
     d.mkdir(parents=True, exist_ok=True)
@@ -150,7 +151,21 @@ def run_figures(
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x from the pause point [mm]")
     ax.set_ylabel("y [mm]")
-    ax.set_title(f"Spiral search {title}")
+    ax.set_title(f"Search path {title}")
     out.append(d / "spiral.png")
+    _save(fig, out[-1])
+
+    fig, ax = plt.subplots(figsize=(9, 3))
+    if "command_yaw" in log.columns:
+        ax.plot(t, np.degrees(log["command_yaw"]), lw=1.0, ls="--", label="commanded yaw")
+    if "wrist_yaw" in log.columns:
+        ax.plot(t, np.degrees(log["wrist_yaw"]), lw=0.8, label="tool yaw (measured)")
+    if rec.any():
+        ax.axvspan(t[rec][0], t[rec][-1], color="C1", alpha=0.15, label="search")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("yaw about z [deg]")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(f"Yaw {title}")
+    out.append(d / "yaw.png")
     _save(fig, out[-1])
     return out

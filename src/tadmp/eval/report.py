@@ -77,8 +77,9 @@ def _figures(
         ("paper", "paper spiral"),
         ("constant", "constant-speed spiral"),
         ("norecovery", "no recovery"),
+        ("auto", "default rule (rotational search)"),
     ):
-        rows = rec[mode]
+        rows = rec.get(mode, [])
         ax.plot(
             [r["offset_mm"] for r in rows],
             [100 * r["success_rate"] for r in rows],
@@ -108,6 +109,61 @@ def _figures(
     figs["goals"] = "goals.png"
     _save(fig, out / figs["goals"])
     return figs
+
+
+def _rotational_section(rot: dict[str, Any]) -> list[str]:
+    """Section 7: grasp yaw x lateral offset."""
+    auto, nr, sp = rot.get("auto"), rot.get("norecovery"), rot.get("spiral")
+    if auto is None:
+        return []
+    L = [
+        "## 7. Grasp yaw and lateral offset (`rotational`)",
+        "",
+        "The peg held rotated about the insertion axis (a 33 mm square in a 35 mm square fits up to "
+        "about 3.6 deg), alone and with a lateral offset in 4 directions. Default rule: the "
+        "rotational search (centring from the contact torque, a yaw sweep of growing amplitude).",
+        "",
+        "| grasp yaw [deg] | default rule | no recovery | recovery time median / max [s] |",
+        "|---|---|---|---|",
+    ]
+    no = {row["yaw_deg"]: row for row in (nr or {}).get("by_yaw", [])}
+    for row in auto["by_yaw"]:
+        n = no.get(row["yaw_deg"])
+        tm, tx = row["recovery_time_s_median"], row["recovery_time_s_max"]
+        L.append(
+            f"| {row['yaw_deg']:+.0f} | {_pct(row['success_rate'])} of {row['runs']} | "
+            f"{_pct(n['success_rate']) if n else '-'} | "
+            + ("-" if tm is None else f"{tm:.1f} / {tx:.1f}")
+            + " |"
+        )
+    tm, tx = auto["recovery_time_s_median"], auto["recovery_time_s_max"]
+    lo, hi = auto["success_ci95"]
+    L += [
+        "",
+        f"All: {_pct(auto['success_rate'])} of {auto['runs']} (95 % CI {_pct(lo)}-{_pct(hi)}) with "
+        f"recovery, {_pct(nr['success_rate']) if nr else '-'} without; recovery time median "
+        + ("-" if tm is None else f"{tm:.1f} s, max {tx:.1f} s")
+        + f"; {auto['false_alarms']} failure(s) flagged on the centred runs within the clearance "
+        "(|yaw| < 3 deg, no offset).",
+        "",
+    ]
+    if sp is not None:
+        L += [
+            "The paper's spiral on some of the cases (`rotational.spiral`): "
+            + ", ".join(
+                f"{row['yaw_deg']:+.0f} deg {_pct(row['success_rate'])} of {row['runs']}"
+                for row in sp["by_yaw"]
+            )
+            + ".",
+            "",
+        ]
+    if auto["failures"]:
+        L += ["Runs that failed with the default rule:", ""]
+        L += [f"- yaw {f['yaw_deg']:+.0f} deg, {f['offset_mm']:.0f} mm at {f['direction_deg']:.0f} "
+              f"deg: {f['abort_reason'] or 'not inserted'} ({f['message']})"
+              for f in auto["failures"]]  # fmt: skip
+        L.append("")
+    return L
 
 
 def write_report(
@@ -282,20 +338,24 @@ def write_report(
         "",
         f"![recovery]({figs['recovery']})",
         "",
-        "| offset [mm] | paper spiral | constant speed | no recovery | recovery time (paper, median) [s] | max force [N] |",
-        "|---|---|---|---|---|---|",
+        "| offset [mm] | paper spiral | constant speed | no recovery | recovery time (paper, median) [s] | "
+        "default rule (rotational search) | its recovery time (median) [s] | max force [N] |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     by = {
-        mode: {row["offset_mm"]: row for row in r[mode]}
-        for mode in ("paper", "constant", "norecovery")
+        mode: {row["offset_mm"]: row for row in r.get(mode, [])}
+        for mode in ("paper", "constant", "norecovery", "auto")
     }
     for off, row in by["paper"].items():
-        cs, nr = by["constant"].get(off), by["norecovery"].get(off)
+        cs, nr, au = by["constant"].get(off), by["norecovery"].get(off), by["auto"].get(off)
         rt = row["recovery_time_s_median"]
+        at = None if au is None else au["recovery_time_s_median"]
         L.append(
             f"| {off:.0f} | {_pct(row['success_rate'])} of {row['runs']} | "
             f"{_pct(cs['success_rate']) if cs else '-'} | {_pct(nr['success_rate']) if nr else '-'} | "
-            f"{'-' if rt is None else f'{rt:.1f}'} | {row['max_force_n_max']:.1f} |"
+            f"{'-' if rt is None else f'{rt:.1f}'} | "
+            f"{_pct(au['success_rate']) + ' of ' + str(au['runs']) if au else '-'} | "
+            f"{'-' if at is None else f'{at:.1f}'} | {row['max_force_n_max']:.1f} |"
         )
     first_fail = next((row for row in r["paper"] if row["success_rate"] < 1.0), None)
     why = ""
@@ -312,6 +372,11 @@ def write_report(
         "clearance, ends the search (`radius_exhausted`) past about 7 mm, depending on where the demonstrated "
         "slide left the peg. Final depths and abort reasons per offset: `recovery.paper`.",
         "",
+        "The default rule (`recovery.auto`) runs the rotational search when the sensor gives torque, as "
+        "the simulated one does: it moves the peg against the centre of pressure of the contact, from the "
+        "torque, instead of spiralling blind.",
+        "",
     ]
+    L += _rotational_section(m.get("rotational", {}))
     with atomic_write(out / "report.md", "w") as fh:
         fh.write("\n".join(L) + "\n")

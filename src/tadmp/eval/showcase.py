@@ -29,13 +29,17 @@ DEMO_RUNS: tuple[tuple[str, str, SimCase], ...] = (
     ("misaligned_3mm", "peg 3 mm off in the gripper, with recovery", SimCase(offset_m=0.003)),
     ("misaligned_3mm_no_recovery", "peg 3 mm off, recovery switched off",
      SimCase(offset_m=0.003, recovery=False)),
+    ("yawed_6deg", "peg turned 6 deg in the gripper and 2 mm off, with recovery",
+     SimCase(yaw_deg=6.0, offset_m=0.002, direction_deg=90.0)),
 )  # fmt: skip
 
 
 def _row(name: str, s: dict[str, Any]) -> str:
     rec = s["recovery"]
     det = f"{s['detection_time_s']:.2f} s" if s["failure_detected"] else "no"
-    recov = (f"found at r = {rec['radius_mm']:.1f} mm in {rec['duration_s']:.1f} s"
+    turned = f", yaw {rec['yaw_deg']:+.1f} deg" if rec.get("yaw_deg") else ""
+    recov = (f"{rec['strategy']}: found at r = {rec['radius_mm']:.1f} mm{turned} in "
+             f"{rec['duration_s']:.1f} s"
              if rec["succeeded"] else ("failed" if rec["attempted"] else "-"))  # fmt: skip
     acc = "-" if s["stage_accuracy"] is None else f"{100 * s['stage_accuracy']:.1f} %"
     return (f"| {name} | {'yes' if s['success'] else 'NO'} | {s['status']}"
@@ -111,7 +115,7 @@ def _write_summary(out: Path, record: dict[str, Any]) -> None:
         "",
         f"One simulated teleoperated demonstration ({demo['duration_s']:.1f} s: {stages}) trained "
         f"a DMP per axis (reproduction RMSE x/y/z {rmse} mm), a QDA stage classifier and a "
-        "Mahalanobis failure detector; then four executions in the MuJoCo peg-in-hole "
+        "Mahalanobis failure detector; then five executions in the MuJoCo peg-in-hole "
         "(33 mm peg, 35 mm hole).",
         "",
         "![demonstration](demonstration.png)",
@@ -127,10 +131,12 @@ def _write_summary(out: Path, record: dict[str, Any]) -> None:
         lines.append(f"- **{name}** ({s['description']}):")
         lines += [f"  - {e['t']:.1f} s: {e['message']}" for e in s["events"]]
     lines += ["", "Figures per run: `trajectory.png`, `forces.png`, `stages.png`, `distance.png`, "
-              "`spiral.png` in the run's folder.", ""]  # fmt: skip
+              "`spiral.png` (the search's path), `yaw.png` in the run's folder.", ""]  # fmt: skip
     for name in record["runs"]:
         lines += [f"### {name}", "", f"![stages]({name}/stages.png)",
                   f"![distance]({name}/distance.png)", ""]  # fmt: skip
+        if record["runs"][name]["recovery"]["attempted"]:
+            lines[-1:-1] = [f"![search]({name}/spiral.png) ![yaw]({name}/yaw.png)"]
     lines.append(f"Wall time: {record['wall_time_s']:.1f} s.")
     with atomic_write(out / "summary.md", "w") as fh:
         fh.write("\n".join(lines) + "\n")

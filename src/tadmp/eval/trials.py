@@ -35,12 +35,15 @@ class TrialSpec:
     name: str
     offset_mm: float = 0.0
     direction_deg: float = 0.0
+    yaw_deg: float = 0.0
     goal_mm: tuple[float, float, float] | None = None
     friction: float = SIM.friction
     noise_n: float = SIM.noise_n
     seed: int = SIM.seed
     recovery: bool = True
     spiral: tuple[tuple[str, Any], ...] = ()
+    strategy: str = "spiral"
+    """The executor's strategy rule; the paper's experiments run the paper's spiral."""
     keep_arrays: bool = False
     fault: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
@@ -60,12 +63,14 @@ def run_trial(model_path: str, spec: TrialSpec, out_dir: str) -> dict[str, Any]:
     case = SimCase(
         offset_m=1e-3 * spec.offset_mm,
         direction_deg=spec.direction_deg,
+        yaw_deg=spec.yaw_deg,
         goal=goal,  # type: ignore[arg-type]
         friction=spec.friction,
         noise_n=spec.noise_n,
         seed=spec.seed,
         recovery=spec.recovery,
         spiral=spec.spiral,
+        strategy=spec.strategy,
         fault=spec.fault,
     )
     run = run_case(model, case)

@@ -122,10 +122,14 @@ def twist_msg(time_s: float, linear: FloatArray, frame: str = "world") -> Any:
     return m
 
 
-def wrench_msg(time_s: float, force: FloatArray, frame: str = "world") -> Any:
-    """WrenchStamped with force ``force`` (N) and no torque."""
+def wrench_msg(
+    time_s: float, force: FloatArray, frame: str = "world", torque: FloatArray | None = None
+) -> Any:
+    """WrenchStamped with force ``force`` (N) and torque ``torque`` (N m; none if None)."""
     from geometry_msgs.msg import WrenchStamped
 
     m = _stamped(WrenchStamped, time_s, frame)
     _fill(m.wrench.force, force)
+    if torque is not None:
+        _fill(m.wrench.torque, torque)
     return m

@@ -20,10 +20,18 @@ The sensor (:mod:`tadmp.data.wrench`): ``wrench_frame`` (``world``: the wrench i
 frame already; ``tool``: in a sensor frame fixed to the TCP of ``current_pose``, rotated into the
 pose's frame with the pose's orientation), ``sensor_rotation`` (x, y, z, w of the sensor in the TCP
 frame), ``sensor_offset_m``, ``tool_mass_kg``, ``tool_com_m`` (sensor frame), ``tare_on_start``
-(default true with ``tool``), ``tare_s`` and ``still_m``. Before an execution starts, the node takes the last
-``tare_s`` of the streams: with ``tare_on_start`` the robot must stand still (within ``still_m``) and the wrench's
-bias is estimated from them (the ``tare`` service does the same on request, refused while an
-execution runs); then the start is refused, with the reason, if the compensated wrench is far
+(default true with ``tool``), ``tare_s`` and ``still_m``; ``use_torque`` (default false) passes
+the wrench's torque about the TCP (``world``: as received; ``tool``: moved to the TCP with
+``sensor_offset_m``) to the executor, whose ``strategy`` (default ``auto``) then runs the
+rotational search on a failure (:class:`~tadmp.core.recovery.RotationalSearch`): it centres the
+part from the torque and turns the yaw, and the commands carry the turned orientation
+(``target_frame``'s orientation, ``target_twist``'s angular velocity). Without it, the model's
+strategy (the spiral) runs and the orientation stays the first one seen.
+
+Before an execution starts, the node takes the last ``tare_s`` of the streams: with
+``tare_on_start`` the robot must stand still (within ``still_m``) and the wrench's bias is
+estimated from them (the ``tare`` service does the same on request, refused while an execution
+runs); then the start is refused, with the reason, if the compensated wrench is far
 from what the demonstration read in free space (:meth:`TaskModel.free_space_check
 <tadmp.model.TaskModel.free_space_check>`). The start service answers at once; when the node has
 not yet seen ``tare_s`` of data, the start waits for it.
@@ -131,6 +139,8 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self.tare_on_start = bool(par("tare_on_start", wrench_frame == "tool").value)
         self.tare_s = float(par("tare_s", NODE.tare_s).value)
         self.still_m = float(par("still_m", NODE.still_m).value)
+        self.use_torque = bool(par("use_torque", NODE.use_torque).value)
+        self.strategy = str(par("strategy", EXECUTOR.strategy).value)
         qos = sensor_qos(str(par("sensor_qos", NODE.sensor_qos).value))
         # ticks behind the rate and latency statistics
         self.stats_window = int(par("stats_window", NODE.stats_window).value)
@@ -168,7 +178,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self.running = False
         # an executor built once here loads the compiled tick (about 0.4 s): a start inside a
         # wrench callback then takes well under a millisecond instead of holding the streams off
-        Executor(model, goal=self.goal, log=False)
+        Executor(model, goal=self.goal, log=False, strategy=self.strategy)
 
         self._pos: FloatArray | None = None
         self._orientation: Any = None
@@ -256,7 +266,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self.execution = Executor(
             self.model, goal=self.goal, recovery=self.recovery, sensor_timeout_s=self.sensor_timeout_s,
             resume_timeout_s=self.resume_timeout_s, force_limit_n=self.force_limit_n,
-            max_speed=self.max_speed, workspace=self.workspace, log=False,
+            max_speed=self.max_speed, workspace=self.workspace, log=False, strategy=self.strategy,
         )  # fmt: skip
         self.running = True
         self.ticks = 0
@@ -380,7 +390,12 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         if self._hold_orientation is None:
             self._hold_orientation = self._orientation
         self._held = False
-        cmd = ex.step(Observation(t, self._pos, self._vel, self.sensor.force_one(raw, self._q)))
+        q = self._q
+        f = self.sensor.force_one(raw, q)
+        tq = None
+        if self.use_torque:
+            tq = self.sensor.torque_one((w.torque.x, w.torque.y, w.torque.z), q, f)
+        cmd = ex.step(Observation(t, self._pos, self._vel, f, np.array(q), tq))
         self._publish_command(cmd)
         i = self.ticks % self._lat.size
         self._lat[i] = self._now() - t
@@ -449,12 +464,20 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             x = cmd.position
             pos = m.pose.position
             pos.x, pos.y, pos.z = float(x[0]), float(x[1]), float(x[2])
-            if self._hold_orientation is not None:
+            q = cmd.orientation
+            if q is not None:  # the first orientation, turned by a rotational search
+                o = m.pose.orientation
+                o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+            elif self._hold_orientation is not None:
                 m.pose.orientation = self._hold_orientation
         else:
             v = self._twist_for(cmd, time.monotonic())
             lin = m.twist.linear
             lin.x, lin.y, lin.z = float(v[0]), float(v[1]), float(v[2])
+            w = cmd.angular_velocity
+            if w is not None:
+                ang = m.twist.angular
+                ang.x, ang.y, ang.z = float(w[0]), float(w[1]), float(w[2])
         self._cmd_pub.publish(m)
 
     def _twist_for(self, cmd: Command, now: float) -> FloatArray:
@@ -484,9 +507,12 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         now = self._now()
         frame = self.frame_id or self._pose_frame or "world"
         if self.command_mode == "pose":
-            self._cmd_pub.publish(
-                pose_msg(now, self._last_cmd.position, self._hold_orientation, frame)
-            )
+            msg = pose_msg(now, self._last_cmd.position, self._hold_orientation, frame)
+            q = self._last_cmd.orientation
+            if q is not None:
+                o = msg.pose.orientation
+                o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+            self._cmd_pub.publish(msg)
         else:
             self._x_sent = (
                 None

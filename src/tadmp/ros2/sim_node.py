@@ -7,7 +7,8 @@ controller's setpoint) or ``target_twist`` (TwistStamped: integrated into the se
 arrives. Publishes the simulator's ground truth on ``sim_state`` (String, JSON, 20 Hz): time,
 stage, contact, tip depth, whether the peg is inserted, the peak force.
 
-Parameters: ``offset_mm``, ``direction_deg`` (grasp offset, the failure cause), ``goal`` (m; the
+Parameters: ``offset_mm``, ``direction_deg``, ``yaw_deg`` (grasp offset and yaw, the failure
+causes), ``goal`` (m; the
 fixture follows it), ``start`` (m), ``friction``, ``noise_n``, ``seed``, ``rate_hz``, ``fault``
 (``KIND[@START[:DURATION]]`` of :mod:`tadmp.sim.faults`, seconds of simulated time from the first
 command received: ``dropout`` stops
@@ -17,9 +18,11 @@ publishing, ``stale`` repeats the last messages with their old stamps, ``nan``, 
 
 A raw sensor, as a real arm's (:mod:`tadmp.data.wrench`): ``wrench_frame`` (``world``, or
 ``tool``: the wrench in a sensor frame fixed to the TCP), ``tcp_orientation`` (x, y, z, w: the
-TCP's orientation it publishes, constant: the simulated peg only translates), ``sensor_rotation``
-(the sensor in the TCP frame), ``tool_mass_kg``, ``tool_com_m`` and ``wrench_bias`` (force and
-torque, 6 numbers). The reading is then ``f_s = R_ws^T (f_env + m g) + b``.
+TCP's orientation at rest; the published one is the wrist's rotation applied to it, and a
+``target_frame`` orientation turns the wrist), ``sensor_rotation`` (the sensor in the TCP frame),
+``tool_mass_kg``, ``tool_com_m`` and ``wrench_bias`` (force and torque, 6 numbers). The reading is
+then ``f_s = R_ws^T (f_env + m g) + b``; its torque is the simulated one about the TCP (plus the
+tool's weight and the bias).
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp.config import SIM
+from tadmp.core.quaternion import conjugate, from_rotation_vector, multiply
 from tadmp.data.wrench import SensorModel
 from tadmp.errors import ConfigError
 from tadmp.executor import Observation
@@ -80,6 +84,7 @@ class SimNode(node_class()):  # type: ignore[misc]
         par = self.declare_parameter
         offset = float(par("offset_mm", 0.0).value) * 1e-3
         direction = math.radians(float(par("direction_deg", 0.0).value))
+        yaw = math.radians(float(par("yaw_deg", 0.0).value))
         goal = np.array(par("goal", list(PAPER_GOAL)).value, dtype=np.float64)
         start = np.array(
             par("start", list(goal + np.array([0.08, 0.0, 0.12]))).value, dtype=np.float64
@@ -106,7 +111,7 @@ class SimNode(node_class()):  # type: ignore[misc]
         from geometry_msgs.msg import Quaternion
 
         self._q = q
-        self._orientation = Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])
+        self._tcp_q = q  # the TCP's orientation as last published
         self._wrench_frame = "ft_sensor" if self.sensor.frame == "tool" else self.frame_id
         if goal.shape != (3,) or start.shape != (3,):
             raise ConfigError(
@@ -114,7 +119,7 @@ class SimNode(node_class()):  # type: ignore[misc]
             )
         if not self.rate_hz > 0:
             raise ConfigError(f"rate_hz must be positive, got {self.rate_hz}")
-        scene = SceneParams(goal=(goal[0], goal[1], goal[2]), friction=friction,
+        scene = SceneParams(goal=(goal[0], goal[1], goal[2]), friction=friction, grasp_yaw=yaw,
                             grasp_offset=(offset * math.cos(direction), offset * math.sin(direction)))  # fmt: skip
         self.env = PegInHoleEnv(scene, SensorParams(noise_n=noise), seed=seed,
                                 control_dt=1.0 / self.rate_hz)  # fmt: skip
@@ -129,7 +134,11 @@ class SimNode(node_class()):  # type: ignore[misc]
                                   "parameter), not to the robot")  # fmt: skip
             self._fault = fault.injector()
         self._setpoint = start.copy()
+        self._q_set: FloatArray | None = None  # the wrist's orientation setpoint (x, y, z, w)
+        self._q_tcp_inv = conjugate(q)
+        self._Quaternion = Quaternion
         self._twist = np.zeros(3)
+        self._spin = np.zeros(3)
         self._twist_at = -math.inf
         self._t_first_command: float | None = None
         self._lock = threading.Lock()
@@ -163,17 +172,25 @@ class SimNode(node_class()):  # type: ignore[misc]
     def _on_frame(self, msg: Any) -> None:
         self._first_command()
         p = position_of(msg)
+        o = msg.pose.orientation
+        q = np.array([o.x, o.y, o.z, o.w])
+        n = float(np.linalg.norm(q))
         if np.all(np.isfinite(p)):
             with self._lock:
                 self._setpoint = p
                 self._twist = np.zeros(3)
+                self._spin = np.zeros(3)
+                if math.isfinite(n) and abs(n - 1.0) < 1e-2:  # else: hold the orientation
+                    self._q_set = multiply(q / n, self._q_tcp_inv)
 
     def _on_twist(self, msg: Any) -> None:
         self._first_command()
         v = vector_of(msg.twist.linear)
-        if np.all(np.isfinite(v)):
+        w = vector_of(msg.twist.angular)
+        if np.all(np.isfinite(v)) and np.all(np.isfinite(w)):
             with self._lock:
                 self._twist = v
+                self._spin = w
                 self._twist_at = time.perf_counter()
 
     def _follow(self, wall: float) -> FloatArray:
@@ -181,10 +198,15 @@ class SimNode(node_class()):  # type: ignore[misc]
         target_frame, or the last target_twist integrated over the step; a twist older than
         :data:`TWIST_TIMEOUT_S` stops the setpoint, as a velocity controller does."""
         with self._lock:
-            if self._twist.any():
+            if self._twist.any() or self._spin.any():
                 if wall - self._twist_at > TWIST_TIMEOUT_S:
                     self._twist = np.zeros(3)
-                self._setpoint = self._setpoint + self._twist * self.env.control_dt
+                    self._spin = np.zeros(3)
+                dt = self.env.control_dt
+                self._setpoint = self._setpoint + self._twist * dt
+                if self._spin.any():
+                    q = self._q_set if self._q_set is not None else np.array([0.0, 0, 0, 1])
+                    self._q_set = multiply(from_rotation_vector(self._spin * dt), q)
             return self._setpoint
 
     def _loop(self) -> None:
@@ -199,7 +221,7 @@ class SimNode(node_class()):  # type: ignore[misc]
             elif wait < -_LATE_RESET_S:
                 next_t = time.perf_counter()
                 self.late_restarts += 1
-            obs = env.step(self._follow(time.perf_counter()))
+            obs = env.step(self._follow(time.perf_counter()), self._q_set)
             now = float(self.get_clock().now().nanoseconds) * 1e-9 + self.stamp_offset_s
             seen: Observation | None = obs._replace(t=now)
             if self._fault is not None and self._t_first_command is not None:
@@ -210,7 +232,13 @@ class SimNode(node_class()):  # type: ignore[misc]
                 seen = None if faulty is None else faulty._replace(t=now - (rel.t - faulty.t))
             if seen is not None:
                 frame = self.frame_id
-                self._pub_pose.publish(pose_msg(seen.t, seen.position, self._orientation, frame))
+                wrist = (
+                    seen.orientation if seen.orientation is not None else np.array([0, 0, 0, 1.0])
+                )
+                q = multiply(wrist, self._q)  # the wrist's rotation of the TCP
+                self._tcp_q = q
+                o = self._Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])
+                self._pub_pose.publish(pose_msg(seen.t, seen.position, o, frame))
                 self._pub_twist.publish(twist_msg(seen.t, seen.velocity, frame))
                 self._pub_wrench.publish(self._wrench(seen))
             self.steps += 1
@@ -220,14 +248,13 @@ class SimNode(node_class()):  # type: ignore[misc]
     def _wrench(self, obs: Observation) -> Any:
         """The wrench message of ``obs``: as the raw sensor reads the environment's force."""
         if self.sensor.identity:
-            return wrench_msg(obs.t, obs.force, self.frame_id)
-        f_s, tau_s = self.sensor.reading(obs.force, self._q)
-        msg = wrench_msg(obs.t, f_s, self._wrench_frame)
-        msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = (float(v) for v in tau_s)
-        return msg
+            return wrench_msg(obs.t, obs.force, self.frame_id, obs.torque)
+        f_s, tau_s = self.sensor.reading(obs.force, self._tcp_q, obs.torque)
+        return wrench_msg(obs.t, f_s, self._wrench_frame, tau_s)
 
     def state(self) -> dict[str, Any]:
-        """Ground truth now: sim time (s), stage, contact, tip depth (mm), inserted, peak |F| (N)."""
+        """Ground truth now: sim time (s), stage, contact, tip depth (mm), inserted, peak |F| (N),
+        the wrist's yaw (deg)."""
         from tadmp.sim.env import STAGES
 
         g = self.env.ground_truth()
@@ -239,6 +266,7 @@ class SimNode(node_class()):  # type: ignore[misc]
             "depth_mm": 1e3 * g.depth,
             "inserted": bool(g.depth >= 0.95 * depth_target),
             "max_force_n": self.env.max_force,
+            "wrist_yaw_deg": math.degrees(self.env.wrist_yaw()),
             "steps": self.steps,
             "late_restarts": self.late_restarts,
         }

@@ -21,7 +21,7 @@ from tadmp.core.kernels import jit
 from tadmp.executor import Observation
 from tadmp.sim.scene import SceneParams, build_scene_xml
 
-__all__ = ["STAGES", "GroundTruth", "PegInHoleEnv", "SensorParams"]
+__all__ = ["STAGES", "GroundTruth", "PegInHoleEnv", "SensorParams", "hinge_angles"]
 
 FloatArray = NDArray[np.float64]
 
@@ -34,10 +34,12 @@ the tip sink about 0.4 mm into it at 60 N, which must not count."""
 
 @dataclass(frozen=True)
 class SensorParams:
-    """Force sensor noise: standard deviation (N) and a constant bias (N, world frame)."""
+    """Force sensor noise: standard deviation (N) and a constant bias (N, world frame), and the
+    torque's standard deviation (N m)."""
 
     noise_n: float = SIM.noise_n
     bias_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    torque_noise_nm: float = SIM.torque_noise_nm
 
 
 @dataclass(frozen=True)
@@ -56,11 +58,15 @@ BLOCK_TICKS = 4096
 
 
 @jit
-def _sense(R, sensor, qpos, qvel, state, block, i):  # type: ignore[no-untyped-def]
-    """One measurement, into row ``i`` of ``block`` (4, BLOCK_TICKS, 3): position, velocity and
-    force plus the noise ``block[0, i]`` (bias and Gaussian noise) in ``block[1:, i]``. The
-    flange sensor's force is rotated into the world and tared with ``state[0:3]``; the true force
-    goes into ``state[3:6]`` and the largest ``|F|^2`` so far into ``state[6]``."""
+def _sense(R, sensor, qpos, qvel, state, block, i, torque, lever, xquat, quat):  # type: ignore[no-untyped-def]
+    """One measurement, into row ``i`` of ``block`` (6, BLOCK_TICKS, 3): position, velocity and
+    force plus the noise ``block[0, i]`` (bias and Gaussian noise) in ``block[1:4, i]``, the
+    torque about the TCP plus the noise ``block[4, i]`` in ``block[5, i]``, and the TCP's
+    orientation (x, y, z, w from MuJoCo's w, x, y, z ``xquat``) in ``quat[i]``. The flange
+    sensor's force and torque are rotated into the world and tared with ``state[0:3]`` and
+    ``state[7:10]``; the torque is moved from the sensor to the TCP, ``lever`` (3,) = sensor - TCP
+    (m): ``tau_tcp = tau_s + lever x F``. The true force goes into ``state[3:6]`` and the largest
+    ``|F|^2`` so far into ``state[6]``."""
     f2 = 0.0
     for j in range(3):
         f = state[j] - (R[j, 0] * sensor[0] + R[j, 1] * sensor[1] + R[j, 2] * sensor[2])
@@ -69,8 +75,30 @@ def _sense(R, sensor, qpos, qvel, state, block, i):  # type: ignore[no-untyped-d
         block[1, i, j] = qpos[j]
         block[2, i, j] = qvel[j]
         block[3, i, j] = f + block[0, i, j]
+    for j in range(3):
+        tau = state[7 + j] - (R[j, 0] * torque[0] + R[j, 1] * torque[1] + R[j, 2] * torque[2])
+        a, b = (j + 1) % 3, (j + 2) % 3
+        tau += lever[a] * state[3 + b] - lever[b] * state[3 + a]
+        block[5, i, j] = tau + block[4, i, j]
+    quat[i, 0] = xquat[1]
+    quat[i, 1] = xquat[2]
+    quat[i, 2] = xquat[3]
+    quat[i, 3] = xquat[0]
     if f2 > state[6]:
         state[6] = f2
+
+
+def hinge_angles(q: FloatArray) -> tuple[float, float, float]:
+    """The angles (rad) of the wrist's hinges x, y, z in series, ``R = Rx(a) Ry(b) Rz(c)``, that
+    give the orientation ``q`` (4,) (x, y, z, w) from the identity."""
+    x, y, z, w = (float(v) for v in q)
+    r02 = 2 * (x * z + y * w)
+    r12 = 2 * (y * z - x * w)
+    r22 = 1 - 2 * (x * x + y * y)
+    r01 = 2 * (x * y - z * w)
+    r00 = 1 - 2 * (y * y + z * z)
+    b = math.asin(max(-1.0, min(1.0, r02)))
+    return math.atan2(-r12, r22), b, math.atan2(-r01, r00)
 
 
 class PegInHoleEnv:
@@ -99,20 +127,30 @@ class PegInHoleEnv:
         self.scene = (scene or SceneParams()).validated()
         self.sensor = sensor or SensorParams()
         self.rng = np.random.default_rng(seed)
+        # the torque's noise has its own stream: the force's is the same with or without it
+        self._rng_t = np.random.default_rng(self.rng.bit_generator.seed_seq.spawn(1)[0])  # type: ignore[attr-defined]
         self.model = mujoco.MjModel.from_xml_string(build_scene_xml(self.scene))
         self.data = mujoco.MjData(self.model)
         self.n_sub = max(1, int(round(control_dt / self.scene.timestep)))
         self.control_dt = self.n_sub * self.scene.timestep
         self._adr = int(self.model.sensor("F").adr[0])
+        self._adr_t = int(self.model.sensor("T").adr[0])
         self._site = int(self.model.site("ft").id)
+        self._tcp = int(self.model.site("tcp").id)
+        self._ee = int(self.model.body("ee").id)
+        self._rot = self.model.nu == 6  # the wrist's hinges take orientation setpoints
         self._tip = int(self.model.site("tip").id)
         self._table = int(self.model.geom("table").id)
         self._bias = np.asarray(self.sensor.bias_n, dtype=np.float64)
-        # tare (3), true force (3), largest |F|^2 (1); noise and observations come in blocks
-        self._state = np.zeros(7)
-        self._tare, self._force, self._max_f2 = self._state[0:3], self._state[3:6], self._state[6:]
-        self._block = np.zeros((4, 0, 3))
+        # tare (3), true force (3), largest |F|^2 (1), torque tare (3); noise and observations
+        # come in blocks
+        self._state = np.zeros(10)
+        self._tare, self._force, self._max_f2 = self._state[0:3], self._state[3:6], self._state[6:7]
+        self._tare_t = self._state[7:10]
+        self._block = np.zeros((6, 0, 3))
+        self._quat = np.zeros((0, 4))
         self._obs_p, self._obs_v, self._obs_f = self._block[1], self._block[2], self._block[3]
+        self._obs_t = self._block[5]
         self._block_i = 0
         # views into MjData's buffers (fixed for the data's lifetime): no lookup per tick
         d = self.data
@@ -121,7 +159,13 @@ class PegInHoleEnv:
         self._qpos3 = d.qpos[:3]
         self._qvel3 = d.qvel[:3]
         self._sensor = d.sensordata[self._adr : self._adr + 3]
+        self._sensor_t = d.sensordata[self._adr_t : self._adr_t + 3]
         self._R = d.site_xmat[self._site].reshape(3, 3)
+        self._ft_xyz = d.site_xpos[self._site]
+        self._tcp_xyz = d.site_xpos[self._tcp]
+        self._xquat = d.xquat[self._ee]
+        self._rot3 = d.ctrl[3:6]
+        self._rot_set: FloatArray | None = None
         self._tip_xyz = d.site_xpos[self._tip]
         self._z_top = self.scene.z_top
         # above this height the peg's tip (its lowest point, but for a tilt) is far off the table
@@ -140,6 +184,8 @@ class PegInHoleEnv:
             mj.mj_step(self.model, self.data)
         self._state[:] = 0.0
         self._tare[:] = self._raw_force()
+        self._tare_t[:] = self._R @ self._sensor_t
+        self._rot_set = None
         self.t = 0.0
         self._stage = 0
         return self.observe()
@@ -157,28 +203,41 @@ class PegInHoleEnv:
         """Largest noise-free ``|F|`` since the reset (N)."""
         return math.sqrt(float(self._max_f2[0]))
 
-    def step(self, setpoint: FloatArray) -> Observation:
-        """Hold ``setpoint`` (3,) (m) for one control period and return the new observation."""
+    def step(self, setpoint: FloatArray, orientation: FloatArray | None = None) -> Observation:
+        """Hold ``setpoint`` (3,) (m), and ``orientation`` (4,) (x, y, z, w) when given, for one
+        control period and return the new observation. The wrist holds the orientation on its
+        rotational compliance (:class:`SceneParams` ``rot_stiffness``; rigid without it: then
+        orientation setpoints are ignored)."""
         self._ctrl3[...] = setpoint
+        if orientation is not None and self._rot and orientation is not self._rot_set:
+            self._rot3[:] = hinge_angles(orientation)
+            self._rot_set = orientation
         for _ in range(self.n_sub):
             self._step_fn(self.model, self.data)
         self.t += self.control_dt
         return self.observe()
 
     def observe(self) -> Observation:
-        """The robot's measurement now: TCP position (m), velocity (m/s) and the tared
-        world-frame force with the sensor's bias and Gaussian noise (N)."""
+        """The robot's measurement now: TCP position (m), velocity (m/s), the tared world-frame
+        force with the sensor's bias and Gaussian noise (N), the TCP's orientation (x, y, z, w)
+        and the tared world-frame torque about the TCP with Gaussian noise (N m)."""
         i = self._block_i
         if i >= self._block.shape[1]:  # a new block: the same noise sequence, less overhead
-            self._block = np.empty((4, BLOCK_TICKS, 3))
+            self._block = np.empty((6, BLOCK_TICKS, 3))
             self._block[0] = self.rng.normal(0.0, self.sensor.noise_n, (BLOCK_TICKS, 3))
             self._block[0] += self._bias
+            self._block[4] = self._rng_t.normal(0.0, self.sensor.torque_noise_nm, (BLOCK_TICKS, 3))
+            self._quat = np.empty((BLOCK_TICKS, 4))
             self._obs_p, self._obs_v, self._obs_f = self._block[1], self._block[2], self._block[3]
+            self._obs_t = self._block[5]
             i = 0
         self._block_i = i + 1
-        _sense(self._R, self._sensor, self._qpos3, self._qvel3, self._state, self._block, i)
+        lever = self._ft_xyz - self._tcp_xyz
+        _sense(self._R, self._sensor, self._qpos3, self._qvel3, self._state, self._block, i,
+               self._sensor_t, lever, self._xquat, self._quat)  # fmt: skip
         # rows of the block: each observation keeps its own values (the block is never reused)
-        return Observation(self.t, self._obs_p[i], self._obs_v[i], self._obs_f[i])
+        return Observation(self.t, self._obs_p[i], self._obs_v[i], self._obs_f[i],
+                           self._quat[i], self._obs_t[i])  # fmt: skip
 
     # ---------------------------------------------------------- ground truth
     def in_contact(self) -> bool:
@@ -191,6 +250,10 @@ class PegInHoleEnv:
         # only the peg moves: every contact involves it, and the table is the one non-fixture geom
         geoms = d.contact.geom[: d.ncon]
         return bool(np.any((geoms != self._table).all(axis=1)))
+
+    def wrist_yaw(self) -> float:
+        """The tool's yaw about +z (rad): the wrist's z hinge (0 when the wrist is rigid)."""
+        return float(self.data.qpos[5]) if self._rot else 0.0
 
     def truth_row(self) -> tuple[int, bool, float, float, float, float]:
         """:meth:`ground_truth` as a plain tuple, for a loop that records every tick: stage,

@@ -22,7 +22,8 @@ __all__ = ["SimRobot", "SimRun"]
 
 FloatArray = NDArray[np.float64]
 
-GT_COLUMNS = ("gt_stage", "gt_contact", "gt_depth", "tip_x", "tip_y", "tip_z")
+GT_COLUMNS = ("gt_stage", "gt_contact", "gt_depth", "tip_x", "tip_y", "tip_z", "wrist_yaw")
+"""The simulator's ground truth per tick; ``wrist_yaw`` is the tool's yaw about +z (rad)."""
 
 
 @dataclass
@@ -31,6 +32,16 @@ class SimRun:
 
     log: ExecutionLog
     summary: dict[str, Any] = field(default_factory=dict)
+
+
+def _held(trace: list[tuple[float, float]], t: FloatArray) -> FloatArray:
+    """The value of a step trace ``[(t_i, v_i), ...]`` (held from each ``t_i``) at times ``t``;
+    0 before the first."""
+    if not trace:
+        return np.zeros(len(t))
+    times, values = np.array(trace).T
+    i = np.searchsorted(times, t, side="right") - 1
+    return np.where(i >= 0, values[np.maximum(i, 0)], 0.0)
 
 
 class SimRobot:
@@ -68,10 +79,11 @@ class SimRobot:
             max_time if max_time is not None else executor.tau * executor.model.dmp.duration_ + 60.0
         )
         obs: Observation | None = env.reset(np.asarray(start, dtype=np.float64))
-        gt_rows: list[tuple[int, bool, float, float, float, float]] = []
+        gt_rows: list[tuple[int, bool, float, float, float, float, float]] = []
         log = executor.log
         end_t: float | None = None
         last_cmd = np.asarray(start, dtype=np.float64)
+        last_q: FloatArray | None = None
         t_seen = env.t
         while env.t < limit:
             seen = obs if self.fault is None or obs is None else self.fault(obs)
@@ -79,9 +91,9 @@ class SimRobot:
                 t_seen = env.t
                 n = len(log) if log is not None else 0
                 cmd = executor.step(seen)
-                last_cmd = cmd.position
+                last_cmd, last_q = cmd.position, cmd.orientation
                 if log is not None and len(log) > n:
-                    gt_rows.append(env.truth_row())
+                    gt_rows.append((*env.truth_row(), env.wrist_yaw()))
             else:  # nothing arrived: the watchdog's part (the controller holds the last command)
                 executor.silent(env.t - t_seen)
             if executor.finished and end_t is None:
@@ -90,11 +102,13 @@ class SimRobot:
                 break
             if progress is not None and int(env.t * 1000) % 500 == 0:
                 progress(env.t)
-            obs = env.step(last_cmd)
+            obs = env.step(last_cmd, last_q)
         if log is None:
             raise ValueError("SimRobot.run needs an executor with log=True")
         gt = np.array(gt_rows, dtype=np.float64).reshape(-1, len(GT_COLUMNS))
-        full = log.with_columns({name: gt[:, i] for i, name in enumerate(GT_COLUMNS)})
+        columns = {name: gt[:, i] for i, name in enumerate(GT_COLUMNS)}
+        columns["command_yaw"] = _held(executor.yaw_trace, log["t"])
+        full = log.with_columns(columns)
         return SimRun(full, self._summary(executor, full))
 
     def _summary(self, executor: Executor, log: ExecutionLog) -> dict[str, Any]:
@@ -118,6 +132,8 @@ class SimRobot:
                 "succeeded": st.recovery_succeeded,
                 "duration_s": st.recovery_duration_s,
                 "radius_mm": 1e3 * st.recovery_radius_m,
+                "strategy": st.recovery_strategy,
+                "yaw_deg": st.recovery_yaw_deg,
             },
             "stage_accuracy": accuracy(true, pred) if true.size else None,
             "max_force_n": env.max_force,

@@ -11,6 +11,7 @@ from typing import Any
 
 from tadmp.core.recovery.base import ALIGNED, RecoveryStep, RecoveryStrategy
 from tadmp.core.recovery.resume import ResumePlan, ResumePolicy
+from tadmp.core.recovery.rotational import RotationalSearch, centre_of_pressure
 from tadmp.core.recovery.spiral import SpiralSearch
 from tadmp.errors import ConfigError
 
@@ -21,12 +22,17 @@ __all__ = [
     "RecoveryStrategy",
     "ResumePlan",
     "ResumePolicy",
+    "RotationalSearch",
     "SpiralSearch",
+    "centre_of_pressure",
     "check_strategy",
     "make_strategy",
 ]
 
-STRATEGIES: dict[str, type[RecoveryStrategy]] = {SpiralSearch.name: SpiralSearch}
+STRATEGIES: dict[str, type[RecoveryStrategy]] = {
+    SpiralSearch.name: SpiralSearch,
+    RotationalSearch.name: RotationalSearch,
+}
 """Every strategy, by the name model files store."""
 
 

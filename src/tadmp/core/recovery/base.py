@@ -16,6 +16,7 @@ compiled step can carry its state on.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar, NamedTuple
 
@@ -24,7 +25,7 @@ from numpy.typing import NDArray
 
 from tadmp.errors import RecoveryFailed
 
-__all__ = ["ALIGNED", "RecoveryStep", "RecoveryStrategy"]
+__all__ = ["ALIGNED", "RecoveryStep", "RecoveryStrategy", "outside_travel", "press"]
 
 FloatArray = NDArray[np.float64]
 
@@ -33,11 +34,42 @@ ALIGNED = "aligned"
 
 
 class RecoveryStep(NamedTuple):
-    """One tick of a search: the position setpoint (3,) (m), and the reason once it ends."""
+    """One tick of a search: the position setpoint (3,) (m), the reason once it ends, and the yaw
+    (rad) about the approach axis (+z) from the orientation at the search's start."""
 
     position: FloatArray
     done: bool
     reason: str | None
+    yaw: float = 0.0
+
+
+def press(
+    z_set: float, fz: float, target_n: float, gain: float, max_rate: float, dt: float
+) -> float:
+    """The z setpoint (m) after one tick of integral force control towards a contact force of
+    ``target_n`` (N, ``F_z`` up): ``z_set -= gain (target_n - F_z) dt``, its rate bounded by
+    ``max_rate`` (m/s)."""
+    dz = -gain * (target_n - fz) * dt
+    lim = max_rate * dt
+    return z_set + min(max(dz, -lim), lim)
+
+
+def outside_travel(
+    position: FloatArray,
+    center: FloatArray,
+    z_start: float,
+    dz_set: float,
+    up_m: float,
+    down_m: float,
+    lateral_m: float,
+) -> bool:
+    """A search has left its travel bound: the z setpoint's travel ``dz_set`` (m) or the measured
+    height's from ``z_start`` more than ``up_m`` up or ``down_m`` down, or the measured position
+    (3,) more than ``lateral_m`` from ``center`` (3,) sideways."""
+    dz = float(position[2]) - z_start
+    dx, dy = float(position[0]) - center[0], float(position[1]) - center[1]
+    return (max(dz_set, dz) > up_m or min(dz_set, dz) < -down_m
+            or math.hypot(dx, dy) > lateral_m)  # fmt: skip
 
 
 class RecoveryStrategy(ABC):
@@ -60,8 +92,11 @@ class RecoveryStrategy(ABC):
         last z setpoint sent, so that the setpoint continues without a jump."""
 
     @abstractmethod
-    def step(self, t: float, position: FloatArray, force: FloatArray) -> RecoveryStep:
-        """One tick: measured position (3,) (m) and force (3,) (N) -> setpoint."""
+    def step(
+        self, t: float, position: FloatArray, force: FloatArray, torque: FloatArray | None = None
+    ) -> RecoveryStep:
+        """One tick: measured position (3,) (m), force (3,) (N) and torque about the TCP (3,)
+        (N m; ``None`` when the sensor gives none) -> setpoint."""
 
     @abstractmethod
     def skip(self, seconds: float) -> None:

@@ -9,7 +9,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import check_positive
-from tadmp.core.recovery.base import ALIGNED, RecoveryStep, RecoveryStrategy
+from tadmp.core.recovery.base import (
+    ALIGNED,
+    RecoveryStep,
+    RecoveryStrategy,
+    outside_travel,
+    press,
+)
 from tadmp.errors import ConfigError, NotFittedError
 
 __all__ = ["SpiralSearch"]
@@ -218,8 +224,11 @@ class SpiralSearch(RecoveryStrategy):
             self.theta += self.speed * dt / math.hypot(b * self.theta, b)
             self.radius = b * self.theta
 
-    def step(self, t: float, position: FloatArray, force: FloatArray) -> RecoveryStep:
-        """One tick: measured position (3,) (m) and force (3,) (N) -> setpoint."""
+    def step(
+        self, t: float, position: FloatArray, force: FloatArray, torque: FloatArray | None = None
+    ) -> RecoveryStep:
+        """One tick: measured position (3,) (m) and force (3,) (N) -> setpoint (the torque is
+        not used)."""
         if not self._active:
             raise NotFittedError("call start() before step()")
         dt = max(float(t) - self._t_prev, 0.0)
@@ -247,17 +256,14 @@ class SpiralSearch(RecoveryStrategy):
             return self._end("radius_exhausted")
         if self.elapsed > self.timeout_s:
             return self._end("timeout")
-        dz = -self.force_gain * (self.contact_force_n - fz) * dt
-        lim = self.max_z_rate * dt
-        self.z_set += min(max(dz, -lim), lim)
+        self.z_set = press(self.z_set, fz, self.contact_force_n, self.force_gain,
+                           self.max_z_rate, dt)  # fmt: skip
         return RecoveryStep(self._setpoint(), False, None)
 
     def _outside(self, position: FloatArray) -> bool:
         """The z setpoint or the measured position has left the travel bound."""
-        dz_set, dz = self.z_set - self.z_set0, float(position[2]) - self.z_start
-        dx, dy = float(position[0]) - self.center[0], float(position[1]) - self.center[1]
-        return (max(dz_set, dz) > self.axial_bound_m or min(dz_set, dz) < -self.descent_bound_m
-                or math.hypot(dx, dy) > self.lateral_bound_m)  # fmt: skip
+        return outside_travel(position, self.center, self.z_start, self.z_set - self.z_set0,
+                              self.axial_bound_m, self.descent_bound_m, self.lateral_bound_m)  # fmt: skip
 
     def _setpoint(self) -> FloatArray:
         return np.array(
