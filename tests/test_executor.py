@@ -431,3 +431,106 @@ def test_a_failure_in_free_flight_is_no_jam_and_starts_no_search(model, demo):
     assert ex._retract_target is None
     i = next(i for i, c in enumerate(cmds) if c.mode == "aborted")
     np.testing.assert_allclose([c.position for c in cmds[i:]], np.tile(cmds[i].position, (len(cmds) - i, 1)))
+
+
+class TurningRobot(FakeRobot):
+    """The fake robot with an orientation (it follows the commanded one at once) and a torque
+    about the TCP: the peg rests on the side of the rim away from the hole when blocked."""
+
+    def __init__(self, *a, q0=(0.0, 0.0, 0.0, 1.0), torque=True, **kw):
+        super().__init__(*a, **kw)
+        self.q = np.array(q0, dtype=float)
+        self.with_torque = torque
+
+    def apply(self, setpoint, q=None):
+        if q is not None:
+            self.q = np.array(q, dtype=float)
+        return super().apply(setpoint)
+
+    def observe(self):
+        obs = super().observe()
+        tau = None
+        if self.with_torque:
+            # on the rim: the centre of pressure 16 mm from the TCP, away from the hole's axis
+            away = self.p[:2] - self.hole
+            n = np.linalg.norm(away)
+            c = 0.016 * away / n if n > 1e-9 and obs.force[2] > 2.0 else np.zeros(2)
+            tau = np.array([c[1] * obs.force[2], -c[0] * obs.force[2], 0.0])
+        return obs._replace(orientation=self.q.copy(), torque=tau)
+
+
+def run_turning(ex, robot, max_time=90.0):
+    obs, cmds = robot.observe(), []
+    while robot.t < max_time and not ex.finished:
+        cmd = ex.step(obs)
+        cmds.append(cmd)
+        obs = robot.apply(cmd.position, cmd.orientation)
+    return cmds
+
+
+def _yaw(q):
+    x, y, z, w = q
+    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def test_commands_carry_no_orientation_unless_the_observations_do(model, demo):
+    _ex, _robot, cmds = execute(model, demo)
+    assert all(c.orientation is None and c.angular_velocity is None for c in cmds)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_the_rule_picks_the_rotational_search_when_torque_is_measured(model, demo, fast):
+    q0 = (0.0, 0.0, np.sin(0.2), np.cos(0.2))  # the TCP turned 23 deg about z at the start
+    ex = Executor(model, fast=fast)
+    robot = TurningRobot(demo.position[0], hole_offset=(0.003, 0.0), q0=q0)
+    cmds = run_turning(ex, robot)
+    st_ = ex.status
+    assert st_.recovery_strategy == "rotational" and st_.recovery_succeeded and st_.mode == "done"
+    # it centred on the hole from the torque: the offset it found is the hole's, within 1 mm
+    assert st_.recovery_offset_m[0] == pytest.approx(0.003, abs=1e-3)
+    Q = np.array([c.orientation for c in cmds])
+    np.testing.assert_allclose(np.linalg.norm(Q, axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(Q[0], q0, atol=1e-12)  # the first observed orientation
+    yaw = np.unwrap(_yaw(Q.T)) - 0.4
+    # only about +z: x and y of the turned quaternion stay as q0's (zero)
+    np.testing.assert_allclose(Q[:, :2], 0.0, atol=1e-12)
+    assert np.abs(np.diff(yaw)).max() <= ex.max_angular_speed * ex.dt_nominal * (1 + 1e-9)
+    W = np.array([c.angular_velocity for c in cmds])
+    np.testing.assert_allclose(W[1:, 2], np.diff(yaw) / ex.dt_nominal, atol=1e-9)
+    # the yaw found is held after the search: constant from the recovery to the end
+    k = next(i for i, c in enumerate(cmds) if c.mode == "recovery")
+    k_end = max(i for i, c in enumerate(cmds) if c.mode == "recovery")
+    assert np.ptp(yaw[k_end + 1 :]) < 1e-12 and abs(yaw[k_end + 1]) > 0.0
+    np.testing.assert_allclose(yaw[:k], 0.0, atol=1e-12)  # nothing turns before the failure
+    assert abs(float(np.degrees(yaw[-1])) - st_.recovery_yaw_deg) <= 0.1
+
+
+def test_without_torque_or_with_rule_model_the_spiral_runs(model, demo):
+    for kw, torque in (({}, False), ({"strategy": "model"}, True), ({"strategy": "spiral"}, True)):
+        ex = Executor(model, **kw)
+        robot = TurningRobot(demo.position[0], hole_offset=(0.003, 0.0), torque=torque)
+        run_turning(ex, robot)
+        assert ex.status.recovery_strategy == "spiral" and ex.status.mode == "done", kw
+        assert ex.status.recovery_yaw_deg == 0.0
+
+
+def test_bad_rules_and_orientations_are_refused(model, demo):
+    with pytest.raises(ConfigError, match="unknown recovery strategy 'tilt'"):
+        Executor(model, strategy="tilt")
+    with pytest.raises(ConfigError, match="max_angular_speed"):
+        Executor(model, max_angular_speed=0.0)
+    obs = TurningRobot(demo.position[0], q0=(0.0, 0.0, 0.0, 0.0)).observe()
+    with pytest.raises(DataError, match="finite unit quaternion"):
+        Executor(model).step(obs)
+
+
+def test_a_non_finite_orientation_is_a_sensor_fault(model, demo):
+    ex = Executor(model)
+    robot = TurningRobot(demo.position[0])
+    obs = robot.observe()
+    for _ in range(100):
+        obs = robot.apply(ex.step(obs).position)
+    for i in range(40):  # NaN orientation for 40 ms: hold, then sensor_fault
+        cmd = ex.step(obs._replace(t=obs.t + (i + 1) * 1e-3, orientation=np.full(4, np.nan)))
+    assert ex.status.abort_reason == "sensor_fault"
+    assert np.isfinite(cmd.orientation).all()

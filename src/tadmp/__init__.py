@@ -12,7 +12,7 @@ __version__ = "0.1.0"
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
 from tadmp.core.orientation import CartesianDMP
-from tadmp.core.recovery import SpiralSearch
+from tadmp.core.recovery import RotationalSearch, SpiralSearch
 from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
 from tadmp.data.io import load_demonstration, save_demonstration
@@ -43,6 +43,7 @@ __all__ = [
     "NotFittedError",
     "Observation",
     "RecoveryFailed",
+    "RotationalSearch",
     "SpiralSearch",
     "StageClassifier",
     "TadmpError",

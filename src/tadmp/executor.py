@@ -381,6 +381,10 @@ class Executor:
     # ---------------------------------------------------------------------------- tick
     def step(self, obs: Observation) -> Command:
         """One control tick: observation in, command out (appended to the log)."""
+        q = obs.orientation
+        if self._packed and q is not None and self._q0 is not None:
+            if not math.isfinite(float(q[0]) + float(q[1]) + float(q[2]) + float(q[3])):
+                self._unpack()  # a sensor fault: the reference tick holds, then aborts
         if self._packed:  # the steady tick (DMP or spiral), in one compiled call (tadmp.core.tick)
             log = self.log
             t = float(obs.t)
