@@ -41,6 +41,16 @@ _RUNNING = (DMP, RECOVERY)
 _MODE = {m.label: m for m in Mode}  # status.mode (a name) -> Mode
 
 
+def _frozen(a: FloatArray) -> FloatArray:
+    """``a``, read-only: commands share it, and a new array replaces it when it changes."""
+    a.flags.writeable = False
+    return a
+
+
+_STILL = _frozen(np.zeros(3))
+"""The angular velocity of a command that does not turn."""
+
+
 def _no_fused_tick(*args: object) -> int:
     raise RuntimeError("the fused tick is not available (numba is not installed)")
 
@@ -383,7 +393,7 @@ class Executor:
         """One control tick: observation in, command out (appended to the log)."""
         q = obs.orientation
         if self._packed and q is not None and self._q0 is not None:
-            if not math.isfinite(float(q[0]) + float(q[1]) + float(q[2]) + float(q[3])):
+            if not math.isfinite(sum(q.tolist())):  # NaN or inf in any component
                 self._unpack()  # a sensor fault: the reference tick holds, then aborts
         if self._packed:  # the steady tick (DMP or spiral), in one compiled call (tadmp.core.tick)
             log = self.log
@@ -400,7 +410,7 @@ class Executor:
                 if self._q_cmd is None:
                     return Command(t, self._S_cmd.copy(), self._S_vel.copy(), st.mode, st.stage)
                 return Command(t, self._S_cmd.copy(), self._S_vel.copy(), st.mode, st.stage,
-                               self._q_cmd.copy(), np.zeros(3))  # fmt: skip
+                               self._q_cmd, _STILL)  # fmt: skip
             return self._hand_back(HandBack(k), obs)
         cmd = self._step(obs)
         if self.fast and self._steady():
@@ -574,7 +584,7 @@ class Executor:
         self._yaw_rate = step / dt_v
         if step != 0.0:
             self._yaw += step
-            self._q_cmd = multiply(about_z(self._yaw), self._q0)  # type: ignore[arg-type]
+            self._q_cmd = _frozen(multiply(about_z(self._yaw), self._q0))  # type: ignore[arg-type]
             self.yaw_trace.append((t, self._yaw))
 
     def _on_failure(self, t: float, p: FloatArray, k: int, d: float, thr: float) -> None:
@@ -718,7 +728,7 @@ class Executor:
                 raise DataError(f"the first observation's orientation must be a finite unit "
                                 f"quaternion (x, y, z, w), got {q.tolist()}")  # fmt: skip
             self._q0 = q / n
-            self._q_cmd = self._q0.copy()
+            self._q_cmd = _frozen(self._q0.copy())
             self.yaw_trace.append((float(obs.t), 0.0))
         if self._moving_frame:  # the DMP replays the demonstration; its frame carries the shift
             self._frame0 = self._cmd - self.model.dmp.start_
@@ -760,8 +770,9 @@ class Executor:
         if self._q_cmd is None:
             cmd = Command(t, self._cmd.copy(), vel.copy(), self.status.mode, self.status.stage)
         else:
+            w = _STILL if self._yaw_rate == 0.0 else _frozen(np.array([0.0, 0.0, self._yaw_rate]))
             cmd = Command(t, self._cmd.copy(), vel.copy(), self.status.mode, self.status.stage,
-                          self._q_cmd.copy(), np.array([0.0, 0.0, self._yaw_rate]))  # fmt: skip
+                          self._q_cmd, w)  # fmt: skip
         if self.log is not None and log_obs is not None:
             p, v, f, post, d, thr, failure = log_obs
             row = self.log.next_row()

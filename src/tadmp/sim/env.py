@@ -58,14 +58,14 @@ BLOCK_TICKS = 4096
 
 
 @jit
-def _sense(R, sensor, qpos, qvel, state, block, i, torque, lever, xquat, quat):  # type: ignore[no-untyped-def]
+def _sense(R, sensor, qpos, qvel, state, block, i, torque, ft, tcp, xquat, quat):  # type: ignore[no-untyped-def]
     """One measurement, into row ``i`` of ``block`` (6, BLOCK_TICKS, 3): position, velocity and
     force plus the noise ``block[0, i]`` (bias and Gaussian noise) in ``block[1:4, i]``, the
     torque about the TCP plus the noise ``block[4, i]`` in ``block[5, i]``, and the TCP's
     orientation (x, y, z, w from MuJoCo's w, x, y, z ``xquat``) in ``quat[i]``. The flange
     sensor's force and torque are rotated into the world and tared with ``state[0:3]`` and
-    ``state[7:10]``; the torque is moved from the sensor to the TCP, ``lever`` (3,) = sensor - TCP
-    (m): ``tau_tcp = tau_s + lever x F``. The true force goes into ``state[3:6]`` and the largest
+    ``state[7:10]``; the torque is moved from the sensor's site ``ft`` (3,) to the ``tcp`` (3,)
+    (m): ``tau_tcp = tau_s + (ft - tcp) x F``. The true force goes into ``state[3:6]`` and the largest
     ``|F|^2`` so far into ``state[6]``."""
     f2 = 0.0
     for j in range(3):
@@ -78,7 +78,7 @@ def _sense(R, sensor, qpos, qvel, state, block, i, torque, lever, xquat, quat): 
     for j in range(3):
         tau = state[7 + j] - (R[j, 0] * torque[0] + R[j, 1] * torque[1] + R[j, 2] * torque[2])
         a, b = (j + 1) % 3, (j + 2) % 3
-        tau += lever[a] * state[3 + b] - lever[b] * state[3 + a]
+        tau += (ft[a] - tcp[a]) * state[3 + b] - (ft[b] - tcp[b]) * state[3 + a]
         block[5, i, j] = tau + block[4, i, j]
     quat[i, 0] = xquat[1]
     quat[i, 1] = xquat[2]
@@ -210,6 +210,7 @@ class PegInHoleEnv:
         orientation setpoints are ignored)."""
         self._ctrl3[...] = setpoint
         if orientation is not None and self._rot and orientation is not self._rot_set:
+            # the executor shares one array until the orientation changes
             self._rot3[:] = hinge_angles(orientation)
             self._rot_set = orientation
         for _ in range(self.n_sub):
@@ -232,9 +233,8 @@ class PegInHoleEnv:
             self._obs_t = self._block[5]
             i = 0
         self._block_i = i + 1
-        lever = self._ft_xyz - self._tcp_xyz
         _sense(self._R, self._sensor, self._qpos3, self._qvel3, self._state, self._block, i,
-               self._sensor_t, lever, self._xquat, self._quat)  # fmt: skip
+               self._sensor_t, self._ft_xyz, self._tcp_xyz, self._xquat, self._quat)  # fmt: skip
         # rows of the block: each observation keeps its own values (the block is never reused)
         return Observation(self.t, self._obs_p[i], self._obs_v[i], self._obs_f[i],
                            self._quat[i], self._obs_t[i])  # fmt: skip
