@@ -86,7 +86,8 @@ ROTATIONAL_GRID = {
 
 def _rotational_specs(quick: bool) -> list[TrialSpec]:
     """Grasp yaw x lateral offset: the executor's default rule (``auto``: the rotational search
-    with the sensor's torque), no recovery, and the paper's spiral on a few of the cases."""
+    with the sensor's torque) on the whole grid; no recovery in the first direction of each
+    offset (a jam does not depend on it); the paper's spiral at 0 and 6 deg there."""
     yaws, offsets, dirs = ROTATIONAL_GRID["quick" if quick else "full"]
     specs = []
     for yaw in yaws:
@@ -95,8 +96,10 @@ def _rotational_specs(quick: bool) -> list[TrialSpec]:
                 name = f"{yaw:+.0f}deg_{off:.0f}mm_{d:.0f}deg"
                 kw = dict(offset_mm=off, direction_deg=d, yaw_deg=yaw, seed=13)
                 specs.append(TrialSpec("rotational", "auto_" + name, strategy="auto", **kw))  # type: ignore[arg-type]
+                if d != dirs[0]:
+                    continue
                 specs.append(TrialSpec("rotational", "norecovery_" + name, recovery=False, **kw))  # type: ignore[arg-type]
-                if yaw in (0.0, 6.0) and d == dirs[0]:
+                if yaw in (0.0, 6.0):
                     specs.append(TrialSpec("rotational", "spiral_" + name, strategy="spiral", **kw))  # type: ignore[arg-type]
     return specs
 
