@@ -2,7 +2,8 @@
 
 Run: python benchmarks/online_tick.py [--runs 3]
 Prints one JSON object: median and p99 of Executor.step (features + posterior + distance + DMP
-step + mode logic + log row), its parts, and the largest |fast - predict_proba| difference.
+step + mode logic + log row), the same with an orientation and a torque in the observations, its
+parts, and the largest |fast - predict_proba| difference.
 """
 
 from __future__ import annotations
@@ -54,6 +55,11 @@ def main() -> None:
     n = demo.n_samples
     obs = [Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]) for i in range(n)]
     tick, compiled = time_executor(model, obs, fast=True, runs=args.runs)
+    # the same with a TCP orientation and a torque in every observation (the commands then carry
+    # the orientation): the simulator's and a torque sensor's case
+    q, tau = np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3)
+    obs6 = [o._replace(orientation=q, torque=tau) for o in obs]
+    tick6, _ = time_executor(model, obs6, fast=True, runs=args.runs)
     ref_ticks, _ = time_executor(model, obs, fast=False)
     X = stage_features(demo.position, demo.force + 0.3, demo.v, demo.goal)
     clf = model.classifier
@@ -78,6 +84,7 @@ def main() -> None:
         "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}",
         "ticks": len(tick),
         "executor_step": {**percentiles(tick), "compiled_kernels": compiled},
+        "executor_step_with_orientation_and_torque": percentiles(tick6),
         "executor_step_numpy_reference": percentiles(ref_ticks),
         "speedup_median": float(np.median(ref_ticks) / np.median(tick)),
         "parts": {k: percentiles(v) for k, v in parts.items()},

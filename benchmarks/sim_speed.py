@@ -30,7 +30,7 @@ def _execute(model: TaskModel, scene: SceneParams, wrap_physics: bool) -> dict[s
     """One 3 mm misaligned execution, timing every tick; with ``wrap_physics`` the MuJoCo step
     inside ``env.step`` is timed too (the wrapper adds its own call to those ticks)."""
     env = PegInHoleEnv(scene.with_(grasp_offset=(0.003, 0.0)), SensorParams(), seed=1)
-    ex = Executor(model)
+    ex = Executor(model, strategy="spiral")  # the long search under contact: the paper's
     obs = env.reset(model.dmp.start_)
     clock = time.perf_counter_ns
     physics_ns: list[int] = []

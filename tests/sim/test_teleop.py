@@ -35,3 +35,13 @@ def test_human_like_and_seeded(demos):
     y = a.position[:14000, 1]
     wiggle = y - savgol_filter(y, 501, 3)
     assert 2e-6 < np.std(wiggle) < 2e-4
+
+
+def test_a_recording_with_the_wrench_and_pose_is_a_6dof_recording(demos):
+    d = teleop_demonstration(0, record_wrench_and_pose=True)
+    np.testing.assert_array_equal(d.position, demos[0].position)  # the same demonstration
+    assert d.orientation.shape == (d.n_samples, 4) and d.torque.shape == (d.n_samples, 3)
+    np.testing.assert_allclose(np.linalg.norm(d.orientation, axis=1), 1.0, atol=1e-9)
+    # pressed on the rim, the contact's moment about the TCP shows in the torque
+    pressing = d.labels == 1
+    assert np.abs(d.torque[pressing]).max() > 10 * np.abs(d.torque[d.labels == 0]).std()

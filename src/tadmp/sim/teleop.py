@@ -52,6 +52,8 @@ def teleop_demonstration(
     scene: SceneParams | None = None,
     sensor: SensorParams | None = None,
     max_time: float = 60.0,
+    *,
+    record_wrench_and_pose: bool = False,
 ) -> Demonstration:
     """Record one simulated teleoperated demonstration at 1 kHz, labelled by ground truth.
 
@@ -61,6 +63,9 @@ def teleop_demonstration(
         Varies the home pose, aim error, timing, tremor and sensor noise.
     scene, sensor : optional
         The set-up (default: the paper's peg and hole at the nominal goal, no grasp offset).
+    record_wrench_and_pose : bool
+        Keep the simulated sensor's torque about the TCP and the TCP's orientation too (the
+        recording then has ``torque`` and ``orientation``, as a real 6-DoF one).
     """
     rng = np.random.default_rng(seed)
     scene = scene or SceneParams()
@@ -84,6 +89,8 @@ def teleop_demonstration(
 
     obs = env.reset(home)
     rows_t, rows_p, rows_v, rows_f, labels = [], [], [], [], []
+    rows_q: list[FloatArray | None] = []
+    rows_m: list[FloatArray | None] = []
     phase = "move"
     t_phase = 0.0
     sp = home.copy()
@@ -97,6 +104,9 @@ def teleop_demonstration(
         rows_p.append(obs.position)
         rows_v.append(obs.velocity)
         rows_f.append(obs.force)
+        if record_wrench_and_pose:
+            rows_q.append(obs.orientation)
+            rows_m.append(obs.torque)
         labels.append(gt.stage)
         if phase == "move":
             sp = home + _minjerk(t / t_move) * (hover - home)
@@ -144,4 +154,6 @@ def teleop_demonstration(
         goal=goal,
         source=f"simulated teleoperation (seed {seed})",
         stiffness=np.array(scene.stiffness),  # the simulated controller's, for TaskModel.learn
+        orientation=np.array(rows_q) if record_wrench_and_pose else None,
+        torque=np.array(rows_m) if record_wrench_and_pose else None,
     )

@@ -1,0 +1,178 @@
+"""Do torque, orientation error and angular velocity help the stage classifier and the failure
+detector? Measured on the real HIRO trials and on simulated demonstrations.
+
+Feature sets (each standardised, then QDA with the model's regularisation, per sample):
+
+- ``paper``: ``[p - p_g, F, v]`` (eq. 4, 9-D);
+- ``+torque``: and the torque (N m);
+- ``+orientation``: and the goal-relative orientation error, the rotation vector of ``q_g^-1 q``;
+- ``+angular velocity``: and the angular velocity (rad/s, finite differences of the orientation,
+  smoothed like the linear velocity);
+- ``all``.
+
+HIRO: leave one out among the three successes of the batch whose trials show every stage (the
+other batch's rotation lasts one sample); orientation from ``R_CartPos`` (roll, pitch, yaw:
+extrinsic x-y-z), torque from the world-frame wrench, both tared over the first 0.5 s like the
+force. Detection: a per-stage Mahalanobis distance (scikit-learn's ``EmpiricalCovariance``) on the
+force alone against force and torque, the threshold ``mu_d + 6 sigma_d`` of the demonstration's own
+distances, 10 samples in a row; false alarms on the held-out success, the two failures flagged?
+
+Simulation: a model from simulated demonstration 0 classifies demonstrations 1-4 (other home poses,
+aims, timing): the case where one demonstration does not classify another.
+
+Run: python benchmarks/feature_sets.py [--data ../shared/data/hiro]
+Prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy.signal import savgol_filter
+from scipy.spatial.transform import Rotation
+from sklearn.covariance import EmpiricalCovariance
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "examples"))
+from hiro_real_data import DEFAULT_DATA, _table, align_to, trials  # noqa: E402
+
+from tadmp.core.segments import accuracy  # noqa: E402
+from tadmp.core.stages import StageClassifier  # noqa: E402
+from tadmp.sim.scene import SceneParams  # noqa: E402
+from tadmp.sim.teleop import teleop_demonstration  # noqa: E402
+
+SETS = {
+    "paper": ("p", "f", "v"),
+    "+torque": ("p", "f", "v", "m"),
+    "+orientation": ("p", "f", "v", "r"),
+    "+angular velocity": ("p", "f", "v", "w"),
+    "all": ("p", "f", "v", "m", "r", "w"),
+}
+
+
+def angular_velocity(t: np.ndarray, rot: Rotation, window_s: float = 0.05) -> np.ndarray:
+    """(n, 3) rad/s: finite differences of the rotation, in the world frame, smoothed."""
+    dt = np.diff(t)
+    w = (rot[1:] * rot[:-1].inv()).as_rotvec() / dt[:, None]
+    w = np.vstack([w[:1], w])
+    k = max(5, int(round(window_s / float(np.median(dt)))) | 1)
+    return savgol_filter(w, k, 2, axis=0) if len(w) > k else w
+
+
+def blocks(t, p, f, v, goal, torque=None, rot=None, q_goal=None) -> dict[str, np.ndarray]:
+    out = {"p": p - goal, "f": f, "v": v}
+    if torque is not None:
+        out["m"] = torque
+    if rot is not None:
+        out["r"] = (q_goal.inv() * rot).as_rotvec()
+        out["w"] = angular_velocity(t, rot)
+    return out
+
+
+def features(b: dict[str, np.ndarray], names: tuple[str, ...]) -> np.ndarray:
+    return np.hstack([b[k] for k in names])
+
+
+def classify(train: list[tuple[dict, np.ndarray]], test: dict, names) -> np.ndarray:
+    X = np.vstack([features(b, names) for b, _ in train])
+    y = np.concatenate([lab for _, lab in train])
+    clf = StageClassifier(reg_param=0.01).fit(X, y, n_recordings=len(train))
+    return clf.predict(features(test, names))
+
+
+def mahalanobis_detector(F: np.ndarray, labels: np.ndarray, n_sigma: float = 6.0):
+    """Per-stage EmpiricalCovariance (with a 1-unit floor on the diagonal, as tadmp's noise
+    floor) and the threshold of eq. 10 from the demonstration's own distances."""
+    models, thr = {}, {}
+    for k in np.unique(labels):
+        x = F[labels == k]
+        cov = EmpiricalCovariance().fit(x)
+        cov.covariance_ = cov.covariance_ + np.eye(x.shape[1])
+        cov.precision_ = np.linalg.inv(cov.covariance_)
+        d = np.sqrt(cov.mahalanobis(x))
+        models[k], thr[k] = cov, float(d.mean() + n_sigma * max(d.std(), 1.0))
+    return models, thr
+
+
+def flags(models, thr, F, stages, persistence: int = 10) -> bool:
+    run = 0
+    for x, k in zip(F, stages, strict=True):
+        k = int(k) if int(k) in models else max(models)
+        over = float(np.sqrt(models[k].mahalanobis(x[None])[0])) > thr[k]
+        run = run + 1 if over else 0
+        if run >= persistence:
+            return True
+    return False
+
+
+def hiro(data: Path) -> dict:
+    loaded = trials(data)
+    rows: dict[str, dict] = {}
+    for key, demo in loaded.items():
+        folder = data / key
+        pose = _table(folder / "R_CartPos.dat")
+        wf = folder / ("worldforce.dat" if (folder / "worldforce.dat").exists() else "R_worldTorques.dat")
+        wrench = _table(wf)
+        t = demo.t
+        torque = align_to(t, wrench[:, 0], wrench[:, 4:7])
+        rest = t - t[0] < 0.5
+        f = demo.force - demo.force[rest].mean(axis=0)
+        torque = torque - torque[rest].mean(axis=0)
+        rot = Rotation.from_euler("xyz", pose[:, 4:7])
+        i_goal = int(np.argmin(np.linalg.norm(demo.position - demo.goal, axis=1)))
+        rows[key] = {"b": blocks(t, demo.position, f, demo.v, demo.goal, torque, rot, rot[i_goal]),
+                     "labels": demo.labels}  # fmt: skip
+    full = [k for k in rows if k.startswith("success")
+            and np.all(np.bincount(rows[k]["labels"], minlength=4) >= 2)]  # fmt: skip
+    fails = [k for k in rows if k.startswith("failure")]
+    out: dict = {"held_out": full, "classification": {}, "detection": {}}
+    for name, names in SETS.items():
+        accs = []
+        for held in full:
+            train = [(rows[k]["b"], rows[k]["labels"]) for k in full if k != held]
+            pred = classify(train, rows[held]["b"], names)
+            accs.append(accuracy(rows[held]["labels"], pred))
+        out["classification"][name] = [round(a, 4) for a in accs]
+    for name, keys in (("force", ("f",)), ("force+torque", ("f", "m"))):
+        fa, hit = [], []
+        for held in full:
+            train = [k for k in full if k != held]
+            F = np.vstack([features(rows[k]["b"], keys) for k in train])
+            lab = np.concatenate([rows[k]["labels"] for k in train])
+            models, thr = mahalanobis_detector(F, lab)
+            fa.append(flags(models, thr, features(rows[held]["b"], keys), rows[held]["labels"]))
+            hit += [flags(models, thr, features(rows[k]["b"], keys), rows[k]["labels"]) for k in fails]
+        out["detection"][name] = {"false_alarms": f"{sum(fa)}/{len(fa)}",
+                                  "failures_flagged": f"{sum(hit)}/{len(hit)}"}  # fmt: skip
+    return out
+
+
+def simulation(n_other: int = 4) -> dict:
+    scene = SceneParams()
+    demos = [teleop_demonstration(s, scene, record_wrench_and_pose=True) for s in range(n_other + 1)]
+
+    def b(d):
+        rot = Rotation.from_quat(d.orientation)
+        return blocks(d.t, d.position, d.force, d.v, d.goal, d.torque, rot, rot[-1])
+
+    train = [(b(demos[0]), demos[0].labels)]
+    out = {}
+    for name, names in SETS.items():
+        out[name] = [round(accuracy(d.labels, classify(train, b(d), names)), 4) for d in demos[1:]]
+    return {"model_from": "demonstration 0", "classifies": list(range(1, n_other + 1)),
+            "classification": out}  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=DEFAULT_DATA)
+    args = ap.parse_args()
+    print(json.dumps({"hiro": hiro(args.data), "simulation": simulation()}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
