@@ -17,8 +17,9 @@ force. Detection: a per-stage Mahalanobis distance (scikit-learn's ``EmpiricalCo
 force alone against force and torque, the threshold ``mu_d + 6 sigma_d`` of the demonstration's own
 distances, 10 samples in a row; false alarms on the held-out success, the two failures flagged?
 
-Simulation: a model from simulated demonstration 0 classifies demonstrations 1-4 (other home poses,
-aims, timing): the case where one demonstration does not classify another.
+Simulation: models from simulated demonstration 0, and from demonstrations 0-2, classify
+demonstrations 3-7 (other home poses, aims, timing): the case where one demonstration does not
+classify another.
 
 Run: python benchmarks/feature_sets.py [--data ../shared/data/hiro]
 Prints one JSON object.
@@ -151,20 +152,25 @@ def hiro(data: Path) -> dict:
     return out
 
 
-def simulation(n_other: int = 4) -> dict:
+def simulation(n_demos: int = 8, n_train: int = 3) -> dict:
+    """One model from demonstration 0 and one from demonstrations 0..n_train-1, each classifying
+    the demonstrations after n_train (other home poses, aims, timing)."""
     scene = SceneParams()
-    demos = [teleop_demonstration(s, scene, record_wrench_and_pose=True) for s in range(n_other + 1)]
+    demos = [teleop_demonstration(s, scene, record_wrench_and_pose=True) for s in range(n_demos)]
 
     def b(d):
         rot = Rotation.from_quat(d.orientation)
         return blocks(d.t, d.position, d.force, d.v, d.goal, d.torque, rot, rot[-1])
 
-    train = [(b(demos[0]), demos[0].labels)]
-    out = {}
-    for name, names in SETS.items():
-        out[name] = [round(accuracy(d.labels, classify(train, b(d), names)), 4) for d in demos[1:]]
-    return {"model_from": "demonstration 0", "classifies": list(range(1, n_other + 1)),
-            "classification": out}  # fmt: skip
+    B = [b(d) for d in demos]
+    held = list(range(n_train, n_demos))
+    out: dict = {"held_out": held, "one_demonstration": {}, f"{n_train}_demonstrations": {}}
+    for key, members in (("one_demonstration", [0]), (f"{n_train}_demonstrations", list(range(n_train)))):
+        train = [(B[i], demos[i].labels) for i in members]
+        for name, names in SETS.items():
+            out[key][name] = [round(accuracy(demos[i].labels, classify(train, B[i], names)), 4)
+                              for i in held]  # fmt: skip
+    return out
 
 
 def main() -> None:

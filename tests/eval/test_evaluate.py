@@ -12,6 +12,7 @@ from tadmp.cli import main
 from tadmp.eval.experiments import build_specs
 
 SECTIONS = ("demonstration", "classification", "intervals", "goals", "detection", "recovery", "summary",
+            "rotational",
             "demonstrations", "across_demonstrations")
 
 
@@ -29,7 +30,7 @@ def test_report_and_metrics_hold_every_section(quick):
     report = (quick / "report.md").read_text()
     for title in ("## 1. Demonstration", "## 2. Stage classification", "## 3. Stage intervals",
                   "## 4. Goal generalisation", "## 5. Failure detection", "## 6. Recovery",
-                  "## 7. Summary"):  # fmt: skip
+                  "## 7. Summary", "## 8. Grasp yaw"):  # fmt: skip
         assert title in report
     # the report references every figure it wrote, and every figure exists
     for png in quick.glob("*.png"):
@@ -51,6 +52,15 @@ def test_report_and_metrics_hold_every_section(quick):
     assert default["n_went_in"] == round(went_in) and default["n_jams"] >= 1
     assert default["detection_rate"] == 1.0
     assert default["went_in_flagged"] <= det["transition tolerant, 10 samples"]["went_in_flagged"]
+    # the default rule recovers a 3 mm offset too (the rotational search, from the torque)
+    assert {r["offset_mm"]: r for r in metrics["recovery"]["auto"]}[3.0]["success_rate"] == 1.0
+    # grasp yaw: 6 deg jams without recovery and with the paper's spiral; the default rule
+    # recovers it, alone and with a 4 mm offset
+    rot = metrics["rotational"]
+    yaw6 = {m: {r["yaw_deg"]: r for r in rot[m]["by_yaw"]}[6.0] for m in rot}
+    assert yaw6["norecovery"]["success_rate"] == 0.0 and yaw6["spiral"]["success_rate"] == 0.0
+    assert yaw6["auto"]["success_rate"] == 1.0 and yaw6["auto"]["runs"] == 2
+    assert rot["auto"]["recovery_time_s_max"] < 15.0
 
 
 def test_every_experiment_runs_on_several_demonstrations(quick):

@@ -521,7 +521,7 @@ def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
                         f"median recovery {rt['mean']:.1f} s (max over demonstrations "
                         f"{across['rotational_recovery_time_max_s']['max']:.1f} s)",
                 "how": "the default rule (rotational search from the torque), the yaw x offset "
-                       "grid of section 7",
+                       "grid of section 8",
             })  # fmt: skip
     paper = [
         {"quantity": "overall stage accuracy, one trial (Table II)", "paper": "95 %",

@@ -117,7 +117,7 @@ def _rotational_section(rot: dict[str, Any]) -> list[str]:
     if auto is None:
         return []
     L = [
-        "## 7. Grasp yaw and lateral offset (`rotational`)",
+        "## 8. Grasp yaw and lateral offset (`rotational`)",
         "",
         "The peg held rotated about the insertion axis (a 33 mm square in a 35 mm square fits up to "
         "about 3.6 deg), alone and with a lateral offset in 4 directions. Default rule: the "
@@ -181,7 +181,7 @@ def write_report(
     demos = m.get("demonstrations", [])
     L += [
         f"{'Quick run' if m['quick'] else 'Full run'}: {m['n_trials']} simulated trials over "
-        f"{max(len(demos), 1)} demonstration(s), {m['wall_time_s']:.0f} s. Sections 1-6 are "
+        f"{max(len(demos), 1)} demonstration(s), {m['wall_time_s']:.0f} s. Sections 1-6 and 8 are "
         "demonstration 0's (the paper's protocol: one demonstration); section 0 gives every "
         "demonstration's. Every number below is in `metrics.json` under the key in brackets.",
         "",
