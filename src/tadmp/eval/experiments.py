@@ -311,6 +311,14 @@ def _rotational(specs, results) -> dict[str, Any]:
                                                   if r["abort_reason"]})})  # fmt: skip
         return rows
 
+    # the cases that went in without recovery: a flag there found a contact that was abnormal
+    # (a grasp yaw within the clearance scrapes) but no jam
+    went_in = {s.name.split("_", 1)[1] for s, r in runs.get("norecovery", []) if r["success"]}
+
+    def flagged_went_in(mode: str) -> int:
+        return sum(1 for s, r in runs.get(mode, [])
+                   if s.name.split("_", 1)[1] in went_in and r["failure_detected"])  # fmt: skip
+
     out: dict[str, Any] = {}
     for mode in ("auto", "norecovery", "spiral"):
         rs = [summ for _s, summ in runs.get(mode, [])]
@@ -322,8 +330,11 @@ def _rotational(specs, results) -> dict[str, Any]:
             "runs": len(rs), "success_rate": ok / len(rs), "success_ci95": list(wilson(ok, len(rs))),
             "recovery_time_s_median": float(np.median(t)) if t else None,
             "recovery_time_s_max": float(np.max(t)) if t else None,
-            "false_alarms": sum(1 for s, r in runs[mode] if r["failure_detected"]
-                                and s.offset_mm == 0 and abs(s.yaw_deg) < 3),
+            "nominal_flagged": sum(1 for s, r in runs[mode] if r["failure_detected"]
+                                   and s.offset_mm == 0 and s.yaw_deg == 0),
+            "n_nominal": sum(1 for s, _r in runs[mode] if s.offset_mm == 0 and s.yaw_deg == 0),
+            "flagged_went_in": flagged_went_in(mode),
+            "n_went_in": len(went_in),
             "by_yaw": table(mode, "yaw_deg"), "by_offset": table(mode, "offset_mm"),
             "failures": [{"yaw_deg": s.yaw_deg, "offset_mm": s.offset_mm,
                           "direction_deg": s.direction_deg, "abort_reason": r["abort_reason"],

@@ -143,8 +143,10 @@ def _rotational_section(rot: dict[str, Any]) -> list[str]:
         f"All: {_pct(auto['success_rate'])} of {auto['runs']} (95 % CI {_pct(lo)}-{_pct(hi)}) with "
         f"recovery, {_pct(nr['success_rate']) if nr else '-'} without; recovery time median "
         + ("-" if tm is None else f"{tm:.1f} s, max {tx:.1f} s")
-        + f"; {auto['false_alarms']} failure(s) flagged on the centred runs within the clearance "
-        "(|yaw| < 3 deg, no offset).",
+        + f"; failures flagged on {auto['nominal_flagged']} of {auto['n_nominal']} nominal runs "
+        f"(no yaw, no offset), and on {auto['flagged_went_in']} of the {auto['n_went_in']} cases "
+        "that went in without recovery (a yaw of 2 deg scrapes; the search then finds the hole "
+        "at once).",
         "",
     ]
     if sp is not None:
