@@ -182,3 +182,21 @@ def test_params_round_trip_and_checks():
         RotationalSearch(yaw_period_s=0.0)
     with pytest.raises(NotFittedError):
         RotationalSearch().step(0.0, np.zeros(3), np.zeros(3))
+
+
+def test_the_sweep_turns_back_when_the_part_resists_the_turn():
+    # a corner caught in the hole's edge: past +2 deg the part resists the turn like a stiff
+    # spring (100 N m/rad); the sweep turns back at the yield torque instead of winding up
+    s = RotationalSearch(sweeps=1)
+    s.start(0.0, np.array([0.0, 0.0, Z0]), Z0)
+    wall, t, taus = math.radians(2.0), 0.0, []
+    while s.active and t < 30.0:
+        t += DT
+        tau_z = -100.0 * max(0.0, s.yaw - wall)
+        taus.append(tau_z)
+        s.step(t, np.array([0.0, 0.0, Z0]), np.array([0, 0, 7.0]), np.array([0.0, 0.0, tau_z]))
+    assert s.reason == "sweep_exhausted"  # it still swept its range, on the other side
+    assert s.yields >= 3 and s.evidence()["yields"] == s.yields
+    # one tick of turning past the yield torque at most: bounded, not 100 x (12 - 2) deg = 17 N m
+    assert max(abs(v) for v in taus) < s.yield_torque_nm + 100.0 * s.max_yaw * 2 * math.pi * DT / s.yaw_period_s
+    assert s.evidence()["yaw_range_deg"][0] < -11.5  # the free side is swept to the full amplitude

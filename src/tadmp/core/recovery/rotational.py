@@ -16,9 +16,12 @@ things find it:
   points from the part's centre towards the side that overhangs. Moving the part against ``c``
   centres it on the hole; a yawed part that is centred rests on four symmetric corners, ``c`` near
   zero, and the motion stops.
-- **The yaw.** The yaw setpoint sweeps ``psi(s) = A(s) sin(omega_yaw s)`` about +z with an
-  amplitude ``A(s) = min(max_yaw, yaw_growth s)`` that grows from zero, so the small corrections
-  come first; every angle in ``[-A, A]`` is passed twice per period.
+- **The yaw.** The yaw setpoint sweeps ``psi(s) = A(s) sin(phi)``, ``dphi/ds = +-2 pi /
+  yaw_period_s``, about +z with an amplitude ``A(s) = min(max_yaw, yaw_growth s)`` that grows from
+  zero, so the small corrections come first; every angle in ``[-A, A]`` is passed twice per
+  period. When the part resists the turn (``|tau_z|`` over ``yield_torque_nm``: a corner caught
+  in the hole's edge) the sweep turns back at once (the phase runs the other way), so the wrist
+  never winds up against it.
 
 Both run at once, with the z setpoint under the spiral's integral force control (the part stays
 pressed). Alignment is the spiral's: low forces held for ``align_hold_s``, confirmed by a drop of
@@ -88,6 +91,9 @@ class RotationalSearch(RecoveryStrategy):
         Time constant of the low-pass filter on the wrench for the centre of pressure (s).
     press_min_n : float
         Contact force under which there is no centre of pressure to follow (N).
+    yield_torque_nm : float
+        Torque about the insertion axis (N m) at which the sweep turns back; it turns back at
+        most once every ``yield_hold_s`` (s).
     contact_force_n, force_gain, max_z_rate, align_axial_n, align_lateral_n, align_hold_s,
     drop_m, force_limit_n, axial_bound_m, descent_bound_m, lateral_bound_m :
         As :class:`~tadmp.core.recovery.SpiralSearch`'s (``lateral_bound_m`` default 10 mm).
@@ -107,6 +113,8 @@ class RotationalSearch(RecoveryStrategy):
         centre_speed: float = 3e-3,
         cop_filter_s: float = 0.02,
         press_min_n: float = 2.0,
+        yield_torque_nm: float = 0.3,
+        yield_hold_s: float = 0.2,
         contact_force_n: float = 7.0,
         force_gain: float = 5e-3,
         max_z_rate: float = 0.01,
@@ -127,6 +135,8 @@ class RotationalSearch(RecoveryStrategy):
         self.centre_speed = check_positive(centre_speed, "centre_speed")
         self.cop_filter_s = check_positive(cop_filter_s, "cop_filter_s")
         self.press_min_n = check_positive(press_min_n, "press_min_n")
+        self.yield_torque_nm = check_positive(yield_torque_nm, "yield_torque_nm")
+        self.yield_hold_s = float(yield_hold_s)
         self.contact_force_n = check_positive(contact_force_n, "contact_force_n")
         self.force_gain = check_positive(force_gain, "force_gain")
         self.max_z_rate = check_positive(max_z_rate, "max_z_rate")
@@ -152,7 +162,8 @@ class RotationalSearch(RecoveryStrategy):
             name: getattr(self, name)
             for name in (
                 "max_yaw", "yaw_growth", "yaw_period_s", "sweeps", "centre_gain", "centre_speed",
-                "cop_filter_s", "press_min_n", "contact_force_n", "force_gain", "max_z_rate",
+                "cop_filter_s", "press_min_n", "yield_torque_nm", "yield_hold_s",
+                "contact_force_n", "force_gain", "max_z_rate",
                 "align_axial_n", "align_lateral_n", "align_hold_s", "drop_m", "force_limit_n",
                 "axial_bound_m", "descent_bound_m", "lateral_bound_m",
             )
@@ -169,6 +180,10 @@ class RotationalSearch(RecoveryStrategy):
         self.s_time = 0.0  # sweep time: stops while the forces say the part may be falling
         self.yaw = 0.0
         self.yaw_range = [0.0, 0.0]
+        self._phase = 0.0
+        self._dir = 1.0
+        self._turned_at = -math.inf
+        self.yields = 0
         self._wrench = np.zeros(6)
         self._cond_since: float | None = None
         self._offset = np.zeros(2)
@@ -203,7 +218,7 @@ class RotationalSearch(RecoveryStrategy):
         if self._outside(position):
             return self._end("search_bound")
         if not falling:
-            self._sweep(dt)
+            self._sweep(dt, 0.0 if self.last_torque is None else float(self.last_torque[2]))
             if self.last_torque is not None:
                 self._centre(dt, self.last_force, self.last_torque)
         if self.s_time > self.duration_s:
@@ -212,11 +227,16 @@ class RotationalSearch(RecoveryStrategy):
                            self.max_z_rate, dt)  # fmt: skip
         return RecoveryStep(self._setpoint(), False, None, self.yaw)
 
-    def _sweep(self, dt: float) -> None:
+    def _sweep(self, dt: float, tau_z: float) -> None:
         self.s_time += dt
         s = self.s_time
+        if abs(tau_z) > self.yield_torque_nm and s - self._turned_at >= self.yield_hold_s:
+            self._dir = -self._dir  # the part resists the turn: turn back
+            self._turned_at = s
+            self.yields += 1
+        self._phase += self._dir * 2 * math.pi * dt / self.yaw_period_s
         amp = min(self.max_yaw, self.yaw_growth * s)
-        self.yaw = amp * math.sin(2 * math.pi * s / self.yaw_period_s)
+        self.yaw = amp * math.sin(self._phase)
         self.yaw_range[0] = min(self.yaw_range[0], self.yaw)
         self.yaw_range[1] = max(self.yaw_range[1], self.yaw)
 
@@ -264,11 +284,13 @@ class RotationalSearch(RecoveryStrategy):
 
     def evidence(self) -> dict[str, Any]:
         """The yaw range covered (deg), the lateral travel (m), the last force (N) and torque
-        (N m, ``None`` without a torque reading) and the z setpoint's travel (m, + up)."""
+        (N m, ``None`` without a torque reading), how often the sweep turned back against a
+        resisting part, and the z setpoint's travel (m, + up)."""
         torque = None if self.last_torque is None else np.round(self.last_torque, 3).tolist()
         return {"radius_m": self.radius, "force_n": np.round(self.last_force, 2).tolist(),
                 "torque_nm": torque, "yaw_range_deg": [round(math.degrees(v), 1)
                                                        for v in self.yaw_range],
+                "yields": self.yields,
                 "z_travel_m": round(self.z_set - self.z_set0, 6)}  # fmt: skip
 
     def describe(self, reason: str) -> str:
