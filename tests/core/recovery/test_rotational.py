@@ -200,3 +200,49 @@ def test_the_sweep_turns_back_when_the_part_resists_the_turn():
     # one tick of turning past the yield torque at most: bounded, not 100 x (12 - 2) deg = 17 N m
     assert max(abs(v) for v in taus) < s.yield_torque_nm + 100.0 * s.max_yaw * 2 * math.pi * DT / s.yaw_period_s
     assert s.evidence()["yaw_range_deg"][0] < -11.5  # the free side is swept to the full amplitude
+
+
+def test_the_sweep_follows_its_formula_before_any_yield():
+    s = RotationalSearch()
+    s.start(0.0, np.array([0.0, 0.0, Z0]), Z0)
+    for i in range(1, 4001):
+        t = i * DT
+        res = s.step(t, np.array([0.0, 0.0, Z0]), np.array([0, 0, 7.0]), np.zeros(3))
+        if i % 250 == 0:  # psi(s) = min(max_yaw, growth s) sin(2 pi s / T)
+            want = min(s.max_yaw, s.yaw_growth * t) * math.sin(2 * math.pi * t / s.yaw_period_s)
+            assert res.yaw == pytest.approx(want, abs=1e-9)
+
+
+def test_the_centring_is_filtered_bounded_in_speed_and_in_travel():
+    s = RotationalSearch(lateral_bound_m=0.004)
+    s.start(0.0, np.array([0.0, 0.0, Z0]), Z0)
+    f = np.array([0.0, 0.0, 7.0])
+    tau = np.array([0.0, -7.0 * 0.018, 0.0])  # the part rests 18 mm towards +x
+    slow = RotationalSearch(centre_gain=0.1)  # 1.8 mm/s: under the speed bound
+    slow.start(0.0, np.array([0.0, 0.0, Z0]), Z0)
+    for i in range(1, 201):  # the filter, from zero, passes press_min_n after a few ticks
+        slow.step(i * DT, np.array([0.0, 0.0, Z0]), f, tau)
+    x = slow.xy[0]
+    # a step in the torque goes through the low-pass filter: dt / cop_filter_s of it per tick
+    slow.step(201 * DT, np.array([0.0, 0.0, Z0]), f, np.zeros(3))
+    c = 0.018 * (1 - DT / slow.cop_filter_s)
+    assert slow.xy[0] - x == pytest.approx(-0.1 * c * DT, rel=1e-3)
+    xs = [s.xy[0]]
+    for i in range(1, 5000):
+        s.step(i * DT, np.array([0.0, 0.0, Z0]), f, tau)
+        xs.append(s.xy[0])
+    v = -np.diff(xs) / DT
+    assert v.max() <= s.centre_speed * (1 + 1e-9)  # 0.2 /s x 18 mm = 3.6 mm/s, bounded at 3
+    assert v[300] == pytest.approx(s.centre_speed, rel=1e-6)  # the filter has settled
+    # the setpoint stays within lateral_bound_m of where the search started
+    assert min(xs) == pytest.approx(-0.004, abs=1e-12) and s.radius == pytest.approx(0.004)
+
+
+def test_skip_shifts_every_clock_of_the_search():
+    s = RotationalSearch()
+    s.start(10.0, np.array([0.0, 0.0, Z0]), Z0)
+    s.step(10.5, np.array([0.0, 0.0, Z0]), np.array([0, 0, 0.5]), None)  # forces low: falling
+    s.skip(2.0)
+    assert s.elapsed == pytest.approx(0.5) and s._cond_since == pytest.approx(12.5)
+    s.step(12.6, np.array([0.0, 0.0, Z0]), np.array([0, 0, 7.0]), None)
+    assert s.elapsed == pytest.approx(0.6)
