@@ -25,7 +25,14 @@ from numpy.typing import NDArray
 
 from tadmp.errors import RecoveryFailed
 
-__all__ = ["ALIGNED", "RecoveryStep", "RecoveryStrategy", "outside_travel", "press"]
+__all__ = [
+    "ALIGNED",
+    "PressingSearch",
+    "RecoveryStep",
+    "RecoveryStrategy",
+    "outside_travel",
+    "press",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -142,3 +149,38 @@ class RecoveryStrategy(ABC):
     def set_state(self, state: dict[str, Any]) -> None:
         """Continue from a state :meth:`get_state` gave (compiled strategies only)."""
         raise NotImplementedError(f"the {self.name} strategy has no compiled step")
+
+
+class PressingSearch(RecoveryStrategy):
+    """The clock and the outcome of a search that presses on the part and waits for it to drop
+    (the spiral, the rotational search): ``t0`` and ``_t_prev`` (s) are when it started and its
+    last step, ``_cond_since`` when the forces last turned low (or ``None``), ``_offset`` (2,)
+    (m) where it found the hole. A subclass sets them in ``start`` and ``step``."""
+
+    _active: bool = False
+    t0: float = 0.0
+    _t_prev: float = 0.0
+    _cond_since: float | None = None
+    _offset: FloatArray
+
+    def skip(self, seconds: float) -> None:
+        """Move the search's clock on by ``seconds`` (s) of a stall (see the base class)."""
+        self.t0 += seconds
+        self._t_prev += seconds
+        if self._cond_since is not None:
+            self._cond_since += seconds
+
+    @property
+    def active(self) -> bool:
+        """A search has started and not ended."""
+        return self._active
+
+    @property
+    def elapsed(self) -> float:
+        """Search time so far (s)."""
+        return self._t_prev - self.t0
+
+    @property
+    def offset(self) -> FloatArray:
+        """Lateral offset (2,) (m) of the hole from where the search started, once ``aligned``."""
+        return self._offset

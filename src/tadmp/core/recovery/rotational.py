@@ -44,13 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import check_positive
-from tadmp.core.recovery.base import (
-    ALIGNED,
-    RecoveryStep,
-    RecoveryStrategy,
-    outside_travel,
-    press,
-)
+from tadmp.core.recovery.base import ALIGNED, PressingSearch, RecoveryStep, outside_travel, press
 from tadmp.errors import NotFittedError
 
 __all__ = ["RotationalSearch", "centre_of_pressure"]
@@ -70,7 +64,7 @@ def centre_of_pressure(force: FloatArray, torque: FloatArray, min_force_n: float
     return np.array([-float(torque[1]) / fz, float(torque[0]) / fz])
 
 
-class RotationalSearch(RecoveryStrategy):
+class RotationalSearch(PressingSearch):
     """Centre by the contact torque and sweep the yaw; see the module docstring.
 
     Parameters (SI units, angles in rad)
@@ -257,24 +251,6 @@ class RotationalSearch(RecoveryStrategy):
         if r > self.lateral_bound_m:  # the setpoint stays inside the bound
             xy = self.center[:2] + d * (self.lateral_bound_m / r)
         self.xy = xy
-
-    def skip(self, seconds: float) -> None:
-        self.t0 += seconds
-        self._t_prev += seconds
-        if self._cond_since is not None:
-            self._cond_since += seconds
-
-    @property
-    def active(self) -> bool:
-        return self._active
-
-    @property
-    def elapsed(self) -> float:
-        return self._t_prev - self.t0
-
-    @property
-    def offset(self) -> FloatArray:
-        return self._offset
 
     @property
     def radius(self) -> float:

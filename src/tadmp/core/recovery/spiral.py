@@ -9,13 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import check_positive
-from tadmp.core.recovery.base import (
-    ALIGNED,
-    RecoveryStep,
-    RecoveryStrategy,
-    outside_travel,
-    press,
-)
+from tadmp.core.recovery.base import ALIGNED, PressingSearch, RecoveryStep, outside_travel, press
 from tadmp.errors import ConfigError, NotFittedError
 
 __all__ = ["SpiralSearch"]
@@ -23,7 +17,7 @@ __all__ = ["SpiralSearch"]
 FloatArray = NDArray[np.float64]
 
 
-class SpiralSearch(RecoveryStrategy):
+class SpiralSearch(PressingSearch):
     r"""Spiral in the x-y plane around the point where the DMP paused, pressing down on the part.
 
     .. math::
@@ -171,28 +165,6 @@ class SpiralSearch(RecoveryStrategy):
         cond = state["cond_since"]
         self._cond_since = None if cond is None else float(cond)
         self.last_force = np.array(state["last_force"], dtype=np.float64)
-
-    def skip(self, seconds: float) -> None:
-        """Move the search's clock on by ``seconds`` (s) of a stall (see the base class)."""
-        self.t0 += seconds
-        self._t_prev += seconds
-        if self._cond_since is not None:
-            self._cond_since += seconds
-
-    @property
-    def active(self) -> bool:
-        """A search has started and not ended."""
-        return self._active
-
-    @property
-    def elapsed(self) -> float:
-        """Search time so far (s)."""
-        return self._t_prev - self.t0
-
-    @property
-    def offset(self) -> FloatArray:
-        """Lateral offset (2,) (m) of the hole from where the search started, once ``aligned``."""
-        return self._offset
 
     def evidence(self) -> dict[str, Any]:
         """The radius reached (m), the last force (N, rounded to 0.01 N) and the z setpoint's
