@@ -58,11 +58,11 @@ def test_run_log_has_ground_truth_and_figures(sim_model, tmp_path):
     from tadmp.eval.figures import run_figures
 
     run = run_case(sim_model, SimCase(offset_m=0.003))
-    for col in ("gt_stage", "gt_depth", "tip_z"):
+    for col in ("gt_stage", "gt_depth", "tip_z", "wrist_yaw", "command_yaw"):
         assert col in run.log.columns
     files = run_figures(run.log, tmp_path)
     assert [f.name for f in files] == ["trajectory.png", "forces.png", "stages.png",
-                                       "distance.png", "spiral.png"]  # fmt: skip
+                                       "distance.png", "spiral.png", "yaw.png"]  # fmt: skip
     assert all(f.stat().st_size > 10_000 for f in files)
 
 
