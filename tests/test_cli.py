@@ -193,7 +193,9 @@ def test_sim_demo_run_and_demo(tmp_path, capsys):
     keys = {"success", "status", "abort_reason", "final_depth_mm", "failure_detected",
             "detection_time_s", "recovery", "stage_accuracy", "max_force_n", "duration_s"}  # fmt: skip
     assert keys <= set(rec)
-    assert set(rec["recovery"]) == {"attempted", "succeeded", "duration_s", "radius_mm"}
+    assert set(rec["recovery"]) == {"attempted", "succeeded", "duration_s", "radius_mm",
+                                    "strategy", "yaw_deg"}  # fmt: skip
+    assert rec["recovery"]["strategy"] == "rotational"  # the simulated sensor gives torque
     assert (tmp_path / "run" / "log.csv").exists() and (tmp_path / "run" / "spiral.png").exists()
     code, _, err = run_cli(capsys, "run", tmp_path / "m.npz")
     assert code == 2 and "--sim" in err
@@ -209,6 +211,9 @@ def test_demo_main_job(tmp_path, capsys):
     assert runs["nominal"]["success"] and runs["shifted_goal"]["success"]
     assert runs["misaligned_3mm"]["success"] and runs["misaligned_3mm"]["failure_detected"]
     assert not runs["misaligned_3mm_no_recovery"]["success"]
+    yawed = runs["yawed_6deg"]  # 6 deg jams the square peg: the rotational search turns it in
+    assert yawed["success"] and yawed["recovery"]["strategy"] == "rotational"
+    assert abs(6.0 + yawed["recovery"]["yaw_deg"]) < 3.7
     summary = (tmp_path / "demo" / "summary.md").read_text()
     assert "| nominal | yes |" in summary
     for name in runs:

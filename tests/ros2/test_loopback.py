@@ -325,7 +325,11 @@ def test_a_biased_sensor_is_refused_at_the_start_until_tared(loop):
     assert "tare the sensor or set wrench_frame" in st["message"]
     assert st["mode"] == "idle" and st["ticks"] == 0
     r = listener.call("start")
-    assert not r.success and re.search(r"reads 15\.[23] N", r.message)
+    if r.success:  # the streams stalled (a loaded machine): the start waits for 0.2 s of data
+        assert r.message.startswith("starting once"), r.message
+        listener.wait_for(lambda s: s.get("refusals") == 2, 30, "the second refusal")
+    else:
+        assert re.search(r"reads 15\.[23] N", r.message), r.message
     r = listener.call("tare")
     m = re.match(r"tared: force bias \[(\S+), (\S+), (\S+)\] N", r.message)
     assert r.success and m, r.message
