@@ -364,3 +364,25 @@ def test_the_tare_needs_a_still_robot_and_enough_data(make_node, sim_model):
     assert re.search(r"the robot moved 1\.\d mm during the 0\.2 s tare \(limit 0\.5 mm\)", node.message)
     with pytest.raises(ConfigError, match="wrench_frame must be one of"):
         make_node(wrench_frame="flange")
+
+
+def test_an_exception_in_a_callback_stops_the_execution_and_the_node_survives(make_node, sim_model):
+    model, _ = sim_model
+    node = make_node(autostart=True, prefill=5.0)
+    feed(node, model.dmp.start_, 5.0, 10)
+    assert node._busy()
+
+    def broken(obs):
+        raise ValueError("a bug")
+
+    node.execution.step = broken
+    on_wrench = node._guarded(node._on_wrench)
+    assert on_wrench(wrench_msg(5.02, np.zeros(3))) is None  # no exception leaves the callback
+    st = node.status()
+    assert node.errors == 1 and st["errors"] == 1
+    assert st["mode"] == "aborted" and st["abort_reason"] == "stopped"
+    assert "internal error (ValueError in _on_wrench: a bug)" in st["message"]
+    # a service whose callback raises still answers, with the error
+    node.tare = lambda: 1 / 0
+    r = node._guarded(node._srv_tare)(Trigger.Request(), Trigger.Response())
+    assert r.success is False and "ZeroDivisionError" in r.message and node.errors == 2

@@ -189,6 +189,9 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self._idle = True  # the status shows the node's message (waiting, refused), no execution
         self._held = False
         self.refusals = 0
+        self.errors = 0
+        """Exceptions raised in this node's callbacks (each logged, and each stops a running
+        execution)."""
         self._vel = np.zeros(3)
         self._twist_wall = -math.inf
         self._t = {"pose": -math.inf, "twist": -math.inf, "wrench": -math.inf}
@@ -213,9 +216,10 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self._tick_t = np.zeros(max(2, self.stats_window))
         self.finished_at: float | None = None
 
-        self.create_subscription(PoseStamped, "current_pose", self._on_pose, qos)
-        self.create_subscription(TwistStamped, "current_twist", self._on_twist, qos)
-        self.create_subscription(WrenchStamped, "ft_sensor_wrench", self._on_wrench, qos)
+        guard = self._guarded
+        self.create_subscription(PoseStamped, "current_pose", guard(self._on_pose), qos)
+        self.create_subscription(TwistStamped, "current_twist", guard(self._on_twist), qos)
+        self.create_subscription(WrenchStamped, "ft_sensor_wrench", guard(self._on_wrench), qos)
         if self.command_mode == "pose":
             self._cmd_pub = self.create_publisher(PoseStamped, "target_frame", 10)
             self._cmd_msg: Any = PoseStamped()
@@ -224,15 +228,40 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             self._cmd_msg = TwistStamped()
         self._stage_pub = self.create_publisher(String, "stage", 10)
         self._status_pub = self.create_publisher(String, "status", 10)
-        self.create_service(Trigger, "start", self._srv_start)
-        self.create_service(Trigger, "stop", self._srv_stop)
-        self.create_service(Trigger, "tare", self._srv_tare)
-        self.create_timer(0.1, self.publish_status)
+        self.create_service(Trigger, "start", guard(self._srv_start))
+        self.create_service(Trigger, "stop", guard(self._srv_stop))
+        self.create_service(Trigger, "tare", guard(self._srv_tare))
+        self.create_timer(0.1, guard(self.publish_status))
         self._watchdog_at = time.monotonic()
-        self.create_timer(min(0.005, self.sensor_timeout_s / 2), self._watchdog)
+        self.create_timer(min(0.005, self.sensor_timeout_s / 2), guard(self._watchdog))
         self.message = "waiting for the start service" if not self.autostart else "starting"
         if self.autostart:
             self.start()
+
+    def _guarded(self, callback: Any) -> Any:
+        """``callback`` such that an exception in it is logged with its traceback and stops the
+        running execution (hold position, status ``stopped`` with the error) instead of ending the
+        process: rclpy's EventsExecutor turns a callback's exception into an unrelated
+        ``RuntimeError`` that kills the node (rclpy #1641). A service callback still answers."""
+        import traceback
+
+        def guarded(*args: Any) -> Any:
+            try:
+                return callback(*args)
+            except Exception as exc:  # any: the node must survive and say why
+                self.errors += 1
+                what = f"{type(exc).__name__} in {callback.__name__}: {exc}"
+                self.get_logger().error(f"{what}\n{traceback.format_exc()}")
+                if self._busy():
+                    self.execution.halt(self._now(), "stopped",  # type: ignore[union-attr]
+                                        f"internal error ({what}): holding position")  # fmt: skip
+                    self._publish_hold()
+                if len(args) == 2 and hasattr(args[1], "success"):  # a service: answer it
+                    args[1].success, args[1].message = False, f"internal error: {what}"
+                    return args[1]
+                return None
+
+        return guarded
 
     # ------------------------------------------------------------ control
     def _busy(self) -> bool:
@@ -529,7 +558,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
                                "sensor": {"wrench_frame": self.sensor.frame,
                                           "tool_mass_kg": self.sensor.tool_mass_kg,
                                           "bias": np.round(self.sensor.bias, 4).tolist()},
-                               "refusals": self.refusals,
+                               "refusals": self.refusals, "errors": self.errors,
                                "wrench_gaps": {"count": self.gaps,
                                                "longest_ms": 1e3 * self.longest_gap_s}}  # fmt: skip
         ex = self.execution
