@@ -534,3 +534,14 @@ def test_a_non_finite_orientation_is_a_sensor_fault(model, demo):
         cmd = ex.step(obs._replace(t=obs.t + (i + 1) * 1e-3, orientation=np.full(4, np.nan)))
     assert ex.status.abort_reason == "sensor_fault"
     assert np.isfinite(cmd.orientation).all()
+
+
+def test_the_commanded_yaw_rate_is_bounded_by_max_angular_speed(model, demo):
+    # the sweep asks for up to 0.9 rad/s; a 0.2 rad/s bound must hold it back
+    ex = Executor(model, max_angular_speed=0.2, strategy="rotational")
+    robot = TurningRobot(demo.position[0], hole_offset=(0.003, 0.0), torque=False)
+    cmds = run_turning(ex, robot, max_time=40.0)
+    yaw = np.unwrap(_yaw(np.array([c.orientation for c in cmds]).T))
+    steps = np.abs(np.diff(yaw))
+    assert steps.max() <= 0.2 * ex.dt_nominal * (1 + 1e-9)
+    assert steps.max() == pytest.approx(0.2 * ex.dt_nominal, rel=1e-6)  # the bound was reached
