@@ -23,6 +23,7 @@ from tadmp.core.quaternion import about_z, multiply
 from tadmp.core.recovery import (
     ALIGNED,
     STRATEGIES,
+    RecoveryStrategy,
     ResumePlan,
     ResumePolicy,
     RotationalSearch,
@@ -624,7 +625,7 @@ class Executor:
         self._go(t, "failure",
                  what + f"; pausing the DMP and starting a {self.strategy.name} search")  # fmt: skip
 
-    def _choose_strategy(self) -> Any:
+    def _choose_strategy(self) -> RecoveryStrategy:
         """The strategy of this failure (see ``strategy`` in the class docstring): with ``auto``,
         the rotational search when the failure's observation has a finite torque."""
         rule = self.strategy_rule

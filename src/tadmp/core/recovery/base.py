@@ -23,6 +23,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from tadmp._validation import check_positive
 from tadmp.errors import RecoveryFailed
 
 __all__ = [
@@ -162,6 +163,49 @@ class PressingSearch(RecoveryStrategy):
     _t_prev: float = 0.0
     _cond_since: float | None = None
     _offset: FloatArray
+    z_start: float = 0.0
+
+    def _set_pressing(
+        self,
+        contact_force_n: float,
+        force_gain: float,
+        max_z_rate: float,
+        align_axial_n: float,
+        align_lateral_n: float,
+        align_hold_s: float,
+        drop_m: float,
+        force_limit_n: float,
+        axial_bound_m: float,
+        descent_bound_m: float,
+    ) -> None:
+        """Check and keep the parameters of the pressing, the alignment and the travel bound
+        (see :class:`~tadmp.core.recovery.SpiralSearch`)."""
+        self.contact_force_n = check_positive(contact_force_n, "contact_force_n")
+        self.force_gain = check_positive(force_gain, "force_gain")
+        self.max_z_rate = check_positive(max_z_rate, "max_z_rate")
+        self.align_axial_n = check_positive(align_axial_n, "align_axial_n")
+        self.align_lateral_n = check_positive(align_lateral_n, "align_lateral_n")
+        self.align_hold_s = float(align_hold_s)
+        self.drop_m = check_positive(drop_m, "drop_m")
+        self.force_limit_n = check_positive(force_limit_n, "force_limit_n")
+        self.axial_bound_m = check_positive(axial_bound_m, "axial_bound_m")
+        self.descent_bound_m = check_positive(descent_bound_m, "descent_bound_m")
+
+    def _low_forces(self, t: float, fx: float, fy: float, fz: float) -> bool:
+        """Whether the forces are low now (``|F_z| < align_axial_n`` and ``|F_xy| <
+        align_lateral_n``: the part may be falling in); keeps when they turned low."""
+        if abs(fz) < self.align_axial_n and math.hypot(fx, fy) < self.align_lateral_n:
+            if self._cond_since is None:
+                self._cond_since = float(t)
+            return True
+        self._cond_since = None
+        return False
+
+    def _dropped_in(self, t: float, position: FloatArray) -> bool:
+        """Alignment: the forces have stayed low for ``align_hold_s`` and the tool is ``drop_m``
+        below the height where the search started."""
+        return (self._cond_since is not None and t - self._cond_since >= self.align_hold_s
+                and float(position[2]) < self.z_start - self.drop_m)  # fmt: skip
 
     def skip(self, seconds: float) -> None:
         """Move the search's clock on by ``seconds`` (s) of a stall (see the base class)."""

@@ -83,16 +83,8 @@ class SpiralSearch(PressingSearch):
             raise ConfigError(f"pattern must be 'paper' or 'constant_speed', got {pattern!r}")
         self.pattern = pattern
         self.speed = check_positive(speed, "speed")
-        self.contact_force_n = check_positive(contact_force_n, "contact_force_n")
-        self.force_gain = check_positive(force_gain, "force_gain")
-        self.max_z_rate = check_positive(max_z_rate, "max_z_rate")
-        self.align_axial_n = check_positive(align_axial_n, "align_axial_n")
-        self.align_lateral_n = check_positive(align_lateral_n, "align_lateral_n")
-        self.align_hold_s = float(align_hold_s)
-        self.drop_m = check_positive(drop_m, "drop_m")
-        self.force_limit_n = check_positive(force_limit_n, "force_limit_n")
-        self.axial_bound_m = check_positive(axial_bound_m, "axial_bound_m")
-        self.descent_bound_m = check_positive(descent_bound_m, "descent_bound_m")
+        self._set_pressing(contact_force_n, force_gain, max_z_rate, align_axial_n, align_lateral_n,
+                           align_hold_s, drop_m, force_limit_n, axial_bound_m, descent_bound_m)  # fmt: skip
         if lateral_bound_m is None:
             lateral_bound_m = self.max_radius + 2e-3
         self.lateral_bound_m = check_positive(lateral_bound_m, "lateral_bound_m")
@@ -209,15 +201,8 @@ class SpiralSearch(PressingSearch):
         self.last_force = np.array([fx, fy, fz])
         if math.sqrt(fx * fx + fy * fy + fz * fz) > self.force_limit_n:
             return self._end("force_limit")
-        aligned_force = abs(fz) < self.align_axial_n and math.hypot(fx, fy) < self.align_lateral_n
-        if aligned_force:
-            if self._cond_since is None:
-                self._cond_since = float(t)
-        else:
-            self._cond_since = None
-        holding = self._cond_since is not None and t - self._cond_since >= self.align_hold_s
-        dropped = float(position[2]) < self.z_start - self.drop_m
-        if holding and dropped:
+        self._low_forces(t, fx, fy, fz)
+        if self._dropped_in(t, position):
             self._offset = np.asarray(position[:2], dtype=np.float64) - self.center[:2]
             return self._end(ALIGNED)
         if self._outside(position):
