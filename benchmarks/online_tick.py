@@ -2,8 +2,9 @@
 
 Run: python benchmarks/online_tick.py [--runs 3]
 Prints one JSON object: median and p99 of Executor.step (features + posterior + distance + DMP
-step + mode logic + log row), the same with an orientation and a torque in the observations, its
-parts, and the largest |fast - predict_proba| difference.
+step + mode logic + log row), the same with an orientation and a torque in the observations, the
+6-DoF tick of a model with a learnt orientation (the commands follow it), its parts, and the
+largest |fast - predict_proba| difference.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from fake_robot import K
-from synthetic import synthetic_demo
+from synthetic import synthetic_demo, with_orientation
 from tadmp import Executor, Observation, TaskModel
 from tadmp.core.features import stage_features
 
@@ -60,6 +61,13 @@ def main() -> None:
     q, tau = np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3)
     obs6 = [o._replace(orientation=q, torque=tau) for o in obs]
     tick6, _ = time_executor(model, obs6, fast=True, runs=args.runs)
+    # a model with a learnt orientation (a 6-DoF recording): the commands follow its orientation
+    demo6 = with_orientation(demo)
+    t0 = time.perf_counter()
+    model6 = TaskModel.learn(demo6, stiffness=K)
+    learn6_s = time.perf_counter() - t0
+    obs_q = [o._replace(orientation=demo6.orientation[i]) for i, o in enumerate(obs)]
+    tick_q, _ = time_executor(model6, obs_q, fast=True, runs=args.runs)
     ref_ticks, _ = time_executor(model, obs, fast=False)
     X = stage_features(demo.position, demo.force + 0.3, demo.v, demo.goal)
     clf = model.classifier
@@ -85,11 +93,13 @@ def main() -> None:
         "ticks": len(tick),
         "executor_step": {**percentiles(tick), "compiled_kernels": compiled},
         "executor_step_with_orientation_and_torque": percentiles(tick6),
+        "executor_step_6dof_learnt_orientation": percentiles(tick_q),
         "executor_step_numpy_reference": percentiles(ref_ticks),
         "speedup_median": float(np.median(ref_ticks) / np.median(tick)),
         "parts": {k: percentiles(v) for k, v in parts.items()},
         "posterior_max_abs_error_vs_sklearn": {"batch": err_batch, "online": err_online},
         "learn_s_including_rmse_rollout": learn_s,
+        "learn_6dof_s_including_rmse_rollouts": learn6_s,
     }, indent=2))  # fmt: skip
 
 

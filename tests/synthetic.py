@@ -53,3 +53,19 @@ def synthetic_demo(seed: int = 0, rate_hz: float = 1000.0, duration: float = 38.
     return Demonstration(
         t=t, position=p, velocity=v, force=f, labels=labels, stage_names=STAGES, goal=GOAL.copy()
     )
+
+
+TURN = np.array([0.06, -0.04, 0.35])
+"""The rotation vector (rad) that :func:`with_orientation`'s demonstration turns by (21 deg)."""
+
+
+def with_orientation(demo: Demonstration, turn: np.ndarray = TURN) -> Demonstration:
+    """``demo`` with a TCP orientation: from the identity it turns by ``turn`` (rotation vector)
+    during the approach (minimum jerk over its first 17 s), then holds."""
+    from dataclasses import replace
+
+    from scipy.spatial.transform import Rotation
+
+    u = np.clip((demo.t - demo.t[0]) / 17.0, 0.0, 1.0)
+    r = _smoothstep(u)[:, None] * turn
+    return replace(demo, orientation=Rotation.from_rotvec(r).as_quat())

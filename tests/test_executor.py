@@ -4,6 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fake_robot import FakeRobot, run
+from synthetic import with_orientation
 from tadmp import ConfigError, DataError, Executor, Observation
 
 
@@ -545,3 +546,107 @@ def test_the_commanded_yaw_rate_is_bounded_by_max_angular_speed(model, demo):
     steps = np.abs(np.diff(yaw))
     assert steps.max() <= 0.2 * ex.dt_nominal * (1 + 1e-9)
     assert steps.max() == pytest.approx(0.2 * ex.dt_nominal, rel=1e-6)  # the bound was reached
+
+
+# ------------------------------------------------------------- following the learnt orientation
+@pytest.fixture(scope="module")
+def model6(demo):
+    from fake_robot import K
+    from tadmp import TaskModel
+
+    return TaskModel.learn(with_orientation(demo), stiffness=K)
+
+
+def _angles_deg(Q, q):
+    from scipy.spatial.transform import Rotation
+
+    return np.degrees((Rotation.from_quat(Q) * Rotation.from_quat(q).inv()).magnitude())
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_the_learnt_orientation_is_followed_from_the_observed_start(model6, demo, fast):
+    from scipy.spatial.transform import Rotation
+
+    q_demo = with_orientation(demo).orientation
+    q0 = (Rotation.from_rotvec([0.0, 0.1, 0.0]) * Rotation.from_quat(q_demo[0])).as_quat()
+    ex = Executor(model6, fast=fast)
+    cmds = run_turning(ex, TurningRobot(demo.position[0], q0=q0, torque=False))
+    assert ex.status.mode == "done" and not ex.status.failure_detected
+    Q = np.array([c.orientation for c in cmds])
+    W = np.array([c.angular_velocity for c in cmds])
+    assert _angles_deg(Q[0], q0) < 1e-9  # no jump at the start: the observed orientation
+    goal = model6.orientation_dmp.goal_orientation_
+    assert _angles_deg(Q[-1], goal) < 0.5  # the demonstrated goal orientation at the end
+    # the same motion as the orientation DMP's rollout from that start, on the position's clock
+    ro = model6.orientation_dmp.rollout(start_orientation=q0, dt=ex.dt_nominal)
+    n = len(ro.t)
+    assert _angles_deg(Q[:n], ro.orientation[: len(Q[:n])]).max() < 1e-6
+    # the angular velocity is the orientation's rate (finite differences, world frame)
+    rel = Rotation.from_quat(Q[2:]) * Rotation.from_quat(Q[:-2]).inv()
+    fd = rel.as_rotvec() / (2 * ex.dt_nominal)
+    np.testing.assert_allclose(W[1:-1], fd, atol=2e-3)
+    assert np.abs(W).max() > 0.02  # it did turn
+    steps = np.radians(_angles_deg(Q[1:], Q[:-1]))
+    assert steps.max() <= ex.max_angular_speed * ex.dt_nominal * (1 + 1e-9)
+
+
+def test_both_back_ends_command_the_same_orientation(model6, demo):
+    out = []
+    for fast in (True, False):
+        ex = Executor(model6, fast=fast)
+        cmds = run_turning(ex, TurningRobot(demo.position[0], hole_offset=(0.003, 0.0)))
+        out.append((np.array([c.orientation for c in cmds]),
+                    np.array([c.angular_velocity for c in cmds])))  # fmt: skip
+        assert ex.status.recovery_succeeded and ex.status.mode == "done"
+    (q1, w1), (q2, w2) = out
+    assert q1.shape == q2.shape
+    np.testing.assert_allclose(q1, q2, atol=1e-9)
+    np.testing.assert_allclose(w1, w2, atol=1e-6)
+
+
+def test_a_search_holds_the_learnt_orientation_and_turns_it_only_about_z(model6, demo):
+    from scipy.spatial.transform import Rotation
+
+    ex = Executor(model6)
+    cmds = run_turning(ex, TurningRobot(demo.position[0], hole_offset=(0.003, 0.0)))
+    st_ = ex.status
+    assert st_.recovery_strategy == "rotational" and st_.recovery_succeeded
+    modes = [c.mode for c in cmds]
+    k, k_end = modes.index("recovery"), len(modes) - 1 - modes[::-1].index("recovery")
+    Q = np.array([c.orientation for c in cmds])
+    # in the search: the orientation at the failure, turned about world z only
+    rel = Rotation.from_quat(Q[k : k_end + 1]) * Rotation.from_quat(Q[k - 1]).inv()
+    rv = rel.as_rotvec()
+    np.testing.assert_allclose(rv[:, :2], 0.0, atol=1e-9)
+    W = np.array([c.angular_velocity for c in cmds])
+    np.testing.assert_allclose(W[k + 1 : k_end + 1, :2], 0.0, atol=1e-9)
+    # after it: the learnt orientation turned by the yaw found, at the goal
+    yaw = np.radians(st_.recovery_yaw_deg)
+    goal = (Rotation.from_rotvec([0, 0, yaw]) * Rotation.from_quat(
+        model6.orientation_dmp.goal_orientation_)).as_quat()  # fmt: skip
+    assert _angles_deg(Q[-1], goal) < 0.5
+
+
+def test_a_new_goal_orientation_is_reached_and_the_rate_is_bounded(model6, demo):
+    from scipy.spatial.transform import Rotation
+
+    goal = (Rotation.from_rotvec([0.0, 0.0, np.radians(30)]) * Rotation.from_quat(
+        model6.orientation_dmp.goal_orientation_)).as_quat()  # fmt: skip
+    ex = Executor(model6, goal_orientation=goal, max_angular_speed=0.05)
+    cmds = run_turning(ex, TurningRobot(demo.position[0], q0=(0.0, 0.0, 0.0, 1.0), torque=False))
+    Q = np.array([c.orientation for c in cmds])
+    assert _angles_deg(Q[-1], goal) < 0.5
+    steps = np.radians(_angles_deg(Q[1:], Q[:-1]))
+    assert steps.max() <= 0.05 * ex.dt_nominal * (1 + 1e-9)
+    assert steps.max() == pytest.approx(0.05 * ex.dt_nominal, rel=1e-6)  # the bound acted
+
+
+def test_follow_orientation_off_holds_the_first_and_bad_goals_are_refused(model, model6, demo):
+    q0 = np.array([0.0, 0.0, np.sin(0.2), np.cos(0.2)])
+    ex = Executor(model6, follow_orientation=False)
+    cmds = run_turning(ex, TurningRobot(demo.position[0], q0=q0, torque=False), max_time=20.0)
+    np.testing.assert_allclose([c.orientation for c in cmds], np.tile(q0, (len(cmds), 1)), atol=1e-12)
+    with pytest.raises(ConfigError, match="goal_orientation needs a model with an orientation"):
+        Executor(model, goal_orientation=(0.0, 0.0, 0.0, 1.0))
+    with pytest.raises(ConfigError, match="unit quaternion"):
+        Executor(model6, goal_orientation=(0.0, 0.0, 0.0, 2.0))

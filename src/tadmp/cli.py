@@ -167,8 +167,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                  + " / ".join(f"{v:.3f}" for v in rmse_mm) + " mm")  # fmt: skip
     if record["orientation_rmse_deg"] is not None:
         lines.append(f"  orientation on the same phase, reproduction RMSE "
-                     f"{record['orientation_rmse_deg']:.3f} deg (the executor holds the start "
-                     "orientation for now)")  # fmt: skip
+                     f"{record['orientation_rmse_deg']:.3f} deg (the executor follows it from "
+                     "the observed start orientation)")  # fmt: skip
     if record["stiffness_from"] is not None:
         k = ",".join(f"{v:g}" for v in model.info["stiffness"])
         lines.append(f"  replays the controller's equilibrium, stiffness {k} N/m "

@@ -102,6 +102,7 @@ class ExecutorConfig(_Kwargs):
     goal_ramp_s: float | None = None
     strategy: str = "auto"
     max_angular_speed: float = 1.0
+    follow_orientation: bool = True
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from tadmp._validation import as_float_array, check_positive
 from tadmp.config import EXECUTOR
 from tadmp.core.modes import ABORT_REASONS, HandBack, Mode, transition
+from tadmp.core.orientation_plan import PARAMS, OrientationPlan
 from tadmp.core.quaternion import about_z, multiply
 from tadmp.core.recovery import (
     ALIGNED,
@@ -51,6 +52,8 @@ def _frozen(a: FloatArray) -> FloatArray:
 _STILL = _frozen(np.zeros(3))
 """The angular velocity of a command that does not turn."""
 
+_PAR_YAW_RATE, _PAR_MOVING = PARAMS.index("yaw_rate"), PARAMS.index("moving")
+
 
 def _no_fused_tick(*args: object) -> int:
     raise RuntimeError("the fused tick is not available (numba is not installed)")
@@ -79,8 +82,11 @@ class Observation(NamedTuple):
 class Command(NamedTuple):
     """Setpoint for the Cartesian controller: ``position`` (m), ``velocity`` (m/s), each
     (:attr:`TaskModel.position_dim <tadmp.model.TaskModel.position_dim>`,); once the observations
-    carry an orientation, ``orientation`` (4,) (unit quaternion x, y, z, w: the first observed,
-    turned by a rotational search) and ``angular_velocity`` (3,) (rad/s), else ``None``."""
+    carry an orientation, ``orientation`` (4,) (unit quaternion x, y, z, w) and
+    ``angular_velocity`` (3,) (rad/s, world frame), else ``None``. The orientation is the
+    model's learnt one (its :class:`~tadmp.core.orientation.CartesianDMP`, from the first
+    observed orientation) or, for a model without one, the first observed; either turned about
+    +z by a rotational search."""
 
     t: float
     position: FloatArray
@@ -187,8 +193,16 @@ class Executor:
     rotational : dict, optional
         Parameters of the rotational search (``max_yaw``, ``yaw_period_s``, ...).
     max_angular_speed : float
-        Bound on the commanded orientation's rate (rad/s); the yaw step per tick is at most
+        Bound on the commanded orientation's rate (rad/s); the rotation per tick is at most
         ``max_angular_speed * dt_nominal``.
+    follow_orientation : bool
+        With a model that has an orientation part and observations that carry an orientation:
+        command the learnt orientation (:class:`~tadmp.core.orientation_plan.OrientationPlan`: the
+        orientation DMP from the first observed orientation to ``goal_orientation``, on the
+        position DMP's clock, so a search's pause holds both). ``False`` (or a position-only
+        model) holds the first observed orientation.
+    goal_orientation : ndarray, shape (4,), optional
+        Goal orientation of this execution (x, y, z, w); the demonstrated one when not given.
     workspace : ndarray, shape (2, P), optional
         Lower and upper bound of the allowed setpoints (m); a goal outside aborts with ``workspace``.
     log : bool
@@ -230,6 +244,8 @@ class Executor:
         spiral: dict[str, object] | None = None,
         rotational: dict[str, object] | None = None,
         max_angular_speed: float = EXECUTOR.max_angular_speed,
+        follow_orientation: bool = EXECUTOR.follow_orientation,
+        goal_orientation: FloatArray | None = None,
         log: bool = True,
         extra_log_columns: tuple[tuple[str, int], ...] = (),
         fast: bool = True,
@@ -286,6 +302,24 @@ class Executor:
         self.dt_nominal = float(model.info.get("sample_period_s", model.dmp.dt_))
         self.max_step = self.max_speed * self.dt_nominal
         self.max_yaw_step = self.max_angular_speed * self.dt_nominal
+        self._plan: OrientationPlan | None = None
+        self._goal_q: FloatArray | None = None
+        if goal_orientation is not None:
+            if model.orientation_dmp is None or not follow_orientation:
+                raise ConfigError("goal_orientation needs a model with an orientation part "
+                                  "(trained on a recording with orientation) and "
+                                  "follow_orientation")  # fmt: skip
+            self._goal_q = as_float_array(goal_orientation, "goal_orientation", (4,))
+            n = float(np.linalg.norm(self._goal_q))
+            if not 0.99 < n < 1.01:
+                raise ConfigError(f"goal_orientation must be a unit quaternion x, y, z, w, got "
+                                  f"{self._goal_q.tolist()} (norm {n:.3g})")  # fmt: skip
+        if model.orientation_dmp is not None and follow_orientation:
+            self._plan = OrientationPlan(model.orientation_dmp, tau=self.tau, dt=self.dt_nominal,
+                                         extra_time=self.settle_s + 1.0)  # fmt: skip
+            par = self._plan.params
+            par[PARAMS.index("max_angle")] = self.max_yaw_step
+            par[PARAMS.index("min_dt")] = self.dt_nominal
         self.status = ExecutorStatus(
             stage=model.stage_names[0], recovery_strategy=self.strategy.name
         )
@@ -325,6 +359,8 @@ class Executor:
         # orientation: the first observed (x, y, z, w), turned about +z by the commanded yaw
         self._q0: FloatArray | None = None
         self._q_cmd: FloatArray | None = None
+        self._w_cmd: FloatArray = _STILL
+        self._o = np.zeros(7)  # the plan's command: orientation (4,), angular velocity (3,)
         self._yaw = 0.0  # commanded yaw (rad) about +z from the first observed orientation
         self._yaw_search0 = 0.0  # the commanded yaw when the running search started
         self._yaw_target = 0.0
@@ -410,8 +446,15 @@ class Executor:
                 st.stage = self._names[k]
                 if self._q_cmd is None:
                     return Command(t, self._S_cmd.copy(), self._S_vel.copy(), st.mode, st.stage)
+                plan = self._plan
+                if plan is not None and st.mode == DMP:  # its params: moving, no yaw rate
+                    S, o = self._S, self._o
+                    self._orientation_kernel(plan.table, plan.params, S[self._S_time],
+                                             S[self._S_dt], o)  # fmt: skip
+                    o = o.copy()
+                    self._q_cmd, self._w_cmd = o[:4], o[4:]
                 return Command(t, self._S_cmd.copy(), self._S_vel.copy(), st.mode, st.stage,
-                               self._q_cmd, _STILL)  # fmt: skip
+                               self._q_cmd, self._w_cmd)  # fmt: skip
             return self._hand_back(HandBack(k), obs)
         cmd = self._step(obs)
         if self.fast and self._steady():
@@ -576,17 +619,46 @@ class Executor:
         return self._command(t, self._vel, log_obs=(p, v, f, post, d, thr, failure))
 
     def _turn(self, t: float, dt_v: float) -> None:
-        """Move the commanded yaw towards the search's (bounded by ``max_angular_speed``); it
-        holds where the search left it (and on an abort)."""
+        """The commanded orientation: move the yaw towards the search's (bounded by
+        ``max_angular_speed``; it holds where the search left it, and on an abort), then turn
+        the first observed orientation, or the learnt one (:meth:`_orient`), by it."""
+        plan = self._plan
         if self.status.mode != RECOVERY:
             self._yaw_rate = 0.0
-            return
-        step = min(max(self._yaw_target - self._yaw, -self.max_yaw_step), self.max_yaw_step)
-        self._yaw_rate = step / dt_v
-        if step != 0.0:
-            self._yaw += step
-            self._q_cmd = _frozen(multiply(about_z(self._yaw), self._q0))  # type: ignore[arg-type]
-            self.yaw_trace.append((t, self._yaw))
+        else:
+            step = min(max(self._yaw_target - self._yaw, -self.max_yaw_step), self.max_yaw_step)
+            self._yaw_rate = step / dt_v
+            if step != 0.0:
+                self._yaw += step
+                self.yaw_trace.append((t, self._yaw))
+                if plan is None:
+                    q = multiply(about_z(self._yaw), self._q0)  # type: ignore[arg-type]
+                    self._q_cmd = _frozen(q)
+                else:
+                    plan.set_yaw(self._yaw)
+        if plan is not None:
+            moving = self.status.mode == DMP and not self.dmp.paused
+            self._orient(self.dmp.time, dt_v, moving)
+        elif self._yaw_rate == 0.0:
+            self._w_cmd = _STILL
+        else:
+            self._w_cmd = _frozen(np.array([0.0, 0.0, self._yaw_rate]))
+
+    def _orient(self, time: float, dt_v: float, moving: bool) -> None:
+        """The learnt orientation's command at phase time ``time`` (s), within one bounded step
+        of the last (:meth:`OrientationPlan.command`, or its compiled version when ``fast``)."""
+        plan = self._plan
+        assert plan is not None
+        if self.fast:
+            par = plan.params
+            par[_PAR_YAW_RATE], par[_PAR_MOVING] = self._yaw_rate, float(moving)
+            self._orientation_kernel(plan.table, par, time, dt_v, self._o)
+        else:
+            q, w = plan.command(time, self._o[:4], yaw_rate=self._yaw_rate,
+                                max_angle=self.max_yaw_step, dt=dt_v, moving=moving)  # fmt: skip
+            self._o[:4], self._o[4:] = q, w
+        o = self._o.copy()
+        self._q_cmd, self._w_cmd = o[:4], o[4:]
 
     def _on_failure(self, t: float, p: FloatArray, k: int, d: float, thr: float) -> None:
         """A failure outside the grace period: ``failure``, ``repeated_failure`` or an event."""
@@ -730,6 +802,9 @@ class Executor:
                                 f"quaternion (x, y, z, w), got {q.tolist()}")  # fmt: skip
             self._q0 = q / n
             self._q_cmd = _frozen(self._q0.copy())
+            self._o[:4] = self._q0
+            if self._plan is not None:
+                self._plan.start(self._q0, self._goal_q)
             self.yaw_trace.append((float(obs.t), 0.0))
         if self._moving_frame:  # the DMP replays the demonstration; its frame carries the shift
             self._frame0 = self._cmd - self.model.dmp.start_
@@ -771,7 +846,7 @@ class Executor:
         if self._q_cmd is None:
             cmd = Command(t, self._cmd.copy(), vel.copy(), self.status.mode, self.status.stage)
         else:
-            w = _STILL if self._yaw_rate == 0.0 else _frozen(np.array([0.0, 0.0, self._yaw_rate]))
+            w = self._w_cmd if log_obs is not None else _STILL  # a held tick does not turn
             cmd = Command(t, self._cmd.copy(), vel.copy(), self.status.mode, self.status.stage,
                           self._q_cmd, w)  # fmt: skip
         if self.log is not None and log_obs is not None:
@@ -830,8 +905,13 @@ class Executor:
         self._S = P.zeros("S")
         self._S_cmd = self._S[P.slice("S", "cmd")]
         self._S_vel = self._S[P.slice("S", "vel")]
+        self._S_time = P.slice("S", "time").start
+        self._S_dt = P.slice("S", "dt").start
         self._row = self._new_log().next_row().copy()  # the row when not logging
         self._fused = tick.steady_tick
+        from tadmp.core.kernels import orientation_command
+
+        self._orientation_kernel = orientation_command
 
     def _steady(self) -> bool:
         """The fused tick can take over: following the DMP (not paused, phase not over) or
@@ -874,6 +954,9 @@ class Executor:
         P, S = self._P, self._S
         for name, value in self._packed_values().items():
             S[P.slice("S", name)] = value
+        if self._plan is not None:  # the packed DMP ticks turn with the phase, at no yaw rate
+            self._plan.params[_PAR_YAW_RATE] = 0.0
+            self._plan.params[_PAR_MOVING] = 1.0
         self._packed = True
 
     def _unpack(self) -> None:

@@ -28,6 +28,7 @@ __all__ = [
     "jit",
     "log_likelihood_batch",
     "move_frame",
+    "orientation_command",
     "perceive",
     "warm_up",
     "write_row",
@@ -250,6 +251,98 @@ def bounded_delta(target, cmd, max_step, delta):
         delta[j] *= scale
 
 
+@jit
+def _qmul(a0, a1, a2, a3, b0, b1, b2, b3):
+    """The Hamilton product a * b of quaternions (x, y, z, w), as four floats."""
+    return (
+        a3 * b0 + a0 * b3 + a1 * b2 - a2 * b1,
+        a3 * b1 - a0 * b2 + a1 * b3 + a2 * b0,
+        a3 * b2 + a0 * b1 - a1 * b0 + a2 * b3,
+        a3 * b3 - a0 * b0 - a1 * b1 - a2 * b2,
+    )
+
+
+@jit
+def _exp_half(r0, r1, r2):
+    """The unit quaternion (x, y, z, w) of the rotation vector r (rad)."""
+    a = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    if a < 1e-12:
+        n = math.sqrt(1.0 + 0.25 * a * a)
+        return 0.5 * r0 / n, 0.5 * r1 / n, 0.5 * r2 / n, 1.0 / n
+    s = math.sin(0.5 * a) / a
+    return s * r0, s * r1, s * r2, math.cos(0.5 * a)
+
+
+@jit
+def orientation_command(table, par, time, dt, state):
+    """:meth:`tadmp.core.orientation_plan.OrientationPlan.command` at phase time ``time`` (s)
+    for a tick of ``dt`` (s; at least ``min_dt``).
+
+    ``table`` (n, 8) and ``par`` (19,) are the plan's arrays (its ``params`` hold the tick's
+    ``yaw_rate``, ``max_angle``, ``min_dt`` and ``moving``); ``state`` (7,) holds the last
+    commanded orientation in ``[0:4]`` and receives the new one there and its angular velocity in
+    ``[4:7]``.
+    """
+    yaw_rate, max_angle, moving = par[14], par[15], par[17] > 0.0
+    dt = max(dt, par[16])
+    i = min(max(int(time / par[18] + 0.5), 0), table.shape[0] - 1)
+    h, hv = table[i, 0], table[i, 1]
+    r = np.empty(3)
+    rd = np.empty(3)
+    for j in range(3):
+        r[j] = h * par[j] + par[3 + j] * table[i, 2 + j]
+        rd[j] = hv * par[j] + par[3 + j] * table[i, 5 + j]
+    # q = exp(r / 2) q_g, then turned by the yaw quaternion par[10:14]
+    e0, e1, e2, e3 = _exp_half(r[0], r[1], r[2])
+    p0, p1, p2, p3 = _qmul(e0, e1, e2, e3, par[6], par[7], par[8], par[9])
+    z0, z1, z2, z3 = par[10], par[11], par[12], par[13]
+    q0, q1, q2, q3 = _qmul(z0, z1, z2, z3, p0, p1, p2, p3)
+    w0 = w1 = w2 = 0.0
+    if moving:  # J(r) dr/dt = rd + c1 r x rd + c2 r x (r x rd), then rotated by the yaw
+        a2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+        a = math.sqrt(a2)
+        if a < 1e-6:
+            c1, c2 = 0.5 - a2 / 24.0, 1.0 / 6.0 - a2 / 120.0
+        else:
+            c1, c2 = (1.0 - math.cos(a)) / a2, (a - math.sin(a)) / (a2 * a)
+        x0 = r[1] * rd[2] - r[2] * rd[1]
+        x1 = r[2] * rd[0] - r[0] * rd[2]
+        x2 = r[0] * rd[1] - r[1] * rd[0]
+        y0 = r[1] * x2 - r[2] * x1
+        y1 = r[2] * x0 - r[0] * x2
+        y2 = r[0] * x1 - r[1] * x0
+        v0 = rd[0] + c1 * x0 + c2 * y0
+        v1 = rd[1] + c1 * x1 + c2 * y1
+        v2 = rd[2] + c1 * x2 + c2 * y2
+        # v' = v + 2 w (u x v) + 2 u x (u x v), u = (z0, z1, z2), w = z3
+        t0 = z1 * v2 - z2 * v1
+        t1 = z2 * v0 - z0 * v2
+        t2 = z0 * v1 - z1 * v0
+        w0 = v0 + 2.0 * (z3 * t0 + z1 * t2 - z2 * t1)
+        w1 = v1 + 2.0 * (z3 * t1 + z2 * t0 - z0 * t2)
+        w2 = v2 + 2.0 * (z3 * t2 + z0 * t1 - z1 * t0)
+    w2 += yaw_rate
+    # bound the step from the last command (tadmp.core.orientation_plan.bounded_turn)
+    s0, s1, s2, s3 = state[0], state[1], state[2], state[3]
+    if s0 * q0 + s1 * q1 + s2 * q2 + s3 * q3 < 0.0:
+        q0, q1, q2, q3 = -q0, -q1, -q2, -q3
+    d0, d1, d2, d3 = _qmul(q0, q1, q2, q3, -s0, -s1, -s2, s3)  # q_target q_prev^-1
+    if d3 < 0.0:
+        d0, d1, d2, d3 = -d0, -d1, -d2, -d3
+    sv = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    angle = 2.0 * math.atan2(sv, d3)
+    if angle > max_angle:
+        k0, k1, k2 = d0 / sv, d1 / sv, d2 / sv
+        e0, e1, e2, e3 = _exp_half(k0 * max_angle, k1 * max_angle, k2 * max_angle)
+        q0, q1, q2, q3 = _qmul(e0, e1, e2, e3, s0, s1, s2, s3)
+        if s0 * q0 + s1 * q1 + s2 * q2 + s3 * q3 < 0.0:
+            q0, q1, q2, q3 = -q0, -q1, -q2, -q3
+        rate = max_angle / dt
+        w0, w1, w2 = k0 * rate, k1 * rate, k2 * rate
+    state[0], state[1], state[2], state[3] = q0, q1, q2, q3
+    state[4], state[5], state[6] = w0, w1, w2
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel now, outside any control loop."""
     if not AVAILABLE:
@@ -264,6 +357,11 @@ def warm_up() -> None:
     dmp_step(x, vv, z3, np.ones(3), 0.0, 1.0, 48.0, 12.0, 4.6, np.ones(4), np.ones(4),
              np.zeros((3, 4)), 1e-3, 8)  # fmt: skip
     all_finite(z3, z3, z3)
+    par = np.zeros(19)
+    par[9] = par[13] = par[15] = par[16] = par[17] = par[18] = 1.0
+    state = np.zeros(7)
+    state[3] = 1.0
+    orientation_command(np.zeros((2, 8)), par, 0.0, 1e-3, state)
     move_frame(z3, z3, 0.5, 1.0, z3, z3, np.zeros(3), np.zeros(3), np.zeros(3))
     write_row(np.zeros(1 + 9 + 1 + K + 4 + 6), 0.0, z3, z3, z3, 0, post, 0.0, 1.0, 0.0, 0.0, z3, z3)
     X = np.zeros((2, n))

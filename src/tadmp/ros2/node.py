@@ -494,7 +494,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             pos = m.pose.position
             pos.x, pos.y, pos.z = float(x[0]), float(x[1]), float(x[2])
             q = cmd.orientation
-            if q is not None:  # the first orientation, turned by a rotational search
+            if q is not None:  # the learnt or the first orientation, turned by a search's yaw
                 o = m.pose.orientation
                 o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
             elif self._hold_orientation is not None:
