@@ -63,9 +63,7 @@ def main() -> None:
     tick6, _ = time_executor(model, obs6, fast=True, runs=args.runs)
     # a model with a learnt orientation (a 6-DoF recording): the commands follow its orientation
     demo6 = with_orientation(demo)
-    t0 = time.perf_counter()
     model6 = TaskModel.learn(demo6, stiffness=K)
-    learn6_s = time.perf_counter() - t0
     obs_q = [o._replace(orientation=demo6.orientation[i]) for i, o in enumerate(obs)]
     tick_q, _ = time_executor(model6, obs_q, fast=True, runs=args.runs)
     ref_ticks, _ = time_executor(model, obs, fast=False)
@@ -99,7 +97,6 @@ def main() -> None:
         "parts": {k: percentiles(v) for k, v in parts.items()},
         "posterior_max_abs_error_vs_sklearn": {"batch": err_batch, "online": err_online},
         "learn_s_including_rmse_rollout": learn_s,
-        "learn_6dof_s_including_rmse_rollouts": learn6_s,
     }, indent=2))  # fmt: skip
 
 

@@ -563,13 +563,12 @@ def _angles_deg(Q, q):
     return np.degrees((Rotation.from_quat(Q) * Rotation.from_quat(q).inv()).magnitude())
 
 
-@pytest.mark.parametrize("fast", [True, False])
-def test_the_learnt_orientation_is_followed_from_the_observed_start(model6, demo, fast):
+def test_the_learnt_orientation_is_followed_from_the_observed_start(model6, demo):
     from scipy.spatial.transform import Rotation
 
     q_demo = with_orientation(demo).orientation
     q0 = (Rotation.from_rotvec([0.0, 0.1, 0.0]) * Rotation.from_quat(q_demo[0])).as_quat()
-    ex = Executor(model6, fast=fast)
+    ex = Executor(model6)  # both back ends: test_both_back_ends_command_and_log_the_same_pose
     cmds = run_turning(ex, TurningRobot(demo.position[0], q0=q0, torque=False))
     assert ex.status.mode == "done" and not ex.status.failure_detected
     Q = np.array([c.orientation for c in cmds])
@@ -590,37 +589,49 @@ def test_the_learnt_orientation_is_followed_from_the_observed_start(model6, demo
     assert steps.max() <= ex.max_angular_speed * ex.dt_nominal * (1 + 1e-9)
 
 
-def test_both_back_ends_command_the_same_orientation(model6, demo):
+def test_both_back_ends_command_and_log_the_same_pose(model, model6, demo):
     out = []
     for fast in (True, False):
         ex = Executor(model6, fast=fast)
         cmds = run_turning(ex, TurningRobot(demo.position[0], hole_offset=(0.003, 0.0)))
+        assert ex.status.recovery_succeeded and ex.status.mode == "done"
         out.append((np.array([c.orientation for c in cmds]),
                     np.array([c.angular_velocity for c in cmds])))  # fmt: skip
-        assert ex.status.recovery_succeeded and ex.status.mode == "done"
+        # the log keeps the pose of every tick it logs
+        log = ex.log
+        assert log.pose
+        by_t = {c.t: c for c in cmds}
+        rows = [by_t[t] for t in log["t"]]
+        np.testing.assert_array_equal(log["command_orientation"], [c.orientation for c in rows])
+        np.testing.assert_array_equal(log["command_angular_velocity"],
+                                      [c.angular_velocity for c in rows])  # fmt: skip
+        np.testing.assert_allclose(np.linalg.norm(log["orientation"], axis=1), 1.0, atol=1e-9)
+        tq = log["torque"]
+        assert np.isfinite(tq).all() and np.abs(tq[:, :2]).max() > 0.01  # the rim's torque
     (q1, w1), (q2, w2) = out
     assert q1.shape == q2.shape
     np.testing.assert_allclose(q1, q2, atol=1e-9)
     np.testing.assert_allclose(w1, w2, atol=1e-6)
+    assert not Executor(model).log.pose  # a position-only model logs as before
+    assert Executor(model, log_pose=True).log.pose
+    _search_holds_the_learnt_orientation(ex, cmds, model6)
 
 
-def test_a_search_holds_the_learnt_orientation_and_turns_it_only_about_z(model6, demo):
+def _search_holds_the_learnt_orientation(ex, cmds, model6):
+    """In a search the orientation at the failure turns about world z only; after it, the learnt
+    orientation turned by the yaw found."""
     from scipy.spatial.transform import Rotation
 
-    ex = Executor(model6)
-    cmds = run_turning(ex, TurningRobot(demo.position[0], hole_offset=(0.003, 0.0)))
     st_ = ex.status
     assert st_.recovery_strategy == "rotational" and st_.recovery_succeeded
     modes = [c.mode for c in cmds]
     k, k_end = modes.index("recovery"), len(modes) - 1 - modes[::-1].index("recovery")
     Q = np.array([c.orientation for c in cmds])
-    # in the search: the orientation at the failure, turned about world z only
     rel = Rotation.from_quat(Q[k : k_end + 1]) * Rotation.from_quat(Q[k - 1]).inv()
-    rv = rel.as_rotvec()
-    np.testing.assert_allclose(rv[:, :2], 0.0, atol=1e-9)
+    np.testing.assert_allclose(rel.as_rotvec()[:, :2], 0.0, atol=1e-9)
+    assert np.abs(rel.as_rotvec()[:, 2]).max() > np.radians(0.3)  # it did turn
     W = np.array([c.angular_velocity for c in cmds])
     np.testing.assert_allclose(W[k + 1 : k_end + 1, :2], 0.0, atol=1e-9)
-    # after it: the learnt orientation turned by the yaw found, at the goal
     yaw = np.radians(st_.recovery_yaw_deg)
     goal = (Rotation.from_rotvec([0, 0, yaw]) * Rotation.from_quat(
         model6.orientation_dmp.goal_orientation_)).as_quat()  # fmt: skip

@@ -207,6 +207,10 @@ class Executor:
         Lower and upper bound of the allowed setpoints (m); a goal outside aborts with ``workspace``.
     log : bool
         Keep an :class:`ExecutionLog` (``executor.log``).
+    log_pose : bool, optional
+        Log the measured orientation and torque and the commanded orientation and angular
+        velocity too (:data:`tadmp.data.log.POSE_COLUMNS`, NaN where there is none); default:
+        when the model has an orientation part.
     fast : bool
         While the execution follows its DMP or runs a compiled recovery strategy, run each tick as
         one compiled call (:mod:`tadmp.core.tick`, when numba is installed; compiled here, in the
@@ -247,6 +251,7 @@ class Executor:
         follow_orientation: bool = EXECUTOR.follow_orientation,
         goal_orientation: FloatArray | None = None,
         log: bool = True,
+        log_pose: bool | None = None,
         extra_log_columns: tuple[tuple[str, int], ...] = (),
         fast: bool = True,
     ) -> None:
@@ -323,7 +328,11 @@ class Executor:
         self.status = ExecutorStatus(
             stage=model.stage_names[0], recovery_strategy=self.strategy.name
         )
-        self.log = self._new_log(extra_log_columns) if log else None
+        self._log_pose = model.orientation_dmp is not None if log_pose is None else bool(log_pose)
+        self.log = self._new_log(extra_log_columns, self._log_pose) if log else None
+        self._pose_at = (self.log.columns["orientation"].start
+                         if self._log_pose and self.log is not None else 0)  # fmt: skip
+        self._obs_q: FloatArray | None = None
         self._names = model.stage_names
         # Frames: world = DMP frame + self._frame. With a ramp the DMP keeps the demonstrated goal
         # and the frame moves by the goal shift; without, the DMP's goal moves at once.
@@ -376,10 +385,10 @@ class Executor:
         if self.fast:
             self._prepare_fused()
 
-    def _new_log(self, extra: tuple[tuple[str, int], ...] = ()) -> ExecutionLog:
+    def _new_log(self, extra: tuple[tuple[str, int], ...] = (), pose: bool = False) -> ExecutionLog:
         """An empty log of this model's stages and axes."""
         return ExecutionLog(self.model.stage_names, position_dim=self.dims["P"],
-                            force_dim=self.dims["F"], extra=extra)  # fmt: skip
+                            force_dim=self.dims["F"], extra=extra, pose=pose)  # fmt: skip
 
     # ------------------------------------------------------------------ the mode machine
     def _go(self, t: float, reason: str, message: str) -> None:
@@ -440,19 +449,31 @@ class Executor:
                 self._C, self._at, self._S, obs.position, obs.velocity, obs.force, t, row
             )
             if k >= 0:
-                if log is not None:
-                    log.commit_row()
                 st = self.status
                 st.stage = self._names[k]
                 if self._q_cmd is None:
+                    if log is not None:
+                        if self._log_pose:
+                            self._write_pose(row, None, obs.torque)
+                        log.commit_row()
                     return Command(t, self._S_cmd.copy(), self._S_vel.copy(), st.mode, st.stage)
                 plan = self._plan
                 if plan is not None and st.mode == DMP:  # its params: moving, no yaw rate
                     S, o = self._S, self._o
-                    self._orientation_kernel(plan.table, plan.params, S[self._S_time],
-                                             S[self._S_dt], o)  # fmt: skip
+                    at = -1
+                    if log is not None and self._log_pose:  # the kernel logs the command
+                        at = self._pose_at
+                        row[at : at + 4] = q
+                        row[at + 4 : at + 7] = math.nan if obs.torque is None else obs.torque
+                        at += 7
+                    self._orientation_kernel(plan.table, plan.params, S.item(self._S_time),
+                                             S.item(self._S_dt), o, row, at)  # fmt: skip
                     o = o.copy()
                     self._q_cmd, self._w_cmd = o[:4], o[4:]
+                elif log is not None and self._log_pose:
+                    self._write_pose(row, q, obs.torque)
+                if log is not None:
+                    log.commit_row()
                 return Command(t, self._S_cmd.copy(), self._S_vel.copy(), st.mode, st.stage,
                                self._q_cmd, self._w_cmd)  # fmt: skip
             return self._hand_back(HandBack(k), obs)
@@ -480,6 +501,7 @@ class Executor:
         if finite and self._q0 is not None and obs.orientation is not None:
             finite = bool(np.isfinite(obs.orientation).all())
         self._torque = self._valid_torque(obs)
+        self._obs_q = obs.orientation
         if not self.finished:
             gap = t - self._t_good
             if gap > self.sensor_timeout_s and finite:
@@ -652,7 +674,7 @@ class Executor:
         if self.fast:
             par = plan.params
             par[_PAR_YAW_RATE], par[_PAR_MOVING] = self._yaw_rate, float(moving)
-            self._orientation_kernel(plan.table, par, time, dt_v, self._o)
+            self._orientation_kernel(plan.table, par, time, dt_v, self._o, self._o, -1)
         else:
             q, w = plan.command(time, self._o[:4], yaw_rate=self._yaw_rate,
                                 max_angle=self.max_yaw_step, dt=dt_v, moving=moving)  # fmt: skip
@@ -865,7 +887,20 @@ class Executor:
             row[c["mode"]] = _MODE[self.status.mode].value
             row[c["command_position"]] = self._cmd
             row[c["command_velocity"]] = vel
+            if self._log_pose:
+                self._write_pose(row, self._obs_q, self._torque)
         return cmd
+
+    def _write_pose(self, row: FloatArray, q: FloatArray | None, torque: FloatArray | None) -> None:
+        """The pose columns of a log row (tadmp.data.log.POSE_COLUMNS): NaN where there is none."""
+        i = self._pose_at
+        row[i : i + 4] = math.nan if q is None else q
+        row[i + 4 : i + 7] = math.nan if torque is None else torque
+        if self._q_cmd is None:
+            row[i + 7 : i + 14] = math.nan
+        else:
+            row[i + 7 : i + 11] = self._q_cmd
+            row[i + 11 : i + 14] = self._w_cmd
 
     # --------------------------------------------- the fused steady tick (tadmp.core.tick)
     # While _packed, the vector _S holds the online state (DMP, frame, filter, detector count,
@@ -1001,6 +1036,7 @@ class Executor:
         else:
             self._bad_since = None
             self._torque = self._valid_torque(obs)
+            self._obs_q = obs.orientation
             t, dt = float(obs.t), float(S[P.slice("S", "dt")][0])
             p, v, f = obs.position, obs.velocity, obs.force
             d, thr, failure, fmag = (float(S[P.slice("S", n)][0])

@@ -96,7 +96,9 @@ def test_the_compiled_command_equals_the_reference(fitted):
         par = plan.params.copy()
         par[[PARAMS.index(k) for k in ("yaw_rate", "max_angle", "min_dt", "moving")]] = (
             yaw_rate, max_angle, 1e-3, float(moving))
-        kernels.orientation_command(plan.table, par, time, 2e-3, state)
+        row = np.zeros(12)
+        kernels.orientation_command(plan.table, par, time, 2e-3, state, row, 3 + k % 2)
+        np.testing.assert_array_equal(row[3 + k % 2 : 10 + k % 2], state)  # the log row's columns
         np.testing.assert_allclose(state[:4], q, atol=1e-12)
         np.testing.assert_allclose(state[4:], w, atol=1e-9)
         bounded += angle_deg(q, q_prev) > 0.99 * np.degrees(max_angle)

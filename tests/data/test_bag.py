@@ -331,6 +331,41 @@ def test_execution_log_bag_reads_as_a_recording(tmp_path):
         write_log_bag(ExecutionLog(("a", "b")), tmp_path / "empty.mcap")
 
 
+def test_an_execution_log_bag_keeps_orientation_and_torque(tmp_path):
+    from scipy.spatial.transform import Rotation
+
+    log = ExecutionLog(("approach", "insertion"), pose=True)
+    q = Rotation.from_rotvec(np.outer(np.linspace(0, 0.4, 60), [0.1, 0.2, 1.0])).as_quat()
+    for i in range(60):
+        row = log.next_row()
+        row[log.columns["t"]] = 0.001 * i
+        row[log.columns["position"]] = [0.1, 0.0, 0.3 - 1e-4 * i]
+        row[log.columns["stage"]] = 0 if i < 30 else 1
+        row[log.columns["orientation"]] = q[i]
+        row[log.columns["torque"]] = [0.02, -0.01 * i, 0.003] if i != 5 else np.nan
+        row[log.columns["command_orientation"]] = q[min(i + 1, 59)]
+        row[log.columns["command_angular_velocity"]] = [0.0, 0.0, 0.1 * i]
+    write_log_bag(log, tmp_path / "run.mcap")
+    d = read_bag(tmp_path / "run.mcap")
+    np.testing.assert_allclose(d.orientation * np.sign(d.orientation[:, 3:]), q * np.sign(q[:, 3:]),
+                               atol=1e-12)  # fmt: skip
+    expected = log["torque"].copy()
+    expected[5] = 0.0  # not measured: zeros, as a log without the columns writes
+    np.testing.assert_allclose(d.torque, expected, atol=1e-12)
+    from rosbags.rosbag2 import Reader
+
+    with Reader(tmp_path / "run.mcap") as r:
+        frames, twists = [], []
+        for c, _, raw in r.messages():
+            if c.topic == "/target_frame":
+                o = STORE.deserialize_cdr(raw, c.msgtype).pose.orientation
+                frames.append([o.x, o.y, o.z, o.w])
+            elif c.topic == "/target_twist":
+                twists.append(STORE.deserialize_cdr(raw, c.msgtype).twist.angular.z)
+    np.testing.assert_allclose(frames, log["command_orientation"], atol=1e-12)
+    np.testing.assert_allclose(twists, 0.1 * np.arange(60), atol=1e-12)
+
+
 @pytest.mark.parametrize("name", ["demo.mcap", "demo.db3", "demo_bag"])
 def test_the_controllers_stiffness_travels_in_the_bag(tmp_path, name):
     demo = small_demo().replace(stiffness=np.array([3000.0, 3000.0, 2000.0]))

@@ -32,3 +32,21 @@ def test_atomic_write_gives_usual_permissions(tmp_path):
     mask = os.umask(0)
     os.umask(mask)
     assert mode == 0o666 & ~mask
+
+
+def test_the_pose_columns_round_trip_with_recording_names(tmp_path):
+    log = ExecutionLog(("a", "b"), pose=True, extra=(("depth", 1),))
+    for i in range(20):
+        row = log.next_row()
+        row[log.columns["t"]] = i * 1e-3
+        row[log.columns["orientation"]] = [0.0, 0.0, np.sin(0.01 * i), np.cos(0.01 * i)]
+        row[log.columns["torque"]] = [0.01 * i, 0.0, np.nan]
+        row[log.columns["depth"]] = -i
+    log.to_csv(tmp_path / "log.csv")
+    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
+    for name in ("qx", "qy", "qz", "qw", "tx", "ty", "tz", "command_qw", "command_wz", "depth"):
+        assert name in header
+    back = ExecutionLog.from_csv(tmp_path / "log.csv")
+    assert back.pose and back.extra == (("depth", 1),)
+    np.testing.assert_allclose(back.array(), log.array())  # NaN where NaN
+    assert not ExecutionLog(("a", "b")).pose and "orientation" not in ExecutionLog(("a",)).columns

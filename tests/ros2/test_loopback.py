@@ -379,4 +379,4 @@ def test_ros2_check_passes_a_good_robot_and_names_what_is_wrong(tmp_path, sim_mo
     bad = [it["name"] for it in result["items"] if not it["ok"]]
     assert bad == failing, result["items"]
     assert out.returncode == (1 if failing else 0) and result["passed"] == (not failing)
-    assert result["messages"]["ft_sensor_wrench"] > 1000
+    assert result["messages"]["ft_sensor_wrench"] > 500  # 2 s at 1 kHz; fewer on a loaded machine

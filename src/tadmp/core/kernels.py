@@ -274,14 +274,15 @@ def _exp_half(r0, r1, r2):
 
 
 @jit
-def orientation_command(table, par, time, dt, state):
+def orientation_command(table, par, time, dt, state, row, at):
     """:meth:`tadmp.core.orientation_plan.OrientationPlan.command` at phase time ``time`` (s)
     for a tick of ``dt`` (s; at least ``min_dt``).
 
     ``table`` (n, 8) and ``par`` (19,) are the plan's arrays (its ``params`` hold the tick's
     ``yaw_rate``, ``max_angle``, ``min_dt`` and ``moving``); ``state`` (7,) holds the last
     commanded orientation in ``[0:4]`` and receives the new one there and its angular velocity in
-    ``[4:7]``.
+    ``[4:7]``; with ``at >= 0`` they go to ``row[at:at + 7]`` too (a log row's
+    ``command_orientation`` and ``command_angular_velocity``).
     """
     yaw_rate, max_angle, moving = par[14], par[15], par[17] > 0.0
     dt = max(dt, par[16])
@@ -341,6 +342,9 @@ def orientation_command(table, par, time, dt, state):
         w0, w1, w2 = k0 * rate, k1 * rate, k2 * rate
     state[0], state[1], state[2], state[3] = q0, q1, q2, q3
     state[4], state[5], state[6] = w0, w1, w2
+    if at >= 0:
+        for j in range(7):
+            row[at + j] = state[j]
 
 
 def warm_up() -> None:
@@ -361,7 +365,7 @@ def warm_up() -> None:
     par[9] = par[13] = par[15] = par[16] = par[17] = par[18] = 1.0
     state = np.zeros(7)
     state[3] = 1.0
-    orientation_command(np.zeros((2, 8)), par, 0.0, 1e-3, state)
+    orientation_command(np.zeros((2, 8)), par, 0.0, 1e-3, state, state, -1)
     move_frame(z3, z3, 0.5, 1.0, z3, z3, np.zeros(3), np.zeros(3), np.zeros(3))
     write_row(np.zeros(1 + 9 + 1 + K + 4 + 6), 0.0, z3, z3, z3, 0, post, 0.0, 1.0, 0.0, 0.0, z3, z3)
     X = np.zeros((2, n))

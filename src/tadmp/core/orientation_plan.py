@@ -31,11 +31,11 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from tadmp._validation import check_positive
 from tadmp.core.dmp import DMP
-from tadmp.core.orientation import CartesianDMP, from_tangent, left_jacobian, tangent
+from tadmp.core.orientation import CartesianDMP, left_jacobian, tangent
+from tadmp.core.quaternion import conjugate, from_rotation_vector, multiply, rotate
 from tadmp.errors import DataError
 
 __all__ = ["PARAMS", "OrientationPlan", "bounded_turn"]
@@ -61,12 +61,13 @@ def bounded_turn(
     q_target = np.asarray(q_target, dtype=np.float64)
     if float(q_prev @ q_target) < 0.0:
         q_target = -q_target
-    rel = (Rotation.from_quat(q_target) * Rotation.from_quat(q_prev).inv()).as_rotvec()
-    angle = float(np.linalg.norm(rel))
+    rel = multiply(q_target, conjugate(q_prev))  # the turn from q_prev to q_target, w >= 0
+    sin_half = math.sqrt(float(rel[:3] @ rel[:3]))
+    angle = 2.0 * math.atan2(sin_half, float(rel[3]))
     if angle <= max_angle:
         return q_target, np.asarray(omega, dtype=np.float64)
-    axis = rel / angle
-    q = (Rotation.from_rotvec(axis * max_angle) * Rotation.from_quat(q_prev)).as_quat()
+    axis = rel[:3] / sin_half
+    q = multiply(from_rotation_vector(axis * max_angle), q_prev)
     if float(q_prev @ q) < 0.0:
         q = -q
     return q, axis * (max_angle / dt)
@@ -148,7 +149,7 @@ class OrientationPlan:
         a = self.params[3:6]
         r = h * self.r0 + a * np.array(rest[:3])
         rd = hv * self.r0 + a * np.array(rest[3:])
-        return from_tangent(r, self.params[6:10]), left_jacobian(r) @ rd
+        return multiply(from_rotation_vector(r), self.params[6:10]), left_jacobian(r) @ rd
 
     def command(
         self,
@@ -166,8 +167,8 @@ class OrientationPlan:
         ``max_angle`` (rad) of the last command ``q_prev`` (:func:`bounded_turn`), over a tick of
         ``dt`` (s)."""
         q_plan, w_plan = self.target(time)
-        turn = Rotation.from_quat(self.params[10:14])
-        q = (turn * Rotation.from_quat(q_plan)).as_quat()
-        omega = turn.apply(w_plan) if moving else np.zeros(3)
+        turn = self.params[10:14]
+        q = multiply(turn, q_plan)
+        omega = rotate(turn, w_plan) if moving else np.zeros(3)
         omega[2] += yaw_rate
         return bounded_turn(np.asarray(q_prev, dtype=np.float64), q, omega, max_angle, dt)

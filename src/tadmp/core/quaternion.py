@@ -22,6 +22,7 @@ __all__ = [
     "first_non_unit",
     "from_rotation_vector",
     "multiply",
+    "rotate",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -86,3 +87,16 @@ def from_rotation_vector(r: FloatArray) -> FloatArray:
         return np.array([0.5 * x, 0.5 * y, 0.5 * z, 1.0]) / math.sqrt(1 + 0.25 * angle * angle)
     s = math.sin(0.5 * angle) / angle
     return np.array([s * x, s * y, s * z, math.cos(0.5 * angle)])
+
+
+def rotate(q: FloatArray, v: FloatArray) -> FloatArray:
+    """The vector ``v`` (3,) rotated by the unit quaternion ``q`` (4,) (x, y, z, w):
+    ``v + 2 w (u x v) + 2 u x (u x v)`` with ``u`` the vector part."""
+    ux, uy, uz, w = (float(c) for c in q)
+    vx, vy, vz = (float(c) for c in v)
+    tx, ty, tz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    return np.array([
+        vx + 2.0 * (w * tx + uy * tz - uz * ty),
+        vy + 2.0 * (w * ty + uz * tx - ux * tz),
+        vz + 2.0 * (w * tz + ux * ty - uy * tx),
+    ])  # fmt: skip

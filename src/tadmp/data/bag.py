@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 
 from tadmp.core.quaternion import UNIT_TOLERANCE, first_non_unit
 from tadmp.data.demonstration import MIN_SAMPLES, Demonstration
-from tadmp.data.log import MODES, ExecutionLog
+from tadmp.data.log import MODES, POSE_COLUMNS, ExecutionLog
 from tadmp.data.streams import align_to
 from tadmp.data.wrench import SensorModel, compensate
 from tadmp.errors import DataError
@@ -440,10 +440,12 @@ class _Messages:
         )
         return self.store.serialize_cdr(ty[POSE](header=self.header(ns), pose=pose), POSE)
 
-    def twist(self, ns: int, v: FloatArray) -> memoryview:
+    def twist(self, ns: int, v: FloatArray, w: FloatArray | None = None) -> memoryview:
         ty = self.store.types
+        angular = self.zero if w is None else self.Vector3(x=float(w[0]), y=float(w[1]),
+                                                           z=float(w[2]))  # fmt: skip
         tw = ty["geometry_msgs/msg/Twist"](
-            linear=self.Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2])), angular=self.zero
+            linear=self.Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2])), angular=angular
         )
         return self.store.serialize_cdr(ty[TWIST](header=self.header(ns), twist=tw), TWIST)
 
@@ -514,6 +516,12 @@ def write_bag(
             _write_changes(w, cs, msgs, ns, demo.labels, lambda c: names[int(c)])
 
 
+def _rows_or_none(block: FloatArray) -> list[FloatArray | None]:
+    """The rows of ``block`` (n, d), ``None`` for a row that is not finite (not measured)."""
+    ok = np.isfinite(block).all(axis=1).tolist()
+    return [row if good else None for row, good in zip(block, ok, strict=True)]
+
+
 def write_log_bag(
     log: ExecutionLog,
     path: str | os.PathLike[str],
@@ -525,6 +533,10 @@ def write_log_bag(
     """Write an ExecutionLog as a ROS 2 bag: what was measured (pose, twist, wrench), what was
     commanded (target frame and twist), the predicted stage and the mode (a status JSON on each
     change). ``tadmp classify`` reads such a bag like any recording. Atomic, like :func:`write_bag`.
+
+    A log with the pose columns (``ExecutionLog(pose=True)``) keeps the measured orientation and
+    torque and the commanded orientation and angular velocity; a tick without them (NaN) writes
+    the identity and zeros, as a log without the columns does.
     """
     if len(log) == 0:
         raise DataError("the execution log is empty: nothing to write")
@@ -534,21 +546,24 @@ def write_log_bag(
     ns = _stamps_ns(log["t"])
     pos, vel, force = log["position"], log["velocity"], log["force"]
     cpos, cvel = log["command_position"], log["command_velocity"]
+    n = len(log)
+    q, tq, cq, cw = ((_rows_or_none(log[name]) if log.pose else [None] * n)
+                     for name, _ in POSE_COLUMNS)  # fmt: skip
     with atomic_bag(path, version) as w:
         cp = w.add_connection(topic_name(tp.pose), POSE, typestore=store)
         ct = w.add_connection(topic_name(tp.twist or "/current_twist"), TWIST, typestore=store)
-        cw = w.add_connection(topic_name(tp.wrench), WRENCH, typestore=store)
+        cr = w.add_connection(topic_name(tp.wrench), WRENCH, typestore=store)
         cf = w.add_connection(topic_name(tp.target_frame), POSE, typestore=store)
         cv = w.add_connection(topic_name(tp.target_twist), TWIST, typestore=store)
         cs = w.add_connection(topic_name(tp.stage or "/stage"), STRING, typestore=store)
         cm = w.add_connection(topic_name(tp.status), STRING, typestore=store)
         for i in range(len(log)):
             k = int(ns[i])
-            w.write(cp, k, msgs.pose(k, pos[i]))
+            w.write(cp, k, msgs.pose(k, pos[i], q[i]))
             w.write(ct, k, msgs.twist(k, vel[i]))
-            w.write(cw, k, msgs.wrench(k, force[i]))
-            w.write(cf, k, msgs.pose(k, cpos[i]))
-            w.write(cv, k, msgs.twist(k, cvel[i]))
+            w.write(cr, k, msgs.wrench(k, force[i], tq[i]))
+            w.write(cf, k, msgs.pose(k, cpos[i], cq[i]))
+            w.write(cv, k, msgs.twist(k, cvel[i], cw[i]))
         names = log.stage_names
         _write_changes(w, cs, msgs, ns, log["stage"], lambda c: names[int(c)])
         _write_changes(w, cm, msgs, ns, log["mode"], lambda c: json.dumps({"mode": MODES[int(c)]}))

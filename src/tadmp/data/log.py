@@ -18,11 +18,23 @@ from tadmp._files import atomic_write
 from tadmp.core.modes import MODES
 from tadmp.errors import DataError
 
-__all__ = ["MODES", "Event", "ExecutionLog"]
+__all__ = ["MODES", "POSE_COLUMNS", "Event", "ExecutionLog"]
 
 FloatArray = NDArray[np.float64]
 
 _XYZ = ("x", "y", "z")
+_XYZW = ("x", "y", "z", "w")
+
+POSE_COLUMNS = (("orientation", 4), ("torque", 3), ("command_orientation", 4),
+                ("command_angular_velocity", 3))  # fmt: skip
+"""The columns of a log with ``pose=True``: the measured orientation (x, y, z, w) and torque
+(N m, about the TCP), the commanded orientation and angular velocity (rad/s); NaN where the
+observation had none."""
+
+_PREFIX = {"position": "", "velocity": "v", "force": "f", "torque": "t", "orientation": "q",
+           "command_orientation": "command_q", "command_angular_velocity": "command_w"}  # fmt: skip
+"""CSV column prefixes of the 3- and 4-wide columns: ``x, y, z`` and ``qx, qy, qz, qw`` as in a
+recording's CSV."""
 
 
 @dataclass(frozen=True)
@@ -41,8 +53,9 @@ class ExecutionLog:
     ``force`` (``force_dim``; measured),
     ``stage`` (1, index into ``stage_names``), ``posterior`` (n_stages), ``distance`` (1, Mahalanobis
     distance, eq. 9), ``threshold`` (1), ``failure`` (1, 0/1), ``mode`` (1, index into
-    :data:`MODES`), ``command_position``, ``command_velocity`` (``position_dim`` each), then any
-    ``extra`` columns. The executor gives the model's dimensions (3 and 3: x, y, z).
+    :data:`MODES`), ``command_position``, ``command_velocity`` (``position_dim`` each), with
+    ``pose`` the :data:`POSE_COLUMNS`, then any ``extra`` columns. The executor gives the model's
+    dimensions (3 and 3: x, y, z).
     """
 
     def __init__(
@@ -53,8 +66,10 @@ class ExecutionLog:
         chunk_rows: int = 8192,
         position_dim: int = len(_XYZ),
         force_dim: int = len(_XYZ),
+        pose: bool = False,
     ) -> None:
         self.stage_names = tuple(stage_names)
+        self.pose = bool(pose)
         self.extra = tuple(extra)
         self.position_dim, self.force_dim = int(position_dim), int(force_dim)
         P, F = self.position_dim, self.force_dim
@@ -71,6 +86,7 @@ class ExecutionLog:
             ("mode", 1),
             ("command_position", P),
             ("command_velocity", P),
+            *(POSE_COLUMNS if self.pose else ()),
             *extra,
         ]
         self.columns: dict[str, slice] = {}
@@ -144,6 +160,7 @@ class ExecutionLog:
         out = ExecutionLog(
             self.stage_names, extra=[*self.extra, *((k, 1) for k in columns)],
             chunk_rows=max(n, 1), position_dim=self.position_dim, force_dim=self.force_dim,
+            pose=self.pose,
         )  # fmt: skip
         if n:
             block = out.next_rows(n)
@@ -180,8 +197,10 @@ class ExecutionLog:
             if name == "posterior":
                 names += [f"p_{s}" for s in self.stage_names]
             elif width == len(_XYZ):
-                prefix = {"position": "", "velocity": "v", "force": "f"}.get(name, f"{name}_")
+                prefix = _PREFIX.get(name, f"{name}_")
                 names += [f"{prefix}{a}" for a in _XYZ]
+            elif width == len(_XYZW) and name in _PREFIX:
+                names += [f"{_PREFIX[name]}{a}" for a in _XYZW]
             elif width == 1:
                 names.append(name)
             else:
@@ -212,9 +231,10 @@ class ExecutionLog:
             raise DataError("empty execution log", path=str(path))
         header = rows[0]
         stages = tuple(h[2:] for h in header if h.startswith("p_"))
-        known = set(cls(stages)._header())
+        pose = "qw" in header
+        known = set(cls(stages, pose=pose)._header())
         extra = [(h, 1) for h in header if h not in known]
-        log = cls(stages, extra=extra)
+        log = cls(stages, extra=extra, pose=pose)
         if log._header() != header:
             raise DataError(f"unexpected execution-log columns {header}", path=str(path))
         s_col, m_col = header.index("stage"), header.index("mode")

@@ -79,9 +79,10 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
 
 ROTATIONAL_GRID = {
     "full": ([float(v) for v in range(-10, 11, 2)], [0.0, 2.0, 4.0], [0.0, 90.0, 180.0, 270.0]),
-    "quick": ([-6.0, 0.0, 6.0], [0.0, 4.0], [45.0]),
+    "quick": ([0.0, 6.0], [0.0, 4.0], [45.0]),
 }
-"""Grasp yaw (deg), lateral offsets (mm) and their directions (deg) of the rotational section."""
+"""Grasp yaw (deg), lateral offsets (mm) and their directions (deg) of the rotational section
+(``--quick``: the spiral only without an offset)."""
 
 
 def _rotational_specs(quick: bool) -> list[TrialSpec]:
@@ -99,7 +100,7 @@ def _rotational_specs(quick: bool) -> list[TrialSpec]:
                 if d != dirs[0]:
                     continue
                 specs.append(TrialSpec("rotational", "norecovery_" + name, recovery=False, **kw))  # type: ignore[arg-type]
-                if yaw in (0.0, 6.0):
+                if yaw in (0.0, 6.0) and not (quick and off):
                     specs.append(TrialSpec("rotational", "spiral_" + name, strategy="spiral", **kw))  # type: ignore[arg-type]
     return specs
 
