@@ -518,7 +518,7 @@ def write_bag(
 
 def _rows_or_none(block: FloatArray) -> list[FloatArray | None]:
     """The rows of ``block`` (n, d), ``None`` for a row that is not finite (not measured)."""
-    ok = np.isfinite(block).all(axis=1).tolist()
+    ok: list[bool] = np.isfinite(block).all(axis=1).tolist()
     return [row if good else None for row, good in zip(block, ok, strict=True)]
 
 
