@@ -518,8 +518,8 @@ def write_bag(
 
 def _rows_or_none(block: FloatArray) -> list[FloatArray | None]:
     """The rows of ``block`` (n, d), ``None`` for a row that is not finite (not measured)."""
-    ok: list[bool] = np.isfinite(block).all(axis=1).tolist()
-    return [row if good else None for row, good in zip(block, ok, strict=True)]
+    ok = np.isfinite(block).all(axis=1)
+    return [row if bool(ok[i]) else None for i, row in enumerate(block)]
 
 
 def write_log_bag(
