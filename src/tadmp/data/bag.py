@@ -518,8 +518,7 @@ def write_bag(
 
 def _rows_or_none(block: FloatArray) -> list[FloatArray | None]:
     """The rows of ``block`` (n, d), ``None`` for a row that is not finite (not measured)."""
-    ok = np.isfinite(block).all(axis=1)
-    return [row if bool(ok[i]) else None for i, row in enumerate(block)]
+    return [row if np.isfinite(row).all() else None for row in block]
 
 
 def write_log_bag(
