@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from tadmp import __version__
+from tadmp import TaskModel, __version__
 from tadmp.cli import build_parser, main
 from tadmp.data.io import save_demonstration
 from tadmp.data.labels import write_labels
@@ -300,3 +300,12 @@ def test_train_reports_the_orientation_rmse_when_the_recording_has_orientation(f
     assert 0.0 <= json.loads(out)["orientation_rmse_deg"] < 0.1
     code, out, _ = run_cli(capsys, *args[:1], files / "demo.csv", "--out", tmp_path / "p.npz", *args[1:])
     assert json.loads(out)["orientation_rmse_deg"] is None
+    assert json.loads(out)["features"] == ["position", "force", "velocity"]
+    # a feature set: the recording with orientation gives the orientation error
+    code, out, _ = run_cli(capsys, *args[:1], tmp_path / "q.csv", "--out", tmp_path / "f.npz",
+                           *args[1:], "--features", "paper+orientation")  # fmt: skip
+    assert code == 0 and json.loads(out)["features"][-1] == "orientation"
+    assert TaskModel.load(tmp_path / "f.npz").classifier.n_features_in_ == 12
+    code, _, err = run_cli(capsys, *args[:1], files / "demo.csv", "--out", tmp_path / "g.npz",
+                           *args[1:], "--features", "paper+torque")  # fmt: skip
+    assert code == 2 and "need a torque" in err and not (tmp_path / "g.npz").exists()

@@ -661,3 +661,49 @@ def test_follow_orientation_off_holds_the_first_and_bad_goals_are_refused(model,
         Executor(model, goal_orientation=(0.0, 0.0, 0.0, 1.0))
     with pytest.raises(ConfigError, match="unit quaternion"):
         Executor(model6, goal_orientation=(0.0, 0.0, 0.0, 2.0))
+
+
+def _torque_model(demo, features):
+    from fake_robot import K
+    from tadmp import TaskModel
+
+    rng = np.random.default_rng(1)
+    torque = np.column_stack([0.016 * demo.force[:, 1], -0.016 * demo.force[:, 0],
+                              rng.normal(0.0, 0.002, demo.n_samples)])  # fmt: skip
+    d6 = with_orientation(demo).replace(torque=torque)
+    return d6, TaskModel.learn(d6, stiffness=K, features=features)
+
+
+def test_a_model_with_more_features_builds_them_online_as_it_learnt_them(demo):
+    from tadmp.core.features import angular_velocity
+    from tadmp.eval.classify import classify_recording
+
+    d6, m = _torque_model(demo, "all")
+    ex = Executor(m)
+    assert not ex.fast  # the reference tick builds the extra features
+    w = angular_velocity(d6.t, d6.orientation)
+    for i in range(d6.n_samples):  # the demonstration's own samples, as observations
+        ex.step(Observation(d6.t[i], d6.position[i], d6.v[i], d6.force[i], d6.orientation[i],
+                            d6.torque[i], w[i]))  # fmt: skip
+        if ex.finished:
+            break
+    # the online posterior (one tick behind the first sample) is the offline one
+    offline = classify_recording(m, d6).predicted
+    online = ex.log["stage"].astype(int)
+    assert np.mean(online == offline[1 : len(online) + 1]) > 0.99
+
+
+def test_a_model_with_more_features_needs_them_in_every_observation(demo):
+    _d6, m = _torque_model(demo, "paper+torque")
+    robot = TurningRobot(demo.position[0], torque=False)
+    with pytest.raises(DataError, match="need the torque in every observation"):
+        Executor(m).step(robot.observe())
+    ex = Executor(m)
+    robot = TurningRobot(demo.position[0])
+    obs = robot.observe()
+    obs = obs._replace(torque=np.zeros(3))
+    for _ in range(100):
+        obs = robot.apply(ex.step(obs).position)
+    for i in range(40):  # no torque for 40 ms: hold, then sensor_fault, as for a NaN force
+        ex.step(obs._replace(t=obs.t + (i + 1) * 1e-3, torque=None))
+    assert ex.status.abort_reason == "sensor_fault"

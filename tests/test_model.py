@@ -335,3 +335,58 @@ def test_a_demonstration_with_orientation_learns_it_on_the_same_phase(demo, tmp_
     TaskModel.learn(demo, stiffness=K).save(tmp_path / "p.npz")
     with np.load(tmp_path / "p.npz") as z:
         assert not [k for k in z.files if k.startswith("orientation.")]
+
+
+def _demo_6dof_with_torque(demo):
+    from synthetic import with_orientation
+
+    rng = np.random.default_rng(1)
+    torque = np.column_stack([0.016 * demo.force[:, 2], -0.01 * demo.force[:, 0],
+                              rng.normal(0.0, 0.002, demo.n_samples)])  # fmt: skip
+    return with_orientation(demo).replace(torque=torque)
+
+
+def test_the_feature_set_is_learnt_stored_and_used_to_classify(demo, tmp_path):
+    from fake_robot import K
+    from tadmp.core.features import angular_velocity, orientation_error
+    from tadmp.eval.classify import classify_recording
+
+    d6 = _demo_6dof_with_torque(demo)
+    model = TaskModel.learn(d6, stiffness=K, features="all")
+    assert model.features == ("position", "force", "velocity", "torque", "orientation",
+                              "angular_velocity")  # fmt: skip
+    assert model.classifier.n_features_in_ == 18
+    X = model.features_of(d6)
+    np.testing.assert_array_equal(X[:, :9], stage_features(d6.position, d6.force, d6.v, d6.p_goal))
+    np.testing.assert_array_equal(X[:, 9:12], d6.torque)
+    np.testing.assert_allclose(X[:, 12:15], orientation_error(d6.orientation, d6.orientation[-1]))
+    np.testing.assert_allclose(X[:, 15:], angular_velocity(d6.t, d6.orientation))
+    model.save(tmp_path / "all.npz")
+    with np.load(tmp_path / "all.npz") as z:
+        meta = json.loads(z["__meta__"].tobytes())
+    assert meta["schema_version"] == SCHEMA_VERSION == 4 and meta["params"]["features"][-1] == "angular_velocity"
+    again = TaskModel.load(tmp_path / "all.npz")
+    assert again.features == model.features
+    res = classify_recording(again, d6)
+    assert res.summary()["accuracy"] > 0.95
+    # the paper's features: written as schema 3, as before
+    TaskModel.learn(d6, stiffness=K).save(tmp_path / "paper.npz")
+    with np.load(tmp_path / "paper.npz") as z:
+        meta = json.loads(z["__meta__"].tobytes())
+    assert meta["schema_version"] == 3 and "features" not in meta["params"]
+
+
+def test_a_feature_set_the_recording_cannot_give_is_refused(demo, tmp_path):
+    from tadmp import ConfigError, DataError
+
+    with pytest.raises(DataError, match="need a torque"):
+        TaskModel.learn(demo, features="paper+torque", measured_positions=True)
+    with pytest.raises(ConfigError, match="unknown feature block"):
+        TaskModel.learn(demo, features="paper+jerk", measured_positions=True)
+    # a file whose classifier does not take its feature set
+    model = TaskModel.learn(_demo_6dof_with_torque(demo), features="paper+torque",
+                            measured_positions=True)  # fmt: skip
+    model.features = ("position", "force", "velocity", "torque", "orientation")
+    model.save(tmp_path / "bad.npz")
+    with pytest.raises(ModelFileError, match="classifier takes 12 features"):
+        TaskModel.load(tmp_path / "bad.npz")

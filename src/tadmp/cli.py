@@ -138,6 +138,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         force_margin=None if args.paper_detector else _margin(args.force_margin),
         stiffness=args.stiffness,
         measured_positions=args.no_stiffness,
+        features=args.features,
     )
     model.save(args.out)
     counts = model.info["samples_per_stage"]
@@ -152,6 +153,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         "thresholds": model.thresholds(),
         "stiffness_n_per_m": model.info["stiffness"],
         "orientation_rmse_deg": model.info.get("orientation_rmse_deg"),
+        "features": list(model.features),
         "stiffness_from": "option" if args.stiffness is not None
         else "recording" if model.info["stiffness"] is not None else None,
         "model": str(args.out),
@@ -610,6 +612,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-stiffness", action="store_true",
                    help="learn the measured positions (a stiff, position-controlled robot), even "
                    "if the recording gives a stiffness")  # fmt: skip
+    p.add_argument("--features", default="paper",
+                   help="the stage classifier's features: paper ([p - p_g, F, v], the default), "
+                   "or with torque, orientation, angular_velocity, e.g. paper+torque, or all "
+                   "(the recording must carry them; such a model runs the numpy tick)")  # fmt: skip
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser(

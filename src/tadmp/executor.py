@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from tadmp._validation import as_float_array, check_positive
 from tadmp.config import EXECUTOR
+from tadmp.core.features import orientation_error
 from tadmp.core.modes import ABORT_REASONS, HandBack, Mode, transition
 from tadmp.core.orientation_plan import PARAMS, OrientationPlan
 from tadmp.core.quaternion import about_z, multiply
@@ -67,8 +68,10 @@ class Observation(NamedTuple):
     Force is the wrench force the environment applies to the tool, world frame, tared. Optional:
     ``orientation`` (4,), the TCP's unit quaternion x, y, z, w in the frame of the position, and
     ``torque`` (3,) (N m), the wrench's torque about the TCP in the same frame and convention as
-    the force. A rotational search (:class:`~tadmp.core.recovery.RotationalSearch`) centres the
-    part from the torque; the commands carry an orientation once the observations do.
+    the force, and ``angular_velocity`` (3,) (rad/s, world frame). A rotational search
+    (:class:`~tadmp.core.recovery.RotationalSearch`) centres the part from the torque; the
+    commands carry an orientation once the observations do. A model learnt with more than the
+    paper's features (``TaskModel.features``) needs what they name in every observation.
     """
 
     t: float
@@ -77,6 +80,7 @@ class Observation(NamedTuple):
     force: FloatArray
     orientation: FloatArray | None = None
     torque: FloatArray | None = None
+    angular_velocity: FloatArray | None = None
 
 
 class Command(NamedTuple):
@@ -307,6 +311,7 @@ class Executor:
         self.dt_nominal = float(model.info.get("sample_period_s", model.dmp.dt_))
         self.max_step = self.max_speed * self.dt_nominal
         self.max_yaw_step = self.max_angular_speed * self.dt_nominal
+        self.follow_orientation = bool(follow_orientation)
         self._plan: OrientationPlan | None = None
         self._goal_q: FloatArray | None = None
         if goal_orientation is not None:
@@ -333,6 +338,15 @@ class Executor:
         self._pose_at = (self.log.columns["orientation"].start
                          if self._log_pose and self.log is not None else 0)  # fmt: skip
         self._obs_q: FloatArray | None = None
+        self._obs: Observation | None = None
+        # the goal orientation of the orientation features: this execution's, else the model's
+        self._feature_q_goal = np.array([0.0, 0.0, 0.0, 1.0])
+        if "orientation" in model.features:
+            if model.orientation_dmp is None:
+                raise ConfigError("the model's features use the orientation but it has no "
+                                  "orientation part (no goal orientation)")  # fmt: skip
+            q_goal = model.orientation_dmp.goal_orientation_
+            self._feature_q_goal = q_goal if self._goal_q is None else self._goal_q
         self._names = model.stage_names
         # Frames: world = DMP frame + self._frame. With a ramp the DMP keeps the demonstrated goal
         # and the frame moves by the goal shift; without, the DMP's goal moves at once.
@@ -381,7 +395,11 @@ class Executor:
         self._fused: Callable[..., int] = _no_fused_tick
         from tadmp.core import kernels
 
-        self.fast = bool(fast) and kernels.AVAILABLE
+        # a model with more than the paper's features: the reference tick builds them
+        self._extra = tuple(model.features[3:])
+        self._need = {"torque": "torque" in self._extra, "angular": "angular_velocity" in self._extra,
+                      "orientation": "orientation" in self._extra}  # fmt: skip
+        self.fast = bool(fast) and kernels.AVAILABLE and not self._extra
         if self.fast:
             self._prepare_fused()
 
@@ -500,8 +518,11 @@ class Executor:
         finite = bool(np.isfinite(p).all() and np.isfinite(v).all() and np.isfinite(f).all())
         if finite and self._q0 is not None and obs.orientation is not None:
             finite = bool(np.isfinite(obs.orientation).all())
+        if finite and self._extra:  # what the model's features need must be there and finite
+            finite = self._extras_finite(obs)
         self._torque = self._valid_torque(obs)
         self._obs_q = obs.orientation
+        self._obs = obs
         if not self.finished:
             gap = t - self._t_good
             if gap > self.sensor_timeout_s and finite:
@@ -574,9 +595,37 @@ class Executor:
                     f"(limit {1e3 * self.resume_timeout_s:.0f} ms)")  # fmt: skip
         return self.dt_nominal
 
+    def _extras_finite(self, obs: Observation) -> bool:
+        """The observation has every block the model's extra features need, finite."""
+        need = self._need
+        for wanted, value in ((need["torque"], obs.torque),
+                              (need["orientation"], obs.orientation),
+                              (need["angular"], obs.angular_velocity)):  # fmt: skip
+            if wanted and (value is None or not np.isfinite(value).all()):
+                return False
+        return True
+
+    def _extra_features(self) -> list[FloatArray]:
+        """The blocks of the model's features beyond the paper's, from the last observation
+        (tadmp.core.features: torque, orientation error from the goal's, angular velocity)."""
+        obs = self._obs
+        assert obs is not None  # set by _step before any tick
+        out = []
+        for block in self._extra:
+            if block == "torque":
+                out.append(np.asarray(obs.torque, dtype=np.float64))
+            elif block == "orientation":
+                out.append(orientation_error(np.asarray(obs.orientation, dtype=np.float64),
+                                             self._feature_q_goal))  # fmt: skip
+            else:
+                out.append(np.asarray(obs.angular_velocity, dtype=np.float64))
+        return out
+
     def _tick(self, t: float, dt: float, p: FloatArray, v: FloatArray, f: FloatArray) -> Command:
         """Perception (eqs. 8-10) on a valid sample, then :meth:`_act`."""
         u = np.concatenate((p - self._feature_goal, f, v - self._frame_rate))
+        if self._extra:
+            u = np.concatenate((u, *self._extra_features()))
         post = self.classifier.update(u, dt)
         k = int(np.argmax(post))
         d, thr, failure = self.detector.update(f, k)
@@ -813,6 +862,13 @@ class Executor:
         self._feature_goal[:] = self.dmp.goal + self._frame - self._eq_offset
 
     def _begin(self, obs: Observation) -> None:
+        if self._extra:
+            for block, value in (("torque", obs.torque), ("orientation", obs.orientation),
+                                 ("angular_velocity", obs.angular_velocity)):  # fmt: skip
+                if block in self._extra and value is None:
+                    raise DataError(f"the model's stage features {list(self.model.features)} "
+                                    f"need the {block.replace('_', ' ')} in every observation "
+                                    f"(Observation.{block}); the first one has none")  # fmt: skip
         self._started = True
         self._cmd = np.array(obs.position, dtype=np.float64)
         q = obs.orientation

@@ -27,7 +27,7 @@ from tadmp._validation import as_stiffness
 from tadmp.config import LEARN
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
-from tadmp.core.features import stage_features
+from tadmp.core.features import PAPER, angular_velocity, feature_set, stage_features
 from tadmp.core.orientation import CartesianDMP
 from tadmp.core.recovery import check_strategy
 from tadmp.core.signal import smooth_derivatives
@@ -36,16 +36,19 @@ from tadmp.data.demonstration import Demonstration
 from tadmp.errors import ConfigError, DataError, ModelFileError, StiffnessWarning, TadmpError
 
 __all__ = ["FORMAT_NAME", "PRESS_FORCE_N", "PRESS_TIME_S", "SCHEMA_VERSION", "START_FORCE_FLOOR_N",
-           "TaskModel"]  # fmt: skip
+           "TaskModel", "recording_features"]  # fmt: skip
 
 FloatArray = NDArray[np.float64]
 
 FORMAT_NAME = "tadmp-model"
-SCHEMA_VERSION = 3
-"""3: an optional orientation part (``params.orientation``, arrays ``orientation.*``: a
-:class:`~tadmp.core.orientation.CartesianDMP`); 2: the recovery strategy is named
-(``params.recovery``: strategy, params); 1 stored the spiral's parameters as ``params.spiral`` and
-loads as the spiral strategy with them. Files of schema 1 and 2 load as they were written."""
+SCHEMA_VERSION = 4
+"""4: the stage classifier's feature set (``params.features``, block names of
+:mod:`tadmp.core.features`), written only when it is not the paper's (a model with the paper's
+features is still written as schema 3); 3: an optional orientation part
+(``params.orientation``, arrays ``orientation.*``: a :class:`~tadmp.core.orientation.CartesianDMP`);
+2: the recovery strategy is named (``params.recovery``: strategy, params); 1 stored the spiral's
+parameters as ``params.spiral`` and loads as the spiral strategy with them. Files of schema 1 to 3
+load as they were written."""
 
 
 PRESS_FORCE_N = 2.0
@@ -109,6 +112,30 @@ def _sha256(arr: np.ndarray) -> str:
     return h.hexdigest()
 
 
+def recording_features(
+    demo: Demonstration, features: Sequence[str] = PAPER, goal: FloatArray | None = None
+) -> FloatArray:
+    """The stage features (n, d) of ``demo`` (:func:`tadmp.core.features.stage_features`) for the
+    blocks ``features``: goal-relative to ``goal`` (default the recording's), the orientation
+    error relative to its last orientation, the angular velocity by finite differences."""
+    g = demo.p_goal if goal is None else goal
+    need = {"torque": demo.torque, "orientation": demo.orientation,
+            "angular_velocity": demo.orientation}  # fmt: skip
+    missing = [b for b in features[3:] if need[b] is None]
+    if missing:
+        what = " and ".join("a torque" if b == "torque" else "an orientation" for b in missing)
+        raise DataError(f"the features {list(features)} need {what}, which the recording does "
+                        f"not carry: record them (CSV columns qx,qy,qz,qw and tx,ty,tz) or learn "
+                        "the paper's features", path=demo.source)  # fmt: skip
+    q = demo.orientation
+    return stage_features(
+        demo.position, demo.force, demo.v, g, features=features, torque=demo.torque,
+        orientation=q, goal_orientation=None if q is None else q[-1],
+        angular_velocity=None if q is None or "angular_velocity" not in features
+        else angular_velocity(demo.t, q),
+    )  # fmt: skip
+
+
 START_FORCE_FLOOR_N = 3.0
 """Forces at the start up to this magnitude (N) always pass :meth:`TaskModel.free_space_check`."""
 
@@ -146,7 +173,10 @@ class TaskModel:
     orientation_dmp : CartesianDMP or None
         With a reference demonstration that has orientation: position and orientation on one phase
         (:class:`tadmp.core.orientation.CartesianDMP`), fitted on the same positions as ``dmp``.
-        Stored in the model file (schema 3); the executor does not follow it yet.
+        Stored in the model file (schema 3); the executor follows it.
+    features : tuple of str
+        The stage classifier's feature blocks (:func:`tadmp.core.features.feature_set`): the
+        paper's ``("position", "force", "velocity")`` unless learnt with more.
     """
 
     dmp: DMP
@@ -161,6 +191,7 @@ class TaskModel:
     recovery_params: dict[str, Any] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
     orientation_dmp: CartesianDMP | None = None
+    features: tuple[str, ...] = PAPER
 
     # ---------------------------------------------------------------- learn
     @classmethod
@@ -186,6 +217,7 @@ class TaskModel:
         spiral: dict[str, Any] | None = None,
         recovery_strategy: str = LEARN.recovery_strategy,
         measured_positions: bool = False,
+        features: str | Sequence[str] = "paper",
     ) -> TaskModel:
         """Learn every part from one labelled demonstration, or from several.
 
@@ -227,9 +259,18 @@ class TaskModel:
             Parameters of the recovery strategy (named so for the spiral, the default).
         recovery_strategy : str
             The recovery strategy (:data:`tadmp.core.recovery.STRATEGIES`).
+        features : str or sequence of str
+            The stage classifier's features (:func:`tadmp.core.features.feature_set`):
+            ``"paper"`` (eq. 4, the default: it measures as well as the others,
+            ``benchmarks/feature_sets.py``), or with ``torque``, ``orientation`` (the error from
+            each recording's last orientation) and ``angular_velocity`` (finite differences of
+            the orientation), e.g. ``"paper+torque"`` or ``"all"``. Every recording must carry
+            what they need, and the executor's observations too. A model with more than the
+            paper's features runs the numpy reference tick (about 60-90 us), not the compiled one.
         Other parameters go to :class:`DMP`, :class:`StageClassifier` and :class:`FailureDetector`.
         """
         check_strategy(recovery_strategy)
+        blocks = feature_set(features)
         demos = [demo] if isinstance(demo, Demonstration) else list(demo)
         if not demos:
             raise DataError("no demonstration to learn from")
@@ -263,7 +304,7 @@ class TaskModel:
                                            scaled_forcing=scaled_forcing)  # fmt: skip
             orientation_dmp.fit(t, target, demo.orientation, goal=goal)
             dmp = orientation_dmp.position_dmp()
-        X = np.vstack([stage_features(d.position, d.force, d.v, d.p_goal) for d in demos])
+        X = np.vstack([recording_features(d, blocks) for d in demos])
         y = np.concatenate([d.require_labels() for d in demos])
         forces = np.vstack([d.force for d in demos])
         clf = StageClassifier(reg_param=reg_param, temporal_filter=temporal_filter)
@@ -292,6 +333,7 @@ class TaskModel:
             recovery_params=dict(spiral or {}),
         )
         model.orientation_dmp = orientation_dmp
+        model.features = blocks
         rmse = model.reproduction_rmse(target, t)
         model.info = {
             "n_samples": int(y.shape[0]),  # over every demonstration; the rest: the reference's
@@ -312,6 +354,11 @@ class TaskModel:
         if model.orientation_dmp is not None:
             model.info["orientation_rmse_deg"] = model.orientation_dmp.orientation_rmse_deg()
         return model
+
+    def features_of(self, demo: Demonstration, goal: FloatArray | None = None) -> FloatArray:
+        """The classifier's features (n, d) of a recording, relative to ``goal`` (3,) (m; the
+        recording's own by default) and its last orientation."""
+        return recording_features(demo, self.features, goal)
 
     def reproduction_rmse(self, target: FloatArray, t: FloatArray) -> FloatArray:
         """Per-axis RMSE (m) of the open-loop rollout against ``target`` (n, 3) at times ``t``."""
@@ -383,9 +430,10 @@ class TaskModel:
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the model file atomically (see the module docstring for the format)."""
         arrays = self._arrays()
+        paper = self.features == PAPER
         meta = {
             "format": FORMAT_NAME,
-            "schema_version": SCHEMA_VERSION,
+            "schema_version": 3 if paper else SCHEMA_VERSION,
             "tadmp_version": __version__,
             "stage_names": list(self.stage_names),
             "params": {
@@ -397,6 +445,7 @@ class TaskModel:
                 "orientation": None
                 if self.orientation_dmp is None
                 else self.orientation_dmp.get_params(),
+                **({} if paper else {"features": list(self.features)}),
             },
             "info": self.info,
             "arrays": {
@@ -495,6 +544,10 @@ class TaskModel:
         else:
             recovery = params["recovery"]
         check_strategy(recovery["strategy"])  # a ConfigError: a ModelFileError to the caller
+        features = feature_set(params.get("features", PAPER))
+        if 3 * len(features) != clf.n_features_in_:
+            raise DataError(f"the classifier takes {clf.n_features_in_} features, the feature "
+                            f"set {list(features)} has {3 * len(features)}")  # fmt: skip
         return cls(
             dmp=dmp,
             classifier=clf,
@@ -510,4 +563,5 @@ class TaskModel:
             orientation_dmp=None
             if params.get("orientation") is None
             else CartesianDMP.from_arrays(params["orientation"], part("orientation")),
+            features=features,
         )

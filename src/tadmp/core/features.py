@@ -1,22 +1,148 @@
-"""Goal-relative stage features (paper eq. 4): ``u = [p - p_g, F, v]``, 9-D."""
+"""Goal-relative stage features: the paper's ``u = [p - p_g, F, v]`` (eq. 4, 9-D), and more.
+
+A feature set is a tuple of block names in a fixed order. :data:`PAPER` is eq. (4); the optional
+blocks (:data:`EXTRA_BLOCKS`) add, 3 each:
+
+- ``torque``: the wrench's torque about the TCP (N m, the force's frame and convention);
+- ``orientation``: the goal-relative orientation error, the rotation vector (rad) of
+  ``q_g^-1 q`` (the TCP's orientation seen from the goal's);
+- ``angular_velocity``: the TCP's angular velocity (rad/s, world frame).
+
+``tadmp.TaskModel.learn(features=...)`` takes a set (``"paper"``, ``"paper+torque"``, ``"all"``
+or a sequence of block names); the model stores it and the executor builds the same features
+online. Measured (``python benchmarks/feature_sets.py``): the extra blocks gain at most about a
+point of stage accuracy on HIRO and in simulation, so the paper's set is the default.
+"""
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["FEATURE_NAMES", "N_FEATURES", "stage_features"]
+from tadmp.core.signal import smooth_derivatives
+from tadmp.errors import ConfigError, DataError
+
+__all__ = [
+    "BLOCKS",
+    "EXTRA_BLOCKS",
+    "FEATURE_NAMES",
+    "N_FEATURES",
+    "PAPER",
+    "angular_velocity",
+    "feature_names",
+    "feature_set",
+    "orientation_error",
+    "stage_features",
+]
 
 FloatArray = NDArray[np.float64]
 
-FEATURE_NAMES = ("dx", "dy", "dz", "fx", "fy", "fz", "vx", "vy", "vz")
-N_FEATURES = 9
+BLOCKS = {
+    "position": ("dx", "dy", "dz"),
+    "force": ("fx", "fy", "fz"),
+    "velocity": ("vx", "vy", "vz"),
+    "torque": ("tx", "ty", "tz"),
+    "orientation": ("rx", "ry", "rz"),
+    "angular_velocity": ("wx", "wy", "wz"),
+}
+"""Every feature block and the names of its components, in the order a feature vector holds
+them."""
+
+PAPER = ("position", "force", "velocity")
+"""The paper's features (eq. 4): ``[p - p_g, F, v]``."""
+
+EXTRA_BLOCKS = ("torque", "orientation", "angular_velocity")
+
+FEATURE_NAMES = tuple(n for b in PAPER for n in BLOCKS[b])
+N_FEATURES = len(FEATURE_NAMES)
+
+
+def feature_set(spec: str | Sequence[str]) -> tuple[str, ...]:
+    """The feature set named by ``spec``: ``"paper"``, ``"all"``, ``"paper+torque+..."`` or a
+    sequence of block names. The paper's blocks are always in; the result is in :data:`BLOCKS`'
+    order, so two spellings of one set compare equal."""
+    if isinstance(spec, str):
+        words = [w.strip() for w in spec.replace(",", "+").split("+") if w.strip()]
+    else:
+        words = [str(w) for w in spec]
+    chosen = set(PAPER)
+    for w in words:
+        if w == "paper":
+            continue
+        if w == "all":
+            chosen.update(EXTRA_BLOCKS)
+        elif w in BLOCKS:
+            chosen.add(w)
+        else:
+            raise ConfigError(f"unknown feature block {w!r}; the paper's set is 'paper' "
+                              f"({', '.join(PAPER)}), add any of {list(EXTRA_BLOCKS)} "
+                              "(e.g. 'paper+torque') or 'all'")  # fmt: skip
+    return tuple(b for b in BLOCKS if b in chosen)
+
+
+def feature_names(features: Sequence[str] = PAPER) -> tuple[str, ...]:
+    """The component names of a feature set, in order (``("dx", ..., "vz")`` for the paper's)."""
+    return tuple(n for b in features for n in BLOCKS[b])
+
+
+def orientation_error(orientation: FloatArray, goal_orientation: FloatArray) -> FloatArray:
+    """The rotation vector (..., 3) (rad) of ``q_g^-1 q`` for quaternions (..., 4) (x, y, z, w)
+    and the goal (4,); the short way round (a quaternion and its negative give one vector)."""
+    q = np.asarray(orientation, dtype=np.float64)
+    g = np.asarray(goal_orientation, dtype=np.float64)
+    gx, gy, gz, gw = -g[0], -g[1], -g[2], g[3]  # q_g^-1 of a unit quaternion
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    e = np.stack([
+        gw * x + gx * w + gy * z - gz * y,
+        gw * y - gx * z + gy * w + gz * x,
+        gw * z + gx * y - gy * x + gz * w,
+        gw * w - gx * x - gy * y - gz * z,
+    ], axis=-1)  # fmt: skip
+    e = np.where(e[..., 3:4] < 0.0, -e, e)
+    s = np.linalg.norm(e[..., :3], axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(s, e[..., 3:4])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
+    return np.asarray(e[..., :3] * scale)
+
+
+def angular_velocity(t: FloatArray, orientation: FloatArray, window_s: float = 0.05) -> FloatArray:
+    """The angular velocity (n, 3) (rad/s, world frame) of a recording's orientations (n, 4):
+    the rotation vectors of ``q[i] q[0]^-1`` differentiated as the linear velocity is
+    (:func:`tadmp.core.signal.smooth_derivatives`, the same window), exact for a rotation about
+    a fixed axis and within the window's error otherwise."""
+    q = np.asarray(orientation, dtype=np.float64)
+    if q.shape[0] < 2:
+        raise DataError("an angular velocity needs at least two orientations")
+    # world-frame increments between neighbours, accumulated: a continuous rotation-vector path
+    a, b = q[1:], q[:-1]
+    bx, by, bz, bw = -b[:, 0], -b[:, 1], -b[:, 2], b[:, 3]
+    d = np.stack([
+        a[:, 3] * bx + a[:, 0] * bw + a[:, 1] * bz - a[:, 2] * by,
+        a[:, 3] * by - a[:, 0] * bz + a[:, 1] * bw + a[:, 2] * bx,
+        a[:, 3] * bz + a[:, 0] * by - a[:, 1] * bx + a[:, 2] * bw,
+        a[:, 3] * bw - a[:, 0] * bx - a[:, 1] * by - a[:, 2] * bz,
+    ], axis=-1)  # fmt: skip
+    step = orientation_error(d, np.array([0.0, 0.0, 0.0, 1.0]))  # (n-1, 3)
+    path = np.vstack([np.zeros(3), np.cumsum(step, axis=0)])
+    return smooth_derivatives(np.asarray(t, dtype=np.float64), path, window_s)[1]
 
 
 def stage_features(
-    position: FloatArray, force: FloatArray, velocity: FloatArray, goal: FloatArray
+    position: FloatArray,
+    force: FloatArray,
+    velocity: FloatArray,
+    goal: FloatArray,
+    *,
+    features: Sequence[str] = PAPER,
+    torque: FloatArray | None = None,
+    orientation: FloatArray | None = None,
+    goal_orientation: FloatArray | None = None,
+    angular_velocity: FloatArray | None = None,
 ) -> FloatArray:
-    """Stack the features of eq. (4).
+    """Stack the features of eq. (4), and the extra blocks of ``features``.
 
     Parameters
     ----------
@@ -24,9 +150,29 @@ def stage_features(
         End-effector position (m), contact force (N) and velocity (m/s).
     goal : ndarray, shape (3,)
         Goal position ``p_g`` (m).
+    features : sequence of str
+        The blocks (:func:`feature_set`); the paper's by default.
+    torque, orientation, goal_orientation, angular_velocity : ndarray, optional
+        What the extra blocks need: torque (n, 3) (N m), orientation (n, 4) and the goal's (4,)
+        (x, y, z, w), angular velocity (n, 3) (rad/s).
 
     Returns
     -------
-    u : ndarray, shape (n, 9) or (9,)
+    u : ndarray, shape (n, d) or (d,), ``d = 3 len(features)``
     """
-    return np.concatenate([position - goal, force, velocity], axis=-1)
+    parts = [np.asarray(position) - goal, force, velocity]
+    for block in features[3:]:
+        if block == "torque":
+            value = torque
+        elif block == "orientation":
+            if orientation is None or goal_orientation is None:
+                value = None
+            else:
+                value = orientation_error(orientation, goal_orientation)
+        else:
+            value = angular_velocity
+        if value is None:
+            need = "an orientation and a goal orientation" if block == "orientation" else block
+            raise DataError(f"the feature block {block!r} needs {need.replace('_', ' ')}")
+        parts.append(value)
+    return np.concatenate(parts, axis=-1)

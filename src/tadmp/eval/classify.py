@@ -8,7 +8,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from tadmp.core.features import stage_features
 from tadmp.core.segments import accuracy, confusion_matrix, monotone_intervals, transition_errors
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import DataError
@@ -93,7 +92,7 @@ def classify_recording(
         else:
             true = demo.labels
     t = demo.t - demo.t[0]
-    X = stage_features(demo.position, demo.force, demo.v, g)
+    X = model.features_of(demo, g)
     post = model.classifier.predict_proba(X, dt=demo.sample_period)
     pred = np.argmax(post, axis=1).astype(np.int64)
     d, thr = model.detector.evaluate(demo.force, pred)

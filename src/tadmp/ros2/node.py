@@ -166,6 +166,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
                 f"{model.position_dim} position and {model.force_dim} force axes"
             )
         self.model = model
+        self.use_torque = self.use_torque or "torque" in model.features  # the features need it
         self.goal = model.goal.copy() if not goal else as_vector3(np.array(goal), "goal")
         self.workspace = None
         if workspace:
@@ -193,6 +194,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         """Exceptions raised in this node's callbacks (each logged, and each stops a running
         execution)."""
         self._vel = np.zeros(3)
+        self._ang: FloatArray | None = None  # the twist's angular velocity, once one arrives
         self._twist_wall = -math.inf
         self._t = {"pose": -math.inf, "twist": -math.inf, "wrench": -math.inf}
         self._wall = {"pose": -math.inf, "wrench": -math.inf}
@@ -398,6 +400,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         if self._fresh("twist", stamp_s(msg)):
             self._twist_wall = time.monotonic()
             self._vel = vector_of(msg.twist.linear)
+            self._ang = vector_of(msg.twist.angular)
 
     def _on_wrench(self, msg: Any) -> None:
         received = self._now()
@@ -424,7 +427,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         tq = None
         if self.use_torque:
             tq = self.sensor.torque_one((w.torque.x, w.torque.y, w.torque.z), q, f)
-        cmd = ex.step(Observation(t, self._pos, self._vel, f, np.array(q), tq))
+        cmd = ex.step(Observation(t, self._pos, self._vel, f, np.array(q), tq, self._ang))
         self._publish_command(cmd)
         i = self.ticks % self._lat.size
         self._lat[i] = self._now() - t
