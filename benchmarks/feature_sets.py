@@ -8,6 +8,8 @@ Feature sets (each standardised, then QDA with the model's regularisation, per s
 - ``+orientation``: and the goal-relative orientation error, the rotation vector of ``q_g^-1 q``;
 - ``+angular velocity``: and the angular velocity (rad/s, finite differences of the orientation,
   smoothed like the linear velocity);
+
+each block as ``tadmp.TaskModel.learn(features=...)`` computes it (:mod:`tadmp.core.features`);
 - ``all``.
 
 HIRO: leave one out among the three successes of the batch whose trials show every stage (the
@@ -33,7 +35,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy.signal import savgol_filter
 from scipy.spatial.transform import Rotation
 from sklearn.covariance import EmpiricalCovariance
 
@@ -41,6 +42,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
 from hiro_real_data import DEFAULT_DATA, _table, align_to, trials  # noqa: E402
 
+from tadmp.core.features import angular_velocity, orientation_error  # noqa: E402
 from tadmp.core.segments import accuracy  # noqa: E402
 from tadmp.core.stages import StageClassifier  # noqa: E402
 from tadmp.sim.scene import SceneParams  # noqa: E402
@@ -55,22 +57,15 @@ SETS = {
 }
 
 
-def angular_velocity(t: np.ndarray, rot: Rotation, window_s: float = 0.05) -> np.ndarray:
-    """(n, 3) rad/s: finite differences of the rotation, in the world frame, smoothed."""
-    dt = np.diff(t)
-    w = (rot[1:] * rot[:-1].inv()).as_rotvec() / dt[:, None]
-    w = np.vstack([w[:1], w])
-    k = max(5, int(round(window_s / float(np.median(dt)))) | 1)
-    return savgol_filter(w, k, 2, axis=0) if len(w) > k else w
-
-
 def blocks(t, p, f, v, goal, torque=None, rot=None, q_goal=None) -> dict[str, np.ndarray]:
+    """The feature blocks, computed as tadmp computes them (tadmp.core.features)."""
     out = {"p": p - goal, "f": f, "v": v}
     if torque is not None:
         out["m"] = torque
     if rot is not None:
-        out["r"] = (q_goal.inv() * rot).as_rotvec()
-        out["w"] = angular_velocity(t, rot)
+        q = rot.as_quat()
+        out["r"] = orientation_error(q, q_goal.as_quat())
+        out["w"] = angular_velocity(t, q)
     return out
 
 

@@ -61,3 +61,31 @@ def test_a_block_without_its_data_is_refused():
         stage_features(z, z, z, np.zeros(3), features=feature_set("paper+torque"))
     with pytest.raises(DataError, match="'orientation' needs an orientation"):
         stage_features(z, z, z, np.zeros(3), features=feature_set("paper+orientation"))
+
+
+def test_every_block_lands_where_its_names_say():
+    rng = np.random.default_rng(3)
+    p, f, v, tq, w = (rng.normal(size=(5, 3)) for _ in range(5))
+    goal = np.array([0.1, -0.2, 0.3])
+    q = R.random(5, random_state=4).as_quat()
+    qg = R.random(random_state=5).as_quat()
+    u = stage_features(p, f, v, goal, features=feature_set("all"), torque=tq, orientation=q,
+                       goal_orientation=qg, angular_velocity=w)  # fmt: skip
+    names = feature_names(feature_set("all"))
+    col = {n: i for i, n in enumerate(names)}
+    np.testing.assert_array_equal(u[:, col["dx"] : col["dz"] + 1], p - goal)
+    np.testing.assert_array_equal(u[:, col["fx"] : col["fz"] + 1], f)
+    np.testing.assert_array_equal(u[:, col["vx"] : col["vz"] + 1], v)
+    np.testing.assert_array_equal(u[:, col["tx"] : col["tz"] + 1], tq)
+    np.testing.assert_allclose(u[:, col["rx"] : col["rz"] + 1],
+                               (R.from_quat(qg).inv() * R.from_quat(q)).as_rotvec(), atol=1e-12)
+    np.testing.assert_array_equal(u[:, col["wx"] : col["wz"] + 1], w)
+    with pytest.raises(DataError, match="'orientation' needs an orientation"):
+        stage_features(p, f, v, goal, features=feature_set("paper+orientation"), orientation=q)
+    with pytest.raises(DataError, match="'angular_velocity' needs angular velocity"):
+        stage_features(p, f, v, goal, features=feature_set("paper+angular_velocity"), torque=tq)
+    tiny = np.array([5e-14, 0.0, 0.0, 1.0])  # the small-angle branch: r = 2 (x, y, z)
+    np.testing.assert_allclose(orientation_error(tiny, np.array([0.0, 0.0, 0.0, 1.0])),
+                               [1e-13, 0.0, 0.0], rtol=1e-9, atol=0)  # fmt: skip
+    with pytest.raises(DataError, match="at least two"):
+        angular_velocity(np.zeros(1), q[:1])

@@ -53,21 +53,29 @@ def test_a_start_opposite_the_goal_is_refused(fitted):
         plan.start(opposite)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(
     seed=st.integers(0, 10_000),
     max_angle=st.floats(1e-4, 0.5),
+    gap=st.floats(0.0, 1.0),
 )
-def test_a_bounded_turn_never_exceeds_its_bound_and_ends_on_the_target(seed, max_angle):
+def test_a_bounded_turn_never_exceeds_its_bound_and_ends_on_the_target(seed, max_angle, gap):
     rng = np.random.default_rng(seed)
-    q_prev, q_target = R.random(2, random_state=seed).as_quat()
+    q_prev = R.random(random_state=seed)
+    axis = rng.normal(size=3)
+    q_target = (R.from_rotvec(gap * axis / np.linalg.norm(axis)) * q_prev).as_quat()
+    q_prev = q_prev.as_quat()
+    if seed % 2:  # either sign of the target: one rotation
+        q_target = -q_target
     omega = rng.normal(size=3)
     q, w = bounded_turn(q_prev, q_target, omega, max_angle, 1e-3)
     step = angle_deg(q, q_prev)
     assert step <= np.degrees(max_angle) * (1 + 1e-9)
     assert float(q @ q_prev) >= 0.0  # on the last command's side of the double cover
     gap = angle_deg(q_target, q_prev)
-    if gap <= np.degrees(max_angle):
+    if abs(gap - np.degrees(max_angle)) < 1e-6:  # on the bound: either branch, within rounding
+        assert angle_deg(q, q_target) < 1e-6
+    elif gap < np.degrees(max_angle):
         assert angle_deg(q, q_target) < 1e-9 and np.array_equal(w, omega)
     else:  # a full step, towards the target, at the bound's rate
         assert step == pytest.approx(np.degrees(max_angle), rel=1e-6)
@@ -116,3 +124,29 @@ def test_the_yaw_turns_the_plan_and_its_angular_velocity(fitted):
     np.testing.assert_allclose(w, turn.apply(w_plan) + np.array([0.0, 0.0, 0.2]), atol=1e-12)
     _, still = plan.command(1.0, q, yaw_rate=0.0, max_angle=10.0, dt=1e-3, moving=False)
     np.testing.assert_array_equal(still, 0.0)
+
+
+def test_the_plan_at_another_step_and_a_start_with_a_zero_component(fitted):
+    # the table's own step, not the demonstration's; a start turned about z only from the goal
+    # (two components of r0 are 0: the scaled forcing's amplitude falls back to 1 there)
+    goal = fitted.goal_orientation_
+    q0 = (R.from_rotvec([0.0, 0.0, 0.6]) * R.from_quat(goal)).as_quat()
+    ro = fitted.rollout(start_orientation=q0, tau=0.8, dt=2.5e-3)
+    plan = OrientationPlan(fitted, tau=0.8, dt=2.5e-3, extra_time=0.0)
+    plan.start(q0, 2.0 * goal)  # a goal given unnormalised is normalised
+    Q = np.array([plan.target(t)[0] for t in ro.t])
+    assert angle_deg(Q, ro.orientation).max() < 1e-8
+    # before any yaw, the command is the plan itself
+    q, w = plan.command(1.0, plan.target(1.0)[0], yaw_rate=0.0, max_angle=10.0, dt=2.5e-3,
+                        moving=True)  # fmt: skip
+    np.testing.assert_allclose(q, plan.target(1.0)[0], atol=1e-15)
+    np.testing.assert_allclose(w, plan.target(1.0)[1], atol=1e-15)
+
+
+def test_a_start_150_deg_from_the_goal_is_followed(fitted):
+    goal = fitted.goal_orientation_
+    q0 = (R.from_rotvec([np.radians(150.0), 0.0, 0.0]) * R.from_quat(goal)).as_quat()
+    plan = OrientationPlan(fitted, tau=1.0, dt=1e-3, extra_time=1.0)
+    plan.start(q0)
+    assert angle_deg(plan.target(0.0)[0], q0) < 1e-9
+    assert angle_deg(plan.target(4.0)[0], goal) < 0.5

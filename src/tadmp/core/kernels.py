@@ -336,8 +336,6 @@ def orientation_command(table, par, time, dt, state, row, at):
         k0, k1, k2 = d0 / sv, d1 / sv, d2 / sv
         e0, e1, e2, e3 = _exp_half(k0 * max_angle, k1 * max_angle, k2 * max_angle)
         q0, q1, q2, q3 = _qmul(e0, e1, e2, e3, s0, s1, s2, s3)
-        if s0 * q0 + s1 * q1 + s2 * q2 + s3 * q3 < 0.0:
-            q0, q1, q2, q3 = -q0, -q1, -q2, -q3
         rate = max_angle / dt
         w0, w1, w2 = k0 * rate, k1 * rate, k2 * rate
     state[0], state[1], state[2], state[3] = q0, q1, q2, q3

@@ -67,9 +67,8 @@ def bounded_turn(
     if angle <= max_angle:
         return q_target, np.asarray(omega, dtype=np.float64)
     axis = rel[:3] / sin_half
+    # a turn of less than 180 deg from q_prev: on q_prev's side of the double cover
     q = multiply(from_rotation_vector(axis * max_angle), q_prev)
-    if float(q_prev @ q) < 0.0:
-        q = -q
     return q, axis * (max_angle / dt)
 
 
