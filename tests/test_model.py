@@ -161,11 +161,13 @@ def test_package_contains_no_pickle_use():
 FILES = Path(__file__).parent / "files"
 
 
-@pytest.mark.parametrize(("version", "spiral"), [(1, {"k": 3e-4}), (2, {})])
+@pytest.mark.parametrize(("version", "spiral"), [(1, {"k": 3e-4}), (2, {}), (3, {})])
 def test_an_older_file_loads_and_runs_as_it_did(demo, version, spiral):
     """tests/files/model_v1.npz was written by tadmp before the schema named its recovery strategy
     (schema 1, spiral k = 0.3 mm/s), model_v2.npz by the release before the orientation part
-    (schema 2, position only); model_vN_runs.json holds what their executions did then."""
+    (schema 2, position only), model_v3.npz by the release before the feature sets (schema 3,
+    with an orientation part that executor did not follow: run here without orientations, as
+    then); model_vN_runs.json holds what their executions did then."""
     import json
 
     from fake_robot import FakeRobot, run
@@ -173,7 +175,8 @@ def test_an_older_file_loads_and_runs_as_it_did(demo, version, spiral):
 
     old = TaskModel.load(FILES / f"model_v{version}.npz")
     assert old.recovery_strategy == "spiral" and old.recovery_params == spiral
-    assert old.orientation_dmp is None
+    assert (old.orientation_dmp is None) == (version < 3)
+    assert old.features == ("position", "force", "velocity")
     expected = json.loads((FILES / f"model_v{version}_runs.json").read_text())
     for name, offset in (("nominal", (0.0, 0.0)), ("offset_3mm", (0.003, 0.0))):
         ex = Executor(old)
