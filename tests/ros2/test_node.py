@@ -386,3 +386,57 @@ def test_an_exception_in_a_callback_stops_the_execution_and_the_node_survives(ma
     node.tare = lambda: 1 / 0
     r = node._guarded(node._srv_tare)(Trigger.Request(), Trigger.Response())
     assert r.success is False and "ZeroDivisionError" in r.message and node.errors == 2
+
+
+def test_the_node_commands_the_learnt_orientation_and_passes_the_angular_velocity(context, demo):
+    """A 6-DoF model with the angular velocity among its features: target_frame carries the
+    orientation DMP from the pose's orientation, and the twist's angular part reaches the
+    executor (a model that needs it refuses to start without)."""
+    import sys
+    from pathlib import Path
+
+    from geometry_msgs.msg import Quaternion
+    from scipy.spatial.transform import Rotation
+
+    sys.path.insert(0, str(Path(__file__).parents[1]))
+    from fake_robot import K
+    from synthetic import with_orientation
+    from tadmp import TaskModel
+
+    d6 = with_orientation(demo)
+    model = TaskModel.learn(d6, stiffness=K, features="paper+angular_velocity")
+    bare = ExecutorNode(model, context=context)
+    try:  # without a twist stream the start is refused, in words
+        for i in range(300):
+            bare._on_pose(pose_msg(1.0 + i * 1e-3, model.dmp.start_))
+            bare._on_wrench(wrench_msg(1.0 + i * 1e-3, np.zeros(3)))
+        ok, why = bare.start()
+        assert not ok and "no current_twist has arrived" in why
+    finally:
+        bare.destroy_node()
+    node = ExecutorNode(model, context=context, parameter_overrides=[Parameter("autostart", value=True)])
+    sent = []
+    node._cmd_pub.publish = lambda m: sent.append(copy.deepcopy(m))
+    try:
+        q0 = d6.orientation[0]
+        start = model.dmp.start_
+        for i in range(300):
+            t = 1.0 + i * 1e-3
+            node._on_pose(pose_msg(t, start, Quaternion(x=q0[0], y=q0[1], z=q0[2], w=q0[3])))
+            tw = twist_msg(t, np.zeros(3))
+            tw.twist.angular.z = 0.01
+            node._on_twist(tw)
+            node._on_wrench(wrench_msg(t, np.zeros(3)))
+        assert node.status()["mode"] == "dmp" and len(sent) > 50  # after the start check
+        ex = node.execution
+        assert ex._obs.angular_velocity[2] == 0.01  # the twist's angular part, as observed
+        Q = np.array([[m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z,
+                       m.pose.orientation.w] for m in sent])  # fmt: skip
+        ro = model.orientation_dmp.rollout(start_orientation=q0, dt=ex.dt_nominal)
+        k = len(Q)
+        err = (Rotation.from_quat(Q) * Rotation.from_quat(ro.orientation[:k]).inv()).magnitude()
+        assert np.degrees(err).max() < 1e-7  # the learnt orientation, one tick per message
+        turned = (Rotation.from_quat(Q[-1]) * Rotation.from_quat(q0).inv()).magnitude()
+        assert np.degrees(turned) > 1e-5  # it has begun to turn (minimum jerk: slowly at first)
+    finally:
+        node.destroy_node()

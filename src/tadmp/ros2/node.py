@@ -287,6 +287,10 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         if refusal is None:
             f = self.sensor.force(window.force, self._orientations(window)).mean(axis=0)
             refusal = self.model.free_space_check(f)
+        if refusal is None and "angular_velocity" in self.model.features and self._ang is None:
+            refusal = ("the model's stage features use the angular velocity, and no current_twist "
+                       "has arrived: publish the TCP's twist (with its angular part) or train "
+                       "with the paper's features")  # fmt: skip
         if refusal is not None:
             self.refusals += 1
             self._idle = True
