@@ -136,6 +136,7 @@ def test_the_plan_at_another_step_and_a_start_with_a_zero_component(fitted):
     plan.start(q0, 2.0 * goal)  # a goal given unnormalised is normalised
     Q = np.array([plan.target(t)[0] for t in ro.t])
     assert angle_deg(Q, ro.orientation).max() < 1e-8
+    np.testing.assert_allclose(np.linalg.norm(Q, axis=1), 1.0, atol=1e-12)  # unit commands
     # before any yaw, the command is the plan itself
     q, w = plan.command(1.0, plan.target(1.0)[0], yaw_rate=0.0, max_angle=10.0, dt=2.5e-3,
                         moving=True)  # fmt: skip
