@@ -40,6 +40,24 @@ def time_executor(
     return out, ex.fast
 
 
+def time_lockstep(
+    cases: dict[str, tuple[TaskModel, list[Observation]]], runs: int = 1
+) -> dict[str, list[int]]:
+    """Nanoseconds of every Executor.step of several executions run tick by tick side by side
+    (one tick of each in turn): a host that changes speed during the run slows them alike."""
+    out: dict[str, list[int]] = {name: [] for name in cases}
+    for _ in range(runs):
+        exs = {name: Executor(model) for name, (model, _obs) in cases.items()}
+        n = min(len(obs) for _model, obs in cases.values())
+        for i in range(n):
+            for name, ex in exs.items():
+                o = cases[name][1][i]
+                a = time.perf_counter_ns()
+                ex.step(o)
+                out[name].append(time.perf_counter_ns() - a)
+    return out
+
+
 def percentiles(samples_ns: list[int]) -> dict[str, float]:
     a = np.asarray(samples_ns) / 1e3
     return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99))}
@@ -55,17 +73,18 @@ def main() -> None:
     learn_s = time.perf_counter() - t0
     n = demo.n_samples
     obs = [Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]) for i in range(n)]
-    tick, compiled = time_executor(model, obs, fast=True, runs=args.runs)
-    # the same with a TCP orientation and a torque in every observation (the commands then carry
-    # the orientation): the simulator's and a torque sensor's case
+    _, compiled = time_executor(model, obs[:10], fast=True)
+    # side by side: the position-only tick; the same with a TCP orientation and a torque in every
+    # observation (the commands then carry the orientation: the simulator's and a torque sensor's
+    # case); a model with a learnt orientation (a 6-DoF recording), whose commands follow it
     q, tau = np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3)
     obs6 = [o._replace(orientation=q, torque=tau) for o in obs]
-    tick6, _ = time_executor(model, obs6, fast=True, runs=args.runs)
-    # a model with a learnt orientation (a 6-DoF recording): the commands follow its orientation
     demo6 = with_orientation(demo)
     model6 = TaskModel.learn(demo6, stiffness=K)
     obs_q = [o._replace(orientation=demo6.orientation[i]) for i, o in enumerate(obs)]
-    tick_q, _ = time_executor(model6, obs_q, fast=True, runs=args.runs)
+    side = time_lockstep({"position": (model, obs), "orientation_torque": (model, obs6),
+                          "six_dof": (model6, obs_q)}, runs=args.runs)  # fmt: skip
+    tick, tick6, tick_q = side["position"], side["orientation_torque"], side["six_dof"]
     ref_ticks, _ = time_executor(model, obs, fast=False)
     X = stage_features(demo.position, demo.force + 0.3, demo.v, demo.goal)
     clf = model.classifier
@@ -92,6 +111,7 @@ def main() -> None:
         "executor_step": {**percentiles(tick), "compiled_kernels": compiled},
         "executor_step_with_orientation_and_torque": percentiles(tick6),
         "executor_step_6dof_learnt_orientation": percentiles(tick_q),
+        "side_by_side": "the three executor_step rows ran tick by tick side by side",
         "executor_step_numpy_reference": percentiles(ref_ticks),
         "speedup_median": float(np.median(ref_ticks) / np.median(tick)),
         "parts": {k: percentiles(v) for k, v in parts.items()},
