@@ -21,6 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from tadmp.core.quaternion import conjugate, product, rotation_vector
 from tadmp.core.signal import smooth_derivatives
 from tadmp.errors import ConfigError, DataError
 
@@ -90,22 +91,7 @@ def feature_names(features: Sequence[str] = PAPER) -> tuple[str, ...]:
 def orientation_error(orientation: FloatArray, goal_orientation: FloatArray) -> FloatArray:
     """The rotation vector (..., 3) (rad) of ``q_g^-1 q`` for quaternions (..., 4) (x, y, z, w)
     and the goal (4,); the short way round (a quaternion and its negative give one vector)."""
-    q = np.asarray(orientation, dtype=np.float64)
-    g = np.asarray(goal_orientation, dtype=np.float64)
-    gx, gy, gz, gw = -g[0], -g[1], -g[2], g[3]  # q_g^-1 of a unit quaternion
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    e = np.stack([
-        gw * x + gx * w + gy * z - gz * y,
-        gw * y - gx * z + gy * w + gz * x,
-        gw * z + gx * y - gy * x + gz * w,
-        gw * w - gx * x - gy * y - gz * z,
-    ], axis=-1)  # fmt: skip
-    e = np.where(e[..., 3:4] < 0.0, -e, e)
-    s = np.linalg.norm(e[..., :3], axis=-1, keepdims=True)
-    angle = 2.0 * np.arctan2(s, e[..., 3:4])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
-    return np.asarray(e[..., :3] * scale)
+    return rotation_vector(product(conjugate(np.asarray(goal_orientation)), orientation))
 
 
 def angular_velocity(t: FloatArray, orientation: FloatArray, window_s: float = 0.05) -> FloatArray:
@@ -117,15 +103,8 @@ def angular_velocity(t: FloatArray, orientation: FloatArray, window_s: float = 0
     if q.shape[0] < 2:
         raise DataError("an angular velocity needs at least two orientations")
     # world-frame increments between neighbours, accumulated: a continuous rotation-vector path
-    a, b = q[1:], q[:-1]
-    bx, by, bz, bw = -b[:, 0], -b[:, 1], -b[:, 2], b[:, 3]
-    d = np.stack([
-        a[:, 3] * bx + a[:, 0] * bw + a[:, 1] * bz - a[:, 2] * by,
-        a[:, 3] * by - a[:, 0] * bz + a[:, 1] * bw + a[:, 2] * bx,
-        a[:, 3] * bz + a[:, 0] * by - a[:, 1] * bx + a[:, 2] * bw,
-        a[:, 3] * bw - a[:, 0] * bx - a[:, 1] * by - a[:, 2] * bz,
-    ], axis=-1)  # fmt: skip
-    step = orientation_error(d, np.array([0.0, 0.0, 0.0, 1.0]))  # (n-1, 3)
+    inverse = q[:-1] * np.array([-1.0, -1.0, -1.0, 1.0])
+    step = rotation_vector(product(q[1:], inverse))  # (n-1, 3): q[i+1] q[i]^-1
     path = np.vstack([np.zeros(3), np.cumsum(step, axis=0)])
     return smooth_derivatives(np.asarray(t, dtype=np.float64), path, window_s)[1]
 

@@ -26,12 +26,18 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from tadmp._validation import as_float_array
 from tadmp.config import LEARN
 from tadmp.core.dmp import DMP, Rollout
-from tadmp.core.quaternion import continuous, first_non_unit
+from tadmp.core.quaternion import (
+    conjugate,
+    continuous,
+    first_non_unit,
+    product,
+    rotation_vector,
+    rotation_vector_quaternion,
+)
 from tadmp.errors import DataError
 
 __all__ = ["CartesianDMP", "from_tangent", "left_jacobian", "tangent"]
@@ -52,12 +58,12 @@ def _unit_quaternions(q: Any, name: str, n: int | None) -> FloatArray:
 
 def tangent(q: FloatArray, goal: FloatArray) -> FloatArray:
     """``r = 2 log(q goal^-1)`` (..., 3) (rad) of quaternions ``q`` (..., 4) at ``goal`` (4,)."""
-    return np.asarray((Rotation.from_quat(q) * Rotation.from_quat(goal).inv()).as_rotvec())
+    return rotation_vector(product(q, conjugate(np.asarray(goal, dtype=np.float64))))
 
 
 def from_tangent(r: FloatArray, goal: FloatArray) -> FloatArray:
     """The quaternions (..., 4) (x, y, z, w) of rotation vectors ``r`` (..., 3) at ``goal``."""
-    return np.asarray((Rotation.from_rotvec(r) * Rotation.from_quat(goal)).as_quat())
+    return product(rotation_vector_quaternion(r), goal)
 
 
 def left_jacobian(r: FloatArray) -> FloatArray:
@@ -145,7 +151,8 @@ class CartesianDMP:
         ro, orientation = self._rollout()  # at the demonstration's mean sample period
         h = float(ro.t[1] - ro.t[0])
         at = np.clip(np.rint(self._fit_t / h).astype(np.int64), 0, len(ro.t) - 1)  # nearest sample
-        err = (Rotation.from_quat(orientation[at]) * Rotation.from_quat(q).inv()).magnitude()
+        err = np.linalg.norm(rotation_vector(product(orientation[at], q * [-1.0, -1.0, -1.0, 1.0])),
+                             axis=1)  # fmt: skip
         return float(np.degrees(np.sqrt(np.mean(err**2))))
 
     # ---------------------------------------------------------- persistence

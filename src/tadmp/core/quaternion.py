@@ -22,7 +22,10 @@ __all__ = [
     "first_non_unit",
     "from_rotation_vector",
     "multiply",
+    "product",
     "rotate",
+    "rotation_vector",
+    "rotation_vector_quaternion",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -100,3 +103,41 @@ def rotate(q: FloatArray, v: FloatArray) -> FloatArray:
         vy + 2.0 * (w * ty + uz * tx - ux * tz),
         vz + 2.0 * (w * tz + ux * ty - uy * tx),
     ])  # fmt: skip
+
+
+def product(a: FloatArray, b: FloatArray) -> FloatArray:
+    """The Hamilton products ``a * b`` (..., 4) of quaternions (..., 4) (x, y, z, w), broadcast:
+    the vectorised :func:`multiply`."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return np.stack([
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ], axis=-1)  # fmt: skip
+
+
+def rotation_vector(q: FloatArray) -> FloatArray:
+    """The rotation vectors (..., 3) (rad, at most pi long: the short way) of unit quaternions
+    (..., 4) (x, y, z, w); a quaternion and its negative give one vector."""
+    q = np.asarray(q, dtype=np.float64)
+    q = np.where(q[..., 3:4] < 0.0, -q, q)
+    s = np.linalg.norm(q[..., :3], axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(s, q[..., 3:4])
+    small = s <= 1e-12
+    scale = np.where(small, 2.0, angle / np.where(small, 1.0, s))  # 2 log(q) near the identity
+    return np.asarray(q[..., :3] * scale)
+
+
+def rotation_vector_quaternion(r: FloatArray) -> FloatArray:
+    """The unit quaternions (..., 4) (x, y, z, w) of rotation vectors (..., 3) (rad): the
+    vectorised :func:`from_rotation_vector`."""
+    r = np.asarray(r, dtype=np.float64)
+    angle = np.linalg.norm(r, axis=-1, keepdims=True)
+    small = angle < 1e-12
+    s = np.where(small, 0.5, np.sin(0.5 * angle) / np.where(small, 1.0, angle))
+    q = np.concatenate([s * r, np.cos(0.5 * angle)], axis=-1)
+    return np.asarray(q / np.linalg.norm(q, axis=-1, keepdims=True))
