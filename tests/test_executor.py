@@ -707,3 +707,18 @@ def test_a_model_with_more_features_needs_them_in_every_observation(demo):
     for i in range(40):  # no torque for 40 ms: hold, then sensor_fault, as for a NaN force
         ex.step(obs._replace(t=obs.t + (i + 1) * 1e-3, torque=None))
     assert ex.status.abort_reason == "sensor_fault"
+
+
+def test_a_detector_on_force_and_torque_runs_in_the_reference_tick(demo):
+    from fake_robot import K
+    from tadmp import TaskModel
+
+    d6, _ = _torque_model(demo, "paper")
+    m = TaskModel.learn(d6, stiffness=K, detector_features="force+torque")
+    ex = Executor(m)
+    assert not ex.fast
+    cmds = run_turning(ex, TurningRobot(demo.position[0], hole_offset=(0.003, 0.0)))
+    assert ex.status.failure_detected and ex.status.recovery_succeeded and ex.status.mode == "done"
+    assert np.isfinite([c.position for c in cmds]).all()
+    with pytest.raises(DataError, match="judges force and torque"):
+        Executor(m).step(TurningRobot(demo.position[0], torque=False).observe())

@@ -393,3 +393,36 @@ def test_a_feature_set_the_recording_cannot_give_is_refused(demo, tmp_path):
     model.save(tmp_path / "bad.npz")
     with pytest.raises(ModelFileError, match="classifier takes 12 features"):
         TaskModel.load(tmp_path / "bad.npz")
+
+
+def test_a_detector_on_force_and_torque_is_learnt_stored_and_classifies(demo, tmp_path):
+    from fake_robot import K
+    from tadmp import ConfigError, DataError
+    from tadmp.eval.classify import classify_recording
+
+    d6 = _demo_6dof_with_torque(demo)
+    model = TaskModel.learn(d6, stiffness=K, detector_features="force+torque")
+    assert model.detector.wrench and model.detector_features == "force+torque"
+    assert model.force_dim == 3 and model.detector.means_.shape[1] == 6
+    np.testing.assert_array_equal(model.detector_input_of(d6), np.hstack([d6.force, d6.torque]))
+    model.save(tmp_path / "w.npz")
+    with np.load(tmp_path / "w.npz") as z:
+        meta = json.loads(z["__meta__"].tobytes())
+    assert meta["schema_version"] == 4 and meta["params"]["detector"]["noise_floor_nm"] == 0.05
+    again = TaskModel.load(tmp_path / "w.npz")
+    assert again.detector.wrench
+    res = classify_recording(again, d6).summary()
+    assert res["accuracy"] > 0.95 and not res["failure_detected"]
+    # the start check judges the wrench (without a torque reading: the demonstrated one)
+    assert again.free_space_check(np.zeros(3), np.zeros(3)) is None
+    assert again.free_space_check(np.zeros(3)) is None
+    assert "16.0 N" in again.free_space_check(np.array([0.0, 0.0, 16.0]), np.zeros(3))
+    with pytest.raises(DataError, match="needs the torque"):
+        TaskModel.learn(demo, stiffness=K, detector_features="force+torque")
+    with pytest.raises(ConfigError, match="detector_features must be one of"):
+        TaskModel.learn(d6, stiffness=K, detector_features="torque")
+    # a force detector's file is written as before: no torque floor in its parameters
+    TaskModel.learn(d6, stiffness=K).save(tmp_path / "f.npz")
+    with np.load(tmp_path / "f.npz") as z:
+        meta = json.loads(z["__meta__"].tobytes())
+    assert meta["schema_version"] == 3 and "noise_floor_nm" not in meta["params"]["detector"]

@@ -139,6 +139,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         stiffness=args.stiffness,
         measured_positions=args.no_stiffness,
         features=args.features,
+        detector_features=args.detector_features,
     )
     model.save(args.out)
     counts = model.info["samples_per_stage"]
@@ -154,6 +155,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         "stiffness_n_per_m": model.info["stiffness"],
         "orientation_rmse_deg": model.info.get("orientation_rmse_deg"),
         "features": list(model.features),
+        "detector_features": model.detector_features,
         "stiffness_from": "option" if args.stiffness is not None
         else "recording" if model.info["stiffness"] is not None else None,
         "model": str(args.out),
@@ -616,6 +618,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the stage classifier's features: paper ([p - p_g, F, v], the default), "
                    "or with torque, orientation, angular_velocity, e.g. paper+torque, or all "
                    "(the recording must carry them; such a model runs the numpy tick)")  # fmt: skip
+    p.add_argument("--detector-features", choices=("force", "force+torque"), default="force",
+                   help="what the failure detector judges: the force (the paper, the default) or "
+                   "force and torque in one distance (the recording must carry the torque)")  # fmt: skip
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser(

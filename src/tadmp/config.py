@@ -55,7 +55,8 @@ class LearnConfig(_Kwargs):
     n_sigma, noise_floor_n, min_sigma_d, statistics, shrinkage, transition_tolerant
         The failure detector (paper eq. 4-5): the threshold ``mean + n_sigma * std`` of the
         demonstrated distances (the paper's 6 sigma), the force noise floor (N) added to each
-        stage covariance, the smallest std of the distance, per-stage or pooled statistics,
+        stage covariance (and ``noise_floor_nm``, N m, the torque's for a detector on the
+        wrench), the smallest std of the distance, per-stage or pooled statistics,
         covariance shrinkage, and tolerance of the stage at a stage change.
     persistence, force_margin
         tadmp's additions to the paper's detector: consecutive samples over the threshold that
@@ -72,6 +73,7 @@ class LearnConfig(_Kwargs):
     temporal_filter: bool = False
     n_sigma: float = 6.0
     noise_floor_n: float = 1.0
+    noise_floor_nm: float = 0.05
     min_sigma_d: float = 1.0
     statistics: str = "per_stage"
     shrinkage: float = 0.0

@@ -396,10 +396,13 @@ class Executor:
         from tadmp.core import kernels
 
         # a model with more than the paper's features: the reference tick builds them
+        # (or whose detector judges the wrench): the reference tick builds them
         self._extra = tuple(model.features[3:])
-        self._need = {"torque": "torque" in self._extra, "angular": "angular_velocity" in self._extra,
+        self._wrench = bool(model.detector.wrench)
+        self._need = {"torque": "torque" in self._extra or self._wrench,
+                      "angular": "angular_velocity" in self._extra,
                       "orientation": "orientation" in self._extra}  # fmt: skip
-        self.fast = bool(fast) and kernels.AVAILABLE and not self._extra
+        self.fast = bool(fast) and kernels.AVAILABLE and not self._extra and not self._wrench
         if self.fast:
             self._prepare_fused()
 
@@ -518,7 +521,7 @@ class Executor:
         finite = bool(np.isfinite(p).all() and np.isfinite(v).all() and np.isfinite(f).all())
         if finite and self._q0 is not None and obs.orientation is not None:
             finite = bool(np.isfinite(obs.orientation).all())
-        if finite and self._extra:  # what the model's features need must be there and finite
+        if finite and (self._extra or self._wrench):  # what the features need, there and finite
             finite = self._extras_finite(obs)
         self._torque = self._valid_torque(obs)
         self._obs_q = obs.orientation
@@ -628,7 +631,12 @@ class Executor:
             u = np.concatenate((u, *self._extra_features()))
         post = self.classifier.update(u, dt)
         k = int(np.argmax(post))
-        d, thr, failure = self.detector.update(f, k)
+        if self._wrench:  # the detector judges force and torque together
+            assert self._obs is not None and self._obs.torque is not None
+            w = np.concatenate((f, np.asarray(self._obs.torque, dtype=np.float64)))
+            d, thr, failure = self.detector.update(w, k)
+        else:
+            d, thr, failure = self.detector.update(f, k)
         return self._act(t, dt, p, v, f, post, k, d, thr, failure, math.sqrt(float(f @ f)))
 
     def _act(
@@ -862,13 +870,17 @@ class Executor:
         self._feature_goal[:] = self.dmp.goal + self._frame - self._eq_offset
 
     def _begin(self, obs: Observation) -> None:
-        if self._extra:
+        if self._extra or self._wrench:
             for block, value in (("torque", obs.torque), ("orientation", obs.orientation),
                                  ("angular_velocity", obs.angular_velocity)):  # fmt: skip
                 if block in self._extra and value is None:
                     raise DataError(f"the model's stage features {list(self.model.features)} "
                                     f"need the {block.replace('_', ' ')} in every observation "
                                     f"(Observation.{block}); the first one has none")  # fmt: skip
+            if self._wrench and obs.torque is None:
+                raise DataError("the model's failure detector judges force and torque: every "
+                                "observation needs the torque (Observation.torque); the first "
+                                "one has none")  # fmt: skip
         self._started = True
         self._cmd = np.array(obs.position, dtype=np.float64)
         q = obs.orientation

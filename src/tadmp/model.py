@@ -35,8 +35,17 @@ from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import ConfigError, DataError, ModelFileError, StiffnessWarning, TadmpError
 
-__all__ = ["FORMAT_NAME", "PRESS_FORCE_N", "PRESS_TIME_S", "SCHEMA_VERSION", "START_FORCE_FLOOR_N",
-           "TaskModel", "recording_features"]  # fmt: skip
+__all__ = [
+    "DETECTOR_FEATURES",
+    "FORMAT_NAME",
+    "PRESS_FORCE_N",
+    "PRESS_TIME_S",
+    "SCHEMA_VERSION",
+    "START_FORCE_FLOOR_N",
+    "TaskModel",
+    "detector_input",
+    "recording_features",
+]  # fmt: skip
 
 FloatArray = NDArray[np.float64]
 
@@ -110,6 +119,21 @@ def _sha256(arr: np.ndarray) -> str:
     h.update(str(a.shape).encode())
     h.update(a.tobytes())
     return h.hexdigest()
+
+
+DETECTOR_FEATURES = ("force", "force+torque")
+"""What the failure detector can judge: the force (the paper), or the wrench."""
+
+
+def detector_input(demo: Demonstration, wrench: bool = False) -> FloatArray:
+    """What the failure detector reads of ``demo``: its force (n, 3), or with ``wrench`` the force
+    and the torque (n, 6)."""
+    if not wrench:
+        return demo.force
+    if demo.torque is None:
+        raise DataError("a detector on force and torque needs the torque, which the recording does "
+                        "not carry (CSV columns tx,ty,tz; a bag's wrench)", path=demo.source)  # fmt: skip
+    return np.hstack([demo.force, demo.torque])
 
 
 def recording_features(
@@ -218,6 +242,8 @@ class TaskModel:
         recovery_strategy: str = LEARN.recovery_strategy,
         measured_positions: bool = False,
         features: str | Sequence[str] = "paper",
+        detector_features: str = "force",
+        noise_floor_nm: float = LEARN.noise_floor_nm,
     ) -> TaskModel:
         """Learn every part from one labelled demonstration, or from several.
 
@@ -267,10 +293,20 @@ class TaskModel:
             the orientation), e.g. ``"paper+torque"`` or ``"all"``. Every recording must carry
             what they need, and the executor's observations too. A model with more than the
             paper's features runs the numpy reference tick (about 60-90 us), not the compiled one.
+        detector_features : str
+            What the failure detector judges: ``"force"`` (the paper's eqs. 9-10) or
+            ``"force+torque"`` (one distance on the wrench; the torque's noise floor is
+            ``noise_floor_nm``, N m). Measured on HIRO (``benchmarks/feature_sets.py``): the torque
+            changes neither the false alarms nor the detections. A detector on the wrench needs the
+            torque in every recording and observation, and runs the numpy tick.
         Other parameters go to :class:`DMP`, :class:`StageClassifier` and :class:`FailureDetector`.
         """
         check_strategy(recovery_strategy)
         blocks = feature_set(features)
+        if detector_features not in DETECTOR_FEATURES:
+            raise ConfigError(f"detector_features must be one of {list(DETECTOR_FEATURES)}, got "
+                              f"{detector_features!r}")  # fmt: skip
+        wrench = detector_features == "force+torque"
         demos = [demo] if isinstance(demo, Demonstration) else list(demo)
         if not demos:
             raise DataError("no demonstration to learn from")
@@ -306,7 +342,7 @@ class TaskModel:
             dmp = orientation_dmp.position_dmp()
         X = np.vstack([recording_features(d, blocks) for d in demos])
         y = np.concatenate([d.require_labels() for d in demos])
-        forces = np.vstack([d.force for d in demos])
+        forces = np.vstack([detector_input(d, wrench) for d in demos])
         clf = StageClassifier(reg_param=reg_param, temporal_filter=temporal_filter)
         clf.fit(X, y, dt=demo.sample_period, n_recordings=len(demos))
         det = FailureDetector(
@@ -318,6 +354,7 @@ class TaskModel:
             shrinkage=shrinkage,
             transition_tolerant=transition_tolerant,
             force_margin=force_margin,
+            noise_floor_nm=noise_floor_nm,
         ).fit(forces, y, n_stages=len(demo.stage_names))
         first = np.array([np.argmax(labels == k) for k in range(len(demo.stage_names))])
         model = cls(
@@ -375,10 +412,20 @@ class TaskModel:
 
     @property
     def force_dim(self) -> int:
-        """Force axes of the failure detector (3)."""
-        return int(self.detector.means_.shape[1])
+        """Force axes of the observations and the log (3); a detector on the wrench reads the
+        torque's 3 besides."""
+        return int(self.detector.means_.shape[1]) - (3 if self.detector.wrench else 0)
 
-    def free_space_check(self, force: FloatArray) -> str | None:
+    @property
+    def detector_features(self) -> str:
+        """What the failure detector judges: ``"force"`` or ``"force+torque"``."""
+        return "force+torque" if self.detector.wrench else "force"
+
+    def detector_input_of(self, demo: Demonstration) -> FloatArray:
+        """What this model's detector reads of a recording: force (n, 3) or wrench (n, 6)."""
+        return detector_input(demo, self.detector.wrench)
+
+    def free_space_check(self, force: FloatArray, torque: FloatArray | None = None) -> str | None:
         """Why not to start with this ``force`` (F,) (N, world frame, tared) read while the robot
         stands at the start in free space, or ``None`` if it is like the demonstration's.
 
@@ -389,13 +436,17 @@ class TaskModel:
         tare.
         """
         f = np.asarray(force, dtype=np.float64)
-        d = float(self.detector.distance(f[None, :], 0)[0])
+        w = f
+        if self.detector.wrench:  # without a torque reading: the demonstration's mean torque
+            tq = self.detector.means_[0, 3:] if torque is None else np.asarray(torque, dtype=float)
+            w = np.concatenate([f, tq])
+        d = float(self.detector.distance(w[None, :], 0)[0])
         thr = float(self.detector.threshold(0))
         if not np.isfinite(d):
             return "the wrench is not finite: check the sensor"
         if d <= thr or float(np.linalg.norm(f)) <= START_FORCE_FLOOR_N:
             return None
-        seen = float(np.linalg.norm(self.detector.means_[0]))
+        seen = float(np.linalg.norm(self.detector.means_[0, :3]))
         return (f"the wrench reads {np.linalg.norm(f):.1f} N with the robot in free space (force "
                 f"{np.round(f, 1).tolist()} N; the demonstration's {self.stage_names[0]} read "
                 f"{seen:.1f} N on average, distance {d:.0f} > threshold {thr:.0f}): tare the "
@@ -430,7 +481,7 @@ class TaskModel:
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the model file atomically (see the module docstring for the format)."""
         arrays = self._arrays()
-        paper = self.features == PAPER
+        paper = self.features == PAPER and not self.detector.wrench
         meta = {
             "format": FORMAT_NAME,
             "schema_version": 3 if paper else SCHEMA_VERSION,

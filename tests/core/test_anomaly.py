@@ -205,3 +205,58 @@ def test_tolerant_rule_takes_the_better_of_both_neighbours(demo):
         d, thr = strict.evaluate(det.means_[0][None, :], 1)
         assert float(thr[0]) == float(strict.thresholds_[1])
         assert float(d[0]) == pytest.approx(float(strict.distance(det.means_[0][None, :], 1)[0]))
+
+
+def _wrench(demo, seed=0):
+    rng = np.random.default_rng(seed)
+    torque = np.column_stack([0.016 * demo.force[:, 1], -0.016 * demo.force[:, 0],
+                              rng.normal(0.0, 0.002, demo.n_samples)])  # fmt: skip
+    return np.hstack([demo.force, torque])
+
+
+def test_a_detector_on_the_wrench_is_one_distance_on_force_and_torque(demo):
+    W = _wrench(demo)
+    det = FailureDetector(persistence=5).fit(W, demo.labels)
+    assert det.wrench and det.means_.shape == (3, 6)
+    for k in range(3):  # the covariance of each stage's wrench, with both noise floors
+        wk = W[demo.labels == k]
+        floor = np.diag([det.noise_floor_n**2] * 3 + [det.noise_floor_nm**2] * 3)
+        np.testing.assert_allclose(det.covariances_[k], np.cov(wk, rowvar=False) + floor, rtol=1e-12)
+        x = W[5 + 2000 * k]
+        ref = mahalanobis(x, det.means_[k], det.precisions_[k]) ** 2
+        assert det.distance(x[None], k)[0] == pytest.approx(ref, rel=1e-12)
+    # the margin reads the force part: the demonstration's peak |F|, not |wrench|
+    assert det.max_force_n_ == pytest.approx(np.linalg.norm(demo.force, axis=1).max())
+    # online equals batch (the numpy path: the compiled batch kernel is 3-D)
+    rng = np.random.default_rng(1)
+    w = W[16000:18000] + np.hstack([rng.normal(0, 2, (2000, 3)), rng.normal(0, 0.3, (2000, 3))])
+    k = demo.labels[16000:18000]
+    d_b, thr_b = det.evaluate(w, k)
+    fail_b = det.is_failure(w, k)
+    det.reset()
+    out = [det.update(x, int(s)) for x, s in zip(w, k, strict=True)]
+    np.testing.assert_allclose([o[0] for o in out], d_b, rtol=1e-12)
+    assert [o[2] for o in out] == fail_b.tolist() and any(fail_b)
+    # with a margin: a wrench under 1.25 x the peak |F| is no failure, whatever its torque
+    margin = FailureDetector(force_margin=1.25, persistence=5).fit(W, demo.labels)
+    assert not margin.is_failure(w, k).any()
+    big = w.copy()
+    big[:, :3] *= 3.0
+    assert margin.is_failure(big, k).any()
+    again = FailureDetector.from_arrays(det.get_params(), det.fitted_arrays())
+    np.testing.assert_allclose(again.distance(w, k), det.distance(w, k), rtol=1e-12)
+    assert again.noise_floor_nm == det.noise_floor_nm
+
+
+def test_a_twist_only_the_torque_shows_is_flagged_by_the_wrench_detector_alone(demo):
+    W = _wrench(demo)
+    force_det = FailureDetector().fit(demo.force, demo.labels)
+    wrench_det = FailureDetector().fit(W, demo.labels)
+    i = np.flatnonzero(demo.labels == 1)[500:600]  # pressing on the rim
+    twisted = W[i].copy()
+    twisted[:, 5] += 0.4  # 0.4 N m about z: the part resists a turn; the force is as demonstrated
+    assert not force_det.is_failure(twisted[:, :3], 1).any()
+    assert wrench_det.is_failure(twisted, 1).all()
+    assert not wrench_det.is_failure(W[i], 1).any()
+    with pytest.raises(Exception, match=r"\(n, 3\) \(or a wrench, \(n, 6\)\)"):
+        FailureDetector().fit(W[:, :4], demo.labels)

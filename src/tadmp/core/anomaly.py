@@ -63,6 +63,13 @@ class FailureDetector:
         and harder than anything demonstrated"). Real successes vary more between trials than one
         demonstration's 6-sigma envelope, but do not push harder than it did; jams do. ``None``
         (default): the distance alone.
+    noise_floor_nm : float
+        With the torque (a detector fitted on the wrench, (n, 6)): the torque's standard deviation
+        added to each covariance (N m), as ``noise_floor_n`` for the force.
+
+    Fitted on ``(n, 3)`` forces the detector judges the force (the paper); on ``(n, 6)`` wrenches
+    (force, then the torque about the TCP) it judges both in one distance: ``F`` in eqs. (9-10)
+    is then the wrench. The force margin always reads the force part.
     """
 
     def __init__(
@@ -76,6 +83,7 @@ class FailureDetector:
         shrinkage: float = LEARN.shrinkage,
         transition_tolerant: bool = LEARN.transition_tolerant,
         force_margin: float | None = None,  # the paper's detector; TaskModel.learn uses LEARN's
+        noise_floor_nm: float = LEARN.noise_floor_nm,
     ) -> None:
         self.n_sigma = n_sigma
         self.noise_floor_n = noise_floor_n
@@ -85,15 +93,18 @@ class FailureDetector:
         self.shrinkage = shrinkage
         self.transition_tolerant = transition_tolerant
         self.force_margin = force_margin
+        self.noise_floor_nm = noise_floor_nm
         self.fast_batch = True  # compiled evaluate() when numba is there
         self._count = 0
 
     def fit(
         self, force: FloatArray, labels: IntArray, n_stages: int | None = None
     ) -> FailureDetector:
-        """Fit on the demonstration's force (n, 3) (N) and stage indices (n,)."""
+        """Fit on the demonstration's force (n, 3) (N), or its wrench (n, 6) (N, then N m about
+        the TCP), and stage indices (n,)."""
         check_positive(self.n_sigma, "n_sigma")
         check_range(self.noise_floor_n, "noise_floor_n", 0.0, 1e6)
+        check_range(self.noise_floor_nm, "noise_floor_nm", 0.0, 1e6)
         check_range(self.min_sigma_d, "min_sigma_d", 0.0, 1e12)
         check_range(self.shrinkage, "shrinkage", 0.0, 1.0)
         if self.statistics not in ("per_stage", "pooled"):
@@ -106,21 +117,32 @@ class FailureDetector:
             check_positive(self.force_margin, "force_margin")
         force = np.asarray(force, dtype=np.float64)
         labels = np.asarray(labels, dtype=np.int64)
-        if force.ndim != 2 or force.shape[1] != 3 or labels.shape != (force.shape[0],):
+        if force.ndim != 2 or force.shape[1] not in (3, 6) or labels.shape != (force.shape[0],):
             raise DataError(
-                f"force must be (n, 3) and labels (n,), got {force.shape}, {labels.shape}"
+                f"force must be (n, 3) (or a wrench, (n, 6)) and labels (n,), got {force.shape}, "
+                f"{labels.shape}"
             )
         K = int(labels.max()) + 1 if n_stages is None else int(n_stages)
-        self.means_ = np.zeros((K, 3))
-        self.covariances_ = np.zeros((K, 3, 3))
+        D = force.shape[1]
+        floor = np.diag([self.noise_floor_n**2] * 3 + [self.noise_floor_nm**2] * (D - 3))
+        self.means_ = np.zeros((K, D))
+        self.covariances_ = np.zeros((K, D, D))
         for k in range(K):
             fk = force[labels == k]
             if fk.shape[0] < 2:
                 raise DataError(f"stage {k} has {fk.shape[0]} force samples; need at least 2")
             cov = np.cov(fk, rowvar=False)
-            cov = (1 - self.shrinkage) * cov + self.shrinkage * np.trace(cov) / 3 * np.eye(3)
+            if D == 3:
+                cov = (1 - self.shrinkage) * cov + self.shrinkage * np.trace(cov) / 3 * np.eye(3)
+            else:  # the force and the torque block each towards its own mean variance
+                target = np.zeros((6, 6))
+                for b in (0, 3):
+                    target[b : b + 3, b : b + 3] = (
+                        np.trace(cov[b : b + 3, b : b + 3]) / 3 * np.eye(3)
+                    )
+                cov = (1 - self.shrinkage) * cov + self.shrinkage * target
             self.means_[k] = fk.mean(axis=0)
-            self.covariances_[k] = cov + self.noise_floor_n**2 * np.eye(3)
+            self.covariances_[k] = cov + floor
         self.precisions_ = np.linalg.inv(self.covariances_)
         d = self.distance(force, labels)
         if self.statistics == "pooled":
@@ -131,7 +153,8 @@ class FailureDetector:
             sd = np.array([d[labels == k].std() for k in range(K)])
         self.mu_d_ = mu
         self.sigma_d_ = np.maximum(sd, self.min_sigma_d)
-        self.max_force_n_ = float(np.sqrt(np.einsum("ij,ij->i", force, force)).max())
+        f3 = force[:, :3]
+        self.max_force_n_ = float(np.sqrt(np.einsum("ij,ij->i", f3, f3)).max())
         self._finish()
         return self
 
@@ -140,6 +163,7 @@ class FailureDetector:
         self._mu_list = [tuple(float(v) for v in m) for m in self.means_]
         self._prec_list = [tuple(float(v) for v in p.ravel()) for p in self.precisions_]
         self._thr_list = [float(v) for v in self.thresholds_]
+        self.wrench = self.means_.shape[1] == 6  # judges the torque too (numpy online path)
         self.min_failure_force_n_ = (
             0.0 if self.force_margin is None else float(self.force_margin) * self.max_force_n_
         )
@@ -183,7 +207,7 @@ class FailureDetector:
         k = np.ascontiguousarray(np.broadcast_to(np.asarray(stage, dtype=np.int64), (f.shape[0],)))
         from tadmp.core import kernels
 
-        if kernels.AVAILABLE and self.fast_batch:
+        if kernels.AVAILABLE and self.fast_batch and not self.wrench:
             self._check_fitted()
             d_out, t_out = np.empty(f.shape[0]), np.empty(f.shape[0])
             kernels.detect_batch(f, k, self.means_, self.precisions_, self.thresholds_,
@@ -216,7 +240,7 @@ class FailureDetector:
         if self.min_failure_force_n_ > 0.0:
             if force is None:
                 raise ValueError("failures() needs the force when force_margin is set")
-            f = np.asarray(force, dtype=np.float64)
+            f = np.asarray(force, dtype=np.float64)[:, :3]
             over &= np.sqrt(np.einsum("ij,ij->i", f, f)) > self.min_failure_force_n_
         m = int(self.persistence)
         if m == 1:
@@ -234,8 +258,10 @@ class FailureDetector:
         """One online sample: ``(distance, threshold, failure)`` with persistence.
 
         Scalar arithmetic on Python floats: a 3x3 quadratic form is cheaper that way than through
-        numpy's per-call overhead.
+        numpy's per-call overhead. A wrench detector takes the wrench (6,), in numpy.
         """
+        if self.wrench:
+            return self._update_wrench(np.asarray(force, dtype=np.float64), stage)
         f0, f1, f2 = float(force[0]), float(force[1]), float(force[2])
         d, thr = self._quad(f0, f1, f2, stage), self._thr_list[stage]
         if self.transition_tolerant:
@@ -245,6 +271,20 @@ class FailureDetector:
                     if dk / tk < d / thr:
                         d, thr = dk, tk
         over = d > thr and (f0 * f0 + f1 * f1 + f2 * f2) > self.min_failure_force_n_**2
+        self._count = self._count + 1 if over else 0
+        return d, thr, self._count >= self.persistence
+
+    def _update_wrench(self, w: FloatArray, stage: int) -> tuple[float, float, bool]:
+        """:meth:`update` for a wrench (6,): the same rule, the distances by numpy."""
+        d_all = self.distances(w[None, :])[0]
+        d, thr = float(d_all[stage]), self._thr_list[stage]
+        if self.transition_tolerant:
+            for k in (stage - 1, stage + 1):
+                if 0 <= k < len(self._thr_list):
+                    dk, tk = float(d_all[k]), self._thr_list[k]
+                    if dk / tk < d / thr:
+                        d, thr = dk, tk
+        over = d > thr and float(w[:3] @ w[:3]) > self.min_failure_force_n_**2
         self._count = self._count + 1 if over else 0
         return d, thr, self._count >= self.persistence
 
@@ -269,7 +309,10 @@ class FailureDetector:
             "shrinkage": float(self.shrinkage),
             "transition_tolerant": bool(self.transition_tolerant),
             "force_margin": None if self.force_margin is None else float(self.force_margin),
-        }
+            # only a wrench detector's: a force detector's file reads in the releases before it
+            **({"noise_floor_nm": float(self.noise_floor_nm)} if getattr(self, "wrench", False)
+               else {}),
+        }  # fmt: skip
 
     def fitted_arrays(self) -> dict[str, FloatArray]:
         self._check_fitted()
@@ -287,8 +330,10 @@ class FailureDetector:
     ) -> FailureDetector:
         det = cls(**params)  # type: ignore[arg-type]
         means = np.asarray(arrays["means"], dtype=np.float64)
-        K = means.shape[0]
-        for name, shape in {"covariances": (K, 3, 3), "mu_d": (K,), "sigma_d": (K,)}.items():
+        K, D = means.shape
+        if D not in (3, 6):
+            raise DataError(f"detector means have {D} columns: a force (3) or a wrench (6)")
+        for name, shape in {"covariances": (K, D, D), "mu_d": (K,), "sigma_d": (K,)}.items():
             if np.shape(arrays[name]) != shape:
                 raise DataError(
                     f"detector array {name!r} has shape {np.shape(arrays[name])}, expected {shape}"

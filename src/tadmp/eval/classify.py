@@ -95,6 +95,7 @@ def classify_recording(
     X = model.features_of(demo, g)
     post = model.classifier.predict_proba(X, dt=demo.sample_period)
     pred = np.argmax(post, axis=1).astype(np.int64)
-    d, thr = model.detector.evaluate(demo.force, pred)
-    fail = model.detector.failures(d, thr, force=demo.force)
+    w = model.detector_input_of(demo)  # the force, or the wrench
+    d, thr = model.detector.evaluate(w, pred)
+    fail = model.detector.failures(d, thr, force=w)
     return Classification(t, model.stage_names, post, pred, d, thr, fail, true)

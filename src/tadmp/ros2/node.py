@@ -166,7 +166,8 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
                 f"{model.position_dim} position and {model.force_dim} force axes"
             )
         self.model = model
-        self.use_torque = self.use_torque or "torque" in model.features  # the features need it
+        # the stage features or the failure detector need it
+        self.use_torque = self.use_torque or "torque" in model.features or model.detector.wrench
         self.goal = model.goal.copy() if not goal else as_vector3(np.array(goal), "goal")
         self.workspace = None
         if workspace:
@@ -285,8 +286,13 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self._pending_start = False
         refusal = self._tare(window) if self.tare_on_start else None
         if refusal is None:
-            f = self.sensor.force(window.force, self._orientations(window)).mean(axis=0)
-            refusal = self.model.free_space_check(f)
+            q = self._orientations(window)
+            force = self.sensor.force(window.force, q)
+            f = force.mean(axis=0)
+            tq = None
+            if self.model.detector.wrench:
+                tq = self.sensor.torque(window.force, window.torque, q).mean(axis=0)
+            refusal = self.model.free_space_check(f, tq)
         if refusal is None and "angular_velocity" in self.model.features and self._ang is None:
             refusal = ("the model's stage features use the angular velocity, and no current_twist "
                        "has arrived: publish the TCP's twist (with its angular part) or train "
