@@ -15,9 +15,9 @@ each block as ``tadmp.TaskModel.learn(features=...)`` computes it (:mod:`tadmp.c
 HIRO: leave one out among the three successes of the batch whose trials show every stage (the
 other batch's rotation lasts one sample); orientation from ``R_CartPos`` (roll, pitch, yaw:
 extrinsic x-y-z), torque from the world-frame wrench, both tared over the first 0.5 s like the
-force. Detection: a per-stage Mahalanobis distance (scikit-learn's ``EmpiricalCovariance``) on the
-force alone against force and torque, the threshold ``mu_d + 6 sigma_d`` of the demonstration's own
-distances, 10 samples in a row; false alarms on the held-out success, the two failures flagged?
+force. Detection: tadmp's ``FailureDetector`` (a per-stage Mahalanobis distance) on the force
+alone against the wrench (``detector_features="force+torque"``), the threshold ``mu_d + 6
+sigma_d`` of the demonstration's own distances, 10 samples in a row, no force margin; false alarms on the held-out success, the two failures flagged?
 
 Simulation: models from simulated demonstration 0, and from demonstrations 0-2, classify
 demonstrations 3-7 (other home poses, aims, timing): the case where one demonstration does not
@@ -36,12 +36,12 @@ from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
-from sklearn.covariance import EmpiricalCovariance
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
 from hiro_real_data import DEFAULT_DATA, _table, align_to, trials  # noqa: E402
 
+from tadmp.core.anomaly import FailureDetector  # noqa: E402
 from tadmp.core.features import angular_velocity, orientation_error  # noqa: E402
 from tadmp.core.segments import accuracy  # noqa: E402
 from tadmp.core.stages import StageClassifier  # noqa: E402
@@ -80,29 +80,15 @@ def classify(train: list[tuple[dict, np.ndarray]], test: dict, names) -> np.ndar
     return clf.predict(features(test, names))
 
 
-def mahalanobis_detector(F: np.ndarray, labels: np.ndarray, n_sigma: float = 6.0):
-    """Per-stage EmpiricalCovariance (with a 1-unit floor on the diagonal, as tadmp's noise
-    floor) and the threshold of eq. 10 from the demonstration's own distances."""
-    models, thr = {}, {}
-    for k in np.unique(labels):
-        x = F[labels == k]
-        cov = EmpiricalCovariance().fit(x)
-        cov.covariance_ = cov.covariance_ + np.eye(x.shape[1])
-        cov.precision_ = np.linalg.inv(cov.covariance_)
-        d = np.sqrt(cov.mahalanobis(x))
-        models[k], thr[k] = cov, float(d.mean() + n_sigma * max(d.std(), 1.0))
-    return models, thr
+def detector(F: np.ndarray, labels: np.ndarray) -> FailureDetector:
+    """tadmp's detector on the force (n, 3) or the wrench (n, 6): per-stage Mahalanobis distance,
+    6 sigma, 10 samples in a row, the distance alone (no force margin)."""
+    return FailureDetector(persistence=10, force_margin=None).fit(F, labels, n_stages=4)
 
 
-def flags(models, thr, F, stages, persistence: int = 10) -> bool:
-    run = 0
-    for x, k in zip(F, stages, strict=True):
-        k = int(k) if int(k) in models else max(models)
-        over = float(np.sqrt(models[k].mahalanobis(x[None])[0])) > thr[k]
-        run = run + 1 if over else 0
-        if run >= persistence:
-            return True
-    return False
+def flags(det: FailureDetector, F: np.ndarray, stages: np.ndarray) -> bool:
+    """Whether the detector flags a failure anywhere in a trial, judged under its true stages."""
+    return bool(det.is_failure(F, np.minimum(stages, det.means_.shape[0] - 1)).any())
 
 
 def hiro(data: Path) -> dict:
@@ -139,9 +125,9 @@ def hiro(data: Path) -> dict:
             train = [k for k in full if k != held]
             F = np.vstack([features(rows[k]["b"], keys) for k in train])
             lab = np.concatenate([rows[k]["labels"] for k in train])
-            models, thr = mahalanobis_detector(F, lab)
-            fa.append(flags(models, thr, features(rows[held]["b"], keys), rows[held]["labels"]))
-            hit += [flags(models, thr, features(rows[k]["b"], keys), rows[k]["labels"]) for k in fails]
+            det = detector(F, lab)
+            fa.append(flags(det, features(rows[held]["b"], keys), rows[held]["labels"]))
+            hit += [flags(det, features(rows[k]["b"], keys), rows[k]["labels"]) for k in fails]
         out["detection"][name] = {"false_alarms": f"{sum(fa)}/{len(fa)}",
                                   "failures_flagged": f"{sum(hit)}/{len(hit)}"}  # fmt: skip
     return out
