@@ -17,7 +17,8 @@ other batch's rotation lasts one sample); orientation from ``R_CartPos`` (roll, 
 extrinsic x-y-z), torque from the world-frame wrench, both tared over the first 0.5 s like the
 force. Detection: tadmp's ``FailureDetector`` (a per-stage Mahalanobis distance) on the force
 alone against the wrench (``detector_features="force+torque"``), the threshold ``mu_d + 6
-sigma_d`` of the demonstration's own distances, 10 samples in a row, no force margin; false alarms on the held-out success, the two failures flagged?
+sigma_d`` of the demonstration's own distances, 10 samples in a row, without and with tadmp's
+force margin (1.25 x the demonstrations' peak ``|F|``); false alarms on the held-out success, the two failures flagged?
 
 Simulation: models from simulated demonstration 0, and from demonstrations 0-2, classify
 demonstrations 3-7 (other home poses, aims, timing): the case where one demonstration does not
@@ -80,10 +81,10 @@ def classify(train: list[tuple[dict, np.ndarray]], test: dict, names) -> np.ndar
     return clf.predict(features(test, names))
 
 
-def detector(F: np.ndarray, labels: np.ndarray) -> FailureDetector:
+def detector(F: np.ndarray, labels: np.ndarray, margin: float | None) -> FailureDetector:
     """tadmp's detector on the force (n, 3) or the wrench (n, 6): per-stage Mahalanobis distance,
-    6 sigma, 10 samples in a row, the distance alone (no force margin)."""
-    return FailureDetector(persistence=10, force_margin=None).fit(F, labels, n_stages=4)
+    6 sigma, 10 samples in a row, with or without the force margin."""
+    return FailureDetector(persistence=10, force_margin=margin).fit(F, labels, n_stages=4)
 
 
 def flags(det: FailureDetector, F: np.ndarray, stages: np.ndarray) -> bool:
@@ -119,13 +120,16 @@ def hiro(data: Path) -> dict:
             pred = classify(train, rows[held]["b"], names)
             accs.append(accuracy(rows[held]["labels"], pred))
         out["classification"][name] = [round(a, 4) for a in accs]
-    for name, keys in (("force", ("f",)), ("force+torque", ("f", "m"))):
+    variants = [(f"{name}, {'no margin' if margin is None else f'margin {margin}'}", keys, margin)
+                for name, keys in (("force", ("f",)), ("force+torque", ("f", "m")))
+                for margin in (None, 1.25)]  # fmt: skip
+    for name, keys, margin in variants:
         fa, hit = [], []
         for held in full:
             train = [k for k in full if k != held]
             F = np.vstack([features(rows[k]["b"], keys) for k in train])
             lab = np.concatenate([rows[k]["labels"] for k in train])
-            det = detector(F, lab)
+            det = detector(F, lab, margin)
             fa.append(flags(det, features(rows[held]["b"], keys), rows[held]["labels"]))
             hit += [flags(det, features(rows[k]["b"], keys), rows[k]["labels"]) for k in fails]
         out["detection"][name] = {"false_alarms": f"{sum(fa)}/{len(fa)}",
