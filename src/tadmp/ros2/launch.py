@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
@@ -18,11 +19,18 @@ from tadmp.ros2.messages import import_rclpy
 
 __all__ = ["check_robot", "record_bag", "run_executor_node", "run_sim_node"]
 
+_STOP = threading.Event()
+"""Set by Ctrl-C or SIGTERM: the spinning loops end at their next turn."""
+
 
 @contextlib.contextmanager
 def _ros(ros_args: Sequence[str]) -> Iterator[Any]:
-    """rclpy initialised for this process. Ctrl-C and SIGTERM raise KeyboardInterrupt in the main
-    thread (rclpy's own handlers are off: they would not end a loop of ``spin_once``)."""
+    """rclpy initialised for this process. Ctrl-C and SIGTERM set :data:`_STOP`, which ends the
+    spinning loops within one turn (50 ms); a second one raises KeyboardInterrupt. rclpy's own
+    handlers are off: they would not end a loop of ``spin_once``. The first signal must not raise:
+    it arrives while the events executor runs a callback from C++, where a KeyboardInterrupt
+    becomes rclpy's "Unable to convert call argument '0'" RuntimeError and the process dies
+    without its summary."""
     rclpy = import_rclpy()
     from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
@@ -31,8 +39,12 @@ def _ros(ros_args: Sequence[str]) -> Iterator[Any]:
     rclpy.init(args=["tadmp", *ros_args], context=context,
                signal_handler_options=SignalHandlerOptions.NO)  # fmt: skip
 
+    _STOP.clear()
+
     def _interrupt(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
+        if _STOP.is_set():  # the second one: the user insists
+            raise KeyboardInterrupt
+        _STOP.set()
 
     previous = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -63,10 +75,13 @@ def _spin(node: Any, context: Any, until: Callable[[], bool] | None = None) -> N
     executor = _executor(context)
     executor.add_node(node)
     try:
-        while context.ok() and not (until is not None and until()):
+        while context.ok() and not _STOP.is_set() and not (until is not None and until()):
             executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if not _STOP.is_set():  # an insisting Ctrl-C inside a callback: stopping anyway
+            raise
     finally:
         executor.remove_node(node)
         executor.shutdown(timeout_sec=0.5)
