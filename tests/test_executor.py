@@ -550,6 +550,22 @@ def test_the_commanded_yaw_rate_is_bounded_by_max_angular_speed(model, demo):
 
 # ------------------------------------------------------------- following the learnt orientation
 @pytest.fixture(scope="module")
+def short_demo():
+    """The synthetic demonstration in 19 s instead of 38 (the numpy back end's runs take half)."""
+    from synthetic import synthetic_demo
+
+    return synthetic_demo(0, duration=19.0)
+
+
+@pytest.fixture(scope="module")
+def model6_short(short_demo):
+    from fake_robot import K
+    from tadmp import TaskModel
+
+    return TaskModel.learn(with_orientation(short_demo), stiffness=K)
+
+
+@pytest.fixture(scope="module")
 def model6(demo):
     from fake_robot import K
     from tadmp import TaskModel
@@ -589,11 +605,11 @@ def test_the_learnt_orientation_is_followed_from_the_observed_start(model6, demo
     assert steps.max() <= ex.max_angular_speed * ex.dt_nominal * (1 + 1e-9)
 
 
-def test_both_back_ends_command_and_log_the_same_pose(model, model6, demo):
+def test_both_back_ends_command_and_log_the_same_pose(model, model6_short, short_demo):
     out = []
     for fast in (True, False):
-        ex = Executor(model6, fast=fast)
-        cmds = run_turning(ex, TurningRobot(demo.position[0], hole_offset=(0.003, 0.0)))
+        ex = Executor(model6_short, fast=fast)
+        cmds = run_turning(ex, TurningRobot(short_demo.position[0], hole_offset=(0.003, 0.0)))
         assert ex.status.recovery_succeeded and ex.status.mode == "done"
         out.append((np.array([c.orientation for c in cmds]),
                     np.array([c.angular_velocity for c in cmds])))  # fmt: skip
@@ -614,7 +630,7 @@ def test_both_back_ends_command_and_log_the_same_pose(model, model6, demo):
     np.testing.assert_allclose(w1, w2, atol=1e-6)
     assert not Executor(model).log.pose  # a position-only model logs as before
     assert Executor(model, log_pose=True).log.pose
-    _search_holds_the_learnt_orientation(ex, cmds, model6)
+    _search_holds_the_learnt_orientation(ex, cmds, model6_short)
 
 
 def _search_holds_the_learnt_orientation(ex, cmds, model6):
@@ -674,11 +690,11 @@ def _torque_model(demo, features):
     return d6, TaskModel.learn(d6, stiffness=K, features=features)
 
 
-def test_a_model_with_more_features_builds_them_online_as_it_learnt_them(demo):
+def test_a_model_with_more_features_builds_them_online_as_it_learnt_them(short_demo):
     from tadmp.core.features import angular_velocity
     from tadmp.eval.classify import classify_recording
 
-    d6, m = _torque_model(demo, "all")
+    d6, m = _torque_model(short_demo, "all")
     ex = Executor(m)
     assert not ex.fast  # the reference tick builds the extra features
     w = angular_velocity(d6.t, d6.orientation)
@@ -709,10 +725,11 @@ def test_a_model_with_more_features_needs_them_in_every_observation(demo):
     assert ex.status.abort_reason == "sensor_fault"
 
 
-def test_a_detector_on_force_and_torque_runs_in_the_reference_tick(demo):
+def test_a_detector_on_force_and_torque_runs_in_the_reference_tick(short_demo):
     from fake_robot import K
     from tadmp import TaskModel
 
+    demo = short_demo
     d6, _ = _torque_model(demo, "paper")
     m = TaskModel.learn(d6, stiffness=K, detector_features="force+torque")
     ex = Executor(m)

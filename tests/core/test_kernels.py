@@ -21,9 +21,9 @@ def test_compiled_dmp_step_equals_numpy(demo):
     np.testing.assert_allclose(va, slow.velocity, atol=1e-12)
 
 
-@pytest.mark.parametrize(
-    ("temporal_filter", "offset"), [(False, (0.0, 0.0)), (True, (0.0, 0.0)), (False, (0.003, 0.0))]
-)
+# without the temporal filter, nominal and jammed: tests/core/test_tick.py (the same comparison,
+# and the hand-back codes)
+@pytest.mark.parametrize(("temporal_filter", "offset"), [(True, (0.0, 0.0))])
 def test_compiled_executor_equals_reference(model, demo, temporal_filter, offset):
     logs = []
     model.classifier.temporal_filter = temporal_filter
