@@ -395,13 +395,12 @@ class Executor:
         self._fused: Callable[..., int] = _no_fused_tick
         from tadmp.core import kernels
 
-        # a model with more than the paper's features: the reference tick builds them
-        # (or whose detector judges the wrench): the reference tick builds them
+        # a model with more than the paper's features, or whose detector judges the wrench: the
+        # reference tick builds them from the observations' fields named in _need
         self._extra = tuple(model.features[3:])
         self._wrench = bool(model.detector.wrench)
-        self._need = {"torque": "torque" in self._extra or self._wrench,
-                      "angular": "angular_velocity" in self._extra,
-                      "orientation": "orientation" in self._extra}  # fmt: skip
+        self._need = tuple(b for b in ("torque", "orientation", "angular_velocity")
+                           if b in self._extra or (b == "torque" and self._wrench))  # fmt: skip
         self.fast = bool(fast) and kernels.AVAILABLE and not self._extra and not self._wrench
         if self.fast:
             self._prepare_fused()
@@ -521,8 +520,9 @@ class Executor:
         finite = bool(np.isfinite(p).all() and np.isfinite(v).all() and np.isfinite(f).all())
         if finite and self._q0 is not None and obs.orientation is not None:
             finite = bool(np.isfinite(obs.orientation).all())
-        if finite and (self._extra or self._wrench):  # what the features need, there and finite
-            finite = self._extras_finite(obs)
+        if finite and self._need:  # what the features need, there and finite
+            finite = all(getattr(obs, b) is not None and bool(np.isfinite(getattr(obs, b)).all())
+                         for b in self._need)  # fmt: skip
         self._torque = self._valid_torque(obs)
         self._obs_q = obs.orientation
         self._obs = obs
@@ -547,7 +547,7 @@ class Executor:
             return self._command(t, np.zeros(self.dims["P"]), log_obs=None)
         self._t_good = t
         self._bad_since = None
-        return self._tick(t, dt, p, v, f)
+        return self._tick(obs, t, dt)
 
     @staticmethod
     def _valid_torque(obs: Observation) -> FloatArray | None:
@@ -598,21 +598,9 @@ class Executor:
                     f"(limit {1e3 * self.resume_timeout_s:.0f} ms)")  # fmt: skip
         return self.dt_nominal
 
-    def _extras_finite(self, obs: Observation) -> bool:
-        """The observation has every block the model's extra features need, finite."""
-        need = self._need
-        for wanted, value in ((need["torque"], obs.torque),
-                              (need["orientation"], obs.orientation),
-                              (need["angular"], obs.angular_velocity)):  # fmt: skip
-            if wanted and (value is None or not np.isfinite(value).all()):
-                return False
-        return True
-
-    def _extra_features(self) -> list[FloatArray]:
-        """The blocks of the model's features beyond the paper's, from the last observation
-        (tadmp.core.features: torque, orientation error from the goal's, angular velocity)."""
-        obs = self._obs
-        assert obs is not None  # set by _step before any tick
+    def _extra_features(self, obs: Observation) -> list[FloatArray]:
+        """The blocks of the model's features beyond the paper's, from ``obs`` (checked finite:
+        tadmp.core.features: torque, orientation error from the goal's, angular velocity)."""
         out = []
         for block in self._extra:
             if block == "torque":
@@ -624,16 +612,16 @@ class Executor:
                 out.append(np.asarray(obs.angular_velocity, dtype=np.float64))
         return out
 
-    def _tick(self, t: float, dt: float, p: FloatArray, v: FloatArray, f: FloatArray) -> Command:
-        """Perception (eqs. 8-10) on a valid sample, then :meth:`_act`."""
+    def _tick(self, obs: Observation, t: float, dt: float) -> Command:
+        """Perception (eqs. 8-10) on a valid sample ``obs``, then :meth:`_act`."""
+        p, v, f = obs.position, obs.velocity, obs.force
         u = np.concatenate((p - self._feature_goal, f, v - self._frame_rate))
         if self._extra:
-            u = np.concatenate((u, *self._extra_features()))
+            u = np.concatenate((u, *self._extra_features(obs)))
         post = self.classifier.update(u, dt)
         k = int(np.argmax(post))
-        if self._wrench:  # the detector judges force and torque together
-            assert self._obs is not None and self._obs.torque is not None
-            w = np.concatenate((f, np.asarray(self._obs.torque, dtype=np.float64)))
+        if self._wrench:  # the detector judges force and torque together (checked finite)
+            w = np.concatenate((f, np.asarray(obs.torque, dtype=np.float64)))
             d, thr, failure = self.detector.update(w, k)
         else:
             d, thr, failure = self.detector.update(f, k)
@@ -717,17 +705,15 @@ class Executor:
                     plan.set_yaw(self._yaw)
         if plan is not None:
             moving = self.status.mode == DMP and not self.dmp.paused
-            self._orient(self.dmp.time, dt_v, moving)
+            self._orient(plan, self.dmp.time, dt_v, moving)
         elif self._yaw_rate == 0.0:
             self._w_cmd = _STILL
         else:
             self._w_cmd = _frozen(np.array([0.0, 0.0, self._yaw_rate]))
 
-    def _orient(self, time: float, dt_v: float, moving: bool) -> None:
+    def _orient(self, plan: OrientationPlan, time: float, dt_v: float, moving: bool) -> None:
         """The learnt orientation's command at phase time ``time`` (s), within one bounded step
         of the last (:meth:`OrientationPlan.command`, or its compiled version when ``fast``)."""
-        plan = self._plan
-        assert plan is not None
         if self.fast:
             par = plan.params
             par[_PAR_YAW_RATE], par[_PAR_MOVING] = self._yaw_rate, float(moving)
@@ -870,17 +856,14 @@ class Executor:
         self._feature_goal[:] = self.dmp.goal + self._frame - self._eq_offset
 
     def _begin(self, obs: Observation) -> None:
-        if self._extra or self._wrench:
-            for block, value in (("torque", obs.torque), ("orientation", obs.orientation),
-                                 ("angular_velocity", obs.angular_velocity)):  # fmt: skip
-                if block in self._extra and value is None:
-                    raise DataError(f"the model's stage features {list(self.model.features)} "
-                                    f"need the {block.replace('_', ' ')} in every observation "
-                                    f"(Observation.{block}); the first one has none")  # fmt: skip
-            if self._wrench and obs.torque is None:
-                raise DataError("the model's failure detector judges force and torque: every "
-                                "observation needs the torque (Observation.torque); the first "
-                                "one has none")  # fmt: skip
+        for block in self._need:
+            if getattr(obs, block) is not None:
+                continue
+            who = (f"the model's stage features {list(self.model.features)} need"
+                   if block in self._extra else "the model's failure detector judges force and "
+                   "torque: it needs")  # fmt: skip
+            raise DataError(f"{who} the {block.replace('_', ' ')} in every observation "
+                            f"(Observation.{block}); the first one has none")  # fmt: skip
         self._started = True
         self._cmd = np.array(obs.position, dtype=np.float64)
         q = obs.orientation

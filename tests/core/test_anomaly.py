@@ -25,10 +25,9 @@ def test_threshold_is_mu_plus_six_sigma(det, demo):
         assert det.threshold(k) == pytest.approx(expected)
 
 
-def test_online_equals_batch(det, demo):
-    rng = np.random.default_rng(0)
-    f = demo.force[16000:18000] + rng.normal(0, 2, (2000, 3))
-    k = demo.labels[16000:18000]
+def _online_and_batch(det, f, k):
+    """The online rule over ``f`` (n, d) under stages ``k`` against the batch one: both give the
+    same distances, thresholds and flags; the flags."""
     d_b, thr_b = det.evaluate(f, k)
     fail_b = det.is_failure(f, k)
     det.reset()
@@ -36,7 +35,14 @@ def test_online_equals_batch(det, demo):
     np.testing.assert_allclose([o[0] for o in out], d_b, rtol=1e-12)
     np.testing.assert_allclose([o[1] for o in out], thr_b)
     assert [o[2] for o in out] == fail_b.tolist()
-    assert any(o[2] for o in out) and not all(o[2] for o in out)
+    return fail_b
+
+
+def test_online_equals_batch(det, demo):
+    rng = np.random.default_rng(0)
+    f = demo.force[16000:18000] + rng.normal(0, 2, (2000, 3))
+    fail = _online_and_batch(det, f, demo.labels[16000:18000])
+    assert fail.any() and not fail.all()
 
 
 def test_jam_force_is_flagged_and_demo_is_not(det, demo):
@@ -231,12 +237,7 @@ def test_a_detector_on_the_wrench_is_one_distance_on_force_and_torque(demo):
     rng = np.random.default_rng(1)
     w = W[16000:18000] + np.hstack([rng.normal(0, 2, (2000, 3)), rng.normal(0, 0.3, (2000, 3))])
     k = demo.labels[16000:18000]
-    d_b, thr_b = det.evaluate(w, k)
-    fail_b = det.is_failure(w, k)
-    det.reset()
-    out = [det.update(x, int(s)) for x, s in zip(w, k, strict=True)]
-    np.testing.assert_allclose([o[0] for o in out], d_b, rtol=1e-12)
-    assert [o[2] for o in out] == fail_b.tolist() and any(fail_b)
+    assert _online_and_batch(det, w, k).any()
     # with a margin: a wrench under 1.25 x the peak |F| is no failure, whatever its torque
     margin = FailureDetector(force_margin=1.25, persistence=5).fit(W, demo.labels)
     assert not margin.is_failure(w, k).any()

@@ -103,8 +103,7 @@ def angular_velocity(t: FloatArray, orientation: FloatArray, window_s: float = 0
     if q.shape[0] < 2:
         raise DataError("an angular velocity needs at least two orientations")
     # world-frame increments between neighbours, accumulated: a continuous rotation-vector path
-    inverse = q[:-1] * np.array([-1.0, -1.0, -1.0, 1.0])
-    step = rotation_vector(product(q[1:], inverse))  # (n-1, 3): q[i+1] q[i]^-1
+    step = rotation_vector(product(q[1:], conjugate(q[:-1])))  # (n-1, 3): q[i+1] q[i]^-1
     path = np.vstack([np.zeros(3), np.cumsum(step, axis=0)])
     return smooth_derivatives(np.asarray(t, dtype=np.float64), path, window_s)[1]
 

@@ -151,8 +151,7 @@ class CartesianDMP:
         ro, orientation = self._rollout()  # at the demonstration's mean sample period
         h = float(ro.t[1] - ro.t[0])
         at = np.clip(np.rint(self._fit_t / h).astype(np.int64), 0, len(ro.t) - 1)  # nearest sample
-        err = np.linalg.norm(rotation_vector(product(orientation[at], q * [-1.0, -1.0, -1.0, 1.0])),
-                             axis=1)  # fmt: skip
+        err = np.linalg.norm(rotation_vector(product(orientation[at], conjugate(q))), axis=1)
         return float(np.degrees(np.sqrt(np.mean(err**2))))
 
     # ---------------------------------------------------------- persistence

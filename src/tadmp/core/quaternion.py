@@ -72,9 +72,12 @@ def multiply(a: FloatArray, b: FloatArray) -> FloatArray:
     ])  # fmt: skip
 
 
+_CONJUGATE = np.array([-1.0, -1.0, -1.0, 1.0])
+
+
 def conjugate(q: FloatArray) -> FloatArray:
-    """The inverse rotation of a unit quaternion (4,) (x, y, z, w)."""
-    return np.array([-float(q[0]), -float(q[1]), -float(q[2]), float(q[3])])
+    """The inverse rotations (..., 4) of unit quaternions (..., 4) (x, y, z, w)."""
+    return np.asarray(q, dtype=np.float64) * _CONJUGATE
 
 
 def about_z(angle: float) -> FloatArray:
