@@ -244,6 +244,11 @@ def test_a_detector_on_the_wrench_is_one_distance_on_force_and_torque(demo):
     big = w.copy()
     big[:, :3] *= 3.0
     assert margin.is_failure(big, k).any()
+    # a large torque with a force under the margin: abnormal, but the margin reads |F| alone
+    twisted = W[16000:16100].copy()
+    twisted[:, 3:] += 5.0
+    assert margin.distance(twisted, 1).min() > margin.threshold(1)
+    assert not _online_and_batch(margin, twisted, np.ones(100, dtype=np.int64)).any()
     again = FailureDetector.from_arrays(det.get_params(), det.fitted_arrays())
     np.testing.assert_allclose(again.distance(w, k), det.distance(w, k), rtol=1e-12)
     assert again.noise_floor_nm == det.noise_floor_nm
