@@ -195,11 +195,34 @@ def test_the_schema_names_the_recovery_strategy(model, tmp_path):
     model.save(tmp_path / "m.npz")
     with np.load(tmp_path / "m.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
-    assert meta["schema_version"] == 3 and meta["params"]["orientation"] is None
+    assert meta["schema_version"] == SCHEMA_VERSION and meta["params"]["orientation"] is None
     assert meta["params"]["recovery"] == {"strategy": "spiral", "params": {}}
     assert "spiral" not in meta["params"]
     again = TaskModel.load(tmp_path / "m.npz")
     assert again.recovery_strategy == "spiral"
+
+
+def test_stage_phases_are_stored_and_a_one_phase_model_is_written_as_before(demo, tmp_path):
+    """Schema 5 only with phases: a one-phase model's file is schema 3, with no ``phases``
+    parameter (the release before reads it), and loads as one phase per stage."""
+    import json
+
+    from fake_robot import K
+
+    for phases, schema in ((3, 5), (1, 3)):
+        model = TaskModel.learn(demo, stiffness=K, phases=phases)
+        assert model.classifier.n_classes_ == 3 * phases
+        model.save(tmp_path / "m.npz")
+        with np.load(tmp_path / "m.npz") as z:
+            meta = json.loads(z["__meta__"].tobytes())
+        assert meta["schema_version"] == schema
+        assert meta["params"]["classifier"].get("phases", 1) == phases
+        assert ("phases" in meta["params"]["classifier"]) == (phases > 1)
+        again = TaskModel.load(tmp_path / "m.npz")
+        assert again.classifier.phases == phases
+        X = model.features_of(demo)[::40]
+        np.testing.assert_allclose(again.classifier.predict_proba(X),
+                                   model.classifier.predict_proba(X), atol=1e-14)  # fmt: skip
 
 
 def test_an_unknown_recovery_strategy_is_refused(demo, model, tmp_path):
@@ -288,7 +311,7 @@ def test_learn_from_several_demonstrations(demo):
         np.testing.assert_allclose(model.detector.means_[k], forces[y == k].mean(axis=0))
     # dwell times are the mean over the demonstrations, not their sum
     per_demo = np.array([[np.sum(d.labels == k) * 1e-3 for k in range(3)] for d in demos])
-    np.testing.assert_allclose(model.classifier.dwell_s_, per_demo.mean(axis=0))
+    np.testing.assert_allclose(model.classifier.dwell_s_.reshape(3, -1).sum(axis=1), per_demo.mean(axis=0))
     assert model.detector.max_force_n_ == pytest.approx(np.linalg.norm(forces, axis=1).max())
 
 
@@ -367,13 +390,13 @@ def test_the_feature_set_is_learnt_stored_and_used_to_classify(demo, tmp_path):
     model.save(tmp_path / "all.npz")
     with np.load(tmp_path / "all.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
-    assert meta["schema_version"] == SCHEMA_VERSION == 4 and meta["params"]["features"][-1] == "angular_velocity"
+    assert meta["schema_version"] == SCHEMA_VERSION == 5 and meta["params"]["features"][-1] == "angular_velocity"
     again = TaskModel.load(tmp_path / "all.npz")
     assert again.features == model.features
     res = classify_recording(again, d6)
     assert res.summary()["accuracy"] > 0.95
     # the paper's features: written as schema 3, as before
-    TaskModel.learn(d6, stiffness=K).save(tmp_path / "paper.npz")
+    TaskModel.learn(d6, stiffness=K, phases=1).save(tmp_path / "paper.npz")
     with np.load(tmp_path / "paper.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
     assert meta["schema_version"] == 3 and "features" not in meta["params"]
@@ -408,7 +431,7 @@ def test_a_detector_on_force_and_torque_is_learnt_stored_and_classifies(demo, tm
     model.save(tmp_path / "w.npz")
     with np.load(tmp_path / "w.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
-    assert meta["schema_version"] == 4 and meta["params"]["detector"]["noise_floor_nm"] == 0.05
+    assert meta["schema_version"] == 5 and meta["params"]["detector"]["noise_floor_nm"] == 0.05
     again = TaskModel.load(tmp_path / "w.npz")
     assert again.detector.wrench
     res = classify_recording(again, d6).summary()
@@ -422,7 +445,7 @@ def test_a_detector_on_force_and_torque_is_learnt_stored_and_classifies(demo, tm
     with pytest.raises(ConfigError, match="detector_features must be one of"):
         TaskModel.learn(d6, stiffness=K, detector_features="torque")
     # a force detector's file is written as before: no torque floor in its parameters
-    TaskModel.learn(d6, stiffness=K).save(tmp_path / "f.npz")
+    TaskModel.learn(d6, stiffness=K, phases=1).save(tmp_path / "f.npz")
     with np.load(tmp_path / "f.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
     assert meta["schema_version"] == 3 and "noise_floor_nm" not in meta["params"]["detector"]

@@ -50,8 +50,9 @@ class LearnConfig(_Kwargs):
     n_basis, alpha, scaled_forcing
         The DMP (paper eq. 1-3): basis functions per axis, the gain ``alpha`` (``beta = alpha/4``),
         and whether the forcing term scales with ``g - y0``.
-    reg_param, temporal_filter
-        The QDA stage classifier: covariance regularisation, and the forward filter over stages.
+    reg_param, temporal_filter, phases
+        The QDA stage classifier: covariance regularisation, the forward filter over stages, and
+        the Gaussians per stage (one per ``1/phases`` of its duration; the paper: 1).
     n_sigma, noise_floor_n, min_sigma_d, statistics, shrinkage, transition_tolerant
         The failure detector (paper eq. 4-5): the threshold ``mean + n_sigma * std`` of the
         demonstrated distances (the paper's 6 sigma), the force noise floor (N) added to each
@@ -71,6 +72,7 @@ class LearnConfig(_Kwargs):
     scaled_forcing: bool = False
     reg_param: float = 0.01
     temporal_filter: bool = False
+    phases: int = 3
     n_sigma: float = 6.0
     noise_floor_n: float = 1.0
     noise_floor_nm: float = 0.05

@@ -963,11 +963,12 @@ class Executor:
 
         tick.warm_up()  # compiles every kernel the tick calls
         clf, det, dmp = self.classifier, self.detector, self.dmp
-        P = tick.LAYOUT.build(K=clf.n_stages_, N=dmp.centers_.shape[0], n=clf.n_features_in_,
-                              **self.dims)  # fmt: skip
+        P = tick.LAYOUT.build(K=clf.n_stages_, Q=clf.n_classes_, N=dmp.centers_.shape[0],
+                              n=clf.n_features_in_, **self.dims)  # fmt: skip
         C = P.zeros("C")
         scalars = {
-            "filter": float(clf.temporal_filter), "tolerant": float(det.transition_tolerant),
+            "filter": float(clf.temporal_filter), "phases": float(clf.phases),
+            "tolerant": float(det.transition_tolerant),
             "persistence": float(det.persistence), "min_force": float(det.min_failure_force_n_),
             "force_limit": self.force_limit_n, "sensor_timeout": self.sensor_timeout_s,
             "max_step": self.max_step, "dt_nominal": self.dt_nominal, "alpha": dmp.alpha,

@@ -50,10 +50,11 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 FORMAT_NAME = "tadmp-model"
-SCHEMA_VERSION = 4
-"""4: the stage classifier's feature set (``params.features``, block names of
-:mod:`tadmp.core.features`), written only when it is not the paper's (a model with the paper's
-features is still written as schema 3); 3: an optional orientation part
+SCHEMA_VERSION = 5
+"""5: stage phases (``params.classifier.phases``, several Gaussians per stage; the classifier's
+arrays hold a row per phase), written only with more than one phase; 4: the stage classifier's
+feature set (``params.features``, block names of :mod:`tadmp.core.features`), written only when it
+is not the paper's (a one-phase model with the paper's features is still written as schema 3); 3: an optional orientation part
 (``params.orientation``, arrays ``orientation.*``: a :class:`~tadmp.core.orientation.CartesianDMP`);
 2: the recovery strategy is named (``params.recovery``: strategy, params); 1 stored the spiral's
 parameters as ``params.spiral`` and loads as the spiral strategy with them. Files of schema 1 to 3
@@ -230,6 +231,7 @@ class TaskModel:
         stiffness: FloatArray | tuple[float, float, float] | None = None,
         reg_param: float = LEARN.reg_param,
         temporal_filter: bool = LEARN.temporal_filter,
+        phases: int = LEARN.phases,
         n_sigma: float = LEARN.n_sigma,
         noise_floor_n: float = LEARN.noise_floor_n,
         min_sigma_d: float = LEARN.min_sigma_d,
@@ -299,6 +301,11 @@ class TaskModel:
             ``noise_floor_nm``, N m). Measured on HIRO (``benchmarks/feature_sets.py``): the torque
             changes neither the false alarms nor the detections. A detector on the wrench needs the
             torque in every recording and observation, and runs the numpy tick.
+        phases : int
+            Gaussians per stage in the classifier, one per ``1/phases`` of the stage's duration
+            (:class:`StageClassifier`; 1: the paper). tadmp's default 3: a model from three
+            simulated demonstrations classifies a fourth at 99 % instead of 89 %
+            (``benchmarks/several_demos.py``).
         Other parameters go to :class:`DMP`, :class:`StageClassifier` and :class:`FailureDetector`.
         """
         check_strategy(recovery_strategy)
@@ -343,8 +350,9 @@ class TaskModel:
         X = np.vstack([recording_features(d, blocks) for d in demos])
         y = np.concatenate([d.require_labels() for d in demos])
         forces = np.vstack([detector_input(d, wrench) for d in demos])
-        clf = StageClassifier(reg_param=reg_param, temporal_filter=temporal_filter)
-        clf.fit(X, y, dt=demo.sample_period, n_recordings=len(demos))
+        clf = StageClassifier(reg_param=reg_param, temporal_filter=temporal_filter, phases=phases)
+        clf.fit(X, y, dt=demo.sample_period, n_recordings=len(demos),
+                lengths=[d.n_samples for d in demos])  # fmt: skip
         det = FailureDetector(
             n_sigma=n_sigma,
             noise_floor_n=noise_floor_n,
@@ -482,14 +490,18 @@ class TaskModel:
         """Write the model file atomically (see the module docstring for the format)."""
         arrays = self._arrays()
         paper = self.features == PAPER and not self.detector.wrench
+        classifier = self.classifier.get_params()
+        phased = classifier["phases"] != 1
+        if not phased:  # the file an older release reads
+            del classifier["phases"]
         meta = {
             "format": FORMAT_NAME,
-            "schema_version": 3 if paper else SCHEMA_VERSION,
+            "schema_version": SCHEMA_VERSION if phased else 3 if paper else 4,
             "tadmp_version": __version__,
             "stage_names": list(self.stage_names),
             "params": {
                 "dmp": self.dmp.get_params(),
-                "classifier": self.classifier.get_params(),
+                "classifier": classifier,
                 "detector": self.detector.get_params(),
                 "recovery": {"strategy": self.recovery_strategy, "params": self.recovery_params},
                 "resume_stage": self.resume_stage,

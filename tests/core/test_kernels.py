@@ -76,7 +76,8 @@ def test_compiled_batch_equals_numpy_and_sklearn(model, demo, tolerant):
     fast = clf.predict_proba(X)
     clf.fast_batch = False
     slow = clf.predict_proba(X)
-    ref = clf.qda_.predict_proba((X - clf.scaler_mean_) / clf.scaler_scale_)
+    per_class = clf.qda_.predict_proba((X - clf.scaler_mean_) / clf.scaler_scale_)
+    ref = per_class.reshape(X.shape[0], clf.n_stages_, -1).sum(axis=2)  # a stage: its phases
     assert np.abs(fast - slow).max() < 1e-9 and np.abs(fast - ref).max() < 1e-9
     # the folded Cholesky form is the same quadratic form as the whitener's
     clf.fast_batch = True

@@ -98,23 +98,27 @@ def perceive(
     w,
     b,
     const,
-    log_prior,  # classifier: (n, K*n), (K*n,), (K,), (K,); n = 2 P + F features
+    log_prior,  # classifier: (n, Q*n), (Q*n,), (Q,), (Q,); n = 2 P + F features, Q classes
+    phases,  # classes per stage: Q = K * phases
     use_filter,
     belief,
     dwell,
-    dt,  # filter: flag, log belief (K,) in/out, dwell (K,), s
+    dt,  # filter: flag, log belief (Q,) in/out, dwell (Q,), s
     means,
     prec,
     thr,
     tolerant,
     persistence,
-    count,  # detector; count (1,) in/out
+    count,  # detector (K stages); count (1,) in/out
     min_force,  # |F| a failure needs besides the distance (N; 0: none)
+    cpost,  # scratch: the class posterior (Q,)
     post,
-    out,  # outputs: posterior (K,), [distance, threshold, failure, |F|]
+    out,  # outputs: stage posterior (K,), [distance, threshold, failure, |F|]
 ):
-    """Stage posterior (eq. 8, or forward-filtered) and failure test (eqs. 9-10); returns k."""
-    K = const.shape[0]
+    """Stage posterior (eq. 8, or forward-filtered; a stage's is its phases' sum) and failure
+    test (eqs. 9-10); returns k."""
+    Q = const.shape[0]
+    K = post.shape[0]
     n = w.shape[0]
     P = goal.shape[0]
     F = f.shape[0]
@@ -124,51 +128,55 @@ def perceive(
         u[P + F + i] = v[i]
     for i in range(F):
         u[P + i] = f[i]
-    ll = np.empty(K)
-    for k in range(K):
+    ll = np.empty(Q)
+    for c in range(Q):
         acc = 0.0
         for j in range(n):
-            y = -b[k * n + j]
+            y = -b[c * n + j]
             for i in range(n):
-                y += u[i] * w[i, k * n + j]
+                y += u[i] * w[i, c * n + j]
             acc += y * y
-        ll[k] = const[k] - 0.5 * acc
+        ll[c] = const[c] - 0.5 * acc
     if use_filter:
         prev = belief.copy()
-        for k in range(K):
-            ps = dt / max(dwell[k], dt)
+        for c in range(Q):
+            ps = dt / max(dwell[c], dt)
             ps = min(max(ps, 1e-12), 0.5)
-            if k == K - 1:
+            if c == Q - 1:
                 ps = 0.0
-            stay = prev[k] + (math.log1p(-ps))
-            if k > 0:
-                pm = dt / max(dwell[k - 1], dt)
+            stay = prev[c] + (math.log1p(-ps))
+            if c > 0:
+                pm = dt / max(dwell[c - 1], dt)
                 pm = min(max(pm, 1e-12), 0.5)
-                move = prev[k - 1] + math.log(pm)
+                move = prev[c - 1] + math.log(pm)
                 hi = max(stay, move)
                 stay = (
                     hi + math.log(math.exp(stay - hi) + math.exp(move - hi)) if hi > -np.inf else hi
                 )
-            ll[k] += stay
+            ll[c] += stay
     else:
-        for k in range(K):
-            ll[k] += log_prior[k]
+        for c in range(Q):
+            ll[c] += log_prior[c]
     top = ll[0]
-    for k in range(1, K):
-        top = max(top, ll[k])
+    for c in range(1, Q):
+        top = max(top, ll[c])
     total = 0.0
+    for c in range(Q):
+        cpost[c] = math.exp(ll[c] - top)
+        total += cpost[c]
     for k in range(K):
-        post[k] = math.exp(ll[k] - top)
-        total += post[k]
+        post[k] = 0.0
+    for c in range(Q):
+        cpost[c] /= total
+        post[c // phases] += cpost[c]
     best = 0
-    for k in range(K):
-        post[k] /= total
+    for k in range(1, K):
         if post[k] > post[best]:
             best = k
     if use_filter:
         lz = top + math.log(total)
-        for k in range(K):
-            belief[k] = ll[k] - lz
+        for c in range(Q):
+            belief[c] = ll[c] - lz
     d_best, t_best = _judge(f, means, prec, thr, best, tolerant)
     fmag = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
     count[0] = count[0] + 1 if d_best > t_best and fmag > min_force else 0
@@ -352,9 +360,10 @@ def warm_up() -> None:
     K, n = 2, 9
     post, out, cnt = np.zeros(K), np.zeros(4), np.zeros(1, dtype=np.int64)
     z3 = np.zeros(3)
-    perceive(z3, z3, z3, z3, np.eye(n, K * n), np.zeros(K * n), np.zeros(K), np.zeros(K),
+    perceive(z3, z3, z3, z3, np.eye(n, K * n), np.zeros(K * n), np.zeros(K), np.zeros(K), 1,
              True, np.zeros(K), np.ones(K), 1e-3, np.zeros((K, 3)),
-             np.stack([np.eye(3)] * K), np.ones(K), True, 1, cnt, 0.0, post, out)  # fmt: skip
+             np.stack([np.eye(3)] * K), np.ones(K), True, 1, cnt, 0.0, np.zeros(K), post,
+             out)  # fmt: skip
     x, vv = np.zeros(3), np.zeros(3)
     dmp_step(x, vv, z3, np.ones(3), 0.0, 1.0, 48.0, 12.0, 4.6, np.ones(4), np.ones(4),
              np.zeros((3, 4)), 1e-3, 8)  # fmt: skip

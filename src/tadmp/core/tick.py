@@ -9,7 +9,8 @@ whole tick in one call on three packed vectors:
 
 - ``C`` (float64): constants of the model and the executor's settings (scalars, then arrays);
 - ``S`` (float64): the online state of the execution (scalars, then arrays);
-- ``at`` (int64): the dimensions ``K``, ``N``, ``n`` and where each array block starts.
+- ``at`` (int64): the dimensions ``K`` (stages), ``Q`` (classifier classes), ``N``, ``n`` and
+  where each array block starts.
 
 It returns the stage index (``>= 0``) after a complete tick, or a negative
 :class:`tadmp.core.modes.HandBack` code where a row of the mode table may fire: the Python
@@ -56,6 +57,7 @@ SEARCH_END, PHASE_END = int(HandBack.SEARCH_END), int(HandBack.PHASE_END)
 # "spiral" the spiral search's state (packed and taken back while searching).
 LAYOUT = Layout()
 DIM_K = LAYOUT.dim("K")  # stages
+DIM_Q = LAYOUT.dim("Q")  # classifier classes: K stages times their phases
 DIM_N = LAYOUT.dim("N")  # basis functions
 DIM_NF = LAYOUT.dim("n")  # features (P position + F force + P velocity)
 DIM_P = LAYOUT.dim("P")  # position axes: the DMP's, the observation's, the command's
@@ -64,6 +66,7 @@ _C = LAYOUT.vector("C")  # constants of the model and the executor's settings
 _S = LAYOUT.vector("S")  # the online state of one execution
 
 CF_FILTER = _C.scalar("filter")
+CF_PHASES = _C.scalar("phases")
 CF_TOLERANT = _C.scalar("tolerant")
 CF_PERSIST = _C.scalar("persistence")
 CF_MIN_FORCE = _C.scalar("min_force")
@@ -95,11 +98,11 @@ CF_SP_AXIAL_BOUND = _C.scalar("spiral.axial_bound_m")
 CF_SP_DESCENT_BOUND = _C.scalar("spiral.descent_bound_m")
 CF_SP_LATERAL_BOUND = _C.scalar("spiral.lateral_bound_m")
 CF_SP_TIMEOUT = _C.scalar("spiral.timeout_s")
-OC_W = _C.block("w", ("n", "K", "n"))  # whiteners with the standardisation folded in
-OC_B = _C.block("b", ("K", "n"))
-OC_CONST = _C.block("const", "K")
-OC_PRIOR = _C.block("prior", "K")
-OC_DWELL = _C.block("dwell", "K")
+OC_W = _C.block("w", ("n", "Q", "n"))  # whiteners with the standardisation folded in
+OC_B = _C.block("b", ("Q", "n"))
+OC_CONST = _C.block("const", "Q")
+OC_PRIOR = _C.block("prior", "Q")
+OC_DWELL = _C.block("dwell", "Q")
 OC_MEANS = _C.block("means", ("K", "F"))
 OC_PREC = _C.block("prec", ("K", "F", "F"))
 OC_THR = _C.block("thr", "K")
@@ -133,7 +136,7 @@ SP_S_TIME = _S.scalar("spiral.s_time", "spiral")
 SP_THETA = _S.scalar("spiral.theta", "spiral")
 SP_RADIUS = _S.scalar("spiral.radius", "spiral")
 SP_COND = _S.scalar("spiral.cond_since", "spiral")  # NaN: no aligned-looking force yet
-OS_BELIEF = _S.block("belief", "K")
+OS_BELIEF = _S.block("belief", "Q")
 OS_GOAL_F = _S.block("goal_f", "P")
 OS_FRAME = _S.block("frame", "P")
 OS_RATE = _S.block("rate", "P")
@@ -148,6 +151,7 @@ OS_GOAL = _S.block("goal", "P", "input")
 OS_AMP = _S.block("amp", "P", "input")
 OS_HOLD = _S.block("hold", 2, "input")
 OS_POST = _S.block("post", "K", "output")
+OS_CPOST = _S.block("class_post", "Q", "scratch")
 OS_V_REL = _S.block("v_rel", "P", "scratch")  # velocity relative to the moving goal frame
 OS_DELTA = _S.block("delta", "P", "scratch")  # the bounded setpoint step
 OS_TARGET = _S.block("target", "P", "output")
@@ -193,14 +197,15 @@ def steady_tick(C, at, S, p, v, f, t, row):
         for j in range(P):
             vv[j] = v[j] - rate[j]
     post = _block(S, at, OS_POST, K)
+    Q = at[DIM_Q]
     k = perceive(
-        p, vv, f, _block(S, at, OS_GOAL_F, P), _block(C, at, OC_W, n * K * n).reshape((n, K * n)),
-        _block(C, at, OC_B, K * n), _block(C, at, OC_CONST, K), _block(C, at, OC_PRIOR, K),
-        C[CF_FILTER] > 0.0, _block(S, at, OS_BELIEF, K), _block(C, at, OC_DWELL, K), dt,
-        _block(C, at, OC_MEANS, F * K).reshape((K, F)),
+        p, vv, f, _block(S, at, OS_GOAL_F, P), _block(C, at, OC_W, n * Q * n).reshape((n, Q * n)),
+        _block(C, at, OC_B, Q * n), _block(C, at, OC_CONST, Q), _block(C, at, OC_PRIOR, Q),
+        int(C[CF_PHASES]), C[CF_FILTER] > 0.0, _block(S, at, OS_BELIEF, Q),
+        _block(C, at, OC_DWELL, Q), dt, _block(C, at, OC_MEANS, F * K).reshape((K, F)),
         _block(C, at, OC_PREC, F * F * K).reshape((K, F, F)), _block(C, at, OC_THR, K),
-        C[CF_TOLERANT] > 0.0, C[CF_PERSIST], S[SF_COUNT : SF_COUNT + 1], C[CF_MIN_FORCE], post,
-        S[SF_D : SF_D + 4],
+        C[CF_TOLERANT] > 0.0, C[CF_PERSIST], S[SF_COUNT : SF_COUNT + 1], C[CF_MIN_FORCE],
+        _block(S, at, OS_CPOST, Q), post, S[SF_D : SF_D + 4],
     )  # fmt: skip
     S[SF_K] = k
     if S[SF_FMAG] > C[CF_FORCE_LIMIT]:
@@ -322,8 +327,9 @@ def _spiral_step(C, at, S, p, f, t, target):
 
 def warm_up() -> None:
     """Compile (or load from the cache) :func:`steady_tick` for the layout the executor uses."""
-    P = LAYOUT.build(K=2, N=4, n=9, P=3, F=3)
+    P = LAYOUT.build(K=2, Q=2, N=4, n=9, P=3, F=3)
     C, S = P.zeros("C"), P.zeros("S")
+    C[CF_PHASES] = 1.0
     C[P.slice("C", "dwell")] = 1.0
     C[P.slice("C", "thr")] = 1.0
     C[CF_TIMEOUT] = 1.0
