@@ -54,7 +54,8 @@ SCHEMA_VERSION = 5
 """5: stage phases (``params.classifier.phases``, several Gaussians per stage; the classifier's
 arrays hold a row per phase), written only with more than one phase; 4: the stage classifier's
 feature set (``params.features``, block names of :mod:`tadmp.core.features`), written only when it
-is not the paper's (a one-phase model with the paper's features is still written as schema 3); 3: an optional orientation part
+is not the paper's (a one-phase model with the paper's features is still written as schema 3);
+3: an optional orientation part
 (``params.orientation``, arrays ``orientation.*``: a :class:`~tadmp.core.orientation.CartesianDMP`);
 2: the recovery strategy is named (``params.recovery``: strategy, params); 1 stored the spiral's
 parameters as ``params.spiral`` and loads as the spiral strategy with them. Files of schema 1 to 3
