@@ -184,7 +184,9 @@ def test_an_older_file_loads_and_runs_as_it_did(demo, version, spiral):
         want = expected[name]
         assert ex.status.mode == want["mode"] and len(ex.log) == want["ticks"]
         assert [e.kind for e in ex.log.events] == [k for _, k in want["events"]]
-        np.testing.assert_allclose([e.t for e in ex.log.events], [t for t, _ in want["events"]], atol=1e-9)
+        np.testing.assert_allclose(
+            [e.t for e in ex.log.events], [t for t, _ in want["events"]], atol=1e-9
+        )
         assert ex.status.recovery_radius_m == pytest.approx(want["recovery_radius_m"], abs=1e-9)
         np.testing.assert_allclose(ex.log["command_position"][-1], want["final_command"], atol=1e-9)
 
@@ -225,10 +227,31 @@ def test_stage_phases_are_stored_and_a_one_phase_model_is_written_as_before(demo
                                    model.classifier.predict_proba(X), atol=1e-14)  # fmt: skip
 
 
+def test_a_stage_too_short_for_its_phases_gets_fewer(demo):
+    import dataclasses
+
+    from fake_robot import K
+    from tadmp import ConfigError
+
+    labels = demo.labels.copy()
+    ins = int(np.argmax(labels == 2))
+    labels[ins + 25 :] = 2  # alignment: 25 samples, room for two phases of more than 9
+    labels[ins : ins + 25] = 1
+    labels[:ins] = np.where(labels[:ins] == 1, 0, labels[:ins])
+    short = dataclasses.replace(demo, labels=labels)
+    assert TaskModel.learn(short, stiffness=K).classifier.phases == 2
+    assert TaskModel.learn(demo, stiffness=K, phases=2).classifier.n_classes_ == 6
+    with pytest.raises(ConfigError, match="phases"):
+        TaskModel.learn(demo, stiffness=K, phases=0)
+
+
 def test_an_unknown_recovery_strategy_is_refused(demo, model, tmp_path):
     from tadmp.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="unknown recovery strategy 'tilt'; strategies: \\['rotational', 'spiral'\\]"):
+    with pytest.raises(
+        ConfigError,
+        match="unknown recovery strategy 'tilt'; strategies: \\['rotational', 'spiral'\\]",
+    ):
         TaskModel.learn(demo, recovery_strategy="tilt")
     import dataclasses
 
@@ -271,7 +294,9 @@ def test_a_pressing_demonstration_without_stiffness_warns_once(demo):
         warnings.simplefilter("always")
         TaskModel.learn(pressing(0.9))  # shorter than PRESS_TIME_S: not pressing
         TaskModel.learn(pressing(5.0), stiffness=np.array([3000.0, 3000.0, 2000.0]))
-        stiff = TaskModel.learn(pressing(5.0).replace(stiffness=np.ones(3)), measured_positions=True)
+        stiff = TaskModel.learn(
+            pressing(5.0).replace(stiffness=np.ones(3)), measured_positions=True
+        )
     assert stiff.info["stiffness"] is None  # a stiff robot: the measured positions, as asked
     assert not [w for w in caught if issubclass(w.category, StiffnessWarning)]
     with warnings.catch_warnings(record=True) as caught:
@@ -311,7 +336,9 @@ def test_learn_from_several_demonstrations(demo):
         np.testing.assert_allclose(model.detector.means_[k], forces[y == k].mean(axis=0))
     # dwell times are the mean over the demonstrations, not their sum
     per_demo = np.array([[np.sum(d.labels == k) * 1e-3 for k in range(3)] for d in demos])
-    np.testing.assert_allclose(model.classifier.dwell_s_.reshape(3, -1).sum(axis=1), per_demo.mean(axis=0))
+    np.testing.assert_allclose(
+        model.classifier.dwell_s_.reshape(3, -1).sum(axis=1), per_demo.mean(axis=0)
+    )
     assert model.detector.max_force_n_ == pytest.approx(np.linalg.norm(forces, axis=1).max())
 
 
@@ -320,16 +347,24 @@ def test_demonstrations_that_cannot_be_learnt_together_are_refused(demo, tmp_pat
     from tadmp.errors import ConfigError, DataError
 
     slow = synthetic_demo(seed=1, rate_hz=200.0).replace(source="slow.csv")
-    with pytest.raises(DataError, match=r"slow.csv: sampled at 200 Hz, the reference demonstration at 1000 Hz"):
+    with pytest.raises(
+        DataError, match=r"slow.csv: sampled at 200 Hz, the reference demonstration at 1000 Hz"
+    ):
         TaskModel.learn([demo, slow])
     renamed = demo.replace(stage_names=("free", "touch", "in"), source="renamed.csv")
-    with pytest.raises(DataError, match=r"renamed.csv: its stages \['free', 'touch', 'in'\] differ"):
+    with pytest.raises(
+        DataError, match=r"renamed.csv: its stages \['free', 'touch', 'in'\] differ"
+    ):
         TaskModel.learn([demo, renamed])
     unlabelled = demo.replace(labels=None, source="bare.csv")
     with pytest.raises(DataError, match="bare.csv"):
         TaskModel.learn([demo, unlabelled])
-    no_alignment = demo.replace(labels=np.where(demo.labels == 1, 2, demo.labels), source="skip.csv")
-    assert TaskModel.learn([demo, no_alignment]).info["n_demonstrations"] == 2  # others may skip one
+    no_alignment = demo.replace(
+        labels=np.where(demo.labels == 1, 2, demo.labels), source="skip.csv"
+    )
+    assert (
+        TaskModel.learn([demo, no_alignment]).info["n_demonstrations"] == 2
+    )  # others may skip one
     with pytest.raises(DataError, match=r"skip.csv: stage\(s\) \['alignment'\] have fewer than 2"):
         TaskModel.learn([demo, no_alignment], reference=1)  # the reference shows every stage
     with pytest.raises(ConfigError, match="reference must index one of the 2"):
@@ -390,7 +425,10 @@ def test_the_feature_set_is_learnt_stored_and_used_to_classify(demo, tmp_path):
     model.save(tmp_path / "all.npz")
     with np.load(tmp_path / "all.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
-    assert meta["schema_version"] == SCHEMA_VERSION == 5 and meta["params"]["features"][-1] == "angular_velocity"
+    assert (
+        meta["schema_version"] == SCHEMA_VERSION == 5
+        and meta["params"]["features"][-1] == "angular_velocity"
+    )
     again = TaskModel.load(tmp_path / "all.npz")
     assert again.features == model.features
     res = classify_recording(again, d6)

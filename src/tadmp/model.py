@@ -31,7 +31,7 @@ from tadmp.core.features import PAPER, angular_velocity, feature_set, stage_feat
 from tadmp.core.orientation import CartesianDMP
 from tadmp.core.recovery import check_strategy
 from tadmp.core.signal import smooth_derivatives
-from tadmp.core.stages import StageClassifier
+from tadmp.core.stages import StageClassifier, check_phases, phases_that_fit
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import ConfigError, DataError, ModelFileError, StiffnessWarning, TadmpError
 
@@ -304,7 +304,9 @@ class TaskModel:
             torque in every recording and observation, and runs the numpy tick.
         phases : int
             Gaussians per stage in the classifier, one per ``1/phases`` of the stage's duration
-            (:class:`StageClassifier`; 1: the paper). tadmp's default 3: a model from three
+            (:class:`StageClassifier`; 1: the paper), or fewer when the labels are too short for
+            them (every phase needs more samples than there are features; ``model.classifier.phases``
+            says how many were fitted). tadmp's default 3: a model from three
             simulated demonstrations classifies a fourth at 99 % instead of 89 %
             (``benchmarks/several_demos.py``).
         Other parameters go to :class:`DMP`, :class:`StageClassifier` and :class:`FailureDetector`.
@@ -351,9 +353,11 @@ class TaskModel:
         X = np.vstack([recording_features(d, blocks) for d in demos])
         y = np.concatenate([d.require_labels() for d in demos])
         forces = np.vstack([detector_input(d, wrench) for d in demos])
-        clf = StageClassifier(reg_param=reg_param, temporal_filter=temporal_filter, phases=phases)
-        clf.fit(X, y, dt=demo.sample_period, n_recordings=len(demos),
-                lengths=[d.n_samples for d in demos])  # fmt: skip
+        lengths = [d.n_samples for d in demos]
+        clf = StageClassifier(reg_param=reg_param, temporal_filter=temporal_filter,
+                              phases=phases_that_fit(y, check_phases(phases), lengths,
+                                                     min_samples=X.shape[1] + 1))  # fmt: skip
+        clf.fit(X, y, dt=demo.sample_period, n_recordings=len(demos), lengths=lengths)
         det = FailureDetector(
             n_sigma=n_sigma,
             noise_floor_n=noise_floor_n,

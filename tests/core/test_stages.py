@@ -4,7 +4,7 @@ import pytest
 from tadmp import StageClassifier
 from tadmp.core.features import stage_features
 from tadmp.core.segments import accuracy
-from tadmp.core.stages import phase_classes
+from tadmp.core.stages import phase_classes, phases_that_fit
 from tadmp.errors import ConfigError, DataError, NotFittedError
 
 
@@ -66,6 +66,18 @@ def test_phases_follow_a_stage_that_one_gaussian_stretches_over(xy):
     Xd, yd = xy
     a, b = StageClassifier(phases=1).fit(Xd, yd), StageClassifier(phases=3).fit(Xd, yd)
     np.testing.assert_allclose(b.dwell_s_.reshape(3, 3).sum(axis=1), a.dwell_s_)
+
+
+def test_the_phases_that_fit_short_stages():
+    """Every phase needs 2 samples: a stage of one sample in the only recording allows one phase;
+    beside a recording where it lasts longer, its phases come from that one."""
+    short = np.r_[[0] * 10, [1], [2] * 10]
+    assert phases_that_fit(short, 3) == 1
+    assert phases_that_fit(np.r_[[0] * 10, [1] * 4, [2] * 10], 3) == 2
+    both = np.r_[short, [0] * 10, [1] * 6, [2] * 10]
+    assert phases_that_fit(both, 3, [21, 26]) == 3
+    assert phases_that_fit(both, 1, [21, 26]) == 1
+    assert phases_that_fit(both, 3, [21, 26], min_samples=5) == 1
 
 
 def test_phase_errors(xy):

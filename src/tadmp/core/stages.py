@@ -12,7 +12,7 @@ from tadmp._validation import check_positive, check_range
 from tadmp.config import LEARN
 from tadmp.errors import ConfigError, DataError, NotFittedError
 
-__all__ = ["StageClassifier", "phase_classes"]
+__all__ = ["StageClassifier", "phase_classes", "phases_that_fit"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -116,10 +116,7 @@ class StageClassifier:
         from sklearn.discriminant_analysis import QuadraticDiscriminantAnalysis
 
         check_range(self.reg_param, "reg_param", 0.0, 1.0)
-        if isinstance(self.phases, bool) or not isinstance(self.phases, (int, np.integer)):
-            raise ConfigError(f"phases must be an integer >= 1, got {self.phases!r}")
-        if not 1 <= int(self.phases) <= 20:
-            raise ConfigError(f"phases must be in 1..20, got {self.phases!r}")
+        check_phases(self.phases)
         if dt is None and self.temporal_filter:
             raise ConfigError(
                 "the temporal filter needs the sample period: fit(X, y, dt=seconds_per_sample)"
@@ -374,6 +371,15 @@ class StageClassifier:
         return clf
 
 
+def check_phases(phases: object) -> int:
+    """``phases`` as an int in 1..20, or a :class:`ConfigError`."""
+    if isinstance(phases, bool) or not isinstance(phases, (int, np.integer)):
+        raise ConfigError(f"phases must be an integer in 1..20, got {phases!r}")
+    if not 1 <= int(phases) <= 20:
+        raise ConfigError(f"phases must be in 1..20, got {phases!r}")
+    return int(phases)
+
+
 def phase_classes(labels: IntArray, phases: int, lengths: Sequence[int] | None = None) -> IntArray:
     """The class of each sample (n,): ``stage * phases + phase``, where the phase is which
     ``1/phases`` of its run of equal labels (within its recording, ``lengths`` (n_recordings,)
@@ -393,3 +399,17 @@ def phase_classes(labels: IntArray, phases: int, lengths: Sequence[int] | None =
             phase[start + a : start + b] = np.minimum(np.arange(b - a) * M // (b - a), M - 1)
         start += int(n)
     return y * M + phase
+
+
+def phases_that_fit(
+    labels: IntArray, phases: int, lengths: Sequence[int] | None = None, min_samples: int = 2
+) -> int:
+    """The largest number of phases up to ``phases`` for which every class of
+    :func:`phase_classes` has at least ``min_samples`` samples (scikit-learn's QDA wants more
+    samples than features in each class). 1 when not even two phases per stage fit."""
+    y = np.asarray(labels, dtype=np.int64)
+    K = int(y.max()) + 1 if y.size else 1
+    for m in range(int(phases), 1, -1):
+        if np.all(np.bincount(phase_classes(y, m, lengths), minlength=K * m) >= min_samples):
+            return m
+    return 1
