@@ -9,6 +9,7 @@ pytest.importorskip("matplotlib")
 pytest.importorskip("hmmlearn")
 
 from tadmp.cli import main
+from tadmp.eval.baselines import PHASED
 from tadmp.eval.experiments import build_specs
 
 SECTIONS = ("demonstration", "classification", "intervals", "goals", "detection", "recovery", "summary",
@@ -35,10 +36,11 @@ def test_report_and_metrics_hold_every_section(quick):
     # the report references every figure it wrote, and every figure exists
     for png in quick.glob("*.png"):
         assert f"({png.name})" in report, png.name
-    for name in ("classification.png", "recovery.png", "n_sigma_sweep.png", "goals.png", "demonstration.png"):
+    for name in ("classification.png", "recovery.png", "n_sigma_sweep.png", "goals.png", "demonstration.png",
+                 "roc.png"):
         assert (quick / name).stat().st_size > 5000
     acc = metrics["classification"]["accuracy"]
-    assert set(acc) >= {"QDA (paper, per sample)", "QDA + left-to-right filter (tadmp)", "LDA",
+    assert set(acc) >= {"QDA (paper, per sample)", PHASED, "QDA + left-to-right filter (tadmp)", "LDA",
                         "Gaussian naive Bayes", "left-to-right HMM (hmmlearn, Viterbi, offline)"}  # fmt: skip
     assert acc["QDA (paper, per sample)"]["mean"] > 0.9
     by_offset = {r["offset_mm"]: r for r in metrics["recovery"]["norecovery"]}
@@ -61,6 +63,20 @@ def test_report_and_metrics_hold_every_section(quick):
     assert yaw6["norecovery"]["success_rate"] == 0.0 and yaw6["spiral"]["success_rate"] == 0.0
     assert yaw6["auto"]["success_rate"] == 1.0 and yaw6["auto"]["runs"] == 2
     assert rot["auto"]["recovery_time_s_max"] < 15.0
+    # the detectors side by side: a ROC per detector over both causes; tadmp's default operating
+    # point is the one section 5's variant table measures
+    from tadmp.eval.experiments import DETECTORS
+
+    roc, delay, fa = (metrics["detection"][k] for k in ("roc", "delay", "false_alarms"))
+    assert set(roc) == set(DETECTORS.values())
+    for name in DETECTORS.values():
+        assert 0.0 <= roc[name]["auc"] <= 1.0 and set(roc[name]["by_cause"]) == {"lateral offset", "grasp yaw"}
+        assert roc[name]["by_cause"]["grasp yaw"]["n_failures"] >= 1
+    tadmp_name = DETECTORS["tadmp"]
+    assert fa[tadmp_name]["runs_flagged"] == round(default["false_alarm_rate"] * default["n_nominal"])
+    assert delay[tadmp_name]["by_cause"]["lateral offset"]["detected"] == round(default["detection_rate"] * default["n_jams"])
+    assert roc[tadmp_name]["by_cause"]["lateral offset"]["n_failures"] == default["n_jams"]
+    assert "### Against baseline detectors" in report
 
 
 def test_every_experiment_runs_on_several_demonstrations(quick):
@@ -70,8 +86,9 @@ def test_every_experiment_runs_on_several_demonstrations(quick):
     assert demos[0]["model_sha256_12"] != demos[1]["model_sha256_12"]  # each its own model
     assert metrics["n_trials"] == 2 * len(build_specs(True, 20))
     h0 = demos[0]["metrics"]
-    qda0 = metrics["classification"]["accuracy"]["QDA (paper, per sample)"]
-    assert h0["stage_accuracy_mean"] == qda0["mean"]  # the top level is demonstration 0's
+    acc0 = metrics["classification"]["accuracy"]
+    assert h0["stage_accuracy_mean"] == acc0[PHASED]["mean"]  # the top level is demonstration 0's
+    assert h0["stage_accuracy_paper_mean"] == acc0["QDA (paper, per sample)"]["mean"]
     across = metrics["across_demonstrations"]
     accs = [d["metrics"]["stage_accuracy_mean"] for d in demos]
     assert across["stage_accuracy_mean"]["mean"] == pytest.approx(sum(accs) / 2)

@@ -1,5 +1,6 @@
-"""Stage classifiers compared on the same trials: the paper's QDA, QDA with tadmp's temporal filter,
-and the obvious alternatives (LDA, Gaussian naive Bayes, a left-to-right Gaussian HMM)."""
+"""Stage classifiers compared on the same trials: the paper's QDA, tadmp's QDA with phases, the
+paper's QDA with tadmp's temporal filter, and the obvious alternatives (LDA, Gaussian naive Bayes,
+a left-to-right Gaussian HMM)."""
 
 from __future__ import annotations
 
@@ -8,11 +9,15 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from tadmp.config import LEARN
 from tadmp.core.features import stage_features
 from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
 
-__all__ = ["fit_baselines"]
+__all__ = ["PHASED", "fit_baselines"]
+
+PHASED = f"QDA, {LEARN.phases} phases per stage (tadmp)"
+"""The name of tadmp's default classifier among the baselines."""
 
 Predictor = Callable[[NDArray[np.float64], float], NDArray[np.int64]]
 
@@ -26,14 +31,16 @@ def fit_baselines(demo: Demonstration, reg_param: float = 0.01) -> dict[str, Pre
     X = stage_features(demo.position, demo.force, demo.v, demo.p_goal)
     y = demo.require_labels()
     dt = demo.sample_period
-    qda = StageClassifier(reg_param=reg_param).fit(X, y, dt=dt)
-    filt = StageClassifier(reg_param=reg_param, temporal_filter=True).fit(X, y, dt=dt)
+    qda = StageClassifier(reg_param=reg_param, phases=1).fit(X, y, dt=dt)
+    phased = StageClassifier(reg_param=reg_param).fit(X, y, dt=dt)
+    filt = StageClassifier(reg_param=reg_param, temporal_filter=True, phases=1).fit(X, y, dt=dt)
     mean, scale = qda.scaler_mean_, qda.scaler_scale_
     Z = (X - mean) / scale
     lda = LinearDiscriminantAnalysis(solver="lsqr", shrinkage="auto").fit(Z, y)
     gnb = GaussianNB().fit(Z, y)
     out: dict[str, Predictor] = {
         "QDA (paper, per sample)": lambda X_, dt_: qda.predict(X_, dt=dt_),
+        PHASED: lambda X_, dt_: phased.predict(X_, dt=dt_),
         "QDA + left-to-right filter (tadmp)": lambda X_, dt_: filt.predict(X_, dt=dt_),
         "LDA": lambda X_, dt_: lda.predict((X_ - mean) / scale).astype(np.int64),
         "Gaussian naive Bayes": lambda X_, dt_: gnb.predict((X_ - mean) / scale).astype(np.int64),

@@ -26,14 +26,22 @@ from tadmp.core.features import stage_features
 from tadmp.core.segments import accuracy, monotone_intervals, transition_errors
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import ConfigError
-from tadmp.eval.baselines import fit_baselines
+from tadmp.eval.baselines import PHASED, fit_baselines
+from tadmp.eval.detection import (
+    Detector,
+    ForceThreshold,
+    HmmLikelihood,
+    Run,
+    StageDistance,
+    compare,
+)
 from tadmp.eval.stats import summarise, wilson
 from tadmp.eval.trials import TrialSpec, load_arrays, run_all
 from tadmp.model import TaskModel
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
 
-__all__ = ["DEFAULT_DEMOS", "build_specs", "evaluate"]
+__all__ = ["DEFAULT_DEMOS", "DETECTORS", "build_specs", "evaluate"]
 
 
 def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
@@ -95,13 +103,14 @@ def _rotational_specs(quick: bool) -> list[TrialSpec]:
         for off in offsets:
             for d in dirs if off else dirs[:1]:
                 name = f"{yaw:+.0f}deg_{off:.0f}mm_{d:.0f}deg"
-                kw = dict(offset_mm=off, direction_deg=d, yaw_deg=yaw, seed=13)
-                specs.append(TrialSpec("rotational", "auto_" + name, strategy="auto", **kw))  # type: ignore[arg-type]
+                kw: dict[str, Any] = dict(offset_mm=off, direction_deg=d, yaw_deg=yaw, seed=13)
+                specs.append(TrialSpec("rotational", "auto_" + name, strategy="auto", **kw))
                 if d != dirs[0]:
                     continue
-                specs.append(TrialSpec("rotational", "norecovery_" + name, recovery=False, **kw))  # type: ignore[arg-type]
+                specs.append(TrialSpec("rotational", "norecovery_" + name, recovery=False,
+                                       keep_arrays=True, **kw))  # fmt: skip
                 if yaw in (0.0, 6.0) and not (quick and off):
-                    specs.append(TrialSpec("rotational", "spiral_" + name, strategy="spiral", **kw))  # type: ignore[arg-type]
+                    specs.append(TrialSpec("rotational", "spiral_" + name, strategy="spiral", **kw))
     return specs
 
 
@@ -253,7 +262,55 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
         hit = [bool(flags(det, a).any()) for _s, a in jams]
         res["n_sigma_sweep"].append({"n_sigma": n_sigma, "false_alarm_rate": float(np.mean(fa)) if fa else math.nan,
                                      "detection_rate": float(np.mean(hit)) if hit else math.nan})  # fmt: skip
+    yaw_jams = [a for s, r in _by(results, specs, "rotational", "norecovery")
+                if s.yaw_deg != 0.0 and not r["summary"]["success"]
+                for a in [load_arrays(out, s)]]  # fmt: skip
+    res.update(_baselines(model, demo, nominal, {"lateral offset": [a for _s, a in jams],
+                                                 "grasp yaw": yaw_jams}, jam_onset))  # fmt: skip
     return res
+
+
+DETECTORS = {
+    "tadmp": TADMP_DETECTOR,
+    "paper": "paper (per stage, 1 sample, predicted stage only)",
+    "force": "force threshold (|F| over the demonstration's largest)",
+    "hmm": "HMM log-likelihood (hmmlearn, a state per stage phase)",
+}
+"""The detectors of the ROC comparison (``metrics.json``: ``detection.roc.<name>``)."""
+
+
+def _baselines(
+    model: TaskModel,
+    demo: Demonstration,
+    nominal: list[dict[str, np.ndarray]],
+    failures: dict[str, list[dict[str, np.ndarray]]],
+    onset_s: float,
+) -> dict[str, Any]:
+    """ROC, delays and false alarms of tadmp's detector, the paper's rule, a force threshold and
+    an HMM log-likelihood detector on the logged runs (:mod:`tadmp.eval.detection`)."""
+    labels = demo.require_labels()
+    K = len(model.stage_names)
+    base: dict[str, Any] = {**model.detector.get_params()}
+    tadmp_det = FailureDetector(**{**base, "persistence": LEARN.persistence,
+                                   "force_margin": LEARN.force_margin}).fit(demo.force, labels, K)  # fmt: skip
+    paper_det = FailureDetector(**{**base, "transition_tolerant": False, "persistence": 1,
+                                   "force_margin": None}).fit(demo.force, labels, K)  # fmt: skip
+    hmm = HmmLikelihood(name=DETECTORS["hmm"]).fit(
+        [stage_features(demo.position, demo.force, demo.v, demo.p_goal)], [labels]
+    )
+    detectors: list[Detector] = [
+        StageDistance(DETECTORS["tadmp"], tadmp_det),
+        StageDistance(DETECTORS["paper"], paper_det),
+        ForceThreshold(tadmp_det.max_force_n_, name=DETECTORS["force"]),
+        hmm,
+    ]
+
+    def run(a: dict[str, np.ndarray], onset: float | None) -> Run:
+        X = stage_features(a["position"], a["force"], a["velocity"], model.goal)
+        return Run(a["t"] - a["t"][0], a["force"], a["stage"].astype(np.int64), X, onset)
+
+    return compare(detectors, [run(a, None) for a in nominal],
+                   {c: [run(a, onset_s) for a in rs] for c, rs in failures.items()})  # fmt: skip
 
 
 def _recovery(specs, results) -> dict[str, Any]:
@@ -382,7 +439,7 @@ def _evaluate_demo(
     }
     metrics["classification"] = _classification(model, demo, trials_dir, specs, results)
     metrics["intervals"] = _intervals(model, trials_dir, specs, results)
-    qda_mean = metrics["classification"]["accuracy"]["QDA (paper, per sample)"]["mean"]
+    qda_mean = metrics["classification"]["accuracy"][PHASED]["mean"]
     metrics["goals"] = _goals(model, trials_dir, specs, results, qda_mean)
     metrics["detection"] = _detection(model, demo, trials_dir, specs, results)
     metrics["recovery"] = _recovery(specs, results)
@@ -397,8 +454,10 @@ def _headline(m: dict[str, Any]) -> dict[str, Any]:
     three = next((r for r in m["recovery"]["paper"] if r["offset_mm"] == 3.0), None)
     online = [r["stage_accuracy"] for r in m["goals"]["runs"]]
     out: dict[str, Any] = {
-        "stage_accuracy_mean": acc["QDA (paper, per sample)"]["mean"],
-        "stage_accuracy_min": acc["QDA (paper, per sample)"]["min"],
+        "stage_accuracy_mean": acc[PHASED]["mean"],  # the model's classifier
+        "stage_accuracy_min": acc[PHASED]["min"],
+        "stage_accuracy_paper_mean": acc["QDA (paper, per sample)"]["mean"],
+        "stage_accuracy_paper_min": acc["QDA (paper, per sample)"]["min"],
         "stage_accuracy_filter_mean": acc["QDA + left-to-right filter (tadmp)"]["mean"],
         "goal_runs_succeeded": float(np.mean([r["success"] for r in m["goals"]["runs"]])),
         "goal_runs_online_accuracy_min": float(np.min(online)) if online else math.nan,
@@ -415,6 +474,11 @@ def _headline(m: dict[str, Any]) -> dict[str, Any]:
         out["rotational_success"] = rot["success_rate"]
         out["rotational_recovery_time_median_s"] = rot["recovery_time_s_median"]
         out["rotational_recovery_time_max_s"] = rot["recovery_time_s_max"]
+    for key, name in DETECTORS.items():
+        roc = m["detection"].get("roc", {}).get(name)
+        if roc is not None:
+            out[f"auc_{key}"] = roc["auc"]
+            out[f"delay_median_s_{key}"] = m["detection"]["delay"][name]["default"]["median_s"]
     if det is not None:  # the model's detector (force margin as evaluated)
         out.update(false_alarms=round(det["false_alarm_rate"] * det["n_nominal"]),
                    n_nominal=det["n_nominal"],
@@ -496,6 +560,7 @@ def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
     acc = m["classification"]["accuracy"]
     q = acc["QDA (paper, per sample)"]
     f = acc["QDA + left-to-right filter (tadmp)"]
+    ph = acc[PHASED]
     rec = m["recovery"]
     three = next((r for r in rec["paper"] if r["offset_mm"] == 3.0), None)
     ours_iv = m["intervals"]["predicted_s"]
@@ -513,9 +578,11 @@ def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
             {"quantity": f"stage accuracy across {n} demonstrations", "paper": "one demonstration",
              "ours": f"{100 * a['mean']:.1f} % mean (min {100 * a['min']:.1f} %, 95 % CI "
                      f"{100 * a['ci95'][0]:.1f}-{100 * a['ci95'][1]:.1f} %); lowest trial "
-                     f"{100 * across['stage_accuracy_min']['min']:.1f} %",
-             "how": "each demonstration's model on its nominal trials (mean over trials, then over "
-                    "demonstrations)"},
+                     f"{100 * across['stage_accuracy_min']['min']:.1f} %; the paper's QDA "
+                     f"{100 * across['stage_accuracy_paper_mean']['mean']:.1f} % mean (min "
+                     f"{100 * across['stage_accuracy_paper_mean']['min']:.1f} %)",
+             "how": "each demonstration's model (its classifier: a Gaussian per third of each "
+                    "stage) on its nominal trials (mean over trials, then over demonstrations)"},
             {"quantity": f"false alarms / jams flagged, {n} demonstrations", "paper": "-",
              "ours": "n/a" if fa is None or jam is None else
                      f"{fa['count']}/{fa['of']} nominal runs; {jam['count']}/{jam['of']} jams",
@@ -537,11 +604,13 @@ def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
             })  # fmt: skip
     paper = [
         {"quantity": "overall stage accuracy, one trial (Table II)", "paper": "95 %",
-         "ours": f"{100 * m['intervals']['accuracy']:.1f} % (QDA, trial {m['intervals']['trial']})",
+         "ours": f"{100 * m['intervals']['accuracy']:.1f} % (the model's QDA, trial "
+                 f"{m['intervals']['trial']})",
          "how": "per-sample QDA against ground truth from contact and geometry"},
         {"quantity": "accuracy across trials (Table I)", "paper": "91.8 +- 5.4 % (6 trials)",
          "ours": f"{100 * q['mean']:.1f} +- {100 * q['std']:.1f} % (n = {q['n']}); with the filter "
-                 f"{100 * f['mean']:.1f} +- {100 * f['std']:.1f} %",
+                 f"{100 * f['mean']:.1f} +- {100 * f['std']:.1f} %; tadmp's phases "
+                 f"{100 * ph['mean']:.1f} +- {100 * ph['std']:.1f} %",
          "how": "nominal runs varied by noise, friction +-20 %, grasp offset up to 0.3 mm"},
         {"quantity": "recovery under misalignment", "paper": "up to 3 mm",
          "ours": f"every run succeeded up to {rec['all_succeed_up_to_mm']:.0f} mm; at 3 mm "

@@ -12,7 +12,7 @@ from tadmp._files import atomic_write
 from tadmp.data.demonstration import Demonstration
 from tadmp.data.log import ExecutionLog
 
-__all__ = ["demonstration_figure", "run_figures"]
+__all__ = ["demonstration_figure", "roc_figure", "run_figures"]
 
 STAGE_COLOURS = ("#cfe3f7", "#fde2b8", "#cdebc6", "#e8d0f0", "#f5c6c6", "#dddddd")
 
@@ -169,3 +169,27 @@ def run_figures(
     out.append(d / "yaw.png")
     _save(fig, out[-1])
     return out
+
+
+def roc_figure(roc: dict[str, Any], path: str | os.PathLike[str], title: str = "") -> Path:
+    """ROC curves of the detectors (``roc``: :func:`tadmp.eval.detection.compare`'s ``roc``
+    table): all failures, then one panel per cause."""
+    plt = _plt()
+    causes = sorted({c for r in roc.values() for c in r.get("by_cause", {})})
+    panels = [("all failures", None), *[(c, c) for c in causes]]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4), squeeze=False)
+    for ax, (label, cause) in zip(axes[0], panels, strict=True):
+        for name, r in roc.items():
+            cur = r if cause is None else r["by_cause"].get(cause, {})
+            if not cur.get("fpr"):
+                continue
+            ax.step(cur["fpr"], cur["tpr"], where="post",
+                    label=f"{name.split(' (')[0]} (AUC {cur['auc']:.3f})")  # fmt: skip
+        ax.plot([0, 1], [0, 1], color="0.7", lw=0.8, ls="--")
+        ax.set_xlabel("false-alarm rate (nominal runs)")
+        ax.set_ylabel("detection rate")
+        ax.set_title(f"{title} {label}".strip(), fontsize=10)
+        ax.legend(fontsize=7, loc="lower right")
+    p = Path(path)
+    _save(fig, p)
+    return p

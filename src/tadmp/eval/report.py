@@ -9,7 +9,7 @@ import numpy as np
 
 from tadmp._files import atomic_write
 from tadmp.data.demonstration import Demonstration
-from tadmp.eval.figures import _plt, _save, demonstration_figure
+from tadmp.eval.figures import _plt, _save, demonstration_figure, roc_figure
 from tadmp.eval.trials import TrialSpec, load_arrays
 from tadmp.model import TaskModel
 
@@ -111,6 +111,42 @@ def _figures(
     return figs
 
 
+def _roc_section(d: dict[str, Any], out: Path) -> list[str]:
+    """Section 5's comparison against the baseline detectors: AUC, delays, false alarms."""
+    if "roc" not in d:
+        return []
+    roc_figure(d["roc"], out / "roc.png")
+    causes = sorted({c for r in d["roc"].values() for c in r["by_cause"]})
+    auc = lambda x: "-" if x is None else f"{x:.3f}"
+    sec = lambda x: "-" if x is None else f"{x:.2f}"
+    L = [
+        "### Against baseline detectors (`detection.roc`, `detection.delay`, `detection.false_alarms`)",
+        "",
+        "ROC over each detector's threshold (nominal runs against failures), delays after the "
+        "demonstrated insertion start at the detector's default threshold and at the lowest "
+        "threshold with no false alarm on these nominal runs.",
+        "",
+        "![roc](roc.png)",
+        "",
+        "| detector | AUC, all | "
+        + " | ".join(f"AUC, {c}" for c in causes)
+        + " | nominal runs flagged (default) | alarms per nominal run | detected (default) "
+        "| delay median / p90 [s] | detected at zero false alarms | its delay median [s] |",
+        "|---|---|" + "---|" * len(causes) + "---|---|---|---|---|---|",
+    ]
+    for name, r in d["roc"].items():
+        dl, fa = d["delay"][name], d["false_alarms"][name]
+        z = dl["zero_false_alarms"]
+        L.append(
+            f"| {name} | {auc(r['auc'])} | "
+            + " | ".join(auc(r["by_cause"][c]["auc"]) for c in causes)
+            + f" | {fa['runs_flagged']}/{fa['n_nominal']} | {fa['alarms_per_nominal_run']:.2f} | "
+            f"{dl['default']['detected']}/{dl['default']['of']} | {sec(dl['default']['median_s'])} / "
+            f"{sec(dl['default']['p90_s'])} | {z['detected']}/{z['of']} | {sec(z['median_s'])} |"
+        )
+    return [*L, ""]
+
+
 def _rotational_section(rot: dict[str, Any]) -> list[str]:
     """Section 7: grasp yaw x lateral offset."""
     auto, nr, sp = rot.get("auto"), rot.get("norecovery"), rot.get("spiral")
@@ -195,17 +231,18 @@ def write_report(
             "Each simulated demonstration (teleoperation seed) trains its own model, which runs "
             "every experiment.",
             "",
-            "| demonstration | stage accuracy (mean, min over trials) | with the filter | false "
+            "| demonstration | stage accuracy (mean, min over trials) | the paper's QDA | with the filter | false "
             "alarms | jams flagged | all succeed up to | success at 3 mm | recovery time at 3 mm "
             "(median) |",
-            "|---|---|---|---|---|---|---|---|",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for d in demos:
             h = d["metrics"]
             t3 = h["recovery_time_3mm_median_s"]
             L.append(
                 f"| seed {d['seed']} | {_pct(h['stage_accuracy_mean'])}, "
-                f"{_pct(h['stage_accuracy_min'])} | {_pct(h['stage_accuracy_filter_mean'])} | "
+                f"{_pct(h['stage_accuracy_min'])} | {_pct(h.get('stage_accuracy_paper_mean'))} | "
+                f"{_pct(h['stage_accuracy_filter_mean'])} | "
                 f"{h.get('false_alarms', '-')}/{h.get('n_nominal', '-')} | "
                 f"{h.get('jams_flagged', '-')}/{h.get('n_jams', '-')} | "
                 f"{h['all_succeed_up_to_mm']:.0f} mm | {_pct(h['success_3mm'])} | "
@@ -334,6 +371,7 @@ def write_report(
             f"{v['latency_s_median']:.2f} / {v['latency_s_max']:.2f} |"
         )
     L += ["", f"![n_sigma]({figs['n_sigma']})", ""]
+    L += _roc_section(d, out)
     r = m["recovery"]
     L += [
         "## 6. Recovery (`recovery`)",

@@ -1,0 +1,391 @@
+"""Failure detectors side by side: a score per sample, ROC and AUC over each one's threshold, and
+detection delays.
+
+Every detector turns a run into a score per sample and flags a failure once the score stays above
+its threshold ``theta`` on ``persistence`` consecutive samples. A run is flagged at ``theta`` iff
+its *run score*, the largest of the trailing ``persistence``-sample minima of its scores, exceeds
+``theta``: one pass per run gives the detector's whole ROC over ``theta``
+(:func:`sklearn.metrics.roc_curve` on the run scores of nominal runs and failures).
+
+The detectors:
+
+- :class:`StageDistance`: eqs. (9-10) on the force under the predicted stage, as a score
+  ``(d - mu_d) / sigma_d`` against ``theta = n_sigma``: tadmp's detector (transition tolerant,
+  persistence, force margin) and the paper's rule (predicted stage only, one sample), each exactly
+  as :class:`~tadmp.core.anomaly.FailureDetector` flags it at its own ``n_sigma``.
+- :class:`ForceThreshold`: ``|F|`` over the demonstration's largest ``|F|`` (the plain force cap of
+  ConnTact-like systems), with tadmp's persistence; its default ``theta`` is tadmp's force margin.
+- :class:`HmmLikelihood`: a left-to-right Gaussian HMM (hmmlearn) on the stage classifier's
+  features, a state per stage phase, initialised from the labels and refined by EM on the
+  demonstrations; its score is the negative log-likelihood of each sample given the run so far
+  (forward filter), averaged over a window and standardised on the demonstrations (Park et al.'s
+  HMM detector family); default ``theta`` 6.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.special import logsumexp
+
+from tadmp.config import LEARN
+from tadmp.core.anomaly import FailureDetector
+from tadmp.core.stages import phase_classes
+from tadmp.errors import DataError
+
+__all__ = [
+    "Detector",
+    "ForceThreshold",
+    "HmmLikelihood",
+    "Run",
+    "StageDistance",
+    "compare",
+    "first_flag",
+    "run_score",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Run:
+    """One execution to judge: time ``t`` (n,) (s, from its start), ``force`` (n, 3) (N), the
+    online ``stage`` (n,) (predicted), the classifier's ``features`` (n, d), and for a failure
+    the time its abnormal contact starts (``onset_s``, s)."""
+
+    t: FloatArray
+    force: FloatArray
+    stage: NDArray[np.int64]
+    features: FloatArray
+    onset_s: float | None = None
+
+
+class Detector(Protocol):
+    """What :func:`compare` needs of a detector."""
+
+    name: str
+    threshold: float
+    persistence: int
+
+    def sample_scores(self, run: Run) -> FloatArray: ...
+
+
+def run_score(scores: FloatArray, persistence: int) -> float:
+    """The largest ``theta`` at which ``scores`` (n,) stay above ``theta`` on ``persistence``
+    consecutive samples: ``max_t min(scores[t - persistence + 1 .. t])`` (``-inf`` if shorter)."""
+    s = np.asarray(scores, dtype=np.float64)
+    m = int(persistence)
+    if s.shape[0] < m:
+        return -np.inf
+    if m == 1:
+        return float(s.max())
+    return float(np.lib.stride_tricks.sliding_window_view(s, m).min(axis=1).max())
+
+
+def first_flag(scores: FloatArray, threshold: float, persistence: int) -> int:
+    """Index of the first sample at which the run is flagged at ``threshold``, or -1."""
+    over = np.asarray(scores) > threshold
+    idx = np.arange(over.shape[0])
+    last_false = np.maximum.accumulate(np.where(~over, idx, -1))
+    hit = np.flatnonzero((idx - last_false) >= int(persistence))
+    return int(hit[0]) if hit.size else -1
+
+
+def _episodes(scores: FloatArray, threshold: float, persistence: int) -> int:
+    """Separate alarms in a run: rising edges of the persisted flag."""
+    over = np.asarray(scores) > threshold
+    idx = np.arange(over.shape[0])
+    last_false = np.maximum.accumulate(np.where(~over, idx, -1))
+    flag = (idx - last_false) >= int(persistence)
+    return int(np.count_nonzero(flag[1:] & ~flag[:-1]) + bool(flag[:1].any()))
+
+
+class StageDistance:
+    """Eqs. (9-10) of ``detector`` as a score per sample: ``min`` over the stages it accepts
+    (the predicted one, and its neighbours when transition tolerant) of ``(d - mu_d) / sigma_d``;
+    ``-inf`` where ``|F|`` is under the force margin. Over ``theta = n_sigma`` on ``persistence``
+    samples is exactly ``detector.is_failure``."""
+
+    def __init__(self, name: str, detector: FailureDetector) -> None:
+        self.name = name
+        self.detector = detector
+        self.threshold = float(detector.n_sigma)
+        self.persistence = int(detector.persistence)
+
+    def sample_scores(self, run: Run) -> FloatArray:
+        det = self.detector
+        z = (det.distances(run.force) - det.mu_d_) / det.sigma_d_  # (n, K)
+        n, K = z.shape
+        k = np.asarray(run.stage, dtype=np.int64)
+        rows = np.arange(n)
+        if det.transition_tolerant:
+            s = np.min(np.stack([z[rows, np.clip(k + o, 0, K - 1)] for o in (0, -1, 1)]), axis=0)
+        else:
+            s = z[rows, k]
+        if det.min_failure_force_n_ > 0.0:
+            fmag = np.linalg.norm(np.asarray(run.force)[:, :3], axis=1)
+            s = np.where(fmag > det.min_failure_force_n_, s, -np.inf)
+        return s
+
+
+class ForceThreshold:
+    """``|F| / max_force_n`` per sample: a failure pushes harder than ``theta`` times the
+    demonstration's largest force (default tadmp's force margin) on ``persistence`` samples."""
+
+    def __init__(
+        self,
+        max_force_n: float,
+        *,
+        threshold: float = float(LEARN.force_margin or 1.25),
+        persistence: int = LEARN.persistence,
+        name: str = "force threshold",
+    ) -> None:
+        if not max_force_n > 0.0:
+            raise DataError(f"the demonstration's largest force must be > 0 N, got {max_force_n}")
+        self.name = name
+        self.max_force_n = float(max_force_n)
+        self.threshold = float(threshold)
+        self.persistence = int(persistence)
+
+    def sample_scores(self, run: Run) -> FloatArray:
+        return np.linalg.norm(np.asarray(run.force)[:, :3], axis=1) / self.max_force_n
+
+
+class HmmLikelihood:
+    """Left-to-right Gaussian HMM on the stage features (see the module docstring).
+
+    Parameters
+    ----------
+    phases : int
+        States per stage.
+    decimate : int
+        Every ``decimate``-th sample enters the HMM (1 kHz -> 100 Hz by default); its score holds
+        for the samples up to the next.
+    window : int
+        Decimated samples the negative log-likelihood is averaged over (0.1 s at 100 Hz).
+    n_iter : int
+        EM iterations after the labelled initialisation (0: the labelled HMM as it is).
+    reg : float
+        Added to the diagonal of each state's covariance (standardised units).
+    threshold : float
+        Default ``theta``: standard deviations of the demonstrations' own score above its mean.
+    """
+
+    def __init__(
+        self,
+        *,
+        phases: int = 3,
+        decimate: int = 10,
+        window: int = 10,
+        n_iter: int = 5,
+        reg: float = 0.01,
+        threshold: float = 6.0,
+        name: str = "HMM log-likelihood",
+    ) -> None:
+        self.name = name
+        self.phases = int(phases)
+        self.decimate = int(decimate)
+        self.window = int(window)
+        self.n_iter = int(n_iter)
+        self.reg = float(reg)
+        self.threshold = float(threshold)
+        self.persistence = 1
+
+    def fit(
+        self, features: Sequence[FloatArray], labels: Sequence[NDArray[np.int64]]
+    ) -> HmmLikelihood:
+        """Fit on the demonstrations' features (each (n_i, d)) and stage labels (each (n_i,))."""
+        from hmmlearn.hmm import GaussianHMM
+
+        if len(features) != len(labels) or not features:
+            raise DataError("give as many label arrays as feature arrays, at least one")
+        step = self.decimate
+        Xs = [np.asarray(x, dtype=np.float64)[::step] for x in features]
+        ys = [np.asarray(y, dtype=np.int64)[::step] for y in labels]
+        X = np.vstack(Xs)
+        self.mean_ = X.mean(axis=0)
+        std = X.std(axis=0)
+        self.scale_ = np.where(std > 1e-12, std, 1.0)
+        Z = (X - self.mean_) / self.scale_
+        lengths = [x.shape[0] for x in Xs]
+        c = phase_classes(np.concatenate(ys), self.phases, lengths)
+        S = (int(np.concatenate(ys).max()) + 1) * self.phases
+        counts = np.bincount(c, minlength=S)
+        if np.any(counts < 2):
+            raise DataError(f"an HMM state has fewer than 2 samples ({counts.tolist()}); use "
+                            f"fewer phases or less decimation")  # fmt: skip
+        d = Z.shape[1]
+        hmm = GaussianHMM(n_components=S, covariance_type="full", n_iter=self.n_iter,
+                          init_params="", params="tmc", min_covar=self.reg,
+                          random_state=0)  # fmt: skip
+        hmm.n_features = d
+        hmm.startprob_ = np.r_[1.0, np.zeros(S - 1)]
+        trans = np.zeros((S, S))
+        dwell = counts / len(Xs)  # samples per state per demonstration
+        for s in range(S):
+            stay = 1.0 - 1.0 / max(dwell[s], 2.0) if s < S - 1 else 1.0
+            trans[s, s] = stay
+            if s < S - 1:
+                trans[s, s + 1] = 1.0 - stay
+        hmm.transmat_ = trans
+        hmm.means_ = np.array([Z[c == s].mean(axis=0) for s in range(S)])
+        hmm.covars_ = np.array([np.cov(Z[c == s], rowvar=False) + self.reg * np.eye(d)
+                                for s in range(S)])  # fmt: skip
+        if self.n_iter > 0:  # EM keeps the chain left to right (zero transitions stay zero)
+            hmm.fit(Z, lengths)
+            hmm.covars_ = hmm.covars_ + self.reg * np.eye(d)  # a constant feature: not singular
+        self.hmm_ = hmm
+        train = np.concatenate([self._windowed(self._standardised(x)) for x in Xs])
+        self.score_mean_ = float(train.mean())
+        self.score_std_ = float(max(train.std(), 1e-9))
+        return self
+
+    def _standardised(self, x: FloatArray) -> FloatArray:
+        return (np.asarray(x, dtype=np.float64) - self.mean_) / self.scale_
+
+    def conditional_log_likelihood(self, Z: FloatArray) -> FloatArray:
+        """``log p(z_t | z_1..z_{t-1})`` (m,) of standardised, decimated features ``Z`` (m, d):
+        the forward filter's normalisers; their sum is hmmlearn's ``score(Z)``."""
+        hmm = self.hmm_
+        log_b = np.stack([_mvn_logpdf(Z, hmm.means_[s], hmm.covars_[s])
+                          for s in range(hmm.n_components)], axis=1)  # fmt: skip
+        with np.errstate(divide="ignore"):
+            log_a = np.log(hmm.transmat_)
+            log_alpha = np.log(hmm.startprob_) + log_b[0]
+        out = np.empty(Z.shape[0])
+        out[0] = logsumexp(log_alpha)
+        log_alpha -= out[0]
+        for i in range(1, Z.shape[0]):
+            pred = logsumexp(log_alpha[:, None] + log_a, axis=0) + log_b[i]
+            out[i] = logsumexp(pred)
+            log_alpha = pred - out[i]
+        return out
+
+    def _windowed(self, Z: FloatArray) -> FloatArray:
+        nll = -self.conditional_log_likelihood(Z)
+        w = max(1, self.window)
+        c = np.cumsum(np.r_[0.0, nll])
+        i = np.arange(1, nll.shape[0] + 1)
+        lo = np.maximum(i - w, 0)
+        return (c[i] - c[lo]) / (i - lo)
+
+    def sample_scores(self, run: Run) -> FloatArray:
+        step = self.decimate
+        Z = self._standardised(np.asarray(run.features)[::step])
+        z = (self._windowed(Z) - self.score_mean_) / self.score_std_
+        return np.repeat(z, step)[: np.asarray(run.features).shape[0]]
+
+
+def _mvn_logpdf(Z: FloatArray, mean: FloatArray, cov: FloatArray) -> FloatArray:
+    L = np.linalg.cholesky(cov)
+    y = np.linalg.solve(L, (Z - mean).T)
+    return (
+        -0.5 * np.sum(y * y, axis=0)
+        - np.sum(np.log(np.diag(L)))
+        - 0.5 * Z.shape[1] * np.log(2 * np.pi)
+    )
+
+
+# ------------------------------------------------------------------ comparison
+def _roc(neg: list[float], pos: list[float]) -> dict[str, Any]:
+    from sklearn.metrics import auc, roc_curve
+
+    if not neg or not pos:
+        return {"auc": None, "fpr": [], "tpr": [], "n_nominal": len(neg), "n_failures": len(pos)}
+    y = np.r_[np.zeros(len(neg)), np.ones(len(pos))]
+    s = np.nan_to_num(np.r_[neg, pos], neginf=-1e300, posinf=1e300)
+    fpr, tpr, _ = roc_curve(y, s)
+    return {"auc": float(auc(fpr, tpr)), "fpr": fpr.round(4).tolist(), "tpr": tpr.round(4).tolist(),
+            "n_nominal": len(neg), "n_failures": len(pos)}  # fmt: skip
+
+
+EARLY_S = 1.0
+"""A failure is judged from this long before its onset on (s): a flag earlier than that is not its
+detection but a false alarm within the run (``early``)."""
+
+
+def _split(run: Run, scores: FloatArray) -> tuple[FloatArray, FloatArray, int]:
+    """The scores before a failure's judging window, those in it, and the window's first index."""
+    if run.onset_s is None:
+        return scores[:0], scores, 0
+    i0 = int(np.searchsorted(run.t, run.onset_s - EARLY_S))
+    return scores[:i0], scores[i0:], i0
+
+
+def _delays(det: Detector, runs: list[tuple[Run, FloatArray]], threshold: float) -> list[float]:
+    out = []
+    for run, s in runs:
+        _before, within, i0 = _split(run, s)
+        i = first_flag(within, threshold, det.persistence)
+        if i >= 0:
+            out.append(float(run.t[i0 + i] - (run.onset_s or 0.0)))
+    return out
+
+
+def _delay_summary(d: list[float], n: int) -> dict[str, Any]:
+    a = np.array(d)
+    return {
+        "detected": len(d), "of": n,
+        "median_s": float(np.median(a)) if a.size else None,
+        "p90_s": float(np.percentile(a, 90)) if a.size else None,
+        "max_s": float(a.max()) if a.size else None,
+        "values_s": [round(float(v), 4) for v in a],
+    }  # fmt: skip
+
+
+def compare(
+    detectors: Sequence[Detector], nominal: Sequence[Run], failures: dict[str, Sequence[Run]]
+) -> dict[str, Any]:
+    """Each detector on the nominal runs and the failures of each cause.
+
+    Returns three tables keyed by detector name:
+
+    - ``roc``: ``auc``, ``fpr``, ``tpr`` over all failures, and ``by_cause``;
+    - ``delay`` (s after each failure's onset): at the detector's default threshold (``default``,
+      and ``by_cause``), and at the lowest threshold with no false alarm on the nominal runs
+      (``zero_false_alarms``: the operating point every detector can be compared at);
+    - ``false_alarms``: at the default threshold, the nominal runs flagged, the alarms per
+      nominal run, and the failure runs flagged before their judging window.
+
+    A failure run is judged from :data:`EARLY_S` before its onset on (its ROC score and its
+    delay); what comes before is a nominal execution.
+    """
+    out: dict[str, Any] = {"roc": {}, "delay": {}, "false_alarms": {}}
+    for det in detectors:
+        m = det.persistence
+        neg = [(r, det.sample_scores(r)) for r in nominal]
+        pos = {cause: [(r, det.sample_scores(r)) for r in runs] for cause, runs in failures.items()}
+        neg_s = [run_score(sc, m) for _r, sc in neg]
+        pos_s = {c: [run_score(_split(r, sc)[1], m) for r, sc in rs] for c, rs in pos.items()}
+        every = [x for rs in pos.values() for x in rs]
+        out["roc"][det.name] = {
+            **_roc(neg_s, [v for c in pos_s.values() for v in c]),
+            "by_cause": {c: _roc(neg_s, v) for c, v in pos_s.items()},
+        }
+        zero_fa = max(neg_s) if neg_s else -np.inf
+        out["delay"][det.name] = {
+            "threshold": det.threshold,
+            "default": _delay_summary(_delays(det, every, det.threshold), len(every)),
+            "by_cause": {c: _delay_summary(_delays(det, rs, det.threshold), len(rs))
+                         for c, rs in pos.items()},
+            "zero_false_alarms": {"threshold": float(zero_fa),
+                                  **_delay_summary(_delays(det, every, zero_fa), len(every))},
+        }  # fmt: skip
+        flagged = [v > det.threshold for v in neg_s]
+        out["false_alarms"][det.name] = {
+            "threshold": det.threshold,
+            "persistence": m,
+            "runs_flagged": int(sum(flagged)),
+            "n_nominal": len(flagged),
+            "rate": float(np.mean(flagged)) if flagged else None,
+            "alarms_per_nominal_run": float(np.mean([_episodes(sc, det.threshold, m)
+                                                     for _r, sc in neg])) if neg else None,
+            "failure_runs_flagged_early": sum(first_flag(_split(r, sc)[0], det.threshold, m) >= 0
+                                              for r, sc in every),
+            "n_failures": len(every),
+        }  # fmt: skip
+    return out

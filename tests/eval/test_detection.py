@@ -1,0 +1,122 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from synthetic import synthetic_demo
+from tadmp.core.anomaly import FailureDetector
+from tadmp.core.features import stage_features
+from tadmp.eval.detection import (
+    ForceThreshold,
+    HmmLikelihood,
+    Run,
+    StageDistance,
+    _episodes,
+    compare,
+    first_flag,
+    run_score,
+)
+
+
+def _run(demo, force=None, onset=None):
+    f = demo.force if force is None else force
+    X = stage_features(demo.position, f, demo.v, demo.p_goal)
+    return Run(demo.t - demo.t[0], f, demo.labels, X, onset)
+
+
+def _jammed(demo, at_s=20.0, push=(0.0, 0.0, 9.0)):
+    """The demonstration with an abnormal push from ``at_s`` on."""
+    f = demo.force.copy()
+    f[demo.t - demo.t[0] >= at_s] += np.asarray(push)
+    return _run(demo, f, onset=at_s)
+
+
+@given(st.lists(st.floats(-5, 5), min_size=1, max_size=40), st.integers(1, 6), st.floats(-5, 5))
+@settings(max_examples=200, deadline=None)
+def test_a_run_is_flagged_at_a_threshold_iff_its_run_score_is_above_it(scores, m, theta):
+    s = np.array(scores)
+    assert (first_flag(s, theta, m) >= 0) == (run_score(s, m) > theta)
+
+
+def test_run_score_is_the_largest_persistent_minimum():
+    s = np.array([0.0, 5.0, 4.0, 1.0, 3.0, 3.0, 3.0, 0.0])
+    assert run_score(s, 1) == 5.0
+    assert run_score(s, 2) == 4.0
+    assert run_score(s, 3) == 3.0
+    assert run_score(s, 9) == -np.inf
+    assert first_flag(s, 2.5, 3) == 6 and first_flag(s, 3.0, 3) == -1
+    # separate alarms: two bursts over 2.5, one of them long enough for a persistence of 3
+    assert _episodes(s, 2.5, 1) == 2 and _episodes(s, 2.5, 3) == 1 and _episodes(s, 9.0, 1) == 0
+    assert _episodes(np.array([5.0, 0.0, 5.0]), 1.0, 1) == 2
+
+
+@pytest.mark.parametrize("paper", [False, True])
+def test_the_stage_distance_score_flags_exactly_as_the_detector(demo, paper):
+    kw = (dict(transition_tolerant=False, persistence=1, force_margin=None) if paper
+          else dict(persistence=10, force_margin=1.25))  # fmt: skip
+    det = FailureDetector(**kw).fit(demo.force, demo.labels, 3)
+    score = StageDistance("d", det)
+    for run in (_run(demo), _jammed(demo), _jammed(demo, push=(4.0, 0.0, 0.0))):
+        s = score.sample_scores(run)
+        flags = det.is_failure(run.force, run.stage)
+        assert (run_score(s, det.persistence) > det.n_sigma) == bool(flags.any())
+        assert first_flag(s, det.n_sigma, det.persistence) == (
+            int(np.argmax(flags)) if flags.any() else -1
+        )
+        # and at another n_sigma, as the detector refitted with it
+        other = det.with_params(n_sigma=3.0)
+        flags3 = other.is_failure(run.force, run.stage)
+        assert first_flag(s, 3.0, det.persistence) == (int(np.argmax(flags3)) if flags3.any() else -1)
+
+
+def test_the_hmm_filter_adds_up_to_hmmlearns_log_likelihood(demo):
+    X = stage_features(demo.position, demo.force, demo.v, demo.p_goal)
+    hmm = HmmLikelihood(n_iter=2).fit([X], [demo.labels])
+    Z = hmm._standardised(X[::10])[:2000]
+    cond = hmm.conditional_log_likelihood(Z)
+    assert cond.sum() == pytest.approx(hmm.hmm_.score(Z), rel=1e-9)
+    # its score: near 0 on the demonstration, far above on a push it never saw
+    assert abs(float(np.median(hmm.sample_scores(_run(demo))))) < 1.0
+    assert run_score(hmm.sample_scores(_jammed(demo)), 1) > 6.0
+
+
+def test_comparison_ranks_a_detector_by_how_it_separates_failures(demo):
+    runs = [synthetic_demo(seed=s) for s in (1, 2, 3)]
+    nominal = [_run(d) for d in runs]
+    jams = [_jammed(d, at_s=t) for d, t in zip(runs, (18.0, 22.0, 25.0), strict=True)]
+    det = FailureDetector(persistence=10, force_margin=1.25).fit(demo.force, demo.labels, 3)
+    fmax = float(np.linalg.norm(demo.force, axis=1).max())
+    res = compare([StageDistance("tadmp", det), ForceThreshold(fmax)], nominal, {"push": jams})
+    for name in ("tadmp", "force threshold"):
+        assert res["roc"][name]["auc"] == pytest.approx(1.0)
+        assert res["roc"][name]["by_cause"]["push"]["auc"] == pytest.approx(1.0)
+        fa = res["false_alarms"][name]
+        assert fa["runs_flagged"] == 0 and fa["alarms_per_nominal_run"] == 0 and fa["n_nominal"] == 3
+        d = res["delay"][name]["default"]
+        assert d["detected"] == 3 and 0.0 <= d["median_s"] < 0.5
+        assert res["delay"][name]["zero_false_alarms"]["detected"] == 3
+    # a detector that scores nominal runs higher has an AUC of 0
+    flipped = compare([StageDistance("tadmp", det)], jams, {"push": nominal})
+    assert flipped["roc"]["tadmp"]["auc"] == pytest.approx(0.0)
+    # delays are measured from each failure's onset
+    d = res["delay"]["force threshold"]["default"]["values_s"]
+    assert max(d) - min(d) < 0.05
+
+
+def test_a_flag_before_the_failure_is_a_false_alarm_within_the_run_not_its_detection(demo):
+    """A failure run is judged from EARLY_S before its onset on: an early push counts as a
+    false alarm within the run; the delay is that of the flag at the real failure."""
+    from tadmp.eval.detection import EARLY_S
+
+    fmax = float(np.linalg.norm(demo.force, axis=1).max())
+    jam = _jammed(demo, at_s=25.0)
+    f = jam.force.copy()
+    t = jam.t
+    f[(t >= 5.0) & (t < 5.1)] += (0.0, 0.0, 20.0)  # 100 ms of a push long before the failure
+    early = Run(t, f, jam.stage, jam.features, jam.onset_s)
+    res = compare([ForceThreshold(fmax)], [_run(demo)], {"push": [early]})
+    assert res["false_alarms"]["force threshold"]["failure_runs_flagged_early"] == 1
+    d = res["delay"]["force threshold"]["default"]
+    assert d["detected"] == 1 and -EARLY_S <= d["median_s"] < 0.5
+    plain = compare([ForceThreshold(fmax)], [_run(demo)], {"push": [jam]})
+    assert plain["false_alarms"]["force threshold"]["failure_runs_flagged_early"] == 0
