@@ -6,6 +6,9 @@ that shows every stage) and, beside it, from that one alone; both classify the h
 force margin off (the distance alone) and on (tadmp's default). Batches whose trials skip a stage
 (one sample of rotation) cannot give a reference and are reported as such.
 
+Last, the issue's protocol as far as the data allows: a model from the three successes that show
+every stage judges the other three successes and the failures (``three_successes``).
+
 Run: python benchmarks/hiro_several.py [--data ../shared/data/hiro]
 """
 
@@ -74,8 +77,25 @@ def main() -> None:
                     "failures_flagged": f"{sum(r['failures_flagged'] for r in sel)}/"
                     f"{sum(r['failures'] for r in sel)}",
                 }
-    print(json.dumps({"summary": summary, "no_reference": sorted(set(skipped)), "rows": rows},
-                     indent=1))  # fmt: skip
+    # the issue's protocol, as far as the data allows: a model from the three successes with every
+    # stage (a batch holds three, so none of its own is left) judges the day's other three
+    # successes (whose rotation lasts one sample) and the failures
+    three = [k for k in succ if np.all(np.bincount(all_trials[k].labels, minlength=4) >= 2)]
+    others = [k for k in succ if k not in three]
+    protocol = {}
+    for margin in (None, 1.25):
+        model = TaskModel.learn([all_trials[k] for k in three], force_margin=margin,
+                                measured_positions=True)  # fmt: skip
+        res = {k: classify_recording(model, all_trials[k], goal=all_trials[k].p_goal).summary()
+               for k in [*others, *fail]}  # fmt: skip
+        protocol[f"force margin {margin}"] = {
+            "trained_on": three,
+            "false_alarms": f"{sum(res[k]['failure_detected'] for k in others)}/{len(others)}",
+            "failures_flagged": f"{sum(res[k]['failure_detected'] for k in fail)}/{len(fail)}",
+            "accuracy": {k: round(res[k]["accuracy"], 4) for k in others},
+        }
+    print(json.dumps({"summary": summary, "three_successes": protocol,
+                      "no_reference": sorted(set(skipped)), "rows": rows}, indent=1))  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -384,6 +384,34 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+# -------------------------------------------------------------------- tune
+def cmd_tune(args: argparse.Namespace) -> int:
+    from tadmp.eval.tune import SPACE, tune
+
+    def progress(done: int, total: int, row: dict[str, Any]) -> None:
+        if not args.json:
+            print(f"candidate {done}/{total}: mean recovery {row['objective_s']:.2f} s, "
+                  f"{row['successes']} succeed, {row['false_alarms']} false alarms",
+                  file=sys.stderr)  # fmt: skip
+
+    r = tune(args.model, args.out, quick=args.quick, trials=args.trials, jobs=args.jobs,
+             seed=args.seed, progress=progress)  # fmt: skip
+    b, a = r["before"], r["after"]
+    lines = [f"{'parameter':<26} {'before':>10} {'after':>10}"]
+    lines += [f"{k:<26} {b['values'][k]:>10.4g} {a['values'][k]:>10.4g}" for k in SPACE]
+    lines += [
+        f"mean recovery time: {b['objective_s']:.2f} s -> {a['objective_s']:.2f} s; misaligned "
+        f"cases that succeed {b['successes']}/{b['n_misaligned']} -> {a['successes']}/"
+        f"{a['n_misaligned']}; false alarms {b['false_alarms']}/{b['n_nominal']} -> "
+        f"{a['false_alarms']}/{a['n_nominal']}",
+        f"tuned model: {args.out}  report: {args.out}.tune.md",
+    ]
+    record = {k: r[k] for k in ("tuned_model", "trials", "best_trial", "wall_time_s")}
+    record.update(before=b, after=a)
+    _emit(args, record, lines)
+    return 0
+
+
 # -------------------------------------------------------------------- ros2
 def _ros2_overrides(args: argparse.Namespace, names: Sequence[str]) -> dict[str, Any]:
     """The node parameters given as command-line options (``--ros-args -p`` sets the rest)."""
@@ -716,6 +744,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the detector's force margin (see 'tadmp train'; default "
                    f"{LEARN.force_margin}, 0: off)")  # fmt: skip
     p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser(
+        "tune",
+        parents=[common],
+        help="optimise the spiral search's and the detector's parameters on simulated runs",
+        description="Run the model on misaligned and nominal simulated cases for each candidate "
+        "(Optuna's TPE); the objective is the mean recovery time, with no fewer successes and "
+        "no more false alarms than the model's own parameters. Writes the tuned model and "
+        "TUNED.npz.tune.md / .tune.json (before and after, per case).",
+        epilog="example: tadmp tune model.npz --out tuned.npz --quick",
+    )
+    p.add_argument("model", type=Path, help="model file (tadmp train)")
+    p.add_argument("--out", type=Path, required=True, help="the tuned model file to write")
+    p.add_argument("--quick", action="store_true", help="4 cases, 8 candidates")
+    p.add_argument(
+        "--trials", type=int, default=None, help="candidates (default 30; 8 with --quick)"
+    )
+    p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: all cores)")
+    p.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    p.set_defaults(func=cmd_tune)
 
     ros2 = sub.add_parser(
         "ros2",

@@ -45,6 +45,7 @@ __all__ = [
     "StageDistance",
     "compare",
     "first_flag",
+    "roc",
     "run_score",
 ]
 
@@ -291,7 +292,9 @@ def _mvn_logpdf(Z: FloatArray, mean: FloatArray, cov: FloatArray) -> FloatArray:
 
 
 # ------------------------------------------------------------------ comparison
-def _roc(neg: list[float], pos: list[float]) -> dict[str, Any]:
+def roc(neg: Sequence[float], pos: Sequence[float]) -> dict[str, Any]:
+    """ROC of run scores: nominal runs ``neg`` against failures ``pos`` (scikit-learn's
+    ``roc_curve`` and ``auc``); ``auc`` None without one of them."""
     from sklearn.metrics import auc, roc_curve
 
     if not neg or not pos:
@@ -351,10 +354,13 @@ def compare(
     - ``false_alarms``: at the default threshold, the nominal runs flagged, the alarms per
       nominal run, and the failure runs flagged before their judging window.
 
+    - ``scores``: the run scores behind the ROC (``nominal``, ``by_cause``), to pool runs
+      judged by different models of the same detector.
+
     A failure run is judged from :data:`EARLY_S` before its onset on (its ROC score and its
     delay); what comes before is a nominal execution.
     """
-    out: dict[str, Any] = {"roc": {}, "delay": {}, "false_alarms": {}}
+    out: dict[str, Any] = {"roc": {}, "delay": {}, "false_alarms": {}, "scores": {}}
     for det in detectors:
         m = det.persistence
         neg = [(r, det.sample_scores(r)) for r in nominal]
@@ -362,9 +368,10 @@ def compare(
         neg_s = [run_score(sc, m) for _r, sc in neg]
         pos_s = {c: [run_score(_split(r, sc)[1], m) for r, sc in rs] for c, rs in pos.items()}
         every = [x for rs in pos.values() for x in rs]
+        out["scores"][det.name] = {"nominal": neg_s, "by_cause": pos_s}
         out["roc"][det.name] = {
-            **_roc(neg_s, [v for c in pos_s.values() for v in c]),
-            "by_cause": {c: _roc(neg_s, v) for c, v in pos_s.items()},
+            **roc(neg_s, [v for c in pos_s.values() for v in c]),
+            "by_cause": {c: roc(neg_s, v) for c, v in pos_s.items()},
         }
         zero_fa = max(neg_s) if neg_s else -np.inf
         out["delay"][det.name] = {

@@ -272,6 +272,7 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
 
 DETECTORS = {
     "tadmp": TADMP_DETECTOR,
+    "distance": "tadmp without the force margin (the distance, 10 samples)",
     "paper": "paper (per stage, 1 sample, predicted stage only)",
     "force": "force threshold (|F| over the demonstration's largest)",
     "hmm": "HMM log-likelihood (hmmlearn, a state per stage phase)",
@@ -298,8 +299,10 @@ def _baselines(
     hmm = HmmLikelihood(name=DETECTORS["hmm"]).fit(
         [stage_features(demo.position, demo.force, demo.v, demo.p_goal)], [labels]
     )
+    distance_det = tadmp_det.with_params(force_margin=None)
     detectors: list[Detector] = [
         StageDistance(DETECTORS["tadmp"], tadmp_det),
+        StageDistance(DETECTORS["distance"], distance_det),
         StageDistance(DETECTORS["paper"], paper_det),
         ForceThreshold(tadmp_det.max_force_n_, name=DETECTORS["force"]),
         hmm,

@@ -1,0 +1,72 @@
+"""`tadmp tune`: what it tunes, how it scores a candidate, and one short study end to end."""
+
+import json
+
+import pytest
+
+pytest.importorskip("mujoco")
+pytest.importorskip("optuna")
+
+from tadmp import TaskModel
+from tadmp.cli import main
+from tadmp.eval.tune import FAILED_S, SPACE, _apply, _current, _score, tune_cases
+
+
+def _summary(success, detected, recovered, duration):
+    return {"summary": {"success": success, "failure_detected": detected,
+                        "recovery": {"succeeded": recovered, "duration_s": duration}}}  # fmt: skip
+
+
+def test_a_candidate_is_scored_by_recovery_time_with_failures_at_the_penalty():
+    specs = tune_cases(quick=True)
+    mis = [s for s in specs if s.experiment == "recovery"]
+    nom = [s for s in specs if s.experiment == "nominal"]
+    assert len(mis) == 2 and len(nom) == 2 and all(s.strategy == "spiral" for s in specs)
+    assert tune_cases(quick=True) == specs  # the same cases every time
+    records = {
+        mis[0].key: _summary(True, True, True, 4.0),  # searched and went in
+        mis[1].key: _summary(False, True, False, 30.0),  # searched, never went in
+        nom[0].key: _summary(True, True, True, 0.7),  # a false alarm that recovered
+        nom[1].key: _summary(True, False, False, 0.0),
+    }
+    res = _score(records, specs)
+    assert res["objective_s"] == pytest.approx((4.0 + FAILED_S) / 2)
+    assert res["successes"] == 1 and res["false_alarms"] == 1 and res["n_nominal"] == 2
+    # a misaligned case that slid in without a search costs nothing
+    records[mis[1].key] = _summary(True, False, False, 0.0)
+    assert _score(records, specs)["objective_s"] == pytest.approx(2.0)
+
+
+def test_the_tuned_values_reach_the_spiral_and_the_detector(teleop_model):
+    base = _current(teleop_model)
+    assert set(base) == set(SPACE)
+    assert base["spiral.k"] == pytest.approx(2e-4) and base["detector.n_sigma"] == 6.0
+    values = {**base, "spiral.k": 5e-4, "detector.persistence": 3, "detector.force_margin": 1.4}
+    tuned = _apply(teleop_model, values)
+    assert tuned.recovery_params["k"] == 5e-4 and tuned.recovery_strategy == "spiral"
+    assert tuned.detector.persistence == 3 and tuned.detector.force_margin == 1.4
+    assert tuned.detector.min_failure_force_n_ == pytest.approx(1.4 * teleop_model.detector.max_force_n_)
+    assert teleop_model.detector.persistence == 10  # the model itself is unchanged
+    assert _current(tuned) == pytest.approx(values)
+
+
+def test_a_short_study_writes_a_tuned_model_no_worse_than_the_given_one(teleop_model, tmp_path, capsys):
+    teleop_model.save(tmp_path / "m.npz")
+    assert main(["tune", str(tmp_path / "m.npz"), "--out", str(tmp_path / "t.npz"), "--quick",
+                 "--trials", "2", "--jobs", "2", "--json"]) == 0  # fmt: skip
+    out = json.loads(capsys.readouterr().out)
+    report = json.loads((tmp_path / "t.npz.tune.json").read_text())
+    assert (tmp_path / "t.npz.tune.md").read_text().startswith("# tadmp tune")
+    b, a = report["before"], report["after"]
+    assert b["values"] == pytest.approx(_current(teleop_model))  # candidate 0: the model's own
+    assert report["history"][0]["values"] == pytest.approx(b["values"])
+    assert a["objective_s"] <= b["objective_s"]
+    assert a["successes"] >= b["successes"] and a["false_alarms"] <= b["false_alarms"]
+    assert out["after"]["objective_s"] == a["objective_s"]
+    tuned = TaskModel.load(tmp_path / "t.npz")
+    assert _current(tuned) == pytest.approx(a["values"])
+    assert tuned.info["tuned"]["objective_s"] == pytest.approx(a["objective_s"])
+    with pytest.raises(SystemExit):
+        main(["tune", str(tmp_path / "m.npz"), "--out", str(tmp_path / "x.npz"), "--trials", "x"])
+    assert main(["tune", str(tmp_path / "missing.npz"), "--out", str(tmp_path / "x.npz")]) == 2
+    assert not (tmp_path / "x.npz").exists()
