@@ -69,7 +69,7 @@ def fold(demo: Demonstration, nominal: list[Demonstration], failures: list[Demon
         StageDistance(NAMES["distance"], model.detector.with_params(force_margin=None)),
         StageDistance(NAMES["paper"], paper),
         ForceThreshold(model.detector.max_force_n_, name=NAMES["force"],
-                       persistence=model.detector.persistence),  # fmt: skip
+                       persistence=model.detector.persistence),
         hmm,
     ]
     return compare(detectors, [_run(model, d, False) for d in nominal],
