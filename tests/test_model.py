@@ -205,14 +205,16 @@ def test_the_schema_names_the_recovery_strategy(model, tmp_path):
 
 
 def test_stage_phases_are_stored_and_a_one_phase_model_is_written_as_before(demo, tmp_path):
-    """Schema 5 only with phases: a one-phase model's file is schema 3, with no ``phases``
-    parameter (the release before reads it), and loads as one phase per stage."""
+    """Schema 5 only with phases (or a sustain): a one-phase model without a sustain is written as
+    schema 3, with no ``phases`` parameter (the release before reads it), and loads as one phase
+    per stage."""
     import json
 
     from fake_robot import K
 
     for phases, schema in ((3, 5), (1, 3)):
-        model = TaskModel.learn(demo, stiffness=K, phases=phases)
+        model = TaskModel.learn(demo, stiffness=K, phases=phases,
+                                sustained_s=2.0 if phases > 1 else None)  # fmt: skip
         assert model.classifier.n_classes_ == 3 * phases
         model.save(tmp_path / "m.npz")
         with np.load(tmp_path / "m.npz") as z:
@@ -434,7 +436,7 @@ def test_the_feature_set_is_learnt_stored_and_used_to_classify(demo, tmp_path):
     res = classify_recording(again, d6)
     assert res.summary()["accuracy"] > 0.95
     # the paper's features: written as schema 3, as before
-    TaskModel.learn(d6, stiffness=K, phases=1).save(tmp_path / "paper.npz")
+    TaskModel.learn(d6, stiffness=K, phases=1, sustained_s=None).save(tmp_path / "paper.npz")
     with np.load(tmp_path / "paper.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
     assert meta["schema_version"] == 3 and "features" not in meta["params"]
@@ -483,7 +485,7 @@ def test_a_detector_on_force_and_torque_is_learnt_stored_and_classifies(demo, tm
     with pytest.raises(ConfigError, match="detector_features must be one of"):
         TaskModel.learn(d6, stiffness=K, detector_features="torque")
     # a force detector's file is written as before: no torque floor in its parameters
-    TaskModel.learn(d6, stiffness=K, phases=1).save(tmp_path / "f.npz")
+    TaskModel.learn(d6, stiffness=K, phases=1, sustained_s=None).save(tmp_path / "f.npz")
     with np.load(tmp_path / "f.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
     assert meta["schema_version"] == 3 and "noise_floor_nm" not in meta["params"]["detector"]

@@ -136,6 +136,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         noise_floor_n=args.noise_floor,
         transition_tolerant=not args.paper_detector,
         force_margin=None if args.paper_detector else _margin(args.force_margin),
+        sustained_s=None if args.paper_detector or not args.sustained_s else args.sustained_s,
         stiffness=args.stiffness,
         measured_positions=args.no_stiffness,
         features=args.features,
@@ -636,6 +637,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a failure must also push harder than this many times the "
                    f"demonstration's largest |F| (default {LEARN.force_margin}; 0: off, the "
                    "paper's detector)")  # fmt: skip
+    p.add_argument("--sustained-s", type=float, default=LEARN.sustained_s,
+                   help="with the force margin, the distance alone over its threshold for this "
+                   f"long is a failure too, s (default {LEARN.sustained_s}; 0: off)")  # fmt: skip
     p.add_argument("--stiffness", type=_vector3,
                    help="controller stiffness KX,KY,KZ (N/m): learn the impedance equilibrium "
                    "(default: the recording's, when it gives one)")  # fmt: skip

@@ -59,10 +59,12 @@ class LearnConfig(_Kwargs):
         stage covariance (and ``noise_floor_nm``, N m, the torque's for a detector on the
         wrench), the smallest std of the distance, per-stage or pooled statistics,
         covariance shrinkage, and tolerance of the stage at a stage change.
-    persistence, force_margin
+    persistence, force_margin, sustained_s
         tadmp's additions to the paper's detector: consecutive samples over the threshold that
-        make a failure (the paper: 1), and the multiple of the demonstration's largest ``|F|`` a
-        failure must also exceed (``None``: the distance alone, the paper).
+        make a failure (the paper: 1), the multiple of the demonstration's largest ``|F|`` a
+        failure must also exceed (``None``: the distance alone, the paper), and how long (s) the
+        distance alone must stay over the threshold to make a failure under the margin
+        (``None``: never).
     recovery_strategy
         Name of the recovery strategy (:data:`tadmp.core.recovery.STRATEGIES`).
     """
@@ -82,6 +84,7 @@ class LearnConfig(_Kwargs):
     transition_tolerant: bool = True
     persistence: int = 10
     force_margin: float | None = 1.25
+    sustained_s: float | None = 2.0
     recovery_strategy: str = "spiral"
 
 

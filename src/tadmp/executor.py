@@ -969,7 +969,8 @@ class Executor:
         scalars = {
             "filter": float(clf.temporal_filter), "phases": float(clf.phases),
             "tolerant": float(det.transition_tolerant),
-            "persistence": float(det.persistence), "min_force": float(det.min_failure_force_n_),
+            "persistence": float(det.persistence), "sustain": float(det.sustain),
+            "min_force": float(det.min_failure_force_n_),
             "force_limit": self.force_limit_n, "sensor_timeout": self.sensor_timeout_s,
             "max_step": self.max_step, "dt_nominal": self.dt_nominal, "alpha": dmp.alpha,
             "beta": dmp.beta_, "alpha_s": dmp.alpha_s, "log": float(self.log is not None),
@@ -1021,7 +1022,8 @@ class Executor:
         values: dict[str, Any] = {
             # state: packed, and taken back by _unpack
             "t_prev": self._t_prev, "t_good": self._t_good, "time": st.time,
-            "count": float(self.detector._count), "ramp": float(self._ramp), "belief": belief,
+            "count": float(self.detector._count), "count_long": float(self.detector._long),
+            "ramp": float(self._ramp), "belief": belief,
             "goal_f": self._feature_goal, "frame": self._frame, "rate": self._frame_rate,
             "x": st.x, "v": st.v, "cmd": self._cmd,
             # input: constant while packed
@@ -1062,6 +1064,7 @@ class Executor:
         st = self.dmp._state()
         self._t_prev, self._t_good, st.time = scalar("t_prev"), scalar("t_good"), scalar("time")
         self.detector._count = int(scalar("count"))
+        self.detector._long = int(scalar("count_long"))
         self._ramp = scalar("ramp") > 0.0
         if self.classifier.temporal_filter:
             self.classifier._belief = get("belief")

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from tadmp import __version__
 from tadmp._files import atomic_write
-from tadmp._validation import as_stiffness
+from tadmp._validation import as_stiffness, check_positive
 from tadmp.config import LEARN
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
@@ -52,7 +52,8 @@ FloatArray = NDArray[np.float64]
 FORMAT_NAME = "tadmp-model"
 SCHEMA_VERSION = 5
 """5: stage phases (``params.classifier.phases``, several Gaussians per stage; the classifier's
-arrays hold a row per phase), written only with more than one phase; 4: the stage classifier's
+arrays hold a row per phase) and the detector's ``sustain``, written only with more than one phase
+or a sustain; 4: the stage classifier's
 feature set (``params.features``, block names of :mod:`tadmp.core.features`), written only when it
 is not the paper's (a one-phase model with the paper's features is still written as schema 3);
 3: an optional orientation part
@@ -162,6 +163,15 @@ def recording_features(
     )  # fmt: skip
 
 
+def _sustain_samples(sustained_s: float | None, force_margin: float | None, dt: float) -> int:
+    """``sustained_s`` (s) as :class:`FailureDetector`'s ``sustain`` (samples); 0 without a margin
+    (the distance alone then flags on ``persistence`` samples anyway) or when ``None``."""
+    if sustained_s is None or force_margin is None:
+        return 0
+    check_positive(sustained_s, "sustained_s")
+    return max(1, round(float(sustained_s) / dt))
+
+
 START_FORCE_FLOOR_N = 3.0
 """Forces at the start up to this magnitude (N) always pass :meth:`TaskModel.free_space_check`."""
 
@@ -241,6 +251,7 @@ class TaskModel:
         shrinkage: float = LEARN.shrinkage,
         transition_tolerant: bool = LEARN.transition_tolerant,
         force_margin: float | None = LEARN.force_margin,
+        sustained_s: float | None = LEARN.sustained_s,
         spiral: dict[str, Any] | None = None,
         recovery_strategy: str = LEARN.recovery_strategy,
         measured_positions: bool = False,
@@ -284,6 +295,12 @@ class TaskModel:
             ``|F|`` (tadmp's default 1.25; ``None``: the distance alone, as in the paper). On the
             real HIRO trials it removes the false alarms on successes (5/5 -> 0/5) and flags both
             failures; in simulation every jam is still flagged (``tadmp evaluate``, section 5).
+        sustained_s : float or None
+            With the force margin: a distance over the threshold for this long (s) is a failure
+            whatever ``|F|`` (:class:`FailureDetector`'s ``sustain``, in samples of the
+            recording's rate; ``None``: off). tadmp's default 2 s: in simulation a peg wedged in
+            the hole's mouth, 3 mm off, stays abnormal for 5-7 s at 4 N, under the margin; on the
+            real HIRO successes the distance stays over the threshold for 1.4 s at most.
         spiral : dict, optional
             Parameters of the recovery strategy (named so for the spiral, the default).
         recovery_strategy : str
@@ -368,6 +385,7 @@ class TaskModel:
             transition_tolerant=transition_tolerant,
             force_margin=force_margin,
             noise_floor_nm=noise_floor_nm,
+            sustain=_sustain_samples(sustained_s, force_margin, demo.sample_period),
         ).fit(forces, y, n_stages=len(demo.stage_names))
         first = np.array([np.argmax(labels == k) for k in range(len(demo.stage_names))])
         model = cls(
@@ -496,7 +514,7 @@ class TaskModel:
         arrays = self._arrays()
         paper = self.features == PAPER and not self.detector.wrench
         classifier = self.classifier.get_params()
-        phased = classifier["phases"] != 1
+        phased = classifier["phases"] != 1 or bool(self.detector.sustain)
         if not phased:  # the file an older release reads
             del classifier["phases"]
         meta = {

@@ -266,3 +266,32 @@ def test_a_twist_only_the_torque_shows_is_flagged_by_the_wrench_detector_alone(d
     assert not wrench_det.is_failure(W[i], 1).any()
     with pytest.raises(Exception, match=r"\(n, 3\) \(or a wrench, \(n, 6\)\)"):
         FailureDetector().fit(W[:, :4], demo.labels)
+
+
+def test_a_distance_sustained_under_the_margin_is_a_failure(demo, tmp_path):
+    """``sustain``: the distance alone over its threshold on that many consecutive samples fails,
+    whatever |F|; shorter runs of it, under the margin, do not; online as in batch."""
+    from tadmp import TaskModel
+
+    det = FailureDetector(persistence=10, force_margin=1.25, sustain=40).fit(demo.force, demo.labels)
+    weird = np.array([3.0, -3.0, 0.5])  # odd but under the margin
+    stage = np.zeros(100, dtype=np.int64)
+    f = np.tile(weird, (100, 1))
+    f[30] = 0.0  # a break: the sustained run restarts
+    flags = _online_and_batch(det, f, stage)
+    assert np.flatnonzero(flags)[0] == 30 + 40  # 40 samples after the break, not 40 from 0
+    assert not det.with_params(sustain=0).is_failure(f, stage).any()
+    assert not det.is_failure(f[:69], stage[:69]).any()
+    # it is a parameter of the file only when set; learn sets it from seconds and the rate
+    assert "sustain" in det.get_params() and "sustain" not in det.with_params(sustain=0).get_params()
+    model = TaskModel.learn(demo, sustained_s=0.25)
+    assert model.detector.sustain == round(0.25 / demo.sample_period)
+    assert TaskModel.learn(demo).detector.sustain == round(2.0 / demo.sample_period)  # the default
+    assert TaskModel.learn(demo, force_margin=None).detector.sustain == 0  # no margin: not needed
+    model.save(tmp_path / "m.npz")
+    assert TaskModel.load(tmp_path / "m.npz").detector.sustain == model.detector.sustain
+    for bad in (-1, 2.5, True):
+        with pytest.raises(ConfigError, match="sustain"):
+            FailureDetector(sustain=bad).fit(demo.force, demo.labels)
+    with pytest.raises(ConfigError, match="sustained_s"):
+        TaskModel.learn(demo, sustained_s=-1.0)

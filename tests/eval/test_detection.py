@@ -45,28 +45,31 @@ def test_run_score_is_the_largest_persistent_minimum():
     assert run_score(s, 3) == 3.0
     assert run_score(s, 9) == -np.inf
     assert first_flag(s, 2.5, 3) == 6 and first_flag(s, 3.0, 3) == -1
-    # separate alarms: two bursts over 2.5, one of them long enough for a persistence of 3
-    assert _episodes(s, 2.5, 1) == 2 and _episodes(s, 2.5, 3) == 1 and _episodes(s, 9.0, 1) == 0
-    assert _episodes(np.array([5.0, 0.0, 5.0]), 1.0, 1) == 2
+    # separate alarms: rising edges of the persisted flag
+    assert _episodes(s > 2.5) == 2 and _episodes(np.array([True, False, True])) == 2
+    assert _episodes(np.zeros(4, dtype=bool)) == 0 and _episodes(np.array([False, True, True])) == 1
 
 
-@pytest.mark.parametrize("paper", [False, True])
-def test_the_stage_distance_score_flags_exactly_as_the_detector(demo, paper):
-    kw = (dict(transition_tolerant=False, persistence=1, force_margin=None) if paper
-          else dict(persistence=10, force_margin=1.25))  # fmt: skip
+@pytest.mark.parametrize("rule", ["paper", "tadmp", "sustained"])
+def test_the_stage_distance_score_flags_exactly_as_the_detector(demo, rule):
+    from tadmp.eval.detection import _first, _score
+
+    kw = {"paper": dict(transition_tolerant=False, persistence=1, force_margin=None),
+          "tadmp": dict(persistence=10, force_margin=1.25),
+          "sustained": dict(persistence=10, force_margin=1.25, sustain=300)}[rule]  # fmt: skip
     det = FailureDetector(**kw).fit(demo.force, demo.labels, 3)
     score = StageDistance("d", det)
-    for run in (_run(demo), _jammed(demo), _jammed(demo, push=(4.0, 0.0, 0.0))):
-        s = score.sample_scores(run)
-        flags = det.is_failure(run.force, run.stage)
-        assert (run_score(s, det.persistence) > det.n_sigma) == bool(flags.any())
-        assert first_flag(s, det.n_sigma, det.persistence) == (
-            int(np.argmax(flags)) if flags.any() else -1
-        )
-        # and at another n_sigma, as the detector refitted with it
-        other = det.with_params(n_sigma=3.0)
-        flags3 = other.is_failure(run.force, run.stage)
-        assert first_flag(s, 3.0, det.persistence) == (int(np.argmax(flags3)) if flags3.any() else -1)
+    light = _jammed(demo, push=(3.0, 0.0, 0.0))  # abnormal, under the margin: for the sustain
+    runs = [_run(demo), _jammed(demo), _jammed(demo, push=(4.0, 0.0, 0.0)), light]
+    for run in runs:
+        series = score.series(run)
+        for n_sigma in (det.n_sigma, 3.0):  # and at another n_sigma, as the detector refitted
+            flags = det.with_params(n_sigma=n_sigma).is_failure(run.force, run.stage)
+            assert (_score(series) > n_sigma) == bool(flags.any())
+            assert _first(series, n_sigma) == (int(np.argmax(flags)) if flags.any() else -1)
+    # the sustain flags the light, lasting push that the margin lets pass
+    light_flags = det.is_failure(light.force, light.stage).any()
+    assert light_flags == (rule != "tadmp")
 
 
 def test_the_hmm_filter_adds_up_to_hmmlearns_log_likelihood(demo):
@@ -76,8 +79,9 @@ def test_the_hmm_filter_adds_up_to_hmmlearns_log_likelihood(demo):
     cond = hmm.conditional_log_likelihood(Z)
     assert cond.sum() == pytest.approx(hmm.hmm_.score(Z), rel=1e-9)
     # its score: near 0 on the demonstration, far above on a push it never saw
-    assert abs(float(np.median(hmm.sample_scores(_run(demo))))) < 1.0
-    assert run_score(hmm.sample_scores(_jammed(demo)), 1) > 6.0
+    [(own, m)] = hmm.series(_run(demo))
+    assert m == 1 and abs(float(np.median(own))) < 1.0
+    assert run_score(hmm.series(_jammed(demo))[0][0], 1) > 6.0
 
 
 def test_comparison_ranks_a_detector_by_how_it_separates_failures(demo):

@@ -66,6 +66,11 @@ class FailureDetector:
     noise_floor_nm : float
         With the torque (a detector fitted on the wrench, (n, 6)): the torque's standard deviation
         added to each covariance (N m), as ``noise_floor_n`` for the force.
+    sustain : int
+        Beyond the paper, with the force margin: consecutive samples over the threshold that make
+        a failure whatever ``|F|`` (0: off). A light contact that stays abnormal is a failure too:
+        a peg wedged in the hole's mouth presses 4 N sideways, under the margin, for 5-7 s. Brief
+        abnormal forces are the margin's: on real successes they last up to 1.4 s.
 
     Fitted on ``(n, 3)`` forces the detector judges the force (the paper); on ``(n, 6)`` wrenches
     (force, then the torque about the TCP) it judges both in one distance: ``F`` in eqs. (9-10)
@@ -84,6 +89,7 @@ class FailureDetector:
         transition_tolerant: bool = LEARN.transition_tolerant,
         force_margin: float | None = None,  # the paper's detector; TaskModel.learn uses LEARN's
         noise_floor_nm: float = LEARN.noise_floor_nm,
+        sustain: int = 0,  # off (the paper); TaskModel.learn sets LEARN.sustained_s
     ) -> None:
         self.n_sigma = n_sigma
         self.noise_floor_n = noise_floor_n
@@ -94,8 +100,10 @@ class FailureDetector:
         self.transition_tolerant = transition_tolerant
         self.force_margin = force_margin
         self.noise_floor_nm = noise_floor_nm
+        self.sustain = sustain
         self.fast_batch = True  # compiled evaluate() when numba is there
         self._count = 0
+        self._long = 0
 
     def fit(
         self, force: FloatArray, labels: IntArray, n_stages: int | None = None
@@ -159,6 +167,11 @@ class FailureDetector:
         return self
 
     def _finish(self) -> None:
+        if isinstance(self.sustain, bool) or int(self.sustain) != self.sustain or self.sustain < 0:
+            raise ConfigError(
+                f"sustain must be a whole number of samples >= 0, got {self.sustain!r}"
+            )
+        self.sustain = int(self.sustain)
         self.thresholds_ = self.mu_d_ + self.n_sigma * self.sigma_d_
         self._mu_list = [tuple(float(v) for v in m) for m in self.means_]
         self._prec_list = [tuple(float(v) for v in p.ravel()) for p in self.precisions_]
@@ -168,6 +181,7 @@ class FailureDetector:
             0.0 if self.force_margin is None else float(self.force_margin) * self.max_force_n_
         )
         self._count = 0
+        self._long = 0
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "means_"):
@@ -237,22 +251,21 @@ class FailureDetector:
         """Failure flags (n,) from :meth:`evaluate`'s distances and thresholds, with persistence;
         ``force`` (n, 3) is needed with ``force_margin``."""
         over = d > thr
+        strong = over
         if self.min_failure_force_n_ > 0.0:
             if force is None:
                 raise ValueError("failures() needs the force when force_margin is set")
             f = np.asarray(force, dtype=np.float64)[:, :3]
-            over &= np.sqrt(np.einsum("ij,ij->i", f, f)) > self.min_failure_force_n_
-        m = int(self.persistence)
-        if m == 1:
-            return over
-        # run length of consecutive exceedances ending at each sample
-        idx = np.arange(over.shape[0])
-        last_false = np.maximum.accumulate(np.where(~over, idx, -1))
-        return (idx - last_false) >= m
+            strong = over & (np.sqrt(np.einsum("ij,ij->i", f, f)) > self.min_failure_force_n_)
+        out = _run_length(strong) >= int(self.persistence)
+        if int(self.sustain) > 0:
+            out |= _run_length(over) >= int(self.sustain)
+        return out
 
     # --------------------------------------------------------------- online
     def reset(self) -> None:
         self._count = 0
+        self._long = 0
 
     def update(self, force: FloatArray, stage: int) -> tuple[float, float, bool]:
         """One online sample: ``(distance, threshold, failure)`` with persistence.
@@ -270,9 +283,15 @@ class FailureDetector:
                     dk, tk = self._quad(f0, f1, f2, k), self._thr_list[k]
                     if dk / tk < d / thr:
                         d, thr = dk, tk
-        over = d > thr and (f0 * f0 + f1 * f1 + f2 * f2) > self.min_failure_force_n_**2
-        self._count = self._count + 1 if over else 0
-        return d, thr, self._count >= self.persistence
+        over = d > thr
+        strong = over and (f0 * f0 + f1 * f1 + f2 * f2) > self.min_failure_force_n_**2
+        return d, thr, self._counts(over, strong)
+
+    def _counts(self, over: bool, strong: bool) -> bool:
+        """Advance both runs of exceedances (with the margin, and without for ``sustain``)."""
+        self._count = self._count + 1 if strong else 0
+        self._long = self._long + 1 if over else 0
+        return self._count >= self.persistence or 0 < self.sustain <= self._long
 
     def _update_wrench(self, w: FloatArray, stage: int) -> tuple[float, float, bool]:
         """:meth:`update` for a wrench (6,): the same rule, the distances by numpy."""
@@ -284,9 +303,9 @@ class FailureDetector:
                     dk, tk = float(d_all[k]), self._thr_list[k]
                     if dk / tk < d / thr:
                         d, thr = dk, tk
-        over = d > thr and float(w[:3] @ w[:3]) > self.min_failure_force_n_**2
-        self._count = self._count + 1 if over else 0
-        return d, thr, self._count >= self.persistence
+        over = d > thr
+        strong = over and float(w[:3] @ w[:3]) > self.min_failure_force_n_**2
+        return d, thr, self._counts(over, strong)
 
     def _quad(self, f0: float, f1: float, f2: float, k: int) -> float:
         m0, m1, m2 = self._mu_list[k]
@@ -312,6 +331,7 @@ class FailureDetector:
             # only a wrench detector's: a force detector's file reads in the releases before it
             **({"noise_floor_nm": float(self.noise_floor_nm)} if getattr(self, "wrench", False)
                else {}),
+            **({"sustain": int(self.sustain)} if self.sustain else {}),  # the same
         }  # fmt: skip
 
     def fitted_arrays(self) -> dict[str, FloatArray]:
@@ -366,3 +386,10 @@ class FailureDetector:
         params = self.get_params()
         params.update(changes)
         return FailureDetector.from_arrays(params, self.fitted_arrays())
+
+
+def _run_length(flags: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """Consecutive ``True`` samples ending at each sample (n,)."""
+    idx = np.arange(flags.shape[0])
+    last_false = np.maximum.accumulate(np.where(~flags, idx, -1))
+    return idx - last_false

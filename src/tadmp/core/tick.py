@@ -69,6 +69,7 @@ CF_FILTER = _C.scalar("filter")
 CF_PHASES = _C.scalar("phases")
 CF_TOLERANT = _C.scalar("tolerant")
 CF_PERSIST = _C.scalar("persistence")
+CF_SUSTAIN = _C.scalar("sustain")
 CF_MIN_FORCE = _C.scalar("min_force")
 CF_FORCE_LIMIT = _C.scalar("force_limit")
 CF_TIMEOUT = _C.scalar("sensor_timeout")
@@ -115,6 +116,7 @@ SF_T_PREV = _S.scalar("t_prev")
 SF_T_GOOD = _S.scalar("t_good")
 SF_TIME = _S.scalar("time")  # the DMP's phase time
 SF_COUNT = _S.scalar("count")  # the detector's run of samples over the threshold
+SF_COUNT_LONG = _S.scalar("count_long")  # the same without the force margin (next to count)
 SF_RAMP = _S.scalar("ramp")  # 1 while the goal frame moves
 SF_T_DMP = _S.scalar("t_dmp", "input")  # tau * duration
 SF_T_RAMP = _S.scalar("t_ramp", "input")
@@ -204,7 +206,8 @@ def steady_tick(C, at, S, p, v, f, t, row):
         int(C[CF_PHASES]), C[CF_FILTER] > 0.0, _block(S, at, OS_BELIEF, Q),
         _block(C, at, OC_DWELL, Q), dt, _block(C, at, OC_MEANS, F * K).reshape((K, F)),
         _block(C, at, OC_PREC, F * F * K).reshape((K, F, F)), _block(C, at, OC_THR, K),
-        C[CF_TOLERANT] > 0.0, C[CF_PERSIST], S[SF_COUNT : SF_COUNT + 1], C[CF_MIN_FORCE],
+        C[CF_TOLERANT] > 0.0, C[CF_PERSIST], C[CF_SUSTAIN], S[SF_COUNT : SF_COUNT + 2],
+        C[CF_MIN_FORCE],
         _block(S, at, OS_CPOST, Q), post, S[SF_D : SF_D + 4],
     )  # fmt: skip
     S[SF_K] = k

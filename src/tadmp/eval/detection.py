@@ -1,18 +1,20 @@
 """Failure detectors side by side: a score per sample, ROC and AUC over each one's threshold, and
 detection delays.
 
-Every detector turns a run into a score per sample and flags a failure once the score stays above
-its threshold ``theta`` on ``persistence`` consecutive samples. A run is flagged at ``theta`` iff
-its *run score*, the largest of the trailing ``persistence``-sample minima of its scores, exceeds
-``theta``: one pass per run gives the detector's whole ROC over ``theta``
-(:func:`sklearn.metrics.roc_curve` on the run scores of nominal runs and failures).
+Every detector turns a run into one or more series of scores per sample, each with its
+persistence, and flags a failure once one series stays above its threshold ``theta`` on its
+persistence's consecutive samples. A run is flagged at ``theta`` iff its *run score*, the largest
+trailing persistence-sample minimum of any series, exceeds ``theta``: one pass per run gives the
+detector's whole ROC over ``theta`` (:func:`sklearn.metrics.roc_curve` on the run scores of
+nominal runs and failures).
 
 The detectors:
 
 - :class:`StageDistance`: eqs. (9-10) on the force under the predicted stage, as a score
   ``(d - mu_d) / sigma_d`` against ``theta = n_sigma``: tadmp's detector (transition tolerant,
-  persistence, force margin) and the paper's rule (predicted stage only, one sample), each exactly
-  as :class:`~tadmp.core.anomaly.FailureDetector` flags it at its own ``n_sigma``.
+  persistence, force margin, and the sustained distance under the margin) and the paper's rule
+  (predicted stage only, one sample), each exactly as :class:`~tadmp.core.anomaly.FailureDetector`
+  flags it at its own ``n_sigma``.
 - :class:`ForceThreshold`: ``|F|`` over the demonstration's largest ``|F|`` (the plain force cap of
   ConnTact-like systems), with tadmp's persistence; its default ``theta`` is tadmp's force margin.
 - :class:`HmmLikelihood`: a left-to-right Gaussian HMM (hmmlearn) on the stage classifier's
@@ -66,13 +68,29 @@ class Run:
 
 
 class Detector(Protocol):
-    """What :func:`compare` needs of a detector."""
+    """What :func:`compare` needs of a detector: a default threshold and the score series of a
+    run, each ``(scores (n,), persistence)``."""
 
     name: str
     threshold: float
-    persistence: int
 
-    def sample_scores(self, run: Run) -> FloatArray: ...
+    def series(self, run: Run) -> list[tuple[FloatArray, int]]: ...
+
+
+def _score(series: list[tuple[FloatArray, int]]) -> float:
+    return max(run_score(s, m) for s, m in series)
+
+
+def _first(series: list[tuple[FloatArray, int]], threshold: float) -> int:
+    hits = [i for s, m in series if (i := first_flag(s, threshold, m)) >= 0]
+    return min(hits) if hits else -1
+
+
+def _flags(series: list[tuple[FloatArray, int]], threshold: float) -> NDArray[np.bool_]:
+    out = np.zeros(series[0][0].shape[0], dtype=bool)
+    for s, m in series:
+        out |= _persisted(np.asarray(s) > threshold, m)
+    return out
 
 
 def run_score(scores: FloatArray, persistence: int) -> float:
@@ -87,37 +105,50 @@ def run_score(scores: FloatArray, persistence: int) -> float:
     return float(np.lib.stride_tricks.sliding_window_view(s, m).min(axis=1).max())
 
 
-def first_flag(scores: FloatArray, threshold: float, persistence: int) -> int:
-    """Index of the first sample at which the run is flagged at ``threshold``, or -1."""
-    over = np.asarray(scores) > threshold
+def _persisted(over: NDArray[np.bool_], persistence: int) -> NDArray[np.bool_]:
     idx = np.arange(over.shape[0])
     last_false = np.maximum.accumulate(np.where(~over, idx, -1))
-    hit = np.flatnonzero((idx - last_false) >= int(persistence))
+    return (idx - last_false) >= int(persistence)
+
+
+def first_flag(scores: FloatArray, threshold: float, persistence: int) -> int:
+    """Index of the first sample at which the run is flagged at ``threshold``, or -1."""
+    hit = np.flatnonzero(_persisted(np.asarray(scores) > threshold, persistence))
     return int(hit[0]) if hit.size else -1
 
 
-def _episodes(scores: FloatArray, threshold: float, persistence: int) -> int:
-    """Separate alarms in a run: rising edges of the persisted flag."""
-    over = np.asarray(scores) > threshold
-    idx = np.arange(over.shape[0])
-    last_false = np.maximum.accumulate(np.where(~over, idx, -1))
-    flag = (idx - last_false) >= int(persistence)
+def _episodes(flag: NDArray[np.bool_]) -> int:
+    """Separate alarms in a run: rising edges of the persisted flag (n,)."""
     return int(np.count_nonzero(flag[1:] & ~flag[:-1]) + bool(flag[:1].any()))
 
 
 class StageDistance:
     """Eqs. (9-10) of ``detector`` as a score per sample: ``min`` over the stages it accepts
     (the predicted one, and its neighbours when transition tolerant) of ``(d - mu_d) / sigma_d``;
-    ``-inf`` where ``|F|`` is under the force margin. Over ``theta = n_sigma`` on ``persistence``
-    samples is exactly ``detector.is_failure``."""
+    ``-inf`` where ``|F|`` is under the force margin, on ``persistence`` samples; and with a
+    ``sustain``, the same score without the margin on ``sustain`` samples. Over ``theta =
+    n_sigma`` is exactly ``detector.is_failure``."""
 
     def __init__(self, name: str, detector: FailureDetector) -> None:
         self.name = name
         self.detector = detector
         self.threshold = float(detector.n_sigma)
-        self.persistence = int(detector.persistence)
 
-    def sample_scores(self, run: Run) -> FloatArray:
+    def series(self, run: Run) -> list[tuple[FloatArray, int]]:
+        det = self.detector
+        s = self.distance_scores(run)
+        out = []
+        if det.min_failure_force_n_ > 0.0:
+            fmag = np.linalg.norm(np.asarray(run.force)[:, :3], axis=1)
+            out.append((np.where(fmag > det.min_failure_force_n_, s, -np.inf), det.persistence))
+        else:
+            out.append((s, det.persistence))
+        if det.sustain:
+            out.append((s, det.sustain))
+        return out
+
+    def distance_scores(self, run: Run) -> FloatArray:
+        """``(d - mu_d) / sigma_d`` under the best accepted stage (n,), no margin."""
         det = self.detector
         z = (det.distances(run.force) - det.mu_d_) / det.sigma_d_  # (n, K)
         n, K = z.shape
@@ -127,9 +158,6 @@ class StageDistance:
             s = np.min(np.stack([z[rows, np.clip(k + o, 0, K - 1)] for o in (0, -1, 1)]), axis=0)
         else:
             s = z[rows, k]
-        if det.min_failure_force_n_ > 0.0:
-            fmag = np.linalg.norm(np.asarray(run.force)[:, :3], axis=1)
-            s = np.where(fmag > det.min_failure_force_n_, s, -np.inf)
         return s
 
 
@@ -152,8 +180,9 @@ class ForceThreshold:
         self.threshold = float(threshold)
         self.persistence = int(persistence)
 
-    def sample_scores(self, run: Run) -> FloatArray:
-        return np.linalg.norm(np.asarray(run.force)[:, :3], axis=1) / self.max_force_n
+    def series(self, run: Run) -> list[tuple[FloatArray, int]]:
+        fmag = np.linalg.norm(np.asarray(run.force)[:, :3], axis=1)
+        return [(fmag / self.max_force_n, self.persistence)]
 
 
 class HmmLikelihood:
@@ -194,7 +223,6 @@ class HmmLikelihood:
         self.n_iter = int(n_iter)
         self.reg = float(reg)
         self.threshold = float(threshold)
-        self.persistence = 1
 
     def fit(
         self, features: Sequence[FloatArray], labels: Sequence[NDArray[np.int64]]
@@ -274,11 +302,11 @@ class HmmLikelihood:
         lo = np.maximum(i - w, 0)
         return (c[i] - c[lo]) / (i - lo)
 
-    def sample_scores(self, run: Run) -> FloatArray:
+    def series(self, run: Run) -> list[tuple[FloatArray, int]]:
         step = self.decimate
         Z = self._standardised(np.asarray(run.features)[::step])
         z = (self._windowed(Z) - self.score_mean_) / self.score_std_
-        return np.repeat(z, step)[: np.asarray(run.features).shape[0]]
+        return [(np.repeat(z, step)[: np.asarray(run.features).shape[0]], 1)]
 
 
 def _mvn_logpdf(Z: FloatArray, mean: FloatArray, cov: FloatArray) -> FloatArray:
@@ -311,19 +339,20 @@ EARLY_S = 1.0
 detection but a false alarm within the run (``early``)."""
 
 
-def _split(run: Run, scores: FloatArray) -> tuple[FloatArray, FloatArray, int]:
-    """The scores before a failure's judging window, those in it, and the window's first index."""
-    if run.onset_s is None:
-        return scores[:0], scores, 0
-    i0 = int(np.searchsorted(run.t, run.onset_s - EARLY_S))
-    return scores[:i0], scores[i0:], i0
+Series = list[tuple[FloatArray, int]]
 
 
-def _delays(det: Detector, runs: list[tuple[Run, FloatArray]], threshold: float) -> list[float]:
+def _split(run: Run, series: Series) -> tuple[Series, Series, int]:
+    """The series before a failure's judging window, those in it, and the window's first index."""
+    i0 = 0 if run.onset_s is None else int(np.searchsorted(run.t, run.onset_s - EARLY_S))
+    return [(s[:i0], m) for s, m in series], [(s[i0:], m) for s, m in series], i0
+
+
+def _delays(runs: list[tuple[Run, Series]], threshold: float) -> list[float]:
     out = []
-    for run, s in runs:
-        _before, within, i0 = _split(run, s)
-        i = first_flag(within, threshold, det.persistence)
+    for run, series in runs:
+        _before, within, i0 = _split(run, series)
+        i = _first(within, threshold)
         if i >= 0:
             out.append(float(run.t[i0 + i] - (run.onset_s or 0.0)))
     return out
@@ -362,11 +391,10 @@ def compare(
     """
     out: dict[str, Any] = {"roc": {}, "delay": {}, "false_alarms": {}, "scores": {}}
     for det in detectors:
-        m = det.persistence
-        neg = [(r, det.sample_scores(r)) for r in nominal]
-        pos = {cause: [(r, det.sample_scores(r)) for r in runs] for cause, runs in failures.items()}
-        neg_s = [run_score(sc, m) for _r, sc in neg]
-        pos_s = {c: [run_score(_split(r, sc)[1], m) for r, sc in rs] for c, rs in pos.items()}
+        neg = [(r, det.series(r)) for r in nominal]
+        pos = {cause: [(r, det.series(r)) for r in runs] for cause, runs in failures.items()}
+        neg_s = [_score(se) for _r, se in neg]
+        pos_s = {c: [_score(_split(r, se)[1]) for r, se in rs] for c, rs in pos.items()}
         every = [x for rs in pos.values() for x in rs]
         out["scores"][det.name] = {"nominal": neg_s, "by_cause": pos_s}
         out["roc"][det.name] = {
@@ -374,25 +402,24 @@ def compare(
             "by_cause": {c: roc(neg_s, v) for c, v in pos_s.items()},
         }
         zero_fa = max(neg_s) if neg_s else -np.inf
+        thr = det.threshold
         out["delay"][det.name] = {
-            "threshold": det.threshold,
-            "default": _delay_summary(_delays(det, every, det.threshold), len(every)),
-            "by_cause": {c: _delay_summary(_delays(det, rs, det.threshold), len(rs))
-                         for c, rs in pos.items()},
+            "threshold": thr,
+            "default": _delay_summary(_delays(every, thr), len(every)),
+            "by_cause": {c: _delay_summary(_delays(rs, thr), len(rs)) for c, rs in pos.items()},
             "zero_false_alarms": {"threshold": float(zero_fa),
-                                  **_delay_summary(_delays(det, every, zero_fa), len(every))},
+                                  **_delay_summary(_delays(every, zero_fa), len(every))},
         }  # fmt: skip
-        flagged = [v > det.threshold for v in neg_s]
+        flagged = [v > thr for v in neg_s]
         out["false_alarms"][det.name] = {
-            "threshold": det.threshold,
-            "persistence": m,
+            "threshold": thr,
             "runs_flagged": int(sum(flagged)),
             "n_nominal": len(flagged),
             "rate": float(np.mean(flagged)) if flagged else None,
-            "alarms_per_nominal_run": float(np.mean([_episodes(sc, det.threshold, m)
-                                                     for _r, sc in neg])) if neg else None,
-            "failure_runs_flagged_early": sum(first_flag(_split(r, sc)[0], det.threshold, m) >= 0
-                                              for r, sc in every),
+            "alarms_per_nominal_run": float(np.mean([_episodes(_flags(se, thr))
+                                                     for _r, se in neg])) if neg else None,
+            "failure_runs_flagged_early": sum(_first(_split(r, se)[0], thr) >= 0
+                                              for r, se in every),
             "n_failures": len(every),
         }  # fmt: skip
     return out
