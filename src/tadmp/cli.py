@@ -405,9 +405,14 @@ def cmd_tune(args: argparse.Namespace) -> int:
         f"cases that succeed {b['successes']}/{b['n_misaligned']} -> {a['successes']}/"
         f"{a['n_misaligned']}; false alarms {b['false_alarms']}/{b['n_nominal']} -> "
         f"{a['false_alarms']}/{a['n_nominal']}",
+        f"held-out cases: mean recovery {r['validation']['before']['objective_s']:.2f} s -> "
+        f"{r['validation']['after']['objective_s']:.2f} s, "
+        f"{r['validation']['before']['successes']} -> {r['validation']['after']['successes']} "
+        f"of {r['validation']['after']['n_misaligned']} succeed, false alarms "
+        f"{r['validation']['before']['false_alarms']} -> {r['validation']['after']['false_alarms']}",
         f"tuned model: {args.out}  report: {args.out}.tune.md",
     ]
-    record = {k: r[k] for k in ("tuned_model", "trials", "best_trial", "wall_time_s")}
+    record = {k: r[k] for k in ("tuned_model", "trials", "best_trial", "wall_time_s", "validation")}
     record.update(before=b, after=a)
     _emit(args, record, lines)
     return 0

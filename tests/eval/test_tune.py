@@ -50,23 +50,42 @@ def test_the_tuned_values_reach_the_spiral_and_the_detector(teleop_model):
     assert _current(tuned) == pytest.approx(values)
 
 
-def test_a_short_study_writes_a_tuned_model_no_worse_than_the_given_one(teleop_model, tmp_path, capsys):
+def test_a_short_study_writes_a_tuned_model_no_worse_than_the_given_one(teleop_model, tmp_path):
+    from tadmp.eval.tune import tune
+
     teleop_model.save(tmp_path / "m.npz")
-    assert main(["tune", str(tmp_path / "m.npz"), "--out", str(tmp_path / "t.npz"), "--quick",
-                 "--trials", "2", "--jobs", "2", "--json"]) == 0  # fmt: skip
-    out = json.loads(capsys.readouterr().out)
-    report = json.loads((tmp_path / "t.npz.tune.json").read_text())
+    quick = tune_cases(quick=True)
+    cases = [quick[0], quick[-1]]  # one misaligned case, one nominal run: a short test
+    held = [s for s in tune_cases(quick=True, validation=True) if s.offset_mm in (3.0, 0.0)][:2]
+    report = tune(tmp_path / "m.npz", tmp_path / "t.npz", trials=2, jobs=2, cases=cases,
+                  held_out=held)  # fmt: skip
+    stored = json.loads((tmp_path / "t.npz.tune.json").read_text())
+    assert stored["after"] == report["after"] and stored["validation"] == report["validation"]
     assert (tmp_path / "t.npz.tune.md").read_text().startswith("# tadmp tune")
     b, a = report["before"], report["after"]
     assert b["values"] == pytest.approx(_current(teleop_model))  # candidate 0: the model's own
     assert report["history"][0]["values"] == pytest.approx(b["values"])
     assert a["objective_s"] <= b["objective_s"]
     assert a["successes"] >= b["successes"] and a["false_alarms"] <= b["false_alarms"]
-    assert out["after"]["objective_s"] == a["objective_s"]
     tuned = TaskModel.load(tmp_path / "t.npz")
     assert _current(tuned) == pytest.approx(a["values"])
     assert tuned.info["tuned"]["objective_s"] == pytest.approx(a["objective_s"])
+    # beside its cases, both parameter sets ran on held-out ones (other offsets and seeds)
+    v = report["validation"]
+    assert set(v["before"]["cases"]) == set(v["after"]["cases"]) == {s.name for s in held}
+    assert "## Held-out cases" in (tmp_path / "t.npz.tune.md").read_text()
+
+
+def test_the_default_held_out_cases_are_not_the_tuned_ones():
+    for quick in (True, False):
+        tuned = {(s.offset_mm, s.direction_deg, s.seed) for s in tune_cases(quick)}
+        held = {(s.offset_mm, s.direction_deg, s.seed) for s in tune_cases(quick, validation=True)}
+        assert not tuned & held and len(held) >= 8
+
+
+def test_tune_refuses_bad_input_before_writing_anything(tmp_path, capsys):
     with pytest.raises(SystemExit):
-        main(["tune", str(tmp_path / "m.npz"), "--out", str(tmp_path / "x.npz"), "--trials", "x"])
+        main(["tune", "m.npz", "--out", str(tmp_path / "x.npz"), "--trials", "x"])
     assert main(["tune", str(tmp_path / "missing.npz"), "--out", str(tmp_path / "x.npz")]) == 2
+    assert "missing.npz" in capsys.readouterr().err
     assert not (tmp_path / "x.npz").exists()

@@ -52,19 +52,30 @@ SPACE: dict[str, tuple[str, float, float]] = {
 """What is tuned: name -> (kind, low, high); ``log`` is a float sampled on a log scale."""
 
 
-def tune_cases(quick: bool) -> list[TrialSpec]:
-    """The simulated cases every candidate runs: misaligned (``recovery``) and nominal."""
-    offsets, dirs, n_nominal = (
-        ((3.0,), (0.0, 135.0), 2) if quick else ((2.0, 3.0, 5.0), (0.0, 120.0, 240.0), 6)
-    )
+def tune_cases(quick: bool, validation: bool = False) -> list[TrialSpec]:
+    """The simulated cases every candidate runs: misaligned (``recovery``) and nominal. With
+    ``validation``: other offsets, directions and seeds, run only by the model's own parameters
+    and the tuned ones, to show what the tuning does beyond its cases."""
+    offsets: tuple[float, ...]
+    dirs: tuple[float, ...]
+    if validation:
+        offsets, dirs, n_nominal, first = (
+            ((1.0, 3.0, 5.0), (45.0, 225.0), 2, 3000) if quick
+            else ((1.0, 2.0, 3.0, 4.0, 5.0, 6.0), (45.0, 165.0, 285.0), 6, 3000)
+        )  # fmt: skip
+    else:
+        offsets, dirs, n_nominal, first = (
+            ((3.0,), (0.0, 135.0), 2, 2000) if quick
+            else ((2.0, 3.0, 5.0), (0.0, 120.0, 240.0), 6, 2000)
+        )  # fmt: skip
     specs = [TrialSpec("recovery", f"spiral_{off:.0f}mm_{d:.0f}deg", offset_mm=off, direction_deg=d,
-                       seed=11, strategy="spiral") for off in offsets for d in dirs]  # fmt: skip
+                       seed=11 + first, strategy="spiral") for off in offsets for d in dirs]  # fmt: skip
     for i in range(n_nominal):
-        rng = np.random.default_rng(2000 + i)
+        rng = np.random.default_rng(first + i)
         specs.append(TrialSpec("nominal", f"nominal{i:02d}", offset_mm=float(rng.uniform(0.0, 0.3)),
                                direction_deg=float(rng.uniform(0, 360)),
                                friction=SIM.friction * float(rng.uniform(0.8, 1.2)),
-                               noise_n=float(rng.uniform(0.02, 0.2)), seed=100 + i,
+                               noise_n=float(rng.uniform(0.02, 0.2)), seed=first + 100 + i,
                                strategy="spiral"))  # fmt: skip
     return specs
 
@@ -126,13 +137,16 @@ def tune(
     trials: int | None = None,
     jobs: int | None = None,
     seed: int = 0,
+    cases: list[TrialSpec] | None = None,
+    held_out: list[TrialSpec] | None = None,
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """Tune ``model_path``'s spiral and detector parameters; write the tuned model to
     ``out_path`` and its report beside it (``<out>.tune.json``, ``<out>.tune.md``), atomically.
 
     ``trials``: candidates (default 30, 8 with ``quick``), the model's own parameters first.
-    Returns the report.
+    ``cases`` and ``held_out``: the simulated cases (default :func:`tune_cases`; experiments
+    ``"recovery"`` and ``"nominal"``). Returns the report.
     """
     import optuna
 
@@ -140,7 +154,8 @@ def tune(
     if n_trials < 1:
         raise ConfigError(f"trials must be at least 1, got {trials}")
     model = TaskModel.load(model_path)
-    specs = tune_cases(quick)
+    specs = tune_cases(quick) if cases is None else list(cases)
+    held = tune_cases(quick, validation=True) if held_out is None else list(held_out)
     base = _current(model)
     t0 = time.perf_counter()
     n_jobs = max(1, jobs or os.cpu_count() or 1)
@@ -152,13 +167,15 @@ def tune(
         ) as pool,
     ):
 
-        def run(values: dict[str, float], tag: str) -> dict[str, Any]:
+        def run(
+            values: dict[str, float], tag: str, cases: list[TrialSpec] = specs
+        ) -> dict[str, Any]:
             folder = Path(tmp) / tag
             folder.mkdir()
             path = folder / "model.npz"
             _apply(model, values).save(path)
-            futures = {s.key: pool.submit(run_trial, str(path), s, str(folder)) for s in specs}
-            return _score({k: f.result() for k, f in futures.items()}, specs)
+            futures = {s.key: pool.submit(run_trial, str(path), s, str(folder)) for s in cases}
+            return _score({k: f.result() for k, f in futures.items()}, cases)
 
         before = run(base, "before")
 
@@ -189,10 +206,12 @@ def tune(
         study = optuna.create_study(direction="minimize", sampler=sampler)
         study.enqueue_trial(base)
         study.optimize(objective, n_trials=n_trials)
-    feasible = [t for t in study.trials if all(c <= 0 for c in t.user_attrs["constraints"])]
-    best = min(feasible, key=lambda t: (t.value, t.number))  # the base trial is always feasible
-    values = {name: best.params[name] for name in SPACE}
-    after = best.user_attrs["result"]
+        feasible = [t for t in study.trials if all(c <= 0 for c in t.user_attrs["constraints"])]
+        best = min(feasible, key=lambda t: (t.value, t.number))  # the base trial is feasible
+        values = {name: best.params[name] for name in SPACE}
+        after = best.user_attrs["result"]
+        validation = {"before": run(base, "validation_before", held),
+                      "after": run(values, "validation_after", held)}  # fmt: skip
     tuned = _apply(model, values)
     tuned.info = {**tuned.info, "tuned": {"values": values, "objective_s": after["objective_s"],
                                           "before_objective_s": before["objective_s"]}}  # fmt: skip
@@ -201,7 +220,7 @@ def tune(
         "model": str(model_path), "tuned_model": str(out_path), "quick": quick,
         "trials": n_trials, "seed": seed, "space": SPACE, "failed_case_s": FAILED_S,
         "before": {"values": base, **before}, "after": {"values": values, **after},
-        "best_trial": best.number, "history": history,
+        "best_trial": best.number, "validation": validation, "history": history,
         "wall_time_s": time.perf_counter() - t0,
     }  # fmt: skip
     with atomic_write(out_path.with_name(out_path.name + ".tune.json"), "w") as fh:
@@ -228,9 +247,22 @@ def _markdown(r: dict[str, Any]) -> str:
         f"{a['false_alarms']}/{a['n_nominal']} |",
         "", "| case | before: success, recovery [s] | after |", "|---|---|---|",
     ]  # fmt: skip
+    v = r["validation"]
 
     def cell(c: dict[str, Any]) -> str:
         return f"{'yes' if c['success'] else 'no'}, {c['recovery_s']:.2f}"
 
     lines += [f"| {n} | {cell(b['cases'][n])} | {cell(a['cases'][n])} |" for n in b["cases"]]
+    vb, va = v["before"], v["after"]
+    lines += [
+        "", "## Held-out cases (other offsets, directions and seeds)", "",
+        "| | before | after |", "|---|---|---|",
+        f"| mean recovery time | {vb['objective_s']:.2f} s | {va['objective_s']:.2f} s |",
+        f"| misaligned cases that succeed | {vb['successes']}/{vb['n_misaligned']} | "
+        f"{va['successes']}/{va['n_misaligned']} |",
+        f"| false alarms on nominal runs | {vb['false_alarms']}/{vb['n_nominal']} | "
+        f"{va['false_alarms']}/{va['n_nominal']} |",
+        "", "| case | before | after |", "|---|---|---|",
+        *[f"| {n} | {cell(vb['cases'][n])} | {cell(va['cases'][n])} |" for n in vb["cases"]],
+    ]  # fmt: skip
     return "\n".join(lines) + "\n"
