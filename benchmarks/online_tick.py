@@ -3,8 +3,9 @@
 Run: python benchmarks/online_tick.py [--runs 3]
 Prints one JSON object: median and p99 of Executor.step (features + posterior + distance + DMP
 step + mode logic + log row), the same with an orientation and a torque in the observations, the
-6-DoF tick of a model with a learnt orientation (the commands follow it), its parts, and the
-largest |fast - predict_proba| difference.
+6-DoF tick of a model with a learnt orientation (the commands follow it), the tick of a model with
+the paper's one Gaussian per stage (tadmp's default: three phases), its parts, and the largest
+|fast - predict_proba| difference.
 """
 
 from __future__ import annotations
@@ -82,13 +83,16 @@ def main() -> None:
     demo6 = with_orientation(demo)
     model6 = TaskModel.learn(demo6, stiffness=K)
     obs_q = [o._replace(orientation=demo6.orientation[i]) for i, o in enumerate(obs)]
+    one_phase = TaskModel.learn(demo, stiffness=K, phases=1)  # the paper's Gaussian per stage
     side = time_lockstep({"position": (model, obs), "orientation_torque": (model, obs6),
-                          "six_dof": (model6, obs_q)}, runs=args.runs)  # fmt: skip
+                          "six_dof": (model6, obs_q), "one_phase": (one_phase, obs)},
+                         runs=args.runs)  # fmt: skip
     tick, tick6, tick_q = side["position"], side["orientation_torque"], side["six_dof"]
     ref_ticks, _ = time_executor(model, obs, fast=False)
     X = stage_features(demo.position, demo.force + 0.3, demo.v, demo.goal)
     clf = model.classifier
-    ref = clf.qda_.predict_proba((X - clf.scaler_mean_) / clf.scaler_scale_)
+    per_class = clf.qda_.predict_proba((X - clf.scaler_mean_) / clf.scaler_scale_)
+    ref = per_class.reshape(len(X), clf.n_stages_, -1).sum(axis=2)  # a stage: its phases
     err_batch = float(np.max(np.abs(clf.predict_proba(X) - ref)))
     err_online = float(max(np.max(np.abs(clf.update(X[i]) - ref[i])) for i in range(0, len(X), 37)))
     parts: dict[str, list[int]] = {"posterior": [], "distance": [], "dmp_step": []}
@@ -111,7 +115,9 @@ def main() -> None:
         "executor_step": {**percentiles(tick), "compiled_kernels": compiled},
         "executor_step_with_orientation_and_torque": percentiles(tick6),
         "executor_step_6dof_learnt_orientation": percentiles(tick_q),
-        "side_by_side": "the three executor_step rows ran tick by tick side by side",
+        "executor_step_one_phase_per_stage": percentiles(side["one_phase"]),
+        "phases": model.classifier.phases,
+        "side_by_side": "the four executor_step rows ran tick by tick side by side",
         "executor_step_numpy_reference": percentiles(ref_ticks),
         "speedup_median": float(np.median(ref_ticks) / np.median(tick)),
         "parts": {k: percentiles(v) for k, v in parts.items()},
