@@ -5,6 +5,7 @@ a left-to-right Gaussian HMM)."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -14,7 +15,7 @@ from tadmp.core.features import stage_features
 from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
 
-__all__ = ["PHASED", "fit_baselines"]
+__all__ = ["PHASED", "fit_baselines", "labelled_hmm"]
 
 PHASED = f"QDA, {LEARN.phases} phases per stage (tadmp)"
 """The name of tadmp's default classifier among the baselines."""
@@ -45,26 +46,53 @@ def fit_baselines(demo: Demonstration, reg_param: float = 0.01) -> dict[str, Pre
         "LDA": lambda X_, dt_: lda.predict((X_ - mean) / scale).astype(np.int64),
         "Gaussian naive Bayes": lambda X_, dt_: gnb.predict((X_ - mean) / scale).astype(np.int64),
     }
-    try:
-        from hmmlearn.hmm import GaussianHMM
-    except ImportError:  # pragma: no cover - the eval extra brings it
+    import importlib.util
+
+    if importlib.util.find_spec("hmmlearn") is None:  # pragma: no cover - the eval extra has it
         return out
     K = len(demo.stage_names)
-    hmm = GaussianHMM(n_components=K, covariance_type="full", init_params="", params="")
-    hmm.startprob_ = np.r_[1.0, np.zeros(K - 1)]
-    counts = np.bincount(y, minlength=K).astype(float)
-    trans = np.zeros((K, K))
-    for k in range(K):
-        stay = 1.0 - 1.0 / max(counts[k], 2.0) if k < K - 1 else 1.0
-        trans[k, k] = stay
-        if k < K - 1:
-            trans[k, k + 1] = 1.0 - stay
-    hmm.transmat_ = trans
-    hmm.means_ = np.array([Z[y == k].mean(axis=0) for k in range(K)])
-    hmm.covars_ = np.array(
-        [np.cov(Z[y == k], rowvar=False) + reg_param * np.eye(Z.shape[1]) for k in range(K)]
-    )
+    hmm = labelled_hmm(Z, y, K, np.bincount(y, minlength=K).astype(float), reg_param)
     out["left-to-right HMM (hmmlearn, Viterbi, offline)"] = lambda X_, dt_: hmm.predict(
         (X_ - mean) / scale
     ).astype(np.int64)
     return out
+
+
+def labelled_hmm(
+    Z: NDArray[np.float64],
+    states: NDArray[np.int64],
+    n_states: int,
+    dwell: NDArray[np.float64],
+    reg: float,
+    *,
+    n_iter: int = 0,
+    lengths: list[int] | None = None,
+) -> Any:
+    """A left-to-right Gaussian HMM (hmmlearn's ``GaussianHMM``, full covariances) from labelled
+    samples ``Z`` (n, d) in ``states`` (n,): it starts in state 0; state ``s`` moves to ``s + 1``
+    with probability ``1 / dwell_s`` (samples, at least 2) per sample; each state's Gaussian is its
+    samples' mean and covariance plus ``reg`` on the diagonal. ``n_iter > 0``: that many EM steps
+    on the transitions, means and covariances (``lengths``: the samples of each sequence; zero
+    transitions stay zero, so the chain stays left to right), then ``reg`` on the diagonal again.
+    """
+    from hmmlearn.hmm import GaussianHMM
+
+    S, d = int(n_states), Z.shape[1]
+    hmm = GaussianHMM(n_components=S, covariance_type="full", n_iter=int(n_iter), init_params="",
+                      params="tmc" if n_iter else "", min_covar=reg, random_state=0)  # fmt: skip
+    hmm.n_features = d
+    hmm.startprob_ = np.r_[1.0, np.zeros(S - 1)]
+    trans = np.zeros((S, S))
+    for s in range(S):
+        stay = 1.0 - 1.0 / max(float(dwell[s]), 2.0) if s < S - 1 else 1.0
+        trans[s, s] = stay
+        if s < S - 1:
+            trans[s, s + 1] = 1.0 - stay
+    hmm.transmat_ = trans
+    hmm.means_ = np.array([Z[states == s].mean(axis=0) for s in range(S)])
+    hmm.covars_ = np.array([np.cov(Z[states == s], rowvar=False) + reg * np.eye(d)
+                            for s in range(S)])  # fmt: skip
+    if n_iter > 0:
+        hmm.fit(Z, lengths)
+        hmm.covars_ = hmm.covars_ + reg * np.eye(d)  # a constant feature: not singular
+    return hmm

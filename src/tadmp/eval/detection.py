@@ -228,7 +228,7 @@ class HmmLikelihood:
         self, features: Sequence[FloatArray], labels: Sequence[NDArray[np.int64]]
     ) -> HmmLikelihood:
         """Fit on the demonstrations' features (each (n_i, d)) and stage labels (each (n_i,))."""
-        from hmmlearn.hmm import GaussianHMM
+        from tadmp.eval.baselines import labelled_hmm
 
         if len(features) != len(labels) or not features:
             raise DataError("give as many label arrays as feature arrays, at least one")
@@ -247,27 +247,8 @@ class HmmLikelihood:
         if np.any(counts < 2):
             raise DataError(f"an HMM state has fewer than 2 samples ({counts.tolist()}); use "
                             f"fewer phases or less decimation")  # fmt: skip
-        d = Z.shape[1]
-        hmm = GaussianHMM(n_components=S, covariance_type="full", n_iter=self.n_iter,
-                          init_params="", params="tmc", min_covar=self.reg,
-                          random_state=0)  # fmt: skip
-        hmm.n_features = d
-        hmm.startprob_ = np.r_[1.0, np.zeros(S - 1)]
-        trans = np.zeros((S, S))
-        dwell = counts / len(Xs)  # samples per state per demonstration
-        for s in range(S):
-            stay = 1.0 - 1.0 / max(dwell[s], 2.0) if s < S - 1 else 1.0
-            trans[s, s] = stay
-            if s < S - 1:
-                trans[s, s + 1] = 1.0 - stay
-        hmm.transmat_ = trans
-        hmm.means_ = np.array([Z[c == s].mean(axis=0) for s in range(S)])
-        hmm.covars_ = np.array([np.cov(Z[c == s], rowvar=False) + self.reg * np.eye(d)
-                                for s in range(S)])  # fmt: skip
-        if self.n_iter > 0:  # EM keeps the chain left to right (zero transitions stay zero)
-            hmm.fit(Z, lengths)
-            hmm.covars_ = hmm.covars_ + self.reg * np.eye(d)  # a constant feature: not singular
-        self.hmm_ = hmm
+        self.hmm_ = labelled_hmm(Z, c, S, counts / len(Xs), self.reg, n_iter=self.n_iter,
+                                 lengths=lengths)  # fmt: skip
         train = np.concatenate([self._windowed(self._standardised(x)) for x in Xs])
         self.score_mean_ = float(train.mean())
         self.score_std_ = float(max(train.std(), 1e-9))
