@@ -43,6 +43,8 @@ class Faulty(FakeRobot):
                     obs = obs._replace(t=obs.t + 0.03)
                 elif kind == "stall":
                     obs = obs._replace(t=obs.t + 0.6)
+                elif kind == "push":  # a light sideways push, under the force margin
+                    obs = obs._replace(force=obs.force + np.array([4.5, 0.0, 0.0]))
         self.last = obs
         return obs
 
@@ -143,6 +145,25 @@ def test_faults_hand_back_and_stay_equal(model, demo, faults, mode):
     codes = _assert_same(results)
     assert results[0][0].status.mode == mode
     assert codes[HandBack.INPUT] + codes[HandBack.FORCE_LIMIT] >= 1
+
+
+def test_a_sustained_light_push_fails_in_both_back_ends_alike(model, demo):
+    """The sustained rule: a push under the force margin, abnormal for ``sustain`` samples, is a
+    failure; the compiled tick counts that run as the reference does."""
+    det = model.detector
+    assert det.sustain == 2000 and det.min_failure_force_n_ > 0.0
+    results = _run_two(model, lambda: Faulty(demo.position[0], faults=[(22.0, 40.0, "push")]),
+                       recovery=False)  # fmt: skip
+    codes = _assert_same(results)
+    st = results[0][0].status
+    assert st.failure_detected and codes[HandBack.FAILURE] >= 1
+    log = results[0][0].log
+    t = log["t"] - log["t"][0]
+    i = int(np.argmax(log["failure"] > 0))  # the first flagged tick
+    over = log["distance"][: i + 1] > log["threshold"][: i + 1]
+    run_len = i + 1 - (np.flatnonzero(~over)[-1] + 1 if (~over).any() else 0)
+    assert run_len == det.sustain and t[i] >= 22.0 + 2.0  # flagged on the sustain-th sample
+    assert np.max(np.linalg.norm(log["force"][: i + 1], axis=1)) < det.min_failure_force_n_
 
 
 def test_workspace_clip_is_equal(model, demo):
