@@ -481,7 +481,11 @@ def _headline(m: dict[str, Any]) -> dict[str, Any]:
         roc = m["detection"].get("roc", {}).get(name)
         if roc is not None:
             out[f"auc_{key}"] = roc["auc"]
-            out[f"delay_median_s_{key}"] = m["detection"]["delay"][name]["default"]["median_s"]
+            delay = m["detection"]["delay"][name]
+            out[f"delay_median_s_{key}"] = delay["default"]["median_s"]
+            out[f"nominal_flagged_{key}"] = m["detection"]["false_alarms"][name]["runs_flagged"]
+            out[f"failures_detected_{key}"] = delay["default"]["detected"]
+            out[f"failures_detected_zero_fa_{key}"] = delay["zero_false_alarms"]["detected"]
     if det is not None:  # the model's detector (force margin as evaluated)
         out.update(false_alarms=round(det["false_alarm_rate"] * det["n_nominal"]),
                    n_nominal=det["n_nominal"],
