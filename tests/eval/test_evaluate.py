@@ -8,13 +8,13 @@ pytest.importorskip("mujoco")
 pytest.importorskip("matplotlib")
 pytest.importorskip("hmmlearn")
 
-# the first test builds the quick evaluation (2 demonstrations, about 66 simulated trials): its
-# time is the fixture's, over pytest-timeout's default of 300 s on a slow or busy machine
-pytestmark = pytest.mark.timeout(900)
-
 from tadmp.cli import main
 from tadmp.eval.baselines import PHASED
 from tadmp.eval.experiments import build_specs
+
+# the first test builds the quick evaluation (2 demonstrations, about 66 simulated trials): its
+# time is the fixture's, over pytest-timeout's default of 300 s on a slow or busy machine
+pytestmark = pytest.mark.timeout(900)
 
 SECTIONS = ("demonstration", "classification", "intervals", "goals", "detection", "recovery", "summary",
             "rotational",
