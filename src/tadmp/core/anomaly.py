@@ -9,7 +9,7 @@ from tadmp._validation import check_positive, check_range
 from tadmp.config import LEARN
 from tadmp.errors import ConfigError, DataError, NotFittedError
 
-__all__ = ["FailureDetector"]
+__all__ = ["FailureDetector", "run_length"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -257,9 +257,9 @@ class FailureDetector:
                 raise ValueError("failures() needs the force when force_margin is set")
             f = np.asarray(force, dtype=np.float64)[:, :3]
             strong = over & (np.sqrt(np.einsum("ij,ij->i", f, f)) > self.min_failure_force_n_)
-        out = _run_length(strong) >= int(self.persistence)
+        out = run_length(strong) >= int(self.persistence)
         if int(self.sustain) > 0:
-            out |= _run_length(over) >= int(self.sustain)
+            out |= run_length(over) >= int(self.sustain)
         return out
 
     # --------------------------------------------------------------- online
@@ -388,7 +388,7 @@ class FailureDetector:
         return FailureDetector.from_arrays(params, self.fitted_arrays())
 
 
-def _run_length(flags: NDArray[np.bool_]) -> NDArray[np.int64]:
+def run_length(flags: NDArray[np.bool_]) -> NDArray[np.int64]:
     """Consecutive ``True`` samples ending at each sample (n,)."""
     idx = np.arange(flags.shape[0])
     last_false = np.maximum.accumulate(np.where(~flags, idx, -1))

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from scipy.special import logsumexp
 
 from tadmp.config import LEARN
-from tadmp.core.anomaly import FailureDetector
+from tadmp.core.anomaly import FailureDetector, run_length
 from tadmp.core.stages import phase_classes
 from tadmp.errors import DataError
 
@@ -106,9 +106,7 @@ def run_score(scores: FloatArray, persistence: int) -> float:
 
 
 def _persisted(over: NDArray[np.bool_], persistence: int) -> NDArray[np.bool_]:
-    idx = np.arange(over.shape[0])
-    last_false = np.maximum.accumulate(np.where(~over, idx, -1))
-    return (idx - last_false) >= int(persistence)
+    return run_length(over) >= int(persistence)
 
 
 def first_flag(scores: FloatArray, threshold: float, persistence: int) -> int:
