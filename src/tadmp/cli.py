@@ -28,6 +28,23 @@ EXIT_FAILED = 1
 EXIT_USAGE = 2
 
 
+def _ray_address(text: str) -> str:
+    from tadmp.eval.cluster import check_address
+
+    try:
+        return check_address(text)
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _add_ray(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--ray", nargs="?", const="local", default=None, type=_ray_address,
+                   metavar="ADDRESS",
+                   help="run the simulated trials as Ray tasks (extra 'cluster'): no ADDRESS "
+                   "starts a local Ray instance of --jobs CPUs on loopback, 'auto' joins the "
+                   "running cluster, ray://HOST:PORT a remote one; default: local processes")  # fmt: skip
+
+
 def _margin(value: float) -> float | None:
     """``--force-margin``: 0 turns the margin off (the paper's distance alone)."""
     return None if value == 0 else value
@@ -368,6 +385,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         seeds=args.seeds,
         demos=args.demos,
         force_margin=_margin(args.force_margin),
+        ray=args.ray,
         progress=progress,
     )
     bar.close()
@@ -396,7 +414,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
                   file=sys.stderr)  # fmt: skip
 
     r = tune(args.model, args.out, quick=args.quick, trials=args.trials, jobs=args.jobs,
-             seed=args.seed, progress=progress)  # fmt: skip
+             ray=args.ray, seed=args.seed, progress=progress)  # fmt: skip
     b, a = r["before"], r["after"]
     lines = [f"{'parameter':<26} {'before':>10} {'after':>10}"]
     lines += [f"{k:<26} {b['values'][k]:>10.4g} {a['values'][k]:>10.4g}" for k in SPACE]
@@ -752,6 +770,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force-margin", type=float, default=LEARN.force_margin,
                    help="the detector's force margin (see 'tadmp train'; default "
                    f"{LEARN.force_margin}, 0: off)")  # fmt: skip
+    _add_ray(p)
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser(
@@ -772,6 +791,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: all cores)")
     p.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    _add_ray(p)
     p.set_defaults(func=cmd_tune)
 
     ros2 = sub.add_parser(

@@ -10,6 +10,7 @@ loading can never execute code. Files are written atomically.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import warnings
@@ -29,7 +30,7 @@ from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
 from tadmp.core.features import PAPER, angular_velocity, feature_set, stage_features
 from tadmp.core.orientation import CartesianDMP
-from tadmp.core.recovery import check_strategy
+from tadmp.core.recovery import check_strategy, make_strategy
 from tadmp.core.signal import smooth_derivatives
 from tadmp.core.stages import StageClassifier, check_phases, phases_that_fit
 from tadmp.data.demonstration import Demonstration
@@ -50,8 +51,10 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 FORMAT_NAME = "tadmp-model"
-SCHEMA_VERSION = 5
-"""5: stage phases (``params.classifier.phases``, several Gaussians per stage; the classifier's
+SCHEMA_VERSION = 6
+"""6: the rotational search's own parameters (``params.recovery.rotational``, what ``auto`` runs
+at a failure with a torque; ``tadmp tune`` writes them), written only when they are set; 5: stage
+phases (``params.classifier.phases``, several Gaussians per stage; the classifier's
 arrays hold a row per phase) and the detector's ``sustain``, written only with more than one phase
 or a sustain; 4: the stage classifier's
 feature set (``params.features``, block names of :mod:`tadmp.core.features`), written only when it
@@ -204,6 +207,10 @@ class TaskModel:
         Name of the recovery strategy (a key of :data:`tadmp.core.recovery.STRATEGIES`).
     recovery_params : dict
         Its keyword arguments (for the spiral: :class:`tadmp.core.recovery.SpiralSearch`).
+    rotational_params : dict
+        Keyword arguments of the rotational search (:class:`tadmp.core.recovery.RotationalSearch`)
+        that the executor's ``auto`` rule runs at a failure with a torque, when the model's own
+        strategy is another (``tadmp tune`` writes them); empty: its defaults. Schema 6.
     info : dict
         Facts about the training (samples per stage, reproduction RMSE, thresholds, versions).
     orientation_dmp : CartesianDMP or None
@@ -225,6 +232,7 @@ class TaskModel:
     resume_stage: str | None = None
     recovery_strategy: str = "spiral"
     recovery_params: dict[str, Any] = field(default_factory=dict)
+    rotational_params: dict[str, Any] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
     orientation_dmp: CartesianDMP | None = None
     features: tuple[str, ...] = PAPER
@@ -511,22 +519,33 @@ class TaskModel:
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the model file atomically (see the module docstring for the format)."""
+        blob = self.to_bytes()
+        with atomic_write(path, "wb") as fh:
+            fh.write(blob)
+
+    def to_bytes(self) -> bytes:
+        """The bytes of the model file :meth:`save` writes (:meth:`from_bytes` reads them)."""
         arrays = self._arrays()
         paper = self.features == PAPER and not self.detector.wrench
         classifier = self.classifier.get_params()
         phased = classifier["phases"] != 1 or bool(self.detector.sustain)
         if not phased:  # the file an older release reads
             del classifier["phases"]
+        recovery: dict[str, Any] = {"strategy": self.recovery_strategy,
+                                    "params": self.recovery_params}  # fmt: skip
+        if self.rotational_params:
+            recovery["rotational"] = self.rotational_params
+        version = 6 if self.rotational_params else 5 if phased else 3 if paper else 4
         meta = {
             "format": FORMAT_NAME,
-            "schema_version": SCHEMA_VERSION if phased else 3 if paper else 4,
+            "schema_version": version,
             "tadmp_version": __version__,
             "stage_names": list(self.stage_names),
             "params": {
                 "dmp": self.dmp.get_params(),
                 "classifier": classifier,
                 "detector": self.detector.get_params(),
-                "recovery": {"strategy": self.recovery_strategy, "params": self.recovery_params},
+                "recovery": recovery,
                 "resume_stage": self.resume_stage,
                 "orientation": None
                 if self.orientation_dmp is None
@@ -539,8 +558,9 @@ class TaskModel:
             },
         }
         blob = np.frombuffer(json.dumps(meta, sort_keys=True).encode("utf-8"), dtype=np.uint8)
-        with atomic_write(path, "wb") as fh:
-            np.savez(fh, __meta__=blob, **arrays)  # type: ignore[arg-type]
+        buffer = io.BytesIO()
+        np.savez(buffer, __meta__=blob, **arrays)  # type: ignore[arg-type]
+        return buffer.getvalue()
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> TaskModel:
@@ -548,22 +568,27 @@ class TaskModel:
         src = str(path)
         try:
             with open(path, "rb") as fh:
-                magic = fh.read(4)
+                blob = fh.read()
         except FileNotFoundError:
             raise ModelFileError("no such model file", path=src) from None
         except OSError as exc:
             raise ModelFileError(f"cannot read the model file ({exc.strerror})", path=src) from None
-        if magic[:2] != b"PK":
+        return cls.from_bytes(blob, source=src)
+
+    @classmethod
+    def from_bytes(cls, blob: bytes, *, source: str = "<bytes>") -> TaskModel:
+        """Verify and read the bytes of a model file (what :meth:`load` reads from disk; a trial
+        on another machine gets them this way). ``source`` names them in errors."""
+        src = source
+        if blob[:2] != b"PK":
             raise ModelFileError(
                 "not a tadmp model file (not an NPZ archive; write one with 'tadmp train')",
                 path=src,
             )
         try:
-            with np.load(path, allow_pickle=False) as z:
+            with np.load(io.BytesIO(blob), allow_pickle=False) as z:
                 files = list(z.files)
                 data = {k: z[k] for k in files}
-        except FileNotFoundError:
-            raise ModelFileError("no such model file", path=src) from None
         except ValueError as exc:
             if "pickle" in str(exc).lower():
                 raise ModelFileError(
@@ -629,7 +654,11 @@ class TaskModel:
             recovery = {"strategy": "spiral", "params": params.get("spiral", {})}
         else:
             recovery = params["recovery"]
-        check_strategy(recovery["strategy"])  # a ConfigError: a ModelFileError to the caller
+        # a ConfigError (unknown strategy or parameter): a ModelFileError to the caller
+        make_strategy(recovery["strategy"], recovery["params"])
+        rotational = dict(recovery.get("rotational", {}))
+        if rotational:
+            make_strategy("rotational", rotational)
         features = feature_set(params.get("features", PAPER))
         if 3 * len(features) != clf.n_features_in_:
             raise DataError(f"the classifier takes {clf.n_features_in_} features, the feature "
@@ -645,6 +674,7 @@ class TaskModel:
             resume_stage=resume,
             recovery_strategy=str(recovery["strategy"]),
             recovery_params=dict(recovery["params"]),
+            rotational_params=rotational,
             info=dict(meta.get("info", {})),
             orientation_dmp=None
             if params.get("orientation") is None

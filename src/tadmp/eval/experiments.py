@@ -36,7 +36,7 @@ from tadmp.eval.detection import (
     compare,
 )
 from tadmp.eval.stats import summarise, wilson
-from tadmp.eval.trials import TrialSpec, load_arrays, run_all
+from tadmp.eval.trials import Batch, TrialSpec, load_arrays, run_batches
 from tadmp.model import TaskModel
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
@@ -410,29 +410,32 @@ DEFAULT_DEMOS = {"full": 5, "quick": 2}
 """Demonstrations ``evaluate`` runs its experiments on by default (simulated seeds 0, 1, ...)."""
 
 
-def _evaluate_demo(
-    out_dir: Path,
-    seed: int,
-    *,
-    quick: bool,
-    jobs: int | None,
-    seeds: int,
-    force_margin: float | None,
-    progress: Callable[[int, int], None] | None,
-):
-    """Every experiment on the demonstration of teleoperation seed ``seed``: its metrics, and
-    what the report needs (demonstration, model, specs, trials folder)."""
+def _prepare_demo(
+    out_dir: Path, seed: int, *, quick: bool, seeds: int, force_margin: float | None
+) -> tuple[Demonstration, TaskModel, Batch]:
+    """The demonstration of teleoperation seed ``seed``, its model (saved) and its trials."""
     scene = SceneParams()
     demo = teleop_demonstration(seed, scene)
     model_path = out_dir / ("model.npz" if seed == 0 else f"model_demo{seed}.npz")
     model = TaskModel.learn(demo, stiffness=np.array(scene.stiffness), force_margin=force_margin)
     model.save(model_path)
-    specs = build_specs(quick, seeds)
     # trials are kept per model: a changed model never mixes with results of an older one
     digest = hashlib.sha256(model_path.read_bytes()).hexdigest()[:12]
-    trials_dir = out_dir / "trials" / digest
-    results = run_all(model_path, specs, trials_dir, jobs=jobs, progress=progress)
-    metrics: dict[str, Any] = {"quick": quick, "n_trials": len(specs), "model_sha256_12": digest}
+    return demo, model, Batch(model_path, build_specs(quick, seeds), out_dir / "trials" / digest)
+
+
+def _analyse_demo(
+    seed: int,
+    quick: bool,
+    demo: Demonstration,
+    model: TaskModel,
+    batch: Batch,
+    results: dict[str, dict[str, Any]],
+) -> dict[str, Any]:
+    """Every experiment's metrics for one demonstration, from its trials' results."""
+    specs, trials_dir = list(batch.specs), batch.out_dir
+    metrics: dict[str, Any] = {"quick": quick, "n_trials": len(specs),
+                               "model_sha256_12": trials_dir.name}  # fmt: skip
     metrics["demonstration"] = {
         "seed": seed,
         "duration_s": demo.duration,
@@ -447,7 +450,7 @@ def _evaluate_demo(
     metrics["detection"] = _detection(model, demo, trials_dir, specs, results)
     metrics["recovery"] = _recovery(specs, results)
     metrics["rotational"] = _rotational(specs, results)
-    return metrics, demo, model, specs, trials_dir
+    return metrics
 
 
 def _headline(m: dict[str, Any]) -> dict[str, Any]:
@@ -520,6 +523,7 @@ def evaluate(
     seeds: int = 20,
     demos: int | None = None,
     force_margin: float | None = LEARN.force_margin,
+    ray: str | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the evaluation into ``out_dir``; write ``report.md``, ``metrics.json``,
@@ -531,6 +535,10 @@ def evaluate(
     the top level of ``metrics.json`` are demonstration 0's (the paper's protocol: one
     demonstration); ``demonstrations`` lists every one's headline numbers and
     ``across_demonstrations`` sums them up.
+
+    The trials of every demonstration run in one pool: ``jobs`` local processes, or Ray tasks
+    when ``ray`` is an address (see :func:`tadmp.eval.cluster.trial_pool`); the results are the
+    same either way.
     """
     from tadmp.eval.report import write_report
 
@@ -539,14 +547,16 @@ def evaluate(
         raise ConfigError(f"demos must be at least 1, got {demos}")
     t0 = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
-    parts = [
-        _evaluate_demo(out_dir, seed, quick=quick, jobs=jobs, seeds=seeds, force_margin=force_margin,
-                       progress=None if progress is None else _offset(progress, seed, n_demos))
-        for seed in range(n_demos)
-    ]  # fmt: skip
-    per_demo = [{"seed": seed, "model_sha256_12": part[0]["model_sha256_12"],
-                 "metrics": _headline(part[0])} for seed, part in enumerate(parts)]  # fmt: skip
-    metrics, demo, model, specs, trials_dir = parts[0]
+    prepared = [_prepare_demo(out_dir, seed, quick=quick, seeds=seeds, force_margin=force_margin)
+                for seed in range(n_demos)]  # fmt: skip
+    # every demonstration's trials in one pool: no core idles while one demonstration ends
+    results = run_batches([b for _, _, b in prepared], jobs=jobs, ray=ray, progress=progress)
+    parts = [_analyse_demo(seed, quick, *prepared[seed], results[seed]) for seed in range(n_demos)]
+    per_demo = [{"seed": seed, "model_sha256_12": part["model_sha256_12"],
+                 "metrics": _headline(part)} for seed, part in enumerate(parts)]  # fmt: skip
+    metrics = parts[0]
+    demo, model, batch = prepared[0]
+    specs, trials_dir = list(batch.specs), batch.out_dir
     metrics["n_trials"] = len(specs) * n_demos
     metrics["demonstrations"] = per_demo
     metrics["across_demonstrations"] = _across([d["metrics"] for d in per_demo])
@@ -556,11 +566,6 @@ def evaluate(
     with atomic_write(out_dir / "metrics.json", "w") as fh:
         json.dump(metrics, fh, indent=2, default=float)
     return metrics
-
-
-def _offset(progress: Callable[[int, int], None], i: int, n: int) -> Callable[[int, int], None]:
-    """Progress of demonstration ``i`` of ``n`` as progress over all of them."""
-    return lambda done, total: progress(i * total + done, n * total)
 
 
 def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:

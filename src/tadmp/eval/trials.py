@@ -1,17 +1,16 @@
 """Trials of ``tadmp evaluate``: picklable specs, a pure trial function, a resumable parallel runner.
 
-A trial is a :class:`TrialSpec` (plain data); :func:`run_trial` turns one into a result record and
-arrays, touching nothing but its own output file, so that any process pool (or a distributed
-engine later) can run it. A trial whose result file exists is not run again.
+A trial is a :class:`TrialSpec` (plain data); :func:`compute_trial` turns one and the bytes of a
+model file into a result record and arrays, touching no file, so that any process pool or a Ray
+cluster can run it; the driver stores the result (:func:`write_result`). A trial whose result
+file exists is not run again.
 """
 
 from __future__ import annotations
 
 import json
-import multiprocessing
-import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,7 +20,16 @@ import numpy as np
 from tadmp._files import atomic_write
 from tadmp.config import SIM
 
-__all__ = ["TrialSpec", "load_result", "run_all", "run_trial"]
+__all__ = [
+    "Batch",
+    "TrialSpec",
+    "compute_trial",
+    "load_result",
+    "run_all",
+    "run_batches",
+    "run_trial",
+    "write_result",
+]
 
 # columns kept per trial for the offline analyses (classification baselines, detector sweeps)
 KEEP = ("t", "position", "velocity", "force", "stage", "gt_stage", "distance", "threshold", "mode")
@@ -53,12 +61,18 @@ class TrialSpec:
         return f"{self.experiment}__{self.name}"
 
 
-def run_trial(model_path: str, spec: TrialSpec, out_dir: str) -> dict[str, Any]:
-    """Run one trial (in any process) and write ``<key>.json`` (+ ``<key>.npz``) atomically."""
+def compute_trial(
+    model: bytes, spec: TrialSpec
+) -> tuple[dict[str, Any], dict[str, np.ndarray] | None]:
+    """Run one trial on the bytes of a model file, in any process or on any machine; write nothing.
+
+    Returns the result record and, when ``spec.keep_arrays``, the logged columns of :data:`KEEP`
+    (float32). Deterministic: the same model and spec give the same result anywhere.
+    """
     from tadmp.eval.simrun import SimCase, run_case
     from tadmp.model import TaskModel
 
-    model = TaskModel.load(model_path)
+    task = TaskModel.from_bytes(model, source=f"model of trial {spec.key}")
     goal = None if spec.goal_mm is None else tuple(1e-3 * v for v in spec.goal_mm)
     case = SimCase(
         offset_m=1e-3 * spec.offset_mm,
@@ -73,15 +87,32 @@ def run_trial(model_path: str, spec: TrialSpec, out_dir: str) -> dict[str, Any]:
         strategy=spec.strategy,
         fault=spec.fault,
     )
-    run = run_case(model, case)
+    run = run_case(task, case)
     record = {"spec": asdict(spec), "summary": run.summary}
-    out = Path(out_dir)
+    arrays = None
     if spec.keep_arrays:
         arrays = {name: np.asarray(run.log[name], dtype=np.float32) for name in KEEP}
-        with atomic_write(out / f"{spec.key}.npz", "wb") as fh:
+    # through JSON, as a stored record reads back: a fresh and a resumed run give equal records
+    return json.loads(json.dumps(record, default=float)), arrays
+
+
+def write_result(
+    out_dir: Path, spec: TrialSpec, record: dict[str, Any], arrays: dict[str, np.ndarray] | None
+) -> None:
+    """Store a trial's result: ``<key>.npz`` (the arrays, if any), then ``<key>.json``, each
+    atomically; the JSON last, so that a record on disk always has its arrays."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if arrays is not None:
+        with atomic_write(out_dir / f"{spec.key}.npz", "wb") as fh:
             np.savez_compressed(fh, **arrays)  # type: ignore[arg-type]
-    with atomic_write(out / f"{spec.key}.json", "w") as fh:
+    with atomic_write(out_dir / f"{spec.key}.json", "w") as fh:
         json.dump(record, fh, default=float)
+
+
+def run_trial(model_path: str, spec: TrialSpec, out_dir: str) -> dict[str, Any]:
+    """Run one trial of the model file at ``model_path`` and store it in ``out_dir``."""
+    record, arrays = compute_trial(Path(model_path).read_bytes(), spec)
+    write_result(Path(out_dir), spec, record, arrays)
     return record
 
 
@@ -102,44 +133,80 @@ def load_arrays(out_dir: Path, spec: TrialSpec) -> dict[str, np.ndarray]:
         return {k: z[k].astype(np.float64) for k in z.files}
 
 
+@dataclass(frozen=True)
+class Batch:
+    """Trials of one model: its file, the specs, the folder their results go to."""
+
+    model_path: Path
+    specs: Sequence[TrialSpec]
+    out_dir: Path
+
+
+def run_batches(
+    batches: Sequence[Batch],
+    *,
+    jobs: int | None = None,
+    ray: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[dict[str, dict[str, Any]]]:
+    """Run every trial of every batch not yet done, all in one pool; return each batch's records
+    by trial key.
+
+    The pool is :func:`tadmp.eval.cluster.trial_pool`: ``jobs`` local processes (all cores by
+    default), or Ray tasks when ``ray`` is given (``"local"``: a local Ray instance; else the
+    address of a cluster, e.g. ``"auto"``). The workers get the model's bytes and return their
+    results; this process writes them, so the workers need no shared file system.
+    """
+    from tadmp.eval.cluster import trial_pool
+
+    results: list[dict[str, dict[str, Any]]] = []
+    todo: list[tuple[int, bytes, TrialSpec]] = []
+    for i, b in enumerate(batches):
+        b.out_dir.mkdir(parents=True, exist_ok=True)
+        found: dict[str, dict[str, Any]] = {}
+        blob = b.model_path.read_bytes()
+        for s in b.specs:
+            rec = load_result(b.out_dir, s)
+            if rec is None:
+                todo.append((i, blob, s))
+            else:
+                found[s.key] = rec
+        results.append(found)
+    total = sum(len(b.specs) for b in batches)
+    done = total - len(todo)
+    if progress:
+        progress(done, total)
+    if not todo:
+        return results
+
+    def store(i: int, spec: TrialSpec, out: tuple[dict[str, Any], Any]) -> None:
+        nonlocal done
+        write_result(batches[i].out_dir, spec, *out)
+        results[i][spec.key] = out[0]
+        done += 1
+        if progress:
+            progress(done, total)
+
+    if ray is None and (jobs == 1 or len(todo) == 1):
+        for i, blob, s in todo:  # in this process: no pool to start
+            store(i, s, compute_trial(blob, s))
+        return results
+    with trial_pool(jobs=jobs, ray=ray) as pool:
+        futures = {pool.submit(compute_trial, blob, s): (i, s) for i, blob, s in todo}
+        for fut in as_completed(futures):
+            store(*futures[fut], fut.result())
+    return results
+
+
 def run_all(
     model_path: Path,
     specs: Sequence[TrialSpec],
     out_dir: Path,
     *,
     jobs: int | None = None,
+    ray: str | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, dict[str, Any]]:
-    """Run every trial not yet done, ``jobs`` processes at a time (all cores by default)."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    results: dict[str, dict[str, Any]] = {}
-    todo = []
-    for s in specs:
-        rec = load_result(out_dir, s)
-        if rec is None:
-            todo.append(s)
-        else:
-            results[s.key] = rec
-    n_jobs = max(1, jobs or os.cpu_count() or 1)
-    done = len(results)
-    if progress:
-        progress(done, len(specs))
-    if n_jobs == 1 or len(todo) <= 1:
-        for s in todo:
-            results[s.key] = run_trial(str(model_path), s, str(out_dir))
-            done += 1
-            if progress:
-                progress(done, len(specs))
-    else:
-        # fresh interpreters, not forks: a fork of a process whose compiled kernels already run
-        # an OpenMP thread pool (numba's parallel batch kernels) dies in the child
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=context) as pool:
-            futures = {pool.submit(run_trial, str(model_path), s, str(out_dir)): s for s in todo}
-            for fut in as_completed(futures):
-                s = futures[fut]
-                results[s.key] = fut.result()
-                done += 1
-                if progress:
-                    progress(done, len(specs))
-    return results
+    """Run every trial of one model not yet done (see :func:`run_batches`)."""
+    return run_batches([Batch(model_path, specs, out_dir)], jobs=jobs, ray=ray,
+                       progress=progress)[0]  # fmt: skip
