@@ -197,11 +197,38 @@ def test_the_schema_names_the_recovery_strategy(model, tmp_path):
     model.save(tmp_path / "m.npz")
     with np.load(tmp_path / "m.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
-    assert meta["schema_version"] == SCHEMA_VERSION and meta["params"]["orientation"] is None
+    assert meta["schema_version"] == 5 and meta["params"]["orientation"] is None
     assert meta["params"]["recovery"] == {"strategy": "spiral", "params": {}}
     assert "spiral" not in meta["params"]
     again = TaskModel.load(tmp_path / "m.npz")
     assert again.recovery_strategy == "spiral"
+
+
+def test_the_rotational_searchs_own_parameters_are_stored_and_reach_the_executor(model, tmp_path):
+    """Schema 6 only with them; the executor's rotational search (the ``auto`` rule's choice at
+    a failure with a torque) takes them, an executor argument still overrides them."""
+    from tadmp import Executor
+
+    tuned = dataclasses.replace(model, rotational_params={"yaw_period_s": 0.8, "centre_gain": 0.5})
+    tuned.save(tmp_path / "m.npz")
+    with np.load(tmp_path / "m.npz") as z:
+        meta = json.loads(z["__meta__"].tobytes())
+    assert meta["schema_version"] == SCHEMA_VERSION == 6
+    assert meta["params"]["recovery"]["rotational"] == {"yaw_period_s": 0.8, "centre_gain": 0.5}
+    again = TaskModel.load(tmp_path / "m.npz")
+    assert again.rotational_params == tuned.rotational_params
+    rot = Executor(again)._strategies["rotational"].get_params()
+    assert rot["yaw_period_s"] == 0.8 and rot["centre_gain"] == 0.5
+    assert Executor(again, rotational={"yaw_period_s": 2.0})._strategies["rotational"].yaw_period_s == 2.0
+    assert Executor(model)._strategies["rotational"].yaw_period_s == 1.5  # the default
+    # a parameter the search does not take: the file is refused when it is read, not at a failure
+    meta["params"]["recovery"]["rotational"] = {"yaw_speed": 1.0}
+    with np.load(tmp_path / "m.npz") as z:
+        arrays = {k: z[k] for k in z.files if k != "__meta__"}
+    blob = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    np.savez(tmp_path / "bad.npz", __meta__=blob, **arrays)
+    with pytest.raises(ModelFileError, match="yaw_speed"):
+        TaskModel.load(tmp_path / "bad.npz")
 
 
 def test_stage_phases_are_stored_and_a_one_phase_model_is_written_as_before(demo, tmp_path):
@@ -428,7 +455,7 @@ def test_the_feature_set_is_learnt_stored_and_used_to_classify(demo, tmp_path):
     with np.load(tmp_path / "all.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
     assert (
-        meta["schema_version"] == SCHEMA_VERSION == 5
+        meta["schema_version"] == 5
         and meta["params"]["features"][-1] == "angular_velocity"
     )
     again = TaskModel.load(tmp_path / "all.npz")

@@ -195,7 +195,8 @@ class Executor:
         Parameters of the model's recovery strategy that override the model's (for the spiral:
         ``k``, ``omega``, ``max_radius``, ``pattern``, ...; see :class:`SpiralSearch`).
     rotational : dict, optional
-        Parameters of the rotational search (``max_yaw``, ``yaw_period_s``, ...).
+        Parameters of the rotational search (``max_yaw``, ``yaw_period_s``, ...), over the
+        model's ``rotational_params``.
     max_angular_speed : float
         Bound on the commanded orientation's rate (rad/s); the rotation per tick is at most
         ``max_angular_speed * dt_nominal``.
@@ -296,7 +297,7 @@ class Executor:
         self.strategy_rule = strategy
         # the model's strategy, and the rotational search that 'auto' may choose at a failure
         self._strategies = {model.recovery_strategy: make_strategy(model.recovery_strategy, params)}
-        rot = {"force_limit_n": self.force_limit_n, **(rotational or {})}
+        rot = {"force_limit_n": self.force_limit_n, **model.rotational_params, **(rotational or {})}
         if model.recovery_strategy == RotationalSearch.name:
             rot = {**params, **(rotational or {})}
         self._strategies[RotationalSearch.name] = make_strategy(RotationalSearch.name, rot)

@@ -20,18 +20,26 @@ def _summary(success, detected, recovered, duration):
 def test_a_candidate_is_scored_by_recovery_time_with_failures_at_the_penalty():
     specs = tune_cases(quick=True)
     mis = [s for s in specs if s.experiment == "recovery"]
+    rot = [s for s in specs if s.experiment == "rotational"]
     nom = [s for s in specs if s.experiment == "nominal"]
-    assert len(mis) == 2 and len(nom) == 2 and all(s.strategy == "spiral" for s in specs)
+    assert len(mis) == 2 and len(rot) == 2 and len(nom) == 2 and len(specs) == 6
+    assert all(s.strategy == "spiral" for s in mis + nom) and all(s.yaw_deg == 0 for s in mis)
+    assert all(s.strategy == "auto" and abs(s.yaw_deg) >= 4 for s in rot)  # jams from ~4 deg
     assert tune_cases(quick=True) == specs  # the same cases every time
     records = {
         mis[0].key: _summary(True, True, True, 4.0),  # searched and went in
         mis[1].key: _summary(False, True, False, 30.0),  # searched, never went in
+        rot[0].key: _summary(True, True, True, 1.0),
+        rot[1].key: _summary(True, True, True, 3.0),
         nom[0].key: _summary(True, True, True, 0.7),  # a false alarm that recovered
         nom[1].key: _summary(True, False, False, 0.0),
     }
     res = _score(records, specs)
-    assert res["objective_s"] == pytest.approx((4.0 + FAILED_S) / 2)
-    assert res["successes"] == 1 and res["false_alarms"] == 1 and res["n_nominal"] == 2
+    assert res["objective_s"] == pytest.approx((4.0 + FAILED_S + 1.0 + 3.0) / 4)
+    assert res["objective_by_kind_s"] == pytest.approx({"recovery": (4.0 + FAILED_S) / 2,
+                                                        "rotational": 2.0})  # fmt: skip
+    assert res["successes"] == 3 and res["n_misaligned"] == 4
+    assert res["false_alarms"] == 1 and res["n_nominal"] == 2
     # a misaligned case that slid in without a search costs nothing
     records[mis[1].key] = _summary(True, False, False, 0.0)
     assert _score(records, specs)["objective_s"] == pytest.approx(2.0)
@@ -48,6 +56,14 @@ def test_the_tuned_values_reach_the_spiral_and_the_detector(teleop_model):
     assert tuned.detector.min_failure_force_n_ == pytest.approx(1.4 * teleop_model.detector.max_force_n_)
     assert teleop_model.detector.persistence == 10  # the model itself is unchanged
     assert _current(tuned) == pytest.approx(values)
+    # the rotational search's values go to its own parameters, not the spiral's
+    assert base["rotational.yaw_period_s"] == 1.5 and teleop_model.rotational_params == {}
+    tuned = _apply(teleop_model, {**base, "rotational.yaw_period_s": 0.7,
+                                  "rotational.contact_force_n": 9.0})  # fmt: skip
+    assert tuned.rotational_params["yaw_period_s"] == 0.7
+    assert tuned.rotational_params["contact_force_n"] == 9.0
+    assert "yaw_period_s" not in tuned.recovery_params
+    assert tuned.recovery_params["contact_force_n"] == base["spiral.contact_force_n"]
 
 
 def test_a_short_study_writes_a_tuned_model_no_worse_than_the_given_one(teleop_model, tmp_path):
