@@ -167,34 +167,6 @@ def finish(listener, sim, ex, timeout: float):
     return final, state
 
 
-def test_nominal_insertion_over_ros2_in_twist_mode(loop):
-    listener, sim, ex = loop(1, [], ["--autostart", "--exit-on-finish", "--command-mode", "twist"])
-    final, state = finish(listener, sim, ex, timeout=120)
-    assert final["mode"] == "done", final["message"]
-    assert final["command_mode"] == "twist"
-    # A nominal run flags nothing here on a quiet machine (two repeats by hand: no failure, no
-    # stall). Under CI's load a twist-mode run once flagged a failure, searched and went in: the
-    # dead-reckoned setpoint lags the controller's when ticks arrive late. Then it must recover.
-    assert not final["failure_detected"] or final["recovery_succeeded"], final["message"]
-    assert state["inserted"] and state["depth_mm"] > 0.95 * 30
-    assert final["ignored_stale"] == {"pose": 0, "twist": 0, "wrench": 0}
-    assert listener.modes()[-2:] == ["dmp", "done"]
-    stages = [s["stage"] for s in listener.status]
-    assert {"approach", "alignment", "insertion"} <= set(stages)
-    assert final["rate_hz"] > 500  # the benchmark measures it; this only catches a broken loop
-
-
-def test_misaligned_insertion_recovers_over_ros2(loop):
-    listener, sim, ex = loop(2, ["--offset-mm", "3"], ["--autostart", "--exit-on-finish"])
-    final, state = finish(listener, sim, ex, timeout=150)
-    assert final["mode"] == "done", final["message"]
-    assert final["failure_detected"] and final["recovery_succeeded"]
-    assert state["inserted"]
-    assert listener.modes()[-4:] == ["dmp", "recovery", "dmp", "done"]
-    said = [s["message"] for s in listener.status]
-    assert any("spiral" in m for m in said), said[-5:]
-
-
 def test_services_and_a_silent_robot(loop):
     listener, sim, ex = loop(3, [], [])
     listener.wait_for(lambda s: s["mode"] == "idle", 30, "the idle node")
@@ -267,21 +239,36 @@ def test_robot_faults_over_ros2(loop, offset, fault, reason):
     assert any(s.get("abort_reason") == reason for s in listener.status)  # said on the topic
 
 
-@pytest.mark.parametrize(("offset", "sim_args"), [(9, []), (10, ["--offset-mm", "3"])])
-def test_a_raw_sensor_in_a_rotated_frame_with_bias_and_tool_weight(loop, offset, sim_args):
+@pytest.mark.parametrize(("offset", "sim_args", "node_args"),
+                         [(9, [], ["--command-mode", "twist"]), (10, ["--offset-mm", "3"], [])])
+def test_a_raw_sensor_in_a_rotated_frame_with_bias_and_tool_weight(loop, offset, sim_args,
+                                                                   node_args):
     # the node tares at the start and turns the reading into the world frame: the nominal run
-    # flags nothing, the jam is flagged and recovered, as with a world-frame, tared wrench
-    listener, sim, ex = loop(offset, [*sim_args, *RAW_ROBOT], ["--autostart", "--exit-on-finish"],
-                             SENSOR)  # fmt: skip
+    # (commanding twists) flags nothing, the jam is flagged and recovered by the spiral, as with a
+    # world-frame, tared wrench (the stalled robot's runs below are world-frame nominal runs)
+    listener, sim, ex = loop(offset, [*sim_args, *RAW_ROBOT],
+                             ["--autostart", "--exit-on-finish", *node_args], SENSOR)  # fmt: skip
     final, state = finish(listener, sim, ex, timeout=150)
     assert final["mode"] == "done", final["message"]
-    assert state["inserted"]
+    assert state["inserted"] and state["depth_mm"] > 0.95 * 30
     bias = final["sensor"]["bias"]
     np.testing.assert_allclose(bias[:3], [3.0, -2.0, 5.0], atol=0.2)  # the tare found it
+    assert final["ignored_stale"] == {"pose": 0, "twist": 0, "wrench": 0}
+    assert final["rate_hz"] > 500  # the benchmark measures it; this only catches a broken loop
+    stages = [s["stage"] for s in listener.status]
+    assert {"approach", "alignment", "insertion"} <= set(stages)
     if sim_args:
         assert final["failure_detected"] and final["recovery_succeeded"]
+        assert listener.modes()[-4:] == ["dmp", "recovery", "dmp", "done"]
+        said = [s["message"] for s in listener.status]
+        assert any("spiral" in m for m in said), said[-5:]
     else:
-        assert not final["failure_detected"], final["message"]
+        assert final["command_mode"] == "twist"
+        assert listener.modes()[-2:] == ["dmp", "done"]
+        # A nominal run flags nothing on a quiet machine. Under CI's load a twist-mode run once
+        # flagged a failure, searched and went in: the dead-reckoned setpoint lags the
+        # controller's when ticks arrive late. Then it must recover.
+        assert not final["failure_detected"] or final["recovery_succeeded"], final["message"]
 
 
 def test_a_yawed_grasp_is_recovered_over_ros2_from_the_raw_sensors_torque(loop):

@@ -23,7 +23,7 @@ from typing import Any
 
 from tadmp.errors import ConfigError
 
-__all__ = ["LOCAL", "RayPool", "check_address", "trial_pool"]
+__all__ = ["LOCAL", "InProcess", "RayPool", "check_address", "trial_pool"]
 
 LOCAL = "local"
 """The ``ray`` address that starts a Ray instance on this machine, for this run only."""
@@ -102,12 +102,29 @@ class RayPool(Executor):
         self._owned = False
 
 
+class InProcess(Executor):
+    """An :class:`~concurrent.futures.Executor` that runs each task in this process when it is
+    submitted (``jobs=1``: no process to start)."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
+        future: Future[Any] = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as exc:  # the caller's result() raises it, as a pool's would
+            future.set_exception(exc)
+        return future
+
+
 @contextmanager
 def trial_pool(*, jobs: int | None = None, ray: str | None = None) -> Iterator[Executor]:
-    """The executor trials run in: ``jobs`` local processes (all cores by default), or Ray tasks
-    when ``ray`` is an address (:data:`LOCAL`: a local instance of ``jobs`` CPUs)."""
+    """The executor trials run in: ``jobs`` local processes (all cores by default; one: this
+    process), or Ray tasks when ``ray`` is an address (:data:`LOCAL`: a local instance of
+    ``jobs`` CPUs)."""
     if jobs is not None and jobs < 1:
         raise ConfigError(f"jobs must be at least 1, got {jobs}")
+    if ray is None and jobs == 1:
+        yield InProcess()
+        return
     if ray is not None:
         pool = RayPool(ray, num_cpus=jobs)
         try:

@@ -26,13 +26,13 @@ The detectors:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import logsumexp
 
 from tadmp.config import LEARN
 from tadmp.core.anomaly import FailureDetector, run_length
@@ -261,16 +261,19 @@ class HmmLikelihood:
         hmm = self.hmm_
         log_b = np.stack([_mvn_logpdf(Z, hmm.means_[s], hmm.covars_[s])
                           for s in range(hmm.n_components)], axis=1)  # fmt: skip
-        with np.errstate(divide="ignore"):
-            log_a = np.log(hmm.transmat_)
-            log_alpha = np.log(hmm.startprob_) + log_b[0]
+        # the filter on a normalised belief (no underflow), each step's prediction in logs
+        A = hmm.transmat_
         out = np.empty(Z.shape[0])
-        out[0] = logsumexp(log_alpha)
-        log_alpha -= out[0]
-        for i in range(1, Z.shape[0]):
-            pred = logsumexp(log_alpha[:, None] + log_a, axis=0) + log_b[i]
-            out[i] = logsumexp(pred)
-            log_alpha = pred - out[i]
+        alpha = np.asarray(hmm.startprob_, dtype=np.float64)  # the prior, then the belief
+        A_first = np.eye(alpha.shape[0])  # the prior is the prediction of the first sample
+        with np.errstate(divide="ignore"):
+            for i in range(Z.shape[0]):
+                pred = np.log(alpha @ (A if i else A_first)) + log_b[i]
+                top = pred.max()
+                p = np.exp(pred - top)
+                total = p.sum()
+                out[i] = top + math.log(total)
+                alpha = p / total
         return out
 
     def _windowed(self, Z: FloatArray) -> FloatArray:

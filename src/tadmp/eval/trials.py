@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
-from concurrent.futures import as_completed
+from concurrent.futures import Executor, as_completed
+from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -147,6 +148,7 @@ def run_batches(
     *,
     jobs: int | None = None,
     ray: str | None = None,
+    pool: Executor | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[dict[str, dict[str, Any]]]:
     """Run every trial of every batch not yet done, all in one pool; return each batch's records
@@ -155,9 +157,10 @@ def run_batches(
     The pool is :func:`tadmp.eval.cluster.trial_pool`: ``jobs`` local processes (all cores by
     default), or Ray tasks when ``ray`` is given (``"local"``: a local Ray instance; else the
     address of a cluster, e.g. ``"auto"``). The workers get the model's bytes and return their
-    results; this process writes them, so the workers need no shared file system.
+    results; this process writes them, so the workers need no shared file system. ``pool``: an
+    executor already open (then ``jobs`` and ``ray`` are not used).
     """
-    from tadmp.eval.cluster import trial_pool
+    from tadmp.eval.cluster import InProcess, trial_pool
 
     results: list[dict[str, dict[str, Any]]] = []
     todo: list[tuple[int, bytes, TrialSpec]] = []
@@ -187,12 +190,10 @@ def run_batches(
         if progress:
             progress(done, total)
 
-    if ray is None and (jobs == 1 or len(todo) == 1):
-        for i, blob, s in todo:  # in this process: no pool to start
-            store(i, s, compute_trial(blob, s))
-        return results
-    with trial_pool(jobs=jobs, ray=ray) as pool:
-        futures = {pool.submit(compute_trial, blob, s): (i, s) for i, blob, s in todo}
+    if pool is None and ray is None and len(todo) == 1:
+        pool = InProcess()  # no pool to start for one trial
+    with nullcontext(pool) if pool is not None else trial_pool(jobs=jobs, ray=ray) as ex:
+        futures = {ex.submit(compute_trial, blob, s): (i, s) for i, blob, s in todo}
         for fut in as_completed(futures):
             store(*futures[fut], fut.result())
     return results
