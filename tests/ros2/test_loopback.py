@@ -240,12 +240,14 @@ def test_robot_faults_over_ros2(loop, offset, fault, reason):
 
 
 @pytest.mark.parametrize(("offset", "sim_args", "node_args"),
-                         [(9, [], ["--command-mode", "twist"]), (10, ["--offset-mm", "3"], [])])
+                         [(9, [], ["--command-mode", "twist"]),
+                          (10, ["--offset-mm", "3", "--fault", "dropout@10:0.15"], [])])  # fmt: skip
 def test_a_raw_sensor_in_a_rotated_frame_with_bias_and_tool_weight(loop, offset, sim_args,
                                                                    node_args):
     # the node tares at the start and turns the reading into the world frame: the nominal run
     # (commanding twists) flags nothing, the jam is flagged and recovered by the spiral, as with a
-    # world-frame, tared wrench (the stalled robot's runs below are world-frame nominal runs)
+    # world-frame, tared wrench; the second run's streams also stall for 150 ms in the approach,
+    # and it resumes where it held (the stalled robot's run below is a world-frame one)
     listener, sim, ex = loop(offset, [*sim_args, *RAW_ROBOT],
                              ["--autostart", "--exit-on-finish", *node_args], SENSOR)  # fmt: skip
     final, state = finish(listener, sim, ex, timeout=150)
@@ -262,6 +264,8 @@ def test_a_raw_sensor_in_a_rotated_frame_with_bias_and_tool_weight(loop, offset,
         assert listener.modes()[-4:] == ["dmp", "recovery", "dmp", "done"]
         said = [s["message"] for s in listener.status]
         assert any("spiral" in m for m in said), said[-5:]
+        assert final["stalls"] >= 1
+        assert any(m.startswith("resumed after a 1") for m in said), said
     else:
         assert final["command_mode"] == "twist"
         assert listener.modes()[-2:] == ["dmp", "done"]
@@ -287,20 +291,13 @@ def test_a_yawed_grasp_is_recovered_over_ros2_from_the_raw_sensors_torque(loop):
     assert any("rotational search found the hole at yaw" in m for m in said), said[-5:]
 
 
-@pytest.mark.parametrize(
-    ("offset", "fault", "mode"), [(11, "dropout@10:0.15", "done"), (12, "dropout@10:1.5", "aborted")]
-)
-def test_a_stalled_robot_resumes_or_times_out(loop, offset, fault, mode):
-    listener, sim, ex = loop(offset, ["--fault", fault], ["--autostart", "--exit-on-finish"])
+def test_a_robot_that_stalls_beyond_the_resume_timeout_ends_the_execution(loop):
+    # (a 150 ms stall, within it, resumes: the raw-sensor jam above)
+    listener, sim, ex = loop(12, ["--fault", "dropout@10:1.5"], ["--autostart", "--exit-on-finish"])
     final, _ = finish(listener, sim, ex, timeout=120)
-    assert final["mode"] == mode, final["message"]
-    if mode == "done":
-        assert final["stalls"] >= 1
-        said = [s["message"] for s in listener.status]
-        assert any(m.startswith("resumed after a 1") for m in said), said
-    else:
-        assert final["abort_reason"] == "sensor_timeout"
-        assert "to resume" in final["message"]
+    assert final["mode"] == "aborted", final["message"]
+    assert final["abort_reason"] == "sensor_timeout"
+    assert "to resume" in final["message"]
 
 
 def test_a_biased_sensor_is_refused_at_the_start_until_tared(loop):
