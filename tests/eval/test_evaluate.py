@@ -1,5 +1,6 @@
 """`tadmp evaluate --quick`: report structure, metrics sections, determinism of the plan, resume."""
 
+import importlib.util
 import json
 
 import pytest
@@ -21,10 +22,15 @@ SECTIONS = ("demonstration", "classification", "intervals", "goals", "detection"
             "demonstrations", "across_demonstrations")
 
 
+# on a local Ray instance when Ray is installed (the test extra has it); the resume below then runs
+# in local processes and must find every trial: the models, learnt here, are the same bytes
+RAY = ["--ray"] if importlib.util.find_spec("ray") is not None else []
+
+
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("eval")
-    assert main(["evaluate", "--quick", "--out", str(out), "--json"]) == 0
+    assert main(["evaluate", "--quick", "--out", str(out), "--json", *RAY]) == 0
     return out
 
 
@@ -111,10 +117,11 @@ def test_resume_runs_nothing_again(quick, capsys):
     trial_files = sorted(quick.glob("trials/*/*.json"))
     assert trial_files
     stamps = {p: p.stat().st_mtime_ns for p in trial_files}
-    assert main(["evaluate", "--quick", "--out", str(quick), "--json"]) == 0
+    assert main(["evaluate", "--quick", "--out", str(quick), "--json", "--jobs", "2"]) == 0
     rec = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert rec["wall_time_s"] < 60
     assert {p: p.stat().st_mtime_ns for p in trial_files} == stamps
+    assert sorted(quick.glob("trials/*/*.json")) == trial_files  # the same models: no new trial
 
 
 def test_plan_is_deterministic_and_picklable():

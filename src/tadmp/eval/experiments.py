@@ -27,7 +27,6 @@ from tadmp.core.segments import accuracy, monotone_intervals, transition_errors
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import ConfigError
 from tadmp.eval.baselines import PHASED, fit_baselines
-from tadmp.eval.cluster import trial_pool
 from tadmp.eval.detection import (
     Detector,
     ForceThreshold,
@@ -412,7 +411,10 @@ DEFAULT_DEMOS = {"full": 5, "quick": 2}
 
 
 def _learn_demo(seed: int, force_margin: float | None) -> tuple[Demonstration, bytes]:
-    """The demonstration of teleoperation seed ``seed`` and its model's bytes (in any process)."""
+    """The demonstration of teleoperation seed ``seed`` and its model's bytes.
+
+    Run in the driver, not in the pool: the fit's linear algebra rounds its last bits by the
+    number of BLAS threads (a Ray task has one), and the model's bytes key its trials."""
     scene = SceneParams()
     demo = teleop_demonstration(seed, scene)
     model = TaskModel.learn(demo, stiffness=np.array(scene.stiffness), force_margin=force_margin)
@@ -555,12 +557,10 @@ def evaluate(
         raise ConfigError(f"demos must be at least 1, got {demos}")
     t0 = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
-    with trial_pool(jobs=jobs, ray=ray) as pool:
-        learnt = [pool.submit(_learn_demo, seed, force_margin) for seed in range(n_demos)]
-        prepared = [_prepare_demo(out_dir, seed, *f.result(), quick=quick, seeds=seeds)
-                    for seed, f in enumerate(learnt)]  # fmt: skip
-        # every demonstration's trials in one pool: no core idles while one demonstration ends
-        results = run_batches([b for _, _, b in prepared], pool=pool, progress=progress)
+    prepared = [_prepare_demo(out_dir, seed, *_learn_demo(seed, force_margin), quick=quick,
+                              seeds=seeds) for seed in range(n_demos)]  # fmt: skip
+    # every demonstration's trials in one pool: no core idles while one demonstration ends
+    results = run_batches([b for _, _, b in prepared], jobs=jobs, ray=ray, progress=progress)
     parts = [_analyse_demo(seed, quick, *prepared[seed], results[seed]) for seed in range(n_demos)]
     per_demo = [{"seed": seed, "model_sha256_12": part["model_sha256_12"],
                  "metrics": _headline(part)} for seed, part in enumerate(parts)]  # fmt: skip
