@@ -410,27 +410,20 @@ DEFAULT_DEMOS = {"full": 5, "quick": 2}
 """Demonstrations ``evaluate`` runs its experiments on by default (simulated seeds 0, 1, ...)."""
 
 
-def _learn_demo(seed: int, force_margin: float | None) -> tuple[Demonstration, bytes]:
-    """The demonstration of teleoperation seed ``seed`` and its model's bytes.
+def _prepare_demo(
+    out_dir: Path, seed: int, *, quick: bool, seeds: int, force_margin: float | None
+) -> tuple[Demonstration, TaskModel, Batch]:
+    """The demonstration of teleoperation seed ``seed``, its model (saved) and its trials.
 
-    Run in the driver, not in the pool: the fit's linear algebra rounds its last bits by the
-    number of BLAS threads (a Ray task has one), and the model's bytes key its trials."""
+    Learnt here, not in the pool: the fit's linear algebra rounds its last bits by the number of
+    BLAS threads (a Ray task has one), and the model's bytes key its trials."""
     scene = SceneParams()
     demo = teleop_demonstration(seed, scene)
-    model = TaskModel.learn(demo, stiffness=np.array(scene.stiffness), force_margin=force_margin)
-    return demo, model.to_bytes()
-
-
-def _prepare_demo(
-    out_dir: Path, seed: int, demo: Demonstration, blob: bytes, *, quick: bool, seeds: int
-) -> tuple[Demonstration, TaskModel, Batch]:
-    """Demonstration ``seed``'s model, saved, and its trials."""
     model_path = out_dir / ("model.npz" if seed == 0 else f"model_demo{seed}.npz")
-    with atomic_write(model_path, "wb") as fh:
-        fh.write(blob)
+    model = TaskModel.learn(demo, stiffness=np.array(scene.stiffness), force_margin=force_margin)
+    model.save(model_path)
     # trials are kept per model: a changed model never mixes with results of an older one
-    digest = hashlib.sha256(blob).hexdigest()[:12]
-    model = TaskModel.from_bytes(blob, source=str(model_path))
+    digest = hashlib.sha256(model_path.read_bytes()).hexdigest()[:12]
     return demo, model, Batch(model_path, build_specs(quick, seeds), out_dir / "trials" / digest)
 
 
@@ -557,8 +550,8 @@ def evaluate(
         raise ConfigError(f"demos must be at least 1, got {demos}")
     t0 = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
-    prepared = [_prepare_demo(out_dir, seed, *_learn_demo(seed, force_margin), quick=quick,
-                              seeds=seeds) for seed in range(n_demos)]  # fmt: skip
+    prepared = [_prepare_demo(out_dir, seed, quick=quick, seeds=seeds, force_margin=force_margin)
+                for seed in range(n_demos)]  # fmt: skip
     # every demonstration's trials in one pool: no core idles while one demonstration ends
     results = run_batches([b for _, _, b in prepared], jobs=jobs, ray=ray, progress=progress)
     parts = [_analyse_demo(seed, quick, *prepared[seed], results[seed]) for seed in range(n_demos)]

@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, as_completed
-from contextlib import nullcontext
+from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,7 +27,6 @@ __all__ = [
     "load_result",
     "run_all",
     "run_batches",
-    "run_trial",
     "write_result",
 ]
 
@@ -110,13 +108,6 @@ def write_result(
         json.dump(record, fh, default=float)
 
 
-def run_trial(model_path: str, spec: TrialSpec, out_dir: str) -> dict[str, Any]:
-    """Run one trial of the model file at ``model_path`` and store it in ``out_dir``."""
-    record, arrays = compute_trial(Path(model_path).read_bytes(), spec)
-    write_result(Path(out_dir), spec, record, arrays)
-    return record
-
-
 def load_result(out_dir: Path, spec: TrialSpec) -> dict[str, Any] | None:
     """The stored record of a finished trial, or None."""
     path = out_dir / f"{spec.key}.json"
@@ -148,7 +139,6 @@ def run_batches(
     *,
     jobs: int | None = None,
     ray: str | None = None,
-    pool: Executor | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[dict[str, dict[str, Any]]]:
     """Run every trial of every batch not yet done, all in one pool; return each batch's records
@@ -157,10 +147,9 @@ def run_batches(
     The pool is :func:`tadmp.eval.cluster.trial_pool`: ``jobs`` local processes (all cores by
     default), or Ray tasks when ``ray`` is given (``"local"``: a local Ray instance; else the
     address of a cluster, e.g. ``"auto"``). The workers get the model's bytes and return their
-    results; this process writes them, so the workers need no shared file system. ``pool``: an
-    executor already open (then ``jobs`` and ``ray`` are not used).
+    results; this process writes them, so the workers need no shared file system.
     """
-    from tadmp.eval.cluster import InProcess, trial_pool
+    from tadmp.eval.cluster import trial_pool
 
     results: list[dict[str, dict[str, Any]]] = []
     todo: list[tuple[int, bytes, TrialSpec]] = []
@@ -190,10 +179,10 @@ def run_batches(
         if progress:
             progress(done, total)
 
-    if pool is None and ray is None and len(todo) == 1:
-        pool = InProcess()  # no pool to start for one trial
-    with nullcontext(pool) if pool is not None else trial_pool(jobs=jobs, ray=ray) as ex:
-        futures = {ex.submit(compute_trial, blob, s): (i, s) for i, blob, s in todo}
+    if ray is None and len(todo) == 1:
+        jobs = 1  # in this process: no pool to start for one trial
+    with trial_pool(jobs=jobs, ray=ray) as pool:
+        futures = {pool.submit(compute_trial, blob, s): (i, s) for i, blob, s in todo}
         for fut in as_completed(futures):
             store(*futures[fut], fut.result())
     return results
