@@ -1,6 +1,10 @@
 """ROS 2 loop over loopback: rate held and command latency, over 10 s of a nominal insertion.
 
-Run: python benchmarks/ros2_loop.py [--seconds 10] [--out benchmarks/ros2_loop.json]
+Run: python benchmarks/ros2_loop.py [--seconds 10] [--realtime-priority 50] [--out FILE]
+
+``--realtime-priority N`` runs the robot, the node and the bare responder under SCHED_FIFO at
+priority N (``tadmp ros2 run/sim --realtime-priority``), as a real-time robot driver runs; it needs
+the permission (root, CAP_SYS_NICE or ``ulimit -r``). The listener stays at normal scheduling.
 
 Then, in the same run, with the same simulated robot and listener, a bare rclpy responder in the
 node's place (this file with ``--bare``): it subscribes the same three streams with the same QoS
@@ -49,7 +53,7 @@ def train(folder: Path) -> Path:
     return path
 
 
-def measure(seconds: float, mode: str, bare: bool = False) -> dict:
+def measure(seconds: float, mode: str, bare: bool = False, priority: int = 0) -> dict:
     """The loop with tadmp's node, or (``bare``) with the bare responder in its place; the same
     robot and the same listener either way."""
     import rclpy
@@ -61,12 +65,13 @@ def measure(seconds: float, mode: str, bare: bool = False) -> dict:
     model = train(folder)
     window = int(seconds * 1000)
     cli = [sys.executable, "-m", "tadmp.cli", "ros2"]
-    sim = subprocess.Popen([*cli, "sim", "--model", str(model)], stderr=subprocess.DEVNULL)
+    rt = ["--realtime-priority", str(priority)]
+    sim = subprocess.Popen([*cli, "sim", "--model", str(model), *rt], stderr=subprocess.DEVNULL)
     if bare:
-        ex = subprocess.Popen([sys.executable, __file__, "--bare", "--seconds", str(seconds)],
+        ex = subprocess.Popen([sys.executable, __file__, "--bare", "--seconds", str(seconds), *rt],
                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)  # fmt: skip
     else:
-        ex = subprocess.Popen([*cli, "run", str(model), "--autostart", "--command-mode", mode,
+        ex = subprocess.Popen([*cli, "run", str(model), "--autostart", "--command-mode", mode, *rt,
                                "--ros-args", "-p", f"stats_window:={window}"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
     rclpy.init()
@@ -113,6 +118,7 @@ def measure(seconds: float, mode: str, bare: bool = False) -> dict:
         return {**json.loads(out), "listener_commands_per_s": (c1["command"] - c0["command"]) / elapsed}
     return {
         "command_mode": mode,
+        "realtime_priority": priority,
         "seconds": round(elapsed, 2),
         "node_rate_hz": last.get("rate_hz"),
         "latency_us": last.get("latency_us"),
@@ -124,8 +130,11 @@ def measure(seconds: float, mode: str, bare: bool = False) -> dict:
     }
 
 
-def bare_responder(seconds: float) -> dict:
+def bare_responder(seconds: float, priority: int) -> dict:
     """The bare pair's subscriber: on each wrench, one PoseStamped out; stamp -> publication."""
+    from tadmp.ros2.launch import set_realtime_priority
+
+    set_realtime_priority(priority)
     import rclpy
     from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
     from rclpy.experimental import EventsExecutor
@@ -185,13 +194,15 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--mode", choices=("pose", "twist"), default="pose")
     ap.add_argument("--out", type=Path)
+    ap.add_argument("--realtime-priority", type=int, default=0, metavar="N",
+                    help="SCHED_FIFO priority of the robot, the node and the bare responder")  # fmt: skip
     ap.add_argument("--bare", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.bare:
-        print(json.dumps(bare_responder(args.seconds)))
+        print(json.dumps(bare_responder(args.seconds, args.realtime_priority)))
         return
-    res = measure(args.seconds, args.mode)
-    res["bare_rclpy_pair"] = measure(args.seconds, "pose", bare=True)
+    res = measure(args.seconds, args.mode, priority=args.realtime_priority)
+    res["bare_rclpy_pair"] = measure(args.seconds, "pose", bare=True, priority=args.realtime_priority)
     text = json.dumps(res, indent=2)
     print(text)
     if args.out:

@@ -313,3 +313,9 @@ def test_train_reports_the_orientation_rmse_when_the_recording_has_orientation(f
     code, _, err = run_cli(capsys, *args[:1], files / "demo.csv", "--out", tmp_path / "h.npz",
                            *args[1:], "--detector-features", "force+torque")  # fmt: skip
     assert code == 2 and "needs the torque" in err and not (tmp_path / "h.npz").exists()
+
+
+@pytest.mark.parametrize("command", [["ros2", "sim"], ["ros2", "run", "m.npz"]])
+def test_a_bad_realtime_priority_is_refused_before_any_node_starts(capsys, command):
+    code, out, err = run_cli(capsys, *command, "--realtime-priority", "120")
+    assert code == 2 and "realtime priority must be 1-" in err and out == ""

@@ -460,7 +460,7 @@ def cmd_ros2_run(args: argparse.Namespace) -> int:
         params["exit_on_finish"] = True
     if args.no_recovery:
         params["recovery"] = False
-    status = run_executor_node(args.model, args.ros_args, params)
+    status = run_executor_node(args.model, args.ros_args, params, args.realtime_priority)
     _emit(args, status, [f"tadmp executor node ended: {status['mode']} - {status['message']}"])
     return 0
 
@@ -491,7 +491,7 @@ def cmd_ros2_sim(args: argparse.Namespace) -> int:
         params["goal"] = [float(v) for v in args.goal]
     if args.start is not None:
         params["start"] = [float(v) for v in args.start]
-    state = run_sim_node(args.ros_args, params)
+    state = run_sim_node(args.ros_args, params, args.realtime_priority)
     _emit(args, state, [f"tadmp sim node ended at t = {state['t']:.2f} s: stage {state['stage']}, "
                         f"depth {state['depth_mm']:.1f} mm, peak force {state['max_force_n']:.1f} N"])  # fmt: skip
     return 0
@@ -585,6 +585,13 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n(see '{self.prog} --help')\n")
+
+
+def _add_realtime(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--realtime-priority", type=int, default=0, metavar="N",
+                   help="run the node under SCHED_FIFO at priority N (1-99; needs the "
+                   "permission, e.g. ulimit -r): a short latency tail on a loaded machine "
+                   "(default 0: normal scheduling)")  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -825,6 +832,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--exit-on-finish", action="store_true",
                    help="end the node when the execution is done or aborted")  # fmt: skip
     p.add_argument("--no-recovery", action="store_true", help="detect failures but do not recover")
+    _add_realtime(p)
     p.set_defaults(func=cmd_ros2_run)
 
     p = rsub.add_parser(
@@ -843,6 +851,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--fault", metavar="KIND[@T[:D]]",
                    help="inject a sensor fault: dropout, stale, nan, inf, spike, bias (e.g. nan@5:0.1)")  # fmt: skip
+    _add_realtime(p)
     p.set_defaults(func=cmd_ros2_sim)
 
     p = rsub.add_parser(

@@ -37,3 +37,48 @@ def test_the_first_signal_ends_the_spin_and_only_a_second_one_raises(monkeypatch
         node.destroy_node()
     with launch._ros([]):
         assert not launch._STOP.is_set()  # a new run starts afresh
+
+
+_CHILD = """
+import os, sys, threading
+from tadmp.ros2.launch import set_realtime_priority
+set_realtime_priority(int(sys.argv[1]))
+seen = []
+t = threading.Thread(target=lambda: seen.append(os.sched_getscheduler(0)))
+t.start(); t.join()
+print(os.sched_getscheduler(0), os.sched_getparam(0).sched_priority, seen[0], os.SCHED_FIFO)
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setscheduler"), reason="Linux scheduling")
+def test_a_realtime_priority_applies_to_the_thread_and_the_threads_it_starts():
+    import subprocess
+    import sys
+
+    try:  # the permission is the machine's: without it the error must say what to allow
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except PermissionError:
+        pytest.skip("this machine does not allow SCHED_FIFO (the refusal is tested below)")
+    out = subprocess.run([sys.executable, "-c", _CHILD, "7"], capture_output=True, text=True,
+                         check=True).stdout.split()  # fmt: skip
+    policy, priority, thread_policy, fifo = map(int, out)
+    assert (policy, priority, thread_policy) == (fifo, 7, fifo)
+    out = subprocess.run([sys.executable, "-c", _CHILD, "0"], capture_output=True, text=True,
+                         check=True).stdout.split()  # fmt: skip
+    assert int(out[0]) == os.SCHED_OTHER  # 0 leaves the scheduling alone
+
+
+def test_a_realtime_priority_out_of_range_or_not_allowed_is_a_clear_error(monkeypatch):
+    from tadmp.errors import ConfigError
+
+    for bad in (-1, 100, 2.5, True):
+        with pytest.raises(ConfigError, match="realtime priority"):
+            launch.set_realtime_priority(bad)
+
+    def refuse(*args):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    with pytest.raises(ConfigError, match=r"ulimit -r 50.*--realtime-priority"):
+        launch.set_realtime_priority(50)

@@ -15,22 +15,62 @@ from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from tadmp.data.bag import BagTopics
+from tadmp.errors import ConfigError
 from tadmp.ros2.messages import import_rclpy
 
-__all__ = ["check_robot", "record_bag", "run_executor_node", "run_sim_node"]
+__all__ = [
+    "check_robot",
+    "record_bag",
+    "run_executor_node",
+    "run_sim_node",
+    "set_realtime_priority",
+]
 
 _STOP = threading.Event()
 """Set by Ctrl-C or SIGTERM: the spinning loops end at their next turn."""
 
 
+def set_realtime_priority(priority: int) -> None:
+    """Run this thread, and every thread it starts afterwards, under Linux's ``SCHED_FIFO`` at
+    ``priority`` (1-99; 0 leaves the scheduling alone).
+
+    Called before rclpy starts, so the middleware's receive threads and the events executor
+    inherit it, as a real-time controller manager runs (ros2_control's at 50). On a loaded
+    machine this is what keeps a 1 kHz loop's latency tail short (``benchmarks/ros2_loop.py
+    --realtime-priority 50``). It needs the permission: root, ``CAP_SYS_NICE`` or an ``rtprio``
+    limit (``ulimit -r``); without it a :class:`~tadmp.errors.ConfigError` says so, rather than a
+    loop that silently runs without it.
+    """
+    if isinstance(priority, bool) or int(priority) != priority:
+        raise ConfigError(f"realtime priority must be a whole number 0-99, got {priority!r}")
+    priority = int(priority)
+    if priority == 0:
+        return
+    if not hasattr(os, "sched_setscheduler"):
+        raise ConfigError("a realtime priority needs Linux's SCHED_FIFO; this system has none")
+    top = os.sched_get_priority_max(os.SCHED_FIFO)
+    if not 1 <= priority <= top:
+        raise ConfigError(f"realtime priority must be 1-{top} (0: off), got {priority}")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except PermissionError:
+        raise ConfigError(
+            f"this process may not run at realtime priority {priority} (SCHED_FIFO): allow it "
+            f"('ulimit -r {priority}', an rtprio line in /etc/security/limits.conf, or "
+            "CAP_SYS_NICE), or leave --realtime-priority out"
+        ) from None
+
+
 @contextlib.contextmanager
-def _ros(ros_args: Sequence[str]) -> Iterator[Any]:
+def _ros(ros_args: Sequence[str], realtime_priority: int = 0) -> Iterator[Any]:
     """rclpy initialised for this process. Ctrl-C and SIGTERM set :data:`_STOP`, which ends the
     spinning loops within one turn (50 ms); a second one raises KeyboardInterrupt. rclpy's own
     handlers are off: they would not end a loop of ``spin_once``. The first signal must not raise:
     it arrives while the events executor runs a callback from C++, where a KeyboardInterrupt
     becomes rclpy's "Unable to convert call argument '0'" RuntimeError and the process dies
-    without its summary."""
+    without its summary. ``realtime_priority``: :func:`set_realtime_priority`, before rclpy
+    starts its threads."""
+    set_realtime_priority(realtime_priority)
     rclpy = import_rclpy()
     from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
@@ -91,10 +131,11 @@ def run_executor_node(
     model_path: str | os.PathLike[str] | None,
     ros_args: Sequence[str] = (),
     overrides: dict[str, Any] | None = None,
+    realtime_priority: int = 0,
 ) -> dict[str, Any]:
     """Run the executor node until stopped (or, with ``exit_on_finish``, until the execution
-    ends); return its last status."""
-    with _ros(ros_args) as context:
+    ends); return its last status. ``realtime_priority``: :func:`set_realtime_priority`."""
+    with _ros(ros_args, realtime_priority) as context:
         from rclpy.parameter import Parameter
 
         from tadmp.ros2.node import ExecutorNode
@@ -120,10 +161,13 @@ def run_executor_node(
 
 
 def run_sim_node(
-    ros_args: Sequence[str] = (), overrides: dict[str, Any] | None = None
+    ros_args: Sequence[str] = (),
+    overrides: dict[str, Any] | None = None,
+    realtime_priority: int = 0,
 ) -> dict[str, Any]:
-    """Run the simulated robot until stopped; return its final ground truth."""
-    with _ros(ros_args) as context:
+    """Run the simulated robot until stopped; return its final ground truth.
+    ``realtime_priority``: :func:`set_realtime_priority` (a real robot's driver runs so)."""
+    with _ros(ros_args, realtime_priority) as context:
         from rclpy.parameter import Parameter
 
         from tadmp.ros2.sim_node import SimNode

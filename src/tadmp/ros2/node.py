@@ -108,6 +108,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         context: Any = None,
     ) -> None:
         super().__init__(node_name, parameter_overrides=parameter_overrides or [], context=context)
+        self._clock = self.get_clock()
         from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
         from rclpy.parameter import Parameter
         from std_msgs.msg import String
@@ -378,8 +379,14 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             response.success, response.message = True, "stopped: holding position"
         return response
 
+    def _now_ns(self) -> int:
+        """The node's clock (ns): the system clock, read directly (0.06 us against rclpy's 3 us
+        for ``now()``), unless ``use_sim_time`` made ROS time active."""
+        clock = self._clock
+        return clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
+
     def _now(self) -> float:
-        return float(self.get_clock().now().nanoseconds) * 1e-9
+        return self._now_ns() * 1e-9
 
     # ---------------------------------------------------------- callbacks
     def _fresh(self, stream: str, t: float) -> bool:
@@ -499,7 +506,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         is built per tick; ``publish`` serialises it at once)."""
         self._last_cmd = cmd
         m = self._cmd_msg
-        ns = self.get_clock().now().nanoseconds
+        ns = self._now_ns()
         m.header.stamp.sec, m.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
         m.header.frame_id = self.frame_id or self._pose_frame or "world"
         if self.command_mode == "pose":
