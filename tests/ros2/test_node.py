@@ -440,3 +440,17 @@ def test_the_node_commands_the_learnt_orientation_and_passes_the_angular_velocit
         assert np.degrees(turned) > 1e-5  # it has begun to turn (minimum jerk: slowly at first)
     finally:
         node.destroy_node()
+
+
+def test_the_node_clock_is_the_system_clock_unless_ros_time_is_active(make_node):
+    import time
+
+    node = make_node()
+    assert abs(node._now_ns() - time.time_ns()) < 50_000_000  # the direct read: system time
+    sim = make_node(prefill=None, use_sim_time=True)
+    assert sim._clock.ros_time_is_active and sim._now_ns() == 0  # no /clock message yet: 0
+    assert trigger(node._srv_start).success
+    feed(node, node.model.dmp.start_, 2.0, 3)
+    stamp = node.sent[-1].header.stamp
+    sent_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+    assert abs(sent_ns - time.time_ns()) < 1_000_000_000  # commands carry the node's clock
