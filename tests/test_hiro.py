@@ -72,3 +72,33 @@ def test_force_margin_quiets_real_successes_and_flags_failures_in_contact(hiro):
         if key.startswith("failure"):
             # flagged while pushing in contact (insertion starts at 3.37 s), not at the start
             assert r["first_flag_s"] > 3.4
+
+
+def test_held_out_statistics_quiet_a_held_out_real_success_and_keep_the_failures(hiro):
+    """Leave one out among the three successes that show every stage, the force margin off (the
+    distance alone): the held-out statistics remove a false alarm the in-sample ones raise."""
+    import warnings
+
+    from tadmp.data.streams import tare_force
+    from tadmp.eval.classify import classify_recording
+
+    trials = {k: tare_force(v, 0.5) for k, v in hiro.trials(DATA).items()}
+    full = sorted(k for k in trials if k.startswith("success")
+                  and np.all(np.bincount(trials[k].labels, minlength=4) >= 2))  # fmt: skip
+    failures = sorted(k for k in trials if k.startswith("failure"))
+    alarms = {True: 0, False: 0}
+    for held in full:
+        train = [trials[k] for k in full if k != held]
+        for held_out in (True, False):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # HIRO is position-controlled: no stiffness
+                model = TaskModel.learn(train, force_margin=None, measured_positions=True,
+                                        held_out_statistics=held_out)  # fmt: skip
+
+            def flagged(key, model=model):
+                rec = trials[key]
+                return classify_recording(model, rec, goal=rec.p_goal).summary()["failure_detected"]
+
+            alarms[held_out] += flagged(held)
+            assert all(flagged(f) for f in failures)
+    assert alarms[True] < alarms[False]

@@ -65,6 +65,9 @@ class LearnConfig(_Kwargs):
         failure must also exceed (``None``: the distance alone, the paper), and how long (s) the
         distance alone must stay over the threshold to make a failure under the margin
         (``None``: never).
+    held_out_statistics
+        With several demonstrations, the detector's ``mu_d`` and ``sigma_d`` are at least those
+        of each demonstration's distances under the Gaussians of the others (leave one out).
     recovery_strategy
         Name of the recovery strategy (:data:`tadmp.core.recovery.STRATEGIES`).
     """
@@ -85,6 +88,7 @@ class LearnConfig(_Kwargs):
     persistence: int = 10
     force_margin: float | None = 1.25
     sustained_s: float | None = 2.0
+    held_out_statistics: bool = True
     recovery_strategy: str = "spiral"
 
 

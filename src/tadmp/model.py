@@ -260,6 +260,7 @@ class TaskModel:
         transition_tolerant: bool = LEARN.transition_tolerant,
         force_margin: float | None = LEARN.force_margin,
         sustained_s: float | None = LEARN.sustained_s,
+        held_out_statistics: bool = LEARN.held_out_statistics,
         spiral: dict[str, Any] | None = None,
         recovery_strategy: str = LEARN.recovery_strategy,
         measured_positions: bool = False,
@@ -394,7 +395,8 @@ class TaskModel:
             force_margin=force_margin,
             noise_floor_nm=noise_floor_nm,
             sustain=_sustain_samples(sustained_s, force_margin, demo.sample_period),
-        ).fit(forces, y, n_stages=len(demo.stage_names))
+        ).fit(forces, y, n_stages=len(demo.stage_names),
+              groups=np.repeat(np.arange(len(demos)), lengths) if held_out_statistics else None)  # fmt: skip
         first = np.array([np.argmax(labels == k) for k in range(len(demo.stage_names))])
         model = cls(
             dmp=dmp,

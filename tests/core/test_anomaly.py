@@ -3,7 +3,7 @@ import pytest
 from scipy.spatial.distance import mahalanobis
 
 from tadmp import FailureDetector
-from tadmp.errors import ConfigError
+from tadmp.errors import ConfigError, DataError
 
 
 @pytest.fixture(scope="module")
@@ -295,3 +295,61 @@ def test_a_distance_sustained_under_the_margin_is_a_failure(demo, tmp_path):
             FailureDetector(sustain=bad).fit(demo.force, demo.labels)
     with pytest.raises(ConfigError, match="sustained_s"):
         TaskModel.learn(demo, sustained_s=-1.0)
+
+
+def _two_demonstrations(seed=0):
+    """Two synthetic demonstrations of three stages whose pressing stage differs by 2 N in z
+    (what another demonstrator does): (force, labels, groups)."""
+    rng = np.random.default_rng(seed)
+    forces, labels, groups = [], [], []
+    for g, press in enumerate((5.0, 7.0)):
+        for k, (mean, n) in enumerate(((0.0, 300), (press * 0.5, 200), (press, 400))):
+            forces.append(rng.normal([0.0, 0.0, mean], 0.3, (n, 3)))
+            labels.append(np.full(n, k))
+            groups.append(np.full(n, g))
+    return np.vstack(forces), np.concatenate(labels), np.concatenate(groups)
+
+
+def test_held_out_statistics_are_the_distances_of_each_demonstration_under_the_others():
+    force, labels, groups = _two_demonstrations()
+    plain = FailureDetector().fit(force, labels)
+    held = FailureDetector().fit(force, labels, groups=groups)
+    # the reference: a detector fitted on the other demonstration, the left-out one's distances
+    d, k = [], []
+    for g in (0, 1):
+        other = FailureDetector().fit(force[groups != g], labels[groups != g])
+        d.append(other.distance(force[groups == g], labels[groups == g]))
+        k.append(labels[groups == g])
+    d, k = np.concatenate(d), np.concatenate(k)
+    for s in range(3):
+        mu, sd = d[k == s].mean(), d[k == s].std()
+        assert held.mu_d_[s] == pytest.approx(max(mu, plain.mu_d_[s]))
+        assert held.sigma_d_[s] == pytest.approx(max(sd, plain.sigma_d_[s], 1.0))
+    assert held.means_ == pytest.approx(plain.means_)  # the Gaussians are all the samples'
+    assert held.thresholds_[2] > 1.5 * plain.thresholds_[2]
+    # a third demonstrator pressing 9 N (the two pressed 5 and 7): an alarm in-sample, not with
+    # the held-out statistics
+    new = np.random.default_rng(9).normal([0.0, 0.0, 9.0], 0.3, (200, 3))
+    assert plain.is_failure(new, 2).any() and not held.is_failure(new, 2).any()
+    jam = np.random.default_rng(9).normal([6.0, 0.0, 20.0], 0.3, (50, 3))
+    assert held.is_failure(jam, 2).any()  # a jam is still one
+
+
+def test_held_out_statistics_skip_a_demonstration_the_others_cannot_judge():
+    force, labels, groups = _two_demonstrations()
+    one_group = FailureDetector().fit(force, labels, groups=np.zeros_like(groups))
+    plain = FailureDetector().fit(force, labels)
+    assert one_group.thresholds_ == pytest.approx(plain.thresholds_)  # one group: in-sample
+    # demonstration 1 alone shows stage 2: leaving it out leaves no stage 2 to fit; leaving 0
+    # out works
+    keep = ~((groups == 0) & (labels == 2))
+    f, lab, grp = force[keep], labels[keep], groups[keep]
+    held = FailureDetector().fit(f, lab, groups=grp)
+    other = FailureDetector().fit(f[grp == 1], lab[grp == 1])
+    d0 = other.distance(f[grp == 0], lab[grp == 0])
+    in_sample = FailureDetector().fit(f, lab)
+    for s in (0, 1):
+        assert held.mu_d_[s] == pytest.approx(max(d0[lab[grp == 0] == s].mean(), in_sample.mu_d_[s]))
+    assert held.mu_d_[2] == pytest.approx(in_sample.mu_d_[2])  # no held-out distance there
+    with pytest.raises(DataError, match="groups"):
+        FailureDetector().fit(force, labels, groups=groups[:-1])

@@ -106,10 +106,24 @@ class FailureDetector:
         self._long = 0
 
     def fit(
-        self, force: FloatArray, labels: IntArray, n_stages: int | None = None
+        self,
+        force: FloatArray,
+        labels: IntArray,
+        n_stages: int | None = None,
+        groups: NDArray[np.generic] | None = None,
     ) -> FailureDetector:
         """Fit on the demonstration's force (n, 3) (N), or its wrench (n, 6) (N, then N m about
-        the TCP), and stage indices (n,)."""
+        the TCP), and stage indices (n,).
+
+        ``groups`` (n,): which demonstration each sample comes from, for a fit on several. Then
+        ``mu_d`` and ``sigma_d`` are also taken from the distances of each demonstration under
+        the Gaussians of the others (leave one demonstration out), and each is the larger of
+        that and the in-sample value: the threshold is set on distances of a demonstration the
+        Gaussians have not seen, so that the variation between demonstrations is not an alarm.
+        In-sample distances are smaller than a new demonstration's: on the real HIRO successes
+        (``benchmarks/hiro_several.py``) the held-out success crossed the in-sample threshold
+        in 2 of 3 folds with the force margin off, and the cross-validated one in 1 of 3.
+        """
         check_positive(self.n_sigma, "n_sigma")
         check_range(self.noise_floor_n, "noise_floor_n", 0.0, 1e6)
         check_range(self.noise_floor_nm, "noise_floor_nm", 0.0, 1e6)
@@ -131,10 +145,32 @@ class FailureDetector:
                 f"{labels.shape}"
             )
         K = int(labels.max()) + 1 if n_stages is None else int(n_stages)
+        self.means_, self.covariances_ = self._gaussians(force, labels, K)
+        self.precisions_ = np.linalg.inv(self.covariances_)
+        mu, sd = self._statistics(self.distance(force, labels), labels, K)
+        if groups is not None:
+            groups = np.asarray(groups)
+            if groups.shape != labels.shape:
+                raise DataError(f"groups must be (n,) as the labels, got {groups.shape}")
+            cv = self._held_out_distances(force, labels, groups, K)
+            if cv is not None:  # never below the in-sample statistics
+                mu_cv, sd_cv = self._statistics(*cv, K)
+                mu, sd = np.fmax(mu, mu_cv), np.fmax(sd, sd_cv)
+        self.mu_d_ = mu
+        self.sigma_d_ = np.maximum(sd, self.min_sigma_d)
+        f3 = force[:, :3]
+        self.max_force_n_ = float(np.sqrt(np.einsum("ij,ij->i", f3, f3)).max())
+        self._finish()
+        return self
+
+    def _gaussians(
+        self, force: FloatArray, labels: IntArray, K: int
+    ) -> tuple[FloatArray, FloatArray]:
+        """Each stage's force mean (K, D) and covariance (K, D, D): shrunk, plus the floor."""
         D = force.shape[1]
         floor = np.diag([self.noise_floor_n**2] * 3 + [self.noise_floor_nm**2] * (D - 3))
-        self.means_ = np.zeros((K, D))
-        self.covariances_ = np.zeros((K, D, D))
+        means = np.zeros((K, D))
+        covariances = np.zeros((K, D, D))
         for k in range(K):
             fk = force[labels == k]
             if fk.shape[0] < 2:
@@ -149,22 +185,46 @@ class FailureDetector:
                         np.trace(cov[b : b + 3, b : b + 3]) / 3 * np.eye(3)
                     )
                 cov = (1 - self.shrinkage) * cov + self.shrinkage * target
-            self.means_[k] = fk.mean(axis=0)
-            self.covariances_[k] = cov + floor
-        self.precisions_ = np.linalg.inv(self.covariances_)
-        d = self.distance(force, labels)
+            means[k] = fk.mean(axis=0)
+            covariances[k] = cov + floor
+        return means, covariances
+
+    def _statistics(self, d: FloatArray, labels: IntArray, K: int) -> tuple[FloatArray, FloatArray]:
+        """``mu_d`` and the (unfloored) ``sigma_d`` (K,) of distances ``d`` with their stages;
+        a stage without a distance gets NaN (``np.fmax`` then keeps the other value)."""
         if self.statistics == "pooled":
-            mu = np.full(K, d.mean())
-            sd = np.full(K, d.std())
-        else:
-            mu = np.array([d[labels == k].mean() for k in range(K)])
-            sd = np.array([d[labels == k].std() for k in range(K)])
-        self.mu_d_ = mu
-        self.sigma_d_ = np.maximum(sd, self.min_sigma_d)
-        f3 = force[:, :3]
-        self.max_force_n_ = float(np.sqrt(np.einsum("ij,ij->i", f3, f3)).max())
-        self._finish()
-        return self
+            return np.full(K, d.mean()), np.full(K, d.std())
+        mu, sd = np.full(K, np.nan), np.full(K, np.nan)
+        for k in range(K):
+            dk = d[labels == k]
+            if dk.size:
+                mu[k], sd[k] = dk.mean(), dk.std()
+        return mu, sd
+
+    def _held_out_distances(
+        self, force: FloatArray, labels: IntArray, groups: NDArray[np.generic], K: int
+    ) -> tuple[FloatArray, IntArray] | None:
+        """Eq. (9) of each group's samples (a demonstration's) under the stage Gaussians of the
+        other groups, with their stages; ``None`` with fewer than two groups. A group is left
+        out only where the others show every stage (two samples or more each)."""
+        names = np.unique(groups)
+        if names.size < 2:
+            return None
+        ds, ks = [], []
+        for g in names:
+            held = groups == g
+            rest = labels[~held]
+            if np.any(np.bincount(rest, minlength=K)[:K] < 2):
+                continue
+            means, covariances = self._gaussians(force[~held], rest, K)
+            precisions = np.linalg.inv(covariances)
+            k = labels[held]
+            diff = force[held] - means[k]
+            ds.append(np.einsum("ni,nij,nj->n", diff, precisions[k], diff))
+            ks.append(k)
+        if not ds:
+            return None
+        return np.concatenate(ds), np.concatenate(ks)
 
     def _finish(self) -> None:
         if isinstance(self.sustain, bool) or int(self.sustain) != self.sustain or self.sustain < 0:
