@@ -61,8 +61,8 @@ def measure(seconds: float, mode: str, bare: bool = False, priority: int = 0) ->
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
 
-    folder = Path(tempfile.mkdtemp(prefix="tadmp-ros2-bench-"))
-    model = train(folder)
+    tmp = tempfile.TemporaryDirectory(prefix="tadmp-ros2-bench-")
+    model = train(Path(tmp.name))
     window = int(seconds * 1000)
     cli = [sys.executable, "-m", "tadmp.cli", "ros2"]
     rt = ["--realtime-priority", str(priority)]
@@ -114,6 +114,7 @@ def measure(seconds: float, mode: str, bare: bool = False, priority: int = 0) ->
             p.wait(timeout=20)
         node.destroy_node()
         rclpy.shutdown()
+        tmp.cleanup()
     if bare:
         return {**json.loads(out), "listener_commands_per_s": (c1["command"] - c0["command"]) / elapsed}
     return {
