@@ -47,6 +47,8 @@ seen = []
 t = threading.Thread(target=lambda: seen.append(os.sched_getscheduler(0)))
 t.start(); t.join()
 print(os.sched_getscheduler(0), os.sched_getparam(0).sched_priority, seen[0], os.SCHED_FIFO)
+from tadmp.ros2.node import _scheduling
+print(_scheduling().replace(" ", "_"))  # what the node's status says
 """
 
 
@@ -62,11 +64,12 @@ def test_a_realtime_priority_applies_to_the_thread_and_the_threads_it_starts():
         pytest.skip("this machine does not allow SCHED_FIFO (the refusal is tested below)")
     out = subprocess.run([sys.executable, "-c", _CHILD, "7"], capture_output=True, text=True,
                          check=True).stdout.split()  # fmt: skip
-    policy, priority, thread_policy, fifo = map(int, out)
+    policy, priority, thread_policy, fifo = map(int, out[:4])
     assert (policy, priority, thread_policy) == (fifo, 7, fifo)
+    assert out[4] == "SCHED_FIFO_7"
     out = subprocess.run([sys.executable, "-c", _CHILD, "0"], capture_output=True, text=True,
                          check=True).stdout.split()  # fmt: skip
-    assert int(out[0]) == os.SCHED_OTHER  # 0 leaves the scheduling alone
+    assert int(out[0]) == os.SCHED_OTHER and out[4] == "normal"  # 0 leaves it alone
 
 
 def test_a_realtime_priority_out_of_range_or_not_allowed_is_a_clear_error(monkeypatch):

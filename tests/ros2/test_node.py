@@ -447,6 +447,7 @@ def test_the_node_clock_is_the_system_clock_unless_ros_time_is_active(make_node)
 
     node = make_node()
     assert abs(node._now_ns() - time.time_ns()) < 50_000_000  # the direct read: system time
+    assert node.status()["scheduling"] == "normal"  # the test process: no realtime priority
     sim = make_node(prefill=None, use_sim_time=True)
     assert sim._clock.ros_time_is_active and sim._now_ns() == 0  # no /clock message yet: 0
     assert trigger(node._srv_start).success

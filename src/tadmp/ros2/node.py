@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from typing import Any
 
@@ -87,6 +88,18 @@ TWIST_TIME_CONSTANT_S = 0.01
 """Time constant (s) of the twist mode's correction towards the commanded position."""
 
 
+def _scheduling() -> str:
+    """This thread's scheduling, in words: ``"SCHED_FIFO 50"`` (``--realtime-priority 50``),
+    ``"SCHED_RR 10"``, or ``"normal"``."""
+    if not hasattr(os, "sched_getscheduler"):
+        return "normal"
+    policy = os.sched_getscheduler(0)
+    for name in ("SCHED_FIFO", "SCHED_RR"):
+        if policy == getattr(os, name, None):
+            return f"{name} {os.sched_getparam(0).sched_priority}"
+    return "normal"
+
+
 class ExecutorNode(node_class()):  # type: ignore[misc]
     """rclpy node running a :class:`tadmp.Executor` on the robot's streams.
 
@@ -109,6 +122,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
     ) -> None:
         super().__init__(node_name, parameter_overrides=parameter_overrides or [], context=context)
         self._clock = self.get_clock()
+        self.scheduling = _scheduling()
         from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
         from rclpy.parameter import Parameter
         from std_msgs.msg import String
@@ -579,6 +593,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
                                           "tool_mass_kg": self.sensor.tool_mass_kg,
                                           "bias": np.round(self.sensor.bias, 4).tolist()},
                                "refusals": self.refusals, "errors": self.errors,
+                               "scheduling": self.scheduling,
                                "wrench_gaps": {"count": self.gaps,
                                                "longest_ms": 1e3 * self.longest_gap_s}}  # fmt: skip
         ex = self.execution
