@@ -144,14 +144,15 @@ class FailureDetector:
                 f"force must be (n, 3) (or a wrench, (n, 6)) and labels (n,), got {force.shape}, "
                 f"{labels.shape}"
             )
+        if groups is not None:
+            groups = np.asarray(groups)
+            if groups.shape != labels.shape:
+                raise DataError(f"groups must be (n,) as the labels, got {groups.shape}")
         K = int(labels.max()) + 1 if n_stages is None else int(n_stages)
         self.means_, self.covariances_ = self._gaussians(force, labels, K)
         self.precisions_ = np.linalg.inv(self.covariances_)
         mu, sd = self._statistics(self.distance(force, labels), labels, K)
         if groups is not None:
-            groups = np.asarray(groups)
-            if groups.shape != labels.shape:
-                raise DataError(f"groups must be (n,) as the labels, got {groups.shape}")
             cv = self._held_out_distances(force, labels, groups, K)
             if cv is not None:  # never below the in-sample statistics
                 mu_cv, sd_cv = self._statistics(*cv, K)
@@ -217,10 +218,9 @@ class FailureDetector:
             if np.any(np.bincount(rest, minlength=K)[:K] < 2):
                 continue
             means, covariances = self._gaussians(force[~held], rest, K)
-            precisions = np.linalg.inv(covariances)
             k = labels[held]
-            diff = force[held] - means[k]
-            ds.append(np.einsum("ni,nij,nj->n", diff, precisions[k], diff))
+            d = _stage_distances(force[held], means, np.linalg.inv(covariances))
+            ds.append(d[np.arange(k.size), k])
             ks.append(k)
         if not ds:
             return None
@@ -253,12 +253,7 @@ class FailureDetector:
     def distances(self, force: FloatArray) -> FloatArray:
         """Eq. (9) under every stage: force (n, 3) (N) -> (n, n_stages)."""
         self._check_fitted()
-        f = np.atleast_2d(np.asarray(force, dtype=np.float64))
-        out = np.empty((f.shape[0], self.means_.shape[0]))
-        for k in range(self.means_.shape[0]):
-            diff = f - self.means_[k]
-            out[:, k] = np.sum((diff @ self.precisions_[k]) * diff, axis=1)
-        return out
+        return _stage_distances(force, self.means_, self.precisions_)
 
     def distance(self, force: FloatArray, stage: IntArray | int) -> FloatArray:
         """Eq. (9) per sample: force (n, 3) (N), stage index per sample (n,) or one int -> (n,)."""
@@ -446,6 +441,19 @@ class FailureDetector:
         params = self.get_params()
         params.update(changes)
         return FailureDetector.from_arrays(params, self.fitted_arrays())
+
+
+def _stage_distances(
+    force: FloatArray, means: FloatArray, precisions: NDArray[np.floating]
+) -> FloatArray:
+    """Eq. (9) of each force (n, D) under each stage's mean (K, D) and precision (K, D, D):
+    (n, K)."""
+    f = np.atleast_2d(np.asarray(force, dtype=np.float64))
+    out = np.empty((f.shape[0], means.shape[0]))
+    for k in range(means.shape[0]):
+        diff = f - means[k]
+        out[:, k] = np.sum((diff @ precisions[k]) * diff, axis=1)
+    return out
 
 
 def run_length(flags: NDArray[np.bool_]) -> NDArray[np.int64]:
