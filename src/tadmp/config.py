@@ -135,9 +135,10 @@ class NodeConfig(_Kwargs):
     or ``twist``), the control rate (Hz), the sensor subscriptions' QoS (``reliable`` or
     ``best_effort``), the ticks behind its rate and latency statistics, the wrench's frame
     (``world`` or ``tool``, :mod:`tadmp.data.wrench`), the window of the tare and the start check
-    (s), how far (m) the tool may move during it and still count as standing still, and whether
-    the wrench's torque (about the TCP) goes to the executor. The executor's parameters come from
-    :data:`EXECUTOR`."""
+    (s), how far (m) the tool may move during it and still count as standing still, whether
+    the wrench's torque (about the TCP) goes to the executor, and the velocity controller's
+    command timeout (s: a twist older than this stops the controller's setpoint). The executor's
+    parameters come from :data:`EXECUTOR`."""
 
     command_mode: str = "pose"
     rate_hz: float = 1000.0
@@ -147,6 +148,7 @@ class NodeConfig(_Kwargs):
     tare_s: float = 0.2
     still_m: float = 5e-4
     use_torque: bool = False
+    twist_timeout_s: float = 0.05
 
 
 LEARN = LearnConfig()

@@ -269,10 +269,9 @@ def test_a_raw_sensor_in_a_rotated_frame_with_bias_and_tool_weight(loop, offset,
     else:
         assert final["command_mode"] == "twist"
         assert listener.modes()[-2:] == ["dmp", "done"]
-        # A nominal run flags nothing on a quiet machine. Under CI's load a twist-mode run once
-        # flagged a failure, searched and went in: the dead-reckoned setpoint lags the
-        # controller's when ticks arrive late. Then it must recover.
-        assert not final["failure_detected"] or final["recovery_succeeded"], final["message"]
+        # a nominal run flags nothing, also when this machine's load makes the robot's steps late
+        # (the robot integrates each twist from its stamp, as a real-time controller would)
+        assert not final["failure_detected"], final["message"]
 
 
 def test_a_yawed_grasp_is_recovered_over_ros2_from_the_raw_sensors_torque(loop):

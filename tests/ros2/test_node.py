@@ -255,6 +255,23 @@ def test_twist_mode_tracks_the_commanded_position_under_jitter(make_node):
     assert abs(x_robot[0] - 0.02 * t) < 2e-4
 
 
+def test_twist_mode_dead_reckons_a_controller_that_stops_after_its_timeout(make_node):
+    # a velocity controller integrates a twist for at most twist_timeout_s; when the node's ticks
+    # stop for longer (its process waits for a core), the node's belief must stop there too, or
+    # the setpoint it corrects is one the robot never reached
+    timeout = 0.05
+    node = make_node(command_mode="twist", max_speed=0.1, twist_timeout_s=timeout)
+    t, t_prev, x_robot, v_prev = 0.0, 0.0, None, np.zeros(3)
+    for i in range(2000):  # a 20 mm/s ramp at 1 kHz, with the node silent for 200 ms at 1 s
+        t += 0.2 if i == 1000 else 1e-3
+        p = np.array([0.02 * t, 0.0, 0.3])
+        v = node._twist_for(Command(t, p, np.array([0.02, 0.0, 0.0]), "dmp", "approach"), now=t)
+        step = min(t - t_prev, timeout)
+        x_robot = p.copy() if x_robot is None else x_robot + v_prev * step
+        v_prev, t_prev = v, t
+    assert abs(x_robot[0] - 0.02 * t) < 1e-4  # caught up (without the timeout: 3 mm behind)
+
+
 def test_velocity_is_estimated_without_a_twist_stream(make_node):
     node = make_node(autostart=True)
     for i in range(200):

@@ -25,26 +25,51 @@ def node():
     ctx.try_shutdown()
 
 
-def test_a_twist_is_integrated_into_the_setpoint_and_stops_when_stale(node):
-    dt = node.env.control_dt
-    start = node._follow(0.0).copy()
-    node._on_twist(twist_msg(0.0, np.array([0.02, -0.01, 0.0])))
-    wall = node._twist_at
-    for i in range(10):  # ten physics steps while the twist is fresh
-        p = node._follow(wall + i * 1e-3)
-    np.testing.assert_allclose(p - start, 10 * dt * np.array([0.02, -0.01, 0.0]), atol=1e-12)
-    held = node._follow(wall + TWIST_TIMEOUT_S + 1e-3).copy()  # stale: the setpoint stops
-    np.testing.assert_allclose(held, p, atol=1e-15)
-    np.testing.assert_allclose(node._follow(wall + 1.0), held, atol=1e-15)
-    node._on_twist(twist_msg(0.0, np.array([0.0, 0.0, 0.01])))  # a fresh twist moves it again
-    assert node._follow(node._twist_at)[2] == pytest.approx(held[2] + 0.01 * dt, abs=1e-12)
+def test_a_twist_is_integrated_from_its_stamp_and_stops_after_the_timeout(node):
+    start, _ = node._follow(0.0)
+    v1, v2 = np.array([0.02, -0.01, 0.0]), np.array([0.0, 0.0, 0.01])
+    node._on_twist(twist_msg(100.0, v1))
+    for k in range(10):  # physics steps at any time after the stamp
+        x, _ = node._follow(100.0 + k * 1e-3)
+        np.testing.assert_allclose(x - start, k * 1e-3 * v1, atol=1e-12)
+    stopped, _ = node._follow(100.0 + TWIST_TIMEOUT_S + 0.2)  # no newer twist: it stops
+    np.testing.assert_allclose(stopped - start, TWIST_TIMEOUT_S * v1, atol=1e-12)
+    node._on_twist(twist_msg(100.02, v2))  # the next one takes over from its own stamp
+    x, _ = node._follow(100.05)
+    np.testing.assert_allclose(x - start, 0.02 * v1 + 0.03 * v2, atol=1e-12)
+    node._on_twist(twist_msg(100.01, 10 * v1))  # older than the one it follows: ignored
+    np.testing.assert_allclose(node._follow(100.05)[0], x, atol=1e-15)
+
+
+def test_a_twists_angular_part_turns_the_orientation_setpoint(node):
+    msg = twist_msg(50.0, np.zeros(3))
+    msg.twist.angular.z = 0.5  # rad/s
+    node._on_twist(msg)
+    _, q = node._follow(50.02)
+    np.testing.assert_allclose(q, [0.0, 0.0, np.sin(0.005), np.cos(0.005)], atol=1e-12)
+    _, q = node._follow(51.0)  # at most the timeout
+    half = 0.25 * TWIST_TIMEOUT_S
+    np.testing.assert_allclose(q, [0.0, 0.0, np.sin(half), np.cos(half)], atol=1e-12)
+
+
+def test_commands_that_arrive_while_the_robot_process_stalls_are_not_lost(node):
+    # this process shares the cores: it may step the physics 150 ms late, and the twists sent
+    # meanwhile arrive in a burst; a real-time controller would have integrated every one
+    start, _ = node._follow(0.0)
+    rng = np.random.default_rng(1)
+    sent = [(200.0 + 1e-3 * i, rng.normal(0.0, 0.02, 3)) for i in range(150)]
+    for t, v in sent:
+        node._on_twist(twist_msg(t, v))
+    x, _ = node._follow(200.15)
+    expected = start + sum(v * 1e-3 for _, v in sent)
+    np.testing.assert_allclose(x, expected, atol=1e-12)
 
 
 def test_a_pose_command_replaces_the_twist(node):
     node._on_twist(twist_msg(0.0, np.array([0.05, 0.0, 0.0])))
     target = np.array([-0.39, 0.01, 0.25])
     node._on_frame(pose_msg(0.0, target))
-    for _ in range(5):  # the setpoint stays at the frame: the twist no longer integrates
-        np.testing.assert_allclose(node._follow(node._twist_at), target, atol=1e-15)
-    node._on_twist(twist_msg(0.0, np.array([np.nan, 0.0, 0.0])))  # non-finite: ignored
-    np.testing.assert_allclose(node._follow(node._twist_at), target, atol=1e-15)
+    for k in range(5):  # the setpoint stays at the frame: the twist no longer integrates
+        np.testing.assert_allclose(node._follow(1e-3 * k)[0], target, atol=1e-15)
+    node._on_twist(twist_msg(1.0, np.array([np.nan, 0.0, 0.0])))  # non-finite: ignored
+    np.testing.assert_allclose(node._follow(1.01)[0], target, atol=1e-15)

@@ -137,6 +137,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self.rate_hz = float(par("rate_hz", NODE.rate_hz).value)
         self.sensor_timeout_s = float(par("sensor_timeout_s", EXECUTOR.sensor_timeout_s).value)
         self.resume_timeout_s = float(par("resume_timeout_s", EXECUTOR.resume_timeout_s).value)
+        self.twist_timeout_s = float(par("twist_timeout_s", NODE.twist_timeout_s).value)
         self.autostart = bool(par("autostart", False).value)
         self.recovery = bool(par("recovery", EXECUTOR.recovery).value)
         self.max_speed = float(par("max_speed", EXECUTOR.max_speed).value)
@@ -163,9 +164,15 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             raise ConfigError(
                 f"command_mode must be one of {list(COMMAND_MODES)}, got {self.command_mode!r}"
             )
-        if not self.rate_hz > 0 or not self.sensor_timeout_s > 0 or not self.tare_s > 0:
-            raise ConfigError("rate_hz, sensor_timeout_s and tare_s must be positive, got "
-                              f"{self.rate_hz}, {self.sensor_timeout_s}, {self.tare_s}")  # fmt: skip
+        if not (
+            self.rate_hz > 0
+            and self.sensor_timeout_s > 0
+            and self.tare_s > 0
+            and self.twist_timeout_s > 0
+        ):
+            raise ConfigError("rate_hz, sensor_timeout_s, tare_s and twist_timeout_s must be "
+                              f"positive, got {self.rate_hz}, {self.sensor_timeout_s}, "
+                              f"{self.tare_s}, {self.twist_timeout_s}")  # fmt: skip
         if self.resume_timeout_s < self.sensor_timeout_s:
             raise ConfigError(f"resume_timeout_s ({self.resume_timeout_s} s) must be at least "
                               f"sensor_timeout_s ({self.sensor_timeout_s} s)")  # fmt: skip
@@ -534,7 +541,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             elif self._hold_orientation is not None:
                 m.pose.orientation = self._hold_orientation
         else:
-            v = self._twist_for(cmd, time.monotonic())
+            v = self._twist_for(cmd, 1e-9 * ns)
             lin = m.twist.linear
             lin.x, lin.y, lin.z = float(v[0]), float(v[1]), float(v[2])
             w = cmd.angular_velocity
@@ -544,10 +551,12 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self._cmd_pub.publish(m)
 
     def _twist_for(self, cmd: Command, now: float) -> FloatArray:
-        """Twist that makes the controller's setpoint follow ``cmd.position``.
+        """Twist (m/s) that makes the controller's setpoint follow ``cmd.position``; ``now`` is
+        the message's stamp (s).
 
-        A velocity-mode controller integrates the twists it receives. The node integrates the
-        twists it sent the same way (dead reckoning of the controller's setpoint) and adds to the
+        A velocity-mode controller integrates each twist it receives until the next one, or for
+        at most ``twist_timeout_s`` (then it stops). The node integrates the twists it sent the
+        same way, over their stamps (dead reckoning of the controller's setpoint), and adds to the
         executor's velocity a correction of the difference over ``TWIST_TIME_CONSTANT_S``: without
         it, jitter between the ticks' stamps and the controller's clock would drift the setpoint.
         The correction is stable for gaps up to twice the time constant (longer ones stop the
@@ -556,13 +565,21 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         if self._x_sent is None:
             self._x_sent = np.array(cmd.position, dtype=np.float64)
         else:
-            self._x_sent = self._x_sent + self._v_sent * (now - self._t_sent)
+            self._dead_reckon(now)
         v = cmd.velocity + (cmd.position - self._x_sent) / TWIST_TIME_CONSTANT_S
         speed = float(np.sqrt(v @ v))
         if speed > self.max_speed:
             v = v * (self.max_speed / speed)
         self._v_sent, self._t_sent = v, now
         return v
+
+    def _dead_reckon(self, now: float) -> None:
+        """Advance the controller's setpoint as the node believes it (``_x_sent``, m) to ``now``
+        (s, a stamp): the last twist sent, over at most ``twist_timeout_s``."""
+        if self._x_sent is not None:
+            dt = min(max(now - self._t_sent, 0.0), self.twist_timeout_s)
+            self._x_sent = self._x_sent + self._v_sent * dt
+        self._t_sent = now
 
     def _publish_hold(self) -> None:
         if self._last_cmd is None:
@@ -577,12 +594,8 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
                 o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
             self._cmd_pub.publish(msg)
         else:
-            self._x_sent = (
-                None
-                if self._x_sent is None
-                else self._x_sent + self._v_sent * (time.monotonic() - self._t_sent)
-            )
-            self._v_sent, self._t_sent = np.zeros(3), time.monotonic()
+            self._dead_reckon(now)
+            self._v_sent = np.zeros(3)
             self._cmd_pub.publish(twist_msg(now, np.zeros(3), frame))
 
     def status(self) -> dict[str, Any]:

@@ -3,8 +3,9 @@
 Publishes ``current_pose``, ``current_twist`` and ``ft_sensor_wrench`` at ``rate_hz`` (1 kHz) from a
 publish thread of its own with absolute deadlines (an rclpy timer does not hold 1 kHz in Python),
 stamped with the ROS clock at publication. Follows ``target_frame`` (PoseStamped: the impedance
-controller's setpoint) or ``target_twist`` (TwistStamped: integrated into the setpoint), whichever
-arrives. Publishes the simulator's ground truth on ``sim_state`` (String, JSON, 20 Hz): time,
+controller's setpoint) or ``target_twist`` (TwistStamped: each twist integrated into the setpoint
+from its stamp to the next one's, for at most ``twist_timeout_s`` of :data:`tadmp.config.NODE`),
+whichever arrives. Publishes the simulator's ground truth on ``sim_state`` (String, JSON, 20 Hz): time,
 stage, contact, tip depth, whether the peg is inserted, the peak force.
 
 Parameters: ``offset_mm``, ``direction_deg``, ``yaw_deg`` (grasp offset and yaw, the failure
@@ -36,7 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from tadmp.config import SIM
+from tadmp.config import NODE, SIM
 from tadmp.core.quaternion import conjugate, from_rotation_vector, multiply
 from tadmp.data.wrench import SensorModel
 from tadmp.errors import ConfigError
@@ -46,6 +47,7 @@ from tadmp.ros2.messages import (
     pose_msg,
     position_of,
     sensor_qos,
+    stamp_s,
     twist_msg,
     vector_of,
     wrench_msg,
@@ -60,8 +62,8 @@ _LATE_RESET_S = 0.1
 instead of bursting to catch up."""
 
 
-TWIST_TIMEOUT_S = 0.05
-"""A twist older than this is dropped (the setpoint stops)."""
+TWIST_TIMEOUT_S = NODE.twist_timeout_s
+"""A twist is integrated for at most this long after its stamp (s): then the setpoint stops."""
 
 
 class SimNode(node_class()):  # type: ignore[misc]
@@ -139,7 +141,7 @@ class SimNode(node_class()):  # type: ignore[misc]
         self._Quaternion = Quaternion
         self._twist = np.zeros(3)
         self._spin = np.zeros(3)
-        self._twist_at = -math.inf
+        self._twist_stamp = -math.inf  # the latest twist's stamp (s, ROS time)
         self._t_first_command: float | None = None
         self._lock = threading.Lock()
         self._String = String
@@ -149,7 +151,8 @@ class SimNode(node_class()):  # type: ignore[misc]
         self._pub_wrench = self.create_publisher(WrenchStamped, "ft_sensor_wrench", qos)
         self._pub_state = self.create_publisher(String, "sim_state", 10)
         self.create_subscription(PoseStamped, "target_frame", self._on_frame, 10)
-        self.create_subscription(TwistStamped, "target_twist", self._on_twist, 10)
+        # a deep queue: twists that arrive while this process waits for a core are integrated
+        self.create_subscription(TwistStamped, "target_twist", self._on_twist, 200)
         self.steps = 0
         self.late_restarts = 0
         self._running = threading.Event()
@@ -187,27 +190,39 @@ class SimNode(node_class()):  # type: ignore[misc]
         self._first_command()
         v = vector_of(msg.twist.linear)
         w = vector_of(msg.twist.angular)
-        if np.all(np.isfinite(v)) and np.all(np.isfinite(w)):
+        t = stamp_s(msg)
+        if np.all(np.isfinite(v)) and np.all(np.isfinite(w)) and math.isfinite(t):
             with self._lock:
-                self._twist = v
-                self._spin = w
-                self._twist_at = time.perf_counter()
+                if t <= self._twist_stamp:
+                    return  # not newer than the one it follows
+                self._setpoint, self._q_set = self._integrated(t)
+                self._twist, self._spin, self._twist_stamp = v, w, t
 
-    def _follow(self, wall: float) -> FloatArray:
-        """The setpoint of this physics step at wall time ``wall`` (s, perf_counter): the last
-        target_frame, or the last target_twist integrated over the step; a twist older than
-        :data:`TWIST_TIMEOUT_S` stops the setpoint, as a velocity controller does."""
+    def _integrated(self, t: float) -> tuple[FloatArray, FloatArray | None]:
+        """The setpoint and the orientation setpoint at ROS time ``t`` (s): the latest twist
+        integrated from its stamp to ``t``, for at most :data:`TWIST_TIMEOUT_S` (call under the
+        lock).
+
+        This is a real-time velocity controller whose clock is the stamps' (one machine): each
+        twist applies from its stamp until the next one's. The physics here runs in a process
+        that shares the cores; integrating over its steps instead would lose the commands of
+        every step it falls behind, which a real controller does not.
+        """
+        if not (self._twist.any() or self._spin.any()):
+            return self._setpoint, self._q_set
+        dt = min(max(t - self._twist_stamp, 0.0), TWIST_TIMEOUT_S)
+        x = self._setpoint + self._twist * dt
+        q = self._q_set
+        if self._spin.any():
+            q0 = q if q is not None else np.array([0.0, 0, 0, 1])
+            q = multiply(from_rotation_vector(self._spin * dt), q0)
+        return x, q
+
+    def _follow(self, t: float) -> tuple[FloatArray, FloatArray | None]:
+        """The setpoint and orientation setpoint of the physics step at ROS time ``t`` (s): the
+        last target_frame, or the target_twists integrated to ``t`` (:meth:`_integrated`)."""
         with self._lock:
-            if self._twist.any() or self._spin.any():
-                if wall - self._twist_at > TWIST_TIMEOUT_S:
-                    self._twist = np.zeros(3)
-                    self._spin = np.zeros(3)
-                dt = self.env.control_dt
-                self._setpoint = self._setpoint + self._twist * dt
-                if self._spin.any():
-                    q = self._q_set if self._q_set is not None else np.array([0.0, 0, 0, 1])
-                    self._q_set = multiply(from_rotation_vector(self._spin * dt), q)
-            return self._setpoint
+            return self._integrated(t)
 
     def _loop(self) -> None:
         dt = 1.0 / self.rate_hz
@@ -221,8 +236,9 @@ class SimNode(node_class()):  # type: ignore[misc]
             elif wait < -_LATE_RESET_S:
                 next_t = time.perf_counter()
                 self.late_restarts += 1
-            obs = env.step(self._follow(time.perf_counter()), self._q_set)
-            now = float(self.get_clock().now().nanoseconds) * 1e-9 + self.stamp_offset_s
+            t_ros = float(self.get_clock().now().nanoseconds) * 1e-9
+            obs = env.step(*self._follow(t_ros))
+            now = t_ros + self.stamp_offset_s
             seen: Observation | None = obs._replace(t=now)
             if self._fault is not None and self._t_first_command is not None:
                 # a fault's time counts from the first command (the execution's start); the
