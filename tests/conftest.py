@@ -11,6 +11,21 @@ from fake_robot import K
 from synthetic import synthetic_demo
 from tadmp import TaskModel
 
+# With pytest-xdist (the README's test command runs two workers, --dist loadgroup), the tests of
+# one group run one after another on one worker:
+# - ros2: every test that talks DDS, so that two loopback scenarios never share the cores or a
+#   domain (each process of a scenario must keep 1 kHz);
+# - ray: the two files that start a local Ray instance, and build the quick evaluation once.
+GROUPS = {"tests/ros2/": "ros2", "tests/eval/test_evaluate.py": "ray",
+          "tests/eval/test_cluster.py": "ray"}  # fmt: skip
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        for prefix, group in GROUPS.items():
+            if item.nodeid.startswith(prefix):
+                item.add_marker(pytest.mark.xdist_group(group))
+
 
 @pytest.fixture(scope="session")
 def demo():
