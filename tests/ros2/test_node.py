@@ -90,10 +90,10 @@ def test_bad_parameters_give_clear_errors(context, sim_model, tmp_path):
             context=context,
             parameter_overrides=[Parameter("model_path", value=str(tmp_path / "none.npz"))],
         )
-    with pytest.raises(ConfigError, match="positive"):
-        ExecutorNode(
-            model, context=context, parameter_overrides=[Parameter("sensor_timeout_s", value=0.0)]
-        )
+    for name, value in (("sensor_timeout_s", 0.0), ("rate_hz", -1.0), ("tare_s", float("nan")),
+                        ("twist_timeout_s", 0.0)):  # fmt: skip
+        with pytest.raises(ConfigError, match=f"must be positive: {name} = {value}$"):
+            ExecutorNode(model, context=context, parameter_overrides=[Parameter(name, value=value)])
 
 
 def test_start_stop_services_and_a_fresh_execution(make_node, sim_model):

@@ -164,15 +164,11 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             raise ConfigError(
                 f"command_mode must be one of {list(COMMAND_MODES)}, got {self.command_mode!r}"
             )
-        if not (
-            self.rate_hz > 0
-            and self.sensor_timeout_s > 0
-            and self.tare_s > 0
-            and self.twist_timeout_s > 0
-        ):
-            raise ConfigError("rate_hz, sensor_timeout_s, tare_s and twist_timeout_s must be "
-                              f"positive, got {self.rate_hz}, {self.sensor_timeout_s}, "
-                              f"{self.tare_s}, {self.twist_timeout_s}")  # fmt: skip
+        positive = {"rate_hz": self.rate_hz, "sensor_timeout_s": self.sensor_timeout_s,
+                    "tare_s": self.tare_s, "twist_timeout_s": self.twist_timeout_s}  # fmt: skip
+        bad = [f"{k} = {v}" for k, v in positive.items() if not v > 0]  # NaN too
+        if bad:
+            raise ConfigError(f"these parameters must be positive: {', '.join(bad)}")
         if self.resume_timeout_s < self.sensor_timeout_s:
             raise ConfigError(f"resume_timeout_s ({self.resume_timeout_s} s) must be at least "
                               f"sensor_timeout_s ({self.sensor_timeout_s} s)")  # fmt: skip
