@@ -258,14 +258,14 @@ class PegInHoleEnv:
     def truth_row(self) -> tuple[int, bool, float, float, float, float]:
         """:meth:`ground_truth` as a plain tuple, for a loop that records every tick: stage,
         contact, depth (m), tip position (m)."""
-        x, y, z = self._tip_xyz
-        depth = self._z_top - float(z)
+        x, y, z = self._tip_xyz.tolist()
+        depth = self._z_top - z
         contact = self.in_contact()
         if self._stage == 0 and contact:
             self._stage = 1
         if depth > INSERTED_M:  # also straight from approach when the peg never touched the rim
             self._stage = 2
-        return self._stage, contact, depth, float(x), float(y), float(z)
+        return self._stage, contact, depth, x, y, z
 
     def ground_truth(self) -> GroundTruth:
         """Stage from contact and geometry; it only moves forward."""

@@ -85,18 +85,21 @@ class SimRobot:
         last_cmd = np.asarray(start, dtype=np.float64)
         last_q: FloatArray | None = None
         t_seen = env.t
+        # bound once: this loop runs a million times per evaluation
+        fault, step, add = self.fault, executor.step, gt_rows.append
+        truth, yaw = env.truth_row, env.wrist_yaw
         while env.t < limit:
-            seen = obs if self.fault is None or obs is None else self.fault(obs)
+            seen = obs if fault is None or obs is None else fault(obs)
             if seen is not None:
                 t_seen = env.t
                 n = len(log) if log is not None else 0
-                cmd = executor.step(seen)
+                cmd = step(seen)
                 last_cmd, last_q = cmd.position, cmd.orientation
                 if log is not None and len(log) > n:
-                    gt_rows.append((*env.truth_row(), env.wrist_yaw()))
+                    add((*truth(), yaw()))
             else:  # nothing arrived: the watchdog's part (the controller holds the last command)
                 executor.silent(env.t - t_seen)
-            if executor.finished and end_t is None:
+            if end_t is None and executor.finished:
                 end_t = env.t
             if end_t is not None and env.t - end_t >= after_end_s:
                 break
