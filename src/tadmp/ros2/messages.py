@@ -18,6 +18,7 @@ __all__ = [
     "position_of",
     "stamp_msg",
     "stamp_s",
+    "twist_applied_s",
     "twist_msg",
     "vector_of",
     "wrench_msg",
@@ -111,6 +112,14 @@ def pose_msg(
     if orientation is not None:
         m.pose.orientation = orientation
     return m
+
+
+def twist_applied_s(t: float, stamp: float, timeout_s: float) -> float:
+    """How long (s) a velocity controller has applied, by time ``t`` (s), the twist stamped
+    ``stamp`` (s) if no newer one arrived: from the stamp on, for at most ``timeout_s`` (its
+    command timeout; then its setpoint stops). The simulated robot integrates its twists so, and
+    the node dead-reckons the controller's setpoint so."""
+    return min(max(t - stamp, 0.0), timeout_s)
 
 
 def twist_msg(time_s: float, linear: FloatArray, frame: str = "world") -> Any:

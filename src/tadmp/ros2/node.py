@@ -72,6 +72,7 @@ from tadmp.ros2.messages import (
     position_of,
     sensor_qos,
     stamp_s,
+    twist_applied_s,
     twist_msg,
     vector_of,
 )
@@ -573,7 +574,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         """Advance the controller's setpoint as the node believes it (``_x_sent``, m) to ``now``
         (s, a stamp): the last twist sent, over at most ``twist_timeout_s``."""
         if self._x_sent is not None:
-            dt = min(max(now - self._t_sent, 0.0), self.twist_timeout_s)
+            dt = twist_applied_s(now, self._t_sent, self.twist_timeout_s)
             self._x_sent = self._x_sent + self._v_sent * dt
         self._t_sent = now
 

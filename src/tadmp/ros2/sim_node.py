@@ -5,8 +5,8 @@ publish thread of its own with absolute deadlines (an rclpy timer does not hold 
 stamped with the ROS clock at publication. Follows ``target_frame`` (PoseStamped: the impedance
 controller's setpoint) or ``target_twist`` (TwistStamped: each twist integrated into the setpoint
 from its stamp to the next one's, for at most ``twist_timeout_s`` of :data:`tadmp.config.NODE`),
-whichever arrives. Publishes the simulator's ground truth on ``sim_state`` (String, JSON, 20 Hz): time,
-stage, contact, tip depth, whether the peg is inserted, the peak force.
+whichever arrives. Publishes the simulator's ground truth on ``sim_state`` (String, JSON, 20 Hz):
+time, stage, contact, tip depth, whether the peg is inserted, the peak force.
 
 Parameters: ``offset_mm``, ``direction_deg``, ``yaw_deg`` (grasp offset and yaw, the failure
 causes), ``goal`` (m; the
@@ -48,6 +48,7 @@ from tadmp.ros2.messages import (
     position_of,
     sensor_qos,
     stamp_s,
+    twist_applied_s,
     twist_msg,
     vector_of,
     wrench_msg,
@@ -210,7 +211,7 @@ class SimNode(node_class()):  # type: ignore[misc]
         """
         if not (self._twist.any() or self._spin.any()):
             return self._setpoint, self._q_set
-        dt = min(max(t - self._twist_stamp, 0.0), TWIST_TIMEOUT_S)
+        dt = twist_applied_s(t, self._twist_stamp, TWIST_TIMEOUT_S)
         x = self._setpoint + self._twist * dt
         q = self._q_set
         if self._spin.any():
