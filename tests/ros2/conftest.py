@@ -20,4 +20,9 @@ def sim_model(teleop_model, tmp_path_factory):
     """The teleoperation model and its saved file."""
     path = tmp_path_factory.mktemp("ros2") / "model.npz"
     teleop_model.save(path)
+    # compile the online tick here, into numba's cache: the node processes then load it, and no
+    # scenario's start waits for a compilation (a fresh clone has no cache)
+    from tadmp import Executor
+
+    Executor(teleop_model)
     return teleop_model, path
