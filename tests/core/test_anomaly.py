@@ -297,12 +297,12 @@ def test_a_distance_sustained_under_the_margin_is_a_failure(demo, tmp_path):
         TaskModel.learn(demo, sustained_s=-1.0)
 
 
-def _two_demonstrations(seed=0):
-    """Two synthetic demonstrations of three stages whose pressing stage differs by 2 N in z
-    (what another demonstrator does): (force, labels, groups)."""
+def _two_demonstrations(seed=0, presses=(5.0, 7.0)):
+    """Synthetic demonstrations of three stages, one per pressing force in z (two by default,
+    5 and 7 N: what another demonstrator does): (force, labels, groups)."""
     rng = np.random.default_rng(seed)
     forces, labels, groups = [], [], []
-    for g, press in enumerate((5.0, 7.0)):
+    for g, press in enumerate(presses):
         for k, (mean, n) in enumerate(((0.0, 300), (press * 0.5, 200), (press, 400))):
             forces.append(rng.normal([0.0, 0.0, mean], 0.3, (n, 3)))
             labels.append(np.full(n, k))
@@ -310,17 +310,23 @@ def _two_demonstrations(seed=0):
     return np.vstack(forces), np.concatenate(labels), np.concatenate(groups)
 
 
+def _left_out_distances(force, labels, groups, names):
+    """The reference: each named group's distances under a detector fitted on all the other
+    groups, with their stages."""
+    d, k = [], []
+    for g in names:
+        other = FailureDetector().fit(force[groups != g], labels[groups != g])
+        d.append(other.distance(force[groups == g], labels[groups == g]))
+        k.append(labels[groups == g])
+    return np.concatenate(d), np.concatenate(k)
+
+
 def test_held_out_statistics_are_the_distances_of_each_demonstration_under_the_others():
     force, labels, groups = _two_demonstrations()
     plain = FailureDetector().fit(force, labels)
     held = FailureDetector().fit(force, labels, groups=groups)
     # the reference: a detector fitted on the other demonstration, the left-out one's distances
-    d, k = [], []
-    for g in (0, 1):
-        other = FailureDetector().fit(force[groups != g], labels[groups != g])
-        d.append(other.distance(force[groups == g], labels[groups == g]))
-        k.append(labels[groups == g])
-    d, k = np.concatenate(d), np.concatenate(k)
+    d, k = _left_out_distances(force, labels, groups, (0, 1))
     for s in range(3):
         mu, sd = d[k == s].mean(), d[k == s].std()
         assert held.mu_d_[s] == pytest.approx(max(mu, plain.mu_d_[s]))
@@ -335,21 +341,73 @@ def test_held_out_statistics_are_the_distances_of_each_demonstration_under_the_o
     assert held.is_failure(jam, 2).any()  # a jam is still one
 
 
-def test_held_out_statistics_skip_a_demonstration_the_others_cannot_judge():
+def test_held_out_statistics_leave_out_each_of_three_demonstrations_against_the_two_others():
+    # with two demonstrations, leaving out one is fitting on the other; with three, each is
+    # judged under the Gaussians of the two others together
+    force, labels, groups = _two_demonstrations(presses=(5.0, 7.0, 9.0))
+    plain = FailureDetector().fit(force, labels)
+    held = FailureDetector().fit(force, labels, groups=groups)
+    d, k = _left_out_distances(force, labels, groups, (0, 1, 2))
+    for s in range(3):
+        assert held.mu_d_[s] == pytest.approx(max(d[k == s].mean(), plain.mu_d_[s]))
+        assert held.sigma_d_[s] == pytest.approx(max(d[k == s].std(), plain.sigma_d_[s], 1.0))
+
+
+@pytest.mark.parametrize("lacking", [0, 1])
+def test_held_out_statistics_skip_a_demonstration_the_others_cannot_judge(lacking):
     force, labels, groups = _two_demonstrations()
     one_group = FailureDetector().fit(force, labels, groups=np.zeros_like(groups))
     plain = FailureDetector().fit(force, labels)
     assert one_group.thresholds_ == pytest.approx(plain.thresholds_)  # one group: in-sample
-    # demonstration 1 alone shows stage 2: leaving it out leaves no stage 2 to fit; leaving 0
-    # out works
-    keep = ~((groups == 0) & (labels == 2))
+    # the other demonstration alone shows stage 2: leaving it out leaves no stage 2 to fit, so
+    # it is not left out; leaving out this one works (whichever of the two comes first)
+    other = 1 - lacking
+    keep = ~((groups == lacking) & (labels == 2))
     f, lab, grp = force[keep], labels[keep], groups[keep]
     held = FailureDetector().fit(f, lab, groups=grp)
-    other = FailureDetector().fit(f[grp == 1], lab[grp == 1])
-    d0 = other.distance(f[grp == 0], lab[grp == 0])
+    d, k = _left_out_distances(f, lab, grp, (lacking,))
     in_sample = FailureDetector().fit(f, lab)
     for s in (0, 1):
-        assert held.mu_d_[s] == pytest.approx(max(d0[lab[grp == 0] == s].mean(), in_sample.mu_d_[s]))
+        assert held.mu_d_[s] == pytest.approx(max(d[k == s].mean(), in_sample.mu_d_[s]))
     assert held.mu_d_[2] == pytest.approx(in_sample.mu_d_[2])  # no held-out distance there
+    assert (grp == other).any()
     with pytest.raises(DataError, match="groups"):
         FailureDetector().fit(force, labels, groups=groups[:-1])
+
+
+@pytest.mark.parametrize(("shown", "judged"), [(1, False), (2, True)])
+def test_a_demonstration_is_left_out_where_the_others_show_every_stage_twice(shown, judged):
+    # the rule: the other demonstrations must show each stage in two samples or more; here
+    # demonstration 0 keeps `shown` samples of stage 1
+    force, labels, groups = _two_demonstrations()
+    drop = np.flatnonzero((groups == 0) & (labels == 1))[shown:]
+    keep = np.ones(labels.size, dtype=bool)
+    keep[drop] = False
+    f, lab, grp = force[keep], labels[keep], groups[keep]
+    held = FailureDetector().fit(f, lab, groups=grp)
+    in_sample = FailureDetector().fit(f, lab)
+
+    def mu_d(names):
+        d, k = _left_out_distances(f, lab, grp, names)
+        return [max(d[k == s].mean(), in_sample.mu_d_[s]) for s in range(3)]
+
+    # demonstration 0 is always judged (under demonstration 1's Gaussians); demonstration 1
+    # (under 0's) only when 0 shows stage 1 twice
+    expected = mu_d((0, 1) if judged else (0,))
+    assert held.mu_d_ == pytest.approx(expected)
+    if judged:
+        assert held.mu_d_ != pytest.approx(mu_d((0,)))  # judging 1 too shows in the statistics
+
+
+@pytest.mark.parametrize(("stages", "dims"), [(2, 3), (4, 3), (3, 6)])
+def test_each_stages_distance_is_squared_mahalanobis_for_any_stages_and_axes(stages, dims):
+    rng = np.random.default_rng(stages * 10 + dims)
+    labels = np.repeat(np.arange(stages), 200)
+    force = rng.normal(labels[:, None] * 2.0, 0.5 + 0.1 * np.arange(dims), (labels.size, dims))
+    det = FailureDetector().fit(force, labels)
+    f = rng.normal(1.0, 2.0, (5, dims))
+    d = det.distances(f)
+    assert d.shape == (5, stages)
+    for k in range(stages):
+        ref = [mahalanobis(x, det.means_[k], det.precisions_[k]) ** 2 for x in f]
+        np.testing.assert_allclose(d[:, k], ref, rtol=1e-12)
