@@ -223,17 +223,38 @@ def test_silent_wrench_stream_holds_and_says_why(make_node, sim_model, mode):
     assert published["abort_reason"] == "sensor_timeout"
 
 
-def test_streams_that_come_back_resume_the_execution(make_node, sim_model):
-    node = make_node(autostart=True, sensor_timeout_s=0.02)
+@pytest.mark.parametrize("mode", ["pose", "twist"])
+def test_streams_that_come_back_resume_the_execution(make_node, sim_model, mode):
+    node = make_node(autostart=True, sensor_timeout_s=0.02, command_mode=mode)
     start = sim_model[0].dmp.start_
     feed(node, start, 1.0, 20)
     node._wall["wrench"] = time.monotonic() - 0.15
     node._watchdog()
     assert node.execution.holding
+    n_sent = len(node.sent)  # with the hold command
     feed(node, start, 1.169, 5)  # 150 ms after the last stamp
     st = node.status()
-    assert st["mode"] == "dmp" and st["stalls"] == 1 and not node.execution.holding
-    assert node.ticks == 25
+    assert st["mode"] == "dmp" and st["stalls"] == 1 and not node.execution.holding, st["message"]
+    assert node.ticks == 25 and len(node.sent) == n_sent + 5  # a command on every tick again
+    if mode == "twist":  # the dead reckoning goes on from the hold
+        v = node.sent[-1].twist.linear
+        assert np.isfinite([v.x, v.y, v.z]).all()
+        assert node._t_sent == pytest.approx(node.sent[-1].header.stamp.sec
+                                             + 1e-9 * node.sent[-1].header.stamp.nanosec)  # fmt: skip
+
+
+def test_twist_mode_bounds_the_twist_by_max_speed(make_node):
+    # a command 10 mm from the controller's setpoint asks for 1 m/s of correction: the twist is
+    # max_speed, towards the command
+    node = make_node(command_mode="twist", max_speed=0.05)
+    p0 = np.array([-0.4, 0.0, 0.3])
+    node._twist_for(Command(1.0, p0, np.zeros(3), "dmp", "approach"), now=1.0)
+    step = np.array([0.006, 0.0, -0.008])
+    v = node._twist_for(Command(1.001, p0 + step, np.zeros(3), "dmp", "approach"), now=1.001)
+    assert np.linalg.norm(v) == pytest.approx(0.05)
+    np.testing.assert_allclose(v / np.linalg.norm(v), step / np.linalg.norm(step), atol=1e-12)
+    slow = node._twist_for(Command(1.002, p0 + step, np.zeros(3), "dmp", "approach"), now=1.002)
+    assert np.linalg.norm(slow) <= 0.05 + 1e-12
 
 
 def test_twist_mode_tracks_the_commanded_position_under_jitter(make_node):

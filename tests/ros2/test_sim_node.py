@@ -52,6 +52,30 @@ def test_a_twists_angular_part_turns_the_orientation_setpoint(node):
     np.testing.assert_allclose(q, [0.0, 0.0, np.sin(half), np.cos(half)], atol=1e-12)
 
 
+def test_twists_start_from_the_orientation_setpoint_a_pose_command_left(node):
+    # a pose command turned the tool 60 deg about z; a linear twist keeps that orientation
+    # setpoint, an angular one turns on from it (not from the identity)
+    from geometry_msgs.msg import Quaternion
+
+    from tadmp.core.quaternion import from_rotation_vector, multiply
+
+    half = np.pi / 6
+    node._on_frame(pose_msg(0.0, np.array([-0.4, 0.0, 0.25]),
+                            Quaternion(x=0.0, y=0.0, z=np.sin(half), w=np.cos(half))))  # fmt: skip
+    _, q0 = node._follow(0.5)
+    assert q0 is not None and abs(q0[3]) < 0.99  # turned
+    node._on_twist(twist_msg(1.0, np.array([0.01, 0.0, 0.0])))
+    _, q = node._follow(1.01)
+    np.testing.assert_allclose(q, q0, atol=1e-15)
+    msg = twist_msg(2.0, np.zeros(3))
+    msg.twist.angular.z = 0.5  # rad/s
+    node._on_twist(msg)
+    _, q = node._follow(2.02)  # 0.01 rad more about z
+    expected = multiply(from_rotation_vector(np.array([0.0, 0.0, 0.01])), q0)
+    np.testing.assert_allclose(q, expected, atol=1e-12)
+    assert not np.allclose(q, from_rotation_vector(np.array([0.0, 0.0, 0.01])), atol=1e-3)
+
+
 def test_commands_that_arrive_while_the_robot_process_stalls_are_not_lost(node):
     # this process shares the cores: it may step the physics 150 ms late, and the twists sent
     # meanwhile arrive in a burst; a real-time controller would have integrated every one
