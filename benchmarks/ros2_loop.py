@@ -1,6 +1,7 @@
 """ROS 2 loop over loopback: rate held and command latency, over 10 s of a nominal insertion.
 
-Run: python benchmarks/ros2_loop.py [--seconds 10] [--realtime-priority 50] [--out FILE]
+Run: python benchmarks/ros2_loop.py [--seconds 10] [--realtime-priority 50] [--rounds 1]
+     [--out FILE]
 
 ``--realtime-priority N`` runs the robot, the node and the bare responder under SCHED_FIFO at
 priority N (``tadmp ros2 run/sim --realtime-priority``), as a real-time robot driver runs; it needs
@@ -190,6 +191,27 @@ def bare_responder(seconds: float, priority: int) -> dict:
                                    "p99": float(np.percentile(rx, 99))}}  # fmt: skip
 
 
+def summarise(rounds: list[dict]) -> dict:
+    """Ranges over the rounds (us): the node's and the bare pair's median and p99 latency, and
+    what the node adds to the bare pair's median within each round."""
+
+    def span(values: list[float]) -> list[float]:
+        return [round(min(values), 1), round(max(values), 1)]
+
+    node = [r["latency_us"] for r in rounds]
+    bare = [r["bare_rclpy_pair"]["latency_us"] for r in rounds]
+    return {
+        "node_median_us": span([n["median"] for n in node]),
+        "node_p99_us": span([n["p99"] for n in node]),
+        "bare_median_us": span([b["median"] for b in bare]),
+        "bare_p99_us": span([b["p99"] for b in bare]),
+        "node_minus_bare_median_us": span(
+            [n["median"] - b["median"] for n, b in zip(node, bare, strict=True)]
+        ),
+        "node_rate_hz": span([r["node_rate_hz"] for r in rounds]),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0)
@@ -197,13 +219,24 @@ def main() -> None:
     ap.add_argument("--out", type=Path)
     ap.add_argument("--realtime-priority", type=int, default=0, metavar="N",
                     help="SCHED_FIFO priority of the robot, the node and the bare responder")  # fmt: skip
+    ap.add_argument("--rounds", type=int, default=1,
+                    help="node and bare pair measured in turn this many times (this VM's speed "
+                    "drifts between minutes: each pair is compared within its round)")  # fmt: skip
     ap.add_argument("--bare", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.bare:
         print(json.dumps(bare_responder(args.seconds, args.realtime_priority)))
         return
-    res = measure(args.seconds, args.mode, priority=args.realtime_priority)
-    res["bare_rclpy_pair"] = measure(args.seconds, "pose", bare=True, priority=args.realtime_priority)
+    if args.rounds < 1:
+        ap.error("--rounds must be at least 1")
+    rounds = []
+    for _ in range(args.rounds):  # node, then bare, in turn: pairs measured minutes apart at most
+        res = measure(args.seconds, args.mode, priority=args.realtime_priority)
+        res["bare_rclpy_pair"] = measure(args.seconds, "pose", bare=True,
+                                         priority=args.realtime_priority)  # fmt: skip
+        rounds.append(res)
+    if len(rounds) > 1:
+        res = {"rounds": rounds, "summary": summarise(rounds)}
     text = json.dumps(res, indent=2)
     print(text)
     if args.out:
