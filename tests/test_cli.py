@@ -287,6 +287,44 @@ def test_train_and_classify_a_raw_sensors_recording(files, demo, capsys, tmp_pat
     np.testing.assert_allclose(args.sensor_rotation, [-0.5, 0.5, -0.5, 0.5])
 
 
+def test_train_and_classify_a_tool_frame_sensors_recording(files, demo, capsys, tmp_path):
+    # a sensor at the flange: the tool points down (180 deg about x), still for the tare, then
+    # tilts by up to 20 deg and yaws by up to 30 deg (so the weight moves in the sensor frame);
+    # the sensor is turned 30 deg about the tool axis, and the reading is
+    # f_s = R_ws^T (f_env + m g) + b (the README's convention), computed here with scipy
+    from scipy.spatial.transform import Rotation
+
+    ramp = np.clip((demo.t - demo.t[0] - 1.0) / 20.0, 0.0, 1.0)[:, None]
+    r_wt = (Rotation.from_euler("zx", np.radians([30.0, 20.0]) * ramp)
+            * Rotation.from_euler("x", np.pi))  # fmt: skip
+    r_ts = Rotation.from_euler("z", 30.0, degrees=True)
+    gravity = 1.2 * np.array([0.0, 0.0, -9.81])
+    reading = (r_wt * r_ts).inv().apply(demo.force + gravity) + np.array([3.0, -2.0, 5.0])
+    save_demonstration(demo.replace(force=reading, orientation=r_wt.as_quat()), tmp_path / "raw.csv")
+    base = ["--labels", files / "labels.yaml", "--stiffness", "3000,3000,2000", "--json"]
+    sensor = ["--wrench-frame", "tool", "--sensor-rotation", ",".join(map(str, r_ts.as_quat())),
+              "--tool-mass", "1.2", "--tool-com", "0,0,0.05", "--tare", "0.2"]  # fmt: skip
+    code, out, _ = run_cli(capsys, "train", files / "demo.csv", "--out", tmp_path / "clean.npz", *base)
+    assert code == 0
+    clean = json.loads(out)["thresholds"]
+    code, out, err = run_cli(capsys, "train", tmp_path / "raw.csv", "--out", tmp_path / "raw.npz",
+                             *sensor, *base)  # fmt: skip
+    assert code == 0, err
+    for name, thr in json.loads(out)["thresholds"].items():
+        assert thr == pytest.approx(clean[name], rel=0.05), name
+    code, out, _ = run_cli(capsys, "classify", tmp_path / "raw.npz", tmp_path / "raw.csv",
+                           "--labels", files / "labels.yaml", *sensor, "--json")  # fmt: skip
+    assert code == 0 and json.loads(out)["accuracy"] > 0.9
+    # the forces the model learnt are the environment's, as from the clean recording (the
+    # thresholds above are distances, blind to a constant offset); the reading taken for a
+    # world-frame one puts the weight and the bias into them
+    means = {k: TaskModel.load(tmp_path / f"{k}.npz").detector.means_ for k in ("clean", "raw")}
+    np.testing.assert_allclose(means["raw"], means["clean"], atol=0.2)
+    code, _, _ = run_cli(capsys, "train", tmp_path / "raw.csv", "--out", tmp_path / "w.npz", *base)
+    assert code == 0
+    assert np.abs(TaskModel.load(tmp_path / "w.npz").detector.means_ - means["clean"]).max() > 5.0
+
+
 def test_train_reports_the_orientation_rmse_when_the_recording_has_orientation(files, demo, capsys,
                                                                                tmp_path):  # fmt: skip
     from scipy.spatial.transform import Rotation
