@@ -275,6 +275,9 @@ def test_train_and_classify_a_raw_sensors_recording(files, demo, capsys, tmp_pat
     assert code == 0, err
     for name, thr in json.loads(out)["thresholds"].items():
         assert thr == pytest.approx(clean[name], rel=0.05), name
+    # the forces learnt are the environment's (distances and posteriors cannot see an offset)
+    np.testing.assert_allclose(TaskModel.load(tmp_path / "raw.npz").detector.means_,
+                               TaskModel.load(tmp_path / "clean.npz").detector.means_, atol=0.2)  # fmt: skip
     code, out, _ = run_cli(capsys, "classify", tmp_path / "raw.npz", tmp_path / "raw.csv",
                            "--labels", files / "labels.yaml", "--tool-mass", "1.2", "--tare", "0.2",
                            "--json")  # fmt: skip
