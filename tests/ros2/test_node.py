@@ -187,6 +187,9 @@ def test_gaps_in_the_wrench_stream_are_counted(make_node, sim_model):
     feed(node, start, 1.0 + 0.001 * 221, 100)  # 1 missing: 2 ms, jitter rather than a gap
     gaps = node.status()["wrench_gaps"]
     assert gaps["count"] == 1 and gaps["longest_ms"] == pytest.approx(21.0)
+    feed(node, start, 1.0 + 0.001 * 330, 100)  # 10 missing: 11 ms, a second gap, not the longest
+    gaps = node.status()["wrench_gaps"]
+    assert gaps["count"] == 2 and gaps["longest_ms"] == pytest.approx(21.0)
     trigger(node._srv_stop)
     trigger(node._srv_start)  # a new execution counts its own
     assert node.status()["wrench_gaps"] == {"count": 0, "longest_ms": 0.0}
@@ -402,6 +405,61 @@ def test_the_tare_needs_a_still_robot_and_enough_data(make_node, sim_model):
     assert re.search(r"the robot moved 1\.\d mm during the 0\.2 s tare \(limit 0\.5 mm\)", node.message)
     with pytest.raises(ConfigError, match="wrench_frame must be one of"):
         make_node(wrench_frame="flange")
+
+
+def test_the_tare_and_the_start_check_read_the_tool_at_its_pose_orientation(make_node, sim_model):
+    # a 1.2 kg tool pointing down (180 deg about x), its centre of mass 50 mm out along the
+    # tool axis, a sensor turned 30 deg about that axis, and a bias: the tare must take the
+    # weight where the pose says it hangs (it reads +11.8 N along the sensor's z), the start
+    # check must find free space, and the tare service says what it found
+    from geometry_msgs.msg import Quaternion
+    from scipy.spatial.transform import Rotation
+
+    start = sim_model[0].dmp.start_
+    r_wt = Rotation.from_euler("x", np.pi)
+    r_ts = Rotation.from_euler("z", 30.0, degrees=True)
+    com = np.array([0.0, 0.0, 0.05])
+    g_s = (r_wt * r_ts).inv().apply(1.2 * np.array([0.0, 0.0, -9.81]))
+    bias_f, bias_t = np.array([3.0, -2.0, 5.0]), np.array([0.1, 0.0, -0.05])
+    node = make_node(prefill=None, wrench_frame="tool", tool_mass_kg=1.2, tool_com_m=com.tolist(),
+                     sensor_rotation=r_ts.as_quat().tolist())  # fmt: skip
+    x, y, z, w = r_wt.as_quat()
+    for i in range(300):
+        t = 1.0 + i * 1e-3
+        node._on_pose(pose_msg(t, start, Quaternion(x=x, y=y, z=z, w=w)))
+        node._on_twist(twist_msg(t, np.zeros(3)))
+        node._on_wrench(wrench_msg(t, g_s + bias_f, torque=np.cross(com, g_s) + bias_t))
+    r = trigger(node._srv_tare)
+    assert r.success, r.message
+    np.testing.assert_allclose(node.sensor.bias, np.r_[bias_f, bias_t], atol=1e-9)
+    assert r.message == "tared: force bias [3.0, -2.0, 5.0] N, torque bias [0.1, 0.0, -0.05] N m"
+    r = trigger(node._srv_start)
+    assert r.success, r.message  # the start tares again (tare_on_start) and finds free space
+    np.testing.assert_allclose(node.sensor.bias, np.r_[bias_f, bias_t], atol=1e-9)
+
+
+def test_the_tare_service_refuses_a_moving_robot(make_node, sim_model):
+    start = sim_model[0].dmp.start_
+    node = make_node(prefill=None)
+    for i in range(300):
+        t = 1.0 + i * 1e-3
+        node._on_pose(pose_msg(t, start + np.array([0.01 * (t - 1.0), 0.0, 0.0])))
+        node._on_wrench(wrench_msg(t, np.array([1.0, 0.0, 0.0])))
+    r = trigger(node._srv_tare)
+    assert not r.success and r.message.startswith("the robot moved 2.0 mm during the 0.2 s tare")
+    np.testing.assert_array_equal(node.sensor.bias, np.zeros(6))  # nothing changed
+
+
+def test_a_finished_execution_sends_nothing_when_the_streams_fall_silent(make_node, sim_model):
+    node = make_node(autostart=True, sensor_timeout_s=0.02)
+    feed(node, sim_model[0].dmp.start_, 1.0, 20)
+    trigger(node._srv_stop)
+    assert node.execution.finished
+    n_sent = len(node.sent)
+    node._wall["wrench"] = time.monotonic() - 0.15
+    node._watchdog()
+    node._watchdog()
+    assert len(node.sent) == n_sent and node.status()["abort_reason"] == "stopped"
 
 
 def test_an_exception_in_a_callback_stops_the_execution_and_the_node_survives(make_node, sim_model):

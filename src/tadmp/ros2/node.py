@@ -101,6 +101,11 @@ def _scheduling() -> str:
     return "normal"
 
 
+def _rounded(values: FloatArray) -> list[float]:
+    """``values`` to 3 decimals for a message, with no negative zero ("-0.0")."""
+    return (np.round(values, 3) + 0.0).tolist()
+
+
 class ExecutorNode(node_class()):  # type: ignore[misc]
     """rclpy node running a :class:`tadmp.Executor` on the robot's streams.
 
@@ -356,7 +361,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             self.sensor = self.sensor.tare(window.force, window.torque, self._orientations(window))
         except DataError as exc:
             return f"the tare failed: {exc}"
-        self.get_logger().info(f"tared: bias {np.round(self.sensor.bias, 3).tolist()} (N, N m)")
+        self.get_logger().info(f"tared: bias {_rounded(self.sensor.bias)} (N, N m)")
         return None
 
     def tare(self) -> tuple[bool, str]:
@@ -366,8 +371,8 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         refusal = self._tare(self._window.last(self.tare_s))
         if refusal is not None:
             return False, refusal
-        b = np.round(self.sensor.bias, 3)
-        return True, f"tared: force bias {b[:3].tolist()} N, torque bias {b[3:].tolist()} N m"
+        b = self.sensor.bias
+        return True, f"tared: force bias {_rounded(b[:3])} N, torque bias {_rounded(b[3:])} N m"
 
     def stop(
         self,
