@@ -10,7 +10,8 @@ at 1 kHz (pose, twist, wrench per tick, messages built before the clock starts).
 callback is the tick: stream checks, the tare window, the sensor's compensation, the executor's
 step and the command's publication (rclpy's ``publish`` on a topic with no subscriber: its
 serialisation, not the transport). Prints one JSON object: median and p99 in microseconds of the
-wrench callback, of the pose and twist callbacks together, and of ``publish`` alone.
+wrench callback, of the pose and twist callbacks together, and of ``publish`` alone
+(``median_us``, ``p99_us``).
 
 Needs the ros2 and sim extras. Sets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a domain of
 its own.
@@ -21,18 +22,18 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from online_tick import percentiles
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_DOMAIN_ID"] = str(200 + os.getpid() % 30)
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-
-
-def stats(ns: np.ndarray) -> dict[str, float]:
-    return {"median": round(float(np.median(ns)) / 1e3, 2),
-            "p99": round(float(np.percentile(ns, 99)) / 1e3, 2)}  # fmt: skip
 
 
 def main() -> None:
@@ -101,9 +102,9 @@ def main() -> None:
             "ticks": node.ticks,
             "mode_at_end": ex.status.mode,
             "stage_at_end": ex.status.stage,
-            "wrench_callback_us": stats(cb[skip:]),
-            "pose_and_twist_callbacks_us": stats(inputs[skip:]),
-            "publish_alone_us": stats(pub),
+            "wrench_callback": percentiles(cb[skip:].tolist()),
+            "pose_and_twist_callbacks": percentiles(inputs[skip:].tolist()),
+            "publish_alone": percentiles(pub.tolist()),
         }
         print(json.dumps(out, indent=2))
     finally:

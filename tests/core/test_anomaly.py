@@ -297,7 +297,7 @@ def test_a_distance_sustained_under_the_margin_is_a_failure(demo, tmp_path):
         TaskModel.learn(demo, sustained_s=-1.0)
 
 
-def _two_demonstrations(seed=0, presses=(5.0, 7.0)):
+def _demonstrations(seed=0, presses=(5.0, 7.0)):
     """Synthetic demonstrations of three stages, one per pressing force in z (two by default,
     5 and 7 N: what another demonstrator does): (force, labels, groups)."""
     rng = np.random.default_rng(seed)
@@ -322,7 +322,7 @@ def _left_out_distances(force, labels, groups, names):
 
 
 def test_held_out_statistics_are_the_distances_of_each_demonstration_under_the_others():
-    force, labels, groups = _two_demonstrations()
+    force, labels, groups = _demonstrations()
     plain = FailureDetector().fit(force, labels)
     held = FailureDetector().fit(force, labels, groups=groups)
     # the reference: a detector fitted on the other demonstration, the left-out one's distances
@@ -344,7 +344,7 @@ def test_held_out_statistics_are_the_distances_of_each_demonstration_under_the_o
 def test_held_out_statistics_leave_out_each_of_three_demonstrations_against_the_two_others():
     # with two demonstrations, leaving out one is fitting on the other; with three, each is
     # judged under the Gaussians of the two others together
-    force, labels, groups = _two_demonstrations(presses=(5.0, 7.0, 9.0))
+    force, labels, groups = _demonstrations(presses=(5.0, 7.0, 9.0))
     plain = FailureDetector().fit(force, labels)
     held = FailureDetector().fit(force, labels, groups=groups)
     d, k = _left_out_distances(force, labels, groups, (0, 1, 2))
@@ -355,7 +355,7 @@ def test_held_out_statistics_leave_out_each_of_three_demonstrations_against_the_
 
 @pytest.mark.parametrize("lacking", [0, 1])
 def test_held_out_statistics_skip_a_demonstration_the_others_cannot_judge(lacking):
-    force, labels, groups = _two_demonstrations()
+    force, labels, groups = _demonstrations()
     one_group = FailureDetector().fit(force, labels, groups=np.zeros_like(groups))
     plain = FailureDetector().fit(force, labels)
     assert one_group.thresholds_ == pytest.approx(plain.thresholds_)  # one group: in-sample
@@ -379,7 +379,7 @@ def test_held_out_statistics_skip_a_demonstration_the_others_cannot_judge(lackin
 def test_a_demonstration_is_left_out_where_the_others_show_every_stage_twice(shown, judged):
     # the rule: the other demonstrations must show each stage in two samples or more; here
     # demonstration 0 keeps `shown` samples of stage 1
-    force, labels, groups = _two_demonstrations()
+    force, labels, groups = _demonstrations()
     drop = np.flatnonzero((groups == 0) & (labels == 1))[shown:]
     keep = np.ones(labels.size, dtype=bool)
     keep[drop] = False
