@@ -66,9 +66,9 @@ def run(executor: Executor, robot: FakeRobot, max_time=120.0):
     while robot.t < max_time:
         cmd = executor.step(obs)
         cmds.append(cmd)
-        if executor.finished and executor._retract_target is None:
+        if executor.finished and executor.motion.retract_target is None:
             break
-        if executor.finished and np.allclose(cmd.position, executor._retract_target, atol=1e-9):
+        if executor.finished and np.allclose(cmd.position, executor.motion.retract_target, atol=1e-9):
             break
         obs = robot.apply(cmd.position)
     return cmds

@@ -6,6 +6,7 @@ import sys
 import numpy as np
 import pytest
 
+from markdown_tables import ragged, tables
 from tadmp import TaskModel, __version__
 from tadmp.cli import build_parser, main
 from tadmp.data.io import save_demonstration
@@ -216,6 +217,9 @@ def test_demo_main_job(tmp_path, capsys):
     assert abs(6.0 + yawed["recovery"]["yaw_deg"]) < 3.7
     summary = (tmp_path / "demo" / "summary.md").read_text()
     assert "| nominal | yes |" in summary
+    (_, header, rows), = tables(summary)  # one table, a row per run, a cell per column
+    assert header[:2] == ["run", "success"] and [r[0] for r in rows] == list(runs)
+    assert ragged(summary) == []
     for name in runs:
         for fig in ("trajectory", "forces", "stages", "distance", "spiral"):
             assert (tmp_path / "demo" / name / f"{fig}.png").exists()

@@ -10,6 +10,7 @@ import pytest
 from tadmp.cli import build_parser
 from tadmp.config import EXECUTOR, LEARN, SIM, ExecutorConfig, LearnConfig
 from tadmp.core.anomaly import FailureDetector
+from tadmp.errors import ConfigError
 from tadmp.core.dmp import DMP
 from tadmp.core.stages import StageClassifier
 from tadmp.eval.simrun import SimCase
@@ -37,7 +38,6 @@ def shared(fn, config) -> dict[str, tuple[object, object]]:
 
 @pytest.mark.parametrize(("fn", "config", "complete"), [
     (TaskModel.learn, LEARN, True),
-    (Executor.__init__, EXECUTOR, True),
     (DMP.__init__, LEARN, False),
     (StageClassifier.__init__, LEARN, False),
     (SceneParams, SIM, False),
@@ -83,7 +83,22 @@ def test_a_config_is_handed_over_whole(demo):
     assert (model.detector.persistence, model.detector.force_margin) == (1, None)
     cautious = ExecutorConfig(max_recoveries=0, done_speed=1e-3, force_limit_n=30.0)
     ex = Executor(model, **cautious.kwargs())
-    assert (ex.max_recoveries, ex.done_speed, ex.force_limit_n) == (0, 1e-3, 30.0)
+    assert (ex.config.max_recoveries, ex.config.done_speed, ex.force_limit_n) == (0, 1e-3, 30.0)
+    # the config whole, and a keyword over one of its fields
+    ex = Executor(model, config=cautious, force_limit_n=40.0)
+    assert ex.config == dataclasses.replace(cautious, force_limit_n=40.0)
+    assert ex.force_limit_n == 40.0
+
+
+def test_the_executor_takes_every_default_from_its_config(demo):
+    model = TaskModel.learn(demo, n_basis=60)
+    assert Executor(model).config == EXECUTOR
+
+
+def test_an_unknown_executor_setting_is_refused_naming_the_settings(demo):
+    model = TaskModel.learn(demo, n_basis=60)
+    with pytest.raises(ConfigError, match=r"unknown executor settings \['max_sped'\].*max_speed"):
+        Executor(model, max_sped=0.1)
 
 
 def test_configs_are_frozen():

@@ -63,8 +63,8 @@ def test_a_goal_not_reached_settle_s_after_the_motion_aborts_and_retracts(model,
     assert robot.p[2] > demo.goal[2] + 0.02  # stuck on the rim
     # the abort comes settle_s after the phase ran out, then the tool retracts
     i_abort = next(i for i, c in enumerate(cmds) if c.mode == "aborted")
-    assert cmds[i_abort].t == pytest.approx(model.dmp.duration_ + ex.settle_s, abs=2e-3)
-    assert cmds[-1].position[2] == pytest.approx(cmds[i_abort].position[2] + ex.retract_m, abs=1e-4)
+    assert cmds[i_abort].t == pytest.approx(model.dmp.duration_ + ex.config.settle_s, abs=2e-3)
+    assert cmds[-1].position[2] == pytest.approx(cmds[i_abort].position[2] + ex.config.retract_m, abs=1e-4)
 
 
 def test_nine_mm_offset_exhausts_radius_and_retracts(model, demo):
@@ -77,7 +77,7 @@ def test_nine_mm_offset_exhausts_radius_and_retracts(model, demo):
     assert ex.status.recovery_radius_m == pytest.approx(ex.status.error.radius_m)
     assert "radius" in ex.status.message and ex.status.message.endswith(": retracting")
     i_abort = next(i for i, c in enumerate(cmds) if c.mode == "aborted")
-    assert cmds[-1].position[2] == pytest.approx(cmds[i_abort].position[2] + ex.retract_m, abs=1e-4)
+    assert cmds[-1].position[2] == pytest.approx(cmds[i_abort].position[2] + ex.config.retract_m, abs=1e-4)
     check_commands(ex, cmds)
 
 
@@ -173,7 +173,7 @@ def test_force_over_limit_aborts_and_retracts(model, demo):
     for _ in range(3000):  # 20 mm at 10 mm/s: 2 s
         cmd = ex.step(robot.apply(cmd.position))
     np.testing.assert_allclose(cmd.position[:2], before[:2], atol=ex.max_step)
-    assert cmd.position[2] == pytest.approx(before[2] + ex.retract_m, abs=ex.max_step)
+    assert cmd.position[2] == pytest.approx(before[2] + ex.config.retract_m, abs=ex.max_step)
 
 
 def test_first_observation_must_be_finite(model, demo):
@@ -336,7 +336,7 @@ def test_paper_goal_adaptation_without_the_moving_frame_reaches_a_shifted_goal(m
     ex = Executor(model, goal=model.goal + shift, goal_ramp_s=0.0)
     robot = FakeRobot(demo.position[0], hole_offset=tuple(shift[:2]))
     run(ex, robot)
-    assert ex.status.mode == "done" and not ex._moving_frame
+    assert ex.status.mode == "done" and not ex.motion.moving_frame
     np.testing.assert_allclose(robot.p, model.goal + shift, atol=1.5e-3)
 
 
@@ -404,7 +404,7 @@ def test_a_failure_after_the_resume_stage_continues_with_the_goal_moved_to_the_h
     early = dataclasses.replace(model, resume_stage="approach")
     ex, robot, _ = execute(early, demo, offset=(0.003, 0.0))
     assert ex.status.recovery_succeeded and ex.status.mode == "done"
-    assert ex._hold_xy is None  # no lateral hold in this branch
+    assert ex.motion.hold_xy is None  # no lateral hold in this branch
     # the goal moved with the hole: the setpoint ends in it, 3 mm from the demonstrated goal (an
     # unmoved goal would leave the peg in the hole, but pressed on its wall by the setpoint)
     hole = demo.goal[:2] + np.array([0.003, 0.0])
@@ -429,7 +429,7 @@ def test_a_failure_in_free_flight_is_no_jam_and_starts_no_search(model, demo):
     assert "recovery" not in ex.log.mode_names_per_tick() and ex.status.recovery_attempts == 0
     assert "check the force sensor" in ex.status.message and "holding" in ex.status.message
     assert ex.status.detection_time_s < model.stage_starts[1]
-    assert ex._retract_target is None
+    assert ex.motion.retract_target is None
     i = next(i for i, c in enumerate(cmds) if c.mode == "aborted")
     np.testing.assert_allclose([c.position for c in cmds[i:]], np.tile(cmds[i].position, (len(cmds) - i, 1)))
 
@@ -495,7 +495,7 @@ def test_the_rule_picks_the_rotational_search_when_torque_is_measured(model, dem
     yaw = np.unwrap(_yaw(Q.T)) - 0.4
     # only about +z: x and y of the turned quaternion stay as q0's (zero)
     np.testing.assert_allclose(Q[:, :2], 0.0, atol=1e-12)
-    assert np.abs(np.diff(yaw)).max() <= ex.max_angular_speed * ex.dt_nominal * (1 + 1e-9)
+    assert np.abs(np.diff(yaw)).max() <= ex.config.max_angular_speed * ex.dt_nominal * (1 + 1e-9)
     W = np.array([c.angular_velocity for c in cmds])
     np.testing.assert_allclose(W[1:, 2], np.diff(yaw) / ex.dt_nominal, atol=1e-9)
     # the yaw found is held after the search: constant from the recovery to the end
@@ -602,7 +602,7 @@ def test_the_learnt_orientation_is_followed_from_the_observed_start(model6, demo
     np.testing.assert_allclose(W[1:-1], fd, atol=2e-3)
     assert np.abs(W).max() > 0.02  # it did turn
     steps = np.radians(_angles_deg(Q[1:], Q[:-1]))
-    assert steps.max() <= ex.max_angular_speed * ex.dt_nominal * (1 + 1e-9)
+    assert steps.max() <= ex.config.max_angular_speed * ex.dt_nominal * (1 + 1e-9)
 
 
 def test_both_back_ends_command_and_log_the_same_pose(model, model6_short, short_demo):

@@ -217,10 +217,13 @@ def test_the_rotational_searchs_own_parameters_are_stored_and_reach_the_executor
     assert meta["params"]["recovery"]["rotational"] == {"yaw_period_s": 0.8, "centre_gain": 0.5}
     again = TaskModel.load(tmp_path / "m.npz")
     assert again.rotational_params == tuned.rotational_params
-    rot = Executor(again)._strategies["rotational"].get_params()
+    def rotational(m, **kw):  # the search the auto rule runs at a failure with a torque
+        return Executor(m, **kw).recovery.choose(has_torque=True)
+
+    rot = rotational(again).get_params()
     assert rot["yaw_period_s"] == 0.8 and rot["centre_gain"] == 0.5
-    assert Executor(again, rotational={"yaw_period_s": 2.0})._strategies["rotational"].yaw_period_s == 2.0
-    assert Executor(model)._strategies["rotational"].yaw_period_s == 1.5  # the default
+    assert rotational(again, rotational={"yaw_period_s": 2.0}).yaw_period_s == 2.0
+    assert rotational(model).yaw_period_s == 1.5  # the default
     # a parameter the search does not take: the file is refused when it is read, not at a failure
     meta["params"]["recovery"]["rotational"] = {"yaw_speed": 1.0}
     with np.load(tmp_path / "m.npz") as z:

@@ -7,8 +7,7 @@ force-guided spiral search recovers.
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
-
+from tadmp._version import __version__
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
 from tadmp.core.orientation import CartesianDMP
@@ -25,8 +24,9 @@ from tadmp.errors import (
     RecoveryFailed,
     TadmpError,
 )
-from tadmp.executor import Command, Executor, ExecutorStatus, Observation
+from tadmp.executor import Executor
 from tadmp.model import TaskModel
+from tadmp.types import Command, ExecutorStatus, Observation
 
 __all__ = [
     "DMP",

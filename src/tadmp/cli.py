@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from tadmp import __version__
+from tadmp._version import __version__
 from tadmp.config import EXECUTOR, LEARN, NODE, SIM
 from tadmp.core.recovery import STRATEGIES
 from tadmp.errors import ConfigError, TadmpError, TadmpWarning

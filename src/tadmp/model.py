@@ -22,9 +22,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from tadmp import __version__
 from tadmp._files import atomic_write
 from tadmp._validation import as_stiffness, check_positive
+from tadmp._version import __version__
 from tadmp.config import LEARN
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP

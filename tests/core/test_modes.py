@@ -40,7 +40,7 @@ def test_a_transition_outside_the_table_is_an_error(model, demo):
     ex = Executor(model)
     ex.step(FakeRobot(demo.position[0]).observe())
     with pytest.raises(RuntimeError, match="'recovered' from mode 'dmp' is not in the mode table"):
-        ex._go(0.0, "recovered", "")
+        ex.supervisor.go(0.0, "recovered", "")
 
 
 class Scripted(FakeRobot):
@@ -104,7 +104,7 @@ def test_every_row_of_the_table_fires(model, demo, reason):
     tr = transition(reason)
     if tr.target is Mode.ABORTED:
         assert ex.status.mode == "aborted" and ex.status.abort_reason == reason
-        assert ex._retract_target is not None if tr.retract else ex._retract_target is None
+        assert ex.motion.retract_target is not None if tr.retract else ex.motion.retract_target is None
     else:
         assert reason in kinds
 

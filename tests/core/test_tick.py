@@ -51,15 +51,15 @@ class Faulty(FakeRobot):
 
 def _count_codes(ex):
     codes = Counter()
-    fused = ex._fused
+    fused, C, S = ex._fused_tick, ex._fused.C, ex._fused.S
 
-    def counting(C, at, S, *rest):
+    def counting(*obs):
         searching = S[tick.SF_MODE] == C[tick.CF_RECOVERY_CODE]
-        k = fused(C, at, S, *rest)
+        k = fused(*obs)
         codes[HandBack(k) if k < 0 else ("search" if searching else "tick")] += 1
         return k
 
-    ex._fused = counting
+    ex._fused_tick = counting
     return codes
 
 
@@ -202,11 +202,14 @@ def test_fused_layout_round_trips(model, demo):
     """Pack then unpack leaves the executor's state as it was."""
     ex, _, _ = _drive(model, demo, 500)
     ex._unpack()
-    state = (ex._t_prev, ex.dmp.time, ex._cmd.copy(), ex.detector._count, ex.dmp.position.copy())
+    detector = ex.perception.detector
+    state = (ex._t_prev, ex.dmp.time, ex.motion.cmd.copy(), detector.get_online_state(),
+             ex.dmp.position.copy())
     ex._pack()
     ex._unpack()
-    assert ex._t_prev == state[0] and ex.dmp.time == state[1] and ex.detector._count == state[3]
-    for x, y in zip((ex._cmd, ex.dmp.position), state[2:5:2], strict=True):
+    assert ex._t_prev == state[0] and ex.dmp.time == state[1]
+    assert detector.get_online_state() == state[3]
+    for x, y in zip((ex.motion.cmd, ex.dmp.position), state[2:5:2], strict=True):
         np.testing.assert_array_equal(x, y)
 
 
@@ -224,7 +227,10 @@ def test_every_packed_entry_is_handed_over(model, demo, searching):
     if searching:
         expected |= set(S.names("spiral"))
     ex._unpack()
-    assert set(ex._packed_values()) == expected
+    packed = set(ex._packed_values())
+    if searching:  # the strategy's state goes with it, under the layout's prefix
+        packed |= {tick.SPIRAL + name for name in ex.strategy.get_state()}
+    assert packed == expected
     C = tick.LAYOUT.vectors["C"]
     assert set(tick.SPIRAL_PARAMS) == set(ex.strategy.get_params())
     assert all(n in C.roles for n in ("w", "thr", "weights"))

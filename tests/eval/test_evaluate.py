@@ -9,6 +9,7 @@ pytest.importorskip("mujoco")
 pytest.importorskip("matplotlib")
 pytest.importorskip("hmmlearn")
 
+from markdown_tables import ragged, tables
 from tadmp.cli import main
 from tadmp.eval.baselines import PHASED
 from tadmp.eval.experiments import build_specs
@@ -43,6 +44,12 @@ def test_report_and_metrics_hold_every_section(quick):
                   "## 4. Goal generalisation", "## 5. Failure detection", "## 6. Recovery",
                   "## 7. Summary", "## 8. Grasp yaw"):  # fmt: skip
         assert title in report
+    # every table: as many cells in each row as its header names (a name missing once shifted
+    # every per-trial value under the wrong classifier), and the per-trial columns name the
+    # classifiers of the summary above them
+    assert ragged(report) == []
+    by_header = {tuple(h[:1]): h for _, h, _ in tables(report)}
+    assert by_header[("trial",)][4:] == list(metrics["classification"]["accuracy"])
     # the report references every figure it wrote, and every figure exists
     for png in quick.glob("*.png"):
         assert f"({png.name})" in report, png.name

@@ -142,8 +142,7 @@ def test_parameter_defaults_are_the_configs(make_node):
     assert trigger(node._srv_start).success
     ex = node.execution  # every executor default the node does not set is the config's too
     for name, value in EXECUTOR.kwargs().items():
-        if name != "goal_ramp_s":  # the rule's attribute: ex.strategy is the strategy it runs
-            assert getattr(ex, "strategy_rule" if name == "strategy" else name) == value, name
+        assert getattr(ex.config, name) == value, name
     assert not node.use_torque and ex.strategy.name == "spiral"
 
 

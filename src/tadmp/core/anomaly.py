@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -341,6 +343,27 @@ class FailureDetector:
         over = d > thr
         strong = over and (f0 * f0 + f1 * f1 + f2 * f2) > self.min_failure_force_n_**2
         return d, thr, self._counts(over, strong)
+
+    def get_online_state(self) -> dict[str, float]:
+        """The online state by name: ``count``, the run of samples over the threshold with the
+        force margin, and ``count_long``, the run without it (for ``sustain``)."""
+        return {"count": float(self._count), "count_long": float(self._long)}
+
+    def set_online_state(self, state: dict[str, float]) -> None:
+        """Continue from a state :meth:`get_online_state` gave."""
+        self._count = int(state["count"])
+        self._long = int(state["count_long"])
+
+    def compiled_constants(self) -> dict[str, Any]:
+        """What a compiled :meth:`update` needs, by name: the rule's switches and bounds, and
+        per stage K the force Gaussians (``means`` (K, F), ``prec`` (K, F, F)) and thresholds
+        (``thr`` (K,))."""
+        self._check_fitted()
+        return {"tolerant": float(self.transition_tolerant),
+                "persistence": float(self.persistence), "sustain": float(self.sustain),
+                "min_force": float(self.min_failure_force_n_),
+                "means": np.asarray(self.means_, dtype=np.float64),
+                "prec": self.precisions_, "thr": self.thresholds_}  # fmt: skip
 
     def _counts(self, over: bool, strong: bool) -> bool:
         """Advance both runs of exceedances (with the margin, and without for ``sustain``)."""

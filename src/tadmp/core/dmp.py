@@ -310,6 +310,28 @@ class DMP:
             raise NotFittedError("call reset() before step()")
         return self._online
 
+    def get_online_state(self) -> dict[str, float | FloatArray]:
+        """The online state by name: the phase ``time`` (s), position ``x`` and velocity ``v``
+        (n_dims_,), and what stays constant between :meth:`reset` and :meth:`resume`: ``goal``,
+        the forcing amplitude ``amp`` (n_dims_,) and the phase's length ``t_dmp`` (tau times
+        the duration, s)."""
+        st = self._state()
+        return {"time": st.time, "x": st.x, "v": st.v, "goal": st.goal, "amp": st.amplitude,
+                "t_dmp": st.tau * self.duration_}  # fmt: skip
+
+    def set_online_state(self, *, time: float, x: FloatArray, v: FloatArray) -> None:
+        """Continue from the phase ``time`` (s), position ``x`` and velocity ``v`` (n_dims_,)
+        that a compiled step reached (see :meth:`get_online_state`)."""
+        st = self._state()
+        st.time, st.x, st.v = float(time), x, v
+
+    def compiled_constants(self) -> dict[str, Any]:
+        """What a compiled :meth:`step` needs, by name: the gains ``alpha``, ``beta``,
+        ``alpha_s`` and the basis: ``centers``, ``widths`` (N,), ``weights`` (n_dims_, N)."""
+        self._check_fitted()
+        return {"alpha": self.alpha, "beta": self.beta_, "alpha_s": self.alpha_s,
+                "centers": self.centers_, "widths": self.widths_, "weights": self.weights_}  # fmt: skip
+
     def _acceleration(self, st: _OnlineState) -> FloatArray:
         T = st.tau * self.duration_
         c1, c2 = self.alpha * self.beta_ / T**2, self.alpha / T

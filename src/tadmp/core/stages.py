@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -281,6 +282,27 @@ class StageClassifier:
             self._belief = self._filter_step(self._belief, ll, log_a)
             p = np.exp(self._belief)
         return p if self.n_classes_ == self.n_stages_ else self._stage_sum(p[None, :])[0]
+
+    def get_online_state(self) -> dict[str, FloatArray]:
+        """The online state by name: ``belief`` (n_classes_,), the filter's log probabilities
+        (its initial value before the first :meth:`update`)."""
+        belief = self._belief if self._belief is not None else self._initial_belief()
+        return {"belief": belief}
+
+    def set_online_state(self, state: dict[str, FloatArray]) -> None:
+        """Continue from a state :meth:`get_online_state` gave (the filter's belief; nothing
+        without the temporal filter, which keeps none)."""
+        if self.temporal_filter:
+            self._belief = np.array(state["belief"], dtype=np.float64)
+
+    def compiled_constants(self) -> dict[str, Any]:
+        """What a compiled :meth:`update` needs, by name: the filter switch, the phases, the
+        whiteners with the standardisation folded in (``w`` (d, C d), ``b`` (C d,), ``const``
+        (C,)), the log priors and the dwell times (s) of the C classes."""
+        self._check_fitted()
+        return {"filter": float(self.temporal_filter), "phases": float(self.phases),
+                "w": self._w_folded, "b": self._b_folded, "const": self._const,
+                "prior": self.log_priors_, "dwell": self.dwell_s_ * self.dwell_scale}  # fmt: skip
 
     # ---------------------------------------------------------------- filter
     def _train_dt(self) -> float:

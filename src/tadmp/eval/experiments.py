@@ -292,10 +292,12 @@ def _baselines(
     labels = demo.require_labels()
     K = len(model.stage_names)
     base: dict[str, Any] = {**model.detector.get_params()}
-    tadmp_det = FailureDetector(**{**base, "persistence": LEARN.persistence,
-                                   "force_margin": LEARN.force_margin}).fit(demo.force, labels, K)  # fmt: skip
-    paper_det = FailureDetector(**{**base, "transition_tolerant": False, "persistence": 1,
-                                   "force_margin": None}).fit(demo.force, labels, K)  # fmt: skip
+    ours: dict[str, Any] = {**base, "persistence": LEARN.persistence,
+                            "force_margin": LEARN.force_margin}  # fmt: skip
+    paper: dict[str, Any] = {**base, "transition_tolerant": False, "persistence": 1,
+                             "force_margin": None}  # fmt: skip
+    tadmp_det = FailureDetector(**ours).fit(demo.force, labels, K)
+    paper_det = FailureDetector(**paper).fit(demo.force, labels, K)
     hmm = HmmLikelihood(name=DETECTORS["hmm"]).fit(
         [stage_features(demo.position, demo.force, demo.v, demo.p_goal)], [labels]
     )

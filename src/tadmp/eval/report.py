@@ -10,6 +10,7 @@ import numpy as np
 from tadmp._files import atomic_write
 from tadmp.data.demonstration import Demonstration
 from tadmp.eval.figures import _plt, _save, demonstration_figure, roc_figure
+from tadmp.eval.markdown import table
 from tadmp.eval.trials import TrialSpec, load_arrays
 from tadmp.model import TaskModel
 
@@ -128,23 +129,23 @@ def _roc_section(d: dict[str, Any], out: Path) -> list[str]:
         "",
         "![roc](roc.png)",
         "",
-        "| detector | AUC, all | "
-        + " | ".join(f"AUC, {c}" for c in causes)
-        + " | nominal runs flagged (default) | alarms per nominal run | detected (default) "
-        "| delay median / p90 [s] | detected at zero false alarms | its delay median [s] |",
-        "|---|---|" + "---|" * len(causes) + "---|---|---|---|---|---|",
     ]
+    header = ["detector", "AUC, all", *(f"AUC, {c}" for c in causes),
+              "nominal runs flagged (default)", "alarms per nominal run", "detected (default)",
+              "delay median / p90 [s]", "detected at zero false alarms",
+              "its delay median [s]"]  # fmt: skip
+    rows = []
     for name, r in d["roc"].items():
         dl, fa = d["delay"][name], d["false_alarms"][name]
         z = dl["zero_false_alarms"]
-        L.append(
-            f"| {name} | {auc(r['auc'])} | "
-            + " | ".join(auc(r["by_cause"][c]["auc"]) for c in causes)
-            + f" | {fa['runs_flagged']}/{fa['n_nominal']} | {fa['alarms_per_nominal_run']:.2f} | "
-            f"{dl['default']['detected']}/{dl['default']['of']} | {sec(dl['default']['median_s'])} / "
-            f"{sec(dl['default']['p90_s'])} | {z['detected']}/{z['of']} | {sec(z['median_s'])} |"
-        )
-    return [*L, ""]
+        rows.append([
+            name, auc(r["auc"]), *(auc(r["by_cause"][c]["auc"]) for c in causes),
+            f"{fa['runs_flagged']}/{fa['n_nominal']}", f"{fa['alarms_per_nominal_run']:.2f}",
+            f"{dl['default']['detected']}/{dl['default']['of']}",
+            f"{sec(dl['default']['median_s'])} / {sec(dl['default']['p90_s'])}",
+            f"{z['detected']}/{z['of']}", sec(z["median_s"]),
+        ])  # fmt: skip
+    return [*L, *table(header, rows), ""]
 
 
 def _rotational_section(rot: dict[str, Any]) -> list[str]:
@@ -159,19 +160,18 @@ def _rotational_section(rot: dict[str, Any]) -> list[str]:
         "about 3.6 deg), alone and with a lateral offset in 4 directions. Default rule: the "
         "rotational search (centring from the contact torque, a yaw sweep of growing amplitude).",
         "",
-        "| grasp yaw [deg] | default rule | no recovery | recovery time median / max [s] |",
-        "|---|---|---|---|",
     ]
     no = {row["yaw_deg"]: row for row in (nr or {}).get("by_yaw", [])}
+    rows = []
     for row in auto["by_yaw"]:
         n = no.get(row["yaw_deg"])
         tm, tx = row["recovery_time_s_median"], row["recovery_time_s_max"]
-        L.append(
-            f"| {row['yaw_deg']:+.0f} | {_pct(row['success_rate'])} of {row['runs']} | "
-            f"{_pct(n['success_rate']) if n else '-'} | "
-            + ("-" if tm is None else f"{tm:.1f} / {tx:.1f}")
-            + " |"
-        )
+        rows.append([
+            f"{row['yaw_deg']:+.0f}", f"{_pct(row['success_rate'])} of {row['runs']}",
+            _pct(n["success_rate"]) if n else "-", "-" if tm is None else f"{tm:.1f} / {tx:.1f}",
+        ])  # fmt: skip
+    L += table(["grasp yaw [deg]", "default rule", "no recovery",
+                "recovery time median / max [s]"], rows)  # fmt: skip
     tm, tx = auto["recovery_time_s_median"], auto["recovery_time_s_max"]
     lo, hi = auto["success_ci95"]
     L += [
@@ -231,24 +231,23 @@ def write_report(
             "Each simulated demonstration (teleoperation seed) trains its own model, which runs "
             "every experiment.",
             "",
-            "| demonstration | stage accuracy (mean, min over trials) | the paper's QDA | with the filter | false "
-            "alarms | jams flagged | all succeed up to | success at 3 mm | recovery time at 3 mm "
-            "(median) |",
-            "|---|---|---|---|---|---|---|---|---|",
         ]
+        rows = []
         for d in demos:
             h = d["metrics"]
             t3 = h["recovery_time_3mm_median_s"]
-            L.append(
-                f"| seed {d['seed']} | {_pct(h['stage_accuracy_mean'])}, "
-                f"{_pct(h['stage_accuracy_min'])} | {_pct(h.get('stage_accuracy_paper_mean'))} | "
-                f"{_pct(h['stage_accuracy_filter_mean'])} | "
-                f"{h.get('false_alarms', '-')}/{h.get('n_nominal', '-')} | "
-                f"{h.get('jams_flagged', '-')}/{h.get('n_jams', '-')} | "
-                f"{h['all_succeed_up_to_mm']:.0f} mm | {_pct(h['success_3mm'])} | "
-                + ("-" if t3 is None else f"{t3:.1f} s")
-                + " |"
-            )
+            rows.append([
+                f"seed {d['seed']}",
+                f"{_pct(h['stage_accuracy_mean'])}, {_pct(h['stage_accuracy_min'])}",
+                _pct(h.get("stage_accuracy_paper_mean")), _pct(h["stage_accuracy_filter_mean"]),
+                f"{h.get('false_alarms', '-')}/{h.get('n_nominal', '-')}",
+                f"{h.get('jams_flagged', '-')}/{h.get('n_jams', '-')}",
+                f"{h['all_succeed_up_to_mm']:.0f} mm", _pct(h["success_3mm"]),
+                "-" if t3 is None else f"{t3:.1f} s",
+            ])  # fmt: skip
+        L += table(["demonstration", "stage accuracy (mean, min over trials)", "the paper's QDA",
+                    "with the filter", "false alarms", "jams flagged", "all succeed up to",
+                    "success at 3 mm", "recovery time at 3 mm (median)"], rows)  # fmt: skip
         a = m["across_demonstrations"]
         acc = a["stage_accuracy_mean"]
         L += [
@@ -268,10 +267,9 @@ def write_report(
     L += [
         "## 7. Summary against the paper (`summary`)",
         "",
-        "| quantity | paper | ours | how measured |",
-        "|---|---|---|---|",
     ]
-    L += [f"| {r['quantity']} | {r['paper']} | {r['ours']} | {r['how']} |" for r in m["summary"]]
+    L += table(["quantity", "paper", "ours", "how measured"],
+               [[r["quantity"], r["paper"], r["ours"], r["how"]] for r in m["summary"]])  # fmt: skip
     L += [
         "",
         "## 1. Demonstration (`demonstration`)",
@@ -287,28 +285,19 @@ def write_report(
         "",
         f"![classification]({figs['classification']})",
         "",
-        "| classifier | mean +- std | 95 % CI of the mean | min |",
-        "|---|---|---|---|",
     ]
-    for name, s in c["accuracy"].items():
-        L.append(
-            f"| {name} | {100 * s['mean']:.1f} +- {100 * s['std']:.1f} % | "
-            f"{100 * s['ci95'][0]:.1f}-{100 * s['ci95'][1]:.1f} % | {100 * s['min']:.1f} % |"
-        )
-    L += [
-        "",
-        "Per trial (`classification.trials`):",
-        "",
-        "| trial | noise [N] | friction | grasp offset [mm] | QDA | QDA + filter | LDA | GNB | HMM |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in c["trials"]:
-        vals = [r.get(n) for n in c["accuracy"]]
-        L.append(
-            f"| {r['trial']} | {r['noise_n']:.2f} | {r['friction']:.2f} | {r['offset_mm']:.2f} | "
-            + " | ".join(_pct(v) for v in vals)
-            + " |"
-        )
+    classifiers = list(c["accuracy"])  # one list: the summary's rows and the per-trial columns
+    L += table(["classifier", "mean +- std", "95 % CI of the mean", "min"], [
+        [name, f"{100 * s['mean']:.1f} +- {100 * s['std']:.1f} %",
+         f"{100 * s['ci95'][0]:.1f}-{100 * s['ci95'][1]:.1f} %", f"{100 * s['min']:.1f} %"]
+        for name, s in c["accuracy"].items()
+    ])  # fmt: skip
+    L += ["", "Per trial (`classification.trials`):", ""]
+    L += table(["trial", "noise [N]", "friction", "grasp offset [mm]", *classifiers], [
+        [r["trial"], f"{r['noise_n']:.2f}", f"{r['friction']:.2f}", f"{r['offset_mm']:.2f}",
+         *(_pct(r.get(n)) for n in classifiers)]
+        for r in c["trials"]
+    ])  # fmt: skip
     iv = m["intervals"]
     L += [
         "",
@@ -316,12 +305,12 @@ def write_report(
         "",
         f"Trial {iv['trial']}, accuracy {_pct(iv['accuracy'])}:",
         "",
-        "| stage | true [s] | predicted [s] |",
-        "|---|---|---|",
     ]
-    for k in iv["true_s"]:
-        p = iv["predicted_s"].get(k, ["-", "-"])
-        L.append(f"| {k} | {iv['true_s'][k][0]}-{iv['true_s'][k][1]} | {p[0]}-{p[1]} |")
+    L += table(["stage", "true [s]", "predicted [s]"], [
+        [k, f"{iv['true_s'][k][0]}-{iv['true_s'][k][1]}",
+         "{}-{}".format(*iv["predicted_s"].get(k, ["-", "-"]))]
+        for k in iv["true_s"]
+    ])  # fmt: skip
     L += [
         "",
         "Transition-time errors over all trials (QDA): "
@@ -337,13 +326,11 @@ def write_report(
         "",
         f"![goals]({figs['goals']})",
         "",
-        "| goal [mm] | success | stage accuracy |",
-        "|---|---|---|",
     ]
-    L += [
-        f"| {tuple(r['goal_mm'])} | {'yes' if r['success'] else 'no'} | {_pct(r['stage_accuracy'])} |"
+    L += table(["goal [mm]", "success", "stage accuracy"], [
+        [tuple(r["goal_mm"]), "yes" if r["success"] else "no", _pct(r["stage_accuracy"])]
         for r in g["runs"]
-    ]
+    ])  # fmt: skip
     L += [
         "",
         f"Nominal-goal accuracy (mean of section 2): {_pct(g['nominal_accuracy_mean'])}; success rate "
@@ -360,16 +347,16 @@ def write_report(
         f"starts a needless search); latency from the demonstrated insertion start "
         f"({d['jam_onset_s']:.1f} s), when the jam begins.",
         "",
-        "| detector | false alarms (nominal) | detection (jams) | flagged, went in anyway | latency median / max [s] |",
-        "|---|---|---|---|---|",
     ]
-    for name, v in d["variants"].items():
-        L.append(
-            f"| {name} | {_pct(v['false_alarm_rate'])} (CI {_pct(v['false_alarm_ci95'][0])}-{_pct(v['false_alarm_ci95'][1])}, n={v['n_nominal']}) | "
-            f"{_pct(v['detection_rate'])} (CI {_pct(v['detection_ci95'][0])}-{_pct(v['detection_ci95'][1])}, n={v['n_jams']}) | "
-            f"{v.get('went_in_flagged', 0)}/{v.get('n_went_in', 0)} | "
-            f"{v['latency_s_median']:.2f} / {v['latency_s_max']:.2f} |"
-        )
+    L += table(["detector", "false alarms (nominal)", "detection (jams)", "flagged, went in anyway",
+                "latency median / max [s]"], [
+        [name,
+         f"{_pct(v['false_alarm_rate'])} (CI {_pct(v['false_alarm_ci95'][0])}-{_pct(v['false_alarm_ci95'][1])}, n={v['n_nominal']})",
+         f"{_pct(v['detection_rate'])} (CI {_pct(v['detection_ci95'][0])}-{_pct(v['detection_ci95'][1])}, n={v['n_jams']})",
+         f"{v.get('went_in_flagged', 0)}/{v.get('n_went_in', 0)}",
+         f"{v['latency_s_median']:.2f} / {v['latency_s_max']:.2f}"]
+        for name, v in d["variants"].items()
+    ])  # fmt: skip
     L += ["", f"![n_sigma]({figs['n_sigma']})", ""]
     L += _roc_section(d, out)
     r = m["recovery"]
@@ -378,25 +365,26 @@ def write_report(
         "",
         f"![recovery]({figs['recovery']})",
         "",
-        "| offset [mm] | paper spiral | constant speed | no recovery | recovery time (paper, median) [s] | "
-        "default rule (rotational search) | its recovery time (median) [s] | max force [N] |",
-        "|---|---|---|---|---|---|---|---|",
     ]
     by = {
         mode: {row["offset_mm"]: row for row in r.get(mode, [])}
         for mode in ("paper", "constant", "norecovery", "auto")
     }
+    rows = []
     for off, row in by["paper"].items():
         cs, nr, au = by["constant"].get(off), by["norecovery"].get(off), by["auto"].get(off)
         rt = row["recovery_time_s_median"]
         at = None if au is None else au["recovery_time_s_median"]
-        L.append(
-            f"| {off:.0f} | {_pct(row['success_rate'])} of {row['runs']} | "
-            f"{_pct(cs['success_rate']) if cs else '-'} | {_pct(nr['success_rate']) if nr else '-'} | "
-            f"{'-' if rt is None else f'{rt:.1f}'} | "
-            f"{_pct(au['success_rate']) + ' of ' + str(au['runs']) if au else '-'} | "
-            f"{'-' if at is None else f'{at:.1f}'} | {row['max_force_n_max']:.1f} |"
-        )
+        rows.append([
+            f"{off:.0f}", f"{_pct(row['success_rate'])} of {row['runs']}",
+            _pct(cs["success_rate"]) if cs else "-", _pct(nr["success_rate"]) if nr else "-",
+            "-" if rt is None else f"{rt:.1f}",
+            _pct(au["success_rate"]) + " of " + str(au["runs"]) if au else "-",
+            "-" if at is None else f"{at:.1f}", f"{row['max_force_n_max']:.1f}",
+        ])  # fmt: skip
+    L += table(["offset [mm]", "paper spiral", "constant speed", "no recovery",
+                "recovery time (paper, median) [s]", "default rule (rotational search)",
+                "its recovery time (median) [s]", "max force [N]"], rows)  # fmt: skip
     first_fail = next((row for row in r["paper"] if row["success_rate"] < 1.0), None)
     why = ""
     if first_fail is not None:

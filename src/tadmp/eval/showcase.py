@@ -15,6 +15,7 @@ from tadmp._files import atomic_write
 from tadmp.data.io import save_demonstration
 from tadmp.data.labels import write_labels
 from tadmp.eval.figures import demonstration_figure, run_figures
+from tadmp.eval.markdown import table
 from tadmp.eval.simrun import SimCase, run_case
 from tadmp.model import TaskModel
 from tadmp.sim.scene import SceneParams
@@ -34,7 +35,12 @@ DEMO_RUNS: tuple[tuple[str, str, SimCase], ...] = (
 )  # fmt: skip
 
 
-def _row(name: str, s: dict[str, Any]) -> str:
+SUMMARY_COLUMNS = ("run", "success", "status", "depth [mm]", "failure detected", "recovery",
+                   "stage accuracy", "max force [N]", "duration [s]")  # fmt: skip
+"""The columns of ``summary.md``'s table, one per cell of :func:`_row`."""
+
+
+def _row(name: str, s: dict[str, Any]) -> list[str]:
     rec = s["recovery"]
     det = f"{s['detection_time_s']:.2f} s" if s["failure_detected"] else "no"
     turned = f", yaw {rec['yaw_deg']:+.1f} deg" if rec.get("yaw_deg") else ""
@@ -42,10 +48,9 @@ def _row(name: str, s: dict[str, Any]) -> str:
              f"{rec['duration_s']:.1f} s"
              if rec["succeeded"] else ("failed" if rec["attempted"] else "-"))  # fmt: skip
     acc = "-" if s["stage_accuracy"] is None else f"{100 * s['stage_accuracy']:.1f} %"
-    return (f"| {name} | {'yes' if s['success'] else 'NO'} | {s['status']}"
-            f"{' (' + s['abort_reason'] + ')' if s['abort_reason'] else ''} | "
-            f"{s['final_depth_mm']:.1f} | {det} | {recov} | {acc} | {s['max_force_n']:.1f} | "
-            f"{s['duration_s']:.1f} |")  # fmt: skip
+    status = s["status"] + (f" ({s['abort_reason']})" if s["abort_reason"] else "")
+    return [name, "yes" if s["success"] else "NO", status, f"{s['final_depth_mm']:.1f}", det,
+            recov, acc, f"{s['max_force_n']:.1f}", f"{s['duration_s']:.1f}"]  # fmt: skip
 
 
 def run_showcase(
@@ -120,12 +125,8 @@ def _write_summary(out: Path, record: dict[str, Any]) -> None:
         "",
         "![demonstration](demonstration.png)",
         "",
-        "| run | success | status | depth [mm] | failure detected | recovery | stage accuracy "
-        "| max force [N] | duration [s] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        *table(SUMMARY_COLUMNS, [_row(name, s) for name, s in record["runs"].items()]),
     ]
-    for name, s in record["runs"].items():
-        lines.append(_row(name, s))
     lines += ["", "What happened, in the executor's words:", ""]
     for name, s in record["runs"].items():
         lines.append(f"- **{name}** ({s['description']}):")

@@ -64,7 +64,7 @@ from tadmp._validation import as_vector3
 from tadmp.config import EXECUTOR, NODE
 from tadmp.data.wrench import SensorModel
 from tadmp.errors import ConfigError, DataError
-from tadmp.executor import Command, Executor, Observation
+from tadmp.executor import Executor
 from tadmp.model import TaskModel
 from tadmp.ros2.messages import (
     node_class,
@@ -77,6 +77,7 @@ from tadmp.ros2.messages import (
     vector_of,
 )
 from tadmp.ros2.window import StreamWindow, WindowSamples
+from tadmp.types import Command, Observation
 
 __all__ = ["COMMAND_MODES", "ExecutorNode"]
 

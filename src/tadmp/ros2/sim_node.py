@@ -41,7 +41,6 @@ from tadmp.config import NODE, SIM
 from tadmp.core.quaternion import conjugate, from_rotation_vector, multiply
 from tadmp.data.wrench import SensorModel
 from tadmp.errors import ConfigError
-from tadmp.executor import Observation
 from tadmp.ros2.messages import (
     node_class,
     pose_msg,
@@ -53,6 +52,7 @@ from tadmp.ros2.messages import (
     vector_of,
     wrench_msg,
 )
+from tadmp.types import Observation
 
 __all__ = ["SimNode"]
 

@@ -18,8 +18,8 @@ from numpy.typing import NDArray
 
 from tadmp.config import SIM
 from tadmp.core.kernels import jit
-from tadmp.executor import Observation
 from tadmp.sim.scene import SceneParams, build_scene_xml
+from tadmp.types import Observation
 
 __all__ = ["STAGES", "GroundTruth", "PegInHoleEnv", "SensorParams", "hinge_angles"]
 

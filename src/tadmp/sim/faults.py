@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tadmp.errors import ConfigError
-from tadmp.executor import Observation
+from tadmp.types import Observation
 
 __all__ = ["FAULT_KINDS", "Fault", "parse_fault"]
 

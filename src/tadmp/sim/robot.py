@@ -15,8 +15,9 @@ from numpy.typing import NDArray
 
 from tadmp.core.segments import accuracy
 from tadmp.data.log import ExecutionLog
-from tadmp.executor import Executor, Observation
+from tadmp.executor import Executor
 from tadmp.sim.env import PegInHoleEnv
+from tadmp.types import Observation
 
 __all__ = ["SimRobot", "SimRun"]
 

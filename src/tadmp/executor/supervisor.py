@@ -1,0 +1,272 @@
+"""The supervisor: the one place where the execution's mode changes.
+
+Every transition of :data:`tadmp.core.modes.TRANSITIONS` is taken here, by :meth:`Supervisor.go`,
+which checks it against the table. The guards are evaluated in the order of the table's rows: the
+force limit, then a failure (``free_space_failure``, ``repeated_failure`` or ``failure``), then the
+mode's own rows (the search's end, the done test). The parts report; the supervisor decides.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tadmp.core.modes import Mode, transition
+from tadmp.core.recovery import ALIGNED, ResumePolicy
+from tadmp.executor.logwriter import LogWriter
+from tadmp.executor.motion import Motion
+from tadmp.executor.orientation import OrientationCommander
+from tadmp.executor.perception import Percept
+from tadmp.executor.recovery import Recovery
+from tadmp.types import ExecutorStatus
+
+if TYPE_CHECKING:
+    from tadmp.model import TaskModel
+
+__all__ = ["Supervisor"]
+
+FloatArray = NDArray[np.float64]
+
+DMP, RECOVERY, DONE, ABORTED = (m.label for m in Mode)
+_MODE = {m.label: m for m in Mode}
+
+
+class Supervisor:
+    """Decides every mode transition of one execution and keeps its status.
+
+    Parameters
+    ----------
+    model : TaskModel
+    motion, orientation, recovery, writer
+        The parts it drives: the setpoint retracts, the DMP pauses and resumes, a search starts
+        and turns the tool, events go to the log.
+    recover : bool
+        Run a recovery strategy on a failure (else the failure is an event and the DMP goes on).
+    force_limit_n, max_recoveries, retract_m, grace_s
+        As :class:`~tadmp.executor.Executor` documents them.
+    """
+
+    def __init__(
+        self,
+        model: TaskModel,
+        motion: Motion,
+        orientation: OrientationCommander,
+        recovery: Recovery,
+        writer: LogWriter,
+        *,
+        recover: bool,
+        force_limit_n: float,
+        max_recoveries: int,
+        retract_m: float,
+        grace_s: float,
+    ) -> None:
+        self._motion = motion
+        self._orientation = orientation
+        self._recovery = recovery
+        self._writer = writer
+        self._names = model.stage_names
+        self._stage_starts = model.stage_starts
+        self._recover = recover
+        self._force_limit_n = force_limit_n
+        self._max_recoveries = max_recoveries
+        self._retract_m = retract_m
+        self._resume_policy = ResumePolicy(model.resume_stage, grace_s)
+        self.status = ExecutorStatus(stage=model.stage_names[0],
+                                     recovery_strategy=recovery.strategy.name)  # fmt: skip
+        self.t0 = 0.0
+        """When the execution started (s)."""
+        self.grace_until = -math.inf
+        """Failures before this time (s) are not acted on (after a search found the hole)."""
+        self._failure_stage = 0
+        self._failure_count = 0
+
+    # ------------------------------------------------------------------ the mode machine
+    @property
+    def mode(self) -> str:
+        return self.status.mode
+
+    @property
+    def finished(self) -> bool:
+        return self.status.mode in (DONE, ABORTED)
+
+    def go(self, t: float, reason: str, message: str) -> None:
+        """Take the transition ``reason`` of :data:`tadmp.core.modes.TRANSITIONS` now."""
+        tr = transition(reason)
+        mode = _MODE[self.status.mode]
+        if mode not in tr.source:
+            raise RuntimeError(f"transition {reason!r} from mode {mode.label!r} is not in the mode "
+                               f"table (it leaves {sorted(m.label for m in tr.source)})")  # fmt: skip
+        self.status.mode = tr.target.label
+        if tr.target is not Mode.ABORTED:
+            self.event(t, reason, message)
+            return
+        self.status.abort_reason = reason
+        self.status.message = message
+        if tr.retract:
+            self._motion.retract(self._retract_m)
+        self._writer.event(t, "aborted", message)
+
+    def event(self, t: float, kind: str, message: str) -> None:
+        """Something to say that changes no mode: the status's message and a log event."""
+        self.status.message = message
+        self._writer.event(t, kind, message)
+
+    def begin(self, t: float, goal: FloatArray, workspace: FloatArray | None) -> None:
+        """The first observation at ``t`` (s): the execution starts, unless ``goal`` (P,) lies
+        outside the ``workspace`` (2, P)."""
+        self.t0 = t
+        self.status.message = "executing the demonstrated motion"
+        if workspace is not None:
+            lo, hi = workspace
+            if np.any(goal < lo) or np.any(goal > hi):
+                self.go(t, "workspace", f"the goal {np.round(goal, 4).tolist()} m is outside "
+                        f"the workspace {workspace.tolist()}")  # fmt: skip
+
+    # ---------------------------------------------------------------------- one tick
+    def act(
+        self,
+        t: float,
+        dt: float,
+        p: FloatArray,
+        v: FloatArray,
+        f: FloatArray,
+        percept: Percept,
+        torque: FloatArray | None,
+    ) -> FloatArray:
+        """The tick after perception: the rows of the table in their order; the target (P,)."""
+        self.status.stage = self._names[percept.stage]
+        if self.status.mode in (DMP, RECOVERY) and percept.force_norm > self._force_limit_n:
+            self.go(t, "force_limit", f"force {percept.force_norm:.1f} N exceeded the limit of "
+                    f"{self._force_limit_n:.0f} N: retracting")  # fmt: skip
+        if self.status.mode == DMP and percept.failure and t >= self.grace_until:
+            self._on_failure(t, p, percept, torque)
+        mode = self.status.mode
+        if mode == DMP:
+            target = self._motion.target(dt)
+            if self._motion.dmp.finished:
+                self.check_end(t, p, v)
+            return target
+        if mode == RECOVERY:
+            return self._recovery_tick(t, p, f, torque)
+        return self._motion.cmd
+
+    def check_end(self, t: float, p: FloatArray, v: FloatArray) -> None:
+        """Once the phase has run out: ``done`` at the goal and at rest, or ``goal_not_reached``."""
+        end = self._motion.end_test(p, v)
+        if end is None:
+            return
+        reason, err = end
+        if reason == "done":
+            self.go(t, "done", f"insertion complete {t - self.t0:.1f} s after the start "
+                    f"({1e3 * err:.1f} mm from the goal)")  # fmt: skip
+        else:
+            self.go(t, "goal_not_reached", f"the goal was not reached: {1e3 * err:.1f} mm away "
+                    f"{self._motion.settle_s:.0f} s after the motion ended: retracting")  # fmt: skip
+
+    def _on_failure(
+        self, t: float, p: FloatArray, percept: Percept, torque: FloatArray | None
+    ) -> None:
+        """A failure outside the grace period: ``failure``, ``repeated_failure`` or an event."""
+        st = self.status
+        k = percept.stage
+        into = t - self.t0
+        if not st.failure_detected:
+            st.failure_detected = True
+            st.detection_time_s = into
+        what = (f"contact failure detected {into:.1f} s into the execution during "
+                f"{self._names[k]} (force distance {percept.distance:.1f} > threshold "
+                f"{percept.threshold:.1f})")  # fmt: skip
+        if not self._recover:
+            if self._failure_count == 0:
+                self.event(t, "failure", what + "; recovery is off, continuing the DMP")
+            self._failure_count += 1
+            return
+        phase_s = self._motion.phase_s
+        free_until = float(self._stage_starts[1]) if len(self._names) > 1 else 0.0
+        if phase_s < free_until:  # nothing was touched here, whatever a biased force says
+            self.go(t, "free_space_failure",
+                    what + f": the demonstration was still in free space ({self._names[0]}, "
+                    f"until {free_until:.1f} s; the replay is at {phase_s:.1f} s), so this is no "
+                    "jam: check the force sensor (tare, bias, frame) or look for a collision; "
+                    "holding")  # fmt: skip
+            return
+        if st.recovery_attempts >= self._max_recoveries:
+            self.go(t, "repeated_failure",
+                    what + f" after {st.recovery_attempts} recoveries: retracting")  # fmt: skip
+            return
+        st.recovery_attempts += 1
+        self._motion.pause()
+        self._failure_stage = k
+        strategy = self._recovery.choose(torque is not None)
+        st.recovery_strategy = strategy.name
+        self._orientation.start_search()
+        strategy.start(t, p, float(self._motion.cmd[2]))
+        self.go(t, "failure",
+                what + f"; pausing the DMP and starting a {strategy.name} search")  # fmt: skip
+
+    def _recovery_tick(
+        self, t: float, p: FloatArray, f: FloatArray, torque: FloatArray | None
+    ) -> FloatArray:
+        """One tick of the recovery strategy; its end takes ``recovered`` or its end reason."""
+        strategy = self._recovery.strategy
+        res = strategy.step(t, p, f, torque)
+        self._orientation.aim(res.yaw)
+        if not res.done:
+            return res.position
+        st = self.status
+        st.recovery_duration_s += strategy.elapsed
+        motion = self._motion
+        if res.reason == ALIGNED:
+            offset = strategy.offset
+            st.recovery_radius_m = float(np.hypot(*offset))
+            st.recovery_succeeded = True
+            st.recovery_offset_m = [float(offset[0]), float(offset[1])]
+            st.recovery_yaw_deg = math.degrees(res.yaw)
+            p_dmp = motion.in_dmp_frame(p)
+            plan = self._resume_policy.plan(
+                stage_names=self._names, stage_starts=self._stage_starts,
+                failure_stage=self._failure_stage, p_dmp=p_dmp, dmp_goal=motion.dmp.goal,
+                p_world=p, offset=offset,
+            )  # fmt: skip
+            motion.resume(p_dmp, plan)
+            self.grace_until = t + plan.grace_s
+            self.go(t, "recovered", f"{strategy.describe(ALIGNED)}; resuming the demonstrated "
+                    f"{self._names[plan.stage]}")  # fmt: skip
+            return p.copy()
+        reason = res.reason or "timeout"
+        st.recovery_radius_m = float(strategy.evidence().get("radius_m", 0.0))
+        st.recovery_succeeded = False
+        st.error = strategy.failure(reason)
+        self.go(t, reason, f"{strategy.describe(reason)}: retracting")
+        return motion.cmd
+
+    # ---------------------------------------------------------------- the streams
+    def stalled(self, t: float, gap_s: float, resume_timeout_s: float, what: str) -> bool:
+        """No sample for ``gap_s`` (s) beyond the sensor timeout: ``sensor_timeout`` past
+        ``resume_timeout_s`` (True), else the status says the execution holds (False)."""
+        if gap_s > resume_timeout_s:
+            self.go(t, "sensor_timeout", f"no {what} for {1e3 * gap_s:.0f} ms (limit "
+                    f"{1e3 * resume_timeout_s:.0f} ms to resume): holding position")  # fmt: skip
+            return True
+        return False
+
+    def resumed(self, t: float, gap: float, lost: float, resume_timeout_s: float) -> None:
+        """The streams came back after ``gap`` (s): the DMP or the search goes on from where it
+        held, ``lost`` (s) of the search's clock and of the grace period skipped."""
+        if self.status.mode == DMP:
+            self._motion.resume_after_stall()
+        elif self.status.mode == RECOVERY:
+            self._recovery.strategy.skip(lost)
+        self.grace_until += lost
+        self.status.stalls += 1
+        self.event(t, "resumed", f"resumed after a {1e3 * gap:.0f} ms gap in the sensor data "
+                   f"(limit {1e3 * resume_timeout_s:.0f} ms)")  # fmt: skip
+
+    # ------------------------------------------------------------ the fused tick's slots
+    def packed_state(self) -> dict[str, float]:
+        """The inputs of the fused tick that the supervisor holds: the grace period's end and
+        the mode's log code."""
+        return {"grace": self.grace_until, "mode": float(_MODE[self.status.mode].value)}
