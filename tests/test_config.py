@@ -10,9 +10,9 @@ import pytest
 from tadmp.cli import build_parser
 from tadmp.config import EXECUTOR, LEARN, SIM, ExecutorConfig, LearnConfig
 from tadmp.core.anomaly import FailureDetector
-from tadmp.errors import ConfigError
 from tadmp.core.dmp import DMP
 from tadmp.core.stages import StageClassifier
+from tadmp.errors import ConfigError
 from tadmp.eval.simrun import SimCase
 from tadmp.eval.trials import TrialSpec
 from tadmp.executor import Executor

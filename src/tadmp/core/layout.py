@@ -63,7 +63,7 @@ class Vector:
             if isinstance(part, str) and part not in self._layout.dims:
                 raise KeyError(f"unknown dimension {part!r}; declared: {list(self._layout.dims)}")
         self.roles[name] = role
-        return self._layout._add_block(self.name, name, tuple(parts), role)
+        return self._layout.add_block(self.name, name, tuple(parts), role)
 
     def names(self, role: str | None = None) -> list[str]:
         """Scalars and blocks, in declaration order (only those of ``role`` if given)."""
@@ -95,7 +95,9 @@ class Layout:
         self._n_at += 1
         return self.dims[name]
 
-    def _add_block(self, vector: str, name: str, size: tuple[int | str, ...], role: str) -> int:
+    def add_block(self, vector: str, name: str, size: tuple[int | str, ...], role: str) -> int:
+        """Declare a block of ``vector`` (what :meth:`Vector.block` calls); returns its index
+        into ``at``."""
         self._blocks.append(_Block(vector, name, size, self._n_at, role))
         self._n_at += 1
         return self._n_at - 1

@@ -190,7 +190,8 @@ class ExecutionLog:
         return [MODES[int(i)] for i in self["mode"]]
 
     # ----------------------------------------------------------------- CSV
-    def _header(self) -> list[str]:
+    def header(self) -> list[str]:
+        """The CSV header of this log's columns (one name per value)."""
         names: list[str] = []
         for name, sl in self.columns.items():
             width = sl.stop - sl.start
@@ -210,7 +211,7 @@ class ExecutionLog:
     def to_csv(self, path: str | os.PathLike[str]) -> None:
         """Write the log as CSV (stage and mode as names), atomically."""
         data = self.array()
-        header = self._header()
+        header = self.header()
         stage_col = header.index("stage")
         mode_col = header.index("mode")
         with atomic_write(path, "w") as fh:
@@ -232,10 +233,10 @@ class ExecutionLog:
         header = rows[0]
         stages = tuple(h[2:] for h in header if h.startswith("p_"))
         pose = "qw" in header
-        known = set(cls(stages, pose=pose)._header())
+        known = set(cls(stages, pose=pose).header())
         extra = [(h, 1) for h in header if h not in known]
         log = cls(stages, extra=extra, pose=pose)
-        if log._header() != header:
+        if log.header() != header:
             raise DataError(f"unexpected execution-log columns {header}", path=str(path))
         s_col, m_col = header.index("stage"), header.index("mode")
         for line, r in enumerate(rows[1:], start=2):
