@@ -1,4 +1,4 @@
-"""ROS 2 bags: read a Demonstration, write a Demonstration or an ExecutionLog (DESIGN §6).
+"""ROS 2 bags: read a Demonstration, write a Demonstration or an ExecutionLog .
 
 Pure Python with the ``rosbags`` library (extra ``ros2``); no ROS installation is needed.
 Storage is sqlite3 or mcap, bag versions 8 and 9. A bag is either a bag folder (``metadata.yaml``
@@ -65,7 +65,7 @@ STRING = "std_msgs/msg/String"
 
 @dataclass(frozen=True)
 class BagTopics:
-    """Topic names in a bag (DESIGN §6 defaults). ``None`` leaves an optional stream out."""
+    """Topic names in a bag (the node's defaults). ``None`` leaves an optional stream out."""
 
     pose: str = "/current_pose"
     twist: str | None = "/current_twist"
@@ -219,7 +219,7 @@ def read_bag(
     Parameters
     ----------
     topics : BagTopics, optional
-        Topic names; DESIGN §6 defaults.
+        Topic names; the node's defaults.
     rate_hz : float, optional
         Resample every stream onto a uniform clock at this rate; default: the wrench stamps.
     force_frame : {"world", "tool"}

@@ -1,4 +1,4 @@
-"""Recording CSV (DESIGN §7): ``t,x,y,z,vx,vy,vz,fx,fy,fz`` in SI units, optional ``stage``.
+"""Recording CSV: ``t,x,y,z,vx,vy,vz,fx,fy,fz`` in SI units, optional ``stage``.
 
 Extra columns are allowed and ignored. The velocity columns may be absent (all three); velocity is
 then estimated from position (:mod:`tadmp.core.signal`). Optional ``qx,qy,qz,qw``: the TCP's

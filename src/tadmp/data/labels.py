@@ -1,4 +1,4 @@
-"""Stage labels as a YAML file of intervals (DESIGN §7).
+"""Stage labels as a YAML file of intervals .
 
 ::
 

@@ -1,4 +1,4 @@
-"""ROS 2 adapters (DESIGN §6): the executor as an rclpy node, the MuJoCo simulator as a robot
+"""ROS 2 adapters: the executor as an rclpy node, the MuJoCo simulator as a robot
 node, and a bag recorder. They need the ``ros2`` extra (the ROS 2 Jazzy wheels from PyPI).
 
 Bag reading and writing, which needs no ROS, lives in :mod:`tadmp.data.bag`.

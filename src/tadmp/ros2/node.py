@@ -1,4 +1,4 @@
-"""The executor as an rclpy node beside a Cartesian controller (DESIGN §6).
+"""The executor as an rclpy node beside a Cartesian controller.
 
 Subscribes ``current_pose`` (PoseStamped), ``current_twist`` (TwistStamped, optional: without it
 the velocity is estimated from the poses) and ``ft_sensor_wrench`` (WrenchStamped, the tared force

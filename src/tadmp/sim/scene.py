@@ -8,7 +8,7 @@ with a grasp offset (dx, dy) and a yaw error, which the robot does not know: the
 
 The end effector hangs on three slide joints (and optionally three hinges for rotational compliance)
 driven by position actuators with gravity compensation: a Cartesian impedance controller whose
-setpoint is the actuator's ``ctrl``. Contact settings come from the feasibility study (DESIGN §5):
+setpoint is the actuator's ``ctrl``. Contact settings come from a feasibility study of this scene:
 ``implicitfast``, elliptic cones, multi-CCD, zero margin, ``solref 0.01 1``,
 ``solimp 0.95 0.99 0.001``. Constraint islands are off: the scene has one moving body, so there is
 one island and the solution is the same bit for bit, and finding it was 4 % of a step in sliding
