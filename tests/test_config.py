@@ -37,7 +37,6 @@ def shared(fn, config) -> dict[str, tuple[object, object]]:
 
 
 @pytest.mark.parametrize(("fn", "config", "complete"), [
-    (TaskModel.learn, LEARN, True),
     (DMP.__init__, LEARN, False),
     (StageClassifier.__init__, LEARN, False),
     (SceneParams, SIM, False),
@@ -88,6 +87,21 @@ def test_a_config_is_handed_over_whole(demo):
     ex = Executor(model, config=cautious, force_limit_n=40.0)
     assert ex.config == dataclasses.replace(cautious, force_limit_n=40.0)
     assert ex.force_limit_n == 40.0
+
+
+def test_learning_takes_every_default_from_its_config(demo):
+    """What learn hands each part is the config's, field by field (a LearnConfig given whole)."""
+    import tadmp.model.learn as learn
+
+    assert learn._settings(None, {}) == LEARN
+    assert learn._settings(None, {"n_sigma": 4.0}) == dataclasses.replace(LEARN, n_sigma=4.0)
+    model = TaskModel.learn(demo, config=dataclasses.replace(LEARN, n_basis=60), phases=1)
+    assert model.dmp.n_basis == 60 and model.classifier.phases == 1
+    det = model.detector
+    assert (det.n_sigma, det.persistence, det.force_margin, det.noise_floor_n) == (
+        LEARN.n_sigma, LEARN.persistence, LEARN.force_margin, LEARN.noise_floor_n)
+    with pytest.raises(ConfigError, match=r"unknown learning settings \['nsigma'\]"):
+        TaskModel.learn(demo, nsigma=3.0)
 
 
 def test_the_executor_takes_every_default_from_its_config(demo):

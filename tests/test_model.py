@@ -90,7 +90,7 @@ def test_tampered_array_is_refused(saved, tmp_path):
 
 
 def test_wrong_shape_with_matching_checksum_is_refused(saved, tmp_path):
-    from tadmp.model import _sha256
+    from tadmp.model.file import sha256 as _sha256
 
     def reshape(d):
         d["classifier.log_det"] = np.zeros(7)
@@ -197,8 +197,8 @@ def test_the_schema_names_the_recovery_strategy(model, tmp_path):
     model.save(tmp_path / "m.npz")
     with np.load(tmp_path / "m.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
-    assert meta["schema_version"] == 5 and meta["params"]["orientation"] is None
-    assert meta["params"]["recovery"] == {"strategy": "spiral", "params": {}}
+    assert meta["schema_version"] == SCHEMA_VERSION and meta["params"]["orientation"] is None
+    assert meta["params"]["recovery"] == {"strategy": "spiral", "params": {}, "rotational": {}}
     assert "spiral" not in meta["params"]
     again = TaskModel.load(tmp_path / "m.npz")
     assert again.recovery_strategy == "spiral"
@@ -234,15 +234,14 @@ def test_the_rotational_searchs_own_parameters_are_stored_and_reach_the_executor
         TaskModel.load(tmp_path / "bad.npz")
 
 
-def test_stage_phases_are_stored_and_a_one_phase_model_is_written_as_before(demo, tmp_path):
-    """Schema 5 only with phases (or a sustain): a one-phase model without a sustain is written as
-    schema 3, with no ``phases`` parameter (the release before reads it), and loads as one phase
-    per stage."""
+def test_stage_phases_are_stored_and_a_one_phase_model_loads_as_one_phase(demo, tmp_path):
+    """The file always holds the current schema, with the phases (one, or several) and the
+    sustain."""
     import json
 
     from fake_robot import K
 
-    for phases, schema in ((3, 5), (1, 3)):
+    for phases, schema in ((3, SCHEMA_VERSION), (1, SCHEMA_VERSION)):
         model = TaskModel.learn(demo, stiffness=K, phases=phases,
                                 sustained_s=2.0 if phases > 1 else None)  # fmt: skip
         assert model.classifier.n_classes_ == 3 * phases
@@ -250,8 +249,8 @@ def test_stage_phases_are_stored_and_a_one_phase_model_is_written_as_before(demo
         with np.load(tmp_path / "m.npz") as z:
             meta = json.loads(z["__meta__"].tobytes())
         assert meta["schema_version"] == schema
-        assert meta["params"]["classifier"].get("phases", 1) == phases
-        assert ("phases" in meta["params"]["classifier"]) == (phases > 1)
+        assert meta["params"]["classifier"]["phases"] == phases
+        assert meta["params"]["detector"]["sustain"] == (2000 if phases > 1 else 0)
         again = TaskModel.load(tmp_path / "m.npz")
         assert again.classifier.phases == phases
         X = model.features_of(demo)[::40]
@@ -468,18 +467,18 @@ def test_the_feature_set_is_learnt_stored_and_used_to_classify(demo, tmp_path):
     with np.load(tmp_path / "all.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
     assert (
-        meta["schema_version"] == 5
+        meta["schema_version"] == SCHEMA_VERSION
         and meta["params"]["features"][-1] == "angular_velocity"
     )
     again = TaskModel.load(tmp_path / "all.npz")
     assert again.features == model.features
     res = classify_recording(again, d6)
     assert res.summary()["accuracy"] > 0.95
-    # the paper's features: written as schema 3, as before
+    # the paper's features: named in the file too
     TaskModel.learn(d6, stiffness=K, phases=1, sustained_s=None).save(tmp_path / "paper.npz")
     with np.load(tmp_path / "paper.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
-    assert meta["schema_version"] == 3 and "features" not in meta["params"]
+    assert meta["params"]["features"] == ["position", "force", "velocity"]
 
 
 def test_a_feature_set_the_recording_cannot_give_is_refused(demo, tmp_path):
@@ -511,7 +510,8 @@ def test_a_detector_on_force_and_torque_is_learnt_stored_and_classifies(demo, tm
     model.save(tmp_path / "w.npz")
     with np.load(tmp_path / "w.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
-    assert meta["schema_version"] == 5 and meta["params"]["detector"]["noise_floor_nm"] == 0.05
+    assert meta["schema_version"] == SCHEMA_VERSION
+    assert meta["params"]["detector"]["noise_floor_nm"] == 0.05
     again = TaskModel.load(tmp_path / "w.npz")
     assert again.detector.wrench
     res = classify_recording(again, d6).summary()
@@ -524,8 +524,61 @@ def test_a_detector_on_force_and_torque_is_learnt_stored_and_classifies(demo, tm
         TaskModel.learn(demo, stiffness=K, detector_features="force+torque")
     with pytest.raises(ConfigError, match="detector_features must be one of"):
         TaskModel.learn(d6, stiffness=K, detector_features="torque")
-    # a force detector's file is written as before: no torque floor in its parameters
+    # a force detector's file holds every parameter too, and loads as a force detector
     TaskModel.learn(d6, stiffness=K, phases=1, sustained_s=None).save(tmp_path / "f.npz")
     with np.load(tmp_path / "f.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
-    assert meta["schema_version"] == 3 and "noise_floor_nm" not in meta["params"]["detector"]
+    assert "noise_floor_nm" in meta["params"]["detector"]
+    assert not TaskModel.load(tmp_path / "f.npz").detector.wrench
+
+
+def _read_npz(path):
+    with np.load(path) as z:
+        return json.loads(z["__meta__"].tobytes()), {k: z[k] for k in z.files if k != "__meta__"}
+
+
+def test_every_older_schema_has_one_upgrade_step_to_the_next():
+    from tadmp.model.file import UPGRADES
+
+    assert sorted(UPGRADES) == list(range(1, SCHEMA_VERSION))
+
+
+@pytest.mark.parametrize("version", [1, 2, 3])
+def test_an_older_file_is_upgraded_to_the_current_schema_and_written_in_it(version, tmp_path):
+    """The chain lifts each stored file's parameters to every key of the current schema; saved
+    again, the file holds the current schema and loads to the same model."""
+    from tadmp.model.file import upgrade
+
+    meta, _ = _read_npz(FILES / f"model_v{version}.npz")
+    assert meta["schema_version"] == version
+    params = upgrade(meta["params"], version)
+    assert params["recovery"]["strategy"] == "spiral" and params["recovery"]["rotational"] == {}
+    assert params["features"] == ["position", "force", "velocity"]
+    assert params["classifier"]["phases"] == 1 and params["detector"]["sustain"] == 0
+    assert ("orientation" in params) and "spiral" not in params
+    old = TaskModel.load(FILES / f"model_v{version}.npz")
+    old.save(tmp_path / "again.npz")
+    again_meta, _ = _read_npz(tmp_path / "again.npz")
+    assert again_meta["schema_version"] == SCHEMA_VERSION
+    again = TaskModel.load(tmp_path / "again.npz")
+    assert again.to_bytes() == old.to_bytes()  # nothing lost on the way
+    assert again.recovery_params == old.recovery_params
+
+
+def test_a_file_that_left_default_keys_out_still_loads(demo, tmp_path):
+    """Writers before the chain left out the phases, the sustain, the features and the rotational
+    parameters when they held their defaults, whatever the schema number."""
+    from fake_robot import K
+
+    model = TaskModel.learn(demo, stiffness=K, phases=1, sustained_s=None)
+    model.save(tmp_path / "m.npz")
+    meta, arrays = _read_npz(tmp_path / "m.npz")
+    p = meta["params"]
+    del p["features"], p["classifier"]["phases"], p["detector"]["sustain"], p["recovery"]["rotational"]
+    meta["schema_version"] = 5
+    blob = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    np.savez(tmp_path / "old.npz", __meta__=blob, **arrays)
+    old = TaskModel.load(tmp_path / "old.npz")
+    assert old.features == model.features and old.rotational_params == {}
+    assert old.classifier.phases == 1 and old.detector.sustain == 0
+    assert old.to_bytes() == model.to_bytes()

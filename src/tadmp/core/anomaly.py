@@ -406,11 +406,9 @@ class FailureDetector:
             "shrinkage": float(self.shrinkage),
             "transition_tolerant": bool(self.transition_tolerant),
             "force_margin": None if self.force_margin is None else float(self.force_margin),
-            # only a wrench detector's: a force detector's file reads in the releases before it
-            **({"noise_floor_nm": float(self.noise_floor_nm)} if getattr(self, "wrench", False)
-               else {}),
-            **({"sustain": int(self.sustain)} if self.sustain else {}),  # the same
-        }  # fmt: skip
+            "noise_floor_nm": float(self.noise_floor_nm),
+            "sustain": int(self.sustain),
+        }
 
     def fitted_arrays(self) -> dict[str, FloatArray]:
         self._check_fitted()
