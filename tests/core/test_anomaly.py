@@ -283,7 +283,7 @@ def test_a_distance_sustained_under_the_margin_is_a_failure(demo, tmp_path):
     assert not det.with_params(sustain=0).is_failure(f, stage).any()
     assert not det.is_failure(f[:69], stage[:69]).any()
     # it is a parameter of the file only when set; learn sets it from seconds and the rate
-    assert "sustain" in det.get_params() and "sustain" not in det.with_params(sustain=0).get_params()
+    assert det.get_params()["sustain"] == 40 and det.with_params(sustain=0).get_params()["sustain"] == 0
     model = TaskModel.learn(demo, sustained_s=0.25)
     assert model.detector.sustain == round(0.25 / demo.sample_period)
     assert TaskModel.learn(demo).detector.sustain == round(2.0 / demo.sample_period)  # the default

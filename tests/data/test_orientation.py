@@ -8,7 +8,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from tadmp import DataError, Demonstration, load_demonstration, save_demonstration
-from tadmp.core.quaternion import continuous, first_non_unit
+from tadmp.core.rotation import continuous, first_non_unit
 
 
 def turning_demo(n: int = 400) -> Demonstration:

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from tadmp.data.wrench import GRAVITY, SensorModel, quaternion_matrix
+from tadmp.core.rotation import as_matrix as quaternion_matrix
+from tadmp.data.wrench import GRAVITY, SensorModel
 from tadmp.errors import ConfigError, DataError
 
 # the stand-in: the tool points down, the sensor turned 30 deg about the tool axis,

@@ -57,7 +57,7 @@ def test_twists_start_from_the_orientation_setpoint_a_pose_command_left(node):
     # setpoint, an angular one turns on from it (not from the identity)
     from geometry_msgs.msg import Quaternion
 
-    from tadmp.core.quaternion import from_rotation_vector, multiply
+    from tadmp.core.rotation import from_rotation_vector_one, multiply_one
 
     half = np.pi / 6
     node._on_frame(pose_msg(0.0, np.array([-0.4, 0.0, 0.25]),
@@ -71,9 +71,9 @@ def test_twists_start_from_the_orientation_setpoint_a_pose_command_left(node):
     msg.twist.angular.z = 0.5  # rad/s
     node._on_twist(msg)
     _, q = node._follow(2.02)  # 0.01 rad more about z
-    expected = multiply(from_rotation_vector(np.array([0.0, 0.0, 0.01])), q0)
+    expected = multiply_one(from_rotation_vector_one(np.array([0.0, 0.0, 0.01])), q0)
     np.testing.assert_allclose(q, expected, atol=1e-12)
-    assert not np.allclose(q, from_rotation_vector(np.array([0.0, 0.0, 0.01])), atol=1e-3)
+    assert not np.allclose(q, from_rotation_vector_one(np.array([0.0, 0.0, 0.01])), atol=1e-3)
 
 
 def test_commands_that_arrive_while_the_robot_process_stalls_are_not_lost(node):

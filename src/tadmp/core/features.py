@@ -21,7 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from tadmp.core.quaternion import conjugate, product, rotation_vector
+from tadmp.core.rotation import conjugate, multiply, to_rotation_vector
 from tadmp.core.signal import smooth_derivatives
 from tadmp.errors import ConfigError, DataError
 
@@ -91,7 +91,7 @@ def feature_names(features: Sequence[str] = PAPER) -> tuple[str, ...]:
 def orientation_error(orientation: FloatArray, goal_orientation: FloatArray) -> FloatArray:
     """The rotation vector (..., 3) (rad) of ``q_g^-1 q`` for quaternions (..., 4) (x, y, z, w)
     and the goal (4,); the short way round (a quaternion and its negative give one vector)."""
-    return rotation_vector(product(conjugate(np.asarray(goal_orientation)), orientation))
+    return to_rotation_vector(multiply(conjugate(np.asarray(goal_orientation)), orientation))
 
 
 def angular_velocity(t: FloatArray, orientation: FloatArray, window_s: float = 0.05) -> FloatArray:
@@ -103,7 +103,7 @@ def angular_velocity(t: FloatArray, orientation: FloatArray, window_s: float = 0
     if q.shape[0] < 2:
         raise DataError("an angular velocity needs at least two orientations")
     # world-frame increments between neighbours, accumulated: a continuous rotation-vector path
-    step = rotation_vector(product(q[1:], conjugate(q[:-1])))  # (n-1, 3): q[i+1] q[i]^-1
+    step = to_rotation_vector(multiply(q[1:], conjugate(q[:-1])))  # (n-1, 3): q[i+1] q[i]^-1
     path = np.vstack([np.zeros(3), np.cumsum(step, axis=0)])
     return smooth_derivatives(np.asarray(t, dtype=np.float64), path, window_s)[1]
 

@@ -30,13 +30,13 @@ from numpy.typing import NDArray
 from tadmp._validation import as_float_array
 from tadmp.config import LEARN
 from tadmp.core.dmp import DMP, Rollout
-from tadmp.core.quaternion import (
+from tadmp.core.rotation import (
     conjugate,
     continuous,
     first_non_unit,
-    product,
-    rotation_vector,
-    rotation_vector_quaternion,
+    from_rotation_vector,
+    multiply,
+    to_rotation_vector,
 )
 from tadmp.errors import DataError
 
@@ -58,12 +58,12 @@ def _unit_quaternions(q: Any, name: str, n: int | None) -> FloatArray:
 
 def tangent(q: FloatArray, goal: FloatArray) -> FloatArray:
     """``r = 2 log(q goal^-1)`` (..., 3) (rad) of quaternions ``q`` (..., 4) at ``goal`` (4,)."""
-    return rotation_vector(product(q, conjugate(np.asarray(goal, dtype=np.float64))))
+    return to_rotation_vector(multiply(q, conjugate(np.asarray(goal, dtype=np.float64))))
 
 
 def from_tangent(r: FloatArray, goal: FloatArray) -> FloatArray:
     """The quaternions (..., 4) (x, y, z, w) of rotation vectors ``r`` (..., 3) at ``goal``."""
-    return product(rotation_vector_quaternion(r), goal)
+    return multiply(from_rotation_vector(r), goal)
 
 
 def left_jacobian(r: FloatArray) -> FloatArray:
@@ -151,7 +151,7 @@ class CartesianDMP:
         ro, orientation = self._rollout()  # at the demonstration's mean sample period
         h = float(ro.t[1] - ro.t[0])
         at = np.clip(np.rint(self._fit_t / h).astype(np.int64), 0, len(ro.t) - 1)  # nearest sample
-        err = np.linalg.norm(rotation_vector(product(orientation[at], conjugate(q))), axis=1)
+        err = np.linalg.norm(to_rotation_vector(multiply(orientation[at], conjugate(q))), axis=1)
         return float(np.degrees(np.sqrt(np.mean(err**2))))
 
     # ---------------------------------------------------------- persistence

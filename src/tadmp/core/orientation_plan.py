@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from tadmp._validation import check_positive
 from tadmp.core.dmp import DMP
 from tadmp.core.orientation import CartesianDMP, left_jacobian, tangent
-from tadmp.core.quaternion import conjugate, from_rotation_vector, multiply, rotate
+from tadmp.core.rotation import conjugate, from_rotation_vector_one, multiply_one, rotate_one
 from tadmp.errors import DataError
 
 __all__ = ["PARAMS", "OrientationPlan", "bounded_turn"]
@@ -61,14 +61,14 @@ def bounded_turn(
     q_target = np.asarray(q_target, dtype=np.float64)
     if float(q_prev @ q_target) < 0.0:
         q_target = -q_target
-    rel = multiply(q_target, conjugate(q_prev))  # the turn from q_prev to q_target, w >= 0
+    rel = multiply_one(q_target, conjugate(q_prev))  # the turn from q_prev to q_target, w >= 0
     sin_half = math.sqrt(float(rel[:3] @ rel[:3]))
     angle = 2.0 * math.atan2(sin_half, float(rel[3]))
     if angle <= max_angle:
         return q_target, np.asarray(omega, dtype=np.float64)
     axis = rel[:3] / sin_half
     # a turn of less than 180 deg from q_prev: on q_prev's side of the double cover
-    q = multiply(from_rotation_vector(axis * max_angle), q_prev)
+    q = multiply_one(from_rotation_vector_one(axis * max_angle), q_prev)
     return q, axis * (max_angle / dt)
 
 
@@ -148,7 +148,7 @@ class OrientationPlan:
         a = self.params[3:6]
         r = h * self.r0 + a * np.array(rest[:3])
         rd = hv * self.r0 + a * np.array(rest[3:])
-        return multiply(from_rotation_vector(r), self.params[6:10]), left_jacobian(r) @ rd
+        return multiply_one(from_rotation_vector_one(r), self.params[6:10]), left_jacobian(r) @ rd
 
     def command(
         self,
@@ -167,7 +167,7 @@ class OrientationPlan:
         ``dt`` (s)."""
         q_plan, w_plan = self.target(time)
         turn = self.params[10:14]
-        q = multiply(turn, q_plan)
-        omega = rotate(turn, w_plan) if moving else np.zeros(3)
+        q = multiply_one(turn, q_plan)
+        omega = rotate_one(turn, w_plan) if moving else np.zeros(3)
         omega[2] += yaw_rate
         return bounded_turn(np.asarray(q_prev, dtype=np.float64), q, omega, max_angle, dt)

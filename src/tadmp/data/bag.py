@@ -36,7 +36,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from tadmp.core.quaternion import UNIT_TOLERANCE, first_non_unit
+from tadmp.core.rotation import UNIT_TOLERANCE, first_non_unit
 from tadmp.data.demonstration import MIN_SAMPLES, Demonstration
 from tadmp.data.log import MODES, POSE_COLUMNS, ExecutionLog
 from tadmp.data.streams import align_to

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from tadmp._files import atomic_write
 from tadmp._validation import as_stiffness
-from tadmp.core.quaternion import UNIT_TOLERANCE, first_non_unit
+from tadmp.core.rotation import UNIT_TOLERANCE, first_non_unit
 from tadmp.data.demonstration import DEFAULT_STAGES, MIN_SAMPLES, Demonstration
 from tadmp.errors import DataError, TadmpWarning
 

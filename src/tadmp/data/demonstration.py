@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import as_stiffness
-from tadmp.core.quaternion import UNIT_TOLERANCE, continuous, first_non_unit
+from tadmp.core.rotation import UNIT_TOLERANCE, continuous, first_non_unit
 from tadmp.core.segments import StageInterval, intervals_from_labels
 from tadmp.core.signal import smooth_derivatives
 from tadmp.errors import DataError
@@ -72,8 +72,8 @@ class Demonstration:
     orientation : ndarray, shape (n, 4), optional
         The TCP's orientation, unit quaternions x, y, z, w (scalar last, as in ROS), in the frame
         of ``position``. Stored normalised and sign-continuous (``q`` and ``-q`` are one rotation;
-        :func:`tadmp.core.quaternion.continuous`); a quaternion off unit norm by more than
-        :data:`~tadmp.core.quaternion.UNIT_TOLERANCE` is a :class:`DataError`.
+        :func:`tadmp.core.rotation.continuous`); a quaternion off unit norm by more than
+        :data:`~tadmp.core.rotation.UNIT_TOLERANCE` is a :class:`DataError`.
     torque : ndarray, shape (n, 3), optional
         The torque (N m) the environment applies about the TCP, in the frame and sign convention
         of ``force``.

@@ -31,9 +31,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import as_float_array
+from tadmp.core.rotation import as_matrix
 from tadmp.errors import ConfigError, DataError
 
-__all__ = ["GRAVITY", "STILL_M", "WRENCH_FRAMES", "SensorModel", "compensate", "quaternion_matrix"]
+__all__ = ["GRAVITY", "STILL_M", "WRENCH_FRAMES", "SensorModel", "compensate"]
 
 FloatArray = NDArray[np.float64]
 
@@ -43,28 +44,6 @@ STILL_M = 5e-4
 """A recording's tare window must hold the tool within this (m) along every axis."""
 WRENCH_FRAMES = ("world", "tool")
 """``world``: the reading is in the world frame. ``tool``: in a sensor frame fixed to the TCP."""
-
-
-def quaternion_matrix(q: FloatArray) -> FloatArray:
-    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4), x, y, z, w (ROS order).
-
-    Each quaternion is normalised first; a zero one is a :class:`DataError`. Tested equal to
-    ``scipy.spatial.transform.Rotation.from_quat(q).as_matrix()``.
-    """
-    q = np.asarray(q, dtype=np.float64)
-    norm = np.linalg.norm(q, axis=-1, keepdims=True)
-    if q.shape[-1:] != (4,) or not np.all(norm > 1e-9):
-        raise DataError(f"quaternions must be (..., 4) x, y, z, w with a non-zero norm, got shape "
-                        f"{q.shape}")  # fmt: skip
-    x, y, z, w = np.moveaxis(q / norm, -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
 
 
 Rows = tuple[tuple[float, float, float], ...]
@@ -142,7 +121,7 @@ class SensorModel:
             set_(self, "bias", as_float_array(self.bias, "bias", (6,)))
         except DataError as exc:
             raise ConfigError(str(exc)) from None
-        set_(self, "_R_ts", quaternion_matrix(self.rotation))
+        set_(self, "_R_ts", as_matrix(self.rotation))
         set_(self, "_weight", self.tool_mass_kg * GRAVITY)
         # for force_one: plain floats
         set_(self, "_weight_z", float(self.tool_mass_kg * GRAVITY[2]))
@@ -170,7 +149,7 @@ class SensorModel:
         if tcp_orientation is None:
             raise DataError("wrench_frame 'tool' needs the TCP's orientation (the pose stream)")
         R_ts: FloatArray = self._R_ts  # type: ignore[attr-defined]
-        return quaternion_matrix(tcp_orientation) @ R_ts
+        return as_matrix(tcp_orientation) @ R_ts
 
     def force(self, force_s: FloatArray, tcp_orientation: FloatArray | None = None) -> FloatArray:
         """``f_env`` (..., 3) (N, world) from the sensor's force (..., 3) (N, sensor frame) at the

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp.core.orientation_plan import PARAMS, OrientationPlan
-from tadmp.core.quaternion import about_z, multiply
+from tadmp.core.rotation import about_z, multiply_one
 from tadmp.errors import DataError
 
 __all__ = ["OrientationCommander"]
@@ -124,7 +124,7 @@ class OrientationCommander:
                 self.yaw += step
                 self.yaw_trace.append((t, self.yaw))
                 if plan is None:
-                    q = multiply(about_z(self.yaw), self.q0)  # type: ignore[arg-type]
+                    q = multiply_one(about_z(self.yaw), self.q0)  # type: ignore[arg-type]
                     self.q_cmd = _frozen(q)
                 else:
                     plan.set_yaw(self.yaw)

@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp.config import NODE, SIM
-from tadmp.core.quaternion import conjugate, from_rotation_vector, multiply
+from tadmp.core.rotation import conjugate, from_rotation_vector_one, multiply_one
 from tadmp.data.wrench import SensorModel
 from tadmp.errors import ConfigError
 from tadmp.ros2.messages import (
@@ -185,7 +185,7 @@ class SimNode(node_class()):  # type: ignore[misc]
                 self._twist = np.zeros(3)
                 self._spin = np.zeros(3)
                 if math.isfinite(n) and abs(n - 1.0) < 1e-2:  # else: hold the orientation
-                    self._q_set = multiply(q / n, self._q_tcp_inv)
+                    self._q_set = multiply_one(q / n, self._q_tcp_inv)
 
     def _on_twist(self, msg: Any) -> None:
         self._first_command()
@@ -216,7 +216,7 @@ class SimNode(node_class()):  # type: ignore[misc]
         q = self._q_set
         if self._spin.any():
             q0 = q if q is not None else np.array([0.0, 0, 0, 1])
-            q = multiply(from_rotation_vector(self._spin * dt), q0)
+            q = multiply_one(from_rotation_vector_one(self._spin * dt), q0)
         return x, q
 
     def _follow(self, t: float) -> tuple[FloatArray, FloatArray | None]:
@@ -252,7 +252,7 @@ class SimNode(node_class()):  # type: ignore[misc]
                 wrist = (
                     seen.orientation if seen.orientation is not None else np.array([0, 0, 0, 1.0])
                 )
-                q = multiply(wrist, self._q)  # the wrist's rotation of the TCP
+                q = multiply_one(wrist, self._q)  # the wrist's rotation of the TCP
                 self._tcp_q = q
                 o = self._Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])
                 self._pub_pose.publish(pose_msg(seen.t, seen.position, o, frame))

@@ -1,4 +1,10 @@
-"""Unit quaternions as tadmp stores them: x, y, z, w (scalar last, as in ROS), arrays (n, 4).
+"""Rotations as tadmp stores them: unit quaternions x, y, z, w (scalar last, as in ROS).
+
+This is the one module of rotation arithmetic; its names follow one rule. A function with a plain
+name takes arrays of any leading shape (``(..., 4)`` quaternions, ``(..., 3)`` rotation vectors)
+and is the reference; its ``_one`` twin takes a single quaternion in plain floats, cheap enough for
+a control tick, and is tested equal to it. The compiled kernels' versions
+(:mod:`tadmp.core.kernels`) are tested equal to the ``_one`` twins.
 
 A recording's orientations come in with two ambiguities that this module removes: ``q`` and
 ``-q`` are one rotation (a driver may flip the sign from one sample to the next), and a stored
@@ -14,18 +20,21 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from tadmp.errors import DataError
+
 __all__ = [
     "UNIT_TOLERANCE",
     "about_z",
+    "as_matrix",
     "conjugate",
     "continuous",
     "first_non_unit",
     "from_rotation_vector",
+    "from_rotation_vector_one",
     "multiply",
-    "product",
-    "rotate",
-    "rotation_vector",
-    "rotation_vector_quaternion",
+    "multiply_one",
+    "rotate_one",
+    "to_rotation_vector",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -59,7 +68,7 @@ def continuous(q: FloatArray) -> FloatArray:
     return out * sign[:, None]
 
 
-def multiply(a: FloatArray, b: FloatArray) -> FloatArray:
+def multiply_one(a: FloatArray, b: FloatArray) -> FloatArray:
     """The Hamilton product ``a * b`` (4,) of two quaternions (4,) (x, y, z, w): the rotation
     ``b`` first, then ``a``. Plain floats: cheap enough for a control tick."""
     ax, ay, az, aw = (float(v) for v in a)
@@ -85,7 +94,7 @@ def about_z(angle: float) -> FloatArray:
     return np.array([0.0, 0.0, math.sin(0.5 * angle), math.cos(0.5 * angle)])
 
 
-def from_rotation_vector(r: FloatArray) -> FloatArray:
+def from_rotation_vector_one(r: FloatArray) -> FloatArray:
     """The rotation by ``|r|`` (rad) about ``r`` (3,), (4,) (x, y, z, w)."""
     x, y, z = (float(v) for v in r)
     angle = math.sqrt(x * x + y * y + z * z)
@@ -95,7 +104,7 @@ def from_rotation_vector(r: FloatArray) -> FloatArray:
     return np.array([s * x, s * y, s * z, math.cos(0.5 * angle)])
 
 
-def rotate(q: FloatArray, v: FloatArray) -> FloatArray:
+def rotate_one(q: FloatArray, v: FloatArray) -> FloatArray:
     """The vector ``v`` (3,) rotated by the unit quaternion ``q`` (4,) (x, y, z, w):
     ``v + 2 w (u x v) + 2 u x (u x v)`` with ``u`` the vector part."""
     ux, uy, uz, w = (float(c) for c in q)
@@ -108,9 +117,9 @@ def rotate(q: FloatArray, v: FloatArray) -> FloatArray:
     ])  # fmt: skip
 
 
-def product(a: FloatArray, b: FloatArray) -> FloatArray:
+def multiply(a: FloatArray, b: FloatArray) -> FloatArray:
     """The Hamilton products ``a * b`` (..., 4) of quaternions (..., 4) (x, y, z, w), broadcast:
-    the vectorised :func:`multiply`."""
+    the vectorised :func:`multiply_one`."""
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
     ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
@@ -123,7 +132,7 @@ def product(a: FloatArray, b: FloatArray) -> FloatArray:
     ], axis=-1)  # fmt: skip
 
 
-def rotation_vector(q: FloatArray) -> FloatArray:
+def to_rotation_vector(q: FloatArray) -> FloatArray:
     """The rotation vectors (..., 3) (rad, at most pi long: the short way) of unit quaternions
     (..., 4) (x, y, z, w); a quaternion and its negative give one vector."""
     q = np.asarray(q, dtype=np.float64)
@@ -135,12 +144,34 @@ def rotation_vector(q: FloatArray) -> FloatArray:
     return np.asarray(q[..., :3] * scale)
 
 
-def rotation_vector_quaternion(r: FloatArray) -> FloatArray:
+def from_rotation_vector(r: FloatArray) -> FloatArray:
     """The unit quaternions (..., 4) (x, y, z, w) of rotation vectors (..., 3) (rad): the
-    vectorised :func:`from_rotation_vector`."""
+    vectorised :func:`from_rotation_vector_one`."""
     r = np.asarray(r, dtype=np.float64)
     angle = np.linalg.norm(r, axis=-1, keepdims=True)
     small = angle < 1e-12
     s = np.where(small, 0.5, np.sin(0.5 * angle) / np.where(small, 1.0, angle))
     q = np.concatenate([s * r, np.cos(0.5 * angle)], axis=-1)
     return np.asarray(q / np.linalg.norm(q, axis=-1, keepdims=True))
+
+
+def as_matrix(q: FloatArray) -> FloatArray:
+    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4), x, y, z, w (ROS order).
+
+    Each quaternion is normalised first; a zero one is a :class:`DataError`. Tested equal to
+    ``scipy.spatial.transform.Rotation.from_quat(q).as_matrix()``.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    norm = np.linalg.norm(q, axis=-1, keepdims=True)
+    if q.shape[-1:] != (4,) or not np.all(norm > 1e-9):
+        raise DataError(f"quaternions must be (..., 4) x, y, z, w with a non-zero norm, got shape "
+                        f"{q.shape}")  # fmt: skip
+    x, y, z, w = np.moveaxis(q / norm, -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
