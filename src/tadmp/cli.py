@@ -559,6 +559,19 @@ _NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d)[\d.eE+\-]*(,\s*[+-]?(\d|\.\d)[\d.eE+\
 """A value that starts with a minus: ``-400,-100,200``, ``-3``, ``-1e-3,0,0``."""
 
 
+def _node_parameters_help() -> str:
+    """The node's parameters for ``tadmp ros2 run --help``, from their declarations."""
+    import textwrap
+
+    from tadmp.ros2.parameters import PARAMETERS
+
+    lines = ["node parameters (docs/ros2.md has the table):"]
+    for p in PARAMETERS:
+        lines += textwrap.wrap(f"{p.name}: {p.describe()}", 88, initial_indent="  ",
+                               subsequent_indent="      ")  # fmt: skip
+    return "\n".join(lines)
+
+
 class _Parser(argparse.ArgumentParser):
     def parse_known_args(  # type: ignore[override]
         self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
@@ -815,11 +828,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="run a model as an rclpy node beside a Cartesian controller",
         description="Subscribe current_pose, current_twist, ft_sensor_wrench; publish "
         "target_frame (pose mode) or target_twist (twist mode), stage and status (JSON); "
-        "services start, stop and tare. Parameters: model_path, goal, workspace, command_mode, "
-        "rate_hz, sensor_timeout_s, resume_timeout_s, autostart, recovery, max_speed, "
-        "force_limit_n, exit_on_finish, sensor_qos, frame_id, wrench_frame, sensor_rotation, "
-        "sensor_offset_m, tool_mass_kg, tool_com_m, tare_on_start, tare_s, still_m.",
-        epilog="example: tadmp ros2 run model.npz --autostart --ros-args -r __ns:=/robot",
+        "services start, stop and tare. Every node parameter is listed below; set one with "
+        "--ros-args -p NAME:=VALUE.",
+        epilog=_node_parameters_help()
+        + "\n\nexample: tadmp ros2 run model.npz --autostart --ros-args -r __ns:=/robot",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("model", type=Path, help="model file from 'tadmp train'")
     p.add_argument(

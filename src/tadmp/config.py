@@ -1,27 +1,34 @@
-"""tadmp's defaults, each stated once.
+"""tadmp's settings, each declared once: its default, type, unit, bounds and help.
 
-Every default that more than one entry point offers lives here, in a frozen dataclass: learning
+Every setting that more than one entry point offers is a field of a frozen dataclass: learning
 (:class:`LearnConfig`), the online loop (:class:`ExecutorConfig`), the simulated set-up
-(:class:`SimConfig`) and the ROS 2 node (:class:`NodeConfig`). :meth:`TaskModel.learn
-<tadmp.model.TaskModel.learn>`, :class:`~tadmp.executor.Executor`, the core estimators, the ``tadmp``
-command, the ROS 2 nodes, :class:`~tadmp.eval.simrun.SimCase` and
-:class:`~tadmp.eval.trials.TrialSpec` read their defaults from the instances :data:`LEARN`,
-:data:`EXECUTOR`, :data:`SIM` and :data:`NODE` instead of restating them; ``tests/test_config.py``
-fails when one of them drifts.
+(:class:`SimConfig`) and the ROS 2 node (:class:`NodeConfig`). Each field is declared with
+:func:`setting`, which carries its help text, unit and bounds; :func:`settings` lists them, and
+the command line's help, the ROS 2 node's parameters and the documentation's parameter tables are
+generated from that list (:func:`markdown_table`). :meth:`TaskModel.learn
+<tadmp.model.TaskModel.learn>`, :class:`~tadmp.executor.Executor`, the core estimators, the
+``tadmp`` command, the ROS 2 nodes and the simulated cases read their defaults from the instances
+:data:`LEARN`, :data:`EXECUTOR`, :data:`SIM` and :data:`NODE`; ``tests/test_config.py`` fails when
+one of them drifts.
 
-A configuration can also be built and handed over whole::
+A configuration can be built and handed over whole::
 
     cfg = LearnConfig(n_basis=100, persistence=1, force_margin=None)   # the paper's detector
-    model = TaskModel.learn(demo, **cfg.kwargs())
+    model = TaskModel.learn(demo, config=cfg)
+    ex = Executor(model, config=ExecutorConfig(force_limit_n=40.0), max_recoveries=1)
 
-This module imports nothing of tadmp, so every layer may read it (like :mod:`tadmp.errors`).
+This module imports nothing of tadmp but its errors, so every layer may read it.
 The recovery strategies own their parameters (:class:`~tadmp.core.recovery.SpiralSearch`).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+import dataclasses
+import math
+from dataclasses import asdict, dataclass, field
 from typing import Any
+
+from tadmp.errors import ConfigError
 
 __all__ = [
     "EXECUTOR",
@@ -31,8 +38,104 @@ __all__ = [
     "ExecutorConfig",
     "LearnConfig",
     "NodeConfig",
+    "Setting",
     "SimConfig",
+    "check",
+    "markdown_table",
+    "setting",
+    "settings",
 ]
+
+
+def setting(
+    default: Any,
+    help: str,
+    *,
+    unit: str = "",
+    positive: bool = False,
+    choices: tuple[str, ...] = (),
+) -> Any:
+    """A config field: ``default`` and what :class:`Setting` tells of it. ``positive``: only
+    values > 0 are valid (``None`` too, where the default is ``None``); ``choices``: the valid
+    strings."""
+    meta = {"help": help, "unit": unit, "positive": positive, "choices": tuple(choices)}
+    if isinstance(default, (list, dict)):
+        raise TypeError("a setting's default must be immutable (a tuple)")
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One declared setting, as the help texts and tables show it."""
+
+    name: str
+    default: Any
+    type: str
+    """``bool``, ``int``, ``float``, ``str``, ``float | None``, ``tuple[float, ...]``, ..."""
+    unit: str
+    help: str
+    positive: bool
+    choices: tuple[str, ...]
+
+    def default_text(self) -> str:
+        """The default as the tables print it."""
+        d = self.default
+        if d is None:
+            return "none"
+        if isinstance(d, bool):
+            return str(d).lower()
+        if isinstance(d, tuple):
+            return "[" + ", ".join(f"{v:g}" for v in d) + "]" if d else "[]"
+        if isinstance(d, float):
+            return f"{d:g}"
+        return str(d) if d != "" else '""'
+
+    def describe(self) -> str:
+        """The help text with its unit, choices and default (for ``--help``)."""
+        unit = f", {self.unit}" if self.unit else ""
+        choices = f"; one of {', '.join(self.choices)}" if self.choices else ""
+        return f"{self.help}{choices} (default {self.default_text()}{unit})"
+
+
+def settings(config: type | object) -> tuple[Setting, ...]:
+    """Every setting of a config class (or instance), in declaration order."""
+    cls = config if isinstance(config, type) else type(config)
+    out = []
+    for f in dataclasses.fields(cls):
+        m = f.metadata
+        out.append(Setting(f.name, f.default, str(f.type), m.get("unit", ""), m.get("help", ""),
+                           bool(m.get("positive", False)), tuple(m.get("choices", ()))))  # fmt: skip
+    return tuple(out)
+
+
+def check(config: object, what: str = "settings") -> None:
+    """Refuse (:class:`~tadmp.errors.ConfigError`) the values of ``config`` that break their
+    declared bounds, naming each with its value and the valid ones; ``what`` they are called in
+    the message (``parameters`` for the ROS 2 node)."""
+    bad: list[str] = []
+    wrong: list[str] = []
+    for s in settings(config):
+        value = getattr(config, s.name)
+        if s.positive and value is not None:
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+            if not (ok and math.isfinite(float(value)) and value > 0):
+                bad.append(f"{s.name} = {value}")
+        if s.choices and value not in s.choices:
+            wrong.append(f"{s.name} must be one of {list(s.choices)}, got {value!r}")
+    if wrong:
+        raise ConfigError("; ".join(wrong))
+    if bad:
+        raise ConfigError(f"these {what} must be positive: {', '.join(bad)}")
+
+
+def markdown_table(rows: tuple[Setting, ...] | list[Setting]) -> str:
+    """Settings as the Markdown table of the documentation: name, default, unit, what it does."""
+    lines = ["| name | default | unit | what it does |", "|---|---|---|---|"]
+    for s in rows:
+        text = s.help + (f" One of: {', '.join(f'`{c}`' for c in s.choices)}." if s.choices else "")
+        text = text.replace("|", "\\|")
+        lines.append(f"| `{s.name}` | `{s.default_text()}` | {s.unit or '-'} | {text} |")
+    return "\n".join(lines)
 
 
 class _Kwargs:
@@ -43,112 +146,140 @@ class _Kwargs:
 
 @dataclass(frozen=True)
 class LearnConfig(_Kwargs):
-    """How :meth:`TaskModel.learn <tadmp.model.TaskModel.learn>` fits the three parts.
+    """How :meth:`TaskModel.learn <tadmp.model.TaskModel.learn>` fits the three parts (the DMP,
+    paper eqs. 1-3; the QDA stage classifier; the failure detector, eqs. 4-5)."""
 
-    Attributes
-    ----------
-    n_basis, alpha, scaled_forcing
-        The DMP (paper eq. 1-3): basis functions per axis, the gain ``alpha`` (``beta = alpha/4``),
-        and whether the forcing term scales with ``g - y0``.
-    reg_param, temporal_filter, phases
-        The QDA stage classifier: covariance regularisation, the forward filter over stages, and
-        the Gaussians per stage (one per ``1/phases`` of its duration; the paper: 1).
-    n_sigma, noise_floor_n, min_sigma_d, statistics, shrinkage, transition_tolerant
-        The failure detector (paper eq. 4-5): the threshold ``mean + n_sigma * std`` of the
-        demonstrated distances (the paper's 6 sigma), the force noise floor (N) added to each
-        stage covariance (and ``noise_floor_nm``, N m, the torque's for a detector on the
-        wrench), the smallest std of the distance, per-stage or pooled statistics,
-        covariance shrinkage, and tolerance of the stage at a stage change.
-    persistence, force_margin, sustained_s
-        tadmp's additions to the paper's detector: consecutive samples over the threshold that
-        make a failure (the paper: 1), the multiple of the demonstration's largest ``|F|`` a
-        failure must also exceed (``None``: the distance alone, the paper), and how long (s) the
-        distance alone must stay over the threshold to make a failure under the margin
-        (``None``: never).
-    held_out_statistics
-        With several demonstrations, the detector's ``mu_d`` and ``sigma_d`` are at least those
-        of each demonstration's distances under the Gaussians of the others (leave one out).
-    recovery_strategy
-        Name of the recovery strategy (:data:`tadmp.core.recovery.STRATEGIES`).
-    """
-
-    n_basis: int = 200
-    alpha: float = 48.0
-    scaled_forcing: bool = False
-    reg_param: float = 0.01
-    temporal_filter: bool = False
-    phases: int = 3
-    n_sigma: float = 6.0
-    noise_floor_n: float = 1.0
-    noise_floor_nm: float = 0.05
-    min_sigma_d: float = 1.0
-    statistics: str = "per_stage"
-    shrinkage: float = 0.0
-    transition_tolerant: bool = True
-    persistence: int = 10
-    force_margin: float | None = 1.25
-    sustained_s: float | None = 2.0
-    held_out_statistics: bool = True
-    recovery_strategy: str = "spiral"
+    n_basis: int = setting(200, "DMP basis functions per axis", positive=True)
+    alpha: float = setting(48.0, "DMP gain alpha (beta = alpha / 4)", positive=True)
+    scaled_forcing: bool = setting(False, "the forcing term scales with g - y0 (the paper: no)")
+    reg_param: float = setting(0.01, "QDA covariance regularisation")
+    temporal_filter: bool = setting(False, "forward-filter the stage posterior (left-to-right "
+                                           "stages with a dwell prior)")  # fmt: skip
+    phases: int = setting(3, "Gaussians per stage, one per 1/phases of its duration (the "
+                             "paper: 1)", positive=True)  # fmt: skip
+    n_sigma: float = setting(6.0, "failure threshold mu_d + n_sigma sigma_d of the demonstrated "
+                                  "distances (the paper: 6)", positive=True)  # fmt: skip
+    noise_floor_n: float = setting(1.0, "force noise floor added to each stage covariance",
+                                   unit="N")  # fmt: skip
+    noise_floor_nm: float = setting(0.05, "torque noise floor of a detector on the wrench",
+                                    unit="N m")  # fmt: skip
+    min_sigma_d: float = setting(1.0, "smallest std of the distance", positive=True)
+    statistics: str = setting("per_stage", "distance statistics per stage or pooled",
+                              choices=("per_stage", "pooled"))  # fmt: skip
+    shrinkage: float = setting(0.0, "covariance shrinkage of the force Gaussians (0-1)")
+    transition_tolerant: bool = setting(True, "at a stage change, judge the force under the "
+                                              "neighbouring stage too")  # fmt: skip
+    persistence: int = setting(10, "consecutive samples over the threshold that make a failure "
+                                   "(the paper: 1)", positive=True)  # fmt: skip
+    force_margin: float | None = setting(1.25, "a failure must also push harder than this many "
+                                               "times the demonstration's largest |F| (none: the "
+                                               "distance alone, the paper)", positive=True)  # fmt: skip
+    sustained_s: float | None = setting(2.0, "with the force margin, the distance alone over its "
+                                             "threshold this long is a failure too (none: off)",
+                                        unit="s", positive=True)  # fmt: skip
+    held_out_statistics: bool = setting(True, "with several demonstrations, mu_d and sigma_d are "
+                                              "at least those of each one under the others' "
+                                              "Gaussians")  # fmt: skip
+    recovery_strategy: str = setting("spiral", "the model's recovery strategy",
+                                     choices=("spiral", "rotational"))  # fmt: skip
 
 
 @dataclass(frozen=True)
 class ExecutorConfig(_Kwargs):
-    """How :class:`~tadmp.executor.Executor` runs a model online; the Executor documents each."""
+    """How :class:`~tadmp.executor.Executor` runs a model online."""
 
-    tau: float = 1.0
-    recovery: bool = True
-    sensor_timeout_s: float = 0.02
-    resume_timeout_s: float = 0.5
-    force_limit_n: float = 60.0
-    max_speed: float = 0.1
-    goal_tolerance_m: float = 1e-3
-    lateral_tolerance_m: float = 3e-3
-    done_speed: float = 5e-3
-    settle_s: float = 5.0
-    retract_m: float = 0.02
-    retract_speed: float = 0.01
-    max_recoveries: int = 3
-    grace_s: float = 0.5
-    goal_ramp_s: float | None = None
-    strategy: str = "auto"
-    max_angular_speed: float = 1.0
-    follow_orientation: bool = True
+    tau: float = setting(1.0, "temporal scale of the DMP (2: half speed)", positive=True)
+    recovery: bool = setting(True, "run the recovery strategy on a detected failure (false: "
+                                   "report it and go on)")  # fmt: skip
+    sensor_timeout_s: float = setting(0.02, "longest gap between valid samples ridden out; "
+                                            "longer holds position", unit="s", positive=True)  # fmt: skip
+    resume_timeout_s: float = setting(0.5, "a stall shorter than this resumes where it held; "
+                                           "longer ends sensor_timeout", unit="s",
+                                      positive=True)  # fmt: skip
+    force_limit_n: float = setting(60.0, "|F| over this aborts (force_limit) and retracts",
+                                   unit="N", positive=True)  # fmt: skip
+    max_speed: float = setting(0.1, "bound on the setpoint speed", unit="m/s", positive=True)
+    goal_tolerance_m: float = setting(1e-3, "done: depth within this of the goal", unit="m",
+                                      positive=True)  # fmt: skip
+    lateral_tolerance_m: float = setting(3e-3, "done: lateral position within this of the goal",
+                                         unit="m", positive=True)  # fmt: skip
+    done_speed: float = setting(5e-3, "done: the tool at rest, under this speed", unit="m/s",
+                                positive=True)  # fmt: skip
+    settle_s: float = setting(5.0, "time after the motion ends to reach the goal before "
+                                   "goal_not_reached", unit="s")  # fmt: skip
+    retract_m: float = setting(0.02, "how far to back off along +z after an abort that retracts",
+                               unit="m")  # fmt: skip
+    retract_speed: float = setting(0.01, "how fast to back off", unit="m/s", positive=True)
+    max_recoveries: int = setting(3, "failures beyond this many recoveries abort "
+                                     "(repeated_failure)")  # fmt: skip
+    grace_s: float = setting(0.5, "after a search found the hole, failures are not acted on "
+                                  "for this long", unit="s")  # fmt: skip
+    goal_ramp_s: float | None = setting(None, "the replay's frame moves from the start's offset "
+                                              "to the goal's over this time (none: 80 % of the "
+                                              "first stage; 0: the paper's goal adaptation)",
+                                        unit="s")  # fmt: skip
+    strategy: str = setting("auto", "the recovery rule: auto (the rotational search when the "
+                                    "failure's sample has a torque, else the model's), model, "
+                                    "or a strategy's name",
+                            choices=("auto", "model", "spiral", "rotational"))  # fmt: skip
+    max_angular_speed: float = setting(1.0, "bound on the commanded orientation's rate",
+                                       unit="rad/s", positive=True)  # fmt: skip
+    follow_orientation: bool = setting(True, "command the learnt orientation (false: hold the "
+                                             "first observed)")  # fmt: skip
 
 
 @dataclass(frozen=True)
 class SimConfig(_Kwargs):
-    """The simulated set-up (MuJoCo): sliding friction, force and torque sensor noise (N and N m,
-    std), noise seed,
-    and the physics and publishing rate (Hz)."""
+    """The simulated set-up (MuJoCo)."""
 
-    friction: float = 0.3
-    noise_n: float = 0.05
-    torque_noise_nm: float = 0.003
-    seed: int = 1
-    rate_hz: float = 1000.0
+    friction: float = setting(0.3, "sliding friction of peg and fixture", positive=True)
+    noise_n: float = setting(0.05, "force sensor noise (std)", unit="N")
+    torque_noise_nm: float = setting(0.003, "torque sensor noise (std)", unit="N m")
+    seed: int = setting(1, "noise seed")
+    rate_hz: float = setting(1000.0, "physics and publishing rate", unit="Hz", positive=True)
 
 
 @dataclass(frozen=True)
 class NodeConfig(_Kwargs):
-    """The ROS 2 node around the executor (:mod:`tadmp.ros2.node`): the command topic (``pose``
-    or ``twist``), the control rate (Hz), the sensor subscriptions' QoS (``reliable`` or
-    ``best_effort``), the ticks behind its rate and latency statistics, the wrench's frame
-    (``world`` or ``tool``, :mod:`tadmp.data.wrench`), the window of the tare and the start check
-    (s), how far (m) the tool may move during it and still count as standing still, whether
-    the wrench's torque (about the TCP) goes to the executor, and the velocity controller's
-    command timeout (s: a twist older than this stops the controller's setpoint). The executor's
-    parameters come from :data:`EXECUTOR`."""
+    """The ROS 2 node around the executor (:mod:`tadmp.ros2.node`); its parameters are these
+    and the executor settings named in :data:`tadmp.ros2.parameters.EXECUTOR_PARAMETERS`."""
 
-    command_mode: str = "pose"
-    rate_hz: float = 1000.0
-    sensor_qos: str = "reliable"
-    stats_window: int = 4096
-    wrench_frame: str = "world"
-    tare_s: float = 0.2
-    still_m: float = 5e-4
-    use_torque: bool = False
-    twist_timeout_s: float = 0.05
+    model_path: str = setting("", "the model file (tadmp ros2 run MODEL sets it)")
+    goal: tuple[float, ...] = setting((), "goal x, y, z of this execution (empty: the model's)",
+                                      unit="m")  # fmt: skip
+    workspace: tuple[float, ...] = setting((), "allowed setpoints: x, y, z lower then upper "
+                                               "bound (empty: none)", unit="m")  # fmt: skip
+    command_mode: str = setting("pose", "the command topic: target_frame (pose) or target_twist "
+                                        "(twist)", choices=("pose", "twist"))  # fmt: skip
+    rate_hz: float = setting(1000.0, "control rate", unit="Hz", positive=True)
+    autostart: bool = setting(False, "start at the first samples, without the start service")
+    exit_on_finish: bool = setting(False, "end the node when the execution is done or aborted")
+    frame_id: str = setting("", "the commands' frame_id (empty: the incoming pose's)")
+    sensor_qos: str = setting("reliable", "the sensor subscriptions' QoS",
+                              choices=("reliable", "best_effort"))  # fmt: skip
+    stats_window: int = setting(4096, "ticks behind the rate and latency statistics",
+                                positive=True)  # fmt: skip
+    wrench_frame: str = setting("world", "the wrench's frame: world, or a sensor frame on the "
+                                         "tool", choices=("world", "tool"))  # fmt: skip
+    sensor_rotation: tuple[float, ...] = setting((0.0, 0.0, 0.0, 1.0), "the sensor frame's "
+                                                 "orientation in the TCP frame, x, y, z, w")  # fmt: skip
+    sensor_offset_m: tuple[float, ...] = setting((0.0, 0.0, 0.0), "the sensor origin in the TCP "
+                                                 "frame: the torque is moved to the TCP",
+                                                 unit="m")  # fmt: skip
+    tool_mass_kg: float = setting(0.0, "mass below the sensor, compensated", unit="kg")
+    tool_com_m: tuple[float, ...] = setting((0.0, 0.0, 0.0), "its centre of mass in the sensor "
+                                            "frame", unit="m")  # fmt: skip
+    tare_on_start: bool | None = setting(None, "tare the wrench while still before starting "
+                                               "(none: with the tool frame)")  # fmt: skip
+    tare_s: float = setting(0.2, "the tare's and the start check's window", unit="s",
+                            positive=True)  # fmt: skip
+    still_m: float = setting(5e-4, "how far the tool may move in that window and still count "
+                                   "as standing still", unit="m", positive=True)  # fmt: skip
+    use_torque: bool = setting(False, "hand the wrench's torque (about the TCP) to the executor "
+                                      "(on by itself when the model needs it)")  # fmt: skip
+    twist_timeout_s: float = setting(0.05, "the velocity controller's command timeout: a twist "
+                                           "older than this stops its setpoint", unit="s",
+                                     positive=True)  # fmt: skip
 
 
 LEARN = LearnConfig()

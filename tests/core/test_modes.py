@@ -115,5 +115,5 @@ def test_the_architecture_page_prints_the_table_as_it_is():
     from tadmp.core.modes import markdown_table
 
     page = (Path(__file__).parents[2] / "docs" / "architecture.md").read_text()
-    start = page.index("checks it -->\n") + len("checks it -->\n")
-    assert page[start : page.index("\n<!-- end of the table -->")] == markdown_table()
+    start = page.index("<!-- generated: mode-table -->\n") + len("<!-- generated: mode-table -->\n")
+    assert page[start : page.index("\n<!-- end generated -->", start)] == markdown_table()

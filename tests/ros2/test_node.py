@@ -22,6 +22,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 from tadmp.config import EXECUTOR, NODE  # noqa: E402
 from tadmp.errors import ConfigError, ModelFileError  # noqa: E402
 from tadmp.executor import Command  # noqa: E402
+from tadmp.ros2 import parameters  # noqa: E402
 from tadmp.ros2.messages import pose_msg, twist_msg, wrench_msg  # noqa: E402
 from tadmp.ros2.node import ExecutorNode  # noqa: E402
 
@@ -133,11 +134,18 @@ def test_start_stop_services_and_a_fresh_execution(make_node, sim_model):
 
 def test_parameter_defaults_are_the_configs(make_node):
     node = make_node()
-    for name, value in {**NODE.kwargs(), "recovery": EXECUTOR.recovery,
-                        "max_speed": EXECUTOR.max_speed, "force_limit_n": EXECUTOR.force_limit_n,
-                        "sensor_timeout_s": EXECUTOR.sensor_timeout_s,
-                        "resume_timeout_s": EXECUTOR.resume_timeout_s}.items():  # fmt: skip
-        assert node.get_parameter(name).value == value, name
+    declared = set(node.get_parameters_by_prefix("")) - {"use_sim_time"}
+    assert declared == set(parameters.names())  # exactly the declared ones, no more
+    for p in parameters.PARAMETERS:
+        value = node.get_parameter(p.name).value
+        want = parameters.default(p)
+        if p.name == "tare_on_start":
+            want = NODE.wrench_frame == "tool"
+        if want == []:
+            assert value is None or list(value) == [], p.name
+        else:
+            assert (list(value) if p.type.startswith("tuple") else value) == want, p.name
+    assert node.node_config == dataclasses.replace(NODE, tare_on_start=False)
     feed(node, np.zeros(3), 1.0, 5)
     assert trigger(node._srv_start).success
     ex = node.execution  # every executor default the node does not set is the config's too

@@ -51,6 +51,7 @@ timeout) first lets the queued messages in.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -61,11 +62,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import as_vector3
-from tadmp.config import EXECUTOR, NODE
+from tadmp.config import EXECUTOR, ExecutorConfig, NodeConfig, check, settings
 from tadmp.data.wrench import SensorModel
 from tadmp.errors import ConfigError, DataError
 from tadmp.executor import Executor
 from tadmp.model import TaskModel
+from tadmp.ros2 import parameters
 from tadmp.ros2.messages import (
     node_class,
     pose_msg,
@@ -83,7 +85,8 @@ __all__ = ["COMMAND_MODES", "ExecutorNode"]
 
 FloatArray = NDArray[np.float64]
 
-COMMAND_MODES = ("pose", "twist")
+COMMAND_MODES = next(s.choices for s in settings(NodeConfig) if s.name == "command_mode")
+NODE_FIELDS = frozenset(f.name for f in dataclasses.fields(NodeConfig))
 GAP_FACTOR = 3.0
 """A wrench interval this many times the stream's median interval is a gap in the stream."""
 TWIST_TIME_CONSTANT_S = 0.01
@@ -131,51 +134,34 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self._clock = self.get_clock()
         self.scheduling = _scheduling()
         from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
-        from rclpy.parameter import Parameter
         from std_msgs.msg import String
         from std_srvs.srv import Trigger
 
         self._String = String
-        par = self.declare_parameter
-        model_path = str(par("model_path", "").value)
-        goal = par("goal", Parameter.Type.DOUBLE_ARRAY).value
-        workspace = par("workspace", Parameter.Type.DOUBLE_ARRAY).value
-        self.command_mode = str(par("command_mode", NODE.command_mode).value)
-        self.rate_hz = float(par("rate_hz", NODE.rate_hz).value)
-        self.sensor_timeout_s = float(par("sensor_timeout_s", EXECUTOR.sensor_timeout_s).value)
-        self.resume_timeout_s = float(par("resume_timeout_s", EXECUTOR.resume_timeout_s).value)
-        self.twist_timeout_s = float(par("twist_timeout_s", NODE.twist_timeout_s).value)
-        self.autostart = bool(par("autostart", False).value)
-        self.recovery = bool(par("recovery", EXECUTOR.recovery).value)
-        self.max_speed = float(par("max_speed", EXECUTOR.max_speed).value)
-        self.force_limit_n = float(par("force_limit_n", EXECUTOR.force_limit_n).value)
-        self.exit_on_finish = bool(par("exit_on_finish", False).value)
-        self.frame_id = str(par("frame_id", "").value)
-        wrench_frame = str(par("wrench_frame", NODE.wrench_frame).value)
+        node, executor = self._declare_parameters()
+        self.node_config = node
+        """The node's settings, as its parameters gave them (:class:`~tadmp.config.NodeConfig`)."""
+        self.executor_config = executor
+        """The executor's, the defaults but for :data:`~tadmp.ros2.parameters.EXECUTOR_PARAMETERS`."""
+        model_path, goal, workspace = node.model_path, node.goal, node.workspace
+        self.command_mode, self.rate_hz = node.command_mode, node.rate_hz
+        self.sensor_timeout_s = executor.sensor_timeout_s
+        self.resume_timeout_s = executor.resume_timeout_s
+        self.twist_timeout_s = node.twist_timeout_s
+        self.autostart, self.exit_on_finish = node.autostart, node.exit_on_finish
+        self.recovery, self.strategy = executor.recovery, executor.strategy
+        self.max_speed, self.force_limit_n = executor.max_speed, executor.force_limit_n
+        self.frame_id = node.frame_id
         self.sensor = SensorModel(
-            frame=wrench_frame,
-            rotation=np.array(par("sensor_rotation", [0.0, 0.0, 0.0, 1.0]).value),
-            offset_m=np.array(par("sensor_offset_m", [0.0, 0.0, 0.0]).value),
-            tool_mass_kg=float(par("tool_mass_kg", 0.0).value),
-            tool_com_m=np.array(par("tool_com_m", [0.0, 0.0, 0.0]).value),
-        )
-        self.tare_on_start = bool(par("tare_on_start", wrench_frame == "tool").value)
-        self.tare_s = float(par("tare_s", NODE.tare_s).value)
-        self.still_m = float(par("still_m", NODE.still_m).value)
-        self.use_torque = bool(par("use_torque", NODE.use_torque).value)
-        self.strategy = str(par("strategy", EXECUTOR.strategy).value)
-        qos = sensor_qos(str(par("sensor_qos", NODE.sensor_qos).value))
-        # ticks behind the rate and latency statistics
-        self.stats_window = int(par("stats_window", NODE.stats_window).value)
-        if self.command_mode not in COMMAND_MODES:
-            raise ConfigError(
-                f"command_mode must be one of {list(COMMAND_MODES)}, got {self.command_mode!r}"
-            )
-        positive = {"rate_hz": self.rate_hz, "sensor_timeout_s": self.sensor_timeout_s,
-                    "tare_s": self.tare_s, "twist_timeout_s": self.twist_timeout_s}  # fmt: skip
-        bad = [f"{k} = {v}" for k, v in positive.items() if not v > 0]  # NaN too
-        if bad:
-            raise ConfigError(f"these parameters must be positive: {', '.join(bad)}")
+            frame=node.wrench_frame, rotation=np.array(node.sensor_rotation),
+            offset_m=np.array(node.sensor_offset_m), tool_mass_kg=node.tool_mass_kg,
+            tool_com_m=np.array(node.tool_com_m),
+        )  # fmt: skip
+        self.tare_on_start = bool(node.tare_on_start)
+        self.tare_s, self.still_m = node.tare_s, node.still_m
+        self.use_torque = node.use_torque
+        qos = sensor_qos(node.sensor_qos)
+        self.stats_window = node.stats_window  # ticks behind the rate and latency statistics
         if self.resume_timeout_s < self.sensor_timeout_s:
             raise ConfigError(f"resume_timeout_s ({self.resume_timeout_s} s) must be at least "
                               f"sensor_timeout_s ({self.sensor_timeout_s} s)")  # fmt: skip
@@ -205,7 +191,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self.running = False
         # an executor built once here loads the compiled tick (about 0.4 s): a start inside a
         # wrench callback then takes well under a millisecond instead of holding the streams off
-        Executor(model, goal=self.goal, log=False, strategy=self.strategy)
+        Executor(model, goal=self.goal, config=self.executor_config, log=False)
 
         self._pos: FloatArray | None = None
         self._orientation: Any = None
@@ -265,6 +251,33 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self.message = "waiting for the start service" if not self.autostart else "starting"
         if self.autostart:
             self.start()
+
+    def _declare_parameters(self) -> tuple[NodeConfig, ExecutorConfig]:
+        """Declare every parameter of :data:`tadmp.ros2.parameters.PARAMETERS` (its help as the
+        description) and read them into the node's and the executor's settings, checked against
+        their declared bounds."""
+        from rcl_interfaces.msg import ParameterDescriptor
+        from rclpy.parameter import Parameter
+
+        values: dict[str, Any] = {}
+        for p in parameters.PARAMETERS:
+            value = parameters.default(p)
+            if p.name == "tare_on_start":  # default: with a sensor frame on the tool
+                value = values["wrench_frame"] == "tool"
+            descriptor = ParameterDescriptor(description=p.describe())
+            if value == []:  # an empty array has no type of its own
+                value = getattr(Parameter.Type, parameters.ros_type(p))
+            got = self.declare_parameter(p.name, value, descriptor).value
+            if parameters.ros_type(p) == "DOUBLE_ARRAY":  # rclpy gives an array.array, or None
+                got = tuple(float(v) for v in (got if got is not None else ()))
+            values[p.name] = got
+        node = NodeConfig(**{k: v for k, v in values.items() if k in NODE_FIELDS})
+        executor = dataclasses.replace(
+            EXECUTOR, **{k: values[k] for k in parameters.EXECUTOR_PARAMETERS}
+        )
+        check(node, what="parameters")
+        check(executor, what="parameters")
+        return node, executor
 
     def _guarded(self, callback: Any) -> Any:
         """``callback`` such that an exception in it is logged with its traceback and stops the
@@ -329,11 +342,8 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             self.get_logger().error(self.message)
             self.publish_status()
             return False, self.message
-        self.execution = Executor(
-            self.model, goal=self.goal, recovery=self.recovery, sensor_timeout_s=self.sensor_timeout_s,
-            resume_timeout_s=self.resume_timeout_s, force_limit_n=self.force_limit_n,
-            max_speed=self.max_speed, workspace=self.workspace, log=False, strategy=self.strategy,
-        )  # fmt: skip
+        self.execution = Executor(self.model, goal=self.goal, config=self.executor_config,
+                                  workspace=self.workspace, log=False)  # fmt: skip
         self.running = True
         self.ticks = 0
         self.gaps = 0
