@@ -10,10 +10,12 @@ of date (``tests/test_docs.py`` runs it so).
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 MARK = re.compile(r"(<!-- generated: (?P<name>[\w.-]+) -->\n)(?P<body>.*?)(<!-- end generated -->)",
@@ -41,7 +43,111 @@ def _modes() -> str:
     return markdown_table()
 
 
+RESULTS = ROOT / "docs" / "results"
+"""The JSON the results come from: ``demo.json`` (``tadmp demo``'s ``summary.json``),
+``evaluate.json`` (the full ``tadmp evaluate``'s ``metrics.json``), ``hiro_roc.json``
+(``python benchmarks/detector_roc_hiro.py``)."""
+
+
+def _json(name: str) -> dict[str, Any]:
+    with open(RESULTS / name, encoding="utf-8") as fh:
+        out: dict[str, Any] = json.load(fh)
+    return out
+
+
+def _demo_table() -> str:
+    from tadmp.eval.markdown import table
+    from tadmp.eval.showcase import SUMMARY_COLUMNS, summary_row
+
+    runs = _json("demo.json")["runs"]
+    return "\n".join(table(SUMMARY_COLUMNS, [summary_row(n, s) for n, s in runs.items()]))
+
+
+_DETECTORS = (("tadmp", "tadmp (default)"), ("distance", "tadmp, no force margin"),
+              ("paper", "the paper's rule"), ("force", "force threshold"),
+              ("hmm", "HMM log-likelihood"))  # fmt: skip
+
+
+def _mean(a: dict[str, Any], key: str, fmt: str) -> str:
+    v = a.get(key)
+    if not isinstance(v, dict) or v.get("mean") is None:
+        return "-"
+    return f"{v['mean']:{fmt}} ({v['min']:{fmt}}-{v['max']:{fmt}})"
+
+
+def _headline() -> str:
+    from tadmp.eval.markdown import table
+
+    m = _json("evaluate.json")
+    rows = [[r["quantity"], r["paper"], r["ours"]] for r in m["summary"]
+            if "demonstrations" in r["quantity"]]  # fmt: skip
+    a = m["across_demonstrations"]
+    rows.append([
+        "failure detection in simulation, ROC AUC: tadmp / a force threshold", "-",
+        f"{_mean(a, 'auc_tadmp', '.3f')} / {_mean(a, 'auc_force', '.3f')}; median delay "
+        f"{_mean(a, 'delay_median_s_tadmp', '.2f')} s / {_mean(a, 'delay_median_s_force', '.2f')}"
+        " s: every simulated failure pushes harder than any demonstration, so a threshold sees "
+        "it too, and sooner",
+    ])  # fmt: skip
+    return "\n".join(table(["quantity", "paper", "tadmp"], rows))
+
+
+def _evaluate_page() -> str:
+    from tadmp.eval.markdown import table
+
+    m = _json("evaluate.json")
+    a = m["across_demonstrations"]
+    n = a["n_demonstrations"]
+    L = [f"From `tadmp evaluate --out DIR` ({m['n_trials']} simulated trials over {n} "
+         f"demonstrations, each with its own model; `{'quick' if m['quick'] else 'full'}` run).",
+         "", "### Against the paper", ""]  # fmt: skip
+    L += table(["quantity", "paper", "tadmp", "how measured"],
+               [[r["quantity"], r["paper"], r["ours"], r["how"]] for r in m["summary"]])  # fmt: skip
+    L += ["", f"### Failure detectors on the same runs (mean over the {n} demonstrations, "
+          "their range in brackets)", ""]  # fmt: skip
+    L += table(["detector", "ROC AUC", "median delay [s]"], [
+        [label, _mean(a, f"auc_{key}", ".3f"), _mean(a, f"delay_median_s_{key}", ".2f")]
+        for key, label in _DETECTORS
+    ])  # fmt: skip
+    L += ["", "Every simulated failure class (lateral offset, grasp yaw) pushes the force far "
+          "above anything demonstrated: here the stage-aware detector adds nothing over a plain "
+          "force threshold, which flags sooner."]  # fmt: skip
+    return "\n".join(L)
+
+
+def _hiro_page() -> str:
+    from statistics import median
+
+    from tadmp.eval.markdown import table
+
+    h = _json("hiro_roc.json")
+    folds = len(h["trained_on"])
+    L = [f"From `python benchmarks/detector_roc_hiro.py`: {h['n_successes']} real successes and "
+         f"{h['n_failures']} failures of the HIRO snap assembly; leave one out over the "
+         f"{folds} successes that show every stage (a model from one success judges the other "
+         "successes and the failures). AUC per fold and of the pooled run scores; false alarms "
+         "and failures flagged at each detector's default threshold, over all folds.", ""]  # fmt: skip
+    rows = []
+    for name, r in h["summary"].items():
+        auc = r["auc_per_fold"]
+        delay = r.get("delay_default_s") or []
+        rows.append([name, f"{min(auc):.3f}-{max(auc):.3f}", f"{r['auc_pooled']:.3f}",
+                     r["false_alarms_default"], r["failures_flagged_default"],
+                     f"{median(delay):.2f}" if delay else "-"])  # fmt: skip
+    L += table(["detector", "AUC per fold", "AUC pooled", "false alarms (successes)",
+                "failures flagged", "median delay [s]"], rows)  # fmt: skip
+    L += ["", "The failures were recorded in another year and at another speed than the "
+          "successes, so a detector can separate them by timing alone: this comparison cannot "
+          "yet show what a stage-aware detector adds. Without its force margin tadmp's distance "
+          "threshold does not carry over from one success to the next."]  # fmt: skip
+    return "\n".join(L)
+
+
 PARTS: dict[str, Callable[[], str]] = {
+    "demo-table": _demo_table,
+    "headline": _headline,
+    "results-evaluate": _evaluate_page,
+    "results-hiro": _hiro_page,
     "ros2-parameters": _ros2,
     "learn-settings": _config("LearnConfig"),
     "executor-settings": _config("ExecutorConfig"),

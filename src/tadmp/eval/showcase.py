@@ -21,7 +21,7 @@ from tadmp.model import TaskModel
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
 
-__all__ = ["DEMO_RUNS", "run_showcase"]
+__all__ = ["DEMO_RUNS", "SUMMARY_COLUMNS", "run_showcase", "summary_row"]
 
 DEMO_RUNS: tuple[tuple[str, str, SimCase], ...] = (
     ("nominal", "nominal goal, peg centred in the gripper", SimCase()),
@@ -37,10 +37,10 @@ DEMO_RUNS: tuple[tuple[str, str, SimCase], ...] = (
 
 SUMMARY_COLUMNS = ("run", "success", "status", "depth [mm]", "failure detected", "recovery",
                    "stage accuracy", "max force [N]", "duration [s]")  # fmt: skip
-"""The columns of ``summary.md``'s table, one per cell of :func:`_row`."""
+"""The columns of ``summary.md``'s table, one per cell of :func:`summary_row`."""
 
 
-def _row(name: str, s: dict[str, Any]) -> list[str]:
+def summary_row(name: str, s: dict[str, Any]) -> list[str]:
     rec = s["recovery"]
     det = f"{s['detection_time_s']:.2f} s" if s["failure_detected"] else "no"
     turned = f", yaw {rec['yaw_deg']:+.1f} deg" if rec.get("yaw_deg") else ""
@@ -125,7 +125,7 @@ def _write_summary(out: Path, record: dict[str, Any]) -> None:
         "",
         "![demonstration](demonstration.png)",
         "",
-        *table(SUMMARY_COLUMNS, [_row(name, s) for name, s in record["runs"].items()]),
+        *table(SUMMARY_COLUMNS, [summary_row(name, s) for name, s in record["runs"].items()]),
     ]
     lines += ["", "What happened, in the executor's words:", ""]
     for name, s in record["runs"].items():
