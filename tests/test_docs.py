@@ -5,7 +5,6 @@ import sys
 from pathlib import Path
 
 from markdown_tables import tables
-
 from tadmp.cli import build_parser
 from tadmp.config import ExecutorConfig, LearnConfig, settings
 from tadmp.ros2.parameters import PARAMETERS

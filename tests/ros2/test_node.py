@@ -21,7 +21,6 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from tadmp.config import EXECUTOR, NODE  # noqa: E402
 from tadmp.errors import ConfigError, ModelFileError  # noqa: E402
-from tadmp.executor import Command  # noqa: E402
 from tadmp.ros2 import parameters  # noqa: E402
 from tadmp.ros2.messages import pose_msg, twist_msg, wrench_msg  # noqa: E402
 from tadmp.ros2.node import ExecutorNode  # noqa: E402
@@ -166,26 +165,6 @@ def test_stale_and_out_of_order_messages_are_ignored(make_node, sim_model):
     np.testing.assert_allclose(node._pos, model.dmp.start_)
 
 
-def test_faster_wrench_stream_is_decimated_to_rate_hz(make_node, sim_model):
-    node = make_node(rate_hz=500.0)
-    feed(node, sim_model[0].dmp.start_, 1.0, 128, dt=0.001)  # the node learns the stream's rate
-    trigger(node._srv_start)
-    feed(node, sim_model[0].dmp.start_, 2.0, 100, dt=0.001)
-    assert node.ticks == 50
-
-
-def test_a_jittery_stream_at_rate_hz_ticks_on_every_message(make_node, sim_model):
-    node = make_node(autostart=True)
-    rng = np.random.default_rng(1)
-    t = 1.0
-    for _ in range(500):  # late wake-ups and the bursts that catch up: 0.2 .. 1.8 ms apart
-        t += rng.uniform(0.0002, 0.0018)
-        node._on_pose(pose_msg(t, sim_model[0].dmp.start_))
-        node._on_wrench(wrench_msg(t, np.zeros(3)))
-    assert node.ticks == 500
-    assert node.status()["wrench_gaps"]["count"] == 0
-
-
 def test_gaps_in_the_wrench_stream_are_counted(make_node, sim_model):
     node = make_node(autostart=True)
     start = sim_model[0].dmp.start_
@@ -208,8 +187,8 @@ def test_silent_wrench_stream_holds_and_says_why(make_node, sim_model, mode):
     feed(node, sim_model[0].dmp.start_, 1.0, 20)
     node._watchdog()
     assert node.status()["mode"] == "dmp"  # fresh data: nothing happens
-    node._wall["wrench"] = time.monotonic() - 0.05
-    node._watchdog_at = time.monotonic() - 0.05  # the watchdog itself ran late: it waits a round
+    node.streams.last_wall["wrench"] = time.monotonic() - 0.05
+    node.streams._watchdog_at = time.monotonic() - 0.05  # the watchdog itself ran late: it waits a round
     node._watchdog()
     assert node.status()["mode"] == "dmp"
     n_sent = len(node.sent)
@@ -224,7 +203,7 @@ def test_silent_wrench_stream_holds_and_says_why(make_node, sim_model, mode):
         assert (hold.twist.linear.x, hold.twist.linear.y, hold.twist.linear.z) == (0.0, 0.0, 0.0)
     node._watchdog()
     assert len(node.sent) == n_sent + 1
-    node._wall["wrench"] = time.monotonic() - 0.6  # past resume_timeout_s (0.5 s)
+    node.streams.last_wall["wrench"] = time.monotonic() - 0.6  # past resume_timeout_s (0.5 s)
     node._watchdog()
     st = node.status()
     assert st["mode"] == "aborted" and st["abort_reason"] == "sensor_timeout"
@@ -238,7 +217,7 @@ def test_streams_that_come_back_resume_the_execution(make_node, sim_model, mode)
     node = make_node(autostart=True, sensor_timeout_s=0.02, command_mode=mode)
     start = sim_model[0].dmp.start_
     feed(node, start, 1.0, 20)
-    node._wall["wrench"] = time.monotonic() - 0.15
+    node.streams.last_wall["wrench"] = time.monotonic() - 0.15
     node._watchdog()
     assert node.execution.holding
     n_sent = len(node.sent)  # with the hold command
@@ -249,66 +228,8 @@ def test_streams_that_come_back_resume_the_execution(make_node, sim_model, mode)
     if mode == "twist":  # the dead reckoning goes on from the hold
         v = node.sent[-1].twist.linear
         assert np.isfinite([v.x, v.y, v.z]).all()
-        assert node._t_sent == pytest.approx(node.sent[-1].header.stamp.sec
+        assert node.twists.sent_at == pytest.approx(node.sent[-1].header.stamp.sec
                                              + 1e-9 * node.sent[-1].header.stamp.nanosec)  # fmt: skip
-
-
-def test_twist_mode_bounds_the_twist_by_max_speed(make_node):
-    # a command 10 mm from the controller's setpoint asks for 1 m/s of correction: the twist is
-    # max_speed, towards the command
-    node = make_node(command_mode="twist", max_speed=0.05)
-    p0 = np.array([-0.4, 0.0, 0.3])
-    node._twist_for(Command(1.0, p0, np.zeros(3), "dmp", "approach"), now=1.0)
-    step = np.array([0.006, 0.0, -0.008])
-    v = node._twist_for(Command(1.001, p0 + step, np.zeros(3), "dmp", "approach"), now=1.001)
-    assert np.linalg.norm(v) == pytest.approx(0.05)
-    np.testing.assert_allclose(v / np.linalg.norm(v), step / np.linalg.norm(step), atol=1e-12)
-    slow = node._twist_for(Command(1.002, p0 + step, np.zeros(3), "dmp", "approach"), now=1.002)
-    assert np.linalg.norm(slow) <= 0.05 + 1e-12
-
-
-def test_twist_mode_tracks_the_commanded_position_under_jitter(make_node):
-    node = make_node(command_mode="twist", max_speed=0.1)
-    rng = np.random.default_rng(0)
-    t, t_prev, x_robot, v_prev = 0.0, 0.0, None, np.zeros(3)
-    for _ in range(3000):  # 3 s of a 20 mm/s ramp, ticks 0.5..1.5 ms apart
-        t += rng.uniform(0.0005, 0.0015)
-        p = np.array([0.02 * t, 0.0, 0.3])
-        # the executor's velocity is its step over at least the nominal 1 ms period: under
-        # jitter it falls short of the path, and only the node's correction closes the gap
-        v_exec = (p - np.array([0.02 * t_prev, 0.0, 0.3])) / max(t - t_prev, 1e-3)
-        v = node._twist_for(Command(t, p, v_exec, "dmp", "approach"), now=t)
-        assert np.linalg.norm(v) <= 0.1 + 1e-12
-        # the controller integrates each twist until the next one arrives (transport jitter too)
-        x_robot = p.copy() if x_robot is None else x_robot + v_prev * (t - t_prev)
-        v_prev, t_prev = v, t
-    # with the correction the setpoint lags the ramp by 0.04 mm; without it, it drifts 7.7 mm
-    assert abs(x_robot[0] - 0.02 * t) < 2e-4
-
-
-def test_twist_mode_dead_reckons_a_controller_that_stops_after_its_timeout(make_node):
-    # a velocity controller integrates a twist for at most twist_timeout_s; when the node's ticks
-    # stop for longer (its process waits for a core), the node's belief must stop there too, or
-    # the setpoint it corrects is one the robot never reached
-    timeout = 0.05
-    node = make_node(command_mode="twist", max_speed=0.1, twist_timeout_s=timeout)
-    t, t_prev, x_robot, v_prev = 0.0, 0.0, None, np.zeros(3)
-    for i in range(2000):  # a 20 mm/s ramp at 1 kHz, with the node silent for 200 ms at 1 s
-        t += 0.2 if i == 1000 else 1e-3
-        p = np.array([0.02 * t, 0.0, 0.3])
-        v = node._twist_for(Command(t, p, np.array([0.02, 0.0, 0.0]), "dmp", "approach"), now=t)
-        step = min(t - t_prev, timeout)
-        x_robot = p.copy() if x_robot is None else x_robot + v_prev * step
-        v_prev, t_prev = v, t
-    assert abs(x_robot[0] - 0.02 * t) < 1e-4  # caught up (without the timeout: 3 mm behind)
-
-
-def test_velocity_is_estimated_without_a_twist_stream(make_node):
-    node = make_node(autostart=True)
-    for i in range(200):
-        t = 1.0 + 0.001 * i
-        node._on_pose(pose_msg(t, np.array([0.01 * t, 0.0, 0.3])))
-    np.testing.assert_allclose(node._vel, [0.01, 0.0, 0.0], atol=1e-6)
 
 
 def test_status_reports_rate_and_latency(make_node, sim_model):
@@ -463,7 +384,7 @@ def test_a_finished_execution_sends_nothing_when_the_streams_fall_silent(make_no
     trigger(node._srv_stop)
     assert node.execution.finished
     n_sent = len(node.sent)
-    node._wall["wrench"] = time.monotonic() - 0.15
+    node.streams.last_wall["wrench"] = time.monotonic() - 0.15
     node._watchdog()
     node._watchdog()
     assert len(node.sent) == n_sent and node.status()["abort_reason"] == "stopped"

@@ -39,7 +39,7 @@ not yet seen ``tare_s`` of data, the start waits for it.
 The wrench stream is the clock: each wrench message (at most ``rate_hz`` of them a second) is one
 executor tick with the latest pose and twist, so a command leaves as soon as the force that caused
 it arrives. Messages whose stamp is not newer than the last one of their stream are ignored and
-counted. Intervals between wrench stamps of more than ``GAP_FACTOR`` times the stream's median
+counted. Intervals between wrench stamps of more than :data:`~tadmp.ros2.parts.GAP_FACTOR` times the stream's median
 interval are counted as gaps (messages the robot sent late, or that this node lost when its
 process was held off the cores); the status gives their number and the longest. A watchdog
 holds position when the wrench or pose stream is silent longer than ``sensor_timeout_s``
@@ -53,7 +53,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import os
 import time
 from typing import Any
@@ -64,7 +63,7 @@ from numpy.typing import NDArray
 from tadmp._validation import as_vector3
 from tadmp.config import EXECUTOR, ExecutorConfig, NodeConfig, check, settings
 from tadmp.data.wrench import SensorModel
-from tadmp.errors import ConfigError, DataError
+from tadmp.errors import ConfigError
 from tadmp.executor import Executor
 from tadmp.model import TaskModel
 from tadmp.ros2 import parameters
@@ -74,11 +73,11 @@ from tadmp.ros2.messages import (
     position_of,
     sensor_qos,
     stamp_s,
-    twist_applied_s,
     twist_msg,
     vector_of,
 )
-from tadmp.ros2.window import StreamWindow, WindowSamples
+from tadmp.ros2.parts import StartGate, StreamMonitor, TwistCommander, VelocityEstimator
+from tadmp.ros2.window import StreamWindow
 from tadmp.types import Command, Observation
 
 __all__ = ["COMMAND_MODES", "ExecutorNode"]
@@ -87,10 +86,6 @@ FloatArray = NDArray[np.float64]
 
 COMMAND_MODES = next(s.choices for s in settings(NodeConfig) if s.name == "command_mode")
 NODE_FIELDS = frozenset(f.name for f in dataclasses.fields(NodeConfig))
-GAP_FACTOR = 3.0
-"""A wrench interval this many times the stream's median interval is a gap in the stream."""
-TWIST_TIME_CONSTANT_S = 0.01
-"""Time constant (s) of the twist mode's correction towards the commanded position."""
 
 
 def _scheduling() -> str:
@@ -205,24 +200,13 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self.errors = 0
         """Exceptions raised in this node's callbacks (each logged, and each stops a running
         execution)."""
-        self._vel = np.zeros(3)
-        self._ang: FloatArray | None = None  # the twist's angular velocity, once one arrives
-        self._twist_wall = -math.inf
-        self._t = {"pose": -math.inf, "twist": -math.inf, "wrench": -math.inf}
-        self._wall = {"pose": -math.inf, "wrench": -math.inf}
-        self.ignored = {"pose": 0, "twist": 0, "wrench": 0}
-        self._wrench_dt = np.full(64, 1.0 / self.rate_hz)  # recent wrench intervals (s)
-        self._n_wrench = 0
-        self._every = 1
-        self._period = 1.0 / self.rate_hz  # the stream's median interval (s)
-        self._t_last_wrench = -math.inf
-        self.gaps = 0
-        self.longest_gap_s = 0.0
+        self.streams = StreamMonitor(self.rate_hz, self.sensor_timeout_s, time.monotonic())
+        """The input streams' health (:class:`~tadmp.ros2.parts.StreamMonitor`)."""
+        self.velocity = VelocityEstimator(self.sensor_timeout_s)
+        self.twists = TwistCommander(self.max_speed, self.twist_timeout_s)
+        self.gate = StartGate(model, self.tare_s, self.still_m, self.tare_on_start)
         self._hold_orientation: Any = None
         self._last_cmd: Command | None = None
-        self._x_sent: FloatArray | None = None
-        self._v_sent = np.zeros(3)
-        self._t_sent = 0.0
         self._last_said: tuple[str, str, str] = ("", "", "")
         self.ticks = 0
         self._lat = np.zeros(max(2, self.stats_window))
@@ -246,7 +230,6 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         self.create_service(Trigger, "stop", guard(self._srv_stop))
         self.create_service(Trigger, "tare", guard(self._srv_tare))
         self.create_timer(0.1, guard(self.publish_status))
-        self._watchdog_at = time.monotonic()
         self.create_timer(min(0.005, self.sensor_timeout_s / 2), guard(self._watchdog))
         self.message = "waiting for the start service" if not self.autostart else "starting"
         if self.autostart:
@@ -315,26 +298,15 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         if self._busy():
             return False, "an execution is already running"
         window = self._window.last(self.tare_s)
-        if window.span_s < 0.9 * self.tare_s:
+        if not self.gate.long_enough(window):
             self._pending_start = True
             self._idle = True
             self.message = (f"starting once {self.tare_s:.1f} s of current_pose and "
                             "ft_sensor_wrench has arrived")  # fmt: skip
             return True, self.message
         self._pending_start = False
-        refusal = self._tare(window) if self.tare_on_start else None
-        if refusal is None:
-            q = self._orientations(window)
-            force = self.sensor.force(window.force, q)
-            f = force.mean(axis=0)
-            tq = None
-            if self.model.detector.wrench:
-                tq = self.sensor.torque(window.force, window.torque, q).mean(axis=0)
-            refusal = self.model.free_space_check(f, tq)
-        if refusal is None and "angular_velocity" in self.model.features and self._ang is None:
-            refusal = ("the model's stage features use the angular velocity, and no current_twist "
-                       "has arrived: publish the TCP's twist (with its angular part) or train "
-                       "with the paper's features")  # fmt: skip
+        sensor, refusal = self.gate.check(self.sensor, window, self.velocity.angular is not None)
+        self._take(sensor)
         if refusal is not None:
             self.refusals += 1
             self._idle = True
@@ -346,40 +318,27 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
                                   workspace=self.workspace, log=False)  # fmt: skip
         self.running = True
         self.ticks = 0
-        self.gaps = 0
-        self.longest_gap_s = 0.0
+        self.streams.restart()
         self.finished_at = None
-        self._x_sent = None
+        self.twists.reset()
         self._held = False
         self._idle = False
         self.message = "started: waiting for current_pose and ft_sensor_wrench"
         self.publish_status()
         return True, "started"
 
-    def _orientations(self, window: WindowSamples) -> FloatArray | None:
-        return window.orientation if self.sensor.frame == "tool" else None
-
-    def _tare(self, window: WindowSamples) -> str | None:
-        """Estimate the wrench's bias from ``window`` (the robot standing still in free space);
-        the reason it cannot, or ``None``."""
-        if window.span_s < 0.9 * self.tare_s:
-            return (f"the tare needs {self.tare_s:.1f} s of current_pose and ft_sensor_wrench, "
-                    f"got {window.span_s:.2f} s")  # fmt: skip
-        if window.motion_m > self.still_m:
-            return (f"the robot moved {1e3 * window.motion_m:.1f} mm during the {self.tare_s:.1f} s "
-                    f"tare (limit {1e3 * self.still_m:.1f} mm): it must stand still in free space")  # fmt: skip
-        try:
-            self.sensor = self.sensor.tare(window.force, window.torque, self._orientations(window))
-        except DataError as exc:
-            return f"the tare failed: {exc}"
-        self.get_logger().info(f"tared: bias {_rounded(self.sensor.bias)} (N, N m)")
-        return None
+    def _take(self, sensor: SensorModel) -> None:
+        """The sensor after a tare (a new one: say so) or as it was."""
+        if sensor is not self.sensor:
+            self.get_logger().info(f"tared: bias {_rounded(sensor.bias)} (N, N m)")
+        self.sensor = sensor
 
     def tare(self) -> tuple[bool, str]:
         """Estimate the wrench's bias now from the last ``tare_s`` (the ``tare`` service)."""
         if self._busy():
             return False, "an execution is running: the tare needs the robot still in free space"
-        refusal = self._tare(self._window.last(self.tare_s))
+        sensor, refusal = self.gate.tare(self.sensor, self._window.last(self.tare_s))
+        self._take(sensor)
         if refusal is not None:
             return False, refusal
         b = self.sensor.bias
@@ -423,43 +382,32 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         return self._now_ns() * 1e-9
 
     # ---------------------------------------------------------- callbacks
-    def _fresh(self, stream: str, t: float) -> bool:
-        if not t > self._t[stream]:
-            self.ignored[stream] += 1
-            return False
-        self._t[stream] = t
-        return True
-
     def _on_pose(self, msg: Any) -> None:
         t = stamp_s(msg)
-        t_prev, p_prev = self._t["pose"], self._pos
-        if not self._fresh("pose", t):
+        t_prev, p_prev = self.streams.last_stamp["pose"], self._pos
+        if not self.streams.fresh("pose", t):
             return
-        self._wall["pose"] = time.monotonic()
+        wall = time.monotonic()
+        self.streams.arrived("pose", wall)
         self._pos = position_of(msg)
         o = self._orientation = msg.pose.orientation
         self._q = (o.x, o.y, o.z, o.w)
         self._pose_frame = msg.header.frame_id
-        if p_prev is not None and time.monotonic() - self._twist_wall > self.sensor_timeout_s:
-            # no twist stream: first-order filtered finite difference (time constant 10 ms)
-            dt = t - t_prev
-            if 0 < dt < 0.1:
-                a = dt / (dt + 0.01)
-                self._vel = (1 - a) * self._vel + a * (self._pos - p_prev) / dt
+        self.velocity.on_pose(t_prev, p_prev, t, self._pos, wall)
 
     def _on_twist(self, msg: Any) -> None:
-        if self._fresh("twist", stamp_s(msg)):
-            self._twist_wall = time.monotonic()
-            self._vel = vector_of(msg.twist.linear)
-            self._ang = vector_of(msg.twist.angular)
+        if self.streams.fresh("twist", stamp_s(msg)):
+            self.velocity.on_twist(vector_of(msg.twist.linear), vector_of(msg.twist.angular),
+                                   time.monotonic())  # fmt: skip
 
     def _on_wrench(self, msg: Any) -> None:
         received = self._now()
         t = stamp_s(msg)
-        if not self._fresh("wrench", t):
+        streams = self.streams
+        if not streams.fresh("wrench", t):
             return
-        self._wall["wrench"] = time.monotonic()
-        tick = self._track_wrench_stream(t)
+        streams.arrived("wrench", time.monotonic())
+        tick = streams.wrench_tick(t, self.running and self.ticks > 0)
         if self._pos is None:
             return
         w = msg.wrench
@@ -478,7 +426,8 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         tq = None
         if self.use_torque:
             tq = self.sensor.torque_one((w.torque.x, w.torque.y, w.torque.z), q, f)
-        cmd = ex.step(Observation(t, self._pos, self._vel, f, np.array(q), tq, self._ang))
+        vel = self.velocity
+        cmd = ex.step(Observation(t, self._pos, vel.velocity, f, np.array(q), tq, vel.angular))
         self._publish_command(cmd)
         i = self.ticks % self._lat.size
         self._lat[i] = self._now() - t
@@ -494,41 +443,15 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         if ex.finished and self.finished_at is None:
             self.finished_at = time.monotonic()
 
-    def _track_wrench_stream(self, t: float) -> bool:
-        """Learn the wrench stream's median interval from the stamps (of the last 64 messages),
-        count its gaps, and say whether to tick on this message: a stream at about ``rate_hz``
-        ticks on every message (its jitter and bursts do not matter), one at k times ``rate_hz``
-        or more on every k-th."""
-        dt = t - self._t_last_wrench
-        self._t_last_wrench = t
-        if 0 < dt < 1.0:
-            self._wrench_dt[self._n_wrench % self._wrench_dt.size] = dt
-        if self.running and self.ticks > 0 and dt > GAP_FACTOR * self._period:
-            self.gaps += 1
-            self.longest_gap_s = max(self.longest_gap_s, dt)
-        self._n_wrench += 1
-        if self._n_wrench % self._wrench_dt.size == 0:
-            self._period = float(np.median(self._wrench_dt))
-            ratio = 1.0 / (self._period * self.rate_hz)
-            self._every = max(1, int(ratio + 0.25))  # 1.75x rate_hz and up: every 2nd, ...
-        return self._n_wrench % self._every == 0
-
     def _watchdog(self) -> None:
         ex = self.execution
         now = time.monotonic()
-        stalled = now - self._watchdog_at > self.sensor_timeout_s
-        self._watchdog_at = now
         if not self.running or ex is None or ex.finished or self.ticks == 0:
+            self.streams.watchdog_ran(now)
             return
-        if stalled:
-            # this process itself did not run for longer than the timeout (scheduling, a pause):
-            # messages may be waiting in its queue; judge the streams once they have been taken
-            return
-        silent = {k: now - self._wall[k] for k in ("wrench", "pose")}
-        late = [k for k, dt in silent.items() if dt > self.sensor_timeout_s]
-        if late:
-            what = " and ".join(late) + " messages"
-            ex.silent(max(silent[k] for k in late), what)
+        late = self.streams.watchdog(now)
+        if late is not None:
+            ex.silent(*late)
             if (ex.holding or ex.finished) and not self._held:
                 self._held = True
                 self._publish_hold()
@@ -554,7 +477,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             elif self._hold_orientation is not None:
                 m.pose.orientation = self._hold_orientation
         else:
-            v = self._twist_for(cmd, 1e-9 * ns)
+            v = self.twists.twist(cmd.position, cmd.velocity, 1e-9 * ns)
             lin = m.twist.linear
             lin.x, lin.y, lin.z = float(v[0]), float(v[1]), float(v[2])
             w = cmd.angular_velocity
@@ -562,37 +485,6 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
                 ang = m.twist.angular
                 ang.x, ang.y, ang.z = float(w[0]), float(w[1]), float(w[2])
         self._cmd_pub.publish(m)
-
-    def _twist_for(self, cmd: Command, now: float) -> FloatArray:
-        """Twist (m/s) that makes the controller's setpoint follow ``cmd.position``; ``now`` is
-        the message's stamp (s).
-
-        A velocity-mode controller integrates each twist it receives until the next one, or for
-        at most ``twist_timeout_s`` (then it stops). The node integrates the twists it sent the
-        same way, over their stamps (dead reckoning of the controller's setpoint), and adds to the
-        executor's velocity a correction of the difference over ``TWIST_TIME_CONSTANT_S``: without
-        it, jitter between the ticks' stamps and the controller's clock would drift the setpoint.
-        The correction is stable for gaps up to twice the time constant (longer ones stop the
-        execution: ``sensor_timeout``). The result is bounded by ``max_speed``.
-        """
-        if self._x_sent is None:
-            self._x_sent = np.array(cmd.position, dtype=np.float64)
-        else:
-            self._dead_reckon(now)
-        v = cmd.velocity + (cmd.position - self._x_sent) / TWIST_TIME_CONSTANT_S
-        speed = float(np.sqrt(v @ v))
-        if speed > self.max_speed:
-            v = v * (self.max_speed / speed)
-        self._v_sent, self._t_sent = v, now
-        return v
-
-    def _dead_reckon(self, now: float) -> None:
-        """Advance the controller's setpoint as the node believes it (``_x_sent``, m) to ``now``
-        (s, a stamp): the last twist sent, over at most ``twist_timeout_s``."""
-        if self._x_sent is not None:
-            dt = twist_applied_s(now, self._t_sent, self.twist_timeout_s)
-            self._x_sent = self._x_sent + self._v_sent * dt
-        self._t_sent = now
 
     def _publish_hold(self) -> None:
         if self._last_cmd is None:
@@ -607,21 +499,20 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
                 o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
             self._cmd_pub.publish(msg)
         else:
-            self._dead_reckon(now)
-            self._v_sent = np.zeros(3)
+            self.twists.hold(now)
             self._cmd_pub.publish(twist_msg(now, np.zeros(3), frame))
 
     def status(self) -> dict[str, Any]:
         """The status JSON's content: the executor's status, counters, rate and latency."""
         out: dict[str, Any] = {"running": self.running, "command_mode": self.command_mode,
-                               "ticks": self.ticks, "ignored_stale": dict(self.ignored),
+                               "ticks": self.ticks, "ignored_stale": dict(self.streams.ignored),
                                "sensor": {"wrench_frame": self.sensor.frame,
                                           "tool_mass_kg": self.sensor.tool_mass_kg,
                                           "bias": np.round(self.sensor.bias, 4).tolist()},
                                "refusals": self.refusals, "errors": self.errors,
                                "scheduling": self.scheduling,
-                               "wrench_gaps": {"count": self.gaps,
-                                               "longest_ms": 1e3 * self.longest_gap_s}}  # fmt: skip
+                               "wrench_gaps": {"count": self.streams.gaps,
+                                               "longest_ms": 1e3 * self.streams.longest_gap_s}}  # fmt: skip
         ex = self.execution
         if ex is None or self._idle:
             out.update(mode="idle", stage="", abort_reason=None, message=self.message)
