@@ -29,7 +29,7 @@ from hiro_real_data import DEFAULT_DATA, trials  # noqa: E402
 
 from tadmp import TaskModel  # noqa: E402
 from tadmp.data.streams import tare_force  # noqa: E402
-from tadmp.eval.classify import classify_recording  # noqa: E402
+from tadmp.model.classify import classify_recording  # noqa: E402
 
 
 def main() -> None:

@@ -19,7 +19,7 @@ from functools import partial
 import numpy as np
 
 from tadmp import TaskModel
-from tadmp.eval.simrun import SimCase, run_case
+from tadmp.sim.case import SimCase, run_case
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
 

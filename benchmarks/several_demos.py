@@ -17,7 +17,7 @@ import json
 import numpy as np
 
 from tadmp import TaskModel
-from tadmp.eval.classify import classify_recording
+from tadmp.model.classify import classify_recording
 from tadmp.sim.teleop import teleop_demonstration
 
 

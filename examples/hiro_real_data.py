@@ -18,7 +18,7 @@ from tadmp import Demonstration, TaskModel
 from tadmp.core.segments import StageInterval
 from tadmp.data.labels import labels_from_intervals
 from tadmp.data.streams import align_to, tare_force, unwrap_angles
-from tadmp.eval.classify import classify_recording
+from tadmp.model.classify import classify_recording
 
 STAGES = ("approach", "rotation", "insertion", "mating")
 DEFAULT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "hiro"

@@ -6,7 +6,7 @@ Run: python examples/quickstart.py   (needs the sim extra: pip install -e ".[sim
 import numpy as np
 
 from tadmp import TaskModel
-from tadmp.eval.simrun import SimCase, run_case
+from tadmp.sim.case import SimCase, run_case
 from tadmp.sim.teleop import teleop_demonstration
 
 demo = teleop_demonstration(seed=0)  # or tadmp.load_demonstration("demo.csv", labels="l.yaml")

@@ -9,7 +9,7 @@ import numpy as np
 
 from tadmp import TaskModel, load_demonstration, save_demonstration
 from tadmp.data.bag import BagTopics, write_bag
-from tadmp.eval.classify import classify_recording
+from tadmp.model.classify import classify_recording
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
 

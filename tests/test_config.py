@@ -13,10 +13,10 @@ from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
 from tadmp.core.stages import StageClassifier
 from tadmp.errors import ConfigError
-from tadmp.eval.simrun import SimCase
 from tadmp.eval.trials import TrialSpec
 from tadmp.executor import Executor
 from tadmp.model import TaskModel
+from tadmp.sim.case import SimCase
 from tadmp.sim.env import SensorParams
 from tadmp.sim.scene import SceneParams
 

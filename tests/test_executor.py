@@ -692,7 +692,7 @@ def _torque_model(demo, features):
 
 def test_a_model_with_more_features_builds_them_online_as_it_learnt_them(short_demo):
     from tadmp.core.features import angular_velocity
-    from tadmp.eval.classify import classify_recording
+    from tadmp.model.classify import classify_recording
 
     d6, m = _torque_model(short_demo, "all")
     ex = Executor(m)

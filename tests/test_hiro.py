@@ -80,7 +80,7 @@ def test_held_out_statistics_quiet_a_held_out_real_success_and_keep_the_failures
     import warnings
 
     from tadmp.data.streams import tare_force
-    from tadmp.eval.classify import classify_recording
+    from tadmp.model.classify import classify_recording
 
     trials = {k: tare_force(v, 0.5) for k, v in hiro.trials(DATA).items()}
     full = sorted(k for k in trials if k.startswith("success")

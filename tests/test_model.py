@@ -451,7 +451,7 @@ def _demo_6dof_with_torque(demo):
 def test_the_feature_set_is_learnt_stored_and_used_to_classify(demo, tmp_path):
     from fake_robot import K
     from tadmp.core.features import angular_velocity, orientation_error
-    from tadmp.eval.classify import classify_recording
+    from tadmp.model.classify import classify_recording
 
     d6 = _demo_6dof_with_torque(demo)
     model = TaskModel.learn(d6, stiffness=K, features="all")
@@ -500,7 +500,7 @@ def test_a_feature_set_the_recording_cannot_give_is_refused(demo, tmp_path):
 def test_a_detector_on_force_and_torque_is_learnt_stored_and_classifies(demo, tmp_path):
     from fake_robot import K
     from tadmp import ConfigError, DataError
-    from tadmp.eval.classify import classify_recording
+    from tadmp.model.classify import classify_recording
 
     d6 = _demo_6dof_with_torque(demo)
     model = TaskModel.learn(d6, stiffness=K, detector_features="force+torque")
@@ -582,3 +582,11 @@ def test_a_file_that_left_default_keys_out_still_loads(demo, tmp_path):
     assert old.features == model.features and old.rotational_params == {}
     assert old.classifier.phases == 1 and old.detector.sustain == 0
     assert old.to_bytes() == model.to_bytes()
+
+
+def test_the_model_classifies_a_recording_as_classify_recording_does(model, demo):
+    from tadmp.model.classify import classify_recording
+
+    a, b = model.classify(demo), classify_recording(model, demo)
+    np.testing.assert_array_equal(a.posterior, b.posterior)
+    assert a.summary() == b.summary() and a.summary()["accuracy"] > 0.9

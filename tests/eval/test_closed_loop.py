@@ -6,7 +6,7 @@ import pytest
 pytest.importorskip("mujoco")
 
 from tadmp import TaskModel
-from tadmp.eval.simrun import SimCase, run_case
+from tadmp.sim.case import SimCase, run_case
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
 

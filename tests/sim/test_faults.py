@@ -8,8 +8,8 @@ import pytest
 pytest.importorskip("mujoco")
 
 from tadmp.errors import ConfigError
-from tadmp.eval.simrun import SimCase, run_case
 from tadmp.executor import Observation
+from tadmp.sim.case import SimCase, run_case
 from tadmp.sim.faults import FAULT_KINDS, Fault, parse_fault
 
 

@@ -8,7 +8,7 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from tadmp.eval.simrun import SimCase, run_case
+from tadmp.sim.case import SimCase, run_case
 from tadmp.sim.env import PegInHoleEnv, hinge_angles
 from tadmp.sim.scene import SceneParams
 

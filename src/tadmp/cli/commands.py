@@ -94,8 +94,8 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def cmd_classify(args: argparse.Namespace) -> int:
     from tadmp.data.io import load_demonstration
-    from tadmp.eval.classify import classify_recording
     from tadmp.model import TaskModel
+    from tadmp.model.classify import classify_recording
 
     model = TaskModel.load(args.model)
     demo = load_demonstration(args.recording, labels=args.labels, topics=bag_topics(args.topic),
@@ -174,8 +174,8 @@ def cmd_sim_demo(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     if not args.sim:
         raise ConfigError("tadmp run needs --sim (a robot runs the model through 'tadmp ros2 run')")
-    from tadmp.eval.simrun import SimCase, run_case
     from tadmp.model import TaskModel
+    from tadmp.sim.case import SimCase, run_case
 
     model = TaskModel.load(args.model)
     case = SimCase(

@@ -16,8 +16,8 @@ from tadmp.data.io import save_demonstration
 from tadmp.data.labels import write_labels
 from tadmp.eval.figures import demonstration_figure, run_figures
 from tadmp.eval.markdown import table
-from tadmp.eval.simrun import SimCase, run_case
 from tadmp.model import TaskModel
+from tadmp.sim.case import SimCase, run_case
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
 

@@ -68,8 +68,8 @@ def compute_trial(
     Returns the result record and, when ``spec.keep_arrays``, the logged columns of :data:`KEEP`
     (float32). Deterministic: the same model and spec give the same result anywhere.
     """
-    from tadmp.eval.simrun import SimCase, run_case
     from tadmp.model import TaskModel
+    from tadmp.sim.case import SimCase, run_case
 
     task = TaskModel.from_bytes(model, source=f"model of trial {spec.key}")
     goal = None if spec.goal_mm is None else tuple(1e-3 * v for v in spec.goal_mm)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +20,9 @@ from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import ModelFileError
 from tadmp.model.features import detector_input, recording_features
+
+if TYPE_CHECKING:
+    from tadmp.model.classify import Classification
 
 __all__ = ["START_FORCE_FLOOR_N", "TaskModel"]
 
@@ -113,6 +116,14 @@ class TaskModel:
         return learn(cls, demo, config=config, reference=reference, stiffness=stiffness,
                      measured_positions=measured_positions, spiral=spiral, features=features,
                      detector_features=detector_features, **settings)  # fmt: skip
+
+    def classify(self, demo: Demonstration, goal: FloatArray | None = None) -> Classification:
+        """Every sample of a recording classified and judged by the failure detector
+        (:func:`tadmp.model.classify.classify_recording`); ``goal`` (3,) (m) is the recorded
+        execution's, the model's when not given."""
+        from tadmp.model.classify import classify_recording
+
+        return classify_recording(self, demo, goal)
 
     def features_of(self, demo: Demonstration, goal: FloatArray | None = None) -> FloatArray:
         """The classifier's features (n, d) of a recording, relative to ``goal`` (3,) (m; the

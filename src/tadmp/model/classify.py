@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from tadmp.core.segments import accuracy, confusion_matrix, monotone_intervals, transition_errors
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import DataError
-from tadmp.model import TaskModel
+from tadmp.model.record import TaskModel
 
 __all__ = ["Classification", "classify_recording"]
 
