@@ -133,17 +133,18 @@ def test_start_stop_services_and_a_fresh_execution(make_node, sim_model):
 
 def test_parameter_defaults_are_the_configs(make_node):
     node = make_node()
-    declared = set(node.get_parameters_by_prefix("")) - {"use_sim_time"}
+    declared = set(node.get_parameters_by_prefix("")) - {"use_sim_time",
+                                                         "start_type_description_service"}  # rclpy's own
     assert declared == set(parameters.names())  # exactly the declared ones, no more
     for p in parameters.PARAMETERS:
-        value = node.get_parameter(p.name).value
         want = parameters.default(p)
+        if want == []:  # an empty array is declared with its type and no value
+            assert node.get_parameter_or(p.name).value is None, p.name
+            continue
+        value = node.get_parameter(p.name).value
         if p.name == "tare_on_start":
             want = NODE.wrench_frame == "tool"
-        if want == []:
-            assert value is None or list(value) == [], p.name
-        else:
-            assert (list(value) if p.type.startswith("tuple") else value) == want, p.name
+        assert (list(value) if p.type.startswith("tuple") else value) == want, p.name
     assert node.node_config == dataclasses.replace(NODE, tare_on_start=False)
     feed(node, np.zeros(3), 1.0, 5)
     assert trigger(node._srv_start).success

@@ -31,7 +31,6 @@ __all__ = [
     "orientation_command",
     "perceive",
     "warm_up",
-    "write_row",
 ]
 
 try:  # pragma: no cover - depends on the environment
@@ -377,39 +376,11 @@ def warm_up() -> None:
     state[3] = 1.0
     orientation_command(np.zeros((2, 8)), par, 0.0, 1e-3, state, state, -1)
     move_frame(z3, z3, 0.5, 1.0, z3, z3, np.zeros(3), np.zeros(3), np.zeros(3))
-    write_row(np.zeros(1 + 9 + 1 + K + 4 + 6), 0.0, z3, z3, z3, 0, post, 0.0, 1.0, 0.0, 0.0, z3, z3)
     X = np.zeros((2, n))
     log_likelihood_batch(X, np.zeros((n, K * n)), np.zeros(K * n), np.kron(np.eye(K), np.ones((n, 1))),
                          np.zeros(K), True, np.zeros((2, K)))  # fmt: skip
     detect_batch(X[:, :3].copy(), np.zeros(2, dtype=np.int64), np.zeros((K, 3)),
                  np.stack([np.eye(3)] * K), np.ones(K), True, np.zeros(2), np.zeros(2))  # fmt: skip
-
-
-@jit
-def write_row(row, t, p, v, f, k, post, d, thr, failure, mode, cmd, vel):
-    """Fill an ExecutionLog row in its column order (see tadmp.data.log.ExecutionLog); the widths
-    are the arrays' (position axes P, force axes F, stages K)."""
-    P = p.shape[0]
-    F = f.shape[0]
-    K = post.shape[0]
-    row[0] = t
-    for j in range(P):
-        row[1 + j] = p[j]
-        row[1 + P + j] = v[j]
-    for j in range(F):
-        row[1 + 2 * P + j] = f[j]
-    i = 1 + 2 * P + F
-    row[i] = k
-    for j in range(K):
-        row[i + 1 + j] = post[j]
-    i += 1 + K
-    row[i] = d
-    row[i + 1] = thr
-    row[i + 2] = failure
-    row[i + 3] = mode
-    for j in range(P):
-        row[i + 4 + j] = cmd[j]
-        row[i + 4 + P + j] = vel[j]
 
 
 @jit

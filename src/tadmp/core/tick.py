@@ -39,7 +39,6 @@ from tadmp.core.kernels import (
     jit,
     move_frame,
     perceive,
-    write_row,
 )
 from tadmp.core.layout import Layout
 from tadmp.core.modes import HandBack
@@ -62,6 +61,16 @@ DIM_N = LAYOUT.dim("N")  # basis functions
 DIM_NF = LAYOUT.dim("n")  # features (P position + F force + P velocity)
 DIM_P = LAYOUT.dim("P")  # position axes: the DMP's, the observation's, the command's
 DIM_F = LAYOUT.dim("F")  # force axes: the detector's
+# where the execution log's columns start in a row: the log declares them (tadmp.data.log), the
+# executor reads them from its log into these dimensions, the tick writes by them
+LOG_COLUMNS = ("t", "position", "velocity", "force", "stage", "posterior", "distance", "threshold",
+               "failure", "mode", "command_position", "command_velocity")  # fmt: skip
+"""The log columns the fused tick fills: ``at[COL[name]]`` is where ``name`` starts in a row."""
+COL = {name: LAYOUT.dim("col." + name) for name in LOG_COLUMNS}
+COL_T, COL_P, COL_V, COL_F = COL["t"], COL["position"], COL["velocity"], COL["force"]
+COL_K, COL_POST, COL_D, COL_THR = COL["stage"], COL["posterior"], COL["distance"], COL["threshold"]
+COL_FAIL, COL_MODE = COL["failure"], COL["mode"]
+COL_CMD, COL_VEL = COL["command_position"], COL["command_velocity"]
 _C = LAYOUT.vector("C")  # constants of the model and the executor's settings
 _S = LAYOUT.vector("S")  # the online state of one execution
 
@@ -239,8 +248,33 @@ def steady_tick(C, at, S, p, v, f, t, row):
             cmd[j] += delta[j]
             vel[j] = delta[j] / dt_v
     if C[CF_LOG] > 0.0:
-        write_row(row, t, p, v, f, k, post, S[SF_D], S[SF_THR], S[SF_FAIL], S[SF_MODE], cmd, vel)
+        _write_row(row, at, t, p, v, f, k, post, S[SF_D : SF_D + 3], S[SF_MODE], cmd, vel)
     return k
+
+
+@jit
+def _write_row(row, at, t, p, v, f, k, post, dtf, mode, cmd, vel):
+    """Fill an ExecutionLog row where ``at`` says its columns start (:data:`LOG_COLUMNS`);
+    ``dtf`` holds the distance, the threshold and the failure flag."""
+    row[at[COL_T]] = t
+    i, j, m = at[COL_P], at[COL_V], at[COL_CMD]
+    c = at[COL_VEL]
+    for a in range(p.shape[0]):
+        row[i + a] = p[a]
+        row[j + a] = v[a]
+        row[m + a] = cmd[a]
+        row[c + a] = vel[a]
+    i = at[COL_F]
+    for a in range(f.shape[0]):
+        row[i + a] = f[a]
+    row[at[COL_K]] = k
+    i = at[COL_POST]
+    for a in range(post.shape[0]):
+        row[i + a] = post[a]
+    row[at[COL_D]] = dtf[0]
+    row[at[COL_THR]] = dtf[1]
+    row[at[COL_FAIL]] = dtf[2]
+    row[at[COL_MODE]] = mode
 
 
 @jit
@@ -328,9 +362,12 @@ def _spiral_step(C, at, S, p, f, t, target):
     return True
 
 
-def warm_up() -> None:
-    """Compile (or load from the cache) :func:`steady_tick` for the layout the executor uses."""
-    P = LAYOUT.build(K=2, Q=2, N=4, n=9, P=3, F=3)
+def warm_up(columns: dict[str, int], width: int) -> None:
+    """Compile (or load from the cache) :func:`steady_tick` for the layout the executor uses;
+    ``columns`` are where the log's :data:`LOG_COLUMNS` start in a row of ``width`` values (an
+    :class:`~tadmp.data.log.ExecutionLog`'s, for the model's widths)."""
+    P = LAYOUT.build(K=2, Q=2, N=4, n=9, P=3, F=3,
+                     **{"col." + name: columns[name] for name in LOG_COLUMNS})  # fmt: skip
     C, S = P.zeros("C"), P.zeros("S")
     C[CF_PHASES] = 1.0
     C[P.slice("C", "dwell")] = 1.0
@@ -341,4 +378,4 @@ def warm_up() -> None:
     S[SF_T_DMP] = 1.0
     S[SF_T_RAMP] = 1.0
     z3 = np.zeros(3)
-    steady_tick(C, P.at, S, z3, z3, z3, 0.0, np.zeros(1 + 9 + 1 + 2 + 4 + 6))  # the log's row
+    steady_tick(C, P.at, S, z3, z3, z3, 0.0, np.zeros(width))

@@ -36,14 +36,26 @@ class FusedTick:
     constants : mapping
         Every constant of ``C`` by its layout name (a recovery strategy's under
         :data:`tadmp.core.tick.SPIRAL`, through :meth:`strategy_constants`).
+    log_columns : mapping
+        Where each column of the execution log starts in a row (``ExecutionLog.columns``): the
+        tick writes the rows by them.
+    row_width : int
+        The width of a log row.
     """
 
-    def __init__(self, dims: Mapping[str, int], constants: Mapping[str, Any]) -> None:
+    def __init__(
+        self,
+        dims: Mapping[str, int],
+        constants: Mapping[str, Any],
+        log_columns: Mapping[str, slice],
+        row_width: int,
+    ) -> None:
         from tadmp.core import tick
 
-        tick.warm_up()  # compiles every kernel the tick calls (or loads them from the cache)
+        starts = {name: log_columns[name].start for name in tick.LOG_COLUMNS}
+        tick.warm_up(starts, row_width)  # compiles every kernel the tick calls (or the cache's)
         self._tick = tick
-        P = tick.LAYOUT.build(**dims)
+        P = tick.LAYOUT.build(**dims, **{"col." + name: at for name, at in starts.items()})
         C = P.zeros("C")
         for name, value in constants.items():
             C[P.slice("C", name)] = np.ravel(value)

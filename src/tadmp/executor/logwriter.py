@@ -30,8 +30,16 @@ class LogWriter:
     def __init__(self, log: ExecutionLog | None) -> None:
         self.log = log
         self.pose = log is not None and log.pose
-        self.pose_at = log.columns["orientation"].start if self.pose and log is not None else 0
-        """Where the pose columns (:data:`tadmp.data.log.POSE_COLUMNS`) start in a row."""
+        cols = log.columns if self.pose and log is not None else {}
+        none = slice(0, 0)
+        self._q = cols.get("orientation", none)
+        self._torque = cols.get("torque", none)
+        self._q_cmd = cols.get("command_orientation", none)
+        self._w_cmd = cols.get("command_angular_velocity", none)
+        self.measured_at = self._q.start
+        """Where the measured orientation (4,) and torque (3,) start in a row (pose logs)."""
+        self.commanded_at = self._q_cmd.start
+        """Where the commanded orientation (4,) and angular velocity (3,) start in a row."""
 
     def event(self, t: float, kind: str, message: str) -> None:
         if self.log is not None:
@@ -79,11 +87,19 @@ class LogWriter:
     ) -> None:
         """The pose columns of a row: measured orientation (4,) and torque (3,), commanded
         orientation (4,) and angular velocity (3,); NaN where there is none."""
-        i = self.pose_at
-        row[i : i + 4] = math.nan if q is None else q
-        row[i + 4 : i + 7] = math.nan if torque is None else torque
+        row[self._q] = math.nan if q is None else q
+        row[self._torque] = math.nan if torque is None else torque
         if q_cmd is None:
-            row[i + 7 : i + 14] = math.nan
+            row[self._q_cmd] = math.nan
+            row[self._w_cmd] = math.nan
         else:
-            row[i + 7 : i + 11] = q_cmd
-            row[i + 11 : i + 14] = w_cmd
+            row[self._q_cmd] = q_cmd
+            row[self._w_cmd] = w_cmd
+
+    def write_measured(
+        self, row: FloatArray, q: FloatArray | None, torque: FloatArray | None
+    ) -> None:
+        """The measured orientation (4,) and torque (3,) of a pose row (NaN where there is
+        none)."""
+        row[self._q] = math.nan if q is None else q
+        row[self._torque] = math.nan if torque is None else torque

@@ -282,10 +282,8 @@ class Executor:
                     S = fused.S  # type: ignore[union-attr]
                     at = -1
                     if log is not None and writer.pose:  # the kernel logs the command
-                        at = writer.pose_at
-                        row[at : at + 4] = q
-                        row[at + 4 : at + 7] = math.nan if obs.torque is None else obs.torque
-                        at += 7
+                        writer.write_measured(row, q, obs.torque)
+                        at = writer.commanded_at
                     orient.fused_command(S.item(fused.time_at), S.item(fused.dt_at), row, at)  # type: ignore[union-attr]
                 elif log is not None and writer.pose:
                     writer.write_pose(row, q, obs.torque, orient.q_cmd, orient.w_cmd)
@@ -438,10 +436,12 @@ class Executor:
         }  # fmt: skip
         dims = {"K": clf.n_stages_, "Q": clf.n_classes_, "N": self.motion.dmp.centers_.shape[0],
                 "n": clf.n_features_in_, **self.dims}  # fmt: skip
-        self._fused = FusedTick(dims, constants)
+        plain = ExecutionLog(self.model.stage_names, position_dim=self.dims["P"],
+                             force_dim=self.dims["F"])  # fmt: skip
+        self._row = plain.next_row().copy()  # the row when not logging
+        # the executor's columns come first in every log (pose and extra columns after them)
+        self._fused = FusedTick(dims, constants, plain.columns, plain.width)
         self._fused_tick = self._fused.tick
-        self._row = ExecutionLog(self.model.stage_names, position_dim=self.dims["P"],
-                                 force_dim=self.dims["F"]).next_row().copy()  # fmt: skip
 
     def _steady(self) -> bool:
         """The fused tick can take over: following the DMP (not paused, phase not over) or
