@@ -44,6 +44,7 @@ __all__ = [
     "markdown_table",
     "setting",
     "settings",
+    "with_overrides",
 ]
 
 
@@ -126,6 +127,18 @@ def check(config: object, what: str = "settings") -> None:
         raise ConfigError("; ".join(wrong))
     if bad:
         raise ConfigError(f"these {what} must be positive: {', '.join(bad)}")
+
+
+def with_overrides(config: Any, overrides: dict[str, Any], what: str, others: str = "") -> Any:
+    """``config`` with the fields named in ``overrides`` replaced; a name that is no field is a
+    :class:`~tadmp.errors.ConfigError` naming the ``what`` settings and the valid ones (and the
+    ``others`` the entry point takes besides)."""
+    fields = {f.name for f in dataclasses.fields(config)}
+    unknown = sorted(set(overrides) - fields)
+    if unknown:
+        also = f" (and {others})" if others else ""
+        raise ConfigError(f"unknown {what} settings {unknown}; settings: {sorted(fields)}{also}")
+    return dataclasses.replace(config, **overrides)
 
 
 def markdown_table(rows: tuple[Setting, ...] | list[Setting]) -> str:

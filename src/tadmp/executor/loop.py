@@ -15,7 +15,6 @@ compiled search, each tick is one compiled call (:class:`~tadmp.executor.fused.F
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any
@@ -24,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import as_float_array, check_positive
-from tadmp.config import EXECUTOR, ExecutorConfig
+from tadmp.config import EXECUTOR, ExecutorConfig, with_overrides
 from tadmp.core.modes import ABORT_REASONS, HandBack, Mode
 from tadmp.core.orientation_plan import OrientationPlan
 from tadmp.core.recovery import RecoveryStrategy
@@ -45,17 +44,6 @@ __all__ = ["Executor"]
 FloatArray = NDArray[np.float64]
 
 DMP, RECOVERY, DONE, ABORTED = (m.label for m in Mode)
-_SETTINGS = frozenset(f.name for f in dataclasses.fields(ExecutorConfig))
-
-
-def _settings(config: ExecutorConfig | None, overrides: dict[str, Any]) -> ExecutorConfig:
-    """``config`` (default :data:`~tadmp.config.EXECUTOR`) with the keyword ``overrides``."""
-    unknown = sorted(set(overrides) - _SETTINGS)
-    if unknown:
-        raise ConfigError(f"unknown executor settings {unknown}; settings: {sorted(_SETTINGS)} "
-                          "(and goal, workspace, spiral, rotational, goal_orientation, log, "
-                          "log_pose, extra_log_columns, fast)")  # fmt: skip
-    return dataclasses.replace(EXECUTOR if config is None else config, **overrides)
 
 
 class Executor:
@@ -115,7 +103,9 @@ class Executor:
         fast: bool = True,
         **settings: Any,
     ) -> None:
-        cfg = _settings(config, settings)
+        cfg = with_overrides(EXECUTOR if config is None else config, settings, "executor",
+                             "goal, workspace, spiral, rotational, goal_orientation, log, "
+                             "log_pose, extra_log_columns, fast")  # fmt: skip
         self.config = cfg
         """The settings of this execution (:class:`~tadmp.config.ExecutorConfig`)."""
         self.model = model

@@ -7,7 +7,6 @@ samples of all of them.
 
 from __future__ import annotations
 
-import dataclasses
 import warnings
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
@@ -17,7 +16,7 @@ from numpy.typing import NDArray
 
 from tadmp._validation import as_stiffness, check_positive
 from tadmp._version import __version__
-from tadmp.config import LEARN, LearnConfig
+from tadmp.config import LEARN, LearnConfig, with_overrides
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
 from tadmp.core.features import feature_set
@@ -36,17 +35,13 @@ __all__ = ["PRESS_FORCE_N", "PRESS_TIME_S", "learn"]
 
 FloatArray = NDArray[np.float64]
 
-_SETTINGS = frozenset(f.name for f in dataclasses.fields(LearnConfig))
-
 
 def _settings(config: LearnConfig | None, overrides: dict[str, Any]) -> LearnConfig:
     """``config`` (default :data:`~tadmp.config.LEARN`) with the keyword ``overrides``."""
-    unknown = sorted(set(overrides) - _SETTINGS)
-    if unknown:
-        raise ConfigError(f"unknown learning settings {unknown}; settings: {sorted(_SETTINGS)} "
-                          "(and reference, stiffness, measured_positions, spiral, features, "
-                          "detector_features)")  # fmt: skip
-    return dataclasses.replace(LEARN if config is None else config, **overrides)
+    out: LearnConfig = with_overrides(LEARN if config is None else config, overrides, "learning",
+                                      "reference, stiffness, measured_positions, spiral, "
+                                      "features, detector_features")  # fmt: skip
+    return out
 
 
 PRESS_FORCE_N = 2.0
