@@ -121,10 +121,9 @@ class FailureDetector:
         ``mu_d`` and ``sigma_d`` are also taken from the distances of each demonstration under
         the Gaussians of the others (leave one demonstration out), and each is the larger of
         that and the in-sample value: the threshold is set on distances of a demonstration the
-        Gaussians have not seen, so that the variation between demonstrations is not an alarm.
-        In-sample distances are smaller than a new demonstration's: on the real HIRO successes
-        (``benchmarks/hiro_several.py``) the held-out success crossed the in-sample threshold
-        in 2 of 3 folds with the force margin off, and the cross-validated one in 1 of 3.
+        Gaussians have not seen, so that the variation between demonstrations is not an alarm
+        (in-sample distances are smaller than a new demonstration's;
+        ``benchmarks/hiro_several.py`` compares both).
         """
         check_positive(self.n_sigma, "n_sigma")
         check_range(self.noise_floor_n, "noise_floor_n", 0.0, 1e6)

@@ -10,8 +10,7 @@ blocks (:data:`EXTRA_BLOCKS`) add, 3 each:
 
 ``tadmp.TaskModel.learn(features=...)`` takes a set (``"paper"``, ``"paper+torque"``, ``"all"``
 or a sequence of block names); the model stores it and the executor builds the same features
-online. Measured (``python benchmarks/feature_sets.py``): the extra blocks gain at most about a
-point of stage accuracy on HIRO and in simulation, so the paper's set is the default.
+online. The paper's set is the default (``benchmarks/feature_sets.py`` compares the others).
 """
 
 from __future__ import annotations

@@ -165,8 +165,7 @@ class SensorModel:
         q: tuple[float, float, float, float] | None,
     ) -> FloatArray:
         """:meth:`force` for one reading (3,) at one TCP orientation ``q`` (x, y, z, w): the
-        node's per-tick path, a few microseconds (``force`` takes about 40 us for one sample);
-        tested equal to :meth:`force`."""
+        node's per-tick path, in plain floats; tested equal to :meth:`force`."""
         b = self._b3  # type: ignore[attr-defined]
         fx, fy, fz = float(force_s[0]) - b[0], float(force_s[1]) - b[1], float(force_s[2]) - b[2]
         if self.frame == "tool":

@@ -35,9 +35,8 @@ def set_realtime_priority(priority: int) -> None:
     ``priority`` (1-99; 0 leaves the scheduling alone).
 
     Called before rclpy starts, so the middleware's receive threads and the events executor
-    inherit it, as a real-time controller manager runs (ros2_control's at 50). On a loaded
-    machine this is what keeps a 1 kHz loop's latency tail short (``benchmarks/ros2_loop.py
-    --realtime-priority 50``). It needs the permission: root, ``CAP_SYS_NICE`` or an ``rtprio``
+    inherit it, as a real-time controller manager runs (ros2_control's at 50): it keeps a 1 kHz
+    loop's latency tail short on a loaded machine. It needs the permission: root, ``CAP_SYS_NICE`` or an ``rtprio``
     limit (``ulimit -r``); without it a :class:`~tadmp.errors.ConfigError` says so, rather than a
     loop that silently runs without it.
     """

@@ -373,8 +373,8 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         return response
 
     def _now_ns(self) -> int:
-        """The node's clock (ns): the system clock, read directly (0.06 us against rclpy's 3 us
-        for ``now()``), unless ``use_sim_time`` made ROS time active."""
+        """The node's clock (ns): the system clock, read directly (cheaper than rclpy's
+        ``now()``), unless ``use_sim_time`` made ROS time active."""
         clock = self._clock
         return clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
 

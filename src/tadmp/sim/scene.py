@@ -11,8 +11,8 @@ driven by position actuators with gravity compensation: a Cartesian impedance co
 setpoint is the actuator's ``ctrl``. Contact settings come from a feasibility study of this scene:
 ``implicitfast``, elliptic cones, multi-CCD, zero margin, ``solref 0.01 1``,
 ``solimp 0.95 0.99 0.001``. Constraint islands are off: the scene has one moving body, so there is
-one island and the solution is the same bit for bit, and finding it was 4 % of a step in sliding
-contact (``benchmarks/contact_instructions.py``).
+one island and the solution is the same bit for bit without the search for islands
+(``benchmarks/contact_instructions.py`` measures the step).
 """
 
 from __future__ import annotations
