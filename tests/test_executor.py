@@ -101,7 +101,7 @@ def test_sensor_faults_hold_then_abort(model, demo, fault):
             Observation(bad.t + 1e-3, bad.position, bad.velocity, np.array([np.nan, 0, 0]))
         )
         np.testing.assert_array_equal(first.position, held)
-        assert ex.status.mode == "dmp" and "NaN" in ex.status.message  # a hold, not yet an abort
+        assert ex.status.mode == "replay" and "NaN" in ex.status.message  # a hold, not yet an abort
         for i in range(2, 40):
             out = ex.step(
                 Observation(bad.t + i * 1e-3, bad.position, bad.velocity, np.full(3, np.nan))
@@ -125,11 +125,11 @@ def test_a_stall_holds_then_resumes_where_it_held(model, demo, fast):
     for gap in (0.01, 0.05, 0.149):  # the adapter's watchdog while nothing arrives
         ex.silent(gap, "wrench messages")
     time_before = ex.dmp.time  # silent() took the state back from the compiled tick
-    assert ex.status.mode == "dmp" and ex.status.message.startswith("no wrench messages for 50 ms")
+    assert ex.status.mode == "replay" and ex.status.message.startswith("no wrench messages for 50 ms")
     assert [e.kind for e in ex.log.events] == ["hold"]  # said once
     robot.t += 0.149  # the robot held the last command meanwhile: 150 ms between samples
     out = ex.step(robot.observe())
-    assert ex.status.mode == "dmp" and ex.status.stalls == 1
+    assert ex.status.mode == "replay" and ex.status.stalls == 1
     assert ex.status.message == "resumed after a 150 ms gap in the sensor data (limit 500 ms)"
     assert np.linalg.norm(out.position - held) <= ex.max_step + 1e-12  # no jump
     assert ex.dmp.time - time_before == pytest.approx(1e-3, abs=1e-9)  # one nominal tick
@@ -142,7 +142,7 @@ def test_a_stall_longer_than_the_resume_timeout_ends_the_execution(model, demo):
     robot = FakeRobot(demo.position[0])
     held = _drive_until(ex, robot, 5.0).position.copy()
     ex.silent(0.19)
-    assert ex.status.mode == "dmp"
+    assert ex.status.mode == "replay"
     ex.silent(0.21, "pose messages")
     assert ex.status.abort_reason == "sensor_timeout"
     assert ex.status.message == ("no pose messages for 210 ms (limit 200 ms to resume): holding "
@@ -160,7 +160,7 @@ def test_stale_observation_is_ignored(model, demo):
     n = len(ex.log)
     old = Observation(robot.t - 0.5, robot.p, robot.v, np.array([0, 0, 500.0]))
     again = ex.step(old)
-    assert len(ex.log) == n and ex.status.mode == "dmp"
+    assert len(ex.log) == n and ex.status.mode == "replay"
     np.testing.assert_array_equal(again.position, cmd.position)
 
 
@@ -221,7 +221,7 @@ def test_random_faulty_streams_never_emit_nan_or_jumps(model, demo, events):
         if prev is not None:
             assert np.linalg.norm(cmd.position - prev) <= ex.max_step * (1 + 1e-9)
         prev = cmd.position
-    assert ex.status.mode in ("dmp", "aborted", "done")
+    assert ex.status.mode in ("replay", "aborted", "done")
     if ex.status.mode == "aborted":
         assert ex.status.abort_reason
 

@@ -67,7 +67,7 @@ class Command(NamedTuple):
 class ExecutorStatus:
     """Where the execution stands, in words and numbers."""
 
-    mode: str = Mode.DMP.label
+    mode: str = Mode.REPLAY.label
     stage: str = ""
     abort_reason: str | None = None
     message: str = "waiting for the first observation"

@@ -13,7 +13,7 @@ from tadmp.core.recovery import STRATEGIES
 def test_the_table_is_well_formed():
     reasons = [tr.reason for tr in TRANSITIONS]
     assert len(reasons) == len(set(reasons))
-    assert MODES == ("dmp", "recovery", "done", "aborted")
+    assert MODES == ("replay", "recovery", "done", "aborted")
     for tr in TRANSITIONS:
         assert tr.source and tr.target not in tr.source and tr.guard
         assert Mode.DONE not in tr.source and Mode.ABORTED not in tr.source  # the ends are final
@@ -39,7 +39,7 @@ def test_the_compiled_tick_hands_back_with_the_table_codes():
 def test_a_transition_outside_the_table_is_an_error(model, demo):
     ex = Executor(model)
     ex.step(FakeRobot(demo.position[0]).observe())
-    with pytest.raises(RuntimeError, match="'recovered' from mode 'dmp' is not in the mode table"):
+    with pytest.raises(RuntimeError, match="'recovered' from mode 'replay' is not in the mode table"):
         ex.supervisor.go(0.0, "recovered", "")
 
 

@@ -220,7 +220,7 @@ def test_every_packed_entry_is_handed_over(model, demo, searching):
     ex = Executor(model)
     robot = FakeRobot(demo.position[0], hole_offset=(0.003, 0.0) if searching else (0.0, 0.0))
     obs = robot.observe()
-    while ex.status.mode != ("recovery" if searching else "dmp") or not ex._packed:
+    while ex.status.mode != ("recovery" if searching else "replay") or not ex._packed:
         obs = robot.apply(ex.step(obs).position)
     S = tick.LAYOUT.vectors["S"]
     expected = set(S.names("state")) | set(S.names("input"))

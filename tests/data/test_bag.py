@@ -326,7 +326,7 @@ def test_execution_log_bag_reads_as_a_recording(tmp_path):
         status = [STORE.deserialize_cdr(raw, c.msgtype).data
                   for c, _, raw in r.messages() if c.topic == "/status"]  # fmt: skip
     assert topics["/target_frame"] == 50 and topics["/target_twist"] == 50
-    assert status == ['{"mode": "dmp"}', '{"mode": "done"}']
+    assert status == ['{"mode": "replay"}', '{"mode": "done"}']
     with pytest.raises(DataError, match="empty"):
         write_log_bag(ExecutionLog(("a", "b")), tmp_path / "empty.mcap")
 

@@ -50,3 +50,17 @@ def test_the_pose_columns_round_trip_with_recording_names(tmp_path):
     assert back.pose and back.extra == (("depth", 1),)
     np.testing.assert_allclose(back.array(), log.array())  # NaN where NaN
     assert not ExecutionLog(("a", "b")).pose and "orientation" not in ExecutionLog(("a",)).columns
+
+
+def test_a_log_of_an_earlier_release_names_the_replay_dmp_and_still_reads(tmp_path):
+    """Logs written before 0.2 call the replay mode ``dmp``."""
+    from tadmp.data.log import ExecutionLog
+
+    log = ExecutionLog(("approach", "insertion"))
+    row = log.next_row()
+    row[0] = 1.0
+    log.to_csv(tmp_path / "new.csv")
+    text = (tmp_path / "new.csv").read_text()
+    assert ",replay," in text
+    (tmp_path / "old.csv").write_text(text.replace(",replay,", ",dmp,"))
+    assert ExecutionLog.from_csv(tmp_path / "old.csv").mode_names_per_tick() == ["replay"]

@@ -172,13 +172,13 @@ def test_services_and_a_silent_robot(loop):
     listener.wait_for(lambda s: s["mode"] == "idle", 30, "the idle node")
     r = listener.call("start")
     assert r.success, r.message
-    listener.wait_for(lambda s: s["mode"] == "dmp" and s["ticks"] > 200, 30, "ticks")
+    listener.wait_for(lambda s: s["mode"] == "replay" and s["ticks"] > 200, 30, "ticks")
     assert listener.call("start").success is False
     r = listener.call("stop")
     assert r.success
     listener.wait_for(lambda s: s.get("abort_reason") == "stopped", 10, "the stop")
     assert listener.call("start").success  # a new execution
-    listener.wait_for(lambda s: s["mode"] == "dmp" and s["ticks"] > 200, 30, "ticks again")
+    listener.wait_for(lambda s: s["mode"] == "replay" and s["ticks"] > 200, 30, "ticks again")
     end(sim)  # the robot falls silent
     st = listener.wait_for(lambda s: s.get("abort_reason") == "sensor_timeout", 10, "the timeout")
     assert st["message"].startswith("no ") and "holding position" in st["message"], st["message"]
@@ -261,14 +261,14 @@ def test_a_raw_sensor_in_a_rotated_frame_with_bias_and_tool_weight(loop, offset,
     assert {"approach", "alignment", "insertion"} <= set(stages)
     if sim_args:
         assert final["failure_detected"] and final["recovery_succeeded"]
-        assert listener.modes()[-4:] == ["dmp", "recovery", "dmp", "done"]
+        assert listener.modes()[-4:] == ["replay", "recovery", "replay", "done"]
         said = [s["message"] for s in listener.status]
         assert any("spiral" in m for m in said), said[-5:]
         assert final["stalls"] >= 1
         assert any(m.startswith("resumed after a 1") for m in said), said
     else:
         assert final["command_mode"] == "twist"
-        assert listener.modes()[-2:] == ["dmp", "done"]
+        assert listener.modes()[-2:] == ["replay", "done"]
         # a nominal run flags nothing, also when this machine's load makes the robot's steps late
         # (the robot integrates each twist from its stamp, as a real-time controller would)
         assert not final["failure_detected"], final["message"]
@@ -319,7 +319,7 @@ def test_a_biased_sensor_is_refused_at_the_start_until_tared(loop):
     np.testing.assert_allclose([float(v) for v in m.groups()], [8.0, -5.0, 12.0], atol=0.05)
     r = listener.call("start")
     assert r.success, r.message
-    listener.wait_for(lambda s: s["mode"] == "dmp" and s["ticks"] > 200, 30, "ticks")
+    listener.wait_for(lambda s: s["mode"] == "replay" and s["ticks"] > 200, 30, "ticks")
     assert not listener.call("tare").success  # refused while an execution runs
     out = json.loads(end(ex))
     assert out["refusals"] == 2 and not out["failure_detected"]

@@ -108,7 +108,7 @@ def test_start_stop_services_and_a_fresh_execution(make_node, sim_model):
     assert trigger(node._srv_start).success is False  # one execution at a time
     feed(node, model.dmp.start_, 2.0, 250)
     assert node.ticks == 250 and len(node.sent) == 250
-    assert node.status()["mode"] == "dmp"
+    assert node.status()["mode"] == "replay"
     r = trigger(node._srv_stop)
     assert r.success
     st = node.status()
@@ -128,7 +128,7 @@ def test_start_stop_services_and_a_fresh_execution(make_node, sim_model):
         ],
     )
     assert trigger(node._srv_start).success  # a new execution after the stop
-    assert node.status()["mode"] == "dmp" and node.ticks == 0
+    assert node.status()["mode"] == "replay" and node.ticks == 0
 
 
 def test_parameter_defaults_are_the_configs(make_node):
@@ -187,15 +187,15 @@ def test_silent_wrench_stream_holds_and_says_why(make_node, sim_model, mode):
     node = make_node(autostart=True, command_mode=mode, sensor_timeout_s=0.02)
     feed(node, sim_model[0].dmp.start_, 1.0, 20)
     node._watchdog()
-    assert node.status()["mode"] == "dmp"  # fresh data: nothing happens
+    assert node.status()["mode"] == "replay"  # fresh data: nothing happens
     node.streams.last_wall["wrench"] = time.monotonic() - 0.05
     node.streams._watchdog_at = time.monotonic() - 0.05  # the watchdog itself ran late: it waits a round
     node._watchdog()
-    assert node.status()["mode"] == "dmp"
+    assert node.status()["mode"] == "replay"
     n_sent = len(node.sent)
     node._watchdog()
     st = node.status()
-    assert st["mode"] == "dmp"  # over sensor_timeout_s, within resume_timeout_s: a hold
+    assert st["mode"] == "replay"  # over sensor_timeout_s, within resume_timeout_s: a hold
     assert st["message"].startswith("no wrench messages for") and "holding position" in st["message"]
     assert len(node.sent) == n_sent + 1  # the hold command, once
     hold = node.sent[-1]
@@ -224,7 +224,7 @@ def test_streams_that_come_back_resume_the_execution(make_node, sim_model, mode)
     n_sent = len(node.sent)  # with the hold command
     feed(node, start, 1.169, 5)  # 150 ms after the last stamp
     st = node.status()
-    assert st["mode"] == "dmp" and st["stalls"] == 1 and not node.execution.holding, st["message"]
+    assert st["mode"] == "replay" and st["stalls"] == 1 and not node.execution.holding, st["message"]
     assert node.ticks == 25 and len(node.sent) == n_sent + 5  # a command on every tick again
     if mode == "twist":  # the dead reckoning goes on from the hold
         v = node.sent[-1].twist.linear
@@ -452,7 +452,7 @@ def test_the_node_commands_the_learnt_orientation_and_passes_the_angular_velocit
             tw.twist.angular.z = 0.01
             node._on_twist(tw)
             node._on_wrench(wrench_msg(t, np.zeros(3)))
-        assert node.status()["mode"] == "dmp" and len(sent) > 50  # after the start check
+        assert node.status()["mode"] == "replay" and len(sent) > 50  # after the start check
         ex = node.execution
         assert ex._obs.angular_velocity[2] == 0.01  # the twist's angular part, as observed
         Q = np.array([[m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z,

@@ -1,6 +1,6 @@
 """The executor's modes and every transition between them, in one table.
 
-An execution runs ``dmp -> recovery -> dmp (resumed) -> done``, or ends ``aborted`` with a reason.
+An execution runs ``replay -> recovery -> replay (resumed) -> done``, or ends ``aborted`` with a reason.
 :data:`TRANSITIONS` is the whole machine: each row names the transition (its reason), the modes it
 leaves, the mode it enters, the guard (in words: the code that evaluates it is
 :class:`tadmp.executor.Executor`) and whether the tool retracts. Within one tick the rows are
@@ -19,6 +19,7 @@ from enum import IntEnum
 __all__ = [
     "ABORT_REASONS",
     "MODES",
+    "OLD_MODE_NAMES",
     "RETRACT_REASONS",
     "TRANSITIONS",
     "HandBack",
@@ -32,19 +33,23 @@ __all__ = [
 class Mode(IntEnum):
     """Executor modes; the value is the mode's code in the execution log."""
 
-    DMP = 0
+    REPLAY = 0
+    """The DMP replays the demonstrated motion (it was named ``dmp`` before 0.2)."""
     RECOVERY = 1
     DONE = 2
     ABORTED = 3
 
     @property
     def label(self) -> str:
-        """The name users see (``status.mode``, the log, the ROS 2 status): ``"dmp"``, ..."""
+        """The name users see (``status.mode``, the log, the ROS 2 status): ``"replay"``, ..."""
         return self.name.lower()
 
 
 MODES: tuple[str, ...] = tuple(m.label for m in Mode)
 """Mode names in the order of their codes in the log."""
+
+OLD_MODE_NAMES = {"dmp": Mode.REPLAY.label}
+"""Mode names of earlier releases, as logs written then carry them."""
 
 
 @dataclass(frozen=True)
@@ -61,7 +66,7 @@ class Transition:
     """Into ``aborted``: back off ``retract_m`` along +z (else hold position)."""
 
 
-_D, _R, _A = Mode.DMP, Mode.RECOVERY, Mode.ABORTED
+_D, _R, _A = Mode.REPLAY, Mode.RECOVERY, Mode.ABORTED
 _RUNNING = frozenset({_D, _R})
 
 TRANSITIONS: tuple[Transition, ...] = (

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._files import atomic_write
-from tadmp.core.modes import MODES
+from tadmp.core.modes import MODES, OLD_MODE_NAMES
 from tadmp.errors import DataError
 
 __all__ = ["MODES", "POSE_COLUMNS", "Event", "ExecutionLog"]
@@ -244,7 +244,7 @@ class ExecutionLog:
             try:
                 vals = [float(c) if j not in (s_col, m_col) else 0.0 for j, c in enumerate(r)]
                 vals[s_col] = float(stages.index(r[s_col]))
-                vals[m_col] = float(MODES.index(r[m_col]))
+                vals[m_col] = float(MODES.index(OLD_MODE_NAMES.get(r[m_col], r[m_col])))
             except ValueError as exc:
                 raise DataError(f"bad value: {exc}", path=str(path), line=line) from None
             row[:] = vals

@@ -1,6 +1,6 @@
 """The online loop: one tick from observation to command, over parts that own their state.
 
-``dmp -> recovery -> dmp (resumed) -> done``, or ``aborted`` with a reason. The executor never
+``replay -> recovery -> replay (resumed) -> done``, or ``aborted`` with a reason. The executor never
 emits a NaN or a setpoint step larger than ``max_speed * dt_nominal``; on bad input it holds
 position (sensor faults) or retracts (force limit, failed recovery, goal not reached) and says why.
 
@@ -43,7 +43,7 @@ __all__ = ["Executor"]
 
 FloatArray = NDArray[np.float64]
 
-DMP, RECOVERY, DONE, ABORTED = (m.label for m in Mode)
+REPLAY, RECOVERY, DONE, ABORTED = (m.label for m in Mode)
 
 
 class Executor:
@@ -268,7 +268,7 @@ class Executor:
                             writer.write_pose(row, None, obs.torque, None, None)
                         log.commit_row()
                     return Command(t, fused.cmd.copy(), fused.vel.copy(), st.mode, st.stage)  # type: ignore[union-attr]
-                if orient.plan is not None and st.mode == DMP:  # its params: moving, no yaw rate
+                if orient.plan is not None and st.mode == REPLAY:  # its params: moving, no yaw rate
                     S = fused.S  # type: ignore[union-attr]
                     at = -1
                     if log is not None and writer.pose:  # the kernel logs the command
@@ -379,7 +379,7 @@ class Executor:
         if orient.active:
             mode = self.supervisor.status.mode
             orient.turn(t, max(dt, self.dt_nominal), mode == RECOVERY,
-                        mode == DMP and not motion.dmp.paused, motion.dmp.time)  # fmt: skip
+                        mode == REPLAY and not motion.dmp.paused, motion.dmp.time)  # fmt: skip
         st = self.supervisor.status
         row = self.writer.row(t, obs.position, obs.velocity, obs.force, percept, st.mode,
                               motion.cmd, motion.vel)  # fmt: skip
@@ -439,7 +439,7 @@ class Executor:
         if not self._started:
             return False
         mode = self.supervisor.status.mode
-        if mode == DMP:
+        if mode == REPLAY:
             return self.motion.following
         strategy = self.recovery.strategy
         return mode == RECOVERY and strategy.compiled and strategy.active

@@ -30,7 +30,7 @@ __all__ = ["Supervisor"]
 
 FloatArray = NDArray[np.float64]
 
-DMP, RECOVERY, DONE, ABORTED = (m.label for m in Mode)
+REPLAY, RECOVERY, DONE, ABORTED = (m.label for m in Mode)
 _MODE = {m.label: m for m in Mode}
 
 
@@ -138,13 +138,13 @@ class Supervisor:
     ) -> FloatArray:
         """The tick after perception: the rows of the table in their order; the target (P,)."""
         self.status.stage = self._names[percept.stage]
-        if self.status.mode in (DMP, RECOVERY) and percept.force_norm > self._force_limit_n:
+        if self.status.mode in (REPLAY, RECOVERY) and percept.force_norm > self._force_limit_n:
             self.go(t, "force_limit", f"force {percept.force_norm:.1f} N exceeded the limit of "
                     f"{self._force_limit_n:.0f} N: retracting")  # fmt: skip
-        if self.status.mode == DMP and percept.failure and t >= self.grace_until:
+        if self.status.mode == REPLAY and percept.failure and t >= self.grace_until:
             self._on_failure(t, p, percept, torque)
         mode = self.status.mode
-        if mode == DMP:
+        if mode == REPLAY:
             target = self._motion.target(dt)
             if self._motion.dmp.finished:
                 self.check_end(t, p, v)
@@ -256,7 +256,7 @@ class Supervisor:
     def resumed(self, t: float, gap: float, lost: float, resume_timeout_s: float) -> None:
         """The streams came back after ``gap`` (s): the DMP or the search goes on from where it
         held, ``lost`` (s) of the search's clock and of the grace period skipped."""
-        if self.status.mode == DMP:
+        if self.status.mode == REPLAY:
             self._motion.resume_after_stall()
         elif self.status.mode == RECOVERY:
             self._recovery.strategy.skip(lost)

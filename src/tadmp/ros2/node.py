@@ -62,6 +62,7 @@ from numpy.typing import NDArray
 
 from tadmp._validation import as_vector3
 from tadmp.config import EXECUTOR, ExecutorConfig, NodeConfig, check, settings
+from tadmp.core.modes import Mode
 from tadmp.data.wrench import SensorModel
 from tadmp.errors import ConfigError
 from tadmp.executor import Executor
@@ -518,7 +519,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             out.update(mode="idle", stage="", abort_reason=None, message=self.message)
         else:
             st = ex.status.as_dict()
-            if ex.status.mode == "dmp" and self.ticks == 0:
+            if ex.status.mode == Mode.REPLAY.label and self.ticks == 0:
                 st["message"] = self.message
             out.update(st)
         n = min(self.ticks, self._lat.size)
