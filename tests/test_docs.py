@@ -52,3 +52,16 @@ def test_a_parameter_missing_from_a_page_is_seen(tmp_path):
     page = (ROOT / "docs" / "ros2.md").read_text()
     line = next(x for x in page.splitlines() if x.startswith("| `twist_timeout_s`"))
     assert generate_docs.render(page.replace(line + "\n", "")) == page
+
+
+def test_the_readmes_python_example_runs():
+    import re
+
+    import pytest
+
+    pytest.importorskip("mujoco")
+    text = (ROOT / "README.md").read_text()
+    code = re.search(r"## In Python\n\n```python\n(.*?)```", text, re.S).group(1)
+    namespace: dict = {}
+    exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 (our own README)
+    assert namespace["run"].summary["success"]
