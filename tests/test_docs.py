@@ -63,5 +63,5 @@ def test_the_readmes_python_example_runs():
     text = (ROOT / "README.md").read_text()
     code = re.search(r"## In Python\n\n```python\n(.*?)```", text, re.S).group(1)
     namespace: dict = {}
-    exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 (our own README)
+    exec(compile(code, "README.md", "exec"), namespace)
     assert namespace["run"].summary["success"]
