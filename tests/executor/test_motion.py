@@ -1,0 +1,89 @@
+"""Motion: the done test's rule, the bounded setpoint, the retraction, the moving frame."""
+
+import numpy as np
+import pytest
+
+from tadmp.executor.motion import Motion
+
+
+def _motion(model, **kw):
+    args = dict(tau=1.0, goal_ramp_s=0.0, dt_nominal=1e-3, max_speed=0.1, goal_tolerance_m=1e-3,
+                lateral_tolerance_m=3e-3, done_speed=5e-3, settle_s=5.0, retract_speed=0.01,
+                workspace=None)  # fmt: skip
+    args.update(kw)
+    return Motion(model, model.goal.copy(), **args)
+
+
+def test_the_done_test_needs_depth_lateral_position_and_rest_each_within_its_bound(model):
+    m = _motion(model)
+    m.begin(model.dmp.start_)
+    g = m.feature_goal.copy()
+    still = np.zeros(3)
+    assert m.end_test(g + np.array([0.0, 0.0, 0.9e-3]), still)[0] == "done"
+    assert m.end_test(g + np.array([2.9e-3, 0.0, 0.0]), still)[0] == "done"
+    assert m.end_test(g, np.array([0.0, 0.0, 4.9e-3]))[0] == "done"
+    # each bound, just past it: not done (and the phase has not run out: no verdict)
+    assert m.end_test(g + np.array([0.0, 0.0, 1.1e-3]), still) is None
+    assert m.end_test(g + np.array([2.2e-3, 2.2e-3, 0.0]), still) is None  # 3.1 mm off the axis
+    assert m.end_test(g, np.array([0.0, 0.0, 5.1e-3])) is None
+    _, miss = m.end_test(g + np.array([0.0, 0.0, 0.5e-3]), still)
+    assert miss == pytest.approx(0.5e-3)
+
+
+def test_goal_not_reached_comes_settle_s_after_the_phase(model):
+    m = _motion(model, settle_s=2.0)
+    m.begin(model.dmp.start_)
+    far = m.feature_goal + np.array([0.0, 0.0, 0.01])
+    T = model.dmp.duration_
+    m.dmp.set_online_state(time=T + 1.99, x=m.dmp.position, v=m.dmp.velocity)
+    assert m.end_test(far, np.zeros(3)) is None
+    m.dmp.set_online_state(time=T + 2.01, x=m.dmp.position, v=m.dmp.velocity)
+    reason, miss = m.end_test(far, np.zeros(3))
+    assert reason == "goal_not_reached" and miss == pytest.approx(0.01)
+
+
+def test_the_setpoint_step_is_bounded_finite_and_inside_the_workspace(model):
+    m = _motion(model, max_speed=0.1)
+    m.begin(np.zeros(3))
+    m.advance(np.array([1.0, 0.0, 0.0]), 1e-3, retracting=False)
+    np.testing.assert_allclose(m.cmd, [1e-4, 0.0, 0.0])  # max_speed * dt_nominal
+    np.testing.assert_allclose(m.vel, [0.1, 0.0, 0.0])
+    before = m.cmd.copy()
+    m.advance(np.array([np.nan, 0.0, 0.0]), 1e-3, retracting=False)
+    np.testing.assert_array_equal(m.cmd, before)  # a non-finite target holds
+    # a tick shorter than the nominal period: the velocity is over the nominal period
+    m.advance(before + np.array([1e-5, 0.0, 0.0]), 1e-4, retracting=False)
+    np.testing.assert_allclose(m.vel, [1e-2, 0.0, 0.0])
+    box = np.array([[-1.0, -1.0, -1.0], [1.0, 1.0, 0.0]])
+    w = _motion(model, workspace=box)
+    w.begin(np.zeros(3))
+    w.advance(np.array([0.0, 0.0, 1.0]), 1e-3, retracting=False)
+    assert w.cmd[2] == 0.0  # clipped to the upper bound
+
+
+def test_an_abort_that_retracts_backs_off_along_z_at_the_retract_speed(model):
+    m = _motion(model, retract_speed=0.01)
+    m.begin(np.zeros(3))
+    m.retract(0.02)
+    np.testing.assert_allclose(m.retract_target, [0.0, 0.0, 0.02])
+    m.advance(np.array([1.0, 0.0, 0.0]), 1e-3, retracting=True)  # the target is ignored
+    np.testing.assert_allclose(m.cmd, [0.0, 0.0, 1e-5])
+    m.advance(np.array([1.0, 0.0, 0.0]), 1e-3, retracting=False)  # not aborted: the target
+    assert m.cmd[0] > 0.0
+
+
+def test_a_start_that_is_a_pure_translation_of_the_demonstration_needs_no_ramp(model):
+    shift = np.array([0.01, -0.02, 0.0])
+    moved = Motion(model, model.goal + shift, tau=1.0, goal_ramp_s=5.0, dt_nominal=1e-3,
+                   max_speed=0.1, goal_tolerance_m=1e-3, lateral_tolerance_m=3e-3, done_speed=5e-3,
+                   settle_s=5.0, retract_speed=0.01, workspace=None)  # fmt: skip
+    moved.begin(model.dmp.start_ + shift)
+    assert moved.moving_frame and not moved.ramp
+    np.testing.assert_allclose(moved.feature_goal, model.goal + shift, atol=1e-12)
+    ramped = Motion(model, model.goal + shift, tau=1.0, goal_ramp_s=5.0, dt_nominal=1e-3,
+                    max_speed=0.1, goal_tolerance_m=1e-3, lateral_tolerance_m=3e-3,
+                    done_speed=5e-3, settle_s=5.0, retract_speed=0.01, workspace=None)  # fmt: skip
+    ramped.begin(model.dmp.start_)  # the start where demonstrated, the goal shifted: a ramp
+    assert ramped.ramp
+    ramped.target(1e-3)
+    assert np.all(np.abs(ramped.frame) < np.abs(shift) + 1e-12)

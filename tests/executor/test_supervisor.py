@@ -1,0 +1,97 @@
+"""The supervisor's rules, each on its own: the force limit, a failure's three outcomes, the
+grace period, recovery off, and the table's refusal of a transition it does not hold."""
+
+import numpy as np
+import pytest
+
+from tadmp import Executor
+from tadmp.executor.perception import Percept
+
+
+def _started(model, **kw):
+    ex = Executor(model, fast=False, **kw)
+    p0 = model.dmp.start_
+    from tadmp import Observation
+
+    ex.step(Observation(0.0, p0, np.zeros(3), np.zeros(3)))
+    return ex, ex.supervisor
+
+
+def _percept(failure=False, force=1.0, stage=1):
+    return Percept(np.array([0.0, 1.0, 0.0]), stage, 50.0, 10.0, failure, force)
+
+
+def _into_contact(ex, seconds):
+    """Move the replay's phase to ``seconds`` of the demonstration."""
+    dmp = ex.motion.dmp
+    dmp.set_online_state(time=seconds * ex.tau, x=dmp.position, v=dmp.velocity)
+
+
+def test_the_force_limit_aborts_and_retracts(model):
+    ex, sup = _started(model, force_limit_n=30.0)
+    p = ex.motion.cmd.copy()
+    sup.act(1e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(force=29.9), None)
+    assert sup.mode == "replay"
+    sup.act(2e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(force=30.1), None)
+    assert sup.status.abort_reason == "force_limit"
+    np.testing.assert_allclose(ex.motion.retract_target, p + np.array([0.0, 0.0, ex.config.retract_m]))
+
+
+def test_a_failure_in_free_space_holds_without_a_search(model):
+    ex, sup = _started(model)
+    _into_contact(ex, 0.5 * float(model.stage_starts[1]))
+    sup.act(1e-3, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    assert sup.status.abort_reason == "free_space_failure"
+    assert ex.motion.retract_target is None  # holds
+    assert "free space" in sup.status.message and sup.status.recovery_attempts == 0
+
+
+def test_a_failure_in_contact_starts_the_models_search_or_the_rotational_with_a_torque(model):
+    for torque, strategy in ((None, "spiral"), (np.zeros(3), "rotational")):
+        ex, sup = _started(model)
+        _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+        sup.act(1e-3, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True),
+                torque)  # fmt: skip
+        assert sup.mode == "recovery" and sup.status.recovery_strategy == strategy
+        assert ex.motion.dmp.paused and sup.status.recovery_attempts == 1
+        assert sup.status.detection_time_s == pytest.approx(1e-3)
+
+
+def test_failures_beyond_max_recoveries_abort(model):
+    ex, sup = _started(model, max_recoveries=0)
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    sup.act(1e-3, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    assert sup.status.abort_reason == "repeated_failure" and ex.motion.retract_target is not None
+
+
+def test_with_recovery_off_a_failure_is_said_once_and_the_replay_goes_on(model):
+    ex, sup = _started(model, recovery=False)
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    for i in range(3):
+        sup.act(1e-3 * (i + 1), 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3),
+                _percept(failure=True), None)  # fmt: skip
+    assert sup.mode == "replay" and sup.status.failure_detected
+    assert [e.kind for e in ex.log.events].count("failure") == 1
+
+
+def test_the_grace_period_ignores_failures_until_it_ends(model):
+    ex, sup = _started(model)
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    sup.grace_until = 0.5
+    sup.act(0.499, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    assert sup.mode == "replay" and not sup.status.failure_detected
+    sup.act(0.5, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    assert sup.mode == "recovery"
+
+
+def test_a_goal_outside_the_workspace_aborts_at_the_first_tick(model):
+    box = np.array([[-2.0, -2.0, 10.0], [2.0, 2.0, 20.0]])
+    ex, sup = _started(model, workspace=box)
+    assert sup.status.abort_reason == "workspace" and "outside the workspace" in sup.status.message
+
+
+def test_the_table_refuses_a_transition_from_a_mode_it_does_not_leave(model):
+    _, sup = _started(model)
+    with pytest.raises(RuntimeError, match="'done' from mode 'recovery'"):
+        sup.status.mode = "recovery"
+        sup.go(0.0, "done", "")
