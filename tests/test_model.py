@@ -222,7 +222,7 @@ def test_the_rotational_searchs_own_parameters_are_stored_and_reach_the_executor
 
     rot = rotational(again).get_params()
     assert rot["yaw_period_s"] == 0.8 and rot["centre_gain"] == 0.5
-    assert rotational(again, rotational={"yaw_period_s": 2.0}).yaw_period_s == 2.0
+    assert rotational(again, rotational_params={"yaw_period_s": 2.0}).yaw_period_s == 2.0
     assert rotational(model).yaw_period_s == 1.5  # the default
     # a parameter the search does not take: the file is refused when it is read, not at a failure
     meta["params"]["recovery"]["rotational"] = {"yaw_speed": 1.0}

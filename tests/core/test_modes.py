@@ -76,9 +76,9 @@ SCENARIOS = {
     # a force bias that appears during the search: the force control would climb away
     "search_bound": ({}, {"hole_offset": (0.003, 0.0), "fault": ("force", (0.0, 0.0, 15.0)),
                           "t0": 35.0}),
-    "timeout": ({"spiral": {"timeout_s": 2.0}}, {"hole_offset": (0.003, 0.0)}),
+    "timeout": ({"recovery_params": {"timeout_s": 2.0}}, {"hole_offset": (0.003, 0.0)}),
     # the rotational search without a torque reading sweeps the yaw only: the offset defeats it
-    "sweep_exhausted": ({"strategy": "rotational", "rotational": {"max_yaw": 0.05, "sweeps": 1}},
+    "sweep_exhausted": ({"strategy": "rotational", "rotational_params": {"max_yaw": 0.05, "sweeps": 1}},
                         {"hole_offset": (0.003, 0.0)}),
     "done": ({}, {}),
     "goal_not_reached": ({"recovery": False, "force_limit_n": 100.0}, {"hole_offset": (0.003, 0.0)}),

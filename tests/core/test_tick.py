@@ -111,7 +111,7 @@ def test_jam_recovery_and_resume_are_equal(model, demo):
 )  # fmt: skip
 def test_search_variants_and_their_ends_are_equal(model, demo, spiral, reason):
     robot = lambda: FakeRobot(demo.position[0], hole_offset=(0.003, 0.0))
-    results = _run_two(model, robot, max_time=90.0, spiral=spiral)
+    results = _run_two(model, robot, max_time=90.0, recovery_params=spiral)
     codes = _assert_same(results)
     st = results[0][0].status
     assert st.abort_reason == reason and codes["search"] > 1000

@@ -96,7 +96,7 @@ def test_a_bias_during_the_search_is_held_by_the_travel_bound(teleop_model, case
 
 def test_recovery_that_does_not_converge_retracts(teleop_model):
     # the hole 3 mm away, the spiral allowed 1.5 mm: the search cannot converge
-    case = SimCase(offset_m=0.003, strategy="spiral", spiral=(("max_radius", 0.0015),))
+    case = SimCase(offset_m=0.003, strategy="spiral", recovery_params=(("max_radius", 0.0015),))
     s = run_case(teleop_model, case).summary
     assert s["status"] == "aborted" and s["abort_reason"] == "radius_exhausted"
     assert s["failure_detected"] and s["recovery"]["attempted"] and not s["recovery"]["succeeded"]

@@ -69,7 +69,7 @@ def test_without_recovery_a_yawed_grasp_jams(teleop_model):
 
 def test_the_rule_takes_the_spiral_when_asked(teleop_model):
     # the paper's spiral cannot find a yawed hole: its radius runs out (a short one here)
-    case = SimCase(yaw_deg=6.0, strategy="spiral", spiral=(("max_radius", 0.001),))
+    case = SimCase(yaw_deg=6.0, strategy="spiral", recovery_params=(("max_radius", 0.001),))
     s = run_case(teleop_model, case).summary
     assert s["abort_reason"] == "radius_exhausted", s["message"]
     assert "spiral search" in s["message"]

@@ -48,7 +48,7 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
         for d in dirs4:
             specs.append(TrialSpec("recovery", f"constant_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11,
-                                   spiral=(("pattern", "constant_speed"),)))  # fmt: skip
+                                   recovery_params=(("pattern", "constant_speed"),)))  # fmt: skip
             specs.append(TrialSpec("recovery", f"auto_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11, strategy="auto"))  # fmt: skip
     specs += _rotational_specs(quick)

@@ -48,7 +48,7 @@ class TrialSpec:
     noise_n: float = SIM.noise_n
     seed: int = SIM.seed
     recovery: bool = True
-    spiral: tuple[tuple[str, Any], ...] = ()
+    recovery_params: tuple[tuple[str, Any], ...] = ()
     strategy: str = "spiral"
     """The executor's strategy rule; the paper's experiments run the paper's spiral."""
     keep_arrays: bool = False
@@ -82,7 +82,7 @@ def compute_trial(
         noise_n=spec.noise_n,
         seed=spec.seed,
         recovery=spec.recovery,
-        spiral=spec.spiral,
+        recovery_params=spec.recovery_params,
         strategy=spec.strategy,
         fault=spec.fault,
     )

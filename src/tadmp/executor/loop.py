@@ -59,10 +59,10 @@ class Executor:
         The settings whole (default :data:`tadmp.config.EXECUTOR`); each keyword of
         :class:`~tadmp.config.ExecutorConfig` (``tau``, ``recovery``, ``sensor_timeout_s``,
         ``force_limit_n``, ``strategy``, ...) overrides its field. The config documents each.
-    spiral : dict, optional
+    recovery_params : dict, optional
         Parameters of the model's recovery strategy that override the model's (for the spiral:
         ``k``, ``omega``, ``max_radius``, ``pattern``, ...; see :class:`SpiralSearch`).
-    rotational : dict, optional
+    rotational_params : dict, optional
         Parameters of the rotational search (``max_yaw``, ``yaw_period_s``, ...), over the
         model's ``rotational_params``.
     goal_orientation : ndarray, shape (4,), optional
@@ -94,8 +94,8 @@ class Executor:
         *,
         config: ExecutorConfig | None = None,
         workspace: FloatArray | None = None,
-        spiral: dict[str, object] | None = None,
-        rotational: dict[str, object] | None = None,
+        recovery_params: dict[str, object] | None = None,
+        rotational_params: dict[str, object] | None = None,
         goal_orientation: FloatArray | None = None,
         log: bool = True,
         log_pose: bool | None = None,
@@ -104,7 +104,7 @@ class Executor:
         **settings: Any,
     ) -> None:
         cfg = with_overrides(EXECUTOR if config is None else config, settings, "executor",
-                             "goal, workspace, spiral, rotational, goal_orientation, log, "
+                             "goal, workspace, recovery_params, rotational_params, goal_orientation, log, "
                              "log_pose, extra_log_columns, fast")  # fmt: skip
         self.config = cfg
         """The settings of this execution (:class:`~tadmp.config.ExecutorConfig`)."""
@@ -127,7 +127,8 @@ class Executor:
             raise ConfigError(f"workspace must be (2, {P}): lower and upper bound (m), got shape "
                               f"{ws.shape}")  # fmt: skip
         self.workspace = ws
-        self.recovery = Recovery(model, cfg.strategy, self.force_limit_n, spiral, rotational)
+        self.recovery = Recovery(model, cfg.strategy, self.force_limit_n, recovery_params,
+                                 rotational_params)  # fmt: skip
         max_angular_speed = check_positive(cfg.max_angular_speed, "max_angular_speed")
         self.dt_nominal = float(model.info.get("sample_period_s", model.dmp.dt_))
         self.max_step = max_speed * self.dt_nominal

@@ -39,7 +39,7 @@ FloatArray = NDArray[np.float64]
 def _settings(config: LearnConfig | None, overrides: dict[str, Any]) -> LearnConfig:
     """``config`` (default :data:`~tadmp.config.LEARN`) with the keyword ``overrides``."""
     out: LearnConfig = with_overrides(LEARN if config is None else config, overrides, "learning",
-                                      "reference, stiffness, measured_positions, spiral, "
+                                      "reference, stiffness, measured_positions, recovery_params, "
                                       "features, detector_features")  # fmt: skip
     return out
 
@@ -113,7 +113,7 @@ def learn(
     reference: int = 0,
     stiffness: FloatArray | tuple[float, float, float] | None = None,
     measured_positions: bool = False,
-    spiral: dict[str, Any] | None = None,
+    recovery_params: dict[str, Any] | None = None,
     features: str | Sequence[str] = "paper",
     detector_features: str = "force",
     **settings: Any,
@@ -156,8 +156,8 @@ def learn(
         whatever ``|F|`` (:class:`FailureDetector`'s ``sustain``, in samples of the
         recording's rate; ``None``: off): a peg wedged in the hole's mouth stays abnormal under
         the margin.
-    spiral : dict, optional
-        Parameters of the recovery strategy (named so for the spiral, the default).
+    recovery_params : dict, optional
+        Parameters of the recovery strategy (for the spiral, the default: :class:`SpiralSearch`).
     recovery_strategy : str
         The recovery strategy (:data:`tadmp.core.recovery.STRATEGIES`).
     features : str or sequence of str
@@ -262,7 +262,7 @@ def learn(
         stage_start_positions=target[first],
         resume_stage="insertion" if "insertion" in demo.stage_names else None,
         recovery_strategy=recovery_strategy,
-        recovery_params=dict(spiral or {}),
+        recovery_params=dict(recovery_params or {}),
     )
     model.orientation_dmp = orientation_dmp
     model.features = blocks

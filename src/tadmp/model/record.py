@@ -101,7 +101,7 @@ class TaskModel:
         reference: int = 0,
         stiffness: FloatArray | tuple[float, float, float] | None = None,
         measured_positions: bool = False,
-        spiral: dict[str, Any] | None = None,
+        recovery_params: dict[str, Any] | None = None,
         features: str | Sequence[str] = "paper",
         detector_features: str = "force",
         **settings: Any,
@@ -114,7 +114,7 @@ class TaskModel:
         from tadmp.model.learn import learn
 
         return learn(cls, demo, config=config, reference=reference, stiffness=stiffness,
-                     measured_positions=measured_positions, spiral=spiral, features=features,
+                     measured_positions=measured_positions, recovery_params=recovery_params, features=features,
                      detector_features=detector_features, **settings)  # fmt: skip
 
     def classify(self, demo: Demonstration, goal: FloatArray | None = None) -> Classification:

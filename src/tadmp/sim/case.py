@@ -35,7 +35,7 @@ class SimCase:
     noise_n: float = SIM.noise_n
     seed: int = SIM.seed
     recovery: bool = True
-    spiral: tuple[tuple[str, object], ...] = ()
+    recovery_params: tuple[tuple[str, object], ...] = ()
     strategy: str = EXECUTOR.strategy
     fault: str | None = None
     """``KIND[@START[:DURATION]]`` (:mod:`tadmp.sim.faults`)."""
@@ -68,7 +68,7 @@ def run_case(
     workspace = None
     if fault is not None and fault.kind == "workspace":  # a box that ends 10 mm above the goal
         workspace = np.array([[-2.0, -2.0, goal[2] + 0.01], [2.0, 2.0, 2.0]])
-    ex = Executor(model, goal=np.array(goal), recovery=case.recovery, spiral=dict(case.spiral),
+    ex = Executor(model, goal=np.array(goal), recovery=case.recovery, recovery_params=dict(case.recovery_params),
                   workspace=workspace, strategy=case.strategy)  # fmt: skip
     injector = None if fault is None or fault.kind == "workspace" else fault.injector()
     run = SimRobot(env, fault=injector).run(ex, p0, progress=progress)

@@ -23,7 +23,7 @@ kind           what happens                                          expected en
 =============  ====================================================  ===========================
 
 A recovery that does not converge is a scenario rather than a sensor fault: a hole beyond the
-spiral's reach (in Python ``SimCase(offset_m=0.003, spiral=(("max_radius", 0.0015),))``) ends in
+spiral's reach (in Python ``SimCase(offset_m=0.003, recovery_params=(("max_radius", 0.0015),))``) ends in
 ``radius_exhausted`` and a retraction.
 """
 
