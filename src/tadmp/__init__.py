@@ -26,7 +26,7 @@ from tadmp.errors import (
 )
 from tadmp.executor import Executor
 from tadmp.model import TaskModel
-from tadmp.types import Command, ExecutorStatus, Observation
+from tadmp.types import Command, ExecutorStatus, Observation, RunSummary
 
 __all__ = [
     "DMP",
@@ -44,6 +44,7 @@ __all__ = [
     "Observation",
     "RecoveryFailed",
     "RotationalSearch",
+    "RunSummary",
     "SpiralSearch",
     "StageClassifier",
     "TadmpError",

@@ -9,7 +9,7 @@ imports nothing of the loop, so an adapter that builds an observation does not l
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,7 +17,14 @@ from numpy.typing import NDArray
 from tadmp.core.modes import Mode
 from tadmp.errors import RecoveryFailed
 
-__all__ = ["Command", "ExecutorStatus", "Observation"]
+__all__ = [
+    "Command",
+    "EventRecord",
+    "ExecutorStatus",
+    "Observation",
+    "RecoverySummary",
+    "RunSummary",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -93,3 +100,56 @@ class ExecutorStatus:
         out = dict(self.__dict__)
         out["error"] = None if self.error is None else str(self.error)
         return out
+
+
+class RecoverySummary(TypedDict):
+    """What the recovery of an execution did."""
+
+    attempted: bool
+    succeeded: bool
+    duration_s: float
+    radius_mm: float
+    """Lateral distance from where the search started to the hole (or the radius a failed search
+    reached), mm."""
+    strategy: str
+    yaw_deg: float
+
+
+class EventRecord(TypedDict):
+    """One event of an execution: when (s), its kind (a transition's reason, ``hold``, ...) and
+    what it said."""
+
+    t: float
+    kind: str
+    message: str
+
+
+class _RunSummary(TypedDict):
+    success: bool
+    """The part ended at 95 % of the insertion depth or deeper, and the execution did not abort."""
+    status: str
+    """The final mode (``done``, ``aborted``, ...)."""
+    abort_reason: str | None
+    message: str
+    final_depth_mm: float
+    failure_detected: bool
+    detection_time_s: float | None
+    recovery: RecoverySummary
+    stage_accuracy: float | None
+    """Against the ground truth of the simulator (``None`` without one)."""
+    max_force_n: float
+    finite_commands: bool
+    duration_s: float
+    events: list[EventRecord]
+
+
+class RunSummary(_RunSummary, total=False):
+    """The summary of one simulated execution (:class:`~tadmp.sim.robot.SimRun`), JSON as it is:
+    ``tadmp run --sim --json``, the evaluation's trial records and ``tadmp demo`` write it."""
+
+    case: dict[str, Any]
+    """The simulated case that ran (:func:`tadmp.sim.case.run_case`)."""
+    description: str
+    """What the case is, in words (``tadmp demo``)."""
+    out: str
+    """The folder the run's log and figures went to (``tadmp run --sim --out``)."""

@@ -7,8 +7,7 @@ the simulator's ground truth beside the executor's log and sums the run up.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,7 +16,7 @@ from tadmp.core.segments import accuracy
 from tadmp.data.log import ExecutionLog
 from tadmp.executor import Executor
 from tadmp.sim.env import PegInHoleEnv
-from tadmp.types import Observation
+from tadmp.types import Observation, RunSummary
 
 __all__ = ["SimRobot", "SimRun"]
 
@@ -32,7 +31,7 @@ class SimRun:
     """One simulated execution: the executor's log with ground-truth columns, and its summary."""
 
     log: ExecutionLog
-    summary: dict[str, Any] = field(default_factory=dict)
+    summary: RunSummary
 
 
 def _held(trace: list[tuple[float, float]], t: FloatArray) -> FloatArray:
@@ -115,7 +114,7 @@ class SimRobot:
         full = log.with_columns(columns)
         return SimRun(full, self._summary(executor, full))
 
-    def _summary(self, executor: Executor, log: ExecutionLog) -> dict[str, Any]:
+    def _summary(self, executor: Executor, log: ExecutionLog) -> RunSummary:
         env = self.env
         st = executor.status
         depth = log["gt_depth"]
