@@ -95,3 +95,25 @@ def test_the_table_refuses_a_transition_from_a_mode_it_does_not_leave(model):
     with pytest.raises(RuntimeError, match="'done' from mode 'recovery'"):
         sup.status.mode = "recovery"
         sup.go(0.0, "done", "")
+
+
+def test_a_stream_that_comes_back_resumes_the_replay_from_rest_or_the_search_past_the_stall(model):
+    ex, sup = _started(model)
+    dmp = ex.motion.dmp
+    for _ in range(50):  # let the replay pick up speed
+        ex.motion.target(1e-3)
+    assert np.linalg.norm(dmp.velocity) > 0.0
+    sup.grace_until = 1.0
+    sup.resumed(2.0, gap=0.15, lost=0.149, resume_timeout_s=0.5)
+    np.testing.assert_array_equal(dmp.velocity, 0.0)  # the DMP restarts from rest
+    np.testing.assert_allclose(dmp.position, ex.motion.cmd - ex.motion.frame)  # where it held
+    assert sup.grace_until == pytest.approx(1.149) and sup.status.stalls == 1
+    assert ex.log.events[-1].kind == "resumed" and "150 ms gap" in ex.log.events[-1].message
+    # while searching, the search's clock skips the stall and the replay stays paused
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    sup.act(3.0, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    search = ex.recovery.strategy
+    t0 = search.t0
+    sup.resumed(3.2, gap=0.2, lost=0.199, resume_timeout_s=0.5)
+    assert dmp.paused and sup.mode == "recovery"
+    assert search.t0 == pytest.approx(t0 + 0.199)  # the search's clock skipped the stall
