@@ -87,3 +87,16 @@ def test_a_start_that_is_a_pure_translation_of_the_demonstration_needs_no_ramp(m
     assert ramped.ramp
     ramped.target(1e-3)
     assert np.all(np.abs(ramped.frame) < np.abs(shift) + 1e-12)
+
+
+def test_positions_go_into_the_dmp_frame_by_the_frame_offset(model):
+    shift = np.array([0.01, -0.02, 0.0])
+    m = _motion(model, goal_ramp_s=5.0)
+    m.goal = model.goal + shift
+    m.begin(model.dmp.start_ + shift)  # the DMP frame starts at the start's offset
+    np.testing.assert_allclose(m.frame, shift, atol=1e-12)
+    p = np.array([-0.3, 0.1, 0.25])
+    np.testing.assert_allclose(m.in_dmp_frame(p), p - shift, atol=1e-12)
+    m.resume_after_stall()  # the DMP restarts at the held setpoint, in its own frame
+    np.testing.assert_allclose(m.dmp.position, m.cmd - shift, atol=1e-12)
+    np.testing.assert_array_equal(m.dmp.velocity, 0.0)
