@@ -284,8 +284,14 @@ def test_a_yawed_grasp_is_recovered_over_ros2_from_the_raw_sensors_torque(loop):
     final, state = finish(listener, sim, ex, timeout=150)
     assert final["mode"] == "done", final["message"]
     assert final["recovery_strategy"] == "rotational" and final["recovery_succeeded"]
-    assert abs(6.0 + final["recovery_yaw_deg"]) < 3.7  # within what the clearance allows
+    # the peg went in turned within what the clearance allows (about 3.5 deg for 33 mm in 35 mm,
+    # 3.7 with the rounding of the wrist's measured yaw): the wrist's own yaw, measured
     assert state["inserted"] and abs(6.0 + state["wrist_yaw_deg"]) < 3.7
+    # the yaw the search commanded when the peg dropped: towards the grasp's; the wrist hangs on
+    # compliant hinges, so the seating peg's contact torque turns it on past the command (over
+    # ROS 2 the moment of the drop varies with the messages' timing: once in eight runs the
+    # command was 3.74 deg short of the grasp's 6 deg, and the peg went in)
+    assert -6.5 < final["recovery_yaw_deg"] < 0.0 and abs(6.0 + final["recovery_yaw_deg"]) < 4.2
     said = [s["message"] for s in listener.status]
     assert any("rotational search found the hole at yaw" in m for m in said), said[-5:]
 
