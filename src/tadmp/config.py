@@ -17,14 +17,16 @@ A configuration can be built and handed over whole::
     model = TaskModel.learn(demo, config=cfg)
     ex = Executor(model, config=ExecutorConfig(force_limit_n=40.0), max_recoveries=1)
 
-This module imports nothing of tadmp but its errors, so every layer may read it.
-The recovery strategies own their parameters (:class:`~tadmp.core.recovery.SpiralSearch`).
+This module imports nothing of tadmp but its errors, so every layer may read it. The recovery
+strategies own their parameters (:class:`~tadmp.core.recovery.SpiralSearch`), and their registry
+validates a strategy's name (a name is no declared choice here, so a new strategy needs no edit).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -118,7 +120,7 @@ def check(config: object, what: str = "settings") -> None:
     for s in settings(config):
         value = getattr(config, s.name)
         if s.positive and value is not None:
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+            ok = isinstance(value, numbers.Real) and not isinstance(value, bool)
             if not (ok and math.isfinite(float(value)) and value > 0):
                 bad.append(f"{s.name} = {value}")
         if s.choices and value not in s.choices:
@@ -193,8 +195,9 @@ class LearnConfig(_Kwargs):
     held_out_statistics: bool = setting(True, "with several demonstrations, mu_d and sigma_d are "
                                               "at least those of each one under the others' "
                                               "Gaussians")  # fmt: skip
-    recovery_strategy: str = setting("spiral", "the model's recovery strategy",
-                                     choices=("spiral", "rotational"))  # fmt: skip
+    recovery_strategy: str = setting("spiral", "the model's recovery strategy: a name of "
+                                               "tadmp.core.recovery.STRATEGIES (spiral, "
+                                               "rotational)")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -233,8 +236,7 @@ class ExecutorConfig(_Kwargs):
                                         unit="s")  # fmt: skip
     strategy: str = setting("auto", "the recovery rule: auto (the rotational search when the "
                                     "failure's sample has a torque, else the model's), model, "
-                                    "or a strategy's name",
-                            choices=("auto", "model", "spiral", "rotational"))  # fmt: skip
+                                    "or a name of tadmp.core.recovery.STRATEGIES")  # fmt: skip
     max_angular_speed: float = setting(1.0, "bound on the commanded orientation's rate",
                                        unit="rad/s", positive=True)  # fmt: skip
     follow_orientation: bool = setting(True, "command the learnt orientation (false: hold the "

@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from tadmp._validation import as_float_array, check_positive
-from tadmp.config import EXECUTOR, ExecutorConfig, with_overrides
+from tadmp._validation import as_float_array
+from tadmp.config import EXECUTOR, ExecutorConfig, check, with_overrides
 from tadmp.core.modes import ABORT_REASONS, HandBack, Mode
 from tadmp.core.orientation_plan import OrientationPlan
 from tadmp.core.recovery import RecoveryStrategy
@@ -112,16 +112,15 @@ class Executor:
         self.dims = {"P": model.position_dim, "F": model.force_dim}  # the packed layout's too
         P = self.dims["P"]
         self.goal = model.goal.copy() if goal is None else as_float_array(goal, "goal", (P,))
-        self.tau = check_positive(cfg.tau, "tau")
-        self.sensor_timeout_s = check_positive(cfg.sensor_timeout_s, "sensor_timeout_s")
-        self.resume_timeout_s = check_positive(cfg.resume_timeout_s, "resume_timeout_s")
+        check(cfg)  # every declared bound (tau, the timeouts, the limits, the tolerances, ...)
+        self.tau = float(cfg.tau)
+        self.sensor_timeout_s = float(cfg.sensor_timeout_s)
+        self.resume_timeout_s = float(cfg.resume_timeout_s)
         if self.resume_timeout_s < self.sensor_timeout_s:
             raise ConfigError(f"resume_timeout_s ({self.resume_timeout_s} s) must be at least "
                               f"sensor_timeout_s ({self.sensor_timeout_s} s)")  # fmt: skip
-        self.force_limit_n = check_positive(cfg.force_limit_n, "force_limit_n")
-        max_speed = check_positive(cfg.max_speed, "max_speed")
-        for name in ("goal_tolerance_m", "lateral_tolerance_m", "done_speed", "retract_speed"):
-            check_positive(getattr(cfg, name), name)
+        self.force_limit_n = float(cfg.force_limit_n)
+        max_speed = float(cfg.max_speed)
         ws = None if workspace is None else np.asarray(workspace, dtype=np.float64)
         if ws is not None and ws.shape != (2, P):
             raise ConfigError(f"workspace must be (2, {P}): lower and upper bound (m), got shape "
@@ -129,7 +128,7 @@ class Executor:
         self.workspace = ws
         self.recovery = Recovery(model, cfg.strategy, self.force_limit_n, recovery_params,
                                  rotational_params)  # fmt: skip
-        max_angular_speed = check_positive(cfg.max_angular_speed, "max_angular_speed")
+        max_angular_speed = float(cfg.max_angular_speed)
         self.dt_nominal = float(model.info.get("sample_period_s", model.dmp.dt_))
         self.max_step = max_speed * self.dt_nominal
         goal_q = self._goal_orientation(model, goal_orientation, cfg.follow_orientation)
@@ -175,7 +174,6 @@ class Executor:
         self._holding = False  # silent() found the streams stalled; the next sample resumes
         self._obs: Observation | None = None
         self._torque: FloatArray | None = None
-        self._post = np.zeros(len(self._names))
         self._packed = False  # True while the fused tick's vector S holds the online state
         self._fused: FusedTick | None = None
         self._fused_tick: Callable[..., int] | None = None
@@ -462,12 +460,12 @@ class Executor:
     def _unpack(self) -> None:
         """Take the online state back from the fused tick into the parts that own it."""
         fused = self._fused
-        assert fused is not None
+        if fused is None:  # packed only with a fused tick: a defect of the executor, not input
+            raise RuntimeError("the executor holds no fused tick to take the state back from")
         state = fused.state()
         self._t_prev, self._t_good = state["t_prev"], state["t_good"]
         self.perception.unpack_state(state)
         self.motion.unpack_state(state)
-        self._post = state["post"]
         strategy = self.recovery.strategy
         if self.supervisor.status.mode == RECOVERY and strategy.compiled:
             strategy.set_state(fused.strategy_state())
