@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import inspect
 
 import pytest
 
 from tadmp.cli import build_parser
-from tadmp.config import EXECUTOR, LEARN, SIM, ExecutorConfig, LearnConfig
+from tadmp.config import EXECUTOR, LEARN, SIM, ExecutorConfig, LearnConfig, settings
 from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
 from tadmp.core.stages import StageClassifier
@@ -60,18 +61,68 @@ def test_the_detector_class_keeps_the_papers_rule_where_learn_differs():
     assert all(d == c for d, c in pairs.values()), pairs
 
 
+def _options(parser, *path):
+    """The options of a sub-command, by dest."""
+    for name in path:
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        parser = sub.choices[name]
+    return parser, {a.dest: a for a in parser._actions}
+
+
+@pytest.mark.parametrize(
+    ("path", "config", "argv"),
+    [(("train",), LEARN, ["train", "demo.csv", "--out", "m.npz"]),
+     (("run",), EXECUTOR, ["run", "m.npz", "--sim"])],
+)  # fmt: skip
+def test_every_setting_is_an_option_with_its_declared_help_and_default(path, config, argv):
+    """``train`` offers every learning setting and ``run`` every executor setting, generated
+    from the declarations: a setting added to the config is an option with its help."""
+    parser = build_parser()
+    sub, options = _options(parser, *path)
+    parsed = parser.parse_args(argv)
+    for s in settings(config):
+        assert s.name in options, f"{s.name} has no option of tadmp {' '.join(path)}"
+        action = options[s.name]
+        assert s.help.replace("%", "%%") in action.help
+        assert getattr(parsed, s.name) == s.default
+        flag = ("--no-" if s.default is True else "--") + s.name.replace("_", "-")
+        assert flag in action.option_strings
+    help_text = sub.format_help().replace("\n", " ")
+    assert all(("-" + s.name.replace("_", "-")) in help_text for s in settings(config))
+
+
+def test_cli_settings_parse_by_their_declared_type():
+    parser = build_parser()
+    train = parser.parse_args(["train", "d.csv", "--out", "m.npz", "--n-basis", "50",
+                               "--force-margin", "0", "--sustained-s", "none",
+                               "--no-transition-tolerant", "--statistics", "pooled",
+                               "--noise-floor", "2"])  # fmt: skip
+    assert (train.n_basis, train.force_margin, train.sustained_s) == (50, None, None)
+    assert (train.transition_tolerant, train.statistics, train.noise_floor_n) == (
+        False, "pooled", 2.0)  # fmt: skip
+    run = parser.parse_args(["run", "m.npz", "--sim", "--goal-ramp-s", "0", "--tau", "2",
+                             "--strategy", "rotational", "--no-recovery"])  # fmt: skip
+    # 0 is a valid goal ramp (the paper's goal adaptation), not "none"
+    assert (run.goal_ramp_s, run.tau, run.strategy, run.recovery) == (0.0, 2.0, "rotational", False)
+    with pytest.raises(SystemExit):
+        parser.parse_args(["train", "d.csv", "--out", "m.npz", "--statistics", "median"])
+    with pytest.raises(SystemExit):
+        parser.parse_args(["run", "m.npz", "--sim", "--strategy", "wiggle"])
+    with pytest.raises(SystemExit):
+        parser.parse_args(["train", "d.csv", "--out", "m.npz", "--n-basis", "many"])
+
+
 def test_cli_defaults_are_the_configs():
     parser = build_parser()
-    train = parser.parse_args(["train", "demo.csv", "--out", "m.npz"])
-    assert (train.n_basis, train.reg_param, train.n_sigma, train.persistence,
-            train.noise_floor, train.force_margin) == (
-        LEARN.n_basis, LEARN.reg_param, LEARN.n_sigma, LEARN.persistence,
-        LEARN.noise_floor_n, LEARN.force_margin)  # fmt: skip
     run = parser.parse_args(["run", "m.npz", "--sim"])
     assert (run.friction, run.noise_n, run.seed) == (SIM.friction, SIM.noise_n, SIM.seed)
-    # the ROS sim leaves them unset so that the node's parameters apply, whose defaults are SIM's
+    # the ROS sim and node leave them unset so that the node's parameters apply
     sim = parser.parse_args(["ros2", "sim"])
     assert (sim.friction, sim.noise_n, sim.seed, sim.rate_hz) == (None, None, None, None)
+    node = parser.parse_args(["ros2", "run", "m.npz"])
+    assert (node.command_mode, node.goal, node.autostart, node.recovery) == (None,) * 4
+    node = parser.parse_args(["ros2", "run", "m.npz", "--no-recovery", "--goal", "0.1,0,0.2"])
+    assert node.recovery is False and node.goal == (0.1, 0.0, 0.2)
     assert parser.parse_args(["evaluate"]).force_margin == LEARN.force_margin
 
 

@@ -9,11 +9,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from tadmp.cli.options import atomic, bag_topics, emit, jsonable, margin, sensor_model
+from tadmp.cli.options import atomic, bag_topics, emit, jsonable, sensor_model, setting_values
 from tadmp.errors import ConfigError
 
 
 def cmd_train(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from tadmp.config import LEARN, LearnConfig
     from tadmp.data.io import load_demonstration
     from tadmp.model import TaskModel
 
@@ -34,18 +37,14 @@ def cmd_train(args: argparse.Namespace) -> int:
     demo = demos[args.reference]
     if args.no_stiffness and args.stiffness is not None:
         raise ConfigError("--stiffness and --no-stiffness exclude each other")
+    config = LearnConfig(**setting_values(args, LEARN))
+    if args.paper_detector:
+        config = replace(config, persistence=1, transition_tolerant=False, force_margin=None,
+                         sustained_s=None)  # fmt: skip
     model = TaskModel.learn(
         demos,
+        config=config,
         reference=args.reference,
-        n_basis=args.n_basis,
-        reg_param=args.reg_param,
-        temporal_filter=args.temporal_filter,
-        n_sigma=args.n_sigma,
-        persistence=1 if args.paper_detector else args.persistence,
-        noise_floor_n=args.noise_floor,
-        transition_tolerant=not args.paper_detector,
-        force_margin=None if args.paper_detector else margin(args.force_margin),
-        sustained_s=None if args.paper_detector or not args.sustained_s else args.sustained_s,
         stiffness=args.stiffness,
         measured_positions=args.no_stiffness,
         features=args.features,
@@ -59,7 +58,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         "n_demonstrations": len(demos),
         "reference": str(recordings[args.reference]),
         "stages": counts,
-        "n_basis": args.n_basis,
+        "n_basis": config.n_basis,
         "reproduction_rmse_mm": rmse_mm,
         "thresholds": model.thresholds(),
         "stiffness_n_per_m": model.info["stiffness"],
@@ -77,7 +76,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                  f"DMP from {recordings[args.reference]} ({demo.duration:.1f} s)"]  # fmt: skip
     lines += [f"  stage {name:<12} {n:>8} samples   threshold {model.thresholds()[name]:8.2f}"
               for name, n in counts.items()]  # fmt: skip
-    lines.append(f"  DMP with {args.n_basis} basis functions, reproduction RMSE x/y/z = "
+    lines.append(f"  DMP with {config.n_basis} basis functions, reproduction RMSE x/y/z = "
                  + " / ".join(f"{v:.3f}" for v in rmse_mm) + " mm")  # fmt: skip
     if record["orientation_rmse_deg"] is not None:
         lines.append(f"  orientation on the same phase, reproduction RMSE "
@@ -174,10 +173,12 @@ def cmd_sim_demo(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     if not args.sim:
         raise ConfigError("tadmp run needs --sim (a robot runs the model through 'tadmp ros2 run')")
+    from tadmp.config import EXECUTOR
     from tadmp.model import TaskModel
     from tadmp.sim.case import SimCase, run_case
 
     model = TaskModel.load(args.model)
+    online = setting_values(args, EXECUTOR)
     case = SimCase(
         offset_m=args.offset_mm * 1e-3,
         direction_deg=args.direction_deg,
@@ -188,8 +189,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         friction=args.friction,
         noise_n=args.noise_n,
         seed=args.seed,
-        recovery=not args.no_recovery,
-        strategy=args.strategy,
+        recovery=online.pop("recovery"),
+        strategy=online.pop("strategy"),
+        executor_settings=tuple(online.items()),
         fault=args.fault,
     )
     run = run_case(model, case)
@@ -261,7 +263,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         seeds=args.seeds,
         demos=args.demos,
-        force_margin=margin(args.force_margin),
+        force_margin=args.force_margin,
         ray=args.ray,
         progress=progress,
     )

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from tadmp.config import SIM
+from tadmp.config import SIM, Setting, settings
 from tadmp.errors import ConfigError
 
 EXIT_FAILED = 1
@@ -39,11 +39,6 @@ def add_ray(p: argparse.ArgumentParser) -> None:
                    "running cluster, ray://HOST:PORT a remote one; default: local processes")  # fmt: skip
 
 
-def margin(value: float) -> float | None:
-    """``--force-margin``: 0 turns the margin off (the paper's distance alone)."""
-    return None if value == 0 else value
-
-
 def numbers(text: str, names: str) -> np.ndarray:
     """``text`` as the comma-separated finite numbers ``names`` (``"X,Y,Z"``) stand for."""
     n = names.count(",") + 1
@@ -54,6 +49,13 @@ def numbers(text: str, names: str) -> np.ndarray:
     if len(parts) != n or not all(np.isfinite(parts)):
         raise argparse.ArgumentTypeError(f"expected {n} finite numbers {names}, got {text!r}")
     return np.array(parts)
+
+
+def number_tuple(text: str) -> tuple[float, ...]:
+    """Comma-separated finite numbers, any count (an empty text: none)."""
+    if not text.strip():
+        return ()
+    return tuple(float(v) for v in numbers(text, ",".join("V" * (text.count(",") + 1))))
 
 
 def vector3(text: str) -> np.ndarray:
@@ -137,6 +139,79 @@ def ros2_overrides(args: argparse.Namespace, names: Sequence[str]) -> dict[str, 
     return out
 
 
+def setting_type(s: Setting) -> Any:
+    """The parser of a setting's value on the command line, by its declared type: a number, a
+    name of its choices, comma-separated numbers for a tuple, and ``none`` for an optional one
+    (0 too, where only positive values are valid)."""
+    kinds = {"int": int, "float": float, "str": str}
+    base = s.type.replace(" | None", "")
+    if base.startswith("tuple"):
+        return number_tuple
+    convert = kinds[base]
+    if "| None" not in s.type:
+        return convert
+
+    def optional(text: str) -> Any:
+        if text.strip().lower() == "none":
+            return None
+        try:
+            value = convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a {base} or none, got {text!r}") from None
+        return None if s.positive and value == 0 else value
+
+    optional.__name__ = base  # argparse names it in its error message
+    return optional
+
+
+def add_settings(
+    p: argparse.ArgumentParser | Any,
+    config: object,
+    names: Sequence[str] | None = None,
+    *,
+    with_defaults: bool = True,
+    flags: dict[str, Sequence[str]] | None = None,
+    choices: dict[str, Sequence[str]] | None = None,
+) -> tuple[str, ...]:
+    """Add an option for each setting of ``config`` named in ``names`` (default: all), built from
+    its declaration (:func:`tadmp.config.settings`): ``--name-with-dashes`` (``flags`` gives
+    other spellings), its type, its help with unit and default. A boolean that defaults to true
+    is turned off by ``--no-NAME``. Without defaults an option not given stays None, so that
+    another source (the node's ``--ros-args -p``) still applies. ``choices`` names the valid
+    values of a setting whose registry, not its declaration, knows them. Returns the names."""
+    declared = {s.name: s for s in settings(config)}
+    chosen = tuple(declared) if names is None else tuple(names)
+    for name in chosen:
+        s = declared[name]
+        value = getattr(config, name)
+        default = value if with_defaults else None
+        help_text = s.describe().replace("%", "%%")  # argparse formats the help with %
+        if s.type == "bool":
+            if value:
+                help_text = "turns off: " + help_text
+            flag = f"--no-{name}" if value else f"--{name}"
+            given = (flag.replace("_", "-"), *(flags or {}).get(name, ()))
+            p.add_argument(*given, dest=name, action="store_false" if value else "store_true",
+                           default=default, help=help_text)  # fmt: skip
+            continue
+        given = (f"--{name}".replace("_", "-"), *(flags or {}).get(name, ()))
+        valid = (choices or {}).get(name) or s.choices or None
+        if "| None" in s.type:
+            off = "none" + (" or 0" if s.positive else "")
+            help_text = help_text.replace(" (default", f" ({off} sets none; default", 1)
+        metavar = "X,Y,Z,..." if s.type.startswith("tuple") else None if valid else "VALUE"
+        p.add_argument(*given, dest=name, type=setting_type(s), default=default,
+                       choices=None if valid is None else tuple(valid), metavar=metavar,
+                       help=help_text)  # fmt: skip
+    return chosen
+
+
+def setting_values(args: argparse.Namespace, config: object) -> dict[str, Any]:
+    """Every setting of ``config`` as parsed by the options of :func:`add_settings` (with their
+    defaults), by name."""
+    return {s.name: getattr(args, s.name) for s in settings(config)}
+
+
 def add_scene_options(p: argparse.ArgumentParser, *, with_defaults: bool) -> None:
     """The simulated set-up's options of ``run --sim`` and ``ros2 sim``. Without defaults they
     stay None when not given, so that the node's parameters (``--ros-args -p``) still apply."""
@@ -153,12 +228,7 @@ def add_scene_options(p: argparse.ArgumentParser, *, with_defaults: bool) -> Non
                    "jams beyond about 3.4)")  # fmt: skip
     p.add_argument("--goal-mm", type=mm_vector, dest="goal",  # metres once parsed
                    help="goal X,Y,Z in mm; the fixture follows (default: the model's goal)")  # fmt: skip
-    p.add_argument("--friction", type=float, default=default(SIM.friction),
-                   help=f"friction coefficient (default {SIM.friction})")  # fmt: skip
-    p.add_argument("--noise-n", type=float, default=default(SIM.noise_n),
-                   help=f"force sensor noise, N (default {SIM.noise_n})")  # fmt: skip
-    p.add_argument("--seed", type=int, default=default(SIM.seed),
-                   help=f"sensor noise seed (default {SIM.seed})")  # fmt: skip
+    add_settings(p, SIM, ("friction", "noise_n", "seed"), with_defaults=with_defaults)
 
 
 NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d)[\d.eE+\-]*(,\s*[+-]?(\d|\.\d)[\d.eE+\-]*)*$")

@@ -20,12 +20,20 @@ from tadmp.cli.options import (
     add_ray,
     add_realtime,
     add_scene_options,
+    add_settings,
     mm_vector,
     node_parameters_help,
     quaternion,
     vector3,
 )
-from tadmp.cli.ros2 import cmd_ros2_check, cmd_ros2_record, cmd_ros2_run, cmd_ros2_sim
+from tadmp.cli.ros2 import (
+    ROS2_RUN_EXECUTOR,
+    ROS2_RUN_NODE,
+    cmd_ros2_check,
+    cmd_ros2_record,
+    cmd_ros2_run,
+    cmd_ros2_sim,
+)
 from tadmp.config import EXECUTOR, LEARN, NODE, SIM
 from tadmp.core.recovery import STRATEGIES
 
@@ -82,30 +90,15 @@ def build_parser() -> argparse.ArgumentParser:
                    "classifier and detector learn from all")  # fmt: skip
     p.add_argument("--goal", type=vector3, help="goal X,Y,Z in metres (default: last position)")
     p.add_argument("--out", type=Path, required=True, help="model file to write (.npz)")
-    p.add_argument("--n-basis", type=int, default=LEARN.n_basis,
-                   help=f"DMP basis functions (default {LEARN.n_basis})")  # fmt: skip
-    p.add_argument("--reg-param", type=float, default=LEARN.reg_param,
-                   help=f"QDA regularisation (default {LEARN.reg_param})")  # fmt: skip
-    p.add_argument("--n-sigma", type=float, default=LEARN.n_sigma,
-                   help=f"failure threshold in sigma (default {LEARN.n_sigma:g})")  # fmt: skip
-    p.add_argument("--persistence", type=int, default=LEARN.persistence,
-                   help="consecutive samples over the threshold that make a failure (default "
-                   f"{LEARN.persistence}; the paper: 1)")  # fmt: skip
-    p.add_argument("--noise-floor", type=float, default=LEARN.noise_floor_n,
-                   help="force noise floor added to each stage covariance, N (default "
-                   f"{LEARN.noise_floor_n})")  # fmt: skip
-    p.add_argument("--temporal-filter", action="store_true",
-                   help="forward-filter the stage posterior (left-to-right stages)")  # fmt: skip
+    learn = p.add_argument_group(
+        "learning settings", "every setting of tadmp.LearnConfig (docs/configuration.md)"
+    )
+    add_settings(learn, LEARN, flags={"noise_floor_n": ("--noise-floor",)},
+                 choices={"recovery_strategy": tuple(STRATEGIES)})  # fmt: skip
     p.add_argument("--paper-detector", action="store_true",
                    help="the paper's rule: force judged only under the predicted stage, one sample "
-                   "over the threshold is a failure")  # fmt: skip
-    p.add_argument("--force-margin", type=float, default=LEARN.force_margin,
-                   help="a failure must also push harder than this many times the "
-                   f"demonstration's largest |F| (default {LEARN.force_margin}; 0: off, the "
-                   "paper's detector)")  # fmt: skip
-    p.add_argument("--sustained-s", type=float, default=LEARN.sustained_s,
-                   help="with the force margin, the distance alone over its threshold for this "
-                   f"long is a failure too, s (default {LEARN.sustained_s}; 0: off)")  # fmt: skip
+                   "over the threshold is a failure (persistence 1, no transition tolerance, no "
+                   "force margin, no sustained rule)")  # fmt: skip
     p.add_argument("--stiffness", type=vector3,
                    help="controller stiffness KX,KY,KZ (N/m): learn the impedance equilibrium "
                    "(default: the recording's, when it gives one)")  # fmt: skip
@@ -169,11 +162,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("model", type=Path, help="model file from 'tadmp train'")
     p.add_argument("--sim", action="store_true", help="run in the MuJoCo simulator")
     add_scene_options(p, with_defaults=True)
-    p.add_argument("--no-recovery", action="store_true", help="detect failures but do not recover")
-    p.add_argument("--strategy", choices=("auto", "model", *STRATEGIES),
-                   default=EXECUTOR.strategy,
-                   help="recovery strategy: auto (default: the rotational search when the sensor "
-                   "gives torque, else the model's), model, or a strategy by name")  # fmt: skip
+    online = p.add_argument_group(
+        "executor settings", "every setting of tadmp.ExecutorConfig (docs/configuration.md)"
+    )
+    add_settings(online, EXECUTOR, choices={"strategy": ("auto", "model", *STRATEGIES)})
     p.add_argument("--fault", metavar="KIND[@T[:D]]",
                    help="inject a fault at T s for D s: dropout, stale, nan, inf, spike, bias, "
                    "workspace (e.g. nan@12:0.1)")  # fmt: skip
@@ -210,9 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--demos", type=int, default=None,
                    help="simulated demonstrations, each with its own model, every experiment on "
                    "each (default 5; 2 with --quick)")  # fmt: skip
-    p.add_argument("--force-margin", type=float, default=LEARN.force_margin,
-                   help="the detector's force margin (see 'tadmp train'; default "
-                   f"{LEARN.force_margin}, 0: off)")  # fmt: skip
+    add_settings(p, LEARN, ("force_margin",))
     add_ray(p)
     p.set_defaults(func=cmd_evaluate)
 
@@ -258,16 +248,8 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("model", type=Path, help="model file from 'tadmp train'")
-    p.add_argument(
-        "--command-mode",
-        choices=("pose", "twist"),
-        help=f"command topic (default {NODE.command_mode})",
-    )
-    p.add_argument("--goal", type=vector3, help="goal X,Y,Z in metres (default: the model's)")
-    p.add_argument("--autostart", action="store_true", help="start without the start service")
-    p.add_argument("--exit-on-finish", action="store_true",
-                   help="end the node when the execution is done or aborted")  # fmt: skip
-    p.add_argument("--no-recovery", action="store_true", help="detect failures but do not recover")
+    add_settings(p, NODE, ROS2_RUN_NODE, with_defaults=False)
+    add_settings(p, EXECUTOR, ROS2_RUN_EXECUTOR, with_defaults=False)
     add_realtime(p)
     p.set_defaults(func=cmd_ros2_run)
 

@@ -8,17 +8,16 @@ import sys
 from tadmp.cli.options import EXIT_FAILED, bag_topics, emit, ros2_overrides, sensor_model
 from tadmp.errors import ConfigError
 
+ROS2_RUN_NODE = ("command_mode", "goal", "autostart", "exit_on_finish")
+"""The node parameters that ``tadmp ros2 run`` offers as options (``--ros-args -p`` sets any)."""
+ROS2_RUN_EXECUTOR = ("recovery",)
+"""The executor settings it offers as options."""
+
 
 def cmd_ros2_run(args: argparse.Namespace) -> int:
     from tadmp.ros2.launch import run_executor_node
 
-    params = ros2_overrides(args, ("command_mode", "goal"))
-    if args.autostart:
-        params["autostart"] = True
-    if args.exit_on_finish:
-        params["exit_on_finish"] = True
-    if args.no_recovery:
-        params["recovery"] = False
+    params = ros2_overrides(args, (*ROS2_RUN_NODE, *ROS2_RUN_EXECUTOR))
     status = run_executor_node(args.model, args.ros_args, params, args.realtime_priority)
     emit(args, status, [f"tadmp executor node ended: {status['mode']} - {status['message']}"])
     return 0

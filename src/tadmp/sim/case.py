@@ -37,6 +37,9 @@ class SimCase:
     recovery: bool = True
     recovery_params: tuple[tuple[str, object], ...] = ()
     strategy: str = EXECUTOR.strategy
+    executor_settings: tuple[tuple[str, object], ...] = ()
+    """The executor's other settings (:class:`tadmp.ExecutorConfig`), by name, over its
+    defaults."""
     fault: str | None = None
     """``KIND[@START[:DURATION]]`` (:mod:`tadmp.sim.faults`)."""
 
@@ -69,7 +72,8 @@ def run_case(
     if fault is not None and fault.kind == "workspace":  # a box that ends 10 mm above the goal
         workspace = np.array([[-2.0, -2.0, goal[2] + 0.01], [2.0, 2.0, 2.0]])
     ex = Executor(model, goal=np.array(goal), recovery=case.recovery, recovery_params=dict(case.recovery_params),
-                  workspace=workspace, strategy=case.strategy)  # fmt: skip
+                  workspace=workspace, strategy=case.strategy,
+                  **dict(case.executor_settings))  # fmt: skip
     injector = None if fault is None or fault.kind == "workspace" else fault.injector()
     run = SimRobot(env, fault=injector).run(ex, p0, progress=progress)
     run.summary["case"] = {
