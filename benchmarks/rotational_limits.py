@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from tadmp import TaskModel
-from tadmp.eval.trials import TrialSpec, run_all
+from tadmp.eval.trials import TrialSpec, run_all, trial
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
 
@@ -26,10 +26,10 @@ OFFSETS = ((0.0, 0.0), (4.0, 45.0), (6.0, 0.0), (6.0, 135.0), (8.0, 90.0))
 
 
 def specs() -> list[TrialSpec]:
-    out = [TrialSpec("limits", f"yaw{yaw:+.0f}_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
+    out = [trial("limits", f"yaw{yaw:+.0f}_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                      direction_deg=d, yaw_deg=yaw, seed=13, strategy="auto")
            for yaw in YAWS for off, d in OFFSETS[:2]]  # fmt: skip
-    out += [TrialSpec("limits", f"yaw{yaw:+.0f}_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
+    out += [trial("limits", f"yaw{yaw:+.0f}_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                       direction_deg=d, yaw_deg=yaw, seed=13, strategy="auto")
             for yaw in (0.0, 6.0) for off, d in OFFSETS[2:]]  # fmt: skip
     return out
@@ -51,8 +51,8 @@ def main() -> int:
     rows = []
     for spec in todo:
         s = results[spec.key]["summary"]
-        rows.append({"yaw_deg": spec.yaw_deg, "offset_mm": spec.offset_mm,
-                     "direction_deg": spec.direction_deg, "success": s["success"],
+        rows.append({"yaw_deg": spec.case.yaw_deg, "offset_mm": spec.case.offset_mm,
+                     "direction_deg": spec.case.direction_deg, "success": s["success"],
                      "end": s["abort_reason"] or s["status"],
                      "recovery_s": round(s["recovery"]["duration_s"], 2),
                      "yaw_found_deg": round(s["recovery"]["yaw_deg"], 1)})  # fmt: skip

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from tadmp import TaskModel
-from tadmp.eval.trials import TrialSpec, run_all
+from tadmp.eval.trials import TrialSpec, run_all, trial
 from tadmp.sim.faults import FAULT_KINDS
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
@@ -35,7 +35,7 @@ def specs(n: int, fault_share: float, seed: int = 7) -> list[TrialSpec]:
         if rng.random() < fault_share:
             kind = str(rng.choice(FAULT_KINDS))
             fault = kind if kind == "workspace" else f"{kind}@{rng.uniform(1, 35):.2f}:{rng.choice([0.005, 0.05, 0.2])}"
-        out.append(TrialSpec(
+        out.append(trial(
             experiment="soak", name=f"{i:04d}",
             offset_mm=float(rng.uniform(0.0, 8.0)), direction_deg=float(rng.uniform(0.0, 360.0)),
             yaw_deg=float(rng.uniform(-10.0, 10.0)), strategy="auto",
@@ -77,16 +77,16 @@ def main() -> int:
             continue
         s = rec["summary"]
         end = s["status"] if s["status"] == "done" else f"aborted: {s['abort_reason']}"
-        ends[end + (" (fault)" if spec.fault else "")] += 1
+        ends[end + (" (fault)" if spec.case.fault else "")] += 1
         if not s["finite_commands"] or (s["status"] == "aborted" and not s["abort_reason"]):
             bad.append(spec.key)
         if s["status"] not in ("done", "aborted"):
             bad.append(spec.key)
-    no_fault = [results[s.key]["summary"] for s in todo if s.key in results and not s.fault]
+    no_fault = [results[s.key]["summary"] for s in todo if s.key in results and not s.case.fault]
     by_offset = collections.defaultdict(list)
     for s in todo:
-        if s.key in results and not s.fault:
-            by_offset[math.floor(s.offset_mm)].append(results[s.key]["summary"]["success"])
+        if s.key in results and not s.case.fault:
+            by_offset[math.floor(s.case.offset_mm)].append(results[s.key]["summary"]["success"])
     report = {
         "runs": len(results),
         "requested": len(todo),

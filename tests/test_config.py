@@ -14,7 +14,6 @@ from tadmp.core.anomaly import FailureDetector
 from tadmp.core.dmp import DMP
 from tadmp.core.stages import StageClassifier
 from tadmp.errors import ConfigError
-from tadmp.eval.trials import TrialSpec
 from tadmp.executor import Executor
 from tadmp.model import TaskModel
 from tadmp.sim.case import SimCase
@@ -43,7 +42,6 @@ def shared(fn, config) -> dict[str, tuple[object, object]]:
     (SceneParams, SIM, False),
     (SensorParams, SIM, False),
     (SimCase, SIM, False),
-    (TrialSpec, SIM, False),
 ])  # fmt: skip
 def test_entry_points_take_their_defaults_from_the_config(fn, config, complete):
     pairs = shared(fn, config)

@@ -16,7 +16,7 @@ if importlib.util.find_spec("ray") is None:
 from tadmp.cli import main
 from tadmp.errors import ConfigError, ModelFileError
 from tadmp.eval.cluster import LOCAL, RayPool, check_address, trial_pool
-from tadmp.eval.trials import TrialSpec, compute_trial, load_arrays, run_all
+from tadmp.eval.trials import compute_trial, load_arrays, run_all, trial
 
 
 @pytest.fixture(scope="module")
@@ -30,9 +30,9 @@ def ray_pool():
 def _specs():
     # a nominal run that keeps its arrays, and a 3 mm misalignment that the spiral recovers
     return [
-        TrialSpec("classification", "trial00", offset_mm=0.2, direction_deg=40.0, noise_n=0.1,
+        trial("classification", "trial00", offset_mm=0.2, direction_deg=40.0, noise_n=0.1,
                   seed=0, keep_arrays=True),
-        TrialSpec("recovery", "paper_3mm_0deg", offset_mm=3.0, seed=11),
+        trial("recovery", "paper_3mm_0deg", offset_mm=3.0, seed=11),
     ]  # fmt: skip
 
 

@@ -23,8 +23,8 @@ def test_a_candidate_is_scored_by_recovery_time_with_failures_at_the_penalty():
     rot = [s for s in specs if s.experiment == "rotational"]
     nom = [s for s in specs if s.experiment == "nominal"]
     assert len(mis) == 2 and len(rot) == 2 and len(nom) == 2 and len(specs) == 6
-    assert all(s.strategy == "spiral" for s in mis + nom) and all(s.yaw_deg == 0 for s in mis)
-    assert all(s.strategy == "auto" and abs(s.yaw_deg) >= 4 for s in rot)  # jams from ~4 deg
+    assert all(s.case.strategy == "spiral" for s in mis + nom) and all(s.case.yaw_deg == 0 for s in mis)
+    assert all(s.case.strategy == "auto" and abs(s.case.yaw_deg) >= 4 for s in rot)  # jams from ~4 deg
     assert tune_cases(quick=True) == specs  # the same cases every time
     records = {
         mis[0].key: _summary(True, True, True, 4.0),  # searched and went in
@@ -72,7 +72,7 @@ def test_a_short_study_writes_a_tuned_model_no_worse_than_the_given_one(teleop_m
     teleop_model.save(tmp_path / "m.npz")
     quick = tune_cases(quick=True)
     cases = [quick[0], quick[-1]]  # one misaligned case, one nominal run: a short test
-    held = [s for s in tune_cases(quick=True, validation=True) if s.offset_mm in (3.0, 0.0)][:2]
+    held = [s for s in tune_cases(quick=True, validation=True) if s.case.offset_mm in (3.0, 0.0)][:2]
     report = tune(tmp_path / "m.npz", tmp_path / "t.npz", trials=2, jobs=2, cases=cases,
                   held_out=held)  # fmt: skip
     stored = json.loads((tmp_path / "t.npz.tune.json").read_text())
@@ -94,8 +94,8 @@ def test_a_short_study_writes_a_tuned_model_no_worse_than_the_given_one(teleop_m
 
 def test_the_default_held_out_cases_are_not_the_tuned_ones():
     for quick in (True, False):
-        tuned = {(s.offset_mm, s.direction_deg, s.seed) for s in tune_cases(quick)}
-        held = {(s.offset_mm, s.direction_deg, s.seed) for s in tune_cases(quick, validation=True)}
+        tuned = {(s.case.offset_mm, s.case.direction_deg, s.case.seed) for s in tune_cases(quick)}
+        held = {(s.case.offset_mm, s.case.direction_deg, s.case.seed) for s in tune_cases(quick, validation=True)}
         assert not tuned & held and len(held) >= 8
 
 

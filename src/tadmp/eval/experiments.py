@@ -74,9 +74,9 @@ def _classification(
         dt = float(np.median(np.diff(a["t"])))
         row = {
             "trial": s.name,
-            "noise_n": s.noise_n,
-            "friction": s.friction,
-            "offset_mm": s.offset_mm,
+            "noise_n": s.case.noise_n,
+            "friction": s.case.friction,
+            "offset_mm": s.case.offset_mm,
         }
         for name, pred_fn in predictors.items():
             pred = pred_fn(X, dt)
@@ -121,7 +121,7 @@ def _goals(model: TaskModel, out: Path, specs, results, nominal_acc: float) -> d
     rows = []
     for s, rec in _by(results, specs, "goal"):
         summ = rec["summary"]
-        rows.append({"goal_mm": list(s.goal_mm or ()), "success": summ["success"],
+        rows.append({"goal_mm": list(s.case.goal_mm or ()), "success": summ["success"],
                      "stage_accuracy": summ["stage_accuracy"],
                      "failure_detected": summ["failure_detected"]})  # fmt: skip
     accs = np.array([r["stage_accuracy"] for r in rows])
@@ -153,7 +153,7 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
     jam_onset = float(model.stage_starts[ins])
     nominal = [load_arrays(out, s) for s, _ in _by(results, specs, "classification")]
     runs = [(s, r, load_arrays(out, s)) for s, r in _by(results, specs, "recovery", "norecovery")]
-    runs = [(s, r, a) for s, r, a in runs if s.offset_mm >= 1.5]
+    runs = [(s, r, a) for s, r, a in runs if s.case.offset_mm >= 1.5]
     # without recovery, a misaligned run that still went in did not jam: flagging it is not a hit
     jams = [(s, a) for s, r, a in runs if not r["summary"]["success"]]
     went_in = [a for _s, r, a in runs if r["summary"]["success"]]
@@ -194,7 +194,7 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
         res["n_sigma_sweep"].append({"n_sigma": n_sigma, "false_alarm_rate": float(np.mean(fa)) if fa else math.nan,
                                      "detection_rate": float(np.mean(hit)) if hit else math.nan})  # fmt: skip
     yaw_jams = [a for s, r in _by(results, specs, "rotational", "norecovery")
-                if s.yaw_deg != 0.0 and not r["summary"]["success"]
+                if s.case.yaw_deg != 0.0 and not r["summary"]["success"]
                 for a in [load_arrays(out, s)]]  # fmt: skip
     res.update(_baselines(model, demo, nominal, {"lateral offset": [a for _s, a in jams],
                                                  "grasp yaw": yaw_jams}, jam_onset))  # fmt: skip
@@ -254,7 +254,7 @@ def _recovery(specs, results) -> dict[str, Any]:
     for mode in ("paper", "norecovery", "constant", "auto"):
         per: dict[float, list[dict[str, Any]]] = {}
         for s, rec in _by(results, specs, "recovery", mode + "_"):
-            per.setdefault(s.offset_mm, []).append(rec["summary"])
+            per.setdefault(s.case.offset_mm, []).append(rec["summary"])
         rows = []
         for off in sorted(per):
             runs = per[off]
@@ -291,7 +291,7 @@ def _rotational(specs, results) -> dict[str, Any]:
     def table(mode: str, key: str) -> list[dict[str, Any]]:
         per: dict[float, list[dict[str, Any]]] = {}
         for s, summ in runs.get(mode, []):
-            per.setdefault(getattr(s, key), []).append(summ)
+            per.setdefault(getattr(s.case, key), []).append(summ)
         rows = []
         for value in sorted(per):
             rs = per[value]
@@ -325,13 +325,13 @@ def _rotational(specs, results) -> dict[str, Any]:
             "recovery_time_s_median": float(np.median(t)) if t else None,
             "recovery_time_s_max": float(np.max(t)) if t else None,
             "nominal_flagged": sum(1 for s, r in runs[mode] if r["failure_detected"]
-                                   and s.offset_mm == 0 and s.yaw_deg == 0),
-            "n_nominal": sum(1 for s, _r in runs[mode] if s.offset_mm == 0 and s.yaw_deg == 0),
+                                   and s.case.offset_mm == 0 and s.case.yaw_deg == 0),
+            "n_nominal": sum(1 for s, _r in runs[mode] if s.case.offset_mm == 0 and s.case.yaw_deg == 0),
             "flagged_went_in": flagged_went_in(mode),
             "n_went_in": len(went_in),
             "by_yaw": table(mode, "yaw_deg"), "by_offset": table(mode, "offset_mm"),
-            "failures": [{"yaw_deg": s.yaw_deg, "offset_mm": s.offset_mm,
-                          "direction_deg": s.direction_deg, "abort_reason": r["abort_reason"],
+            "failures": [{"yaw_deg": s.case.yaw_deg, "offset_mm": s.case.offset_mm,
+                          "direction_deg": s.case.direction_deg, "abort_reason": r["abort_reason"],
                           "message": r["message"]}
                          for s, r in runs[mode] if not r["success"]],
         }  # fmt: skip

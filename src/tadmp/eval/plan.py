@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from tadmp.config import SIM
-from tadmp.eval.trials import TrialSpec
+from tadmp.eval.trials import TrialSpec, trial
 
 __all__ = ["ROTATIONAL_GRID", "build_specs"]
 
@@ -20,7 +20,7 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
     n_cls = min(seeds, 4) if quick else seeds
     for i in range(n_cls):
         rng = np.random.default_rng(1000 + i)
-        specs.append(TrialSpec(
+        specs.append(trial(
             "classification", f"trial{i:02d}", offset_mm=float(rng.uniform(0.0, 0.3)),
             direction_deg=float(rng.uniform(0, 360)), friction=SIM.friction * float(rng.uniform(0.8, 1.2)),
             noise_n=float(rng.uniform(0.02, 0.2)), seed=i, keep_arrays=True))  # fmt: skip
@@ -33,23 +33,23 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
                     goals.append((-400.0 + dx, dy, 200.0))
         goals += [(-400.0, 0.0, 250.0), (-400.0, 0.0, 150.0)]
     for g in goals:
-        specs.append(TrialSpec("goal", "goal_{:+.0f}_{:+.0f}_{:+.0f}".format(*g), goal_mm=g,
+        specs.append(trial("goal", "goal_{:+.0f}_{:+.0f}_{:+.0f}".format(*g), goal_mm=g,
                                seed=7, keep_arrays=True))  # fmt: skip
     offsets = [0.0, 3.0, 6.0] if quick else [float(v) for v in range(9)]
     dirs = [0.0, 135.0] if quick else [45.0 * k for k in range(8)]
     dirs4 = dirs[:1] if quick else dirs[::2]
     for off in offsets:
         for d in dirs:
-            specs.append(TrialSpec("recovery", f"paper_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
+            specs.append(trial("recovery", f"paper_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11))  # fmt: skip
         for d in dirs:
-            specs.append(TrialSpec("recovery", f"norecovery_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
+            specs.append(trial("recovery", f"norecovery_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11, recovery=False, keep_arrays=True))  # fmt: skip
         for d in dirs4:
-            specs.append(TrialSpec("recovery", f"constant_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
+            specs.append(trial("recovery", f"constant_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11,
                                    recovery_params=(("pattern", "constant_speed"),)))  # fmt: skip
-            specs.append(TrialSpec("recovery", f"auto_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
+            specs.append(trial("recovery", f"auto_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11, strategy="auto"))  # fmt: skip
     specs += _rotational_specs(quick)
     return specs
@@ -74,11 +74,11 @@ def _rotational_specs(quick: bool) -> list[TrialSpec]:
             for d in dirs if off else dirs[:1]:
                 name = f"{yaw:+.0f}deg_{off:.0f}mm_{d:.0f}deg"
                 kw: dict[str, Any] = dict(offset_mm=off, direction_deg=d, yaw_deg=yaw, seed=13)
-                specs.append(TrialSpec("rotational", "auto_" + name, strategy="auto", **kw))
+                specs.append(trial("rotational", "auto_" + name, strategy="auto", **kw))
                 if d != dirs[0]:
                     continue
-                specs.append(TrialSpec("rotational", "norecovery_" + name, recovery=False,
+                specs.append(trial("rotational", "norecovery_" + name, recovery=False,
                                        keep_arrays=True, **kw))  # fmt: skip
                 if yaw in (0.0, 6.0) and not (quick and off):
-                    specs.append(TrialSpec("rotational", "spiral_" + name, strategy="spiral", **kw))
+                    specs.append(trial("rotational", "spiral_" + name, strategy="spiral", **kw))
     return specs

@@ -100,7 +100,10 @@ def _figures(
         if s.experiment == "goal":
             a = load_arrays(trials, s)
             ax.plot(
-                1e3 * a["position"][:, 0], 1e3 * a["position"][:, 1], lw=0.8, label=str(s.goal_mm)
+                1e3 * a["position"][:, 0],
+                1e3 * a["position"][:, 1],
+                lw=0.8,
+                label=str(s.case.goal_mm),
             )
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")

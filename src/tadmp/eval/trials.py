@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from tadmp._files import atomic_write
-from tadmp.config import SIM
+from tadmp.sim.case import SimCase, run_case
 
 __all__ = [
     "Batch",
@@ -27,6 +27,7 @@ __all__ = [
     "load_result",
     "run_all",
     "run_batches",
+    "trial",
     "write_result",
 ]
 
@@ -34,30 +35,36 @@ __all__ = [
 KEEP = ("t", "position", "velocity", "force", "stage", "gt_stage", "distance", "threshold", "mode")
 
 
+EVALUATION_STRATEGY = "spiral"
+"""The executor's strategy rule of a trial that names none: the paper's spiral."""
+
+
 @dataclass(frozen=True)
 class TrialSpec:
-    """One simulated execution of the evaluation."""
+    """One simulated execution of the evaluation: its experiment, its name, and the
+    :class:`~tadmp.sim.case.SimCase` it runs."""
 
     experiment: str
     name: str
-    offset_mm: float = 0.0
-    direction_deg: float = 0.0
-    yaw_deg: float = 0.0
-    goal_mm: tuple[float, float, float] | None = None
-    friction: float = SIM.friction
-    noise_n: float = SIM.noise_n
-    seed: int = SIM.seed
-    recovery: bool = True
-    recovery_params: tuple[tuple[str, Any], ...] = ()
-    strategy: str = "spiral"
-    """The executor's strategy rule; the paper's experiments run the paper's spiral."""
+    case: SimCase = field(default_factory=lambda: SimCase(strategy=EVALUATION_STRATEGY))
     keep_arrays: bool = False
-    fault: str | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def key(self) -> str:
         return f"{self.experiment}__{self.name}"
+
+
+def trial(
+    experiment: str,
+    name: str,
+    *,
+    keep_arrays: bool = False,
+    strategy: str = EVALUATION_STRATEGY,
+    **case: Any,
+) -> TrialSpec:
+    """A trial whose case is given as :meth:`SimCase.in_mm <tadmp.sim.case.SimCase.in_mm>` takes
+    it (``offset_mm``, ``goal_mm`` and the other fields by name)."""
+    return TrialSpec(experiment, name, SimCase.in_mm(strategy=strategy, **case), keep_arrays)
 
 
 def compute_trial(
@@ -69,24 +76,9 @@ def compute_trial(
     (float32). Deterministic: the same model and spec give the same result anywhere.
     """
     from tadmp.model import TaskModel
-    from tadmp.sim.case import SimCase, run_case
 
     task = TaskModel.from_bytes(model, source=f"model of trial {spec.key}")
-    goal = None if spec.goal_mm is None else tuple(1e-3 * v for v in spec.goal_mm)
-    case = SimCase(
-        offset_m=1e-3 * spec.offset_mm,
-        direction_deg=spec.direction_deg,
-        yaw_deg=spec.yaw_deg,
-        goal=goal,  # type: ignore[arg-type]
-        friction=spec.friction,
-        noise_n=spec.noise_n,
-        seed=spec.seed,
-        recovery=spec.recovery,
-        recovery_params=spec.recovery_params,
-        strategy=spec.strategy,
-        fault=spec.fault,
-    )
-    run = run_case(task, case)
+    run = run_case(task, spec.case)
     record = {"spec": asdict(spec), "summary": run.summary}
     arrays = None
     if spec.keep_arrays:

@@ -33,7 +33,7 @@ from tadmp._files import atomic_write
 from tadmp.config import SIM
 from tadmp.errors import ConfigError
 from tadmp.eval.cluster import trial_pool
-from tadmp.eval.trials import TrialSpec, compute_trial
+from tadmp.eval.trials import TrialSpec, compute_trial, trial
 from tadmp.model import TaskModel
 
 __all__ = ["FAILED_S", "SPACE", "tune", "tune_cases"]
@@ -91,14 +91,14 @@ def tune_cases(quick: bool, validation: bool = False) -> list[TrialSpec]:
             ((3.0,), (0.0, 135.0), 2, 2000) if quick
             else ((2.0, 3.0, 5.0), (0.0, 120.0, 240.0), 6, 2000)
         )  # fmt: skip
-    specs = [TrialSpec("recovery", f"spiral_{off:.0f}mm_{d:.0f}deg", offset_mm=off, direction_deg=d,
+    specs = [trial("recovery", f"spiral_{off:.0f}mm_{d:.0f}deg", offset_mm=off, direction_deg=d,
                        seed=11 + first, strategy="spiral") for off in offsets for d in dirs]  # fmt: skip
-    specs += [TrialSpec("rotational", f"yaw{yaw:+.0f}deg_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
+    specs += [trial("rotational", f"yaw{yaw:+.0f}deg_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                         direction_deg=d, yaw_deg=yaw, seed=13 + first, strategy="auto")
               for yaw, off, d in ROTATIONAL_CASES[quick, validation]]  # fmt: skip
     for i in range(n_nominal):
         rng = np.random.default_rng(first + i)
-        specs.append(TrialSpec("nominal", f"nominal{i:02d}", offset_mm=float(rng.uniform(0.0, 0.3)),
+        specs.append(trial("nominal", f"nominal{i:02d}", offset_mm=float(rng.uniform(0.0, 0.3)),
                                direction_deg=float(rng.uniform(0, 360)),
                                friction=SIM.friction * float(rng.uniform(0.8, 1.2)),
                                noise_n=float(rng.uniform(0.02, 0.2)), seed=first + 100 + i,

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,11 +38,30 @@ class SimCase:
     recovery: bool = True
     recovery_params: tuple[tuple[str, object], ...] = ()
     strategy: str = EXECUTOR.strategy
-    executor_settings: tuple[tuple[str, object], ...] = ()
+    executor_settings: tuple[tuple[str, Any], ...] = ()
     """The executor's other settings (:class:`tadmp.ExecutorConfig`), by name, over its
     defaults."""
     fault: str | None = None
     """``KIND[@START[:DURATION]]`` (:mod:`tadmp.sim.faults`)."""
+
+    @classmethod
+    def in_mm(
+        cls, *, offset_mm: float = 0.0, goal_mm: Sequence[float] | None = None, **fields: Any
+    ) -> SimCase:
+        """The case of a grasp offset and a goal in millimetres (the command line's units); the
+        other fields as :class:`SimCase` names them."""
+        goal = None if goal_mm is None else tuple(1e-3 * float(v) for v in goal_mm)
+        return cls(offset_m=1e-3 * offset_mm, goal=goal, **fields)  # type: ignore[arg-type]
+
+    @property
+    def offset_mm(self) -> float:
+        """The grasp offset in mm (to the picometre: the millimetres it was given in)."""
+        return round(1e3 * self.offset_m, 9)
+
+    @property
+    def goal_mm(self) -> tuple[float, ...] | None:
+        """The goal in mm (to the picometre), or None: the model's."""
+        return None if self.goal is None else tuple(round(1e3 * v, 9) for v in self.goal)
 
     @property
     def grasp_offset(self) -> tuple[float, float]:
@@ -77,7 +97,7 @@ def run_case(
     injector = None if fault is None or fault.kind == "workspace" else fault.injector()
     run = SimRobot(env, fault=injector).run(ex, p0, progress=progress)
     run.summary["case"] = {
-        "offset_mm": 1e3 * case.offset_m,
+        "offset_mm": case.offset_mm,
         "direction_deg": case.direction_deg,
         "yaw_deg": case.yaw_deg,
         "strategy": case.strategy,
