@@ -49,7 +49,7 @@ def test_report_and_metrics_hold_every_section(quick):
     # classifiers of the summary above them
     assert ragged(report) == []
     by_header = {tuple(h[:1]): h for _, h, _ in tables(report)}
-    assert by_header[("trial",)][4:] == list(metrics["classification"]["accuracy"])
+    assert by_header[("trial",)][4:] == [metrics["labels"][k] for k in metrics["classification"]["accuracy"]]
     # the report references every figure it wrote, and every figure exists
     for png in quick.glob("*.png"):
         assert f"({png.name})" in report, png.name
@@ -57,20 +57,24 @@ def test_report_and_metrics_hold_every_section(quick):
                  "roc.png"):
         assert (quick / name).stat().st_size > 5000
     acc = metrics["classification"]["accuracy"]
-    assert set(acc) >= {"QDA (paper, per sample)", PHASED, "QDA + left-to-right filter (tadmp)", "LDA",
-                        "Gaussian naive Bayes", "left-to-right HMM (hmmlearn, Viterbi, offline)"}  # fmt: skip
-    assert acc["QDA (paper, per sample)"]["mean"] > 0.9
+    from tadmp.eval.names import CLASSIFIERS, LABELS, VARIANTS
+
+    assert list(acc) == list(CLASSIFIERS) and PHASED in acc  # keyed by identifiers
+    assert acc["qda_paper"]["mean"] > 0.9
+    # every key has its display name in the file, and the report shows the names, not the keys
+    assert metrics["labels"] == LABELS and set(metrics["detection"]["variants"]) == set(VARIANTS)
+    assert f"| {CLASSIFIERS['naive_bayes']} |" in report and "| naive_bayes |" not in report
     by_offset = {r["offset_mm"]: r for r in metrics["recovery"]["norecovery"]}
     assert by_offset[3.0]["success_rate"] == 0.0  # a 3 mm offset jams without recovery
     assert {r["offset_mm"]: r for r in metrics["recovery"]["paper"]}[3.0]["success_rate"] == 1.0
     # detection: jams are the misaligned no-recovery runs that did not go in, counted apart
     det = metrics["detection"]["variants"]
-    default = det["tadmp default (10 samples, force margin 1.25)"]
+    default = det["tadmp"]
     went_in = sum(r["runs"] * r["success_rate"] for r in metrics["recovery"]["norecovery"]
                   if r["offset_mm"] >= 1.5)  # fmt: skip
     assert default["n_went_in"] == round(went_in) and default["n_jams"] >= 1
     assert default["detection_rate"] == 1.0
-    assert default["went_in_flagged"] <= det["transition tolerant, 10 samples"]["went_in_flagged"]
+    assert default["went_in_flagged"] <= det["tolerant_10"]["went_in_flagged"]
     # the default rule recovers a 3 mm offset too (the rotational search, from the torque)
     assert {r["offset_mm"]: r for r in metrics["recovery"]["auto"]}[3.0]["success_rate"] == 1.0
     # grasp yaw: 6 deg jams without recovery and with the paper's spiral; the default rule
@@ -85,11 +89,11 @@ def test_report_and_metrics_hold_every_section(quick):
     from tadmp.eval.experiments import DETECTORS
 
     roc, delay, fa = (metrics["detection"][k] for k in ("roc", "delay", "false_alarms"))
-    assert set(roc) == set(DETECTORS.values())
-    for name in DETECTORS.values():
+    assert set(roc) == set(DETECTORS)
+    for name in DETECTORS:
         assert 0.0 <= roc[name]["auc"] <= 1.0 and set(roc[name]["by_cause"]) == {"lateral offset", "grasp yaw"}
         assert roc[name]["by_cause"]["grasp yaw"]["n_failures"] >= 1
-    tadmp_name = DETECTORS["tadmp"]
+    tadmp_name = "tadmp"
     assert fa[tadmp_name]["runs_flagged"] == round(default["false_alarm_rate"] * default["n_nominal"])
     assert delay[tadmp_name]["by_cause"]["lateral offset"]["detected"] == round(default["detection_rate"] * default["n_jams"])
     assert roc[tadmp_name]["by_cause"]["lateral offset"]["n_failures"] == default["n_jams"]
@@ -105,7 +109,7 @@ def test_every_experiment_runs_on_several_demonstrations(quick):
     h0 = demos[0]["metrics"]
     acc0 = metrics["classification"]["accuracy"]
     assert h0["stage_accuracy_mean"] == acc0[PHASED]["mean"]  # the top level is demonstration 0's
-    assert h0["stage_accuracy_paper_mean"] == acc0["QDA (paper, per sample)"]["mean"]
+    assert h0["stage_accuracy_paper_mean"] == acc0["qda_paper"]["mean"]
     across = metrics["across_demonstrations"]
     accs = [d["metrics"]["stage_accuracy_mean"] for d in demos]
     assert across["stage_accuracy_mean"]["mean"] == pytest.approx(sum(accs) / 2)

@@ -10,21 +10,22 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from tadmp.config import LEARN
 from tadmp.core.features import stage_features
 from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
 
 __all__ = ["PHASED", "fit_baselines", "labelled_hmm"]
 
-PHASED = f"QDA, {LEARN.phases} phases per stage (tadmp)"
-"""The name of tadmp's default classifier among the baselines."""
+PHASED = "qda_phases"
+"""The identifier of tadmp's default classifier among the baselines
+(:data:`tadmp.eval.names.CLASSIFIERS`)."""
 
 Predictor = Callable[[NDArray[np.float64], float], NDArray[np.int64]]
 
 
 def fit_baselines(demo: Demonstration, reg_param: float = 0.01) -> dict[str, Predictor]:
-    """Fit every classifier on one labelled demonstration; each predicts stages from features
+    """Fit every classifier on one labelled demonstration, keyed by its identifier
+    (:data:`tadmp.eval.names.CLASSIFIERS`); each predicts stages from features
     ``X`` (n, 9) (goal-relative, as eq. 4) sampled every ``dt`` seconds."""
     from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
     from sklearn.naive_bayes import GaussianNB
@@ -40,11 +41,11 @@ def fit_baselines(demo: Demonstration, reg_param: float = 0.01) -> dict[str, Pre
     lda = LinearDiscriminantAnalysis(solver="lsqr", shrinkage="auto").fit(Z, y)
     gnb = GaussianNB().fit(Z, y)
     out: dict[str, Predictor] = {
-        "QDA (paper, per sample)": lambda X_, dt_: qda.predict(X_, dt=dt_),
-        PHASED: lambda X_, dt_: phased.predict(X_, dt=dt_),
-        "QDA + left-to-right filter (tadmp)": lambda X_, dt_: filt.predict(X_, dt=dt_),
-        "LDA": lambda X_, dt_: lda.predict((X_ - mean) / scale).astype(np.int64),
-        "Gaussian naive Bayes": lambda X_, dt_: gnb.predict((X_ - mean) / scale).astype(np.int64),
+        "qda_paper": lambda X_, dt_: qda.predict(X_, dt=dt_),
+        "qda_phases": lambda X_, dt_: phased.predict(X_, dt=dt_),
+        "qda_filter": lambda X_, dt_: filt.predict(X_, dt=dt_),
+        "lda": lambda X_, dt_: lda.predict((X_ - mean) / scale).astype(np.int64),
+        "naive_bayes": lambda X_, dt_: gnb.predict((X_ - mean) / scale).astype(np.int64),
     }
     import importlib.util
 
@@ -52,9 +53,7 @@ def fit_baselines(demo: Demonstration, reg_param: float = 0.01) -> dict[str, Pre
         return out
     K = len(demo.stage_names)
     hmm = labelled_hmm(Z, y, K, np.bincount(y, minlength=K).astype(float), reg_param)
-    out["left-to-right HMM (hmmlearn, Viterbi, offline)"] = lambda X_, dt_: hmm.predict(
-        (X_ - mean) / scale
-    ).astype(np.int64)
+    out["hmm_viterbi"] = lambda X_, dt_: hmm.predict((X_ - mean) / scale).astype(np.int64)
     return out
 
 

@@ -35,6 +35,7 @@ from tadmp.eval.detection import (
     StageDistance,
     compare,
 )
+from tadmp.eval.names import DETECTORS, LABELS
 from tadmp.eval.plan import build_specs
 from tadmp.eval.stats import summarise, wilson
 from tadmp.eval.trials import Batch, TrialSpec, load_arrays, run_batches
@@ -55,8 +56,8 @@ def _by(
     ]
 
 
-TADMP_DETECTOR = f"tadmp default ({LEARN.persistence} samples, force margin {LEARN.force_margin})"
-"""The name of tadmp's default detector among the detection section's variants."""
+TADMP_DETECTOR = "tadmp"
+"""The identifier of tadmp's default detector among the detection section's variants."""
 
 
 # ------------------------------------------------------------------ sections
@@ -83,7 +84,7 @@ def _classification(
             acc = accuracy(true, pred)
             per[name].append(acc)
             row[name] = acc
-            if name.startswith("QDA (paper"):
+            if name == "qda_paper":
                 trans_err.append(transition_errors(a["t"], true, pred, len(model.stage_names)))
         rows.append(row)
     errs = np.array(trans_err)
@@ -138,15 +139,11 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
     no-recovery misaligned runs (detections), for several detector settings."""
     labels = demo.require_labels()
     variants: dict[str, dict[str, Any]] = {
-        "paper (per stage, 1 sample, predicted stage only)": dict(
-            transition_tolerant=False, persistence=1, force_margin=None
-        ),
-        "transition tolerant, 1 sample": dict(persistence=1, force_margin=None),
-        "transition tolerant, 10 samples": dict(persistence=10, force_margin=None),
-        "pooled statistics, 10 samples": dict(
-            statistics="pooled", persistence=10, force_margin=None
-        ),
-        "transition tolerant, 50 samples": dict(persistence=50, force_margin=None),
+        "paper": dict(transition_tolerant=False, persistence=1, force_margin=None),
+        "tolerant_1": dict(persistence=1, force_margin=None),
+        "tolerant_10": dict(persistence=10, force_margin=None),
+        "pooled_10": dict(statistics="pooled", persistence=10, force_margin=None),
+        "tolerant_50": dict(persistence=50, force_margin=None),
         TADMP_DETECTOR: dict(persistence=LEARN.persistence, force_margin=LEARN.force_margin),
     }
     ins = model.stage_names.index("insertion") if "insertion" in model.stage_names else -1
@@ -201,16 +198,6 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
     return res
 
 
-DETECTORS = {
-    "tadmp": TADMP_DETECTOR,
-    "distance": "tadmp without the force margin (the distance, 10 samples)",
-    "paper": "paper (per stage, 1 sample, predicted stage only)",
-    "force": "force threshold (|F| over the demonstration's largest)",
-    "hmm": "HMM log-likelihood (hmmlearn, a state per stage phase)",
-}
-"""The detectors of the ROC comparison (``metrics.json``: ``detection.roc.<name>``)."""
-
-
 def _baselines(
     model: TaskModel,
     demo: Demonstration,
@@ -229,15 +216,15 @@ def _baselines(
                              "force_margin": None}  # fmt: skip
     tadmp_det = FailureDetector(**ours).fit(demo.force, labels, K)
     paper_det = FailureDetector(**paper).fit(demo.force, labels, K)
-    hmm = HmmLikelihood(name=DETECTORS["hmm"]).fit(
+    hmm = HmmLikelihood(name="hmm").fit(
         [stage_features(demo.position, demo.force, demo.v, demo.p_goal)], [labels]
     )
     distance_det = tadmp_det.with_params(force_margin=None)
     detectors: list[Detector] = [
-        StageDistance(DETECTORS["tadmp"], tadmp_det),
-        StageDistance(DETECTORS["distance"], distance_det),
-        StageDistance(DETECTORS["paper"], paper_det),
-        ForceThreshold(tadmp_det.max_force_n_, name=DETECTORS["force"]),
+        StageDistance("tadmp", tadmp_det),
+        StageDistance("distance", distance_det),
+        StageDistance("paper", paper_det),
+        ForceThreshold(tadmp_det.max_force_n_, name="force"),
         hmm,
     ]
 
@@ -398,9 +385,9 @@ def _headline(m: dict[str, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {
         "stage_accuracy_mean": acc[PHASED]["mean"],  # the model's classifier
         "stage_accuracy_min": acc[PHASED]["min"],
-        "stage_accuracy_paper_mean": acc["QDA (paper, per sample)"]["mean"],
-        "stage_accuracy_paper_min": acc["QDA (paper, per sample)"]["min"],
-        "stage_accuracy_filter_mean": acc["QDA + left-to-right filter (tadmp)"]["mean"],
+        "stage_accuracy_paper_mean": acc["qda_paper"]["mean"],
+        "stage_accuracy_paper_min": acc["qda_paper"]["min"],
+        "stage_accuracy_filter_mean": acc["qda_filter"]["mean"],
         "goal_runs_succeeded": float(np.mean([r["success"] for r in m["goals"]["runs"]])),
         "goal_runs_online_accuracy_min": float(np.min(online)) if online else math.nan,
         "all_succeed_up_to_mm": m["recovery"]["all_succeed_up_to_mm"],
@@ -416,13 +403,13 @@ def _headline(m: dict[str, Any]) -> dict[str, Any]:
         out["rotational_success"] = rot["success_rate"]
         out["rotational_recovery_time_median_s"] = rot["recovery_time_s_median"]
         out["rotational_recovery_time_max_s"] = rot["recovery_time_s_max"]
-    for key, name in DETECTORS.items():
-        roc = m["detection"].get("roc", {}).get(name)
+    for key in DETECTORS:
+        roc = m["detection"].get("roc", {}).get(key)
         if roc is not None:
             out[f"auc_{key}"] = roc["auc"]
-            delay = m["detection"]["delay"][name]
+            delay = m["detection"]["delay"][key]
             out[f"delay_median_s_{key}"] = delay["default"]["median_s"]
-            out[f"nominal_flagged_{key}"] = m["detection"]["false_alarms"][name]["runs_flagged"]
+            out[f"nominal_flagged_{key}"] = m["detection"]["false_alarms"][key]["runs_flagged"]
             out[f"failures_detected_{key}"] = delay["default"]["detected"]
             out[f"failures_detected_zero_fa_{key}"] = delay["zero_false_alarms"]["detected"]
     if det is not None:  # the model's detector (force margin as evaluated)
@@ -494,6 +481,7 @@ def evaluate(
     demo, model, batch = prepared[0]
     specs, trials_dir = list(batch.specs), batch.out_dir
     metrics["n_trials"] = len(specs) * n_demos
+    metrics["labels"] = dict(LABELS)
     metrics["demonstrations"] = per_demo
     metrics["across_demonstrations"] = _across([d["metrics"] for d in per_demo])
     metrics["summary"] = _summary(metrics)
@@ -506,8 +494,8 @@ def evaluate(
 
 def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
     acc = m["classification"]["accuracy"]
-    q = acc["QDA (paper, per sample)"]
-    f = acc["QDA + left-to-right filter (tadmp)"]
+    q = acc["qda_paper"]
+    f = acc["qda_filter"]
     ph = acc[PHASED]
     rec = m["recovery"]
     three = next((r for r in rec["paper"] if r["offset_mm"] == 3.0), None)

@@ -11,6 +11,7 @@ import numpy as np
 from tadmp._files import atomic_write
 from tadmp.data.demonstration import Demonstration
 from tadmp.data.log import ExecutionLog
+from tadmp.eval.names import label
 
 __all__ = ["demonstration_figure", "roc_figure", "run_figures"]
 
@@ -178,17 +179,17 @@ def roc_figure(roc: dict[str, Any], path: str | os.PathLike[str], title: str = "
     causes = sorted({c for r in roc.values() for c in r.get("by_cause", {})})
     panels = [("all failures", None), *[(c, c) for c in causes]]
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4), squeeze=False)
-    for ax, (label, cause) in zip(axes[0], panels, strict=True):
+    for ax, (panel, cause) in zip(axes[0], panels, strict=True):
         for name, r in roc.items():
             cur = r if cause is None else r["by_cause"].get(cause, {})
             if not cur.get("fpr"):
                 continue
             ax.step(cur["fpr"], cur["tpr"], where="post",
-                    label=f"{name.split(' (')[0]} (AUC {cur['auc']:.3f})")  # fmt: skip
+                    label=f"{label(name).split(' (')[0]} (AUC {cur['auc']:.3f})")  # fmt: skip
         ax.plot([0, 1], [0, 1], color="0.7", lw=0.8, ls="--")
         ax.set_xlabel("false-alarm rate (nominal runs)")
         ax.set_ylabel("detection rate")
-        ax.set_title(f"{title} {label}".strip(), fontsize=10)
+        ax.set_title(f"{title} {panel}".strip(), fontsize=10)
         ax.legend(fontsize=7, loc="lower right")
     p = Path(path)
     _save(fig, p)

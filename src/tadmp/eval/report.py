@@ -11,6 +11,7 @@ from tadmp._files import atomic_write
 from tadmp.data.demonstration import Demonstration
 from tadmp.eval.figures import _plt, _save, demonstration_figure, roc_figure
 from tadmp.eval.markdown import table
+from tadmp.eval.names import label
 from tadmp.eval.trials import TrialSpec, load_arrays
 from tadmp.model import TaskModel
 
@@ -32,7 +33,7 @@ def _figures(
     rows = m["classification"]["trials"]
     data = [[100 * r[n] for r in rows] for n in names]
     ax.boxplot(data, orientation="horizontal")
-    ax.set_yticks(range(1, len(names) + 1), names, fontsize=8)
+    ax.set_yticks(range(1, len(names) + 1), [label(n) for n in names], fontsize=8)
     ax.set_xlabel("per-trial stage accuracy [%]")
     ax.set_title("Stage classification across trials")
     figs["classification"] = "classification.png"
@@ -74,7 +75,7 @@ def _figures(
 
     rec = m["recovery"]
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    for mode, label in (
+    for mode, shown in (
         ("paper", "paper spiral"),
         ("constant", "constant-speed spiral"),
         ("norecovery", "no recovery"),
@@ -85,7 +86,7 @@ def _figures(
             [r["offset_mm"] for r in rows],
             [100 * r["success_rate"] for r in rows],
             "o-",
-            label=label,
+            label=shown,
         )
     ax.axvline(3.0, color="grey", ls=":", label="paper: up to 3 mm")
     ax.set_xlabel("grasp offset [mm]")
@@ -142,7 +143,7 @@ def _roc_section(d: dict[str, Any], out: Path) -> list[str]:
         dl, fa = d["delay"][name], d["false_alarms"][name]
         z = dl["zero_false_alarms"]
         rows.append([
-            name, auc(r["auc"]), *(auc(r["by_cause"][c]["auc"]) for c in causes),
+            label(name), auc(r["auc"]), *(auc(r["by_cause"][c]["auc"]) for c in causes),
             f"{fa['runs_flagged']}/{fa['n_nominal']}", f"{fa['alarms_per_nominal_run']:.2f}",
             f"{dl['default']['detected']}/{dl['default']['of']}",
             f"{sec(dl['default']['median_s'])} / {sec(dl['default']['p90_s'])}",
@@ -291,12 +292,12 @@ def write_report(
     ]
     classifiers = list(c["accuracy"])  # one list: the summary's rows and the per-trial columns
     L += table(["classifier", "mean +- std", "95 % CI of the mean", "min"], [
-        [name, f"{100 * s['mean']:.1f} +- {100 * s['std']:.1f} %",
+        [label(name), f"{100 * s['mean']:.1f} +- {100 * s['std']:.1f} %",
          f"{100 * s['ci95'][0]:.1f}-{100 * s['ci95'][1]:.1f} %", f"{100 * s['min']:.1f} %"]
         for name, s in c["accuracy"].items()
     ])  # fmt: skip
     L += ["", "Per trial (`classification.trials`):", ""]
-    L += table(["trial", "noise [N]", "friction", "grasp offset [mm]", *classifiers], [
+    L += table(["trial", "noise [N]", "friction", "grasp offset [mm]", *map(label, classifiers)], [
         [r["trial"], f"{r['noise_n']:.2f}", f"{r['friction']:.2f}", f"{r['offset_mm']:.2f}",
          *(_pct(r.get(n)) for n in classifiers)]
         for r in c["trials"]
@@ -353,7 +354,7 @@ def write_report(
     ]
     L += table(["detector", "false alarms (nominal)", "detection (jams)", "flagged, went in anyway",
                 "latency median / max [s]"], [
-        [name,
+        [label(name),
          f"{_pct(v['false_alarm_rate'])} (CI {_pct(v['false_alarm_ci95'][0])}-{_pct(v['false_alarm_ci95'][1])}, n={v['n_nominal']})",
          f"{_pct(v['detection_rate'])} (CI {_pct(v['detection_ci95'][0])}-{_pct(v['detection_ci95'][1])}, n={v['n_jams']})",
          f"{v.get('went_in_flagged', 0)}/{v.get('n_went_in', 0)}",
