@@ -46,8 +46,8 @@ NAMES = {"tadmp": "tadmp default", "distance": "tadmp without the force margin",
 
 
 def _run(model: TaskModel, d: Demonstration, failure: bool) -> Run:
-    X = stage_features(d.position, d.force, d.v, d.p_goal)
-    stage = model.classifier.predict(model.features_of(d, d.p_goal))
+    X = stage_features(d.position, d.force, d.velocity, d.goal)
+    stage = model.classifier.predict(model.features_of(d, d.goal))
     t = d.t - d.t[0]
     onset = float(t[np.argmax(d.require_labels() >= 1)]) if failure else None
     return Run(t, d.force, stage, X, onset)
@@ -63,7 +63,7 @@ def fold(demo: Demonstration, nominal: list[Demonstration], failures: list[Demon
     rate = 1.0 / demo.sample_period
     hmm = HmmLikelihood(decimate=max(1, round(rate / 100.0)), name=NAMES["hmm"],
                         phases=model.classifier.phases)  # fmt: skip
-    hmm.fit([stage_features(demo.position, demo.force, demo.v, demo.p_goal)], [labels])
+    hmm.fit([stage_features(demo.position, demo.force, demo.velocity, demo.goal)], [labels])
     detectors: list[Detector] = [
         StageDistance(NAMES["tadmp"], model.detector),
         StageDistance(NAMES["distance"], model.detector.with_params(force_margin=None)),

@@ -107,7 +107,7 @@ def hiro(data: Path) -> dict:
         torque = torque - torque[rest].mean(axis=0)
         rot = Rotation.from_euler("xyz", pose[:, 4:7])
         i_goal = int(np.argmin(np.linalg.norm(demo.position - demo.goal, axis=1)))
-        rows[key] = {"b": blocks(t, demo.position, f, demo.v, demo.goal, torque, rot, rot[i_goal]),
+        rows[key] = {"b": blocks(t, demo.position, f, demo.velocity, demo.goal, torque, rot, rot[i_goal]),
                      "labels": demo.labels}  # fmt: skip
     full = [k for k in rows if k.startswith("success")
             and np.all(np.bincount(rows[k]["labels"], minlength=4) >= 2)]  # fmt: skip
@@ -145,7 +145,7 @@ def simulation(n_demos: int = 8, n_train: int = 3) -> dict:
 
     def b(d):
         rot = Rotation.from_quat(d.orientation)
-        return blocks(d.t, d.position, d.force, d.v, d.goal, d.torque, rot, rot[-1])
+        return blocks(d.t, d.position, d.force, d.velocity, d.goal, d.torque, rot, rot[-1])
 
     B = [b(d) for d in demos]
     held = list(range(n_train, n_demos))

@@ -61,9 +61,9 @@ def main() -> None:
                                             measured_positions=True,
                                             held_out_statistics=held_out)  # fmt: skip
                     test = all_trials[held]
-                    res = classify_recording(model, test, goal=test.p_goal).summary()
+                    res = classify_recording(model, test, goal=test.goal).summary()
                     flagged = [classify_recording(model, all_trials[f],
-                                                  goal=all_trials[f].p_goal).summary()["failure_detected"]
+                                                  goal=all_trials[f].goal).summary()["failure_detected"]
                                for f in fail]  # fmt: skip
                     rows.append({"force_margin": margin, "model": kind, "trained_on": demos,
                                  "held_out": held, "accuracy": res["accuracy"],
@@ -90,7 +90,7 @@ def main() -> None:
     for margin, held_out in ((None, True), (None, False), (1.25, True)):
         model = TaskModel.learn([all_trials[k] for k in three], force_margin=margin,
                                 measured_positions=True, held_out_statistics=held_out)  # fmt: skip
-        res = {k: classify_recording(model, all_trials[k], goal=all_trials[k].p_goal).summary()
+        res = {k: classify_recording(model, all_trials[k], goal=all_trials[k].goal).summary()
                for k in [*others, *fail]}  # fmt: skip
         protocol[f"force margin {margin}" + ("" if held_out else ", in-sample statistics")] = {
             "trained_on": three,

@@ -73,7 +73,7 @@ def main() -> None:
     model = TaskModel.learn(demo, stiffness=K)
     learn_s = time.perf_counter() - t0
     n = demo.n_samples
-    obs = [Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]) for i in range(n)]
+    obs = [Observation(demo.t[i], demo.position[i], demo.velocity[i], demo.force[i]) for i in range(n)]
     _, compiled = time_executor(model, obs[:10], fast=True)
     # side by side: the position-only tick; the same with a TCP orientation and a torque in every
     # observation (the commands then carry the orientation: the simulator's and a torque sensor's
@@ -89,7 +89,7 @@ def main() -> None:
                          runs=args.runs)  # fmt: skip
     tick, tick6, tick_q = side["position"], side["orientation_torque"], side["six_dof"]
     ref_ticks, _ = time_executor(model, obs, fast=False)
-    X = stage_features(demo.position, demo.force + 0.3, demo.v, demo.goal)
+    X = stage_features(demo.position, demo.force + 0.3, demo.velocity, demo.goal)
     clf = model.classifier
     per_class = clf.qda_.predict_proba((X - clf.scaler_mean_) / clf.scaler_scale_)
     ref = per_class.reshape(len(X), clf.n_stages_, -1).sum(axis=2)  # a stage: its phases

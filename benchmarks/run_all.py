@@ -45,7 +45,7 @@ def timed_ms(fn: Any, repeats: int = 5) -> float:
 def online(demo: Any, model: TaskModel, n: int, runs: int) -> dict[str, Any]:
     from movement_primitives.dmp import DMP as MPDMP
 
-    obs = [Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]) for i in range(n)]
+    obs = [Observation(demo.t[i], demo.position[i], demo.velocity[i], demo.force[i]) for i in range(n)]
     res: dict[str, Any] = {}
     for fast in (True, False):
         ticks, _ = time_executor(model, obs, fast, runs=runs if fast else 1)
@@ -53,7 +53,7 @@ def online(demo: Any, model: TaskModel, n: int, runs: int) -> dict[str, Any]:
     res["ticks_compiled"] = runs * n
     # the baseline: scikit-learn predict_proba per sample + movement_primitives DMP.step
     clf = model.classifier
-    X = (stage_features(demo.position, demo.force, demo.v, demo.goal) - clf.scaler_mean_) / clf.scaler_scale_
+    X = (stage_features(demo.position, demo.force, demo.velocity, demo.goal) - clf.scaler_mean_) / clf.scaler_scale_
     mp = MPDMP(n_dims=3, execution_time=demo.duration, dt=0.001, n_weights_per_dim=200)
     mp.imitate(demo.t, demo.position)
     mp.configure(start_y=demo.position[0], goal_y=demo.goal)
@@ -74,7 +74,7 @@ def online(demo: Any, model: TaskModel, n: int, runs: int) -> dict[str, Any]:
 
 def batch(demo: Any, model: TaskModel) -> dict[str, Any]:
     clf, det = model.classifier, model.detector
-    X = stage_features(demo.position, demo.force, demo.v, demo.goal)
+    X = stage_features(demo.position, demo.force, demo.velocity, demo.goal)
     Z = (X - clf.scaler_mean_) / clf.scaler_scale_
 
     def ours() -> None:

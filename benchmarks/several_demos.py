@@ -32,8 +32,8 @@ def main() -> None:
         train = [(held + 1 + i) % args.seeds for i in range(args.train)]
         many = TaskModel.learn([demos[s] for s in train])
         test = demos[held]
-        res = classify_recording(many, test, goal=test.p_goal).summary()
-        single = [classify_recording(TaskModel.learn(demos[s]), test, goal=test.p_goal).summary()
+        res = classify_recording(many, test, goal=test.goal).summary()
+        single = [classify_recording(TaskModel.learn(demos[s]), test, goal=test.goal).summary()
                   for s in train]  # fmt: skip
         rows.append({
             "held_out": held, "trained_on": train, "several": res["accuracy"],

@@ -90,7 +90,7 @@ def evaluate(data: Path, train_on: str = "success/20121127-HIROSA-S-02", tare_s:
         for key, trial in all_trials.items():
             if key == train_on:
                 continue
-            c = classify_recording(model, trial, goal=trial.p_goal)
+            c = classify_recording(model, trial, goal=trial.goal)
             s = c.summary()
             contact = c.true >= 1  # rotation, insertion, mating
             flags = np.flatnonzero(c.failure)

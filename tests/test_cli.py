@@ -346,7 +346,7 @@ def test_train_reports_the_orientation_rmse_when_the_recording_has_orientation(f
     code, out, _ = run_cli(capsys, *args[:1], files / "demo.csv", "--out", tmp_path / "p.npz", *args[1:])
     assert json.loads(out)["orientation_rmse_deg"] is None
     assert json.loads(out)["features"] == ["position", "force", "velocity"]
-    assert json.loads(out)["detector_features"] == "force"
+    assert json.loads(out)["detector_features"] == ["force"]
     # a feature set: the recording with orientation gives the orientation error
     code, out, _ = run_cli(capsys, *args[:1], tmp_path / "q.csv", "--out", tmp_path / "f.npz",
                            *args[1:], "--features", "paper+orientation")  # fmt: skip

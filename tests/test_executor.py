@@ -343,7 +343,7 @@ def test_paper_goal_adaptation_without_the_moving_frame_reaches_a_shifted_goal(m
 def _relabelled(demo, names, labels):
     from tadmp.data import Demonstration
 
-    return Demonstration(t=demo.t, position=demo.position, velocity=demo.v, force=demo.force,
+    return Demonstration(t=demo.t, position=demo.position, velocity=demo.velocity, force=demo.force,
                          labels=labels, stage_names=names, goal=demo.goal)  # fmt: skip
 
 
@@ -699,7 +699,7 @@ def test_a_model_with_more_features_builds_them_online_as_it_learnt_them(short_d
     assert not ex.fast  # the reference tick builds the extra features
     w = angular_velocity(d6.t, d6.orientation)
     for i in range(d6.n_samples):  # the demonstration's own samples, as observations
-        ex.step(Observation(d6.t[i], d6.position[i], d6.v[i], d6.force[i], d6.orientation[i],
+        ex.step(Observation(d6.t[i], d6.position[i], d6.velocity[i], d6.force[i], d6.orientation[i],
                             d6.torque[i], w[i]))  # fmt: skip
         if ex.finished:
             break

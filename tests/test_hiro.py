@@ -30,7 +30,7 @@ def test_trials_load_with_four_stages_and_the_mating_goal(hiro):
     # the goal is where mating starts, not the last sample (the arm moves away afterwards)
     assert np.linalg.norm(demo.position[-1] - demo.goal) > 0.05
     # the logged pose jumps 55 mm at the rotation start: velocity must not spike there
-    assert np.max(np.linalg.norm(demo.v, axis=1)) < 0.5
+    assert np.max(np.linalg.norm(demo.velocity, axis=1)) < 0.5
 
 
 def test_one_sample_stage_loads_but_cannot_be_learnt(hiro):
@@ -97,7 +97,7 @@ def test_held_out_statistics_quiet_a_held_out_real_success_and_keep_the_failures
 
             def flagged(key, model=model):
                 rec = trials[key]
-                return classify_recording(model, rec, goal=rec.p_goal).summary()["failure_detected"]
+                return classify_recording(model, rec, goal=rec.goal).summary()["failure_detected"]
 
             alarms[held_out] += flagged(held)
             assert all(flagged(f) for f in failures)

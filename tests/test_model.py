@@ -33,7 +33,7 @@ def test_save_load_round_trip(model, demo, tmp_path):
     path = tmp_path / "m.npz"
     model.save(path)
     back = TaskModel.load(path)
-    X = stage_features(demo.position, demo.force, demo.v, demo.goal)[::200]
+    X = stage_features(demo.position, demo.force, demo.velocity, demo.goal)[::200]
     np.testing.assert_allclose(
         back.classifier.predict_proba(X), model.classifier.predict_proba(X), atol=1e-14
     )
@@ -359,7 +359,7 @@ def test_learn_from_several_demonstrations(demo):
     np.testing.assert_allclose(model.stage_starts, alone.stage_starts)
     assert model.dmp.duration_ == pytest.approx(34.0, abs=2e-3)
     # the classifier and the detector learn from every sample, each to its own goal
-    X = np.vstack([stage_features(d.position, d.force, d.v, d.p_goal) for d in demos])
+    X = np.vstack([stage_features(d.position, d.force, d.velocity, d.goal) for d in demos])
     y = np.concatenate([d.labels for d in demos])
     np.testing.assert_allclose(model.classifier.scaler_mean_, X.mean(axis=0))
     forces = np.vstack([d.force for d in demos])
@@ -459,7 +459,7 @@ def test_the_feature_set_is_learnt_stored_and_used_to_classify(demo, tmp_path):
                               "angular_velocity")  # fmt: skip
     assert model.classifier.n_features_in_ == 18
     X = model.features_of(d6)
-    np.testing.assert_array_equal(X[:, :9], stage_features(d6.position, d6.force, d6.v, d6.p_goal))
+    np.testing.assert_array_equal(X[:, :9], stage_features(d6.position, d6.force, d6.velocity, d6.goal))
     np.testing.assert_array_equal(X[:, 9:12], d6.torque)
     np.testing.assert_allclose(X[:, 12:15], orientation_error(d6.orientation, d6.orientation[-1]))
     np.testing.assert_allclose(X[:, 15:], angular_velocity(d6.t, d6.orientation))
@@ -504,7 +504,10 @@ def test_a_detector_on_force_and_torque_is_learnt_stored_and_classifies(demo, tm
 
     d6 = _demo_6dof_with_torque(demo)
     model = TaskModel.learn(d6, stiffness=K, detector_features="force+torque")
-    assert model.detector.wrench and model.detector_features == "force+torque"
+    assert model.detector.wrench and model.detector_features == ("force", "torque")
+    # one set, two spellings
+    same = TaskModel.learn(d6, stiffness=K, detector_features=("torque", "force"))
+    assert same.detector_features == model.detector_features
     assert model.force_dim == 3 and model.detector.means_.shape[1] == 6
     np.testing.assert_array_equal(model.detector_input_of(d6), np.hstack([d6.force, d6.torque]))
     model.save(tmp_path / "w.npz")
@@ -522,8 +525,9 @@ def test_a_detector_on_force_and_torque_is_learnt_stored_and_classifies(demo, tm
     assert "16.0 N" in again.free_space_check(np.array([0.0, 0.0, 16.0]), np.zeros(3))
     with pytest.raises(DataError, match="needs the torque"):
         TaskModel.learn(demo, stiffness=K, detector_features="force+torque")
-    with pytest.raises(ConfigError, match="detector_features must be one of"):
-        TaskModel.learn(d6, stiffness=K, detector_features="torque")
+    for wrong in ("torque", "force+velocity", "force+wrench", ()):
+        with pytest.raises(ConfigError, match="detector_features must be one of"):
+            TaskModel.learn(d6, stiffness=K, detector_features=wrong)
     # a force detector's file holds every parameter too, and loads as a force detector
     TaskModel.learn(d6, stiffness=K, phases=1, sustained_s=None).save(tmp_path / "f.npz")
     with np.load(tmp_path / "f.npz") as z:

@@ -45,7 +45,7 @@ def test_compiled_filter_and_monotone_fit_equal_numpy(demo):
     from tadmp.core import segments
     from tadmp.core.features import stage_features
 
-    X = stage_features(demo.position, demo.force, demo.v, demo.goal)
+    X = stage_features(demo.position, demo.force, demo.velocity, demo.goal)
     rng = np.random.default_rng(3)
     Xn = X + rng.normal(0, 0.5, X.shape) * X.std(axis=0)
     clf = StageClassifier(temporal_filter=True).fit(X, demo.labels, dt=1e-3)
@@ -72,7 +72,7 @@ def test_compiled_batch_equals_numpy_and_sklearn(model, demo, tolerant):
 
     clf, det = copy.copy(model.classifier), copy.copy(model.detector)
     det.transition_tolerant = tolerant
-    X = stage_features(demo.position, demo.force, demo.v, demo.goal)
+    X = stage_features(demo.position, demo.force, demo.velocity, demo.goal)
     fast = clf.predict_proba(X)
     clf.fast_batch = False
     slow = clf.predict_proba(X)
@@ -108,7 +108,7 @@ def test_no_kernel_compiles_inside_the_control_loop(model, demo):
     assert "tadmp.core.tick.steady_tick" in jitted
     before = {n: len(k.signatures) for n, k in jitted.items()}
     for i in range(0, 38000, 7):  # through every stage, with the posterior, DMP and log kernels
-        ex.step(Observation(demo.t[i], demo.position[i], demo.v[i], demo.force[i]))
+        ex.step(Observation(demo.t[i], demo.position[i], demo.velocity[i], demo.force[i]))
     assert {n: len(k.signatures) for n, k in jitted.items()} == before
 
 

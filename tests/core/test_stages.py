@@ -10,7 +10,7 @@ from tadmp.errors import ConfigError, DataError, NotFittedError
 
 @pytest.fixture(scope="module")
 def xy(demo):
-    X = stage_features(demo.position, demo.force, demo.v, demo.goal)
+    X = stage_features(demo.position, demo.force, demo.velocity, demo.goal)
     return X, demo.labels
 
 
@@ -24,7 +24,7 @@ def test_fast_posterior_equals_sklearn_predict_proba(xy, demo, phases):
     """A stage's posterior is the sum of its phases' posteriors under scikit-learn's QDA fitted
     on the phase classes."""
     clf = StageClassifier(reg_param=0.01, phases=phases).fit(*xy)
-    X = stage_features(demo.position, demo.force + 0.3, demo.v, demo.goal)  # off the training set
+    X = stage_features(demo.position, demo.force + 0.3, demo.velocity, demo.goal)  # off the training set
     per_class = clf.qda_.predict_proba((X - clf.scaler_mean_) / clf.scaler_scale_)
     assert per_class.shape == (X.shape[0], 3 * phases)
     ref = per_class.reshape(-1, 3, phases).sum(axis=2)
@@ -100,7 +100,7 @@ def test_classifies_the_training_demo(clf, xy):
 
 def test_goal_relative_features_need_no_retraining(clf, demo):
     shift = np.array([0.0, -0.1, 0.0])
-    X = stage_features(demo.position + shift, demo.force, demo.v, demo.goal + shift)
+    X = stage_features(demo.position + shift, demo.force, demo.velocity, demo.goal + shift)
     assert accuracy(demo.labels, clf.predict(X)) > 0.97
 
 

@@ -246,8 +246,8 @@ def test_the_dimensions_come_from_the_model(demo):
 
     t = demo.t - demo.t[0]
     pos = np.column_stack([demo.position, 0.5 * demo.position[:, 2]])
-    vel = np.column_stack([demo.v, 0.5 * demo.v[:, 2]])
-    goal = np.append(demo.p_goal, 0.5 * demo.p_goal[2])
+    vel = np.column_stack([demo.velocity, 0.5 * demo.velocity[:, 2]])
+    goal = np.append(demo.goal, 0.5 * demo.goal[2])
     labels = demo.require_labels()
     clf = StageClassifier().fit(stage_features(pos, demo.force, vel, goal), labels,
                                 dt=demo.sample_period)  # fmt: skip

@@ -102,7 +102,7 @@ def test_save_and_load_by_extension_with_labels_yaml_and_goal(tmp_path):
     back = load_demonstration(tmp_path / "d.mcap", labels=tmp_path / "l.yaml", goal=np.ones(3))
     assert back.stage_names == ("a", "b")
     assert back.labels[0] == 0 and back.labels[-1] == 1
-    np.testing.assert_array_equal(back.p_goal, np.ones(3))
+    np.testing.assert_array_equal(back.goal, np.ones(3))
 
 
 def test_streams_at_different_rates_are_aligned_on_the_wrench_clock(tmp_path):

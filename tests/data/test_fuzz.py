@@ -52,7 +52,7 @@ def test_csv_loader_raises_only_data_error(tmp_path, text):
             return
     assert isinstance(demo, Demonstration)
     assert np.all(np.diff(demo.t) > 0)
-    assert np.isfinite(demo.position).all() and np.isfinite(demo.force).all() and np.isfinite(demo.v).all()
+    assert np.isfinite(demo.position).all() and np.isfinite(demo.force).all() and np.isfinite(demo.velocity).all()
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

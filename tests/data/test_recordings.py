@@ -24,7 +24,7 @@ def rows(n=20, fmt=lambda i: f"{i * 0.01},0.1,0,{0.3 - i * 1e-3},0,0,-0.1,0,0,1"
 
 def test_round_trip_csv_and_npz(tmp_path, demo):
     small = demo.replace(
-        t=demo.t[::100], position=demo.position[::100], velocity=demo.v[::100],
+        t=demo.t[::100], position=demo.position[::100], velocity=demo.velocity[::100],
         force=demo.force[::100], labels=demo.labels[::100],
     )  # fmt: skip
     for name in ("d.csv", "d.npz"):
@@ -41,7 +41,7 @@ def test_velocity_estimated_when_absent(tmp_path):
     z = 0.3 - 0.05 * t**2
     text = "t,x,y,z,fx,fy,fz\n" + "\n".join(f"{a},0,0,{b},0,0,0" for a, b in zip(t, z, strict=True))
     demo = load_demonstration(write(tmp_path, text))
-    np.testing.assert_allclose(demo.v[5:-5, 2], -0.1 * t[5:-5], atol=1e-6)
+    np.testing.assert_allclose(demo.velocity[5:-5, 2], -0.1 * t[5:-5], atol=1e-6)
 
 
 def test_labels_yaml_and_any_number_of_stages(tmp_path):

@@ -43,4 +43,4 @@ def test_velocity_is_not_differentiated_across_a_jump():
     pos = np.column_stack([np.zeros_like(t), np.zeros_like(t), z])
     assert len(jump_segments(t, pos, 2.0)) == 2
     demo = Demonstration(t=t, position=pos, velocity=None, force=np.zeros((t.size, 3)))
-    np.testing.assert_allclose(demo.v[:, 2], -0.01, atol=1e-6)
+    np.testing.assert_allclose(demo.velocity[:, 2], -0.01, atol=1e-6)

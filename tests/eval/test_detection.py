@@ -20,7 +20,7 @@ from tadmp.eval.detection import (
 
 def _run(demo, force=None, onset=None):
     f = demo.force if force is None else force
-    X = stage_features(demo.position, f, demo.v, demo.p_goal)
+    X = stage_features(demo.position, f, demo.velocity, demo.goal)
     return Run(demo.t - demo.t[0], f, demo.labels, X, onset)
 
 
@@ -73,7 +73,7 @@ def test_the_stage_distance_score_flags_exactly_as_the_detector(demo, rule):
 
 
 def test_the_hmm_filter_adds_up_to_hmmlearns_log_likelihood(demo):
-    X = stage_features(demo.position, demo.force, demo.v, demo.p_goal)
+    X = stage_features(demo.position, demo.force, demo.velocity, demo.goal)
     hmm = HmmLikelihood(n_iter=2).fit([X], [demo.labels])
     Z = hmm._standardised(X[::10])[:2000]
     cond = hmm.conditional_log_likelihood(Z)

@@ -15,10 +15,10 @@ def test_a_percept_is_the_classifier_and_the_detector_on_the_goal_relative_featu
     clf.reset()
     det.reset()
     i = int(np.argmax(demo.labels == 1))  # at a stage change the posterior is not saturated
-    obs = Observation(float(demo.t[i]), demo.position[i], demo.v[i], demo.force[i])
+    obs = Observation(float(demo.t[i]), demo.position[i], demo.velocity[i], demo.force[i])
     rate = np.array([0.01, 0.0, -0.005])
     got = per.perceive(obs, 1e-3, model.goal, rate)
-    u = stage_features(demo.position[i : i + 1], demo.force[i : i + 1], demo.v[i : i + 1] - rate,
+    u = stage_features(demo.position[i : i + 1], demo.force[i : i + 1], demo.velocity[i : i + 1] - rate,
                        model.goal)[0]  # fmt: skip
     post = clf.update(u, 1e-3)
     d, thr, failure = det.update(demo.force[i], int(np.argmax(post)))
@@ -45,7 +45,7 @@ def test_the_state_round_trips_through_the_packed_names(model, demo):
     per = Perception(model)
     per.reset()
     for i in range(0, 400, 4):
-        per.perceive(Observation(float(demo.t[i]), demo.position[i], demo.v[i],
+        per.perceive(Observation(float(demo.t[i]), demo.position[i], demo.velocity[i],
                                  demo.force[i] + [0.0, 0.0, 30.0]), 1e-3, model.goal, np.zeros(3))  # fmt: skip
     state = per.packed_state()
     assert state["count"] > 0 and set(state) == {"belief", "count", "count_long"}
@@ -63,7 +63,7 @@ def test_the_first_observation_must_carry_what_the_features_need(model, demo):
     m = TaskModel.learn(d6, features="paper+torque", measured_positions=True)
     per = Perception(m)
     assert per.needs == ("torque",) and not per.compilable
-    bare = Observation(0.0, demo.position[0], demo.v[0], demo.force[0])
+    bare = Observation(0.0, demo.position[0], demo.velocity[0], demo.force[0])
     with pytest.raises(DataError, match="need the torque in every observation"):
         per.check_first(bare)
     assert not per.has_what_it_needs(bare._replace(torque=np.array([np.nan, 0.0, 0.0])))

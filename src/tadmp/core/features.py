@@ -35,6 +35,7 @@ __all__ = [
     "feature_set",
     "orientation_error",
     "stage_features",
+    "words",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -59,16 +60,19 @@ FEATURE_NAMES = tuple(n for b in PAPER for n in BLOCKS[b])
 N_FEATURES = len(FEATURE_NAMES)
 
 
+def words(spec: str | Sequence[str]) -> list[str]:
+    """The names of a feature set's spelling: ``"a+b"`` (or ``"a,b"``) or a sequence of names."""
+    if isinstance(spec, str):
+        return [w.strip() for w in spec.replace(",", "+").split("+") if w.strip()]
+    return [str(w) for w in spec]
+
+
 def feature_set(spec: str | Sequence[str]) -> tuple[str, ...]:
     """The feature set named by ``spec``: ``"paper"``, ``"all"``, ``"paper+torque+..."`` or a
-    sequence of block names. The paper's blocks are always in; the result is in :data:`BLOCKS`'
-    order, so two spellings of one set compare equal."""
-    if isinstance(spec, str):
-        words = [w.strip() for w in spec.replace(",", "+").split("+") if w.strip()]
-    else:
-        words = [str(w) for w in spec]
+    sequence of block names. The paper's blocks are always in; the result is a tuple of block
+    names in :data:`BLOCKS`' order, so two spellings of one set compare equal."""
     chosen = set(PAPER)
-    for w in words:
+    for w in words(spec):
         if w == "paper":
             continue
         if w == "all":

@@ -502,7 +502,7 @@ def write_bag(
             ci = w.add_connection(topic_name(tp.info), STRING, typestore=store)
             record = {"stiffness_n_per_m": [float(k) for k in demo.stiffness]}
             w.write(ci, int(ns[0]), msgs.string(json.dumps(record)))
-        v = demo.v
+        v = demo.velocity
         for i in range(demo.n_samples):
             k = int(ns[i])
             q = None if demo.orientation is None else demo.orientation[i]

@@ -217,7 +217,7 @@ def _warn_units(position: NDArray[np.float64], force: NDArray[np.float64], src: 
 
 def write_csv(demo: Demonstration, path: str | os.PathLike[str]) -> None:
     """Write a Demonstration as a recording CSV (with a ``stage`` column when labelled), atomically."""
-    cols = [demo.t[:, None], demo.position, demo.v, demo.force]
+    cols = [demo.t[:, None], demo.position, demo.velocity, demo.force]
     header = ["t", *POSITION, *VELOCITY, *FORCE]
     if demo.orientation is not None:
         cols.append(demo.orientation)

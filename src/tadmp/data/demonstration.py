@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +23,8 @@ MIN_SAMPLES = 10
 
 DEFAULT_STAGES = ("approach", "alignment", "insertion")
 
+
+
 JUMP_SPEED = 2.0
 """m/s: a faster step between two samples is a discontinuity of the recording, not motion; the
 estimated velocity does not differentiate across it."""
@@ -39,7 +41,7 @@ def _finite(name: str, arr: FloatArray, source: str | None) -> None:
         )
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class Demonstration:
     """One recording of the task.
 
@@ -52,7 +54,8 @@ class Demonstration:
     velocity : ndarray, shape (n, 3)
         End-effector velocity (m/s). Pass ``None`` to estimate it from position with a
         Savitzky-Golay filter of ``velocity_window_s`` (see :mod:`tadmp.core.signal`), piecewise
-        between discontinuities faster than ``JUMP_SPEED``.
+        between discontinuities faster than ``JUMP_SPEED``. Once built, ``velocity`` and ``goal``
+        are always arrays (they are typed so; a ``None`` given is replaced).
     force : ndarray, shape (n, 3)
         Wrench force the environment applies to the tool, world frame, tared (N).
     labels : ndarray of int, shape (n,), optional
@@ -81,18 +84,40 @@ class Demonstration:
 
     t: FloatArray
     position: FloatArray
-    velocity: FloatArray | None
+    velocity: FloatArray
     force: FloatArray
+    goal: FloatArray
     labels: IntArray | None = None
     stage_names: tuple[str, ...] = DEFAULT_STAGES
-    goal: FloatArray | None = None
     source: str | None = None
     stiffness: FloatArray | None = None
     orientation: FloatArray | None = None
     torque: FloatArray | None = None
     velocity_window_s: float = field(default=0.05, repr=False)
 
-    def __post_init__(self) -> None:
+    def __init__(
+        self,
+        t: FloatArray,
+        position: FloatArray,
+        velocity: FloatArray | None,
+        force: FloatArray,
+        labels: IntArray | None = None,
+        stage_names: tuple[str, ...] = DEFAULT_STAGES,
+        goal: FloatArray | None = None,
+        source: str | None = None,
+        stiffness: FloatArray | None = None,
+        orientation: FloatArray | None = None,
+        torque: FloatArray | None = None,
+        velocity_window_s: float = 0.05,
+    ) -> None:
+        """Validate the arrays and derive what is not given: ``velocity`` and ``goal`` may be
+        None here and are arrays on the built demonstration."""
+        given = dict(locals())
+        for f in fields(self):
+            object.__setattr__(self, f.name, given[f.name])
+        self._validate()
+
+    def _validate(self) -> None:
         src = self.source
         t = np.asarray(self.t, dtype=np.float64)
         if t.ndim != 1:
@@ -149,23 +174,6 @@ class Demonstration:
         object.__setattr__(self, "labels", labels)
         object.__setattr__(self, "stage_names", names)
         object.__setattr__(self, "goal", goal)
-
-    # Narrowed views for type checkers: after __post_init__ these are never None.
-    @property
-    def v(self) -> FloatArray:
-        """Velocity, shape (n, 3) (m/s)."""
-        vel = self.velocity
-        if vel is None:  # pragma: no cover - __post_init__ fills it
-            raise DataError("velocity missing")
-        return vel
-
-    @property
-    def p_goal(self) -> FloatArray:
-        """Goal, shape (3,) (m)."""
-        g = self.goal
-        if g is None:  # pragma: no cover - __post_init__ fills it
-            raise DataError("goal missing")
-        return g
 
     @property
     def n_samples(self) -> int:

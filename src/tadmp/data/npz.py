@@ -21,9 +21,9 @@ def write_npz(demo: Demonstration, path: str | os.PathLike[str]) -> None:
     arrays = {
         "t": demo.t,
         "position": demo.position,
-        "velocity": demo.v,
+        "velocity": demo.velocity,
         "force": demo.force,
-        "goal": demo.p_goal,
+        "goal": demo.goal,
         "stage_names": np.array(demo.stage_names, dtype=np.str_),
     }
     if demo.labels is not None:

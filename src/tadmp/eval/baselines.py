@@ -30,7 +30,7 @@ def fit_baselines(demo: Demonstration, reg_param: float = 0.01) -> dict[str, Pre
     from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
     from sklearn.naive_bayes import GaussianNB
 
-    X = stage_features(demo.position, demo.force, demo.v, demo.p_goal)
+    X = stage_features(demo.position, demo.force, demo.velocity, demo.goal)
     y = demo.require_labels()
     dt = demo.sample_period
     qda = StageClassifier(reg_param=reg_param, phases=1).fit(X, y, dt=dt)

@@ -217,7 +217,7 @@ def _baselines(
     tadmp_det = FailureDetector(**ours).fit(demo.force, labels, K)
     paper_det = FailureDetector(**paper).fit(demo.force, labels, K)
     hmm = HmmLikelihood(name="hmm").fit(
-        [stage_features(demo.position, demo.force, demo.v, demo.p_goal)], [labels]
+        [stage_features(demo.position, demo.force, demo.velocity, demo.goal)], [labels]
     )
     distance_det = tadmp_det.with_params(force_margin=None)
     detectors: list[Detector] = [

@@ -50,10 +50,10 @@ def demonstration_figure(demo: Demonstration, path: str | os.PathLike[str]) -> P
     plt = _plt()
     t = demo.t - demo.t[0]
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-    rel = 1e3 * (demo.position - demo.p_goal)
+    rel = 1e3 * (demo.position - demo.goal)
     for ax, data, unit, title in (
         (axes[0], rel, "mm", "position - goal"),
-        (axes[1], 1e3 * demo.v, "mm/s", "velocity"),
+        (axes[1], 1e3 * demo.velocity, "mm/s", "velocity"),
         (axes[2], demo.force, "N", "force"),
     ):
         if demo.labels is not None:

@@ -26,7 +26,7 @@ from tadmp.core.signal import smooth_derivatives
 from tadmp.core.stages import StageClassifier, check_phases, phases_that_fit
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import ConfigError, DataError, StiffnessWarning
-from tadmp.model.features import DETECTOR_FEATURES, detector_input, recording_features
+from tadmp.model.features import detector_feature_set, detector_input, recording_features
 
 if TYPE_CHECKING:
     from tadmp.model.record import TaskModel
@@ -115,7 +115,7 @@ def learn(
     measured_positions: bool = False,
     recovery_params: dict[str, Any] | None = None,
     features: str | Sequence[str] = "paper",
-    detector_features: str = "force",
+    detector_features: str | Sequence[str] = "force",
     **settings: Any,
 ) -> TaskModel:
     """Learn every part from one labelled demonstration, or from several.
@@ -167,9 +167,9 @@ def learn(
         the orientation), e.g. ``"paper+torque"`` or ``"all"``. Every recording must carry
         what they need, and the executor's observations too. A model with more than the
         paper's features runs the numpy reference tick, not the compiled one.
-    detector_features : str
-        What the failure detector judges: ``"force"`` (the paper's eqs. 9-10) or
-        ``"force+torque"`` (one distance on the wrench; the torque's noise floor is
+    detector_features : str or sequence of str
+        What the failure detector judges, a feature set: ``"force"`` (the paper's eqs. 9-10)
+        or ``"force+torque"`` (also ``("force", "torque")``: one distance on the wrench; the torque's noise floor is
         ``noise_floor_nm``, N m). A detector on the wrench needs the torque in every recording
         and observation, and runs the numpy tick.
     phases : int
@@ -192,10 +192,7 @@ def learn(
     recovery_strategy = cfg.recovery_strategy
     check_strategy(recovery_strategy)
     blocks = feature_set(features)
-    if detector_features not in DETECTOR_FEATURES:
-        raise ConfigError(f"detector_features must be one of {list(DETECTOR_FEATURES)}, got "
-                          f"{detector_features!r}")  # fmt: skip
-    wrench = detector_features == "force+torque"
+    wrench = "torque" in detector_feature_set(detector_features)
     demos = [demo] if isinstance(demo, Demonstration) else list(demo)
     if not demos:
         raise DataError("no demonstration to learn from")
@@ -219,7 +216,7 @@ def learn(
         target = demo.position - force / k
     t = demo.t - demo.t[0]
     # the DMP ends at the goal: its last target sample, shifted to the demo's goal if given
-    goal = demo.p_goal + (target[-1] - demo.position[-1])
+    goal = demo.goal + (target[-1] - demo.position[-1])
     orientation_dmp = None
     if demo.orientation is None:
         dmp = DMP(n_basis=n_basis, alpha=alpha, scaled_forcing=scaled_forcing)
@@ -257,7 +254,7 @@ def learn(
         classifier=clf,
         detector=det,
         stage_names=demo.stage_names,
-        goal=demo.p_goal.copy(),
+        goal=demo.goal.copy(),
         stage_starts=t[first],
         stage_start_positions=target[first],
         resume_stage="insertion" if "insertion" in demo.stage_names else None,

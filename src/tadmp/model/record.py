@@ -19,7 +19,7 @@ from tadmp.core.orientation import CartesianDMP
 from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import ModelFileError
-from tadmp.model.features import detector_input, recording_features
+from tadmp.model.features import DETECTOR_FEATURES, detector_input, recording_features
 
 if TYPE_CHECKING:
     from tadmp.model.classify import Classification
@@ -103,7 +103,7 @@ class TaskModel:
         measured_positions: bool = False,
         recovery_params: dict[str, Any] | None = None,
         features: str | Sequence[str] = "paper",
-        detector_features: str = "force",
+        detector_features: str | Sequence[str] = "force",
         **settings: Any,
     ) -> TaskModel:
         """Learn every part from one labelled demonstration, or from several: see
@@ -150,9 +150,10 @@ class TaskModel:
         return int(self.detector.means_.shape[1]) - (3 if self.detector.wrench else 0)
 
     @property
-    def detector_features(self) -> str:
-        """What the failure detector judges: ``"force"`` or ``"force+torque"``."""
-        return "force+torque" if self.detector.wrench else "force"
+    def detector_features(self) -> tuple[str, ...]:
+        """What the failure detector judges, a feature set: ``("force",)`` or
+        ``("force", "torque")`` (:data:`tadmp.model.features.DETECTOR_FEATURES`)."""
+        return DETECTOR_FEATURES[1] if self.detector.wrench else DETECTOR_FEATURES[0]
 
     def detector_input_of(self, demo: Demonstration) -> FloatArray:
         """What this model's detector reads of a recording: force (n, 3) or wrench (n, 6)."""
