@@ -24,7 +24,6 @@ MIN_SAMPLES = 10
 DEFAULT_STAGES = ("approach", "alignment", "insertion")
 
 
-
 JUMP_SPEED = 2.0
 """m/s: a faster step between two samples is a discontinuity of the recording, not motion; the
 estimated velocity does not differentiate across it."""
