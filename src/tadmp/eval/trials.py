@@ -174,7 +174,13 @@ def run_batches(
     if ray is None and len(todo) == 1:
         jobs = 1  # in this process: no pool to start for one trial
     with trial_pool(jobs=jobs, ray=ray) as pool:
-        futures = {pool.submit(compute_trial, blob, s): (i, s) for i, blob, s in todo}
+        futures = {}
+        for i, blob, s in todo:
+            fut = pool.submit(compute_trial, blob, s)
+            if fut.done() and fut.exception() is None:
+                store(i, s, fut.result())  # run here (one job): kept now, so that a rerun resumes
+            else:
+                futures[fut] = (i, s)
         for fut in as_completed(futures):
             store(*futures[fut], fut.result())
     return results
