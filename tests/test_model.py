@@ -213,7 +213,7 @@ def test_the_rotational_searchs_own_parameters_are_stored_and_reach_the_executor
     tuned.save(tmp_path / "m.npz")
     with np.load(tmp_path / "m.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
-    assert meta["schema_version"] == SCHEMA_VERSION == 6
+    assert meta["schema_version"] == SCHEMA_VERSION >= 6
     assert meta["params"]["recovery"]["rotational"] == {"yaw_period_s": 0.8, "centre_gain": 0.5}
     again = TaskModel.load(tmp_path / "m.npz")
     assert again.rotational_params == tuned.rotational_params

@@ -9,6 +9,7 @@ from numpy.typing import NDArray
 
 from tadmp._validation import check_positive, check_range
 from tadmp.config import LEARN
+from tadmp.core.calibration import run_score
 from tadmp.errors import ConfigError, DataError, NotFittedError
 
 __all__ = ["FailureDetector", "run_length"]
@@ -73,6 +74,9 @@ class FailureDetector:
         a failure whatever ``|F|`` (0: off). A light contact that stays abnormal is a failure too:
         a peg wedged in the hole's mouth presses 4 N sideways, under the margin, for 5-7 s. Brief
         abnormal forces are the margin's: on real successes they last up to 1.4 s.
+    threshold_scale : float
+        Every stage's threshold is ``(mu_d + n_sigma sigma_d) * threshold_scale``: 1 as fitted,
+        else the scale calibrated on successful runs (:mod:`tadmp.core.calibration`).
 
     Fitted on ``(n, 3)`` forces the detector judges the force (the paper); on ``(n, 6)`` wrenches
     (force, then the torque about the TCP) it judges both in one distance: ``F`` in eqs. (9-10)
@@ -92,6 +96,7 @@ class FailureDetector:
         force_margin: float | None = None,  # the paper's detector; TaskModel.learn uses LEARN's
         noise_floor_nm: float = LEARN.noise_floor_nm,
         sustain: int = 0,  # off (the paper); TaskModel.learn sets LEARN.sustained_s
+        threshold_scale: float = 1.0,
     ) -> None:
         self.n_sigma = n_sigma
         self.noise_floor_n = noise_floor_n
@@ -103,6 +108,7 @@ class FailureDetector:
         self.force_margin = force_margin
         self.noise_floor_nm = noise_floor_nm
         self.sustain = sustain
+        self.threshold_scale = threshold_scale
         self.fast_batch = True  # compiled evaluate() when numba is there
         self._count = 0
         self._long = 0
@@ -233,7 +239,8 @@ class FailureDetector:
                 f"sustain must be a whole number of samples >= 0, got {self.sustain!r}"
             )
         self.sustain = int(self.sustain)
-        self.thresholds_ = self.mu_d_ + self.n_sigma * self.sigma_d_
+        check_positive(self.threshold_scale, "threshold_scale")
+        self.thresholds_ = (self.mu_d_ + self.n_sigma * self.sigma_d_) * float(self.threshold_scale)
         self._mu_list = [tuple(float(v) for v in m) for m in self.means_]
         self._prec_list = [tuple(float(v) for v in p.ravel()) for p in self.precisions_]
         self._thr_list = [float(v) for v in self.thresholds_]
@@ -317,6 +324,13 @@ class FailureDetector:
         if int(self.sustain) > 0:
             out |= run_length(over) >= int(self.sustain)
         return out
+
+    def run_score(self, d: FloatArray, thr: FloatArray, force: FloatArray) -> float:
+        """A run's calibration score under this detector's rule: the scale of its present
+        thresholds above which the run would not be flagged (:func:`tadmp.core.calibration.
+        run_score`), from :meth:`evaluate`'s distances and thresholds (m,) and the force (m, 3)."""
+        return run_score(d, thr, force, persistence=int(self.persistence),
+                         min_failure_force_n=self.min_failure_force_n_, sustain=int(self.sustain))  # fmt: skip
 
     # --------------------------------------------------------------- online
     def reset(self) -> None:
@@ -407,6 +421,7 @@ class FailureDetector:
             "force_margin": None if self.force_margin is None else float(self.force_margin),
             "noise_floor_nm": float(self.noise_floor_nm),
             "sustain": int(self.sustain),
+            "threshold_scale": float(self.threshold_scale),
         }
 
     def fitted_arrays(self) -> dict[str, FloatArray]:

@@ -26,6 +26,7 @@ import numpy as np
 
 from tadmp._version import __version__
 from tadmp.core.anomaly import FailureDetector
+from tadmp.core.calibration import Calibration
 from tadmp.core.dmp import DMP
 from tadmp.core.features import PAPER, feature_set
 from tadmp.core.orientation import CartesianDMP
@@ -38,8 +39,9 @@ __all__ = ["FORMAT_NAME", "SCHEMA_VERSION", "UPGRADES", "from_bytes", "sha256", 
            "upgrade"]  # fmt: skip
 
 FORMAT_NAME = "tadmp-model"
-SCHEMA_VERSION = 6
-"""The schema :func:`to_bytes` writes. 6: the rotational search's own parameters
+SCHEMA_VERSION = 7
+"""The schema :func:`to_bytes` writes. 7: calibrated thresholds (``params.detector.
+threshold_scale`` and ``params.calibration``: alpha, n, the runs' scores); 6: the rotational search's own parameters
 (``params.recovery.rotational``); 5: stage phases (``params.classifier.phases``) and the
 detector's ``sustain``; 4: the classifier's feature set (``params.features``); 3: an optional
 orientation part (``params.orientation``, arrays ``orientation.*``); 2: the recovery strategy is
@@ -79,8 +81,15 @@ def _from_5(p: Params) -> Params:
     return p
 
 
+def _from_6(p: Params) -> Params:
+    """Schema 6 -> 7: the thresholds as fitted, no calibration."""
+    p["detector"].setdefault("threshold_scale", 1.0)
+    p.setdefault("calibration", None)
+    return p
+
+
 UPGRADES: dict[int, Callable[[Params], Params]] = {1: _from_1, 2: _from_2, 3: _from_3,
-                                                   4: _from_4, 5: _from_5}  # fmt: skip
+                                                   4: _from_4, 5: _from_5, 6: _from_6}  # fmt: skip
 """``UPGRADES[v]`` lifts the parameters of schema ``v`` to schema ``v + 1``. Files written since
 this chain existed hold every key of their schema; older ones of the same number may lack the
 keys that were written only when set, which the step into that schema fills as well."""
@@ -98,7 +107,7 @@ def _with_defaults(p: Params) -> Params:
     """The keys that writers before the upgrade chain left out when they held their default
     (the features, the phases, the sustain, the rotational parameters), in a file of any schema
     from 2 on; the steps from 2 on only add what is missing, so they fill them."""
-    for step in (_from_2, _from_3, _from_4, _from_5):
+    for step in (_from_2, _from_3, _from_4, _from_5, _from_6):
         step(p)
     return p
 
@@ -150,6 +159,7 @@ def to_bytes(model: TaskModel) -> bytes:
             "resume_stage": model.resume_stage,
             "orientation": None if o is None else o.get_params(),
             "features": list(model.features),
+            "calibration": None if model.calibration is None else model.calibration.to_json(),
         },
         "info": model.info,
         "arrays": {
@@ -249,6 +259,11 @@ def _model(meta: dict[str, Any], params: Params, data: dict[str, np.ndarray]) ->
         raise DataError(f"the classifier takes {clf.n_features_in_} features, the feature "
                         f"set {list(features)} has {3 * len(features)}")  # fmt: skip
     o = params["orientation"]
+    cal = params["calibration"]
+    calibration = None if cal is None else Calibration.from_json(cal)
+    if calibration is not None and calibration.scale != det.threshold_scale:
+        raise DataError(f"the calibration's scale {calibration.scale} is not the detector's "
+                        f"threshold_scale {det.threshold_scale}")  # fmt: skip
     return TaskModel(
         dmp=dmp, classifier=clf, detector=det, stage_names=names, goal=data["goal"],
         stage_starts=data["stage_starts"], stage_start_positions=data["stage_start_positions"],
@@ -256,5 +271,5 @@ def _model(meta: dict[str, Any], params: Params, data: dict[str, np.ndarray]) ->
         recovery_params=dict(recovery["params"]), rotational_params=rotational,
         info=dict(meta.get("info", {})),
         orientation_dmp=None if o is None else CartesianDMP.from_arrays(o, part("orientation")),
-        features=features,
+        features=features, calibration=calibration,
     )  # fmt: skip

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from tadmp._files import atomic_write
 from tadmp.config import LearnConfig
 from tadmp.core.anomaly import FailureDetector
+from tadmp.core.calibration import Calibration
 from tadmp.core.dmp import DMP
 from tadmp.core.features import PAPER
 from tadmp.core.orientation import CartesianDMP
@@ -22,6 +23,7 @@ from tadmp.errors import ModelFileError
 from tadmp.model.features import DETECTOR_FEATURES, detector_input, recording_features
 
 if TYPE_CHECKING:
+    from tadmp.data.log import ExecutionLog
     from tadmp.model.classify import Classification
 
 __all__ = ["START_FORCE_FLOOR_N", "TaskModel"]
@@ -74,6 +76,9 @@ class TaskModel:
     features : tuple of str
         The stage classifier's feature blocks (:func:`tadmp.core.features.feature_set`): the
         paper's ``("position", "force", "velocity")`` unless learnt with more.
+    calibration : Calibration or None
+        How the failure thresholds were calibrated on successful runs (:meth:`calibrate`), or
+        None: as fitted. Schema 7.
     """
 
     dmp: DMP
@@ -90,6 +95,7 @@ class TaskModel:
     info: dict[str, Any] = field(default_factory=dict)
     orientation_dmp: CartesianDMP | None = None
     features: tuple[str, ...] = PAPER
+    calibration: Calibration | None = None
 
     # ---------------------------------------------------------------- learn
     @classmethod
@@ -116,6 +122,22 @@ class TaskModel:
         return learn(cls, demo, config=config, reference=reference, stiffness=stiffness,
                      measured_positions=measured_positions, recovery_params=recovery_params, features=features,
                      detector_features=detector_features, **settings)  # fmt: skip
+
+    def calibrate(
+        self,
+        runs: Sequence[Demonstration | ExecutionLog],
+        *,
+        alpha: float,
+        goals: Sequence[FloatArray | None] | None = None,
+        names: Sequence[str] | None = None,
+    ) -> TaskModel:
+        """This model with its failure thresholds calibrated on successful ``runs`` it was not
+        fitted on, to a per-run false-alarm rate of at most ``alpha`` (split conformal; see
+        :func:`tadmp.model.calibrate.calibrate`). ``goals``: each recording's goal (m; None:
+        the model's); ``names``: what the record calls each run."""
+        from tadmp.model.calibrate import calibrate
+
+        return calibrate(self, runs, alpha=alpha, goals=goals, names=names)
 
     def classify(self, demo: Demonstration, goal: FloatArray | None = None) -> Classification:
         """Every sample of a recording classified and judged by the failure detector
@@ -187,7 +209,7 @@ class TaskModel:
                 "sensor or set wrench_frame (and tool_mass_kg) to match it")  # fmt: skip
 
     def thresholds(self) -> dict[str, float]:
-        """Failure threshold ``mu_d + n_sigma sigma_d`` per stage."""
+        """Failure threshold ``(mu_d + n_sigma sigma_d) * threshold_scale`` per stage."""
         return {
             name: float(v)
             for name, v in zip(self.stage_names, self.detector.thresholds_, strict=True)
