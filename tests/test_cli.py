@@ -364,3 +364,72 @@ def test_train_reports_the_orientation_rmse_when_the_recording_has_orientation(f
 def test_a_bad_realtime_priority_is_refused_before_any_node_starts(capsys, command):
     code, out, err = run_cli(capsys, *command, "--realtime-priority", "120")
     assert code == 2 and "realtime priority must be 1-" in err and out == ""
+
+
+def _noisy_runs(folder, n):
+    """Successful runs of the synthetic task as CSV recordings (other seeds, more force noise)."""
+    from synthetic import synthetic_demo
+
+    paths = []
+    for seed in range(20, 20 + n):
+        d = synthetic_demo(seed=seed)
+        rng = np.random.default_rng(seed)
+        force = d.force * rng.uniform(0.8, 1.3) + rng.normal(0.0, 2.0, d.force.shape)
+        save_demonstration(d.replace(force=force, labels=None), folder / f"run{seed}.csv")
+        paths.append(folder / f"run{seed}.csv")
+    return paths
+
+
+def test_calibrate_writes_a_model_whose_thresholds_hold_the_rate(files, capsys, tmp_path):
+    from tadmp import TaskModel
+
+    code, _, _ = run_cli(capsys, "train", files / "demo.csv", "--labels", files / "labels.yaml",
+                         "--out", tmp_path / "m.npz", "--stiffness", "3000,3000,2000",
+                         "--force-margin", "0", "--n-basis", "50")  # fmt: skip
+    assert code == 0
+    runs = _noisy_runs(tmp_path, 9)
+    code, out, _ = run_cli(capsys, "calibrate", tmp_path / "m.npz", *runs, "--alpha", "0.1",
+                           "--out", tmp_path / "cal.npz", "--json")  # fmt: skip
+    assert code == 0
+    rec = json.loads(out)
+    assert rec["n_runs"] == 9 and rec["alpha"] == 0.1
+    assert rec["scale"] == max(r["score"] for r in rec["runs"])  # 9 runs at 0.1: the largest
+    assert any(r["flagged_before"] for r in rec["runs"])  # the fitted thresholds false-alarm
+    cal = TaskModel.load(tmp_path / "cal.npz")
+    assert cal.calibration.runs == tuple(str(r) for r in runs)
+    assert rec["thresholds"] == pytest.approx({k: v * rec["scale"]
+                                               for k, v in rec["thresholds_before"].items()})  # fmt: skip
+    # too few runs for the rate: a usage error that says what n allows
+    code, _, err = run_cli(capsys, "calibrate", tmp_path / "m.npz", *runs[:3], "--alpha", "0.05",
+                           "--out", tmp_path / "no.npz")  # fmt: skip
+    assert code == 2 and "smallest they allow is 1/(n+1) = 0.25" in err
+    assert not (tmp_path / "no.npz").exists()
+    code, _, err = run_cli(capsys, "calibrate", tmp_path / "m.npz", *runs[:2], "--alpha", "0.5",
+                           "--goal", "0,0,0", "--out", tmp_path / "no.npz")  # fmt: skip
+    assert code == 2 and "2 recording(s) and 1 --goal" in err
+
+
+def test_train_takes_a_goal_per_recording_or_from_each_labels_file(files, capsys, tmp_path):
+    from tadmp import TaskModel
+    from tadmp.data.labels import read_labels
+
+    labels = files / "labels.yaml"
+    with_goal = tmp_path / "goal.yaml"
+    with_goal.write_text(labels.read_text() + "goal: [-0.4, 0.001, 0.2]\n")
+    assert read_labels(with_goal) == read_labels(labels)
+    base = ["train", files / "demo.csv", files / "demo.csv", "--n-basis", "50",
+            "--stiffness", "3000,3000,2000", "--out", tmp_path / "m.npz"]  # fmt: skip
+    code, _, err = run_cli(capsys, *base, "--labels", labels, labels, "--goal", "-0.4,0,0.2")
+    assert code == 2 and "2 recording(s) and 1 --goal" in err
+    code, _, _ = run_cli(capsys, *base, "--labels", labels, labels,
+                         "--goal", "-0.4,0,0.2", "--goal", "-0.4,0.002,0.2")  # fmt: skip
+    assert code == 0
+    np.testing.assert_allclose(TaskModel.load(tmp_path / "m.npz").goal, [-0.4, 0.0, 0.2])
+    # the labels file's goal (the reference recording's is the model's)
+    code, _, _ = run_cli(capsys, *base, "--labels", with_goal, labels)
+    assert code == 0
+    np.testing.assert_allclose(TaskModel.load(tmp_path / "m.npz").goal, [-0.4, 0.001, 0.2])
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(labels.read_text() + "goal: [1, 2]\n")
+    code, _, err = run_cli(capsys, *base, "--labels", bad, labels)
+    assert code == 2 and "goal must be three finite numbers" in err

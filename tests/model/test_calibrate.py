@@ -77,7 +77,7 @@ def test_too_few_runs_for_alpha_say_so(paper_model):
         run_scores(paper_model, _runs(2), goals=[None])
 
 
-def test_execution_logs_calibrate_only_when_they_succeeded_with_this_model(teleop_model):
+def test_execution_logs_calibrate_only_when_they_succeeded_with_this_model(teleop_model, tmp_path):
     pytest.importorskip("mujoco")
     from tadmp.sim.case import SimCase, run_case
 
@@ -88,6 +88,16 @@ def test_execution_logs_calibrate_only_when_they_succeeded_with_this_model(teleo
     logged = teleop_model.detector.run_score(ok["distance"].ravel(), ok["threshold"].ravel(),
                                              ok["force"])  # fmt: skip
     assert cal.calibration.scores == (logged,)
+    # a log's CSV (tadmp run --out, the node's log) is read back as a log, not as a recording
+    from tadmp.data.io import load_run
+    from tadmp.data.log import ExecutionLog
+
+    ok.to_csv(tmp_path / "log.csv")
+    back = load_run(tmp_path / "log.csv")
+    assert isinstance(back, ExecutionLog)
+    assert teleop_model.calibrate([back], alpha=0.5).calibration.scale == pytest.approx(logged, rel=1e-6)
+    with pytest.raises(DataError, match="as logged"):
+        load_run(tmp_path / "log.csv", goal=np.zeros(3))
     searched = run_case(teleop_model, SimCase(offset_m=0.003, seed=5)).log
     assert "entered the recovery" in log_is_success(searched)
     with pytest.raises(DataError, match="not a successful run: it entered the recovery"):

@@ -9,7 +9,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from tadmp.cli.options import atomic, bag_topics, emit, jsonable, sensor_model, setting_values
+from tadmp.cli.options import (
+    atomic,
+    bag_topics,
+    emit,
+    jsonable,
+    per_recording_goals,
+    sensor_model,
+    setting_values,
+)
 from tadmp.errors import ConfigError
 
 
@@ -25,13 +33,11 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise ConfigError(f"{len(recordings)} recording(s) and {len(labels)} labels file(s): give "
                           "one labels file per recording, in order (or none: each recording's "
                           "stage column)")  # fmt: skip
-    if args.goal is not None and len(recordings) > 1:
-        raise ConfigError("--goal needs one recording (with several, each one's goal is its last "
-                          "position)")  # fmt: skip
+    goals = per_recording_goals(args.goal, len(recordings))
     if not 0 <= args.reference < len(recordings):
         raise ConfigError(f"--reference must be 0..{len(recordings) - 1}, got {args.reference}")
     sensor = sensor_model(args)
-    demos = [load_demonstration(rec, labels=labels[i] if labels else None, goal=args.goal,
+    demos = [load_demonstration(rec, labels=labels[i] if labels else None, goal=goals[i],
                                 topics=bag_topics(args.topic), sensor=sensor, tare_s=args.tare)
              for i, rec in enumerate(recordings)]  # fmt: skip
     demo = demos[args.reference]
@@ -116,6 +122,41 @@ def cmd_classify(args: argparse.Namespace) -> int:
         lines.append(
             f"  no failure (peak distance {record['max_distance_over_threshold']:.2f} x threshold)"
         )
+    emit(args, record, lines)
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from tadmp.data.io import load_run
+    from tadmp.model import TaskModel
+
+    model = TaskModel.load(args.model)
+    runs = list(args.run)
+    goals = per_recording_goals(args.goal, len(runs))
+    loaded = [load_run(r, goal=goals[i], topics=bag_topics(args.topic), sensor=sensor_model(args),
+                       tare_s=args.tare) for i, r in enumerate(runs)]  # fmt: skip
+    before = model.thresholds()
+    cal = model.calibrate(loaded, alpha=args.alpha, names=[str(r) for r in runs])
+    cal.save(args.out)
+    c = cal.calibration
+    assert c is not None  # calibrate always records it
+    rows: list[dict[str, Any]] = [
+        {"run": name, "score": score, "flagged_before": score > model.detector.threshold_scale}
+            for name, score in zip(c.runs, c.scores, strict=True)]  # fmt: skip
+    record: dict[str, Any] = {
+        "model": str(args.model), "out": str(args.out), "alpha": c.alpha, "n_runs": c.n,
+        "scale": c.scale, "method": c.method,
+        "runs": rows,
+        "thresholds_before": before, "thresholds": cal.thresholds(),
+    }  # fmt: skip
+    flagged = sum(r["flagged_before"] for r in rows)
+    lines = [f"calibrated on {c.n} successful run(s) to a per-run false-alarm rate of at most "
+             f"{c.alpha:g} ({c.method}): every threshold x {c.scale:.3f}",
+             f"  {flagged} of the {c.n} runs raised a false alarm under the model's thresholds"]  # fmt: skip
+    lines += [f"  {r['run']}: score {r['score']:.3f}" for r in rows]
+    lines += [f"  stage {name:<12} threshold {before[name]:8.2f} -> {v:8.2f}"
+              for name, v in cal.thresholds().items()]  # fmt: skip
+    lines.append(f"calibrated model written to {args.out}")
     emit(args, record, lines)
     return 0
 

@@ -70,6 +70,18 @@ def mm_vector(text: str) -> np.ndarray:
     return vector3(text) * 1e-3
 
 
+def per_recording_goals(goals: Sequence[np.ndarray] | None, n: int) -> list[np.ndarray | None]:
+    """``--goal`` given once per recording, in order (or once for one recording), or not at all
+    (each recording's labels YAML ``goal:``, else its last position); another count is refused."""
+    if not goals:
+        return [None] * n
+    if len(goals) != n:
+        raise ConfigError(f"{n} recording(s) and {len(goals)} --goal: give --goal once per "
+                          "recording, in order, or none (each recording's labels YAML 'goal:', "
+                          "else its last position)")  # fmt: skip
+    return list(goals)
+
+
 def sensor_model(args: argparse.Namespace) -> Any:
     """The raw sensor of ``--wrench-frame``, ``--sensor-rotation``, ``--tool-mass``,
     ``--tool-com`` (None when none is given: the recording's force is the environment's)."""

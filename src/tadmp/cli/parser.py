@@ -7,6 +7,7 @@ from pathlib import Path
 
 from tadmp._version import __version__
 from tadmp.cli.commands import (
+    cmd_calibrate,
     cmd_classify,
     cmd_demo,
     cmd_evaluate,
@@ -88,7 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--reference", type=int, default=0,
                    help="the recording the DMP replays (index, default 0: the first); the "
                    "classifier and detector learn from all")  # fmt: skip
-    p.add_argument("--goal", type=vector3, help="goal X,Y,Z in metres (default: last position)")
+    p.add_argument("--goal", type=vector3, action="append", metavar="X,Y,Z",
+                   help="goal in metres, once per recording in order (default: the labels YAML's "
+                   "'goal:', else the recording's last position)")  # fmt: skip
     p.add_argument("--out", type=Path, required=True, help="model file to write (.npz)")
     learn = p.add_argument_group(
         "learning settings", "every setting of tadmp.LearnConfig (docs/configuration.md)"
@@ -132,6 +135,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=Path, help="write per-sample results to this CSV")
     p.set_defaults(func=cmd_classify)
+
+    p = sub.add_parser(
+        "calibrate",
+        parents=[common, bag, sensor],
+        help="calibrate a model's failure thresholds to a false-alarm rate on successful runs",
+        description="Scale every failure threshold of a model so that a new successful run "
+        "raises a false alarm with probability at most ALPHA (split conformal prediction over "
+        "the runs' scores). The runs are successes the model was not trained on: recordings "
+        "(.csv, .npz, bags), or execution logs of 'tadmp run --out' or the node (log.csv) that "
+        "ended done without a recovery. Writes the calibrated model.",
+        epilog="example: tadmp calibrate model.npz run1.csv run2.csv ... run19.csv --alpha 0.05 "
+        "--out calibrated.npz",
+    )
+    p.add_argument("model", type=Path, help="model file from 'tadmp train'")
+    p.add_argument("run", type=Path, nargs="+", help="successful runs (recordings or logs)")
+    p.add_argument("--alpha", type=float, required=True,
+                   help="the per-run false-alarm rate to hold (n runs allow 1/(n+1) and up)")  # fmt: skip
+    p.add_argument("--goal", type=vector3, action="append", metavar="X,Y,Z",
+                   help="goal of a recording in metres, once per run in order (default: the "
+                   "model's)")  # fmt: skip
+    p.add_argument("--out", type=Path, required=True, help="calibrated model file to write (.npz)")
+    p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser(
         "sim-demo",

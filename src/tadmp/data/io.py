@@ -12,12 +12,13 @@ from numpy.typing import NDArray
 from tadmp.data.bag import BAG_SUFFIXES, BagTopics, is_bag, read_bag, write_bag
 from tadmp.data.csv import read_csv, write_csv
 from tadmp.data.demonstration import Demonstration
-from tadmp.data.labels import labels_from_intervals, read_labels
+from tadmp.data.labels import labels_from_intervals, read_label_goal, read_labels
+from tadmp.data.log import ExecutionLog, is_log_csv
 from tadmp.data.npz import read_npz, write_npz
 from tadmp.data.wrench import SensorModel, compensate
 from tadmp.errors import DataError
 
-__all__ = ["load_demonstration", "save_demonstration"]
+__all__ = ["load_demonstration", "load_run", "save_demonstration"]
 
 FORMATS = (".csv", ".npz", *BAG_SUFFIXES, "bag folder")
 
@@ -31,7 +32,8 @@ def load_demonstration(
     sensor: SensorModel | None = None,
     tare_s: float | None = None,
 ) -> Demonstration:
-    """Read a recording, optionally with a labels YAML and an explicit goal (m).
+    """Read a recording, optionally with a labels YAML and an explicit goal (m); without one, a
+    ``goal:`` of the labels YAML is the recording's goal (else its last position).
 
     A labels YAML overrides any stage column (or stage topic) in the file. ``topics`` names the
     topics of a bag (:class:`tadmp.data.bag.BagTopics`). ``sensor`` and ``tare_s`` turn a raw
@@ -65,7 +67,31 @@ def load_demonstration(
         intervals = read_labels(labels)
         idx, names = labels_from_intervals(demo.t - demo.t[0], intervals, source=str(labels))
         demo = demo.replace(labels=idx, stage_names=names)
+        label_goal = read_label_goal(labels)
+        if label_goal is not None and goal is None:
+            demo = demo.replace(goal=label_goal)
     return demo
+
+
+def load_run(
+    path: str | os.PathLike[str],
+    *,
+    goal: NDArray[np.float64] | None = None,
+    topics: BagTopics | None = None,
+    sensor: SensorModel | None = None,
+    tare_s: float | None = None,
+) -> Demonstration | ExecutionLog:
+    """A run to calibrate on: an execution log (a CSV with the log's ``distance``, ``threshold``
+    and ``mode`` columns, :meth:`ExecutionLog.to_csv <tadmp.data.log.ExecutionLog.to_csv>`), or
+    else a recording (:func:`load_demonstration`). A log is read as logged: a goal or a raw
+    sensor does not apply to it."""
+    p = Path(path)
+    if p.suffix.lower() == ".csv" and p.exists() and is_log_csv(p):
+        if goal is not None or sensor is not None or tare_s is not None:
+            raise DataError("an execution log is calibrated on as logged: --goal and the raw "
+                            "sensor options do not apply to it", path=str(p))  # fmt: skip
+        return ExecutionLog.from_csv(p)
+    return load_demonstration(p, goal=goal, topics=topics, sensor=sensor, tare_s=tare_s)
 
 
 def save_demonstration(demo: Demonstration, path: str | os.PathLike[str]) -> None:

@@ -9,7 +9,10 @@
 
 Intervals are in seconds, in order, contiguous (each starts where the previous ends, within one
 sample period), inside the recording (within one sample period), each stage named once. Times count from the
-recording's first sample.
+recording's first sample. An optional ``goal: [x, y, z]`` (m) gives the recording's goal (the
+pose at full insertion, when its last sample is not: an arm that moves on past it)::
+
+    goal: [-0.400, 0.000, 0.200]
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import itertools
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -27,11 +31,10 @@ from tadmp._files import atomic_write
 from tadmp.core.segments import StageInterval
 from tadmp.errors import DataError
 
-__all__ = ["labels_from_intervals", "read_labels", "write_labels"]
+__all__ = ["labels_from_intervals", "read_label_goal", "read_labels", "write_labels"]
 
 
-def read_labels(path: str | os.PathLike[str]) -> list[StageInterval]:
-    """Read a labels YAML into a list of intervals (checked for order and names)."""
+def _document(path: str | os.PathLike[str]) -> dict[str, Any]:
     src = str(path)
     try:
         text = Path(path).read_text(encoding="utf-8")
@@ -48,6 +51,28 @@ def read_labels(path: str | os.PathLike[str]) -> list[StageInterval]:
         raise DataError(
             "expected a mapping with a list 'stages: [{name, start, end}, ...]'", path=src
         )
+    return doc
+
+
+def read_label_goal(path: str | os.PathLike[str]) -> NDArray[np.float64] | None:
+    """The ``goal: [x, y, z]`` (m) of a labels YAML, or None when it gives none."""
+    goal = _document(path).get("goal")
+    if goal is None:
+        return None
+    try:
+        g = np.asarray(goal, dtype=np.float64)
+    except (TypeError, ValueError):
+        g = np.empty(0)
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise DataError(f"goal must be three finite numbers [x, y, z] (m), got {goal!r}",
+                        path=str(path))  # fmt: skip
+    return g
+
+
+def read_labels(path: str | os.PathLike[str]) -> list[StageInterval]:
+    """Read a labels YAML into a list of intervals (checked for order and names)."""
+    src = str(path)
+    doc = _document(path)
     out: list[StageInterval] = []
     for i, item in enumerate(doc["stages"]):
         if not isinstance(item, dict) or not {"name", "start", "end"} <= set(item):

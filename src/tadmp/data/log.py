@@ -18,7 +18,7 @@ from tadmp._files import atomic_write
 from tadmp.core.modes import MODES, OLD_MODE_NAMES
 from tadmp.errors import DataError
 
-__all__ = ["MODES", "POSE_COLUMNS", "Event", "ExecutionLog"]
+__all__ = ["LOG_MARKERS", "MODES", "POSE_COLUMNS", "Event", "ExecutionLog", "is_log_csv"]
 
 FloatArray = NDArray[np.float64]
 
@@ -249,3 +249,17 @@ class ExecutionLog:
                 raise DataError(f"bad value: {exc}", path=str(path), line=line) from None
             row[:] = vals
         return log
+
+
+LOG_MARKERS = ("distance", "threshold", "mode")
+"""Columns that an execution log's CSV has and a recording's has not."""
+
+
+def is_log_csv(path: str | os.PathLike[str]) -> bool:
+    """Whether the CSV at ``path`` is an execution log (:meth:`ExecutionLog.to_csv`): its header
+    has :data:`LOG_MARKERS`."""
+    with open(path, encoding="utf-8", newline="") as fh:
+        for row in csv.reader(fh):
+            if row and not row[0].startswith("#"):
+                return set(LOG_MARKERS) <= {c.strip() for c in row}
+    return False
