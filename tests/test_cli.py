@@ -227,6 +227,7 @@ def test_demo_main_job(tmp_path, capsys):
 
 @pytest.mark.parametrize(("command", "option", "dest", "scale"), [
     (["train", "demo.csv", "--out", "m.npz"], "--goal", "goal", 1.0),
+    (["calibrate", "m.npz", "run.csv", "--alpha", "0.5", "--out", "c.npz"], "--goal", "goal", 1.0),
     (["train", "demo.csv", "--out", "m.npz"], "--stiffness", "stiffness", 1.0),
     (["classify", "m.npz", "demo.csv"], "--goal", "goal", 1.0),
     (["train", "demo.bag", "--out", "m.npz"], "--tool-com", "tool_com", 1.0),
@@ -241,7 +242,8 @@ def test_negative_numbers_parse_in_every_xyz_option(command, option, dest, scale
     for value in ("-400,-100,200", "-0.4,-1e-1,.2"):
         args = parser.parse_args([*command, option, value])
         expected = np.array([float(v) for v in value.split(",")]) * scale
-        np.testing.assert_allclose(getattr(args, dest), expected)
+        got = getattr(args, dest)
+        np.testing.assert_allclose(got[0] if isinstance(got, list) else got, expected)  # --goal per recording
     # single negative numbers too, and the value is never taken for an option
     args = parser.parse_args(["run", "m.npz", "--sim", "--offset-mm", "-3", "--direction-deg", "-90"])
     assert (args.offset_mm, args.direction_deg) == (-3.0, -90.0)

@@ -57,6 +57,18 @@ def test_calibration_sets_the_scale_that_the_runs_scores_give(paper_model):
     assert paper_model.detector.threshold_scale == 1.0 and paper_model.calibration is None
 
 
+def test_quiet_runs_keep_the_fitted_thresholds_unless_told_to_lower_them(paper_model):
+    quiet = [synthetic_demo(seed=s).replace(labels=None) for s in (30, 31, 32, 33)]
+    scores = run_scores(paper_model, quiet)
+    assert max(scores) < 1.0  # the demonstration's own noise: no false alarm
+    kept = paper_model.calibrate(quiet, alpha=0.2)
+    assert kept.calibration.quantile == max(scores) and kept.calibration.scale == 1.0
+    np.testing.assert_array_equal(kept.detector.thresholds_, paper_model.detector.thresholds_)
+    lowered = paper_model.calibrate(quiet, alpha=0.2, lower=True)
+    assert lowered.calibration.scale == lowered.calibration.quantile == max(scores)
+    assert lowered.calibration.lowered and not kept.calibration.lowered
+
+
 def test_a_calibrated_model_file_keeps_its_record(paper_model, tmp_path):
     cal = paper_model.calibrate(_runs(4), alpha=0.2, names=["a", "b", "c", "d"])
     cal.save(tmp_path / "cal.npz")
@@ -83,7 +95,7 @@ def test_execution_logs_calibrate_only_when_they_succeeded_with_this_model(teleo
 
     ok = run_case(teleop_model, SimCase(seed=5)).log
     assert log_is_success(ok) is None
-    cal = teleop_model.calibrate([ok], alpha=0.5)
+    cal = teleop_model.calibrate([ok], alpha=0.5, lower=True)  # a quiet success: lowered
     # the score of a log is its logged judgement's: the same as the detector's own, offline
     logged = teleop_model.detector.run_score(ok["distance"].ravel(), ok["threshold"].ravel(),
                                              ok["force"])  # fmt: skip
@@ -95,7 +107,8 @@ def test_execution_logs_calibrate_only_when_they_succeeded_with_this_model(teleo
     ok.to_csv(tmp_path / "log.csv")
     back = load_run(tmp_path / "log.csv")
     assert isinstance(back, ExecutionLog)
-    assert teleop_model.calibrate([back], alpha=0.5).calibration.scale == pytest.approx(logged, rel=1e-6)
+    again = teleop_model.calibrate([back], alpha=0.5).calibration
+    assert again.quantile == pytest.approx(logged, rel=1e-6) and again.scale == 1.0
     with pytest.raises(DataError, match="as logged"):
         load_run(tmp_path / "log.csv", goal=np.zeros(3))
     searched = run_case(teleop_model, SimCase(offset_m=0.003, seed=5)).log

@@ -136,7 +136,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     loaded = [load_run(r, goal=goals[i], topics=bag_topics(args.topic), sensor=sensor_model(args),
                        tare_s=args.tare) for i, r in enumerate(runs)]  # fmt: skip
     before = model.thresholds()
-    cal = model.calibrate(loaded, alpha=args.alpha, names=[str(r) for r in runs])
+    cal = model.calibrate(loaded, alpha=args.alpha, names=[str(r) for r in runs], lower=args.lower)
     cal.save(args.out)
     c = cal.calibration
     assert c is not None  # calibrate always records it
@@ -145,13 +145,15 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             for name, score in zip(c.runs, c.scores, strict=True)]  # fmt: skip
     record: dict[str, Any] = {
         "model": str(args.model), "out": str(args.out), "alpha": c.alpha, "n_runs": c.n,
-        "scale": c.scale, "method": c.method,
+        "quantile": c.quantile, "scale": c.scale, "lowered": c.lowered, "method": c.method,
         "runs": rows,
         "thresholds_before": before, "thresholds": cal.thresholds(),
     }  # fmt: skip
     flagged = sum(r["flagged_before"] for r in rows)
     lines = [f"calibrated on {c.n} successful run(s) to a per-run false-alarm rate of at most "
-             f"{c.alpha:g} ({c.method}): every threshold x {c.scale:.3f}",
+             f"{c.alpha:g} ({c.method}): the runs' quantile is {c.quantile:.3f}, every "
+             f"threshold x {c.scale:.3f}" + ("" if c.scale == c.quantile else
+                                             " (never below the fitted ones without --lower)"),
              f"  {flagged} of the {c.n} runs raised a false alarm under the model's thresholds"]  # fmt: skip
     lines += [f"  {r['run']}: score {r['score']:.3f}" for r in rows]
     lines += [f"  stage {name:<12} threshold {before[name]:8.2f} -> {v:8.2f}"

@@ -155,6 +155,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal", type=vector3, action="append", metavar="X,Y,Z",
                    help="goal of a recording in metres, once per run in order (default: the "
                    "model's)")  # fmt: skip
+    p.add_argument("--lower", action="store_true",
+                   help="let the thresholds go below the fitted ones when the runs are quieter "
+                   "(default: never below; successes alone do not show that a lower threshold "
+                   "still flags the failures)")  # fmt: skip
     p.add_argument("--out", type=Path, required=True, help="calibrated model file to write (.npz)")
     p.set_defaults(func=cmd_calibrate)
 

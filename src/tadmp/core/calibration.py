@@ -44,14 +44,19 @@ METHOD = "split conformal"
 class Calibration:
     """How a model's thresholds were calibrated (a model file stores it, schema 7).
 
-    ``scores`` are the runs' scores as multiples of the fitted thresholds (scale 1); ``scale``
-    their ``ceil((n + 1)(1 - alpha))``-th smallest, the factor every threshold carries."""
+    ``scores`` are the runs' scores as multiples of the fitted thresholds (scale 1);
+    ``quantile`` their ``ceil((n + 1)(1 - alpha))``-th smallest; ``scale`` the factor every
+    threshold carries: the quantile, or 1 where the quantile is lower and ``lowered`` is false
+    (the fitted thresholds already hold the rate; a calibration on successes alone does not make
+    the detector more sensitive than the demonstrations made it, unless asked to)."""
 
     alpha: float
     n: int
+    quantile: float
     scale: float
     scores: tuple[float, ...]
     runs: tuple[str, ...]
+    lowered: bool = False
     method: str = METHOD
 
     def to_json(self) -> dict[str, Any]:
@@ -59,9 +64,11 @@ class Calibration:
 
     @classmethod
     def from_json(cls, record: dict[str, Any]) -> Calibration:
-        cal = cls(alpha=float(record["alpha"]), n=int(record["n"]), scale=float(record["scale"]),
+        cal = cls(alpha=float(record["alpha"]), n=int(record["n"]),
+                  quantile=float(record["quantile"]), scale=float(record["scale"]),
                   scores=tuple(float(v) for v in record["scores"]),
-                  runs=tuple(str(v) for v in record["runs"]), method=str(record["method"]))  # fmt: skip
+                  runs=tuple(str(v) for v in record["runs"]), lowered=bool(record["lowered"]),
+                  method=str(record["method"]))  # fmt: skip
         if cal.n != len(cal.scores) or len(cal.runs) != cal.n:
             raise DataError(f"calibration record of {cal.n} runs holds {len(cal.scores)} scores "
                             f"and {len(cal.runs)} run names")  # fmt: skip

@@ -94,11 +94,15 @@ def calibrate(
     alpha: float,
     goals: Sequence[FloatArray | None] | None = None,
     names: Sequence[str] | None = None,
+    lower: bool = False,
 ) -> TaskModel:
     """The model with every failure threshold scaled so that a new successful run is flagged
     with probability at most ``alpha`` (split conformal, over ``runs``: successes it was not
-    fitted on). The result carries its :class:`Calibration` (``model.calibration``); an earlier
-    calibration is replaced, not compounded. Too few runs for ``alpha`` is a
+    fitted on). The scale is the runs' conformal quantile, but not below 1 unless ``lower``: a
+    higher threshold keeps the guarantee, and successes alone are no evidence that a lower one
+    still flags the failures. The result carries its
+    :class:`~tadmp.core.calibration.Calibration` (``model.calibration``); an earlier calibration
+    is replaced, not compounded. Too few runs for ``alpha`` is a
     :class:`~tadmp.errors.ConfigError` with the smallest ``alpha`` they allow."""
     if not runs:
         raise ConfigError("calibration needs at least one successful run")
@@ -106,12 +110,13 @@ def calibrate(
     if names is not None:
         labels = [str(n) for n in names]
     scores = run_scores(model, runs, goals)
-    scale = conformal_scale(scores, alpha)
-    if scale <= 0.0:
+    quantile = conformal_scale(scores, alpha)
+    if lower and quantile <= 0.0:
         raise ConfigError("every calibration run scored 0 (no sample over the thresholds for a "
-                          "persistence's length): the runs are too short to calibrate on")  # fmt: skip
-    cal = Calibration(alpha=float(alpha), n=len(scores), scale=scale, scores=tuple(scores),
-                      runs=tuple(labels))  # fmt: skip
+                          "persistence's length): no lower threshold can be calibrated")  # fmt: skip
+    scale = quantile if lower else max(quantile, 1.0)
+    cal = Calibration(alpha=float(alpha), n=len(scores), quantile=quantile, scale=scale,
+                      scores=tuple(scores), runs=tuple(labels), lowered=bool(lower))  # fmt: skip
     detector = model.detector.with_params(threshold_scale=scale)
     info = {**model.info, "thresholds": dict(zip(model.stage_names, map(float, detector.thresholds_),
                                                  strict=True))}  # fmt: skip

@@ -130,14 +130,16 @@ class TaskModel:
         alpha: float,
         goals: Sequence[FloatArray | None] | None = None,
         names: Sequence[str] | None = None,
+        lower: bool = False,
     ) -> TaskModel:
         """This model with its failure thresholds calibrated on successful ``runs`` it was not
         fitted on, to a per-run false-alarm rate of at most ``alpha`` (split conformal; see
         :func:`tadmp.model.calibrate.calibrate`). ``goals``: each recording's goal (m; None:
-        the model's); ``names``: what the record calls each run."""
+        the model's); ``names``: what the record calls each run; ``lower``: let the scale go
+        below 1 (more sensitive than fitted)."""
         from tadmp.model.calibrate import calibrate
 
-        return calibrate(self, runs, alpha=alpha, goals=goals, names=names)
+        return calibrate(self, runs, alpha=alpha, goals=goals, names=names, lower=lower)
 
     def classify(self, demo: Demonstration, goal: FloatArray | None = None) -> Classification:
         """Every sample of a recording classified and judged by the failure detector
