@@ -46,7 +46,8 @@ def _modes() -> str:
 RESULTS = ROOT / "docs" / "results"
 """The JSON the results come from: ``demo.json`` (``tadmp demo``'s ``summary.json``),
 ``evaluate.json`` (the full ``tadmp evaluate``'s ``metrics.json``), ``hiro_roc.json``
-(``python benchmarks/detector_roc_hiro.py``)."""
+(``python benchmarks/detector_roc_hiro.py``), ``hiro_calibration.json`` (``python
+benchmarks/hiro_calibration.py --out``)."""
 
 
 def _json(name: str) -> dict[str, Any]:
@@ -143,7 +144,36 @@ def _hiro_page() -> str:
     return "\n".join(L)
 
 
+def _hiro_calibration_page() -> str:
+    from tadmp.eval.markdown import table
+
+    h = _json("hiro_calibration.json")
+    n_cal = h["n_calibrate"]
+    L = [f"From `python benchmarks/hiro_calibration.py`: per batch of the shared HIRO successes, a "
+         f"model from {h['n_fit']} successes, calibrated on the next {n_cal['A']} (batch A) or "
+         f"{n_cal['B']} (batch B) at alpha = {h['alpha']:g}, judges the batch's other successes "
+         "(every alarm is false) and the 2 failures. The first split is each batch's own order "
+         f"(independent test trials); {h['splits']} splits per batch pool judgements of "
+         "repeated trials. Clopper-Pearson 95 % intervals.", ""]  # fmt: skip
+
+    def pct(x: float) -> str:
+        return f"{100 * x:.0f} %"
+
+    rows = []
+    for name, r in h["summary"].items():
+        one, every = r["first split"], r["all splits"]
+        rows.append([name, one["false_alarms"],
+                     f"{every['false_alarms']} ({pct(every['false_alarm_ci95'][0])}-"
+                     f"{pct(every['false_alarm_ci95'][1])})",
+                     one["failures_flagged"], every["failures_flagged"]])  # fmt: skip
+    L += table(["detector", "false alarms, first split", f"false alarms, {h['splits']} splits",
+                "failures flagged, first split", f"failures flagged, {h['splits']} splits"],
+               rows)  # fmt: skip
+    return "\n".join(L)
+
+
 PARTS: dict[str, Callable[[], str]] = {
+    "results-hiro-calibration": _hiro_calibration_page,
     "demo-table": _demo_table,
     "headline": _headline,
     "results-evaluate": _evaluate_page,
