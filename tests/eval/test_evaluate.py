@@ -75,6 +75,18 @@ def test_report_and_metrics_hold_every_section(quick):
     assert default["n_went_in"] == round(went_in) and default["n_jams"] >= 1
     assert default["detection_rate"] == 1.0
     assert default["went_in_flagged"] <= det["tolerant_10"]["went_in_flagged"]
+    # calibrated on simulated successes: a scale of at least 1, the conformal quantile of the
+    # recorded scores, so never more alarms (nor more jams flagged) than the variant it scales
+    from tadmp.core.calibration import conformal_scale
+    from tadmp.eval.calibration import CALIBRATED
+
+    for name, of in CALIBRATED.items():
+        c = metrics["detection"]["calibration"][name]
+        assert c["n"] == 4 and c["quantile"] == conformal_scale(c["scores"], c["alpha"])
+        assert c["scale"] == max(1.0, c["quantile"])
+        assert det[name]["false_alarm_rate"] <= det[of]["false_alarm_rate"]
+        assert det[name]["detection_rate"] <= det[of]["detection_rate"]
+        assert f"`detection.calibration.{name}`" in report
     # the default rule recovers a 3 mm offset too (the rotational search, from the torque)
     assert {r["offset_mm"]: r for r in metrics["recovery"]["auto"]}[3.0]["success_rate"] == 1.0
     # grasp yaw: 6 deg jams without recovery and with the paper's spiral; the default rule

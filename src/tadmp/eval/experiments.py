@@ -27,6 +27,7 @@ from tadmp.core.segments import accuracy, monotone_intervals, transition_errors
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import ConfigError
 from tadmp.eval.baselines import PHASED, fit_baselines
+from tadmp.eval.calibration import CALIBRATED, calibrated, calibration_alpha, variant_metrics
 from tadmp.eval.detection import (
     Detector,
     ForceThreshold,
@@ -160,28 +161,20 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
         return det.is_failure(a["force"], a["stage"].astype(int))
 
     base: dict[str, Any] = {**model.detector.get_params()}
+    fitted = {}
     for name, kw in variants.items():
         det = FailureDetector(**{**base, **kw}).fit(demo.force, labels, len(model.stage_names))
-        fa = [bool(flags(det, a).any()) for a in nominal]
-        lat, hit = [], []
-        for _s, a in jams:
-            f = flags(det, a)
-            hit.append(bool(f.any()))
-            if f.any():
-                lat.append(float(a["t"][np.argmax(f)] - a["t"][0]) - jam_onset)
-        flagged_in = [bool(flags(det, a).any()) for a in went_in]
-        res["variants"][name] = {
-            "false_alarm_rate": float(np.mean(fa)) if fa else math.nan,
-            "false_alarm_ci95": list(wilson(sum(fa), len(fa))),
-            "detection_rate": float(np.mean(hit)) if hit else math.nan,
-            "detection_ci95": list(wilson(sum(hit), len(hit))),
-            "latency_s_median": float(np.median(lat)) if lat else math.nan,
-            "latency_s_max": float(np.max(lat)) if lat else math.nan,
-            "went_in_flagged": int(sum(flagged_in)),
-            "n_nominal": len(fa),
-            "n_jams": len(hit),
-            "n_went_in": len(flagged_in),
-        }
+        fitted[name] = det
+        res["variants"][name] = variant_metrics(det, nominal, [a for _s, a in jams], went_in,
+                                                jam_onset)  # fmt: skip
+    calibration = [load_arrays(out, s) for s, _ in _by(results, specs, "calibration")]
+    if calibration:
+        res["calibration"] = {}
+        for name, of in CALIBRATED.items():
+            det, record = calibrated(fitted[of], calibration, calibration_alpha(len(calibration)))
+            res["calibration"][name] = record
+            res["variants"][name] = variant_metrics(det, nominal, [a for _s, a in jams], went_in,
+                                                    jam_onset)  # fmt: skip
     for n_sigma in (3, 4, 5, 6, 7, 8, 10):
         det = FailureDetector(**{**base, "n_sigma": float(n_sigma)}).fit(
             demo.force, labels, len(model.stage_names)
@@ -417,6 +410,16 @@ def _headline(m: dict[str, Any]) -> dict[str, Any]:
                    n_nominal=det["n_nominal"],
                    jams_flagged=round(det["detection_rate"] * det["n_jams"]) if det["n_jams"] else 0,
                    n_jams=det["n_jams"])  # fmt: skip
+    for key in ("tolerant_10", *CALIBRATED):  # the calibrated detectors and the uncalibrated one
+        v = m["detection"]["variants"].get(key)
+        if v is not None:
+            out[f"false_alarms_{key}"] = round(v["false_alarm_rate"] * v["n_nominal"])
+            out[f"jams_flagged_{key}"] = (
+                round(v["detection_rate"] * v["n_jams"]) if v["n_jams"] else 0
+            )
+            out[f"latency_median_s_{key}"] = v["latency_s_median"]
+    if det is not None:
+        out["latency_median_s_tadmp"] = det["latency_s_median"]
     return out
 
 
@@ -425,6 +428,8 @@ def _across(rows: list[dict[str, Any]]) -> dict[str, Any]:
     mean for each quantity; counts pooled, with a Wilson interval."""
     out: dict[str, Any] = {"n_demonstrations": len(rows)}
     counts = {"false_alarms": "n_nominal", "jams_flagged": "n_jams"}
+    for key in ("tolerant_10", *CALIBRATED):
+        counts.update({f"false_alarms_{key}": "n_nominal", f"jams_flagged_{key}": "n_jams"})
     for key in rows[0]:
         if key in counts.values():
             continue

@@ -29,8 +29,12 @@ VARIANTS = {
     "pooled_10": "pooled statistics, 10 samples",
     "tolerant_50": "transition tolerant, 50 samples",
     "tadmp": f"tadmp default ({LEARN.persistence} samples, force margin {LEARN.force_margin})",
+    "tadmp_calibrated": "tadmp default, calibrated on successful runs",
+    "tolerant_10_calibrated": "no force margin, 10 samples, calibrated on successful runs",
 }
-"""The failure-detector settings of ``detection.variants``; ``tadmp`` is the default."""
+"""The failure-detector settings of ``detection.variants``; ``tadmp`` is the default; the
+``_calibrated`` ones scale a variant's thresholds on simulated successes
+(:mod:`tadmp.eval.calibration`)."""
 
 DETECTORS = {
     "tadmp": VARIANTS["tadmp"],

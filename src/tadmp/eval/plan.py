@@ -11,7 +11,10 @@ import numpy as np
 from tadmp.config import SIM
 from tadmp.eval.trials import TrialSpec, trial
 
-__all__ = ["ROTATIONAL_GRID", "build_specs"]
+__all__ = ["CALIBRATION_RUNS", "ROTATIONAL_GRID", "build_specs"]
+
+CALIBRATION_RUNS = {"full": 10, "quick": 4}
+"""Simulated successful runs per demonstration that the calibrated detectors are set on."""
 
 
 def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
@@ -24,6 +27,15 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
             "classification", f"trial{i:02d}", offset_mm=float(rng.uniform(0.0, 0.3)),
             direction_deg=float(rng.uniform(0, 360)), friction=SIM.friction * float(rng.uniform(0.8, 1.2)),
             noise_n=float(rng.uniform(0.02, 0.2)), seed=i, keep_arrays=True))  # fmt: skip
+    # successful runs to calibrate the thresholds on: nominal as the classification's, other seeds,
+    # and without recovery, so that a false alarm does not change the rest of the run
+    for i in range(CALIBRATION_RUNS["quick" if quick else "full"]):
+        rng = np.random.default_rng(3000 + i)
+        specs.append(trial(
+            "calibration", f"run{i:02d}", offset_mm=float(rng.uniform(0.0, 0.3)),
+            direction_deg=float(rng.uniform(0, 360)), friction=SIM.friction * float(rng.uniform(0.8, 1.2)),
+            noise_n=float(rng.uniform(0.02, 0.2)), seed=500 + i, recovery=False,
+            keep_arrays=True))  # fmt: skip
     goals = [(-400.0, -100.0, 200.0)]
     if not quick:
         # +-150 mm in x and y (the four corners and the axis points) and +-50 mm in z

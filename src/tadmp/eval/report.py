@@ -361,6 +361,10 @@ def write_report(
          f"{v['latency_s_median']:.2f} / {v['latency_s_max']:.2f}"]
         for name, v in d["variants"].items()
     ])  # fmt: skip
+    for name, c in d.get("calibration", {}).items():
+        L += ["", f"{label(name)} (`detection.calibration.{name}`): thresholds x {c['scale']:.3f}, "
+              f"the split conformal quantile {c['quantile']:.3f} of {c['n']} simulated successful "
+              f"runs' scores at alpha = {c['alpha']:g} (never below 1)."]  # fmt: skip
     L += ["", f"![n_sigma]({figs['n_sigma']})", ""]
     L += _roc_section(d, out)
     r = m["recovery"]
