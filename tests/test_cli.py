@@ -262,7 +262,7 @@ def test_train_on_several_recordings(files, capsys, tmp_path):
     assert code == 2 and "2 recording(s) and 1 labels file(s)" in err
     code, _, err = run_cli(capsys, "train", files / "demo.csv", files / "demo.csv", "--goal",
                            "-0.4,0,0.2", "--out", tmp_path / "bad.npz")  # fmt: skip
-    assert code == 2 and "--goal needs one recording" in err
+    assert code == 2 and "2 recording(s) and 1 --goal: give --goal once per recording" in err
     code, _, err = run_cli(capsys, "train", files / "demo.csv", "--labels", files / "labels.yaml",
                            "--reference", "1", "--out", tmp_path / "bad.npz")  # fmt: skip
     assert code == 2 and "--reference must be 0..0" in err
