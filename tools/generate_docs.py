@@ -110,10 +110,35 @@ def _evaluate_page() -> str:
         [label, _mean(a, f"auc_{key}", ".3f"), _mean(a, f"delay_median_s_{key}", ".2f")]
         for key, label in _DETECTORS
     ])  # fmt: skip
+    L += _calibrated_rows(a)
     L += ["", "Every simulated failure class (lateral offset, grasp yaw) pushes the force far "
           "above anything demonstrated: here the stage-aware detector adds nothing over a plain "
           "force threshold, which flags sooner."]  # fmt: skip
     return "\n".join(L)
+
+
+def _calibrated_rows(a: dict[str, Any]) -> list[str]:
+    """The detectors calibrated on simulated successes beside the ones they scale (when the run
+    has them)."""
+    from tadmp.eval.markdown import table
+
+    rows = []
+    for key, label in (("", "tadmp default (force margin)"),
+                       ("_tadmp_calibrated", "tadmp default, calibrated"),
+                       ("_tolerant_10", "no force margin"),
+                       ("_tolerant_10_calibrated", "no force margin, calibrated")):  # fmt: skip
+        fa, jams = a.get(f"false_alarms{key}"), a.get(f"jams_flagged{key}")
+        lat = a.get(f"latency_median_s{key or '_tadmp'}")
+        if fa is None or jams is None:
+            return []
+        rows.append([label, f"{fa['count']}/{fa['of']}", f"{jams['count']}/{jams['of']}",
+                     "-" if lat is None else f"{lat['mean']:.2f} ({lat['min']:.2f}-{lat['max']:.2f})"])  # fmt: skip
+    return ["", "### Calibrated on simulated successes", "",
+            "Each demonstration's thresholds scaled by the split conformal quantile of its "
+            "calibration runs' scores (`detection.calibration`; never below 1), against the same "
+            "nominal runs and jams, pooled over the demonstrations:", "",
+            *table(["detector", "nominal runs flagged", "jams flagged",
+                    "latency median [s], mean (range)"], rows)]  # fmt: skip
 
 
 def _hiro_page() -> str:
