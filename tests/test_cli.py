@@ -431,6 +431,15 @@ def test_train_takes_a_goal_per_recording_or_from_each_labels_file(files, capsys
     code, _, _ = run_cli(capsys, *base, "--labels", with_goal, labels)
     assert code == 0
     np.testing.assert_allclose(TaskModel.load(tmp_path / "m.npz").goal, [-0.4, 0.001, 0.2])
+    # the last recording held out to calibrate on
+    code, out, _ = run_cli(capsys, *base, "--labels", labels, labels, "--hold-out", "1",
+                           "--calibration-alpha", "0.5", "--json")  # fmt: skip
+    assert code == 0
+    rec = json.loads(out)
+    assert rec["n_demonstrations"] == 1 and rec["calibration"]["n"] == 1
+    assert TaskModel.load(tmp_path / "m.npz").calibration.alpha == 0.5
+    code, _, err = run_cli(capsys, *base, "--labels", labels, labels, "--hold-out", "1")
+    assert code == 2 and "hold_out needs calibration_alpha" in err
     bad = tmp_path / "bad.yaml"
     bad.write_text(labels.read_text() + "goal: [1, 2]\n")
     code, _, err = run_cli(capsys, *base, "--labels", bad, labels)

@@ -118,3 +118,22 @@ def test_execution_logs_calibrate_only_when_they_succeeded_with_this_model(teleo
     # a log run with other thresholds is not this model's judgement
     with pytest.raises(DataError, match="not this model's"):
         cal.calibrate([ok], alpha=0.5)
+
+
+def test_learn_can_hold_demonstrations_out_to_calibrate_on():
+    from fake_robot import K
+
+    demos = [synthetic_demo(seed=0), *[d.replace(labels=synthetic_demo(seed=0).labels)
+                                       for d in _runs(3)]]  # fmt: skip
+    held = TaskModel.learn(demos, stiffness=K, force_margin=None, hold_out=3,
+                           calibration_alpha=0.25)  # fmt: skip
+    by_hand = TaskModel.learn(demos[:1], stiffness=K, force_margin=None).calibrate(
+        demos[1:], alpha=0.25, goals=[d.goal for d in demos[1:]])
+    assert held.calibration.scores == by_hand.calibration.scores
+    assert held.calibration.n == 3 and held.info["n_demonstrations"] == 1
+    # alpha stays the DMP's gain
+    assert TaskModel.learn(demos[:1], stiffness=K, alpha=40.0).dmp.alpha == 40.0
+    for bad in (dict(hold_out=3), dict(calibration_alpha=0.2),
+                dict(hold_out=4, calibration_alpha=0.5)):  # fmt: skip
+        with pytest.raises(ConfigError):
+            TaskModel.learn(demos, stiffness=K, **bad)

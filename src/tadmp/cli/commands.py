@@ -55,13 +55,15 @@ def cmd_train(args: argparse.Namespace) -> int:
         measured_positions=args.no_stiffness,
         features=args.features,
         detector_features=args.detector_features,
+        hold_out=args.hold_out,
+        calibration_alpha=args.calibration_alpha,
     )
     model.save(args.out)
     counts = model.info["samples_per_stage"]
     rmse_mm = [1e3 * v for v in model.info["reproduction_rmse_m"]]
     record = {
         "n_samples": model.info["n_samples"],
-        "n_demonstrations": len(demos),
+        "n_demonstrations": model.info["n_demonstrations"],
         "reference": str(recordings[args.reference]),
         "stages": counts,
         "n_basis": config.n_basis,
@@ -71,14 +73,15 @@ def cmd_train(args: argparse.Namespace) -> int:
         "orientation_rmse_deg": model.info.get("orientation_rmse_deg"),
         "features": list(model.features),
         "detector_features": model.detector_features,
+        "calibration": None if model.calibration is None else model.calibration.to_json(),
         "stiffness_from": "option" if args.stiffness is not None
         else "recording" if model.info["stiffness"] is not None else None,
         "model": str(args.out),
     }  # fmt: skip
-    if len(demos) == 1:
+    if model.info["n_demonstrations"] == 1:
         lines = [f"learnt from {demo.n_samples} samples ({demo.duration:.1f} s) of {recordings[0]}"]
     else:
-        lines = [f"learnt from {len(demos)} demonstrations, {model.info['n_samples']} samples; the "
+        lines = [f"learnt from {model.info['n_demonstrations']} demonstrations, {model.info['n_samples']} samples; the "
                  f"DMP from {recordings[args.reference]} ({demo.duration:.1f} s)"]  # fmt: skip
     lines += [f"  stage {name:<12} {n:>8} samples   threshold {model.thresholds()[name]:8.2f}"
               for name, n in counts.items()]  # fmt: skip
@@ -92,6 +95,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         k = ",".join(f"{v:g}" for v in model.info["stiffness"])
         lines.append(f"  replays the controller's equilibrium, stiffness {k} N/m "
                      f"(from the {record['stiffness_from']})")  # fmt: skip
+    if model.calibration is not None:
+        c = model.calibration
+        lines.append(f"  calibrated on the last {c.n} recording(s) to a false-alarm rate of at most "
+                     f"{c.alpha:g}: thresholds x {c.scale:.3f} (quantile {c.quantile:.3f})")  # fmt: skip
     lines.append(f"model written to {args.out}")
     emit(args, record, lines)
     return 0

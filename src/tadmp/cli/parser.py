@@ -93,6 +93,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="goal in metres, once per recording in order (default: the labels YAML's "
                    "'goal:', else the recording's last position)")  # fmt: skip
     p.add_argument("--out", type=Path, required=True, help="model file to write (.npz)")
+    p.add_argument("--hold-out", type=int, default=0, metavar="N",
+                   help="learn from all but the last N recordings and calibrate the thresholds "
+                   "on those N (successes) to the false-alarm rate --calibration-alpha (as "
+                   "tadmp calibrate does)")  # fmt: skip
+    p.add_argument("--calibration-alpha", type=float, metavar="RATE",
+                   help="with --hold-out: the per-run false-alarm rate (--alpha is the DMP's gain)")  # fmt: skip
     learn = p.add_argument_group(
         "learning settings", "every setting of tadmp.LearnConfig (docs/configuration.md)"
     )

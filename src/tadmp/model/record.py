@@ -19,7 +19,7 @@ from tadmp.core.features import PAPER
 from tadmp.core.orientation import CartesianDMP
 from tadmp.core.stages import StageClassifier
 from tadmp.data.demonstration import Demonstration
-from tadmp.errors import ModelFileError
+from tadmp.errors import ConfigError, ModelFileError
 from tadmp.model.features import DETECTOR_FEATURES, detector_input, recording_features
 
 if TYPE_CHECKING:
@@ -110,18 +110,41 @@ class TaskModel:
         recovery_params: dict[str, Any] | None = None,
         features: str | Sequence[str] = "paper",
         detector_features: str | Sequence[str] = "force",
+        hold_out: int = 0,
+        calibration_alpha: float | None = None,
         **settings: Any,
     ) -> TaskModel:
         """Learn every part from one labelled demonstration, or from several: see
         :func:`tadmp.model.learn.learn`, which documents every parameter. ``config`` (a
         :class:`~tadmp.config.LearnConfig`, default :data:`~tadmp.config.LEARN`) gives the
         settings whole; each keyword of it (``n_basis``, ``n_sigma``, ``force_margin``, ...)
-        overrides its field."""
+        overrides its field. ``hold_out``: the last so many demonstrations are not learnt from
+        but calibrate the thresholds to a false-alarm rate of ``calibration_alpha``
+        (:meth:`calibrate`, each to its own goal; ``alpha`` is the DMP's gain)."""
         from tadmp.model.learn import learn
 
-        return learn(cls, demo, config=config, reference=reference, stiffness=stiffness,
-                     measured_positions=measured_positions, recovery_params=recovery_params, features=features,
-                     detector_features=detector_features, **settings)  # fmt: skip
+        demos = [demo] if isinstance(demo, Demonstration) else list(demo)
+        rate = 0.0
+        if hold_out:
+            if calibration_alpha is None:
+                raise ConfigError("hold_out needs calibration_alpha, the false-alarm rate to "
+                                  "calibrate to")  # fmt: skip
+            if not 0 < hold_out < len(demos):
+                raise ConfigError(f"hold_out must leave a demonstration to learn from: 1.."
+                                  f"{len(demos) - 1} of {len(demos)}, got {hold_out}")  # fmt: skip
+            rate = float(calibration_alpha)
+        elif calibration_alpha is not None:
+            raise ConfigError(
+                "calibration_alpha needs hold_out: the demonstrations to calibrate on"
+            )
+        fit, held = demos[: len(demos) - hold_out], demos[len(demos) - hold_out :]
+        model = learn(cls, fit, config=config, reference=reference, stiffness=stiffness,
+                      measured_positions=measured_positions, recovery_params=recovery_params, features=features,
+                      detector_features=detector_features, **settings)  # fmt: skip
+        if not held:
+            return model
+        names = [d.source or f"demonstration {len(fit) + i}" for i, d in enumerate(held)]
+        return model.calibrate(held, alpha=rate, goals=[d.goal for d in held], names=names)
 
     def calibrate(
         self,
