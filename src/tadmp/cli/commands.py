@@ -146,7 +146,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     cal = model.calibrate(loaded, alpha=args.alpha, names=[str(r) for r in runs], lower=args.lower)
     cal.save(args.out)
     c = cal.calibration
-    assert c is not None  # calibrate always records it
+    if c is None:  # pragma: no cover - calibrate always records it
+        raise TypeError("a calibrated model without its calibration record")
     rows: list[dict[str, Any]] = [
         {"run": name, "score": score, "flagged_before": score > model.detector.threshold_scale}
             for name, score in zip(c.runs, c.scores, strict=True)]  # fmt: skip
