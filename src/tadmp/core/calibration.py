@@ -33,7 +33,15 @@ from numpy.typing import NDArray
 
 from tadmp.errors import ConfigError, DataError
 
-__all__ = ["METHOD", "Calibration", "conformal_scale", "persisted", "run_score", "smallest_alpha"]
+__all__ = [
+    "METHOD",
+    "Calibration",
+    "conformal_scale",
+    "persisted",
+    "run_score",
+    "smallest_alpha",
+    "threshold_scale",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -149,3 +157,17 @@ def conformal_scale(scores: Sequence[float] | FloatArray, alpha: float) -> float
             f"successful runs for alpha = {alpha:g}, or a larger alpha"
         )
     return float(s[k - 1])
+
+
+def threshold_scale(
+    scores: Sequence[float] | FloatArray, alpha: float, *, lower: bool = False
+) -> tuple[float, float]:
+    """The conformal quantile of ``scores`` at ``alpha`` (:func:`conformal_scale`) and the factor
+    the thresholds take from it: the quantile, but not below 1 unless ``lower`` (a higher
+    threshold keeps the guarantee; successes alone do not show that a lower one still flags a
+    failure). With ``lower``, a quantile of 0 (no run came near a threshold) is refused."""
+    quantile = conformal_scale(scores, alpha)
+    if lower and quantile <= 0.0:
+        raise ConfigError("every calibration run scored 0 (no sample over the thresholds for a "
+                          "persistence's length): no lower threshold can be calibrated")  # fmt: skip
+    return quantile, (quantile if lower else max(quantile, 1.0))

@@ -38,6 +38,7 @@ from tadmp.config import LEARN
 from tadmp.core.anomaly import FailureDetector, run_length
 from tadmp.core.stages import phase_classes
 from tadmp.errors import DataError
+from tadmp.eval.stats import wilson
 
 __all__ = [
     "Detector",
@@ -49,6 +50,7 @@ __all__ = [
     "first_flag",
     "roc",
     "run_score",
+    "variant_metrics",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -405,3 +407,36 @@ def compare(
             "n_failures": len(every),
         }  # fmt: skip
     return out
+
+
+def _offline_flags(det: FailureDetector, a: dict[str, np.ndarray]) -> np.ndarray:
+    return det.is_failure(a["force"], a["stage"].astype(int))
+
+
+def variant_metrics(
+    det: FailureDetector, nominal: list[dict[str, np.ndarray]], jams: list[dict[str, np.ndarray]],
+    went_in: list[dict[str, np.ndarray]],
+    jam_onset: float,
+) -> dict[str, Any]:  # fmt: skip
+    """False alarms on ``nominal`` runs, jams flagged and their latency after ``jam_onset`` (s),
+    misaligned runs that went in anyway and were flagged (``detection.variants``' record)."""
+    fa = [bool(_offline_flags(det, a).any()) for a in nominal]
+    lat, hit = [], []
+    for a in jams:
+        f = _offline_flags(det, a)
+        hit.append(bool(f.any()))
+        if f.any():
+            lat.append(float(a["t"][np.argmax(f)] - a["t"][0]) - jam_onset)
+    flagged_in = [bool(_offline_flags(det, a).any()) for a in went_in]
+    return {
+        "false_alarm_rate": float(np.mean(fa)) if fa else math.nan,
+        "false_alarm_ci95": list(wilson(sum(fa), len(fa))),
+        "detection_rate": float(np.mean(hit)) if hit else math.nan,
+        "detection_ci95": list(wilson(sum(hit), len(hit))),
+        "latency_s_median": float(np.median(lat)) if lat else math.nan,
+        "latency_s_max": float(np.max(lat)) if lat else math.nan,
+        "went_in_flagged": int(sum(flagged_in)),
+        "n_nominal": len(fa),
+        "n_jams": len(hit),
+        "n_went_in": len(flagged_in),
+    }

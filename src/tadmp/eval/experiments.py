@@ -27,7 +27,7 @@ from tadmp.core.segments import accuracy, monotone_intervals, transition_errors
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import ConfigError
 from tadmp.eval.baselines import PHASED, fit_baselines
-from tadmp.eval.calibration import CALIBRATED, calibrated, calibration_alpha, variant_metrics
+from tadmp.eval.calibration import CALIBRATED, calibrated, calibration_alpha
 from tadmp.eval.detection import (
     Detector,
     ForceThreshold,
@@ -35,6 +35,7 @@ from tadmp.eval.detection import (
     Run,
     StageDistance,
     compare,
+    variant_metrics,
 )
 from tadmp.eval.names import DETECTORS, LABELS
 from tadmp.eval.plan import build_specs

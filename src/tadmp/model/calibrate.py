@@ -21,7 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from tadmp.core.calibration import Calibration, conformal_scale
+from tadmp.core.calibration import Calibration, threshold_scale
 from tadmp.core.modes import Mode
 from tadmp.data.demonstration import Demonstration
 from tadmp.data.log import ExecutionLog
@@ -110,11 +110,7 @@ def calibrate(
     if names is not None:
         labels = [str(n) for n in names]
     scores = run_scores(model, runs, goals)
-    quantile = conformal_scale(scores, alpha)
-    if lower and quantile <= 0.0:
-        raise ConfigError("every calibration run scored 0 (no sample over the thresholds for a "
-                          "persistence's length): no lower threshold can be calibrated")  # fmt: skip
-    scale = quantile if lower else max(quantile, 1.0)
+    quantile, scale = threshold_scale(scores, alpha, lower=lower)
     cal = Calibration(alpha=float(alpha), n=len(scores), quantile=quantile, scale=scale,
                       scores=tuple(scores), runs=tuple(labels), lowered=bool(lower))  # fmt: skip
     detector = model.detector.with_params(threshold_scale=scale)
