@@ -68,3 +68,44 @@ def test_the_first_observation_must_carry_what_the_features_need(model, demo):
         per.check_first(bare)
     assert not per.has_what_it_needs(bare._replace(torque=np.array([np.nan, 0.0, 0.0])))
     assert per.has_what_it_needs(bare._replace(torque=np.zeros(3)))
+
+
+def test_the_extra_blocks_follow_the_paper_features_in_their_canonical_order(model, demo):
+    from synthetic import with_orientation
+    from tadmp import TaskModel
+    from tadmp.core.features import orientation_error
+
+    d6 = with_orientation(demo)
+    rng = np.random.default_rng(4)
+    d6 = d6.replace(torque=rng.normal(size=(d6.n_samples, 3)))
+    m = TaskModel.learn(d6, features="paper+angular_velocity+torque+orientation",
+                        measured_positions=True)  # fmt: skip
+    per = Perception(m)
+    assert per.extra == ("torque", "orientation", "angular_velocity")  # the canonical order
+    seen = []
+
+    class Recorder:
+        def update(self, u, dt):
+            seen.append(u.copy())
+            return np.array([0.2, 0.5, 0.3])
+
+    per.classifier = Recorder()
+    q = np.array([0.1, -0.2, 0.05, 0.97])
+    q /= np.linalg.norm(q)
+    obs = Observation(0.0, demo.position[0], demo.velocity[0], demo.force[0],
+                      orientation=q, torque=np.array([0.4, -0.5, 0.6]),
+                      angular_velocity=np.array([0.01, 0.02, -0.03]))  # fmt: skip
+    per.perceive(obs, 1e-3, m.goal, np.zeros(3))
+    u = seen[0]
+    assert u.shape == (18,)
+    np.testing.assert_array_equal(u[9:12], obs.torque)
+    q_goal = m.orientation_dmp.goal_orientation_
+    np.testing.assert_allclose(u[12:15], orientation_error(q, q_goal), atol=1e-12)
+    assert np.linalg.norm(u[12:15]) > 1e-3  # the error from the goal's, not the orientation
+    # an execution's own goal orientation is the reference when it is given
+    per2 = Perception(m, goal_orientation=q)
+    per2.classifier = Recorder()
+    seen.clear()
+    per2.perceive(obs, 1e-3, m.goal, np.zeros(3))
+    np.testing.assert_allclose(seen[0][12:15], 0.0, atol=1e-12)
+    np.testing.assert_array_equal(u[15:18], obs.angular_velocity)

@@ -117,3 +117,108 @@ def test_a_stream_that_comes_back_resumes_the_replay_from_rest_or_the_search_pas
     sup.resumed(3.2, gap=0.2, lost=0.199, resume_timeout_s=0.5)
     assert dmp.paused and sup.mode == "recovery"
     assert search.t0 == pytest.approx(t0 + 0.199)  # the search's clock skipped the stall
+
+
+class _ScriptedSearch:
+    """A search that ends as told: the supervisor's bookkeeping of a search's end on its own."""
+
+    name = "scripted"
+
+    def __init__(self, reason, offset=(0.003, -0.004), yaw=0.25, elapsed=1.5, radius=0.007):
+        self.reason, self.offset, self.yaw, self.elapsed = reason, np.array(offset), yaw, elapsed
+        self.radius = radius
+        self.done = False
+
+    def step(self, t, p, f, torque):
+        from tadmp.core.recovery.base import RecoveryStep
+
+        return RecoveryStep(p + 1e-3, self.done, self.reason if self.done else None, self.yaw)
+
+    def evidence(self):
+        return {"radius_m": self.radius} if self.radius is not None else {}
+
+    def describe(self, reason):
+        return f"scripted search ended: {reason}"
+
+    def failure(self, reason):
+        from tadmp.errors import RecoveryFailed
+
+        return RecoveryFailed(reason, duration_s=self.elapsed, force_n=0.0, strategy=self.name)
+
+
+def _searching(model, search):
+    ex, sup = _started(model)
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    sup.act(1e-3, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    assert sup.mode == "recovery"
+    ex.recovery.strategy = search
+    return ex, sup
+
+
+def test_a_search_that_goes_on_commands_its_setpoint_and_aims_the_tool(model):
+    search = _ScriptedSearch("aligned")
+    ex, sup = _searching(model, search)
+    p = ex.motion.cmd.copy()
+    target = sup.act(2e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(), None)
+    np.testing.assert_allclose(target, p + 1e-3)
+    assert sup.mode == "recovery" and sup.status.recovery_duration_s == 0.0
+
+
+def test_a_search_that_finds_the_hole_records_where_and_resumes_the_replay(model):
+    search = _ScriptedSearch("aligned")
+    ex, sup = _searching(model, search)
+    sup.status.recovery_duration_s = 0.5  # an earlier search's
+    search.done = True
+    p = ex.motion.cmd.copy()
+    target = sup.act(2.0, 1e-3, p, np.zeros(3), np.zeros(3), _percept(), None)
+    st = sup.status
+    np.testing.assert_array_equal(target, p)
+    assert sup.mode == "replay" and st.recovery_succeeded and not ex.motion.dmp.paused
+    assert st.recovery_duration_s == pytest.approx(2.0)  # the searches' times add up
+    assert st.recovery_radius_m == pytest.approx(0.005)
+    assert st.recovery_offset_m == pytest.approx([0.003, -0.004])
+    assert st.recovery_yaw_deg == pytest.approx(np.degrees(0.25))
+    assert sup.grace_until > 2.0
+    msg = ex.log.events[-1]
+    assert msg.kind == "recovered"
+    assert msg.message.startswith("scripted search ended: aligned; resuming the demonstrated ")
+    assert msg.message.split()[-1] in model.stage_names
+
+
+@pytest.mark.parametrize(("reason", "said"), [("sweep_exhausted", "sweep_exhausted"), (None, "timeout")])
+def test_a_search_that_fails_retracts_with_its_reason(model, reason, said):
+    search = _ScriptedSearch(reason, radius=0.012)
+    ex, sup = _searching(model, search)
+    search.done = True
+    p = ex.motion.cmd.copy()
+    target = sup.act(2.0, 1e-3, p, np.zeros(3), np.zeros(3), _percept(), None)
+    st = sup.status
+    assert sup.mode == "aborted" and st.abort_reason == said and not st.recovery_succeeded
+    assert st.recovery_radius_m == pytest.approx(0.012) and st.recovery_duration_s == 1.5
+    assert st.error is not None and str(said) in str(st.error)
+    assert st.message == f"scripted search ended: {said}: retracting"
+    np.testing.assert_allclose(target, ex.motion.cmd)
+    np.testing.assert_allclose(ex.motion.retract_target[2], p[2] + ex.config.retract_m)
+    search2 = _ScriptedSearch("sweep_exhausted", radius=None)
+    ex, sup = _searching(model, search2)
+    search2.done = True
+    sup.act(2.0, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(), None)
+    assert sup.status.recovery_radius_m == 0.0  # a search that reports no radius
+
+
+def test_a_stall_holds_until_its_limit_then_times_out(model):
+    _, sup = _started(model)
+    assert not sup.stalled(1.0, 0.5, 0.5, "force")  # at the limit: still holding
+    assert sup.mode == "replay"
+    assert sup.stalled(1.0, 0.6, 0.5, "force")
+    assert sup.status.abort_reason == "sensor_timeout"
+    assert sup.status.message == "no force for 600 ms (limit 500 ms to resume): holding position"
+
+
+def test_each_resumption_counts_and_says_its_gap_and_limit(model):
+    ex, sup = _started(model)
+    for i in range(2):
+        sup.resumed(1.0 + i, gap=0.15, lost=0.1, resume_timeout_s=0.5)
+    assert sup.status.stalls == 2
+    assert ex.log.events[-1].message == "resumed after a 150 ms gap in the sensor data (limit 500 ms)"
+    assert sup.status.message == ex.log.events[-1].message
