@@ -34,7 +34,9 @@ def test_the_force_limit_aborts_and_retracts(model):
     assert sup.mode == "replay"
     sup.act(2e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(force=30.1), None)
     assert sup.status.abort_reason == "force_limit"
-    np.testing.assert_allclose(ex.motion.retract_target, p + np.array([0.0, 0.0, ex.config.retract_m]))
+    np.testing.assert_allclose(
+        ex.motion.retract_target, p + np.array([0.0, 0.0, ex.config.retract_m])
+    )
 
 
 def test_a_failure_in_free_space_holds_without_a_search(model):
@@ -185,7 +187,9 @@ def test_a_search_that_finds_the_hole_records_where_and_resumes_the_replay(model
     assert msg.message.split()[-1] in model.stage_names
 
 
-@pytest.mark.parametrize(("reason", "said"), [("sweep_exhausted", "sweep_exhausted"), (None, "timeout")])
+@pytest.mark.parametrize(
+    ("reason", "said"), [("sweep_exhausted", "sweep_exhausted"), (None, "timeout")]
+)
 def test_a_search_that_fails_retracts_with_its_reason(model, reason, said):
     search = _ScriptedSearch(reason, radius=0.012)
     ex, sup = _searching(model, search)
@@ -220,5 +224,7 @@ def test_each_resumption_counts_and_says_its_gap_and_limit(model):
     for i in range(2):
         sup.resumed(1.0 + i, gap=0.15, lost=0.1, resume_timeout_s=0.5)
     assert sup.status.stalls == 2
-    assert ex.log.events[-1].message == "resumed after a 150 ms gap in the sensor data (limit 500 ms)"
+    assert (
+        ex.log.events[-1].message == "resumed after a 150 ms gap in the sensor data (limit 500 ms)"
+    )
     assert sup.status.message == ex.log.events[-1].message
