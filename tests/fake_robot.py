@@ -4,6 +4,10 @@ The end effector follows the position setpoint through a Cartesian spring (stiff
 first-order lag. The world has free space, a rim at ``z_top`` around a square hole whose centre is
 offset laterally by ``hole_offset`` from the demonstrated one, and the hole (1 mm clearance per
 side). On the rim the peg cannot go below ``z_top`` and the force is ``K (z_top - z_set)``.
+
+The scene's failures that no force threshold sees: ``fixture_dz`` (m) moves the whole fixture
+along +z (rim and bottom), ``debris`` (m above the bottom) blocks the hole at that height, and
+``peg=False`` leaves the gripper empty: nothing touches anything.
 """
 
 from __future__ import annotations
@@ -18,7 +22,11 @@ CLEARANCE = 1e-3
 
 
 class FakeRobot:
-    def __init__(self, start, hole_offset=(0.0, 0.0), dt=1e-3, lag_s=0.01, seed=0):
+    def __init__(self, start, hole_offset=(0.0, 0.0), dt=1e-3, lag_s=0.01, seed=0,
+                 fixture_dz=0.0, debris=None, peg=True):
+        self.z_top = Z_TOP + fixture_dz
+        self.bottom = GOAL[2] + fixture_dz + (0.0 if debris is None else debris)
+        self.peg = peg
         self.p = np.array(start, dtype=float)
         self.v = np.zeros(3)
         self.hole = GOAL[:2] + np.asarray(hole_offset, dtype=float)
@@ -35,21 +43,22 @@ class FakeRobot:
         prev = self.p.copy()
         target = self.p + self.alpha * (setpoint - self.p)
         f = np.zeros(3)
-        if target[2] < Z_TOP:
-            if self.p[2] >= Z_TOP - 1e-9 and not self.over_hole(target[:2]):
+        z_top, bottom = self.z_top, self.bottom
+        if target[2] < z_top and self.peg:
+            if self.p[2] >= z_top - 1e-9 and not self.over_hole(target[:2]):
                 # on the rim: blocked at z_top, pressing with the spring force
-                target[2] = Z_TOP
-                f[2] = max(K[2] * (Z_TOP - setpoint[2]), 0.0)
+                target[2] = z_top
+                f[2] = max(K[2] * (z_top - setpoint[2]), 0.0)
                 f[:2] = -0.3 * f[2] * np.tanh((target[:2] - prev[:2]) / 1e-5)
-            elif self.p[2] < Z_TOP:
+            elif self.p[2] < z_top:
                 # in the hole: lateral walls
                 lo, hi = self.hole - CLEARANCE, self.hole + CLEARANCE
                 clipped = np.clip(target[:2], lo, hi)
                 f[:2] = K[:2] * (clipped - setpoint[:2]) * (clipped != target[:2])
                 target[:2] = clipped
-                if target[2] < GOAL[2]:
-                    target[2] = GOAL[2]
-                    f[2] = max(K[2] * (GOAL[2] - setpoint[2]), 0.0)
+                if target[2] < bottom:
+                    target[2] = bottom
+                    f[2] = max(K[2] * (bottom - setpoint[2]), 0.0)
         self.p = target
         self.t += self.dt
         self.v = (self.p - prev) / self.dt

@@ -243,7 +243,10 @@ class Pushed(FakeRobot):
 
 def _push_after_recovery(model, demo, delay, length=0.1, **kw):
     """A 3 mm jam and its search; ``delay`` s after the hole is found, a 25 N lateral push
-    (under the force limit, far outside every stage's force model) for ``length`` s."""
+    (under the force limit, far outside every stage's force model) for ``length`` s. The push
+    comes with the part inside the hole: no failure is judged a jam there (``jam_depth_m``
+    none), so that the rule under test decides."""
+    kw.setdefault("jam_depth_m", None)
     ex = Executor(model, **kw)
     robot = Pushed(demo.position[0], hole_offset=(0.003, 0.0))
     obs = robot.observe()

@@ -234,6 +234,20 @@ class ExecutorConfig(_Kwargs):
                                               "to the goal's over this time (none: 80 % of the "
                                               "first stage; 0: the paper's goal adaptation)",
                                         unit="s")  # fmt: skip
+    contact_tolerance_m: float | None = setting(
+        0.002, "the first contact farther than this along +z from the demonstrated one's "
+        "height above the goal aborts (fixture_displaced); none: not judged", unit="m",
+        positive=True)  # fmt: skip
+    jam_depth_m: float | None = setting(
+        0.005, "a failure flagged this far below the first contact, and this far above the goal, is "
+        "a jam inside the hole: abort (blocked) without a lateral search; none: always search", unit="m",
+        positive=True)  # fmt: skip
+    contact_wait_s: float | None = setting(
+        2.0, "no contact this long after the phase passed the demonstrated contact aborts "
+        "(no_contact); none: not judged", unit="s", positive=True)  # fmt: skip
+    contact_force_n: float | None = setting(
+        None, "|F| that counts as the first contact (none: half the demonstrated contact "
+        "stage's mean force)", unit="N", positive=True)  # fmt: skip
     strategy: str = setting("auto", "the recovery rule: auto (the rotational search when the "
                                     "failure's sample has a torque, else the model's), model, "
                                     "or a name of tadmp.core.recovery.STRATEGIES")  # fmt: skip
@@ -252,6 +266,13 @@ class SimConfig(_Kwargs):
     torque_noise_nm: float = setting(0.003, "torque sensor noise (std)", unit="N m")
     seed: int = setting(1, "noise seed")
     rate_hz: float = setting(1000.0, "physics and publishing rate", unit="Hz", positive=True)
+    fixture_dz_mm: float = setting(0.0, "the fixture's height from the demonstrated one "
+                                        "(+ up, - down; the robot is not told)", unit="mm")  # fmt: skip
+    debris_mm: float | None = setting(None, "debris blocks the hole this far below its top "
+                                            "(none: a clear hole)", unit="mm", positive=True)  # fmt: skip
+    peg: bool = setting(True, "the gripper holds the peg (off: an empty gripper)")
+    roll_deg: float = setting(0.0, "grasp tilt of the peg about the tool's x axis", unit="deg")
+    pitch_deg: float = setting(0.0, "grasp tilt of the peg about the tool's y axis", unit="deg")
 
 
 @dataclass(frozen=True)

@@ -31,9 +31,9 @@ def test_every_end_of_every_strategy_is_a_row_out_of_recovery(name):
 
 
 def test_the_compiled_tick_hands_back_with_the_table_codes():
-    assert (tick.INPUT, tick.FORCE_LIMIT, tick.FAILURE, tick.SEARCH_END, tick.PHASE_END) == tuple(
-        int(c) for c in HandBack
-    )
+    codes = (tick.INPUT, tick.FORCE_LIMIT, tick.FAILURE, tick.SEARCH_END, tick.PHASE_END,
+             tick.CONTACT)  # fmt: skip
+    assert codes == tuple(int(c) for c in HandBack)
 
 
 def test_a_transition_outside_the_table_is_an_error(model, demo):
@@ -70,6 +70,11 @@ SCENARIOS = {
     "force_limit": ({}, {"fault": ("force", (0.0, 0.0, 80.0))}),
     "failure": ({}, {"hole_offset": (0.003, 0.0)}),
     "free_space_failure": ({}, {"fault": ("force", (3.0, -2.0, 12.0))}),  # a biased sensor
+    # the failures no force threshold sees: the fixture 5 mm higher, the gripper empty, the hole
+    # blocked halfway down
+    "fixture_displaced": ({}, {"fixture_dz": 0.005}),
+    "no_contact": ({}, {"peg": False}),
+    "blocked": ({}, {"debris": 0.015}),
     "repeated_failure": ({"max_recoveries": 0}, {"hole_offset": (0.003, 0.0)}),
     "recovered": ({}, {"hole_offset": (0.003, 0.0)}),
     "radius_exhausted": ({}, {"hole_offset": (0.0, -0.009)}),

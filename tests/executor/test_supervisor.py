@@ -22,9 +22,12 @@ def _percept(failure=False, force=1.0, stage=1):
 
 
 def _into_contact(ex, seconds):
-    """Move the replay's phase to ``seconds`` of the demonstration."""
+    """Move the replay's phase to ``seconds`` of the demonstration; past the demonstrated
+    contact, the tool touched where it is."""
     dmp = ex.motion.dmp
     dmp.set_online_state(time=seconds * ex.tau, x=dmp.position, v=dmp.velocity)
+    if seconds >= ex.contact.phase_s:
+        ex.contact.touched(float(ex.motion.cmd[2]))
 
 
 def test_the_force_limit_aborts_and_retracts(model):

@@ -237,6 +237,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         goal=None
         if args.goal is None
         else (float(args.goal[0]), float(args.goal[1]), float(args.goal[2])),
+        fixture_dz_m=args.fixture_dz_mm * 1e-3,
+        debris_m=None if args.debris_mm is None else args.debris_mm * 1e-3,
+        peg=args.peg,
+        roll_deg=args.roll_deg,
+        pitch_deg=args.pitch_deg,
         friction=args.friction,
         noise_n=args.noise_n,
         seed=args.seed,

@@ -224,9 +224,16 @@ def setting_values(args: argparse.Namespace, config: object) -> dict[str, Any]:
     return {s.name: getattr(args, s.name) for s in settings(config)}
 
 
-def add_scene_options(p: argparse.ArgumentParser, *, with_defaults: bool) -> None:
-    """The simulated set-up's options of ``run --sim`` and ``ros2 sim``. Without defaults they
-    stay None when not given, so that the node's parameters (``--ros-args -p``) still apply."""
+SCENE_FAILURE_SETTINGS = ("fixture_dz_mm", "debris_mm", "peg", "roll_deg", "pitch_deg")
+"""The scene's failures (:data:`tadmp.sim.case.SCENE_FAILURES`) as ``run --sim`` takes them."""
+
+
+def add_scene_options(
+    p: argparse.ArgumentParser, *, with_defaults: bool, failures: bool = False
+) -> None:
+    """The simulated set-up's options of ``run --sim`` and ``ros2 sim``, with ``failures`` the
+    scene's failures too. Without defaults they stay None when not given, so that the node's
+    parameters (``--ros-args -p``) still apply."""
 
     def default(value: float) -> float | None:
         return value if with_defaults else None
@@ -241,6 +248,8 @@ def add_scene_options(p: argparse.ArgumentParser, *, with_defaults: bool) -> Non
     p.add_argument("--goal-mm", type=mm_vector, dest="goal",  # metres once parsed
                    help="goal X,Y,Z in mm; the fixture follows (default: the model's goal)")  # fmt: skip
     add_settings(p, SIM, ("friction", "noise_n", "seed"), with_defaults=with_defaults)
+    if failures:
+        add_settings(p, SIM, SCENE_FAILURE_SETTINGS, with_defaults=with_defaults)
 
 
 NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d)[\d.eE+\-]*(,\s*[+-]?(\d|\.\d)[\d.eE+\-]*)*$")

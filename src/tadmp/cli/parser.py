@@ -196,7 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("model", type=Path, help="model file from 'tadmp train'")
     p.add_argument("--sim", action="store_true", help="run in the MuJoCo simulator")
-    add_scene_options(p, with_defaults=True)
+    add_scene_options(p, with_defaults=True, failures=True)
     online = p.add_argument_group(
         "executor settings", "every setting of tadmp.ExecutorConfig (docs/configuration.md)"
     )

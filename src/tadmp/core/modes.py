@@ -81,10 +81,25 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition("force_limit", _RUNNING, _A,
                "|F| > force_limit_n (the executor's limit, or the recovery strategy's own)",
                retract=True),
+    Transition("fixture_displaced", frozenset({_D}), _A,
+               "the first contact (|F| over the contact force) is farther than "
+               "contact_tolerance_m along +z from the demonstrated contact's height above the "
+               "goal (within 15 mm: beyond, it is left to the detector): the fixture is "
+               "displaced or an obstacle is in the way; no contact search starts",
+               retract=True),
+    Transition("no_contact", frozenset({_D}), _A,
+               "no contact contact_wait_s after the phase passed the demonstrated contact: the "
+               "part is missing or the fixture is lower than demonstrated; no contact search "
+               "starts", retract=True),
     Transition("free_space_failure", frozenset({_D}), _A,
                "the detector flags a failure while the replay is in the demonstration's first "
                "stage (free flight), recovery on: a biased sensor or a collision, not a jam; no "
                "contact search starts, the setpoint holds"),
+    Transition("blocked", frozenset({_D}), _A,
+               "the detector flags a failure outside the grace period with the tool more than "
+               "jam_depth_m below its first contact and above the goal, recovery on: a jam inside the hole "
+               "(blocked by debris, or the part wedged); no lateral search starts",
+               retract=True),
     Transition("repeated_failure", frozenset({_D}), _A,
                "the detector flags a failure outside the grace period after max_recoveries "
                "recoveries", retract=True),
@@ -159,3 +174,7 @@ class HandBack(IntEnum):
     PHASE_END = -5
     """After the DMP step: the phase has run out: ``done``, or settling towards
     ``goal_not_reached``."""
+    CONTACT = -6
+    """After perception, while the contact watch waits for the first contact: ``|F|`` reached
+    the contact force, or the phase passed the contact's deadline: ``fixture_displaced``,
+    ``no_contact``, or the watch ends."""

@@ -15,7 +15,7 @@ whole tick in one call on three packed vectors:
 It returns the stage index (``>= 0``) after a complete tick, or a negative
 :class:`tadmp.core.modes.HandBack` code where a row of the mode table may fire: the Python
 executor then finishes the tick. ``INPUT`` comes before anything changed (stale or non-finite
-sample, sensor gap); ``FORCE_LIMIT``, ``FAILURE`` and ``SEARCH_END`` after the perception (a
+sample, sensor gap); ``FORCE_LIMIT``, ``CONTACT``, ``FAILURE`` and ``SEARCH_END`` after the perception (a
 spiral tick that would end the search leaves the search's state untouched: the Python
 :class:`tadmp.core.recovery.SpiralSearch` ends it); ``PHASE_END`` after the DMP step. The Python
 executor is the reference; ``tests/core/test_tick.py`` checks that both give the same log.
@@ -49,6 +49,7 @@ __all__ = ["LAYOUT", "SPIRAL", "SPIRAL_BLOCKS", "SPIRAL_PARAMS", "SPIRAL_SCALARS
 # hand-back codes (tadmp.core.modes.HandBack) as plain ints: compiled code reads them as constants
 INPUT, FORCE_LIMIT, FAILURE = int(HandBack.INPUT), int(HandBack.FORCE_LIMIT), int(HandBack.FAILURE)
 SEARCH_END, PHASE_END = int(HandBack.SEARCH_END), int(HandBack.PHASE_END)
+CONTACT = int(HandBack.CONTACT)
 
 # ------------------------------------------------------------------------- the packed layout
 # Every slot is declared here, once, by name (tadmp.core.layout). Roles of S: "state" is packed by
@@ -90,6 +91,7 @@ CF_ALPHA_S = _C.scalar("alpha_s")
 CF_LOG = _C.scalar("log")
 CF_HAS_WS = _C.scalar("has_workspace")
 CF_RECOVERY_CODE = _C.scalar("recovery_code")  # Mode.RECOVERY: S[SF_MODE] equal to it: searching
+CF_CONTACT_N = _C.scalar("contact_n")  # |F| of the first contact (tadmp.executor.contact)
 # the spiral search's parameters, under SpiralSearch.get_params() names
 CF_SP_K = _C.scalar("spiral.k")
 CF_SP_OMEGA = _C.scalar("spiral.omega")
@@ -132,6 +134,8 @@ SF_T_RAMP = _S.scalar("t_ramp", "input")
 SF_GRACE = _S.scalar("grace", "input")
 SF_HOLD = _S.scalar("hold_flag", "input")
 SF_MODE = _S.scalar("mode", "input")  # the log's mode code
+SF_WATCH = _S.scalar("watch", "input")  # 1 while the contact watch waits for the first contact
+SF_CONTACT_BY = _S.scalar("contact_by", "input")  # its deadline on the DMP's clock
 SF_DT = _S.scalar("dt", "output")
 SF_K = _S.scalar("k", "output")
 SF_D = _S.scalar("distance", "output")  # SF_D..SF_FMAG: the perception's outputs, contiguous
@@ -222,6 +226,9 @@ def steady_tick(C, at, S, p, v, f, t, row):
     S[SF_K] = k
     if S[SF_FMAG] > C[CF_FORCE_LIMIT]:
         return FORCE_LIMIT
+    if (S[SF_WATCH] > 0.0 and S[SF_MODE] != C[CF_RECOVERY_CODE]
+            and (S[SF_FMAG] >= C[CF_CONTACT_N] or S[SF_TIME] >= S[SF_CONTACT_BY])):  # fmt: skip
+        return CONTACT
     # 3. the target: the DMP in its frame, or the spiral search
     target = _block(S, at, OS_TARGET, P)
     if S[SF_MODE] == C[CF_RECOVERY_CODE]:

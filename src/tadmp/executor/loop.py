@@ -29,6 +29,7 @@ from tadmp.core.orientation_plan import OrientationPlan
 from tadmp.core.recovery import RecoveryStrategy
 from tadmp.data.log import ExecutionLog
 from tadmp.errors import ConfigError, DataError
+from tadmp.executor.contact import ContactWatch
 from tadmp.executor.fused import FusedTick
 from tadmp.executor.logwriter import LogWriter
 from tadmp.executor.motion import Motion
@@ -159,8 +160,12 @@ class Executor:
                                  extra=extra_log_columns, pose=pose)
                     if log else None)  # fmt: skip
         self.writer = LogWriter(self.log)
+        self.contact = ContactWatch(model, self.goal, self.tau,
+                                    tolerance_m=cfg.contact_tolerance_m,
+                                    wait_s=cfg.contact_wait_s, force_n=cfg.contact_force_n,
+                                    jam_depth_m=cfg.jam_depth_m)  # fmt: skip
         self.supervisor = Supervisor(
-            model, self.motion, self.orientation, self.recovery, self.writer,
+            model, self.motion, self.orientation, self.recovery, self.writer, self.contact,
             recover=bool(cfg.recovery), force_limit_n=self.force_limit_n,
             max_recoveries=int(cfg.max_recoveries), retract_m=float(cfg.retract_m),
             grace_s=float(cfg.grace_s),
@@ -419,6 +424,7 @@ class Executor:
         clf = self.perception.classifier
         constants = {
             **self.perception.compiled_constants(), **self.motion.compiled_constants(),
+            **self.contact.compiled_constants(),
             "force_limit": self.force_limit_n, "sensor_timeout": self.sensor_timeout_s,
             "log": float(self.log is not None), "recovery_code": float(Mode.RECOVERY.value),
             **FusedTick.strategy_constants(self.recovery.strategy),
@@ -447,7 +453,7 @@ class Executor:
         """Every "state" and "input" entry of S, by name, from the parts that own them."""
         return {"t_prev": self._t_prev, "t_good": self._t_good,
                 **self.perception.packed_state(), **self.motion.packed_state(),
-                **self.supervisor.packed_state()}  # fmt: skip
+                **self.supervisor.packed_state(), **self.contact.packed_state()}  # fmt: skip
 
     def _pack(self) -> None:
         """Hand the online state to the fused tick (its vector S is the truth until _unpack)."""
@@ -489,7 +495,7 @@ class Executor:
                 sup.status.stage = self._names[percept.stage]
                 target = self._fused.get("target")  # type: ignore[union-attr]
                 sup.check_end(t, obs.position, obs.velocity)
-            else:  # FORCE_LIMIT, FAILURE, SEARCH_END: the rows after the perception
+            else:  # FORCE_LIMIT, CONTACT, FAILURE, SEARCH_END: the rows after the perception
                 target = sup.act(t, dt, obs.position, obs.velocity, obs.force, percept,
                                  self._torque)  # fmt: skip
             cmd = self._finish(t, dt, target, obs, percept)

@@ -2,8 +2,9 @@
 
 Every transition of :data:`tadmp.core.modes.TRANSITIONS` is taken here, by :meth:`Supervisor.go`,
 which checks it against the table. The guards are evaluated in the order of the table's rows: the
-force limit, then a failure (``free_space_failure``, ``repeated_failure`` or ``failure``), then the
-mode's own rows (the search's end, the done test). The parts report; the supervisor decides.
+force limit, the first contact (``fixture_displaced``, ``no_contact``), then a failure
+(``free_space_failure``, ``no_contact`` before any contact, ``blocked``, ``repeated_failure`` or
+``failure``), then the mode's own rows (the search's end, the done test). The parts report; the supervisor decides.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from numpy.typing import NDArray
 
 from tadmp.core.modes import Mode, transition
 from tadmp.core.recovery import ALIGNED, ResumePolicy
+from tadmp.executor.contact import ContactWatch
 from tadmp.executor.logwriter import LogWriter
 from tadmp.executor.motion import Motion
 from tadmp.executor.orientation import OrientationCommander
@@ -43,6 +45,8 @@ class Supervisor:
     motion, orientation, recovery, writer
         The parts it drives: the setpoint retracts, the DMP pauses and resumes, a search starts
         and turns the tool, events go to the log.
+    contact : ContactWatch
+        Where the first contact should come; the supervisor asks it on a due tick.
     recover : bool
         Run a recovery strategy on a failure (else the failure is an event and the DMP goes on).
     force_limit_n, max_recoveries, retract_m, grace_s
@@ -56,6 +60,7 @@ class Supervisor:
         orientation: OrientationCommander,
         recovery: Recovery,
         writer: LogWriter,
+        contact: ContactWatch,
         *,
         recover: bool,
         force_limit_n: float,
@@ -67,6 +72,7 @@ class Supervisor:
         self._orientation = orientation
         self._recovery = recovery
         self._writer = writer
+        self._contact = contact
         self._names = model.stage_names
         self._stage_starts = model.stage_starts
         self._recover = recover
@@ -141,6 +147,12 @@ class Supervisor:
         if self.status.mode in (REPLAY, RECOVERY) and percept.force_norm > self._force_limit_n:
             self.go(t, "force_limit", f"force {percept.force_norm:.1f} N exceeded the limit of "
                     f"{self._force_limit_n:.0f} N: retracting")  # fmt: skip
+        if self.status.mode == REPLAY and self._contact.due(self._motion.dmp.time,
+                                                           percept.force_norm):  # fmt: skip
+            verdict = self._contact.judge(float(p[2]), percept.force_norm, self._motion.phase_s)
+            if verdict is not None:
+                self._detected(t)
+                self.go(t, *verdict)
         if self.status.mode == REPLAY and percept.failure and t >= self.grace_until:
             self._on_failure(t, p, percept, torque)
         mode = self.status.mode
@@ -173,9 +185,7 @@ class Supervisor:
         st = self.status
         k = percept.stage
         into = t - self.t0
-        if not st.failure_detected:
-            st.failure_detected = True
-            st.detection_time_s = into
+        self._detected(t)
         what = (f"contact failure detected {into:.1f} s into the execution during "
                 f"{self._names[k]} (force distance {percept.distance:.1f} > threshold "
                 f"{percept.threshold:.1f})")  # fmt: skip
@@ -193,6 +203,18 @@ class Supervisor:
                     "jam: check the force sensor (tare, bias, frame) or look for a collision; "
                     "holding")  # fmt: skip
             return
+        contact = self._contact
+        if contact.watching:  # nothing touched yet: no contact search in empty space
+            self.go(t, *contact.absent(phase_s))
+            return
+        z = float(p[2]) if p.shape[0] == 3 else math.nan
+        if contact.jammed_inside(z):
+            below = contact.depth_below_contact(z) or 0.0
+            self.go(t, "blocked",
+                    what + f", {1e3 * below:.1f} mm below the first contact: a jam inside the "
+                    "hole (blocked, or the part wedged), which no lateral search frees: "
+                    "retracting")  # fmt: skip
+            return
         if st.recovery_attempts >= self._max_recoveries:
             self.go(t, "repeated_failure",
                     what + f" after {st.recovery_attempts} recoveries: retracting")  # fmt: skip
@@ -206,6 +228,13 @@ class Supervisor:
         strategy.start(t, p, float(self._motion.cmd[2]))
         self.go(t, "failure",
                 what + f"; pausing the DMP and starting a {strategy.name} search")  # fmt: skip
+
+    def _detected(self, t: float) -> None:
+        """A failure at ``t`` (s): the status says when the first was found."""
+        st = self.status
+        if not st.failure_detected:
+            st.failure_detected = True
+            st.detection_time_s = t - self.t0
 
     def _recovery_tick(
         self, t: float, p: FloatArray, f: FloatArray, torque: FloatArray | None

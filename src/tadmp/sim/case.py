@@ -18,7 +18,11 @@ from tadmp.sim.faults import parse_fault
 from tadmp.sim.robot import SimRobot, SimRun
 from tadmp.sim.scene import SceneParams
 
-__all__ = ["SimCase", "run_case"]
+__all__ = ["SCENE_FAILURES", "SimCase", "run_case"]
+
+SCENE_FAILURES = ("no_peg", "blocked", "fixture_high", "fixture_low", "tilt")
+"""Failures of the scene rather than of the grasp's position: an empty gripper, a hole blocked
+by debris, a fixture higher or lower than demonstrated, a tilted grasp (:attr:`SimCase.failure`)."""
 
 FloatArray = NDArray[np.float64]
 
@@ -43,15 +47,35 @@ class SimCase:
     defaults."""
     fault: str | None = None
     """``KIND[@START[:DURATION]]`` (:mod:`tadmp.sim.faults`)."""
+    fixture_dz_m: float = 1e-3 * SIM.fixture_dz_mm
+    """The fixture's height from the demonstrated one (m, + up)."""
+    debris_m: float | None = None
+    """Debris blocks the hole this far below its top (m); None: a clear hole."""
+    peg: bool = SIM.peg
+    """The gripper holds the peg."""
+    roll_deg: float = SIM.roll_deg
+    pitch_deg: float = SIM.pitch_deg
+    """The peg's grasp tilt about the tool's x and y axes (deg)."""
 
     @classmethod
     def in_mm(
-        cls, *, offset_mm: float = 0.0, goal_mm: Sequence[float] | None = None, **fields: Any
+        cls,
+        *,
+        offset_mm: float = 0.0,
+        goal_mm: Sequence[float] | None = None,
+        fixture_dz_mm: float = 0.0,
+        debris_mm: float | None = None,
+        **fields: Any,
     ) -> SimCase:
-        """The case of a grasp offset and a goal in millimetres (the command line's units); the
-        other fields as :class:`SimCase` names them."""
-        goal = None if goal_mm is None else tuple(1e-3 * float(v) for v in goal_mm)
-        return cls(offset_m=1e-3 * offset_mm, goal=goal, **fields)  # type: ignore[arg-type]
+        """The case of a grasp offset, a goal, a fixture height and a debris depth in millimetres
+        (the command line's units); the other fields as :class:`SimCase` names them."""
+        goal: tuple[float, float, float] | None = None
+        if goal_mm is not None:
+            x, y, z = (1e-3 * float(v) for v in goal_mm)
+            goal = (x, y, z)
+        debris = None if debris_mm is None else 1e-3 * debris_mm
+        return cls(offset_m=1e-3 * offset_mm, goal=goal, fixture_dz_m=1e-3 * fixture_dz_mm,
+                   debris_m=debris, **fields)  # fmt: skip
 
     @property
     def offset_mm(self) -> float:
@@ -62,6 +86,22 @@ class SimCase:
     def goal_mm(self) -> tuple[float, ...] | None:
         """The goal in mm (to the picometre), or None: the model's."""
         return None if self.goal is None else tuple(round(1e3 * v, 9) for v in self.goal)
+
+    @property
+    def failure(self) -> str | None:
+        """The scene's failure class (:data:`SCENE_FAILURES`) from the case's fields, else None
+        (a grasp offset and a grasp yaw are failures of their own that a search recovers)."""
+        if not self.peg:
+            return "no_peg"
+        if self.debris_m is not None:
+            return "blocked"
+        if self.fixture_dz_m > 0:
+            return "fixture_high"
+        if self.fixture_dz_m < 0:
+            return "fixture_low"
+        if self.roll_deg or self.pitch_deg:
+            return "tilt"
+        return None
 
     @property
     def grasp_offset(self) -> tuple[float, float]:
@@ -84,7 +124,10 @@ def run_case(
     base = scene or SceneParams()
     goal = tuple(model.goal) if case.goal is None else case.goal
     sc = base.with_(goal=tuple(float(v) for v in goal), grasp_offset=case.grasp_offset,
-                    grasp_yaw=math.radians(case.yaw_deg), friction=case.friction)  # fmt: skip
+                    grasp_yaw=math.radians(case.yaw_deg), friction=case.friction,
+                    fixture_dz=case.fixture_dz_m, debris_depth=case.debris_m,
+                    peg_present=case.peg,
+                    grasp_tilt=(math.radians(case.roll_deg), math.radians(case.pitch_deg)))  # fmt: skip
     env = PegInHoleEnv(sc, SensorParams(noise_n=case.noise_n), seed=case.seed)
     fault = None if case.fault is None else parse_fault(case.fault)
     p0 = model.dmp.start_ if start is None else np.asarray(start, dtype=np.float64)
@@ -107,5 +150,11 @@ def run_case(
         "seed": case.seed,
         "recovery": case.recovery,
         "fault": None if fault is None else str(fault),
+        "fixture_dz_mm": round(1e3 * case.fixture_dz_m, 9),
+        "debris_mm": None if case.debris_m is None else round(1e3 * case.debris_m, 9),
+        "peg": case.peg,
+        "roll_deg": case.roll_deg,
+        "pitch_deg": case.pitch_deg,
+        "scene_failure": case.failure,
     }
     return run

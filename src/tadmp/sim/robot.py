@@ -120,7 +120,8 @@ class SimRobot:
         depth = log["gt_depth"]
         final_depth = float(depth[-1]) if depth.size else 0.0
         target = env.scene.insertion_depth
-        success = final_depth >= 0.95 * target and st.mode != "aborted"
+        # an empty gripper inserts nothing, wherever the tool ends
+        success = final_depth >= 0.95 * target and st.mode != "aborted" and env.scene.peg_present
         pred, true = log["stage"].astype(int), log["gt_stage"].astype(int)
         return {
             "success": bool(success),

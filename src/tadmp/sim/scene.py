@@ -63,6 +63,17 @@ class SceneParams:
         Peg mass (kg).
     timestep : float
         Physics step (s); the controller runs at 1 kHz.
+    fixture_dz : float
+        The fixture's height from where the goal puts it (m, + up): a fixture displaced from
+        the demonstrated one, which the robot does not know.
+    debris_depth : float or None
+        Debris fills the hole from its floor up to this depth below the top surface (m): a
+        blocked hole; ``None``: a clear hole.
+    peg_present : bool
+        The gripper holds the peg; ``False``: an empty gripper (the peg is drawn, but nothing
+        touches it).
+    grasp_tilt : (2,) tuple
+        The peg's roll and pitch in the gripper (rad, about the tool's x and y): a tilted grasp.
     """
 
     goal: tuple[float, float, float] = PAPER_GOAL
@@ -80,6 +91,10 @@ class SceneParams:
     rot_damping: float = 1.0
     peg_mass: float = 0.18
     timestep: float = 0.001
+    fixture_dz: float = 0.0
+    debris_depth: float | None = None
+    peg_present: bool = True
+    grasp_tilt: tuple[float, float] = (0.0, 0.0)
 
     def validated(self) -> SceneParams:
         """Check ranges; raise ConfigError naming the parameter."""
@@ -93,6 +108,13 @@ class SceneParams:
             raise ConfigError("goal must have 3 values and grasp_offset 2")
         for k in (*self.stiffness, *self.damping):
             check_positive(k, "stiffness/damping")
+        check_range(self.fixture_dz, "fixture_dz", -0.02, 0.02)
+        if self.debris_depth is not None:
+            check_range(self.debris_depth, "debris_depth", 0.0, self.hole_depth)
+        if len(self.grasp_tilt) != 2:
+            raise ConfigError("grasp_tilt must have 2 values (roll, pitch)")
+        for a in self.grasp_tilt:
+            check_range(a, "grasp_tilt", -0.2, 0.2)
         lim = self.peg_size / 2
         if max(abs(self.grasp_offset[0]), abs(self.grasp_offset[1])) > lim:
             raise ConfigError(f"grasp_offset must be within +-{lim} m, got {self.grasp_offset}")
@@ -104,7 +126,7 @@ class SceneParams:
     @property
     def z_top(self) -> float:
         """Height of the hole's top surface (m)."""
-        return self.goal[2] + self.insertion_depth
+        return self.goal[2] + self.insertion_depth + self.fixture_dz
 
     @property
     def hole_size(self) -> float:
@@ -131,7 +153,14 @@ def build_scene_xml(p: SceneParams) -> str:
         ("wall_py", (gx, gy + half_hole + wall / 2), (half_hole, wall / 2)),
         ("wall_ny", (gx, gy - half_hole - wall / 2), (half_hole, wall / 2)),
     ]
-    wall_xml = "\n".join(
+    if p.debris_depth is not None:  # a block from the floor up to debris_depth below the top
+        dh = (p.hole_depth - p.debris_depth) / 2
+        walls_debris = (f'      <geom name="debris" type="box" pos="{gx:.6f} {gy:.6f} '
+                        f'{floor_z + dh:.6f}" size="{half_hole:.6f} {half_hole:.6f} {dh:.6f}" '
+                        'class="fixture" rgba=".55 .4 .3 1"/>\n')  # fmt: skip
+    else:
+        walls_debris = ""
+    wall_xml = walls_debris + "\n".join(
         f'      <geom name="{n}" type="box" pos="{x:.6f} {y:.6f} {wz:.6f}" '
         f'size="{sx:.6f} {sy:.6f} {wh:.6f}" class="fixture"/>'
         for n, (x, y), (sx, sy) in walls
@@ -151,6 +180,12 @@ def build_scene_xml(p: SceneParams) -> str:
         )
     ox, oy = p.grasp_offset
     friction = f"{p.friction} 0.005 0.0001"
+    roll, pitch = p.grasp_tilt
+    # an empty gripper: the peg is drawn faintly and nothing touches it
+    peg_look = (
+        'rgba=".2 .4 .9 1"' if p.peg_present else 'rgba=".2 .4 .9 .15" contype="0" conaffinity="0"'
+    )
+
     return f"""<mujoco model="tadmp_peg_in_hole">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{p.timestep}" integrator="implicitfast" cone="elliptic" impratio="1"
@@ -180,10 +215,10 @@ def build_scene_xml(p: SceneParams) -> str:
 {hinges}
       <site name="tcp" pos="0 0 0" size="0.002"/>
       <geom class="visual" type="cylinder" pos="0 0 {L + 0.02}" size="0.03 0.02" mass="1.0"/>
-      <body name="peg" pos="{ox} {oy} 0" euler="0 0 {p.grasp_yaw}" gravcomp="1">
+      <body name="peg" pos="{ox} {oy} 0" euler="{roll} {pitch} {p.grasp_yaw}" gravcomp="1">
         <site name="ft" pos="0 0 {L}" size="0.003"/>
         <site name="tip" pos="0 0 0" size="0.002"/>
-        <geom name="peg" type="mesh" mesh="pegmesh" mass="{p.peg_mass}" rgba=".2 .4 .9 1"/>
+        <geom name="peg" type="mesh" mesh="pegmesh" mass="{p.peg_mass}" {peg_look}/>
       </body>
     </body>
   </worldbody>

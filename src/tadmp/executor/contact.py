@@ -1,0 +1,175 @@
+"""The contact watch: the demonstration touched the part at a known phase and height; a run that
+touches elsewhere, or not at all, has a failure that no force threshold sees.
+
+The demonstration's first contact stage (the alignment of the paper's three) starts at phase
+``t_c`` (s) with the tool ``h`` above the goal along +z (``TaskModel.stage_start_positions``).
+While the replay has not touched yet, the watch compares each tick with that:
+
+- ``|F|`` reaches the contact force (half the magnitude of the demonstrated contact stage's mean
+  force, or the executor's ``contact_force_n``): the first contact. Its height above this execution's goal,
+  against ``h``: farther than ``contact_tolerance_m`` is a displaced fixture (``fixture_displaced``;
+  a contact beyond :data:`FIXTURE_RANGE_M` is no fixture at all, a sensor bias or a collision, and
+  is left to the failure detector);
+- the phase passes ``t_c + contact_wait_s`` without a contact: the part is missing or the fixture
+  is lower than demonstrated (``no_contact``).
+
+After the first contact the watch knows where the fixture's surface is, so a failure flagged with
+the tool more than ``jam_depth_m`` below it is a jam inside the hole (``blocked``): no lateral
+search can help there, unless the tool is within ``jam_depth_m`` of the goal: the part is at the
+bottom. (A grasp offset tilts the part on the rim by a few millimetres: the depth
+of a jam must be more than that.)
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from tadmp.model import TaskModel
+
+__all__ = ["FIXTURE_RANGE_M", "ContactWatch"]
+
+FloatArray = NDArray[np.float64]
+
+FIXTURE_RANGE_M = 0.015
+"""A first contact farther than this from the demonstrated height (m) is not a displaced fixture."""
+
+CONTACT_FRACTION = 0.5
+"""The contact force, as a fraction of the magnitude of the demonstrated contact stage's mean
+force."""
+
+MIN_CONTACT_N = 1.0
+"""A demonstration whose stages' mean forces all stay under this (N) touched nothing: no watch."""
+
+
+class ContactWatch:
+    """Where and when this execution should first touch, and what its first contact says.
+
+    Parameters
+    ----------
+    model : TaskModel
+    goal : ndarray, shape (3,)
+        This execution's goal (m); the fixture is expected to follow it.
+    tau : float
+        The execution's temporal scale: the phase runs ``tau`` times slower than demonstrated.
+    tolerance_m : float or None
+        ``contact_tolerance_m``; None: the height is not judged.
+    wait_s : float or None
+        ``contact_wait_s`` (demonstration seconds); None: a missing contact is not judged.
+    force_n : float or None
+        The contact force (N); None: :data:`CONTACT_FRACTION` of the demonstrated one.
+    jam_depth_m : float or None
+        ``jam_depth_m``; None: no failure is judged a jam inside the hole.
+    """
+
+    def __init__(
+        self,
+        model: TaskModel,
+        goal: FloatArray,
+        tau: float,
+        *,
+        tolerance_m: float | None,
+        wait_s: float | None,
+        force_n: float | None,
+        jam_depth_m: float | None = None,
+    ) -> None:
+        self.stage, demonstrated = _contact_stage(model)
+        self.enabled = self.stage is not None and model.position_dim == 3
+        self.names = model.stage_names
+        k = self.stage or 0
+        self.phase_s = float(model.stage_starts[k])
+        """When the demonstration first touched (s from its start)."""
+        self.height_m = float(model.stage_start_positions[k][2] - model.goal[2])
+        """The tool's height above the goal then (m)."""
+        self.goal_z = float(goal[2])
+        self.expected_z = self.goal_z + self.height_m if self.enabled else math.nan
+        self.force_n = CONTACT_FRACTION * demonstrated if force_n is None else float(force_n)
+        self.tolerance_m = tolerance_m
+        self.wait_s = wait_s
+        self.jam_depth_m = jam_depth_m
+        self.deadline = math.inf if wait_s is None else tau * (self.phase_s + wait_s)
+        """The phase time (execution seconds, the DMP's clock) by which the contact must come."""
+        self.watching = self.enabled and (tolerance_m is not None or wait_s is not None)
+        """Still waiting for the first contact."""
+        self.contact_z: float | None = None
+        """The tool's height at the first contact (m), once it came."""
+
+    def reset(self) -> None:
+        self.watching = self.enabled and (self.tolerance_m is not None or self.wait_s is not None)
+        self.contact_z = None
+
+    def due(self, time: float, force_norm: float) -> bool:
+        """A tick the watch must judge: watching, and the contact force reached or the deadline
+        passed on the DMP's clock ``time`` (s)."""
+        return self.watching and (force_norm >= self.force_n or time >= self.deadline)
+
+    def judge(self, z: float, force_norm: float, phase_s: float) -> tuple[str, str] | None:
+        """A due tick at height ``z`` (m), ``|F|`` (N), the replay at ``phase_s`` (demonstration
+        seconds): the abort it calls for, ``(reason, message)``, or None (the watch ends)."""
+        if force_norm < self.force_n:
+            return self.absent(phase_s)
+        self.touched(z)
+        dz = z - self.expected_z
+        if self.tolerance_m is None or abs(dz) <= self.tolerance_m or abs(dz) > FIXTURE_RANGE_M:
+            return None
+        side = "higher" if dz > 0 else "lower"
+        return ("fixture_displaced", f"first contact {1e3 * abs(dz):.1f} mm {side} than "
+                f"demonstrated ({phase_s:.1f} s into the replay; the demonstration touched at "
+                f"{self.phase_s:.1f} s): the fixture is displaced {1e3 * dz:+.1f} mm, or an "
+                "obstacle is in the way: retracting")  # fmt: skip
+
+    def touched(self, z: float) -> None:
+        """The first contact came at height ``z`` (m): the watch ends."""
+        self.watching = False
+        self.contact_z = z
+
+    def absent(self, phase_s: float) -> tuple[str, str]:
+        """``no_contact`` with its message, the replay at ``phase_s`` (demonstration seconds)
+        and nothing touched yet; the watch ends."""
+        self.watching = False
+        stage = self.names[self.stage or 0]
+        late = phase_s - self.phase_s
+        when = (f"{late:.1f} s after the demonstration touched" if late >= 0 else
+                f"{-late:.1f} s before the demonstration touched")  # fmt: skip
+        return ("no_contact", f"no contact {when} ({stage} began {self.phase_s:.1f} s in; |F| "
+                f"stays under {self.force_n:.1f} N): the part is missing from the gripper, or "
+                "the fixture is lower than demonstrated: retracting")  # fmt: skip
+
+    def depth_below_contact(self, z: float) -> float | None:
+        """How far the tool is below the first contact (m), once there was one."""
+        if self.contact_z is None:
+            return None
+        return self.contact_z - z
+
+    def jammed_inside(self, z: float) -> bool:
+        """A failure at height ``z`` (m) is a jam inside the hole: more than ``jam_depth_m`` below
+        where the tool first touched, and still more than ``jam_depth_m`` above the goal (nearer
+        the goal the part has reached the bottom: no jam)."""
+        below = self.depth_below_contact(z)
+        if below is None or self.jam_depth_m is None:
+            return False
+        return below > self.jam_depth_m and z - self.goal_z > self.jam_depth_m
+
+    # ------------------------------------------------------------ the fused tick's slots
+    def compiled_constants(self) -> dict[str, float]:
+        return {"contact_n": self.force_n}
+
+    def packed_state(self) -> dict[str, float]:
+        """``watch`` (1 while watching) and ``contact_by`` (the deadline, on the DMP's clock)."""
+        return {"watch": float(self.watching),
+                "contact_by": self.deadline if math.isfinite(self.deadline) else 1e300}  # fmt: skip
+
+
+def _contact_stage(model: TaskModel) -> tuple[int | None, float]:
+    """The first stage after the first whose demonstrated mean force reaches
+    :data:`MIN_CONTACT_N`, and that force's magnitude (N); ``(None, 0)`` when none does."""
+    means = np.asarray(model.detector.means_, dtype=np.float64)[:, :3]
+    for k in range(1, means.shape[0]):
+        f = float(np.linalg.norm(means[k]))
+        if f >= MIN_CONTACT_N:
+            return k, f
+    return None, 0.0
