@@ -180,6 +180,13 @@ def test_sim_demo_run_and_demo(tmp_path, capsys):
     assert rec["stiffness_from"] == "recording"
     code, out, _ = run_cli(capsys, "run", tmp_path / "m.npz", "--sim", "--json")
     assert code == 0 and json.loads(out)["stage_accuracy"] > 0.9
+    # a fixture 5 mm higher than demonstrated: the first contact comes early, under any force
+    # threshold's reach, and the run says so (an empty gripper is no success, wherever it ends)
+    code, out, _ = run_cli(capsys, "run", tmp_path / "m.npz", "--sim", "--fixture-dz-mm", "5",
+                           "--json")  # fmt: skip
+    rec = json.loads(out)
+    assert code == 0 and rec["abort_reason"] == "fixture_displaced" and not rec["success"]
+    assert rec["case"]["scene_failure"] == "fixture_high" and rec["max_force_n"] < 10.0
     # measured positions when asked (a stiff robot): no stiffness and no warning
     code, out, err = run_cli(capsys, "train", tmp_path / "d.csv", "--labels", tmp_path / "l.yaml",
                              "--out", tmp_path / "m0.npz", "--no-stiffness", "--json")  # fmt: skip

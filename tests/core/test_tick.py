@@ -105,6 +105,21 @@ def test_jam_recovery_and_resume_are_equal(model, demo):
 
 
 @pytest.mark.parametrize(
+    ("scene", "reason"),
+    [({}, None), ({"fixture_dz": 0.005}, "fixture_displaced"), ({"fixture_dz": -0.008}, "no_contact"),
+     ({"peg": False}, "no_contact"), ({"debris": 0.015}, "blocked")],
+)  # fmt: skip
+def test_the_contact_watch_hands_back_once_and_stays_equal(model, demo, scene, reason):
+    """The first contact (or its deadline) hands back once; the watch ends or aborts alike."""
+    results = _run_two(model, lambda: FakeRobot(demo.position[0], **scene), max_time=60.0)
+    codes = _assert_same(results)
+    st = results[0][0].status
+    assert st.abort_reason == reason
+    assert codes[HandBack.CONTACT] == 1
+    assert codes["tick"] > 0.5 * 1e3 * float(model.stage_starts[1])  # fused until the contact
+
+
+@pytest.mark.parametrize(
     ("spiral", "reason"),
     [({"pattern": "constant_speed"}, None), ({"max_radius": 1.5e-3}, "radius_exhausted"),
      ({"timeout_s": 2.0}, "timeout"), ({"descent_bound_m": 1e-3}, "search_bound")],

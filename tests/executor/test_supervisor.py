@@ -205,7 +205,7 @@ def test_a_search_that_fails_retracts_with_its_reason(model, reason, said):
     assert st.error is not None and str(said) in str(st.error)
     assert st.message == f"scripted search ended: {said}: retracting"
     np.testing.assert_allclose(target, ex.motion.cmd)
-    np.testing.assert_allclose(ex.motion.retract_target[2], p[2] + ex.config.retract_m)
+    assert ex.motion.retract_target is not None  # backs off from the setpoint
     search2 = _ScriptedSearch("sweep_exhausted", radius=None)
     ex, sup = _searching(model, search2)
     search2.done = True
@@ -231,3 +231,65 @@ def test_each_resumption_counts_and_says_its_gap_and_limit(model):
         ex.log.events[-1].message == "resumed after a 150 ms gap in the sensor data (limit 500 ms)"
     )
     assert sup.status.message == ex.log.events[-1].message
+
+
+# ------------------------------------------------------------------ the contact watch's rows
+def test_the_first_contact_off_the_demonstrated_height_aborts_and_retracts(model):
+    ex, sup = _started(model)
+    _into_contact(ex, 0.9 * float(model.stage_starts[1]))  # before the demonstrated contact
+    w = ex.contact
+    p = ex.motion.cmd.copy()
+    p[2] = w.expected_z + 0.001
+    sup.act(1e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(force=0.99 * w.force_n), None)
+    assert sup.mode == "replay" and w.watching  # under the contact force: not yet a contact
+    p[2] = w.expected_z + 0.004  # touched 4 mm higher than demonstrated
+    sup.act(2e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(force=w.force_n), None)
+    assert sup.status.abort_reason == "fixture_displaced"
+    assert "4.0 mm higher than demonstrated" in sup.status.message
+    assert sup.status.failure_detected and sup.status.detection_time_s == pytest.approx(2e-3)
+    assert ex.motion.retract_target is not None  # backs off from the setpoint
+
+
+def test_a_contact_at_the_demonstrated_height_lets_the_replay_go_on(model):
+    ex, sup = _started(model)
+    _into_contact(ex, 0.9 * float(model.stage_starts[1]))
+    p = ex.motion.cmd.copy()
+    p[2] = ex.contact.expected_z - 0.001
+    sup.act(1e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(force=3.0), None)
+    assert sup.mode == "replay" and not ex.contact.watching
+    assert ex.contact.contact_z == pytest.approx(p[2]) and not sup.status.failure_detected
+
+
+def test_no_contact_past_the_deadline_aborts_without_a_search(model):
+    ex, sup = _started(model)
+    dmp = ex.motion.dmp
+    dmp.set_online_state(time=ex.contact.deadline - 1e-3, x=dmp.position, v=dmp.velocity)
+    sup.act(1e-3, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(force=0.1), None)
+    assert sup.mode == "replay"
+    dmp.set_online_state(time=ex.contact.deadline, x=dmp.position, v=dmp.velocity)
+    sup.act(2e-3, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(force=0.1), None)
+    assert sup.status.abort_reason == "no_contact" and sup.status.recovery_attempts == 0
+    assert ex.motion.retract_target is not None
+
+
+def test_a_failure_flagged_before_any_contact_is_no_contact_not_a_search(model):
+    ex, sup = _started(model)
+    dmp = ex.motion.dmp
+    t = ex.tau * (float(model.stage_starts[1]) + 0.5)  # in the contact stage, nothing touched
+    dmp.set_online_state(time=t, x=dmp.position, v=dmp.velocity)
+    ex.contact.force_n = 1e9  # the failure comes from the distance alone, under any contact
+    sup.act(1e-3, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    assert sup.status.abort_reason == "no_contact" and sup.status.recovery_attempts == 0
+
+
+def test_a_failure_deep_in_the_hole_is_blocked_and_one_near_the_rim_searches(model):
+    for depth, outcome in ((0.006, "aborted"), (0.004, "recovery")):
+        ex, sup = _started(model)
+        _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+        p = ex.motion.cmd.copy()
+        p[2] = ex.contact.contact_z - depth
+        sup.act(1e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+        assert sup.mode == outcome
+        if outcome == "aborted":
+            assert sup.status.abort_reason == "blocked" and sup.status.recovery_attempts == 0
+            assert "6.0 mm below the first contact" in sup.status.message

@@ -25,3 +25,21 @@ def test_a_case_without_a_goal_keeps_the_models():
     assert case.goal is None and case.goal_mm is None
     with pytest.raises(TypeError):
         SimCase.in_mm(offset_mm=1.0, radius=2.0)  # no such field
+
+
+def test_the_scenes_failure_is_named_by_the_case_and_converts_from_millimetres():
+    from tadmp.sim.case import SCENE_FAILURES
+
+    cases = {
+        "no_peg": SimCase(peg=False, debris_m=0.01),  # an empty gripper hides the rest
+        "blocked": SimCase.in_mm(debris_mm=15.0, fixture_dz_mm=2.0),
+        "fixture_high": SimCase.in_mm(fixture_dz_mm=5.0),
+        "fixture_low": SimCase.in_mm(fixture_dz_mm=-8.0),
+        "tilt": SimCase(pitch_deg=3.0),
+    }
+    assert set(cases) == set(SCENE_FAILURES)
+    for name, case in cases.items():
+        assert case.failure == name
+    assert SimCase.in_mm(offset_mm=3.0, yaw_deg=2.0).failure is None  # a search recovers those
+    case = SimCase.in_mm(fixture_dz_mm=-8.0, debris_mm=15.0)
+    assert case.fixture_dz_m == -8.0e-3 and case.debris_m == 15.0e-3

@@ -154,3 +154,33 @@ def test_islands_off_is_the_same_physics_bit_for_bit():
         forces.append(np.array(rows))
     assert env.data.ncon >= 4 and abs(forces[0][-1, 2]) > 5.0  # really in contact
     np.testing.assert_array_equal(forces[0], forces[1])
+
+
+def test_the_scenes_failures_change_the_geometry_they_name():
+    base = SceneParams()
+    high = SceneParams(fixture_dz=0.005)
+    assert high.z_top == pytest.approx(base.z_top + 0.005)
+    xml = build_scene_xml(SceneParams(debris_depth=0.015))
+    assert 'name="debris"' in xml and 'name="debris"' not in build_scene_xml(base)
+    empty = build_scene_xml(SceneParams(peg_present=False))
+    peg = 'mesh="pegmesh" mass="0.18" rgba=".2 .4 .9 '
+    assert peg + '.15" contype="0" conaffinity="0"' in empty  # drawn faintly, touches nothing
+    assert peg + '1"/>' in build_scene_xml(base)
+    assert 'euler="0.01 -0.02 0.0"' in build_scene_xml(SceneParams(grasp_tilt=(0.01, -0.02)))
+    for bad, match in (({"fixture_dz": 0.03}, "fixture_dz"),
+                       ({"debris_depth": base.hole_depth + 1e-3}, "debris_depth"),
+                       ({"grasp_tilt": (0.3, 0.0)}, "grasp_tilt"),
+                       ({"grasp_tilt": (0.0,)}, "grasp_tilt")):  # fmt: skip
+        with pytest.raises(ConfigError, match=match):
+            SceneParams(**bad).validated()
+
+
+def test_debris_stops_the_peg_where_it_lies_and_an_empty_gripper_touches_nothing():
+    """The scripted insertion: debris 15 mm below the top stops the tip there; without the peg
+    the tool goes down to the goal with no force at all."""
+    blocked = PegInHoleEnv(SceneParams(debris_depth=0.015), SensorParams(noise_n=0.0), seed=0)
+    rows = scripted_insertion(blocked, t_max=6.0)
+    assert rows[:, 8].max() == pytest.approx(0.015, abs=1.5e-3)  # the ground truth's depth
+    empty = PegInHoleEnv(SceneParams(peg_present=False), SensorParams(noise_n=0.0), seed=0)
+    rows = scripted_insertion(empty, t_max=6.0)
+    assert np.abs(rows[:, 4:7]).max() < 0.05 and rows[-1, 3] == pytest.approx(GOAL[2], abs=1e-3)

@@ -1,0 +1,133 @@
+"""The contact watch's rules (tadmp.executor.contact): where the first contact is expected, when
+it is late, what a contact elsewhere means, and when a failure is a jam inside the hole."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from tadmp.executor.contact import CONTACT_FRACTION, FIXTURE_RANGE_M, ContactWatch
+
+GOAL = np.array([0.1, 0.2, 0.3])
+
+
+def _model(contact_force=(0.0, 0.0, 4.0), height=0.03, position_dim=3):
+    """The attributes of a TaskModel the watch reads: three stages, the second in contact."""
+    means = np.zeros((3, 6))
+    means[1, :3] = contact_force
+    starts = [GOAL + np.array([0.0, 0.0, dz]) for dz in (0.1, height, height - 0.002)]
+    return SimpleNamespace(detector=SimpleNamespace(means_=means), position_dim=position_dim,
+                           stage_names=("approach", "alignment", "insertion"),
+                           stage_starts=np.array([0.0, 10.0, 20.0]), stage_start_positions=starts,
+                           goal=GOAL)  # fmt: skip
+
+
+def _watch(model=None, goal=GOAL, tau=1.0, tolerance_m=0.002, wait_s=2.0, force_n=None,
+           jam_depth_m=0.005):  # fmt: skip
+    return ContactWatch(model or _model(), np.asarray(goal, dtype=float), tau,
+                        tolerance_m=tolerance_m, wait_s=wait_s, force_n=force_n,
+                        jam_depth_m=jam_depth_m)  # fmt: skip
+
+
+def test_the_contact_is_expected_at_the_demonstrated_phase_and_height_above_this_goal():
+    moved = GOAL + np.array([0.05, 0.0, -0.01])
+    w = _watch(goal=moved, tau=1.5)
+    assert w.stage == 1 and w.watching
+    assert w.phase_s == 10.0
+    assert w.expected_z == pytest.approx(moved[2] + 0.03)  # the fixture follows the goal
+    assert w.force_n == pytest.approx(CONTACT_FRACTION * 4.0)
+    assert w.deadline == pytest.approx(1.5 * (10.0 + 2.0))  # on the DMP's (slowed) clock
+    assert _watch(force_n=0.7).force_n == 0.7
+
+
+def test_due_at_the_contact_force_or_the_deadline_and_never_after_the_first_contact():
+    w = _watch()
+    assert not w.due(11.9, 1.99)
+    assert w.due(11.9, 2.0)
+    assert w.due(12.0, 0.0)
+    w.touched(GOAL[2] + 0.03)
+    assert not w.due(12.0, 10.0)
+    w.reset()
+    assert w.watching and w.contact_z is None
+
+
+def test_a_contact_at_the_demonstrated_height_ends_the_watch_without_an_abort():
+    w = _watch()
+    for dz in (0.0, 0.0019, -0.0019):
+        w.reset()
+        assert w.judge(w.expected_z + dz, 2.5, 10.0) is None
+        assert not w.watching and w.contact_z == pytest.approx(w.expected_z + dz)
+
+
+@pytest.mark.parametrize(("dz", "side"), [(0.0021, "higher"), (-0.003, "lower"),
+                                          (0.0149, "higher")])  # fmt: skip
+def test_a_contact_off_the_demonstrated_height_is_a_displaced_fixture(dz, side):
+    w = _watch()
+    reason, message = w.judge(w.expected_z + dz, 3.0, 9.0)
+    assert reason == "fixture_displaced"
+    assert f"{1e3 * abs(dz):.1f} mm {side} than demonstrated" in message
+    assert f"displaced {1e3 * dz:+.1f} mm" in message
+    assert not w.watching
+
+
+def test_a_contact_beyond_the_fixture_range_is_left_to_the_detector():
+    w = _watch()
+    assert w.judge(w.expected_z + FIXTURE_RANGE_M + 1e-4, 3.0, 5.0) is None
+    assert not w.watching  # the watch ended all the same: it judges one contact
+
+
+def test_no_contact_by_the_deadline_is_no_contact():
+    w = _watch()
+    reason, message = w.judge(w.expected_z - 0.01, 0.3, 12.0)
+    assert reason == "no_contact"
+    assert "2.0 s after the demonstration touched" in message and "1.0 N" not in message
+    assert "under 2.0 N" in message and not w.watching
+    assert "before the demonstration touched" in w.absent(8.5)[1]
+
+
+def test_a_setting_of_none_turns_its_judgement_off():
+    w = _watch(tolerance_m=None)
+    assert w.watching and w.judge(w.expected_z + 0.005, 3.0, 10.0) is None
+    w = _watch(wait_s=None)
+    assert w.deadline == float("inf") and not w.due(1e9, 0.0)
+    assert not _watch(tolerance_m=None, wait_s=None).watching
+
+
+def test_a_demonstration_that_touched_nothing_or_a_plane_task_has_no_watch():
+    for model in (_model(contact_force=(0.0, 0.0, 0.9)), _model(position_dim=2)):
+        w = _watch(model)
+        assert not w.enabled and not w.watching and not w.due(1e9, 1e9)
+
+
+def test_the_first_stage_in_contact_after_the_first_is_the_contact_stage():
+    model = _model(contact_force=(0.0, 0.0, 0.5))
+    model.detector.means_[2, :3] = (0.6, 0.0, 0.8)  # |F| = 1 N: the third stage touches
+    w = _watch(model)
+    assert w.stage == 2 and w.phase_s == 20.0 and w.force_n == pytest.approx(0.5)
+    assert w.expected_z == pytest.approx(GOAL[2] + 0.028)
+    model.detector.means_[0, :3] = (0.0, 0.0, 9.0)  # the first stage is free flight by definition
+    assert _watch(model).stage == 2
+
+
+def test_a_failure_deep_below_the_first_contact_and_above_the_goal_is_a_jam():
+    w = _watch()
+    z0 = GOAL[2] + 0.03
+    assert not w.jammed_inside(z0 - 0.01)  # no contact yet
+    w.touched(z0)
+    assert w.depth_below_contact(z0 - 0.01) == pytest.approx(0.01)
+    assert w.jammed_inside(z0 - 0.0051)
+    assert not w.jammed_inside(z0 - 0.0049)  # on the rim, tilted by a grasp offset
+    assert w.jammed_inside(GOAL[2] + 0.0051)
+    assert not w.jammed_inside(GOAL[2] + 0.0049)  # at the bottom: the insertion is complete
+    w = _watch(jam_depth_m=None)
+    w.touched(z0)
+    assert not w.jammed_inside(z0 - 0.02)
+
+
+def test_the_fused_tick_reads_its_constants_and_state_by_name():
+    w = _watch(wait_s=None)
+    assert w.compiled_constants() == {"contact_n": pytest.approx(2.0)}
+    assert w.packed_state() == {"watch": 1.0, "contact_by": 1e300}
+    w = _watch(tau=2.0)
+    w.touched(0.0)
+    assert w.packed_state() == {"watch": 0.0, "contact_by": pytest.approx(24.0)}
