@@ -131,3 +131,29 @@ def test_the_fused_tick_reads_its_constants_and_state_by_name():
     w = _watch(tau=2.0)
     w.touched(0.0)
     assert w.packed_state() == {"watch": 0.0, "contact_by": pytest.approx(24.0)}
+
+
+def _replay(watch, t, z, f):
+    """The online rule tick by tick (due, then judge): the first index it aborts at, or -1."""
+    for i in range(t.shape[0]):
+        if watch.due(t[i], f[i]) and watch.judge(z[i], f[i], t[i] / watch.tau) is not None:
+            return i
+    return -1
+
+
+@pytest.mark.parametrize(("contact_t", "dz"), [(9.0, 0.0), (9.0, 0.004), (11.5, -0.001),
+                                               (13.0, 0.0), (None, 0.0), (9.0, 0.02)])  # fmt: skip
+def test_the_offline_scores_cross_one_where_the_online_watch_aborts(contact_t, dz):
+    tau = 1.25
+    t = np.arange(0.0, 20.0, 1e-3) * tau
+    z = np.full(t.shape, GOAL[2] + 0.03 + dz)
+    f = np.zeros(t.shape)
+    if contact_t is not None:
+        f[t >= contact_t * tau] = 3.0
+    s = _watch(tau=tau).scores(t, z, f)
+    crossed = np.flatnonzero(s >= 1.0)
+    online = _replay(_watch(tau=tau), t, z, f)
+    assert (crossed[0] if crossed.size else -1) == online
+    assert (online >= 0) == (contact_t is None or contact_t * tau >= 12.0 * tau or
+                             0.002 < abs(dz) <= FIXTURE_RANGE_M)  # fmt: skip
+    assert np.all(s[t > (contact_t or 99.0) * tau] == -np.inf)  # nothing judged after the contact

@@ -91,6 +91,7 @@ class ContactWatch:
         self.tolerance_m = tolerance_m
         self.wait_s = wait_s
         self.jam_depth_m = jam_depth_m
+        self.tau = float(tau)
         self.deadline = math.inf if wait_s is None else tau * (self.phase_s + wait_s)
         """The phase time (execution seconds, the DMP's clock) by which the contact must come."""
         self.watching = self.enabled and (tolerance_m is not None or wait_s is not None)
@@ -153,6 +154,29 @@ class ContactWatch:
         if below is None or self.jam_depth_m is None:
             return False
         return below > self.jam_depth_m and z - self.goal_z > self.jam_depth_m
+
+    def scores(self, time: FloatArray, z: FloatArray, force_norm: FloatArray) -> FloatArray:
+        """The watch's rule over a whole logged run, as a score per sample (n,): over 1 where
+        the online watch aborts, ``-inf`` where it judges nothing (for the evaluation's ROC).
+
+        ``time`` (n,) is the DMP's clock (s; the execution's time in a run without stalls),
+        ``z`` (n,) the tool's height (m), ``force_norm`` (n,) ``|F|`` (N). Before the first
+        contact the score is the lateness ``(time - tau t_c) / (tau wait_s)`` (1 at the
+        deadline); at the first contact ``|z - expected| / contact_tolerance_m`` (``-inf``
+        beyond :data:`FIXTURE_RANGE_M`); after it ``-inf``. The state of the watch is untouched.
+        """
+        t = np.asarray(time, dtype=np.float64)
+        out = np.full(t.shape[0], -np.inf)
+        if not (self.enabled and (self.tolerance_m is not None or self.wait_s is not None)):
+            return out
+        hit = np.flatnonzero(np.asarray(force_norm, dtype=np.float64) >= self.force_n)
+        c = int(hit[0]) if hit.size else t.shape[0]
+        if self.wait_s is not None:
+            out[:c] = (t[:c] - self.tau * self.phase_s) / (self.tau * self.wait_s)
+        if c < t.shape[0] and self.tolerance_m is not None:
+            dz = abs(float(np.asarray(z)[c]) - self.expected_z)
+            out[c] = dz / self.tolerance_m if dz <= FIXTURE_RANGE_M else -np.inf
+        return out
 
     # ------------------------------------------------------------ the fused tick's slots
     def compiled_constants(self) -> dict[str, float]:
