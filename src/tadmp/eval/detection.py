@@ -22,6 +22,9 @@ The detectors:
   demonstrations; its score is the negative log-likelihood of each sample given the run so far
   (forward filter), averaged over a window and standardised on the demonstrations (Park et al.'s
   HMM detector family); default ``theta`` 6.
+- :class:`WithContactWatch`: a stage-distance detector and the executor's contact watch
+  (:class:`tadmp.executor.contact.ContactWatch`) together, as the executor runs them: the
+  watch's score (1 where it aborts) scaled to the detector's ``theta``.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from tadmp.core.anomaly import FailureDetector, run_length
 from tadmp.core.stages import phase_classes
 from tadmp.errors import DataError
 from tadmp.eval.stats import wilson
+from tadmp.executor.contact import ContactWatch
 
 __all__ = [
     "Detector",
@@ -46,6 +50,7 @@ __all__ = [
     "HmmLikelihood",
     "Run",
     "StageDistance",
+    "WithContactWatch",
     "compare",
     "first_flag",
     "roc",
@@ -59,14 +64,16 @@ FloatArray = NDArray[np.float64]
 @dataclass(frozen=True)
 class Run:
     """One execution to judge: time ``t`` (n,) (s, from its start), ``force`` (n, 3) (N), the
-    online ``stage`` (n,) (predicted), the classifier's ``features`` (n, d), and for a failure
-    the time its abnormal contact starts (``onset_s``, s)."""
+    online ``stage`` (n,) (predicted), the classifier's ``features`` (n, d), for a failure the
+    time its abnormal contact starts (``onset_s``, s), and the tool's ``position`` (n, 3) (m)
+    where a detector needs it."""
 
     t: FloatArray
     force: FloatArray
     stage: NDArray[np.int64]
     features: FloatArray
     onset_s: float | None = None
+    position: FloatArray | None = None
 
 
 class Detector(Protocol):
@@ -183,6 +190,25 @@ class ForceThreshold:
     def series(self, run: Run) -> list[tuple[FloatArray, int]]:
         fmag = np.linalg.norm(np.asarray(run.force)[:, :3], axis=1)
         return [(fmag / self.max_force_n, self.persistence)]
+
+
+class WithContactWatch:
+    """``base``'s series and the contact watch's (:meth:`ContactWatch.scores` times ``base``'s
+    threshold, one sample): flagged when either is, as the executor flags. The runs have no
+    stall, so that their time is the DMP's clock; each needs its ``position``."""
+
+    def __init__(self, name: str, base: StageDistance, watch: ContactWatch) -> None:
+        self.name = name
+        self.base = base
+        self.watch = watch
+        self.threshold = base.threshold
+
+    def series(self, run: Run) -> list[tuple[FloatArray, int]]:
+        if run.position is None:
+            raise DataError(f"{self.name} needs the tool's position in every run")
+        fmag = np.linalg.norm(np.asarray(run.force)[:, :3], axis=1)
+        watch = self.watch.scores(run.t, np.asarray(run.position)[:, 2], fmag)
+        return [*self.base.series(run), (self.threshold * watch, 1)]
 
 
 class HmmLikelihood:
@@ -332,24 +358,29 @@ def _split(run: Run, series: Series) -> tuple[Series, Series, int]:
     return [(s[:i0], m) for s, m in series], [(s[i0:], m) for s, m in series], i0
 
 
-def _delays(runs: list[tuple[Run, Series]], threshold: float) -> list[float]:
+def _delays(runs: list[tuple[Run, Series]], threshold: float) -> list[tuple[float, float]]:
+    """Each flagged run's delay after its onset (s) and ``|F|`` at its flag (N)."""
     out = []
     for run, series in runs:
         _before, within, i0 = _split(run, series)
         i = _first(within, threshold)
         if i >= 0:
-            out.append(float(run.t[i0 + i] - (run.onset_s or 0.0)))
+            f = float(np.linalg.norm(np.asarray(run.force)[i0 + i, :3]))
+            out.append((float(run.t[i0 + i] - (run.onset_s or 0.0)), f))
     return out
 
 
-def _delay_summary(d: list[float], n: int) -> dict[str, Any]:
-    a = np.array(d)
+def _delay_summary(d: list[tuple[float, float]], n: int) -> dict[str, Any]:
+    a = np.array([v for v, _f in d])
+    f = np.array([f for _v, f in d])
     return {
         "detected": len(d), "of": n,
         "median_s": float(np.median(a)) if a.size else None,
         "p90_s": float(np.percentile(a, 90)) if a.size else None,
         "max_s": float(a.max()) if a.size else None,
         "values_s": [round(float(v), 4) for v in a],
+        "force_at_flag_n_median": float(np.median(f)) if f.size else None,
+        "force_at_flag_n_max": float(f.max()) if f.size else None,
     }  # fmt: skip
 
 

@@ -37,6 +37,7 @@ from tadmp.eval.detection import (
     compare,
     variant_metrics,
 )
+from tadmp.eval.failures import failure_section
 from tadmp.eval.names import DETECTORS, LABELS
 from tadmp.eval.plan import build_specs
 from tadmp.eval.stats import summarise, wilson
@@ -192,15 +193,9 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
     return res
 
 
-def _baselines(
-    model: TaskModel,
-    demo: Demonstration,
-    nominal: list[dict[str, np.ndarray]],
-    failures: dict[str, list[dict[str, np.ndarray]]],
-    onset_s: float,
-) -> dict[str, Any]:
-    """ROC, delays and false alarms of tadmp's detector, the paper's rule, a force threshold and
-    an HMM log-likelihood detector on the logged runs (:mod:`tadmp.eval.detection`)."""
+def _detectors(model: TaskModel, demo: Demonstration) -> list[Detector]:
+    """tadmp's detector, it without the force margin, the paper's rule, a force threshold and an
+    HMM log-likelihood detector (:mod:`tadmp.eval.detection`), fitted on the demonstration."""
     labels = demo.require_labels()
     K = len(model.stage_names)
     base: dict[str, Any] = {**model.detector.get_params()}
@@ -214,7 +209,7 @@ def _baselines(
         [stage_features(demo.position, demo.force, demo.velocity, demo.goal)], [labels]
     )
     distance_det = tadmp_det.with_params(force_margin=None)
-    detectors: list[Detector] = [
+    return [
         StageDistance("tadmp", tadmp_det),
         StageDistance("distance", distance_det),
         StageDistance("paper", paper_det),
@@ -222,11 +217,28 @@ def _baselines(
         hmm,
     ]
 
+
+def _run_of(model: TaskModel) -> Callable[[dict[str, np.ndarray], float | None], Run]:
+    """A logged trial's arrays as a detection :class:`Run` (its onset given, s)."""
+
     def run(a: dict[str, np.ndarray], onset: float | None) -> Run:
         X = stage_features(a["position"], a["force"], a["velocity"], model.goal)
-        return Run(a["t"] - a["t"][0], a["force"], a["stage"].astype(np.int64), X, onset)
+        return Run(a["t"] - a["t"][0], a["force"], a["stage"].astype(np.int64), X, onset,
+                   a["position"])  # fmt: skip
 
-    return compare(detectors, [run(a, None) for a in nominal],
+    return run
+
+
+def _baselines(
+    model: TaskModel,
+    demo: Demonstration,
+    nominal: list[dict[str, np.ndarray]],
+    failures: dict[str, list[dict[str, np.ndarray]]],
+    onset_s: float,
+) -> dict[str, Any]:
+    """ROC, delays and false alarms of the detectors of :func:`_detectors` on the logged runs."""
+    run = _run_of(model)
+    return compare(_detectors(model, demo), [run(a, None) for a in nominal],
                    {c: [run(a, onset_s) for a in rs] for c, rs in failures.items()})  # fmt: skip
 
 
@@ -367,6 +379,10 @@ def _analyse_demo(
     metrics["detection"] = _detection(model, demo, trials_dir, specs, results)
     metrics["recovery"] = _recovery(specs, results)
     metrics["rotational"] = _rotational(specs, results)
+    nominal = [_run_of(model)(load_arrays(trials_dir, s), None)
+               for s, _r in _by(results, specs, "classification")]  # fmt: skip
+    metrics["failures"] = failure_section(model, _detectors(model, demo), nominal, specs, results,
+                                          trials_dir, _run_of(model))  # fmt: skip
     return metrics
 
 

@@ -10,7 +10,15 @@ from __future__ import annotations
 
 from tadmp.config import LEARN
 
-__all__ = ["CLASSIFIERS", "DETECTORS", "LABELS", "VARIANTS", "label"]
+__all__ = [
+    "CLASSIFIERS",
+    "DETECTORS",
+    "LABELS",
+    "VARIANTS",
+    "WATCH_DETECTOR",
+    "WITH_WATCH",
+    "label",
+]
 
 CLASSIFIERS = {
     "qda_paper": "QDA (paper, per sample)",
@@ -46,7 +54,13 @@ DETECTORS = {
 """The detectors of the ROC comparison (``detection.roc``, ``.delay``, ``.false_alarms``,
 ``.scores``)."""
 
-LABELS = {**CLASSIFIERS, **VARIANTS, **DETECTORS}
+WATCH_DETECTOR = "tadmp_watch"
+"""The identifier of tadmp's detector with the contact watch."""
+
+WITH_WATCH = {WATCH_DETECTOR: "tadmp default with the contact watch (the executor's default)"}
+"""The detector of the ``failures`` section beside those of :data:`DETECTORS`."""
+
+LABELS = {**CLASSIFIERS, **VARIANTS, **DETECTORS, **WITH_WATCH}
 """Every identifier's display name (``metrics.json``: ``labels``)."""
 
 

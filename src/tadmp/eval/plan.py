@@ -11,7 +11,7 @@ import numpy as np
 from tadmp.config import SIM
 from tadmp.eval.trials import TrialSpec, trial
 
-__all__ = ["CALIBRATION_RUNS", "ROTATIONAL_GRID", "build_specs"]
+__all__ = ["CALIBRATION_RUNS", "FAILURE_GRID", "ROTATIONAL_GRID", "WATCH_OFF", "build_specs"]
 
 CALIBRATION_RUNS = {"full": 10, "quick": 4}
 """Simulated successful runs per demonstration that the calibrated detectors are set on."""
@@ -64,6 +64,45 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
             specs.append(trial("recovery", f"auto_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11, strategy="auto"))  # fmt: skip
     specs += _rotational_specs(quick)
+    specs += _failure_specs(quick)
+    return specs
+
+
+FAILURE_GRID: dict[str, dict[str, tuple[float, ...]]] = {
+    "full": {"no_peg": (0.0,), "blocked": (10.0, 15.0, 20.0), "fixture_high": (3.0, 5.0, 10.0),
+             "fixture_low": (3.0, 5.0, 10.0), "tilt": (1.0, 3.0, 5.0)},
+    "quick": {"no_peg": (0.0,), "blocked": (15.0,), "fixture_high": (5.0,),
+              "fixture_low": (8.0,), "tilt": (3.0,)},
+}  # fmt: skip
+"""The scene's failures (:data:`tadmp.sim.case.SCENE_FAILURES`) and their sizes: debris depth
+below the hole's top (mm), the fixture's height change (mm), the grasp's pitch (deg); an empty
+gripper has none."""
+
+WATCH_OFF = (("contact_tolerance_m", None), ("contact_wait_s", None), ("jam_depth_m", None))
+"""The executor's settings that turn the contact watch off: a run the detectors judge offline
+from start to end (the watch would end it at its first contact)."""
+
+
+def _failure_case(failure: str, size: float) -> dict[str, Any]:
+    """The :func:`trial` fields of one scene failure of size ``size`` (see :data:`FAILURE_GRID`)."""
+    cases: dict[str, dict[str, Any]] = {"no_peg": {"peg": False}, "blocked": {"debris_mm": size},
+            "fixture_high": {"fixture_dz_mm": size}, "fixture_low": {"fixture_dz_mm": -size},
+            "tilt": {"pitch_deg": size}}  # fmt: skip
+    return cases[failure]
+
+
+def _failure_specs(quick: bool) -> list[TrialSpec]:
+    """Each scene failure: the executor's default (``auto``, the contact watch on), and without
+    recovery or watch, logged, for the detectors' offline comparison. Two noise seeds each."""
+    specs = []
+    for failure, sizes in FAILURE_GRID["quick" if quick else "full"].items():
+        for size in sizes:
+            for seed in (21,) if quick else (21, 22):
+                kw = {**_failure_case(failure, size), "seed": seed}
+                name = f"{failure}_{size:g}_s{seed}"
+                specs.append(trial("failures", "auto_" + name, strategy="auto", **kw))
+                specs.append(trial("failures", "norecovery_" + name, recovery=False,
+                                   executor_settings=WATCH_OFF, keep_arrays=True, **kw))  # fmt: skip
     return specs
 
 

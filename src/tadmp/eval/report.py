@@ -152,6 +152,70 @@ def _roc_section(d: dict[str, Any], out: Path) -> list[str]:
     return [*L, *table(header, rows), ""]
 
 
+FAILURE_NAMES = {
+    "no_peg": "empty gripper",
+    "blocked": "hole blocked",
+    "fixture_high": "fixture higher",
+    "fixture_low": "fixture lower",
+    "tilt": "grasp tilt",
+}
+
+
+def _failures_section(f: dict[str, Any]) -> list[str]:
+    """Section 9: the scene's failures, the executor's outcome and the detectors on them."""
+    if not f:
+        return []
+    sec = lambda x: "-" if x is None else f"{x:.2f}"
+    auc = lambda x: "-" if x is None else f"{x:.3f}"
+    L = [
+        "## 9. Failures without excess force (`failures`)",
+        "",
+        "Failures of the set-up rather than of the grasp's position: an empty gripper, debris in "
+        "the hole, a fixture higher or lower than demonstrated, a tilted grasp. Each runs as the "
+        "executor runs it by default (the contact watch and recovery on), and again without "
+        "recovery or watch, logged, for the detectors (the demonstration's largest force: "
+        f"{f['demonstration_max_force_n']:.1f} N).",
+        "",
+    ]
+    rows = []
+    for name, c in f["classes"].items():
+        w = c["without_watch"]
+        rows.append([
+            FAILURE_NAMES.get(name, name), str(c["runs"]), f"{c['flagged']}/{c['runs']}",
+            f"{c['right_outcome']}/{c['runs']}", f"{c['search_started']}/{c['runs']}",
+            f"{c['success']}/{c['runs']}", sec(c["detection_time_s_median"]),
+            f"{c['max_force_n_max']:.1f}",
+            f"{w['went_in']}/{w['runs']}", f"{w['done_short']}/{w['runs']}",
+        ])  # fmt: skip
+    L += table(["failure", "runs", "flagged", "named rightly", "search started", "success",
+                "flagged at [s, median]", "max force [N]", "without the watch: went in",
+                "ended done, short"], rows)  # fmt: skip
+    outcomes = sorted({o for row in f["confusion"].values() for o in row})
+    L += ["", f"Outcome by failure (`failures.confusion`); named rightly overall: "
+          f"{_pct(f['diagnosis_accuracy'])} (CI {_pct(f['diagnosis_ci95'][0])}-"
+          f"{_pct(f['diagnosis_ci95'][1])}).", ""]  # fmt: skip
+    L += table(["failure", *outcomes], [
+        [FAILURE_NAMES.get(n, n), *(str(row.get(o, 0)) for o in outcomes)]
+        for n, row in f["confusion"].items()
+    ])  # fmt: skip
+    d = f["detectors"]
+    causes = [c for c in f["classes"] if c in next(iter(d["roc"].values()))["by_cause"]]
+    L += ["", "The detectors on the logged runs against the nominal runs: AUC, detected at the "
+          "default threshold, the delay after the failure's onset and |F| at the flag (medians; "
+          "`failures.detectors`).", ""]  # fmt: skip
+    header = ["failure", "detector", "AUC", "detected", "delay [s]", "|F| at flag [N]",
+              "nominal runs flagged"]  # fmt: skip
+    rows = []
+    for c in causes:
+        for name, r in d["roc"].items():
+            dl, fa = d["delay"][name]["by_cause"][c], d["false_alarms"][name]
+            rows.append([FAILURE_NAMES.get(c, c), label(name), auc(r["by_cause"][c]["auc"]),
+                         f"{dl['detected']}/{dl['of']}", sec(dl["median_s"]),
+                         sec(dl["force_at_flag_n_median"]),
+                         f"{fa['runs_flagged']}/{fa['n_nominal']}"])  # fmt: skip
+    return [*L, *table(header, rows), ""]
+
+
 def _rotational_section(rot: dict[str, Any]) -> list[str]:
     """Section 7: grasp yaw x lateral offset."""
     auto, nr, sp = rot.get("auto"), rot.get("norecovery"), rot.get("spiral")
@@ -414,5 +478,6 @@ def write_report(
         "",
     ]
     L += _rotational_section(m.get("rotational", {}))
+    L += _failures_section(m.get("failures", {}))
     with atomic_write(out / "report.md", "w") as fh:
         fh.write("\n".join(L) + "\n")

@@ -1,0 +1,160 @@
+"""The scene's failures in ``tadmp evaluate`` (section ``failures``): what the executor does with
+each, and the detectors side by side on the same runs.
+
+Each failure of :data:`tadmp.eval.plan.FAILURE_GRID` runs twice: as the executor runs it by
+default (``auto_``: the contact watch on, recovery on), for its outcome and diagnosis; and logged
+without recovery or watch (``norecovery_``), for the offline comparison of the detectors of
+:mod:`tadmp.eval.detection` (the watch among them, as :class:`WithContactWatch`) against the
+nominal runs. Every run of a failure of the set-up (an empty gripper, a blocked hole, a displaced
+fixture) is a failure, whether or not the part would have ended in the hole; a tilted grasp is a
+failure only where it did not go in without recovery.
+
+The onset a detection delay counts from (s from the start): the demonstrated contact for an
+empty gripper and a lowered fixture (contact was due then), the first contact of the ground
+truth for a raised fixture, the moment the insertion stops for a blocked hole (the tool within
+0.5 mm of its lowest point), the demonstrated insertion for a tilt.
+"""
+
+# mypy: disable-error-code="no-untyped-def"
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tadmp.config import EXECUTOR
+from tadmp.errors import DataError
+from tadmp.eval.detection import Detector, Run, StageDistance, WithContactWatch, compare
+from tadmp.eval.names import WATCH_DETECTOR
+from tadmp.eval.stats import wilson
+from tadmp.eval.trials import TrialSpec, load_arrays
+from tadmp.executor.contact import ContactWatch
+from tadmp.model import TaskModel
+
+__all__ = ["EXPECTED", "failure_section", "onset_s"]
+
+EXPECTED: dict[str, tuple[str | None, ...]] = {
+    "no_peg": ("no_contact",),
+    "fixture_low": ("no_contact", "fixture_displaced"),
+    "fixture_high": ("fixture_displaced",),
+    "blocked": ("blocked",),
+    "tilt": (None,),
+}
+"""The outcomes that name each failure rightly: the abort reason, or None (not aborted: a tilt
+the default search recovers or that goes in)."""
+
+STOPPED_M = 0.5e-3
+"""A blocked insertion has stopped once the tool is this close to its lowest point (m)."""
+
+
+def onset_s(
+    failure: str, a: dict[str, np.ndarray], watch: ContactWatch, insertion_s: float
+) -> float:
+    """When ``failure`` starts in the logged run ``a`` (s from its start; see the module)."""
+    t = a["t"] - a["t"][0]
+    if failure in ("no_peg", "fixture_low"):
+        return watch.phase_s
+    if failure == "fixture_high":
+        touched = np.flatnonzero(a["gt_stage"] >= 1)
+        return float(t[touched[0]]) if touched.size else watch.phase_s
+    if failure == "blocked":
+        z = a["position"][:, 2]
+        return float(t[np.flatnonzero(z <= z.min() + STOPPED_M)[0]])
+    return insertion_s
+
+
+def _failure(spec: TrialSpec) -> str:
+    name = spec.case.failure
+    if name is None:
+        raise ValueError(f"trial {spec.key} has no scene failure")
+    return name
+
+
+def _outcome(summary: dict[str, Any]) -> str:
+    """The confusion matrix's column: the abort reason, ``done`` or ``done, short``."""
+    if summary["abort_reason"]:
+        return str(summary["abort_reason"])
+    return "done" if summary["success"] else "done, short"
+
+
+def failure_section(
+    model: TaskModel,
+    detectors: Sequence[Detector],
+    nominal: Sequence[Run],
+    specs: Sequence[TrialSpec],
+    results: dict[str, dict[str, Any]],
+    out: Path,
+    make_run: Callable[[dict[str, np.ndarray], float | None], Run],
+) -> dict[str, Any]:
+    """The ``failures`` section: per failure the executor's outcome (``classes``), the
+    confusion of causes and outcomes (``confusion``, ``diagnosis_accuracy``) and the detectors'
+    comparison on the logged runs (``detectors``: :func:`compare`'s tables; ``tadmp_watch`` is
+    tadmp's detector with the contact watch)."""
+    mine = [(s, results[s.key]["summary"]) for s in specs if s.experiment == "failures"]
+    if not mine:
+        return {}
+    # the watch of the auto_ runs: the executor's defaults, the model's goal, no slowing down
+    watch = ContactWatch(model, model.goal, 1.0, tolerance_m=EXECUTOR.contact_tolerance_m,
+                         wait_s=EXECUTOR.contact_wait_s, force_n=EXECUTOR.contact_force_n,
+                         jam_depth_m=EXECUTOR.jam_depth_m)  # fmt: skip
+    ins = model.stage_names.index("insertion") if "insertion" in model.stage_names else -1
+    insertion_s = float(model.stage_starts[ins])
+    tadmp = next((d for d in detectors if d.name == "tadmp"), None)
+    if not isinstance(tadmp, StageDistance):
+        raise DataError("the failures section needs tadmp's stage-distance detector")
+    every = [*detectors, WithContactWatch(WATCH_DETECTOR, tadmp, watch)]
+
+    classes: dict[str, Any] = {}
+    confusion: dict[str, dict[str, int]] = {}
+    positives: dict[str, list[Run]] = {}
+    for failure in EXPECTED:
+        auto = [(s, r) for s, r in mine if s.name.startswith("auto_") and _failure(s) == failure]
+        logged = [(s, r) for s, r in mine
+                  if s.name.startswith("norecovery_") and _failure(s) == failure]  # fmt: skip
+        if not auto:
+            continue
+        runs = [r for _s, r in auto]
+        right = sum(r["abort_reason"] in EXPECTED[failure] for r in runs)
+        flagged = sum(bool(r["failure_detected"]) for r in runs)
+        t_flag = [r["detection_time_s"] for r in runs if r["detection_time_s"] is not None]
+        went_in = [r for _s, r in logged if r["success"]]
+        classes[failure] = {
+            "runs": len(runs),
+            "flagged": flagged, "flagged_ci95": list(wilson(flagged, len(runs))),
+            "right_outcome": right, "right_outcome_ci95": list(wilson(right, len(runs))),
+            "search_started": sum(bool(r["recovery"]["attempted"]) for r in runs),
+            "success": sum(bool(r["success"]) for r in runs),
+            "detection_time_s_median": float(np.median(t_flag)) if t_flag else None,
+            "max_force_n_median": float(np.median([r["max_force_n"] for r in runs])),
+            "max_force_n_max": float(np.max([r["max_force_n"] for r in runs])),
+            "without_watch": {
+                "runs": len(logged), "went_in": len(went_in),
+                "done_short": sum(r["status"] == "done" and not r["success"] for _s, r in logged),
+                "flagged": sum(bool(r["failure_detected"]) for _s, r in logged),
+                "max_force_n_max": float(np.max([r["max_force_n"] for _s, r in logged]))
+                if logged else None,
+            },
+            "messages": sorted({r["message"] for r in runs})[:3],
+        }  # fmt: skip
+        row: dict[str, int] = {}
+        for r in runs:
+            row[_outcome(r)] = row.get(_outcome(r), 0) + 1
+        confusion[failure] = row
+        failed = [(s, r) for s, r in logged if failure != "tilt" or not r["success"]]
+        positives[failure] = []
+        for s, _r in failed:
+            a = load_arrays(out, s)
+            positives[failure].append(make_run(a, onset_s(failure, a, watch, insertion_s)))
+    n = sum(c["runs"] for c in classes.values())
+    right = sum(c["right_outcome"] for c in classes.values())
+    return {
+        "classes": classes,
+        "confusion": confusion,
+        "diagnosis_accuracy": right / n if n else None,
+        "diagnosis_ci95": list(wilson(right, n)),
+        "demonstration_max_force_n": float(tadmp.detector.max_force_n_),
+        "detectors": compare(every, nominal, {c: rs for c, rs in positives.items() if rs}),
+    }
