@@ -19,7 +19,7 @@ from tadmp.eval.experiments import build_specs
 pytestmark = pytest.mark.timeout(900)
 
 SECTIONS = ("demonstration", "classification", "intervals", "goals", "detection", "recovery", "summary",
-            "rotational",
+            "rotational", "failures",
             "demonstrations", "across_demonstrations")
 
 
@@ -42,7 +42,7 @@ def test_report_and_metrics_hold_every_section(quick):
     report = (quick / "report.md").read_text()
     for title in ("## 1. Demonstration", "## 2. Stage classification", "## 3. Stage intervals",
                   "## 4. Goal generalisation", "## 5. Failure detection", "## 6. Recovery",
-                  "## 7. Summary", "## 8. Grasp yaw"):  # fmt: skip
+                  "## 7. Summary", "## 8. Grasp yaw", "## 9. Failures without excess force"):  # fmt: skip
         assert title in report
     # every table: as many cells in each row as its header names (a name missing once shifted
     # every per-trial value under the wrong classifier), and the per-trial columns name the
@@ -110,6 +110,26 @@ def test_report_and_metrics_hold_every_section(quick):
     assert delay[tadmp_name]["by_cause"]["lateral offset"]["detected"] == round(default["detection_rate"] * default["n_jams"])
     assert roc[tadmp_name]["by_cause"]["lateral offset"]["n_failures"] == default["n_jams"]
     assert "### Against baseline detectors" in report
+    # the scene's failures: the set-up's are aborted with their own reason and no contact
+    # search; a force threshold misses the quiet ones that the contact watch names
+    from tadmp.eval.failures import EXPECTED
+    from tadmp.eval.names import WATCH_DETECTOR
+    from tadmp.eval.plan import FAILURE_GRID
+
+    f = metrics["failures"]
+    assert set(f["classes"]) == set(FAILURE_GRID["quick"]) == set(EXPECTED)
+    for name in ("no_peg", "fixture_low", "fixture_high", "blocked"):
+        c = f["classes"][name]
+        assert c["right_outcome"] == c["flagged"] == c["runs"] and c["search_started"] == 0
+        assert set(f["confusion"][name]) <= set(EXPECTED[name])
+    assert all("done, short" not in row for row in f["confusion"].values())  # never a silent end
+    # without the watch the same quiet runs end done, short of the depth
+    assert f["classes"]["no_peg"]["without_watch"]["done_short"] >= 1
+    roc = f["detectors"]["roc"]
+    for quiet in ("no_peg", "fixture_low"):
+        assert roc[WATCH_DETECTOR]["by_cause"][quiet]["auc"] == 1.0
+        assert f["detectors"]["delay"]["force"]["by_cause"][quiet]["detected"] == 0
+    assert f["diagnosis_accuracy"] == 1.0
 
 
 def test_every_experiment_runs_on_several_demonstrations(quick):

@@ -38,7 +38,7 @@ from tadmp.eval.detection import (
     variant_metrics,
 )
 from tadmp.eval.failures import failure_section
-from tadmp.eval.names import DETECTORS, LABELS
+from tadmp.eval.names import DETECTORS, LABELS, WATCH_DETECTOR
 from tadmp.eval.plan import build_specs
 from tadmp.eval.stats import summarise, wilson
 from tadmp.eval.trials import Batch, TrialSpec, load_arrays, run_batches
@@ -437,6 +437,14 @@ def _headline(m: dict[str, Any]) -> dict[str, Any]:
             out[f"latency_median_s_{key}"] = v["latency_s_median"]
     if det is not None:
         out["latency_median_s_tadmp"] = det["latency_s_median"]
+    f = m.get("failures")
+    if f:
+        classes = f["classes"].values()
+        out["failures_right"] = sum(c["right_outcome"] for c in classes)
+        out["failures_searched"] = sum(c["search_started"] for c in classes)
+        out["n_failure_runs"] = sum(c["runs"] for c in classes)
+        for key in (TADMP_DETECTOR, "force", WATCH_DETECTOR):
+            out[f"auc_failures_{key}"] = f["detectors"]["roc"][key]["auc"]
     return out
 
 
@@ -444,7 +452,8 @@ def _across(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """The headline numbers over the demonstrations: mean, min, max and a 95 % interval of the
     mean for each quantity; counts pooled, with a Wilson interval."""
     out: dict[str, Any] = {"n_demonstrations": len(rows)}
-    counts = {"false_alarms": "n_nominal", "jams_flagged": "n_jams"}
+    counts = {"false_alarms": "n_nominal", "jams_flagged": "n_jams",
+              "failures_right": "n_failure_runs", "failures_searched": "n_failure_runs"}  # fmt: skip
     for key in ("tolerant_10", *CALIBRATED):
         counts.update({f"false_alarms_{key}": "n_nominal", f"jams_flagged_{key}": "n_jams"})
     for key in rows[0]:
@@ -559,6 +568,20 @@ def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
                         f"{across['rotational_recovery_time_max_s']['max']:.1f} s)",
                 "how": "the default rule (rotational search from the torque), the yaw x offset "
                        "grid of section 8",
+            })  # fmt: skip
+        right, searched = across.get("failures_right"), across.get("failures_searched")
+        if right is not None and searched is not None:
+            aucs = {k: across[f"auc_failures_{k}"] for k in ("force", TADMP_DETECTOR, WATCH_DETECTOR)}
+            rows.append({
+                "quantity": f"failures without excess force, {n} demonstrations", "paper": "-",
+                "ours": f"{right['count']}/{right['of']} runs named rightly, "
+                        f"{searched['count']} contact searches started; AUC (mean) "
+                        f"{aucs[WATCH_DETECTOR]['mean']:.3f} with the contact watch, "
+                        f"{aucs[TADMP_DETECTOR]['mean']:.3f} without it, "
+                        f"{aucs['force']['mean']:.3f} for a force threshold",
+                "how": "the scene failures of section 9 (empty gripper, blocked hole, fixture "
+                       "higher or lower, grasp tilt); the detectors offline on runs without "
+                       "recovery or watch",
             })  # fmt: skip
     paper = [
         {"quantity": "overall stage accuracy, one trial (Table II)", "paper": "95 %",
