@@ -154,6 +154,17 @@ def test_parameter_defaults_are_the_configs(make_node):
     assert not node.use_torque and ex.strategy.name == "spiral"
 
 
+def test_an_optional_executor_parameter_takes_zero_for_none(make_node, context, sim_model):
+    node = make_node(contact_wait_s=0.0, contact_tolerance_m=0.004)
+    cfg = node.executor_config
+    assert cfg.contact_wait_s is None and cfg.contact_tolerance_m == 0.004
+    assert cfg.contact_force_n is None  # declared 0.0: none, half the demonstrated force
+    assert node.get_parameter("contact_force_n").value == 0.0
+    with pytest.raises(ConfigError, match="must be positive: jam_depth_m = -0.001$"):
+        ExecutorNode(sim_model[0], context=context,
+                     parameter_overrides=[Parameter("jam_depth_m", value=-0.001)])  # fmt: skip
+
+
 def test_stale_and_out_of_order_messages_are_ignored(make_node, sim_model):
     model, _ = sim_model
     node = make_node(autostart=True, prefill=5.0)

@@ -571,7 +571,9 @@ def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
             })  # fmt: skip
         right, searched = across.get("failures_right"), across.get("failures_searched")
         if right is not None and searched is not None:
-            aucs = {k: across[f"auc_failures_{k}"] for k in ("force", TADMP_DETECTOR, WATCH_DETECTOR)}
+            aucs = {
+                k: across[f"auc_failures_{k}"] for k in ("force", TADMP_DETECTOR, WATCH_DETECTOR)
+            }
             rows.append({
                 "quantity": f"failures without excess force, {n} demonstrations", "paper": "-",
                 "ours": f"{right['count']}/{right['of']} runs named rightly, "

@@ -254,7 +254,7 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
             got = self.declare_parameter(p.name, value, descriptor).value
             if parameters.ros_type(p) == "DOUBLE_ARRAY":  # rclpy gives an array.array, or None
                 got = tuple(float(v) for v in (got if got is not None else ()))
-            values[p.name] = got
+            values[p.name] = parameters.from_ros(p, got)
         node = NodeConfig(**{k: v for k, v in values.items() if k in NODE_FIELDS})
         executor = dataclasses.replace(
             EXECUTOR, **{k: values[k] for k in parameters.EXECUTOR_PARAMETERS}

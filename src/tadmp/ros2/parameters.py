@@ -14,11 +14,14 @@ from typing import Any
 from tadmp.config import EXECUTOR, NODE, ExecutorConfig, NodeConfig, Setting, settings
 from tadmp.config import markdown_table as _table
 
-__all__ = ["EXECUTOR_PARAMETERS", "PARAMETERS", "markdown_table", "names", "ros_type"]
+__all__ = ["EXECUTOR_PARAMETERS", "PARAMETERS", "from_ros", "markdown_table", "names", "ros_type"]
 
 EXECUTOR_PARAMETERS = ("recovery", "max_speed", "force_limit_n", "sensor_timeout_s",
-                       "resume_timeout_s", "strategy")  # fmt: skip
-"""The executor's settings that the node offers as parameters (the others keep their defaults)."""
+                       "resume_timeout_s", "strategy", "contact_tolerance_m", "contact_wait_s",
+                       "contact_force_n", "jam_depth_m")  # fmt: skip
+"""The executor's settings that the node offers as parameters (the others keep their defaults).
+An optional positive one (``float | None``) is a ``DOUBLE`` whose 0 stands for none
+(:func:`from_ros`)."""
 
 PARAMETERS: tuple[Setting, ...] = (
     *settings(NodeConfig),
@@ -44,10 +47,26 @@ def ros_type(p: Setting) -> str:
     raise TypeError(f"no ROS 2 parameter type for {p.name} ({p.type})")
 
 
+def _zero_is_none(p: Setting) -> bool:
+    """An optional positive setting: ROS 2 has no none, and 0 is no valid value of it."""
+    return p.positive and "None" in p.type and ros_type(p) == "DOUBLE"
+
+
 def default(p: Setting) -> Any:
-    """The default the node declares: the config's (a list for an array)."""
+    """The default the node declares: the config's (a list for an array, 0.0 for none where
+    :func:`from_ros` reads 0 as none)."""
     value = getattr(NODE, p.name) if hasattr(NODE, p.name) else getattr(EXECUTOR, p.name)
+    if value is None and _zero_is_none(p):
+        return 0.0
     return list(value) if isinstance(value, tuple) else value
+
+
+def from_ros(p: Setting, value: Any) -> Any:
+    """The setting's value from the parameter's: none for 0 where the setting is optional and
+    positive, else as given."""
+    if _zero_is_none(p) and value is not None and float(value) == 0.0:
+        return None
+    return value
 
 
 def markdown_table() -> str:
