@@ -234,6 +234,11 @@ class ExecutorConfig(_Kwargs):
                                               "to the goal's over this time (none: 80 % of the "
                                               "first stage; 0: the paper's goal adaptation)",
                                         unit="s")  # fmt: skip
+    stage_dwell_s: float = setting(0.02, "the most probable stage becomes the sensed one once it "
+                                         "has held this long (0: every sample, the paper)",
+                                   unit="s")  # fmt: skip
+    stage_back_dwell_s: float = setting(0.2, "the same for a stage before the sensed one (going "
+                                              "back is an event: stage_back)", unit="s")  # fmt: skip
     contact_tolerance_m: float | None = setting(
         0.002, "the first contact farther than this along +z from the demonstrated one's "
         "height above the goal aborts (fixture_displaced); none: not judged", unit="m",

@@ -42,16 +42,21 @@ def test_a_percept_is_the_classifier_and_the_detector_on_the_goal_relative_featu
 
 
 def test_the_state_round_trips_through_the_packed_names(model, demo):
-    per = Perception(model)
+    from tadmp.core.sequence import StageSequencer
+
+    per = Perception(model, sequencer=StageSequencer(3, 500))
     per.reset()
     for i in range(0, 400, 4):
         per.perceive(Observation(float(demo.t[i]), demo.position[i], demo.velocity[i],
                                  demo.force[i] + [0.0, 0.0, 30.0]), 1e-3, model.goal, np.zeros(3))  # fmt: skip
     state = per.packed_state()
-    assert state["count"] > 0 and set(state) == {"belief", "count", "count_long"}
-    other = Perception(model)
+    assert state["count"] > 0 and set(state) == {"belief", "count", "count_long", "seq_stage",
+                                                 "seq_candidate", "seq_count"}  # fmt: skip
+    other = Perception(model, sequencer=StageSequencer(3, 500))
     other.unpack_state(state)
-    assert other.packed_state()["count"] == state["count"]
+    back = other.packed_state()
+    np.testing.assert_array_equal(back.pop("belief"), state.pop("belief"))
+    assert back == state
 
 
 def test_the_first_observation_must_carry_what_the_features_need(model, demo):

@@ -293,3 +293,20 @@ def test_a_failure_deep_in_the_hole_is_blocked_and_one_near_the_rim_searches(mod
         if outcome == "aborted":
             assert sup.status.abort_reason == "blocked" and sup.status.recovery_attempts == 0
             assert "6.0 mm below the first contact" in sup.status.message
+
+
+def test_going_back_a_sensed_stage_is_an_event_that_keeps_the_message(model):
+    ex, sup = _started(model)
+    p = ex.motion.cmd.copy()
+    sup.act(1e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(stage=2), None)
+    sup.status.message = "kept"
+    sup.act(2e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(stage=1), None)
+    back = [e for e in ex.log.events if e.kind == "stage_back"]
+    assert len(back) == 1 and "from insertion to alignment" in back[0].message
+    assert sup.status.stage == "alignment" and sup.status.message == "kept"
+    sup.act(3e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(stage=2), None)  # forward: none
+    assert len([e for e in ex.log.events if e.kind == "stage_back"]) == 1
+    ex, sup = _started(model, stage_back_dwell_s=0.0)  # per sample: back and forth, no events
+    sup.act(1e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(stage=2), None)
+    sup.act(2e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(stage=1), None)
+    assert not [e for e in ex.log.events if e.kind == "stage_back"]

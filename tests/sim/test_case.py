@@ -43,3 +43,20 @@ def test_the_scenes_failure_is_named_by_the_case_and_converts_from_millimetres()
     assert SimCase.in_mm(offset_mm=3.0, yaw_deg=2.0).failure is None  # a search recovers those
     case = SimCase.in_mm(fixture_dz_mm=-8.0, debris_mm=15.0)
     assert case.fixture_dz_m == -8.0e-3 and case.debris_m == 15.0e-3
+
+
+def test_the_sensed_stage_changes_once_per_boundary_in_a_nominal_run(teleop_model):
+    """The stage sequencer (ExecutorConfig.stage_dwell_s): the classifier's per-sample stage
+    flickers at the boundaries; the sensed one goes through the three stages in order."""
+    from tadmp.sim.case import run_case
+
+    def changes(**settings):
+        run = run_case(teleop_model, SimCase(executor_settings=tuple(settings.items())))
+        stage = run.log["stage"].astype(int)
+        assert run.summary["success"]
+        return int(np.count_nonzero(np.diff(stage))), [e.kind for e in run.log.events]
+
+    n, kinds = changes()
+    assert n == 2 and "stage_back" not in kinds
+    raw, _ = changes(stage_dwell_s=0.0, stage_back_dwell_s=0.0)  # the paper: per sample
+    assert raw > 2

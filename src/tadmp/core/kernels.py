@@ -71,6 +71,26 @@ def _quad(f, means, prec, k):
 
 
 @jit
+def sequence_step(seq, k, forward, back):
+    """The stage sequencer (tadmp.core.sequence.StageSequencer.update) on ``seq`` (3,) in/out:
+    reported stage, candidate (-1: none), samples it held; returns the reported stage."""
+    if k == seq[0]:
+        seq[1] = -1.0
+        seq[2] = 0.0
+        return int(seq[0])
+    target = seq[0] + 1.0 if k > seq[0] else float(k)
+    if target != seq[1]:
+        seq[1] = target
+        seq[2] = 0.0
+    seq[2] += 1.0
+    if seq[2] >= (forward if target > seq[0] else back):
+        seq[0] = target
+        seq[1] = -1.0
+        seq[2] = 0.0
+    return int(seq[0])
+
+
+@jit
 def _judge(f, means, prec, thr, best, tolerant):
     """Eq. (9) under stage ``best`` and, ``tolerant``, under a neighbour whose distance over its
     threshold is smaller: (distance, threshold)."""
@@ -111,12 +131,15 @@ def perceive(
     sustain,  # samples over the threshold that fail whatever |F| (0: off)
     count,  # detector (K stages); count (2,) in/out: runs with the margin, and without
     min_force,  # |F| a failure needs besides the distance (N; 0: none)
+    seq,
+    seq_forward,
+    seq_back,  # the stage sequencer: state (3,) in/out, its dwells (samples)
     cpost,  # scratch: the class posterior (Q,)
     post,
     out,  # outputs: stage posterior (K,), [distance, threshold, failure, |F|]
 ):
-    """Stage posterior (eq. 8, or forward-filtered; a stage's is its phases' sum) and failure
-    test (eqs. 9-10); returns k."""
+    """Stage posterior (eq. 8, or forward-filtered; a stage's is its phases' sum), the sequenced
+    stage k, and the failure test under k (eqs. 9-10); returns k."""
     Q = const.shape[0]
     K = post.shape[0]
     n = w.shape[0]
@@ -177,6 +200,7 @@ def perceive(
         lz = top + math.log(total)
         for c in range(Q):
             belief[c] = ll[c] - lz
+    best = sequence_step(seq, best, seq_forward, seq_back)
     d_best, t_best = _judge(f, means, prec, thr, best, tolerant)
     fmag = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
     over = d_best > t_best
@@ -364,8 +388,8 @@ def warm_up() -> None:
     z3 = np.zeros(3)
     perceive(z3, z3, z3, z3, np.eye(n, K * n), np.zeros(K * n), np.zeros(K), np.zeros(K), 1,
              True, np.zeros(K), np.ones(K), 1e-3, np.zeros((K, 3)),
-             np.stack([np.eye(3)] * K), np.ones(K), True, 1.0, 0.0, cnt, 0.0, np.zeros(K), post,
-             out)  # fmt: skip
+             np.stack([np.eye(3)] * K), np.ones(K), True, 1.0, 0.0, cnt, 0.0,
+             np.array([0.0, -1.0, 0.0]), 1.0, 1.0, np.zeros(K), post, out)  # fmt: skip
     x, vv = np.zeros(3), np.zeros(3)
     dmp_step(x, vv, z3, np.ones(3), 0.0, 1.0, 48.0, 12.0, 4.6, np.ones(4), np.ones(4),
              np.zeros((3, 4)), 1e-3, 8)  # fmt: skip

@@ -178,3 +178,6 @@ class HandBack(IntEnum):
     """After perception, while the contact watch waits for the first contact: ``|F|`` reached
     the contact force, or the phase passed the contact's deadline: ``fixture_displaced``,
     ``no_contact``, or the watch ends."""
+    STAGE_BACK = -7
+    """After perception: the sequenced stage went back (:mod:`tadmp.core.sequence`): the event
+    ``stage_back``, then the rest of the tick."""

@@ -15,8 +15,8 @@ whole tick in one call on three packed vectors:
 It returns the stage index (``>= 0``) after a complete tick, or a negative
 :class:`tadmp.core.modes.HandBack` code where a row of the mode table may fire: the Python
 executor then finishes the tick. ``INPUT`` comes before anything changed (stale or non-finite
-sample, sensor gap); ``FORCE_LIMIT``, ``CONTACT``, ``FAILURE`` and ``SEARCH_END`` after the perception (a
-spiral tick that would end the search leaves the search's state untouched: the Python
+sample, sensor gap); ``STAGE_BACK``, ``FORCE_LIMIT``, ``CONTACT``, ``FAILURE`` and ``SEARCH_END``
+after the perception (a spiral tick that would end the search leaves the search's state untouched: the Python
 :class:`tadmp.core.recovery.SpiralSearch` ends it); ``PHASE_END`` after the DMP step. The Python
 executor is the reference; ``tests/core/test_tick.py`` checks that both give the same log.
 
@@ -49,7 +49,7 @@ __all__ = ["LAYOUT", "SPIRAL", "SPIRAL_BLOCKS", "SPIRAL_PARAMS", "SPIRAL_SCALARS
 # hand-back codes (tadmp.core.modes.HandBack) as plain ints: compiled code reads them as constants
 INPUT, FORCE_LIMIT, FAILURE = int(HandBack.INPUT), int(HandBack.FORCE_LIMIT), int(HandBack.FAILURE)
 SEARCH_END, PHASE_END = int(HandBack.SEARCH_END), int(HandBack.PHASE_END)
-CONTACT = int(HandBack.CONTACT)
+CONTACT, STAGE_BACK = int(HandBack.CONTACT), int(HandBack.STAGE_BACK)
 
 # ------------------------------------------------------------------------- the packed layout
 # Every slot is declared here, once, by name (tadmp.core.layout). Roles of S: "state" is packed by
@@ -92,6 +92,8 @@ CF_LOG = _C.scalar("log")
 CF_HAS_WS = _C.scalar("has_workspace")
 CF_RECOVERY_CODE = _C.scalar("recovery_code")  # Mode.RECOVERY: S[SF_MODE] equal to it: searching
 CF_CONTACT_N = _C.scalar("contact_n")  # |F| of the first contact (tadmp.executor.contact)
+CF_SEQ_FORWARD = _C.scalar("seq_forward")  # the stage sequencer's dwells (samples)
+CF_SEQ_BACK = _C.scalar("seq_back")
 # the spiral search's parameters, under SpiralSearch.get_params() names
 CF_SP_K = _C.scalar("spiral.k")
 CF_SP_OMEGA = _C.scalar("spiral.omega")
@@ -128,6 +130,9 @@ SF_T_GOOD = _S.scalar("t_good")
 SF_TIME = _S.scalar("time")  # the DMP's phase time
 SF_COUNT = _S.scalar("count")  # the detector's run of samples over the threshold
 SF_COUNT_LONG = _S.scalar("count_long")  # the same without the force margin (next to count)
+SF_SEQ = _S.scalar("seq_stage")  # the stage sequencer: SF_SEQ..+2 contiguous
+SF_SEQ_CAND = _S.scalar("seq_candidate")
+SF_SEQ_COUNT = _S.scalar("seq_count")
 SF_RAMP = _S.scalar("ramp")  # 1 while the goal frame moves
 SF_T_DMP = _S.scalar("t_dmp", "input")  # tau * duration
 SF_T_RAMP = _S.scalar("t_ramp", "input")
@@ -213,6 +218,7 @@ def steady_tick(C, at, S, p, v, f, t, row):
             vv[j] = v[j] - rate[j]
     post = _block(S, at, OS_POST, K)
     Q = at[DIM_Q]
+    before = S[SF_SEQ]
     k = perceive(
         p, vv, f, _block(S, at, OS_GOAL_F, P), _block(C, at, OC_W, n * Q * n).reshape((n, Q * n)),
         _block(C, at, OC_B, Q * n), _block(C, at, OC_CONST, Q), _block(C, at, OC_PRIOR, Q),
@@ -220,10 +226,12 @@ def steady_tick(C, at, S, p, v, f, t, row):
         _block(C, at, OC_DWELL, Q), dt, _block(C, at, OC_MEANS, F * K).reshape((K, F)),
         _block(C, at, OC_PREC, F * F * K).reshape((K, F, F)), _block(C, at, OC_THR, K),
         C[CF_TOLERANT] > 0.0, C[CF_PERSIST], C[CF_SUSTAIN], S[SF_COUNT : SF_COUNT + 2],
-        C[CF_MIN_FORCE],
+        C[CF_MIN_FORCE], S[SF_SEQ : SF_SEQ + 3], C[CF_SEQ_FORWARD], C[CF_SEQ_BACK],
         _block(S, at, OS_CPOST, Q), post, S[SF_D : SF_D + 4],
     )  # fmt: skip
     S[SF_K] = k
+    if k < before and C[CF_SEQ_BACK] > 1.0:  # the sequenced stage went back: an event
+        return STAGE_BACK
     if S[SF_FMAG] > C[CF_FORCE_LIMIT]:
         return FORCE_LIMIT
     if (S[SF_WATCH] > 0.0 and S[SF_MODE] != C[CF_RECOVERY_CODE]

@@ -27,6 +27,7 @@ from tadmp.config import EXECUTOR, ExecutorConfig, check, with_overrides
 from tadmp.core.modes import ABORT_REASONS, HandBack, Mode
 from tadmp.core.orientation_plan import OrientationPlan
 from tadmp.core.recovery import RecoveryStrategy
+from tadmp.core.sequence import StageSequencer, dwell_samples
 from tadmp.data.log import ExecutionLog
 from tadmp.errors import ConfigError, DataError
 from tadmp.executor.contact import ContactWatch
@@ -142,7 +143,9 @@ class Executor:
             done_speed=cfg.done_speed, settle_s=float(cfg.settle_s),
             retract_speed=cfg.retract_speed, workspace=ws,
         )  # fmt: skip
-        self.perception = Perception(model, goal_q)
+        sequencer = StageSequencer(dwell_samples(cfg.stage_dwell_s, self.dt_nominal),
+                                   dwell_samples(cfg.stage_back_dwell_s, self.dt_nominal))  # fmt: skip
+        self.perception = Perception(model, goal_q, sequencer)
         from tadmp.core import kernels
 
         self.fast = bool(fast) and kernels.AVAILABLE and self.perception.compilable
@@ -168,7 +171,7 @@ class Executor:
             model, self.motion, self.orientation, self.recovery, self.writer, self.contact,
             recover=bool(cfg.recovery), force_limit_n=self.force_limit_n,
             max_recoveries=int(cfg.max_recoveries), retract_m=float(cfg.retract_m),
-            grace_s=float(cfg.grace_s),
+            grace_s=float(cfg.grace_s), stage_events=sequencer.back > 1,
         )  # fmt: skip
         self._names = model.stage_names
         # the stream's clock

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp.core.features import orientation_error
+from tadmp.core.sequence import StageSequencer
 from tadmp.errors import ConfigError, DataError
 from tadmp.types import Observation
 
@@ -33,7 +34,8 @@ class Percept(NamedTuple):
     posterior: FloatArray
     """P(stage | u), shape (n_stages,)."""
     stage: int
-    """The most probable stage's index."""
+    """The sensed stage's index: the most probable one, once it has held
+    (:class:`tadmp.core.sequence.StageSequencer`)."""
     distance: float
     """Mahalanobis distance of the force (eq. 9) under the judged stage's Gaussian."""
     threshold: float
@@ -54,9 +56,17 @@ class Perception:
     goal_orientation : ndarray, shape (4,), optional
         This execution's goal orientation (x, y, z, w): the reference of an orientation feature
         block; the model's learnt one when not given.
+    sequencer : StageSequencer, optional
+        How the most probable stage becomes the sensed one; none: per sample (the paper).
     """
 
-    def __init__(self, model: TaskModel, goal_orientation: FloatArray | None = None) -> None:
+    def __init__(
+        self,
+        model: TaskModel,
+        goal_orientation: FloatArray | None = None,
+        sequencer: StageSequencer | None = None,
+    ) -> None:
+        self.sequencer = sequencer or StageSequencer()
         self.classifier = copy.copy(model.classifier)
         self.detector = copy.copy(model.detector)
         self.stage_names = model.stage_names
@@ -82,8 +92,10 @@ class Perception:
         return not self.extra and not self.wrench
 
     def reset(self) -> None:
-        """A new execution: forget the filter's belief and the detector's runs."""
+        """A new execution: forget the filter's belief, the sequencer's stage and the detector's
+        runs."""
         self.classifier.reset()
+        self.sequencer.reset()
         self.detector.reset()
 
     def check_first(self, obs: Observation) -> None:
@@ -114,7 +126,7 @@ class Perception:
         if self.extra:
             u = np.concatenate((u, *self._extra_features(obs)))
         post = self.classifier.update(u, dt)
-        k = int(np.argmax(post))
+        k = self.sequencer.update(int(np.argmax(post)))
         if self.wrench:  # the detector judges force and torque together (checked finite)
             w = np.concatenate((f, np.asarray(obs.torque, dtype=np.float64)))
             d, thr, failure = self.detector.update(w, k)
@@ -138,17 +150,21 @@ class Perception:
 
     # ------------------------------------------------------------ the fused tick's slots
     def compiled_constants(self) -> dict[str, float | FloatArray]:
-        """The classifier's and the detector's constants, by the fused layout's names."""
-        return {**self.classifier.compiled_constants(), **self.detector.compiled_constants()}
+        """The classifier's, the sequencer's and the detector's constants, by the fused layout's
+        names."""
+        return {**self.classifier.compiled_constants(), **self.sequencer.compiled_constants(),
+                **self.detector.compiled_constants()}  # fmt: skip
 
     def packed_state(self) -> dict[str, float | FloatArray]:
-        """The online state, by the fused layout's names (``belief``, ``count``,
-        ``count_long``)."""
-        return {**self.classifier.get_online_state(), **self.detector.get_online_state()}
+        """The online state, by the fused layout's names (``belief``, ``seq_stage``,
+        ``seq_candidate``, ``seq_count``, ``count``, ``count_long``)."""
+        return {**self.classifier.get_online_state(), **self.sequencer.get_online_state(),
+                **self.detector.get_online_state()}  # fmt: skip
 
     def unpack_state(self, state: dict[str, Any]) -> None:
         """Continue from the state the fused tick reached (the names of :meth:`packed_state`)."""
         self.classifier.set_online_state({"belief": np.asarray(state["belief"])})
+        self.sequencer.set_online_state(state)
         self.detector.set_online_state(
             {"count": float(state["count"]), "count_long": float(state["count_long"])}
         )

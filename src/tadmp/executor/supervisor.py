@@ -51,6 +51,9 @@ class Supervisor:
         Run a recovery strategy on a failure (else the failure is an event and the DMP goes on).
     force_limit_n, max_recoveries, retract_m, grace_s
         As :class:`~tadmp.executor.Executor` documents them.
+    stage_events : bool
+        Going back a sensed stage is the event ``stage_back`` (off where the sensed stage is the
+        classifier's of each sample, which goes back and forth).
     """
 
     def __init__(
@@ -67,7 +70,9 @@ class Supervisor:
         max_recoveries: int,
         retract_m: float,
         grace_s: float,
+        stage_events: bool = True,
     ) -> None:
+        self._stage_events = stage_events
         self._motion = motion
         self._orientation = orientation
         self._recovery = recovery
@@ -143,7 +148,7 @@ class Supervisor:
         torque: FloatArray | None,
     ) -> FloatArray:
         """The tick after perception: the rows of the table in their order; the target (P,)."""
-        self.status.stage = self._names[percept.stage]
+        self._sense_stage(t, percept.stage)
         if self.status.mode in (REPLAY, RECOVERY) and percept.force_norm > self._force_limit_n:
             self.go(t, "force_limit", f"force {percept.force_norm:.1f} N exceeded the limit of "
                     f"{self._force_limit_n:.0f} N: retracting")  # fmt: skip
@@ -228,6 +233,16 @@ class Supervisor:
         strategy.start(t, p, float(self._motion.cmd[2]))
         self.go(t, "failure",
                 what + f"; pausing the DMP and starting a {strategy.name} search")  # fmt: skip
+
+    def _sense_stage(self, t: float, k: int) -> None:
+        """The sensed stage is ``k``: going back a stage is the event ``stage_back`` (the
+        status's message stays what it was)."""
+        st = self.status
+        name = self._names[k]
+        if self._stage_events and st.stage in self._names and k < self._names.index(st.stage):
+            self._writer.event(t, "stage_back", f"the sensed stage went back from {st.stage} to "
+                               f"{name} {t - self.t0:.1f} s into the execution")  # fmt: skip
+        st.stage = name
 
     def _detected(self, t: float) -> None:
         """A failure at ``t`` (s): the status says when the first was found."""

@@ -1,0 +1,61 @@
+"""The stage sequencer (tadmp.core.sequence) and its compiled twin."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tadmp.core import kernels
+from tadmp.core.sequence import StageSequencer, dwell_samples
+from tadmp.errors import ConfigError
+
+
+def test_a_stage_moves_forward_once_it_held_and_blips_are_ignored():
+    seq = StageSequencer(forward=3, back=5)
+    assert list(seq.sequence([0, 1, 0, 1, 1, 0, 1, 1, 1, 2, 1, 2, 2, 2])) == [
+        0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2,
+    ]  # fmt: skip
+
+
+def test_no_stage_is_skipped_forward():
+    assert list(StageSequencer(forward=2, back=4).sequence([2, 2, 2, 2])) == [0, 1, 1, 2]
+
+
+def test_going_back_waits_longer_and_another_stage_restarts_the_count():
+    seq = StageSequencer(forward=1, back=3)
+    seq.set_online_state({"seq_stage": 2, "seq_candidate": -1, "seq_count": 0})
+    assert [seq.update(k) for k in (0, 1, 0, 0, 0)] == [2, 2, 2, 2, 0]  # 1 interrupted the 0s
+    assert seq.stage == 0 and seq.candidate == -1 and seq.count == 0
+
+
+def test_one_sample_dwells_follow_the_classifier_one_stage_at_a_time():
+    out = StageSequencer(1, 1).sequence([0, 1, 1, 0, 2, 1, 2, 0])
+    assert list(out) == [0, 1, 1, 0, 1, 1, 2, 0]
+
+
+def test_dwells_in_seconds_and_bad_ones():
+    assert dwell_samples(0.02, 1e-3) == 20 and dwell_samples(0.0, 1e-3) == 1
+    assert dwell_samples(0.0004, 1e-3) == 1
+    with pytest.raises(ConfigError, match="stage dwell"):
+        dwell_samples(-0.1, 1e-3)
+    with pytest.raises(ConfigError, match=">= 1 sample"):
+        StageSequencer(0, 1)
+
+
+def test_its_state_round_trips():
+    a = StageSequencer(3, 5)
+    a.sequence([0, 1, 1])
+    b = StageSequencer(3, 5)
+    b.set_online_state(a.get_online_state())
+    assert [a.update(1), a.update(1)] == [b.update(1), b.update(1)] == [1, 1]
+
+
+@pytest.mark.skipif(not kernels.AVAILABLE, reason="numba missing")
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(0, 3), min_size=1, max_size=200), st.integers(1, 6), st.integers(1, 9))
+def test_the_compiled_step_is_the_python_one(stages, forward, back):
+    ref = StageSequencer(forward, back)
+    state = np.array([0.0, -1.0, 0.0])
+    for k in stages:
+        assert kernels.sequence_step(state, k, float(forward), float(back)) == ref.update(k)
+        assert list(state) == [ref.stage, ref.candidate, ref.count]
