@@ -87,8 +87,8 @@ def _headline() -> str:
         "failure detection in simulation, ROC AUC: tadmp / a force threshold", "-",
         f"{_mean(a, 'auc_tadmp', '.3f')} / {_mean(a, 'auc_force', '.3f')}; median delay "
         f"{_mean(a, 'delay_median_s_tadmp', '.2f')} s / {_mean(a, 'delay_median_s_force', '.2f')}"
-        " s: every simulated failure pushes harder than any demonstration, so a threshold sees "
-        "it too, and sooner",
+        " s: lateral offsets and grasp yaws push harder than any demonstration, so a threshold "
+        "sees them too, and sooner",
     ])  # fmt: skip
     return "\n".join(table(["quantity", "paper", "tadmp"], rows))
 
@@ -111,10 +111,64 @@ def _evaluate_page() -> str:
         for key, label in _DETECTORS
     ])  # fmt: skip
     L += _calibrated_rows(a)
-    L += ["", "Every simulated failure class (lateral offset, grasp yaw) pushes the force far "
-          "above anything demonstrated: here the stage-aware detector adds nothing over a plain "
-          "force threshold, which flags sooner."]  # fmt: skip
+    L += ["", "The lateral offsets and grasp yaws push the force far above anything demonstrated: "
+          "on them the stage-aware detector adds nothing over a plain force threshold, which "
+          "flags sooner."]  # fmt: skip
+    L += _failure_rows(m)
     return "\n".join(L)
+
+
+_FAILURES = (("no_peg", "empty gripper"), ("fixture_low", "fixture lower"),
+             ("fixture_high", "fixture higher"), ("blocked", "hole blocked"),
+             ("tilt", "grasp tilt"))  # fmt: skip
+
+
+def _failure_rows(m: dict[str, Any]) -> list[str]:
+    """Section 9 of the evaluation (the scene's failures), when the run has it: demonstration
+    0's runs per failure, and the totals over the demonstrations."""
+    from tadmp.eval.markdown import table
+
+    f = m.get("failures")
+    a = m["across_demonstrations"]
+    if not f or "failures_right" not in a:
+        return []
+    d = f["detectors"]
+
+    def auc(det: str, c: str) -> str:
+        v = d["roc"][det]["by_cause"].get(c, {}).get("auc")
+        return "-" if v is None else f"{v:.3f}"
+
+    def delay(det: str, c: str) -> str:
+        r = d["delay"][det]["by_cause"].get(c)
+        if r is None or r["median_s"] is None:
+            return f"0/{r['of']}" if r else "-"
+        return f"{r['detected']}/{r['of']}, {r['median_s']:.2f} s, {r['force_at_flag_n_median']:.1f} N"
+
+    rows = []
+    for key, name in _FAILURES:
+        c = f["classes"].get(key)
+        if c is None:
+            continue
+        rows.append([name, f"{c['right_outcome']}/{c['runs']}", f"{c['search_started']}",
+                     f"{c['without_watch']['done_short']}/{c['without_watch']['runs']}",
+                     auc("tadmp_watch", key), auc("tadmp", key), auc("force", key),
+                     delay("tadmp_watch", key), delay("force", key)])  # fmt: skip
+    right, searched = a["failures_right"], a["failures_searched"]
+    n = a["n_demonstrations"]
+    return ["", "### Failures without excess force", "",
+            f"The scene's failures (`tadmp evaluate` section 9): demonstration 0's runs, by "
+            "default (named rightly, contact searches started) and without recovery or the "
+            "contact watch (ended `done` short of the depth; the detectors' AUC against the "
+            "nominal runs, and detected / median delay / median |F| at the flag). Over all "
+            f"{n} demonstrations: {right['count']}/{right['of']} runs named rightly, "
+            f"{searched['count']} searches started; AUC over every failure "
+            f"{_mean(a, 'auc_failures_tadmp_watch', '.3f')} with the contact watch, "
+            f"{_mean(a, 'auc_failures_tadmp', '.3f')} without it, "
+            f"{_mean(a, 'auc_failures_force', '.3f')} for the force threshold.", "",
+            *table(["failure", "named rightly", "searches", "without the watch: done, short",
+                    "AUC, tadmp with the watch", "AUC, tadmp", "AUC, force threshold",
+                    "tadmp with the watch: detected, delay, |F|", "force threshold: the same"],
+                   rows)]  # fmt: skip
 
 
 def _calibrated_rows(a: dict[str, Any]) -> list[str]:

@@ -62,9 +62,11 @@ class Listener:
         self.node = Node("tadmp_test_listener", context=self.context)
         self.status: list[dict] = []
         self.state: list[dict] = []
+        self.stages: list[str] = []
         self.node.create_subscription(
             String, "status", lambda m: self.status.append(json.loads(m.data)), 100
         )
+        self.node.create_subscription(String, "stage", lambda m: self.stages.append(m.data), 100)
         self.node.create_subscription(
             String, "sim_state", lambda m: self.state.append(json.loads(m.data)), 100
         )
@@ -269,6 +271,10 @@ def test_a_raw_sensor_in_a_rotated_frame_with_bias_and_tool_weight(loop, offset,
     else:
         assert final["command_mode"] == "twist"
         assert listener.modes()[-2:] == ["replay", "done"]
+        # the sensed stage goes through the stages in order, once each (the stage sequencer; the
+        # first, said at the first tick, may come before the listener is matched)
+        order = ["approach", "alignment", "insertion"]
+        assert listener.stages in (order, order[1:]), listener.stages
         # a nominal run flags nothing, also when this machine's load makes the robot's steps late
         # (the robot integrates each twist from its stamp, as a real-time controller would)
         assert not final["failure_detected"], final["message"]
