@@ -130,6 +130,10 @@ def test_report_and_metrics_hold_every_section(quick):
         assert roc[WATCH_DETECTOR]["by_cause"][quiet]["auc"] == 1.0
         assert f["detectors"]["delay"]["force"]["by_cause"][quiet]["detected"] == 0
     assert f["diagnosis_accuracy"] == 1.0
+    # the sensed stage changes once per boundary; the classifier per sample, many times
+    sc = metrics["classification"]["stage_changes"]
+    assert sc["runs_one_per_boundary"] == sc["n"] == 4 and sc["boundaries"] == 2
+    assert sc["per_sample"]["median"] > 2 and "`classification.stage_changes`" in report
 
 
 def test_every_experiment_runs_on_several_demonstrations(quick):

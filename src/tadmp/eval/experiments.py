@@ -71,8 +71,10 @@ def _classification(
     per: dict[str, list[float]] = {name: [] for name in predictors}
     trans_err: list[np.ndarray] = []
     rows = []
+    changes: dict[str, list[int]] = {"online": [], "per_sample": []}
     for s, _rec in _by(results, specs, "classification"):
         a = load_arrays(out, s)
+        changes["online"].append(int(np.count_nonzero(np.diff(a["stage"].astype(int)))))
         X = stage_features(a["position"], a["force"], a["velocity"], model.goal)
         true = a["gt_stage"].astype(int)
         dt = float(np.median(np.diff(a["t"])))
@@ -89,10 +91,27 @@ def _classification(
             row[name] = acc
             if name == "qda_paper":
                 trans_err.append(transition_errors(a["t"], true, pred, len(model.stage_names)))
+            if name == PHASED:
+                changes["per_sample"].append(int(np.count_nonzero(np.diff(pred))))
         rows.append(row)
     errs = np.array(trans_err)
+    boundaries = len(model.stage_names) - 1
     return {
         "trials": rows,
+        # the sensed stage (the log's, sequenced) and the model's classifier per sample
+        "stage_changes": {
+            **{
+                k: {
+                    "values": v,
+                    "median": float(np.median(v)) if v else None,
+                    "max": max(v) if v else None,
+                }
+                for k, v in changes.items()
+            },
+            "boundaries": boundaries,
+            "runs_one_per_boundary": sum(c <= boundaries for c in changes["online"]),
+            "n": len(changes["online"]),
+        },
         "accuracy": {name: summarise(np.array(v)) for name, v in per.items()},
         "transition_error_s": {
             f"{model.stage_names[j]}->{model.stage_names[j + 1]}": {
@@ -398,6 +417,13 @@ def _headline(m: dict[str, Any]) -> dict[str, Any]:
         "stage_accuracy_paper_mean": acc["qda_paper"]["mean"],
         "stage_accuracy_paper_min": acc["qda_paper"]["min"],
         "stage_accuracy_filter_mean": acc["qda_filter"]["mean"],
+        "stage_changes_one_per_boundary": m["classification"]["stage_changes"][
+            "runs_one_per_boundary"
+        ],
+        "n_stage_runs": m["classification"]["stage_changes"]["n"],
+        "stage_changes_per_sample_median": m["classification"]["stage_changes"]["per_sample"][
+            "median"
+        ],
         "goal_runs_succeeded": float(np.mean([r["success"] for r in m["goals"]["runs"]])),
         "goal_runs_online_accuracy_min": float(np.min(online)) if online else math.nan,
         "all_succeed_up_to_mm": m["recovery"]["all_succeed_up_to_mm"],
@@ -453,7 +479,8 @@ def _across(rows: list[dict[str, Any]]) -> dict[str, Any]:
     mean for each quantity; counts pooled, with a Wilson interval."""
     out: dict[str, Any] = {"n_demonstrations": len(rows)}
     counts = {"false_alarms": "n_nominal", "jams_flagged": "n_jams",
-              "failures_right": "n_failure_runs", "failures_searched": "n_failure_runs"}  # fmt: skip
+              "failures_right": "n_failure_runs", "failures_searched": "n_failure_runs",
+              "stage_changes_one_per_boundary": "n_stage_runs"}  # fmt: skip
     for key in ("tolerant_10", *CALIBRATED):
         counts.update({f"false_alarms_{key}": "n_nominal", f"jams_flagged_{key}": "n_jams"})
     for key in rows[0]:
@@ -568,6 +595,17 @@ def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
                         f"{across['rotational_recovery_time_max_s']['max']:.1f} s)",
                 "how": "the default rule (rotational search from the torque), the yaw x offset "
                        "grid of section 8",
+            })  # fmt: skip
+        once = across.get("stage_changes_one_per_boundary")
+        if once is not None:
+            ps = across["stage_changes_per_sample_median"]
+            rows.append({
+                "quantity": f"stage changes per nominal run, {n} demonstrations", "paper": "-",
+                "ours": f"{once['count']}/{once['of']} runs change the sensed stage once per "
+                        f"boundary; the classifier per sample changes a median "
+                        f"{ps['mean']:.0f} times per run (mean over demonstrations)",
+                "how": "the log's stage (stage sequencer: stage_dwell_s, stage_back_dwell_s) "
+                       "and the model's classifier per sample, on the nominal trials",
             })  # fmt: skip
         right, searched = across.get("failures_right"), across.get("failures_searched")
         if right is not None and searched is not None:

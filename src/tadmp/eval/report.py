@@ -366,6 +366,14 @@ def write_report(
          *(_pct(r.get(n)) for n in classifiers)]
         for r in c["trials"]
     ])  # fmt: skip
+    sc = c.get("stage_changes")
+    if sc and sc["n"]:
+        L += ["", f"Stage changes per nominal run (`classification.stage_changes`, "
+              f"{sc['boundaries']} boundaries): the sensed stage (the log's, through the stage "
+              f"sequencer) median {sc['online']['median']:.0f}, max {sc['online']['max']}; "
+              f"{sc['runs_one_per_boundary']}/{sc['n']} runs change once per boundary. The "
+              f"model's classifier per sample: median {sc['per_sample']['median']:.0f}, max "
+              f"{sc['per_sample']['max']}."]  # fmt: skip
     iv = m["intervals"]
     L += [
         "",
