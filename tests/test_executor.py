@@ -322,7 +322,8 @@ def test_after_a_search_the_insertion_replays_from_its_start_and_holds_laterally
     ins = model.stage_names.index("insertion")
     assert resumed_at == pytest.approx(model.stage_starts[ins], abs=1e-12)
     assert ex.status.mode == "done"
-    after = ex.log["t"] > ex.log.events[1].t + 0.05
+    found = next(e for e in ex.log.events if e.kind == "recovered")
+    after = ex.log["t"] > found.t + 0.05
     np.testing.assert_allclose(ex.log["command_position"][after, :2], np.tile(hold, (after.sum(), 1)), atol=1e-12)
 
 

@@ -28,9 +28,11 @@ def test_going_back_waits_longer_and_another_stage_restarts_the_count():
     assert seq.stage == 0 and seq.candidate == -1 and seq.count == 0
 
 
-def test_one_sample_dwells_follow_the_classifier_one_stage_at_a_time():
-    out = StageSequencer(1, 1).sequence([0, 1, 1, 0, 2, 1, 2, 0])
-    assert list(out) == [0, 1, 1, 0, 1, 1, 2, 0]
+def test_one_sample_dwells_are_the_classifiers_stage():
+    stages = np.random.default_rng(0).integers(0, 3, 500)
+    assert np.array_equal(StageSequencer(1, 1).sequence(stages), stages)
+    # and a longer forward dwell never skips a stage, a one-sample one does
+    assert list(StageSequencer(2, 1).sequence([0, 2, 2, 2])) == [0, 0, 1, 1]
 
 
 def test_dwells_in_seconds_and_bad_ones():

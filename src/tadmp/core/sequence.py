@@ -6,7 +6,8 @@ next. The sequencer reports a stage ``s`` that goes through the stages in their 
 to ``s + 1`` once the classifier has said a later stage (``k > s``) on ``forward`` consecutive
 samples, and back to ``k < s`` once the classifier has said ``k`` on ``back`` consecutive
 samples (going back, as after a recovery, is a decision, so it waits longer). A stage is never
-skipped forward. ``forward = back = 1`` reports the classifier's stage, one stage at a time.
+skipped forward, except with ``forward = 1``: ``forward = back = 1`` reports the classifier's
+stage of each sample unchanged (the paper).
 
 The compiled twin is :func:`tadmp.core.kernels.sequence_step`; ``tests/core/test_sequence.py``
 checks both give the same stages.
@@ -60,7 +61,7 @@ class StageSequencer:
         if k == self.stage:
             self.candidate, self.count = -1, 0
             return self.stage
-        target = self.stage + 1 if k > self.stage else k
+        target = self.stage + 1 if k > self.stage and self.forward > 1 else k
         if target != self.candidate:
             self.candidate, self.count = target, 0
         self.count += 1
