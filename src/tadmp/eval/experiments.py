@@ -29,18 +29,15 @@ from tadmp.errors import ConfigError
 from tadmp.eval.baselines import PHASED, fit_baselines
 from tadmp.eval.calibration import CALIBRATED, calibrated, calibration_alpha
 from tadmp.eval.detection import (
-    Detector,
-    ForceThreshold,
-    HmmLikelihood,
-    Run,
-    StageDistance,
     compare,
     variant_metrics,
 )
+from tadmp.eval.detectors import fit_detectors, run_of
 from tadmp.eval.failures import failure_section
-from tadmp.eval.names import DETECTORS, LABELS, WATCH_DETECTOR
+from tadmp.eval.names import DETECTORS, LABELS, TADMP_DETECTOR, WATCH_DETECTOR
 from tadmp.eval.plan import build_specs
 from tadmp.eval.stats import summarise, wilson
+from tadmp.eval.summary import paper_summary
 from tadmp.eval.trials import Batch, TrialSpec, load_arrays, run_batches
 from tadmp.model import TaskModel
 from tadmp.sim.scene import SceneParams
@@ -57,10 +54,6 @@ def _by(
         for s in specs
         if s.experiment == experiment and s.name.startswith(prefix)
     ]
-
-
-TADMP_DETECTOR = "tadmp"
-"""The identifier of tadmp's default detector among the detection section's variants."""
 
 
 # ------------------------------------------------------------------ sections
@@ -212,42 +205,6 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
     return res
 
 
-def _detectors(model: TaskModel, demo: Demonstration) -> list[Detector]:
-    """tadmp's detector, it without the force margin, the paper's rule, a force threshold and an
-    HMM log-likelihood detector (:mod:`tadmp.eval.detection`), fitted on the demonstration."""
-    labels = demo.require_labels()
-    K = len(model.stage_names)
-    base: dict[str, Any] = {**model.detector.get_params()}
-    ours: dict[str, Any] = {**base, "persistence": LEARN.persistence,
-                            "force_margin": LEARN.force_margin}  # fmt: skip
-    paper: dict[str, Any] = {**base, "transition_tolerant": False, "persistence": 1,
-                             "force_margin": None}  # fmt: skip
-    tadmp_det = FailureDetector(**ours).fit(demo.force, labels, K)
-    paper_det = FailureDetector(**paper).fit(demo.force, labels, K)
-    hmm = HmmLikelihood(name="hmm").fit(
-        [stage_features(demo.position, demo.force, demo.velocity, demo.goal)], [labels]
-    )
-    distance_det = tadmp_det.with_params(force_margin=None)
-    return [
-        StageDistance("tadmp", tadmp_det),
-        StageDistance("distance", distance_det),
-        StageDistance("paper", paper_det),
-        ForceThreshold(tadmp_det.max_force_n_, name="force"),
-        hmm,
-    ]
-
-
-def _run_of(model: TaskModel) -> Callable[[dict[str, np.ndarray], float | None], Run]:
-    """A logged trial's arrays as a detection :class:`Run` (its onset given, s)."""
-
-    def run(a: dict[str, np.ndarray], onset: float | None) -> Run:
-        X = stage_features(a["position"], a["force"], a["velocity"], model.goal)
-        return Run(a["t"] - a["t"][0], a["force"], a["stage"].astype(np.int64), X, onset,
-                   a["position"])  # fmt: skip
-
-    return run
-
-
 def _baselines(
     model: TaskModel,
     demo: Demonstration,
@@ -256,8 +213,8 @@ def _baselines(
     onset_s: float,
 ) -> dict[str, Any]:
     """ROC, delays and false alarms of the detectors of :func:`_detectors` on the logged runs."""
-    run = _run_of(model)
-    return compare(_detectors(model, demo), [run(a, None) for a in nominal],
+    run = run_of(model)
+    return compare(fit_detectors(model, demo), [run(a, None) for a in nominal],
                    {c: [run(a, onset_s) for a in rs] for c, rs in failures.items()})  # fmt: skip
 
 
@@ -398,10 +355,10 @@ def _analyse_demo(
     metrics["detection"] = _detection(model, demo, trials_dir, specs, results)
     metrics["recovery"] = _recovery(specs, results)
     metrics["rotational"] = _rotational(specs, results)
-    nominal = [_run_of(model)(load_arrays(trials_dir, s), None)
+    nominal = [run_of(model)(load_arrays(trials_dir, s), None)
                for s, _r in _by(results, specs, "classification")]  # fmt: skip
-    metrics["failures"] = failure_section(model, _detectors(model, demo), nominal, specs, results,
-                                          trials_dir, _run_of(model))  # fmt: skip
+    metrics["failures"] = failure_section(model, fit_detectors(model, demo), nominal, specs, results,
+                                          trials_dir, run_of(model))  # fmt: skip
     return metrics
 
 
@@ -542,103 +499,9 @@ def evaluate(
     metrics["labels"] = dict(LABELS)
     metrics["demonstrations"] = per_demo
     metrics["across_demonstrations"] = _across([d["metrics"] for d in per_demo])
-    metrics["summary"] = _summary(metrics)
+    metrics["summary"] = paper_summary(metrics)
     metrics["wall_time_s"] = time.perf_counter() - t0
     write_report(out_dir, metrics, demo, model, specs, trials_dir)
     with atomic_write(out_dir / "metrics.json", "w") as fh:
         json.dump(metrics, fh, indent=2, default=float)
     return metrics
-
-
-def _summary(m: dict[str, Any]) -> list[dict[str, Any]]:
-    acc = m["classification"]["accuracy"]
-    q = acc["qda_paper"]
-    f = acc["qda_filter"]
-    ph = acc[PHASED]
-    rec = m["recovery"]
-    three = next((r for r in rec["paper"] if r["offset_mm"] == 3.0), None)
-    ours_iv = m["intervals"]["predicted_s"]
-    across = m.get("across_demonstrations")
-    rows = []
-    if across is not None:
-        n = across["n_demonstrations"]
-        a, fa, jam = (
-            across["stage_accuracy_mean"],
-            across.get("false_alarms"),
-            across.get("jams_flagged"),
-        )
-        s3 = across["success_3mm"]
-        rows = [
-            {"quantity": f"stage accuracy across {n} demonstrations", "paper": "one demonstration",
-             "ours": f"{100 * a['mean']:.1f} % mean (min {100 * a['min']:.1f} %, 95 % CI "
-                     f"{100 * a['ci95'][0]:.1f}-{100 * a['ci95'][1]:.1f} %); lowest trial "
-                     f"{100 * across['stage_accuracy_min']['min']:.1f} %; the paper's QDA "
-                     f"{100 * across['stage_accuracy_paper_mean']['mean']:.1f} % mean (min "
-                     f"{100 * across['stage_accuracy_paper_mean']['min']:.1f} %)",
-             "how": "each demonstration's model (its classifier: a Gaussian per third of each "
-                    "stage) on its nominal trials (mean over trials, then over demonstrations)"},
-            {"quantity": f"false alarms / jams flagged, {n} demonstrations", "paper": "-",
-             "ours": "n/a" if fa is None or jam is None else
-                     f"{fa['count']}/{fa['of']} nominal runs; {jam['count']}/{jam['of']} jams",
-             "how": "tadmp's default detector, offline on the logged runs"},
-            {"quantity": f"recovery at 3 mm, {n} demonstrations", "paper": "up to 3 mm",
-             "ours": f"{100 * s3['mean']:.0f} % mean (min {100 * s3['min']:.0f} %); every run up "
-                     f"to {across['all_succeed_up_to_mm']['min']:.0f} mm in every demonstration",
-             "how": "the paper spiral, 8 directions (2 with --quick) per offset"},
-        ]  # fmt: skip
-        rot, rt = across.get("rotational_success"), across.get("rotational_recovery_time_median_s")
-        if rot is not None and rt is not None:
-            rows.append({
-                "quantity": f"grasp yaw and offset, {n} demonstrations", "paper": "-",
-                "ours": f"{100 * rot['mean']:.1f} % mean success (min {100 * rot['min']:.1f} %), "
-                        f"median recovery {rt['mean']:.1f} s (max over demonstrations "
-                        f"{across['rotational_recovery_time_max_s']['max']:.1f} s)",
-                "how": "the default rule (rotational search from the torque), the yaw x offset "
-                       "grid of section 8",
-            })  # fmt: skip
-        once = across.get("stage_changes_one_per_boundary")
-        if once is not None:
-            ps = across["stage_changes_per_sample_median"]
-            rows.append({
-                "quantity": f"stage changes per nominal run, {n} demonstrations", "paper": "-",
-                "ours": f"{once['count']}/{once['of']} runs change the sensed stage once per "
-                        f"boundary; the classifier per sample changes a median "
-                        f"{ps['mean']:.0f} times per run (mean over demonstrations)",
-                "how": "the log's stage (stage sequencer: stage_dwell_s, stage_back_dwell_s) "
-                       "and the model's classifier per sample, on the nominal trials",
-            })  # fmt: skip
-        right, searched = across.get("failures_right"), across.get("failures_searched")
-        if right is not None and searched is not None:
-            aucs = {
-                k: across[f"auc_failures_{k}"] for k in ("force", TADMP_DETECTOR, WATCH_DETECTOR)
-            }
-            rows.append({
-                "quantity": f"failures without excess force, {n} demonstrations", "paper": "-",
-                "ours": f"{right['count']}/{right['of']} runs named rightly, "
-                        f"{searched['count']} contact searches started; AUC (mean) "
-                        f"{aucs[WATCH_DETECTOR]['mean']:.3f} with the contact watch, "
-                        f"{aucs[TADMP_DETECTOR]['mean']:.3f} without it, "
-                        f"{aucs['force']['mean']:.3f} for a force threshold",
-                "how": "the scene failures of section 9 (empty gripper, blocked hole, fixture "
-                       "higher or lower, grasp tilt); the detectors offline on runs without "
-                       "recovery or watch",
-            })  # fmt: skip
-    paper = [
-        {"quantity": "overall stage accuracy, one trial (Table II)", "paper": "95 %",
-         "ours": f"{100 * m['intervals']['accuracy']:.1f} % (the model's QDA, trial "
-                 f"{m['intervals']['trial']})",
-         "how": "per-sample QDA against ground truth from contact and geometry"},
-        {"quantity": "accuracy across trials (Table I)", "paper": "91.8 +- 5.4 % (6 trials)",
-         "ours": f"{100 * q['mean']:.1f} +- {100 * q['std']:.1f} % (n = {q['n']}); with the filter "
-                 f"{100 * f['mean']:.1f} +- {100 * f['std']:.1f} %; tadmp's phases "
-                 f"{100 * ph['mean']:.1f} +- {100 * ph['std']:.1f} %",
-         "how": "nominal runs varied by noise, friction +-20 %, grasp offset up to 0.3 mm"},
-        {"quantity": "recovery under misalignment", "paper": "up to 3 mm",
-         "ours": f"every run succeeded up to {rec['all_succeed_up_to_mm']:.0f} mm; at 3 mm "
-                 + (f"{100 * three['success_rate']:.0f} % of {three['runs']}" if three else "n/a"),
-         "how": "grasp offsets in 1 mm steps, 8 directions, paper spiral"},
-        {"quantity": "Table II predicted intervals", "paper": "approach 0-16.36, alignment 16.36-32.34, "
-         "insertion 32.34-38.0 s", "ours": ", ".join(f"{k} {v[0]}-{v[1]}" for k, v in ours_iv.items()) + " s",
-         "how": "monotone fit of the per-sample prediction of one trial"},
-    ]  # fmt: skip
-    return [*paper, *rows]

@@ -30,13 +30,16 @@ CLASSIFIERS = {
 }
 """The stage classifiers of ``classification.accuracy``; ``qda_phases`` is the model's."""
 
+TADMP_DETECTOR = "tadmp"
+"""The identifier of tadmp's default detector (``detection.variants``, ``detection.roc``)."""
+
 VARIANTS = {
     "paper": "paper (per stage, 1 sample, predicted stage only)",
     "tolerant_1": "transition tolerant, 1 sample",
     "tolerant_10": "transition tolerant, 10 samples",
     "pooled_10": "pooled statistics, 10 samples",
     "tolerant_50": "transition tolerant, 50 samples",
-    "tadmp": f"tadmp default ({LEARN.persistence} samples, force margin {LEARN.force_margin})",
+    TADMP_DETECTOR: f"tadmp default ({LEARN.persistence} samples, force margin {LEARN.force_margin})",
     "tadmp_calibrated": "tadmp default, calibrated on successful runs",
     "tolerant_10_calibrated": "no force margin, 10 samples, calibrated on successful runs",
 }

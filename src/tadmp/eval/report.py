@@ -116,14 +116,21 @@ def _figures(
     return figs
 
 
+def _auc(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3f}"
+
+
+def _sec(x: float | None) -> str:
+    return "-" if x is None else f"{x:.2f}"
+
+
 def _roc_section(d: dict[str, Any], out: Path) -> list[str]:
     """Section 5's comparison against the baseline detectors: AUC, delays, false alarms."""
     if "roc" not in d:
         return []
     roc_figure(d["roc"], out / "roc.png")
     causes = sorted({c for r in d["roc"].values() for c in r["by_cause"]})
-    auc = lambda x: "-" if x is None else f"{x:.3f}"
-    sec = lambda x: "-" if x is None else f"{x:.2f}"
+    auc, sec = _auc, _sec
     L = [
         "### Against baseline detectors (`detection.roc`, `detection.delay`, `detection.false_alarms`)",
         "",
@@ -165,8 +172,7 @@ def _failures_section(f: dict[str, Any]) -> list[str]:
     """Section 9: the scene's failures, the executor's outcome and the detectors on them."""
     if not f:
         return []
-    sec = lambda x: "-" if x is None else f"{x:.2f}"
-    auc = lambda x: "-" if x is None else f"{x:.3f}"
+    auc, sec = _auc, _sec
     L = [
         "## 9. Failures without excess force (`failures`)",
         "",
