@@ -248,8 +248,10 @@ class ExecutorConfig(_Kwargs):
         "a jam inside the hole: abort (blocked) without a lateral search; none: always search", unit="m",
         positive=True)  # fmt: skip
     contact_wait_s: float | None = setting(
-        2.0, "no contact this long after the phase passed the demonstrated contact aborts "
-        "(no_contact); none: not judged", unit="s", positive=True)  # fmt: skip
+        None, "no contact this long after the phase passed the demonstrated contact aborts "
+        "(no_contact; none: not judged, and an execution that never touched says so when done: "
+        "a part that enters the hole without touching reads the same)", unit="s",
+        positive=True)  # fmt: skip
     contact_force_n: float | None = setting(
         None, "|F| that counts as the first contact (none: half the demonstrated contact "
         "stage's mean force)", unit="N", positive=True)  # fmt: skip

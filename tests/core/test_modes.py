@@ -73,7 +73,7 @@ SCENARIOS = {
     # the failures no force threshold sees: the fixture 5 mm higher, the gripper empty, the hole
     # blocked halfway down
     "fixture_displaced": ({}, {"fixture_dz": 0.005}),
-    "no_contact": ({}, {"peg": False}),
+    "no_contact": ({"contact_wait_s": 2.0}, {"peg": False}),  # the opt-in rule
     "blocked": ({}, {"debris": 0.015}),
     "repeated_failure": ({"max_recoveries": 0}, {"hole_offset": (0.003, 0.0)}),
     "recovered": ({}, {"hole_offset": (0.003, 0.0)}),

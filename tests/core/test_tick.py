@@ -110,13 +110,26 @@ def test_jam_recovery_and_resume_are_equal(model, demo):
      ({"peg": False}, "no_contact"), ({"debris": 0.015}, "blocked")],
 )  # fmt: skip
 def test_the_contact_watch_hands_back_once_and_stays_equal(model, demo, scene, reason):
-    """The first contact (or its deadline) hands back once; the watch ends or aborts alike."""
-    results = _run_two(model, lambda: FakeRobot(demo.position[0], **scene), max_time=60.0)
+    """The first contact (or its deadline, the missing-contact rule on) hands back once; the
+    watch ends or aborts alike."""
+    results = _run_two(model, lambda: FakeRobot(demo.position[0], **scene), max_time=60.0,
+                       contact_wait_s=2.0)  # fmt: skip
     codes = _assert_same(results)
     st = results[0][0].status
     assert st.abort_reason == reason
     assert codes[HandBack.CONTACT] == 1
     assert codes["tick"] > 0.5 * 1e3 * float(model.stage_starts[1])  # fused until the contact
+
+
+def test_an_execution_that_never_touched_says_so_when_done(model, demo):
+    """The missing-contact rule off (the default): an empty gripper ends done, saying it."""
+    results = _run_two(model, lambda: FakeRobot(demo.position[0], peg=False), max_time=60.0)
+    _assert_same(results)
+    st, log = results[0][0].status, results[0][0].log
+    assert st.mode == "done" and "no contact was felt at any time" in st.message
+    assert [e.kind for e in log.events if e.kind != "stage_back"] == ["untouched", "done"]
+    ex, _ = _run_two(model, lambda: FakeRobot(demo.position[0]), max_time=60.0)[0]
+    assert "untouched" not in [e.kind for e in ex.log.events]  # a run that touched: nothing
 
 
 @pytest.mark.parametrize(

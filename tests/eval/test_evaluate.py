@@ -120,8 +120,14 @@ def test_report_and_metrics_hold_every_section(quick):
     assert set(f["classes"]) == set(FAILURE_GRID["quick"]) == set(EXPECTED)
     for name in ("no_peg", "fixture_low", "fixture_high", "blocked"):
         c = f["classes"][name]
-        assert c["right_outcome"] == c["flagged"] == c["runs"] and c["search_started"] == 0
+        assert c["right_outcome"] == c["runs"] and c["search_started"] == 0
         assert set(f["confusion"][name]) <= set(EXPECTED[name])
+    for name in ("fixture_high", "blocked"):  # flagged and aborted
+        assert f["classes"][name]["flagged"] == f["classes"][name]["runs"]
+    # nothing touched: the missing-contact rule is off by default, the end says so
+    from tadmp.eval.failures import UNTOUCHED
+
+    assert f["confusion"]["no_peg"] == {UNTOUCHED: f["classes"]["no_peg"]["runs"]}
     assert all("done, short" not in row for row in f["confusion"].values())  # never a silent end
     # without the watch the same quiet runs end done, short of the depth
     assert f["classes"]["no_peg"]["without_watch"]["done_short"] >= 1

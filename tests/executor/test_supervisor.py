@@ -261,7 +261,7 @@ def test_a_contact_at_the_demonstrated_height_lets_the_replay_go_on(model):
 
 
 def test_no_contact_past_the_deadline_aborts_without_a_search(model):
-    ex, sup = _started(model)
+    ex, sup = _started(model, contact_wait_s=2.0)
     dmp = ex.motion.dmp
     dmp.set_online_state(time=ex.contact.deadline - 1e-3, x=dmp.position, v=dmp.velocity)
     sup.act(1e-3, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(force=0.1), None)

@@ -34,17 +34,26 @@ from tadmp.eval.trials import TrialSpec, load_arrays
 from tadmp.executor.contact import ContactWatch
 from tadmp.model import TaskModel
 
-__all__ = ["EXPECTED", "failure_section", "onset_s"]
+__all__ = ["EXPECTED", "UNTOUCHED", "WAIT_S", "failure_section", "onset_s", "outcome"]
 
-EXPECTED: dict[str, tuple[str | None, ...]] = {
-    "no_peg": ("no_contact",),
-    "fixture_low": ("no_contact", "fixture_displaced"),
+UNTOUCHED = "done, untouched"
+"""The outcome of an execution that ended ``done`` with the event ``untouched``."""
+
+EXPECTED: dict[str, tuple[str, ...]] = {
+    "no_peg": ("no_contact", UNTOUCHED),
+    "fixture_low": ("no_contact", "fixture_displaced", UNTOUCHED),
     "fixture_high": ("fixture_displaced",),
     "blocked": ("blocked",),
-    "tilt": (None,),
+    "tilt": ("done",),
 }
-"""The outcomes that name each failure rightly: the abort reason, or None (not aborted: a tilt
-the default search recovers or that goes in)."""
+"""The outcomes (:func:`outcome`) that name each failure rightly: an abort reason, ``done`` (a
+tilt that the default search recovers or that goes in), or ``done, untouched`` (the execution
+ended saying that it never touched anything: the part missing, or the fixture lower)."""
+
+WAIT_S = 2.0
+"""The missing-contact rule the detectors' comparison measures (``contact_wait_s``, s): off in
+the executor by default, since a part that enters the hole without touching its rim reads the
+same."""
 
 STOPPED_M = 0.5e-3
 """A blocked insertion has stopped once the tool is this close to its lowest point (m)."""
@@ -73,10 +82,13 @@ def _failure(spec: TrialSpec) -> str:
     return name
 
 
-def _outcome(summary: dict[str, Any]) -> str:
-    """The confusion matrix's column: the abort reason, ``done`` or ``done, short``."""
+def outcome(summary: dict[str, Any]) -> str:
+    """The confusion matrix's column of a run: its abort reason, :data:`UNTOUCHED`, ``done``, or
+    ``done, short`` (ended done with the part short of its depth, saying nothing)."""
     if summary["abort_reason"]:
         return str(summary["abort_reason"])
+    if any(e["kind"] == "untouched" for e in summary["events"]):
+        return UNTOUCHED
     return "done" if summary["success"] else "done, short"
 
 
@@ -96,9 +108,10 @@ def failure_section(
     mine = [(s, results[s.key]["summary"]) for s in specs if s.experiment == "failures"]
     if not mine:
         return {}
-    # the watch of the auto_ runs: the executor's defaults, the model's goal, no slowing down
+    # the watch of the auto_ runs (the executor's defaults, the model's goal, no slowing down)
+    # with the missing-contact rule at WAIT_S
     watch = ContactWatch(model, model.goal, 1.0, tolerance_m=EXECUTOR.contact_tolerance_m,
-                         wait_s=EXECUTOR.contact_wait_s, force_n=EXECUTOR.contact_force_n,
+                         wait_s=WAIT_S, force_n=EXECUTOR.contact_force_n,
                          jam_depth_m=EXECUTOR.jam_depth_m)  # fmt: skip
     ins = model.stage_names.index("insertion") if "insertion" in model.stage_names else -1
     insertion_s = float(model.stage_starts[ins])
@@ -117,7 +130,7 @@ def failure_section(
         if not auto:
             continue
         runs = [r for _s, r in auto]
-        right = sum(r["abort_reason"] in EXPECTED[failure] for r in runs)
+        right = sum(outcome(r) in EXPECTED[failure] for r in runs)
         flagged = sum(bool(r["failure_detected"]) for r in runs)
         t_flag = [r["detection_time_s"] for r in runs if r["detection_time_s"] is not None]
         went_in = [r for _s, r in logged if r["success"]]
@@ -141,7 +154,7 @@ def failure_section(
         }  # fmt: skip
         row: dict[str, int] = {}
         for r in runs:
-            row[_outcome(r)] = row.get(_outcome(r), 0) + 1
+            row[outcome(r)] = row.get(outcome(r), 0) + 1
         confusion[failure] = row
         failed = [(s, r) for s, r in logged if failure != "tilt" or not r["success"]]
         positives[failure] = []

@@ -60,7 +60,7 @@ DETECTORS = {
 WATCH_DETECTOR = "tadmp_watch"
 """The identifier of tadmp's detector with the contact watch."""
 
-WITH_WATCH = {WATCH_DETECTOR: "tadmp default with the contact watch (the executor's default)"}
+WITH_WATCH = {WATCH_DETECTOR: "tadmp default with the contact watch (its missing-contact rule on)"}
 """The detector of the ``failures`` section beside those of :data:`DETECTORS`."""
 
 LABELS = {**CLASSIFIERS, **VARIANTS, **DETECTORS, **WITH_WATCH}

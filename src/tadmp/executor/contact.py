@@ -11,7 +11,10 @@ While the replay has not touched yet, the watch compares each tick with that:
   a contact beyond :data:`FIXTURE_RANGE_M` is no fixture at all, a sensor bias or a collision, and
   is left to the failure detector);
 - the phase passes ``t_c + contact_wait_s`` without a contact: the part is missing or the fixture
-  is lower than demonstrated (``no_contact``).
+  is lower than demonstrated (``no_contact``). Off by default: a part that enters the hole
+  without touching its rim reads the same, and an empty gripper cannot be told from it by force
+  and position; an execution that ends with nothing touched says so instead (:meth:`untouched`,
+  the event ``untouched`` before ``done``).
 
 After the first contact the watch knows where the fixture's surface is, so a failure flagged with
 the tool more than ``jam_depth_m`` below it is a jam inside the hole (``blocked``): no lateral
@@ -139,6 +142,14 @@ class ContactWatch:
         return ("no_contact", f"no contact {when} ({stage} began {self.phase_s:.1f} s in; |F| "
                 f"stays under {self.force_n:.1f} N): the part is missing from the gripper, or "
                 "the fixture is lower than demonstrated: retracting")  # fmt: skip
+
+    def untouched(self) -> str:
+        """What to say of an execution that ended with nothing touched (the watch still waiting):
+        no contact proves no insertion, but the part may also have gone in without touching."""
+        return (f"no contact was felt at any time (the demonstration touched {self.phase_s:.1f} s "
+                f"in; |F| stayed under {self.force_n:.1f} N): the part may be missing from the "
+                "gripper or the fixture lower than demonstrated, unless the part went in without "
+                "touching")  # fmt: skip
 
     def depth_below_contact(self, z: float) -> float | None:
         """How far the tool is below the first contact (m), once there was one."""

@@ -177,8 +177,13 @@ class Supervisor:
             return
         reason, err = end
         if reason == "done":
-            self.go(t, "done", f"insertion complete {t - self.t0:.1f} s after the start "
-                    f"({1e3 * err:.1f} mm from the goal)")  # fmt: skip
+            done = (f"insertion complete {t - self.t0:.1f} s after the start ({1e3 * err:.1f} mm "
+                    "from the goal)")  # fmt: skip
+            if self._contact.watching:  # nothing touched, ever: say it
+                note = self._contact.untouched()
+                self._writer.event(t, "untouched", note)
+                done += "; but " + note
+            self.go(t, "done", done)
         else:
             self.go(t, "goal_not_reached", f"the goal was not reached: {1e3 * err:.1f} mm away "
                     f"{self._motion.settle_s:.0f} s after the motion ended: retracting")  # fmt: skip
