@@ -240,8 +240,8 @@ class ExecutorConfig(_Kwargs):
     stage_back_dwell_s: float = setting(0.2, "the same for a stage before the sensed one (going "
                                               "back is an event: stage_back)", unit="s")  # fmt: skip
     contact_tolerance_m: float | None = setting(
-        0.002, "the first contact farther than this along +z from the demonstrated one's "
-        "height above the goal aborts (fixture_displaced); none: not judged", unit="m",
+        0.002, "the first contact more than this higher than the demonstrated one's height "
+        "above the goal aborts (fixture_displaced); none: not judged", unit="m",
         positive=True)  # fmt: skip
     jam_depth_m: float | None = setting(
         0.005, "a failure flagged this far below the first contact, and this far above the goal, is "

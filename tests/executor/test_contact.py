@@ -59,15 +59,21 @@ def test_a_contact_at_the_demonstrated_height_ends_the_watch_without_an_abort():
         assert not w.watching and w.contact_z == pytest.approx(w.expected_z + dz)
 
 
-@pytest.mark.parametrize(("dz", "side"), [(0.0021, "higher"), (-0.003, "lower"),
-                                          (0.0149, "higher")])  # fmt: skip
-def test_a_contact_off_the_demonstrated_height_is_a_displaced_fixture(dz, side):
+@pytest.mark.parametrize("dz", [0.0021, 0.0149])
+def test_a_contact_higher_than_demonstrated_is_a_displaced_fixture(dz):
     w = _watch()
     reason, message = w.judge(w.expected_z + dz, 3.0, 9.0)
     assert reason == "fixture_displaced"
-    assert f"{1e3 * abs(dz):.1f} mm {side} than demonstrated" in message
+    assert f"{1e3 * dz:.1f} mm higher than demonstrated" in message
     assert f"displaced {1e3 * dz:+.1f} mm" in message
     assert not w.watching
+
+
+def test_a_lower_first_contact_is_not_judged():
+    """The part may have gone into the hole's mouth past the rim: it touches later, lower."""
+    w = _watch()
+    assert w.judge(w.expected_z - 0.005, 3.0, 14.0) is None
+    assert not w.watching and w.contact_z == pytest.approx(w.expected_z - 0.005)
 
 
 def test_a_contact_beyond_the_fixture_range_is_left_to_the_detector():
@@ -142,7 +148,8 @@ def _replay(watch, t, z, f):
 
 
 @pytest.mark.parametrize(("contact_t", "dz"), [(9.0, 0.0), (9.0, 0.004), (11.5, -0.001),
-                                               (13.0, 0.0), (None, 0.0), (9.0, 0.02)])  # fmt: skip
+                                               (13.0, 0.0), (None, 0.0), (9.0, 0.02),
+                                               (9.0, -0.004)])  # fmt: skip
 def test_the_offline_scores_cross_one_where_the_online_watch_aborts(contact_t, dz):
     tau = 1.25
     t = np.arange(0.0, 20.0, 1e-3) * tau
@@ -155,5 +162,5 @@ def test_the_offline_scores_cross_one_where_the_online_watch_aborts(contact_t, d
     online = _replay(_watch(tau=tau), t, z, f)
     assert (crossed[0] if crossed.size else -1) == online
     assert (online >= 0) == (contact_t is None or contact_t * tau >= 12.0 * tau or
-                             0.002 < abs(dz) <= FIXTURE_RANGE_M)  # fmt: skip
+                             0.002 < dz <= FIXTURE_RANGE_M)  # fmt: skip
     assert np.all(s[t > (contact_t or 99.0) * tau] == -np.inf)  # nothing judged after the contact

@@ -82,8 +82,8 @@ TRANSITIONS: tuple[Transition, ...] = (
                "|F| > force_limit_n (the executor's limit, or the recovery strategy's own)",
                retract=True),
     Transition("fixture_displaced", frozenset({_D}), _A,
-               "the first contact (|F| over the contact force) is farther than "
-               "contact_tolerance_m along +z from the demonstrated contact's height above the "
+               "the first contact (|F| over the contact force) is more than "
+               "contact_tolerance_m higher than the demonstrated contact's height above the "
                "goal (within 15 mm: beyond, it is left to the detector): the fixture is "
                "displaced or an obstacle is in the way; no contact search starts",
                retract=True),

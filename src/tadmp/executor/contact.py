@@ -6,10 +6,12 @@ The demonstration's first contact stage (the alignment of the paper's three) sta
 While the replay has not touched yet, the watch compares each tick with that:
 
 - ``|F|`` reaches the contact force (half the magnitude of the demonstrated contact stage's mean
-  force, or the executor's ``contact_force_n``): the first contact. Its height above this execution's goal,
-  against ``h``: farther than ``contact_tolerance_m`` is a displaced fixture (``fixture_displaced``;
-  a contact beyond :data:`FIXTURE_RANGE_M` is no fixture at all, a sensor bias or a collision, and
-  is left to the failure detector);
+  force, or the executor's ``contact_force_n``): the first contact. Its height above this
+  execution's goal, against ``h``: more than ``contact_tolerance_m`` higher is a displaced
+  fixture or an obstacle (``fixture_displaced``; a contact beyond :data:`FIXTURE_RANGE_M` is no
+  fixture at all, a sensor bias or a collision, and is left to the failure detector). A lower
+  first contact is not judged: a grasp offset can put the part into the hole's mouth past the
+  rim, where it touches later and lower, as on a lowered fixture;
 - the phase passes ``t_c + contact_wait_s`` without a contact: the part is missing or the fixture
   is lower than demonstrated (``no_contact``). Off by default: a part that enters the hole
   without touching its rim reads the same, and an empty gripper cannot be told from it by force
@@ -118,10 +120,9 @@ class ContactWatch:
             return self.absent(phase_s)
         self.touched(z)
         dz = z - self.expected_z
-        if self.tolerance_m is None or abs(dz) <= self.tolerance_m or abs(dz) > FIXTURE_RANGE_M:
-            return None
-        side = "higher" if dz > 0 else "lower"
-        return ("fixture_displaced", f"first contact {1e3 * abs(dz):.1f} mm {side} than "
+        if self.tolerance_m is None or dz <= self.tolerance_m or dz > FIXTURE_RANGE_M:
+            return None  # lower: the part may be in the hole's mouth, not on a lower fixture
+        return ("fixture_displaced", f"first contact {1e3 * dz:.1f} mm higher than "
                 f"demonstrated ({phase_s:.1f} s into the replay; the demonstration touched at "
                 f"{self.phase_s:.1f} s): the fixture is displaced {1e3 * dz:+.1f} mm, or an "
                 "obstacle is in the way: retracting")  # fmt: skip
@@ -173,8 +174,8 @@ class ContactWatch:
         ``time`` (n,) is the DMP's clock (s; the execution's time in a run without stalls),
         ``z`` (n,) the tool's height (m), ``force_norm`` (n,) ``|F|`` (N). Before the first
         contact the score is the lateness ``(time - tau t_c) / (tau wait_s)`` (1 at the
-        deadline); at the first contact ``|z - expected| / contact_tolerance_m`` (``-inf``
-        beyond :data:`FIXTURE_RANGE_M`); after it ``-inf``. The state of the watch is untouched.
+        deadline); at the first contact ``(z - expected) / contact_tolerance_m`` where it is
+        higher than expected (``-inf`` lower, or beyond :data:`FIXTURE_RANGE_M`); after it ``-inf``. The state of the watch is untouched.
         """
         t = np.asarray(time, dtype=np.float64)
         out = np.full(t.shape[0], -np.inf)
@@ -185,8 +186,8 @@ class ContactWatch:
         if self.wait_s is not None:
             out[:c] = (t[:c] - self.tau * self.phase_s) / (self.tau * self.wait_s)
         if c < t.shape[0] and self.tolerance_m is not None:
-            dz = abs(float(np.asarray(z)[c]) - self.expected_z)
-            out[c] = dz / self.tolerance_m if dz <= FIXTURE_RANGE_M else -np.inf
+            dz = float(np.asarray(z)[c]) - self.expected_z
+            out[c] = dz / self.tolerance_m if 0.0 < dz <= FIXTURE_RANGE_M else -np.inf
         return out
 
     # ------------------------------------------------------------ the fused tick's slots
