@@ -157,9 +157,12 @@ def _failure_rows(m: dict[str, Any]) -> list[str]:
     n = a["n_demonstrations"]
     return ["", "### Failures without excess force", "",
             f"The scene's failures (`tadmp evaluate` section 9): demonstration 0's runs, by "
-            "default (named rightly, contact searches started) and without recovery or the "
-            "contact watch (ended `done` short of the depth; the detectors' AUC against the "
-            "nominal runs, and detected / median delay / median |F| at the flag). Over all "
+            "default (named rightly: aborted with the failure's reason, or, for an empty "
+            "gripper and a lowered fixture, which nothing touches, ended `done` saying that "
+            "nothing was touched; contact searches started) and without recovery or the "
+            "contact watch (ended `done` short of the depth, saying nothing; the detectors' AUC "
+            "against the nominal runs, and detected / median delay / median |F| at the flag, "
+            "the watch with its missing-contact rule on at 2 s, which is off by default). Over all "
             f"{n} demonstrations: {right['count']}/{right['of']} runs named rightly, "
             f"{searched['count']} searches started; AUC over every failure "
             f"{_mean(a, 'auc_failures_tadmp_watch', '.3f')} with the contact watch, "
