@@ -175,7 +175,8 @@ class ContactWatch:
         ``z`` (n,) the tool's height (m), ``force_norm`` (n,) ``|F|`` (N). Before the first
         contact the score is the lateness ``(time - tau t_c) / (tau wait_s)`` (1 at the
         deadline); at the first contact ``(z - expected) / contact_tolerance_m`` where it is
-        higher than expected (``-inf`` lower, or beyond :data:`FIXTURE_RANGE_M`); after it ``-inf``. The state of the watch is untouched.
+        higher than expected (``-inf`` lower, or beyond :data:`FIXTURE_RANGE_M`); after it
+        ``-inf``. The state of the watch is untouched.
         """
         t = np.asarray(time, dtype=np.float64)
         out = np.full(t.shape[0], -np.inf)
