@@ -117,8 +117,8 @@ def test_report_and_metrics_hold_every_section(quick):
     from tadmp.eval.plan import FAILURE_GRID
 
     f = metrics["failures"]
-    assert set(f["classes"]) == set(FAILURE_GRID["quick"]) == set(EXPECTED)
-    for name in ("no_peg", "fixture_low", "fixture_high", "blocked"):
+    assert set(f["classes"]) == set(FAILURE_GRID["quick"]) == set(EXPECTED) - {"fixture_low"}
+    for name in ("no_peg", "fixture_high", "blocked"):
         c = f["classes"][name]
         assert c["right_outcome"] == c["runs"] and c["search_started"] == 0
         assert set(f["confusion"][name]) <= set(EXPECTED[name])
@@ -132,9 +132,8 @@ def test_report_and_metrics_hold_every_section(quick):
     # without the watch the same quiet runs end done, short of the depth
     assert f["classes"]["no_peg"]["without_watch"]["done_short"] >= 1
     roc = f["detectors"]["roc"]
-    for quiet in ("no_peg", "fixture_low"):
-        assert roc[WATCH_DETECTOR]["by_cause"][quiet]["auc"] == 1.0
-        assert f["detectors"]["delay"]["force"]["by_cause"][quiet]["detected"] == 0
+    assert roc[WATCH_DETECTOR]["by_cause"]["no_peg"]["auc"] == 1.0
+    assert f["detectors"]["delay"]["force"]["by_cause"]["no_peg"]["detected"] == 0
     assert f["diagnosis_accuracy"] == 1.0
     # the sensed stage changes once per boundary; the classifier per sample, many times
     sc = metrics["classification"]["stage_changes"]

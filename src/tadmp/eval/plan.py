@@ -71,12 +71,12 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
 FAILURE_GRID: dict[str, dict[str, tuple[float, ...]]] = {
     "full": {"no_peg": (0.0,), "blocked": (10.0, 15.0, 20.0), "fixture_high": (3.0, 5.0, 10.0),
              "fixture_low": (3.0, 5.0, 10.0), "tilt": (1.0, 3.0, 5.0)},
-    "quick": {"no_peg": (0.0,), "blocked": (15.0,), "fixture_high": (5.0,),
-              "fixture_low": (8.0,), "tilt": (3.0,)},
+    "quick": {"no_peg": (0.0,), "blocked": (15.0,), "fixture_high": (5.0,), "tilt": (3.0,)},
 }  # fmt: skip
 """The scene's failures (:data:`tadmp.sim.case.SCENE_FAILURES`) and their sizes: debris depth
 below the hole's top (mm), the fixture's height change (mm), the grasp's pitch (deg); an empty
-gripper has none."""
+gripper has none. ``--quick`` leaves out the lowered fixture, whose runs touch nothing, as an
+empty gripper's (within the quick run's 90 s)."""
 
 WATCH_OFF = (("contact_tolerance_m", None), ("contact_wait_s", None), ("jam_depth_m", None))
 """The executor's settings that turn the contact watch off: a run the detectors judge offline
