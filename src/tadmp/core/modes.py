@@ -88,9 +88,10 @@ TRANSITIONS: tuple[Transition, ...] = (
                "displaced or an obstacle is in the way; no contact search starts",
                retract=True),
     Transition("no_contact", frozenset({_D}), _A,
-               "no contact contact_wait_s after the phase passed the demonstrated contact: the "
-               "part is missing or the fixture is lower than demonstrated; no contact search "
-               "starts", retract=True),
+               "the detector flags a failure before any contact, or (contact_wait_s set) no "
+               "contact that long after the phase passed the demonstrated contact: the part is "
+               "missing or the fixture is lower than demonstrated; no contact search starts",
+               retract=True),
     Transition("free_space_failure", frozenset({_D}), _A,
                "the detector flags a failure while the replay is in the demonstration's first "
                "stage (free flight), recovery on: a biased sensor or a collision, not a jam; no "
