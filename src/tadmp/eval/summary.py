@@ -80,7 +80,7 @@ def paper_summary(m: dict[str, Any]) -> list[dict[str, Any]]:
                 "quantity": f"failures without excess force, {n} demonstrations", "paper": "-",
                 "ours": f"{right['count']}/{right['of']} runs named rightly, "
                         f"{searched['count']} contact searches started; AUC (mean) "
-                        f"{aucs[WATCH_DETECTOR]['mean']:.3f} with the contact watch, "
+                        f"{aucs[WATCH_DETECTOR]['mean']:.3f} with the contact watch (its missing-contact rule on), "
                         f"{aucs[TADMP_DETECTOR]['mean']:.3f} without it, "
                         f"{aucs['force']['mean']:.3f} for a force threshold",
                 "how": "the scene failures of section 9 (empty gripper, blocked hole, fixture "
