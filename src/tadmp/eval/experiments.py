@@ -28,10 +28,7 @@ from tadmp.data.demonstration import Demonstration
 from tadmp.errors import ConfigError
 from tadmp.eval.baselines import PHASED, fit_baselines
 from tadmp.eval.calibration import CALIBRATED, calibrated, calibration_alpha
-from tadmp.eval.detection import (
-    compare,
-    variant_metrics,
-)
+from tadmp.eval.detection import Detector, compare, variant_metrics
 from tadmp.eval.detectors import fit_detectors, run_of
 from tadmp.eval.failures import failure_section
 from tadmp.eval.names import DETECTORS, LABELS, TADMP_DETECTOR, WATCH_DETECTOR
@@ -149,7 +146,9 @@ def _goals(model: TaskModel, out: Path, specs, results, nominal_acc: float) -> d
     }
 
 
-def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results) -> dict[str, Any]:
+def _detection(
+    model: TaskModel, demo: Demonstration, detectors: list[Detector], out: Path, specs, results
+) -> dict[str, Any]:
     """Offline on the logged force and predicted stage: nominal runs (false alarms) and
     no-recovery misaligned runs (detections), for several detector settings."""
     labels = demo.require_labels()
@@ -200,21 +199,21 @@ def _detection(model: TaskModel, demo: Demonstration, out: Path, specs, results)
     yaw_jams = [a for s, r in _by(results, specs, "rotational", "norecovery")
                 if s.case.yaw_deg != 0.0 and not r["summary"]["success"]
                 for a in [load_arrays(out, s)]]  # fmt: skip
-    res.update(_baselines(model, demo, nominal, {"lateral offset": [a for _s, a in jams],
-                                                 "grasp yaw": yaw_jams}, jam_onset))  # fmt: skip
+    res.update(_baselines(model, detectors, nominal, {"lateral offset": [a for _s, a in jams],
+                                                      "grasp yaw": yaw_jams}, jam_onset))  # fmt: skip
     return res
 
 
 def _baselines(
     model: TaskModel,
-    demo: Demonstration,
+    detectors: list[Detector],
     nominal: list[dict[str, np.ndarray]],
     failures: dict[str, list[dict[str, np.ndarray]]],
     onset_s: float,
 ) -> dict[str, Any]:
-    """ROC, delays and false alarms of the detectors of :func:`_detectors` on the logged runs."""
+    """ROC, delays and false alarms of ``detectors`` (:func:`fit_detectors`) on the logged runs."""
     run = run_of(model)
-    return compare(fit_detectors(model, demo), [run(a, None) for a in nominal],
+    return compare(detectors, [run(a, None) for a in nominal],
                    {c: [run(a, onset_s) for a in rs] for c, rs in failures.items()})  # fmt: skip
 
 
@@ -352,12 +351,13 @@ def _analyse_demo(
     metrics["intervals"] = _intervals(model, trials_dir, specs, results)
     qda_mean = metrics["classification"]["accuracy"][PHASED]["mean"]
     metrics["goals"] = _goals(model, trials_dir, specs, results, qda_mean)
-    metrics["detection"] = _detection(model, demo, trials_dir, specs, results)
+    detectors = fit_detectors(model, demo)  # once: section 5's comparison and section 9's
+    metrics["detection"] = _detection(model, demo, detectors, trials_dir, specs, results)
     metrics["recovery"] = _recovery(specs, results)
     metrics["rotational"] = _rotational(specs, results)
     nominal = [run_of(model)(load_arrays(trials_dir, s), None)
                for s, _r in _by(results, specs, "classification")]  # fmt: skip
-    metrics["failures"] = failure_section(model, fit_detectors(model, demo), nominal, specs, results,
+    metrics["failures"] = failure_section(model, detectors, nominal, specs, results,
                                           trials_dir, run_of(model))  # fmt: skip
     return metrics
 

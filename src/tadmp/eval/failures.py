@@ -78,7 +78,7 @@ def onset_s(
 def _failure(spec: TrialSpec) -> str:
     name = spec.case.failure
     if name is None:
-        raise ValueError(f"trial {spec.key} has no scene failure")
+        raise DataError(f"trial {spec.key} has no scene failure")
     return name
 
 

@@ -99,12 +99,14 @@ class ContactWatch:
         self.tau = float(tau)
         self.deadline = math.inf if wait_s is None else tau * (self.phase_s + wait_s)
         """The phase time (execution seconds, the DMP's clock) by which the contact must come."""
-        self.watching = self.enabled and (tolerance_m is not None or wait_s is not None)
+        self.watching = False
         """Still waiting for the first contact."""
         self.contact_z: float | None = None
         """The tool's height at the first contact (m), once it came."""
+        self.reset()
 
     def reset(self) -> None:
+        """A new execution: waiting for its first contact (when there is a rule to judge it)."""
         self.watching = self.enabled and (self.tolerance_m is not None or self.wait_s is not None)
         self.contact_z = None
 

@@ -415,6 +415,7 @@ class Executor:
         if obs.orientation is not None:
             self.orientation.begin(t, obs.orientation)
         self.perception.reset()
+        self.contact.reset()
         self._t_prev = self._t_good = t
         self.supervisor.begin(t, self.goal, self.workspace)
 
