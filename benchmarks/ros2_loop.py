@@ -36,6 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tadmp._files import atomic_write
+
 DOMAIN = os.environ.get("TADMP_BENCH_DOMAIN", str(150 + os.getpid() % 50))  # --bare: the parent's
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_DOMAIN_ID"] = DOMAIN
@@ -240,7 +242,8 @@ def main() -> None:
     text = json.dumps(res, indent=2)
     print(text)
     if args.out:
-        args.out.write_text(text + "\n")
+        with atomic_write(args.out, "w") as fh:
+            fh.write(text + "\n")
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from tadmp import TaskModel
+from tadmp._files import atomic_write
 from tadmp.eval.trials import TrialSpec, run_all, trial
 from tadmp.sim.case import SCENE_FAILURES
 from tadmp.sim.faults import FAULT_KINDS
@@ -127,7 +128,8 @@ def main() -> int:
     }
     text = json.dumps(report, indent=2)
     print(text)
-    (args.out / "soak.json").write_text(text + "\n")
+    with atomic_write(args.out / "soak.json", "w") as fh:
+        fh.write(text + "\n")
     return 0 if not errors and not bad and len(results) == len(todo) else 1
 
 

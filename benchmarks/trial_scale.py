@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from tadmp import TaskModel
+from tadmp._files import atomic_write
 from tadmp.eval.cluster import LOCAL, RayPool
 from tadmp.eval.experiments import build_specs
 from tadmp.eval.trials import compute_trial, run_all
@@ -99,7 +100,8 @@ def main() -> None:
         print(f"10,000 trials on {cores:>3} cores: {r['local_or_ideal_s'] / 60:.1f} min of "
               "trials" + (f", {r['ray_s'] / 60:.1f} min on Ray" if "ray_s" in r else ""))
     if args.out:
-        args.out.write_text(json.dumps(out, indent=1))
+        with atomic_write(args.out, "w") as fh:
+            fh.write(json.dumps(out, indent=1) + "\n")
 
 
 if __name__ == "__main__":

@@ -254,7 +254,102 @@ def _hiro_calibration_page() -> str:
     return "\n".join(L)
 
 
+def _calibration_sim_page() -> str:
+    from tadmp.eval.markdown import table
+
+    h = _json("calibration_sim.json")
+    demos, n = h["demos"], h["n_per_demo"]
+
+    def pct(lo_hi: list[float]) -> str:
+        return f"{100 * lo_hi[0]:.1f}-{100 * lo_hi[1]:.1f} %"
+
+    u, u0 = h["uncalibrated"], h["uncalibrated_without_margin"]
+    L = [f"From `python benchmarks/calibration_sim.py`: {demos} demonstrations, {n} nominal "
+         f"executions each without recovery (exchangeable: independent draws of grasp offset, "
+         f"friction, sensor noise and seed) and {h['jams_per_demo']} jamming ones (grasp offsets "
+         f"of 2-8 mm). Uncalibrated, tadmp's default detector flags {u['false_alarms']}/{u['n']} "
+         f"nominal runs (Clopper-Pearson 95 % {pct(u['ci95'])}), and {u0['false_alarms']}/{u0['n']} "
+         "without its force margin.", "",
+         "**The stated rate.** Scales calibrated on `n` runs, each tested on as many other runs "
+         "(disjoint blocks, so the pooled count is binomial), and the mean over 5000 random "
+         "splits; split conformal promises at most `1/(n+1)` in expectation (the rank "
+         "`ceil((n+1)(1-alpha))`), and the product's rule (never below 1) at most that:", ""]  # fmt: skip
+    rows = []
+    for c in h["alpha_checks"]:
+        p = c["pooled"]
+        for rule, label in (("bare", "conformal quantile"), ("floor_1", "never below 1 (tadmp)")):
+            r = p[rule]
+            rows.append([p["n_cal"], f"{p['alpha']:g}", label,
+                         f"{r['false_alarms']}/{p['n_test']} ({pct(r['ci95'])})",
+                         f"{100 * r['expected_rate_random_splits']:.1f} %"])  # fmt: skip
+    L += table(["n", "alpha", "scale", "test runs flagged (95 %)", "random splits, mean"], rows)
+    L += ["", "**What a zero rate costs.** Every threshold scaled by `c`: the nominal runs flagged "
+          "(of each demonstration's) and the jams' median delay after the demonstrated "
+          "insertion's start; the largest nominal score is the smallest scale with none:", ""]  # fmt: skip
+    rows = []
+    scales = [t["scale"] for t in h["per_demo"][0]["tradeoff"] if t["scale"] in (1.0, 2.0, 5.0, 10.0, 30.0)]
+    for d in h["per_demo"]:
+        top = max(d["scores"])
+        pick = [t for t in d["tradeoff"] if t["scale"] in scales or abs(t["scale"] - top * 1.0001) < 1e-9]
+        for t in pick:
+            rows.append([d["seed"], f"{t['scale']:.3g}", f"{t['nominal_flagged']}/{d['n_nominal']}",
+                         f"{t['flagged']}/{t['of']}", f"{t['median_delay_s']:.2f}"])  # fmt: skip
+    L += table(["demonstration", "scale", "nominal runs flagged", "jams flagged",
+                "median delay [s]"], rows)  # fmt: skip
+    peaks = [r["peak_force_n"] for d in h["per_demo"] for r in d["over_1"]]
+    over = [r["over_margin_s"] for d in h["per_demo"] for r in d["over_1"]]
+    reach = [v for d in h["per_demo"] for v in d["jam_time_margin_to_peak_s"]]
+    L += ["", f"**Why.** The nominal runs that score over 1 are successes whose peg stuck on the "
+          f"hole's rim before it slid in: they pushed up to {max(peaks):.1f} N and stayed over the "
+          f"force margin for up to {max(over):.2f} s, and then went in. A jam presses the same "
+          f"way; from the margin it takes {min(reach):.2f}-{max(reach):.2f} s to reach the stuck "
+          "successes' largest force. A detector of the force alone (a force threshold included) that "
+          "raises no false alarm on those successes flags a jam that much later."]  # fmt: skip
+    return "\n".join(L)
+
+
+def _calibration_sim_headline() -> str:
+    h = _json("calibration_sim.json")
+    u = h["uncalibrated"]
+    lo, hi = (100 * v for v in u["ci95"])
+    return (f"The evaluation's nominal runs are 20 cases repeated in each demonstration. Over "
+            f"{u['n']} independent nominal runs ({h['demos']} demonstrations, "
+            f"`python benchmarks/calibration_sim.py`) tadmp's default detector flags "
+            f"{u['false_alarms']} ({lo:.0f}-{hi:.0f} %): successes whose peg stuck on the rim "
+            "before it slid in, which look like a jam for about a second; see the "
+            "[limitations](docs/limitations.md).")  # fmt: skip
+
+
+def _arm_grasp_page() -> str:
+    from tadmp.eval.markdown import table
+
+    h = _json("arm_grasp.json")
+    L = ["From `python benchmarks/arm_grasp.py` (in the arm environment): the peg held at the "
+         "start pose, pushed at its tip by each force for 0.3 s in turn; its tilt in the fingers "
+         "and how far its centre moved in them (dropped: it fell out or turned over 30 deg).",
+         ""]  # fmt: skip
+    rows = []
+    for robot, rec in h["robots"].items():
+        for case, pushes in rec["pushes"].items():
+            cells = [f"{r['tilt_deg']:.2f} deg, {r['shift_mm']:.2f} mm"
+                     + (" (dropped)" if r["dropped"] else "") for r in pushes]  # fmt: skip
+            cells += ["-"] * (len(h["forces_n"]) - len(cells))
+            rows.append([robot, case, *cells])
+    L += table(["arm", "contact, push", *[f"{f:g} N" for f in h["forces_n"]]], rows)
+    L += ["", "The stiffness at the TCP that the scene identifies (a +-3 N probe per axis), beside "
+          "what robosuite's OSC gains predict (`kp` times the operational-space inertia at the "
+          "grip site):", ""]  # fmt: skip
+    rows = [[robot, ", ".join(f"{v:.0f}" for v in rec["identified_stiffness_n_per_m"]),
+             ", ".join(f"{v:.0f}" for v in rec["osc_prediction_n_per_m"])]
+            for robot, rec in h["robots"].items()]  # fmt: skip
+    L += table(["arm", "identified x, y, z [N/m]", "kp x inertia [N/m]"], rows)
+    return "\n".join(L)
+
+
 PARTS: dict[str, Callable[[], str]] = {
+    "arm-grasp": _arm_grasp_page,
+    "calibration-sim-headline": _calibration_sim_headline,
+    "results-calibration-sim": _calibration_sim_page,
     "results-hiro-calibration": _hiro_calibration_page,
     "demo-table": _demo_table,
     "headline": _headline,

@@ -268,6 +268,9 @@ class ExecutorConfig(_Kwargs):
 class SimConfig(_Kwargs):
     """The simulated set-up (MuJoCo)."""
 
+    robot: str = setting("scene", "the simulated robot: tadmp's own floating wrist (scene), or a "
+                                  "robosuite arm under robosuite's controller (the arm extra, "
+                                  "docs/arms.md)", choices=("scene", "panda", "ur5e"))  # fmt: skip
     friction: float = setting(0.3, "sliding friction of peg and fixture", positive=True)
     noise_n: float = setting(0.05, "force sensor noise (std)", unit="N")
     torque_noise_nm: float = setting(0.003, "torque sensor noise (std)", unit="N m")

@@ -51,6 +51,17 @@ def test_a_failure_in_free_space_holds_without_a_search(model):
     assert "free space" in sup.status.message and sup.status.recovery_attempts == 0
 
 
+def test_free_space_ends_where_the_second_stage_starts(model):
+    """The rule is the demonstration's first stage: up to, not at, the second stage's start."""
+    start = float(model.stage_starts[1])
+    for phase, free in ((start - 1e-3, True), (start, False)):
+        ex, sup = _started(model)
+        _into_contact(ex, phase)
+        assert ex.motion.phase_s == phase
+        sup.act(1e-3, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+        assert (sup.status.abort_reason == "free_space_failure") is free, phase
+
+
 def test_a_failure_in_contact_starts_the_models_search_or_the_rotational_with_a_torque(model):
     for torque, strategy in ((None, "spiral"), (np.zeros(3), "rotational")):
         ex, sup = _started(model)
@@ -220,6 +231,9 @@ def test_a_stall_holds_until_its_limit_then_times_out(model):
     assert sup.stalled(1.0, 0.6, 0.5, "force")
     assert sup.status.abort_reason == "sensor_timeout"
     assert sup.status.message == "no force for 600 ms (limit 500 ms to resume): holding position"
+    _, sup = _started(model)
+    assert sup.stalled(1.0, 2.5, 2.0, "pose")  # milliseconds, not a near multiple
+    assert sup.status.message == "no pose for 2500 ms (limit 2000 ms to resume): holding position"
 
 
 def test_each_resumption_counts_and_says_its_gap_and_limit(model):
@@ -231,6 +245,10 @@ def test_each_resumption_counts_and_says_its_gap_and_limit(model):
         ex.log.events[-1].message == "resumed after a 150 ms gap in the sensor data (limit 500 ms)"
     )
     assert sup.status.message == ex.log.events[-1].message
+    sup.resumed(4.0, gap=1.5, lost=1.4, resume_timeout_s=2.0)
+    assert ex.log.events[-1].message == (
+        "resumed after a 1500 ms gap in the sensor data (limit 2000 ms)"
+    )
 
 
 # ------------------------------------------------------------------ the contact watch's rows
@@ -310,3 +328,22 @@ def test_going_back_a_sensed_stage_is_an_event_that_keeps_the_message(model):
     sup.act(1e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(stage=2), None)
     sup.act(2e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(stage=1), None)
     assert not [e for e in ex.log.events if e.kind == "stage_back"]
+
+
+def test_without_recovery_the_first_failure_is_said_once_with_its_time_into_the_execution(model):
+    from tadmp import Observation
+
+    ex = Executor(model, fast=False, recovery=False)
+    ex.step(Observation(100.0, model.dmp.start_, np.zeros(3), np.zeros(3)))  # started at 100 s
+    sup = ex.supervisor
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    n = len(ex.log.events)
+    for t in (102.5, 102.6, 103.0):
+        sup.act(t, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    assert sup.mode == "replay"  # recovery off: the DMP goes on
+    said = ex.log.events[n:]
+    assert [e.kind for e in said] == ["failure"]
+    assert said[0].message == (
+        f"contact failure detected 2.5 s into the execution during {model.stage_names[1]} "
+        "(force distance 50.0 > threshold 10.0); recovery is off, continuing the DMP"
+    )

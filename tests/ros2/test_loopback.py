@@ -267,7 +267,11 @@ def test_a_raw_sensor_in_a_rotated_frame_with_bias_and_tool_weight(loop, offset,
         said = [s["message"] for s in listener.status]
         assert any("spiral" in m for m in said), said[-5:]
         assert final["stalls"] >= 1
-        assert any(m.startswith("resumed after a 1") for m in said), said
+        # the 150 ms of the robot's time without messages, measured on the node's clock: a
+        # simulated robot that ran late catches up by publishing faster, so the gap the node sees
+        # can be shorter (a CI run saw 90 ms); it must be past the 20 ms sensor timeout
+        gaps = [int(m.split()[3]) for m in said if m.startswith("resumed after a ")]
+        assert gaps and max(gaps) > 20, said[-5:]
     else:
         assert final["command_mode"] == "twist"
         assert listener.modes()[-2:] == ["replay", "done"]
@@ -293,11 +297,11 @@ def test_a_yawed_grasp_is_recovered_over_ros2_from_the_raw_sensors_torque(loop):
     # the peg went in turned within what the clearance allows (about 3.5 deg for 33 mm in 35 mm,
     # 3.7 with the rounding of the wrist's measured yaw): the wrist's own yaw, measured
     assert state["inserted"] and abs(6.0 + state["wrist_yaw_deg"]) < 3.7
-    # the yaw the search commanded when the peg dropped: towards the grasp's; the wrist hangs on
-    # compliant hinges, so the seating peg's contact torque turns it on past the command (over
-    # ROS 2 the moment of the drop varies with the messages' timing: once in eight runs the
-    # command was 3.74 deg short of the grasp's 6 deg, and the peg went in)
-    assert -6.5 < final["recovery_yaw_deg"] < 0.0 and abs(6.0 + final["recovery_yaw_deg"]) < 4.2
+    # the yaw the search commanded when the peg dropped: towards the grasp's, within the
+    # clearance of it on either side. Over ROS 2 the moment of the drop varies with the messages'
+    # timing: once in eight runs the command was 3.74 deg short of the grasp's 6 deg, and once
+    # (a CI run) 0.56 deg past it; the peg went in both times
+    assert final["recovery_yaw_deg"] < 0.0 and abs(6.0 + final["recovery_yaw_deg"]) < 4.2
     said = [s["message"] for s in listener.status]
     assert any("rotational search found the hole at yaw" in m for m in said), said[-5:]
 

@@ -201,7 +201,12 @@ def cmd_sim_demo(args: argparse.Namespace) -> int:
     from tadmp.data.labels import write_labels
     from tadmp.sim.teleop import teleop_demonstration
 
-    demo = teleop_demonstration(args.seed)
+    if args.robot == "scene":
+        demo = teleop_demonstration(args.seed)
+    else:
+        from tadmp.sim.arm import arm_demonstration
+
+        demo = arm_demonstration(args.robot, args.seed)
     save_demonstration(demo, args.out)
     if args.labels_out:
         write_labels(demo.stage_intervals(), args.labels_out)
@@ -213,8 +218,9 @@ def cmd_sim_demo(args: argparse.Namespace) -> int:
         "duration_s": demo.duration,
         "stages": [{"stage": iv.name, "start_s": iv.start, "end_s": iv.end} for iv in ivs],
     }
-    lines = [f"simulated teleoperated demonstration (seed {args.seed}): {demo.duration:.1f} s, "
-             f"{demo.n_samples} samples at 1 kHz"]  # fmt: skip
+    where = "" if args.robot == "scene" else f" on the {args.robot}"
+    lines = [f"simulated teleoperated demonstration{where} (seed {args.seed}): "
+             f"{demo.duration:.1f} s, {demo.n_samples} samples at 1 kHz"]  # fmt: skip
     lines += [f"  {iv.name:<12} {iv.start:7.2f} .. {iv.end:7.2f} s" for iv in ivs]
     lines.append(f"written to {args.out}" + (f" and {args.labels_out}" if args.labels_out else ""))
     emit(args, record, lines)
@@ -250,7 +256,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         executor_settings=tuple(online.items()),
         fault=args.fault,
     )
-    run = run_case(model, case)
+    run = run_case(model, case, robot=args.robot)
     s = run.summary
     if args.out:
         from tadmp.eval.figures import run_figures

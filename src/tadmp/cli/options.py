@@ -229,11 +229,15 @@ SCENE_FAILURE_SETTINGS = ("fixture_dz_mm", "debris_mm", "peg", "roll_deg", "pitc
 
 
 def add_scene_options(
-    p: argparse.ArgumentParser, *, with_defaults: bool, failures: bool = False
+    p: argparse.ArgumentParser,
+    *,
+    with_defaults: bool,
+    failures: bool = False,
+    robot: bool = False,
 ) -> None:
     """The simulated set-up's options of ``run --sim`` and ``ros2 sim``, with ``failures`` the
-    scene's failures too. Without defaults they stay None when not given, so that the node's
-    parameters (``--ros-args -p``) still apply."""
+    scene's failures too and with ``robot`` the choice of simulated robot. Without defaults they
+    stay None when not given, so that the node's parameters (``--ros-args -p``) still apply."""
 
     def default(value: float) -> float | None:
         return value if with_defaults else None
@@ -248,6 +252,8 @@ def add_scene_options(
     p.add_argument("--goal-mm", type=mm_vector, dest="goal",  # metres once parsed
                    help="goal X,Y,Z in mm; the fixture follows (default: the model's goal)")  # fmt: skip
     add_settings(p, SIM, ("friction", "noise_n", "seed"), with_defaults=with_defaults)
+    if robot:
+        add_settings(p, SIM, ("robot",), with_defaults=with_defaults)
     if failures:
         add_settings(p, SIM, SCENE_FAILURE_SETTINGS, with_defaults=with_defaults)
 

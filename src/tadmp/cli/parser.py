@@ -184,6 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--labels-out", type=Path, help="also write the stage labels as YAML")
     p.add_argument("--seed", type=int, default=0, help="varies aim, timing, tremor (default 0)")
+    add_settings(p, SIM, ("robot",))
     p.set_defaults(func=cmd_sim_demo)
 
     p = sub.add_parser(
@@ -196,7 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("model", type=Path, help="model file from 'tadmp train'")
     p.add_argument("--sim", action="store_true", help="run in the MuJoCo simulator")
-    add_scene_options(p, with_defaults=True, failures=True)
+    add_scene_options(p, with_defaults=True, failures=True, robot=True)
     online = p.add_argument_group(
         "executor settings", "every setting of tadmp.ExecutorConfig (docs/configuration.md)"
     )

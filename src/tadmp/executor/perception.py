@@ -140,12 +140,11 @@ class Perception:
         out = []
         for block in self.extra:
             if block == "torque":
-                out.append(np.asarray(obs.torque, dtype=np.float64))
+                out.append(np.asarray(obs.torque))  # joined to the float features: no dtype
             elif block == "orientation":
-                out.append(orientation_error(np.asarray(obs.orientation, dtype=np.float64),
-                                             self._q_goal))  # fmt: skip
+                out.append(orientation_error(np.asarray(obs.orientation), self._q_goal))
             else:
-                out.append(np.asarray(obs.angular_velocity, dtype=np.float64))
+                out.append(np.asarray(obs.angular_velocity))
         return out
 
     # ------------------------------------------------------------ the fused tick's slots

@@ -92,7 +92,7 @@ class Supervisor:
         self.grace_until = -math.inf
         """Failures before this time (s) are not acted on (after a search found the hole)."""
         self._failure_stage = 0
-        self._failure_count = 0
+        self._failure_said = False  # with recovery off, the first failure's event
 
     # ------------------------------------------------------------------ the mode machine
     @property
@@ -200,12 +200,12 @@ class Supervisor:
                 f"{self._names[k]} (force distance {percept.distance:.1f} > threshold "
                 f"{percept.threshold:.1f})")  # fmt: skip
         if not self._recover:
-            if self._failure_count == 0:
+            if not self._failure_said:
                 self.event(t, "failure", what + "; recovery is off, continuing the DMP")
-            self._failure_count += 1
+                self._failure_said = True
             return
         phase_s = self._motion.phase_s
-        free_until = float(self._stage_starts[1]) if len(self._names) > 1 else 0.0
+        free_until = float(self._stage_starts[1])  # a model has two stages or more
         if phase_s < free_until:  # nothing was touched here, whatever a biased force says
             self.go(t, "free_space_failure",
                     what + f": the demonstration was still in free space ({self._names[0]}, "

@@ -18,7 +18,7 @@ from tadmp.sim.faults import parse_fault
 from tadmp.sim.robot import SimRobot, SimRun
 from tadmp.sim.scene import SceneParams
 
-__all__ = ["SCENE_FAILURES", "SimCase", "run_case"]
+__all__ = ["SCENE_FAILURES", "SimCase", "arm_env", "run_case"]
 
 SCENE_FAILURES = ("no_peg", "blocked", "fixture_high", "fixture_low", "tilt")
 """Failures of the scene rather than of the grasp's position: an empty gripper, a hole blocked
@@ -115,20 +115,27 @@ def run_case(
     *,
     start: FloatArray | None = None,
     scene: SceneParams | None = None,
+    robot: str = SIM.robot,
     progress: Callable[[float], None] | None = None,
 ) -> SimRun:
     """Run ``model`` in the simulator under ``case``; the fixture follows the case's goal.
 
     ``start`` defaults to the DMP's demonstrated start (the same home pose for any goal).
+    ``robot``: ``scene`` (tadmp's own) or a robosuite arm (:data:`tadmp.sim.arm_scene.ARMS`),
+    ``SimConfig.robot``'s choices; the grasp tilt is not simulated on an arm (the fingers set the
+    grasp).
     """
-    base = scene or SceneParams()
-    goal = tuple(model.goal) if case.goal is None else case.goal
-    sc = base.with_(goal=tuple(float(v) for v in goal), grasp_offset=case.grasp_offset,
-                    grasp_yaw=math.radians(case.yaw_deg), friction=case.friction,
-                    fixture_dz=case.fixture_dz_m, debris_depth=case.debris_m,
-                    peg_present=case.peg,
-                    grasp_tilt=(math.radians(case.roll_deg), math.radians(case.pitch_deg)))  # fmt: skip
-    env = PegInHoleEnv(sc, SensorParams(noise_n=case.noise_n), seed=case.seed)
+    goal = tuple(float(v) for v in (model.goal if case.goal is None else case.goal))
+    env: Any
+    if robot != "scene":
+        env = arm_env(robot, case, goal)
+    else:
+        sc = (scene or SceneParams()).with_(
+            goal=goal, grasp_offset=case.grasp_offset, grasp_yaw=math.radians(case.yaw_deg),
+            friction=case.friction, fixture_dz=case.fixture_dz_m, debris_depth=case.debris_m,
+            peg_present=case.peg,
+            grasp_tilt=(math.radians(case.roll_deg), math.radians(case.pitch_deg)))  # fmt: skip
+        env = PegInHoleEnv(sc, SensorParams(noise_n=case.noise_n), seed=case.seed)
     fault = None if case.fault is None else parse_fault(case.fault)
     p0 = model.dmp.start_ if start is None else np.asarray(start, dtype=np.float64)
     workspace = None
@@ -158,3 +165,23 @@ def run_case(
         "scene_failure": case.failure,
     }
     return run
+
+
+def arm_env(robot: str, case: SimCase, goal: Sequence[float]) -> Any:
+    """The robosuite arm ``robot``'s scene under ``case``, its fixture under ``goal`` (3,) (m):
+    the hole's centre at the goal's x and y, the fixture's height such that full insertion puts
+    the TCP at its z."""
+    from tadmp.errors import ConfigError
+    from tadmp.sim.arm import ArmPegInHoleEnv
+    from tadmp.sim.arm_scene import TABLE_TOP, ArmScene
+
+    if case.roll_deg or case.pitch_deg:
+        raise ConfigError("a tilted grasp is not simulated on an arm: the fingers set the grasp")
+    base = ArmScene(robot=robot)
+    height = float(goal[2]) + base.insertion_depth - TABLE_TOP
+    scene = base.with_(hole_xy=(float(goal[0]), float(goal[1])), fixture_height=height,
+                       grasp_offset=case.grasp_offset, grasp_yaw=math.radians(case.yaw_deg),
+                       friction=case.friction, fixture_dz=case.fixture_dz_m,
+                       debris_depth=case.debris_m, peg_present=case.peg,
+                       noise_n=case.noise_n)  # fmt: skip
+    return ArmPegInHoleEnv(scene, seed=case.seed)

@@ -190,6 +190,11 @@ class PegInHoleEnv:
         self._stage = 0
         return self.observe()
 
+    @property
+    def stiffness(self) -> FloatArray:
+        """The impedance controller's translational stiffness (3,) (N/m)."""
+        return np.array(self.scene.stiffness, dtype=np.float64)
+
     def _raw_force(self) -> FloatArray:
         """The sensor's force, rotated from the flange frame into the world (N)."""
         return self._R @ self._sensor

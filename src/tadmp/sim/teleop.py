@@ -12,17 +12,39 @@ Timing and aim vary with the seed; about 17 s approach, 16 s alignment and 5 s i
 from __future__ import annotations
 
 import math
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from tadmp.data.demonstration import Demonstration
-from tadmp.sim.env import STAGES, PegInHoleEnv, SensorParams
+from tadmp.sim.env import STAGES, GroundTruth, PegInHoleEnv, SensorParams
 from tadmp.sim.scene import SceneParams
+from tadmp.types import Observation
 
-__all__ = ["teleop_demonstration"]
+__all__ = ["TeleopEnv", "demonstrate", "teleop_demonstration"]
 
 FloatArray = NDArray[np.float64]
+
+
+class TeleopEnv(Protocol):
+    """What the teleoperator needs of a simulated set-up: its scene's goal (3,) (m), hole top
+    ``z_top`` (m) and ``clearance`` (m), the controller's translational ``stiffness`` (3,)
+    (N/m), the clock ``t`` and its step ``control_dt`` (s), and ``reset``, ``step`` and
+    ``ground_truth``."""
+
+    scene: Any
+    t: float
+    control_dt: float
+
+    @property
+    def stiffness(self) -> FloatArray: ...
+
+    def reset(self, start: FloatArray) -> Observation: ...
+
+    def step(self, setpoint: FloatArray, orientation: FloatArray | None = None) -> Observation: ...
+
+    def ground_truth(self) -> GroundTruth: ...
 
 
 def _minjerk(u: float) -> float:
@@ -55,7 +77,8 @@ def teleop_demonstration(
     *,
     record_wrench_and_pose: bool = False,
 ) -> Demonstration:
-    """Record one simulated teleoperated demonstration at 1 kHz, labelled by ground truth.
+    """Record one simulated teleoperated demonstration in tadmp's own scene at 1 kHz, labelled
+    by ground truth.
 
     Parameters
     ----------
@@ -68,10 +91,32 @@ def teleop_demonstration(
         recording then has ``torque`` and ``orientation``, as a real 6-DoF one).
     """
     rng = np.random.default_rng(seed)
-    scene = scene or SceneParams()
-    env = PegInHoleEnv(scene, sensor, seed=rng)
+    env = PegInHoleEnv(scene or SceneParams(), sensor, seed=rng)
+    return demonstrate(env, rng, max_time, record_wrench_and_pose=record_wrench_and_pose,
+                       source=f"simulated teleoperation (seed {seed})")  # fmt: skip
+
+
+def demonstrate(
+    env: TeleopEnv,
+    rng: np.random.Generator,
+    max_time: float = 60.0,
+    *,
+    record_wrench_and_pose: bool = False,
+    source: str = "simulated teleoperation",
+    aim_feedback_s: float | None = None,
+) -> Demonstration:
+    """The teleoperator's demonstration in any simulated set-up ``env`` (tadmp's scene or an
+    arm's, :mod:`tadmp.sim.arm`): the script of the module docstring, drawn from ``rng``, on
+    the set-up's goal, hole and stiffness, labelled by its ground truth.
+
+    ``aim_feedback_s``: during the search the operator watches where the tool is and keeps
+    moving the setpoint until the tool reaches the aim, with this time constant (s): on an arm
+    whose lateral stiffness is lower than its press makes friction, the tool lags the setpoint
+    by millimetres, and an operator who only moved the setpoint would stop short of the hole.
+    ``None``: the setpoint alone (tadmp's scene, whose stiffness keeps the lag under the
+    clearance)."""
+    scene = env.scene
     goal = np.array(scene.goal, dtype=np.float64)
-    kz = scene.stiffness[2]
     ang = rng.uniform(0, 2 * math.pi)
     home = goal + np.array([0.08 * math.cos(ang), 0.05 * math.sin(ang), rng.uniform(0.10, 0.13)])
     aim_dir = rng.uniform(0, 2 * math.pi)
@@ -88,6 +133,7 @@ def teleop_demonstration(
     tremor = _Tremor(rng)
 
     obs = env.reset(home)
+    kz = float(env.stiffness[2])  # an arm's is its controller's at the start pose
     rows_t, rows_p, rows_v, rows_f, labels = [], [], [], [], []
     rows_q: list[FloatArray | None] = []
     rows_m: list[FloatArray | None] = []
@@ -97,6 +143,7 @@ def teleop_demonstration(
     contact_sp = sp.copy()
     drop_t = 0.0
     insert_from = sp.copy()
+    lead = np.zeros(2)  # the operator's correction of the aim for the tool's lag (m)
     while env.t < max_time:
         t = env.t
         gt = env.ground_truth()
@@ -130,11 +177,14 @@ def teleop_demonstration(
                 * wobble
                 * math.sin(2 * math.pi * wobble_f * (t - t_phase))
             )
-            sp = np.array([*(along + side * (1 - _minjerk(u))), press])
+            target = along + side * (1 - _minjerk(u))
             if gt.stage == 2:
                 phase, drop_t = "react", t
             elif u > 1.2:  # the search drags on: push straight over the hole
-                sp = np.array([goal[0], goal[1], press])
+                target = goal[:2].copy()
+            if aim_feedback_s is not None:
+                lead += env.control_dt / aim_feedback_s * (target - obs.position[:2])
+            sp = np.array([*(target + lead), press])
         elif phase == "react":
             if t - drop_t >= react_s:
                 phase, t_phase, insert_from = "insert", t, sp.copy()
@@ -152,8 +202,8 @@ def teleop_demonstration(
         labels=np.array(labels, dtype=np.int64),
         stage_names=STAGES,
         goal=goal,
-        source=f"simulated teleoperation (seed {seed})",
-        stiffness=np.array(scene.stiffness),  # the simulated controller's, for TaskModel.learn
+        source=source,
+        stiffness=np.array(env.stiffness),  # the simulated controller's, for TaskModel.learn
         orientation=np.array(rows_q) if record_wrench_and_pose else None,
         torque=np.array(rows_m) if record_wrench_and_pose else None,
     )

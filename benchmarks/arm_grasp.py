@@ -1,0 +1,104 @@
+"""The robosuite arms' grasp and stiffness: how the peg held by friction turns and slips in the
+fingers under a force at its tip, and the stiffness at the TCP that the arm scene identifies.
+
+For each arm (Panda, UR5e) and contact setting (robosuite's soft defaults, and the arm scene's
+``PEG_CONTACT``), the peg held at the start pose is pushed at its tip, across the fingers' closing
+axis and along it, by 1 to 16 N in steps held 0.3 s each; the script reports the peg's tilt in
+the fingers and how far its centre has moved in them. Then the stiffness the scene identifies
+(a +-3 N probe per axis) beside what robosuite's OSC gains predict (``kp`` times the
+operational-space inertia at the grip site).
+
+Needs the ``arm`` extra (its own environment, docs/arms.md).
+
+Run: python benchmarks/arm_grasp.py [--robots panda ur5e] [--json FILE.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tadmp._files import atomic_write
+from tadmp.sim.arm import PEG_CONTACT, ArmPegInHoleEnv, ArmScene
+
+FORCES_N = (1.0, 2.0, 4.0, 8.0, 12.0, 16.0)
+SOFT = {"solref": (0.02, 1.0), "solimp": (0.9, 0.95, 0.001), "solmix": 1.0}
+"""MuJoCo's and robosuite's default contact parameters, for the peg."""
+
+
+def tilt_and_shift(env: ArmPegInHoleEnv) -> tuple[float, float]:
+    """The peg's tilt from the gripper's axis (deg) and its centre's move across it since the
+    grasp (mm)."""
+    p, R = env.grip_pose()
+    Rp = R.T @ env.data.xmat[env.peg_body].reshape(3, 3)
+    tilt = math.degrees(math.acos(min(1.0, abs(float(Rp[2, 2])))))
+    return tilt, 1e3 * env.grasp_drift()[1]
+
+
+def push(robot: str, contact: dict[str, Any], direction: np.ndarray) -> list[dict[str, float]]:
+    env = ArmPegInHoleEnv(ArmScene(robot=robot, peg_contact=contact), seed=0)
+    start = np.add(env.scene.goal, [0.0, 0.0, 0.1])
+    env.reset(start)
+    d, b = env.data, env.peg_body
+    rows = []
+    for f_n in FORCES_N:
+        for _ in range(300):
+            tip = env.tip()
+            f = direction * f_n
+            d.xfrc_applied[b, :3] = f
+            d.xfrc_applied[b, 3:] = np.cross(tip - d.xipos[b], f)
+            env.step(start)
+        tilt, shift = tilt_and_shift(env)
+        rows.append({"force_n": f_n, "tilt_deg": tilt, "shift_mm": shift,
+                     "dropped": bool(tilt > 30.0)})  # fmt: skip
+        if tilt > 30.0:
+            break
+    d.xfrc_applied[b] = 0.0
+    return rows
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robots", nargs="+", default=["panda", "ur5e"])
+    ap.add_argument("--json", type=Path, default=None)
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {"forces_n": list(FORCES_N), "robots": {}}
+    for robot in args.robots:
+        env = ArmPegInHoleEnv(ArmScene(robot=robot), seed=0)
+        env.reset(np.add(env.scene.goal, [0.0, 0.0, 0.1]))
+        closing = env.closing_axis()
+        across = np.cross([0.0, 0.0, 1.0], closing)
+        rec: dict[str, Any] = {"identified_stiffness_n_per_m": env.stiffness.tolist(),
+                               "osc_prediction_n_per_m": env.osc_prediction().tolist(),
+                               "pushes": {}}  # fmt: skip
+        for cname, contact in (("robosuite default", SOFT), ("tadmp PEG_CONTACT", PEG_CONTACT)):
+            for dname, direction in (("along the closing axis", closing),
+                                     ("across it", across)):  # fmt: skip
+                rows = push(robot, dict(contact), np.asarray(direction, dtype=float))
+                rec["pushes"][f"{cname}, {dname}"] = rows
+                print(f"{robot:6s} {cname:18s} {dname:22s} " + "  ".join(
+                    f"{r['force_n']:g} N: {r['tilt_deg']:.2f} deg {r['shift_mm']:.2f} mm"
+                    + (" DROPPED" if r["dropped"] else "") for r in rows))  # fmt: skip
+        print(
+            f"{robot:6s} stiffness at the TCP identified {np.round(env.stiffness)} N/m, "
+            f"OSC's kp x inertia predicts {np.round(env.osc_prediction())} N/m"
+        )
+        out["robots"][robot] = rec
+    out["wall_s"] = round(time.perf_counter() - t0, 1)
+    if args.json:
+        with atomic_write(args.json, "w") as fh:
+            json.dump(out, fh, indent=1)
+            fh.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,104 @@
+"""The robosuite arm scene: its parameters and rotations everywhere, its physics where robosuite
+is installed (the ``arm`` extra's own environment, docs/arms.md)."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from tadmp.errors import ConfigError
+from tadmp.sim.arm import ArmPegInHoleEnv, ArmScene, _down, _quat, _rotvec
+
+HAS_ROBOSUITE = importlib.util.find_spec("robosuite") is not None
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_down_points_z_down_by_the_smallest_turn(seed: int) -> None:
+    R = Rotation.random(random_state=seed).as_matrix()
+    D = _down(R)
+    np.testing.assert_allclose(D[:, 2], [0.0, 0.0, -1.0], atol=1e-12)
+    np.testing.assert_allclose(D @ D.T, np.eye(3), atol=1e-12)
+    turn = Rotation.from_matrix(D @ R.T).magnitude()
+    assert turn == pytest.approx(math.acos(float(-R[2, 2])), abs=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_quaternion_and_rotation_vector_match_scipy(seed: int) -> None:
+    rot = Rotation.random(random_state=seed)
+    R = rot.as_matrix()
+    q = _quat(R)
+    assert abs(float(q @ rot.as_quat())) == pytest.approx(1.0, abs=1e-12)  # q or -q
+    np.testing.assert_allclose(_rotvec(R), rot.as_rotvec(), atol=1e-9)
+
+
+@pytest.mark.skipif(HAS_ROBOSUITE, reason="robosuite is installed here")
+def test_without_robosuite_the_error_says_how_to_get_it() -> None:
+    with pytest.raises(ConfigError, match=r"pip install -e \"\.\[arm\]\""):
+        ArmPegInHoleEnv(ArmScene())
+
+
+@pytest.mark.skipif(not HAS_ROBOSUITE, reason="needs the arm extra (robosuite)")
+@pytest.mark.parametrize("robot", ["panda"])  # the UR5e's Robotiq fingers push the peg up (arms.md)
+def test_arm_at_rest_reads_no_force_and_a_push_reads_as_pushed(robot: str) -> None:
+    env = ArmPegInHoleEnv(ArmScene(robot=robot), seed=0)
+    start = np.add(env.scene.goal, [0.0, 0.0, 0.05])
+    obs = env.reset(start)
+    assert np.linalg.norm(obs.position - start) < 2e-3  # the OSC's sag, a millimetre or so
+    np.testing.assert_allclose(obs.orientation, [0, 0, 0, 1], atol=5e-3)
+    assert np.all(env.stiffness > 300.0)
+    rest = np.mean([env.step(start).force for _ in range(200)], axis=0)
+    assert np.linalg.norm(rest) < 0.2  # weight of gripper and peg compensated, tared
+    stage, contact, depth, *_ = env.truth_row()
+    assert (stage, contact) == (0, False) and depth == pytest.approx(-0.02, abs=3e-3)
+    # a known push on the peg reads as that force, in the world frame, with its sign
+    d = env.data
+    for _ in range(300):
+        d.xfrc_applied[env.peg_body, :3] = [0.0, 2.0, 0.0]
+        obs = env.step(start)
+    d.xfrc_applied[env.peg_body] = 0.0
+    np.testing.assert_allclose(obs.force, [0.0, 2.0, 0.0], atol=0.4)
+
+
+@pytest.mark.skipif(not HAS_ROBOSUITE, reason="needs the arm extra (robosuite)")
+def test_panda_touches_the_rim_presses_and_drops_into_the_hole() -> None:
+    """Seconds of contact: down onto the rim 2 mm off the hole, a press, then over the hole."""
+    env = ArmPegInHoleEnv(ArmScene(robot="panda"), seed=1)
+    goal = np.array(env.scene.goal)
+    above = goal + np.array([0.002, 0.0, 0.035])  # the tip 5 mm above the top, 2 mm off: on the rim
+    env.reset(above)
+    sp = above.copy()
+    touched = None
+    for i in range(4000):
+        sp[2] = above[2] - 5e-3 * i * env.control_dt  # 5 mm/s down
+        obs = env.step(sp)
+        if env.in_contact() and obs.force[2] > 1.0:
+            touched = obs.position.copy()  # where the tool is: the setpoint lags it moving
+            break
+    assert touched is not None and env.truth_row()[0] == 1  # alignment: on the rim
+    k = env.stiffness[2]
+    press = touched - [0.0, 0.0, 3.0 / k]  # 3 N by the identified stiffness
+    f = np.mean([env.step(press).force for _ in range(800)][-200:], axis=0)
+    # the compensated, tared reading of the press: upwards on the tool, a few newtons (the rim
+    # touches the peg's edge, off the TCP, so the arm's tilt takes part: not exactly 3 N)
+    assert 1.5 < f[2] < 8.0 and np.hypot(f[0], f[1]) < 0.5 * f[2]
+    assert env.truth_row()[0] == 1
+    for i in range(2000):  # slide over the hole, pressing: the peg drops in
+        u = min(1.0, i / 1000)
+        obs = env.step(press - [0.002 * u + 0.001 * u, 0.0, 0.0])
+        if env.truth_row()[0] == 2:
+            break
+    assert env.truth_row()[0] == 2 and env.truth_row()[2] > 0.0005
+    along, across, turn = env.grasp_drift()
+    assert abs(along) < 1e-3 and across < 1e-3 and abs(turn) < 0.02  # held in the fingers
+
+
+@pytest.mark.skipif(not HAS_ROBOSUITE, reason="needs the arm extra (robosuite)")
+def test_a_grasp_the_fingers_cannot_keep_is_refused_with_what_moved() -> None:
+    """14 mm off across the Panda's 16 mm pads the peg slides out of the fingers at once."""
+    env = ArmPegInHoleEnv(ArmScene(robot="panda", grasp_offset=(0.0, 0.014)), seed=0)
+    with pytest.raises(ConfigError, match=r"did not keep the peg .* moved \d+\.\d mm"):
+        env.reset(np.add(env.scene.goal, [0.0, 0.0, 0.1]))
