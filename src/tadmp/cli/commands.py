@@ -255,8 +255,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         strategy=online.pop("strategy"),
         executor_settings=tuple(online.items()),
         fault=args.fault,
+        robot=args.robot,
     )
-    run = run_case(model, case, robot=args.robot)
+    run = run_case(model, case)
     s = run.summary
     if args.out:
         from tadmp.eval.figures import run_figures

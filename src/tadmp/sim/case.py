@@ -56,6 +56,8 @@ class SimCase:
     roll_deg: float = SIM.roll_deg
     pitch_deg: float = SIM.pitch_deg
     """The peg's grasp tilt about the tool's x and y axes (deg)."""
+    robot: str = SIM.robot
+    """``scene`` (tadmp's own) or a robosuite arm (:data:`tadmp.sim.arm_scene.ARMS`)."""
 
     @classmethod
     def in_mm(
@@ -115,20 +117,18 @@ def run_case(
     *,
     start: FloatArray | None = None,
     scene: SceneParams | None = None,
-    robot: str = SIM.robot,
     progress: Callable[[float], None] | None = None,
 ) -> SimRun:
     """Run ``model`` in the simulator under ``case``; the fixture follows the case's goal.
 
     ``start`` defaults to the DMP's demonstrated start (the same home pose for any goal).
-    ``robot``: ``scene`` (tadmp's own) or a robosuite arm (:data:`tadmp.sim.arm_scene.ARMS`),
-    ``SimConfig.robot``'s choices; the grasp tilt is not simulated on an arm (the fingers set the
-    grasp).
+    On a robosuite arm (``case.robot``) the grasp tilt is not simulated (the fingers set the
+    grasp) and ``scene`` does not apply.
     """
     goal = tuple(float(v) for v in (model.goal if case.goal is None else case.goal))
     env: Any
-    if robot != "scene":
-        env = arm_env(robot, case, goal)
+    if case.robot != "scene":
+        env = arm_env(case.robot, case, goal)
     else:
         sc = (scene or SceneParams()).with_(
             goal=goal, grasp_offset=case.grasp_offset, grasp_yaw=math.radians(case.yaw_deg),
@@ -163,6 +163,7 @@ def run_case(
         "roll_deg": case.roll_deg,
         "pitch_deg": case.pitch_deg,
         "scene_failure": case.failure,
+        "robot": case.robot,
     }
     return run
 

@@ -1,0 +1,172 @@
+"""tadmp on a robosuite arm beside tadmp's own scene, on one grid of cases.
+
+For each of ``--demos`` simulated teleoperated demonstrations on ``--robot`` (``scene``: tadmp's
+own floating wrist; ``panda`` or ``ur5e``: robosuite's arm under its OSC, in the arm extra's
+environment, docs/arms.md) a model is learnt from that demonstration alone, with the stiffness
+the demonstration recorded, and runs, with the executor's default rule (``strategy auto``):
+
+- ``--nominal`` nominal executions (a grasp offset under 0.3 mm at any angle, friction 0.8-1.2
+  times the default, sensor noise 0.02-0.2 N, each its own seed): success (the peg 95 % of the
+  depth in, not aborted), stage accuracy against the ground truth, false alarms (any failure
+  flagged);
+- a 3 mm grasp offset at 0, 90, 180 and 270 deg, and a grasp yaw of +6 and -6 deg: recovered
+  (success after a failure was flagged), the recovery's duration, and whether a search left its
+  travel bound (``abort_reason`` ``search_bound``).
+
+A run that raises stops the script with its exception (none may). Results are kept per
+model as ``tadmp evaluate`` keeps its trials (a rerun resumes). The same command on each robot,
+each in its own environment, writes one JSON per robot; ``tools/generate_docs.py`` sets them side
+by side in docs/arms.md.
+
+Run: python benchmarks/arm_eval.py --robot panda [--demos 3] [--nominal 7] [--jobs 2]
+                                   [--out tadmp-arm-eval] [--json FILE.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tadmp import TaskModel
+from tadmp._files import atomic_write
+from tadmp.config import SIM
+from tadmp.eval.trials import Batch, TrialSpec, run_batches, trial
+
+OFFSET_DIRS_DEG = (0.0, 90.0, 180.0, 270.0)
+YAWS_DEG = (6.0, -6.0)
+
+
+def specs(n_nominal: int, robot: str) -> list[TrialSpec]:
+    """The grid: nominal runs, then the 3 mm offsets and the 6 deg yaws."""
+    out = []
+    for i in range(n_nominal):
+        rng = np.random.default_rng(8000 + i)
+        out.append(trial(
+            "nominal", f"run{i:02d}", offset_mm=float(rng.uniform(0.0, 0.3)),
+            direction_deg=float(rng.uniform(0, 360)), friction=SIM.friction * float(rng.uniform(0.8, 1.2)),
+            noise_n=float(rng.uniform(0.02, 0.2)), seed=8100 + i, strategy="auto", robot=robot))  # fmt: skip
+    for k, d in enumerate(OFFSET_DIRS_DEG):
+        out.append(trial("offset", f"3mm_{d:.0f}deg", offset_mm=3.0, direction_deg=d, seed=8200 + k,
+                         strategy="auto", robot=robot))  # fmt: skip
+    for k, y in enumerate(YAWS_DEG):
+        out.append(trial("yaw", f"{y:+.0f}deg", yaw_deg=y, seed=8300 + k, strategy="auto",
+                         robot=robot))  # fmt: skip
+    return out
+
+
+def demonstration(robot: str, seed: int) -> Any:
+    if robot == "scene":
+        from tadmp.sim.teleop import teleop_demonstration
+
+        return teleop_demonstration(seed)
+    from tadmp.sim.arm import arm_demonstration
+
+    return arm_demonstration(robot, seed)
+
+
+def ci95(k: int, n: int) -> list[float]:
+    from scipy.stats import binomtest
+
+    if n == 0:
+        return [math.nan, math.nan]
+    ci = binomtest(k, n).proportion_ci(0.95, method="exact")
+    return [float(ci.low), float(ci.high)]
+
+
+def row(rec: dict[str, Any]) -> dict[str, Any]:
+    """What the tables need of one trial's record."""
+    s = rec["summary"]
+    r = s["recovery"]
+    return {"success": s["success"], "status": s["status"], "abort_reason": s["abort_reason"],
+            "failure_detected": s["failure_detected"], "stage_accuracy": s["stage_accuracy"],
+            "recovered": bool(s["success"] and s["failure_detected"] and r["succeeded"]),
+            "recovery_s": r["duration_s"], "strategy": r["strategy"],
+            "max_force_n": s["max_force_n"], "duration_s": s["duration_s"],
+            "final_depth_mm": s["final_depth_mm"], "message": s["message"]}  # fmt: skip
+
+
+def aggregate(rows: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
+    nom, hard = rows["nominal"], rows["offset"] + rows["yaw"]
+    acc = [r["stage_accuracy"] for r in nom if r["stage_accuracy"] is not None]
+    ok = sum(r["success"] for r in nom)
+    fa = sum(r["failure_detected"] for r in nom)
+    out: dict[str, Any] = {
+        "nominal": {"n": len(nom), "success": ok, "success_ci95": ci95(ok, len(nom)),
+                    "false_alarms": fa, "false_alarm_ci95": ci95(fa, len(nom)),
+                    "stage_accuracy_mean": float(np.mean(acc)) if acc else math.nan,
+                    "stage_accuracy_min": float(np.min(acc)) if acc else math.nan},
+        "search_bound": sum(r["abort_reason"] == "search_bound" for r in hard),
+    }  # fmt: skip
+    for name in ("offset", "yaw"):
+        rs = rows[name]
+        rec = [r for r in rs if r["recovered"]]
+        times = [r["recovery_s"] for r in rec]
+        out[name] = {"n": len(rs), "recovered": len(rec), "recovered_ci95": ci95(len(rec), len(rs)),
+                     "success": sum(r["success"] for r in rs),
+                     "flagged": sum(r["failure_detected"] for r in rs),
+                     "median_recovery_s": float(np.median(times)) if times else math.nan,
+                     "max_recovery_s": float(np.max(times)) if times else math.nan}  # fmt: skip
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robot", choices=("scene", "panda", "ur5e"), default="panda")
+    ap.add_argument("--demos", type=int, default=3)
+    ap.add_argument("--nominal", type=int, default=7, help="nominal runs per demonstration")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=Path("tadmp-arm-eval"))
+    ap.add_argument("--json", type=Path, default=None)
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    grid = specs(args.nominal, args.robot)
+    batches, demos = [], []
+    for seed in range(args.demos):
+        folder = args.out / args.robot / f"demo{seed}"
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / "model.npz"
+        if not path.exists():  # the demonstration is the slow part on an arm: kept with its model
+            demo = demonstration(args.robot, seed)
+            model = TaskModel.learn(demo, stiffness=np.asarray(demo.stiffness))
+            model.save(path)
+        model = TaskModel.load(path)
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()[:12]
+        demos.append({"seed": seed, "model_sha256_12": digest,
+                      "stage_starts_s": [float(v) for v in model.stage_starts],
+                      "duration_s": float(model.dmp.duration_)})  # fmt: skip
+        batches.append(Batch(path, grid, folder / "trials" / digest))
+        print(f"{args.robot} demonstration {seed}: model {digest}", flush=True)
+
+    def progress(done: int, total: int) -> None:
+        print(f"  {done}/{total} runs ({time.perf_counter() - t0:.0f} s)", flush=True)
+
+    results = run_batches(batches, jobs=args.jobs, progress=progress)
+    rows: dict[str, list[dict[str, Any]]] = {"nominal": [], "offset": [], "yaw": []}
+    per_run = []
+    for seed, found in enumerate(results):
+        for spec in grid:
+            r = row(found[spec.key])
+            rows[spec.experiment].append(r)
+            per_run.append({"demo": seed, "key": spec.key, **r})
+    out = {"robot": args.robot, "demos": demos, "nominal_per_demo": args.nominal,
+           "offset_dirs_deg": list(OFFSET_DIRS_DEG), "yaws_deg": list(YAWS_DEG),
+           **aggregate(rows), "runs": per_run,
+           "wall_s": round(time.perf_counter() - t0, 1), "jobs": args.jobs}  # fmt: skip
+    print(json.dumps({k: v for k, v in out.items() if k != "runs"}, indent=1))
+    if args.json:
+        with atomic_write(args.json, "w") as fh:
+            json.dump(out, fh, indent=1, default=float)
+            fh.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
