@@ -346,7 +346,45 @@ def _arm_grasp_page() -> str:
     return "\n".join(L)
 
 
+ARM_EVAL = ("scene", "panda", "ur5e")
+"""The robots of ``benchmarks/arm_eval.py``, each its own ``arm_eval_<robot>.json``."""
+
+
+def _arm_eval_page() -> str:
+    from tadmp.eval.markdown import table
+
+    have = [r for r in ARM_EVAL if (RESULTS / f"arm_eval_{r}.json").exists()]
+    runs = {r: _json(f"arm_eval_{r}.json") for r in have}
+    L = ["From `python benchmarks/arm_eval.py --robot ROBOT --json "
+         "docs/results/arm_eval_ROBOT.json` (the arms in the arm environment, tadmp's scene in the "
+         "main one): per robot, one model per simulated demonstration, each running the same "
+         "grid (nominal runs with small grasp offsets and friction and noise drawn over their "
+         "ranges; a 3 mm grasp offset at 0, 90, 180 and 270 deg; a grasp yaw of +-6 deg), with "
+         "the executor's default strategy rule. Clopper-Pearson 95 % intervals.", ""]  # fmt: skip
+    rows = []
+    for r, h in runs.items():
+        n, o, y = h["nominal"], h["offset"], h["yaw"]
+
+        def rate(k: int, m: int, ci: list[float]) -> str:
+            return f"{k}/{m} ({100 * ci[0]:.0f}-{100 * ci[1]:.0f} %)"
+
+        rows.append([r, str(len(h["demos"])),
+                     rate(n["success"], n["n"], n["success_ci95"]),
+                     f"{100 * n['stage_accuracy_mean']:.1f} % (lowest {100 * n['stage_accuracy_min']:.1f} %)",
+                     rate(n["false_alarms"], n["n"], n["false_alarm_ci95"]),
+                     rate(o["recovered"], o["n"], o["recovered_ci95"]),
+                     rate(y["recovered"], y["n"], y["recovered_ci95"]),
+                     f"{o['median_recovery_s']:.1f} / {y['median_recovery_s']:.1f}",
+                     str(h["search_bound"]),
+                     f"{h['wall_s'] * h['jobs'] / len(h['runs']):.0f}"])  # fmt: skip
+    L += table(["robot", "demonstrations", "nominal success", "stage accuracy", "false alarms",
+                "3 mm recovered", "6 deg recovered", "median recovery [s], 3 mm / 6 deg",
+                "left the search bound", "wall per run [s]"], rows)  # fmt: skip
+    return "\n".join(L)
+
+
 PARTS: dict[str, Callable[[], str]] = {
+    "arm-eval": _arm_eval_page,
     "arm-grasp": _arm_grasp_page,
     "calibration-sim-headline": _calibration_sim_headline,
     "results-calibration-sim": _calibration_sim_page,
