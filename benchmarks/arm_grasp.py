@@ -1,11 +1,13 @@
 """The robosuite arms' grasp and stiffness: how the peg held by friction turns and slips in the
 fingers under a force at its tip, and the stiffness at the TCP that the arm scene identifies.
 
-For each arm (Panda, UR5e) and contact setting (robosuite's soft defaults, and the arm scene's
-``PEG_CONTACT``), the peg held at the start pose is pushed at its tip, across the fingers' closing
-axis and along it, by 1 to 16 N in steps held 0.3 s each; the script reports the peg's tilt in
-the fingers and how far its centre has moved in them. Then the stiffness the scene identifies
-(a +-3 N probe per axis) beside what robosuite's OSC gains predict (``kp`` times the
+For each arm (Panda, UR5e), as robosuite models it (its own gripper, grip force and soft
+contact defaults) and as tadmp's arm scene sets it up (:meth:`ArmScene.for_robot`: the arm's
+gripper and grip force, and ``PEG_CONTACT``), the peg held at the start pose is pushed at its
+tip, across the fingers' closing axis and along it, by 1 to 16 N in steps held 0.3 s each;
+the script reports the peg's tilt in the fingers and how far its centre has moved in them.
+Then the stiffness the scene identifies (a +-3 N probe per axis) beside what robosuite's OSC
+gains predict (``kp`` times the
 operational-space inertia at the grip site).
 
 Needs the ``arm`` extra (its own environment, docs/arms.md).
@@ -26,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from tadmp._files import atomic_write
-from tadmp.sim.arm import PEG_CONTACT, ArmPegInHoleEnv, ArmScene
+from tadmp.sim.arm import ArmPegInHoleEnv, ArmScene
 
 FORCES_N = (1.0, 2.0, 4.0, 8.0, 12.0, 16.0)
 SOFT = {"solref": (0.02, 1.0), "solimp": (0.9, 0.95, 0.001), "solmix": 1.0}
@@ -42,8 +44,8 @@ def tilt_and_shift(env: ArmPegInHoleEnv) -> tuple[float, float]:
     return tilt, 1e3 * env.grasp_drift()[1]
 
 
-def push(robot: str, contact: dict[str, Any], direction: np.ndarray) -> list[dict[str, float]]:
-    env = ArmPegInHoleEnv(ArmScene(robot=robot, peg_contact=contact), seed=0)
+def push(scene: ArmScene, direction: np.ndarray) -> list[dict[str, float]]:
+    env = ArmPegInHoleEnv(scene, seed=0)
     start = np.add(env.scene.goal, [0.0, 0.0, 0.1])
     env.reset(start)
     d, b = env.data, env.peg_body
@@ -72,17 +74,22 @@ def main() -> int:
     t0 = time.perf_counter()
     out: dict[str, Any] = {"forces_n": list(FORCES_N), "robots": {}}
     for robot in args.robots:
-        env = ArmPegInHoleEnv(ArmScene(robot=robot), seed=0)
+        env = ArmPegInHoleEnv(ArmScene.for_robot(robot), seed=0)
         env.reset(np.add(env.scene.goal, [0.0, 0.0, 0.1]))
         closing = env.closing_axis()
         across = np.cross([0.0, 0.0, 1.0], closing)
         rec: dict[str, Any] = {"identified_stiffness_n_per_m": env.stiffness.tolist(),
                                "osc_prediction_n_per_m": env.osc_prediction().tolist(),
                                "pushes": {}}  # fmt: skip
-        for cname, contact in (("robosuite default", SOFT), ("tadmp PEG_CONTACT", PEG_CONTACT)):
+        own = ArmScene.for_robot(robot)
+        setups = (("robosuite's", ArmScene(robot=robot, peg_contact=dict(SOFT))),
+                  (f"tadmp's ({own.gripper} gripper, "
+                   + ("robosuite's grip" if own.grip_force is None else f"{own.grip_force:g} N grip")
+                   + ", PEG_CONTACT)", own))  # fmt: skip
+        for cname, scene in setups:
             for dname, direction in (("along the closing axis", closing),
                                      ("across it", across)):  # fmt: skip
-                rows = push(robot, dict(contact), np.asarray(direction, dtype=float))
+                rows = push(scene, np.asarray(direction, dtype=float))
                 rec["pushes"][f"{cname}, {dname}"] = rows
                 print(f"{robot:6s} {cname:18s} {dname:22s} " + "  ".join(
                     f"{r['force_n']:g} N: {r['tilt_deg']:.2f} deg {r['shift_mm']:.2f} mm"

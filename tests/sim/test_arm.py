@@ -42,9 +42,9 @@ def test_without_robosuite_the_error_says_how_to_get_it() -> None:
 
 
 @pytest.mark.skipif(not HAS_ROBOSUITE, reason="needs the arm extra (robosuite)")
-@pytest.mark.parametrize("robot", ["panda"])  # the UR5e's Robotiq fingers push the peg up (arms.md)
+@pytest.mark.parametrize("robot", ["panda", "ur5e"])
 def test_arm_at_rest_reads_no_force_and_a_push_reads_as_pushed(robot: str) -> None:
-    env = ArmPegInHoleEnv(ArmScene(robot=robot), seed=0)
+    env = ArmPegInHoleEnv(ArmScene.for_robot(robot), seed=0)
     start = np.add(env.scene.goal, [0.0, 0.0, 0.05])
     obs = env.reset(start)
     assert np.linalg.norm(obs.position - start) < 2e-3  # the OSC's sag, a millimetre or so
@@ -102,3 +102,34 @@ def test_a_grasp_the_fingers_cannot_keep_is_refused_with_what_moved() -> None:
     env = ArmPegInHoleEnv(ArmScene(robot="panda", grasp_offset=(0.0, 0.014)), seed=0)
     with pytest.raises(ConfigError, match=r"did not keep the peg .* moved \d+\.\d mm"):
         env.reset(np.add(env.scene.goal, [0.0, 0.0, 0.1]))
+
+
+@pytest.mark.skipif(not HAS_ROBOSUITE, reason="needs the arm extra (robosuite)")
+def test_the_grip_force_sets_each_finger_s_limit_and_holds_the_peg_where_robosuite_s_does_not() -> None:
+    import mujoco
+
+    start = None
+    held = {}
+    for force in (None, 60.0):
+        env = ArmPegInHoleEnv(ArmScene.for_robot("ur5e", grip_force=force), seed=0)
+        m = env.model
+        fingers = [i for i in range(m.nu) if mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i).startswith("gripper0_")]
+        assert len(fingers) == 2
+        limit = np.abs(m.actuator_forcerange[fingers]).max(axis=1)
+        np.testing.assert_allclose(limit, 20.0 if force is None else force)  # the Panda hand's 20 N
+        start = np.add(env.scene.goal, [0.0, 0.0, 0.1])
+        env.reset(start)
+        # 8 N along the closing axis at the tip for 0.3 s: how far the peg moves in the fingers
+        for _ in range(300):
+            tip, f = env.tip(), 8.0 * env.closing_axis()
+            env.data.xfrc_applied[env.peg_body, :3] = f
+            env.data.xfrc_applied[env.peg_body, 3:] = np.cross(tip - env.data.xipos[env.peg_body], f)
+            env.step(start)
+        held[force] = env.grasp_drift()[1]
+    assert held[60.0] < 2e-3 < held[None]  # the stronger grip keeps it, robosuite's lets it slide
+
+
+@pytest.mark.skipif(not HAS_ROBOSUITE, reason="needs the arm extra (robosuite)")
+def test_a_grip_force_on_fingers_without_a_force_limit_is_refused() -> None:
+    with pytest.raises(ConfigError, match="grip_force needs a gripper whose fingers have a force limit"):
+        ArmPegInHoleEnv(ArmScene(robot="ur5e", grip_force=60.0))  # the Robotiq 2F-85 has none

@@ -6,7 +6,7 @@ import pytest
 
 from tadmp.config import SIM
 from tadmp.errors import ConfigError
-from tadmp.sim.arm_scene import ARMS, TABLE_TOP, ArmScene
+from tadmp.sim.arm_scene import ARM_GRIPPERS, ARMS, TABLE_TOP, ArmScene
 from tadmp.sim.scene import SceneParams
 
 
@@ -24,7 +24,7 @@ def test_scene_geometry_follows_the_paper_and_the_table() -> None:
     ("change", "word"),
     [({"robot": "kuka"}, "robot"), ({"grasp_offset": (0.02, 0.0)}, "grasp_offset"),
      ({"kp": 0.0}, "kp"), ({"grip_depth": 0.07}, "grip_depth"),
-     ({"grasp_yaw": 1.0}, "grasp_yaw")],
+     ({"grasp_yaw": 1.0}, "grasp_yaw"), ({"grip_force": 0.5}, "grip_force")],
 )  # fmt: skip
 def test_bad_scene_parameters_are_refused_by_name(change: dict, word: str) -> None:
     with pytest.raises(ConfigError, match=word):
@@ -50,3 +50,13 @@ def test_the_task_sizes_are_tadmp_scene_s() -> None:
     arm, own = ArmScene(), SceneParams()
     for name in ("peg_size", "clearance", "hole_depth", "insertion_depth", "friction", "peg_mass"):
         assert getattr(arm, name) == getattr(own, name)
+
+
+def test_each_arm_s_scene_has_its_gripper_and_grip_and_changes_over_them() -> None:
+    assert set(ARM_GRIPPERS) == set(ARMS)
+    ur = ArmScene.for_robot("ur5e")
+    assert (ur.robot, ur.gripper, ur.grip_force) == ("ur5e", "PandaGripper", 60.0)
+    panda = ArmScene.for_robot("panda", grip_force=40.0)
+    assert (panda.gripper, panda.grip_force) == ("default", 40.0)
+    with pytest.raises(ConfigError, match="robot must be one of"):
+        ArmScene.for_robot("kuka")

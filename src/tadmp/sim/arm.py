@@ -133,6 +133,8 @@ class ArmPegInHoleEnv:
         # MuJoCo's functions (Jacobians, the mass matrix, velocities) need the structs themselves
         self.model, self.data = sim.model._model, sim.data._data  # noqa: SLF001
         self.model.opt.noslip_iterations = int(self.scene.noslip_iterations)
+        if self.scene.grip_force is not None:
+            self._set_grip_force(float(self.scene.grip_force))
         m = sim.model
         self._grip = m.site_name2id("gripper0_right_grip_site")
         self._ft = m.site_name2id("gripper0_right_ft_frame")
@@ -150,6 +152,23 @@ class ArmPegInHoleEnv:
         self.sensor = SensorModel()
         self.stiffness = np.zeros(3)
         self._identified = False
+
+    def _set_grip_force(self, force_n: float) -> None:
+        """Scale the gripper's finger actuators (position servos: gain, bias and force range)
+        so that each finger's force limit is ``force_n`` (N); the kept hard reset of robosuite
+        keeps the change."""
+        mj, m = self._mj, self.model
+        fingers = [i for i in range(m.nu)
+                   if (mj.mj_id2name(m, mj.mjtObj.mjOBJ_ACTUATOR, i) or "").startswith("gripper0_")]  # fmt: skip
+        limits = [float(np.abs(m.actuator_forcerange[i]).max()) for i in fingers]
+        if not fingers or not all(m.actuator_forcelimited[i] for i in fingers) or min(limits) <= 0:
+            raise ConfigError(f"grip_force needs a gripper whose fingers have a force limit; "
+                              f"{self.scene.gripper!r} on the {self.scene.robot} has none")  # fmt: skip
+        for i, limit in zip(fingers, limits, strict=True):
+            k = force_n / limit
+            m.actuator_gainprm[i, 0] *= k
+            m.actuator_biasprm[i, 1:3] *= k
+            m.actuator_forcerange[i] *= k
 
     # ------------------------------------------------------------ geometry
     @property
@@ -462,10 +481,11 @@ def _yaw(a: float) -> FloatArray:
 def arm_demonstration(robot: str, seed: int = 0, scene: ArmScene | None = None) -> Any:
     """A simulated teleoperated demonstration on the robosuite arm ``robot`` (the script of
     :mod:`tadmp.sim.teleop`, the operator correcting the aim for the arm's lag), labelled by
-    ground truth; ``scene`` sets the task (default: the paper's sizes on robosuite's table)."""
+    ground truth; ``scene`` sets the task (default: the paper's sizes on robosuite's table,
+    with the arm's gripper, :meth:`ArmScene.for_robot`)."""
     from tadmp.sim.teleop import demonstrate
 
     rng = np.random.default_rng(seed)
-    env = ArmPegInHoleEnv((scene or ArmScene()).with_(robot=robot), seed=rng)
+    env = ArmPegInHoleEnv(scene or ArmScene.for_robot(robot), seed=rng)
     return demonstrate(env, rng, source=f"simulated teleoperation on the {robot} (seed {seed})",
                        aim_feedback_s=AIM_FEEDBACK_S)  # fmt: skip

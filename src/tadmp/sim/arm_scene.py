@@ -16,6 +16,7 @@ from tadmp.sim.scene import SceneParams
 __all__ = [
     "AIM_FEEDBACK_S",
     "ARMS",
+    "ARM_GRIPPERS",
     "FIXTURE_CONTACT",
     "GRASP_MOVE_M",
     "GRASP_TILT_DEG",
@@ -29,6 +30,17 @@ __all__ = [
 ARMS = {"panda": "Panda", "ur5e": "UR5e"}
 """The arms tadmp runs on in robosuite: its name here (``SimConfig.robot``'s choices but
 ``scene``) and robosuite's."""
+
+ARM_GRIPPERS: dict[str, tuple[str, float | None]] = {
+    "panda": ("default", None),
+    "ur5e": ("PandaGripper", 60.0),
+}
+"""Each arm's gripper and grip force (N per finger; None: robosuite's model's), as
+:meth:`ArmScene.for_robot` sets them. The Panda keeps its own hand at robosuite's 20 N. robosuite's
+model of the UR5e's Robotiq 2F-85 does not hold the 33 mm peg: it turns 1.8-3.3 deg in its
+fingers under a 1 N push at the tip, and with a stronger grip the closing linkage tilts it by
+10 deg before the task starts; the UR5e carries robosuite's Panda hand instead, at 60 N a
+finger, with which its demonstration's peg stays within 0.2 deg of where the fingers closed."""
 
 AIM_FEEDBACK_S = 1.0
 """How fast the simulated operator corrects the aim for the arm's lag (s,
@@ -101,6 +113,10 @@ class ArmScene:
     peg_contact, fixture_contact : dict
         The contact parameters of the peg (:data:`PEG_CONTACT`) and of the fixture
         (:data:`FIXTURE_CONTACT`).
+    grip_force : float or None
+        The fingers' force limit (N per finger): the gain and force range of robosuite's
+        gripper model's finger actuators, scaled to it; None: robosuite's own (the Panda hand's
+        is 20 N). A gripper without a force limit takes None only.
     noslip_iterations : int
         MuJoCo's no-slip pass after each step's solve (0: off, MuJoCo's and robosuite's
         default). Soft friction lets a grasp creep under a load below its friction limit: without
@@ -134,7 +150,17 @@ class ArmScene:
     peg_present: bool = True
     peg_contact: dict[str, Any] = field(default_factory=lambda: dict(PEG_CONTACT))
     fixture_contact: dict[str, Any] = field(default_factory=lambda: dict(FIXTURE_CONTACT))
+    grip_force: float | None = None
     noslip_iterations: int = 5
+
+    @classmethod
+    def for_robot(cls, robot: str, **changes: Any) -> ArmScene:
+        """The scene on ``robot`` with its gripper and grip force (:data:`ARM_GRIPPERS`), and
+        ``changes`` over them."""
+        if robot not in ARM_GRIPPERS:
+            raise ConfigError(f"robot must be one of {list(ARMS)}, got {robot!r}")
+        gripper, force = ARM_GRIPPERS[robot]
+        return cls(robot=robot, gripper=gripper, grip_force=force).with_(**changes)
 
     def validated(self) -> ArmScene:
         """Check ranges; raise ConfigError naming the parameter."""
@@ -159,6 +185,8 @@ class ArmScene:
         if max(abs(self.grasp_offset[0]), abs(self.grasp_offset[1])) > lim:
             raise ConfigError(f"grasp_offset must be within +-{lim} m, got {self.grasp_offset}")
         check_range(self.grasp_yaw, "grasp_yaw", -math.pi / 4, math.pi / 4)
+        if self.grip_force is not None:
+            check_range(self.grip_force, "grip_force", 1.0, 200.0)
         return self
 
     def with_(self, **changes: object) -> ArmScene:

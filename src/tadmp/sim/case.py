@@ -178,7 +178,7 @@ def arm_env(robot: str, case: SimCase, goal: Sequence[float]) -> Any:
 
     if case.roll_deg or case.pitch_deg:
         raise ConfigError("a tilted grasp is not simulated on an arm: the fingers set the grasp")
-    base = ArmScene(robot=robot)
+    base = ArmScene.for_robot(robot)
     height = float(goal[2]) + base.insertion_depth - TABLE_TOP
     scene = base.with_(hole_xy=(float(goal[0]), float(goal[1])), fixture_height=height,
                        grasp_offset=case.grasp_offset, grasp_yaw=math.radians(case.yaw_deg),
