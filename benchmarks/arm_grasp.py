@@ -7,8 +7,7 @@ gripper and grip force, and ``PEG_CONTACT``), the peg held at the start pose is 
 tip, across the fingers' closing axis and along it, by 1 to 16 N in steps held 0.3 s each;
 the script reports the peg's tilt in the fingers and how far its centre has moved in them.
 Then the stiffness the scene identifies (a +-3 N probe per axis) beside what robosuite's OSC
-gains predict (``kp`` times the
-operational-space inertia at the grip site).
+gains predict (``kp`` times the operational-space inertia at the grip site).
 
 Needs the ``arm`` extra (its own environment, docs/arms.md).
 
