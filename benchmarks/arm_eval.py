@@ -37,7 +37,7 @@ import numpy as np
 
 from tadmp import TaskModel
 from tadmp._files import atomic_write
-from tadmp.config import SIM
+from tadmp.eval.plan import nominal_draw
 from tadmp.eval.trials import Batch, TrialSpec, run_batches, trial
 
 OFFSET_DIRS_DEG = (0.0, 90.0, 180.0, 270.0)
@@ -48,11 +48,8 @@ def specs(n_nominal: int, robot: str) -> list[TrialSpec]:
     """The grid: nominal runs, then the 3 mm offsets and the 6 deg yaws."""
     out = []
     for i in range(n_nominal):
-        rng = np.random.default_rng(8000 + i)
-        out.append(trial(
-            "nominal", f"run{i:02d}", offset_mm=float(rng.uniform(0.0, 0.3)),
-            direction_deg=float(rng.uniform(0, 360)), friction=SIM.friction * float(rng.uniform(0.8, 1.2)),
-            noise_n=float(rng.uniform(0.02, 0.2)), seed=8100 + i, strategy="auto", robot=robot))  # fmt: skip
+        out.append(trial("nominal", f"run{i:02d}", seed=8100 + i, strategy="auto", robot=robot,
+                         **nominal_draw(np.random.default_rng(8000 + i))))  # fmt: skip
     for k, d in enumerate(OFFSET_DIRS_DEG):
         out.append(trial("offset", f"3mm_{d:.0f}deg", offset_mm=3.0, direction_deg=d, seed=8200 + k,
                          strategy="auto", robot=robot))  # fmt: skip

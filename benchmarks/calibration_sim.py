@@ -39,9 +39,9 @@ import numpy as np
 
 from tadmp import TaskModel
 from tadmp._files import atomic_write
-from tadmp.config import SIM
 from tadmp.core.anomaly import run_length
 from tadmp.core.calibration import conformal_scale, threshold_scale
+from tadmp.eval.plan import nominal_draw
 from tadmp.eval.trials import TrialSpec, load_arrays, run_all, trial
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
@@ -55,11 +55,8 @@ def nominal_specs(n: int) -> list[TrialSpec]:
     """Nominal runs without recovery, drawn as the evaluation's calibration runs, other seeds."""
     out = []
     for i in range(n):
-        rng = np.random.default_rng(7000 + i)
-        out.append(trial(
-            "nominal", f"run{i:03d}", offset_mm=float(rng.uniform(0.0, 0.3)),
-            direction_deg=float(rng.uniform(0, 360)), friction=SIM.friction * float(rng.uniform(0.8, 1.2)),
-            noise_n=float(rng.uniform(0.02, 0.2)), seed=9000 + i, recovery=False, keep_arrays=True))  # fmt: skip
+        out.append(trial("nominal", f"run{i:03d}", seed=9000 + i, recovery=False, keep_arrays=True,
+                         **nominal_draw(np.random.default_rng(7000 + i))))  # fmt: skip
     return out
 
 

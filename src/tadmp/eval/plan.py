@@ -11,10 +11,20 @@ import numpy as np
 from tadmp.config import SIM
 from tadmp.eval.trials import TrialSpec, trial
 
-__all__ = ["CALIBRATION_RUNS", "FAILURE_GRID", "ROTATIONAL_GRID", "WATCH_OFF", "build_specs"]
+__all__ = ["CALIBRATION_RUNS", "FAILURE_GRID", "ROTATIONAL_GRID", "WATCH_OFF", "build_specs",
+           "nominal_draw"]
 
 CALIBRATION_RUNS = {"full": 10, "quick": 4}
 """Simulated successful runs per demonstration that the calibrated detectors are set on."""
+
+
+def nominal_draw(rng: np.random.Generator) -> dict[str, float]:
+    """A nominal execution's scene, drawn from ``rng``: a grasp offset under 0.3 mm at any
+    angle, friction 0.8-1.2 times the default, sensor noise 0.02-0.2 N (the fields of
+    :func:`~tadmp.eval.trials.trial`)."""
+    return {"offset_mm": float(rng.uniform(0.0, 0.3)), "direction_deg": float(rng.uniform(0, 360)),
+            "friction": SIM.friction * float(rng.uniform(0.8, 1.2)),
+            "noise_n": float(rng.uniform(0.02, 0.2))}  # fmt: skip
 
 
 def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
@@ -22,20 +32,13 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
     specs: list[TrialSpec] = []
     n_cls = min(seeds, 4) if quick else seeds
     for i in range(n_cls):
-        rng = np.random.default_rng(1000 + i)
-        specs.append(trial(
-            "classification", f"trial{i:02d}", offset_mm=float(rng.uniform(0.0, 0.3)),
-            direction_deg=float(rng.uniform(0, 360)), friction=SIM.friction * float(rng.uniform(0.8, 1.2)),
-            noise_n=float(rng.uniform(0.02, 0.2)), seed=i, keep_arrays=True))  # fmt: skip
+        specs.append(trial("classification", f"trial{i:02d}", seed=i, keep_arrays=True,
+                           **nominal_draw(np.random.default_rng(1000 + i))))  # fmt: skip
     # successful runs to calibrate the thresholds on: nominal as the classification's, other seeds,
     # and without recovery, so that a false alarm does not change the rest of the run
     for i in range(CALIBRATION_RUNS["quick" if quick else "full"]):
-        rng = np.random.default_rng(3000 + i)
-        specs.append(trial(
-            "calibration", f"run{i:02d}", offset_mm=float(rng.uniform(0.0, 0.3)),
-            direction_deg=float(rng.uniform(0, 360)), friction=SIM.friction * float(rng.uniform(0.8, 1.2)),
-            noise_n=float(rng.uniform(0.02, 0.2)), seed=500 + i, recovery=False,
-            keep_arrays=True))  # fmt: skip
+        specs.append(trial("calibration", f"run{i:02d}", seed=500 + i, recovery=False,
+                           keep_arrays=True, **nominal_draw(np.random.default_rng(3000 + i))))  # fmt: skip
     goals = [(-400.0, -100.0, 200.0)]
     if not quick:
         # +-150 mm in x and y (the four corners and the axis points) and +-50 mm in z
