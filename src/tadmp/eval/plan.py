@@ -11,8 +11,14 @@ import numpy as np
 from tadmp.config import SIM
 from tadmp.eval.trials import TrialSpec, trial
 
-__all__ = ["CALIBRATION_RUNS", "FAILURE_GRID", "ROTATIONAL_GRID", "WATCH_OFF", "build_specs",
-           "nominal_draw"]
+__all__ = [
+    "CALIBRATION_RUNS",
+    "FAILURE_GRID",
+    "ROTATIONAL_GRID",
+    "WATCH_OFF",
+    "build_specs",
+    "nominal_draw",
+]
 
 CALIBRATION_RUNS = {"full": 10, "quick": 4}
 """Simulated successful runs per demonstration that the calibrated detectors are set on."""
