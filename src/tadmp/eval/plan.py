@@ -24,7 +24,7 @@ CALIBRATION_RUNS = {"full": 10, "quick": 4}
 """Simulated successful runs per demonstration that the calibrated detectors are set on."""
 
 
-def nominal_draw(rng: np.random.Generator) -> dict[str, float]:
+def nominal_draw(rng: np.random.Generator) -> dict[str, Any]:
     """A nominal execution's scene, drawn from ``rng``: a grasp offset under 0.3 mm at any
     angle, friction 0.8-1.2 times the default, sensor noise 0.02-0.2 N (the fields of
     :func:`~tadmp.eval.trials.trial`)."""
