@@ -102,13 +102,19 @@ def test_positions_go_into_the_dmp_frame_by_the_frame_offset(model):
     np.testing.assert_array_equal(m.dmp.velocity, 0.0)
 
 
-@pytest.mark.parametrize("tau", [1.0, 2.0])
-def test_the_frame_moves_to_the_goal_shift_by_a_minimum_jerk_in_tau_times_the_ramp(model, tau):
+@pytest.mark.parametrize(("tau", "start_offset"), [(1.0, (0.0, 0.0, 0.0)), (2.0, (0.0, 0.0, 0.0)),
+                                                  (1.0, (-0.004, 0.006, 0.002))])  # fmt: skip
+def test_the_frame_moves_to_the_goal_shift_by_a_minimum_jerk_in_tau_times_the_ramp(model, tau,
+                                                                                  start_offset):  # fmt: skip
     shift = np.array([0.01, -0.02, 0.005])
     m = Motion(model, model.goal + shift, tau=tau, goal_ramp_s=2.0, dt_nominal=1e-3,
                max_speed=0.1, goal_tolerance_m=1e-3, lateral_tolerance_m=3e-3, done_speed=5e-3,
                settle_s=5.0, retract_speed=0.01, workspace=None)  # fmt: skip
-    m.begin(model.dmp.start_)  # the start where demonstrated: the frame starts at no offset
+    # the frame starts at the start's offset from the demonstrated start, and moves to the shift
+    m.begin(model.dmp.start_ + np.array(start_offset))
+    frame0 = np.array(start_offset)
+    np.testing.assert_allclose(m.frame, frame0, atol=1e-12)
+    span = shift - frame0
     assert m.ramp
     frames, rates, times, goals = [], [], [], []
     while m.ramp and len(times) < 10000:
@@ -119,16 +125,18 @@ def test_the_frame_moves_to_the_goal_shift_by_a_minimum_jerk_in_tau_times_the_ra
         goals.append(m.feature_goal.copy())
     T = tau * 2.0
     assert abs(times[-1] - T) <= 2e-3  # the ramp lasts tau times goal_ramp_s of the DMP's time
-    np.testing.assert_allclose(frames[-1], shift, atol=1e-12)
+    np.testing.assert_allclose(frames[-1], shift, rtol=0, atol=1e-15)  # exactly there, not past
+    assert m.ramp is False
     frames, rates, times = np.array(frames), np.array(rates), np.array(times)
+    np.testing.assert_array_equal(rates[-1], 0.0)  # the ramp's last tick: no more motion
     # the reported rate is the frame's derivative, by finite differences
     fd = np.gradient(frames, times, axis=0)
     np.testing.assert_allclose(rates[2:-2], fd[2:-2], atol=1e-6)
     # a minimum jerk: s(u) = 10u^3 - 15u^4 + 6u^5, its peak rate 1.875 |span| / T at u = 1/2
     for u, s in ((0.25, 0.103515625), (0.5, 0.5), (0.75, 0.896484375)):
         i = int(np.argmin(np.abs(times - u * T)))
-        np.testing.assert_allclose(frames[i], s * shift, atol=2e-3 / T * np.abs(shift).max() + 1e-9)
-    np.testing.assert_allclose(np.abs(rates).max(axis=0), 1.875 * np.abs(shift) / T, rtol=1e-4)
+        np.testing.assert_allclose(frames[i], frame0 + s * span, atol=2e-3 / T * np.abs(span).max() + 1e-9)
+    np.testing.assert_allclose(np.abs(rates).max(axis=0), 1.875 * np.abs(span) / T, rtol=1e-4)
     # the features' goal moves with the frame
     offset = np.array(goals) - frames
     np.testing.assert_allclose(offset, np.tile(offset[0], (len(offset), 1)), atol=1e-12)
