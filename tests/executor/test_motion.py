@@ -143,3 +143,27 @@ def test_the_frame_moves_to_the_goal_shift_by_a_minimum_jerk_in_tau_times_the_ra
     m.target(1e-3)  # past the ramp the frame stays and moves no more
     np.testing.assert_allclose(m.frame, shift, atol=1e-12)
     np.testing.assert_array_equal(m.frame_rate, 0.0)
+
+
+def test_a_resume_restarts_the_dmp_where_the_plan_says_and_holds_its_lateral_setpoint(model):
+    from tadmp.core.recovery.resume import ResumePlan
+
+    m = _motion(model)
+    m.begin(model.dmp.start_)
+    goal0 = m.dmp.goal.copy()
+    p = model.goal + np.array([0.001, -0.002, 0.02])
+    shift = np.array([0.001, -0.002, 0.0])
+    plan = ResumePlan(stage=2, time=float(model.stage_starts[2]), goal_shift=shift,
+                      hold_xy=p[:2].copy(), grace_s=1.0)  # fmt: skip
+    m.resume(p, plan)
+    np.testing.assert_allclose(m.dmp.position, p, atol=1e-12)
+    np.testing.assert_allclose(m.dmp.goal, goal0 + shift, atol=1e-12)
+    assert m.dmp.time == pytest.approx(m.tau * float(model.stage_starts[2]))
+    np.testing.assert_allclose(m.feature_goal - m.dmp.goal, model.goal - goal0, atol=1e-12)
+    np.testing.assert_array_equal(m.hold_xy, p[:2])
+    assert m.target(1e-3)[:2].tolist() == p[:2].tolist()  # the lateral setpoint held
+    # a plan without a hold keeps the one there is; without a time, the phase goes on from here
+    t = m.dmp.time
+    m.resume(p, ResumePlan(stage=2, time=None, goal_shift=np.zeros(3), hold_xy=None, grace_s=1.0))
+    np.testing.assert_array_equal(m.hold_xy, p[:2])
+    assert m.dmp.time == pytest.approx(t)

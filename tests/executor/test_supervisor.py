@@ -347,3 +347,23 @@ def test_without_recovery_the_first_failure_is_said_once_with_its_time_into_the_
         f"contact failure detected 2.5 s into the execution during {model.stage_names[1]} "
         "(force distance 50.0 > threshold 10.0); recovery is off, continuing the DMP"
     )
+
+
+def test_the_end_says_how_long_the_insertion_took_and_how_far_from_the_goal_it_ended(model):
+    from tadmp import Observation
+
+    ex = Executor(model, fast=False)
+    ex.step(Observation(5.0, model.dmp.start_, np.zeros(3), np.zeros(3)))  # started at t = 5 s
+    sup = ex.supervisor
+    _into_contact(ex, float(model.stage_starts[2]))  # touched: the end says nothing of the watch
+    goal = ex.motion.feature_goal.copy()
+    sup.check_end(17.3, goal + np.array([0.0, 0.0, 4e-4]), np.zeros(3))
+    assert sup.mode == "done"
+    assert sup.status.message == "insertion complete 12.3 s after the start (0.4 mm from the goal)"
+    ex, sup = _started(model, settle_s=2.0)
+    _into_contact(ex, float(model.stage_starts[2]))
+    dmp = ex.motion.dmp
+    dmp.set_online_state(time=ex.tau * (model.dmp.duration_ + 2.5), x=dmp.position, v=dmp.velocity)
+    sup.check_end(40.0, ex.motion.feature_goal + np.array([0.0, 0.0, 0.01]), np.zeros(3))
+    assert sup.status.abort_reason == "goal_not_reached"
+    assert sup.status.message.startswith("the goal was not reached: 10.0 mm away 2 s after")
