@@ -360,6 +360,14 @@ def test_the_end_says_how_long_the_insertion_took_and_how_far_from_the_goal_it_e
     sup.check_end(17.3, goal + np.array([0.0, 0.0, 4e-4]), np.zeros(3))
     assert sup.mode == "done"
     assert sup.status.message == "insertion complete 12.3 s after the start (0.4 mm from the goal)"
+    # nothing touched, ever: the end says so, and an event of its own
+    ex, sup = _started(model)
+    assert ex.contact.watching
+    sup.check_end(12.3, ex.motion.feature_goal.copy(), np.zeros(3))
+    note = [e for e in ex.log.events if e.kind == "untouched"]
+    assert sup.mode == "done" and len(note) == 1 and note[0].t == 12.3 and note[0].message
+    assert sup.status.message == ("insertion complete 12.3 s after the start (0.0 mm from the goal)"
+                                  "; but " + note[0].message)  # fmt: skip
     ex, sup = _started(model, settle_s=2.0)
     _into_contact(ex, float(model.stage_starts[2]))
     dmp = ex.motion.dmp
