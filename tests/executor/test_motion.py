@@ -167,3 +167,26 @@ def test_a_resume_restarts_the_dmp_where_the_plan_says_and_holds_its_lateral_set
     m.resume(p, ResumePlan(stage=2, time=None, goal_shift=np.zeros(3), hold_xy=None, grace_s=1.0))
     np.testing.assert_array_equal(m.hold_xy, p[:2])
     assert m.dmp.time == pytest.approx(t)
+
+
+def test_each_bound_of_the_done_test_is_strict_and_the_lateral_one_counts_both_axes(model):
+    m = _motion(model, settle_s=2.0)
+    m.begin(model.dmp.start_)
+    g = m.feature_goal.copy()
+    still = np.zeros(3)
+    # a miss exactly at a bound is not within it
+    p = g + np.array([0.0, 0.0, 1e-3])
+    m.goal_tolerance_m = abs(float((p - g)[2]))
+    assert m.end_test(p, still) is None
+    p = g + np.array([2e-3, 0.0, 0.0])
+    m.lateral_tolerance_m = abs(float((p - g)[0]))
+    assert m.end_test(p, still) is None
+    assert m.end_test(g, np.array([0.0, 0.0, m.done_speed])) is None
+    # the lateral bound is on x and y together, x alone included
+    m.lateral_tolerance_m = 3e-3
+    assert m.end_test(g + np.array([3.1e-3, 0.0, 0.0]), still) is None
+    assert m.end_test(g + np.array([0.0, 3.1e-3, 0.0]), still) is None
+    # goal_not_reached only past settle_s after the phase's end, not at it
+    T = m.tau * model.dmp.duration_ + m.settle_s
+    m.dmp.set_online_state(time=T, x=m.dmp.position, v=m.dmp.velocity)
+    assert m.end_test(g + np.array([0.0, 0.0, 0.01]), still) is None
