@@ -148,6 +148,7 @@ class _ScriptedSearch:
     def step(self, t, p, f, torque):
         from tadmp.core.recovery.base import RecoveryStep
 
+        self.torque = torque  # what the supervisor handed on
         return RecoveryStep(p + 1e-3, self.done, self.reason if self.done else None, self.yaw)
 
     def evidence(self):
@@ -175,9 +176,11 @@ def test_a_search_that_goes_on_commands_its_setpoint_and_aims_the_tool(model):
     search = _ScriptedSearch("aligned")
     ex, sup = _searching(model, search)
     p = ex.motion.cmd.copy()
-    target = sup.act(2e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(), None)
+    torque = np.array([0.1, -0.2, 0.3])
+    target = sup.act(2e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(), torque)
     np.testing.assert_allclose(target, p + 1e-3)
     assert sup.mode == "recovery" and sup.status.recovery_duration_s == 0.0
+    np.testing.assert_array_equal(search.torque, torque)  # the search sees the torque
 
 
 def test_a_search_that_finds_the_hole_records_where_and_resumes_the_replay(model):
@@ -186,9 +189,14 @@ def test_a_search_that_finds_the_hole_records_where_and_resumes_the_replay(model
     sup.status.recovery_duration_s = 0.5  # an earlier search's
     search.done = True
     p = ex.motion.cmd.copy()
+    goal0 = ex.motion.dmp.goal.copy()
     target = sup.act(2.0, 1e-3, p, np.zeros(3), np.zeros(3), _percept(), None)
     st = sup.status
     np.testing.assert_array_equal(target, p)
+    # the replay goes on above where the peg is: the goal moved under it, its height kept
+    p_dmp = ex.motion.in_dmp_frame(p)
+    np.testing.assert_allclose(ex.motion.dmp.goal[:2], p_dmp[:2], atol=1e-12)
+    assert ex.motion.dmp.goal[2] == goal0[2]
     assert sup.mode == "replay" and st.recovery_succeeded and not ex.motion.dmp.paused
     assert st.recovery_duration_s == pytest.approx(2.0)  # the searches' times add up
     assert st.recovery_radius_m == pytest.approx(0.005)
@@ -211,7 +219,7 @@ def test_a_search_that_fails_retracts_with_its_reason(model, reason, said):
     p = ex.motion.cmd.copy()
     target = sup.act(2.0, 1e-3, p, np.zeros(3), np.zeros(3), _percept(), None)
     st = sup.status
-    assert sup.mode == "aborted" and st.abort_reason == said and not st.recovery_succeeded
+    assert sup.mode == "aborted" and st.abort_reason == said and st.recovery_succeeded is False
     assert st.recovery_radius_m == pytest.approx(0.012) and st.recovery_duration_s == 1.5
     assert st.error is not None and str(said) in str(st.error)
     assert st.message == f"scripted search ended: {said}: retracting"
