@@ -114,3 +114,31 @@ def test_the_extra_blocks_follow_the_paper_features_in_their_canonical_order(mod
     per2.perceive(obs, 1e-3, m.goal, np.zeros(3))
     np.testing.assert_allclose(seen[0][12:15], 0.0, atol=1e-12)
     np.testing.assert_array_equal(u[15:18], obs.angular_velocity)
+
+
+def test_a_detector_on_force_and_torque_is_given_both_and_its_verdict_is_the_percept_s(demo):
+    from synthetic import with_orientation
+    from tadmp import TaskModel
+
+    d6 = with_orientation(demo)
+    rng = np.random.default_rng(5)
+    d6 = d6.replace(torque=0.05 * rng.normal(size=(d6.n_samples, 3)))
+    m = TaskModel.learn(d6, detector_features="force+torque", measured_positions=True)
+    per = Perception(m)
+    per.reset()
+    seen = []
+
+    class Recorder:
+        def update(self, w, k):
+            seen.append((np.array(w, dtype=np.float64), k))
+            return 7.0, 5.0, True
+
+    per.detector = Recorder()
+    i = int(np.argmax(demo.labels == 1))
+    obs = Observation(float(demo.t[i]), demo.position[i], demo.velocity[i], demo.force[i],
+                      torque=np.array([0.4, -0.5, 0.6]))  # fmt: skip
+    got = per.perceive(obs, 1e-3, m.goal, np.zeros(3))
+    (w, k), = seen
+    np.testing.assert_array_equal(w, np.concatenate((demo.force[i], [0.4, -0.5, 0.6])))
+    assert k == got.stage and (got.distance, got.threshold, got.failure) == (7.0, 5.0, True)
+    assert got.force_norm == pytest.approx(float(np.linalg.norm(demo.force[i])))  # force alone
