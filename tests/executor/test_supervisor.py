@@ -35,8 +35,11 @@ def test_the_force_limit_aborts_and_retracts(model):
     p = ex.motion.cmd.copy()
     sup.act(1e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(force=29.9), None)
     assert sup.mode == "replay"
+    sup.act(1.5e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(force=30.0), None)
+    assert sup.mode == "replay"  # at the limit: not over it
     sup.act(2e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(force=30.1), None)
     assert sup.status.abort_reason == "force_limit"
+    assert sup.status.message == "force 30.1 N exceeded the limit of 30 N: retracting"
     np.testing.assert_allclose(
         ex.motion.retract_target, p + np.array([0.0, 0.0, ex.config.retract_m])
     )
@@ -49,6 +52,10 @@ def test_a_failure_in_free_space_holds_without_a_search(model):
     assert sup.status.abort_reason == "free_space_failure"
     assert ex.motion.retract_target is None  # holds
     assert "free space" in sup.status.message and sup.status.recovery_attempts == 0
+    m = sup.status.message
+    assert f"still in free space ({model.stage_names[0]}, " in m
+    assert "jam: check the force sensor (tare, bias, frame) or look for a collision; " in m
+    assert m.endswith("holding")
 
 
 def test_free_space_ends_where_the_second_stage_starts(model):
