@@ -38,6 +38,7 @@ import numpy as np
 from tadmp import TaskModel
 from tadmp._files import atomic_write
 from tadmp.eval.plan import nominal_draw
+from tadmp.eval.stats import clopper_pearson
 from tadmp.eval.trials import Batch, TrialSpec, run_batches, trial
 
 OFFSET_DIRS_DEG = (0.0, 90.0, 180.0, 270.0)
@@ -69,13 +70,6 @@ def demonstration(robot: str, seed: int) -> Any:
     return arm_demonstration(robot, seed)
 
 
-def ci95(k: int, n: int) -> list[float]:
-    from scipy.stats import binomtest
-
-    if n == 0:
-        return [math.nan, math.nan]
-    ci = binomtest(k, n).proportion_ci(0.95, method="exact")
-    return [float(ci.low), float(ci.high)]
 
 
 def row(rec: dict[str, Any]) -> dict[str, Any]:
@@ -96,8 +90,8 @@ def aggregate(rows: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
     ok = sum(r["success"] for r in nom)
     fa = sum(r["failure_detected"] for r in nom)
     out: dict[str, Any] = {
-        "nominal": {"n": len(nom), "success": ok, "success_ci95": ci95(ok, len(nom)),
-                    "false_alarms": fa, "false_alarm_ci95": ci95(fa, len(nom)),
+        "nominal": {"n": len(nom), "success": ok, "success_ci95": clopper_pearson(ok, len(nom)),
+                    "false_alarms": fa, "false_alarm_ci95": clopper_pearson(fa, len(nom)),
                     "stage_accuracy_mean": float(np.mean(acc)) if acc else math.nan,
                     "stage_accuracy_min": float(np.min(acc)) if acc else math.nan},
         "search_bound": sum(r["abort_reason"] == "search_bound" for r in hard),
@@ -106,7 +100,7 @@ def aggregate(rows: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
         rs = rows[name]
         rec = [r for r in rs if r["recovered"]]
         times = [r["recovery_s"] for r in rec]
-        out[name] = {"n": len(rs), "recovered": len(rec), "recovered_ci95": ci95(len(rec), len(rs)),
+        out[name] = {"n": len(rs), "recovered": len(rec), "recovered_ci95": clopper_pearson(len(rec), len(rs)),
                      "success": sum(r["success"] for r in rs),
                      "flagged": sum(r["failure_detected"] for r in rs),
                      "median_recovery_s": float(np.median(times)) if times else math.nan,

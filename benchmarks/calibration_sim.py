@@ -42,6 +42,7 @@ from tadmp._files import atomic_write
 from tadmp.core.anomaly import run_length
 from tadmp.core.calibration import conformal_scale, threshold_scale
 from tadmp.eval.plan import nominal_draw
+from tadmp.eval.stats import clopper_pearson
 from tadmp.eval.trials import TrialSpec, load_arrays, run_all, trial
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
@@ -71,13 +72,6 @@ def jam_specs(n: int) -> list[TrialSpec]:
     return out
 
 
-def ci95(k: int, n: int) -> list[float]:
-    from scipy.stats import binomtest
-
-    if n == 0:
-        return [math.nan, math.nan]
-    ci = binomtest(k, n).proportion_ci(0.95, method="exact")
-    return [float(ci.low), float(ci.high)]
 
 
 def alpha_check(scores: np.ndarray, n_cal: int, alpha: float, seed: int) -> dict[str, Any]:
@@ -100,7 +94,7 @@ def alpha_check(scores: np.ndarray, n_cal: int, alpha: float, seed: int) -> dict
         exp["bare"].append(float(np.mean(test > conformal_scale(cal, alpha))))
     return {"n_cal": n_cal, "alpha": alpha, "blocks": blocks, "n_test": n_test,
             **{rule: {"false_alarms": fa[rule], "rate": fa[rule] / max(1, n_test),
-                      "ci95": ci95(fa[rule], n_test),
+                      "ci95": clopper_pearson(fa[rule], n_test),
                       "expected_rate_random_splits": float(np.mean(exp[rule]))}
                for rule in fa}}  # fmt: skip
 
@@ -208,7 +202,7 @@ def main() -> int:
         for rule in ("floor_1", "bare"):
             k = sum(p[rule]["false_alarms"] for p in per)
             pooled[rule] = {"false_alarms": k, "rate": k / max(1, pooled["n_test"]),
-                            "ci95": ci95(k, pooled["n_test"]),
+                            "ci95": clopper_pearson(k, pooled["n_test"]),
                             "expected_rate_random_splits":
                                 float(np.mean([p[rule]["expected_rate_random_splits"] for p in per]))}  # fmt: skip
         checks.append({"pooled": pooled, "per_demo": per})
@@ -216,9 +210,9 @@ def main() -> int:
     fa1 = sum(sum(v > 1.0 for v in d["scores"]) for d in demos)
     fa0 = sum(sum(v > 1.0 for v in d["scores_without_margin"]) for d in demos)
     report = {"demos": args.demos, "n_per_demo": args.n, "jams_per_demo": args.jams,
-              "uncalibrated": {"false_alarms": int(fa1), "n": n_all, "ci95": ci95(int(fa1), n_all)},
+              "uncalibrated": {"false_alarms": int(fa1), "n": n_all, "ci95": clopper_pearson(int(fa1), n_all)},
               "uncalibrated_without_margin": {"false_alarms": int(fa0), "n": n_all,
-                                              "ci95": ci95(int(fa0), n_all)},
+                                              "ci95": clopper_pearson(int(fa0), n_all)},
               "alpha_checks": checks, "per_demo": demos,
               "wall_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
     text = json.dumps(report, indent=1)

@@ -35,6 +35,7 @@ from tadmp._files import atomic_write  # noqa: E402
 from tadmp.core.anomaly import run_length  # noqa: E402
 from tadmp.data.demonstration import Demonstration  # noqa: E402
 from tadmp.data.streams import tare_force  # noqa: E402
+from tadmp.eval.stats import clopper_pearson  # noqa: E402
 
 BATCHES = {"A": [f"success/20121127-HIROSA-S-{i:02d}" for i in range(2, 12)],
            "B": [f"success/20121127-HIROSA-S-{i:02d}" for i in range(22, 34)]}  # fmt: skip
@@ -73,13 +74,6 @@ def _onset(d: Demonstration) -> float:
     return float(t[np.argmax(d.require_labels() >= 1)]) - LEAD_S
 
 
-def _ci(k: int, n: int) -> list[float]:
-    from scipy.stats import binomtest
-
-    if n == 0:
-        return [float("nan"), float("nan")]
-    ci = binomtest(k, n).proportion_ci(0.95, method="exact")
-    return [float(ci.low), float(ci.high)]
 
 
 def split(batch: list[Demonstration], failures: list[Demonstration], n_cal: int, alpha: float,
@@ -143,8 +137,9 @@ def main() -> None:
             hit = sum(r["variants"][v]["failures_flagged"] for r in rows)
             nf = sum(r["n_failures"] for r in rows)
             summary.setdefault(v, {})[scope] = {
-                "false_alarms": f"{fa}/{n}", "false_alarm_rate": fa / n, "false_alarm_ci95": _ci(fa, n),
-                "failures_flagged": f"{hit}/{nf}", "detection_rate": hit / nf, "detection_ci95": _ci(hit, nf),
+                "false_alarms": f"{fa}/{n}", "false_alarm_rate": fa / n, "false_alarm_ci95": clopper_pearson(fa, n),
+                "failures_flagged": f"{hit}/{nf}", "detection_rate": hit / nf,
+                "detection_ci95": clopper_pearson(hit, nf),
             }  # fmt: skip
     result["summary"] = summary
     result["wall_time_s"] = time.perf_counter() - t0

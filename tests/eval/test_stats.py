@@ -67,3 +67,14 @@ def test_summarise_reports_every_field():
     assert empty["n"] == 0 and set(empty) == set(s)
     assert all(math.isnan(empty[k]) for k in ("mean", "std", "min", "max"))
     assert all(math.isnan(x) for x in empty["ci95"])
+
+
+def test_clopper_pearson_is_the_exact_interval():
+    from scipy.stats import beta
+
+    from tadmp.eval.stats import clopper_pearson
+
+    lo, hi = clopper_pearson(3, 20)
+    assert lo == pytest.approx(beta.ppf(0.025, 3, 18)) and hi == pytest.approx(beta.ppf(0.975, 4, 17))
+    assert clopper_pearson(0, 5)[0] == 0.0 and clopper_pearson(5, 5)[1] == 1.0
+    assert all(math.isnan(v) for v in clopper_pearson(0, 0))

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["bootstrap_ci", "summarise", "wilson"]
+__all__ = ["bootstrap_ci", "clopper_pearson", "summarise", "wilson"]
 
 
 def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -19,6 +19,17 @@ def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
     centre = (p + z * z / (2 * n)) / den
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
     return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def clopper_pearson(k: int, n: int) -> list[float]:
+    """The exact (Clopper-Pearson) 95 % interval ``[low, high]`` of a rate ``k / n`` (scipy's
+    ``binomtest``); NaNs for ``n = 0``."""
+    from scipy.stats import binomtest
+
+    if n == 0:
+        return [math.nan, math.nan]
+    ci = binomtest(k, n).proportion_ci(0.95, method="exact")
+    return [float(ci.low), float(ci.high)]
 
 
 def bootstrap_ci(
