@@ -190,3 +190,138 @@ def test_each_bound_of_the_done_test_is_strict_and_the_lateral_one_counts_both_a
     T = m.tau * model.dmp.duration_ + m.settle_s
     m.dmp.set_online_state(time=T, x=m.dmp.position, v=m.dmp.velocity)
     assert m.end_test(g + np.array([0.0, 0.0, 0.01]), still) is None
+
+
+def test_without_a_ramp_the_dmp_heads_for_the_shifted_goal_at_once_and_with_one_keeps_its_own(model):
+    shift = np.array([0.004, -0.003, 0.002])
+    at_once = Motion(model, model.goal + shift, tau=1.0, goal_ramp_s=0.0, dt_nominal=1e-3,
+                     max_speed=0.1, goal_tolerance_m=1e-3, lateral_tolerance_m=3e-3,
+                     done_speed=5e-3, settle_s=5.0, retract_speed=0.01, workspace=None)  # fmt: skip
+    at_once.begin(model.dmp.start_)
+    assert not at_once.moving_frame and not at_once.ramp
+    np.testing.assert_allclose(at_once.dmp.goal, model.dmp.goal_ + shift, atol=1e-15)
+    np.testing.assert_allclose(at_once.dmp.position, model.dmp.start_, atol=1e-15)
+    np.testing.assert_array_equal(at_once.frame, 0.0)
+    # the features' goal is the measured one: the DMP's (an equilibrium's) less its offset
+    np.testing.assert_allclose(at_once.feature_goal, model.goal + shift, atol=1e-15)
+    # a ramp of any positive length: a moving frame, the DMP keeps the demonstrated goal
+    ramped = Motion(model, model.goal + shift, tau=1.0, goal_ramp_s=0.5, dt_nominal=1e-3,
+                    max_speed=0.1, goal_tolerance_m=1e-3, lateral_tolerance_m=3e-3,
+                    done_speed=5e-3, settle_s=5.0, retract_speed=0.01, workspace=None)  # fmt: skip
+    ramped.begin(model.dmp.start_)
+    assert ramped.moving_frame and ramped.ramp
+    np.testing.assert_allclose(ramped.dmp.goal, model.dmp.goal_, atol=1e-15)
+    np.testing.assert_allclose(ramped.feature_goal, model.goal, atol=1e-15)  # not moved yet
+    # a start off the demonstrated one by more than a micrometre from the shift: still a ramp
+    near = Motion(model, model.goal + shift, tau=1.0, goal_ramp_s=0.5, dt_nominal=1e-3,
+                  max_speed=0.1, goal_tolerance_m=1e-3, lateral_tolerance_m=3e-3,
+                  done_speed=5e-3, settle_s=5.0, retract_speed=0.01, workspace=None)  # fmt: skip
+    near.begin(model.dmp.start_ + shift + np.array([0.0, 2e-6, 0.0]))
+    assert near.ramp
+    near.begin(model.dmp.start_ + shift + np.array([0.0, 0.5e-6, 0.0]))
+    assert not near.ramp
+
+
+def test_the_start_is_the_setpoint_at_rest_as_floats(model):
+    m = _motion(model)
+    m.begin([0, 0, 1])  # integers from a caller: the setpoint is in floats
+    assert m.cmd.dtype == np.float64
+    np.testing.assert_array_equal(m.cmd, [0.0, 0.0, 1.0])
+    np.testing.assert_array_equal(m.vel, 0.0)
+    np.testing.assert_array_equal(m.dmp.velocity, 0.0)
+    assert m.hold_xy is None and m.retract_target is None
+    assert m.dmp.time == 0.0 and m.phase_s == 0.0
+    assert m.following
+    m.pause()
+    assert not m.following
+
+
+def test_the_step_points_at_the_target_and_reaches_one_within_it(model):
+    m = _motion(model, max_speed=0.1)  # 0.1 mm a tick
+    m.begin(np.zeros(3))
+    m.advance(np.array([1.0, -1.0, 0.0]), 1e-3, retracting=False)
+    np.testing.assert_allclose(m.cmd, [1e-4 / np.sqrt(2), -1e-4 / np.sqrt(2), 0.0], rtol=1e-12)
+    close = m.cmd + np.array([0.0, 0.0, 0.9e-4])
+    m.advance(close, 1e-3, retracting=False)
+    np.testing.assert_array_equal(m.cmd, close)  # within a step: there exactly
+    exact = m.cmd + np.array([1e-4, 0.0, 0.0])
+    m.advance(exact, 1e-3, retracting=False)
+    np.testing.assert_allclose(m.cmd, exact, rtol=0, atol=1e-18)  # a step of the bound: there
+    before = m.cmd.copy()
+    m.advance(np.array([np.inf, 0.0, 0.0]), 1e-3, retracting=False)
+    np.testing.assert_array_equal(m.cmd, before)
+    np.testing.assert_array_equal(m.vel, 0.0)
+    # the lower bound of the workspace clips too, axis by axis
+    box = np.array([[-1e-5, -1.0, -1.0], [1.0, 1.0, 1.0]])
+    w = _motion(model, workspace=box)
+    w.begin(np.zeros(3))
+    w.advance(np.array([-1.0, 0.0, -1.0]), 1e-3, retracting=False)
+    np.testing.assert_allclose(w.cmd, [-1e-5, 0.0, -1e-4 / np.sqrt(2)], rtol=1e-9)
+
+
+def test_the_fused_slots_are_the_motion_s_own_values_under_the_layout_s_names(model):
+    from tadmp.core import tick
+    from tadmp.core.recovery.resume import ResumePlan
+
+    S, C = tick.LAYOUT.vectors["S"], tick.LAYOUT.vectors["C"]
+    shift = np.array([0.01, -0.02, 0.005])
+    box = np.array([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
+    m = Motion(model, model.goal + shift, tau=1.5, goal_ramp_s=2.0, dt_nominal=1e-3,
+               max_speed=0.2, goal_tolerance_m=1e-3, lateral_tolerance_m=3e-3, done_speed=5e-3,
+               settle_s=5.0, retract_speed=0.01, workspace=box)  # fmt: skip
+    offset = np.array([-0.004, 0.006, 0.002])
+    m.begin(model.dmp.start_ + offset)
+    for _ in range(30):
+        m.advance(m.target(1e-3), 1e-3, retracting=False)
+    c = m.compiled_constants()
+    assert set(c) <= set(C.names())
+    assert c["max_step"] == pytest.approx(2e-4) and c["dt_nominal"] == 1e-3
+    assert c["has_workspace"] == 1.0
+    np.testing.assert_array_equal(c["ws"], box)
+    bare = _motion(model).compiled_constants()
+    assert bare["has_workspace"] == 0.0
+    np.testing.assert_array_equal(bare["ws"], np.zeros((2, 3)))
+    s = m.packed_state()
+    assert set(s) <= set(S.names("state")) | set(S.names("input"))
+    assert s["time"] == pytest.approx(0.03) and s["ramp"] == 1.0 and s["hold_flag"] == 0.0
+    np.testing.assert_array_equal(s["x"], m.dmp.position)
+    np.testing.assert_array_equal(s["v"], m.dmp.velocity)
+    np.testing.assert_array_equal(s["goal_f"], m.feature_goal)
+    np.testing.assert_array_equal(s["frame"], m.frame)
+    np.testing.assert_array_equal(s["rate"], m.frame_rate)
+    np.testing.assert_array_equal(s["cmd"], m.cmd)
+    assert s["t_dmp"] == pytest.approx(1.5 * model.dmp.duration_)
+    assert s["t_ramp"] == pytest.approx(3.0)
+    np.testing.assert_allclose(s["frame0"], offset, atol=1e-15)
+    np.testing.assert_allclose(s["span"], shift - offset, atol=1e-15)
+    np.testing.assert_allclose(s["eq"], model.dmp.goal_ - model.goal, atol=1e-15)
+    np.testing.assert_array_equal(s["goal"], m.dmp.goal)
+    np.testing.assert_array_equal(s["hold"], np.zeros(2))
+    assert np.abs(s["amp"]).max() > 0.0
+    m.resume(m.in_dmp_frame(m.cmd), ResumePlan(stage=1, time=None, goal_shift=np.zeros(3),
+                                               hold_xy=np.array([0.1, 0.2]), grace_s=1.0))  # fmt: skip
+    s = m.packed_state()
+    assert s["hold_flag"] == 1.0
+    np.testing.assert_array_equal(s["hold"], [0.1, 0.2])
+
+
+@pytest.mark.parametrize("ramp", [True, False])
+def test_the_state_the_fused_tick_reached_is_the_motion_s_after_unpacking(model, ramp):
+    m = _motion(model, goal_ramp_s=2.0)
+    m.goal = model.goal + np.array([0.01, 0.0, 0.0])
+    m.begin(model.dmp.start_)
+    for _ in range(20):
+        m.advance(m.target(1e-3), 1e-3, retracting=False)
+    state = {**m.packed_state(), "vel": m.vel.copy(), "ramp": 1.0 if ramp else 0.0}
+    other = _motion(model, goal_ramp_s=2.0)
+    other.begin(model.dmp.start_ + np.array([0.0, 0.0, 0.01]))
+    other.unpack_state(state)
+    assert other.ramp is ramp
+    assert other.dmp.time == m.dmp.time
+    np.testing.assert_array_equal(other.dmp.position, m.dmp.position)
+    np.testing.assert_array_equal(other.dmp.velocity, m.dmp.velocity)
+    np.testing.assert_array_equal(other.feature_goal, m.feature_goal)
+    np.testing.assert_array_equal(other.frame, m.frame)
+    np.testing.assert_array_equal(other.frame_rate, m.frame_rate)
+    np.testing.assert_array_equal(other.cmd, m.cmd)
+    np.testing.assert_array_equal(other.vel, m.vel)

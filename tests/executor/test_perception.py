@@ -142,3 +142,95 @@ def test_a_detector_on_force_and_torque_is_given_both_and_its_verdict_is_the_per
     np.testing.assert_array_equal(w, np.concatenate((demo.force[i], [0.4, -0.5, 0.6])))
     assert k == got.stage and (got.distance, got.threshold, got.failure) == (7.0, 5.0, True)
     assert got.force_norm == pytest.approx(float(np.linalg.norm(demo.force[i])))  # force alone
+
+
+def test_a_perception_holds_its_own_copies_and_by_default_senses_the_stage_of_each_sample(model):
+    per = Perception(model)
+    assert per.classifier is not model.classifier and per.detector is not model.detector
+    assert per.stage_names == model.stage_names
+    assert per.features == tuple(model.features) and len(per.features) == 3
+    assert per.extra == () and per.needs == () and not per.wrench and per.compilable
+    # the default sequencer senses each sample's most probable stage, back and forth
+    per.reset()
+    assert [per.sequencer.update(k) for k in (0, 2, 1, 2)] == [0, 2, 1, 2]
+    # the filter's belief is this perception's: another's run leaves it as it was
+    other = Perception(model)
+    other.reset()
+    before = per.packed_state()
+    other.perceive(Observation(0.0, model.goal, np.zeros(3), np.array([0.0, 0.0, 40.0])), 1e-3,
+                   model.goal, np.zeros(3))  # fmt: skip
+    after = per.packed_state()
+    np.testing.assert_array_equal(after.pop("belief"), before.pop("belief"))
+    assert after == before
+
+
+def test_an_orientation_feature_needs_an_orientation_part(demo):
+    import dataclasses
+
+    from synthetic import with_orientation
+    from tadmp import ConfigError, TaskModel
+
+    m = TaskModel.learn(with_orientation(demo), features="paper+orientation",
+                        measured_positions=True)  # fmt: skip
+    per = Perception(m)
+    np.testing.assert_array_equal(per.needs, ("orientation",))
+    with pytest.raises(ConfigError, match="use the orientation but it has no orientation part"):
+        Perception(dataclasses.replace(m, orientation_dmp=None))
+
+
+@pytest.mark.parametrize(("features", "detector", "message"), [
+    ("paper+torque", "force",
+     "the model's stage features ['position', 'force', 'velocity', 'torque'] need the torque in "
+     "every observation (Observation.torque); the first one has none"),
+    ("paper+angular_velocity", "force",
+     "the model's stage features ['position', 'force', 'velocity', 'angular_velocity'] need the "
+     "angular velocity in every observation (Observation.angular_velocity); the first one has "
+     "none"),
+    ("paper", "force+torque",
+     "the model's failure detector judges force and torque: it needs the torque in every "
+     "observation (Observation.torque); the first one has none"),
+])  # fmt: skip
+def test_the_first_observation_s_missing_field_is_named_with_who_needs_it(demo, features,
+                                                                          detector, message):  # fmt: skip
+    from synthetic import with_orientation
+    from tadmp import TaskModel
+
+    d6 = with_orientation(demo)
+    d6 = d6.replace(torque=0.05 * np.random.default_rng(2).normal(size=(d6.n_samples, 3)))
+    m = TaskModel.learn(d6, features=features, detector_features=detector,
+                        measured_positions=True)  # fmt: skip
+    per = Perception(m)
+    full = Observation(0.0, demo.position[0], demo.velocity[0], demo.force[0],
+                       torque=np.zeros(3), angular_velocity=np.zeros(3))  # fmt: skip
+    per.check_first(full)  # everything there: nothing said
+    needed = per.needs[0]
+    with pytest.raises(DataError) as err:
+        per.check_first(full._replace(**{needed: None}))
+    assert str(err.value) == message
+    # a field it does not need may be missing
+    unneeded = "angular_velocity" if needed == "torque" else "torque"
+    per.check_first(full._replace(**{unneeded: None}))
+
+
+def test_the_forward_filter_s_belief_round_trips_through_the_packed_names(demo):
+    from tadmp import TaskModel
+
+    m = TaskModel.learn(demo, temporal_filter=True, measured_positions=True)
+    per = Perception(m)
+    per.reset()
+    fresh = per.packed_state()["belief"].copy()
+    for i in range(0, 6000, 10):
+        per.perceive(Observation(float(demo.t[i]), demo.position[i], demo.velocity[i],
+                                 demo.force[i]), 1e-2, m.goal, np.zeros(3))  # fmt: skip
+    state = per.packed_state()
+    assert np.abs(state["belief"] - fresh).max() > 0.1  # the belief moved on
+    other = Perception(m)
+    other.reset()
+    other.unpack_state(state)
+    np.testing.assert_array_equal(other.packed_state()["belief"], state["belief"])
+    # the next posterior follows from the belief unpacked, as from the one it came from
+    i = 6000
+    obs = Observation(float(demo.t[i]), demo.position[i], demo.velocity[i], demo.force[i])
+    a = per.perceive(obs, 1e-2, m.goal, np.zeros(3)).posterior
+    b = other.perceive(obs, 1e-2, m.goal, np.zeros(3)).posterior
+    np.testing.assert_array_equal(a, b)

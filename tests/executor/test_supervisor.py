@@ -390,3 +390,105 @@ def test_the_end_says_how_long_the_insertion_took_and_how_far_from_the_goal_it_e
     sup.check_end(40.0, ex.motion.feature_goal + np.array([0.0, 0.0, 0.01]), np.zeros(3))
     assert sup.status.abort_reason == "goal_not_reached"
     assert sup.status.message.startswith("the goal was not reached: 10.0 mm away 2 s after")
+
+
+def test_a_new_supervisor_starts_replaying_in_the_first_stage_with_the_model_s_search(model):
+    from tadmp import Observation
+
+    ex = Executor(model, fast=False)
+    sup = ex.supervisor
+    st = sup.status
+    assert (st.mode, st.stage, st.recovery_strategy) == ("replay", model.stage_names[0],
+                                                         ex.recovery.strategy.name)  # fmt: skip
+    assert st.message == "waiting for the first observation" and not sup.finished
+    assert sup.grace_until == -np.inf and sup.packed_state() == {"grace": -np.inf, "mode": 0.0}
+    ex.step(Observation(7.0, model.dmp.start_, np.zeros(3), np.zeros(3)))
+    assert sup.t0 == 7.0 and st.message == "executing the demonstrated motion"
+
+
+def test_a_transition_into_a_running_mode_is_an_event_and_one_into_aborted_says_why(model):
+    ex, sup = _started(model)
+    n = len(ex.log.events)
+    sup.status.mode = "recovery"
+    sup.go(1.0, "recovered", "found it")
+    assert sup.mode == "replay" and sup.status.abort_reason is None
+    assert sup.status.message == "found it"
+    assert [(e.t, e.kind, e.message) for e in ex.log.events[n:]] == [(1.0, "recovered", "found it")]
+    assert sup.packed_state()["mode"] == 0.0
+    # into aborted: the reason, the message, an "aborted" event; a row that holds does not retract
+    sup.go(2.0, "stopped", "halted from outside")
+    assert sup.finished and sup.status.abort_reason == "stopped"
+    assert sup.status.message == "halted from outside" and ex.motion.retract_target is None
+    assert (ex.log.events[-1].kind, ex.log.events[-1].message) == ("aborted", "halted from outside")
+    assert sup.packed_state()["mode"] == 3.0
+    # a row that retracts backs off retract_m from the setpoint
+    ex, sup = _started(model)
+    sup.go(3.0, "goal_not_reached", "short")
+    np.testing.assert_allclose(ex.motion.retract_target,
+                               ex.motion.cmd + np.array([0.0, 0.0, ex.config.retract_m]))  # fmt: skip
+    with pytest.raises(RuntimeError) as err:
+        sup.go(4.0, "recovered", "")
+    assert str(err.value) == ("transition 'recovered' from mode 'aborted' is not in the mode "
+                              "table (it leaves ['recovery'])")  # fmt: skip
+
+
+def test_the_goal_on_the_workspace_s_bound_is_inside_it(model):
+    goal = model.goal
+    on = np.array([goal - 0.1, goal.copy()])  # the goal is the upper bound itself
+    _, sup = _started(model, workspace=on)
+    assert sup.mode == "replay"
+    below = np.array([goal.copy(), goal + 0.1])  # ... the lower bound
+    _, sup = _started(model, workspace=below)
+    assert sup.mode == "replay"
+    past = np.array([goal - 0.1, goal - np.array([0.0, 1e-4, 0.0])])
+    _, sup = _started(model, workspace=past)
+    assert sup.status.abort_reason == "workspace"
+    assert sup.status.message == (f"the goal {np.round(goal, 4).tolist()} m is outside the "
+                                  f"workspace {past.tolist()}")  # fmt: skip
+
+
+def test_the_first_failure_s_time_is_kept_through_later_ones(model):
+    ex, sup = _started(model, recovery=False)
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    for t in (0.25, 0.5, 0.75):
+        sup.act(t, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    assert sup.status.detection_time_s == pytest.approx(0.25)
+
+
+def test_a_failure_in_contact_says_when_where_and_what_it_starts(model):
+    ex, sup = _started(model)
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    sup.act(1.25, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True, stage=2),
+            None)  # fmt: skip
+    assert sup.status.message == (
+        f"contact failure detected 1.2 s into the execution during {model.stage_names[2]} "
+        "(force distance 50.0 > threshold 10.0); pausing the DMP and starting a spiral search"
+    )
+    assert ex.log.events[-1].kind == "failure"
+    ex, sup = _started(model, max_recoveries=2)
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    sup.status.recovery_attempts = 2
+    sup.act(3.0, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    assert sup.status.message == (
+        f"contact failure detected 3.0 s into the execution during {model.stage_names[1]} "
+        "(force distance 50.0 > threshold 10.0) after 2 recoveries: retracting"
+    )
+    assert sup.status.recovery_attempts == 2
+
+
+def test_a_stage_back_says_from_which_to_which_and_when(model):
+    from tadmp import Observation
+
+    ex = Executor(model, fast=False)
+    ex.step(Observation(10.0, model.dmp.start_, np.zeros(3), np.zeros(3)))
+    sup = ex.supervisor
+    p = ex.motion.cmd.copy()
+    sup.act(11.0, 1e-3, p, np.zeros(3), np.zeros(3), _percept(stage=2), None)
+    sup.act(12.5, 1e-3, p, np.zeros(3), np.zeros(3), _percept(stage=0), None)
+    back = [e for e in ex.log.events if e.kind == "stage_back"]
+    names = model.stage_names
+    assert [(e.t, e.message) for e in back] == [
+        (12.5, f"the sensed stage went back from {names[2]} to {names[0]} 2.5 s into the execution")
+    ]
+    sup.act(13.0, 1e-3, p, np.zeros(3), np.zeros(3), _percept(stage=0), None)  # the same: none
+    assert len([e for e in ex.log.events if e.kind == "stage_back"]) == 1
