@@ -1,9 +1,12 @@
 """tadmp on a robosuite arm beside tadmp's own scene, on one grid of cases.
 
-For each of ``--demos`` simulated teleoperated demonstrations on ``--robot`` (``scene``: tadmp's
+``--demos`` simulated teleoperated demonstrations are recorded on ``--robot`` (``scene``: tadmp's
 own floating wrist; ``panda`` or ``ur5e``: robosuite's arm under its OSC, in the arm extra's
-environment, docs/arms.md) a model is learnt from that demonstration alone, with the stiffness
-the demonstration recorded, and runs, with the executor's default rule (``strategy auto``):
+environment, docs/arms.md). One model per demonstration is learnt, with the stiffness the
+demonstrations recorded: from that demonstration alone (``--per-model 1``), or from it and the
+next ``--per-model - 1`` ones (in turn, wrapping round), that one the reference (the DMP, the goal,
+the stage starts; the classifier and the detector's thresholds from all of them). Each model
+runs, with the executor's default rule (``strategy auto``):
 
 - ``--nominal`` nominal executions (a grasp offset under 0.3 mm at any angle, friction 0.8-1.2
   times the default, sensor noise 0.02-0.2 N, each its own seed): success (the peg 95 % of the
@@ -18,8 +21,8 @@ model as ``tadmp evaluate`` keeps its trials (a rerun resumes). The same command
 each in its own environment, writes one JSON per robot; ``tools/generate_docs.py`` sets them side
 by side in docs/arms.md.
 
-Run: python benchmarks/arm_eval.py --robot panda [--demos 3] [--nominal 7] [--jobs 2]
-                                   [--out tadmp-arm-eval] [--json FILE.json]
+Run: python benchmarks/arm_eval.py --robot panda [--demos 3] [--per-model 3] [--nominal 7]
+                                   [--jobs 2] [--out tadmp-arm-eval] [--json FILE.json]
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ import numpy as np
 
 from tadmp import TaskModel
 from tadmp._files import atomic_write
+from tadmp.data.io import load_demonstration, save_demonstration
 from tadmp.eval.plan import nominal_draw
 from tadmp.eval.stats import clopper_pearson
 from tadmp.eval.trials import Batch, TrialSpec, run_batches, trial
@@ -81,7 +85,8 @@ def row(rec: dict[str, Any]) -> dict[str, Any]:
             "recovered": bool(s["success"] and s["failure_detected"] and r["succeeded"]),
             "recovery_s": r["duration_s"], "strategy": r["strategy"],
             "max_force_n": s["max_force_n"], "duration_s": s["duration_s"],
-            "final_depth_mm": s["final_depth_mm"], "message": s["message"]}  # fmt: skip
+            "final_depth_mm": s["final_depth_mm"], "message": s["message"],
+            "grasp_drift": s.get("grasp_drift")}  # fmt: skip
 
 
 def aggregate(rows: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
@@ -112,6 +117,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--robot", choices=("scene", "panda", "ur5e"), default="panda")
     ap.add_argument("--demos", type=int, default=3)
+    ap.add_argument("--per-model", type=int, default=3,
+                    help="demonstrations each model learns from (its own and the next ones)")
     ap.add_argument("--nominal", type=int, default=7, help="nominal runs per demonstration")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=Path("tadmp-arm-eval"))
@@ -119,22 +126,33 @@ def main() -> int:
     args = ap.parse_args()
     t0 = time.perf_counter()
     grid = specs(args.nominal, args.robot)
+    if not 1 <= args.per_model <= args.demos:
+        ap.error(f"--per-model must be 1 to --demos ({args.demos})")
+    recorded = []
+    for seed in range(args.demos):  # the slow part on an arm: each recorded once, and kept
+        path = args.out / args.robot / "demos" / f"demo{seed}.npz"
+        if not path.exists():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            save_demonstration(demonstration(args.robot, seed), path)
+        recorded.append(load_demonstration(path))
     batches, demos = [], []
     for seed in range(args.demos):
-        folder = args.out / args.robot / f"demo{seed}"
+        taught = [recorded[(seed + j) % args.demos] for j in range(args.per_model)]
+        folder = args.out / args.robot / f"model{seed}_of{args.per_model}"
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / "model.npz"
-        if not path.exists():  # the demonstration is the slow part on an arm: kept with its model
-            demo = demonstration(args.robot, seed)
-            model = TaskModel.learn(demo, stiffness=np.asarray(demo.stiffness))
+        if not path.exists():
+            model = TaskModel.learn(taught, stiffness=np.asarray(taught[0].stiffness))
             model.save(path)
         model = TaskModel.load(path)
         digest = hashlib.sha256(path.read_bytes()).hexdigest()[:12]
-        demos.append({"seed": seed, "model_sha256_12": digest,
+        demos.append({"seed": seed, "demos": [(seed + j) % args.demos for j in range(args.per_model)],
+                      "model_sha256_12": digest,
                       "stage_starts_s": [float(v) for v in model.stage_starts],
                       "duration_s": float(model.dmp.duration_)})  # fmt: skip
         batches.append(Batch(path, grid, folder / "trials" / digest))
-        print(f"{args.robot} demonstration {seed}: model {digest}", flush=True)
+        print(f"{args.robot} model {seed} (demonstrations {demos[-1]['demos']}): {digest}",
+              flush=True)  # fmt: skip
 
     def progress(done: int, total: int) -> None:
         print(f"  {done}/{total} runs ({time.perf_counter() - t0:.0f} s)", flush=True)
@@ -147,7 +165,8 @@ def main() -> int:
             r = row(found[spec.key])
             rows[spec.experiment].append(r)
             per_run.append({"demo": seed, "key": spec.key, **r})
-    out = {"robot": args.robot, "demos": demos, "nominal_per_demo": args.nominal,
+    out = {"robot": args.robot, "demos": demos, "per_model": args.per_model,
+           "nominal_per_demo": args.nominal,
            "offset_dirs_deg": list(OFFSET_DIRS_DEG), "yaws_deg": list(YAWS_DEG),
            **aggregate(rows), "runs": per_run,
            "wall_s": round(time.perf_counter() - t0, 1), "jobs": args.jobs}  # fmt: skip

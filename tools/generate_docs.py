@@ -357,10 +357,14 @@ def _arm_eval_page() -> str:
     runs = {r: _json(f"arm_eval_{r}.json") for r in have}
     L = ["From `python benchmarks/arm_eval.py --robot ROBOT --json "
          "docs/results/arm_eval_ROBOT.json` (the arms in the arm environment, tadmp's scene in the "
-         "main one): per robot, one model per simulated demonstration, each running the same "
+         "main one): per robot, one model per simulated demonstration, learnt from it and the "
+         "next ones (`--per-model`, the column \"models\": models x demonstrations each), each "
+         "running the same "
          "grid (nominal runs with small grasp offsets and friction and noise drawn over their "
          "ranges; a 3 mm grasp offset at 0, 90, 180 and 270 deg; a grasp yaw of +-6 deg), with "
-         "the executor's default strategy rule. Clopper-Pearson 95 % intervals.", ""]  # fmt: skip
+         "the executor's default strategy rule. Clopper-Pearson 95 % intervals. The peg's "
+         "drift is the largest over the runs of how far it moved in the fingers by the end "
+         "(along the gripper's axis, + out of the hand; across it; turned).", ""]  # fmt: skip
     rows = []
     for r, h in runs.items():
         n, o, y = h["nominal"], h["offset"], h["yaw"]
@@ -368,18 +372,24 @@ def _arm_eval_page() -> str:
         def rate(k: int, m: int, ci: list[float]) -> str:
             return f"{k}/{m} ({100 * ci[0]:.0f}-{100 * ci[1]:.0f} %)"
 
-        rows.append([r, str(len(h["demos"])),
+        drifts = [x["grasp_drift"] for x in h["runs"] if x.get("grasp_drift")]
+        drift = "-" if not drifts else (
+            f"{max((d['axial_mm'] for d in drifts), key=abs):+.1f} / "
+            f"{max(d['lateral_mm'] for d in drifts):.1f} mm, "
+            f"{max((d['yaw_deg'] for d in drifts), key=abs):+.1f} deg")  # fmt: skip
+        rows.append([r, f"{len(h['demos'])} x {h.get('per_model', 1)}",
                      rate(n["success"], n["n"], n["success_ci95"]),
                      f"{100 * n['stage_accuracy_mean']:.1f} % (lowest {100 * n['stage_accuracy_min']:.1f} %)",
                      rate(n["false_alarms"], n["n"], n["false_alarm_ci95"]),
                      rate(o["recovered"], o["n"], o["recovered_ci95"]),
                      rate(y["recovered"], y["n"], y["recovered_ci95"]),
                      f"{o['median_recovery_s']:.1f} / {y['median_recovery_s']:.1f}",
-                     str(h["search_bound"]),
+                     str(h["search_bound"]), drift,
                      f"{h['wall_s'] * h['jobs'] / len(h['runs']):.0f}"])  # fmt: skip
-    L += table(["robot", "demonstrations", "nominal success", "stage accuracy", "false alarms",
+    L += table(["robot", "models", "nominal success", "stage accuracy", "false alarms",
                 "3 mm recovered", "6 deg recovered", "median recovery [s], 3 mm / 6 deg",
-                "left the search bound", "wall per run [s]"], rows)  # fmt: skip
+                "left the search bound", "peg drift in the fingers", "wall per run [s]"],
+               rows)  # fmt: skip
     return "\n".join(L)
 
 

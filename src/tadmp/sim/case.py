@@ -123,7 +123,9 @@ def run_case(
 
     ``start`` defaults to the DMP's demonstrated start (the same home pose for any goal).
     On a robosuite arm (``case.robot``) the grasp tilt is not simulated (the fingers set the
-    grasp) and ``scene`` does not apply.
+    grasp) and ``scene`` does not apply; the summary's ``grasp_drift`` says how far the peg
+    moved in the fingers by the end (``axial_mm`` along the gripper's axis, + away from the
+    palm; ``lateral_mm`` across it; ``yaw_deg`` turned about it).
     """
     goal = tuple(float(v) for v in (model.goal if case.goal is None else case.goal))
     env: Any
@@ -165,6 +167,10 @@ def run_case(
         "scene_failure": case.failure,
         "robot": case.robot,
     }
+    if case.robot != "scene":  # the peg is held by friction: how far it moved in the fingers
+        axial, lateral, turned = env.grasp_drift()
+        run.summary["grasp_drift"] = {"axial_mm": 1e3 * axial, "lateral_mm": 1e3 * lateral,
+                                      "yaw_deg": math.degrees(turned)}  # fmt: skip
     return run
 
 
