@@ -325,3 +325,12 @@ def test_the_state_the_fused_tick_reached_is_the_motion_s_after_unpacking(model,
     np.testing.assert_array_equal(other.frame_rate, m.frame_rate)
     np.testing.assert_array_equal(other.cmd, m.cmd)
     np.testing.assert_array_equal(other.vel, m.vel)
+
+
+def test_the_setpoint_is_the_dmp_s_in_the_world_frame(model):
+    shift = np.array([0.01, -0.02, 0.005])
+    m = _motion(model, goal_ramp_s=2.0)
+    m.goal = model.goal + shift
+    m.begin(model.dmp.start_ + shift)  # the frame is the shift from the first tick
+    x = m.target(1e-3)
+    np.testing.assert_allclose(x, m.dmp.position + shift, atol=1e-15)

@@ -492,3 +492,77 @@ def test_a_stage_back_says_from_which_to_which_and_when(model):
     ]
     sup.act(13.0, 1e-3, p, np.zeros(3), np.zeros(3), _percept(stage=0), None)  # the same: none
     assert len([e for e in ex.log.events if e.kind == "stage_back"]) == 1
+
+
+def test_the_end_s_distances_are_in_millimetres(model):
+    ex, sup = _started(model, goal_tolerance_m=0.2, lateral_tolerance_m=0.2)
+    _into_contact(ex, float(model.stage_starts[2]))
+    sup.check_end(9.0, ex.motion.feature_goal + np.array([0.0, 0.0, 0.15]), np.zeros(3))
+    assert sup.status.message == "insertion complete 9.0 s after the start (150.0 mm from the goal)"
+    ex, sup = _started(model, settle_s=2.0)
+    _into_contact(ex, float(model.stage_starts[2]))
+    dmp = ex.motion.dmp
+    dmp.set_online_state(time=ex.tau * (model.dmp.duration_ + 2.5), x=dmp.position, v=dmp.velocity)
+    sup.check_end(40.0, ex.motion.feature_goal + np.array([0.0, 0.0, 0.1]), np.zeros(3))
+    assert sup.status.message == ("the goal was not reached: 100.0 mm away 2 s after the motion "
+                                  "ended: retracting")  # fmt: skip
+
+
+def test_a_failure_in_free_space_says_all_of_why_it_holds(model):
+    ex, sup = _started(model)
+    _into_contact(ex, 0.5 * float(model.stage_starts[1]))
+    sup.act(1e-3, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    free = float(model.stage_starts[1])
+    assert sup.status.message == (
+        f"contact failure detected 0.0 s into the execution during {model.stage_names[1]} "
+        f"(force distance 50.0 > threshold 10.0): the demonstration was still in free space "
+        f"({model.stage_names[0]}, until {free:.1f} s; the replay is at {0.5 * free:.1f} s), so "
+        "this is no jam: check the force sensor (tare, bias, frame) or look for a collision; "
+        "holding"
+    )
+
+
+def test_a_jam_says_how_far_below_the_first_contact_it_is(model):
+    ex, sup = _started(model)
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    p = ex.motion.cmd.copy()
+    p[2] = ex.contact.contact_z - 0.012449  # 12.449 mm: "12.4", where a slip of scale says 12.5
+    sup.act(1e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    assert sup.status.message == (
+        f"contact failure detected 0.0 s into the execution during {model.stage_names[1]} "
+        "(force distance 50.0 > threshold 10.0), 12.4 mm below the first contact: a jam inside "
+        "the hole (blocked, or the part wedged), which no lateral search frees: retracting"
+    )
+
+
+def test_each_search_counts_one_more_attempt_and_the_detection_time_runs_from_the_start(model):
+    from tadmp import Observation
+
+    ex = Executor(model, fast=False, max_recoveries=3)
+    ex.step(Observation(100.0, model.dmp.start_, np.zeros(3), np.zeros(3)))  # started at 100 s
+    sup = ex.supervisor
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    sup.status.recovery_attempts = 1  # one search before
+    sup.act(102.5, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    assert sup.mode == "recovery" and sup.status.recovery_attempts == 2
+    assert sup.status.detection_time_s == pytest.approx(2.5)
+
+
+def test_a_hole_found_after_the_resume_stage_shifts_the_goal_by_the_search_s_offset(model):
+    import dataclasses
+
+    m = dataclasses.replace(model, resume_stage=model.stage_names[1])
+    search = _ScriptedSearch("aligned", offset=(0.003, -0.004))
+    ex, sup = _started(m)
+    _into_contact(ex, float(m.stage_starts[2]) + 0.5)
+    sup.act(1e-3, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True, stage=2),
+            None)  # fmt: skip
+    ex.recovery.strategy = search
+    search.done = True
+    goal0 = ex.motion.dmp.goal.copy()
+    t = ex.motion.dmp.time
+    sup.act(2.0, 1e-3, ex.motion.cmd.copy(), np.zeros(3), np.zeros(3), _percept(stage=2), None)
+    assert sup.mode == "replay"
+    np.testing.assert_allclose(ex.motion.dmp.goal, goal0 + np.array([0.003, -0.004, 0.0]),
+                               atol=1e-12)  # fmt: skip
+    assert ex.motion.dmp.time == pytest.approx(t) and ex.motion.hold_xy is None

@@ -169,7 +169,7 @@ class Motion:
         span = self._shift - self.frame0
         u = min(self.dmp.time / T, 1.0)
         self.frame = self.frame0 + (u**3 * (10 - 15 * u + 6 * u * u)) * span
-        self.frame_rate = (30 * u * u * (1 - u) ** 2 / T) * span * (u < 1.0)
+        self.frame_rate = (30 * u * u * (1 - u) ** 2 / T) * span  # zero at u = 1
         self._sync_feature_goal()
         if u >= 1.0:
             self.ramp = False

@@ -128,7 +128,7 @@ class Perception:
         post = self.classifier.update(u, dt)
         k = self.sequencer.update(int(np.argmax(post)))
         if self.wrench:  # the detector judges force and torque together (checked finite)
-            w = np.concatenate((f, np.asarray(obs.torque, dtype=np.float64)))
+            w = np.concatenate((f, np.asarray(obs.torque)))  # joined to the float force
             d, thr, failure = self.detector.update(w, k)
         else:
             d, thr, failure = self.detector.update(f, k)
