@@ -151,5 +151,8 @@ class RunSummary(_RunSummary, total=False):
     """The simulated case that ran (:func:`tadmp.sim.case.run_case`)."""
     description: str
     """What the case is, in words (``tadmp demo``)."""
+    grasp_drift: dict[str, float]
+    """On a robosuite arm: how far the peg moved in the fingers by the end (``axial_mm`` along
+    the gripper's axis, + out of the hand; ``lateral_mm`` across it; ``yaw_deg`` turned)."""
     out: str
     """The folder the run's log and figures went to (``tadmp run --sim --out``)."""
