@@ -6,12 +6,12 @@ import pytest
 from tadmp.executor.motion import Motion
 
 
-def _motion(model, **kw):
+def _motion(model, goal=None, **kw):
     args = dict(tau=1.0, goal_ramp_s=0.0, dt_nominal=1e-3, max_speed=0.1, goal_tolerance_m=1e-3,
                 lateral_tolerance_m=3e-3, done_speed=5e-3, settle_s=5.0, retract_speed=0.01,
                 workspace=None)  # fmt: skip
     args.update(kw)
-    return Motion(model, model.goal.copy(), **args)
+    return Motion(model, model.goal.copy() if goal is None else goal, **args)
 
 
 def test_the_done_test_needs_depth_lateral_position_and_rest_each_within_its_bound(model):
@@ -91,10 +91,10 @@ def test_a_start_that_is_a_pure_translation_of_the_demonstration_needs_no_ramp(m
 
 def test_positions_go_into_the_dmp_frame_by_the_frame_offset(model):
     shift = np.array([0.01, -0.02, 0.0])
-    m = _motion(model, goal_ramp_s=5.0)
-    m.goal = model.goal + shift
+    m = _motion(model, goal=model.goal + shift, goal_ramp_s=5.0)
     m.begin(model.dmp.start_ + shift)  # the DMP frame starts at the start's offset
     np.testing.assert_allclose(m.frame, shift, atol=1e-12)
+    np.testing.assert_allclose(m.dmp.position, m.cmd - shift, atol=1e-12)  # in its own frame
     p = np.array([-0.3, 0.1, 0.25])
     np.testing.assert_allclose(m.in_dmp_frame(p), p - shift, atol=1e-12)
     m.resume_after_stall()  # the DMP restarts at the held setpoint, in its own frame
@@ -307,8 +307,7 @@ def test_the_fused_slots_are_the_motion_s_own_values_under_the_layout_s_names(mo
 
 @pytest.mark.parametrize("ramp", [True, False])
 def test_the_state_the_fused_tick_reached_is_the_motion_s_after_unpacking(model, ramp):
-    m = _motion(model, goal_ramp_s=2.0)
-    m.goal = model.goal + np.array([0.01, 0.0, 0.0])
+    m = _motion(model, goal=model.goal + np.array([0.01, 0.0, 0.0]), goal_ramp_s=2.0)
     m.begin(model.dmp.start_)
     for _ in range(20):
         m.advance(m.target(1e-3), 1e-3, retracting=False)
@@ -329,8 +328,20 @@ def test_the_state_the_fused_tick_reached_is_the_motion_s_after_unpacking(model,
 
 def test_the_setpoint_is_the_dmp_s_in_the_world_frame(model):
     shift = np.array([0.01, -0.02, 0.005])
-    m = _motion(model, goal_ramp_s=2.0)
-    m.goal = model.goal + shift
-    m.begin(model.dmp.start_ + shift)  # the frame is the shift from the first tick
+    m = _motion(model, goal=model.goal + 2 * shift, goal_ramp_s=2.0)
+    m.begin(model.dmp.start_ + shift)  # the frame starts at the start's shift
     x = m.target(1e-3)
-    np.testing.assert_allclose(x, m.dmp.position + shift, atol=1e-15)
+    assert np.abs(m.frame).min() > 0.0
+    np.testing.assert_allclose(x, m.dmp.position + m.frame, atol=1e-15)
+
+
+def test_a_start_away_from_the_demonstrated_one_is_the_dmp_s_start_without_a_frame(model):
+    start = model.dmp.start_ + np.array([0.02, -0.01, 0.005])
+    m = _motion(model, goal=model.goal + np.array([0.003, 0.0, 0.0]))  # no ramp: no frame
+    m.begin(start)
+    np.testing.assert_allclose(m.dmp.position, start, atol=1e-15)
+    s = m.packed_state()
+    np.testing.assert_array_equal(s["frame0"], 0.0)
+    np.testing.assert_array_equal(s["rate"], 0.0)
+    np.testing.assert_allclose(s["span"], [0.003, 0.0, 0.0], atol=1e-15)
+    assert s["ramp"] == 0.0 and s["t_ramp"] == 0.0

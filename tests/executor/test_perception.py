@@ -234,3 +234,17 @@ def test_the_forward_filter_s_belief_round_trips_through_the_packed_names(demo):
     a = per.perceive(obs, 1e-2, m.goal, np.zeros(3)).posterior
     b = other.perceive(obs, 1e-2, m.goal, np.zeros(3)).posterior
     np.testing.assert_array_equal(a, b)
+
+
+def test_every_needed_field_is_checked_not_only_the_first(demo):
+    from synthetic import with_orientation
+    from tadmp import TaskModel
+
+    d6 = with_orientation(demo)
+    d6 = d6.replace(torque=0.05 * np.random.default_rng(3).normal(size=(d6.n_samples, 3)))
+    m = TaskModel.learn(d6, features="paper+torque+angular_velocity", measured_positions=True)
+    per = Perception(m)
+    assert per.needs == ("torque", "angular_velocity")
+    obs = Observation(0.0, demo.position[0], demo.velocity[0], demo.force[0], torque=np.zeros(3))
+    with pytest.raises(DataError, match="need the angular velocity in every observation"):
+        per.check_first(obs)

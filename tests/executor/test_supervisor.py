@@ -566,3 +566,37 @@ def test_a_hole_found_after_the_resume_stage_shifts_the_goal_by_the_search_s_off
     np.testing.assert_allclose(ex.motion.dmp.goal, goal0 + np.array([0.003, -0.004, 0.0]),
                                atol=1e-12)  # fmt: skip
     assert ex.motion.dmp.time == pytest.approx(t) and ex.motion.hold_xy is None
+
+
+def test_a_supervisor_built_on_its_own_says_a_stage_back_by_default(model):
+    from tadmp.executor.supervisor import Supervisor
+
+    ex = Executor(model, fast=False, strategy="rotational")
+    sup = Supervisor(model, ex.motion, ex.orientation, ex.recovery, ex.writer, ex.contact,
+                     recover=True, force_limit_n=60.0, max_recoveries=1, retract_m=0.02,
+                     grace_s=0.5)  # fmt: skip
+    assert sup.status.recovery_strategy == "rotational"  # the strategy that would run
+    p = ex.motion.cmd.copy()
+    sup.act(1e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(stage=2), None)
+    sup.act(2e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(stage=1), None)
+    assert [e.kind for e in ex.log.events].count("stage_back") == 1
+
+
+def test_the_grace_period_after_a_found_hole_is_grace_s_long(model):
+    search = _ScriptedSearch("aligned")
+    ex, sup = _started(model, grace_s=1.7)
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    sup.act(1e-3, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    ex.recovery.strategy = search
+    search.done = True
+    sup.act(2.0, 1e-3, ex.motion.cmd.copy(), np.zeros(3), np.zeros(3), _percept(), None)
+    assert sup.mode == "replay" and sup.grace_until == pytest.approx(3.7)
+
+
+def test_a_goal_outside_the_workspace_is_said_to_the_tenth_of_a_millimetre(model):
+    goal = model.goal + np.array([1.23456e-3, 0.0, 0.0])
+    box = np.array([[-2.0, -2.0, 10.0], [2.0, 2.0, 20.0]])
+    ex, sup = _started(model, workspace=box, goal=goal)
+    assert sup.status.message == (f"the goal {np.round(goal, 4).tolist()} m is outside the "
+                                  f"workspace {box.tolist()}")  # fmt: skip
+    assert np.round(goal, 4).tolist() != np.round(goal, 5).tolist()

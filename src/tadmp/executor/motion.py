@@ -59,7 +59,6 @@ class Motion:
     ) -> None:
         P = model.position_dim
         self.dmp = copy.copy(model.dmp)
-        self.goal = goal
         self.tau = tau
         self.dt_nominal = dt_nominal
         self.max_step = max_speed * dt_nominal
