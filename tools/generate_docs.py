@@ -362,7 +362,9 @@ def _arm_eval_page() -> str:
          "running the same "
          "grid (nominal runs with small grasp offsets and friction and noise drawn over their "
          "ranges; a 3 mm grasp offset at 0, 90, 180 and 270 deg; a grasp yaw of +-6 deg), with "
-         "the executor's default strategy rule. Clopper-Pearson 95 % intervals. The peg's "
+         "the executor's default strategy rule. Clopper-Pearson 95 % intervals. For the offsets "
+         "and yaws: how many runs went in, and of those flagged, how many a search recovered "
+         "(a run may go in without touching the rim, and flag nothing). The peg's "
          "drift is the largest over the runs of how far it moved in the fingers by the end "
          "(along the gripper's axis, + out of the hand; across it; turned).", ""]  # fmt: skip
     rows = []
@@ -381,13 +383,13 @@ def _arm_eval_page() -> str:
                      rate(n["success"], n["n"], n["success_ci95"]),
                      f"{100 * n['stage_accuracy_mean']:.1f} % (lowest {100 * n['stage_accuracy_min']:.1f} %)",
                      rate(n["false_alarms"], n["n"], n["false_alarm_ci95"]),
-                     rate(o["recovered"], o["n"], o["recovered_ci95"]),
-                     rate(y["recovered"], y["n"], y["recovered_ci95"]),
+                     f"{o['success']}/{o['n']} in; {o['recovered']}/{o['flagged']} recovered",
+                     f"{y['success']}/{y['n']} in; {y['recovered']}/{y['flagged']} recovered",
                      f"{o['median_recovery_s']:.1f} / {y['median_recovery_s']:.1f}",
                      str(h["search_bound"]), drift,
                      f"{h['wall_s'] * h['jobs'] / len(h['runs']):.0f}"])  # fmt: skip
     L += table(["robot", "models", "nominal success", "stage accuracy", "false alarms",
-                "3 mm recovered", "6 deg recovered", "median recovery [s], 3 mm / 6 deg",
+                "3 mm offset", "6 deg yaw", "median recovery [s], 3 mm / 6 deg",
                 "left the search bound", "peg drift in the fingers", "wall per run [s]"],
                rows)  # fmt: skip
     return "\n".join(L)
