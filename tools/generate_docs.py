@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import sys
 from collections.abc import Callable
@@ -385,7 +386,8 @@ def _arm_eval_page() -> str:
                      rate(n["false_alarms"], n["n"], n["false_alarm_ci95"]),
                      f"{o['success']}/{o['n']} in; {o['recovered']}/{o['flagged']} recovered",
                      f"{y['success']}/{y['n']} in; {y['recovered']}/{y['flagged']} recovered",
-                     f"{o['median_recovery_s']:.1f} / {y['median_recovery_s']:.1f}",
+                     " / ".join("-" if math.isnan(v) else f"{v:.1f}"
+                                for v in (o["median_recovery_s"], y["median_recovery_s"])),
                      str(h["search_bound"]), drift,
                      f"{h['wall_s'] * h['jobs'] / len(h['runs']):.0f}"])  # fmt: skip
     L += table(["robot", "models", "nominal success", "stage accuracy", "false alarms",
