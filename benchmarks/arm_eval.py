@@ -74,8 +74,6 @@ def demonstration(robot: str, seed: int) -> Any:
     return arm_demonstration(robot, seed)
 
 
-
-
 def row(rec: dict[str, Any]) -> dict[str, Any]:
     """What the tables need of one trial's record."""
     s = rec["summary"]
@@ -137,22 +135,21 @@ def main() -> int:
         recorded.append(load_demonstration(path))
     batches, demos = [], []
     for seed in range(args.demos):
-        taught = [recorded[(seed + j) % args.demos] for j in range(args.per_model)]
+        which = [(seed + j) % args.demos for j in range(args.per_model)]
         folder = args.out / args.robot / f"model{seed}_of{args.per_model}"
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / "model.npz"
         if not path.exists():
-            model = TaskModel.learn(taught, stiffness=np.asarray(taught[0].stiffness))
+            model = TaskModel.learn([recorded[i] for i in which])  # the reference's stiffness
             model.save(path)
         model = TaskModel.load(path)
         digest = hashlib.sha256(path.read_bytes()).hexdigest()[:12]
-        demos.append({"seed": seed, "demos": [(seed + j) % args.demos for j in range(args.per_model)],
+        demos.append({"seed": seed, "demos": which,
                       "model_sha256_12": digest,
                       "stage_starts_s": [float(v) for v in model.stage_starts],
                       "duration_s": float(model.dmp.duration_)})  # fmt: skip
         batches.append(Batch(path, grid, folder / "trials" / digest))
-        print(f"{args.robot} model {seed} (demonstrations {demos[-1]['demos']}): {digest}",
-              flush=True)  # fmt: skip
+        print(f"{args.robot} model {seed} (demonstrations {which}): {digest}", flush=True)
 
     def progress(done: int, total: int) -> None:
         print(f"  {done}/{total} runs ({time.perf_counter() - t0:.0f} s)", flush=True)

@@ -72,8 +72,6 @@ def jam_specs(n: int) -> list[TrialSpec]:
     return out
 
 
-
-
 def alpha_check(scores: np.ndarray, n_cal: int, alpha: float, seed: int) -> dict[str, Any]:
     """The false-alarm rate of scales calibrated on ``n_cal`` runs, measured on others."""
     rng = np.random.default_rng(seed)

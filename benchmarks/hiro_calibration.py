@@ -74,8 +74,6 @@ def _onset(d: Demonstration) -> float:
     return float(t[np.argmax(d.require_labels() >= 1)]) - LEAD_S
 
 
-
-
 def split(batch: list[Demonstration], failures: list[Demonstration], n_cal: int, alpha: float,
           order: np.ndarray) -> dict[str, Any]:  # fmt: skip
     fit = [batch[i] for i in order[:N_FIT]]

@@ -123,9 +123,8 @@ def run_case(
 
     ``start`` defaults to the DMP's demonstrated start (the same home pose for any goal).
     On a robosuite arm (``case.robot``) the grasp tilt is not simulated (the fingers set the
-    grasp) and ``scene`` does not apply; the summary's ``grasp_drift`` says how far the peg
-    moved in the fingers by the end (``axial_mm`` along the gripper's axis, + away from the
-    palm; ``lateral_mm`` across it; ``yaw_deg`` turned about it).
+    grasp) and ``scene`` does not apply; the summary then carries
+    :attr:`~tadmp.types.RunSummary.grasp_drift`.
     """
     goal = tuple(float(v) for v in (model.goal if case.goal is None else case.goal))
     env: Any
