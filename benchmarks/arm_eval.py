@@ -41,9 +41,10 @@ import numpy as np
 from tadmp import TaskModel
 from tadmp._files import atomic_write
 from tadmp.data.io import load_demonstration, save_demonstration
+from tadmp.eval.detection import ForceThreshold, first_flag
 from tadmp.eval.plan import nominal_draw
 from tadmp.eval.stats import clopper_pearson
-from tadmp.eval.trials import Batch, TrialSpec, run_batches, trial
+from tadmp.eval.trials import Batch, TrialSpec, load_arrays, run_batches, trial
 
 OFFSET_DIRS_DEG = (0.0, 90.0, 180.0, 270.0)
 YAWS_DEG = (6.0, -6.0)
@@ -54,13 +55,14 @@ def specs(n_nominal: int, robot: str) -> list[TrialSpec]:
     out = []
     for i in range(n_nominal):
         out.append(trial("nominal", f"run{i:02d}", seed=8100 + i, strategy="auto", robot=robot,
+                         keep_arrays=True,
                          **nominal_draw(np.random.default_rng(8000 + i))))  # fmt: skip
     for k, d in enumerate(OFFSET_DIRS_DEG):
         out.append(trial("offset", f"3mm_{d:.0f}deg", offset_mm=3.0, direction_deg=d, seed=8200 + k,
-                         strategy="auto", robot=robot))  # fmt: skip
+                         strategy="auto", robot=robot, keep_arrays=True))  # fmt: skip
     for k, y in enumerate(YAWS_DEG):
         out.append(trial("yaw", f"{y:+.0f}deg", yaw_deg=y, seed=8300 + k, strategy="auto",
-                         robot=robot))  # fmt: skip
+                         robot=robot, keep_arrays=True))  # fmt: skip
     return out
 
 
@@ -74,8 +76,19 @@ def demonstration(robot: str, seed: int) -> Any:
     return arm_demonstration(robot, seed)
 
 
-def row(rec: dict[str, Any]) -> dict[str, Any]:
-    """What the tables need of one trial's record."""
+def threshold_flag_s(arrays: dict[str, np.ndarray], max_force_n: float) -> float | None:
+    """When the force threshold (:class:`ForceThreshold`: |F| over 1.25 times the
+    demonstrations' largest on 10 consecutive samples) flags the run's logged force, or None
+    (s, from the start). After tadmp's own flag the run is not the one the baseline would have
+    made: the table counts the baseline's flags up to tadmp's."""
+    base = ForceThreshold(max_force_n)
+    scores = np.linalg.norm(arrays["force"][:, :3], axis=1) / base.max_force_n  # its series
+    i = first_flag(scores, base.threshold, base.persistence)
+    return None if i < 0 else float(arrays["t"][i] - arrays["t"][0])
+
+
+def row(rec: dict[str, Any], baseline_s: float | None = None) -> dict[str, Any]:
+    """What the tables need of one trial's record, and the force threshold's flag time."""
     s = rec["summary"]
     r = s["recovery"]
     return {"success": s["success"], "status": s["status"], "abort_reason": s["abort_reason"],
@@ -84,7 +97,8 @@ def row(rec: dict[str, Any]) -> dict[str, Any]:
             "recovery_s": r["duration_s"], "strategy": r["strategy"],
             "max_force_n": s["max_force_n"], "duration_s": s["duration_s"],
             "final_depth_mm": s["final_depth_mm"], "message": s["message"],
-            "grasp_drift": s.get("grasp_drift")}  # fmt: skip
+            "grasp_drift": s.get("grasp_drift"),
+            "detection_time_s": s["detection_time_s"], "threshold_flag_s": baseline_s}  # fmt: skip
 
 
 def aggregate(rows: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
@@ -99,6 +113,7 @@ def aggregate(rows: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
                     "stage_accuracy_min": float(np.min(acc)) if acc else math.nan},
         "search_bound": sum(r["abort_reason"] == "search_bound" for r in hard),
     }  # fmt: skip
+    out["force_threshold"] = baseline(rows)
     for name in ("offset", "yaw"):
         rs = rows[name]
         rec = [r for r in rs if r["recovered"]]
@@ -108,6 +123,34 @@ def aggregate(rows: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
                      "flagged": sum(r["failure_detected"] for r in rs),
                      "median_recovery_s": float(np.median(times)) if times else math.nan,
                      "max_recovery_s": float(np.max(times)) if times else math.nan}  # fmt: skip
+    return out
+
+
+def _first_of_the_two(r: dict[str, Any]) -> str:
+    """Who flagged first on a run: ``tadmp``, ``threshold``, ``both`` (the same sample),
+    ``tadmp only`` (the threshold had not by then), ``threshold only``, or ``neither``."""
+    a, b = r["detection_time_s"] if r["failure_detected"] else None, r["threshold_flag_s"]
+    if a is None:
+        return "neither" if b is None else "threshold only"
+    if b is None or b > a:
+        return "tadmp only" if b is None else "tadmp"
+    return "both" if b == a else "threshold"
+
+
+def baseline(rows: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
+    """The force threshold beside tadmp's default on the same runs: per experiment, how many
+    runs each flagged first (up to tadmp's flag: after it the run diverged), and the median
+    of (threshold - tadmp) flag times where both flagged."""
+    out: dict[str, Any] = {}
+    for name, rs in rows.items():
+        who = [_first_of_the_two(r) for r in rs]
+        lead = [r["threshold_flag_s"] - r["detection_time_s"] for r, w in zip(rs, who, strict=True)
+                if w in ("tadmp", "threshold", "both")]  # fmt: skip
+        out[name] = {w: who.count(w) for w in ("tadmp", "threshold", "both", "tadmp only",
+                                               "threshold only", "neither")}  # fmt: skip
+        out[name]["threshold_flagged"] = sum(w in ("threshold", "both", "threshold only")
+                                             for w in who)  # fmt: skip
+        out[name]["median_threshold_minus_tadmp_s"] = float(np.median(lead)) if lead else math.nan
     return out
 
 
@@ -158,8 +201,10 @@ def main() -> int:
     rows: dict[str, list[dict[str, Any]]] = {"nominal": [], "offset": [], "yaw": []}
     per_run = []
     for seed, found in enumerate(results):
+        model = TaskModel.load(batches[seed].model_path)
         for spec in grid:
-            r = row(found[spec.key])
+            arrays = load_arrays(batches[seed].out_dir, spec)
+            r = row(found[spec.key], threshold_flag_s(arrays, model.detector.max_force_n_))
             rows[spec.experiment].append(r)
             per_run.append({"demo": seed, "key": spec.key, **r})
     out = {"robot": args.robot, "demos": demos, "per_model": args.per_model,

@@ -372,16 +372,19 @@ def test_learn_from_several_demonstrations(demo):
         model.classifier.dwell_s_.reshape(3, -1).sum(axis=1), per_demo.mean(axis=0)
     )
     assert model.detector.max_force_n_ == pytest.approx(np.linalg.norm(forces, axis=1).max())
-    # the detector's statistics: each demonstration's distances under the others' Gaussians
+    # the detector's statistics: in-sample by default (the force margin keeps another success
+    # quiet); held out on request: each demonstration's distances under the others' Gaussians
     from tadmp import FailureDetector
 
+    in_sample = FailureDetector(**model.detector.get_params()).fit(forces, y, 3)
+    np.testing.assert_allclose(model.detector.thresholds_, in_sample.thresholds_)
     groups = np.repeat(np.arange(3), [d.n_samples for d in demos])
+    held_model = TaskModel.learn(demos, reference=1, held_out_statistics=True).detector
     held = FailureDetector(**model.detector.get_params()).fit(forces, y, 3, groups=groups)
-    np.testing.assert_allclose(model.detector.thresholds_, held.thresholds_)
-    in_sample = TaskModel.learn(demos, reference=1, held_out_statistics=False).detector
-    np.testing.assert_allclose(in_sample.means_, model.detector.means_)
-    assert np.all(model.detector.thresholds_ >= in_sample.thresholds_)
-    assert np.any(model.detector.thresholds_ > in_sample.thresholds_)
+    np.testing.assert_allclose(held_model.thresholds_, held.thresholds_)
+    np.testing.assert_allclose(held_model.means_, model.detector.means_)
+    assert np.all(held_model.thresholds_ >= model.detector.thresholds_)
+    assert np.any(held_model.thresholds_ > model.detector.thresholds_)
 
 
 def test_demonstrations_that_cannot_be_learnt_together_are_refused(demo, tmp_path):

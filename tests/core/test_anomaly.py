@@ -353,6 +353,21 @@ def test_held_out_statistics_leave_out_each_of_three_demonstrations_against_the_
         assert held.sigma_d_[s] == pytest.approx(max(d[k == s].std(), plain.sigma_d_[s], 1.0))
 
 
+def test_held_out_statistics_let_one_unlike_demonstration_blind_the_margin_rule():
+    # why TaskModel.learn holds out only on request: one demonstrator of three pressed twice as
+    # hard (14 N against 7 N, as on the Panda); the left-out distances of that one set the
+    # threshold, and a 30 N rim hit, past the force margin, stays under it; in-sample, the margin
+    # rule flags it and keeps the pushes of the three demonstrations quiet
+    force, labels, groups = _demonstrations(presses=(7.0, 14.0, 7.5))
+    kw = {"force_margin": 1.25, "persistence": 10}
+    held = FailureDetector(**kw).fit(force, labels, groups=groups)
+    plain = FailureDetector(**kw).fit(force, labels)
+    assert held.thresholds_[2] > 5 * plain.thresholds_[2]
+    rim = np.random.default_rng(3).normal([0.0, 0.0, 30.0], 0.3, (20, 3))
+    assert plain.is_failure(rim, 2).any() and not held.is_failure(rim, 2).any()
+    assert not plain.is_failure(force, labels).any()
+
+
 @pytest.mark.parametrize("lacking", [0, 1])
 def test_held_out_statistics_skip_a_demonstration_the_others_cannot_judge(lacking):
     force, labels, groups = _demonstrations()
