@@ -1,8 +1,9 @@
 """Real HIRO trials: a model from two successes of a batch against one from one, leave one out.
 
 For each success of a batch, the model learns from the batch's other successes (the DMP from one
-that shows every stage; the detector's statistics held out per demonstration, tadmp's default, and
-in-sample, as before) and, beside it, from that one alone; both classify the held-out success
+that shows every stage; the detector's statistics held out per demonstration,
+``held_out_statistics="all"``, in-sample, ``"none"``, and tadmp's default, ``"sustained"``) and,
+beside it, from that one alone; each classifies the held-out success
 (stage accuracy, a false alarm?) and check the two failure trials (flagged?), with the detector's
 force margin off (the distance alone) and on (tadmp's default). Batches whose trials skip a stage
 (one sample of rotation) cannot give a reference and are reported as such.
@@ -53,9 +54,10 @@ def main() -> None:
                 if not full:
                     skipped.append(held)
                     continue
-                for kind, demos, held_out in (("several", train, True),
-                                              ("several, in-sample statistics", train, False),
-                                              ("one", [full[0]], True)):  # fmt: skip
+                for kind, demos, held_out in (("several", train, "all"),
+                                              ("several, in-sample statistics", train, "none"),
+                                              ("several, tadmp's default", train, "sustained"),
+                                              ("one", [full[0]], "none")):  # fmt: skip
                     model = TaskModel.learn([all_trials[k] for k in demos],
                                             reference=demos.index(full[0]), force_margin=margin,
                                             measured_positions=True,
@@ -71,7 +73,8 @@ def main() -> None:
                                  "failures_flagged": int(sum(flagged)), "failures": len(fail)})  # fmt: skip
     summary = {}
     for margin in (None, 1.25):
-        for kind in ("several", "several, in-sample statistics", "one"):
+        for kind in ("several", "several, in-sample statistics", "several, tadmp's default",
+                     "one"):
             sel = [r for r in rows if r["force_margin"] == margin and r["model"] == kind]
             if sel:
                 summary[f"{kind}, force margin {margin}"] = {
@@ -87,12 +90,12 @@ def main() -> None:
     three = [k for k in succ if np.all(np.bincount(all_trials[k].labels, minlength=4) >= 2)]
     others = [k for k in succ if k not in three]
     protocol = {}
-    for margin, held_out in ((None, True), (None, False), (1.25, True)):
+    for margin, held_out in ((None, "all"), (None, "none"), (1.25, "all"), (1.25, "sustained")):
         model = TaskModel.learn([all_trials[k] for k in three], force_margin=margin,
                                 measured_positions=True, held_out_statistics=held_out)  # fmt: skip
         res = {k: classify_recording(model, all_trials[k], goal=all_trials[k].goal).summary()
                for k in [*others, *fail]}  # fmt: skip
-        protocol[f"force margin {margin}" + ("" if held_out else ", in-sample statistics")] = {
+        protocol[f"force margin {margin}, held-out statistics: {held_out}"] = {
             "trained_on": three,
             "false_alarms": f"{sum(res[k]['failure_detected'] for k in others)}/{len(others)}",
             "failures_flagged": f"{sum(res[k]['failure_detected'] for k in fail)}/{len(fail)}",

@@ -86,10 +86,10 @@ def test_held_out_statistics_quiet_a_held_out_real_success_and_keep_the_failures
     full = sorted(k for k in trials if k.startswith("success")
                   and np.all(np.bincount(trials[k].labels, minlength=4) >= 2))  # fmt: skip
     failures = sorted(k for k in trials if k.startswith("failure"))
-    alarms = {True: 0, False: 0}
+    alarms = {"all": 0, "none": 0}
     for held in full:
         train = [trials[k] for k in full if k != held]
-        for held_out in (True, False):
+        for held_out in ("all", "none"):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # HIRO is position-controlled: no stiffness
                 model = TaskModel.learn(train, force_margin=None, measured_positions=True,
@@ -101,4 +101,4 @@ def test_held_out_statistics_quiet_a_held_out_real_success_and_keep_the_failures
 
             alarms[held_out] += flagged(held)
             assert all(flagged(f) for f in failures)
-    assert alarms[True] < alarms[False]
+    assert alarms["all"] < alarms["none"]

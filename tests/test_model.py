@@ -372,19 +372,29 @@ def test_learn_from_several_demonstrations(demo):
         model.classifier.dwell_s_.reshape(3, -1).sum(axis=1), per_demo.mean(axis=0)
     )
     assert model.detector.max_force_n_ == pytest.approx(np.linalg.norm(forces, axis=1).max())
-    # the detector's statistics: in-sample by default (the force margin keeps another success
-    # quiet); held out on request: each demonstration's distances under the others' Gaussians
+    # the detector's statistics: the thresholds in-sample by default (the force margin keeps
+    # another success quiet), the sustained rule's scaled by the held-out statistics (each
+    # demonstration's distances under the others' Gaussians); every threshold held out on request
     from tadmp import FailureDetector
 
-    in_sample = FailureDetector(**model.detector.get_params()).fit(forces, y, 3)
-    np.testing.assert_allclose(model.detector.thresholds_, in_sample.thresholds_)
+    det = model.detector
     groups = np.repeat(np.arange(3), [d.n_samples for d in demos])
-    held_model = TaskModel.learn(demos, reference=1, held_out_statistics=True).detector
-    held = FailureDetector(**model.detector.get_params()).fit(forces, y, 3, groups=groups)
+    params = {**det.get_params(), "held_out": "all"}
+    held = FailureDetector(**params).fit(forces, y, 3, groups=groups)
+    in_sample = FailureDetector(**params).fit(forces, y, 3)
+    np.testing.assert_allclose(det.thresholds_, in_sample.thresholds_)
+    assert det.held_out == "sustained" and in_sample.sustain_scale_ == 1.0
+    assert det.sustain_scale_ == pytest.approx(np.max(held.thresholds_ / in_sample.thresholds_))
+    assert det.sustain_scale_ > 1.0
+    held_model = TaskModel.learn(demos, reference=1, held_out_statistics="all").detector
     np.testing.assert_allclose(held_model.thresholds_, held.thresholds_)
-    np.testing.assert_allclose(held_model.means_, model.detector.means_)
-    assert np.all(held_model.thresholds_ >= model.detector.thresholds_)
-    assert np.any(held_model.thresholds_ > model.detector.thresholds_)
+    np.testing.assert_allclose(held_model.means_, det.means_)
+    assert held_model.sustain_scale_ == 1.0
+    assert np.all(held_model.thresholds_ >= det.thresholds_)
+    assert np.any(held_model.thresholds_ > det.thresholds_)
+    none = TaskModel.learn(demos, reference=1, held_out_statistics="none").detector
+    np.testing.assert_allclose(none.thresholds_, det.thresholds_)
+    assert none.sustain_scale_ == 1.0
 
 
 def test_demonstrations_that_cannot_be_learnt_together_are_refused(demo, tmp_path):

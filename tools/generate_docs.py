@@ -394,6 +394,26 @@ def _arm_eval_page() -> str:
                 "3 mm offset", "6 deg yaw", "median recovery [s], 3 mm / 6 deg",
                 "left the search bound", "peg drift in the fingers", "wall per run [s]"],
                rows)  # fmt: skip
+    base = {r: h["force_threshold"] for r, h in runs.items() if "force_threshold" in h}
+    if base:
+        L += ["", "Beside the force threshold on the same runs (`ForceThreshold`: |F| over 1.25 "
+              "times the demonstrations' largest on 10 consecutive samples, from each run's "
+              "logged force): which flagged first. After tadmp's flag the run is the one tadmp's "
+              "search made, so the threshold's flags count up to it; \"tadmp only\": the "
+              "threshold had not flagged by then; \"threshold only\": tadmp never flagged. The "
+              "last column: the median of the threshold's flag time minus tadmp's, where both "
+              "flagged (negative: the threshold first).", ""]  # fmt: skip
+        cols = ("tadmp", "threshold", "both", "tadmp only", "threshold only", "neither")
+        brows = []
+        for r, b in base.items():
+            for name in ("nominal", "offset", "yaw"):
+                e = b[name]
+                lead = e["median_threshold_minus_tadmp_s"]
+                brows.append([r, name, *(str(e[c]) for c in cols),
+                              "-" if math.isnan(lead) else f"{lead:+.2f}"])  # fmt: skip
+        L += table(["robot", "runs", "tadmp first", "threshold first", "same sample",
+                    "tadmp only", "threshold only", "neither", "threshold - tadmp [s]"],
+                   brows)  # fmt: skip
     return "\n".join(L)
 
 

@@ -192,12 +192,14 @@ class LearnConfig(_Kwargs):
     sustained_s: float | None = setting(2.0, "with the force margin, the distance alone over its "
                                              "threshold this long is a failure too (none: off)",
                                         unit="s", positive=True)  # fmt: skip
-    held_out_statistics: bool = setting(False, "with several demonstrations, mu_d and sigma_d "
-                                               "are at least those of each one under the others' "
-                                               "Gaussians (for force_margin none: with a margin, "
-                                               "the margin keeps another success quiet, and these "
-                                               "let the most unlike demonstration set the "
-                                               "threshold)")  # fmt: skip
+    held_out_statistics: str = setting(
+        "sustained",
+        "with several demonstrations, what the distances of each under the others' "
+        "Gaussians set (leave one out, never below in-sample): none; the sustained rule's "
+        "threshold alone (the margin rule keeps another success quiet by the force); all "
+        "thresholds (for force_margin none)",
+        choices=("none", "sustained", "all"),
+    )
     recovery_strategy: str = setting("spiral", "the model's recovery strategy: a name of "
                                                "tadmp.core.recovery.STRATEGIES (spiral, "
                                                "rotational)")  # fmt: skip

@@ -354,18 +354,46 @@ def test_held_out_statistics_leave_out_each_of_three_demonstrations_against_the_
 
 
 def test_held_out_statistics_let_one_unlike_demonstration_blind_the_margin_rule():
-    # why TaskModel.learn holds out only on request: one demonstrator of three pressed twice as
-    # hard (14 N against 7 N, as on the Panda); the left-out distances of that one set the
-    # threshold, and a 30 N rim hit, past the force margin, stays under it; in-sample, the margin
-    # rule flags it and keeps the pushes of the three demonstrations quiet
+    # one demonstrator of three pressed twice as hard (14 N against 7 N, as on the Panda): the
+    # left-out distances of that one set every threshold ("all"), and a 30 N rim hit, past the
+    # force margin, stays under it. "sustained" keeps the thresholds in-sample (the margin rule
+    # flags the rim hit) and scales the sustained rule's alone by the held-out statistics
     force, labels, groups = _demonstrations(presses=(7.0, 14.0, 7.5))
-    kw = {"force_margin": 1.25, "persistence": 10}
+    kw = {"force_margin": 1.25, "persistence": 10, "sustain": 200}
     held = FailureDetector(**kw).fit(force, labels, groups=groups)
     plain = FailureDetector(**kw).fit(force, labels)
+    sus = FailureDetector(held_out="sustained", **kw).fit(force, labels, groups=groups)
     assert held.thresholds_[2] > 5 * plain.thresholds_[2]
+    np.testing.assert_allclose(sus.thresholds_, plain.thresholds_)
+    assert sus.sustain_scale_ == pytest.approx(np.max(held.thresholds_ / plain.thresholds_))
     rim = np.random.default_rng(3).normal([0.0, 0.0, 30.0], 0.3, (20, 3))
-    assert plain.is_failure(rim, 2).any() and not held.is_failure(rim, 2).any()
-    assert not plain.is_failure(force, labels).any()
+    assert not held.is_failure(rim, 2).any()
+    assert plain.is_failure(rim, 2).any() and sus.is_failure(rim, 2).any()
+    # a sideways push under the margin, held longer than the sustained rule waits: flagged
+    # in-sample once its distance passes the threshold; with the scaled rule only once it
+    # passes sustain_scale_ times it (the demonstrations' spread buys quiet and costs reach)
+    thr, scale = sus.thresholds_[2], sus.sustain_scale_
+    mean = sus.means_[2]
+
+    def push(x):  # (400, 3) at x N sideways of the stage's mean force, noise-free
+        return np.tile(mean + np.array([x, 0.0, 0.0]), (400, 1))
+
+    lo = next(x for x in np.arange(0.5, 40.0, 0.5) if sus.distance(push(x)[:1], 2)[0] > 1.2 * thr)
+    hi = next(x for x in np.arange(lo, 80.0, 0.5)
+              if sus.distance(push(x)[:1], 2)[0] > 1.2 * scale * thr)  # fmt: skip
+    for x, in_sample, scaled in ((lo, True, False), (hi, True, True)):
+        f = push(x)
+        assert np.linalg.norm(f[0]) < sus.min_failure_force_n_  # the sustained rule's alone
+        assert plain.is_failure(f, 2).any() == in_sample
+        assert sus.is_failure(f, 2).any() == scaled
+        sus.reset()  # the online rule is the batch rule
+        assert any(sus.update(v, 2)[2] for v in f) == scaled
+
+
+def test_held_out_must_name_a_rule():
+    force, labels, groups = _demonstrations()
+    with pytest.raises(ConfigError, match="held_out must be 'all' or 'sustained'"):
+        FailureDetector(held_out="margin").fit(force, labels, groups=groups)
 
 
 @pytest.mark.parametrize("lacking", [0, 1])

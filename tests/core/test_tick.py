@@ -194,6 +194,32 @@ def test_a_sustained_light_push_fails_in_both_back_ends_alike(model, demo):
     assert np.max(np.linalg.norm(log["force"][: i + 1], axis=1)) < det.min_failure_force_n_
 
 
+def test_the_scaled_sustained_rule_counts_alike_in_both_back_ends(model, demo):
+    """The sustained rule counts distances over ``sustain_scale_`` times the threshold: the
+    light push of the test above, under a scale over its largest ratio, fails in neither back
+    end, and both run alike."""
+    import copy
+
+    from tadmp import FailureDetector
+
+    def pushed(m):
+        return _run_two(m, lambda: Faulty(demo.position[0], faults=[(22.0, 40.0, "push")]),
+                        recovery=False)  # fmt: skip
+
+    log = pushed(model)[1][0].log
+    t = log["t"] - log["t"][0]
+    during = (t > 22.0) & (t < 40.0)
+    ratio = float(np.max(log["distance"][during] / log["threshold"][during]))
+    det = model.detector
+    scaled = copy.copy(model)
+    scaled.detector = FailureDetector.from_arrays(
+        det.get_params(), {**det.fitted_arrays(), "sustain_scale": np.array([1.5 * ratio])})
+    assert scaled.detector.sustain_scale_ == pytest.approx(1.5 * ratio) and ratio > 1.0
+    results = pushed(scaled)
+    _assert_same(results)
+    assert not results[0][0].status.failure_detected
+
+
 def test_workspace_clip_is_equal(model, demo):
     lo = demo.position.min(axis=0) - 0.01
     hi = demo.position.max(axis=0) + 0.01

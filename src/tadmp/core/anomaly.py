@@ -77,6 +77,14 @@ class FailureDetector:
     threshold_scale : float
         Every stage's threshold is ``(mu_d + n_sigma sigma_d) * threshold_scale``: 1 as fitted,
         else the scale calibrated on successful runs (:mod:`tadmp.core.calibration`).
+    held_out : "all" or "sustained"
+        What the held-out statistics of a fit on several demonstrations (``groups``) set:
+        every stage's threshold (``"all"``), or, with the thresholds in-sample, the sustained
+        rule's alone (``"sustained"``): that rule then counts samples whose distance exceeds
+        ``sustain_scale_`` times the threshold, ``sustain_scale_`` the largest ratio over the
+        stages of the held-out threshold to the in-sample one (1 without groups). The margin
+        rule keeps another success's pushes quiet by the force; the sustained rule has no such
+        guard, so it takes the variation between the demonstrations from the held-out ones.
 
     Fitted on ``(n, 3)`` forces the detector judges the force (the paper); on ``(n, 6)`` wrenches
     (force, then the torque about the TCP) it judges both in one distance: ``F`` in eqs. (9-10)
@@ -97,6 +105,7 @@ class FailureDetector:
         noise_floor_nm: float = LEARN.noise_floor_nm,
         sustain: int = 0,  # off (the paper); TaskModel.learn sets LEARN.sustained_s
         threshold_scale: float = 1.0,
+        held_out: str = "all",
     ) -> None:
         self.n_sigma = n_sigma
         self.noise_floor_n = noise_floor_n
@@ -109,6 +118,7 @@ class FailureDetector:
         self.noise_floor_nm = noise_floor_nm
         self.sustain = sustain
         self.threshold_scale = threshold_scale
+        self.held_out = held_out
         self.fast_batch = True  # compiled evaluate() when numba is there
         self._count = 0
         self._long = 0
@@ -142,6 +152,8 @@ class FailureDetector:
             )
         if int(self.persistence) < 1:
             raise ConfigError(f"persistence must be >= 1 sample, got {self.persistence!r}")
+        if self.held_out not in ("all", "sustained"):
+            raise ConfigError(f"held_out must be 'all' or 'sustained', got {self.held_out!r}")
         if self.force_margin is not None:
             check_positive(self.force_margin, "force_margin")
         force = np.asarray(force, dtype=np.float64)
@@ -159,11 +171,19 @@ class FailureDetector:
         self.means_, self.covariances_ = self._gaussians(force, labels, K)
         self.precisions_ = np.linalg.inv(self.covariances_)
         mu, sd = self._statistics(self.distance(force, labels), labels, K)
+        self.sustain_scale_ = 1.0
         if groups is not None:
             cv = self._held_out_distances(force, labels, groups, K)
             if cv is not None:  # never below the in-sample statistics
                 mu_cv, sd_cv = self._statistics(*cv, K)
-                mu, sd = np.fmax(mu, mu_cv), np.fmax(sd, sd_cv)
+                mu_h, sd_h = np.fmax(mu, mu_cv), np.fmax(sd, sd_cv)
+                if self.held_out == "all":
+                    mu, sd = mu_h, sd_h
+                else:
+                    floor = self.min_sigma_d
+                    held = mu_h + self.n_sigma * np.maximum(sd_h, floor)
+                    own = mu + self.n_sigma * np.maximum(sd, floor)
+                    self.sustain_scale_ = float(np.max(held / own))
         self.mu_d_ = mu
         self.sigma_d_ = np.maximum(sd, self.min_sigma_d)
         f3 = force[:, :3]
@@ -322,7 +342,7 @@ class FailureDetector:
             strong = over & (np.sqrt(np.einsum("ij,ij->i", f, f)) > self.min_failure_force_n_)
         out = run_length(strong) >= int(self.persistence)
         if int(self.sustain) > 0:
-            out |= run_length(over) >= int(self.sustain)
+            out |= run_length(d > thr * self.sustain_scale_) >= int(self.sustain)
         return out
 
     def run_score(self, d: FloatArray, thr: FloatArray, force: FloatArray) -> float:
@@ -330,7 +350,8 @@ class FailureDetector:
         thresholds above which the run would not be flagged (:func:`tadmp.core.calibration.
         run_score`), from :meth:`evaluate`'s distances and thresholds (m,) and the force (m, 3)."""
         return run_score(d, thr, force, persistence=int(self.persistence),
-                         min_failure_force_n=self.min_failure_force_n_, sustain=int(self.sustain))  # fmt: skip
+                         min_failure_force_n=self.min_failure_force_n_, sustain=int(self.sustain),
+                         sustain_scale=self.sustain_scale_)  # fmt: skip
 
     # --------------------------------------------------------------- online
     def reset(self) -> None:
@@ -355,7 +376,7 @@ class FailureDetector:
                         d, thr = dk, tk
         over = d > thr
         strong = over and (f0 * f0 + f1 * f1 + f2 * f2) > self.min_failure_force_n_**2
-        return d, thr, self._counts(over, strong)
+        return d, thr, self._counts(d > thr * self.sustain_scale_, strong)
 
     def get_online_state(self) -> dict[str, float]:
         """The online state by name: ``count``, the run of samples over the threshold with the
@@ -374,14 +395,16 @@ class FailureDetector:
         self._check_fitted()
         return {"tolerant": float(self.transition_tolerant),
                 "persistence": float(self.persistence), "sustain": float(self.sustain),
+                "sustain_scale": float(self.sustain_scale_),
                 "min_force": float(self.min_failure_force_n_),
                 "means": np.asarray(self.means_, dtype=np.float64),
                 "prec": self.precisions_, "thr": self.thresholds_}  # fmt: skip
 
-    def _counts(self, over: bool, strong: bool) -> bool:
-        """Advance both runs of exceedances (with the margin, and without for ``sustain``)."""
+    def _counts(self, long: bool, strong: bool) -> bool:
+        """Advance both runs of exceedances: with the margin, and for ``sustain`` over
+        ``sustain_scale_`` times the threshold."""
         self._count = self._count + 1 if strong else 0
-        self._long = self._long + 1 if over else 0
+        self._long = self._long + 1 if long else 0
         return self._count >= self.persistence or 0 < self.sustain <= self._long
 
     def _update_wrench(self, w: FloatArray, stage: int) -> tuple[float, float, bool]:
@@ -396,7 +419,7 @@ class FailureDetector:
                         d, thr = dk, tk
         over = d > thr
         strong = over and float(w[:3] @ w[:3]) > self.min_failure_force_n_**2
-        return d, thr, self._counts(over, strong)
+        return d, thr, self._counts(d > thr * self.sustain_scale_, strong)
 
     def _quad(self, f0: float, f1: float, f2: float, k: int) -> float:
         m0, m1, m2 = self._mu_list[k]
@@ -422,6 +445,7 @@ class FailureDetector:
             "noise_floor_nm": float(self.noise_floor_nm),
             "sustain": int(self.sustain),
             "threshold_scale": float(self.threshold_scale),
+            "held_out": str(self.held_out),
         }
 
     def fitted_arrays(self) -> dict[str, FloatArray]:
@@ -432,6 +456,7 @@ class FailureDetector:
             "mu_d": self.mu_d_,
             "sigma_d": self.sigma_d_,
             "max_force": np.array([self.max_force_n_]),
+            "sustain_scale": np.array([self.sustain_scale_]),
         }
 
     @classmethod
@@ -468,6 +493,12 @@ class FailureDetector:
                 f"detector array 'max_force' has shape {max_force.shape}, expected (1,)"
             )
         det.max_force_n_ = float(max_force[0])
+        scale = np.asarray(arrays.get("sustain_scale", [1.0]), dtype=np.float64).ravel()
+        if scale.shape != (1,) or not (np.isfinite(scale[0]) and scale[0] >= 1.0):
+            raise DataError(
+                f"detector array 'sustain_scale' must be one finite number >= 1, got {scale}"
+            )
+        det.sustain_scale_ = float(scale[0])
         det._finish()
         return det
 

@@ -10,8 +10,10 @@ scale ``c`` exactly when its **score** exceeds ``c``:
 .. math::
 
     S = \\max\\big(\\max_t \\min_{t-p < i \\le t} r_i [\\,|F_i| > m\\,],\\;
-                   \\max_t \\min_{t-s < i \\le t} r_i\\big), \\qquad r_i = d_i / \\text{thr}_i
+                   \\max_t \\min_{t-s < i \\le t} r_i / \\sigma\\big), \\qquad r_i = d_i / \\text{thr}_i
 
+with ``sigma`` the sustained rule's scale (:attr:`FailureDetector.sustain_scale_
+<tadmp.core.anomaly.FailureDetector>`, 1 unless the held-out statistics set it)
 (:func:`run_score`). Given the scores ``S_1..S_n`` of ``n`` successful runs the model was not
 fitted on, the scale is the ``ceil((n + 1)(1 - alpha))``-th smallest (:func:`conformal_scale`):
 for a new success exchangeable with them, ``P(S_new > c) <= alpha`` (split conformal
@@ -102,6 +104,7 @@ def run_score(
     persistence: int,
     min_failure_force_n: float = 0.0,
     sustain: int = 0,
+    sustain_scale: float = 1.0,
 ) -> float:
     """A run's score: the smallest scale of every threshold at which the detector would not flag
     it (see the module's equation).
@@ -110,7 +113,8 @@ def run_score(
     after the transition rule (:meth:`FailureDetector.evaluate
     <tadmp.core.anomaly.FailureDetector.evaluate>`, or an execution log's columns); ``force``
     (m, 3) (N) the contact force; ``min_failure_force_n`` the force margin's |F| (0: no margin);
-    ``sustain`` the sustained rule's samples (0: off)."""
+    ``sustain`` the sustained rule's samples (0: off), which count distances over
+    ``sustain_scale`` times the threshold."""
     d = np.asarray(distance, dtype=np.float64)
     thr = np.asarray(threshold, dtype=np.float64)
     if d.shape != thr.shape or d.ndim != 1:
@@ -125,7 +129,7 @@ def run_score(
     else:
         score = persisted(r, persistence)
     if sustain > 0:
-        score = max(score, persisted(r, sustain))
+        score = max(score, persisted(r / sustain_scale, sustain))
     return score
 
 

@@ -129,6 +129,7 @@ def perceive(
     tolerant,
     persistence,
     sustain,  # samples over the threshold that fail whatever |F| (0: off)
+    sustain_scale,  # ... over this many times the threshold
     count,  # detector (K stages); count (2,) in/out: runs with the margin, and without
     min_force,  # |F| a failure needs besides the distance (N; 0: none)
     seq,
@@ -205,7 +206,7 @@ def perceive(
     fmag = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
     over = d_best > t_best
     count[0] = count[0] + 1 if over and fmag > min_force else 0
-    count[1] = count[1] + 1 if over else 0
+    count[1] = count[1] + 1 if d_best > t_best * sustain_scale else 0
     out[0] = d_best
     out[1] = t_best
     out[2] = 1.0 if count[0] >= persistence or 0 < sustain <= count[1] else 0.0
@@ -388,7 +389,7 @@ def warm_up() -> None:
     z3 = np.zeros(3)
     perceive(z3, z3, z3, z3, np.eye(n, K * n), np.zeros(K * n), np.zeros(K), np.zeros(K), 1,
              True, np.zeros(K), np.ones(K), 1e-3, np.zeros((K, 3)),
-             np.stack([np.eye(3)] * K), np.ones(K), True, 1.0, 0.0, cnt, 0.0,
+             np.stack([np.eye(3)] * K), np.ones(K), True, 1.0, 0.0, 1.0, cnt, 0.0,
              np.array([0.0, -1.0, 0.0]), 1.0, 1.0, np.zeros(K), post, out)  # fmt: skip
     x, vv = np.zeros(3), np.zeros(3)
     dmp_step(x, vv, z3, np.ones(3), 0.0, 1.0, 48.0, 12.0, 4.6, np.ones(4), np.ones(4),

@@ -80,6 +80,7 @@ CF_PHASES = _C.scalar("phases")
 CF_TOLERANT = _C.scalar("tolerant")
 CF_PERSIST = _C.scalar("persistence")
 CF_SUSTAIN = _C.scalar("sustain")
+CF_SUSTAIN_SCALE = _C.scalar("sustain_scale")
 CF_MIN_FORCE = _C.scalar("min_force")
 CF_FORCE_LIMIT = _C.scalar("force_limit")
 CF_TIMEOUT = _C.scalar("sensor_timeout")
@@ -225,7 +226,8 @@ def steady_tick(C, at, S, p, v, f, t, row):
         int(C[CF_PHASES]), C[CF_FILTER] > 0.0, _block(S, at, OS_BELIEF, Q),
         _block(C, at, OC_DWELL, Q), dt, _block(C, at, OC_MEANS, F * K).reshape((K, F)),
         _block(C, at, OC_PREC, F * F * K).reshape((K, F, F)), _block(C, at, OC_THR, K),
-        C[CF_TOLERANT] > 0.0, C[CF_PERSIST], C[CF_SUSTAIN], S[SF_COUNT : SF_COUNT + 2],
+        C[CF_TOLERANT] > 0.0, C[CF_PERSIST], C[CF_SUSTAIN], C[CF_SUSTAIN_SCALE],
+        S[SF_COUNT : SF_COUNT + 2],
         C[CF_MIN_FORCE], S[SF_SEQ : SF_SEQ + 3], C[CF_SEQ_FORWARD], C[CF_SEQ_BACK],
         _block(S, at, OS_CPOST, Q), post, S[SF_D : SF_D + 4],
     )  # fmt: skip
@@ -387,6 +389,7 @@ def warm_up(columns: dict[str, int], width: int) -> None:
     C[CF_PHASES] = 1.0
     C[P.slice("C", "dwell")] = 1.0
     C[P.slice("C", "thr")] = 1.0
+    C[CF_SUSTAIN_SCALE] = 1.0
     C[CF_TIMEOUT] = 1.0
     C[CF_RECOVERY_CODE] = 1.0
     S[SF_T_PREV] = -1.0

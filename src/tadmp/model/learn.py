@@ -245,9 +245,10 @@ def learn(
         force_margin=cfg.force_margin,
         noise_floor_nm=cfg.noise_floor_nm,
         sustain=_sustain_samples(cfg.sustained_s, cfg.force_margin, demo.sample_period),
+        held_out="all" if cfg.held_out_statistics == "all" else "sustained",
     ).fit(forces, y, n_stages=len(demo.stage_names),
-          groups=np.repeat(np.arange(len(demos)), lengths) if cfg.held_out_statistics
-          else None)  # fmt: skip
+          groups=np.repeat(np.arange(len(demos)), lengths)
+          if cfg.held_out_statistics != "none" else None)  # fmt: skip
     first = np.array([np.argmax(labels == k) for k in range(len(demo.stage_names))])
     model = cls(
         dmp=dmp,
