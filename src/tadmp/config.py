@@ -220,8 +220,9 @@ class ExecutorConfig(_Kwargs):
     force_limit_n: float = setting(60.0, "|F| over this aborts (force_limit) and retracts",
                                    unit="N", positive=True)  # fmt: skip
     max_speed: float = setting(0.1, "bound on the setpoint speed", unit="m/s", positive=True)
-    goal_tolerance_m: float = setting(1e-3, "done: depth within this of the goal", unit="m",
-                                      positive=True)  # fmt: skip
+    goal_tolerance_m: float = setting(1e-3, "done: depth short of the goal by less than this "
+                                            "(past it, the way the demonstration went, is in)",
+                                      unit="m", positive=True)  # fmt: skip
     lateral_tolerance_m: float = setting(3e-3, "done: lateral position within this of the goal",
                                          unit="m", positive=True)  # fmt: skip
     done_speed: float = setting(5e-3, "done: the tool at rest, under this speed", unit="m/s",

@@ -30,6 +30,38 @@ def test_the_done_test_needs_depth_lateral_position_and_rest_each_within_its_bou
     assert miss == pytest.approx(0.5e-3)
 
 
+def test_a_tool_past_the_goal_the_way_the_demonstration_went_is_in(model):
+    # the demonstration goes down to its goal: 1.5 mm below it is in (an arm that settles
+    # below its setpoint), 1.5 mm above it is short
+    assert model.dmp.goal_[2] < model.dmp.start_[2]
+    m = _motion(model)
+    m.begin(model.dmp.start_)
+    g = m.feature_goal.copy()
+    still = np.zeros(3)
+    assert m.end_test(g + np.array([0.0, 0.0, -1.5e-3]), still)[0] == "done"
+    assert m.end_test(g + np.array([0.0, 0.0, -10e-3]), still)[0] == "done"
+    assert m.end_test(g + np.array([0.0, 0.0, 1.5e-3]), still) is None
+    # past the goal, still not done off the axis or moving
+    assert m.end_test(g + np.array([3.1e-3, 0.0, -1.5e-3]), still) is None
+    assert m.end_test(g + np.array([0.0, 0.0, -1.5e-3]), np.array([0.0, 0.0, 5.1e-3])) is None
+
+
+def test_a_demonstration_without_travel_in_z_is_judged_both_ways_in_depth(model):
+    import copy
+
+    flat = copy.copy(model)
+    flat.dmp = copy.copy(model.dmp)
+    flat.dmp.start_ = model.dmp.start_.copy()
+    flat.dmp.start_[2] = model.dmp.goal_[2]
+    m = _motion(flat)
+    m.begin(flat.dmp.start_)
+    g = m.feature_goal.copy()
+    still = np.zeros(3)
+    assert m.end_test(g + np.array([0.0, 0.0, -0.9e-3]), still)[0] == "done"
+    assert m.end_test(g + np.array([0.0, 0.0, -1.1e-3]), still) is None
+    assert m.end_test(g + np.array([0.0, 0.0, 1.1e-3]), still) is None
+
+
 def test_goal_not_reached_comes_settle_s_after_the_phase(model):
     m = _motion(model, settle_s=2.0)
     m.begin(model.dmp.start_)

@@ -124,8 +124,9 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition("timeout", frozenset({_R}), _A,
                "the strategy ends 'timeout': its time budget ran out", retract=True),
     Transition("done", frozenset({_D}), Mode.DONE,
-               "the phase has run out, the depth is within goal_tolerance_m, the lateral "
-               "position within lateral_tolerance_m and the speed under 5 mm/s"),
+               "the phase has run out, the depth is short of the goal by less than "
+               "goal_tolerance_m (or past it), the lateral position within "
+               "lateral_tolerance_m and the speed under 5 mm/s"),
     Transition("goal_not_reached", frozenset({_D}), _A,
                "settle_s after the phase ran out, not done", retract=True),
     Transition("stopped", _RUNNING, _A,

@@ -69,6 +69,8 @@ class Motion:
         self.settle_s = settle_s
         self.workspace = workspace
         self._demo_start = model.dmp.start_
+        # the way the demonstration went along z: a tool past the goal that way is in (-1, 0, 1)
+        self._inward = float(np.sign(model.dmp.goal_[2] - model.dmp.start_[2]))
         # Frames: world = DMP frame + frame. With a ramp the DMP keeps the demonstrated goal and
         # the frame moves by the goal shift; without, the DMP's goal moves at once.
         self.goal_ramp_s = goal_ramp_s
@@ -148,12 +150,19 @@ class Motion:
     def end_test(self, p: FloatArray, v: FloatArray) -> tuple[str, float] | None:
         """Once the phase has run out: ``("done", miss)`` at the goal and at rest,
         ``("goal_not_reached", miss)`` ``settle_s`` after it, else ``None``; ``miss`` is the
-        distance (m) from the goal."""
+        distance (m) from the goal.
+
+        At the goal: short of it in depth (z, the way the demonstration went from its start to
+        its goal) by less than ``goal_tolerance_m``, or past it that way (an arm whose
+        controller settles below its setpoint goes in deeper than the goal, and is in), and
+        within ``lateral_tolerance_m`` of it in x and y. A demonstration without travel in z
+        is judged both ways."""
         miss = p - self.feature_goal
         err = float(np.linalg.norm(miss))
         speed = math.sqrt(float(v @ v))
+        short = -miss[2] * self._inward if self._inward else abs(miss[2])
         if (
-            abs(miss[2]) < self.goal_tolerance_m
+            short < self.goal_tolerance_m
             and math.hypot(miss[0], miss[1]) < self.lateral_tolerance_m
             and speed < self.done_speed
         ):
