@@ -178,6 +178,13 @@ def test_sim_demo_run_and_demo(tmp_path, capsys):
     rec = json.loads(out)
     assert rec["stiffness_n_per_m"] == [3000.0, 3000.0, 2000.0]
     assert rec["stiffness_from"] == "recording"
+    # the labels carry the scene's goal, its full insertion, which the CSV does not
+    from tadmp import TaskModel
+    from tadmp.data.labels import read_label_goal
+    from tadmp.sim.scene import SceneParams
+
+    np.testing.assert_allclose(read_label_goal(tmp_path / "l.yaml"), SceneParams().goal, atol=1e-9)
+    np.testing.assert_allclose(TaskModel.load(tmp_path / "m.npz").goal, SceneParams().goal, atol=1e-9)
     code, out, _ = run_cli(capsys, "run", tmp_path / "m.npz", "--sim", "--json")
     assert code == 0 and json.loads(out)["stage_accuracy"] > 0.9
     # a fixture 5 mm higher than demonstrated: the first contact comes early, under any force

@@ -7,7 +7,7 @@ import pytest
 
 from tadmp import DataError, Demonstration, load_demonstration, save_demonstration
 from tadmp.data.csv import UnitsWarning
-from tadmp.data.labels import labels_from_intervals, read_labels, write_labels
+from tadmp.data.labels import labels_from_intervals, read_label_goal, read_labels, write_labels
 
 HEADER = "t,x,y,z,vx,vy,vz,fx,fy,fz"
 
@@ -53,6 +53,24 @@ def test_labels_yaml_and_any_number_of_stages(tmp_path):
     assert demo.samples_per_stage() == {"a": 10, "b": 10, "c": 10, "d": 10}
     write_labels(demo.stage_intervals(), tmp_path / "again.yaml")
     assert [iv.name for iv in read_labels(tmp_path / "again.yaml")] == ["a", "b", "c", "d"]
+    assert read_label_goal(tmp_path / "again.yaml") is None
+
+
+def test_labels_yaml_carries_the_goal_it_is_given(tmp_path):
+    p = write(tmp_path, HEADER + "\n" + rows(40))
+    lab = write(tmp_path, "stages:\n- {name: a, start: 0, end: 0.2}\n"
+                "- {name: b, start: 0.2, end: 0.39}\n", "l.yaml")  # fmt: skip
+    demo = load_demonstration(p, labels=lab)
+    goal = np.array([0.1, -0.2, 0.810000123])
+    write_labels(demo.stage_intervals(), tmp_path / "g.yaml", goal=goal)
+    np.testing.assert_allclose(read_label_goal(tmp_path / "g.yaml"), goal, atol=1e-9)
+    # the recording's goal is the labels' (without one, its last position)
+    again = load_demonstration(p, labels=tmp_path / "g.yaml")
+    np.testing.assert_allclose(again.goal, goal, atol=1e-9)
+    assert not np.allclose(demo.goal, goal)
+    with pytest.raises(DataError, match="goal must be three finite numbers"):
+        write_labels(demo.stage_intervals(), tmp_path / "bad.yaml", goal=[0.0, np.nan, 1.0])
+    assert not (tmp_path / "bad.yaml").exists()
 
 
 @pytest.mark.parametrize(

@@ -35,20 +35,6 @@ def test_quaternion_and_rotation_vector_match_scipy(seed: int) -> None:
     np.testing.assert_allclose(_rotvec(R), rot.as_rotvec(), atol=1e-9)
 
 
-def test_an_arm_demonstration_s_goal_is_the_hole_s_axis_at_the_depth_it_came_to_rest() -> None:
-    from synthetic import synthetic_demo
-    from tadmp.sim.arm import goal_at_rest
-
-    demo = synthetic_demo(seed=0)
-    sunk = demo.position.copy()
-    sunk[-1] += [4e-4, -3e-4, -1e-3]  # the tool came to rest 1 mm deeper, 0.5 mm aside
-    demo = demo.replace(position=sunk)
-    out = goal_at_rest(demo)
-    assert out.goal[:2] == pytest.approx(demo.goal[:2])  # the hole's axis
-    assert out.goal[2] == sunk[-1, 2] != demo.goal[2]
-    np.testing.assert_array_equal(out.position, demo.position)
-
-
 @pytest.mark.skipif(HAS_ROBOSUITE, reason="robosuite is installed here")
 def test_without_robosuite_the_error_says_how_to_get_it() -> None:
     with pytest.raises(ConfigError, match=r"pip install -e \"\.\[arm\]\""):

@@ -209,7 +209,7 @@ def cmd_sim_demo(args: argparse.Namespace) -> int:
         demo = arm_demonstration(args.robot, args.seed)
     save_demonstration(demo, args.out)
     if args.labels_out:
-        write_labels(demo.stage_intervals(), args.labels_out)
+        write_labels(demo.stage_intervals(), args.labels_out, goal=demo.goal)
     ivs = demo.stage_intervals()
     record = {
         "out": str(args.out),

@@ -150,13 +150,24 @@ def labels_from_intervals(
     return labels, tuple(iv.name for iv in intervals)
 
 
-def write_labels(intervals: Sequence[StageInterval], path: str | os.PathLike[str]) -> None:
-    """Write intervals as a labels YAML, atomically."""
-    doc = {
+def write_labels(
+    intervals: Sequence[StageInterval],
+    path: str | os.PathLike[str],
+    goal: Sequence[float] | NDArray[np.float64] | None = None,
+) -> None:
+    """Write intervals, and the ``goal`` (3,) (m) if given (:func:`read_label_goal`), as a
+    labels YAML, atomically."""
+    doc: dict[str, object] = {
         "stages": [
             {"name": iv.name, "start": round(iv.start, 6), "end": round(iv.end, 6)}
             for iv in intervals
         ]
     }
+    if goal is not None:
+        g = np.asarray(goal, dtype=np.float64)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise DataError(f"goal must be three finite numbers [x, y, z] (m), got {goal!r}",
+                            path=str(path))  # fmt: skip
+        doc["goal"] = [round(float(v), 9) for v in g]
     with atomic_write(path, "w") as fh:
         yaml.safe_dump(doc, fh, sort_keys=False, default_flow_style=None)

@@ -484,22 +484,13 @@ def arm_demonstration(robot: str, seed: int = 0, scene: ArmScene | None = None) 
     ground truth; ``scene`` sets the task (default: the paper's sizes on robosuite's table,
     with the arm's gripper, :meth:`ArmScene.for_robot`).
 
-    The goal is the hole's axis (x, y) at the depth where the tool came to rest (z): the OSC
-    does not settle at its setpoint (under gravity and the fingers' friction the UR5e's tool
-    ends about 1 mm below it), and the replay reproduces where the demonstration went, so the
-    done test must judge the depth against that, as a real recording's goal is where it
-    ended."""
+    The goal is the ground truth's, the scene's full insertion, where the simulated fixture
+    is placed for any goal (:func:`tadmp.sim.case.arm_env`). The arm's tool comes to rest about
+    1 mm below it (robosuite's OSC settles below its setpoint), and its replays go in as deep:
+    the done test counts a tool past the goal as in."""
     from tadmp.sim.teleop import demonstrate
 
     rng = np.random.default_rng(seed)
     env = ArmPegInHoleEnv(scene or ArmScene.for_robot(robot), seed=rng)
-    demo = demonstrate(env, rng, source=f"simulated teleoperation on the {robot} (seed {seed})",
+    return demonstrate(env, rng, source=f"simulated teleoperation on the {robot} (seed {seed})",
                        aim_feedback_s=AIM_FEEDBACK_S)  # fmt: skip
-    return goal_at_rest(demo)
-
-
-def goal_at_rest(demo: Any) -> Any:
-    """``demo`` (a :class:`~tadmp.data.demonstration.Demonstration`) with its goal's depth where
-    its tool came to rest: x and y of its goal, z of its last position (m)."""
-    goal = np.array([demo.goal[0], demo.goal[1], demo.position[-1, 2]])
-    return demo.replace(goal=goal)
