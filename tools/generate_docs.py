@@ -410,7 +410,7 @@ def _arm_eval_page() -> str:
                 e = b[name]
                 lead = e["median_threshold_minus_tadmp_s"]
                 brows.append([r, name, *(str(e[c]) for c in cols),
-                              "-" if math.isnan(lead) else f"{lead:+.2f}"])  # fmt: skip
+                              "-" if math.isnan(lead) else f"{lead:+.3f}"])  # fmt: skip
         L += table(["robot", "runs", "tadmp first", "threshold first", "same sample",
                     "tadmp only", "threshold only", "neither", "threshold - tadmp [s]"],
                    brows)  # fmt: skip
