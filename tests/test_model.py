@@ -573,8 +573,10 @@ def test_an_older_file_is_upgraded_to_the_current_schema_and_written_in_it(versi
     assert params["recovery"]["strategy"] == "spiral" and params["recovery"]["rotational"] == {}
     assert params["features"] == ["position", "force", "velocity"]
     assert params["classifier"]["phases"] == 1 and params["detector"]["sustain"] == 0
+    assert params["detector"]["held_out"] == "all"
     assert ("orientation" in params) and "spiral" not in params
     old = TaskModel.load(FILES / f"model_v{version}.npz")
+    assert old.detector.sustain_scale_ == 1.0
     old.save(tmp_path / "again.npz")
     again_meta, _ = _read_npz(tmp_path / "again.npz")
     assert again_meta["schema_version"] == SCHEMA_VERSION

@@ -27,12 +27,21 @@ def _flagged(det, d, thr, force, scale):
     return bool(det.failures(d, thr * scale, force=force).any())
 
 
-@pytest.mark.parametrize(("margin", "sustain"), [(None, 0), (1.25, 0), (1.25, 40), (None, 25)])
-def test_a_run_is_flagged_exactly_when_its_score_exceeds_the_scale(model, demo, margin, sustain):
+@pytest.mark.parametrize(("margin", "sustain", "sustain_scale"),
+                         [(None, 0, 1.0), (1.25, 0, 1.0), (1.25, 40, 1.0), (None, 25, 1.0),
+                          (1.25, 40, 2.5)])  # fmt: skip
+def test_a_run_is_flagged_exactly_when_its_score_exceeds_the_scale(model, demo, margin, sustain,
+                                                                   sustain_scale):  # fmt: skip
     """The score is the scale at which the run stops being flagged: just below it the detector
-    flags the run, just above it not, with every rule the detector has (at the score itself the
-    two sides round ``d > c thr`` and ``d / thr > c`` apart)."""
+    flags the run, just above it not, with every rule the detector has, the sustained rule's
+    scale too (at the score itself the two sides round ``d > c thr`` and ``d / thr > c``
+    apart)."""
+    from tadmp import FailureDetector
+
     det = model.detector.with_params(force_margin=margin, sustain=sustain)
+    det = FailureDetector.from_arrays(
+        det.get_params(), {**det.fitted_arrays(), "sustain_scale": np.array([sustain_scale])})
+    assert det.sustain_scale_ == sustain_scale
     rng = np.random.default_rng(4)
     for trial in range(4):
         force = demo.force + rng.normal(0.0, 1.5 + trial, demo.force.shape)

@@ -11,6 +11,7 @@ from synthetic import synthetic_demo
 from tadmp import TaskModel
 from tadmp.core.calibration import conformal_scale
 from tadmp.errors import ConfigError, DataError
+from tadmp.model import SCHEMA_VERSION
 from tadmp.model.calibrate import log_is_success, run_scores
 
 
@@ -78,7 +79,7 @@ def test_a_calibrated_model_file_keeps_its_record(paper_model, tmp_path):
     assert back.thresholds() == cal.thresholds() == cal.info["thresholds"]
     with np.load(tmp_path / "cal.npz") as z:
         meta = json.loads(z["__meta__"].tobytes())
-    assert meta["schema_version"] == 7
+    assert meta["schema_version"] == SCHEMA_VERSION >= 7
     assert meta["params"]["calibration"]["scores"] == list(cal.calibration.scores)
 
 

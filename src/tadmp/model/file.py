@@ -39,8 +39,10 @@ __all__ = ["FORMAT_NAME", "SCHEMA_VERSION", "UPGRADES", "from_bytes", "sha256", 
            "upgrade"]  # fmt: skip
 
 FORMAT_NAME = "tadmp-model"
-SCHEMA_VERSION = 7
-"""The schema :func:`to_bytes` writes. 7: calibrated thresholds (``params.detector.
+SCHEMA_VERSION = 8
+"""The schema :func:`to_bytes` writes. 8: what the detector's held-out statistics set
+(``params.detector.held_out``) and the sustained rule's scale (array ``detector.sustain_scale``;
+absent: 1); 7: calibrated thresholds (``params.detector.
 threshold_scale`` and ``params.calibration``: alpha, n, the runs' scores); 6: the rotational search's own parameters
 (``params.recovery.rotational``); 5: stage phases (``params.classifier.phases``) and the
 detector's ``sustain``; 4: the classifier's feature set (``params.features``); 3: an optional
@@ -88,8 +90,16 @@ def _from_6(p: Params) -> Params:
     return p
 
 
+def _from_7(p: Params) -> Params:
+    """Schema 7 -> 8: thresholds held out whenever several demonstrations were given (the fit
+    is done; the arrays hold its result), no sustained rule's scale."""
+    p["detector"].setdefault("held_out", "all")
+    return p
+
+
 UPGRADES: dict[int, Callable[[Params], Params]] = {1: _from_1, 2: _from_2, 3: _from_3,
-                                                   4: _from_4, 5: _from_5, 6: _from_6}  # fmt: skip
+                                                   4: _from_4, 5: _from_5, 6: _from_6,
+                                                   7: _from_7}  # fmt: skip
 """``UPGRADES[v]`` lifts the parameters of schema ``v`` to schema ``v + 1``. Files written since
 this chain existed hold every key of their schema; older ones of the same number may lack the
 keys that were written only when set, which the step into that schema fills as well."""
