@@ -55,6 +55,15 @@ def test_a_run_is_flagged_exactly_when_its_score_exceeds_the_scale(model, demo, 
         assert not _flagged(det, d, thr, force, s * 1.5)
 
 
+def test_the_sustained_rule_s_scale_divides_its_series():
+    d = np.array([0.0, 3.0, 3.0, 3.0, 1.0])
+    thr = np.ones(5)
+    weak = np.zeros((5, 3))  # under the margin: the sustained rule alone can flag
+    kw = {"persistence": 1, "min_failure_force_n": 1.0, "sustain": 2}
+    assert run_score(d, thr, weak, **kw) == 3.0
+    assert run_score(d, thr, weak, sustain_scale=1.5, **kw) == pytest.approx(2.0)
+
+
 def test_without_a_margin_the_score_ignores_the_force():
     d = np.array([0.0, 3.0, 3.0, 3.0, 1.0])
     thr = np.ones(5)

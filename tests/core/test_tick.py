@@ -216,8 +216,9 @@ def test_the_scaled_sustained_rule_counts_alike_in_both_back_ends(model, demo):
         det.get_params(), {**det.fitted_arrays(), "sustain_scale": np.array([1.5 * ratio])})
     assert scaled.detector.sustain_scale_ == pytest.approx(1.5 * ratio) and ratio > 1.0
     results = pushed(scaled)
-    _assert_same(results)
+    codes = _assert_same(results)
     assert not results[0][0].status.failure_detected
+    assert codes[HandBack.FAILURE] == 0  # the compiled count never flagged either
 
 
 def test_workspace_clip_is_equal(model, demo):
