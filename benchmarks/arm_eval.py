@@ -82,8 +82,7 @@ def threshold_flag_s(arrays: dict[str, np.ndarray], max_force_n: float) -> float
     (s, from the start). After tadmp's own flag the run is not the one the baseline would have
     made: the table counts the baseline's flags up to tadmp's."""
     base = ForceThreshold(max_force_n)
-    scores = np.linalg.norm(arrays["force"][:, :3], axis=1) / base.max_force_n  # its series
-    i = first_flag(scores, base.threshold, base.persistence)
+    i = first_flag(base.scores(arrays["force"]), base.threshold, base.persistence)
     return None if i < 0 else float(arrays["t"][i] - arrays["t"][0])
 
 
@@ -176,7 +175,7 @@ def main() -> int:
             path.parent.mkdir(parents=True, exist_ok=True)
             save_demonstration(demonstration(args.robot, seed), path)
         recorded.append(load_demonstration(path))
-    batches, demos = [], []
+    batches, demos, max_force_n = [], [], []
     for seed in range(args.demos):
         which = [(seed + j) % args.demos for j in range(args.per_model)]
         folder = args.out / args.robot / f"model{seed}_of{args.per_model}"
@@ -192,6 +191,7 @@ def main() -> int:
                       "stage_starts_s": [float(v) for v in model.stage_starts],
                       "duration_s": float(model.dmp.duration_)})  # fmt: skip
         batches.append(Batch(path, grid, folder / "trials" / digest))
+        max_force_n.append(model.detector.max_force_n_)
         print(f"{args.robot} model {seed} (demonstrations {which}): {digest}", flush=True)
 
     def progress(done: int, total: int) -> None:
@@ -201,10 +201,9 @@ def main() -> int:
     rows: dict[str, list[dict[str, Any]]] = {"nominal": [], "offset": [], "yaw": []}
     per_run = []
     for seed, found in enumerate(results):
-        model = TaskModel.load(batches[seed].model_path)
         for spec in grid:
             arrays = load_arrays(batches[seed].out_dir, spec)
-            r = row(found[spec.key], threshold_flag_s(arrays, model.detector.max_force_n_))
+            r = row(found[spec.key], threshold_flag_s(arrays, max_force_n[seed]))
             rows[spec.experiment].append(r)
             per_run.append({"demo": seed, "key": spec.key, **r})
     out = {"robot": args.robot, "demos": demos, "per_model": args.per_model,

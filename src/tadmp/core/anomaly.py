@@ -181,8 +181,8 @@ class FailureDetector:
                     mu, sd = mu_h, sd_h
                 else:
                     floor = self.min_sigma_d
-                    held = mu_h + self.n_sigma * np.maximum(sd_h, floor)
-                    own = mu + self.n_sigma * np.maximum(sd, floor)
+                    held = self._eq10(mu_h, np.maximum(sd_h, floor))
+                    own = self._eq10(mu, np.maximum(sd, floor))
                     self.sustain_scale_ = float(np.max(held / own))
         self.mu_d_ = mu
         self.sigma_d_ = np.maximum(sd, self.min_sigma_d)
@@ -260,7 +260,7 @@ class FailureDetector:
             )
         self.sustain = int(self.sustain)
         check_positive(self.threshold_scale, "threshold_scale")
-        self.thresholds_ = (self.mu_d_ + self.n_sigma * self.sigma_d_) * float(self.threshold_scale)
+        self.thresholds_ = self._eq10(self.mu_d_, self.sigma_d_) * float(self.threshold_scale)
         self._mu_list = [tuple(float(v) for v in m) for m in self.means_]
         self._prec_list = [tuple(float(v) for v in p.ravel()) for p in self.precisions_]
         self._thr_list = [float(v) for v in self.thresholds_]
@@ -270,6 +270,10 @@ class FailureDetector:
         )
         self._count = 0
         self._long = 0
+
+    def _eq10(self, mu: FloatArray, sd: FloatArray) -> FloatArray:
+        """Eq. (10)'s right-hand side (K,) before any calibration: ``mu + n_sigma sd``."""
+        return mu + self.n_sigma * sd
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "means_"):

@@ -57,8 +57,11 @@ def _document(path: str | os.PathLike[str]) -> dict[str, Any]:
 def read_label_goal(path: str | os.PathLike[str]) -> NDArray[np.float64] | None:
     """The ``goal: [x, y, z]`` (m) of a labels YAML, or None when it gives none."""
     goal = _document(path).get("goal")
-    if goal is None:
-        return None
+    return None if goal is None else _goal(goal, path)
+
+
+def _goal(goal: object, path: str | os.PathLike[str]) -> NDArray[np.float64]:
+    """``goal`` as three finite numbers (3,) (m), or a DataError naming ``path``."""
     try:
         g = np.asarray(goal, dtype=np.float64)
     except (TypeError, ValueError):
@@ -164,10 +167,6 @@ def write_labels(
         ]
     }
     if goal is not None:
-        g = np.asarray(goal, dtype=np.float64)
-        if g.shape != (3,) or not np.all(np.isfinite(g)):
-            raise DataError(f"goal must be three finite numbers [x, y, z] (m), got {goal!r}",
-                            path=str(path))  # fmt: skip
-        doc["goal"] = [round(float(v), 9) for v in g]
+        doc["goal"] = [round(float(v), 9) for v in _goal(goal, path)]
     with atomic_write(path, "w") as fh:
         yaml.safe_dump(doc, fh, sort_keys=False, default_flow_style=None)

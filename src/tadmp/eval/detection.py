@@ -187,9 +187,12 @@ class ForceThreshold:
         self.threshold = float(threshold)
         self.persistence = int(persistence)
 
+    def scores(self, force: FloatArray) -> FloatArray:
+        """``|F| / max_force_n`` (n,) of a force (n, 3) (N)."""
+        return np.linalg.norm(np.asarray(force)[:, :3], axis=1) / self.max_force_n
+
     def series(self, run: Run) -> list[tuple[FloatArray, int]]:
-        fmag = np.linalg.norm(np.asarray(run.force)[:, :3], axis=1)
-        return [(fmag / self.max_force_n, self.persistence)]
+        return [(self.scores(run.force), self.persistence)]
 
 
 class WithContactWatch:
