@@ -124,3 +124,31 @@ def test_compiled_executor_with_force_margin_equals_reference(demo):
         logs.append(ex.log.array())
     assert logs[0].shape == logs[1].shape
     np.testing.assert_allclose(logs[0], logs[1], atol=1e-9)
+
+
+@pytest.mark.skipif(not kernels.AVAILABLE, reason="needs numba")
+def test_a_changed_dependency_drops_the_cached_function(tmp_path, monkeypatch):
+    """numba keys a cache on the function's own file; ``jit(depends=)`` adds the files whose
+    kernels are compiled into it (the fused tick embeds tadmp.core.kernels)."""
+    import importlib
+
+    dep = tmp_path / "dep.py"
+    dep.write_text("# v1\n")
+    (tmp_path / "cached_mod.py").write_text("def add_one(x):\n    return x + 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    mod = importlib.import_module("cached_mod")
+    cache = tmp_path / "__pycache__"
+
+    def entries() -> list[str]:
+        return sorted(p.name for p in cache.glob("cached_mod.add_one-*.nb[ic]"))
+
+    assert kernels.jit(mod.add_one, depends=[str(dep)])(1) == 2
+    written = entries()
+    assert any(name.endswith(".nbc") for name in written)
+    kernels.jit(mod.add_one, depends=[str(dep)])  # nothing changed: the cache stays
+    assert entries() == written
+    dep.write_text("# v2\n")
+    again = kernels.jit(mod.add_one, depends=[str(dep)])
+    assert entries() == []  # the dependency changed: the stale entries are gone
+    assert again(2) == 3
+    assert entries()  # compiled and cached again

@@ -13,11 +13,17 @@ control tick never pays for compilation.
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import inspect
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from tadmp._files import atomic_write
 
 __all__ = [
     "AVAILABLE",
@@ -38,9 +44,33 @@ try:  # pragma: no cover - depends on the environment
 
     AVAILABLE = True
 
-    def jit(fn: Callable[..., Any]) -> Callable[..., Any]:
-        """``fn`` compiled by numba (nopython, cached on disk, without the GIL)."""
-        return numba.njit(cache=True, nogil=True)(fn)
+    def jit(fn: Callable[..., Any], depends: Sequence[str] = ()) -> Callable[..., Any]:
+        """``fn`` compiled by numba (nopython, cached on disk, without the GIL).
+
+        numba keys a cached function on its own source file only: a kernel of another file
+        that ``fn`` calls is compiled into it, and a change to that file alone would leave the
+        cached ``fn`` stale. ``depends`` names those files: when the digest of ``fn``'s file
+        and theirs differs from the one stored beside the cache, ``fn``'s cached entries are
+        dropped (and compiled again at the first call)."""
+        dispatcher = numba.njit(cache=True, nogil=True)(fn)
+        if depends:
+            _drop_stale(dispatcher, fn, [inspect.getsourcefile(fn) or "", *depends])
+        return dispatcher
+
+    def _drop_stale(dispatcher: Any, fn: Callable[..., Any], sources: list[str]) -> None:
+        digest = hashlib.sha256()
+        for source in sources:
+            digest.update(Path(source).read_bytes())
+        folder = Path(dispatcher.stats.cache_path)
+        base = f"{fn.__module__.rsplit('.', 1)[-1]}.{fn.__qualname__}"
+        stamp = folder / f"{base}.sources"
+        with contextlib.suppress(OSError):  # an unreadable or read-only cache: numba's concern
+            if stamp.is_file() and stamp.read_text() == digest.hexdigest():
+                return
+            for entry in folder.glob(f"{base}-*.nb[ic]"):
+                entry.unlink(missing_ok=True)
+            with atomic_write(stamp, "w") as fh:
+                fh.write(digest.hexdigest())
 
     def _jit_parallel(fn: Callable[..., Any]) -> Callable[..., Any]:
         return numba.njit(cache=True, nogil=True, parallel=True)(fn)
@@ -50,7 +80,7 @@ try:  # pragma: no cover - depends on the environment
 except ImportError:  # pragma: no cover - depends on the environment
     AVAILABLE = False
 
-    def jit(fn: Callable[..., Any]) -> Callable[..., Any]:
+    def jit(fn: Callable[..., Any], depends: Sequence[str] = ()) -> Callable[..., Any]:
         """Without numba: ``fn`` itself (the kernels run as Python)."""
         return fn
 

@@ -27,16 +27,17 @@ The layout of ``C``, ``S`` and ``at`` is declared below, once, by name (:mod:`ta
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
+from tadmp.core import kernels
 from tadmp.core.dmp import BASIS_WINDOW
 from tadmp.core.kernels import (
     all_finite,
     bounded_delta,
     dmp_step,
-    jit,
     move_frame,
     perceive,
 )
@@ -50,6 +51,9 @@ __all__ = ["LAYOUT", "SPIRAL", "SPIRAL_BLOCKS", "SPIRAL_PARAMS", "SPIRAL_SCALARS
 INPUT, FORCE_LIMIT, FAILURE = int(HandBack.INPUT), int(HandBack.FORCE_LIMIT), int(HandBack.FAILURE)
 SEARCH_END, PHASE_END = int(HandBack.SEARCH_END), int(HandBack.PHASE_END)
 CONTACT, STAGE_BACK = int(HandBack.CONTACT), int(HandBack.STAGE_BACK)
+
+# the tick compiles the kernels of tadmp.core.kernels into itself: its disk cache is keyed on both
+jit = functools.partial(kernels.jit, depends=(kernels.__file__,))
 
 # ------------------------------------------------------------------------- the packed layout
 # Every slot is declared here, once, by name (tadmp.core.layout). Roles of S: "state" is packed by
