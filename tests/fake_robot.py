@@ -7,7 +7,8 @@ side). On the rim the peg cannot go below ``z_top`` and the force is ``K (z_top 
 
 The scene's failures that no force threshold sees: ``fixture_dz`` (m) moves the whole fixture
 along +z (rim and bottom), ``debris`` (m above the bottom) blocks the hole at that height, and
-``peg=False`` leaves the gripper empty: nothing touches anything.
+``peg=False`` leaves the gripper empty: nothing touches anything. ``press_limit`` (N) caps the
+force on the rim, as a controller that clips its force: a part there presses no harder than that.
 """
 
 from __future__ import annotations
@@ -23,10 +24,11 @@ CLEARANCE = 1e-3
 
 class FakeRobot:
     def __init__(self, start, hole_offset=(0.0, 0.0), dt=1e-3, lag_s=0.01, seed=0,
-                 fixture_dz=0.0, debris=None, peg=True):
+                 fixture_dz=0.0, debris=None, peg=True, press_limit=None):
         self.z_top = Z_TOP + fixture_dz
         self.bottom = GOAL[2] + fixture_dz + (0.0 if debris is None else debris)
         self.peg = peg
+        self.press_limit = np.inf if press_limit is None else float(press_limit)
         self.p = np.array(start, dtype=float)
         self.v = np.zeros(3)
         self.hole = GOAL[:2] + np.asarray(hole_offset, dtype=float)
@@ -48,7 +50,7 @@ class FakeRobot:
             if self.p[2] >= z_top - 1e-9 and not self.over_hole(target[:2]):
                 # on the rim: blocked at z_top, pressing with the spring force
                 target[2] = z_top
-                f[2] = max(K[2] * (z_top - setpoint[2]), 0.0)
+                f[2] = min(max(K[2] * (z_top - setpoint[2]), 0.0), self.press_limit)
                 f[:2] = -0.3 * f[2] * np.tanh((target[:2] - prev[:2]) / 1e-5)
             elif self.p[2] < z_top:
                 # in the hole: lateral walls

@@ -261,6 +261,10 @@ class ExecutorConfig(_Kwargs):
     contact_force_n: float | None = setting(
         None, "|F| that counts as the first contact (none: half the demonstrated contact "
         "stage's mean force)", unit="N", positive=True)  # fmt: skip
+    progress_slack_s: float | None = setting(
+        2.0, "the phase this long past the demonstrated end of the sensed stage (demonstration "
+        "seconds) is a task that stopped progressing: a failure, named by its cause (none: not "
+        "judged)", unit="s", positive=True)  # fmt: skip
     strategy: str = setting("auto", "the recovery rule: auto (the rotational search when the "
                                     "failure's sample has a torque, else the model's), model, "
                                     "or a name of tadmp.core.recovery.STRATEGIES")  # fmt: skip

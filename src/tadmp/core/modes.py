@@ -88,7 +88,8 @@ TRANSITIONS: tuple[Transition, ...] = (
                "displaced or an obstacle is in the way; no contact search starts",
                retract=True),
     Transition("no_contact", frozenset({_D}), _A,
-               "the detector flags a failure before any contact, or (contact_wait_s set) no "
+               "the detector or the progress watch flags a failure before any contact, or "
+               "(contact_wait_s set) no "
                "contact that long after the phase passed the demonstrated contact: the part is "
                "missing or the fixture is lower than demonstrated; no contact search starts",
                retract=True),
@@ -97,15 +98,17 @@ TRANSITIONS: tuple[Transition, ...] = (
                "stage (free flight), recovery on: a biased sensor or a collision, not a jam; no "
                "contact search starts, the setpoint holds"),
     Transition("blocked", frozenset({_D}), _A,
-               "the detector flags a failure outside the grace period with the tool more than "
-               "jam_depth_m below its first contact and above the goal, recovery on: a jam inside the hole "
+               "the detector or the progress watch flags a failure outside the grace period "
+               "with the tool more than jam_depth_m below its first contact and above the goal, recovery on: a jam inside the hole "
                "(blocked by debris, or the part wedged); no lateral search starts",
                retract=True),
     Transition("repeated_failure", frozenset({_D}), _A,
                "the detector flags a failure outside the grace period after max_recoveries "
                "recoveries", retract=True),
     Transition("failure", frozenset({_D}), _R,
-               "the detector flags a failure outside the grace period, recovery on: the DMP "
+               "the detector flags a failure outside the grace period, or the progress watch "
+               "does (the phase more than progress_slack_s past the demonstrated end of the "
+               "sensed stage), recovery on: the DMP "
                "pauses and the recovery strategy starts (recovery off: an event, the DMP goes on)"),
     Transition("recovered", frozenset({_R}), _D,
                "the strategy ends 'aligned': the resume policy restarts the DMP and a grace "
@@ -168,8 +171,9 @@ class HandBack(IntEnum):
     FORCE_LIMIT = -2
     """After perception: ``|F|`` over the executor's limit: ``force_limit``."""
     FAILURE = -3
-    """After perception: a failure outside the grace period: ``failure`` or
-    ``repeated_failure`` (or an event with recovery off)."""
+    """After perception: a failure outside the grace period, the detector's or the progress
+    watch's (the phase past the sensed stage's limit): ``failure``, ``repeated_failure``,
+    ``no_contact``, ``blocked`` (or an event with recovery off)."""
     SEARCH_END = -4
     """After perception: the recovery strategy's step would end the search (its state is left
     untouched): ``recovered`` or the strategy's end reason."""

@@ -99,6 +99,7 @@ CF_RECOVERY_CODE = _C.scalar("recovery_code")  # Mode.RECOVERY: S[SF_MODE] equal
 CF_CONTACT_N = _C.scalar("contact_n")  # |F| of the first contact (tadmp.executor.contact)
 CF_SEQ_FORWARD = _C.scalar("seq_forward")  # the stage sequencer's dwells (samples)
 CF_SEQ_BACK = _C.scalar("seq_back")
+CF_PROG_HOLD = _C.scalar("progress_hold")  # the progress watch: a stalled stage has lasted this
 # the spiral search's parameters, under SpiralSearch.get_params() names
 CF_SP_K = _C.scalar("spiral.k")
 CF_SP_OMEGA = _C.scalar("spiral.omega")
@@ -125,6 +126,7 @@ OC_DWELL = _C.block("dwell", "Q")
 OC_MEANS = _C.block("means", ("K", "F"))
 OC_PREC = _C.block("prec", ("K", "F", "F"))
 OC_THR = _C.block("thr", "K")
+OC_PROGRESS = _C.block("progress_limit", "K")  # the DMP's clock past which a stage stalled
 OC_CENTERS = _C.block("centers", "N")
 OC_WIDTHS = _C.block("widths", "N")
 OC_WEIGHTS = _C.block("weights", ("P", "N"))
@@ -139,6 +141,8 @@ SF_SEQ = _S.scalar("seq_stage")  # the stage sequencer: SF_SEQ..+2 contiguous
 SF_SEQ_CAND = _S.scalar("seq_candidate")
 SF_SEQ_COUNT = _S.scalar("seq_count")
 SF_RAMP = _S.scalar("ramp")  # 1 while the goal frame moves
+SF_PROG_STAGE = _S.scalar("progress_stage")  # the progress watch: the stage it times
+SF_PROG_SINCE = _S.scalar("progress_since")  # and the DMP's clock when it began
 SF_T_DMP = _S.scalar("t_dmp", "input")  # tau * duration
 SF_T_RAMP = _S.scalar("t_ramp", "input")
 SF_GRACE = _S.scalar("grace", "input")
@@ -200,6 +204,14 @@ def _block(x, at, i, size):
 
 
 @jit
+def _stalled(C, at, S, k):
+    """The progress watch (tadmp.executor.progress): the DMP's clock past stage ``k``'s limit,
+    and the stage sensed for the hold at least."""
+    time = S[SF_TIME]
+    return time > C[at[OC_PROGRESS] + k] and time - S[SF_PROG_SINCE] > C[CF_PROG_HOLD]
+
+
+@jit
 def steady_tick(C, at, S, p, v, f, t, row):
     """One steady tick (see the module docstring): observation ``p, v`` (P,), ``f`` (F,) at ``t``
     (s); fills ``row`` (the log row) when ``C[CF_LOG]``; returns the stage or a hand-back code."""
@@ -236,6 +248,9 @@ def steady_tick(C, at, S, p, v, f, t, row):
         _block(S, at, OS_CPOST, Q), post, S[SF_D : SF_D + 4],
     )  # fmt: skip
     S[SF_K] = k
+    if k != S[SF_PROG_STAGE]:  # the progress watch times the sensed stage on the DMP's clock
+        S[SF_PROG_STAGE] = k
+        S[SF_PROG_SINCE] = S[SF_TIME]
     if k < before and C[CF_SEQ_BACK] > 1.0:  # the sequenced stage went back: an event
         return STAGE_BACK
     if S[SF_FMAG] > C[CF_FORCE_LIMIT]:
@@ -248,7 +263,7 @@ def steady_tick(C, at, S, p, v, f, t, row):
     if S[SF_MODE] == C[CF_RECOVERY_CODE]:
         if not _spiral_step(C, at, S, p, f, t, target):
             return SEARCH_END
-    elif S[SF_FAIL] > 0.0 and t >= S[SF_GRACE]:
+    elif (S[SF_FAIL] > 0.0 or _stalled(C, at, S, k)) and t >= S[SF_GRACE]:
         return FAILURE
     elif _dmp_target(C, at, S, dt, target):
         return PHASE_END
@@ -393,6 +408,7 @@ def warm_up(columns: dict[str, int], width: int) -> None:
     C[CF_PHASES] = 1.0
     C[P.slice("C", "dwell")] = 1.0
     C[P.slice("C", "thr")] = 1.0
+    C[P.slice("C", "progress_limit")] = 1e300
     C[CF_SUSTAIN_SCALE] = 1.0
     C[CF_TIMEOUT] = 1.0
     C[CF_RECOVERY_CODE] = 1.0

@@ -31,6 +31,7 @@ from tadmp.core.sequence import StageSequencer, dwell_samples
 from tadmp.data.log import ExecutionLog
 from tadmp.errors import ConfigError, DataError
 from tadmp.executor.contact import ContactWatch
+from tadmp.executor.progress import ProgressWatch
 from tadmp.executor.fused import FusedTick
 from tadmp.executor.logwriter import LogWriter
 from tadmp.executor.motion import Motion
@@ -167,8 +168,10 @@ class Executor:
                                     tolerance_m=cfg.contact_tolerance_m,
                                     wait_s=cfg.contact_wait_s, force_n=cfg.contact_force_n,
                                     jam_depth_m=cfg.jam_depth_m)  # fmt: skip
+        self.progress = ProgressWatch(model, self.tau, slack_s=cfg.progress_slack_s)
         self.supervisor = Supervisor(
             model, self.motion, self.orientation, self.recovery, self.writer, self.contact,
+            self.progress,
             recover=bool(cfg.recovery), force_limit_n=self.force_limit_n,
             max_recoveries=int(cfg.max_recoveries), retract_m=float(cfg.retract_m),
             grace_s=float(cfg.grace_s), stage_events=sequencer.back > 1,
@@ -416,6 +419,7 @@ class Executor:
             self.orientation.begin(t, obs.orientation)
         self.perception.reset()
         self.contact.reset()
+        self.progress.reset()
         self._t_prev = self._t_good = t
         self.supervisor.begin(t, self.goal, self.workspace)
 
@@ -428,7 +432,7 @@ class Executor:
         clf = self.perception.classifier
         constants = {
             **self.perception.compiled_constants(), **self.motion.compiled_constants(),
-            **self.contact.compiled_constants(),
+            **self.contact.compiled_constants(), **self.progress.compiled_constants(),
             "force_limit": self.force_limit_n, "sensor_timeout": self.sensor_timeout_s,
             "log": float(self.log is not None), "recovery_code": float(Mode.RECOVERY.value),
             **FusedTick.strategy_constants(self.recovery.strategy),
@@ -457,7 +461,8 @@ class Executor:
         """Every "state" and "input" entry of S, by name, from the parts that own them."""
         return {"t_prev": self._t_prev, "t_good": self._t_good,
                 **self.perception.packed_state(), **self.motion.packed_state(),
-                **self.supervisor.packed_state(), **self.contact.packed_state()}  # fmt: skip
+                **self.supervisor.packed_state(), **self.contact.packed_state(),
+                **self.progress.packed_state()}  # fmt: skip
 
     def _pack(self) -> None:
         """Hand the online state to the fused tick (its vector S is the truth until _unpack)."""
@@ -476,6 +481,7 @@ class Executor:
         self._t_prev, self._t_good = state["t_prev"], state["t_good"]
         self.perception.unpack_state(state)
         self.motion.unpack_state(state)
+        self.progress.unpack_state(state)
         strategy = self.recovery.strategy
         if self.supervisor.status.mode == RECOVERY and strategy.compiled:
             strategy.set_state(fused.strategy_state())

@@ -2,9 +2,11 @@
 
 Every transition of :data:`tadmp.core.modes.TRANSITIONS` is taken here, by :meth:`Supervisor.go`,
 which checks it against the table. The guards are evaluated in the order of the table's rows: the
-force limit, the first contact (``fixture_displaced``, ``no_contact``), then a failure
-(``free_space_failure``, ``no_contact`` before any contact, ``blocked``, ``repeated_failure`` or
-``failure``), then the mode's own rows (the search's end, the done test). The parts report; the supervisor decides.
+force limit, the first contact (``fixture_displaced``, ``no_contact``), then a failure, flagged
+by the detector or by the progress watch (a stage that outlasts the demonstrated one on the DMP's
+clock), and named by its cause (``free_space_failure``, ``no_contact`` before any contact,
+``blocked``, ``repeated_failure``, or ``failure`` and a search), then the mode's own rows (the
+search's end, the done test). The parts report; the supervisor decides.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from tadmp.executor.logwriter import LogWriter
 from tadmp.executor.motion import Motion
 from tadmp.executor.orientation import OrientationCommander
 from tadmp.executor.perception import Percept
+from tadmp.executor.progress import ProgressWatch
 from tadmp.executor.recovery import Recovery
 from tadmp.types import ExecutorStatus
 
@@ -47,6 +50,9 @@ class Supervisor:
         and turns the tool, events go to the log.
     contact : ContactWatch
         Where the first contact should come; the supervisor asks it on a due tick.
+    progress : ProgressWatch
+        Whether the sensed stage has outlasted the demonstrated one; told the sensed stage each
+        tick, asked with the detector's flag.
     recover : bool
         Run a recovery strategy on a failure (else the failure is an event and the DMP goes on).
     force_limit_n, max_recoveries, retract_m, grace_s
@@ -64,6 +70,7 @@ class Supervisor:
         recovery: Recovery,
         writer: LogWriter,
         contact: ContactWatch,
+        progress: ProgressWatch,
         *,
         recover: bool,
         force_limit_n: float,
@@ -78,6 +85,7 @@ class Supervisor:
         self._recovery = recovery
         self._writer = writer
         self._contact = contact
+        self._progress = progress
         self._names = model.stage_names
         self._stage_starts = model.stage_starts
         self._recover = recover
@@ -149,6 +157,8 @@ class Supervisor:
     ) -> FloatArray:
         """The tick after perception: the rows of the table in their order; the target (P,)."""
         self._sense_stage(t, percept.stage)
+        dmp_time = self._motion.dmp.time
+        self._progress.note(percept.stage, dmp_time)
         if self.status.mode in (REPLAY, RECOVERY) and percept.force_norm > self._force_limit_n:
             self.go(t, "force_limit", f"force {percept.force_norm:.1f} N exceeded the limit of "
                     f"{self._force_limit_n:.0f} N: retracting")  # fmt: skip
@@ -158,8 +168,12 @@ class Supervisor:
             if verdict is not None:
                 self._detected(t)
                 self.go(t, *verdict)
-        if self.status.mode == REPLAY and percept.failure and t >= self.grace_until:
-            self._on_failure(t, p, percept, torque)
+        if self.status.mode == REPLAY and t >= self.grace_until:
+            # while the phase runs (once it has run out, the done test judges the end)
+            stalled = not self._motion.dmp.finished and self._progress.stalled(percept.stage,
+                                                                              dmp_time)  # fmt: skip
+            if percept.failure or stalled:
+                self._on_failure(t, p, percept, torque, stalled)
         mode = self.status.mode
         if mode == REPLAY:
             target = self._motion.target(dt)
@@ -189,16 +203,22 @@ class Supervisor:
                     f"{self._motion.settle_s:.0f} s after the motion ended: retracting")  # fmt: skip
 
     def _on_failure(
-        self, t: float, p: FloatArray, percept: Percept, torque: FloatArray | None
+        self, t: float, p: FloatArray, percept: Percept, torque: FloatArray | None,
+        stalled: bool = False,
     ) -> None:
-        """A failure outside the grace period: ``failure``, ``repeated_failure`` or an event."""
+        """A failure outside the grace period, flagged by the detector (``percept.failure``) or
+        the progress watch (``stalled``): named by its cause, or an event with recovery off."""
         st = self.status
         k = percept.stage
         into = t - self.t0
         self._detected(t)
-        what = (f"contact failure detected {into:.1f} s into the execution during "
-                f"{self._names[k]} (force distance {percept.distance:.1f} > threshold "
-                f"{percept.threshold:.1f})")  # fmt: skip
+        if percept.failure:
+            what = (f"contact failure detected {into:.1f} s into the execution during "
+                    f"{self._names[k]} (force distance {percept.distance:.1f} > threshold "
+                    f"{percept.threshold:.1f})")  # fmt: skip
+        else:
+            what = (f"{self._progress.describe(k, self._motion.dmp.time)}, {into:.1f} s into "
+                    f"the execution, at |F| {percept.force_norm:.1f} N")  # fmt: skip
         if not self._recover:
             if not self._failure_said:
                 self.event(t, "failure", what + "; recovery is off, continuing the DMP")
@@ -215,7 +235,8 @@ class Supervisor:
             return
         contact = self._contact
         if contact.watching:  # nothing touched yet: no contact search in empty space
-            self.go(t, *contact.absent(phase_s))
+            reason, absent = contact.absent(phase_s)
+            self.go(t, reason, what + ": " + absent if stalled else absent)
             return
         z = float(p[2]) if p.shape[0] == 3 else math.nan
         if contact.jammed_inside(z):
@@ -236,8 +257,10 @@ class Supervisor:
         st.recovery_strategy = strategy.name
         self._orientation.start_search()
         strategy.start(t, p, float(self._motion.cmd[2]))
+        cause = ("" if percept.failure else ": the part rests on the fixture without going "
+                 "in, pressing no harder than demonstrated (misaligned on the rim)")  # fmt: skip
         self.go(t, "failure",
-                what + f"; pausing the DMP and starting a {strategy.name} search")  # fmt: skip
+                what + cause + f"; pausing the DMP and starting a {strategy.name} search")  # fmt: skip
 
     def _sense_stage(self, t: float, k: int) -> None:
         """The sensed stage is ``k``: going back a stage is the event ``stage_back`` (the

@@ -74,6 +74,11 @@ class SceneParams:
         touches it).
     grasp_tilt : (2,) tuple
         The peg's roll and pitch in the gripper (rad, about the tool's x and y): a tilted grasp.
+    press_limit_n : float or None
+        The controller's force along z saturates at this (N, either way), as a robot's whose
+        Cartesian controller clips its force (a cobot's contact-force limit, a soft impedance):
+        a part on the rim then presses no harder than this however far its setpoint goes;
+        ``None``: no limit.
     """
 
     goal: tuple[float, float, float] = PAPER_GOAL
@@ -95,6 +100,7 @@ class SceneParams:
     debris_depth: float | None = None
     peg_present: bool = True
     grasp_tilt: tuple[float, float] = (0.0, 0.0)
+    press_limit_n: float | None = None
 
     def validated(self) -> SceneParams:
         """Check ranges; raise ConfigError naming the parameter."""
@@ -115,6 +121,8 @@ class SceneParams:
             raise ConfigError("grasp_tilt must have 2 values (roll, pitch)")
         for a in self.grasp_tilt:
             check_range(a, "grasp_tilt", -0.2, 0.2)
+        if self.press_limit_n is not None:
+            check_positive(self.press_limit_n, "press_limit_n")
         lim = self.peg_size / 2
         if max(abs(self.grasp_offset[0]), abs(self.grasp_offset[1])) > lim:
             raise ConfigError(f"grasp_offset must be within +-{lim} m, got {self.grasp_offset}")
@@ -179,6 +187,8 @@ def build_scene_xml(p: SceneParams) -> str:
             for a in "xyz"
         )
     ox, oy = p.grasp_offset
+    press = ("" if p.press_limit_n is None else
+             f' forcelimited="true" forcerange="{-p.press_limit_n} {p.press_limit_n}"')  # fmt: skip
     friction = f"{p.friction} 0.005 0.0001"
     roll, pitch = p.grasp_tilt
     # an empty gripper: the peg is drawn faintly and nothing touches it
@@ -225,7 +235,7 @@ def build_scene_xml(p: SceneParams) -> str:
   <actuator>
     <position name="ax" joint="x" kp="{kx}" kv="{dx}" ctrllimited="false"/>
     <position name="ay" joint="y" kp="{ky}" kv="{dy}" ctrllimited="false"/>
-    <position name="az" joint="z" kp="{kz}" kv="{dz}" ctrllimited="false"/>
+    <position name="az" joint="z" kp="{kz}" kv="{dz}" ctrllimited="false"{press}/>
 {rot_act}
   </actuator>
   <sensor>

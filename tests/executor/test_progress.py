@@ -1,0 +1,67 @@
+"""The progress watch's rule (tadmp.executor.progress): a sensed stage stalls once the DMP's clock
+is past its demonstrated end by the slack and the stage has been sensed for the slack."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from tadmp.executor.progress import NEVER, ProgressWatch
+
+
+def _model(starts=(0.0, 10.0, 20.0), duration=25.0):
+    return SimpleNamespace(stage_starts=np.array(starts), stage_names=("approach", "alignment", "insertion"),
+                           dmp=SimpleNamespace(duration_=duration))  # fmt: skip
+
+
+def test_each_stage_but_the_last_has_a_limit_on_the_dmps_slowed_clock():
+    w = ProgressWatch(_model(), 1.5, slack_s=2.0)
+    np.testing.assert_allclose(w.limit[:2], [1.5 * 12.0, 1.5 * 22.0])
+    assert w.limit[2] == NEVER  # the last stage ends with the phase: the done test judges it
+    np.testing.assert_allclose(w.durations_s, [10.0, 10.0, 5.0])
+    off = ProgressWatch(_model(), 1.0, slack_s=None)
+    assert not off.enabled and np.all(off.limit == NEVER)
+    assert not off.stalled(0, 1e6)
+
+
+def test_stalled_past_the_limit_and_only_once_the_stage_was_sensed_for_the_slack():
+    w = ProgressWatch(_model(), 1.0, slack_s=2.0)
+    w.note(0, 0.0)
+    assert not w.stalled(0, 12.0)  # at the limit: not yet
+    assert w.stalled(0, 12.01)
+    w.note(1, 11.0)  # alignment sensed from 11 s
+    assert not w.stalled(1, 22.0)
+    assert w.stalled(1, 22.01)
+    w.note(0, 30.0)  # approach sensed again, long past its end: it has lasted nothing yet
+    assert not w.stalled(0, 31.9)
+    assert w.stalled(0, 32.01)
+    w.note(0, 40.0)  # the same stage again: its start stays
+    assert w.since == 30.0
+    assert not w.stalled(2, 1e6)  # the last stage never stalls
+
+
+def test_the_message_says_how_long_the_stage_was_sensed_and_demonstrated():
+    w = ProgressWatch(_model(), 2.0, slack_s=2.0)
+    w.note(1, 2.0 * 11.0)
+    text = w.describe(1, 2.0 * 23.2)
+    assert text.startswith("no progress in alignment for 12.2 s; demonstrated 10.0 s")
+    assert "3.2 s past its end" in text
+
+
+def test_the_score_over_a_log_is_one_where_the_online_rule_begins_to_hold():
+    w = ProgressWatch(_model(), 1.0, slack_s=2.0)
+    t = np.arange(0.0, 25.0, 0.001)
+    k = np.where(t < 11.0, 0, 1)
+    k[(t >= 23.0) & (t < 23.5)] = 0  # approach sensed again late: not stalled at once
+    k[t >= 24.0] = 2
+    score = w.scores(t, k)
+    online = ProgressWatch(_model(), 1.0, slack_s=2.0)
+    flags = []
+    for ti, ki in zip(t, k, strict=True):
+        online.note(int(ki), float(ti))
+        flags.append(online.stalled(int(ki), float(ti)))
+    flags = np.array(flags)
+    assert np.array_equal(score > 1.0, flags)
+    assert flags.any() and np.isneginf(score[k == 2]).all()
+    first = t[np.argmax(flags)]
+    assert first == pytest.approx(22.001, abs=1e-9)
