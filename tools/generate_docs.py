@@ -119,9 +119,6 @@ def _evaluate_page() -> str:
     return "\n".join(L)
 
 
-_FAILURES = (("no_peg", "empty gripper"), ("fixture_low", "fixture lower"),
-             ("fixture_high", "fixture higher"), ("blocked", "hole blocked"),
-             ("tilt", "grasp tilt"))  # fmt: skip
 
 
 def _failure_rows(m: dict[str, Any]) -> list[str]:
@@ -145,8 +142,10 @@ def _failure_rows(m: dict[str, Any]) -> list[str]:
             return f"0/{r['of']}" if r else "-"
         return f"{r['detected']}/{r['of']}, {r['median_s']:.2f} s, {r['force_at_flag_n_median']:.1f} N"
 
+    from tadmp.eval.report import FAILURE_NAMES
+
     rows = []
-    for key, name in _FAILURES:
+    for key, name in FAILURE_NAMES.items():
         c = f["classes"].get(key)
         if c is None:
             continue
@@ -158,12 +157,12 @@ def _failure_rows(m: dict[str, Any]) -> list[str]:
     n = a["n_demonstrations"]
     return ["", "### Failures without excess force", "",
             f"The scene's failures (`tadmp evaluate` section 9): demonstration 0's runs, by "
-            "default (named rightly: aborted with the failure's reason, or, for an empty "
-            "gripper and a lowered fixture, which nothing touches, ended `done` saying that "
-            "nothing was touched; contact searches started) and without recovery or the "
-            "contact watch (ended `done` short of the depth, saying nothing; the detectors' AUC "
-            "against the nominal runs, and detected / median delay / median |F| at the flag, "
-            "the watch with its missing-contact rule on at 2 s, which is off by default). Over all "
+            "default (named rightly: aborted with the failure's reason, or recovered by the "
+            "search for a tilt and a part on the rim; contact searches started) and without "
+            "recovery or the watches (ended `done` short of the depth, saying nothing; the "
+            "detectors' AUC against the nominal runs, and detected / median delay / median |F| "
+            "at the flag; \"with the watch\": the contact watch, its missing-contact rule on at "
+            "2 s, which is off by default, and the progress watch). Over all "
             f"{n} demonstrations: {right['count']}/{right['of']} runs named rightly, "
             f"{searched['count']} searches started; AUC over every failure "
             f"{_mean(a, 'auc_failures_tadmp_watch', '.3f')} with the contact watch, "

@@ -293,6 +293,11 @@ class SimConfig(_Kwargs):
     peg: bool = setting(True, "the gripper holds the peg (off: an empty gripper)")
     roll_deg: float = setting(0.0, "grasp tilt of the peg about the tool's x axis", unit="deg")
     pitch_deg: float = setting(0.0, "grasp tilt of the peg about the tool's y axis", unit="deg")
+    press_limit_n: float | None = setting(None, "the scene's controller clips its force along z "
+                                                "at this (none: no limit); with a grasp offset "
+                                                "past the clearance the part rests on the rim, "
+                                                "pressing no harder", unit="N",
+                                          positive=True)  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -65,3 +65,14 @@ def test_the_score_over_a_log_is_one_where_the_online_rule_begins_to_hold():
     assert flags.any() and np.isneginf(score[k == 2]).all()
     first = t[np.argmax(flags)]
     assert first == pytest.approx(22.001, abs=1e-9)
+
+
+def test_after_a_recovery_the_stages_before_the_resumed_one_are_not_judged():
+    w = ProgressWatch(_model(), 1.0, slack_s=2.0)
+    w.resumed(1)
+    w.note(0, 30.0)  # free flight sensed again after the search: the task had been past it
+    assert not w.stalled(0, 40.0)
+    w.note(1, 30.0)
+    assert w.stalled(1, 40.0)
+    w.reset()  # a new execution: every stage judged again
+    assert w.floor == 0 and w.stalled(0, 40.0)

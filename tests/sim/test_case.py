@@ -36,11 +36,14 @@ def test_the_scenes_failure_is_named_by_the_case_and_converts_from_millimetres()
         "fixture_high": SimCase.in_mm(fixture_dz_mm=5.0),
         "fixture_low": SimCase.in_mm(fixture_dz_mm=-8.0),
         "tilt": SimCase(pitch_deg=3.0),
+        "light_contact": SimCase.in_mm(offset_mm=3.0, press_limit_n=4.0),
     }
     assert set(cases) == set(SCENE_FAILURES)
     for name, case in cases.items():
         assert case.failure == name
     assert SimCase.in_mm(offset_mm=3.0, yaw_deg=2.0).failure is None  # a search recovers those
+    # a press limit alone, or with an offset within the clearance, leaves the part able to go in
+    assert SimCase.in_mm(offset_mm=0.5, press_limit_n=4.0).failure is None
     case = SimCase.in_mm(fixture_dz_mm=-8.0, debris_mm=15.0)
     assert case.fixture_dz_m == -8.0e-3 and case.debris_m == 15.0e-3
 
@@ -60,3 +63,26 @@ def test_the_sensed_stage_changes_once_per_boundary_in_a_nominal_run(teleop_mode
     assert n == 2 and "stage_back" not in kinds
     raw, _ = changes(stage_dwell_s=0.0, stage_back_dwell_s=0.0)  # the paper: per sample
     assert raw > 2
+
+
+def test_a_part_on_the_rim_under_a_light_press_is_flagged_by_progress_and_searched(teleop_model):
+    """A controller that clips its force below the demonstration's largest, the part on the
+    rim: no force threshold sees it; the progress watch does, at the demonstrated alignment's
+    end plus its slack, and the search that cause calls for finds the hole."""
+    from tadmp.config import EXECUTOR
+    from tadmp.sim.case import run_case
+
+    peak = float(teleop_model.detector.max_force_n_)
+    case = SimCase.in_mm(offset_mm=3.0, press_limit_n=0.8 * peak, seed=21)
+    run = run_case(teleop_model, case)
+    s = run.summary
+    assert s["max_force_n"] < peak  # never harder than demonstrated
+    assert s["success"] and s["recovery"]["succeeded"]
+    first = next(e for e in s["events"] if e["kind"] == "failure")
+    assert first["message"].startswith("no progress in alignment")
+    due = float(teleop_model.stage_starts[2]) + EXECUTOR.progress_slack_s
+    assert due < s["detection_time_s"] < due + 0.1
+    off = run_case(teleop_model, SimCase.in_mm(offset_mm=3.0, press_limit_n=0.8 * peak, seed=21,
+                                               executor_settings=(("progress_slack_s", None),)))  # fmt: skip
+    assert off.summary["abort_reason"] == "goal_not_reached"  # unflagged until the motion ended
+    assert not off.summary["failure_detected"]

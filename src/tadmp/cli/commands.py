@@ -248,6 +248,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         peg=args.peg,
         roll_deg=args.roll_deg,
         pitch_deg=args.pitch_deg,
+        press_limit_n=args.press_limit_n,
         friction=args.friction,
         noise_n=args.noise_n,
         seed=args.seed,

@@ -224,7 +224,8 @@ def setting_values(args: argparse.Namespace, config: object) -> dict[str, Any]:
     return {s.name: getattr(args, s.name) for s in settings(config)}
 
 
-SCENE_FAILURE_SETTINGS = ("fixture_dz_mm", "debris_mm", "peg", "roll_deg", "pitch_deg")
+SCENE_FAILURE_SETTINGS = ("fixture_dz_mm", "debris_mm", "peg", "roll_deg", "pitch_deg",
+                          "press_limit_n")  # fmt: skip
 """The scene's failures (:data:`tadmp.sim.case.SCENE_FAILURES`) as ``run --sim`` takes them."""
 
 

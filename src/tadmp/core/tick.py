@@ -143,6 +143,7 @@ SF_SEQ_COUNT = _S.scalar("seq_count")
 SF_RAMP = _S.scalar("ramp")  # 1 while the goal frame moves
 SF_PROG_STAGE = _S.scalar("progress_stage")  # the progress watch: the stage it times
 SF_PROG_SINCE = _S.scalar("progress_since")  # and the DMP's clock when it began
+SF_PROG_FLOOR = _S.scalar("progress_floor", "input")  # the first stage it judges
 SF_T_DMP = _S.scalar("t_dmp", "input")  # tau * duration
 SF_T_RAMP = _S.scalar("t_ramp", "input")
 SF_GRACE = _S.scalar("grace", "input")
@@ -206,9 +207,10 @@ def _block(x, at, i, size):
 @jit
 def _stalled(C, at, S, k):
     """The progress watch (tadmp.executor.progress): the DMP's clock past stage ``k``'s limit,
-    and the stage sensed for the hold at least."""
+    the stage sensed for the hold at least, and not before the stage a recovery resumed at."""
     time = S[SF_TIME]
-    return time > C[at[OC_PROGRESS] + k] and time - S[SF_PROG_SINCE] > C[CF_PROG_HOLD]
+    return (k >= S[SF_PROG_FLOOR] and time > C[at[OC_PROGRESS] + k]
+            and time - S[SF_PROG_SINCE] > C[CF_PROG_HOLD])  # fmt: skip
 
 
 @jit

@@ -43,6 +43,7 @@ from tadmp.core.stages import phase_classes
 from tadmp.errors import DataError
 from tadmp.eval.stats import wilson
 from tadmp.executor.contact import ContactWatch
+from tadmp.executor.progress import ProgressWatch
 
 __all__ = [
     "Detector",
@@ -196,14 +197,23 @@ class ForceThreshold:
 
 
 class WithContactWatch:
-    """``base``'s series and the contact watch's (:meth:`ContactWatch.scores` times ``base``'s
-    threshold, one sample): flagged when either is, as the executor flags. The runs have no
-    stall, so that their time is the DMP's clock; each needs its ``position``."""
+    """``base``'s series, the contact watch's (:meth:`ContactWatch.scores` times ``base``'s
+    threshold, one sample) and the progress watch's when given (:meth:`ProgressWatch.scores`, on
+    the run's sensed stage, the same way): flagged when any is, as the executor flags. The runs
+    have no stall or recovery, so that their time is the DMP's clock; each needs its
+    ``position``."""
 
-    def __init__(self, name: str, base: StageDistance, watch: ContactWatch) -> None:
+    def __init__(
+        self,
+        name: str,
+        base: StageDistance,
+        watch: ContactWatch,
+        progress: ProgressWatch | None = None,
+    ) -> None:
         self.name = name
         self.base = base
         self.watch = watch
+        self.progress = progress
         self.threshold = base.threshold
 
     def series(self, run: Run) -> list[tuple[FloatArray, int]]:
@@ -211,7 +221,10 @@ class WithContactWatch:
             raise DataError(f"{self.name} needs the tool's position in every run")
         fmag = np.linalg.norm(np.asarray(run.force)[:, :3], axis=1)
         watch = self.watch.scores(run.t, np.asarray(run.position)[:, 2], fmag)
-        return [*self.base.series(run), (self.threshold * watch, 1)]
+        out = [*self.base.series(run), (self.threshold * watch, 1)]
+        if self.progress is not None:
+            out.append((self.threshold * self.progress.scores(run.t, run.stage), 1))
+        return out
 
 
 class HmmLikelihood:

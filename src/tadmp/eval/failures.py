@@ -12,7 +12,8 @@ failure only where it did not go in without recovery.
 The onset a detection delay counts from (s from the start): the demonstrated contact for an
 empty gripper and a lowered fixture (contact was due then), the first contact of the ground
 truth for a raised fixture, the moment the insertion stops for a blocked hole (the tool within
-0.5 mm of its lowest point), the demonstrated insertion for a tilt.
+0.5 mm of its lowest point), the demonstrated insertion for a tilt and for a part resting on the
+rim (until then the demonstration itself was searching for the hole on the rim).
 """
 
 # mypy: disable-error-code="no-untyped-def"
@@ -32,6 +33,7 @@ from tadmp.eval.names import WATCH_DETECTOR
 from tadmp.eval.stats import wilson
 from tadmp.eval.trials import TrialSpec, load_arrays
 from tadmp.executor.contact import ContactWatch
+from tadmp.executor.progress import ProgressWatch
 from tadmp.model import TaskModel
 
 __all__ = ["EXPECTED", "UNTOUCHED", "WAIT_S", "failure_section", "onset_s", "outcome"]
@@ -40,15 +42,17 @@ UNTOUCHED = "done, untouched"
 """The outcome of an execution that ended ``done`` with the event ``untouched``."""
 
 EXPECTED: dict[str, tuple[str, ...]] = {
-    "no_peg": ("no_contact", UNTOUCHED),
-    "fixture_low": ("no_contact", "fixture_displaced", UNTOUCHED),
+    "no_peg": ("no_contact",),
+    "fixture_low": ("no_contact", "fixture_displaced"),
     "fixture_high": ("fixture_displaced",),
     "blocked": ("blocked",),
     "tilt": ("done",),
+    "light_contact": ("done",),
 }
-"""The outcomes (:func:`outcome`) that name each failure rightly: an abort reason, ``done`` (a
-tilt that the default search recovers or that goes in), or ``done, untouched`` (the execution
-ended saying that it never touched anything: the part missing, or the fixture lower)."""
+"""The outcomes (:func:`outcome`) that name each failure rightly: an abort reason, or ``done``
+(a tilt or a part on the rim that the default search recovers, or a tilt that goes in). An
+execution that ended ``done, untouched`` (saying that it never touched anything) did not name
+its missing part: the progress watch, on by default, aborts it ``no_contact``."""
 
 WAIT_S = 2.0
 """The missing-contact rule the detectors' comparison measures (``contact_wait_s``, s): off in
@@ -104,7 +108,7 @@ def failure_section(
     """The ``failures`` section: per failure the executor's outcome (``classes``), the
     confusion of causes and outcomes (``confusion``, ``diagnosis_accuracy``) and the detectors'
     comparison on the logged runs (``detectors``: :func:`compare`'s tables; ``tadmp_watch`` is
-    tadmp's detector with the contact watch)."""
+    tadmp's detector with the contact and progress watches)."""
     mine = [(s, results[s.key]["summary"]) for s in specs if s.experiment == "failures"]
     if not mine:
         return {}
@@ -118,7 +122,8 @@ def failure_section(
     tadmp = next((d for d in detectors if d.name == "tadmp"), None)
     if not isinstance(tadmp, StageDistance):
         raise DataError("the failures section needs tadmp's stage-distance detector")
-    every = [*detectors, WithContactWatch(WATCH_DETECTOR, tadmp, watch)]
+    progress = ProgressWatch(model, 1.0, slack_s=EXECUTOR.progress_slack_s)
+    every = [*detectors, WithContactWatch(WATCH_DETECTOR, tadmp, watch, progress)]
 
     classes: dict[str, Any] = {}
     confusion: dict[str, dict[str, int]] = {}

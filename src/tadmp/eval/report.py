@@ -165,6 +165,7 @@ FAILURE_NAMES = {
     "fixture_high": "fixture higher",
     "fixture_low": "fixture lower",
     "tilt": "grasp tilt",
+    "light_contact": "on the rim, light press",
 }
 
 
@@ -177,9 +178,11 @@ def _failures_section(f: dict[str, Any]) -> list[str]:
         "## 9. Failures without excess force (`failures`)",
         "",
         "Failures of the set-up rather than of the grasp's position: an empty gripper, debris in "
-        "the hole, a fixture higher or lower than demonstrated, a tilted grasp. Each runs as the "
-        "executor runs it by default (the contact watch and recovery on), and again without "
-        "recovery or watch, logged, for the detectors (the demonstration's largest force: "
+        "the hole, a fixture higher or lower than demonstrated, a tilted grasp, a part on the "
+        "hole's rim under a controller that clips its force below the demonstration's largest. "
+        "Each runs as the executor runs it by default (the contact and progress watches and "
+        "recovery on), and again without recovery or watches, logged, for the detectors (the "
+        "demonstration's largest force: "
         f"{f['demonstration_max_force_n']:.1f} N).",
         "",
     ]

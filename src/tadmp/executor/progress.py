@@ -11,7 +11,10 @@ sensed stage where it is while the phase runs on. Once the phase is more than ``
 sensed for ``slack_s`` at least (a stage sensed again a moment ago, after a recovery or at the
 end of the motion, has not stalled yet), the watch says so: the supervisor takes it as a failure
 and names its cause (:class:`tadmp.executor.supervisor.Supervisor`). The last stage ends with
-the phase; the done test judges it, as it judges anything once the phase has run out.
+the phase; the done test judges it, as it judges anything once the phase has run out. After a
+recovery the replay resumes at a stage (the resume policy's); a stage before that one, sensed
+again (the part moving in the hole without force can read as free flight), is not judged: the
+task has been past it.
 """
 
 from __future__ import annotations
@@ -68,11 +71,18 @@ class ProgressWatch:
         self.stage = 0
         self.since = 0.0
         """The DMP's clock (s) when the sensed stage became the one it is."""
+        self.floor = 0
+        """The first stage judged: the stage the last recovery resumed at (0 before any)."""
 
     def reset(self) -> None:
         """A new execution: in the first stage from the DMP's time 0."""
         self.stage = 0
         self.since = 0.0
+        self.floor = 0
+
+    def resumed(self, stage: int) -> None:
+        """A recovery resumed the replay at ``stage``: the stages before it are not judged."""
+        self.floor = int(stage)
 
     def note(self, stage: int, dmp_time: float) -> None:
         """The sensed stage of this tick, the DMP's clock at ``dmp_time`` (s) before its step."""
@@ -82,8 +92,10 @@ class ProgressWatch:
 
     def stalled(self, stage: int, dmp_time: float) -> bool:
         """The phase (the DMP's clock ``dmp_time``, s) has run past the sensed ``stage``'s limit,
-        and the stage has been sensed for ``tau slack_s`` of it."""
-        return bool(dmp_time > self.limit[stage] and dmp_time - self.since > self._hold)
+        the stage has been sensed for ``tau slack_s`` of it, and it is not before the stage the
+        last recovery resumed at."""
+        return bool(stage >= self.floor and dmp_time > self.limit[stage]
+                    and dmp_time - self.since > self._hold)  # fmt: skip
 
     def describe(self, stage: int, dmp_time: float) -> str:
         """What a stalled ``stage`` says, e.g. ``no progress in alignment for 17.1 s;
@@ -125,8 +137,10 @@ class ProgressWatch:
         return {"progress_limit": self.limit.copy(), "progress_hold": self._hold}
 
     def packed_state(self) -> dict[str, float]:
-        """``progress_stage`` and ``progress_since`` (the DMP's clock when it began)."""
-        return {"progress_stage": float(self.stage), "progress_since": self.since}
+        """``progress_stage`` and ``progress_since`` (the DMP's clock when it began), and
+        ``progress_floor`` (the first stage judged)."""
+        return {"progress_stage": float(self.stage), "progress_since": self.since,
+                "progress_floor": float(self.floor)}  # fmt: skip
 
     def unpack_state(self, state: dict[str, float]) -> None:
         self.stage = int(state["progress_stage"])

@@ -304,6 +304,7 @@ class Supervisor:
                 p_world=p, offset=offset,
             )  # fmt: skip
             motion.resume(p_dmp, plan)
+            self._progress.resumed(plan.stage)
             self.grace_until = t + plan.grace_s
             self.go(t, "recovered", f"{strategy.describe(ALIGNED)}; resuming the demonstrated "
                     f"{self._names[plan.stage]}")  # fmt: skip

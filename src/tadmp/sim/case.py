@@ -20,9 +20,10 @@ from tadmp.sim.scene import SceneParams
 
 __all__ = ["SCENE_FAILURES", "SimCase", "arm_env", "run_case"]
 
-SCENE_FAILURES = ("no_peg", "blocked", "fixture_high", "fixture_low", "tilt")
+SCENE_FAILURES = ("no_peg", "blocked", "fixture_high", "fixture_low", "tilt", "light_contact")
 """Failures of the scene rather than of the grasp's position: an empty gripper, a hole blocked
-by debris, a fixture higher or lower than demonstrated, a tilted grasp (:attr:`SimCase.failure`)."""
+by debris, a fixture higher or lower than demonstrated, a tilted grasp, a part resting on the rim
+under a controller that clips its force (:attr:`SimCase.failure`)."""
 
 FloatArray = NDArray[np.float64]
 
@@ -58,6 +59,8 @@ class SimCase:
     """The peg's grasp tilt about the tool's x and y axes (deg)."""
     robot: str = SIM.robot
     """``scene`` (tadmp's own) or a robosuite arm (:data:`tadmp.sim.arm_scene.ARMS`)."""
+    press_limit_n: float | None = SIM.press_limit_n
+    """The scene's controller clips its force along z at this (N); None: no limit."""
 
     @classmethod
     def in_mm(
@@ -103,6 +106,8 @@ class SimCase:
             return "fixture_low"
         if self.roll_deg or self.pitch_deg:
             return "tilt"
+        if self.press_limit_n is not None and self.offset_m > SceneParams().clearance:
+            return "light_contact"  # on the rim, and pressing no harder than the limit
         return None
 
     @property
@@ -134,7 +139,7 @@ def run_case(
         sc = (scene or SceneParams()).with_(
             goal=goal, grasp_offset=case.grasp_offset, grasp_yaw=math.radians(case.yaw_deg),
             friction=case.friction, fixture_dz=case.fixture_dz_m, debris_depth=case.debris_m,
-            peg_present=case.peg,
+            peg_present=case.peg, press_limit_n=case.press_limit_n,
             grasp_tilt=(math.radians(case.roll_deg), math.radians(case.pitch_deg)))  # fmt: skip
         env = PegInHoleEnv(sc, SensorParams(noise_n=case.noise_n), seed=case.seed)
     fault = None if case.fault is None else parse_fault(case.fault)
@@ -163,6 +168,7 @@ def run_case(
         "peg": case.peg,
         "roll_deg": case.roll_deg,
         "pitch_deg": case.pitch_deg,
+        "press_limit_n": case.press_limit_n,
         "scene_failure": case.failure,
         "robot": case.robot,
     }
@@ -183,6 +189,9 @@ def arm_env(robot: str, case: SimCase, goal: Sequence[float]) -> Any:
 
     if case.roll_deg or case.pitch_deg:
         raise ConfigError("a tilted grasp is not simulated on an arm: the fingers set the grasp")
+    if case.press_limit_n is not None:
+        raise ConfigError("press_limit_n is tadmp's own scene's: an arm's force is robosuite's "
+                          "controller's")  # fmt: skip
     base = ArmScene.for_robot(robot)
     height = float(goal[2]) + base.insertion_depth - TABLE_TOP
     scene = base.with_(hole_xy=(float(goal[0]), float(goal[1])), fixture_height=height,
