@@ -1,6 +1,7 @@
 """Soak: many simulated executions with random grasp offsets, directions, grasp yaws and seeds (and
 a share of injected sensor faults, and a share of the scene's failures: an empty gripper, debris
-10-20 mm down the hole, a fixture 3-10 mm higher or lower, a grasp tilted 1-5 deg), through the
+10-20 mm down the hole, a fixture 3-10 mm higher or lower, a grasp tilted 1-5 deg, a controller
+that clips its force at 3-5 N), through the
 evaluate machinery (resumable, all cores), under the executor's default strategy rule. Not run in
 CI.
 
@@ -43,6 +44,8 @@ def scene_failure(rng: np.random.Generator) -> dict[str, object]:
     if kind in ("fixture_high", "fixture_low"):
         sign = 1.0 if kind == "fixture_high" else -1.0
         return {"fixture_dz_mm": sign * float(rng.uniform(3.0, 10.0))}
+    if kind == "light_contact":  # the controller clips its force; the run's offset sets the rim
+        return {"press_limit_n": float(rng.uniform(3.0, 5.0))}
     axis = str(rng.choice(["roll_deg", "pitch_deg"]))
     return {axis: float(rng.uniform(1.0, 5.0)) * float(rng.choice([-1.0, 1.0]))}
 

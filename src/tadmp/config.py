@@ -263,8 +263,12 @@ class ExecutorConfig(_Kwargs):
         "stage's mean force)", unit="N", positive=True)  # fmt: skip
     progress_slack_s: float | None = setting(
         2.0, "the phase this long past the demonstrated end of the sensed stage (demonstration "
-        "seconds) is a task that stopped progressing: a failure, named by its cause (none: not "
-        "judged)", unit="s", positive=True)  # fmt: skip
+        "seconds), the stage sensed that long and the tool held progress_gap_m from the "
+        "setpoint, is a task that stopped progressing: a failure, named by its cause (none: "
+        "not judged)", unit="s", positive=True)  # fmt: skip
+    progress_gap_m: float = setting(0.005, "how far the setpoint must have left the tool for a "
+                                           "stage to have stalled (progress_slack_s)", unit="m",
+                                    positive=True)  # fmt: skip
     strategy: str = setting("auto", "the recovery rule: auto (the rotational search when the "
                                     "failure's sample has a torque, else the model's), model, "
                                     "or a name of tadmp.core.recovery.STRATEGIES")  # fmt: skip

@@ -123,9 +123,10 @@ def test_the_contact_watch_hands_back_once_and_stays_equal(model, demo, scene, r
 
 
 def test_an_execution_that_never_touched_says_so_when_done(model, demo):
-    """The missing-contact rule and the progress watch off: an empty gripper ends done, saying it."""
-    results = _run_two(model, lambda: FakeRobot(demo.position[0], peg=False), max_time=60.0,
-                       progress_slack_s=None)  # fmt: skip
+    """The missing-contact rule off (the default): an empty gripper ends done, saying it; the
+    progress watch (on) sees the tool follow the setpoint, as it does when a part enters the
+    hole without touching, and says nothing either."""
+    results = _run_two(model, lambda: FakeRobot(demo.position[0], peg=False), max_time=60.0)
     _assert_same(results)
     st, log = results[0][0].status, results[0][0].log
     assert st.mode == "done" and "no contact was felt at any time" in st.message
@@ -134,14 +135,11 @@ def test_an_execution_that_never_touched_says_so_when_done(model, demo):
     assert "untouched" not in [e.kind for e in ex.log.events]  # a run that touched: nothing
 
 
-@pytest.mark.parametrize(
-    ("scene", "searched", "stage"),
-    [({"peg": False}, False, 0), ({"hole_offset": (0.003, 0.0), "press_limit": 7.5}, True, 1)],
-)  # fmt: skip
-def test_a_stage_that_outlasts_the_demonstrated_one_fails_alike(model, demo, scene, searched, stage):
+def test_a_stage_that_outlasts_the_demonstrated_one_fails_alike(model, demo):
     """The progress watch (on by default): the phase past the sensed stage's demonstrated end by
-    progress_slack_s is a failure; nothing touched: no_contact, no search; on the rim, pressing
-    no harder than the force margin lets the detector see: a search. Both back ends alike."""
+    progress_slack_s, the tool held from the setpoint, is a failure; on the rim, pressing no
+    harder than the force margin lets the detector see: a search. Both back ends alike."""
+    scene, searched, stage = {"hole_offset": (0.003, 0.0), "press_limit": 7.5}, True, 1
     results = _run_two(model, lambda: FakeRobot(demo.position[0], **scene), max_time=90.0)
     codes = _assert_same(results)
     ex = results[0][0]
@@ -156,11 +154,10 @@ def test_a_stage_that_outlasts_the_demonstrated_one_fails_alike(model, demo, sce
     assert end + slack < st.detection_time_s <= end + 2 * slack + 0.05
     assert codes[HandBack.FAILURE] == 1
     assert st.recovery_attempts == int(searched)
-    if not searched:
-        assert st.abort_reason == "no_contact"
+    assert "the tool held" in first.message
     # the rule off: the same runs end otherwise, unflagged until then
-    off = _run_two(model, lambda: FakeRobot(demo.position[0], **scene), max_time=90.0,
-                   progress_slack_s=None)[0][0]  # fmt: skip
+    off = Executor(model, progress_slack_s=None)
+    run(off, FakeRobot(demo.position[0], **scene), max_time=90.0)
     assert off.status.detection_time_s is None or off.status.detection_time_s > st.detection_time_s + 1.0
 
 

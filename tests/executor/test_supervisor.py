@@ -573,7 +573,7 @@ def test_a_supervisor_built_on_its_own_says_a_stage_back_by_default(model):
 
     ex = Executor(model, fast=False, strategy="rotational")
     sup = Supervisor(model, ex.motion, ex.orientation, ex.recovery, ex.writer, ex.contact,
-                     recover=True, force_limit_n=60.0, max_recoveries=1, retract_m=0.02,
+                     ex.progress, recover=True, force_limit_n=60.0, max_recoveries=1, retract_m=0.02,
                      grace_s=0.5)  # fmt: skip
     assert sup.status.recovery_strategy == "rotational"  # the strategy that would run
     p = ex.motion.cmd.copy()
@@ -600,3 +600,48 @@ def test_a_goal_outside_the_workspace_is_said_to_the_tenth_of_a_millimetre(model
     assert sup.status.message == (f"the goal {np.round(goal, 4).tolist()} m is outside the "
                                   f"workspace {box.tolist()}")  # fmt: skip
     assert np.round(goal, 4).tolist() != np.round(goal, 5).tolist()
+
+
+def _stalled_in_alignment(model, **kw):
+    """An execution in alignment, sensed since the contact, the phase past the progress
+    watch's limit; the tool where the setpoint was."""
+    ex, sup = _started(model, **kw)
+    start, end = (float(v) for v in model.stage_starts[1:3])
+    _into_contact(ex, start)
+    ex.progress.note(1, ex.motion.dmp.time)
+    _into_contact(ex, end + 2.01)  # the default slack: 2 s
+    return ex, sup
+
+
+def test_a_stage_the_phase_outran_with_the_tool_held_back_starts_a_search(model):
+    held = np.array([0.0, 0.0, 0.006])  # the tool held 6 mm above the setpoint (gap 5 mm)
+    ex, sup = _stalled_in_alignment(model)
+    sup.act(1e-3, 1e-3, ex.motion.cmd + held, np.zeros(3), np.zeros(3), _percept(force=3.0), None)
+    assert sup.mode == "recovery" and sup.status.failure_detected
+    m = sup.status.message
+    assert m.startswith("no progress in alignment for ")
+    assert "the tool held 6.0 mm from the setpoint" in m and "at |F| 3.0 N" in m
+    assert "misaligned on the rim" in m
+    # the tool follows the setpoint: the stage lags, the task does not
+    ex, sup = _stalled_in_alignment(model)
+    sup.act(1e-3, 1e-3, ex.motion.cmd + held / 2, np.zeros(3), np.zeros(3), _percept(), None)
+    assert sup.mode == "replay" and not sup.status.failure_detected
+    # the rule off
+    ex, sup = _stalled_in_alignment(model, progress_slack_s=None)
+    sup.act(1e-3, 1e-3, ex.motion.cmd + held, np.zeros(3), np.zeros(3), _percept(), None)
+    assert sup.mode == "replay"
+
+
+def test_a_stalled_stage_deep_in_the_hole_is_blocked_and_one_held_before_any_contact_searches(model):
+    ex, sup = _stalled_in_alignment(model)
+    deep = ex.motion.cmd + np.array([0.0, 0.0, 0.006])
+    ex.contact.touched(float(deep[2]) + 0.008)  # first touched 8 mm higher: inside the hole
+    sup.act(1e-3, 1e-3, deep, np.zeros(3), np.zeros(3), _percept(), None)
+    assert sup.status.abort_reason == "blocked" and sup.status.recovery_attempts == 0
+    assert sup.status.message.startswith("no progress in alignment")
+    # held back with |F| under the contact force: something holds the tool, a light contact
+    ex, sup = _stalled_in_alignment(model)
+    ex.contact.reset()
+    held = ex.motion.cmd + np.array([0.0, 0.0, 0.006])
+    sup.act(1e-3, 1e-3, held, np.zeros(3), np.zeros(3), _percept(force=0.5), None)
+    assert sup.mode == "recovery" and ex.contact.contact_z == pytest.approx(held[2])

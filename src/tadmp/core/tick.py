@@ -100,6 +100,7 @@ CF_CONTACT_N = _C.scalar("contact_n")  # |F| of the first contact (tadmp.executo
 CF_SEQ_FORWARD = _C.scalar("seq_forward")  # the stage sequencer's dwells (samples)
 CF_SEQ_BACK = _C.scalar("seq_back")
 CF_PROG_HOLD = _C.scalar("progress_hold")  # the progress watch: a stalled stage has lasted this
+CF_PROG_GAP2 = _C.scalar("progress_gap2")  # and the tool is held this far (squared) from the setpoint
 # the spiral search's parameters, under SpiralSearch.get_params() names
 CF_SP_K = _C.scalar("spiral.k")
 CF_SP_OMEGA = _C.scalar("spiral.omega")
@@ -205,12 +206,20 @@ def _block(x, at, i, size):
 
 
 @jit
-def _stalled(C, at, S, k):
+def _stalled(C, at, S, k, p):
     """The progress watch (tadmp.executor.progress): the DMP's clock past stage ``k``'s limit,
-    the stage sensed for the hold at least, and not before the stage a recovery resumed at."""
+    the stage sensed for the hold at least, not before the stage a recovery resumed at, and the
+    tool at ``p`` held the gap from the setpoint."""
     time = S[SF_TIME]
-    return (k >= S[SF_PROG_FLOOR] and time > C[at[OC_PROGRESS] + k]
-            and time - S[SF_PROG_SINCE] > C[CF_PROG_HOLD])  # fmt: skip
+    if k < S[SF_PROG_FLOOR] or time <= C[at[OC_PROGRESS] + k]:
+        return False
+    if time - S[SF_PROG_SINCE] <= C[CF_PROG_HOLD]:
+        return False
+    cmd = _block(S, at, OS_CMD, at[DIM_P])
+    gap2 = 0.0
+    for j in range(at[DIM_P]):
+        gap2 += (cmd[j] - p[j]) ** 2
+    return gap2 > C[CF_PROG_GAP2]
 
 
 @jit
@@ -265,7 +274,7 @@ def steady_tick(C, at, S, p, v, f, t, row):
     if S[SF_MODE] == C[CF_RECOVERY_CODE]:
         if not _spiral_step(C, at, S, p, f, t, target):
             return SEARCH_END
-    elif (S[SF_FAIL] > 0.0 or _stalled(C, at, S, k)) and t >= S[SF_GRACE]:
+    elif (S[SF_FAIL] > 0.0 or _stalled(C, at, S, k, p)) and t >= S[SF_GRACE]:
         return FAILURE
     elif _dmp_target(C, at, S, dt, target):
         return PHASE_END

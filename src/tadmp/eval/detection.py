@@ -67,7 +67,7 @@ class Run:
     """One execution to judge: time ``t`` (n,) (s, from its start), ``force`` (n, 3) (N), the
     online ``stage`` (n,) (predicted), the classifier's ``features`` (n, d), for a failure the
     time its abnormal contact starts (``onset_s``, s), and the tool's ``position`` (n, 3) (m)
-    where a detector needs it."""
+    and the executor's ``command`` (n, 3) (the setpoint it sent, m) where a detector needs them."""
 
     t: FloatArray
     force: FloatArray
@@ -75,6 +75,7 @@ class Run:
     features: FloatArray
     onset_s: float | None = None
     position: FloatArray | None = None
+    command: FloatArray | None = None
 
 
 class Detector(Protocol):
@@ -223,7 +224,13 @@ class WithContactWatch:
         watch = self.watch.scores(run.t, np.asarray(run.position)[:, 2], fmag)
         out = [*self.base.series(run), (self.threshold * watch, 1)]
         if self.progress is not None:
-            out.append((self.threshold * self.progress.scores(run.t, run.stage), 1))
+            if run.command is None:
+                raise DataError(f"{self.name} needs the command in every run (the logs of an "
+                                "older evaluation have none: evaluate into a new folder)")  # fmt: skip
+            p, cmd = np.asarray(run.position), np.asarray(run.command)
+            gap = np.zeros(p.shape[0])
+            gap[1:] = np.linalg.norm(cmd[:-1] - p[1:], axis=1)  # the setpoint the tick before
+            out.append((self.threshold * self.progress.scores(run.t, run.stage, gap), 1))
         return out
 
 

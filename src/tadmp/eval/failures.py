@@ -42,17 +42,18 @@ UNTOUCHED = "done, untouched"
 """The outcome of an execution that ended ``done`` with the event ``untouched``."""
 
 EXPECTED: dict[str, tuple[str, ...]] = {
-    "no_peg": ("no_contact",),
-    "fixture_low": ("no_contact", "fixture_displaced"),
+    "no_peg": ("no_contact", UNTOUCHED),
+    "fixture_low": ("no_contact", "fixture_displaced", UNTOUCHED),
     "fixture_high": ("fixture_displaced",),
     "blocked": ("blocked",),
     "tilt": ("done",),
     "light_contact": ("done",),
 }
-"""The outcomes (:func:`outcome`) that name each failure rightly: an abort reason, or ``done``
-(a tilt or a part on the rim that the default search recovers, or a tilt that goes in). An
-execution that ended ``done, untouched`` (saying that it never touched anything) did not name
-its missing part: the progress watch, on by default, aborts it ``no_contact``."""
+"""The outcomes (:func:`outcome`) that name each failure rightly: an abort reason, ``done`` (a
+tilt or a part on the rim that the default search recovers, or a tilt that goes in), or ``done,
+untouched`` (the execution ended saying that it never touched anything: the part missing, or
+the fixture lower; by force and position a part that enters the hole without touching its rim
+reads the same, so nothing aborts it by default)."""
 
 WAIT_S = 2.0
 """The missing-contact rule the detectors' comparison measures (``contact_wait_s``, s): off in
@@ -122,7 +123,8 @@ def failure_section(
     tadmp = next((d for d in detectors if d.name == "tadmp"), None)
     if not isinstance(tadmp, StageDistance):
         raise DataError("the failures section needs tadmp's stage-distance detector")
-    progress = ProgressWatch(model, 1.0, slack_s=EXECUTOR.progress_slack_s)
+    progress = ProgressWatch(model, 1.0, slack_s=EXECUTOR.progress_slack_s,
+                             gap_m=EXECUTOR.progress_gap_m)  # fmt: skip
     every = [*detectors, WithContactWatch(WATCH_DETECTOR, tadmp, watch, progress)]
 
     classes: dict[str, Any] = {}

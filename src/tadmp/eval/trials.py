@@ -32,7 +32,8 @@ __all__ = [
 ]
 
 # columns kept per trial for the offline analyses (classification baselines, detector sweeps)
-KEEP = ("t", "position", "velocity", "force", "stage", "gt_stage", "distance", "threshold", "mode")
+KEEP = ("t", "position", "velocity", "force", "stage", "gt_stage", "distance", "threshold", "mode",
+        "command_position")  # fmt: skip
 
 
 EVALUATION_STRATEGY = "spiral"

@@ -168,7 +168,8 @@ class Executor:
                                     tolerance_m=cfg.contact_tolerance_m,
                                     wait_s=cfg.contact_wait_s, force_n=cfg.contact_force_n,
                                     jam_depth_m=cfg.jam_depth_m)  # fmt: skip
-        self.progress = ProgressWatch(model, self.tau, slack_s=cfg.progress_slack_s)
+        self.progress = ProgressWatch(model, self.tau, slack_s=cfg.progress_slack_s,
+                                      gap_m=cfg.progress_gap_m)  # fmt: skip
         self.supervisor = Supervisor(
             model, self.motion, self.orientation, self.recovery, self.writer, self.contact,
             self.progress,

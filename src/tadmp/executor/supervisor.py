@@ -170,8 +170,9 @@ class Supervisor:
                 self.go(t, *verdict)
         if self.status.mode == REPLAY and t >= self.grace_until:
             # while the phase runs (once it has run out, the done test judges the end)
+            gap = float(np.linalg.norm(self._motion.cmd - p))
             stalled = not self._motion.dmp.finished and self._progress.stalled(percept.stage,
-                                                                              dmp_time)  # fmt: skip
+                                                                              dmp_time, gap)  # fmt: skip
             if percept.failure or stalled:
                 self._on_failure(t, p, percept, torque, stalled)
         mode = self.status.mode
@@ -217,8 +218,9 @@ class Supervisor:
                     f"{self._names[k]} (force distance {percept.distance:.1f} > threshold "
                     f"{percept.threshold:.1f})")  # fmt: skip
         else:
-            what = (f"{self._progress.describe(k, self._motion.dmp.time)}, {into:.1f} s into "
-                    f"the execution, at |F| {percept.force_norm:.1f} N")  # fmt: skip
+            gap = float(np.linalg.norm(self._motion.cmd - p))
+            what = (f"{self._progress.describe(k, self._motion.dmp.time, gap)}, {into:.1f} s "
+                    f"into the execution, at |F| {percept.force_norm:.1f} N")  # fmt: skip
         if not self._recover:
             if not self._failure_said:
                 self.event(t, "failure", what + "; recovery is off, continuing the DMP")
@@ -234,11 +236,12 @@ class Supervisor:
                     "holding")  # fmt: skip
             return
         contact = self._contact
-        if contact.watching:  # nothing touched yet: no contact search in empty space
-            reason, absent = contact.absent(phase_s)
-            self.go(t, reason, what + ": " + absent if stalled else absent)
-            return
         z = float(p[2]) if p.shape[0] == 3 else math.nan
+        if contact.watching and not percept.failure:  # held back under the contact force
+            contact.touched(z)  # something holds the tool: a contact, if a light one
+        if contact.watching:  # nothing touched yet: no contact search in empty space
+            self.go(t, *contact.absent(phase_s))
+            return
         if contact.jammed_inside(z):
             below = contact.depth_below_contact(z) or 0.0
             self.go(t, "blocked",
