@@ -146,7 +146,7 @@ def test_a_stage_that_outlasts_the_demonstrated_one_fails_alike(model, demo):
     st = ex.status
     assert st.failure_detected
     name = model.stage_names[stage]
-    first = [e for e in ex.log.events if e.kind in ("failure", "aborted")][0]
+    first = next(e for e in ex.log.events if e.kind in ("failure", "aborted"))
     assert f"no progress in {name}" in first.message
     end = float(model.stage_starts[stage + 1])
     slack = EXECUTOR.progress_slack_s

@@ -99,8 +99,9 @@ TRANSITIONS: tuple[Transition, ...] = (
                "contact search starts, the setpoint holds"),
     Transition("blocked", frozenset({_D}), _A,
                "the detector or the progress watch flags a failure outside the grace period "
-               "with the tool more than jam_depth_m below its first contact and above the goal, recovery on: a jam inside the hole "
-               "(blocked by debris, or the part wedged); no lateral search starts",
+               "with the tool more than jam_depth_m below its first contact and above the goal, "
+               "recovery on: a jam inside the hole (blocked by debris, or the part wedged); no "
+               "lateral search starts",
                retract=True),
     Transition("repeated_failure", frozenset({_D}), _A,
                "the detector flags a failure outside the grace period after max_recoveries "

@@ -31,12 +31,12 @@ from tadmp.core.sequence import StageSequencer, dwell_samples
 from tadmp.data.log import ExecutionLog
 from tadmp.errors import ConfigError, DataError
 from tadmp.executor.contact import ContactWatch
-from tadmp.executor.progress import ProgressWatch
 from tadmp.executor.fused import FusedTick
 from tadmp.executor.logwriter import LogWriter
 from tadmp.executor.motion import Motion
 from tadmp.executor.orientation import STILL, OrientationCommander
 from tadmp.executor.perception import Percept, Perception
+from tadmp.executor.progress import ProgressWatch
 from tadmp.executor.recovery import Recovery
 from tadmp.executor.supervisor import Supervisor
 from tadmp.model import TaskModel

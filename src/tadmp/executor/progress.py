@@ -27,7 +27,7 @@ task has been past it.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -119,7 +119,7 @@ class ProgressWatch:
                 f"{dmp_time / self.tau - self.ends_s[stage]:.1f} s past its end, the tool held "
                 f"{1e3 * gap:.1f} mm from the setpoint)")  # fmt: skip
 
-    def scores(self, time: FloatArray, stage: FloatArray, gap: FloatArray) -> FloatArray:
+    def scores(self, time: FloatArray, stage: NDArray[Any], gap: FloatArray) -> FloatArray:
         """The watch's rule over a whole logged run, per sample (n,): over 1 where the online
         watch says the stage stalled, ``-inf`` where it judges nothing (the last stage, no slack).
 

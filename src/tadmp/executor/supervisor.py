@@ -204,7 +204,11 @@ class Supervisor:
                     f"{self._motion.settle_s:.0f} s after the motion ended: retracting")  # fmt: skip
 
     def _on_failure(
-        self, t: float, p: FloatArray, percept: Percept, torque: FloatArray | None,
+        self,
+        t: float,
+        p: FloatArray,
+        percept: Percept,
+        torque: FloatArray | None,
         stalled: bool = False,
     ) -> None:
         """A failure outside the grace period, flagged by the detector (``percept.failure``) or
