@@ -127,7 +127,10 @@ def test_an_execution_that_never_touched_says_so_when_done(model, demo):
     progress watch (on) sees the tool follow the setpoint, as it does when a part enters the
     hole without touching, and says nothing either."""
     results = _run_two(model, lambda: FakeRobot(demo.position[0], peg=False), max_time=60.0)
-    _assert_same(results)
+    codes = _assert_same(results)
+    # the sensed stage lags the phase here, but the tool follows the setpoint: the compiled tick
+    # hands nothing back for the progress watch, and runs the whole replay
+    assert codes[HandBack.FAILURE] == 0 and codes["tick"] > 0.9 * demo.n_samples
     st, log = results[0][0].status, results[0][0].log
     assert st.mode == "done" and "no contact was felt at any time" in st.message
     assert [e.kind for e in log.events if e.kind != "stage_back"] == ["untouched", "done"]
@@ -366,3 +369,27 @@ def test_the_dimensions_come_from_the_model(demo):
     assert logs[0].columns["command_position"].stop - logs[0].columns["command_position"].start == 4
     np.testing.assert_allclose(logs[0].array(), logs[1].array(), atol=1e-9)
     np.testing.assert_allclose(logs[0]["command_position"][-1], goal, atol=2e-3)
+
+
+def test_after_a_resume_an_earlier_stage_is_not_judged_in_either_back_end(demo):
+    """A two-stage model (free, contact): after the search the part slides down the hole without
+    force and reads as free flight for seconds, the phase long past free flight's end; the
+    progress watch does not judge a stage before the one the replay resumed at, and the
+    compiled tick hands back only the detector's one failure."""
+    from fake_robot import K as STIFFNESS
+
+    from tadmp import TaskModel
+    from tadmp.data import Demonstration
+
+    two = Demonstration(t=demo.t, position=demo.position, velocity=demo.velocity, force=demo.force,
+                        labels=(demo.labels >= 1).astype(np.int64), stage_names=("free", "contact"),
+                        goal=demo.goal)  # fmt: skip
+    model = TaskModel.learn(two, stiffness=STIFFNESS)
+    results = _run_two(model, lambda: FakeRobot(demo.position[0], hole_offset=(0.003, 0.0)),
+                       max_time=90.0)  # fmt: skip
+    codes = _assert_same(results)
+    ex = results[0][0]
+    assert ex.status.mode == "done" and ex.status.recovery_attempts == 1
+    backs = [e for e in ex.log.events if e.kind == "stage_back"]
+    assert backs and all("from contact to free" in e.message for e in backs)
+    assert codes[HandBack.FAILURE] == 1

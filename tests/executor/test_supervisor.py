@@ -645,3 +645,17 @@ def test_a_stalled_stage_deep_in_the_hole_is_blocked_and_one_held_before_any_con
     held = ex.motion.cmd + np.array([0.0, 0.0, 0.006])
     sup.act(1e-3, 1e-3, held, np.zeros(3), np.zeros(3), _percept(force=0.5), None)
     assert sup.mode == "recovery" and ex.contact.contact_z == pytest.approx(held[2])
+
+
+def test_a_found_hole_resumes_the_progress_watch_at_the_resumed_stage(model):
+    """After the search, the stages before the one the replay resumed at are not judged."""
+    search = _ScriptedSearch("aligned")
+    ex, sup = _started(model)
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    sup.act(1e-3, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+    assert ex.progress.floor == 0
+    ex.recovery.strategy = search
+    search.done = True
+    sup.act(2.0, 1e-3, ex.motion.cmd.copy(), np.zeros(3), np.zeros(3), _percept(), None)
+    assert sup.mode == "replay" and "resuming the demonstrated insertion" in sup.status.message
+    assert ex.progress.floor == model.stage_names.index("insertion")
