@@ -164,9 +164,10 @@ def _failure_rows(m: dict[str, Any]) -> list[str]:
             "at the flag; \"with the watch\": the contact watch, its missing-contact rule on at "
             "2 s, which is off by default, and the progress watch). Over all "
             f"{n} demonstrations: {right['count']}/{right['of']} runs named rightly, "
-            f"{searched['count']} searches started; AUC over every failure "
-            f"{_mean(a, 'auc_failures_tadmp_watch', '.3f')} with the contact watch, "
-            f"{_mean(a, 'auc_failures_tadmp', '.3f')} without it, "
+            f"{searched['count']} searches started where none can help (an empty gripper, a "
+            "displaced fixture, a blocked hole); AUC over every failure "
+            f"{_mean(a, 'auc_failures_tadmp_watch', '.3f')} with the watches, "
+            f"{_mean(a, 'auc_failures_tadmp', '.3f')} without them, "
             f"{_mean(a, 'auc_failures_force', '.3f')} for the force threshold.", "",
             *table(["failure", "named rightly", "searches", "without the watch: done, short",
                     "AUC, tadmp with the watch", "AUC, tadmp", "AUC, force threshold",

@@ -377,7 +377,6 @@ def test_after_a_resume_an_earlier_stage_is_not_judged_in_either_back_end(demo):
     progress watch does not judge a stage before the one the replay resumed at, and the
     compiled tick hands back only the detector's one failure."""
     from fake_robot import K as STIFFNESS
-
     from tadmp import TaskModel
     from tadmp.data import Demonstration
 

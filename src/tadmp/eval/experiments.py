@@ -30,7 +30,7 @@ from tadmp.eval.baselines import PHASED, fit_baselines
 from tadmp.eval.calibration import CALIBRATED, calibrated, calibration_alpha
 from tadmp.eval.detection import Detector, compare, variant_metrics
 from tadmp.eval.detectors import fit_detectors, run_of
-from tadmp.eval.failures import failure_section
+from tadmp.eval.failures import NO_SEARCH, failure_section
 from tadmp.eval.names import DETECTORS, LABELS, TADMP_DETECTOR, WATCH_DETECTOR
 from tadmp.eval.plan import build_specs
 from tadmp.eval.stats import summarise, wilson
@@ -424,7 +424,8 @@ def _headline(m: dict[str, Any]) -> dict[str, Any]:
     if f:
         classes = f["classes"].values()
         out["failures_right"] = sum(c["right_outcome"] for c in classes)
-        out["failures_searched"] = sum(c["search_started"] for c in classes)
+        out["failures_searched"] = sum(c["search_started"] for name, c in f["classes"].items()
+                                       if name in NO_SEARCH)  # fmt: skip
         out["n_failure_runs"] = sum(c["runs"] for c in classes)
         for key in (TADMP_DETECTOR, "force", WATCH_DETECTOR):
             out[f"auc_failures_{key}"] = f["detectors"]["roc"][key]["auc"]

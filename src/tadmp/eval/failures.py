@@ -36,7 +36,7 @@ from tadmp.executor.contact import ContactWatch
 from tadmp.executor.progress import ProgressWatch
 from tadmp.model import TaskModel
 
-__all__ = ["EXPECTED", "UNTOUCHED", "WAIT_S", "failure_section", "onset_s", "outcome"]
+__all__ = ["EXPECTED", "NO_SEARCH", "UNTOUCHED", "WAIT_S", "failure_section", "onset_s", "outcome"]
 
 UNTOUCHED = "done, untouched"
 """The outcome of an execution that ended ``done`` with the event ``untouched``."""
@@ -54,6 +54,10 @@ tilt or a part on the rim that the default search recovers, or a tilt that goes 
 untouched`` (the execution ended saying that it never touched anything: the part missing, or
 the fixture lower; by force and position a part that enters the hole without touching its rim
 reads the same, so nothing aborts it by default)."""
+
+NO_SEARCH = frozenset(name for name, ends in EXPECTED.items() if "done" not in ends)
+"""The failures where no contact search can help (a missing part, a displaced fixture, a blocked
+hole): a search started on one of them is a wrong answer."""
 
 WAIT_S = 2.0
 """The missing-contact rule the detectors' comparison measures (``contact_wait_s``, s): off in

@@ -79,13 +79,14 @@ def paper_summary(m: dict[str, Any]) -> list[dict[str, Any]]:
             rows.append({
                 "quantity": f"failures without excess force, {n} demonstrations", "paper": "-",
                 "ours": f"{right['count']}/{right['of']} runs named rightly, "
-                        f"{searched['count']} contact searches started; AUC (mean) "
-                        f"{aucs[WATCH_DETECTOR]['mean']:.3f} with the contact watch (its missing-contact rule on), "
-                        f"{aucs[TADMP_DETECTOR]['mean']:.3f} without it, "
+                        f"{searched['count']} contact searches started where none can help; "
+                        f"AUC (mean) {aucs[WATCH_DETECTOR]['mean']:.3f} with the contact and "
+                        "progress watches (the missing-contact rule on), "
+                        f"{aucs[TADMP_DETECTOR]['mean']:.3f} without them, "
                         f"{aucs['force']['mean']:.3f} for a force threshold",
                 "how": "the scene failures of section 9 (empty gripper, blocked hole, fixture "
-                       "higher or lower, grasp tilt); the detectors offline on runs without "
-                       "recovery or watch",
+                       "higher or lower, grasp tilt, a part on the rim under a light press); "
+                       "the detectors offline on runs without recovery or watches",
             })  # fmt: skip
     paper = [
         {"quantity": "overall stage accuracy, one trial (Table II)", "paper": "95 %",

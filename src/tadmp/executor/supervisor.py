@@ -174,7 +174,7 @@ class Supervisor:
             stalled = not self._motion.dmp.finished and self._progress.stalled(percept.stage,
                                                                               dmp_time, gap)  # fmt: skip
             if percept.failure or stalled:
-                self._on_failure(t, p, percept, torque, stalled)
+                self._on_failure(t, p, percept, torque)
         mode = self.status.mode
         if mode == REPLAY:
             target = self._motion.target(dt)
@@ -209,10 +209,9 @@ class Supervisor:
         p: FloatArray,
         percept: Percept,
         torque: FloatArray | None,
-        stalled: bool = False,
     ) -> None:
         """A failure outside the grace period, flagged by the detector (``percept.failure``) or
-        the progress watch (``stalled``): named by its cause, or an event with recovery off."""
+        else by the progress watch: named by its cause, or an event with recovery off."""
         st = self.status
         k = percept.stage
         into = t - self.t0
