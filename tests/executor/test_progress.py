@@ -81,3 +81,9 @@ def test_after_a_recovery_the_stages_before_the_resumed_one_are_not_judged():
     assert w.stalled(1, 40.0, HELD)
     w.reset()  # a new execution: every stage judged again
     assert w.floor == 0 and w.stalled(0, 40.0, HELD)
+
+
+def test_a_logs_gap_is_each_position_against_the_command_of_the_tick_before():
+    p = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.01], [0.0, 0.0, 0.02]])
+    cmd = np.array([[0.0, 0.0, 0.004], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    np.testing.assert_allclose(ProgressWatch.gaps(p, cmd), [0.0, 0.006, 0.02])

@@ -100,9 +100,7 @@ CF_CONTACT_N = _C.scalar("contact_n")  # |F| of the first contact (tadmp.executo
 CF_SEQ_FORWARD = _C.scalar("seq_forward")  # the stage sequencer's dwells (samples)
 CF_SEQ_BACK = _C.scalar("seq_back")
 CF_PROG_HOLD = _C.scalar("progress_hold")  # the progress watch: a stalled stage has lasted this
-CF_PROG_GAP2 = _C.scalar(
-    "progress_gap2"
-)  # and the tool is held this far (squared) from the setpoint
+CF_PROG_GAP2 = _C.scalar("progress_gap2")  # and the tool this far (squared) from its setpoint
 # the spiral search's parameters, under SpiralSearch.get_params() names
 CF_SP_K = _C.scalar("spiral.k")
 CF_SP_OMEGA = _C.scalar("spiral.omega")

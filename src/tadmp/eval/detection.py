@@ -227,9 +227,7 @@ class WithContactWatch:
             if run.command is None:
                 raise DataError(f"{self.name} needs the command in every run (the logs of an "
                                 "older evaluation have none: evaluate into a new folder)")  # fmt: skip
-            p, cmd = np.asarray(run.position), np.asarray(run.command)
-            gap = np.zeros(p.shape[0])
-            gap[1:] = np.linalg.norm(cmd[:-1] - p[1:], axis=1)  # the setpoint the tick before
+            gap = ProgressWatch.gaps(np.asarray(run.position), np.asarray(run.command))
             out.append((self.threshold * self.progress.scores(run.t, run.stage, gap), 1))
         return out
 

@@ -17,11 +17,12 @@ failure and names its cause (:class:`tadmp.executor.supervisor.Supervisor`).
 
 An empty gripper, or a fixture lower than the demonstration's press reaches, hold nothing: the
 tool follows the setpoint, as it does when a part enters the hole without touching its rim; the
-watch judges none of them (the contact watch says at the end that nothing was touched). The last stage ends with
-the phase; the done test judges it, as it judges anything once the phase has run out. After a
-recovery the replay resumes at a stage (the resume policy's); a stage before that one, sensed
-again (the part moving in the hole without force can read as free flight), is not judged: the
-task has been past it.
+watch judges none of them (the contact watch says at the end that nothing was touched).
+
+The last stage ends with the phase; the done test judges it, as it judges anything once the
+phase has run out. After a recovery the replay resumes at a stage (the resume policy's); a stage
+before that one, sensed again (the part moving in the hole without force can read as free
+flight), is not judged: the task has been past it.
 """
 
 from __future__ import annotations
@@ -65,7 +66,6 @@ class ProgressWatch:
         starts = np.asarray(model.stage_starts, dtype=np.float64)
         self.names = model.stage_names
         self.tau = float(tau)
-        self.slack_s = slack_s
         self.ends_s = np.append(starts[1:], math.inf)
         """Each stage's demonstrated end (K,) (s from the demonstration's start; the last: none)."""
         self.durations_s = np.diff(np.append(starts, model.dmp.duration_))
@@ -76,8 +76,7 @@ class ProgressWatch:
         """Per stage (K,): the DMP's clock (execution s) past which the stage has stopped
         progressing, ``tau (end + slack_s)``; :data:`NEVER` for the last stage, or with no slack."""
         self._hold = NEVER
-        if self.enabled:
-            assert slack_s is not None
+        if self.enabled and slack_s is not None:
             self.limit[:-1] = self.tau * (self.ends_s[:-1] + float(slack_s))
             self._hold = self.tau * float(slack_s)
         self.stage = 0
@@ -102,12 +101,20 @@ class ProgressWatch:
             self.stage = stage
             self.since = dmp_time
 
-    def stalled(self, stage: int, dmp_time: float, gap: float) -> bool:
-        """The phase (the DMP's clock ``dmp_time``, s) has run past the sensed ``stage``'s limit,
-        the stage has been sensed for ``tau slack_s`` of it, it is not before the stage the last
-        recovery resumed at, and the tool is ``gap`` (m) > ``gap_m`` from the setpoint."""
+    def due(self, stage: int, dmp_time: float) -> bool:
+        """The rule's conditions on time: the phase (the DMP's clock ``dmp_time``, s) has run past
+        the sensed ``stage``'s limit, the stage has been sensed for ``tau slack_s`` of it, and it
+        is not before the stage the last recovery resumed at."""
         return bool(stage >= self.floor and dmp_time > self.limit[stage]
-                    and dmp_time - self.since > self._hold and gap > self.gap_m)  # fmt: skip
+                    and dmp_time - self.since > self._hold)  # fmt: skip
+
+    def held(self, gap: float) -> bool:
+        """The rule's condition on the tool: ``gap`` (m) from the setpoint, more than ``gap_m``."""
+        return gap > self.gap_m
+
+    def stalled(self, stage: int, dmp_time: float, gap: float) -> bool:
+        """:meth:`due` and :meth:`held`: the stage has stalled."""
+        return self.due(stage, dmp_time) and self.held(gap)
 
     def describe(self, stage: int, dmp_time: float, gap: float) -> str:
         """What a stalled ``stage`` says, e.g. ``no progress in alignment for 17.1 s;
@@ -118,6 +125,16 @@ class ProgressWatch:
                 f"{self.durations_s[stage]:.1f} s (the replay is "
                 f"{dmp_time / self.tau - self.ends_s[stage]:.1f} s past its end, the tool held "
                 f"{1e3 * gap:.1f} mm from the setpoint)")  # fmt: skip
+
+    @staticmethod
+    def gaps(position: FloatArray, command: FloatArray) -> FloatArray:
+        """A logged run's ``|x_cmd - x|`` per sample (n,) (m), as the online rule sees it: each
+        sample's position (n, P) against the command (n, P) sent the tick before (0 at the
+        first)."""
+        p, cmd = np.asarray(position, dtype=np.float64), np.asarray(command, dtype=np.float64)
+        gap = np.zeros(p.shape[0])
+        gap[1:] = np.linalg.norm(cmd[:-1] - p[1:], axis=1)
+        return gap
 
     def scores(self, time: FloatArray, stage: NDArray[Any], gap: FloatArray) -> FloatArray:
         """The watch's rule over a whole logged run, per sample (n,): over 1 where the online

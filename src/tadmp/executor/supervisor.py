@@ -170,11 +170,12 @@ class Supervisor:
                 self.go(t, *verdict)
         if self.status.mode == REPLAY and t >= self.grace_until:
             # while the phase runs (once it has run out, the done test judges the end)
-            gap = float(np.linalg.norm(self._motion.cmd - p))
-            stalled = not self._motion.dmp.finished and self._progress.stalled(percept.stage,
-                                                                              dmp_time, gap)  # fmt: skip
+            gap, stalled = None, False  # the tool's distance from the setpoint, once due on time
+            if not self._motion.dmp.finished and self._progress.due(percept.stage, dmp_time):
+                gap = float(np.linalg.norm(self._motion.cmd - p))
+                stalled = self._progress.held(gap)
             if percept.failure or stalled:
-                self._on_failure(t, p, percept, torque)
+                self._on_failure(t, p, percept, torque, gap)
         mode = self.status.mode
         if mode == REPLAY:
             target = self._motion.target(dt)
@@ -209,9 +210,11 @@ class Supervisor:
         p: FloatArray,
         percept: Percept,
         torque: FloatArray | None,
+        gap: float | None = None,
     ) -> None:
         """A failure outside the grace period, flagged by the detector (``percept.failure``) or
-        else by the progress watch: named by its cause, or an event with recovery off."""
+        else by the progress watch (the tool ``gap`` m from the setpoint): named by its cause,
+        or an event with recovery off."""
         st = self.status
         k = percept.stage
         into = t - self.t0
@@ -221,8 +224,7 @@ class Supervisor:
                     f"{self._names[k]} (force distance {percept.distance:.1f} > threshold "
                     f"{percept.threshold:.1f})")  # fmt: skip
         else:
-            gap = float(np.linalg.norm(self._motion.cmd - p))
-            what = (f"{self._progress.describe(k, self._motion.dmp.time, gap)}, {into:.1f} s "
+            what = (f"{self._progress.describe(k, self._motion.dmp.time, gap or 0.0)}, {into:.1f} s "
                     f"into the execution, at |F| {percept.force_norm:.1f} N")  # fmt: skip
         if not self._recover:
             if not self._failure_said:
