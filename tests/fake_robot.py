@@ -9,6 +9,8 @@ The scene's failures that no force threshold sees: ``fixture_dz`` (m) moves the 
 along +z (rim and bottom), ``debris`` (m above the bottom) blocks the hole at that height, and
 ``peg=False`` leaves the gripper empty: nothing touches anything. ``press_limit`` (N) caps the
 force on the rim, as a controller that clips its force: a part there presses no harder than that.
+``drop_at`` (s) drops the part then: the tared force reads its weight, ``weight`` (N), upward, and
+nothing touches any more.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ CLEARANCE = 1e-3
 
 class FakeRobot:
     def __init__(self, start, hole_offset=(0.0, 0.0), dt=1e-3, lag_s=0.01, seed=0,
-                 fixture_dz=0.0, debris=None, peg=True, press_limit=None):
+                 fixture_dz=0.0, debris=None, peg=True, press_limit=None, drop_at=None,
+                 weight=1.8):
         self.z_top = Z_TOP + fixture_dz
         self.bottom = GOAL[2] + fixture_dz + (0.0 if debris is None else debris)
         self.peg = peg
@@ -37,6 +40,8 @@ class FakeRobot:
         self.t = 0.0
         self.rng = np.random.default_rng(seed)
         self.force = np.zeros(3)
+        self.drop_at = np.inf if drop_at is None else float(drop_at)
+        self.lighter = np.array([0.0, 0.0, weight])
 
     def over_hole(self, xy):
         return bool(np.all(np.abs(xy - self.hole) <= CLEARANCE))
@@ -64,6 +69,9 @@ class FakeRobot:
         self.p = target
         self.t += self.dt
         self.v = (self.p - prev) / self.dt
+        if self.t >= self.drop_at:  # the part is gone: the tool is lighter by its weight
+            self.peg = False
+            f = f + self.lighter
         self.force = f + self.rng.normal(0, 0.1, 3)
         return self.observe()
 

@@ -269,6 +269,12 @@ class ExecutorConfig(_Kwargs):
     progress_gap_m: float = setting(0.005, "how far the setpoint must have left the tool for a "
                                            "stage to have stalled (progress_slack_s)", unit="m",
                                     positive=True)  # fmt: skip
+    drop_force_n: float | None = setting(
+        1.0, "before any contact, a tared force this large pointing up, steady for "
+        "drop_hold_s, is a tool grown lighter: the part left the gripper (part_dropped; none: "
+        "not judged)", unit="N", positive=True)  # fmt: skip
+    drop_hold_s: float = setting(0.5, "how long the upward force must stay steady for "
+                                      "drop_force_n", unit="s", positive=True)  # fmt: skip
     strategy: str = setting("auto", "the recovery rule: auto (the rotational search when the "
                                     "failure's sample has a torque, else the model's), model, "
                                     "or a name of tadmp.core.recovery.STRATEGIES")  # fmt: skip
@@ -302,6 +308,10 @@ class SimConfig(_Kwargs):
                                                 "past the clearance the part rests on the rim, "
                                                 "pressing no harder", unit="N",
                                           positive=True)  # fmt: skip
+    drop_s: float | None = setting(None, "the part drops from the gripper this long into the "
+                                         "execution: its weight leaves the flange sensor and "
+                                         "nothing touches it (none: it stays)", unit="s",
+                                   positive=True)  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -111,15 +111,41 @@ def test_jam_recovery_and_resume_are_equal(model, demo):
      ({"peg": False}, "no_contact"), ({"debris": 0.015}, "blocked")],
 )  # fmt: skip
 def test_the_contact_watch_hands_back_once_and_stays_equal(model, demo, scene, reason):
-    """The first contact (or its deadline, the missing-contact rule on) hands back once; the
-    watch ends or aborts alike."""
+    """The first contact (or its deadline, the missing-contact rule on) hands back once (the
+    payload watch off: with it, each tick over its lower force is handed back too); the watch
+    ends or aborts alike."""
     results = _run_two(model, lambda: FakeRobot(demo.position[0], **scene), max_time=60.0,
-                       contact_wait_s=2.0)  # fmt: skip
+                       contact_wait_s=2.0, drop_force_n=None)  # fmt: skip
     codes = _assert_same(results)
     st = results[0][0].status
     assert st.abort_reason == reason
     assert codes[HandBack.CONTACT] == 1
     assert codes["tick"] > 0.5 * 1e3 * float(model.stage_starts[1])  # fused until the contact
+
+
+@pytest.mark.parametrize("drop_at", [3.0, 9.0])
+def test_a_dropped_part_aborts_alike_in_both_back_ends(model, demo, drop_at):
+    """The tool grows lighter in free space: the compiled tick hands the ticks over the payload
+    watch's force back, and both back ends abort part_dropped on the same tick."""
+    # 1.5 N: under the contact force (2 N), which the noise's peaks would otherwise reach
+    results = _run_two(model, lambda: FakeRobot(demo.position[0], drop_at=drop_at, weight=1.5),
+                       max_time=30.0)  # fmt: skip
+    codes = _assert_same(results)
+    st = results[0][0].status
+    assert st.abort_reason == "part_dropped"
+    assert drop_at + EXECUTOR.drop_hold_s <= st.detection_time_s <= drop_at + 0.6
+    assert codes[HandBack.CONTACT] >= 1e3 * EXECUTOR.drop_hold_s  # each tick of the span
+    assert codes["tick"] > 0.9e3 * drop_at  # fused until the drop
+
+
+def test_a_part_lost_after_the_first_contact_is_not_judged_a_drop(model, demo):
+    """The payload watch judges only while nothing has touched: past the first contact the
+    force is the contact's."""
+    results = _run_two(model, lambda: FakeRobot(demo.position[0], drop_at=24.0, weight=1.5),
+                       max_time=60.0)  # fmt: skip
+    _assert_same(results)
+    ex = results[0][0]
+    assert ex.contact.contact_z is not None and ex.status.abort_reason != "part_dropped"
 
 
 def test_an_execution_that_never_touched_says_so_when_done(model, demo):

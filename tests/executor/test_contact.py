@@ -132,7 +132,6 @@ def test_a_failure_deep_below_the_first_contact_and_above_the_goal_is_a_jam():
 
 def test_the_fused_tick_reads_its_constants_and_state_by_name():
     w = _watch(wait_s=None)
-    assert w.compiled_constants() == {"contact_n": pytest.approx(2.0)}
     assert w.packed_state() == {"watch": 1.0, "contact_by": 1e300}
     w = _watch(tau=2.0)
     w.touched(0.0)

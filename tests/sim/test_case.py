@@ -32,6 +32,7 @@ def test_the_scenes_failure_is_named_by_the_case_and_converts_from_millimetres()
 
     cases = {
         "no_peg": SimCase(peg=False, debris_m=0.01),  # an empty gripper hides the rest
+        "dropped": SimCase(drop_s=5.0, debris_m=0.01),  # so does a part that drops
         "blocked": SimCase.in_mm(debris_mm=15.0, fixture_dz_mm=2.0),
         "fixture_high": SimCase.in_mm(fixture_dz_mm=5.0),
         "fixture_low": SimCase.in_mm(fixture_dz_mm=-8.0),
@@ -63,6 +64,25 @@ def test_the_sensed_stage_changes_once_per_boundary_in_a_nominal_run(teleop_mode
     assert n == 2 and "stage_back" not in kinds
     raw, _ = changes(stage_dwell_s=0.0, stage_back_dwell_s=0.0)  # the paper: per sample
     assert raw > 2
+
+
+def test_a_part_dropped_in_the_approach_is_named_and_no_search_starts(teleop_model):
+    """The tool grows lighter by the peg's weight, far under any contact force: the payload
+    watch names it, before any contact, and the run is no success."""
+    from tadmp.config import EXECUTOR
+    from tadmp.sim.case import run_case
+
+    run = run_case(teleop_model, SimCase(drop_s=5.0, seed=21))
+    s = run.summary
+    assert s["abort_reason"] == "part_dropped" and not s["success"]
+    assert not s["recovery"]["attempted"]
+    assert 5.0 + EXECUTOR.drop_hold_s <= s["detection_time_s"] <= 5.0 + 0.6
+    assert s["max_force_n"] < 0.5 * float(teleop_model.detector.max_force_n_)
+    # without the watch the part is simply gone: nothing touched, the execution ends done
+    off = run_case(teleop_model, SimCase(drop_s=5.0, seed=21,
+                                         executor_settings=(("drop_force_n", None),)))  # fmt: skip
+    assert off.summary["status"] == "done" and not off.summary["success"]
+    assert "untouched" in [e["kind"] for e in off.summary["events"]]
 
 
 def test_a_part_on_the_rim_under_a_light_press_is_flagged_by_progress_and_searched(teleop_model):

@@ -184,3 +184,24 @@ def test_debris_stops_the_peg_where_it_lies_and_an_empty_gripper_touches_nothing
     empty = PegInHoleEnv(SceneParams(peg_present=False), SensorParams(noise_n=0.0), seed=0)
     rows = scripted_insertion(empty, t_max=6.0)
     assert np.abs(rows[:, 4:7]).max() < 0.05 and rows[-1, 3] == pytest.approx(GOAL[2], abs=1e-3)
+
+
+def test_a_dropped_part_leaves_the_sensor_lighter_by_its_weight_and_touches_nothing():
+    """The flange sensor carries the peg's weight (tared at the reset); the drop takes it away,
+    and with it every contact (a 3 mm offset: the held peg lands on the rim); a reset gives the
+    part back."""
+    scene = SceneParams(grasp_offset=(0.003, 0.0), drop_at_s=0.5)
+    env = PegInHoleEnv(scene, SensorParams(noise_n=0.0), seed=0)
+    held = PegInHoleEnv(scene.with_(drop_at_s=None), SensorParams(noise_n=0.0), seed=0)
+    rows, rows_held = scripted_insertion(env, t_max=6.0), scripted_insertion(held, t_max=6.0)
+    before, after = rows[:, 0] < 0.45, rows[:, 0] > 0.7
+    assert np.abs(rows[before, 4:7]).max() < 0.05  # tared, moving in free space
+    weight = scene.peg_mass * 9.81
+    np.testing.assert_allclose(rows[after, 4:7].mean(axis=0), [0.0, 0.0, weight], atol=0.05)
+    assert not env.holding and held.holding
+    assert not rows[after, 9].any() and rows_held[:, 9].any()  # nothing touches once it dropped
+    assert np.abs(rows_held[:, 4:7]).max() > 10.0  # the held one jams on the rim
+    env.reset(GOAL + np.array([0, 0, 0.05]))
+    assert env.holding and env.model.body_mass[env.model.body("peg").id] == scene.peg_mass
+    with pytest.raises(ConfigError, match="drop_at_s"):
+        SceneParams(drop_at_s=-1.0).validated()

@@ -249,6 +249,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         roll_deg=args.roll_deg,
         pitch_deg=args.pitch_deg,
         press_limit_n=args.press_limit_n,
+        drop_s=args.drop_s,
         friction=args.friction,
         noise_n=args.noise_n,
         seed=args.seed,

@@ -87,6 +87,11 @@ TRANSITIONS: tuple[Transition, ...] = (
                "goal (within 15 mm: beyond, it is left to the detector): the fixture is "
                "displaced or an obstacle is in the way; no contact search starts",
                retract=True),
+    Transition("part_dropped", frozenset({_D}), _A,
+               "before any contact, the tared force points up by drop_force_n or more and stays "
+               "steady for drop_hold_s: the tool grew lighter, the part left the gripper (or the "
+               "sensor drifted); no contact search starts",
+               retract=True),
     Transition("no_contact", frozenset({_D}), _A,
                "the detector or the progress watch flags a failure before any contact, or "
                "(contact_wait_s set) no "
@@ -183,8 +188,8 @@ class HandBack(IntEnum):
     ``goal_not_reached``."""
     CONTACT = -6
     """After perception, while the contact watch waits for the first contact: ``|F|`` reached
-    the contact force, or the phase passed the contact's deadline: ``fixture_displaced``,
-    ``no_contact``, or the watch ends."""
+    the contact force or the payload watch's force, or the phase passed the contact's deadline:
+    ``part_dropped``, ``fixture_displaced``, ``no_contact``, or the watch ends."""
     STAGE_BACK = -7
     """After perception: the sequenced stage went back (:mod:`tadmp.core.sequence`): the event
     ``stage_back``, then the rest of the tick."""

@@ -96,7 +96,8 @@ CF_ALPHA_S = _C.scalar("alpha_s")
 CF_LOG = _C.scalar("log")
 CF_HAS_WS = _C.scalar("has_workspace")
 CF_RECOVERY_CODE = _C.scalar("recovery_code")  # Mode.RECOVERY: S[SF_MODE] equal to it: searching
-CF_CONTACT_N = _C.scalar("contact_n")  # |F| of the first contact (tadmp.executor.contact)
+CF_WATCH_N = _C.scalar("watch_n")  # |F| from which a waiting tick goes back to Python: the
+# first contact's (tadmp.executor.contact) or the payload watch's (tadmp.executor.payload)
 CF_SEQ_FORWARD = _C.scalar("seq_forward")  # the stage sequencer's dwells (samples)
 CF_SEQ_BACK = _C.scalar("seq_back")
 CF_PROG_HOLD = _C.scalar("progress_hold")  # the progress watch: a stalled stage has lasted this
@@ -267,7 +268,7 @@ def steady_tick(C, at, S, p, v, f, t, row):
     if S[SF_FMAG] > C[CF_FORCE_LIMIT]:
         return FORCE_LIMIT
     if (S[SF_WATCH] > 0.0 and S[SF_MODE] != C[CF_RECOVERY_CODE]
-            and (S[SF_FMAG] >= C[CF_CONTACT_N] or S[SF_TIME] >= S[SF_CONTACT_BY])):  # fmt: skip
+            and (S[SF_FMAG] >= C[CF_WATCH_N] or S[SF_TIME] >= S[SF_CONTACT_BY])):  # fmt: skip
         return CONTACT
     # 3. the target: the DMP in its frame, or the spiral search
     target = _block(S, at, OS_TARGET, P)

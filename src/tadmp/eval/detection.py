@@ -43,6 +43,7 @@ from tadmp.core.stages import phase_classes
 from tadmp.errors import DataError
 from tadmp.eval.stats import wilson
 from tadmp.executor.contact import ContactWatch
+from tadmp.executor.payload import PayloadWatch
 from tadmp.executor.progress import ProgressWatch
 
 __all__ = [
@@ -199,8 +200,9 @@ class ForceThreshold:
 
 class WithContactWatch:
     """``base``'s series, the contact watch's (:meth:`ContactWatch.scores` times ``base``'s
-    threshold, one sample) and the progress watch's when given (:meth:`ProgressWatch.scores`, on
-    the run's sensed stage, the same way): flagged when any is, as the executor flags. The runs
+    threshold, one sample) and the progress and payload watches' when given
+    (:meth:`ProgressWatch.scores`, on the run's sensed stage, and :meth:`PayloadWatch.scores`
+    before the first contact, the same way): flagged when any is, as the executor flags. The runs
     have no stall or recovery, so that their time is the DMP's clock; each needs its
     ``position``."""
 
@@ -210,11 +212,13 @@ class WithContactWatch:
         base: StageDistance,
         watch: ContactWatch,
         progress: ProgressWatch | None = None,
+        payload: PayloadWatch | None = None,
     ) -> None:
         self.name = name
         self.base = base
         self.watch = watch
         self.progress = progress
+        self.payload = payload
         self.threshold = base.threshold
 
     def series(self, run: Run) -> list[tuple[FloatArray, int]]:
@@ -229,6 +233,10 @@ class WithContactWatch:
                                 "older evaluation have none: evaluate into a new folder)")  # fmt: skip
             gap = ProgressWatch.gaps(np.asarray(run.position), np.asarray(run.command))
             out.append((self.threshold * self.progress.scores(run.t, run.stage, gap), 1))
+        if self.payload is not None:
+            touched = np.flatnonzero(fmag >= self.watch.force_n)
+            until = int(touched[0]) if touched.size else fmag.shape[0]
+            out.append((self.threshold * self.payload.scores(run.t, run.force, until), 1))
         return out
 
 

@@ -5,15 +5,16 @@ Each failure of :data:`tadmp.eval.plan.FAILURE_GRID` runs twice: as the executor
 default (``auto_``: the contact watch on, recovery on), for its outcome and diagnosis; and logged
 without recovery or watch (``norecovery_``), for the offline comparison of the detectors of
 :mod:`tadmp.eval.detection` (the watch among them, as :class:`WithContactWatch`) against the
-nominal runs. Every run of a failure of the set-up (an empty gripper, a blocked hole, a displaced
-fixture) is a failure, whether or not the part would have ended in the hole; a tilted grasp is a
+nominal runs. Every run of a failure of the set-up (an empty gripper, a dropped part, a blocked
+hole, a displaced fixture) is a failure, whether or not the part would have ended in the hole; a tilted grasp is a
 failure only where it did not go in without recovery.
 
-The onset a detection delay counts from (s from the start): the demonstrated contact for an
-empty gripper and a lowered fixture (contact was due then), the first contact of the ground
-truth for a raised fixture, the moment the insertion stops for a blocked hole (the tool within
-0.5 mm of its lowest point), the demonstrated insertion for a tilt and for a part resting on the
-rim (until then the demonstration itself was searching for the hole on the rim).
+The onset a detection delay counts from (s from the start): the drop for a part that leaves
+the gripper, the demonstrated contact for an empty gripper and a lowered fixture (contact was
+due then), the first contact of the ground truth for a raised fixture, the moment the insertion
+stops for a blocked hole (the tool within 0.5 mm of its lowest point), the demonstrated insertion
+for a tilt and for a part resting on the rim (until then the demonstration itself was searching
+for the hole on the rim).
 """
 
 # mypy: disable-error-code="no-untyped-def"
@@ -33,6 +34,7 @@ from tadmp.eval.names import WATCH_DETECTOR
 from tadmp.eval.stats import wilson
 from tadmp.eval.trials import TrialSpec, load_arrays
 from tadmp.executor.contact import ContactWatch
+from tadmp.executor.payload import PayloadWatch
 from tadmp.executor.progress import ProgressWatch
 from tadmp.model import TaskModel
 
@@ -43,6 +45,7 @@ UNTOUCHED = "done, untouched"
 
 EXPECTED: dict[str, tuple[str, ...]] = {
     "no_peg": ("no_contact", UNTOUCHED),
+    "dropped": ("part_dropped",),
     "fixture_low": ("no_contact", "fixture_displaced", UNTOUCHED),
     "fixture_high": ("fixture_displaced",),
     "blocked": ("blocked",),
@@ -69,10 +72,19 @@ STOPPED_M = 0.5e-3
 
 
 def onset_s(
-    failure: str, a: dict[str, np.ndarray], watch: ContactWatch, insertion_s: float
+    failure: str,
+    a: dict[str, np.ndarray],
+    watch: ContactWatch,
+    insertion_s: float,
+    drop_s: float | None = None,
 ) -> float:
-    """When ``failure`` starts in the logged run ``a`` (s from its start; see the module)."""
+    """When ``failure`` starts in the logged run ``a`` (s from its start; see the module);
+    ``drop_s`` is when a dropped part left the gripper."""
     t = a["t"] - a["t"][0]
+    if failure == "dropped":
+        if drop_s is None:
+            raise DataError("a dropped part's onset needs the time it dropped")
+        return drop_s
     if failure in ("no_peg", "fixture_low"):
         return watch.phase_s
     if failure == "fixture_high":
@@ -129,7 +141,8 @@ def failure_section(
         raise DataError("the failures section needs tadmp's stage-distance detector")
     progress = ProgressWatch(model, 1.0, slack_s=EXECUTOR.progress_slack_s,
                              gap_m=EXECUTOR.progress_gap_m)  # fmt: skip
-    every = [*detectors, WithContactWatch(WATCH_DETECTOR, tadmp, watch, progress)]
+    payload = PayloadWatch(EXECUTOR.drop_force_n, EXECUTOR.drop_hold_s)
+    every = [*detectors, WithContactWatch(WATCH_DETECTOR, tadmp, watch, progress, payload)]
 
     classes: dict[str, Any] = {}
     confusion: dict[str, dict[str, int]] = {}
@@ -171,7 +184,8 @@ def failure_section(
         positives[failure] = []
         for s, _r in failed:
             a = load_arrays(out, s)
-            positives[failure].append(make_run(a, onset_s(failure, a, watch, insertion_s)))
+            onset = onset_s(failure, a, watch, insertion_s, s.case.drop_s)
+            positives[failure].append(make_run(a, onset))
     n = sum(c["runs"] for c in classes.values())
     right = sum(c["right_outcome"] for c in classes.values())
     return {

@@ -78,13 +78,15 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
 
 
 FAILURE_GRID: dict[str, dict[str, tuple[float, ...]]] = {
-    "full": {"no_peg": (0.0,), "blocked": (10.0, 15.0, 20.0), "fixture_high": (3.0, 5.0, 10.0),
-             "fixture_low": (3.0, 5.0, 10.0), "tilt": (1.0, 3.0, 5.0),
+    "full": {"no_peg": (0.0,), "dropped": (3.0, 8.0, 13.0), "blocked": (10.0, 15.0, 20.0),
+             "fixture_high": (3.0, 5.0, 10.0), "fixture_low": (3.0, 5.0, 10.0), "tilt": (1.0, 3.0, 5.0),
              "light_contact": (3.0, 4.0, 5.0)},
-    "quick": {"no_peg": (0.0,), "blocked": (15.0,), "fixture_high": (5.0,), "tilt": (3.0,),
+    "quick": {"no_peg": (0.0,), "dropped": (8.0,), "blocked": (15.0,), "fixture_high": (5.0,),
+              "tilt": (3.0,),
               "light_contact": (4.0,)},
 }  # fmt: skip
-"""The scene's failures (:data:`tadmp.sim.case.SCENE_FAILURES`) and their sizes: debris depth
+"""The scene's failures (:data:`tadmp.sim.case.SCENE_FAILURES`) and their sizes: when a part
+drops from the gripper (s into the execution, during the approach), debris depth
 below the hole's top (mm), the fixture's height change (mm), the grasp's pitch (deg), the
 controller's press limit (N, under every demonstration's largest |F|; the grasp offset
 :data:`LIGHT_OFFSET_MM` puts the part on the rim); an empty gripper has none. ``--quick`` leaves
@@ -101,7 +103,8 @@ from start to end (the watch would end it at its first contact)."""
 
 def _failure_case(failure: str, size: float) -> dict[str, Any]:
     """The :func:`trial` fields of one scene failure of size ``size`` (see :data:`FAILURE_GRID`)."""
-    cases: dict[str, dict[str, Any]] = {"no_peg": {"peg": False}, "blocked": {"debris_mm": size},
+    cases: dict[str, dict[str, Any]] = {"no_peg": {"peg": False}, "dropped": {"drop_s": size},
+            "blocked": {"debris_mm": size},
             "fixture_high": {"fixture_dz_mm": size}, "fixture_low": {"fixture_dz_mm": -size},
             "tilt": {"pitch_deg": size},
             "light_contact": {"press_limit_n": size, "offset_mm": LIGHT_OFFSET_MM}}  # fmt: skip

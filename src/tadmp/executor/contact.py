@@ -194,9 +194,6 @@ class ContactWatch:
         return out
 
     # ------------------------------------------------------------ the fused tick's slots
-    def compiled_constants(self) -> dict[str, float]:
-        return {"contact_n": self.force_n}
-
     def packed_state(self) -> dict[str, float]:
         """``watch`` (1 while watching) and ``contact_by`` (the deadline, on the DMP's clock)."""
         return {"watch": float(self.watching),

@@ -35,6 +35,7 @@ from tadmp.executor.fused import FusedTick
 from tadmp.executor.logwriter import LogWriter
 from tadmp.executor.motion import Motion
 from tadmp.executor.orientation import STILL, OrientationCommander
+from tadmp.executor.payload import PayloadWatch
 from tadmp.executor.perception import Percept, Perception
 from tadmp.executor.progress import ProgressWatch
 from tadmp.executor.recovery import Recovery
@@ -170,9 +171,10 @@ class Executor:
                                     jam_depth_m=cfg.jam_depth_m)  # fmt: skip
         self.progress = ProgressWatch(model, self.tau, slack_s=cfg.progress_slack_s,
                                       gap_m=cfg.progress_gap_m)  # fmt: skip
+        self.payload = PayloadWatch(cfg.drop_force_n, cfg.drop_hold_s)
         self.supervisor = Supervisor(
             model, self.motion, self.orientation, self.recovery, self.writer, self.contact,
-            self.progress,
+            self.progress, self.payload,
             recover=bool(cfg.recovery), force_limit_n=self.force_limit_n,
             max_recoveries=int(cfg.max_recoveries), retract_m=float(cfg.retract_m),
             grace_s=float(cfg.grace_s), stage_events=sequencer.back > 1,
@@ -420,6 +422,7 @@ class Executor:
             self.orientation.begin(t, obs.orientation)
         self.perception.reset()
         self.contact.reset()
+        self.payload.reset()
         self.progress.reset()
         self._t_prev = self._t_good = t
         self.supervisor.begin(t, self.goal, self.workspace)
@@ -433,7 +436,8 @@ class Executor:
         clf = self.perception.classifier
         constants = {
             **self.perception.compiled_constants(), **self.motion.compiled_constants(),
-            **self.contact.compiled_constants(), **self.progress.compiled_constants(),
+            **self.progress.compiled_constants(),
+            "watch_n": min(self.contact.force_n, self.payload.hand_back_n),
             "force_limit": self.force_limit_n, "sensor_timeout": self.sensor_timeout_s,
             "log": float(self.log is not None), "recovery_code": float(Mode.RECOVERY.value),
             **FusedTick.strategy_constants(self.recovery.strategy),

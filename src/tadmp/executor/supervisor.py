@@ -2,7 +2,8 @@
 
 Every transition of :data:`tadmp.core.modes.TRANSITIONS` is taken here, by :meth:`Supervisor.go`,
 which checks it against the table. The guards are evaluated in the order of the table's rows: the
-force limit, the first contact (``fixture_displaced``, ``no_contact``), then a failure, flagged
+force limit, the payload (``part_dropped``), the first contact (``fixture_displaced``,
+``no_contact``), then a failure, flagged
 by the detector or by the progress watch (a stage that outlasts the demonstrated one on the DMP's
 clock), and named by its cause (``free_space_failure``, ``no_contact`` before any contact,
 ``blocked``, ``repeated_failure``, or ``failure`` and a search), then the mode's own rows (the
@@ -23,6 +24,7 @@ from tadmp.executor.contact import ContactWatch
 from tadmp.executor.logwriter import LogWriter
 from tadmp.executor.motion import Motion
 from tadmp.executor.orientation import OrientationCommander
+from tadmp.executor.payload import PayloadWatch
 from tadmp.executor.perception import Percept
 from tadmp.executor.progress import ProgressWatch
 from tadmp.executor.recovery import Recovery
@@ -53,6 +55,8 @@ class Supervisor:
     progress : ProgressWatch
         Whether the sensed stage has outlasted the demonstrated one; told the sensed stage each
         tick, asked with the detector's flag.
+    payload : PayloadWatch
+        Whether the part has left the gripper; asked while the contact watch waits.
     recover : bool
         Run a recovery strategy on a failure (else the failure is an event and the DMP goes on).
     force_limit_n, max_recoveries, retract_m, grace_s
@@ -71,6 +75,7 @@ class Supervisor:
         writer: LogWriter,
         contact: ContactWatch,
         progress: ProgressWatch,
+        payload: PayloadWatch,
         *,
         recover: bool,
         force_limit_n: float,
@@ -86,6 +91,7 @@ class Supervisor:
         self._writer = writer
         self._contact = contact
         self._progress = progress
+        self._payload = payload
         self._names = model.stage_names
         self._stage_starts = model.stage_starts
         self._recover = recover
@@ -162,6 +168,11 @@ class Supervisor:
         if self.status.mode in (REPLAY, RECOVERY) and percept.force_norm > self._force_limit_n:
             self.go(t, "force_limit", f"force {percept.force_norm:.1f} N exceeded the limit of "
                     f"{self._force_limit_n:.0f} N: retracting")  # fmt: skip
+        if self.status.mode == REPLAY and self._contact.watching:
+            note = self._payload.judge(t, dt, f)
+            if note is not None:
+                self._detected(t)
+                self.go(t, "part_dropped", note)
         if self.status.mode == REPLAY and self._contact.due(self._motion.dmp.time,
                                                            percept.force_norm):  # fmt: skip
             verdict = self._contact.judge(float(p[2]), percept.force_norm, self._motion.phase_s)

@@ -20,10 +20,12 @@ from tadmp.sim.scene import SceneParams
 
 __all__ = ["SCENE_FAILURES", "SimCase", "arm_env", "run_case"]
 
-SCENE_FAILURES = ("no_peg", "blocked", "fixture_high", "fixture_low", "tilt", "light_contact")
-"""Failures of the scene rather than of the grasp's position: an empty gripper, a hole blocked
-by debris, a fixture higher or lower than demonstrated, a tilted grasp, a part resting on the rim
-under a controller that clips its force (:attr:`SimCase.failure`)."""
+SCENE_FAILURES = ("no_peg", "dropped", "blocked", "fixture_high", "fixture_low", "tilt",
+                  "light_contact")  # fmt: skip
+"""Failures of the scene rather than of the grasp's position: an empty gripper, a part that
+drops from the gripper during the execution, a hole blocked by debris, a fixture higher or lower
+than demonstrated, a tilted grasp, a part resting on the rim under a controller that clips its
+force (:attr:`SimCase.failure`)."""
 
 FloatArray = NDArray[np.float64]
 
@@ -61,6 +63,8 @@ class SimCase:
     """``scene`` (tadmp's own) or a robosuite arm (:data:`tadmp.sim.arm_scene.ARMS`)."""
     press_limit_n: float | None = SIM.press_limit_n
     """The scene's controller clips its force along z at this (N); None: no limit."""
+    drop_s: float | None = SIM.drop_s
+    """The part drops from the gripper this long into the execution (s); None: it stays."""
 
     @classmethod
     def in_mm(
@@ -98,6 +102,8 @@ class SimCase:
         (a grasp offset and a grasp yaw are failures of their own that a search recovers)."""
         if not self.peg:
             return "no_peg"
+        if self.drop_s is not None:
+            return "dropped"
         if self.debris_m is not None:
             return "blocked"
         if self.fixture_dz_m > 0:
@@ -139,7 +145,7 @@ def run_case(
         sc = (scene or SceneParams()).with_(
             goal=goal, grasp_offset=case.grasp_offset, grasp_yaw=math.radians(case.yaw_deg),
             friction=case.friction, fixture_dz=case.fixture_dz_m, debris_depth=case.debris_m,
-            peg_present=case.peg, press_limit_n=case.press_limit_n,
+            peg_present=case.peg, press_limit_n=case.press_limit_n, drop_at_s=case.drop_s,
             grasp_tilt=(math.radians(case.roll_deg), math.radians(case.pitch_deg)))  # fmt: skip
         env = PegInHoleEnv(sc, SensorParams(noise_n=case.noise_n), seed=case.seed)
     fault = None if case.fault is None else parse_fault(case.fault)
@@ -169,6 +175,7 @@ def run_case(
         "roll_deg": case.roll_deg,
         "pitch_deg": case.pitch_deg,
         "press_limit_n": case.press_limit_n,
+        "drop_s": case.drop_s,
         "scene_failure": case.failure,
         "robot": case.robot,
     }
@@ -192,6 +199,9 @@ def arm_env(robot: str, case: SimCase, goal: Sequence[float]) -> Any:
     if case.press_limit_n is not None:
         raise ConfigError("press_limit_n is tadmp's own scene's: an arm's force is robosuite's "
                           "controller's")  # fmt: skip
+    if case.drop_s is not None:
+        raise ConfigError("drop_s is tadmp's own scene's: on an arm the fingers hold the part, "
+                          "and what they drop is robosuite's physics")  # fmt: skip
     base = ArmScene.for_robot(robot)
     height = float(goal[2]) + base.insertion_depth - TABLE_TOP
     scene = base.with_(hole_xy=(float(goal[0]), float(goal[1])), fixture_height=height,

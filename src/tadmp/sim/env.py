@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -101,6 +102,20 @@ def hinge_angles(q: FloatArray) -> tuple[float, float, float]:
     return math.atan2(-r12, r22), b, math.atan2(-r01, r00)
 
 
+def _set_mass(model: object, body: int, mass: float) -> None:
+    """Give ``body`` (a leaf) of the compiled MuJoCo ``model`` the mass ``mass`` (kg), with the
+    subtree masses of it and its ancestors to match (what ``mj_setConst`` would recompute)."""
+    m: Any = model
+    change = mass - float(m.body_mass[body])
+    m.body_mass[body] = mass
+    b = body
+    while True:
+        m.body_subtreemass[b] += change
+        if b == 0:
+            return
+        b = int(m.body_parentid[b])
+
+
 class PegInHoleEnv:
     """The scene under a Cartesian impedance controller, at 1 kHz.
 
@@ -170,12 +185,21 @@ class PegInHoleEnv:
         self._z_top = self.scene.z_top
         # above this height the peg's tip (its lowest point, but for a tilt) is far off the table
         self._table_clear_z = float(self.model.geom_pos[self._table][2]) + 0.005
+        # the part in the gripper, as compiled: what a drop takes away and a reset gives back
+        self._peg_body = int(self.model.body("peg").id)
+        self._peg_geom = int(self.model.geom("peg").id)
+        m = self.model
+        self._peg_held = (float(m.body_mass[self._peg_body]), m.body_inertia[self._peg_body].copy(),
+                          int(m.geom_contype[self._peg_geom]), int(m.geom_conaffinity[self._peg_geom]),
+                          float(m.geom_rgba[self._peg_geom, 3]))  # fmt: skip
+        self._drop_t = math.inf
         self.reset(np.array(self.scene.goal) + np.array([0.0, 0.0, 0.06]))
 
     # ------------------------------------------------------------------ run
     def reset(self, start: FloatArray) -> Observation:
         """Put the TCP at rest at ``start`` (3,) (m), tare the sensor, return the observation."""
         mj = self._mj
+        self._hold_part()
         mj.mj_resetData(self.model, self.data)
         self._qpos3[:] = start
         self._ctrl3[:] = start
@@ -221,7 +245,34 @@ class PegInHoleEnv:
         for _ in range(self.n_sub):
             self._step_fn(self.model, self.data)
         self.t += self.control_dt
+        if self.t >= self._drop_t:
+            self._release_part()
         return self.observe()
+
+    @property
+    def holding(self) -> bool:
+        """The gripper holds the part: one was there, and it has not dropped."""
+        return self.scene.peg_present and self._peg_held[0] == self.model.body_mass[self._peg_body]
+
+    def _hold_part(self) -> None:
+        """The part as compiled, in the gripper; a drop scheduled at ``scene.drop_at_s``."""
+        m, b, g = self.model, self._peg_body, self._peg_geom
+        mass, inertia, contype, conaffinity, alpha = self._peg_held
+        _set_mass(m, b, mass)
+        m.body_inertia[b] = inertia
+        m.geom_contype[g], m.geom_conaffinity[g], m.geom_rgba[g, 3] = contype, conaffinity, alpha
+        at = self.scene.drop_at_s
+        self._drop_t = math.inf if at is None else at
+
+    def _release_part(self) -> None:
+        """The part leaves the gripper: its weight and its contacts are gone (it is drawn
+        faintly where it was; where it falls is not simulated)."""
+        m, b, g = self.model, self._peg_body, self._peg_geom
+        _set_mass(m, b, 0.0)
+        m.body_inertia[b] = 0.0
+        m.geom_contype[g] = m.geom_conaffinity[g] = 0
+        m.geom_rgba[g, 3] = 0.15
+        self._drop_t = math.inf
 
     def observe(self) -> Observation:
         """The robot's measurement now: TCP position (m), velocity (m/s), the tared world-frame

@@ -121,7 +121,7 @@ class SimRobot:
         final_depth = float(depth[-1]) if depth.size else 0.0
         target = env.scene.insertion_depth
         # an empty gripper inserts nothing, wherever the tool ends
-        success = final_depth >= 0.95 * target and st.mode != "aborted" and env.scene.peg_present
+        success = final_depth >= 0.95 * target and st.mode != "aborted" and env.holding
         pred, true = log["stage"].astype(int), log["gt_stage"].astype(int)
         return {
             "success": bool(success),

@@ -8,10 +8,12 @@ with a grasp offset (dx, dy) and a yaw error, which the robot does not know: the
 
 The end effector hangs on three slide joints (and optionally three hinges for rotational compliance)
 driven by position actuators with gravity compensation: a Cartesian impedance controller whose
-setpoint is the actuator's ``ctrl``. Contact settings come from a feasibility study of this scene:
-``implicitfast``, elliptic cones, multi-CCD, zero margin, ``solref 0.01 1``,
-``solimp 0.95 0.99 0.001``. Constraint islands are off: the scene has one moving body, so there is
-one island and the solution is the same bit for bit without the search for islands
+setpoint is the actuator's ``ctrl``. The wrist's own weight is compensated, the peg's is not: the
+flange sensor reads the part's weight, as a real one does, and the environment's tare at rest
+removes it (so a part that leaves the gripper shows as the tool growing lighter). Contact
+settings come from a feasibility study of this scene: ``implicitfast``, elliptic cones,
+multi-CCD, zero margin, ``solref 0.01 1``, ``solimp 0.95 0.99 0.001``. Constraint islands are
+off: the scene has one moving body, so there is one island and the solution is the same bit for bit without the search for islands
 (``benchmarks/contact_instructions.py`` measures the step).
 """
 
@@ -79,6 +81,10 @@ class SceneParams:
         Cartesian controller clips its force (a cobot's contact-force limit, a soft impedance):
         a part on the rim then presses no harder than this however far its setpoint goes;
         ``None``: no limit.
+    drop_at_s : float or None
+        The part leaves the gripper this long after the reset (s, the execution's time): from
+        then on its weight no longer loads the flange sensor and nothing touches it, as when a
+        part falls from the fingers; ``None``: held throughout.
     """
 
     goal: tuple[float, float, float] = PAPER_GOAL
@@ -101,6 +107,7 @@ class SceneParams:
     peg_present: bool = True
     grasp_tilt: tuple[float, float] = (0.0, 0.0)
     press_limit_n: float | None = None
+    drop_at_s: float | None = None
 
     def validated(self) -> SceneParams:
         """Check ranges; raise ConfigError naming the parameter."""
@@ -123,6 +130,8 @@ class SceneParams:
             check_range(a, "grasp_tilt", -0.2, 0.2)
         if self.press_limit_n is not None:
             check_positive(self.press_limit_n, "press_limit_n")
+        if self.drop_at_s is not None:
+            check_range(self.drop_at_s, "drop_at_s", 0.0, 3600.0)
         lim = self.peg_size / 2
         if max(abs(self.grasp_offset[0]), abs(self.grasp_offset[1])) > lim:
             raise ConfigError(f"grasp_offset must be within +-{lim} m, got {self.grasp_offset}")
@@ -225,7 +234,7 @@ def build_scene_xml(p: SceneParams) -> str:
 {hinges}
       <site name="tcp" pos="0 0 0" size="0.002"/>
       <geom class="visual" type="cylinder" pos="0 0 {L + 0.02}" size="0.03 0.02" mass="1.0"/>
-      <body name="peg" pos="{ox} {oy} 0" euler="{roll} {pitch} {p.grasp_yaw}" gravcomp="1">
+      <body name="peg" pos="{ox} {oy} 0" euler="{roll} {pitch} {p.grasp_yaw}">
         <site name="ft" pos="0 0 {L}" size="0.003"/>
         <site name="tip" pos="0 0 0" size="0.002"/>
         <geom name="peg" type="mesh" mesh="pegmesh" mass="{p.peg_mass}" {peg_look}/>

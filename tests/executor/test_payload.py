@@ -1,0 +1,86 @@
+"""The payload watch (tadmp.executor.payload): a steady upward force in free space is a part that
+left the gripper; a growing one, a sideways one or one under the force is not."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tadmp.executor.payload import STEADY, UPWARD, PayloadWatch
+
+DT = 1e-3
+
+
+def _feed(watch, forces, t0=0.0, dt=DT):
+    """Judge each force (n, 3) on consecutive ticks; the first tick's time that returned a
+    message, or None."""
+    for i, f in enumerate(np.asarray(forces, dtype=float)):
+        if watch.judge(t0 + i * dt, dt, f) is not None:
+            return t0 + i * dt
+    return None
+
+
+def _up(n, fz, noise=0.0, seed=0):
+    f = np.zeros((n, 3))
+    f[:, 2] = fz
+    return f + np.random.default_rng(seed).normal(0.0, noise, (n, 3))
+
+
+def test_a_steady_upward_force_held_long_enough_is_a_drop():
+    w = PayloadWatch(1.0, 0.5)
+    when = _feed(w, _up(2000, 1.8, noise=0.1))
+    assert when == pytest.approx(0.5, abs=1.5 * DT)
+    w.reset()
+    assert _feed(w, _up(499, 1.8)) is None  # 0.498 s: not yet
+
+
+def test_the_message_names_the_cause_and_the_mass():
+    w = PayloadWatch(1.0, 0.2)
+    msg = None
+    for i in range(400):
+        msg = msg or w.judge(i * DT, DT, np.array([0.0, 0.0, 1.77]))
+    assert msg is not None and "left the gripper" in msg and "about 180 g" in msg
+
+
+@pytest.mark.parametrize("force", [(0.0, 0.0, 0.9), (1.5, 0.0, 0.5), (0.0, 0.0, -1.8)])
+def test_a_small_a_sideways_or_a_downward_force_is_no_drop(force):
+    w = PayloadWatch(1.0, 0.1)
+    assert _feed(w, np.tile(force, (1000, 1))) is None
+
+
+def test_the_upward_rule_is_the_fraction_of_the_norm():
+    w = PayloadWatch(1.0, 0.1)
+    side = math.sqrt(1.0 / UPWARD**2 - 1.0)  # F_z just at UPWARD |F|
+    assert _feed(w, np.tile((0.98 * side * 2.0, 0.0, 2.0), (300, 1))) is not None
+    w.reset()
+    assert _feed(w, np.tile((1.02 * side * 2.0, 0.0, 2.0), (300, 1))) is None
+
+
+def test_a_growing_force_is_a_contact_not_a_drop():
+    """A setpoint pressing on a surface: the force grows 1 N/s; the span keeps restarting."""
+    w = PayloadWatch(1.0, 0.5)
+    ramp = _up(1500, 0.0)
+    ramp[:, 2] = 1.0 + np.arange(1500) * DT  # 1 to 2.5 N in 1.5 s
+    assert _feed(w, ramp) is None
+    # the steadiness bound: halves whose means differ by just under STEADY still count
+    w = PayloadWatch(1.0, 0.2)
+    step = _up(400, 1.5)
+    step[100:, 2] = 1.5 * STEADY * 0.99
+    assert _feed(w, step) is not None
+    w = PayloadWatch(1.0, 0.2)
+    step[100:, 2] = 1.5 * STEADY * 1.02
+    assert _feed(w, step[:200]) is None
+
+
+def test_a_tick_under_the_force_breaks_the_span():
+    w = PayloadWatch(1.0, 0.5)
+    f = _up(1000, 1.8)
+    f[400, 2] = 0.2  # one tick under: the compiled tick would not hand it back
+    assert _feed(w, f) == pytest.approx(0.4 + DT + 0.5, abs=1.5 * DT)
+
+
+def test_off_judges_nothing_and_hands_nothing_back():
+    w = PayloadWatch(None, 0.5)
+    assert not w.enabled and w.hand_back_n == math.inf
+    assert _feed(w, _up(2000, 5.0)) is None
+    assert PayloadWatch(1.5, 0.5).hand_back_n == 1.5
