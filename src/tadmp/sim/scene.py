@@ -13,8 +13,8 @@ flange sensor reads the part's weight, as a real one does, and the environment's
 removes it (so a part that leaves the gripper shows as the tool growing lighter). Contact
 settings come from a feasibility study of this scene: ``implicitfast``, elliptic cones,
 multi-CCD, zero margin, ``solref 0.01 1``, ``solimp 0.95 0.99 0.001``. Constraint islands are
-off: the scene has one moving body, so there is one island and the solution is the same bit for bit without the search for islands
-(``benchmarks/contact_instructions.py`` measures the step).
+off: the scene has one moving body, so there is one island and the solution is the same bit for
+bit without the search for islands (``benchmarks/contact_instructions.py`` measures the step).
 """
 
 from __future__ import annotations
