@@ -74,6 +74,7 @@ SCENARIOS = {
     # blocked halfway down
     "fixture_displaced": ({}, {"fixture_dz": 0.005}),
     "no_contact": ({"contact_wait_s": 2.0}, {"peg": False}),  # the opt-in rule
+    "part_dropped": ({}, {"drop_at": 4.0, "weight": 1.5}),  # the tool grows lighter
     "blocked": ({}, {"debris": 0.015}),
     "repeated_failure": ({"max_recoveries": 0}, {"hole_offset": (0.003, 0.0)}),
     "recovered": ({}, {"hole_offset": (0.003, 0.0)}),
