@@ -193,6 +193,8 @@ class PegInHoleEnv:
                           int(m.geom_contype[self._peg_geom]), int(m.geom_conaffinity[self._peg_geom]),
                           float(m.geom_rgba[self._peg_geom, 3]))  # fmt: skip
         self._drop_t = math.inf
+        # the controller holds the part's weight, as a robot told its payload does
+        self._payload_n = -float(m.opt.gravity[2]) * self._peg_held[0]
         self.reset(np.array(self.scene.goal) + np.array([0.0, 0.0, 0.06]))
 
     # ------------------------------------------------------------------ run
@@ -201,6 +203,7 @@ class PegInHoleEnv:
         mj = self._mj
         self._hold_part()
         mj.mj_resetData(self.model, self.data)
+        self.data.xfrc_applied[self._ee, 2] = self._payload_n
         self._qpos3[:] = start
         self._ctrl3[:] = start
         mj.mj_forward(self.model, self.data)
@@ -273,6 +276,8 @@ class PegInHoleEnv:
         m.geom_contype[g] = m.geom_conaffinity[g] = 0
         m.geom_rgba[g, 3] = 0.15
         self._drop_t = math.inf
+        # the controller holds the part's weight, as a robot told its payload does
+        self._payload_n = -float(m.opt.gravity[2]) * self._peg_held[0]
 
     def observe(self) -> Observation:
         """The robot's measurement now: TCP position (m), velocity (m/s), the tared world-frame

@@ -8,9 +8,10 @@ with a grasp offset (dx, dy) and a yaw error, which the robot does not know: the
 
 The end effector hangs on three slide joints (and optionally three hinges for rotational compliance)
 driven by position actuators with gravity compensation: a Cartesian impedance controller whose
-setpoint is the actuator's ``ctrl``. The wrist's own weight is compensated, the peg's is not: the
-flange sensor reads the part's weight, as a real one does, and the environment's tare at rest
-removes it (so a part that leaves the gripper shows as the tool growing lighter). Contact
+setpoint is the actuator's ``ctrl``. The wrist's own weight is compensated; the peg's is held by
+the controller as a robot told its payload holds it (the environment applies ``m g`` to the
+wrist), so that the flange sensor reads the part's weight, as a real one does. The environment's
+tare at rest removes it, and a part that leaves the gripper shows as the tool growing lighter. Contact
 settings come from a feasibility study of this scene: ``implicitfast``, elliptic cones,
 multi-CCD, zero margin, ``solref 0.01 1``, ``solimp 0.95 0.99 0.001``. Constraint islands are
 off: the scene has one moving body, so there is one island and the solution is the same bit for
