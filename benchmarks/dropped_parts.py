@@ -29,11 +29,10 @@ from tadmp.sim.teleop import teleop_demonstration
 DROPS_S = (3.0, 8.0, 13.0)
 
 
-def _cases() -> list[tuple[str, SimCase]]:
-    cases = [(f"drop {d:g} s", SimCase(drop_s=d, seed=s)) for d in DROPS_S for s in (21, 22)]
-    cases += [("nominal", SimCase(seed=s)) for s in (1, 2, 3, 4)]
-    cases += [("nominal", SimCase.in_mm(offset_mm=2.0, direction_deg=a, seed=11))
-              for a in (0.0, 90.0, 180.0, 270.0)]  # fmt: skip
+def _cases() -> list[SimCase]:
+    cases = [SimCase(drop_s=d, seed=s) for d in DROPS_S for s in (21, 22)]
+    cases += [SimCase(seed=s) for s in (1, 2, 3, 4)]
+    cases += [SimCase.in_mm(offset_mm=2.0, direction_deg=a, seed=11) for a in (0.0, 90.0, 180.0, 270.0)]
     return cases
 
 
@@ -43,7 +42,7 @@ def _seed(seed: int) -> dict[str, object]:
     ends: dict[str, collections.Counter[str]] = {"dropped": collections.Counter(),
                                                  "nominal": collections.Counter()}  # fmt: skip
     delays, forces = [], []
-    for name, case in _cases():
+    for case in _cases():
         s = run_case(model, case).summary
         end = s["abort_reason"] or ("done" if s["success"] else "done, short")
         if case.drop_s is None:
