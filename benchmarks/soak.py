@@ -41,6 +41,8 @@ def scene_failure(rng: np.random.Generator) -> dict[str, object]:
         return {"peg": False}
     if kind == "dropped":  # any time: in the approach, on the rim, in the hole
         return {"drop_s": float(rng.uniform(1.0, 35.0))}
+    if kind == "slip":  # the run's offset decides whether the press passes the grip
+        return {"grip_n": float(rng.uniform(2.0, 8.0))}
     if kind == "blocked":
         return {"debris_mm": float(rng.uniform(10.0, 20.0))}
     if kind in ("fixture_high", "fixture_low"):

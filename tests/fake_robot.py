@@ -10,7 +10,8 @@ along +z (rim and bottom), ``debris`` (m above the bottom) blocks the hole at th
 ``peg=False`` leaves the gripper empty: nothing touches anything. ``press_limit`` (N) caps the
 force on the rim, as a controller that clips its force: a part there presses no harder than that.
 ``drop_at`` (s) drops the part then: the tared force reads its weight, ``weight`` (N), upward, and
-nothing touches any more.
+nothing touches any more. ``grip`` (N) holds the part by friction: on the rim a press beyond it
+slides the part up in the gripper, and the tool goes on down pressing with ``grip``.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ CLEARANCE = 1e-3
 class FakeRobot:
     def __init__(self, start, hole_offset=(0.0, 0.0), dt=1e-3, lag_s=0.01, seed=0,
                  fixture_dz=0.0, debris=None, peg=True, press_limit=None, drop_at=None,
-                 weight=1.8):
+                 weight=1.8, grip=None):
         self.z_top = Z_TOP + fixture_dz
         self.bottom = GOAL[2] + fixture_dz + (0.0 if debris is None else debris)
         self.peg = peg
@@ -42,6 +43,8 @@ class FakeRobot:
         self.force = np.zeros(3)
         self.drop_at = np.inf if drop_at is None else float(drop_at)
         self.lighter = np.array([0.0, 0.0, weight])
+        self.grip = np.inf if grip is None else float(grip)
+        self.slip = 0.0  # how far the part has slid up in the gripper (m)
 
     def over_hole(self, xy):
         return bool(np.all(np.abs(xy - self.hole) <= CLEARANCE))
@@ -50,12 +53,19 @@ class FakeRobot:
         prev = self.p.copy()
         target = self.p + self.alpha * (setpoint - self.p)
         f = np.zeros(3)
-        z_top, bottom = self.z_top, self.bottom
+        # the tool's heights with the part's tip on the rim and at the bottom
+        z_top, bottom = self.z_top - self.slip, self.bottom - self.slip
         if target[2] < z_top and self.peg:
             if self.p[2] >= z_top - 1e-9 and not self.over_hole(target[:2]):
                 # on the rim: blocked at z_top, pressing with the spring force
-                target[2] = z_top
-                f[2] = min(max(K[2] * (z_top - setpoint[2]), 0.0), self.press_limit)
+                press = max(K[2] * (z_top - setpoint[2]), 0.0)
+                if press > self.grip:  # the part slides up in the gripper; the tool goes on
+                    target[2] = setpoint[2] + self.grip / K[2]
+                    self.slip += z_top - target[2]
+                    f[2] = self.grip
+                else:
+                    target[2] = z_top
+                    f[2] = min(press, self.press_limit)
                 f[:2] = -0.3 * f[2] * np.tanh((target[:2] - prev[:2]) / 1e-5)
             elif self.p[2] < z_top:
                 # in the hole: lateral walls

@@ -275,6 +275,10 @@ class ExecutorConfig(_Kwargs):
         "not judged)", unit="N", positive=True)  # fmt: skip
     drop_hold_s: float = setting(0.5, "how long the upward force must stay steady for "
                                       "drop_force_n", unit="s", positive=True)  # fmt: skip
+    slip_depth_m: float | None = setting(
+        0.008, "in the replay, the tool this far down while it presses straight down over the "
+        "contact force on every tick is a part that slid up in the gripper (part_slipped; none: "
+        "not judged)", unit="m", positive=True)  # fmt: skip
     strategy: str = setting("auto", "the recovery rule: auto (the rotational search when the "
                                     "failure's sample has a torque, else the model's), model, "
                                     "or a name of tadmp.core.recovery.STRATEGIES")  # fmt: skip
@@ -311,6 +315,10 @@ class SimConfig(_Kwargs):
     drop_s: float | None = setting(None, "the part drops from the gripper this long into the "
                                          "execution: its weight leaves the flange sensor and "
                                          "nothing touches it (none: it stays)", unit="s",
+                                   positive=True)  # fmt: skip
+    grip_n: float | None = setting(None, "the fingers hold the part along its axis against a "
+                                         "push this large beyond its weight; a harder one slides "
+                                         "it up in them (none: a rigid grasp)", unit="N",
                                    positive=True)  # fmt: skip
 
 

@@ -32,7 +32,7 @@ def test_every_end_of_every_strategy_is_a_row_out_of_recovery(name):
 
 def test_the_compiled_tick_hands_back_with_the_table_codes():
     codes = (tick.INPUT, tick.FORCE_LIMIT, tick.FAILURE, tick.SEARCH_END, tick.PHASE_END,
-             tick.CONTACT, tick.STAGE_BACK)  # fmt: skip
+             tick.CONTACT, tick.STAGE_BACK, tick.SLIPPED)  # fmt: skip
     assert codes == tuple(int(c) for c in HandBack)
 
 
@@ -75,6 +75,7 @@ SCENARIOS = {
     "fixture_displaced": ({}, {"fixture_dz": 0.005}),
     "no_contact": ({"contact_wait_s": 2.0}, {"peg": False}),  # the opt-in rule
     "part_dropped": ({}, {"drop_at": 4.0, "weight": 1.5}),  # the tool grows lighter
+    "part_slipped": ({}, {"hole_offset": (0.003, 0.0), "grip": 3.0}),  # a weak grip on the rim
     "blocked": ({}, {"debris": 0.015}),
     "repeated_failure": ({"max_recoveries": 0}, {"hole_offset": (0.003, 0.0)}),
     "recovered": ({}, {"hole_offset": (0.003, 0.0)}),

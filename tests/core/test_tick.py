@@ -138,6 +138,17 @@ def test_a_dropped_part_aborts_alike_in_both_back_ends(model, demo, drop_at):
     assert codes["tick"] > 0.9e3 * drop_at  # fused until the drop
 
 
+def test_a_part_that_slips_on_the_rim_aborts_alike_in_both_back_ends(model, demo):
+    """A grip weaker than the press on the rim: the tool goes on down; the compiled tick keeps
+    the slip watch's span and hands the slip back once."""
+    results = _run_two(model, lambda: FakeRobot(demo.position[0], hole_offset=(0.003, 0.0),
+                                                grip=3.0), max_time=60.0)  # fmt: skip
+    codes = _assert_same(results)
+    st = results[0][0].status
+    assert st.abort_reason == "part_slipped" and codes[HandBack.SLIPPED] == 1
+    assert "slid up in the gripper" in st.message
+
+
 def test_a_part_lost_after_the_first_contact_is_not_judged_a_drop(model, demo):
     """The payload watch judges only while nothing has touched: past the first contact the
     force is the contact's."""

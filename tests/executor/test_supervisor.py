@@ -573,7 +573,7 @@ def test_a_supervisor_built_on_its_own_says_a_stage_back_by_default(model):
 
     ex = Executor(model, fast=False, strategy="rotational")
     sup = Supervisor(model, ex.motion, ex.orientation, ex.recovery, ex.writer, ex.contact,
-                     ex.progress, ex.payload, recover=True, force_limit_n=60.0, max_recoveries=1, retract_m=0.02,
+                     ex.progress, ex.payload, ex.slip, recover=True, force_limit_n=60.0, max_recoveries=1, retract_m=0.02,
                      grace_s=0.5)  # fmt: skip
     assert sup.status.recovery_strategy == "rotational"  # the strategy that would run
     p = ex.motion.cmd.copy()

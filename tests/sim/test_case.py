@@ -33,6 +33,7 @@ def test_the_scenes_failure_is_named_by_the_case_and_converts_from_millimetres()
     cases = {
         "no_peg": SimCase(peg=False, debris_m=0.01),  # an empty gripper hides the rest
         "dropped": SimCase(drop_s=5.0, debris_m=0.01),  # so does a part that drops
+        "slip": SimCase(grip_n=3.0, debris_m=0.01),  # and one that slides in the fingers
         "blocked": SimCase.in_mm(debris_mm=15.0, fixture_dz_mm=2.0),
         "fixture_high": SimCase.in_mm(fixture_dz_mm=5.0),
         "fixture_low": SimCase.in_mm(fixture_dz_mm=-8.0),
@@ -83,6 +84,24 @@ def test_a_part_dropped_in_the_approach_is_named_and_no_search_starts(teleop_mod
                                          executor_settings=(("drop_force_n", None),)))  # fmt: skip
     assert off.summary["status"] == "done" and not off.summary["success"]
     assert "untouched" in [e["kind"] for e in off.summary["events"]]
+
+
+def test_a_part_that_slips_on_the_rim_is_named_before_it_ends_short(teleop_model):
+    """A 3 mm grasp offset puts the part on the rim; a 3 N grip lets it slide up in the fingers
+    under the press, at a force no higher than the demonstration's: the slip watch names it and
+    no search starts. Without the watch it slides on, and the run ends short of its depth."""
+    from tadmp.config import EXECUTOR
+    from tadmp.sim.case import run_case
+
+    peak = float(teleop_model.detector.max_force_n_)
+    case = SimCase.in_mm(offset_mm=3.0, grip_n=3.0, seed=21)
+    s = run_case(teleop_model, case).summary
+    assert s["abort_reason"] == "part_slipped" and not s["recovery"]["attempted"]
+    assert s["max_force_n"] < peak
+    assert 1e3 * EXECUTOR.slip_depth_m <= s["grasp_drift"]["axial_mm"] <= 12.0
+    off = run_case(teleop_model, SimCase.in_mm(offset_mm=3.0, grip_n=3.0, seed=21,
+                                               executor_settings=(("slip_depth_m", None),)))  # fmt: skip
+    assert not off.summary["success"] and off.summary["grasp_drift"]["axial_mm"] > 15.0
 
 
 def test_a_part_on_the_rim_under_a_light_press_is_flagged_by_progress_and_searched(teleop_model):

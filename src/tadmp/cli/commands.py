@@ -250,6 +250,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         pitch_deg=args.pitch_deg,
         press_limit_n=args.press_limit_n,
         drop_s=args.drop_s,
+        grip_n=args.grip_n,
         friction=args.friction,
         noise_n=args.noise_n,
         seed=args.seed,

@@ -225,7 +225,7 @@ def setting_values(args: argparse.Namespace, config: object) -> dict[str, Any]:
 
 
 SCENE_FAILURE_SETTINGS = ("fixture_dz_mm", "debris_mm", "peg", "roll_deg", "pitch_deg",
-                          "press_limit_n", "drop_s")  # fmt: skip
+                          "press_limit_n", "drop_s", "grip_n")  # fmt: skip
 """The scene's failures (:data:`tadmp.sim.case.SCENE_FAILURES`) as ``run --sim`` takes them."""
 
 

@@ -102,6 +102,12 @@ TRANSITIONS: tuple[Transition, ...] = (
                "the detector flags a failure while the replay is in the demonstration's first "
                "stage (free flight), recovery on: a biased sensor or a collision, not a jam; no "
                "contact search starts, the setpoint holds"),
+    Transition("part_slipped", frozenset({_D}), _A,
+               "in the replay, the tool goes more than slip_depth_m down while it presses "
+               "straight down (F_z over the contact force, at least 0.9 |F|) on every tick: the "
+               "part slid up in the gripper (or what it rests on gave way); no contact search "
+               "starts",
+               retract=True),
     Transition("blocked", frozenset({_D}), _A,
                "the detector or the progress watch flags a failure outside the grace period "
                "with the tool more than jam_depth_m below its first contact and above the goal, "
@@ -193,3 +199,6 @@ class HandBack(IntEnum):
     STAGE_BACK = -7
     """After perception: the sequenced stage went back (:mod:`tadmp.core.sequence`): the event
     ``stage_back``, then the rest of the tick."""
+    SLIPPED = -8
+    """After perception, in the replay: the tool went down ``slip_depth_m`` under a press
+    straight down (:mod:`tadmp.executor.slip`): ``part_slipped``."""

@@ -51,6 +51,7 @@ __all__ = ["LAYOUT", "SPIRAL", "SPIRAL_BLOCKS", "SPIRAL_PARAMS", "SPIRAL_SCALARS
 INPUT, FORCE_LIMIT, FAILURE = int(HandBack.INPUT), int(HandBack.FORCE_LIMIT), int(HandBack.FAILURE)
 SEARCH_END, PHASE_END = int(HandBack.SEARCH_END), int(HandBack.PHASE_END)
 CONTACT, STAGE_BACK = int(HandBack.CONTACT), int(HandBack.STAGE_BACK)
+SLIPPED = int(HandBack.SLIPPED)
 
 # the tick compiles the kernels of tadmp.core.kernels into itself: its disk cache is keyed on both
 jit = functools.partial(kernels.jit, depends=(kernels.__file__,))
@@ -102,6 +103,9 @@ CF_SEQ_FORWARD = _C.scalar("seq_forward")  # the stage sequencer's dwells (sampl
 CF_SEQ_BACK = _C.scalar("seq_back")
 CF_PROG_HOLD = _C.scalar("progress_hold")  # the progress watch: a stalled stage has lasted this
 CF_PROG_GAP2 = _C.scalar("progress_gap2")  # and the tool this far (squared) from its setpoint
+CF_SLIP_N = _C.scalar("slip_n")  # the slip watch (tadmp.executor.slip): the press F_z of a span
+CF_SLIP_DEPTH = _C.scalar("slip_depth")  # the descent under it that is a slip
+CF_SLIP_VERT2 = _C.scalar("slip_vertical2")  # F_z^2 at least this times |F|^2
 # the spiral search's parameters, under SpiralSearch.get_params() names
 CF_SP_K = _C.scalar("spiral.k")
 CF_SP_OMEGA = _C.scalar("spiral.omega")
@@ -146,6 +150,7 @@ SF_RAMP = _S.scalar("ramp")  # 1 while the goal frame moves
 SF_PROG_STAGE = _S.scalar("progress_stage")  # the progress watch: the stage it times
 SF_PROG_SINCE = _S.scalar("progress_since")  # and the DMP's clock when it began
 SF_PROG_FLOOR = _S.scalar("progress_floor", "input")  # the first stage it judges
+SF_SLIP_TOP = _S.scalar("slip_top")  # the slip watch: the tool's height where the span began
 SF_T_DMP = _S.scalar("t_dmp", "input")  # tau * duration
 SF_T_RAMP = _S.scalar("t_ramp", "input")
 SF_GRACE = _S.scalar("grace", "input")
@@ -224,6 +229,25 @@ def _stalled(C, at, S, k, p):
 
 
 @jit
+def _slipped(C, at, S, p, f):
+    """The slip watch (tadmp.executor.slip): in the replay, a press straight down (``F_z`` over
+    the span's force, at least the vertical fraction of ``|F|``) extends the span from the
+    tool's height at its first tick; the tool more than the depth below it is a slip."""
+    if at[DIM_P] < 3:
+        return False
+    fz = f[2]
+    f2 = f[0] * f[0] + f[1] * f[1] + fz * fz
+    if (S[SF_MODE] == C[CF_RECOVERY_CODE] or not fz >= C[CF_SLIP_N]
+            or not fz * fz >= C[CF_SLIP_VERT2] * f2):  # fmt: skip
+        S[SF_SLIP_TOP] = 1e300
+        return False
+    if S[SF_SLIP_TOP] >= 1e300:
+        S[SF_SLIP_TOP] = p[2]
+        return False
+    return S[SF_SLIP_TOP] - p[2] > C[CF_SLIP_DEPTH]
+
+
+@jit
 def steady_tick(C, at, S, p, v, f, t, row):
     """One steady tick (see the module docstring): observation ``p, v`` (P,), ``f`` (F,) at ``t``
     (s); fills ``row`` (the log row) when ``C[CF_LOG]``; returns the stage or a hand-back code."""
@@ -270,6 +294,8 @@ def steady_tick(C, at, S, p, v, f, t, row):
     if (S[SF_WATCH] > 0.0 and S[SF_MODE] != C[CF_RECOVERY_CODE]
             and (S[SF_FMAG] >= C[CF_WATCH_N] or S[SF_TIME] >= S[SF_CONTACT_BY])):  # fmt: skip
         return CONTACT
+    if _slipped(C, at, S, p, f):
+        return SLIPPED
     # 3. the target: the DMP in its frame, or the spiral search
     target = _block(S, at, OS_TARGET, P)
     if S[SF_MODE] == C[CF_RECOVERY_CODE]:

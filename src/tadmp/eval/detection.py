@@ -45,6 +45,7 @@ from tadmp.eval.stats import wilson
 from tadmp.executor.contact import ContactWatch
 from tadmp.executor.payload import PayloadWatch
 from tadmp.executor.progress import ProgressWatch
+from tadmp.executor.slip import SlipWatch
 
 __all__ = [
     "Detector",
@@ -200,9 +201,9 @@ class ForceThreshold:
 
 class WithContactWatch:
     """``base``'s series, the contact watch's (:meth:`ContactWatch.scores` times ``base``'s
-    threshold, one sample) and the progress and payload watches' when given
-    (:meth:`ProgressWatch.scores`, on the run's sensed stage, and :meth:`PayloadWatch.scores`
-    before the first contact, the same way): flagged when any is, as the executor flags. The runs
+    threshold, one sample) and the progress, payload and slip watches' when given
+    (:meth:`ProgressWatch.scores`, on the run's sensed stage, :meth:`PayloadWatch.scores` before
+    the first contact, and :meth:`SlipWatch.scores`, the same way): flagged when any is, as the executor flags. The runs
     have no stall or recovery, so that their time is the DMP's clock; each needs its
     ``position``."""
 
@@ -213,12 +214,14 @@ class WithContactWatch:
         watch: ContactWatch,
         progress: ProgressWatch | None = None,
         payload: PayloadWatch | None = None,
+        slip: SlipWatch | None = None,
     ) -> None:
         self.name = name
         self.base = base
         self.watch = watch
         self.progress = progress
         self.payload = payload
+        self.slip = slip
         self.threshold = base.threshold
 
     def series(self, run: Run) -> list[tuple[FloatArray, int]]:
@@ -237,6 +240,9 @@ class WithContactWatch:
             touched = np.flatnonzero(fmag >= self.watch.force_n)
             until = int(touched[0]) if touched.size else fmag.shape[0]
             out.append((self.threshold * self.payload.scores(run.t, run.force, until), 1))
+        if self.slip is not None:
+            out.append((self.threshold * self.slip.scores(np.asarray(run.position)[:, 2],
+                                                           run.force), 1))  # fmt: skip
         return out
 
 

@@ -13,7 +13,7 @@ The onset a detection delay counts from (s from the start): the drop for a part 
 the gripper, the demonstrated contact for an empty gripper and a lowered fixture (contact was
 due then), the first contact of the ground truth for a raised fixture, the moment the insertion
 stops for a blocked hole (the tool within 0.5 mm of its lowest point), the demonstrated insertion
-for a tilt and for a part resting on the rim (until then the demonstration itself was searching
+for a tilt, a slipping part and a part resting on the rim (until then the demonstration itself was searching
 for the hole on the rim).
 """
 
@@ -36,6 +36,7 @@ from tadmp.eval.trials import TrialSpec, load_arrays
 from tadmp.executor.contact import ContactWatch
 from tadmp.executor.payload import PayloadWatch
 from tadmp.executor.progress import ProgressWatch
+from tadmp.executor.slip import SlipWatch
 from tadmp.model import TaskModel
 
 __all__ = ["EXPECTED", "NO_SEARCH", "UNTOUCHED", "WAIT_S", "failure_section", "onset_s", "outcome"]
@@ -46,6 +47,7 @@ UNTOUCHED = "done, untouched"
 EXPECTED: dict[str, tuple[str, ...]] = {
     "no_peg": ("no_contact", UNTOUCHED),
     "dropped": ("part_dropped",),
+    "slip": ("part_slipped",),
     "fixture_low": ("no_contact", "fixture_displaced", UNTOUCHED),
     "fixture_high": ("fixture_displaced",),
     "blocked": ("blocked",),
@@ -142,7 +144,8 @@ def failure_section(
     progress = ProgressWatch(model, 1.0, slack_s=EXECUTOR.progress_slack_s,
                              gap_m=EXECUTOR.progress_gap_m)  # fmt: skip
     payload = PayloadWatch(EXECUTOR.drop_force_n, EXECUTOR.drop_hold_s)
-    every = [*detectors, WithContactWatch(WATCH_DETECTOR, tadmp, watch, progress, payload)]
+    slip = SlipWatch(watch.force_n if watch.enabled else None, EXECUTOR.slip_depth_m)
+    every = [*detectors, WithContactWatch(WATCH_DETECTOR, tadmp, watch, progress, payload, slip)]
 
     classes: dict[str, Any] = {}
     confusion: dict[str, dict[str, int]] = {}

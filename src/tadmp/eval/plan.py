@@ -78,15 +78,17 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
 
 
 FAILURE_GRID: dict[str, dict[str, tuple[float, ...]]] = {
-    "full": {"no_peg": (0.0,), "dropped": (3.0, 8.0, 13.0), "blocked": (10.0, 15.0, 20.0),
+    "full": {"no_peg": (0.0,), "dropped": (3.0, 8.0, 13.0), "slip": (2.0, 3.0, 5.0), "blocked": (10.0, 15.0, 20.0),
              "fixture_high": (3.0, 5.0, 10.0), "fixture_low": (3.0, 5.0, 10.0), "tilt": (1.0, 3.0, 5.0),
              "light_contact": (3.0, 4.0, 5.0)},
-    "quick": {"no_peg": (0.0,), "dropped": (8.0,), "blocked": (15.0,), "fixture_high": (5.0,),
+    "quick": {"no_peg": (0.0,), "dropped": (8.0,), "slip": (3.0,), "blocked": (15.0,), "fixture_high": (5.0,),
               "tilt": (3.0,),
               "light_contact": (4.0,)},
 }  # fmt: skip
 """The scene's failures (:data:`tadmp.sim.case.SCENE_FAILURES`) and their sizes: when a part
-drops from the gripper (s into the execution, during the approach), debris depth
+drops from the gripper (s into the execution, during the approach), the grip on a part that
+can slide in the fingers (N, beyond its weight; the grasp offset :data:`LIGHT_OFFSET_MM` puts it
+on the rim, where the press passes the grip), debris depth
 below the hole's top (mm), the fixture's height change (mm), the grasp's pitch (deg), the
 controller's press limit (N, under every demonstration's largest |F|; the grasp offset
 :data:`LIGHT_OFFSET_MM` puts the part on the rim); an empty gripper has none. ``--quick`` leaves
@@ -96,14 +98,16 @@ out the lowered fixture, whose runs touch nothing, as an empty gripper's (within
 LIGHT_OFFSET_MM = 3.0
 """The grasp offset (mm) of a light contact: past the hole's clearance, the part on the rim."""
 
-WATCH_OFF = (("contact_tolerance_m", None), ("contact_wait_s", None), ("jam_depth_m", None))
-"""The executor's settings that turn the contact watch off: a run the detectors judge offline
-from start to end (the watch would end it at its first contact)."""
+WATCH_OFF = (("contact_tolerance_m", None), ("contact_wait_s", None), ("jam_depth_m", None),
+             ("drop_force_n", None), ("slip_depth_m", None))  # fmt: skip
+"""The executor's settings that turn the contact, payload and slip watches off: a run the
+detectors judge offline from start to end (the watches would end it)."""
 
 
 def _failure_case(failure: str, size: float) -> dict[str, Any]:
     """The :func:`trial` fields of one scene failure of size ``size`` (see :data:`FAILURE_GRID`)."""
     cases: dict[str, dict[str, Any]] = {"no_peg": {"peg": False}, "dropped": {"drop_s": size},
+            "slip": {"grip_n": size, "offset_mm": LIGHT_OFFSET_MM},
             "blocked": {"debris_mm": size},
             "fixture_high": {"fixture_dz_mm": size}, "fixture_low": {"fixture_dz_mm": -size},
             "tilt": {"pitch_deg": size},

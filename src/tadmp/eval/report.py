@@ -162,6 +162,7 @@ def _roc_section(d: dict[str, Any], out: Path) -> list[str]:
 FAILURE_NAMES = {
     "no_peg": "empty gripper",
     "dropped": "part dropped",
+    "slip": "part slips in the gripper",
     "blocked": "hole blocked",
     "fixture_high": "fixture higher",
     "fixture_low": "fixture lower",

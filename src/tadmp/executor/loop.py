@@ -39,6 +39,7 @@ from tadmp.executor.payload import PayloadWatch
 from tadmp.executor.perception import Percept, Perception
 from tadmp.executor.progress import ProgressWatch
 from tadmp.executor.recovery import Recovery
+from tadmp.executor.slip import SlipWatch
 from tadmp.executor.supervisor import Supervisor
 from tadmp.model import TaskModel
 from tadmp.types import Command, ExecutorStatus, Observation
@@ -172,9 +173,11 @@ class Executor:
         self.progress = ProgressWatch(model, self.tau, slack_s=cfg.progress_slack_s,
                                       gap_m=cfg.progress_gap_m)  # fmt: skip
         self.payload = PayloadWatch(cfg.drop_force_n, cfg.drop_hold_s)
+        self.slip = SlipWatch(self.contact.force_n if self.contact.enabled else None,
+                              cfg.slip_depth_m)  # fmt: skip
         self.supervisor = Supervisor(
             model, self.motion, self.orientation, self.recovery, self.writer, self.contact,
-            self.progress, self.payload,
+            self.progress, self.payload, self.slip,
             recover=bool(cfg.recovery), force_limit_n=self.force_limit_n,
             max_recoveries=int(cfg.max_recoveries), retract_m=float(cfg.retract_m),
             grace_s=float(cfg.grace_s), stage_events=sequencer.back > 1,
@@ -423,6 +426,7 @@ class Executor:
         self.perception.reset()
         self.contact.reset()
         self.payload.reset()
+        self.slip.reset()
         self.progress.reset()
         self._t_prev = self._t_good = t
         self.supervisor.begin(t, self.goal, self.workspace)
@@ -436,7 +440,7 @@ class Executor:
         clf = self.perception.classifier
         constants = {
             **self.perception.compiled_constants(), **self.motion.compiled_constants(),
-            **self.progress.compiled_constants(),
+            **self.progress.compiled_constants(), **self.slip.compiled_constants(),
             "watch_n": min(self.contact.force_n, self.payload.hand_back_n),
             "force_limit": self.force_limit_n, "sensor_timeout": self.sensor_timeout_s,
             "log": float(self.log is not None), "recovery_code": float(Mode.RECOVERY.value),
@@ -467,7 +471,7 @@ class Executor:
         return {"t_prev": self._t_prev, "t_good": self._t_good,
                 **self.perception.packed_state(), **self.motion.packed_state(),
                 **self.supervisor.packed_state(), **self.contact.packed_state(),
-                **self.progress.packed_state()}  # fmt: skip
+                **self.progress.packed_state(), **self.slip.packed_state()}  # fmt: skip
 
     def _pack(self) -> None:
         """Hand the online state to the fused tick (its vector S is the truth until _unpack)."""
@@ -487,6 +491,7 @@ class Executor:
         self.perception.unpack_state(state)
         self.motion.unpack_state(state)
         self.progress.unpack_state(state)
+        self.slip.unpack_state(state)
         strategy = self.recovery.strategy
         if self.supervisor.status.mode == RECOVERY and strategy.compiled:
             strategy.set_state(fused.strategy_state())
@@ -510,7 +515,7 @@ class Executor:
                 sup.status.stage = self._names[percept.stage]
                 target = self._fused.get("target")  # type: ignore[union-attr]
                 sup.check_end(t, obs.position, obs.velocity)
-            else:  # FORCE_LIMIT, CONTACT, FAILURE, SEARCH_END: the rows after the perception
+            else:  # FORCE_LIMIT, CONTACT, SLIPPED, FAILURE, SEARCH_END: the rows after perception
                 target = sup.act(t, dt, obs.position, obs.velocity, obs.force, percept,
                                  self._torque)  # fmt: skip
             cmd = self._finish(t, dt, target, obs, percept)

@@ -3,7 +3,7 @@
 Every transition of :data:`tadmp.core.modes.TRANSITIONS` is taken here, by :meth:`Supervisor.go`,
 which checks it against the table. The guards are evaluated in the order of the table's rows: the
 force limit, the payload (``part_dropped``), the first contact (``fixture_displaced``,
-``no_contact``), then a failure, flagged
+``no_contact``), the slip (``part_slipped``), then a failure, flagged
 by the detector or by the progress watch (a stage that outlasts the demonstrated one on the DMP's
 clock), and named by its cause (``free_space_failure``, ``no_contact`` before any contact,
 ``blocked``, ``repeated_failure``, or ``failure`` and a search), then the mode's own rows (the
@@ -28,6 +28,7 @@ from tadmp.executor.payload import PayloadWatch
 from tadmp.executor.perception import Percept
 from tadmp.executor.progress import ProgressWatch
 from tadmp.executor.recovery import Recovery
+from tadmp.executor.slip import SlipWatch
 from tadmp.types import ExecutorStatus
 
 if TYPE_CHECKING:
@@ -57,6 +58,8 @@ class Supervisor:
         tick, asked with the detector's flag.
     payload : PayloadWatch
         Whether the part has left the gripper; asked while the contact watch waits.
+    slip : SlipWatch
+        Whether the part has slid in the gripper; told every tick whether the replay runs.
     recover : bool
         Run a recovery strategy on a failure (else the failure is an event and the DMP goes on).
     force_limit_n, max_recoveries, retract_m, grace_s
@@ -76,6 +79,7 @@ class Supervisor:
         contact: ContactWatch,
         progress: ProgressWatch,
         payload: PayloadWatch,
+        slip: SlipWatch,
         *,
         recover: bool,
         force_limit_n: float,
@@ -92,6 +96,7 @@ class Supervisor:
         self._contact = contact
         self._progress = progress
         self._payload = payload
+        self._slip = slip
         self._names = model.stage_names
         self._stage_starts = model.stage_starts
         self._recover = recover
@@ -179,6 +184,12 @@ class Supervisor:
             if verdict is not None:
                 self._detected(t)
                 self.go(t, *verdict)
+        note = self._slip.note(
+            self.status.mode == REPLAY, float(p[2]) if p.shape[0] >= 3 else 0.0, f
+        )
+        if note is not None:
+            self._detected(t)
+            self.go(t, "part_slipped", note)
         if self.status.mode == REPLAY and t >= self.grace_until:
             # while the phase runs (once it has run out, the done test judges the end)
             gap, stalled = None, False  # the tool's distance from the setpoint, once due on time

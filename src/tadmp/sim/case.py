@@ -20,10 +20,11 @@ from tadmp.sim.scene import SceneParams
 
 __all__ = ["SCENE_FAILURES", "SimCase", "arm_env", "run_case"]
 
-SCENE_FAILURES = ("no_peg", "dropped", "blocked", "fixture_high", "fixture_low", "tilt",
+SCENE_FAILURES = ("no_peg", "dropped", "slip", "blocked", "fixture_high", "fixture_low", "tilt",
                   "light_contact")  # fmt: skip
 """Failures of the scene rather than of the grasp's position: an empty gripper, a part that
-drops from the gripper during the execution, a hole blocked by debris, a fixture higher or lower
+drops from the gripper during the execution, a part that slides up in the fingers under the
+press (a grasp by friction), a hole blocked by debris, a fixture higher or lower
 than demonstrated, a tilted grasp, a part resting on the rim under a controller that clips its
 force (:attr:`SimCase.failure`)."""
 
@@ -65,6 +66,9 @@ class SimCase:
     """The scene's controller clips its force along z at this (N); None: no limit."""
     drop_s: float | None = SIM.drop_s
     """The part drops from the gripper this long into the execution (s); None: it stays."""
+    grip_n: float | None = SIM.grip_n
+    """The fingers hold the part along its axis against this push beyond its weight (N); a harder
+    one slides it up in them. None: a rigid grasp."""
 
     @classmethod
     def in_mm(
@@ -104,6 +108,8 @@ class SimCase:
             return "no_peg"
         if self.drop_s is not None:
             return "dropped"
+        if self.grip_n is not None:
+            return "slip"
         if self.debris_m is not None:
             return "blocked"
         if self.fixture_dz_m > 0:
@@ -145,7 +151,7 @@ def run_case(
         sc = (scene or SceneParams()).with_(
             goal=goal, grasp_offset=case.grasp_offset, grasp_yaw=math.radians(case.yaw_deg),
             friction=case.friction, fixture_dz=case.fixture_dz_m, debris_depth=case.debris_m,
-            peg_present=case.peg, press_limit_n=case.press_limit_n, drop_at_s=case.drop_s,
+            peg_present=case.peg, press_limit_n=case.press_limit_n, drop_at_s=case.drop_s, grip_n=case.grip_n,
             grasp_tilt=(math.radians(case.roll_deg), math.radians(case.pitch_deg)))  # fmt: skip
         env = PegInHoleEnv(sc, SensorParams(noise_n=case.noise_n), seed=case.seed)
     fault = None if case.fault is None else parse_fault(case.fault)
@@ -176,6 +182,7 @@ def run_case(
         "pitch_deg": case.pitch_deg,
         "press_limit_n": case.press_limit_n,
         "drop_s": case.drop_s,
+        "grip_n": case.grip_n,
         "scene_failure": case.failure,
         "robot": case.robot,
     }
@@ -183,6 +190,9 @@ def run_case(
         axial, lateral, turned = env.grasp_drift()
         run.summary["grasp_drift"] = {"axial_mm": 1e3 * axial, "lateral_mm": 1e3 * lateral,
                                       "yaw_deg": math.degrees(turned)}  # fmt: skip
+    elif case.grip_n is not None:  # the peg slides along its axis only
+        run.summary["grasp_drift"] = {"axial_mm": 1e3 * env.slipped(), "lateral_mm": 0.0,
+                                      "yaw_deg": 0.0}  # fmt: skip
     return run
 
 
@@ -199,6 +209,9 @@ def arm_env(robot: str, case: SimCase, goal: Sequence[float]) -> Any:
     if case.press_limit_n is not None:
         raise ConfigError("press_limit_n is tadmp's own scene's: an arm's force is robosuite's "
                           "controller's")  # fmt: skip
+    if case.grip_n is not None:
+        raise ConfigError("grip_n is tadmp's own scene's: on an arm the fingers' friction holds "
+                          "the part, and how it slips is robosuite's physics")  # fmt: skip
     if case.drop_s is not None:
         raise ConfigError("drop_s is tadmp's own scene's: on an arm the fingers hold the part, "
                           "and what they drop is robosuite's physics")  # fmt: skip

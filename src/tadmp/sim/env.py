@@ -193,6 +193,7 @@ class PegInHoleEnv:
                           int(m.geom_contype[self._peg_geom]), int(m.geom_conaffinity[self._peg_geom]),
                           float(m.geom_rgba[self._peg_geom, 3]))  # fmt: skip
         self._drop_t = math.inf
+        self._slip = int(m.joint("slip").qposadr[0]) if self.scene.grip_n is not None else None
         # the controller holds the part's weight, as a robot told its payload does
         self._payload_n = -float(m.opt.gravity[2]) * self._peg_held[0]
         self.reset(np.array(self.scene.goal) + np.array([0.0, 0.0, 0.06]))
@@ -252,6 +253,10 @@ class PegInHoleEnv:
             self._release_part()
         return self.observe()
 
+    def slipped(self) -> float:
+        """How far the part has slid up in the fingers since the reset (m); 0 for a rigid grasp."""
+        return 0.0 if self._slip is None else float(self.data.qpos[self._slip])
+
     @property
     def holding(self) -> bool:
         """The gripper holds the part: one was there, and it has not dropped."""
@@ -276,6 +281,7 @@ class PegInHoleEnv:
         m.geom_contype[g] = m.geom_conaffinity[g] = 0
         m.geom_rgba[g, 3] = 0.15
         self._drop_t = math.inf
+        self._slip = int(m.joint("slip").qposadr[0]) if self.scene.grip_n is not None else None
         # the controller holds the part's weight, as a robot told its payload does
         self._payload_n = -float(m.opt.gravity[2]) * self._peg_held[0]
 

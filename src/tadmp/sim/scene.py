@@ -86,6 +86,12 @@ class SceneParams:
         The part leaves the gripper this long after the reset (s, the execution's time): from
         then on its weight no longer loads the flange sensor and nothing touches it, as when a
         part falls from the fingers; ``None``: held throughout.
+    grip_n : float or None
+        The fingers hold the part along its axis against a push of up to this (N) beyond its
+        weight: a harder push slides it up into the gripper (dry friction), by at most
+        ``slip_range``; it stays where it slid. ``None``: a rigid grasp.
+    slip_range : float
+        How far the part can slide up in the fingers (m), until it meets the palm.
     """
 
     goal: tuple[float, float, float] = PAPER_GOAL
@@ -109,6 +115,8 @@ class SceneParams:
     grasp_tilt: tuple[float, float] = (0.0, 0.0)
     press_limit_n: float | None = None
     drop_at_s: float | None = None
+    grip_n: float | None = None
+    slip_range: float = 0.025
 
     def validated(self) -> SceneParams:
         """Check ranges; raise ConfigError naming the parameter."""
@@ -133,6 +141,9 @@ class SceneParams:
             check_positive(self.press_limit_n, "press_limit_n")
         if self.drop_at_s is not None:
             check_range(self.drop_at_s, "drop_at_s", 0.0, 3600.0)
+        if self.grip_n is not None:
+            check_positive(self.grip_n, "grip_n")
+        check_range(self.slip_range, "slip_range", 0.0, self.peg_length / 2)
         lim = self.peg_size / 2
         if max(abs(self.grasp_offset[0]), abs(self.grasp_offset[1])) > lim:
             raise ConfigError(f"grasp_offset must be within +-{lim} m, got {self.grasp_offset}")
@@ -201,6 +212,11 @@ def build_scene_xml(p: SceneParams) -> str:
              f' forcelimited="true" forcerange="{-p.press_limit_n} {p.press_limit_n}"')  # fmt: skip
     friction = f"{p.friction} 0.005 0.0001"
     roll, pitch = p.grasp_tilt
+    # a grasp by friction: the peg slides up its own axis past the grip (from 0: it cannot fall)
+    slip = ("" if p.grip_n is None else
+            f'        <joint name="slip" type="slide" axis="0 0 1" range="0 {p.slip_range}" '
+            f'frictionloss="{p.grip_n}" damping="5" armature="0.01" '
+            'solreflimit="0.002 1" solreffriction="0.0005 1"/>\n')  # fmt: skip
     # an empty gripper: the peg is drawn faintly and nothing touches it
     peg_look = (
         'rgba=".2 .4 .9 1"' if p.peg_present else 'rgba=".2 .4 .9 .15" contype="0" conaffinity="0"'
@@ -236,7 +252,7 @@ def build_scene_xml(p: SceneParams) -> str:
       <site name="tcp" pos="0 0 0" size="0.002"/>
       <geom class="visual" type="cylinder" pos="0 0 {L + 0.02}" size="0.03 0.02" mass="1.0"/>
       <body name="peg" pos="{ox} {oy} 0" euler="{roll} {pitch} {p.grasp_yaw}">
-        <site name="ft" pos="0 0 {L}" size="0.003"/>
+{slip}        <site name="ft" pos="0 0 {L}" size="0.003"/>
         <site name="tip" pos="0 0 0" size="0.002"/>
         <geom name="peg" type="mesh" mesh="pegmesh" mass="{p.peg_mass}" {peg_look}/>
       </body>
