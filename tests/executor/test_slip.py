@@ -66,3 +66,16 @@ def test_the_message_gives_the_descent_and_the_press():
     assert w.packed_state()["slip_top"] == pytest.approx(0.03)
     w.unpack_state({"slip_top": NONE})
     assert w.top == NONE
+
+
+def test_the_offline_scores_cross_one_where_the_online_watch_aborts():
+    f = np.tile((0.3, 0.0, 3.0), (301, 1))
+    f[50] = (0.0, 0.0, 0.5)  # a tick that lets go
+    f[200:210] = (3.0, 0.0, 3.0)  # and a sideways stretch
+    w = SlipWatch(2.0, 0.004)
+    online = _feed(w, DOWN, f)
+    s = SlipWatch(2.0, 0.004).scores(DOWN, f)
+    assert online == int(np.flatnonzero(s > 1.0)[0])
+    assert np.isneginf(s[50]) and np.isneginf(s[200:210]).all()
+    assert s[51] == 0.0 and s[210] == 0.0  # each span starts from its own first tick
+    assert np.isneginf(SlipWatch(None, 0.004).scores(DOWN, f)).all()
