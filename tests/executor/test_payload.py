@@ -84,3 +84,17 @@ def test_off_judges_nothing_and_hands_nothing_back():
     assert not w.enabled and w.hand_back_n == math.inf
     assert _feed(w, _up(2000, 5.0)) is None
     assert PayloadWatch(1.5, 0.5).hand_back_n == 1.5
+
+
+def test_the_offline_scores_reach_one_where_the_online_watch_aborts():
+    t = np.arange(2000) * DT
+    f = _up(2000, 0.0, noise=0.02)
+    f[300:, 2] += 1.8  # dropped at 0.3 s
+    w = PayloadWatch(1.0, 0.5)
+    online = _feed(PayloadWatch(1.0, 0.5), f)
+    s = w.scores(t, f, 2000)
+    assert np.flatnonzero(s >= 1.0)[0] == int(round(online / DT))
+    assert np.isneginf(s[:300]).all() and s[300] == 0.0
+    assert 0.0 < s[600] < 1.0 and w.since != w.since  # the watch's own state is untouched
+    assert np.isneginf(w.scores(t, f, 300)).all()  # from the first contact on: not judged
+    assert np.isneginf(PayloadWatch(None, 0.5).scores(t, f, 2000)).all()
