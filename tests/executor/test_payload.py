@@ -54,6 +54,8 @@ def test_the_upward_rule_is_the_fraction_of_the_norm():
     assert _feed(w, np.tile((0.98 * side * 2.0, 0.0, 2.0), (300, 1))) is not None
     w.reset()
     assert _feed(w, np.tile((1.02 * side * 2.0, 0.0, 2.0), (300, 1))) is None
+    w.reset()
+    assert _feed(w, np.tile((0.0, -1.02 * side * 2.0, 2.0), (300, 1))) is None  # along y
 
 
 def test_a_growing_force_is_a_contact_not_a_drop():

@@ -37,6 +37,7 @@ def test_a_still_press_a_light_one_or_a_sideways_one_is_no_slip():
     assert _feed(w, DOWN, (0.0, 0.0, 1.9)) is None  # under the contact force
     side = math.sqrt(1.0 / VERTICAL**2 - 1.0)  # F_xy / F_z at the bound
     assert _feed(w, DOWN, (1.02 * side * 3.0, 0.0, 3.0)) is None
+    assert _feed(w, DOWN, (0.0, -1.02 * side * 3.0, 3.0)) is None  # sideways along y
     w.reset()
     assert _feed(w, DOWN, (0.98 * side * 3.0, 0.0, 3.0)) == 81
 
