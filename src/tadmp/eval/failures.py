@@ -61,8 +61,8 @@ the fixture lower; by force and position a part that enters the hole without tou
 reads the same, so nothing aborts it by default)."""
 
 NO_SEARCH = frozenset(name for name, ends in EXPECTED.items() if "done" not in ends)
-"""The failures where no contact search can help (a missing part, a displaced fixture, a blocked
-hole): a search started on one of them is a wrong answer."""
+"""The failures where no contact search can help (a missing, dropped or slipping part, a
+displaced fixture, a blocked hole): a search started on one of them is a wrong answer."""
 
 WAIT_S = 2.0
 """The missing-contact rule the detectors' comparison measures (``contact_wait_s``, s): off in
@@ -127,7 +127,7 @@ def failure_section(
     """The ``failures`` section: per failure the executor's outcome (``classes``), the
     confusion of causes and outcomes (``confusion``, ``diagnosis_accuracy``) and the detectors'
     comparison on the logged runs (``detectors``: :func:`compare`'s tables; ``tadmp_watch`` is
-    tadmp's detector with the contact and progress watches)."""
+    tadmp's detector with the contact, progress, payload and slip watches)."""
     mine = [(s, results[s.key]["summary"]) for s in specs if s.experiment == "failures"]
     if not mine:
         return {}

@@ -179,11 +179,13 @@ def _failures_section(f: dict[str, Any]) -> list[str]:
     L = [
         "## 9. Failures without excess force (`failures`)",
         "",
-        "Failures of the set-up rather than of the grasp's position: an empty gripper, debris in "
-        "the hole, a fixture higher or lower than demonstrated, a tilted grasp, a part on the "
-        "hole's rim under a controller that clips its force below the demonstration's largest. "
-        "Each runs as the executor runs it by default (the contact and progress watches and "
-        "recovery on), and again without recovery or watches, logged, for the detectors (the "
+        "Failures of the set-up rather than of the grasp's position: an empty gripper, a part "
+        "dropped during the approach, a part that slides up in the fingers under the press, "
+        "debris in the hole, a fixture higher or lower than demonstrated, a tilted grasp, a part "
+        "on the hole's rim under a controller that clips its force below the demonstration's "
+        "largest. Each runs as the executor runs it by default (the contact, progress, payload "
+        "and slip watches and recovery on), and again without recovery or watches, logged, for "
+        "the detectors (the "
         "demonstration's largest force: "
         f"{f['demonstration_max_force_n']:.1f} N).",
         "",

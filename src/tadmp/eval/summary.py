@@ -80,12 +80,13 @@ def paper_summary(m: dict[str, Any]) -> list[dict[str, Any]]:
                 "quantity": f"failures without excess force, {n} demonstrations", "paper": "-",
                 "ours": f"{right['count']}/{right['of']} runs named rightly, "
                         f"{searched['count']} contact searches started where none can help; "
-                        f"AUC (mean) {aucs[WATCH_DETECTOR]['mean']:.3f} with the contact and "
-                        "progress watches (the missing-contact rule on), "
+                        f"AUC (mean) {aucs[WATCH_DETECTOR]['mean']:.3f} with the contact, "
+                        "progress, payload and slip watches (the missing-contact rule on), "
                         f"{aucs[TADMP_DETECTOR]['mean']:.3f} without them, "
                         f"{aucs['force']['mean']:.3f} for a force threshold",
-                "how": "the scene failures of section 9 (empty gripper, blocked hole, fixture "
-                       "higher or lower, grasp tilt, a part on the rim under a light press); "
+                "how": "the scene failures of section 9 (empty gripper, part dropped, part "
+                       "slipping in the gripper, blocked hole, fixture higher or lower, grasp "
+                       "tilt, a part on the rim under a light press); "
                        "the detectors offline on runs without recovery or watches",
             })  # fmt: skip
     paper = [
