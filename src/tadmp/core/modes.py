@@ -81,16 +81,16 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition("force_limit", _RUNNING, _A,
                "|F| > force_limit_n (the executor's limit, or the recovery strategy's own)",
                retract=True),
+    Transition("part_dropped", frozenset({_D}), _A,
+               "before any contact, the tared force points up by drop_force_n or more and stays "
+               "steady for drop_hold_s: the tool grew lighter, the part left the gripper (or the "
+               "sensor drifted); no contact search starts",
+               retract=True),
     Transition("fixture_displaced", frozenset({_D}), _A,
                "the first contact (|F| over the contact force) is more than "
                "contact_tolerance_m higher than the demonstrated contact's height above the "
                "goal (within 15 mm: beyond, it is left to the detector): the fixture is "
                "displaced or an obstacle is in the way; no contact search starts",
-               retract=True),
-    Transition("part_dropped", frozenset({_D}), _A,
-               "before any contact, the tared force points up by drop_force_n or more and stays "
-               "steady for drop_hold_s: the tool grew lighter, the part left the gripper (or the "
-               "sensor drifted); no contact search starts",
                retract=True),
     Transition("no_contact", frozenset({_D}), _A,
                "the detector or the progress watch flags a failure before any contact, or "
@@ -98,16 +98,16 @@ TRANSITIONS: tuple[Transition, ...] = (
                "contact that long after the phase passed the demonstrated contact: the part is "
                "missing or the fixture is lower than demonstrated; no contact search starts",
                retract=True),
-    Transition("free_space_failure", frozenset({_D}), _A,
-               "the detector flags a failure while the replay is in the demonstration's first "
-               "stage (free flight), recovery on: a biased sensor or a collision, not a jam; no "
-               "contact search starts, the setpoint holds"),
     Transition("part_slipped", frozenset({_D}), _A,
                "in the replay, the tool goes more than slip_depth_m down while it presses "
                "straight down (F_z over the contact force, at least 0.9 |F|) on every tick: the "
                "part slid up in the gripper (or what it rests on gave way); no contact search "
                "starts",
                retract=True),
+    Transition("free_space_failure", frozenset({_D}), _A,
+               "the detector flags a failure while the replay is in the demonstration's first "
+               "stage (free flight), recovery on: a biased sensor or a collision, not a jam; no "
+               "contact search starts, the setpoint holds"),
     Transition("blocked", frozenset({_D}), _A,
                "the detector or the progress watch flags a failure outside the grace period "
                "with the tool more than jam_depth_m below its first contact and above the goal, "
