@@ -165,7 +165,7 @@ def _failure_rows(m: dict[str, Any]) -> list[str]:
             "2 s, which is off by default, and the progress, payload and slip watches). Over all "
             f"{n} demonstrations: {right['count']}/{right['of']} runs named rightly, "
             f"{searched['count']} searches started where none can help (an empty gripper, a "
-            "dropped or slipping part, a "
+            "dropped part, a "
             "displaced fixture, a blocked hole); AUC over every failure "
             f"{_mean(a, 'auc_failures_tadmp_watch', '.3f')} with the watches, "
             f"{_mean(a, 'auc_failures_tadmp', '.3f')} without them, "

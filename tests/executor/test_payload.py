@@ -100,3 +100,18 @@ def test_the_offline_scores_reach_one_where_the_online_watch_aborts():
     assert 0.0 < s[600] < 1.0 and w.since != w.since  # the watch's own state is untouched
     assert np.isneginf(w.scores(t, f, 300)).all()  # from the first contact on: not judged
     assert np.isneginf(PayloadWatch(None, 0.5).scores(t, f, 2000)).all()
+
+
+def test_a_contact_that_comes_to_rest_is_no_drop():
+    """A setpoint that slows down onto a raised fixture: the force rises from 0.5 to 1.4 N over
+    0.8 s, then stays where the setpoint rests. Steady at the end, but not from its first tick
+    over the force: a contact, not a drop. The same plateau as a step is a drop."""
+    rise = np.linspace(0.5, 1.4, 800)
+    ramp = _up(3000, 1.4, noise=0.02)
+    ramp[:800, 2] = rise
+    assert _feed(PayloadWatch(1.0, 0.5), ramp) is None
+    step = _up(3000, 1.4, noise=0.02)
+    step[:800, 2] = 0.0
+    assert _feed(PayloadWatch(1.0, 0.5), step) == pytest.approx(1.3, abs=2 * DT)
+    ramp[2000, 2] = 0.2  # a tick under the force: a new span may be a drop again
+    assert _feed(PayloadWatch(1.0, 0.5), ramp) == pytest.approx(2.501, abs=2 * DT)

@@ -6,8 +6,9 @@ default (``auto_``: the contact watch on, recovery on), for its outcome and diag
 without recovery or watch (``norecovery_``), for the offline comparison of the detectors of
 :mod:`tadmp.eval.detection` (the watch among them, as :class:`WithContactWatch`) against the
 nominal runs. Every run of a failure of the set-up (an empty gripper, a dropped part, a blocked
-hole, a displaced fixture) is a failure, whether or not the part would have ended in the hole; a tilted grasp is a
-failure only where it did not go in without recovery.
+hole, a displaced fixture) is a failure, whether or not the part would have ended in the hole; a
+tilted grasp and a grasp that lets the part slide are failures only where the part did not go in
+without recovery (:data:`GO_IN`).
 
 The onset a detection delay counts from (s from the start): the drop for a part that leaves
 the gripper, the demonstrated contact for an empty gripper and a lowered fixture (contact was
@@ -39,7 +40,16 @@ from tadmp.executor.progress import ProgressWatch
 from tadmp.executor.slip import SlipWatch
 from tadmp.model import TaskModel
 
-__all__ = ["EXPECTED", "NO_SEARCH", "UNTOUCHED", "WAIT_S", "failure_section", "onset_s", "outcome"]
+__all__ = [
+    "EXPECTED",
+    "GO_IN",
+    "NO_SEARCH",
+    "UNTOUCHED",
+    "WAIT_S",
+    "failure_section",
+    "onset_s",
+    "outcome",
+]
 
 UNTOUCHED = "done, untouched"
 """The outcome of an execution that ended ``done`` with the event ``untouched``."""
@@ -47,7 +57,7 @@ UNTOUCHED = "done, untouched"
 EXPECTED: dict[str, tuple[str, ...]] = {
     "no_peg": ("no_contact", UNTOUCHED),
     "dropped": ("part_dropped",),
-    "slip": ("part_slipped",),
+    "slip": ("part_slipped", "done"),
     "fixture_low": ("no_contact", "fixture_displaced", UNTOUCHED),
     "fixture_high": ("fixture_displaced",),
     "blocked": ("blocked",),
@@ -55,14 +65,18 @@ EXPECTED: dict[str, tuple[str, ...]] = {
     "light_contact": ("done",),
 }
 """The outcomes (:func:`outcome`) that name each failure rightly: an abort reason, ``done`` (a
-tilt or a part on the rim that the default search recovers, or a tilt that goes in), or ``done,
+tilt or a part on the rim that the default search recovers, a tilt that goes in, a slipping part
+that the search puts in before it slid far), or ``done,
 untouched`` (the execution ended saying that it never touched anything: the part missing, or
 the fixture lower; by force and position a part that enters the hole without touching its rim
 reads the same, so nothing aborts it by default)."""
 
+GO_IN = frozenset({"tilt", "slip"})
+"""The failures a part may survive: a run of them that went in without recovery is no failure."""
+
 NO_SEARCH = frozenset(name for name, ends in EXPECTED.items() if "done" not in ends)
-"""The failures where no contact search can help (a missing, dropped or slipping part, a
-displaced fixture, a blocked hole): a search started on one of them is a wrong answer."""
+"""The failures where no contact search can help (a missing or dropped part, a displaced
+fixture, a blocked hole): a search started on one of them is a wrong answer."""
 
 WAIT_S = 2.0
 """The missing-contact rule the detectors' comparison measures (``contact_wait_s``, s): off in
@@ -183,7 +197,7 @@ def failure_section(
         for r in runs:
             row[outcome(r)] = row.get(outcome(r), 0) + 1
         confusion[failure] = row
-        failed = [(s, r) for s, r in logged if failure != "tilt" or not r["success"]]
+        failed = [(s, r) for s, r in logged if failure not in GO_IN or not r["success"]]
         positives[failure] = []
         for s, _r in failed:
             a = load_arrays(out, s)

@@ -13,9 +13,11 @@ The rule, judged while the contact watch still waits for the first contact (noth
   span; any other tick, or a gap on the clock (the previous tick was not such a tick), ends it;
 - a span that lasts ``drop_hold_s`` and whose force was steady (the mean ``F_z`` of its second
   half within :data:`STEADY` times that of its first half, and the other way round): the part
-  dropped (``part_dropped``), retract. An unsteady span starts again: a contact's force grows
-  while the setpoint presses on (and the contact watch names it when it reaches the contact
-  force); a drop's steps and stays.
+  dropped (``part_dropped``), retract. A drop's force steps and stays: steady from the tick it
+  first passes ``drop_force_n``. A contact's force grows while the setpoint presses on, and may
+  settle where the setpoint comes to rest; so once a span has been unsteady, nothing that
+  follows before a tick breaks the span is judged a drop (the contact watch names the
+  contact when it reaches the contact force).
 
 A part whose weight reaches the contact force reads as a first contact instead (the contact
 watch), far above the fixture, and is left to the failure detector. An empty gripper from the
@@ -61,6 +63,7 @@ class PayloadWatch:
         """The span's latest tick (s)."""
         self._n = self._n_first = 0
         self._sum = self._sum_first = 0.0  # F_z summed over the span, and over its first half
+        self._eligible = False  # the span began with the force's first tick over drop_force_n
 
     @property
     def enabled(self) -> bool:
@@ -119,6 +122,7 @@ class PayloadWatch:
             return None
         if not t - self.last <= 1.5 * dt:  # the previous tick broke the span (or none began)
             self._start(t)
+            self._eligible = True
         self.last = t
         self._n += 1
         self._sum += fz
@@ -130,6 +134,10 @@ class PayloadWatch:
         first = self._sum_first / self._n_first
         second = (self._sum - self._sum_first) / (self._n - self._n_first)
         if second > STEADY * first or first > STEADY * second:  # growing: pressed on something
+            self._start(t)
+            self._eligible = False
+            return None
+        if not self._eligible:  # steady now, after a rise: a contact come to rest
             self._start(t)
             return None
         self.since = math.nan
