@@ -163,3 +163,10 @@ def test_the_offline_scores_cross_one_where_the_online_watch_aborts(contact_t, d
     assert (online >= 0) == (contact_t is None or contact_t * tau >= 12.0 * tau or
                              0.002 < dz <= FIXTURE_RANGE_M)  # fmt: skip
     assert np.all(s[t > (contact_t or 99.0) * tau] == -np.inf)  # nothing judged after the contact
+
+
+def test_a_flag_near_the_demonstrated_contact_height_names_a_raised_fixture_too():
+    w = _watch()
+    assert "5.0 mm above the demonstrated contact's height" in w.near_fixture(w.expected_z + 0.005)
+    assert w.near_fixture(w.expected_z + 0.0151) == ""  # beyond the fixture's range
+    assert w.near_fixture(w.expected_z - 0.001) == ""  # below: not a raised fixture

@@ -84,7 +84,8 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition("part_dropped", frozenset({_D}), _A,
                "before any contact, the tared force points up by drop_force_n or more and stays "
                "steady for drop_hold_s: the tool grew lighter, the part left the gripper (or the "
-               "sensor drifted); no contact search starts",
+               "sensor drifted, or near the demonstrated contact's height a raised fixture "
+               "under a setpoint at rest); no contact search starts",
                retract=True),
     Transition("fixture_displaced", frozenset({_D}), _A,
                "the first contact (|F| over the contact force) is more than "

@@ -154,6 +154,16 @@ class ContactWatch:
                 "gripper or the fixture lower than demonstrated, unless the part went in without "
                 "touching")  # fmt: skip
 
+    def near_fixture(self, z: float) -> str:
+        """What to add to a flag raised at height ``z`` (m) before any contact: within
+        :data:`FIXTURE_RANGE_M` above the demonstrated contact's height, a fixture set higher
+        than demonstrated may be what holds the tool up; elsewhere nothing."""
+        dz = z - self.expected_z
+        if not (self.enabled and 0.0 <= dz <= FIXTURE_RANGE_M):
+            return ""
+        return (f" (the tool is {1e3 * dz:.1f} mm above the demonstrated contact's height: a "
+                "fixture set that much higher, under a setpoint at rest, reads the same)")  # fmt: skip
+
     def depth_below_contact(self, z: float) -> float | None:
         """How far the tool is below the first contact (m), once there was one."""
         if self.contact_z is None:

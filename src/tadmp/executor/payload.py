@@ -107,7 +107,7 @@ class PayloadWatch:
 
     def judge(self, t: float, dt: float, force: FloatArray) -> str | None:
         """A tick at ``t`` (s), ``dt`` (s) after the previous one, with the tared force ``force``
-        (3,) (N, world frame), nothing touched yet: the message of ``part_dropped``, or None.
+        (3,) (N, world frame), nothing touched yet: the cause of ``part_dropped``, or None.
 
         A tick under ``drop_force_n`` leaves the state as it is (the compiled tick does not hand
         it back); the next judged tick sees the gap on the clock."""
@@ -144,4 +144,4 @@ class PayloadWatch:
         return (f"the tool grew {second:.1f} N lighter in free space, steady for "
                 f"{self.hold_s:.1f} s with nothing touched (drop_force_n {self.force_n:.1f} N): "
                 f"the part has left the gripper (about {1e3 * second / 9.81:.0f} g), or the "
-                "sensor drifted: retracting")  # fmt: skip
+                "sensor drifted")  # fmt: skip

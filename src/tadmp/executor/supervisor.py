@@ -177,7 +177,8 @@ class Supervisor:
             note = self._payload.judge(t, dt, f)
             if note is not None:
                 self._detected(t)
-                self.go(t, "part_dropped", note)
+                near = self._contact.near_fixture(float(p[2]))
+                self.go(t, "part_dropped", f"{note}{near}: retracting")
         if self.status.mode == REPLAY and self._contact.due(self._motion.dmp.time,
                                                            percept.force_norm):  # fmt: skip
             verdict = self._contact.judge(float(p[2]), percept.force_norm, self._motion.phase_s)
