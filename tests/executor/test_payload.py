@@ -95,7 +95,8 @@ def test_the_offline_scores_reach_one_where_the_online_watch_aborts():
     w = PayloadWatch(1.0, 0.5)
     online = _feed(PayloadWatch(1.0, 0.5), f)
     s = w.scores(t, f, 2000)
-    assert np.flatnonzero(s >= 1.0)[0] == int(round(online / DT))
+    assert np.flatnonzero(s > 1.0)[0] == int(round(online / DT))  # flagged: over 1
+    assert s.max() < 1.0 + 1e-12
     assert np.isneginf(s[:300]).all() and s[300] == 0.0
     assert 0.0 < s[600] < 1.0 and w.since != w.since  # the watch's own state is untouched
     assert np.isneginf(w.scores(t, f, 300)).all()  # from the first contact on: not judged

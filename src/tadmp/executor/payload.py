@@ -35,6 +35,9 @@ __all__ = ["STEADY", "UPWARD", "PayloadWatch"]
 
 FloatArray = NDArray[np.float64]
 
+ABORTS = float(np.nextafter(1.0, 2.0))
+"""The offline score of a sample where the online watch aborts: the least over 1."""
+
 UPWARD = 0.8
 """A lighter tool's force points up: ``F_z`` at least this fraction of ``|F|``."""
 
@@ -80,8 +83,9 @@ class PayloadWatch:
 
     def scores(self, time: FloatArray, force: FloatArray, until: int) -> FloatArray:
         """The rule over a whole logged run, as a score per sample (n,): the span's length over
-        ``drop_hold_s`` on each judged sample (1 where the online watch aborts), ``-inf``
-        elsewhere and from sample ``until`` on (the first contact), for the evaluation's ROC.
+        ``drop_hold_s`` on each judged sample, just over 1 where the online watch aborts (the
+        evaluation flags a score over 1), ``-inf`` elsewhere and from sample ``until`` on (the
+        first contact), for the evaluation's ROC.
 
         ``time`` (n,) is the execution's time (s), ``force`` (n, 3) the tared force (N). A
         fresh watch judges the samples; the state of this one is untouched."""
@@ -95,7 +99,7 @@ class PayloadWatch:
         for i in judged.tolist():
             dt = float(t[i] - t[i - 1]) if i > 0 else 0.0
             if replay.judge(float(t[i]), dt, f[i]) is not None:
-                out[i] = 1.0
+                out[i] = ABORTS
             elif math.isfinite(replay.since):
                 out[i] = (float(t[i]) - replay.since) / self.hold_s
         return out
