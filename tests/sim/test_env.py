@@ -210,16 +210,18 @@ def test_a_dropped_part_leaves_the_sensor_lighter_by_its_weight_and_touches_noth
 def test_a_grasp_by_friction_slides_under_a_push_past_the_grip_and_stays():
     """The scripted insertion with a 3 mm offset lands on the rim: a rigid grasp presses on, a
     4 N grip slides the part up in the fingers at a force of about grip plus weight, and it
-    stays where it slid; a push under the grip moves nothing."""
+    stays where it slid; a push under the grip only creeps (MuJoCo's dry friction is a soft
+    constraint)."""
     scene = SceneParams(grasp_offset=(0.003, 0.0), grip_n=4.0)
     env = PegInHoleEnv(scene, SensorParams(noise_n=0.0), seed=0)
     rows = scripted_insertion(env, t_max=6.0)
     weight = scene.peg_mass * 9.81
     assert env.slipped() > 0.015  # the tool went on down over the part
-    late = rows[rows[:, 0] > 5.0]
-    assert late[:, 6].mean() == pytest.approx(scene.grip_n + weight, rel=0.1)
+    # on the rim from 2 s; sliding at the setpoint's 10 mm/s until the palm, 25 mm on
+    sliding = rows[(rows[:, 0] > 2.5) & (rows[:, 0] < 4.0)]
+    assert sliding[:, 6].mean() == pytest.approx(scene.grip_n + weight, rel=0.1)
     assert rows[-1, 3] < GOAL[2] + 0.025  # the tool is far below where the tip rests
     strong = PegInHoleEnv(scene.with_(grip_n=100.0), SensorParams(noise_n=0.0), seed=0)
-    scripted_insertion(strong, t_max=3.0)
-    assert abs(strong.slipped()) < 5e-4
+    scripted_insertion(strong, t_max=3.0)  # pressed up to 20 N, a fifth of the grip, for 1 s
+    assert 0.0 <= strong.slipped() < 0.005
     assert PegInHoleEnv(SceneParams(), SensorParams(noise_n=0.0), seed=0).slipped() == 0.0

@@ -89,7 +89,9 @@ class SceneParams:
     grip_n : float or None
         The fingers hold the part along its axis against a push of up to this (N) beyond its
         weight: a harder push slides it up into the gripper (dry friction), by at most
-        ``slip_range``; it stays where it slid. ``None``: a rigid grasp.
+        ``slip_range``; it stays where it slid. MuJoCo's dry friction is a soft constraint: under
+        a push below the grip the part creeps (3.6 mm in 1 s of a 20 N press on a 100 N grip).
+        ``None``: a rigid grasp.
     slip_range : float
         How far the part can slide up in the fingers (m), until it meets the palm.
     """
