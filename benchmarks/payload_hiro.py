@@ -33,7 +33,7 @@ WINDOW_S = 0.5
 def judge(name: str, t: np.ndarray, force: np.ndarray) -> dict[str, object]:
     """The watch's rule over one trial's free-space samples, and its force's departures."""
     watch = PayloadWatch(EXECUTOR.drop_force_n, EXECUTOR.drop_hold_s)
-    flags = int(np.count_nonzero(watch.scores(t, force, force.shape[0]) >= 1.0))
+    flags = int(np.count_nonzero(watch.scores(t, force, force.shape[0]) > 1.0))  # aborts
     dt = float(np.median(np.diff(t)))
     k = max(1, int(round(WINDOW_S / dt)))
     kernel = np.ones(k) / k

@@ -237,8 +237,7 @@ class WithContactWatch:
             gap = ProgressWatch.gaps(np.asarray(run.position), np.asarray(run.command))
             out.append((self.threshold * self.progress.scores(run.t, run.stage, gap), 1))
         if self.payload is not None:
-            touched = np.flatnonzero(fmag >= self.watch.force_n)
-            until = int(touched[0]) if touched.size else fmag.shape[0]
+            until = self.watch.first_contact(fmag)
             out.append((self.threshold * self.payload.scores(run.t, run.force, until), 1))
         if self.slip is not None:
             out.append((self.threshold * self.slip.scores(np.asarray(run.position)[:, 2],

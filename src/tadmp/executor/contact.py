@@ -179,6 +179,12 @@ class ContactWatch:
             return False
         return below > self.jam_depth_m and z - self.goal_z > self.jam_depth_m
 
+    def first_contact(self, force_norm: FloatArray) -> int:
+        """The first sample of a logged run whose ``|F|`` (n,) (N) reaches the contact force;
+        ``n`` when none does."""
+        hit = np.flatnonzero(np.asarray(force_norm, dtype=np.float64) >= self.force_n)
+        return int(hit[0]) if hit.size else int(np.shape(force_norm)[0])
+
     def scores(self, time: FloatArray, z: FloatArray, force_norm: FloatArray) -> FloatArray:
         """The watch's rule over a whole logged run, as a score per sample (n,): over 1 where
         the online watch aborts, ``-inf`` where it judges nothing (for the evaluation's ROC).
@@ -194,8 +200,7 @@ class ContactWatch:
         out = np.full(t.shape[0], -np.inf)
         if not (self.enabled and (self.tolerance_m is not None or self.wait_s is not None)):
             return out
-        hit = np.flatnonzero(np.asarray(force_norm, dtype=np.float64) >= self.force_n)
-        c = int(hit[0]) if hit.size else t.shape[0]
+        c = self.first_contact(force_norm)
         if self.wait_s is not None:
             out[:c] = (t[:c] - self.tau * self.phase_s) / (self.tau * self.wait_s)
         if c < t.shape[0] and self.tolerance_m is not None:
