@@ -258,6 +258,13 @@ class ExecutorConfig(_Kwargs):
         "(no_contact; none: not judged, and an execution that never touched says so when done: "
         "a part that enters the hole without touching reads the same)", unit="s",
         positive=True)  # fmt: skip
+    probe_depth_m: float | None = setting(
+        0.015, "an execution at its goal with nothing touched goes on down the way it went in, "
+        "at probe_speed, until it touches (the part is seated: done) or has gone this far "
+        "(no_contact); none: no probe, and the end says that nothing was touched", unit="m",
+        positive=True)  # fmt: skip
+    probe_speed: float = setting(0.005, "how fast the probe of probe_depth_m goes down",
+                                 unit="m/s", positive=True)  # fmt: skip
     contact_force_n: float | None = setting(
         None, "|F| that counts as the first contact (none: half the demonstrated contact "
         "stage's mean force)", unit="N", positive=True)  # fmt: skip

@@ -159,20 +159,63 @@ def test_a_part_lost_after_the_first_contact_is_not_judged_a_drop(model, demo):
     assert ex.contact.contact_z is not None and ex.status.abort_reason != "part_dropped"
 
 
-def test_an_execution_that_never_touched_says_so_when_done(model, demo):
-    """The missing-contact rule off (the default): an empty gripper ends done, saying it; the
-    progress watch (on) sees the tool follow the setpoint, as it does when a part enters the
-    hole without touching, and says nothing either."""
+def test_an_execution_that_never_touched_probes_below_its_goal_alike(model, demo):
+    """An empty gripper reaches the goal with nothing touched (the progress watch sees the tool
+    follow the setpoint, as it does when a part enters the hole without touching, and says
+    nothing): the probe goes probe_depth_m further down, touches nothing, and aborts
+    no_contact. The compiled tick runs the whole replay; the probe runs after the phase."""
+    from tadmp.config import EXECUTOR
+
     results = _run_two(model, lambda: FakeRobot(demo.position[0], peg=False), max_time=60.0)
     codes = _assert_same(results)
     # the sensed stage lags the phase here, but the tool follows the setpoint: the compiled tick
     # hands nothing back for the progress watch, and runs the whole replay
     assert codes[HandBack.FAILURE] == 0 and codes["tick"] > 0.9 * demo.n_samples
-    st, log = results[0][0].status, results[0][0].log
+    ex = results[0][0]
+    st, log = ex.status, ex.log
+    assert st.abort_reason == "no_contact" and "nor by a probe 15 mm" in st.message
+    assert [e.kind for e in log.events if e.kind != "stage_back"] == ["probe", "aborted"]
+    probe_t = next(e.t for e in log.events if e.kind == "probe")
+    end_t = next(e.t for e in log.events if e.kind == "aborted")
+    # the setpoint went the whole depth at the probe's speed, along z only, then aborted
+    assert end_t - probe_t == pytest.approx(EXECUTOR.probe_depth_m / EXECUTOR.probe_speed, abs=0.05)
+    t, cmd = log["t"].ravel(), log["command_position"]
+    at = np.searchsorted(t, [probe_t, end_t])
+    drop = cmd[at[0], :] - cmd[at[1], :]
+    assert drop[2] == pytest.approx(EXECUTOR.probe_depth_m, abs=1e-4)
+    np.testing.assert_allclose(drop[:2], 0.0, atol=1e-9)
+    assert not st.recovery_attempts  # no contact search in empty space
+    # the probe off: the end says that nothing was touched, done
+    off = _run_two(model, lambda: FakeRobot(demo.position[0], peg=False), max_time=60.0,
+                   probe_depth_m=None)  # fmt: skip
+    _assert_same(off)
+    st, log = off[0][0].status, off[0][0].log
     assert st.mode == "done" and "no contact was felt at any time" in st.message
     assert [e.kind for e in log.events if e.kind != "stage_back"] == ["untouched", "done"]
     ex, _ = _run_two(model, lambda: FakeRobot(demo.position[0]), max_time=60.0)[0]
-    assert "untouched" not in [e.kind for e in ex.log.events]  # a run that touched: nothing
+    assert {"untouched", "probe"}.isdisjoint(e.kind for e in ex.log.events)  # a run that touched
+
+
+def test_a_part_that_went_in_untouched_is_seated_by_the_probe_alike(model, demo):
+    """A fixture 4 mm lower than demonstrated, the part over the hole: nothing touches on the
+    way, and the part stops 4 mm above the hole's bottom. The probe goes down until it touches
+    the bottom, releases the press, and ends done, saying how far below the goal."""
+    results = _run_two(model, lambda: FakeRobot(demo.position[0], fixture_dz=-0.004),
+                       max_time=60.0)  # fmt: skip
+    _assert_same(results)
+    ex = results[0][0]
+    st, log = ex.status, ex.log
+    assert st.mode == "done" and not st.recovery_attempts
+    assert [e.kind for e in log.events if e.kind != "stage_back"] == ["probe", "done"]
+    below = float(st.message.split("probe touched ")[1].split(" mm")[0])
+    assert 4.0 <= below <= 5.5, st.message  # the bottom, and the spring's lag to the contact force
+    z = log["position"][:, 2]
+    from synthetic import GOAL
+
+    assert z[-1] == pytest.approx(GOAL[2] - 0.004, abs=3e-4)  # at rest on the bottom
+    # the last setpoint is where the tool touched: the press released
+    assert log["command_position"][-1, 2] == pytest.approx(ex.contact.contact_z, abs=1e-12)
+    assert log["command_position"][:, 2].min() < ex.contact.contact_z - 0.5e-3  # it pressed
 
 
 def test_a_stage_that_outlasts_the_demonstrated_one_fails_alike(model, demo):

@@ -124,10 +124,8 @@ def test_report_and_metrics_hold_every_section(quick):
         assert set(f["confusion"][name]) <= set(EXPECTED[name])
     for name in ("fixture_high", "blocked"):  # flagged and aborted
         assert f["classes"][name]["flagged"] == f["classes"][name]["runs"]
-    # nothing touched: the missing-contact rule is off by default, the end says so
-    from tadmp.eval.failures import UNTOUCHED
-
-    assert f["confusion"]["no_peg"] == {UNTOUCHED: f["classes"]["no_peg"]["runs"]}
+    # nothing touched on the way, nor by the probe below the goal: no_contact, and no search
+    assert f["confusion"]["no_peg"] == {"no_contact": f["classes"]["no_peg"]["runs"]}
     assert all("done, short" not in row for row in f["confusion"].values())  # never a silent end
     # without the watch the same quiet runs end done, short of the depth
     assert f["classes"]["no_peg"]["without_watch"]["done_short"] >= 1

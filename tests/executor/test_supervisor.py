@@ -375,8 +375,8 @@ def test_the_end_says_how_long_the_insertion_took_and_how_far_from_the_goal_it_e
     sup.check_end(17.3, goal + np.array([0.0, 0.0, 4e-4]), np.zeros(3))
     assert sup.mode == "done"
     assert sup.status.message == "insertion complete 12.3 s after the start (0.4 mm from the goal)"
-    # nothing touched, ever: the end says so, and an event of its own
-    ex, sup = _started(model)
+    # nothing touched, ever, and no probe: the end says so, and an event of its own
+    ex, sup = _started(model, probe_depth_m=None)
     assert ex.contact.watching
     sup.check_end(12.3, ex.motion.feature_goal.copy(), np.zeros(3))
     note = [e for e in ex.log.events if e.kind == "untouched"]
@@ -573,7 +573,7 @@ def test_a_supervisor_built_on_its_own_says_a_stage_back_by_default(model):
 
     ex = Executor(model, fast=False, strategy="rotational")
     sup = Supervisor(model, ex.motion, ex.orientation, ex.recovery, ex.writer, ex.contact,
-                     ex.progress, ex.payload, ex.slip, recover=True, force_limit_n=60.0, max_recoveries=1, retract_m=0.02,
+                     ex.progress, ex.payload, ex.slip, ex.probe, recover=True, force_limit_n=60.0, max_recoveries=1, retract_m=0.02,
                      grace_s=0.5)  # fmt: skip
     assert sup.status.recovery_strategy == "rotational"  # the strategy that would run
     p = ex.motion.cmd.copy()

@@ -79,11 +79,30 @@ def test_a_part_dropped_in_the_approach_is_named_and_no_search_starts(teleop_mod
     assert not s["recovery"]["attempted"]
     assert 5.0 + EXECUTOR.drop_hold_s <= s["detection_time_s"] <= 5.0 + 0.6
     assert s["max_force_n"] < 0.5 * float(teleop_model.detector.max_force_n_)
-    # without the watch the part is simply gone: nothing touched, the execution ends done
+    # without the watch the part is simply gone: nothing touches, and the probe below the goal
+    # finds nothing either
     off = run_case(teleop_model, SimCase(drop_s=5.0, seed=21,
                                          executor_settings=(("drop_force_n", None),)))  # fmt: skip
-    assert off.summary["status"] == "done" and not off.summary["success"]
-    assert "untouched" in [e["kind"] for e in off.summary["events"]]
+    assert off.summary["abort_reason"] == "no_contact" and not off.summary["success"]
+    assert "probe" in [e["kind"] for e in off.summary["events"]]
+    assert not off.summary["recovery"]["attempted"]
+
+
+def test_a_lowered_fixture_is_seated_by_the_probe_and_an_empty_gripper_is_named(teleop_model):
+    """Nothing touches on the way to the goal in either. Under the lowered fixture's part the
+    probe finds the hole's floor, 2 mm (the scene's floor below the insertion depth) plus the
+    fixture's 5 mm further down: done, and a success of the simulator's ground truth; under an
+    empty gripper it finds nothing: no_contact, and no search."""
+    from tadmp.sim.case import run_case
+
+    low = run_case(teleop_model, SimCase.in_mm(fixture_dz_mm=-5.0, seed=21)).summary
+    assert low["status"] == "done" and low["success"], low["message"]
+    kinds = [e["kind"] for e in low["events"]]
+    assert "probe" in kinds and not low["recovery"]["attempted"]
+    below = float(low["message"].split("probe touched ")[1].split(" mm")[0])
+    assert 7.0 <= below <= 8.0, low["message"]
+    empty = run_case(teleop_model, SimCase(peg=False, seed=21)).summary
+    assert empty["abort_reason"] == "no_contact" and not empty["recovery"]["attempted"]
 
 
 def test_a_part_that_slips_on_the_rim_is_named_before_it_ends_short(teleop_model):

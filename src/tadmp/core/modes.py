@@ -94,10 +94,11 @@ TRANSITIONS: tuple[Transition, ...] = (
                "displaced or an obstacle is in the way; no contact search starts",
                retract=True),
     Transition("no_contact", frozenset({_D}), _A,
-               "the detector or the progress watch flags a failure before any contact, or "
-               "(contact_wait_s set) no "
-               "contact that long after the phase passed the demonstrated contact: the part is "
-               "missing or the fixture is lower than demonstrated; no contact search starts",
+               "the detector or the progress watch flags a failure before any contact, "
+               "(contact_wait_s set) no contact that long after the phase passed the "
+               "demonstrated contact, or nothing touched at the goal nor by the probe "
+               "probe_depth_m further down: the part is missing or the fixture is lower than "
+               "demonstrated; no contact search starts",
                retract=True),
     Transition("part_slipped", frozenset({_D}), _A,
                "in the replay, the tool goes more than slip_depth_m down while it presses "

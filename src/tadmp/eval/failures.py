@@ -44,6 +44,7 @@ __all__ = [
     "EXPECTED",
     "GO_IN",
     "NO_SEARCH",
+    "PROBED",
     "UNTOUCHED",
     "WAIT_S",
     "failure_section",
@@ -52,13 +53,17 @@ __all__ = [
 ]
 
 UNTOUCHED = "done, untouched"
-"""The outcome of an execution that ended ``done`` with the event ``untouched``."""
+"""The outcome of an execution that ended ``done`` with the event ``untouched`` (the probe off)."""
+
+PROBED = "done, probed"
+"""The outcome of an execution that reached its goal with nothing touched, and that the probe
+below it (:mod:`tadmp.executor.probe`) seated: ended ``done``, the part at its depth."""
 
 EXPECTED: dict[str, tuple[str, ...]] = {
-    "no_peg": ("no_contact", UNTOUCHED),
+    "no_peg": ("no_contact",),
     "dropped": ("part_dropped",),
     "slip": ("part_slipped", "done"),
-    "fixture_low": ("no_contact", "fixture_displaced", UNTOUCHED),
+    "fixture_low": (PROBED, "no_contact", "fixture_displaced"),
     "fixture_high": ("fixture_displaced",),
     "blocked": ("blocked",),
     "tilt": ("done",),
@@ -66,10 +71,9 @@ EXPECTED: dict[str, tuple[str, ...]] = {
 }
 """The outcomes (:func:`outcome`) that name each failure rightly: an abort reason, ``done`` (a
 tilt or a part on the rim that the default search recovers, a tilt that goes in, a slipping part
-that the search puts in before it slid far), or ``done,
-untouched`` (the execution ended saying that it never touched anything: the part missing, or
-the fixture lower; by force and position a part that enters the hole without touching its rim
-reads the same, so nothing aborts it by default)."""
+that the search puts in before it slid far), or :data:`PROBED` (a fixture lower than
+demonstrated: nothing touched on the way, and the probe below the goal found the hole's floor
+there and ended done, saying how far down it touched)."""
 
 GO_IN = frozenset({"tilt", "slip"})
 """The failures a part may survive: a run of them that went in without recovery is no failure."""
@@ -120,13 +124,17 @@ def _failure(spec: TrialSpec) -> str:
 
 
 def outcome(summary: dict[str, Any]) -> str:
-    """The confusion matrix's column of a run: its abort reason, :data:`UNTOUCHED`, ``done``, or
-    ``done, short`` (ended done with the part short of its depth, saying nothing)."""
+    """The confusion matrix's column of a run: its abort reason, :data:`UNTOUCHED`,
+    :data:`PROBED`, ``done``, or ``done, short`` (ended done with the part short of its depth,
+    saying nothing, or after a probe that touched something else than the part's seat)."""
     if summary["abort_reason"]:
         return str(summary["abort_reason"])
-    if any(e["kind"] == "untouched" for e in summary["events"]):
+    kinds = {e["kind"] for e in summary["events"]}
+    if "untouched" in kinds:
         return UNTOUCHED
-    return "done" if summary["success"] else "done, short"
+    if not summary["success"]:
+        return "done, short"
+    return PROBED if "probe" in kinds else "done"
 
 
 def failure_section(

@@ -15,8 +15,10 @@ While the replay has not touched yet, the watch compares each tick with that:
 - the phase passes ``t_c + contact_wait_s`` without a contact: the part is missing or the fixture
   is lower than demonstrated (``no_contact``). Off by default: a part that enters the hole
   without touching its rim reads the same, and an empty gripper cannot be told from it by force
-  and position; an execution that ends with nothing touched says so instead (:meth:`untouched`,
-  the event ``untouched`` before ``done``).
+  and position. An execution at its goal with nothing touched probes below it instead
+  (:mod:`tadmp.executor.probe`): a touch there ends ``done``, none ``no_contact``
+  (:meth:`unseated`); with the probe off it ends ``done`` saying so (:meth:`untouched`, the
+  event ``untouched`` before ``done``).
 
 After the first contact the watch knows where the fixture's surface is, so a failure flagged with
 the tool more than ``jam_depth_m`` below it is a jam inside the hole (``blocked``): no lateral
@@ -153,6 +155,16 @@ class ContactWatch:
                 f"in; |F| stayed under {self.force_n:.1f} N): the part may be missing from the "
                 "gripper or the fixture lower than demonstrated, unless the part went in without "
                 "touching")  # fmt: skip
+
+    def unseated(self, probe_m: float) -> tuple[str, str]:
+        """``no_contact`` with its message: nothing touched at any time, nor by the probe
+        ``probe_m`` (m) past the goal (:mod:`tadmp.executor.probe`); the watch ends."""
+        self.watching = False
+        return ("no_contact", f"no contact was felt at any time, nor by a probe "
+                f"{1e3 * probe_m:.0f} mm down past the goal (the demonstration touched "
+                f"{self.phase_s:.1f} s in; |F| stayed under {self.force_n:.1f} N): the part is "
+                "missing from the gripper, or the fixture is more than that lower than "
+                "demonstrated: retracting")  # fmt: skip
 
     def near_fixture(self, z: float) -> str:
         """What to add to a flag raised at height ``z`` (m) before any contact: within

@@ -37,6 +37,7 @@ from tadmp.executor.motion import Motion
 from tadmp.executor.orientation import STILL, OrientationCommander
 from tadmp.executor.payload import PayloadWatch
 from tadmp.executor.perception import Percept, Perception
+from tadmp.executor.probe import SeatProbe
 from tadmp.executor.progress import ProgressWatch
 from tadmp.executor.recovery import Recovery
 from tadmp.executor.slip import SlipWatch
@@ -173,11 +174,13 @@ class Executor:
         self.progress = ProgressWatch(model, self.tau, slack_s=cfg.progress_slack_s,
                                       gap_m=cfg.progress_gap_m)  # fmt: skip
         self.payload = PayloadWatch(cfg.drop_force_n, cfg.drop_hold_s)
+        self.probe = SeatProbe(cfg.probe_depth_m, cfg.probe_speed, self.dt_nominal,
+                               self.motion.inward)  # fmt: skip
         self.slip = SlipWatch(self.contact.force_n if self.contact.enabled else None,
                               cfg.slip_depth_m)  # fmt: skip
         self.supervisor = Supervisor(
             model, self.motion, self.orientation, self.recovery, self.writer, self.contact,
-            self.progress, self.payload, self.slip,
+            self.progress, self.payload, self.slip, self.probe,
             recover=bool(cfg.recovery), force_limit_n=self.force_limit_n,
             max_recoveries=int(cfg.max_recoveries), retract_m=float(cfg.retract_m),
             grace_s=float(cfg.grace_s), stage_events=sequencer.back > 1,
@@ -427,6 +430,7 @@ class Executor:
         self.contact.reset()
         self.payload.reset()
         self.slip.reset()
+        self.probe.reset()
         self.progress.reset()
         self._t_prev = self._t_good = t
         self.supervisor.begin(t, self.goal, self.workspace)

@@ -69,8 +69,9 @@ class Motion:
         self.settle_s = settle_s
         self.workspace = workspace
         self._demo_start = model.dmp.start_
-        # the way the demonstration went along z: a tool past the goal that way is in (-1, 0, 1)
-        self._inward = float(np.sign(model.dmp.goal_[2] - model.dmp.start_[2]))
+        self.inward = float(np.sign(model.dmp.goal_[2] - model.dmp.start_[2]))
+        """The way the demonstration went along z (-1, 0 or 1): a tool past the goal that way
+        is in."""
         # Frames: world = DMP frame + frame. With a ramp the DMP keeps the demonstrated goal and
         # the frame moves by the goal shift; without, the DMP's goal moves at once.
         self.goal_ramp_s = goal_ramp_s
@@ -160,7 +161,7 @@ class Motion:
         miss = p - self.feature_goal
         err = float(np.linalg.norm(miss))
         speed = math.sqrt(float(v @ v))
-        short = -miss[2] * self._inward if self._inward else abs(miss[2])
+        short = -miss[2] * self.inward if self.inward else abs(miss[2])
         if (
             short < self.goal_tolerance_m
             and math.hypot(miss[0], miss[1]) < self.lateral_tolerance_m

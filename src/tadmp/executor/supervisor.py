@@ -26,6 +26,7 @@ from tadmp.executor.motion import Motion
 from tadmp.executor.orientation import OrientationCommander
 from tadmp.executor.payload import PayloadWatch
 from tadmp.executor.perception import Percept
+from tadmp.executor.probe import SeatProbe
 from tadmp.executor.progress import ProgressWatch
 from tadmp.executor.recovery import Recovery
 from tadmp.executor.slip import SlipWatch
@@ -60,6 +61,9 @@ class Supervisor:
         Whether the part has left the gripper; asked while the contact watch waits.
     slip : SlipWatch
         Whether the part has slid in the gripper; told every tick whether the replay runs.
+    probe : SeatProbe
+        The guarded move down from a goal reached with nothing touched; started by the done
+        test while the contact watch still waits.
     recover : bool
         Run a recovery strategy on a failure (else the failure is an event and the DMP goes on).
     force_limit_n, max_recoveries, retract_m, grace_s
@@ -80,6 +84,7 @@ class Supervisor:
         progress: ProgressWatch,
         payload: PayloadWatch,
         slip: SlipWatch,
+        probe: SeatProbe,
         *,
         recover: bool,
         force_limit_n: float,
@@ -97,6 +102,7 @@ class Supervisor:
         self._progress = progress
         self._payload = payload
         self._slip = slip
+        self._probe = probe
         self._names = model.stage_names
         self._stage_starts = model.stage_starts
         self._recover = recover
@@ -191,8 +197,8 @@ class Supervisor:
         if note is not None:
             self._detected(t)
             self.go(t, "part_slipped", note)
-        if self.status.mode == REPLAY and t >= self.grace_until:
-            # while the phase runs (once it has run out, the done test judges the end)
+        if self.status.mode == REPLAY and t >= self.grace_until and not self._probe.active:
+            # the replay's failures (the probe's contact is its own: the done test judges it)
             gap, stalled = None, False  # the tool's distance from the setpoint, once due on time
             if not self._motion.dmp.finished and self._progress.due(percept.stage, dmp_time):
                 gap = float(np.linalg.norm(self._motion.cmd - p))
@@ -203,6 +209,8 @@ class Supervisor:
         if mode == REPLAY:
             target = self._motion.target(dt)
             if self._motion.dmp.finished:
+                if self._probe.active:
+                    target = self._probe.target(self._motion.cmd, p, not self._contact.watching)
                 self.check_end(t, p, v)
             return target
         if mode == RECOVERY:
@@ -210,7 +218,11 @@ class Supervisor:
         return self._motion.cmd
 
     def check_end(self, t: float, p: FloatArray, v: FloatArray) -> None:
-        """Once the phase has run out: ``done`` at the goal and at rest, or ``goal_not_reached``."""
+        """Once the phase has run out: ``done`` at the goal and at rest, or ``goal_not_reached``;
+        at the goal with nothing touched, the probe first (:mod:`tadmp.executor.probe`)."""
+        if self._probe.active:
+            self._probe_end(t, p, v)
+            return
         end = self._motion.end_test(p, v)
         if end is None:
             return
@@ -218,7 +230,15 @@ class Supervisor:
         if reason == "done":
             done = (f"insertion complete {t - self.t0:.1f} s after the start ({1e3 * err:.1f} mm "
                     "from the goal)")  # fmt: skip
-            if self._contact.watching:  # nothing touched, ever: say it
+            probe = self._probe
+            if self._contact.watching and probe.enabled:  # nothing touched: feel for the seat
+                probe.begin(float(self._motion.cmd[2]))
+                self.event(t, "probe", f"at the goal {t - self.t0:.1f} s after the start with "
+                           f"nothing touched (|F| under {self._contact.force_n:.1f} N): probing "
+                           f"down for the part's seat, up to {1e3 * (probe.depth_m or 0.0):.0f} "
+                           "mm")  # fmt: skip
+                return
+            if self._contact.watching:  # nothing touched, ever, and no probe: say it
                 note = self._contact.untouched()
                 self._writer.event(t, "untouched", note)
                 done += "; but " + note
@@ -226,6 +246,29 @@ class Supervisor:
         else:
             self.go(t, "goal_not_reached", f"the goal was not reached: {1e3 * err:.1f} mm away "
                     f"{self._motion.settle_s:.0f} s after the motion ended: retracting")  # fmt: skip
+
+    def _probe_end(self, t: float, p: FloatArray, v: FloatArray) -> None:
+        """The probe's tick: ``no_contact`` once it has gone its depth with nothing touched;
+        ``done`` once it touched, the setpoint is back where it touched, and the tool is at
+        rest."""
+        probe, contact = self._probe, self._contact
+        if contact.watching:
+            if probe.exhausted(float(self._motion.cmd[2])):
+                probe.reset()
+                self._detected(t)
+                self.go(t, *contact.unseated(probe.depth_m or 0.0))
+            return
+        if not probe.released(float(self._motion.cmd[2])):
+            return
+        if math.sqrt(float(v @ v)) >= self._motion.done_speed:
+            return
+        probe.reset()
+        seat = contact.contact_z if contact.contact_z is not None else float(p[2])
+        below = self._motion.inward * (seat - float(self._motion.feature_goal[2]))
+        self.go(t, "done", f"insertion complete {t - self.t0:.1f} s after the start; nothing was "
+                f"felt until the probe touched {1e3 * below:.1f} mm below the goal (|F| "
+                f"{contact.force_n:.1f} N): the part is seated there, on the hole's floor or on a "
+                "fixture that much lower than demonstrated")  # fmt: skip
 
     def _on_failure(
         self,

@@ -1,0 +1,98 @@
+"""The seat probe: an execution at its goal with nothing touched feels for the part's seat.
+
+A tool at its goal that never felt the contact force is one of three things, and by force and
+position along the way they read the same (:mod:`tadmp.executor.contact`): a part that went into
+the hole without touching its rim, an empty gripper, or a fixture lower than demonstrated. What
+tells them apart is below the goal: the hole's floor, or the lowered fixture, is there, and
+nothing is under an empty gripper. So, instead of ending ``done``, the setpoint goes on down the
+way the demonstration went in (along z), at ``speed``, a guarded move:
+
+- ``|F|`` reaches the contact force (the contact watch ends): the part is seated. The setpoint is
+  set where the tool was on that tick, which releases the press, and the execution ends
+  ``done`` once the tool is at rest, saying how far below the goal it touched;
+- the setpoint has gone ``depth_m`` past where it started with nothing touched: ``no_contact``
+  (retract), with no contact search.
+
+The probe moves z alone, and only once the phase is over, so the compiled tick (which hands the
+end of the phase back to Python) never runs it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["SeatProbe"]
+
+FloatArray = NDArray[np.float64]
+
+
+class SeatProbe:
+    """The guarded move down from the goal of an execution that touched nothing.
+
+    Parameters
+    ----------
+    depth_m : float or None
+        ``probe_depth_m``: how far past its start the setpoint may go (m); None: no probe.
+    speed : float
+        ``probe_speed`` (m/s).
+    dt_nominal : float
+        The model's sample period (s): the setpoint moves ``speed * dt_nominal`` per tick.
+    inward : float
+        The way the demonstration went along z from its start to its goal (-1, 0 or 1); 0 (no
+        travel along z): no probe.
+    """
+
+    def __init__(
+        self, depth_m: float | None, speed: float, dt_nominal: float, inward: float
+    ) -> None:
+        self.depth_m = depth_m
+        self.enabled = depth_m is not None and inward != 0.0
+        self._step = float(speed) * float(dt_nominal)
+        self._inward = float(np.sign(inward))
+        self.active = False
+        """The probe runs: started, and the execution has not ended."""
+        self.start_z = math.nan
+        """The setpoint's height where the probe started (m)."""
+        self.seat_z: float | None = None
+        """The tool's height on the tick that touched (m), once one did."""
+
+    def begin(self, cmd_z: float) -> None:
+        """Start from the setpoint's height ``cmd_z`` (m)."""
+        self.active = True
+        self.start_z = float(cmd_z)
+        self.seat_z = None
+
+    @property
+    def floor_z(self) -> float:
+        """The lowest setpoint height the probe commands (m)."""
+        return self.start_z + self._inward * (self.depth_m or 0.0)
+
+    def target(self, cmd: FloatArray, p: FloatArray, touched: bool) -> FloatArray:
+        """This tick's setpoint (P,): one step further in from the setpoint ``cmd`` (P,), never
+        past :attr:`floor_z`; once ``touched`` (the contact force was reached), the tool's
+        position ``p`` (P,) of the first touched tick along z."""
+        out = np.array(cmd, dtype=np.float64)
+        if touched:
+            if self.seat_z is None:
+                self.seat_z = float(p[2])
+            out[2] = self.seat_z
+            return out
+        z = float(cmd[2]) + self._inward * self._step
+        out[2] = max(z, self.floor_z) if self._inward < 0 else min(z, self.floor_z)
+        return out
+
+    def exhausted(self, cmd_z: float) -> bool:
+        """The setpoint at height ``cmd_z`` (m) has reached :attr:`floor_z`, nothing touched."""
+        return self.seat_z is None and self._inward * (self.floor_z - cmd_z) <= 1e-12
+
+    def released(self, cmd_z: float) -> bool:
+        """It touched, and the setpoint at height ``cmd_z`` (m) is back where the tool was."""
+        return self.seat_z is not None and abs(cmd_z - self.seat_z) <= 1e-9
+
+    def reset(self) -> None:
+        """A new execution, or the end of this one: the probe does not run."""
+        self.active = False
+        self.seat_z = None

@@ -1,0 +1,124 @@
+"""The seat probe's rules, each on its own: it starts only at a goal reached with nothing
+touched, goes down at probe_speed along z alone, stops at probe_depth_m (no_contact, retract),
+releases the press where it touched, and ends done only once released and at rest; the
+replay's failure rows do not act while it runs."""
+
+import numpy as np
+import pytest
+
+from tadmp import Executor, Observation
+from tadmp.config import EXECUTOR
+from tadmp.executor.perception import Percept
+from tadmp.executor.probe import SeatProbe
+
+
+def _at_goal(model, **kw):
+    """An executor whose phase has run out with the tool at rest at the goal, nothing touched."""
+    ex = Executor(model, fast=False, **kw)
+    ex.step(Observation(0.0, model.dmp.start_, np.zeros(3), np.zeros(3)))
+    dmp = ex.motion.dmp
+    dmp.set_online_state(time=ex.tau * dmp.duration_ + 0.1, x=dmp.goal, v=np.zeros(3))
+    ex.motion.cmd = ex.motion.feature_goal.copy()
+    return ex
+
+
+def _tick(ex, t, p, v=None, force=0.0):
+    """One observation at ``p`` with ``force`` N pushing the tool up."""
+    f = np.array([0.0, 0.0, force])
+    return ex.step(Observation(t, p, np.zeros(3) if v is None else v, f))
+
+
+def test_the_probe_goes_down_at_its_speed_and_stops_at_its_depth(model):
+    ex = _at_goal(model)
+    goal = ex.motion.feature_goal.copy()
+    _tick(ex, 0.001, goal)
+    assert [e.kind for e in ex.log.events] == ["probe"] and ex.mode == "replay"
+    dt = ex.dt_nominal
+    t, p = 0.001, goal
+    zs, xys = [], []
+    while ex.mode == "replay":
+        t += dt
+        cmd = _tick(ex, t, p)
+        p = cmd.position.copy()  # the tool follows the setpoint: nothing is there
+        zs.append(cmd.position[2])
+        xys.append(cmd.position[:2])
+        assert t < 10.0
+    steps = -np.diff(zs[: len(zs) // 2])
+    np.testing.assert_allclose(steps, EXECUTOR.probe_speed * dt, rtol=1e-9)
+    np.testing.assert_allclose(np.ptp(xys, axis=0), 0.0, atol=1e-12)  # along z alone
+    st = ex.status
+    assert st.abort_reason == "no_contact" and not st.recovery_attempts
+    assert ex.probe.start_z - min(zs) == pytest.approx(EXECUTOR.probe_depth_m, abs=1e-9)
+    assert ex.motion.retract_target is not None  # it retracts
+    assert "nor by a probe 15 mm down past the goal" in st.message
+
+
+def test_a_touch_releases_the_press_and_ends_done_once_at_rest(model):
+    ex = _at_goal(model)
+    goal = ex.motion.feature_goal.copy()
+    force_n = ex.contact.force_n
+    _tick(ex, 0.001, goal)
+    dt = ex.dt_nominal
+    floor = goal[2] - 0.003  # something 3 mm below the goal
+    t, p = 0.001, goal.copy()
+    cmd = None
+    while ex.contact.watching:
+        t += dt
+        press = max(0.0, 2000.0 * (floor - (cmd.position[2] if cmd else p[2])))
+        cmd = _tick(ex, t, p, force=press)
+        p = cmd.position.copy()
+        p[2] = max(p[2], floor)
+        assert t < 5.0
+    assert ex.contact.contact_z == pytest.approx(floor)
+    assert press >= force_n
+    lowest = cmd.position[2]
+    # moving: not done yet, though the setpoint goes back up to where the tool touched
+    for _ in range(200):
+        t += dt
+        cmd = _tick(ex, t, p, v=np.array([0.0, 0.0, 0.01]))
+    assert ex.mode == "replay" and cmd.position[2] == pytest.approx(floor, abs=1e-12)
+    assert lowest < floor - 0.5e-3
+    t += dt
+    _tick(ex, t, p)  # at rest
+    assert ex.mode == "done" and not ex.status.recovery_attempts
+    assert "the probe touched 3.0 mm below the goal" in ex.status.message
+
+
+def test_a_failure_flag_while_probing_starts_no_search(model):
+    ex = _at_goal(model)
+    goal = ex.motion.feature_goal.copy()
+    _tick(ex, 0.001, goal)
+    sup = ex.supervisor
+    flag = Percept(np.array([0.0, 0.0, 1.0]), 2, 50.0, 10.0, True, 0.5)
+    sup.act(0.002, 1e-3, goal, np.zeros(3), np.zeros(3), flag, None)
+    assert ex.mode == "replay" and not ex.status.recovery_attempts
+    assert not ex.status.failure_detected
+
+
+def test_a_run_that_touched_or_with_the_probe_off_does_not_probe(model):
+    ex = _at_goal(model)
+    ex.contact.touched(float(ex.motion.feature_goal[2]) + 0.01)
+    _tick(ex, 0.001, ex.motion.feature_goal.copy())
+    assert ex.mode == "done" and "probe" not in [e.kind for e in ex.log.events]
+    ex = _at_goal(model, probe_depth_m=None)
+    _tick(ex, 0.001, ex.motion.feature_goal.copy())
+    assert ex.mode == "done" and [e.kind for e in ex.log.events] == ["untouched", "done"]
+
+
+def test_a_probe_steps_the_way_the_demonstration_went_in_and_none_without_travel():
+    up = SeatProbe(0.01, 0.005, 1e-3, inward=1.0)
+    up.begin(0.2)
+    out = up.target(np.array([0.0, 0.0, 0.2]), np.zeros(3), touched=False)
+    assert out[2] == pytest.approx(0.2 + 5e-6)
+    assert up.floor_z == pytest.approx(0.21)
+    assert not up.exhausted(0.2099) and up.exhausted(0.21)
+    assert not SeatProbe(0.01, 0.005, 1e-3, inward=0.0).enabled
+    assert not SeatProbe(None, 0.005, 1e-3, inward=-1.0).enabled
+    down = SeatProbe(0.01, 0.005, 1e-3, inward=-1.0)
+    down.begin(0.2)
+    near = down.target(np.array([0.0, 0.0, 0.190002]), np.zeros(3), touched=False)
+    assert near[2] == pytest.approx(0.19)  # never past its depth
+    seat = down.target(np.array([0.0, 0.0, 0.195]), np.array([0.0, 0.0, 0.1955]), touched=True)
+    again = down.target(np.array([0.0, 0.0, 0.1952]), np.array([0.0, 0.0, 0.1951]), touched=True)
+    assert seat[2] == again[2] == pytest.approx(0.1955)  # the first touched tick's height
+    assert down.released(0.1955) and not down.released(0.1952)
