@@ -9,6 +9,15 @@ alarms at its default threshold, failures flagged, delays; pooled over the folds
 run scores (every detector's threshold is in units that do not depend on the fold: sigmas, or a
 multiple of the demonstration's force).
 
+Phase-normalised (``phase_normalised`` in the output): the same folds on every trial warped in
+time onto the fold's demonstration, piecewise-linearly between the first contact (the start of
+stage 'rotation') and the start of 'mating', with the approach mapped onto the demonstration's
+approach and the time after the last knot at its own speed; resampled at the recording's 200 Hz,
+the velocity (estimated from the recorded positions) scaled by the warp's rate. The failures were recorded in 2016 at
+other speeds than the successes of 2012 (their contact part lasts 4.4 s against 6.7-9.3 s):
+warped, every trial takes the demonstration's time from contact to mating, so that speed
+decides nothing.
+
 Run: python benchmarks/detector_roc_hiro.py [--data ../shared/data/hiro] [--figure roc_hiro.png]
 """
 
@@ -53,6 +62,38 @@ def _run(model: TaskModel, d: Demonstration, failure: bool) -> Run:
     return Run(t, d.force, stage, X, onset)
 
 
+def _knots(d: Demonstration) -> list[float]:
+    """The trial's warp knots (s from its start): its start, the first contact (stage 1's first
+    sample) and the start of the last stage, where it has them."""
+    labels = d.require_labels()
+    t = d.t - d.t[0]
+    knots = [0.0]
+    for k in (1, len(d.stage_names) - 1):
+        hit = np.flatnonzero(labels >= k)
+        if hit.size:
+            knots.append(float(t[hit[0]]))
+    return knots
+
+
+def phase_normalised(d: Demonstration, ref: Demonstration) -> Demonstration:
+    """``d`` warped in time onto ``ref``'s knots (:func:`_knots`; see the module), resampled at
+    ``d``'s sample period; its velocity scaled by the warp's rate (the chain rule)."""
+    src, dst = _knots(d), _knots(ref)[: len(_knots(d))]
+    t = d.t - d.t[0]
+    end = dst[-1] + (float(t[-1]) - src[-1])  # after the last knot at its own speed
+    warped = np.interp(t, [*src, float(t[-1])], [*dst, end])
+    new_t = np.arange(0.0, end, d.sample_period)
+    back = np.interp(new_t, warped, t)  # the source time of each new sample
+    def at(y: np.ndarray) -> np.ndarray:
+        return np.column_stack([np.interp(back, t, y[:, j]) for j in range(y.shape[1])])
+
+    rate = np.gradient(back, new_t)[:, None]  # source seconds per warped second
+    idx = np.clip(np.searchsorted(t, back, side="right") - 1, 0, t.shape[0] - 1)
+    return Demonstration(t=new_t, position=at(d.position), velocity=at(d.velocity) * rate,
+                         force=at(d.force), labels=d.require_labels()[idx],
+                         stage_names=d.stage_names, goal=d.goal, source=d.source)  # fmt: skip
+
+
 def fold(demo: Demonstration, nominal: list[Demonstration], failures: list[Demonstration]) -> dict[str, Any]:
     model = TaskModel.learn(demo, measured_positions=True)
     labels = demo.require_labels()
@@ -86,8 +127,26 @@ def main() -> None:
     fail = [all_trials[k] for k in sorted(all_trials) if k.startswith("failure")]
     full = [k for k in succ if np.all(np.bincount(all_trials[k].labels, minlength=4) >= 30)]
     folds = {}
+    warped = {}
     for k in full:
-        folds[k] = fold(all_trials[k], [all_trials[o] for o in succ if o != k], fail)
+        ref = all_trials[k]
+        folds[k] = fold(ref, [all_trials[o] for o in succ if o != k], fail)
+        warped[k] = fold(ref, [phase_normalised(all_trials[o], ref) for o in succ if o != k],
+                         [phase_normalised(f, ref) for f in fail])  # fmt: skip
+    summary, pooled_roc = _summary(folds)
+    phase, _ = _summary(warped)
+    if args.figure is not None:
+        from tadmp.eval.figures import roc_figure
+
+        roc_figure(pooled_roc, args.figure, title="HIRO, pooled over folds:")
+    print(json.dumps({"trained_on": full, "n_successes": len(succ), "n_failures": len(fail),
+                      "summary": summary, "phase_normalised": phase}, indent=1,
+                     default=float))  # fmt: skip
+
+
+def _summary(folds: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Per detector over the folds: AUCs, false alarms, failures flagged, delays; and the
+    pooled ROC of the run scores."""
     summary: dict[str, Any] = {}
     pooled_roc: dict[str, Any] = {}
     for name in NAMES.values():
@@ -107,12 +166,7 @@ def main() -> None:
             "failures_flagged_zero_false_alarms": f"{sum(x['zero_false_alarms']['detected'] for x in dl)}/"
                                                   f"{sum(x['zero_false_alarms']['of'] for x in dl)}",
         }  # fmt: skip
-    if args.figure is not None:
-        from tadmp.eval.figures import roc_figure
-
-        roc_figure(pooled_roc, args.figure, title="HIRO, pooled over folds:")
-    print(json.dumps({"trained_on": full, "n_successes": len(succ), "n_failures": len(fail),
-                      "summary": summary}, indent=1, default=float))  # fmt: skip
+    return summary, pooled_roc
 
 
 if __name__ == "__main__":

@@ -212,19 +212,29 @@ def _hiro_page() -> str:
          f"{folds} successes that show every stage (a model from one success judges the other "
          "successes and the failures). AUC per fold and of the pooled run scores; false alarms "
          "and failures flagged at each detector's default threshold, over all folds.", ""]  # fmt: skip
-    rows = []
-    for name, r in h["summary"].items():
-        auc = r["auc_per_fold"]
-        delay = r.get("delay_default_s") or []
-        rows.append([name, f"{min(auc):.3f}-{max(auc):.3f}", f"{r['auc_pooled']:.3f}",
-                     r["false_alarms_default"], r["failures_flagged_default"],
-                     f"{median(delay):.2f}" if delay else "-"])  # fmt: skip
-    L += table(["detector", "AUC per fold", "AUC pooled", "false alarms (successes)",
-                "failures flagged", "median delay [s]"], rows)  # fmt: skip
+
+    def rows_of(summary: dict[str, Any]) -> list[list[str]]:
+        rows = []
+        for name, r in summary.items():
+            auc = r["auc_per_fold"]
+            delay = r.get("delay_default_s") or []
+            rows.append([name, f"{min(auc):.3f}-{max(auc):.3f}", f"{r['auc_pooled']:.3f}",
+                         r["false_alarms_default"], r["failures_flagged_default"],
+                         f"{median(delay):.2f}" if delay else "-"])  # fmt: skip
+        return rows
+
+    header = ["detector", "AUC per fold", "AUC pooled", "false alarms (successes)",
+              "failures flagged", "median delay [s]"]  # fmt: skip
+    L += table(header, rows_of(h["summary"]))
     L += ["", "The failures were recorded in another year and at another speed than the "
-          "successes, so a detector can separate them by timing alone: this comparison cannot "
-          "yet show what a stage-aware detector adds. Without its force margin tadmp's distance "
-          "threshold does not carry over from one success to the next."]  # fmt: skip
+          "successes, so a detector can separate them by timing alone. Without its force margin "
+          "tadmp's distance threshold does not carry over from one success to the next."]  # fmt: skip
+    if "phase_normalised" in h:
+        L += ["", "Phase-normalised: every trial warped in time onto the fold's demonstration "
+              "(piecewise-linear between the first contact and the start of mating, the approach "
+              "onto the demonstration's approach), so that the two years' speeds decide nothing; "
+              "delays are in the warped time.", ""]  # fmt: skip
+        L += table(header, rows_of(h["phase_normalised"]))
     return "\n".join(L)
 
 
