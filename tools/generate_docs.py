@@ -235,6 +235,16 @@ def _hiro_page() -> str:
               "onto the demonstration's approach), so that the two years' speeds decide nothing; "
               "delays are in the warped time.", ""]  # fmt: skip
         L += table(header, rows_of(h["phase_normalised"]))
+        pn = h["phase_normalised"]
+        ours, force = pn["tadmp default"]["auc_pooled"], pn["force threshold"]["auc_pooled"]
+        if ours <= force:
+            L += ["", f"Warped or not, the force threshold separates the failures as well as "
+                  f"tadmp's default (pooled AUC {force:.3f} against {ours:.3f}): on these trials "
+                  "the failures press harder than any success, and knowing the stage adds "
+                  "nothing to that."]  # fmt: skip
+        else:
+            L += ["", f"Warped, tadmp's default separates the failures better than the force "
+                  f"threshold (pooled AUC {ours:.3f} against {force:.3f})."]  # fmt: skip
     return "\n".join(L)
 
 
