@@ -5,11 +5,12 @@ Run: python benchmarks/ros2_stages.py [--demos 0 1 2] [--seeds 1 2 3] [--out FIL
 
 For each demonstration seed, a model learnt from the simulated teleoperated demonstration (as
 ``tadmp demo`` does); for each noise seed, ``tadmp ros2 sim --model M --seed S`` (the MuJoCo
-scene as a robot on ROS 2, 1 kHz) and ``tadmp ros2 run M --autostart`` (the executor node) run as
-two processes, with discovery on this host only and a ROS domain of their own. A listener in
-this process records every message of ``stage`` (the node publishes the sensed stage when it
-changes) and the node's ``status`` until the execution ends. A run has "one change per boundary"
-when the stages it published are the demonstrated ones, in order, each once. Needs the ros2 and
+scene as a robot on ROS 2, 1 kHz) and ``tadmp ros2 run M`` (the executor node, started through
+its ``start`` service once the listener hears it) run as two processes, with discovery on this
+host only and a ROS domain of their own. A listener in this process records every message of
+``stage`` (the node publishes the sensed stage when it changes) and the node's ``status`` until
+the execution ends. A run has "one change per boundary" when the stages it published are the
+demonstrated ones, in order, each once. Needs the ros2 and
 sim extras; about a minute a run here.
 """
 
@@ -52,6 +53,7 @@ def one_run(model: Path, noise_seed: int, timeout_s: float = 150.0) -> dict:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
+    from std_srvs.srv import Trigger
 
     cli = [sys.executable, "-m", "tadmp.cli", "ros2"]
     sim = subprocess.Popen([*cli, "sim", "--model", str(model), "--seed", str(noise_seed)],
@@ -71,8 +73,24 @@ def one_run(model: Path, noise_seed: int, timeout_s: float = 150.0) -> dict:
         t_end = time.monotonic() + 60  # the simulated robot is up before the node starts
         while time.monotonic() < t_end and not truth:
             executor.spin_once(timeout_sec=0.05)
-        ex = subprocess.Popen([*cli, "run", str(model), "--autostart"],
+        ex = subprocess.Popen([*cli, "run", str(model)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+        # start once this listener hears the node (a stage said before the topic matched would
+        # be lost: the topic is volatile), through the node's start service
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end and not status:
+            executor.spin_once(timeout_sec=0.05)
+        t_end = time.monotonic() + 1.0
+        while time.monotonic() < t_end:
+            executor.spin_once(timeout_sec=0.05)
+        client = node.create_client(Trigger, "start")
+        if not client.wait_for_service(timeout_sec=30):
+            raise RuntimeError("the executor node offers no start service")
+        future = client.call_async(Trigger.Request())
+        executor.spin_until_future_complete(future, timeout_sec=30)
+        answer = future.result()
+        if answer is None or not answer.success:
+            raise RuntimeError(f"the node did not start: {answer}")
         t_end = time.monotonic() + timeout_s
         while time.monotonic() < t_end:
             executor.spin_once(timeout_sec=0.05)
