@@ -56,17 +56,18 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
     for g in goals:
         specs.append(trial("goal", "goal_{:+.0f}_{:+.0f}_{:+.0f}".format(*g), goal_mm=g,
                                seed=7, keep_arrays=True))  # fmt: skip
-    offsets = [0.0, 3.0, 6.0] if quick else [float(v) for v in range(9)]
+    offsets = [0.0, 3.0] if quick else [float(v) for v in range(9)]
     dirs = [0.0, 135.0] if quick else [45.0 * k for k in range(8)]
     dirs4 = dirs[:1] if quick else dirs[::2]
     for off in offsets:
-        for d in dirs:
+        # without an offset the direction means nothing: one run, not copies of it
+        for d in dirs if off else dirs[:1]:
             specs.append(trial("recovery", f"paper_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11))  # fmt: skip
-        for d in dirs:
+        for d in dirs if off else dirs[:1]:
             specs.append(trial("recovery", f"norecovery_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11, recovery=False, keep_arrays=True))  # fmt: skip
-        for d in dirs4:
+        for d in dirs4 if off else dirs4[:1]:
             specs.append(trial("recovery", f"constant_{off:.0f}mm_{d:.0f}deg", offset_mm=off,
                                    direction_deg=d, seed=11,
                                    recovery_params=(("pattern", "constant_speed"),)))  # fmt: skip
