@@ -122,3 +122,13 @@ def test_a_probe_steps_the_way_the_demonstration_went_in_and_none_without_travel
     again = down.target(np.array([0.0, 0.0, 0.1952]), np.array([0.0, 0.0, 0.1951]), touched=True)
     assert seat[2] == again[2] == pytest.approx(0.1955)  # the first touched tick's height
     assert down.released(0.1955) and not down.released(0.1952)
+
+
+def test_a_new_or_reset_probe_runs_not_and_holds_no_seat():
+    probe = SeatProbe(0.01, 0.005, 1e-3, inward=-1.0)
+    assert not probe.active and probe.seat_z is None and not probe.released(0.2)
+    probe.begin(0.2)
+    probe.target(np.array([0.0, 0.0, 0.2]), np.array([0.0, 0.0, 0.2]), touched=True)
+    assert probe.active and probe.released(0.2)
+    probe.reset()
+    assert not probe.active and probe.seat_z is None and not probe.released(0.2)
