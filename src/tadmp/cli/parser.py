@@ -232,7 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="example: tadmp evaluate --quick --out tadmp-eval",
     )
     p.add_argument("--out", type=Path, default=Path("tadmp-eval"), help="output folder")
-    p.add_argument("--quick", action="store_true", help="few trials (86; about 1.5 minutes on 2 cores)")
+    p.add_argument("--quick", action="store_true", help="86 trials, about 1.5 min")
     p.add_argument("--jobs", type=int, default=None, help="parallel processes (default: all cores)")
     p.add_argument("--seeds", type=int, default=20, help="classification trials (default 20)")
     p.add_argument("--demos", type=int, default=None,
