@@ -95,9 +95,14 @@ def test_a_failure_flag_while_probing_starts_no_search(model):
     assert not ex.status.failure_detected
 
 
-def test_a_run_that_touched_or_with_the_probe_off_does_not_probe(model):
+def test_a_run_that_touched_where_demonstrated_or_with_the_probe_off_does_not_probe(model):
+    tolerance = EXECUTOR.contact_tolerance_m
     ex = _at_goal(model)
-    ex.contact.touched(float(ex.motion.feature_goal[2]) + 0.01)
+    ex.contact.touched(ex.contact.expected_z - 0.99 * tolerance)  # within the tolerance
+    _tick(ex, 0.001, ex.motion.feature_goal.copy())
+    assert ex.mode == "done" and "probe" not in [e.kind for e in ex.log.events]
+    ex = _at_goal(model)
+    ex.contact.touched(ex.contact.expected_z + 0.005)  # higher (judged at the contact, not here)
     _tick(ex, 0.001, ex.motion.feature_goal.copy())
     assert ex.mode == "done" and "probe" not in [e.kind for e in ex.log.events]
     ex = _at_goal(model, probe_depth_m=None)
@@ -132,3 +137,45 @@ def test_a_new_or_reset_probe_runs_not_and_holds_no_seat():
     assert probe.active and probe.released(0.2)
     probe.reset()
     assert not probe.active and probe.seat_z is None and not probe.released(0.2)
+
+
+def test_a_first_contact_lower_than_demonstrated_probes_at_the_goal(model):
+    """A fixture lower than demonstrated, found by a part that missed the hole: once the replay
+    reaches its goal the part may be short by the fixture's drop, so the probe feels for the
+    seat; the seat ends done, saying both depths."""
+    ex = _at_goal(model)
+    low = 1.01 * EXECUTOR.contact_tolerance_m
+    ex.contact.touched(ex.contact.expected_z - low)
+    assert ex.contact.came_lower() == pytest.approx(low)
+    goal = ex.motion.feature_goal.copy()
+    _tick(ex, 0.001, goal)
+    assert [e.kind for e in ex.log.events] == ["probe"]
+    assert "the first contact 2.0 mm lower than demonstrated" in ex.log.events[0].message
+    dt, t, p, cmd = ex.dt_nominal, 0.001, goal.copy(), None
+    floor = goal[2] - 0.004
+    while ex.probe.seat_z is None:
+        t += dt
+        press = max(0.0, 2000.0 * (floor - (cmd.position[2] if cmd else p[2])))
+        cmd = _tick(ex, t, p, force=press)
+        p = cmd.position.copy()
+        p[2] = max(p[2], floor)
+        assert t < 5.0
+    for _ in range(400):  # the press released, the tool at rest
+        t += dt
+        _tick(ex, t, p)
+        if ex.mode != "replay":
+            break
+    assert ex.mode == "done", ex.status.message
+    assert ("after a first contact 2.0 mm lower than demonstrated, the probe touched 4.0 mm "
+            "below the goal") in ex.status.message
+    # nothing under it: no seat, no_contact, named after the low contact
+    ex = _at_goal(model)
+    ex.contact.touched(ex.contact.expected_z - 0.006)
+    t, p = 0.001, ex.motion.feature_goal.copy()
+    _tick(ex, t, p)
+    while ex.mode == "replay":
+        t += ex.dt_nominal
+        p = _tick(ex, t, p).position.copy()
+        assert t < 10.0
+    assert ex.status.abort_reason == "no_contact"
+    assert "after a first contact 6.0 mm lower than demonstrated" in ex.status.message

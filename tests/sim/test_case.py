@@ -103,6 +103,12 @@ def test_a_lowered_fixture_is_seated_by_the_probe_and_an_empty_gripper_is_named(
     assert 7.0 <= below <= 8.0, low["message"]
     empty = run_case(teleop_model, SimCase(peg=False, seed=21)).summary
     assert empty["abort_reason"] == "no_contact" and not empty["recovery"]["attempted"]
+    # with a 3 mm grasp offset the part lands on the lowered surface, 5 mm under the demonstrated
+    # contact; the search finds the hole, the replay ends 5 mm short, and the probe seats it
+    both = run_case(teleop_model, SimCase.in_mm(fixture_dz_mm=-5.0, offset_mm=3.0, seed=21)).summary
+    assert both["status"] == "done" and both["success"], both["message"]
+    assert both["recovery"]["succeeded"] and "first contact 4.9 mm lower" in both["message"]
+    assert both["final_depth_mm"] > 31.0  # on the floor, 2 mm under the insertion depth
 
 
 def test_a_part_that_slips_on_the_rim_is_named_before_it_ends_short(teleop_model):

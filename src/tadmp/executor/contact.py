@@ -156,9 +156,25 @@ class ContactWatch:
                 "gripper or the fixture lower than demonstrated, unless the part went in without "
                 "touching")  # fmt: skip
 
+    def came_lower(self) -> float | None:
+        """How far below the demonstrated contact's height the first contact came (m), when it
+        was more than ``contact_tolerance_m``: a fixture lower than demonstrated, or a part that
+        dipped into the hole's mouth or went in and touched a wall; else None."""
+        if self.contact_z is None or self.tolerance_m is None:
+            return None
+        dz = self.expected_z - self.contact_z
+        return dz if dz > self.tolerance_m else None
+
     def unseated(self, probe_m: float) -> tuple[str, str]:
-        """``no_contact`` with its message: nothing touched at any time, nor by the probe
-        ``probe_m`` (m) past the goal (:mod:`tadmp.executor.probe`); the watch ends."""
+        """``no_contact`` with its message: nothing touched by the probe ``probe_m`` (m) past
+        the goal (:mod:`tadmp.executor.probe`), nor at any time before, or (:meth:`came_lower`)
+        since a first contact lower than demonstrated; the watch ends."""
+        low = self.came_lower()
+        if low is not None:
+            return ("no_contact", f"no seat within {1e3 * probe_m:.0f} mm below the goal, after a "
+                    f"first contact {1e3 * low:.1f} mm lower than demonstrated (|F| stayed under "
+                    f"{self.force_n:.1f} N): the part is not seated; the fixture may be lower than "
+                    "demonstrated: retracting")  # fmt: skip
         self.watching = False
         return ("no_contact", f"no contact was felt at any time, nor by a probe "
                 f"{1e3 * probe_m:.0f} mm down past the goal (the demonstration touched "

@@ -1,5 +1,11 @@
 """The seat probe: an execution at its goal with nothing touched feels for the part's seat.
 
+The probe also runs where the first contact came lower than demonstrated by more than
+``contact_tolerance_m`` (:meth:`~tadmp.executor.contact.ContactWatch.came_lower`): a fixture
+lower than demonstrated, found by a part that missed the hole, leaves the part short by the
+fixture's drop once a search has found the hole and the replay has reached its goal; a part
+that dipped into the hole's mouth, or went in and touched a wall, meets the floor there.
+
 A tool at its goal that never felt the contact force is one of three things, and by force and
 position along the way they read the same (:mod:`tadmp.executor.contact`): a part that went into
 the hole without touching its rim, an empty gripper, or a fixture lower than demonstrated. What
@@ -72,12 +78,12 @@ class SeatProbe:
 
     def target(self, cmd: FloatArray, p: FloatArray, touched: bool) -> FloatArray:
         """This tick's setpoint (P,): one step further in from the setpoint ``cmd`` (P,), never
-        past :attr:`floor_z`; once ``touched`` (the contact force was reached), the tool's
-        position ``p`` (P,) of the first touched tick along z."""
+        past :attr:`floor_z`; from the first ``touched`` tick on (the contact force reached), the
+        tool's height ``p[2]`` (m) on that tick."""
         out = np.array(cmd, dtype=np.float64)
-        if touched:
-            if self.seat_z is None:
-                self.seat_z = float(p[2])
+        if touched and self.seat_z is None:
+            self.seat_z = float(p[2])
+        if self.seat_z is not None:
             out[2] = self.seat_z
             return out
         z = float(cmd[2]) + self._inward * self._step

@@ -62,8 +62,8 @@ class Supervisor:
     slip : SlipWatch
         Whether the part has slid in the gripper; told every tick whether the replay runs.
     probe : SeatProbe
-        The guarded move down from a goal reached with nothing touched; started by the done
-        test while the contact watch still waits.
+        The guarded move down from a goal reached with nothing touched, or after a first
+        contact lower than demonstrated; started by the done test.
     recover : bool
         Run a recovery strategy on a failure (else the failure is an event and the DMP goes on).
     force_limit_n, max_recoveries, retract_m, grace_s
@@ -210,7 +210,8 @@ class Supervisor:
             target = self._motion.target(dt)
             if self._motion.dmp.finished:
                 if self._probe.active:
-                    target = self._probe.target(self._motion.cmd, p, not self._contact.watching)
+                    touched = percept.force_norm >= self._contact.force_n
+                    target = self._probe.target(self._motion.cmd, p, touched)
                 self.check_end(t, p, v)
             return target
         if mode == RECOVERY:
@@ -230,13 +231,15 @@ class Supervisor:
         if reason == "done":
             done = (f"insertion complete {t - self.t0:.1f} s after the start ({1e3 * err:.1f} mm "
                     "from the goal)")  # fmt: skip
-            probe = self._probe
-            if self._contact.watching and probe.enabled:  # nothing touched: feel for the seat
+            probe, contact = self._probe, self._contact
+            low = contact.came_lower()
+            if probe.enabled and (contact.watching or low is not None):  # feel for the seat
                 probe.begin(float(self._motion.cmd[2]))
+                why = (f"nothing touched (|F| under {contact.force_n:.1f} N)" if low is None else
+                       f"the first contact {1e3 * low:.1f} mm lower than demonstrated")  # fmt: skip
                 self.event(t, "probe", f"at the goal {t - self.t0:.1f} s after the start with "
-                           f"nothing touched (|F| under {self._contact.force_n:.1f} N): probing "
-                           f"down for the part's seat, up to {1e3 * (probe.depth_m or 0.0):.0f} "
-                           "mm")  # fmt: skip
+                           f"{why}: probing down for the part's seat, up to "
+                           f"{1e3 * (probe.depth_m or 0.0):.0f} mm")  # fmt: skip
                 return
             if self._contact.watching:  # nothing touched, ever, and no probe: say it
                 note = self._contact.untouched()
@@ -252,7 +255,7 @@ class Supervisor:
         ``done`` once it touched, the setpoint is back where it touched, and the tool is at
         rest."""
         probe, contact = self._probe, self._contact
-        if contact.watching:
+        if probe.seat_z is None:
             if probe.exhausted(float(self._motion.cmd[2])):
                 probe.reset()
                 self._detected(t)
@@ -262,13 +265,16 @@ class Supervisor:
             return
         if math.sqrt(float(v @ v)) >= self._motion.done_speed:
             return
+        seat = probe.seat_z if probe.seat_z is not None else float(p[2])
         probe.reset()
-        seat = contact.contact_z if contact.contact_z is not None else float(p[2])
         below = self._motion.inward * (seat - float(self._motion.feature_goal[2]))
-        self.go(t, "done", f"insertion complete {t - self.t0:.1f} s after the start; nothing was "
-                f"felt until the probe touched {1e3 * below:.1f} mm below the goal (|F| "
-                f"{contact.force_n:.1f} N): the part is seated there, on the hole's floor or on a "
-                "fixture that much lower than demonstrated")  # fmt: skip
+        low = contact.came_lower()
+        before = ("nothing was felt until" if low is None else
+                  f"after a first contact {1e3 * low:.1f} mm lower than demonstrated,")  # fmt: skip
+        self.go(t, "done", f"insertion complete {t - self.t0:.1f} s after the start; {before} the "
+                f"probe touched {1e3 * below:.1f} mm below the goal (|F| {contact.force_n:.1f} N): "
+                "the part is seated there, on the hole's floor or on a fixture that much lower "
+                "than demonstrated")  # fmt: skip
 
     def _on_failure(
         self,
