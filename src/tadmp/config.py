@@ -259,8 +259,9 @@ class ExecutorConfig(_Kwargs):
         "a part that enters the hole without touching reads the same)", unit="s",
         positive=True)  # fmt: skip
     probe_depth_m: float | None = setting(
-        0.015, "an execution at its goal with nothing touched goes on down the way it went in, "
-        "at probe_speed, until it touches (the part is seated: done) or has gone this far "
+        0.015, "an execution at its goal with nothing touched, or after a first contact more "
+        "than contact_tolerance_m lower than demonstrated, goes on down the way it went in, at "
+        "probe_speed, until it touches (the part is seated: done) or has gone this far "
         "(no_contact); none: no probe, and the end says that nothing was touched", unit="m",
         positive=True)  # fmt: skip
     probe_speed: float = setting(0.005, "how fast the probe of probe_depth_m goes down",

@@ -96,8 +96,8 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition("no_contact", frozenset({_D}), _A,
                "the detector or the progress watch flags a failure before any contact, "
                "(contact_wait_s set) no contact that long after the phase passed the "
-               "demonstrated contact, or nothing touched at the goal nor by the probe "
-               "probe_depth_m further down: the part is missing or the fixture is lower than "
+               "demonstrated contact, or no seat found by the probe probe_depth_m below the goal "
+               "(nothing touched before, or a first contact lower than demonstrated): the part is missing or the fixture is lower than "
                "demonstrated; no contact search starts",
                retract=True),
     Transition("part_slipped", frozenset({_D}), _A,
