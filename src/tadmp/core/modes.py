@@ -97,8 +97,8 @@ TRANSITIONS: tuple[Transition, ...] = (
                "the detector or the progress watch flags a failure before any contact, "
                "(contact_wait_s set) no contact that long after the phase passed the "
                "demonstrated contact, or no seat found by the probe probe_depth_m below the goal "
-               "(nothing touched before, or a first contact lower than demonstrated): the part is missing or the fixture is lower than "
-               "demonstrated; no contact search starts",
+               "(nothing touched before, or a first contact lower than demonstrated): the part "
+               "is missing or the fixture is lower than demonstrated; no contact search starts",
                retract=True),
     Transition("part_slipped", frozenset({_D}), _A,
                "in the replay, the tool goes more than slip_depth_m down while it presses "
