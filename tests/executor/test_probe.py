@@ -28,6 +28,21 @@ def _tick(ex, t, p, v=None, force=0.0):
     return ex.step(Observation(t, p, np.zeros(3) if v is None else v, f))
 
 
+def _down_to(ex, floor, t, p):
+    """Tick from ``t`` with the tool following the setpoint down to a surface at ``floor`` (m),
+    a 2000 N/m spring there, until the probe has touched; the last time, position, command and
+    press (N)."""
+    cmd, press = None, 0.0
+    while ex.probe.seat_z is None:
+        t += ex.dt_nominal
+        press = max(0.0, 2000.0 * (floor - (cmd.position[2] if cmd else p[2])))
+        cmd = _tick(ex, t, p, force=press)
+        p = cmd.position.copy()
+        p[2] = max(p[2], floor)
+        assert t < 5.0
+    return t, p, cmd, press
+
+
 def test_the_probe_goes_down_at_its_speed_and_stops_at_its_depth(model):
     ex = _at_goal(model)
     goal = ex.motion.feature_goal.copy()
@@ -60,16 +75,8 @@ def test_a_touch_releases_the_press_and_ends_done_once_at_rest(model):
     _tick(ex, 0.001, goal)
     dt = ex.dt_nominal
     floor = goal[2] - 0.003  # something 3 mm below the goal
-    t, p = 0.001, goal.copy()
-    cmd = None
-    while ex.contact.watching:
-        t += dt
-        press = max(0.0, 2000.0 * (floor - (cmd.position[2] if cmd else p[2])))
-        cmd = _tick(ex, t, p, force=press)
-        p = cmd.position.copy()
-        p[2] = max(p[2], floor)
-        assert t < 5.0
-    assert ex.contact.contact_z == pytest.approx(floor)
+    t, p, cmd, press = _down_to(ex, floor, 0.001, goal.copy())
+    assert not ex.contact.watching and ex.contact.contact_z == pytest.approx(floor)
     assert press >= force_n
     lowest = cmd.position[2]
     # moving: not done yet, though the setpoint goes back up to where the tool touched
@@ -151,17 +158,9 @@ def test_a_first_contact_lower_than_demonstrated_probes_at_the_goal(model):
     _tick(ex, 0.001, goal)
     assert [e.kind for e in ex.log.events] == ["probe"]
     assert "the first contact 2.0 mm lower than demonstrated" in ex.log.events[0].message
-    dt, t, p, cmd = ex.dt_nominal, 0.001, goal.copy(), None
-    floor = goal[2] - 0.004
-    while ex.probe.seat_z is None:
-        t += dt
-        press = max(0.0, 2000.0 * (floor - (cmd.position[2] if cmd else p[2])))
-        cmd = _tick(ex, t, p, force=press)
-        p = cmd.position.copy()
-        p[2] = max(p[2], floor)
-        assert t < 5.0
+    t, p, _cmd, _press = _down_to(ex, goal[2] - 0.004, 0.001, goal.copy())
     for _ in range(400):  # the press released, the tool at rest
-        t += dt
+        t += ex.dt_nominal
         _tick(ex, t, p)
         if ex.mode != "replay":
             break
