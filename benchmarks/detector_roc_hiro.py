@@ -39,7 +39,7 @@ from tadmp import TaskModel  # noqa: E402
 from tadmp.core.anomaly import FailureDetector  # noqa: E402
 from tadmp.core.features import stage_features  # noqa: E402
 from tadmp.data.demonstration import Demonstration  # noqa: E402
-from tadmp.data.streams import tare_force  # noqa: E402
+from tadmp.data.streams import align_to, tare_force  # noqa: E402
 from tadmp.eval.detection import (  # noqa: E402
     Detector,
     ForceThreshold,
@@ -78,14 +78,15 @@ def _knots(d: Demonstration) -> list[float]:
 def phase_normalised(d: Demonstration, ref: Demonstration) -> Demonstration:
     """``d`` warped in time onto ``ref``'s knots (:func:`_knots`; see the module), resampled at
     ``d``'s sample period; its velocity scaled by the warp's rate (the chain rule)."""
-    src, dst = _knots(d), _knots(ref)[: len(_knots(d))]
+    src = _knots(d)
+    dst = _knots(ref)[: len(src)]
     t = d.t - d.t[0]
     end = dst[-1] + (float(t[-1]) - src[-1])  # after the last knot at its own speed
     warped = np.interp(t, [*src, float(t[-1])], [*dst, end])
     new_t = np.arange(0.0, end, d.sample_period)
     back = np.interp(new_t, warped, t)  # the source time of each new sample
     def at(y: np.ndarray) -> np.ndarray:
-        return np.column_stack([np.interp(back, t, y[:, j]) for j in range(y.shape[1])])
+        return align_to(back, t, y)
 
     rate = np.gradient(back, new_t)[:, None]  # source seconds per warped second
     idx = np.clip(np.searchsorted(t, back, side="right") - 1, 0, t.shape[0] - 1)

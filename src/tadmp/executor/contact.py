@@ -169,13 +169,13 @@ class ContactWatch:
         """``no_contact`` with its message: nothing touched by the probe ``probe_m`` (m) past
         the goal (:mod:`tadmp.executor.probe`), nor at any time before, or (:meth:`came_lower`)
         since a first contact lower than demonstrated; the watch ends."""
+        self.watching = False
         low = self.came_lower()
         if low is not None:
             return ("no_contact", f"no seat within {1e3 * probe_m:.0f} mm below the goal, after a "
                     f"first contact {1e3 * low:.1f} mm lower than demonstrated (|F| stayed under "
                     f"{self.force_n:.1f} N): the part is not seated; the fixture may be lower than "
                     "demonstrated: retracting")  # fmt: skip
-        self.watching = False
         return ("no_contact", f"no contact was felt at any time, nor by a probe "
                 f"{1e3 * probe_m:.0f} mm down past the goal (the demonstration touched "
                 f"{self.phase_s:.1f} s in; |F| stayed under {self.force_n:.1f} N): the part is "

@@ -261,11 +261,11 @@ class Supervisor:
                 self._detected(t)
                 self.go(t, *contact.unseated(probe.depth_m or 0.0))
             return
-        if not probe.released(float(self._motion.cmd[2])):
+        seat = probe.seat_z
+        if seat is None or not probe.released(float(self._motion.cmd[2])):
             return
         if math.sqrt(float(v @ v)) >= self._motion.done_speed:
             return
-        seat = probe.seat_z if probe.seat_z is not None else float(p[2])
         probe.reset()
         below = self._motion.inward * (seat - float(self._motion.feature_goal[2]))
         low = contact.came_lower()
