@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -34,15 +33,6 @@ SOFT = {"solref": (0.02, 1.0), "solimp": (0.9, 0.95, 0.001), "solmix": 1.0}
 """MuJoCo's and robosuite's default contact parameters, for the peg."""
 
 
-def tilt_and_shift(env: ArmPegInHoleEnv) -> tuple[float, float]:
-    """The peg's tilt from the gripper's axis (deg) and its centre's move across it since the
-    grasp (mm)."""
-    p, R = env.grip_pose()
-    Rp = R.T @ env.data.xmat[env.peg_body].reshape(3, 3)
-    tilt = math.degrees(math.acos(min(1.0, abs(float(Rp[2, 2])))))
-    return tilt, 1e3 * env.grasp_drift()[1]
-
-
 def push(scene: ArmScene, direction: np.ndarray) -> list[dict[str, float]]:
     env = ArmPegInHoleEnv(scene, seed=0)
     start = np.add(env.scene.goal, [0.0, 0.0, 0.1])
@@ -56,10 +46,10 @@ def push(scene: ArmScene, direction: np.ndarray) -> list[dict[str, float]]:
             d.xfrc_applied[b, :3] = f
             d.xfrc_applied[b, 3:] = np.cross(tip - d.xipos[b], f)
             env.step(start)
-        tilt, shift = tilt_and_shift(env)
-        rows.append({"force_n": f_n, "tilt_deg": tilt, "shift_mm": shift,
-                     "dropped": bool(tilt > 30.0)})  # fmt: skip
-        if tilt > 30.0:
+        lost = not env.holding
+        rows.append({"force_n": f_n, "tilt_deg": env.peg_tilt(), "shift_mm": 1e3 * env.grasp_drift()[1],
+                     "dropped": lost})  # fmt: skip
+        if lost:
             break
     d.xfrc_applied[b] = 0.0
     return rows

@@ -348,7 +348,8 @@ def _arm_grasp_page() -> str:
     h = _json("arm_grasp.json")
     L = ["From `python benchmarks/arm_grasp.py` (in the arm environment): the peg held at the "
          "start pose, pushed at its tip by each force for 0.3 s in turn; its tilt in the fingers "
-         "and how far its centre moved in them (dropped: it fell out or turned over 30 deg).",
+         "and how far its centre moved in them (dropped: the fingers lost it, "
+         "`ArmPegInHoleEnv.holding`: it turned over 30 deg or moved over 20 mm).",
          ""]  # fmt: skip
     rows = []
     for robot, rec in h["robots"].items():

@@ -43,6 +43,8 @@ from tadmp.sim.arm_scene import (
     GRASP_MOVE_M,
     GRASP_TILT_DEG,
     INSTALL,
+    LOST_MOVE_M,
+    LOST_TILT_DEG,
     PEG_CONTACT,
     PROBE_N,
     TABLE_TOP,
@@ -275,12 +277,7 @@ class ArmPegInHoleEnv:
         than :data:`GRASP_TILT_DEG` from the gripper's axis or moved more than
         :data:`GRASP_MOVE_M` in the fingers (a ConfigError naming both)."""
         (c0, yaw0), (c, yaw) = placed, self._peg_relative()
-        p, R = self.grip_pose()
-        tilt = math.degrees(
-            math.acos(
-                min(1.0, abs(float((R.T @ self.data.xmat[self._peg_body].reshape(3, 3))[2, 2])))
-            )
-        )
+        tilt = self.peg_tilt()
         moved = float(np.linalg.norm(c - c0))
         if tilt > GRASP_TILT_DEG or moved > GRASP_MOVE_M:
             raise ConfigError(
@@ -423,6 +420,22 @@ class ArmPegInHoleEnv:
         c = R.T @ (d.xpos[self._peg_body] - p)
         Rp = R.T @ d.xmat[self._peg_body].reshape(3, 3)
         return c, math.atan2(Rp[1, 0], Rp[0, 0])
+
+    def peg_tilt(self) -> float:
+        """The peg's tilt from the gripper's axis (deg)."""
+        R = self.grip_pose()[1]
+        Rp = R.T @ self.data.xmat[self._peg_body].reshape(3, 3)
+        return math.degrees(math.acos(min(1.0, abs(float(Rp[2, 2])))))
+
+    @property
+    def holding(self) -> bool:
+        """The gripper holds the peg: one was there, and it has neither turned past
+        :data:`LOST_TILT_DEG` from the gripper's axis nor moved past :data:`LOST_MOVE_M` in the
+        fingers since the grasp."""
+        if not self.scene.peg_present:
+            return False
+        moved = float(np.linalg.norm(self._peg_relative()[0] - self._grasp0[0]))
+        return self.peg_tilt() <= LOST_TILT_DEG and moved <= LOST_MOVE_M
 
     def grasp_drift(self) -> tuple[float, float, float]:
         """How far the peg has moved in the fingers since the grasp: along the gripper's axis

@@ -21,6 +21,8 @@ __all__ = [
     "GRASP_MOVE_M",
     "GRASP_TILT_DEG",
     "INSTALL",
+    "LOST_MOVE_M",
+    "LOST_TILT_DEG",
     "PEG_CONTACT",
     "PROBE_N",
     "TABLE_TOP",
@@ -56,6 +58,11 @@ GRASP_TILT_DEG = 3.0
 GRASP_MOVE_M = 0.003
 """How far the peg may turn (deg) and move (m) in the fingers once they close on it; beyond,
 the grasp is refused (:meth:`ArmPegInHoleEnv.reset`)."""
+
+LOST_TILT_DEG = 30.0
+LOST_MOVE_M = 0.02
+"""Past this turn from the gripper's axis (deg) or this move in the fingers (m, more than the
+Panda hand's 16 mm pads), the fingers have lost the peg (:attr:`ArmPegInHoleEnv.holding`)."""
 
 INSTALL = (
     "the arm scenes need robosuite, in an environment of their own (it needs MuJoCo 3 and numpy "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,8 +15,11 @@ from tadmp.executor import Executor
 from tadmp.model import TaskModel
 from tadmp.sim.env import PegInHoleEnv, SensorParams
 from tadmp.sim.faults import parse_fault
-from tadmp.sim.robot import SimRobot, SimRun
+from tadmp.sim.robot import SimEnvironment, SimRobot, SimRun
 from tadmp.sim.scene import SceneParams
+
+if TYPE_CHECKING:
+    from tadmp.sim.arm import ArmPegInHoleEnv
 
 __all__ = ["SCENE_FAILURES", "SimCase", "arm_env", "run_case"]
 
@@ -144,16 +147,16 @@ def run_case(
     :attr:`~tadmp.types.RunSummary.grasp_drift`.
     """
     goal = tuple(float(v) for v in (model.goal if case.goal is None else case.goal))
-    env: Any
+    env: SimEnvironment
     if case.robot != "scene":
-        env = arm_env(case.robot, case, goal)
+        env = arm = arm_env(case.robot, case, goal)
     else:
         sc = (scene or SceneParams()).with_(
             goal=goal, grasp_offset=case.grasp_offset, grasp_yaw=math.radians(case.yaw_deg),
             friction=case.friction, fixture_dz=case.fixture_dz_m, debris_depth=case.debris_m,
             peg_present=case.peg, press_limit_n=case.press_limit_n, drop_at_s=case.drop_s, grip_n=case.grip_n,
             grasp_tilt=(math.radians(case.roll_deg), math.radians(case.pitch_deg)))  # fmt: skip
-        env = PegInHoleEnv(sc, SensorParams(noise_n=case.noise_n), seed=case.seed)
+        env = scene_env = PegInHoleEnv(sc, SensorParams(noise_n=case.noise_n), seed=case.seed)
     fault = None if case.fault is None else parse_fault(case.fault)
     p0 = model.dmp.start_ if start is None else np.asarray(start, dtype=np.float64)
     workspace = None
@@ -187,16 +190,16 @@ def run_case(
         "robot": case.robot,
     }
     if case.robot != "scene":  # the peg is held by friction: how far it moved in the fingers
-        axial, lateral, turned = env.grasp_drift()
+        axial, lateral, turned = arm.grasp_drift()
         run.summary["grasp_drift"] = {"axial_mm": 1e3 * axial, "lateral_mm": 1e3 * lateral,
                                       "yaw_deg": math.degrees(turned)}  # fmt: skip
     elif case.grip_n is not None:  # the peg slides along its axis only
-        run.summary["grasp_drift"] = {"axial_mm": 1e3 * env.slipped(), "lateral_mm": 0.0,
+        run.summary["grasp_drift"] = {"axial_mm": 1e3 * scene_env.slipped(), "lateral_mm": 0.0,
                                       "yaw_deg": 0.0}  # fmt: skip
     return run
 
 
-def arm_env(robot: str, case: SimCase, goal: Sequence[float]) -> Any:
+def arm_env(robot: str, case: SimCase, goal: Sequence[float]) -> ArmPegInHoleEnv:
     """The robosuite arm ``robot``'s scene under ``case``, its fixture under ``goal`` (3,) (m):
     the hole's centre at the goal's x and y, the fixture's height such that full insertion puts
     the TCP at its z."""

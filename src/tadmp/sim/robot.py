@@ -1,4 +1,6 @@
-"""SimRobot: drives a :class:`PegInHoleEnv` with an :class:`tadmp.Executor`, one tick per 1 ms.
+"""SimRobot: drives a simulated set-up (tadmp's :class:`PegInHoleEnv`, or a robosuite arm's
+:class:`~tadmp.sim.arm.ArmPegInHoleEnv`) with an :class:`tadmp.Executor`, one tick per control
+period.
 
 Observation in, command out: the adapter never reaches into the executor's internals. It records
 the simulator's ground truth beside the executor's log and sums the run up.
@@ -8,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,15 +18,51 @@ from numpy.typing import NDArray
 from tadmp.core.segments import accuracy
 from tadmp.data.log import ExecutionLog
 from tadmp.executor import Executor
-from tadmp.sim.env import PegInHoleEnv
 from tadmp.types import Observation, RunSummary
 
-__all__ = ["SimRobot", "SimRun"]
+__all__ = ["SimEnvironment", "SimRobot", "SimRun"]
 
 FloatArray = NDArray[np.float64]
 
 GT_COLUMNS = ("gt_stage", "gt_contact", "gt_depth", "tip_x", "tip_y", "tip_z", "wrist_yaw")
 """The simulator's ground truth per tick; ``wrist_yaw`` is the tool's yaw about +z (rad)."""
+
+
+class _Task(Protocol):
+    @property
+    def insertion_depth(self) -> float: ...
+
+
+class SimEnvironment(Protocol):
+    """What :class:`SimRobot` drives: a simulated set-up stepped one control period at a time,
+    with its ground truth."""
+
+    t: float
+    """Simulated time since the reset (s)."""
+
+    @property
+    def scene(self) -> _Task:
+        """The task's parameters (its ``insertion_depth``, m)."""
+
+    @property
+    def max_force(self) -> float:
+        """The largest noise-free contact force since the reset (N)."""
+
+    @property
+    def holding(self) -> bool:
+        """The gripper holds the part."""
+
+    def reset(self, start: FloatArray) -> Observation:
+        """The tool at ``start`` (3,) (m), at rest; the first observation."""
+
+    def step(self, setpoint: FloatArray, orientation: FloatArray | None = None) -> Observation:
+        """One control period toward ``setpoint`` (3,) (m) and ``orientation`` (4,)."""
+
+    def truth_row(self) -> tuple[int, bool, float, float, float, float]:
+        """Stage, contact, depth (m) and the part's tip (m)."""
+
+    def wrist_yaw(self) -> float:
+        """The tool's yaw about +z (rad)."""
 
 
 @dataclass
@@ -49,14 +88,14 @@ class SimRobot:
 
     Parameters
     ----------
-    env : PegInHoleEnv
+    env : SimEnvironment
     fault : callable, optional
         ``fault(obs) -> obs``, applied to every observation before the executor sees it (fault
         injection: dropouts, NaN, spikes).
     """
 
     def __init__(
-        self, env: PegInHoleEnv, fault: Callable[[Observation], Observation | None] | None = None
+        self, env: SimEnvironment, fault: Callable[[Observation], Observation | None] | None = None
     ) -> None:
         self.env = env
         self.fault = fault
