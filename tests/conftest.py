@@ -11,11 +11,12 @@ from fake_robot import K
 from synthetic import synthetic_demo
 from tadmp import TaskModel
 
-# The README's test command runs the suite in two passes: everything but tests/ros2 on two
+# The README's test command runs the suite in three passes: everything but tests/ros2 on two
 # pytest-xdist workers (--dist loadgroup), then tests/ros2 in one process, alone, so that a
 # loopback scenario's processes keep their 1 kHz on this 2-core machine (next to another worker
-# they lost messages). In the first pass the two files that start a local Ray instance of 2 CPUs
-# run one after another on one worker.
+# they lost messages), then tests/sim/test_arm.py in the arm's environment (robosuite). In the
+# first pass the two files that start a local Ray instance of 2 CPUs run one after another on one
+# worker.
 RAY_FILES = ("tests/eval/test_evaluate.py", "tests/eval/test_cluster.py")
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -133,3 +134,31 @@ def test_the_grip_force_sets_each_finger_s_limit_and_holds_the_peg_where_robosui
 def test_a_grip_force_on_fingers_without_a_force_limit_is_refused() -> None:
     with pytest.raises(ConfigError, match="grip_force needs a gripper whose fingers have a force limit"):
         ArmPegInHoleEnv(ArmScene(robot="ur5e", grip_force=60.0))  # the Robotiq 2F-85 has none
+
+
+PANDA_MODEL = Path(__file__).parents[1] / "files" / "panda_model.npz"
+"""A model of three simulated Panda demonstrations: ``python benchmarks/arm_eval.py --robot panda
+--out OUT`` writes it as ``OUT/panda/model0_of3/model.npz`` (its SHA-256 begins 4eade7c74067, as
+in docs/results/arm_eval_panda.json)."""
+
+
+@pytest.mark.skipif(not HAS_ROBOSUITE, reason="needs the arm extra (robosuite)")
+def test_the_executor_on_the_panda_flags_a_3mm_grasp_offset_at_the_rim_and_the_search_puts_it_in() -> None:
+    """The whole online loop on robosuite's arm: its OSC, its flange sensor through the sensor
+    model, the peg held by friction; the executor's detector, its rotational search, the resume."""
+    from tadmp.model import TaskModel
+    from tadmp.sim.case import SimCase, run_case
+
+    model = TaskModel.load(PANDA_MODEL)
+    s = run_case(model, SimCase(robot="panda", offset_m=0.003, seed=8200)).summary
+    assert s["finite_commands"]
+    assert s["success"] and s["status"] == "done", s["message"]
+    # flagged where the offset peg meets the rim, in the alignment: after the approach
+    assert s["failure_detected"] and s["detection_time_s"] > model.stage_starts[1]
+    flag = next(e for e in s["events"] if e["kind"] == "failure")
+    assert "during alignment" in flag["message"]
+    rec = s["recovery"]
+    assert rec["attempted"] and rec["succeeded"] and rec["strategy"] == "rotational"
+    assert rec["radius_mm"] < 10.0  # where the offset put the hole, not at the end of the travel
+    assert s["stage_accuracy"] > 0.9
+    assert s["grasp_drift"]["lateral_mm"] < 2.0  # the fingers kept the peg
