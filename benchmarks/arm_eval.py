@@ -16,18 +16,28 @@ runs, with the executor's default rule (``strategy auto``):
   (success after a failure was flagged), the recovery's duration, and whether a search left its
   travel bound (``abort_reason`` ``search_bound``).
 
+With ``--calibrate N``, each model is first calibrated as a user would calibrate theirs on their
+own successful runs: ``N`` more nominal executions (other seeds, recovery off, so that a false
+alarm leaves the rest of the run as it was), and every failure threshold scaled by the split
+conformal quantile of their scores at ``--alpha`` (:func:`tadmp.eval.calibration.calibrated`, as
+``tadmp evaluate``'s calibrated detectors; never below 1). The grid then runs on the calibrated
+models, and the force threshold beside it is calibrated on the same runs the same way (its margin
+scaled by the quantile of each run's highest persistent ``|F|`` over it).
+
 A run that raises stops the script with its exception (none may). Results are kept per
 model as ``tadmp evaluate`` keeps its trials (a rerun resumes). The same command on each robot,
 each in its own environment, writes one JSON per robot; ``tools/generate_docs.py`` sets them side
 by side in docs/arms.md.
 
 Run: python benchmarks/arm_eval.py --robot panda [--demos 3] [--per-model 3] [--nominal 7]
+                                   [--calibrate N [--alpha 0.1]]
                                    [--jobs 2] [--out tadmp-arm-eval] [--json FILE.json]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
 import json
 import math
@@ -40,7 +50,9 @@ import numpy as np
 
 from tadmp import TaskModel
 from tadmp._files import atomic_write
+from tadmp.core.calibration import threshold_scale
 from tadmp.data.io import load_demonstration, save_demonstration
+from tadmp.eval.calibration import calibrated
 from tadmp.eval.detection import ForceThreshold, first_flag
 from tadmp.eval.plan import nominal_draw
 from tadmp.eval.stats import clopper_pearson
@@ -64,6 +76,48 @@ def specs(n_nominal: int, robot: str) -> list[TrialSpec]:
         out.append(trial("yaw", f"{y:+.0f}deg", yaw_deg=y, seed=8300 + k, strategy="auto",
                          robot=robot, keep_arrays=True))  # fmt: skip
     return out
+
+
+def calibration_specs(n: int, robot: str) -> list[TrialSpec]:
+    """The user's own successful runs: nominal executions on other seeds, recovery off."""
+    return [trial("calibration", f"run{i:02d}", seed=8400 + i, strategy="auto", robot=robot,
+                  keep_arrays=True, recovery=False,
+                  **nominal_draw(np.random.default_rng(8500 + i))) for i in range(n)]  # fmt: skip
+
+
+def threshold_run_score(arrays: dict[str, np.ndarray], max_force_n: float) -> float:
+    """The force threshold's score of a run: the highest ``|F| / max_force_n`` held over its
+    persistence, over the threshold (1: at it)."""
+    base = ForceThreshold(max_force_n)
+    s = base.scores(arrays["force"])
+    n = base.persistence
+    held = np.lib.stride_tricks.sliding_window_view(s, n).min(axis=1) if len(s) >= n else s[:0]
+    return float(held.max()) / base.threshold if held.size else 0.0
+
+
+def calibrate_models(
+    models: list[TaskModel],
+    found: list[dict[str, Any]],
+    folders: list[Path],
+    cal: list[TrialSpec],
+    max_force_n: list[float],
+    alpha: float,
+) -> tuple[list[TaskModel], list[float], list[dict[str, Any]]]:
+    """Each model calibrated on its own calibration runs that succeeded, the force threshold's
+    largest force scaled alike, and the records."""
+    out, forces, records = [], [], []
+    for model, results, folder, f_max in zip(models, found, folders, max_force_n, strict=True):
+        ok = [spec for spec in cal if results[spec.key]["summary"]["success"]]
+        runs = [load_arrays(folder, spec) for spec in ok]
+        det, record = calibrated(model.detector, runs, alpha)
+        _, f_scale = threshold_scale([threshold_run_score(a, f_max) for a in runs], alpha)
+        record.update(runs_succeeded=len(ok), runs=len(cal), force_threshold_scale=f_scale,
+                      false_alarms_uncalibrated=sum(results[s.key]["summary"]["failure_detected"]
+                                                    for s in cal))  # fmt: skip
+        out.append(dataclasses.replace(model, detector=det))
+        forces.append(f_max * f_scale)
+        records.append(record)
+    return out, forces, records
 
 
 def demonstration(robot: str, seed: int) -> Any:
@@ -157,9 +211,21 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--robot", choices=("scene", "panda", "ur5e"), default="panda")
     ap.add_argument("--demos", type=int, default=3)
-    ap.add_argument("--per-model", type=int, default=3,
-                    help="demonstrations each model learns from (its own and the next ones)")
+    ap.add_argument(
+        "--per-model",
+        type=int,
+        default=3,
+        help="demonstrations each model learns from (its own and the next ones)",
+    )
     ap.add_argument("--nominal", type=int, default=7, help="nominal runs per demonstration")
+    ap.add_argument(
+        "--calibrate",
+        type=int,
+        default=0,
+        metavar="N",
+        help="calibrate each model on N nominal runs of its own first (0: not)",
+    )
+    ap.add_argument("--alpha", type=float, default=0.1, help="the calibration's false-alarm rate")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=Path("tadmp-arm-eval"))
     ap.add_argument("--json", type=Path, default=None)
@@ -175,7 +241,7 @@ def main() -> int:
             path.parent.mkdir(parents=True, exist_ok=True)
             save_demonstration(demonstration(args.robot, seed), path)
         recorded.append(load_demonstration(path))
-    batches, demos, max_force_n = [], [], []
+    batches, demos, max_force_n, models, folders = [], [], [], [], []
     for seed in range(args.demos):
         which = [(seed + j) % args.demos for j in range(args.per_model)]
         folder = args.out / args.robot / f"model{seed}_of{args.per_model}"
@@ -192,11 +258,26 @@ def main() -> int:
                       "duration_s": float(model.dmp.duration_)})  # fmt: skip
         batches.append(Batch(path, grid, folder / "trials" / digest))
         max_force_n.append(model.detector.max_force_n_)
+        models.append(model)
+        folders.append(folder / "trials" / digest)
         print(f"{args.robot} model {seed} (demonstrations {which}): {digest}", flush=True)
 
     def progress(done: int, total: int) -> None:
         print(f"  {done}/{total} runs ({time.perf_counter() - t0:.0f} s)", flush=True)
 
+    calibration = None
+    if args.calibrate:
+        cal = calibration_specs(args.calibrate, args.robot)
+        found = run_batches([dataclasses.replace(b, specs=cal) for b in batches], jobs=args.jobs,
+                            progress=progress)  # fmt: skip
+        cal_models, max_force_n, calibration = calibrate_models(models, found, folders, cal,
+                                                                max_force_n, args.alpha)  # fmt: skip
+        for seed, (b, m) in enumerate(zip(batches, cal_models, strict=True)):
+            path = b.model_path.with_name("model_calibrated.npz")
+            m.save(path)
+            digest = hashlib.sha256(path.read_bytes()).hexdigest()[:12]
+            demos[seed]["calibrated_sha256_12"] = digest
+            batches[seed] = Batch(path, grid, b.model_path.parent / "trials_calibrated" / digest)
     results = run_batches(batches, jobs=args.jobs, progress=progress)
     rows: dict[str, list[dict[str, Any]]] = {"nominal": [], "offset": [], "yaw": []}
     per_run = []
@@ -207,6 +288,8 @@ def main() -> int:
             rows[spec.experiment].append(r)
             per_run.append({"demo": seed, "key": spec.key, **r})
     out = {"robot": args.robot, "demos": demos, "per_model": args.per_model,
+           "calibration": calibration and {"n": args.calibrate, "alpha": args.alpha,
+                                           "models": calibration},
            "nominal_per_demo": args.nominal,
            "offset_dirs_deg": list(OFFSET_DIRS_DEG), "yaws_deg": list(YAWS_DEG),
            **aggregate(rows), "runs": per_run,
