@@ -373,11 +373,18 @@ ARM_EVAL = ("scene", "panda", "ur5e")
 """The robots of ``benchmarks/arm_eval.py``, each its own ``arm_eval_<robot>.json``."""
 
 
+def _calibration_runs(h: dict[str, Any]) -> int:
+    """The calibration runs an arm_eval JSON's wall time includes."""
+    c = h.get("calibration")
+    return 0 if not c else int(c["n"]) * len(c["models"])
+
+
 def _arm_eval_page() -> str:
     from tadmp.eval.markdown import table
 
-    have = [r for r in ARM_EVAL if (RESULTS / f"arm_eval_{r}.json").exists()]
-    runs = {r: _json(f"arm_eval_{r}.json") for r in have}
+    names = [n for r in ARM_EVAL for n in (r, f"{r}_calibrated")]
+    have = [r for r in names if (RESULTS / f"arm_eval_{r}.json").exists()]
+    runs = {r.replace("_calibrated", ", calibrated"): _json(f"arm_eval_{r}.json") for r in have}
     L = ["From `python benchmarks/arm_eval.py --robot ROBOT --json "
          "docs/results/arm_eval_ROBOT.json` (the arms in the arm environment, tadmp's scene in the "
          "main one): per robot, one model per simulated demonstration, learnt from it and the "
@@ -411,11 +418,30 @@ def _arm_eval_page() -> str:
                      " / ".join("-" if math.isnan(v) else f"{v:.1f}"
                                 for v in (o["median_recovery_s"], y["median_recovery_s"])),
                      str(h["search_bound"]), drift,
-                     f"{h['wall_s'] * h['jobs'] / len(h['runs']):.0f}"])  # fmt: skip
+                     f"{h['wall_s'] * h['jobs'] / (len(h['runs']) + _calibration_runs(h)):.0f}"])  # fmt: skip
     L += table(["robot", "models", "nominal success", "stage accuracy", "false alarms",
                 "3 mm offset", "6 deg yaw", "median recovery [s], 3 mm / 6 deg",
                 "left the search bound", "peg drift in the fingers", "wall per run [s]"],
                rows)  # fmt: skip
+    cal = {r: h["calibration"] for r, h in runs.items() if h.get("calibration")}
+    if cal:
+        L += ["", "A robot's row \"calibrated\" (`--calibrate N --alpha A`): each model first ran N "
+              "more nominal runs of its own (other seeds, recovery off), as a user records their "
+              "successful runs, and every failure threshold was scaled by the split conformal "
+              "quantile of their scores at A (never below 1); the grid then ran on the calibrated "
+              "models, and the force threshold below beside them was calibrated on the same runs "
+              "the same way. Per model: the uncalibrated detector's flags on those runs, and the "
+              "scales.", ""]  # fmt: skip
+        crows = []
+        for r, c in cal.items():
+            for i, m in enumerate(c["models"]):
+                crows.append([r, str(i), f"{c['n']}, alpha {c['alpha']:g}",
+                              f"{m['false_alarms_uncalibrated']}/{m['runs']}",
+                              f"{m['runs_succeeded']}/{m['runs']}", f"{m['scale']:.2f}",
+                              f"{m['force_threshold_scale']:.2f}"])  # fmt: skip
+        L += table(["robot", "model", "calibration runs", "flagged before calibration",
+                    "succeeded (used)", "tadmp's threshold scale", "force threshold's scale"],
+                   crows)  # fmt: skip
     base = {r: h["force_threshold"] for r, h in runs.items() if "force_threshold" in h}
     if base:
         L += ["", "Beside the force threshold on the same runs (`ForceThreshold`: |F| over 1.25 "
