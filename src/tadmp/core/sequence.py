@@ -4,10 +4,13 @@ The classifier's most probable stage (paper eq. 8) is a per-sample decision: nea
 and wherever two stages' Gaussians overlap, it alternates between them from one sample to the
 next. The sequencer reports a stage ``s`` that goes through the stages in their order: it moves
 to ``s + 1`` once the classifier has said a later stage (``k > s``) on ``forward`` consecutive
-samples, and back to ``k < s`` once the classifier has said ``k`` on ``back`` consecutive
+samples, and back to ``s - 1`` once the classifier has said ``s - 1`` on ``back`` consecutive
 samples (going back, as after a recovery, is a decision, so it waits longer). A stage is never
-skipped forward, except with ``forward = 1``: ``forward = back = 1`` reports the classifier's
-stage of each sample unchanged (the paper).
+skipped forward, except with ``forward = 1``, nor back, except with ``back = 1``: a sample whose
+stage is two or more before the reported one is no evidence either way, and leaves the state as
+it was (a part resting in the hole without force looks to the classifier like the approach's free
+flight, which no execution returns to once it has touched). ``forward = back = 1`` reports the
+classifier's stage of each sample unchanged (the paper).
 
 The compiled twin is :func:`tadmp.core.kernels.sequence_step`; ``tests/core/test_sequence.py``
 checks both give the same stages.
@@ -60,6 +63,8 @@ class StageSequencer:
         """The reported stage after the classifier's ``k`` of one sample."""
         if k == self.stage:
             self.candidate, self.count = -1, 0
+            return self.stage
+        if k < self.stage - 1 and self.back > 1:  # two or more stages back: no evidence
             return self.stage
         target = self.stage + 1 if k > self.stage and self.forward > 1 else k
         if target != self.candidate:
