@@ -104,16 +104,24 @@ def calibrate_models(
     alpha: float,
 ) -> tuple[list[TaskModel], list[float], list[dict[str, Any]]]:
     """Each model calibrated on its own calibration runs that succeeded, the force threshold's
-    largest force scaled alike, and the records."""
+    largest force scaled alike, and the records. A model none of whose runs succeeded stays as it
+    was: without a search its replay does not go in, and what it flags are no false alarms."""
     out, forces, records = [], [], []
     for model, results, folder, f_max in zip(models, found, folders, max_force_n, strict=True):
         ok = [spec for spec in cal if results[spec.key]["summary"]["success"]]
-        runs = [load_arrays(folder, spec) for spec in ok]
-        det, record = calibrated(model.detector, runs, alpha)
-        _, f_scale = threshold_scale([threshold_run_score(a, f_max) for a in runs], alpha)
+        flagged = sum(results[s.key]["summary"]["failure_detected"] for s in cal)
+        ends = sorted({results[s.key]["summary"]["abort_reason"] or "done" for s in cal
+                       if not results[s.key]["summary"]["success"]})  # fmt: skip
+        if not ok:  # the replay does not go in unaided: its flags are no false alarms
+            record = {"alpha": alpha, "n": 0, "scores": [], "quantile": math.nan, "scale": 1.0}
+            f_scale = 1.0
+            det = model.detector
+        else:
+            runs = [load_arrays(folder, spec) for spec in ok]
+            det, record = calibrated(model.detector, runs, alpha)
+            _, f_scale = threshold_scale([threshold_run_score(a, f_max) for a in runs], alpha)
         record.update(runs_succeeded=len(ok), runs=len(cal), force_threshold_scale=f_scale,
-                      false_alarms_uncalibrated=sum(results[s.key]["summary"]["failure_detected"]
-                                                    for s in cal))  # fmt: skip
+                      false_alarms_uncalibrated=flagged, failed_ends=ends)  # fmt: skip
         out.append(dataclasses.replace(model, detector=det))
         forces.append(f_max * f_scale)
         records.append(record)

@@ -430,18 +430,20 @@ def _arm_eval_page() -> str:
               "successful runs, and every failure threshold was scaled by the split conformal "
               "quantile of their scores at A (never below 1); the grid then ran on the calibrated "
               "models, and the force threshold below beside them was calibrated on the same runs "
-              "the same way. Per model: the uncalibrated detector's flags on those runs, and the "
-              "scales.", ""]  # fmt: skip
+              "the same way. Per model: the uncalibrated detector's flags on those runs, how many "
+              "went in without a search (a model none of whose runs did is left as it was: its "
+              "flags are no false alarms), and the scales.", ""]  # fmt: skip
         crows = []
         for r, c in cal.items():
             for i, m in enumerate(c["models"]):
+                ends = ", ".join(m.get("failed_ends", [])) or "-"
                 crows.append([r, str(i), f"{c['n']}, alpha {c['alpha']:g}",
                               f"{m['false_alarms_uncalibrated']}/{m['runs']}",
-                              f"{m['runs_succeeded']}/{m['runs']}", f"{m['scale']:.2f}",
+                              f"{m['runs_succeeded']}/{m['runs']}", ends, f"{m['scale']:.2f}",
                               f"{m['force_threshold_scale']:.2f}"])  # fmt: skip
         L += table(["robot", "model", "calibration runs", "flagged before calibration",
-                    "succeeded (used)", "tadmp's threshold scale", "force threshold's scale"],
-                   crows)  # fmt: skip
+                    "succeeded (used)", "the others ended", "tadmp's threshold scale",
+                    "force threshold's scale"], crows)  # fmt: skip
     base = {r: h["force_threshold"] for r, h in runs.items() if "force_threshold" in h}
     if base:
         L += ["", "Beside the force threshold on the same runs (`ForceThreshold`: |F| over 1.25 "
