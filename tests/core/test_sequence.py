@@ -28,13 +28,13 @@ def test_going_back_waits_longer_and_another_stage_restarts_the_count():
     assert seq.stage == 1 and seq.candidate == -1 and seq.count == 0
 
 
-def test_no_stage_is_skipped_back_and_a_stage_two_back_is_no_evidence():
+def test_no_stage_is_skipped_back_and_a_stage_two_back_is_never_a_candidate():
     seq = StageSequencer(forward=1, back=3)
     seq.set_online_state({"seq_stage": 2, "seq_candidate": -1, "seq_count": 0})
     assert [seq.update(0) for _ in range(50)] == [2] * 50  # the approach, after the insertion
     assert seq.candidate == -1 and seq.count == 0
-    # neither counts toward going back one stage nor breaks the count
-    assert [seq.update(k) for k in (1, 0, 1, 0, 1)] == [2, 2, 2, 2, 1]
+    # it ends the count toward going back one stage, as another stage does
+    assert [seq.update(k) for k in (1, 1, 0, 1, 1, 1)] == [2, 2, 2, 2, 2, 1]
     # a one-sample back dwell is the classifier's stage (the paper), wherever it is
     paper = StageSequencer(forward=1, back=1)
     paper.set_online_state({"seq_stage": 2, "seq_candidate": -1, "seq_count": 0})

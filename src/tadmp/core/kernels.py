@@ -108,7 +108,9 @@ def sequence_step(seq, k, forward, back):
         seq[1] = -1.0
         seq[2] = 0.0
         return int(seq[0])
-    if k < seq[0] - 1.0 and back > 1.0:  # two or more stages back: no evidence
+    if k < seq[0] - 1.0 and back > 1.0:  # two or more stages back: never a candidate
+        seq[1] = -1.0
+        seq[2] = 0.0
         return int(seq[0])
     target = seq[0] + 1.0 if k > seq[0] and forward > 1.0 else float(k)
     if target != seq[1]:

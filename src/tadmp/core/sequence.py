@@ -7,9 +7,9 @@ to ``s + 1`` once the classifier has said a later stage (``k > s``) on ``forward
 samples, and back to ``s - 1`` once the classifier has said ``s - 1`` on ``back`` consecutive
 samples (going back, as after a recovery, is a decision, so it waits longer). A stage is never
 skipped forward, except with ``forward = 1``, nor back, except with ``back = 1``: a sample whose
-stage is two or more before the reported one is no evidence either way, and leaves the state as
-it was (a part resting in the hole without force looks to the classifier like the approach's free
-flight, which no execution returns to once it has touched). ``forward = back = 1`` reports the
+stage is two or more before the reported one ends the count of any candidate, as another stage
+does, but is never one itself (a part resting in the hole without force looks to the classifier
+like the approach's free flight, which no execution returns to once it has touched). ``forward = back = 1`` reports the
 classifier's stage of each sample unchanged (the paper).
 
 The compiled twin is :func:`tadmp.core.kernels.sequence_step`; ``tests/core/test_sequence.py``
@@ -64,7 +64,8 @@ class StageSequencer:
         if k == self.stage:
             self.candidate, self.count = -1, 0
             return self.stage
-        if k < self.stage - 1 and self.back > 1:  # two or more stages back: no evidence
+        if k < self.stage - 1 and self.back > 1:  # two or more stages back: never a candidate
+            self.candidate, self.count = -1, 0
             return self.stage
         target = self.stage + 1 if k > self.stage and self.forward > 1 else k
         if target != self.candidate:
