@@ -243,8 +243,10 @@ class ExecutorConfig(_Kwargs):
     stage_dwell_s: float = setting(0.02, "the most probable stage becomes the sensed one once it "
                                          "has held this long (0: every sample, the paper)",
                                    unit="s")  # fmt: skip
-    stage_back_dwell_s: float = setting(0.2, "the same for a stage before the sensed one (going "
-                                              "back is an event: stage_back)", unit="s")  # fmt: skip
+    stage_back_dwell_s: float = setting(0.2, "the same for the stage before the sensed one (going "
+                                              "back is an event: stage_back; one stage at a time, "
+                                              "a stage further back never counts)",
+                                        unit="s")  # fmt: skip
     contact_tolerance_m: float | None = setting(
         0.002, "the first contact more than this higher than the demonstrated one's height "
         "above the goal aborts (fixture_displaced); none: not judged", unit="m",
