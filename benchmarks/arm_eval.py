@@ -50,13 +50,14 @@ import numpy as np
 
 from tadmp import TaskModel
 from tadmp._files import atomic_write
-from tadmp.core.calibration import threshold_scale
+from tadmp.core.calibration import persisted, threshold_scale
 from tadmp.data.io import load_demonstration, save_demonstration
 from tadmp.eval.calibration import calibrated
 from tadmp.eval.detection import ForceThreshold, first_flag
 from tadmp.eval.plan import nominal_draw
 from tadmp.eval.stats import clopper_pearson
 from tadmp.eval.trials import Batch, TrialSpec, load_arrays, run_batches, trial
+from tadmp.model.calibrate import calibrated_from_scores
 
 OFFSET_DIRS_DEG = (0.0, 90.0, 180.0, 270.0)
 YAWS_DEG = (6.0, -6.0)
@@ -89,10 +90,7 @@ def threshold_run_score(arrays: dict[str, np.ndarray], max_force_n: float) -> fl
     """The force threshold's score of a run: the highest ``|F| / max_force_n`` held over its
     persistence, over the threshold (1: at it)."""
     base = ForceThreshold(max_force_n)
-    s = base.scores(arrays["force"])
-    n = base.persistence
-    held = np.lib.stride_tricks.sliding_window_view(s, n).min(axis=1) if len(s) >= n else s[:0]
-    return float(held.max()) / base.threshold if held.size else 0.0
+    return persisted(base.scores(arrays["force"]), base.persistence) / base.threshold
 
 
 def calibrate_models(
@@ -115,14 +113,15 @@ def calibrate_models(
         if not ok:  # the replay does not go in unaided: its flags are no false alarms
             record = {"alpha": alpha, "n": 0, "scores": [], "quantile": math.nan, "scale": 1.0}
             f_scale = 1.0
-            det = model.detector
         else:
             runs = [load_arrays(folder, spec) for spec in ok]
-            det, record = calibrated(model.detector, runs, alpha)
+            _, record = calibrated(model.detector, runs, alpha)
+            model = calibrated_from_scores(model, record["scores"], alpha=alpha,
+                                           runs=[spec.key for spec in ok])  # fmt: skip
             _, f_scale = threshold_scale([threshold_run_score(a, f_max) for a in runs], alpha)
         record.update(runs_succeeded=len(ok), runs=len(cal), force_threshold_scale=f_scale,
                       false_alarms_uncalibrated=flagged, failed_ends=ends)  # fmt: skip
-        out.append(dataclasses.replace(model, detector=det))
+        out.append(model)
         forces.append(f_max * f_scale)
         records.append(record)
     return out, forces, records

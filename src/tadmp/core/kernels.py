@@ -104,11 +104,7 @@ def _quad(f, means, prec, k):
 def sequence_step(seq, k, forward, back):
     """The stage sequencer (tadmp.core.sequence.StageSequencer.update) on ``seq`` (3,) in/out:
     reported stage, candidate (-1: none), samples it held; returns the reported stage."""
-    if k == seq[0]:
-        seq[1] = -1.0
-        seq[2] = 0.0
-        return int(seq[0])
-    if k < seq[0] - 1.0 and back > 1.0:  # two or more stages back: never a candidate
+    if k == seq[0] or (k < seq[0] - 1.0 and back > 1.0):  # two or more back: no candidate
         seq[1] = -1.0
         seq[2] = 0.0
         return int(seq[0])

@@ -9,8 +9,8 @@ samples (going back, as after a recovery, is a decision, so it waits longer). A 
 skipped forward, except with ``forward = 1``, nor back, except with ``back = 1``: a sample whose
 stage is two or more before the reported one ends the count of any candidate, as another stage
 does, but is never one itself (a part resting in the hole without force looks to the classifier
-like the approach's free flight, which no execution returns to once it has touched). ``forward = back = 1`` reports the
-classifier's stage of each sample unchanged (the paper).
+like the approach's free flight, which no execution returns to once it has touched).
+``forward = back = 1`` reports the classifier's stage of each sample unchanged (the paper).
 
 The compiled twin is :func:`tadmp.core.kernels.sequence_step`; ``tests/core/test_sequence.py``
 checks both give the same stages.
@@ -61,10 +61,8 @@ class StageSequencer:
 
     def update(self, k: int) -> int:
         """The reported stage after the classifier's ``k`` of one sample."""
-        if k == self.stage:
-            self.candidate, self.count = -1, 0
-            return self.stage
-        if k < self.stage - 1 and self.back > 1:  # two or more stages back: never a candidate
+        # the reported stage, or one two or more back: no candidate
+        if k == self.stage or (k < self.stage - 1 and self.back > 1):
             self.candidate, self.count = -1, 0
             return self.stage
         target = self.stage + 1 if k > self.stage and self.forward > 1 else k

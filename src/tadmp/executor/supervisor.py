@@ -255,14 +255,14 @@ class Supervisor:
         ``done`` once it touched, the setpoint is back where it touched, and the tool is at
         rest."""
         probe, contact = self._probe, self._contact
-        if probe.seat_z is None:
+        seat = probe.seat_z
+        if seat is None:
             if probe.exhausted(float(self._motion.cmd[2])):
                 probe.reset()
                 self._detected(t)
                 self.go(t, *contact.unseated(probe.depth_m or 0.0))
             return
-        seat = probe.seat_z
-        if seat is None or not probe.released(float(self._motion.cmd[2])):
+        if not probe.released(float(self._motion.cmd[2])):
             return
         if math.sqrt(float(v @ v)) >= self._motion.done_speed:
             return

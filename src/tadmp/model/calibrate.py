@@ -28,7 +28,7 @@ from tadmp.data.log import ExecutionLog
 from tadmp.errors import ConfigError, DataError
 from tadmp.model.record import TaskModel
 
-__all__ = ["calibrate", "log_is_success", "run_scores"]
+__all__ = ["calibrate", "calibrated_from_scores", "log_is_success", "run_scores"]
 
 FloatArray = NDArray[np.float64]
 
@@ -109,10 +109,23 @@ def calibrate(
     labels = [getattr(r, "source", None) or f"run {i}" for i, r in enumerate(runs)]
     if names is not None:
         labels = [str(n) for n in names]
-    scores = run_scores(model, runs, goals)
+    return calibrated_from_scores(model, run_scores(model, runs, goals), alpha=alpha,
+                                  runs=labels, lower=lower)  # fmt: skip
+
+
+def calibrated_from_scores(
+    model: TaskModel,
+    scores: Sequence[float],
+    *,
+    alpha: float,
+    runs: Sequence[str],
+    lower: bool = False,
+) -> TaskModel:
+    """The model calibrated on its successful runs' ``scores`` (:func:`run_scores`, one per run,
+    named by ``runs``), as :func:`calibrate` does."""
     quantile, scale = threshold_scale(scores, alpha, lower=lower)
     cal = Calibration(alpha=float(alpha), n=len(scores), quantile=quantile, scale=scale,
-                      scores=tuple(scores), runs=tuple(labels), lowered=bool(lower))  # fmt: skip
+                      scores=tuple(scores), runs=tuple(runs), lowered=bool(lower))  # fmt: skip
     detector = model.detector.with_params(threshold_scale=scale)
     info = {**model.info, "thresholds": dict(zip(model.stage_names, map(float, detector.thresholds_),
                                                  strict=True))}  # fmt: skip

@@ -434,8 +434,8 @@ class ArmPegInHoleEnv:
         fingers since the grasp."""
         if not self.scene.peg_present:
             return False
-        moved = float(np.linalg.norm(self._peg_relative()[0] - self._grasp0[0]))
-        return self.peg_tilt() <= LOST_TILT_DEG and moved <= LOST_MOVE_M
+        along, across, _ = self.grasp_drift()
+        return self.peg_tilt() <= LOST_TILT_DEG and math.hypot(along, across) <= LOST_MOVE_M
 
     def grasp_drift(self) -> tuple[float, float, float]:
         """How far the peg has moved in the fingers since the grasp: along the gripper's axis
