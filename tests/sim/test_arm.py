@@ -131,6 +131,23 @@ def test_the_grip_force_sets_each_finger_s_limit_and_holds_the_peg_where_robosui
 
 
 @pytest.mark.skipif(not HAS_ROBOSUITE, reason="needs the arm extra (robosuite)")
+def test_the_gripper_holds_the_peg_until_a_push_knocks_it_out_of_the_fingers() -> None:
+    env = ArmPegInHoleEnv(ArmScene(robot="panda"), seed=0)
+    start = np.add(env.scene.goal, [0.0, 0.0, 0.1])
+    env.reset(start)
+    assert env.holding and env.peg_tilt() < 1.0
+    # across the closing axis at the tip: the Panda hand loses the peg under 8 N (arm_grasp.py)
+    across = np.cross([0.0, 0.0, 1.0], env.closing_axis())
+    for _ in range(600):
+        tip, f = env.tip(), 20.0 * across
+        env.data.xfrc_applied[env.peg_body, :3] = f
+        env.data.xfrc_applied[env.peg_body, 3:] = np.cross(tip - env.data.xipos[env.peg_body], f)
+        env.step(start)
+    assert not env.holding
+    assert not ArmPegInHoleEnv(ArmScene(robot="panda", peg_present=False), seed=0).holding
+
+
+@pytest.mark.skipif(not HAS_ROBOSUITE, reason="needs the arm extra (robosuite)")
 def test_a_grip_force_on_fingers_without_a_force_limit_is_refused() -> None:
     with pytest.raises(ConfigError, match="grip_force needs a gripper whose fingers have a force limit"):
         ArmPegInHoleEnv(ArmScene(robot="ur5e", grip_force=60.0))  # the Robotiq 2F-85 has none
