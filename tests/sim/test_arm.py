@@ -136,14 +136,16 @@ def test_the_gripper_holds_the_peg_until_a_push_knocks_it_out_of_the_fingers() -
     start = np.add(env.scene.goal, [0.0, 0.0, 0.1])
     env.reset(start)
     assert env.holding and env.peg_tilt() < 1.0
-    # across the closing axis at the tip: the Panda hand loses the peg under 8 N (arm_grasp.py)
+    # across the closing axis at the tip: the Panda hand keeps the peg under 2 N and loses it
+    # under 8 N (arm_grasp.py); a harder push sends the loose peg off unstably (MuJoCo's warning)
     across = np.cross([0.0, 0.0, 1.0], env.closing_axis())
-    for _ in range(600):
-        tip, f = env.tip(), 20.0 * across
-        env.data.xfrc_applied[env.peg_body, :3] = f
-        env.data.xfrc_applied[env.peg_body, 3:] = np.cross(tip - env.data.xipos[env.peg_body], f)
-        env.step(start)
-    assert not env.holding
+    for push, held in ((2.0, True), (8.0, False)):
+        for _ in range(600):
+            tip, f = env.tip(), push * across
+            env.data.xfrc_applied[env.peg_body, :3] = f
+            env.data.xfrc_applied[env.peg_body, 3:] = np.cross(tip - env.data.xipos[env.peg_body], f)
+            env.step(start)
+        assert env.holding is held, push
     assert not ArmPegInHoleEnv(ArmScene(robot="panda", peg_present=False), seed=0).holding
 
 
