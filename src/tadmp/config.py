@@ -261,10 +261,11 @@ class ExecutorConfig(_Kwargs):
         "a part that enters the hole without touching reads the same)", unit="s",
         positive=True)  # fmt: skip
     probe_depth_m: float | None = setting(
-        0.015, "an execution at its goal with nothing touched, or after a first contact more "
-        "than contact_tolerance_m lower than demonstrated, goes on down the way it went in, at "
-        "probe_speed, until it touches (the part is seated: done) or has gone this far "
-        "(no_contact); none: no probe, and the end says that nothing was touched", unit="m",
+        0.015, "an execution at its goal with nothing touched, after a first contact more "
+        "than contact_tolerance_m lower than demonstrated, or with the tool drop_force_n "
+        "lighter, goes on down the way it went in, at probe_speed, until it touches (the part "
+        "is seated: done) or has gone this far (no_contact; part_dropped for a lighter tool); "
+        "none: no probe, and the end says that nothing was touched", unit="m",
         positive=True)  # fmt: skip
     probe_speed: float = setting(0.005, "how fast the probe of probe_depth_m goes down",
                                  unit="m/s", positive=True)  # fmt: skip
@@ -282,7 +283,8 @@ class ExecutorConfig(_Kwargs):
     drop_force_n: float | None = setting(
         1.0, "before any contact, a tared force this large pointing up, steady for "
         "drop_hold_s, is a tool grown lighter: the part left the gripper (part_dropped; none: "
-        "not judged)", unit="N", positive=True)  # fmt: skip
+        "not judged); at the goal, after a contact, it starts the probe of probe_depth_m",
+        unit="N", positive=True)  # fmt: skip
     drop_hold_s: float = setting(0.5, "how long the upward force must stay steady for "
                                       "drop_force_n", unit="s", positive=True)  # fmt: skip
     slip_depth_m: float | None = setting(

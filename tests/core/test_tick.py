@@ -149,14 +149,20 @@ def test_a_part_that_slips_on_the_rim_aborts_alike_in_both_back_ends(model, demo
     assert "slid up in the gripper" in st.message
 
 
-def test_a_part_lost_after_the_first_contact_is_not_judged_a_drop(model, demo):
-    """The payload watch judges only while nothing has touched: past the first contact the
-    force is the contact's."""
+def test_a_part_lost_after_the_first_contact_is_found_at_the_goal_alike(model, demo):
+    """The payload watch judges flight only while nothing has touched (past the first contact
+    the force may be a press); the empty tool reaches the goal lighter, and the probe below it
+    (Python's, after the phase) meets nothing: part_dropped, in both back ends alike."""
     results = _run_two(model, lambda: FakeRobot(demo.position[0], drop_at=24.0, weight=1.5),
                        max_time=60.0)  # fmt: skip
     _assert_same(results)
     ex = results[0][0]
-    assert ex.contact.contact_z is not None and ex.status.abort_reason != "part_dropped"
+    st = ex.status
+    assert ex.contact.contact_z is not None and st.abort_reason == "part_dropped", st.message
+    assert st.detection_time_s > ex.tau * model.dmp.duration_  # at the goal, not in flight
+    assert "lighter at the goal and a probe 15 mm down met nothing" in st.message
+    assert [e.kind for e in ex.log.events if e.kind not in ("stage_back", "recovery", "resume")][-2:] == [
+        "probe", "aborted"]
 
 
 def test_an_execution_that_never_touched_probes_below_its_goal_alike(model, demo):

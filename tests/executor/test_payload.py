@@ -116,3 +116,29 @@ def test_a_contact_that_comes_to_rest_is_no_drop():
     assert _feed(PayloadWatch(1.0, 0.5), step) == pytest.approx(1.3, abs=2 * DT)
     ramp[2000, 2] = 0.2  # a tick under the force: a new span may be a drop again
     assert _feed(PayloadWatch(1.0, 0.5), ramp) == pytest.approx(2.501, abs=2 * DT)
+
+
+def test_a_lighter_tool_reads_its_upward_force_at_the_rules_size_and_direction():
+    w = PayloadWatch(1.0, 0.5)
+    assert w.lighter(np.array([0.0, 0.0, 1.8])) == pytest.approx(1.8)
+    assert w.lighter(np.array([0.0, 0.0, 0.99])) is None  # under drop_force_n
+    assert w.lighter(np.array([0.0, 0.0, -1.8])) is None  # heavier: pressed down
+    side = math.sqrt(1.0 / UPWARD**2 - 1.0) * 1.8  # F_z just the fraction UPWARD of |F|
+    assert w.lighter(np.array([0.999 * side, 0.0, 1.8])) == pytest.approx(1.8)
+    assert w.lighter(np.array([1.001 * side, 0.0, 1.8])) is None
+    assert PayloadWatch(None, 0.5).lighter(np.array([0.0, 0.0, 5.0])) is None
+
+
+def test_the_offline_scores_flag_a_lighter_tool_on_the_tick_a_run_ended_done():
+    """After the first contact nothing in flight is judged; the tick that ended the run done
+    is, by the lighter-tool rule (online, the probe takes it from there)."""
+    t = np.arange(2000) * DT
+    f = _up(2000, 0.0, noise=0.02)
+    f[1200:, 2] += 1.8  # dropped after the first contact at 0.3 s
+    w = PayloadWatch(1.0, 0.5)
+    s = w.scores(t, f, 300, done_at=1999)
+    assert np.flatnonzero(s > 1.0).tolist() == [1999]
+    assert np.isneginf(w.scores(t, f, 300)).all()  # no done tick given: nothing after the contact
+    f[1999, 2] = 0.5  # at rest at the goal with nothing lighter
+    assert np.isneginf(w.scores(t, f, 300, done_at=1999)).all()
+    assert np.isneginf(PayloadWatch(None, 0.5).scores(t, f, 300, done_at=1999)).all()

@@ -178,3 +178,71 @@ def test_a_first_contact_lower_than_demonstrated_probes_at_the_goal(model):
         assert t < 10.0
     assert ex.status.abort_reason == "no_contact"
     assert "after a first contact 6.0 mm lower than demonstrated" in ex.status.message
+
+
+def test_a_lighter_tool_at_the_goal_after_a_contact_probes_and_meets_nothing_part_dropped(model):
+    """A part lost after the first contact: the empty tool reaches the goal reading the part's
+    weight, pointing up. Here a heavy part, whose weight passes the contact force: the probe's
+    touch is the contact force over that reading, and the descent under it is no slip."""
+    ex = _at_goal(model)
+    ex.contact.touched(ex.contact.expected_z)  # touched where demonstrated
+    weight = 1.2 * ex.contact.force_n
+    t, p = 0.001, ex.motion.feature_goal.copy()
+    _tick(ex, t, p, force=weight)
+    assert [e.kind for e in ex.log.events] == ["probe"] and ex.mode == "replay"
+    assert f"with the tool {weight:.1f} N lighter" in ex.log.events[0].message
+    lowest = p[2]
+    while ex.mode == "replay":
+        t += ex.dt_nominal
+        p = _tick(ex, t, p, force=weight).position.copy()  # nothing under it: the weight stays
+        lowest = min(lowest, p[2])
+        assert t < 10.0
+    st = ex.status
+    assert st.abort_reason == "part_dropped" and not st.recovery_attempts, st.message
+    assert st.failure_detected and ex.motion.retract_target is not None
+    assert f"the tool read {weight:.1f} N lighter at the goal and a probe 15 mm down met nothing" in st.message
+    assert ex.probe.start_z - lowest == pytest.approx(EXECUTOR.probe_depth_m, abs=1e-9)  # its depth
+
+
+def test_a_lighter_tool_at_the_goal_that_is_a_press_on_the_floor_ends_done(model):
+    """The part pressed on the hole's floor at the goal reads the same as a part that left; the
+    press grows as the probe goes down, to the contact force over the reading: done."""
+    ex = _at_goal(model)
+    ex.contact.touched(ex.contact.expected_z)
+    goal = ex.motion.feature_goal.copy()
+    floor = goal[2] + 0.00075  # the floor holds the tool 0.75 mm above its setpoint: 1.5 N
+    p = goal.copy()
+    p[2] = floor
+    _tick(ex, 0.001, p, force=1.5)
+    assert ex.probe.lighter_n == pytest.approx(1.5)
+    t, p, cmd, press = _down_to(ex, floor, 0.001, p)
+    assert press >= ex.contact.force_n + 1.5  # the contact force over the reading, not alone
+    assert press < ex.contact.force_n + 1.5 + 2000.0 * 2 * EXECUTOR.probe_speed * ex.dt_nominal
+    for _ in range(400):
+        t += ex.dt_nominal
+        _tick(ex, t, p)
+        if ex.mode != "replay":
+            break
+    st = ex.status
+    assert st.mode == "done" and not st.failure_detected, st.message
+    assert "the tool read 1.5 N lighter at the goal" in st.message
+    assert "0.8 mm above it: the part rests on what is under it (a press" in st.message
+
+
+def test_a_lighter_tool_at_the_goal_with_the_payload_watch_off_or_a_small_reading_ends_done(model):
+    for kw, force in (({"drop_force_n": None}, 1.8), ({}, 0.9 * EXECUTOR.drop_force_n)):
+        ex = _at_goal(model, **kw)
+        ex.contact.touched(ex.contact.expected_z)
+        _tick(ex, 0.001, ex.motion.feature_goal.copy(), force=force)
+        assert ex.mode == "done" and [e.kind for e in ex.log.events] == ["done"], kw
+
+
+def test_a_probe_from_a_lighter_tool_touches_at_the_contact_force_over_its_reading():
+    probe = SeatProbe(0.01, 0.005, 1e-3, inward=-1.0)
+    probe.begin(0.2)
+    assert probe.touched(2.5, 2.5) and not probe.touched(2.49, 2.5)
+    probe.begin(0.2, lighter_n=1.8)
+    assert probe.lighter_n == 1.8
+    assert probe.touched(4.3, 2.5) and not probe.touched(4.29, 2.5)
+    probe.reset()
+    assert probe.lighter_n is None

@@ -372,13 +372,13 @@ def test_the_end_says_how_long_the_insertion_took_and_how_far_from_the_goal_it_e
     sup = ex.supervisor
     _into_contact(ex, float(model.stage_starts[2]))  # touched: the end says nothing of the watch
     goal = ex.motion.feature_goal.copy()
-    sup.check_end(17.3, goal + np.array([0.0, 0.0, 4e-4]), np.zeros(3))
+    sup.check_end(17.3, goal + np.array([0.0, 0.0, 4e-4]), np.zeros(3), np.zeros(3))
     assert sup.mode == "done"
     assert sup.status.message == "insertion complete 12.3 s after the start (0.4 mm from the goal)"
     # nothing touched, ever, and no probe: the end says so, and an event of its own
     ex, sup = _started(model, probe_depth_m=None)
     assert ex.contact.watching
-    sup.check_end(12.3, ex.motion.feature_goal.copy(), np.zeros(3))
+    sup.check_end(12.3, ex.motion.feature_goal.copy(), np.zeros(3), np.zeros(3))
     note = [e for e in ex.log.events if e.kind == "untouched"]
     assert sup.mode == "done" and len(note) == 1 and note[0].t == 12.3 and note[0].message
     assert sup.status.message == ("insertion complete 12.3 s after the start (0.0 mm from the goal)"
@@ -387,7 +387,7 @@ def test_the_end_says_how_long_the_insertion_took_and_how_far_from_the_goal_it_e
     _into_contact(ex, float(model.stage_starts[2]))
     dmp = ex.motion.dmp
     dmp.set_online_state(time=ex.tau * (model.dmp.duration_ + 2.5), x=dmp.position, v=dmp.velocity)
-    sup.check_end(40.0, ex.motion.feature_goal + np.array([0.0, 0.0, 0.01]), np.zeros(3))
+    sup.check_end(40.0, ex.motion.feature_goal + np.array([0.0, 0.0, 0.01]), np.zeros(3), np.zeros(3))
     assert sup.status.abort_reason == "goal_not_reached"
     assert sup.status.message.startswith("the goal was not reached: 10.0 mm away 2 s after")
 
@@ -497,13 +497,13 @@ def test_a_stage_back_says_from_which_to_which_and_when(model):
 def test_the_end_s_distances_are_in_millimetres(model):
     ex, sup = _started(model, goal_tolerance_m=0.2, lateral_tolerance_m=0.2)
     _into_contact(ex, float(model.stage_starts[2]))
-    sup.check_end(9.0, ex.motion.feature_goal + np.array([0.0, 0.0, 0.15]), np.zeros(3))
+    sup.check_end(9.0, ex.motion.feature_goal + np.array([0.0, 0.0, 0.15]), np.zeros(3), np.zeros(3))
     assert sup.status.message == "insertion complete 9.0 s after the start (150.0 mm from the goal)"
     ex, sup = _started(model, settle_s=2.0)
     _into_contact(ex, float(model.stage_starts[2]))
     dmp = ex.motion.dmp
     dmp.set_online_state(time=ex.tau * (model.dmp.duration_ + 2.5), x=dmp.position, v=dmp.velocity)
-    sup.check_end(40.0, ex.motion.feature_goal + np.array([0.0, 0.0, 0.1]), np.zeros(3))
+    sup.check_end(40.0, ex.motion.feature_goal + np.array([0.0, 0.0, 0.1]), np.zeros(3), np.zeros(3))
     assert sup.status.message == ("the goal was not reached: 100.0 mm away 2 s after the motion "
                                   "ended: retracting")  # fmt: skip
 

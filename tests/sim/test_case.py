@@ -88,6 +88,23 @@ def test_a_part_dropped_in_the_approach_is_named_and_no_search_starts(teleop_mod
     assert not off.summary["recovery"]["attempted"]
 
 
+def test_a_part_dropped_after_the_first_contact_is_found_at_the_goal_and_a_press_is_not(teleop_model):
+    """Lost in the alignment, after the first contact: the empty tool follows the replay to the
+    goal, 1.8 N lighter, and the probe below it meets nothing: part_dropped, no search, no
+    success (it used to end done, short). Debris 0.7 mm over the insertion depth holds the
+    part pressed at the goal, lighter by the press: the probe's press grows, and it is done."""
+    from tadmp.sim.case import run_case
+
+    late = run_case(teleop_model, SimCase(drop_s=25.0, seed=21)).summary
+    assert late["abort_reason"] == "part_dropped" and not late["success"], late["message"]
+    assert not late["recovery"]["attempted"]
+    assert "lighter at the goal and a probe 15 mm down met nothing" in late["message"]
+    assert late["detection_time_s"] > float(teleop_model.dmp.duration_)  # at the goal, not before
+    press = run_case(teleop_model, SimCase.in_mm(debris_mm=29.3, seed=21)).summary
+    assert press["status"] == "done", press["message"]
+    assert "lighter at the goal, and the probe's press grew" in press["message"]
+
+
 def test_a_lowered_fixture_is_seated_by_the_probe_and_an_empty_gripper_is_named(teleop_model):
     """Nothing touches on the way to the goal in either. Under the lowered fixture's part the
     probe finds the hole's floor, 2 mm (the scene's floor below the insertion depth) plus the

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from tadmp.config import LEARN
 from tadmp.core.anomaly import FailureDetector, run_length
+from tadmp.core.modes import Mode
 from tadmp.core.stages import phase_classes
 from tadmp.errors import DataError
 from tadmp.eval.stats import wilson
@@ -69,7 +70,8 @@ class Run:
     """One execution to judge: time ``t`` (n,) (s, from its start), ``force`` (n, 3) (N), the
     online ``stage`` (n,) (predicted), the classifier's ``features`` (n, d), for a failure the
     time its abnormal contact starts (``onset_s``, s), and the tool's ``position`` (n, 3) (m)
-    and the executor's ``command`` (n, 3) (the setpoint it sent, m) where a detector needs them."""
+    and the executor's ``command`` (n, 3) (the setpoint it sent, m) and ``mode`` (n,) (the
+    executor's mode codes, :class:`tadmp.core.modes.Mode`) where a detector needs them."""
 
     t: FloatArray
     force: FloatArray
@@ -78,6 +80,7 @@ class Run:
     onset_s: float | None = None
     position: FloatArray | None = None
     command: FloatArray | None = None
+    mode: FloatArray | None = None
 
 
 class Detector(Protocol):
@@ -202,9 +205,10 @@ class ForceThreshold:
 class WithContactWatch:
     """``base``'s series, the contact watch's (:meth:`ContactWatch.scores` times ``base``'s
     threshold, one sample) and the progress, payload and slip watches' when given
-    (:meth:`ProgressWatch.scores`, on the run's sensed stage, :meth:`PayloadWatch.scores` before
-    the first contact, and :meth:`SlipWatch.scores`, the same way): flagged when any is, as the executor flags. The runs
-    have no stall or recovery, so that their time is the DMP's clock; each needs its
+    (:meth:`ProgressWatch.scores`, on the run's sensed stage; :meth:`PayloadWatch.scores`,
+    before the first contact and on the tick a run ended ``done``, from its ``mode``; and
+    :meth:`SlipWatch.scores`, the same way): flagged when any is, as the executor flags. The
+    runs have no stall or recovery, so that their time is the DMP's clock; each needs its
     ``position``."""
 
     def __init__(
@@ -238,7 +242,9 @@ class WithContactWatch:
             out.append((self.threshold * self.progress.scores(run.t, run.stage, gap), 1))
         if self.payload is not None:
             until = self.watch.first_contact(fmag)
-            out.append((self.threshold * self.payload.scores(run.t, run.force, until), 1))
+            done = None if run.mode is None else np.flatnonzero(run.mode == Mode.DONE)
+            done_at = int(done[0]) if done is not None and done.size else None
+            out.append((self.threshold * self.payload.scores(run.t, run.force, until, done_at), 1))
         if self.slip is not None:
             out.append((self.threshold * self.slip.scores(np.asarray(run.position)[:, 2],
                                                            run.force), 1))  # fmt: skip

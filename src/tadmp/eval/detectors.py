@@ -49,6 +49,6 @@ def run_of(model: TaskModel) -> Callable[[dict[str, np.ndarray], float | None], 
     def run(a: dict[str, np.ndarray], onset: float | None) -> Run:
         X = stage_features(a["position"], a["force"], a["velocity"], model.goal)
         return Run(a["t"] - a["t"][0], a["force"], a["stage"].astype(np.int64), X, onset,
-                   a["position"], a.get("command_position"))  # fmt: skip
+                   a["position"], a.get("command_position"), a.get("mode"))  # fmt: skip
 
     return run

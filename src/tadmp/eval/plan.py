@@ -79,15 +79,16 @@ def build_specs(quick: bool, seeds: int) -> list[TrialSpec]:
 
 
 FAILURE_GRID: dict[str, dict[str, tuple[float, ...]]] = {
-    "full": {"no_peg": (0.0,), "dropped": (3.0, 8.0, 13.0), "slip": (2.0, 3.0, 5.0), "blocked": (10.0, 15.0, 20.0),
-             "fixture_high": (3.0, 5.0, 10.0), "fixture_low": (3.0, 5.0, 10.0), "tilt": (1.0, 3.0, 5.0),
-             "light_contact": (3.0, 4.0, 5.0)},
+    "full": {"no_peg": (0.0,), "dropped": (3.0, 8.0, 13.0, 25.0), "slip": (2.0, 3.0, 5.0),
+             "blocked": (10.0, 15.0, 20.0), "fixture_high": (3.0, 5.0, 10.0), "fixture_low": (3.0, 5.0, 10.0),
+             "tilt": (1.0, 3.0, 5.0), "light_contact": (3.0, 4.0, 5.0)},
     "quick": {"no_peg": (0.0,), "dropped": (8.0,), "slip": (3.0,), "blocked": (15.0,), "fixture_high": (5.0,),
               "tilt": (3.0,),
               "light_contact": (4.0,)},
 }  # fmt: skip
 """The scene's failures (:data:`tadmp.sim.case.SCENE_FAILURES`) and their sizes: when a part
-drops from the gripper (s into the execution, during the approach), the grip on a part that
+drops from the gripper (s into the execution: during the approach, and at 25 s after the first
+contact, found at the goal), the grip on a part that
 can slide in the fingers (N, beyond its weight; the grasp offset :data:`LIGHT_OFFSET_MM` puts it
 on the rim, where the press passes the grip), debris depth
 below the hole's top (mm), the fixture's height change (mm), the grasp's pitch (deg), the

@@ -518,7 +518,7 @@ class Executor:
             if code is HandBack.PHASE_END:  # the DMP stepped and its phase ran out
                 sup.status.stage = self._names[percept.stage]
                 target = self._fused.get("target")  # type: ignore[union-attr]
-                sup.check_end(t, obs.position, obs.velocity)
+                sup.check_end(t, obs.position, obs.velocity, obs.force)
             else:  # FORCE_LIMIT, CONTACT, SLIPPED, FAILURE, SEARCH_END: the rows after perception
                 target = sup.act(t, dt, obs.position, obs.velocity, obs.force, percept,
                                  self._torque)  # fmt: skip

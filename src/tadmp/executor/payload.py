@@ -19,6 +19,12 @@ The rule, judged while the contact watch still waits for the first contact (noth
   follows before a tick breaks the span is judged a drop (the contact watch names the
   contact when it reaches the contact force).
 
+After the first contact the rule is not judged in flight: a press on the rim can be as steady
+and as upward. A part that leaves the gripper then is found at the goal instead: the empty
+tool reaches it reading the part's weight, pointing up (:meth:`PayloadWatch.lighter`), and the
+seat probe presses down to tell it from a part pressed on the floor (:mod:`tadmp.executor.probe`:
+nothing met by its depth is ``part_dropped``).
+
 A part whose weight reaches the contact force reads as a first contact instead (the contact
 watch), far above the fixture, and is left to the failure detector. An empty gripper from the
 start is tared as it is: the watch cannot see it.
@@ -81,11 +87,16 @@ class PayloadWatch:
         """A new execution: no span."""
         self.since = self.last = math.nan
 
-    def scores(self, time: FloatArray, force: FloatArray, until: int) -> FloatArray:
+    def scores(
+        self, time: FloatArray, force: FloatArray, until: int, done_at: int | None = None
+    ) -> FloatArray:
         """The rule over a whole logged run, as a score per sample (n,): the span's length over
         ``drop_hold_s`` on each judged sample, just over 1 where the online watch aborts (the
         evaluation flags a score over 1), ``-inf`` elsewhere and from sample ``until`` on (the
-        first contact), for the evaluation's ROC.
+        first contact), for the evaluation's ROC. At sample ``done_at``, where the run ended
+        ``done`` (its goal reached at rest), just over 1 when the force reads a lighter tool
+        (:meth:`lighter`): online, the seat probe then tells a part that left from a press, and
+        offline, with no probe, a lighter tool at the goal counts as flagged.
 
         ``time`` (n,) is the execution's time (s), ``force`` (n, 3) the tared force (N). A
         fresh watch judges the samples; the state of this one is untouched."""
@@ -102,7 +113,21 @@ class PayloadWatch:
                 out[i] = ABORTS
             elif math.isfinite(replay.since):
                 out[i] = (float(t[i]) - replay.since) / self.hold_s
+        if done_at is not None and self.lighter(f[done_at]) is not None:
+            out[done_at] = ABORTS
         return out
+
+    def lighter(self, force: FloatArray) -> float | None:
+        """The upward force ``F_z`` (N) when the tared force ``force`` (3,) (N, world frame) reads
+        as a lighter tool: at least ``drop_force_n`` and pointing up (``F_z >= UPWARD |F|``);
+        None otherwise, or when not judged. A press straight down on a support reads the same:
+        the seat probe tells them apart at the goal (:mod:`tadmp.executor.probe`)."""
+        if self.force_n is None:
+            return None
+        fx, fy, fz = float(force[0]), float(force[1]), float(force[2])
+        if fz < self.force_n or fz < UPWARD * math.sqrt(fx * fx + fy * fy + fz * fz):
+            return None
+        return fz
 
     def _start(self, t: float) -> None:
         self.since = t
@@ -118,10 +143,9 @@ class PayloadWatch:
         if self.force_n is None:
             return None
         fx, fy, fz = float(force[0]), float(force[1]), float(force[2])
-        norm = math.sqrt(fx * fx + fy * fy + fz * fz)
-        if norm < self.force_n:
+        if math.sqrt(fx * fx + fy * fy + fz * fz) < self.force_n:
             return None
-        if fz < self.force_n or fz < UPWARD * norm:
+        if self.lighter(force) is None:
             self.since = math.nan
             return None
         if not t - self.last <= 1.5 * dt:  # the previous tick broke the span (or none began)

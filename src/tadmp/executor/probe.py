@@ -19,6 +19,15 @@ way the demonstration went in (along z), at ``speed``, a guarded move:
 - the setpoint has gone ``depth_m`` past where it started with nothing touched: ``no_contact``
   (retract), with no contact search.
 
+A third case ends at the goal after a contact: the part dropped from the gripper after the
+first contact (the payload watch judges free flight before it only), and the empty gripper
+followed the replay to the goal, where the tared force reads the part's weight, pointing up
+(:meth:`~tadmp.executor.payload.PayloadWatch.lighter`). A part pressed straight down on the
+hole's floor reads the same, and a guarded move tells them apart: the press grows as the
+setpoint goes down, the weight that left does not. The probe then starts from that reading
+(:attr:`SeatProbe.lighter_n`), and its touch is ``|F|`` the contact force over it; nothing by the
+depth is ``part_dropped``.
+
 The probe moves z alone, and only once the phase is over, so the compiled tick (which hands the
 end of the phase back to Python) never runs it.
 """
@@ -64,12 +73,23 @@ class SeatProbe:
         """The setpoint's height where the probe started (m)."""
         self.seat_z: float | None = None
         """The tool's height on the tick that touched (m), once one did."""
+        self.lighter_n: float | None = None
+        """The upward force (N) of a tool that read lighter at the goal, where that began the
+        probe; None: it began with nothing touched, or after a low first contact."""
 
-    def begin(self, cmd_z: float) -> None:
-        """Start from the setpoint's height ``cmd_z`` (m)."""
+    def begin(self, cmd_z: float, lighter_n: float | None = None) -> None:
+        """Start from the setpoint's height ``cmd_z`` (m); ``lighter_n`` (N): the upward force of
+        a tool that reads lighter at the goal, which the touch must exceed by the contact
+        force."""
         self.active = True
         self.start_z = float(cmd_z)
         self.seat_z = None
+        self.lighter_n = lighter_n
+
+    def touched(self, force_norm: float, contact_n: float) -> bool:
+        """This tick's ``|F|`` (N) is a touch: at least the contact force ``contact_n`` (N) over
+        :attr:`lighter_n` (nothing, when the probe did not begin from a lighter tool)."""
+        return force_norm >= contact_n + (self.lighter_n or 0.0)
 
     @property
     def floor_z(self) -> float:
@@ -102,3 +122,4 @@ class SeatProbe:
         """A new execution, or the end of this one: the probe does not run."""
         self.active = False
         self.seat_z = None
+        self.lighter_n = None

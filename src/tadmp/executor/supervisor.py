@@ -191,8 +191,10 @@ class Supervisor:
             if verdict is not None:
                 self._detected(t)
                 self.go(t, *verdict)
-        note = self._slip.note(
-            self.status.mode == REPLAY, float(p[2]) if p.shape[0] >= 3 else 0.0, f
+        note = self._slip.note(  # not while the probe goes down under a lighter tool's reading
+            self.status.mode == REPLAY and not self._probe.active,
+            float(p[2]) if p.shape[0] >= 3 else 0.0,
+            f,
         )
         if note is not None:
             self._detected(t)
@@ -210,17 +212,18 @@ class Supervisor:
             target = self._motion.target(dt)
             if self._motion.dmp.finished:
                 if self._probe.active:
-                    touched = percept.force_norm >= self._contact.force_n
+                    touched = self._probe.touched(percept.force_norm, self._contact.force_n)
                     target = self._probe.target(self._motion.cmd, p, touched)
-                self.check_end(t, p, v)
+                self.check_end(t, p, v, f)
             return target
         if mode == RECOVERY:
             return self._recovery_tick(t, p, f, torque)
         return self._motion.cmd
 
-    def check_end(self, t: float, p: FloatArray, v: FloatArray) -> None:
+    def check_end(self, t: float, p: FloatArray, v: FloatArray, f: FloatArray) -> None:
         """Once the phase has run out: ``done`` at the goal and at rest, or ``goal_not_reached``;
-        at the goal with nothing touched, the probe first (:mod:`tadmp.executor.probe`)."""
+        at the goal with nothing touched, after a low first contact, or with the tared force
+        ``f`` (3+,) (N) reading a lighter tool, the probe first (:mod:`tadmp.executor.probe`)."""
         if self._probe.active:
             self._probe_end(t, p, v)
             return
@@ -241,6 +244,14 @@ class Supervisor:
                            f"{why}: probing down for the part's seat, up to "
                            f"{1e3 * (probe.depth_m or 0.0):.0f} mm")  # fmt: skip
                 return
+            lighter = self._payload.lighter(f) if probe.enabled else None
+            if lighter is not None:  # the part's weight gone, or a press on the floor
+                probe.begin(float(self._motion.cmd[2]), lighter)
+                self.event(t, "probe", f"at the goal {t - self.t0:.1f} s after the start with the "
+                           f"tool {lighter:.1f} N lighter, pointing up: probing down, up to "
+                           f"{1e3 * (probe.depth_m or 0.0):.0f} mm, for what it presses on, "
+                           "else the part has left the gripper")  # fmt: skip
+                return
             if self._contact.watching:  # nothing touched, ever, and no probe: say it
                 note = self._contact.untouched()
                 self._writer.event(t, "untouched", note)
@@ -258,23 +269,38 @@ class Supervisor:
         seat = probe.seat_z
         if seat is None:
             if probe.exhausted(float(self._motion.cmd[2])):
+                lighter = probe.lighter_n
                 probe.reset()
                 self._detected(t)
-                self.go(t, *contact.unseated(probe.depth_m or 0.0))
+                if lighter is None:
+                    self.go(t, *contact.unseated(probe.depth_m or 0.0))
+                else:
+                    self.go(t, "part_dropped", f"the tool read {lighter:.1f} N lighter at the goal "
+                            f"and a probe {1e3 * (probe.depth_m or 0.0):.0f} mm down met nothing: "
+                            f"the part has left the gripper (about {1e3 * lighter / 9.81:.0f} g) "
+                            "after the first contact: retracting")  # fmt: skip
             return
         if not probe.released(float(self._motion.cmd[2])):
             return
         if math.sqrt(float(v @ v)) >= self._motion.done_speed:
             return
+        lighter = probe.lighter_n
         probe.reset()
         below = self._motion.inward * (seat - float(self._motion.feature_goal[2]))
         low = contact.came_lower()
+        touch = f"|F| {contact.force_n + (lighter or 0.0):.1f} N"
+        if lighter is not None:  # a press read as a lighter tool: it grew as the probe went on
+            self.go(t, "done", f"insertion complete {t - self.t0:.1f} s after the start; the tool "
+                    f"read {lighter:.1f} N lighter at the goal, and the probe's press grew to "
+                    f"{touch} {1e3 * abs(below):.1f} mm {'below' if below >= 0 else 'above'} it: "
+                    "the part rests on what is under it (a press, not a part that left)")  # fmt: skip
+            return
         before = ("nothing was felt until" if low is None else
                   f"after a first contact {1e3 * low:.1f} mm lower than demonstrated,")  # fmt: skip
         self.go(t, "done", f"insertion complete {t - self.t0:.1f} s after the start; {before} the "
-                f"probe touched {1e3 * below:.1f} mm below the goal (|F| {contact.force_n:.1f} N): "
-                "the part is seated there, on the hole's floor or on a fixture that much lower "
-                "than demonstrated")  # fmt: skip
+                f"probe touched {1e3 * below:.1f} mm below the goal ({touch}): the part is seated "
+                "there, on the hole's floor or on a fixture that much lower than "
+                "demonstrated")  # fmt: skip
 
     def _on_failure(
         self,
