@@ -123,10 +123,12 @@ def test_the_contact_watch_hands_back_once_and_stays_equal(model, demo, scene, r
     assert codes["tick"] > 0.5 * 1e3 * float(model.stage_starts[1])  # fused until the contact
 
 
-@pytest.mark.parametrize("drop_at", [3.0, 9.0])
+@pytest.mark.parametrize("drop_at", [3.0, 9.0, 13.0])
 def test_a_dropped_part_aborts_alike_in_both_back_ends(model, demo, drop_at):
     """The tool grows lighter in free space: the compiled tick hands the ticks over the payload
-    watch's force back, and both back ends abort part_dropped on the same tick."""
+    watch's force back, and both back ends abort part_dropped on the same tick. Within reach of
+    a raised fixture (13 s: 6 mm above the demonstrated contact), the replay pauses and the probe
+    goes down first, in Python, in both."""
     # 1.5 N: under the contact force (2 N), which the noise's peaks would otherwise reach
     results = _run_two(model, lambda: FakeRobot(demo.position[0], drop_at=drop_at, weight=1.5),
                        max_time=30.0)  # fmt: skip
@@ -136,6 +138,10 @@ def test_a_dropped_part_aborts_alike_in_both_back_ends(model, demo, drop_at):
     assert drop_at + EXECUTOR.drop_hold_s <= st.detection_time_s <= drop_at + 0.6
     assert codes[HandBack.CONTACT] >= 1e3 * EXECUTOR.drop_hold_s  # each tick of the span
     assert codes["tick"] > 0.9e3 * drop_at  # fused until the drop
+    probed = [e for e in results[0][0].log.events if e.kind == "probe"]
+    assert len(probed) == (drop_at == 13.0), probed
+    if probed:
+        assert "no raised fixture holds it up" in st.message
 
 
 def test_a_part_that_slips_on_the_rim_aborts_alike_in_both_back_ends(model, demo):

@@ -246,3 +246,89 @@ def test_a_probe_from_a_lighter_tool_touches_at_the_contact_force_over_its_readi
     assert probe.touched(4.3, 2.5) and not probe.touched(4.29, 2.5)
     probe.reset()
     assert probe.lighter_n is None
+
+
+def _hovering(model, height_m, press_n=0.0, paused=True):
+    """An executor in its approach, the setpoint at rest ``height_m`` above the demonstrated
+    contact's height, less ``press_n`` over a 2000 N/m stiffness (the DMP paused there, as a
+    hover would hold it)."""
+    ex = Executor(model, fast=False)
+    ex.step(Observation(0.0, model.dmp.start_, np.zeros(3), np.zeros(3)))
+    dmp = ex.motion.dmp
+    x = np.array([*model.goal[:2], ex.contact.expected_z + height_m - press_n / 2000.0])
+    dmp.set_online_state(time=ex.tau * 0.8 * model.stage_starts[1], x=x - ex.motion.frame,
+                         v=np.zeros(3))  # fmt: skip
+    ex.motion.cmd = x.copy()
+    if paused:
+        ex.motion.pause()
+    return ex
+
+
+def _hover(ex, surface_z=None, weight=None, max_s=6.0):
+    """Tick until the execution leaves the replay or ``max_s`` s pass: a support at
+    ``surface_z`` (a 2000 N/m spring under the tool, which rests on it) or, with ``weight``, a
+    part that left (the tool 0.9 mm above its setpoint, reading the weight); the setpoints."""
+    t, zs, ex.phase_times = 0.0, [], []
+    while ex.mode == "replay" and t < max_s:
+        ex.phase_times.append(ex.motion.dmp.time)
+        t += ex.dt_nominal
+        cmd = ex.motion.cmd.copy()
+        if surface_z is not None:
+            p, force = np.array([*cmd[:2], surface_z]), max(0.0, 2000.0 * (surface_z - cmd[2]))
+        else:
+            p, force = cmd + np.array([0.0, 0.0, 0.0009]), weight
+        zs.append(_tick(ex, t, p, force=force).position[2])
+    return np.array(zs)
+
+
+def test_a_lighter_tool_hovering_near_the_fixture_probes_and_a_raised_fixture_is_named(model):
+    """A fixture 5 mm higher holds the part up, under a setpoint at rest, as a lighter tool
+    reads: the replay pauses, the probe presses down, and the contact watch names the fixture
+    (it used to be part_dropped)."""
+    ex = _hovering(model, 0.005, press_n=1.4)  # resting on it at 1.4 N
+    surface = ex.contact.expected_z + 0.005
+    _hover(ex, surface_z=surface)
+    st = ex.status
+    assert st.abort_reason == "fixture_displaced", st.message
+    assert "first contact 5.0 mm higher than demonstrated" in st.message
+    kinds = [e.kind for e in ex.log.events if e.kind != "stage_back"]
+    assert kinds == ["probe", "aborted"] and "the replay paused, probing 7.0 mm down" in ex.log.events[0].message
+    assert not ex.probe.active and not st.recovery_attempts
+
+
+def test_a_lighter_tool_hovering_near_the_fixture_that_meets_nothing_dropped_its_part(model):
+    ex = _hovering(model, 0.010, paused=False)  # the approach going on down
+    zs = _hover(ex, weight=1.8)
+    st = ex.status
+    assert st.abort_reason == "part_dropped" and st.failure_detected, st.message
+    assert "met nothing: no raised fixture holds it up" in st.message
+    assert [e.kind for e in ex.log.events if e.kind != "stage_back"] == ["probe", "aborted"]
+    flag = next(e.t for e in ex.log.events if e.kind == "probe")
+    times = np.array(ex.phase_times)
+    # the phase ran until the flag, then stood still while the probe went down
+    assert times[-1] == pytest.approx(times[0] + flag, abs=2 * ex.dt_nominal)
+    assert times[-1] == times[-100]
+    # the tool (0.9 mm over its setpoint) down to contact_tolerance_m under the demonstrated
+    # contact's height, the replay paused all the while
+    lowest = ex.contact.expected_z - EXECUTOR.contact_tolerance_m - 0.0009
+    assert zs.min() == pytest.approx(lowest, abs=1e-9)
+    assert st.detection_time_s < 0.6  # flagged at the watch's flag, before the probe
+
+
+def test_a_lighter_tool_hovering_on_a_contact_within_the_tolerance_goes_on(model):
+    ex = _hovering(model, 0.001, press_n=1.4)
+    surface = ex.contact.expected_z + 0.001
+    _hover(ex, surface_z=surface, max_s=1.5)
+    assert ex.mode == "replay" and not ex.probe.active, ex.status.message
+    assert not ex.motion.dmp.paused  # the replay goes on from the setpoint
+    assert ex.contact.contact_z == pytest.approx(surface)
+    said = [e.message for e in ex.log.events if e.kind == "probe"]
+    assert len(said) == 2 and "a contact +1.0 mm from the demonstrated contact's height" in said[1]
+
+
+def test_a_lighter_tool_far_above_the_fixture_dropped_its_part_at_once(model):
+    ex = _hovering(model, 0.030)  # past the range of a displaced fixture
+    _hover(ex, weight=1.8)
+    st = ex.status
+    assert st.abort_reason == "part_dropped" and "probe" not in [e.kind for e in ex.log.events]
+    assert st.detection_time_s < 0.6

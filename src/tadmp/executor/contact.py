@@ -182,12 +182,19 @@ class ContactWatch:
                 "missing from the gripper, or the fixture is more than that lower than "
                 "demonstrated: retracting")  # fmt: skip
 
+    def height_above(self, z: float) -> float | None:
+        """How far height ``z`` (m) is above the demonstrated contact's height (m), when it is
+        within :data:`FIXTURE_RANGE_M` above it (a fixture set that much higher is possible);
+        else None."""
+        dz = z - self.expected_z
+        return dz if self.enabled and 0.0 <= dz <= FIXTURE_RANGE_M else None
+
     def near_fixture(self, z: float) -> str:
         """What to add to a flag raised at height ``z`` (m) before any contact: within
         :data:`FIXTURE_RANGE_M` above the demonstrated contact's height, a fixture set higher
         than demonstrated may be what holds the tool up; elsewhere nothing."""
-        dz = z - self.expected_z
-        if not (self.enabled and 0.0 <= dz <= FIXTURE_RANGE_M):
+        dz = self.height_above(z)
+        if dz is None:
             return ""
         return (f" (the tool is {1e3 * dz:.1f} mm above the demonstrated contact's height: a "
                 "fixture set that much higher, under a setpoint at rest, reads the same)")  # fmt: skip

@@ -132,6 +132,11 @@ class Motion:
         if not self.dmp.paused:
             self.dmp.resume(self.cmd - self.frame)
 
+    def continue_from_setpoint(self) -> None:
+        """The DMP, paused, restarts from rest at the setpoint, at the phase where it paused,
+        towards the same goal."""
+        self.dmp.resume(self.cmd - self.frame)
+
     def in_dmp_frame(self, p: FloatArray) -> FloatArray:
         """A world position (P,) in the DMP's frame."""
         return p - self.frame

@@ -28,8 +28,15 @@ setpoint goes down, the weight that left does not. The probe then starts from th
 (:attr:`SeatProbe.lighter_n`), and its touch is ``|F|`` the contact force over it; nothing by the
 depth is ``part_dropped``.
 
-The probe moves z alone, and only once the phase is over, so the compiled tick (which hands the
-end of the phase back to Python) never runs it.
+In flight, before any contact, the payload watch's lighter tool near the demonstrated
+contact's height may be a part that left or a raised fixture under a setpoint at rest (it
+holds the part up by as much). There the DMP pauses and the probe goes down to
+``contact_tolerance_m`` under that height (:attr:`SeatProbe.reach_m`): the contact watch judges
+the contact that comes (``fixture_displaced``, or within the tolerance the replay goes on), and
+nothing by then is ``part_dropped``.
+
+The probe moves z alone, and only once the phase is over or with the DMP paused, so the
+compiled tick (which hands both back to Python) never runs it.
 """
 
 from __future__ import annotations
@@ -74,17 +81,22 @@ class SeatProbe:
         self.seat_z: float | None = None
         """The tool's height on the tick that touched (m), once one did."""
         self.lighter_n: float | None = None
-        """The upward force (N) of a tool that read lighter at the goal, where that began the
-        probe; None: it began with nothing touched, or after a low first contact."""
+        """The upward force (N) of a tool that read lighter, where that began the probe; None:
+        it began with nothing touched, or after a low first contact."""
+        self.reach_m = float(depth_m or 0.0)
+        """How far this probe may go past where it started (m): ``depth_m``, or less in flight."""
 
-    def begin(self, cmd_z: float, lighter_n: float | None = None) -> None:
+    def begin(
+        self, cmd_z: float, lighter_n: float | None = None, reach_m: float | None = None
+    ) -> None:
         """Start from the setpoint's height ``cmd_z`` (m); ``lighter_n`` (N): the upward force of
-        a tool that reads lighter at the goal, which the touch must exceed by the contact
-        force."""
+        a tool that reads lighter, which the touch must exceed by the contact force;
+        ``reach_m`` (m): how far this probe may go (None: ``depth_m``)."""
         self.active = True
         self.start_z = float(cmd_z)
         self.seat_z = None
         self.lighter_n = lighter_n
+        self.reach_m = float(self.depth_m or 0.0) if reach_m is None else float(reach_m)
 
     def touched(self, force_norm: float, contact_n: float) -> bool:
         """This tick's ``|F|`` (N) is a touch: at least the contact force ``contact_n`` (N) over
@@ -94,7 +106,7 @@ class SeatProbe:
     @property
     def floor_z(self) -> float:
         """The lowest setpoint height the probe commands (m)."""
-        return self.start_z + self._inward * (self.depth_m or 0.0)
+        return self.start_z + self._inward * self.reach_m
 
     def target(self, cmd: FloatArray, p: FloatArray, touched: bool) -> FloatArray:
         """This tick's setpoint (P,): one step further in from the setpoint ``cmd`` (P,), never

@@ -103,6 +103,7 @@ class Supervisor:
         self._payload = payload
         self._slip = slip
         self._probe = probe
+        self._hover_note = ""  # the payload watch's words when it began a probe in flight
         self._names = model.stage_names
         self._stage_starts = model.stage_starts
         self._recover = recover
@@ -139,6 +140,7 @@ class Supervisor:
         if tr.target is not Mode.ABORTED:
             self.event(t, reason, message)
             return
+        self._probe.reset()  # an abort ends a probe that runs
         self.status.abort_reason = reason
         self.status.message = message
         if tr.retract:
@@ -179,12 +181,11 @@ class Supervisor:
         if self.status.mode in (REPLAY, RECOVERY) and percept.force_norm > self._force_limit_n:
             self.go(t, "force_limit", f"force {percept.force_norm:.1f} N exceeded the limit of "
                     f"{self._force_limit_n:.0f} N: retracting")  # fmt: skip
-        if self.status.mode == REPLAY and self._contact.watching:
+        if self.status.mode == REPLAY and self._contact.watching and not self._probe.active:
             note = self._payload.judge(t, dt, f)
             if note is not None:
                 self._detected(t)
-                near = self._contact.near_fixture(float(p[2]))
-                self.go(t, "part_dropped", f"{note}{near}: retracting")
+                self._on_lighter(t, p, f, note)
         if self.status.mode == REPLAY and self._contact.due(self._motion.dmp.time,
                                                            percept.force_norm):  # fmt: skip
             verdict = self._contact.judge(float(p[2]), percept.force_norm, self._motion.phase_s)
@@ -215,10 +216,56 @@ class Supervisor:
                     touched = self._probe.touched(percept.force_norm, self._contact.force_n)
                     target = self._probe.target(self._motion.cmd, p, touched)
                 self.check_end(t, p, v, f)
+            elif self._probe.active:  # in flight, the DMP paused: what holds the tool up
+                target = self._hover_tick(t, p)
             return target
         if mode == RECOVERY:
             return self._recovery_tick(t, p, f, torque)
         return self._motion.cmd
+
+    def _on_lighter(self, t: float, p: FloatArray, f: FloatArray, note: str) -> None:
+        """The payload watch's flag in flight, nothing touched yet (``note``, its words): near
+        the demonstrated contact's height a fixture set higher, under a setpoint at rest, holds
+        the tool up as much as a part that left makes it lighter, so the DMP pauses and the
+        probe goes down to ``contact_tolerance_m`` under that height (:meth:`_hover_tick`);
+        elsewhere the part dropped."""
+        contact, probe = self._contact, self._probe
+        z = float(p[2])
+        above, near = contact.height_above(z), contact.near_fixture(z)
+        if above is None or not probe.enabled or contact.tolerance_m is None:
+            self.go(t, "part_dropped", f"{note}{near}: retracting")
+            return
+        reach = above + contact.tolerance_m
+        self._motion.pause()
+        probe.begin(float(self._motion.cmd[2]), self._payload.lighter(f), reach)
+        self._hover_note = note
+        self.event(t, "probe", f"{note}{near}: the replay paused, probing {1e3 * reach:.1f} mm "
+                   f"down, to {1e3 * contact.tolerance_m:.0f} mm under that height, for what "
+                   "holds it up")  # fmt: skip
+
+    def _hover_tick(self, t: float, p: FloatArray) -> FloatArray:
+        """A tick of the probe in flight (the DMP paused); the target (P,). The contact watch
+        judges a contact that comes (``fixture_displaced`` higher than the tolerance; within
+        it the replay goes on from the setpoint); nothing by the probe's reach: the part
+        left the gripper."""
+        probe, contact = self._probe, self._contact
+        cmd = self._motion.cmd
+        if not contact.watching:  # a contact came, within the tolerance: it held the tool up
+            probe.reset()
+            self._motion.continue_from_setpoint()
+            self.event(t, "probe", f"a contact {1e3 * (float(p[2]) - contact.expected_z):+.1f} mm "
+                       "from the demonstrated contact's height held the tool up: the replay "
+                       "goes on")  # fmt: skip
+            return cmd
+        if probe.exhausted(float(cmd[2])):
+            reach = probe.reach_m
+            probe.reset()
+            self.go(t, "part_dropped", f"{self._hover_note}; a probe {1e3 * reach:.1f} mm down, "
+                    f"to {1e3 * (contact.tolerance_m or 0.0):.0f} mm under the demonstrated "
+                    "contact's height, met nothing: no raised fixture holds it up: "
+                    "retracting")  # fmt: skip
+            return cmd
+        return probe.target(cmd, p, touched=False)
 
     def check_end(self, t: float, p: FloatArray, v: FloatArray, f: FloatArray) -> None:
         """Once the phase has run out: ``done`` at the goal and at rest, or ``goal_not_reached``;
