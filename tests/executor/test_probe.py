@@ -183,7 +183,7 @@ def test_a_first_contact_lower_than_demonstrated_probes_at_the_goal(model):
 def test_a_lighter_tool_at_the_goal_after_a_contact_probes_and_meets_nothing_part_dropped(model):
     """A part lost after the first contact: the empty tool reaches the goal reading the part's
     weight, pointing up. Here a heavy part, whose weight passes the contact force: the probe's
-    touch is the contact force over that reading, and the descent under it is no slip."""
+    touch is that reading grown by drop_force_n, and the descent under it is no slip."""
     ex = _at_goal(model)
     ex.contact.touched(ex.contact.expected_z)  # touched where demonstrated
     weight = 1.2 * ex.contact.force_n
@@ -206,7 +206,7 @@ def test_a_lighter_tool_at_the_goal_after_a_contact_probes_and_meets_nothing_par
 
 def test_a_lighter_tool_at_the_goal_that_is_a_press_on_the_floor_ends_done(model):
     """The part pressed on the hole's floor at the goal reads the same as a part that left; the
-    press grows as the probe goes down, to the contact force over the reading: done."""
+    press grows as the probe goes down, by drop_force_n over the reading: done."""
     ex = _at_goal(model)
     ex.contact.touched(ex.contact.expected_z)
     goal = ex.motion.feature_goal.copy()
@@ -216,8 +216,8 @@ def test_a_lighter_tool_at_the_goal_that_is_a_press_on_the_floor_ends_done(model
     _tick(ex, 0.001, p, force=1.5)
     assert ex.probe.lighter_n == pytest.approx(1.5)
     t, p, cmd, press = _down_to(ex, floor, 0.001, p)
-    assert press >= ex.contact.force_n + 1.5  # the contact force over the reading, not alone
-    assert press < ex.contact.force_n + 1.5 + 2000.0 * 2 * EXECUTOR.probe_speed * ex.dt_nominal
+    rise = EXECUTOR.drop_force_n
+    assert 1.5 + rise <= press < 1.5 + rise + 2000.0 * 2 * EXECUTOR.probe_speed * ex.dt_nominal
     for _ in range(400):
         t += ex.dt_nominal
         _tick(ex, t, p)
@@ -226,7 +226,7 @@ def test_a_lighter_tool_at_the_goal_that_is_a_press_on_the_floor_ends_done(model
     st = ex.status
     assert st.mode == "done" and not st.failure_detected, st.message
     assert "the tool read 1.5 N lighter at the goal" in st.message
-    assert "0.8 mm above it: the part rests on what is under it (a press" in st.message
+    assert f"the probe's press grew to |F| {1.5 + rise:.1f} N 0.8 mm above it: the part rests on what is under it (a press" in st.message
 
 
 def test_a_lighter_tool_at_the_goal_with_the_payload_watch_off_or_a_small_reading_ends_done(model):
@@ -237,15 +237,15 @@ def test_a_lighter_tool_at_the_goal_with_the_payload_watch_off_or_a_small_readin
         assert ex.mode == "done" and [e.kind for e in ex.log.events] == ["done"], kw
 
 
-def test_a_probe_from_a_lighter_tool_touches_at_the_contact_force_over_its_reading():
+def test_a_probe_from_a_lighter_tool_touches_where_its_reading_has_grown():
     probe = SeatProbe(0.01, 0.005, 1e-3, inward=-1.0)
     probe.begin(0.2)
-    assert probe.touched(2.5, 2.5) and not probe.touched(2.49, 2.5)
+    assert probe.touched(2.5, 2.5, 1.0) and not probe.touched(2.49, 2.5, 1.0)  # the contact force
     probe.begin(0.2, lighter_n=1.8)
-    assert probe.lighter_n == 1.8
-    assert probe.touched(4.3, 2.5) and not probe.touched(4.29, 2.5)
+    assert probe.lighter_n == 1.8 and probe.touch_n(2.5, 1.0) == pytest.approx(2.8)
+    assert probe.touched(2.8, 2.5, 1.0) and not probe.touched(2.79, 2.5, 1.0)
     probe.reset()
-    assert probe.lighter_n is None
+    assert probe.lighter_n is None and probe.touch_n(2.5, 1.0) == 2.5
 
 
 def _hovering(model, height_m, press_n=0.0, paused=True):

@@ -83,9 +83,12 @@ TRANSITIONS: tuple[Transition, ...] = (
                retract=True),
     Transition("part_dropped", frozenset({_D}), _A,
                "before any contact, the tared force points up by drop_force_n or more and stays "
-               "steady for drop_hold_s: the tool grew lighter, the part left the gripper (or the "
-               "sensor drifted, or near the demonstrated contact's height a raised fixture "
-               "under a setpoint at rest); no contact search starts",
+               "steady for drop_hold_s (within 15 mm above the demonstrated contact's height, "
+               "where a raised fixture under a setpoint at rest reads the same, once the "
+               "replay paused and a probe down to contact_tolerance_m under that height met "
+               "nothing), or after a contact the tool reads that much lighter at the goal and "
+               "the probe probe_depth_m below it meets nothing: the tool grew lighter, the part "
+               "left the gripper (or the sensor drifted); no contact search starts",
                retract=True),
     Transition("fixture_displaced", frozenset({_D}), _A,
                "the first contact (|F| over the contact force) is more than "

@@ -25,8 +25,8 @@ followed the replay to the goal, where the tared force reads the part's weight, 
 (:meth:`~tadmp.executor.payload.PayloadWatch.lighter`). A part pressed straight down on the
 hole's floor reads the same, and a guarded move tells them apart: the press grows as the
 setpoint goes down, the weight that left does not. The probe then starts from that reading
-(:attr:`SeatProbe.lighter_n`), and its touch is ``|F|`` the contact force over it; nothing by the
-depth is ``part_dropped``.
+(:attr:`SeatProbe.lighter_n`), and its touch is ``|F|`` grown ``drop_force_n`` over it; nothing by
+the depth is ``part_dropped``.
 
 In flight, before any contact, the payload watch's lighter tool near the demonstrated
 contact's height may be a part that left or a raised fixture under a setpoint at rest (it
@@ -90,7 +90,7 @@ class SeatProbe:
         self, cmd_z: float, lighter_n: float | None = None, reach_m: float | None = None
     ) -> None:
         """Start from the setpoint's height ``cmd_z`` (m); ``lighter_n`` (N): the upward force of
-        a tool that reads lighter, which the touch must exceed by the contact force;
+        a tool that reads lighter, which a touch must exceed (:meth:`touch_n`);
         ``reach_m`` (m): how far this probe may go (None: ``depth_m``)."""
         self.active = True
         self.start_z = float(cmd_z)
@@ -98,10 +98,15 @@ class SeatProbe:
         self.lighter_n = lighter_n
         self.reach_m = float(self.depth_m or 0.0) if reach_m is None else float(reach_m)
 
-    def touched(self, force_norm: float, contact_n: float) -> bool:
-        """This tick's ``|F|`` (N) is a touch: at least the contact force ``contact_n`` (N) over
-        :attr:`lighter_n` (nothing, when the probe did not begin from a lighter tool)."""
-        return force_norm >= contact_n + (self.lighter_n or 0.0)
+    def touch_n(self, contact_n: float, rise_n: float) -> float:
+        """The ``|F|`` (N) that is a touch: the contact force ``contact_n`` (N); for a probe that
+        began from a lighter tool, its reading :attr:`lighter_n` grown by ``rise_n`` (N): the
+        weight that left stays as it is, a press grows."""
+        return contact_n if self.lighter_n is None else self.lighter_n + rise_n
+
+    def touched(self, force_norm: float, contact_n: float, rise_n: float) -> bool:
+        """This tick's ``|F|`` (N) is a touch (:meth:`touch_n`)."""
+        return force_norm >= self.touch_n(contact_n, rise_n)
 
     @property
     def floor_z(self) -> float:

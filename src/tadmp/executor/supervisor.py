@@ -213,7 +213,8 @@ class Supervisor:
             target = self._motion.target(dt)
             if self._motion.dmp.finished:
                 if self._probe.active:
-                    touched = self._probe.touched(percept.force_norm, self._contact.force_n)
+                    touched = self._probe.touched(percept.force_norm, self._contact.force_n,
+                                                  self._payload.force_n or 0.0)  # fmt: skip
                     target = self._probe.target(self._motion.cmd, p, touched)
                 self.check_end(t, p, v, f)
             elif self._probe.active:  # in flight, the DMP paused: what holds the tool up
@@ -332,10 +333,10 @@ class Supervisor:
         if math.sqrt(float(v @ v)) >= self._motion.done_speed:
             return
         lighter = probe.lighter_n
+        touch = f"|F| {probe.touch_n(contact.force_n, self._payload.force_n or 0.0):.1f} N"
         probe.reset()
         below = self._motion.inward * (seat - float(self._motion.feature_goal[2]))
         low = contact.came_lower()
-        touch = f"|F| {contact.force_n + (lighter or 0.0):.1f} N"
         if lighter is not None:  # a press read as a lighter tool: it grew as the probe went on
             self.go(t, "done", f"insertion complete {t - self.t0:.1f} s after the start; the tool "
                     f"read {lighter:.1f} N lighter at the goal, and the probe's press grew to "
