@@ -219,15 +219,18 @@ def test_a_part_that_went_in_untouched_is_seated_by_the_probe_alike(model, demo)
     st, log = ex.status, ex.log
     assert st.mode == "done" and not st.recovery_attempts
     assert [e.kind for e in log.events if e.kind != "stage_back"] == ["probe", "done"]
+    assert "nothing was felt until the probe touched" in st.message
     below = float(st.message.split("probe touched ")[1].split(" mm")[0])
     assert 4.0 <= below <= 5.5, st.message  # the bottom, and the spring's lag to the contact force
     z = log["position"][:, 2]
     from synthetic import GOAL
 
     assert z[-1] == pytest.approx(GOAL[2] - 0.004, abs=3e-4)  # at rest on the bottom
-    # the last setpoint is where the tool touched: the press released
-    assert log["command_position"][-1, 2] == pytest.approx(ex.contact.contact_z, abs=1e-12)
-    assert log["command_position"][:, 2].min() < ex.contact.contact_z - 0.5e-3  # it pressed
+    # the last setpoint is where the tool touched (the probe's seat; the contact watch does not
+    # take the probe's touch for a first contact): the press released
+    seat = log["command_position"][-1, 2]
+    assert ex.contact.contact_z is None and abs(seat - z[-1]) < 3e-4
+    assert log["command_position"][:, 2].min() < seat - 0.5e-3  # it pressed
 
 
 def test_a_stage_that_outlasts_the_demonstrated_one_fails_alike(model, demo):

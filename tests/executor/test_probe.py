@@ -76,7 +76,9 @@ def test_a_touch_releases_the_press_and_ends_done_once_at_rest(model):
     dt = ex.dt_nominal
     floor = goal[2] - 0.003  # something 3 mm below the goal
     t, p, cmd, press = _down_to(ex, floor, 0.001, goal.copy())
-    assert not ex.contact.watching and ex.contact.contact_z == pytest.approx(floor)
+    # the probe's touch is its own: the contact watch does not take it for a first contact
+    assert ex.contact.watching and ex.contact.contact_z is None
+    assert ex.probe.seat_z == pytest.approx(floor)
     assert press >= force_n
     lowest = cmd.position[2]
     # moving: not done yet, though the setpoint goes back up to where the tool touched
@@ -88,7 +90,7 @@ def test_a_touch_releases_the_press_and_ends_done_once_at_rest(model):
     t += dt
     _tick(ex, t, p)  # at rest
     assert ex.mode == "done" and not ex.status.recovery_attempts
-    assert "the probe touched 3.0 mm below the goal" in ex.status.message
+    assert "nothing was felt until the probe touched 3.0 mm below the goal" in ex.status.message
 
 
 def test_a_failure_flag_while_probing_starts_no_search(model):

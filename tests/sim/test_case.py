@@ -116,6 +116,7 @@ def test_a_lowered_fixture_is_seated_by_the_probe_and_an_empty_gripper_is_named(
     assert low["status"] == "done" and low["success"], low["message"]
     kinds = [e["kind"] for e in low["events"]]
     assert "probe" in kinds and not low["recovery"]["attempted"]
+    assert "nothing was felt until the probe touched" in low["message"]  # its touch is its own
     below = float(low["message"].split("probe touched ")[1].split(" mm")[0])
     assert 7.0 <= below <= 8.0, low["message"]
     empty = run_case(teleop_model, SimCase(peg=False, seed=21)).summary

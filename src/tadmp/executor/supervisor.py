@@ -186,8 +186,9 @@ class Supervisor:
             if note is not None:
                 self._detected(t)
                 self._on_lighter(t, p, f, note)
-        if self.status.mode == REPLAY and self._contact.due(self._motion.dmp.time,
-                                                           percept.force_norm):  # fmt: skip
+        at_goal_probe = self._probe.active and self._motion.dmp.finished  # its touch is its own
+        if (self.status.mode == REPLAY and not at_goal_probe
+                and self._contact.due(self._motion.dmp.time, percept.force_norm)):  # fmt: skip
             verdict = self._contact.judge(float(p[2]), percept.force_norm, self._motion.phase_s)
             if verdict is not None:
                 self._detected(t)
