@@ -179,8 +179,10 @@ def test_an_older_file_loads_and_runs_as_it_did(demo, version, spiral):
     assert old.features == ("position", "force", "velocity")
     expected = json.loads((FILES / f"model_v{version}_runs.json").read_text())
     for name, offset in (("nominal", (0.0, 0.0)), ("offset_3mm", (0.003, 0.0))):
-        # the stage as the executor sensed it then: the classifier's of each sample
-        ex = Executor(old, stage_dwell_s=0.0, stage_back_dwell_s=0.0)
+        # the stage as the executor sensed it then: the classifier's of each sample; and no
+        # payload watch, which came later (at the goal these runs press on the hole's bottom,
+        # read as a lighter tool, and the probe below the goal would feel it first)
+        ex = Executor(old, stage_dwell_s=0.0, stage_back_dwell_s=0.0, drop_force_n=None)
         run(ex, FakeRobot(demo.position[0], hole_offset=offset), max_time=90)
         want = expected[name]
         assert ex.status.mode == want["mode"] and len(ex.log) == want["ticks"]
