@@ -33,17 +33,14 @@ import numpy as np
 from tadmp import TaskModel
 from tadmp._files import atomic_write
 from tadmp.config import EXECUTOR
+from tadmp.eval.experiments import model_file
 from tadmp.executor.contact import ContactWatch
 
 
 def model_files(folder: Path) -> dict[str, Path]:
     """The folder's models by the digest its trials are kept under (``metrics.json``)."""
     metrics = json.loads((folder / "metrics.json").read_text())
-    out = {}
-    for d in metrics["demonstrations"]:
-        name = "model.npz" if d["seed"] == 0 else f"model_demo{d['seed']}.npz"
-        out[d["model_sha256_12"]] = folder / name
-    return out
+    return {d["model_sha256_12"]: model_file(folder, d["seed"]) for d in metrics["demonstrations"]}
 
 
 def first(flags: np.ndarray) -> int | None:

@@ -40,7 +40,13 @@ from tadmp.model import TaskModel
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
 
-__all__ = ["DEFAULT_DEMOS", "DETECTORS", "build_specs", "evaluate"]  # build_specs: tadmp.eval.plan
+__all__ = [
+    "DEFAULT_DEMOS",
+    "DETECTORS",
+    "build_specs",
+    "evaluate",
+    "model_file",
+]  # build_specs: tadmp.eval.plan
 
 
 def _by(
@@ -311,6 +317,11 @@ DEFAULT_DEMOS = {"full": 5, "quick": 2}
 """Demonstrations ``evaluate`` runs its experiments on by default (simulated seeds 0, 1, ...)."""
 
 
+def model_file(out_dir: Path, seed: int) -> Path:
+    """Where ``evaluate`` saves the model of teleoperation seed ``seed`` in ``out_dir``."""
+    return out_dir / ("model.npz" if seed == 0 else f"model_demo{seed}.npz")
+
+
 def _prepare_demo(
     out_dir: Path, seed: int, *, quick: bool, seeds: int, force_margin: float | None
 ) -> tuple[Demonstration, TaskModel, Batch]:
@@ -320,7 +331,7 @@ def _prepare_demo(
     BLAS threads (a Ray task has one), and the model's bytes key its trials."""
     scene = SceneParams()
     demo = teleop_demonstration(seed, scene)
-    model_path = out_dir / ("model.npz" if seed == 0 else f"model_demo{seed}.npz")
+    model_path = model_file(out_dir, seed)
     model = TaskModel.learn(demo, stiffness=np.array(scene.stiffness), force_margin=force_margin)
     model.save(model_path)
     # trials are kept per model: a changed model never mixes with results of an older one

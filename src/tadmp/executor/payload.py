@@ -129,6 +129,14 @@ class PayloadWatch:
             return None
         return fz
 
+    @staticmethod
+    def left_after_contact(lighter_n: float, probe_m: float) -> str:
+        """The words of ``part_dropped`` found at the goal: the tool read ``lighter_n`` (N)
+        lighter there, and the probe ``probe_m`` (m) below it met nothing."""
+        return (f"the tool read {lighter_n:.1f} N lighter at the goal and a probe "
+                f"{1e3 * probe_m:.0f} mm down met nothing: the part has left the gripper (about "
+                f"{1e3 * lighter_n / 9.81:.0f} g) after the first contact: retracting")  # fmt: skip
+
     def _start(self, t: float) -> None:
         self.since = t
         self._n = self._n_first = 0

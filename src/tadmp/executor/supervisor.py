@@ -259,10 +259,8 @@ class Supervisor:
                        "from the demonstrated contact's height held the tool up: the replay "
                        "goes on")  # fmt: skip
             return cmd
-        if probe.exhausted(float(cmd[2])):
-            reach = probe.reach_m
-            probe.reset()
-            self.go(t, "part_dropped", f"{self._hover_note}; a probe {1e3 * reach:.1f} mm down, "
+        if probe.exhausted(float(cmd[2])):  # the abort ends the probe
+            self.go(t, "part_dropped", f"{self._hover_note}; a probe {1e3 * probe.reach_m:.1f} mm down, "
                     f"to {1e3 * (contact.tolerance_m or 0.0):.0f} mm under the demonstrated "
                     "contact's height, met nothing: no raised fixture holds it up: "
                     "retracting")  # fmt: skip
@@ -324,10 +322,11 @@ class Supervisor:
                 if lighter is None:
                     self.go(t, *contact.unseated(probe.depth_m or 0.0))
                 else:
-                    self.go(t, "part_dropped", f"the tool read {lighter:.1f} N lighter at the goal "
-                            f"and a probe {1e3 * (probe.depth_m or 0.0):.0f} mm down met nothing: "
-                            f"the part has left the gripper (about {1e3 * lighter / 9.81:.0f} g) "
-                            "after the first contact: retracting")  # fmt: skip
+                    self.go(
+                        t,
+                        "part_dropped",
+                        self._payload.left_after_contact(lighter, probe.depth_m or 0.0),
+                    )
             return
         if not probe.released(float(self._motion.cmd[2])):
             return
