@@ -197,14 +197,16 @@ def test_gaps_in_the_wrench_stream_are_counted(make_node, sim_model):
 def test_silent_wrench_stream_holds_and_says_why(make_node, sim_model, mode):
     node = make_node(autostart=True, command_mode=mode, sensor_timeout_s=0.02)
     feed(node, sim_model[0].dmp.start_, 1.0, 20)
-    node._watchdog()
+    # the rounds at given times after the last message arrived (whatever this machine's load)
+    t0 = max(node.streams.last_wall.values())
+    node._watchdog(t0 + 0.001)
     assert node.status()["mode"] == "replay"  # fresh data: nothing happens
-    node.streams.last_wall["wrench"] = time.monotonic() - 0.05
-    node.streams._watchdog_at = time.monotonic() - 0.05  # the watchdog itself ran late: it waits a round
-    node._watchdog()
+    node.streams.last_wall["wrench"] = t0 - 0.05
+    node.streams.watchdog_ran(t0 - 0.05)  # the watchdog itself ran late: it waits a round
+    node._watchdog(t0 + 0.002)
     assert node.status()["mode"] == "replay"
     n_sent = len(node.sent)
-    node._watchdog()
+    node._watchdog(t0 + 0.003)
     st = node.status()
     assert st["mode"] == "replay"  # over sensor_timeout_s, within resume_timeout_s: a hold
     assert st["message"].startswith("no wrench messages for") and "holding position" in st["message"]
@@ -213,10 +215,10 @@ def test_silent_wrench_stream_holds_and_says_why(make_node, sim_model, mode):
     if mode == "twist":
         assert isinstance(hold, TwistStamped)
         assert (hold.twist.linear.x, hold.twist.linear.y, hold.twist.linear.z) == (0.0, 0.0, 0.0)
-    node._watchdog()
+    node._watchdog(t0 + 0.004)
     assert len(node.sent) == n_sent + 1
-    node.streams.last_wall["wrench"] = time.monotonic() - 0.6  # past resume_timeout_s (0.5 s)
-    node._watchdog()
+    node.streams.last_wall["wrench"] = t0 - 0.6  # past resume_timeout_s (0.5 s)
+    node._watchdog(t0 + 0.005)
     st = node.status()
     assert st["mode"] == "aborted" and st["abort_reason"] == "sensor_timeout"
     assert st["message"].startswith("no wrench messages for 6") and "to resume" in st["message"]
@@ -229,8 +231,10 @@ def test_streams_that_come_back_resume_the_execution(make_node, sim_model, mode)
     node = make_node(autostart=True, sensor_timeout_s=0.02, command_mode=mode)
     start = sim_model[0].dmp.start_
     feed(node, start, 1.0, 20)
-    node.streams.last_wall["wrench"] = time.monotonic() - 0.15
-    node._watchdog()
+    t0 = max(node.streams.last_wall.values())  # the last message's arrival
+    node.streams.watchdog_ran(t0)  # the watchdog's last round, then one 1 ms later
+    node.streams.last_wall["wrench"] = t0 - 0.15
+    node._watchdog(t0 + 0.001)
     assert node.execution.holding
     n_sent = len(node.sent)  # with the hold command
     feed(node, start, 1.169, 5)  # 150 ms after the last stamp

@@ -444,9 +444,10 @@ class ExecutorNode(node_class()):  # type: ignore[misc]
         if ex.finished and self.finished_at is None:
             self.finished_at = time.monotonic()
 
-    def _watchdog(self) -> None:
+    def _watchdog(self, now: float | None = None) -> None:
+        """A round of the stream watchdog at ``now`` (monotonic s; the clock's time by default)."""
         ex = self.execution
-        now = time.monotonic()
+        now = time.monotonic() if now is None else now
         if not self.running or ex is None or ex.finished or self.ticks == 0:
             self.streams.watchdog_ran(now)
             return
