@@ -213,6 +213,21 @@ def test_tolerant_rule_takes_the_better_of_both_neighbours(demo):
         assert float(d[0]) == pytest.approx(float(strict.distance(det.means_[0][None, :], 1)[0]))
 
 
+def test_alone_the_stage_is_judged_without_its_neighbours(demo):
+    """``update(..., alone=True)`` (a tool deep in the hole): the neighbour that fits better is
+    not taken; the force, the wrench detector's too, is judged under the stage given."""
+    det = FailureDetector().fit(demo.force, demo.labels)
+    f = det.means_[1]  # the alignment's force, judged under the insertion
+    assert det.update(f, 2)[1] == det.thresholds_[1]  # the neighbour fits it better
+    det.reset()
+    d, thr, _ = det.update(f, 2, alone=True)
+    assert thr == det.thresholds_[2] and d == pytest.approx(float(det.distance(f[None], 2)[0]))
+    wd = FailureDetector().fit(_wrench(demo), demo.labels)
+    w = wd.means_[1]
+    assert wd.update(w, 2)[1] == wd.thresholds_[1]
+    assert wd.update(w, 2, alone=True)[1] == wd.thresholds_[2]
+
+
 def _wrench(demo, seed=0):
     rng = np.random.default_rng(seed)
     torque = np.column_stack([0.016 * demo.force[:, 1], -0.016 * demo.force[:, 0],

@@ -144,6 +144,27 @@ def test_a_dropped_part_aborts_alike_in_both_back_ends(model, demo, drop_at):
         assert "no raised fixture holds it up" in st.message
 
 
+def test_deep_in_the_hole_the_insertion_alone_is_judged_alike(model, demo):
+    """Past jam_depth_m below the first contact the detector judges the last stage alone (no
+    neighbour), whatever stage is sensed: the logged distance and threshold are the
+    insertion's there, in both back ends alike, and the blocked hole is named."""
+    results = _run_two(model, lambda: FakeRobot(demo.position[0], debris=0.015), max_time=60.0)
+    _assert_same(results)
+    ex = results[0][0]
+    log = ex.log
+    z, f = log["position"][:, 2], log["force"]
+    deep = ex.contact.deep_mask(z, np.linalg.norm(f, axis=1))
+    det, K = model.detector, len(model.stage_names)
+    assert deep.sum() > 100 and ex.status.abort_reason == "blocked", ex.status.message
+    np.testing.assert_allclose(log["threshold"].ravel()[deep], det.thresholds_[K - 1])
+    np.testing.assert_allclose(log["distance"].ravel()[deep], det.distance(f[deep], K - 1),
+                               rtol=1e-9)  # fmt: skip
+    shallow = ~deep & (log["stage"].ravel() == K - 1)  # the insertion or the stage before it
+    best = np.min(det.distances(f[shallow])[:, K - 2 :] / det.thresholds_[K - 2 :], axis=1)
+    np.testing.assert_allclose((log["distance"] / log["threshold"]).ravel()[shallow], best,
+                               rtol=1e-9)  # fmt: skip
+
+
 def test_a_part_that_slips_on_the_rim_aborts_alike_in_both_back_ends(model, demo):
     """A grip weaker than the press on the rim: the tool goes on down; the compiled tick keeps
     the slip watch's span and hands the slip back once."""

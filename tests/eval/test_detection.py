@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -70,6 +72,21 @@ def test_the_stage_distance_score_flags_exactly_as_the_detector(demo, rule):
     # the sustain flags the light, lasting push that the margin lets pass
     light_flags = det.is_failure(light.force, light.stage).any()
     assert light_flags == (rule != "tadmp")
+
+
+def test_deep_samples_are_scored_under_the_last_stage_alone(demo):
+    """``Run.deep``: the score there is the last stage's, not the best neighbour's, as the
+    executor judges a tool deep in the hole (FailureDetector.update(..., alone=True))."""
+    det = FailureDetector(persistence=1, force_margin=None).fit(demo.force, demo.labels, 3)
+    score = StageDistance("d", det)
+    run = _run(demo)
+    z = (det.distances(run.force) - det.mu_d_) / det.sigma_d_
+    deep = np.zeros(run.t.shape[0], dtype=bool)
+    deep[run.stage == 1] = True  # the alignment's press, as a blocked insertion presses
+    got = score.distance_scores(dataclasses.replace(run, deep=deep))
+    np.testing.assert_array_equal(got[deep], z[deep, 2])
+    np.testing.assert_array_equal(got[~deep], score.distance_scores(run)[~deep])
+    assert np.all(score.distance_scores(run)[deep] < z[deep, 2])  # its own stage fits it better
 
 
 def test_the_hmm_filter_adds_up_to_hmmlearns_log_likelihood(demo):

@@ -129,8 +129,8 @@ def test_a_detector_on_force_and_torque_is_given_both_and_its_verdict_is_the_per
     seen = []
 
     class Recorder:
-        def update(self, w, k):
-            seen.append((np.array(w, dtype=np.float64), k))
+        def update(self, w, k, alone):
+            seen.append((np.array(w, dtype=np.float64), k, alone))
             return 7.0, 5.0, True
 
     per.detector = Recorder()
@@ -138,10 +138,13 @@ def test_a_detector_on_force_and_torque_is_given_both_and_its_verdict_is_the_per
     obs = Observation(float(demo.t[i]), demo.position[i], demo.velocity[i], demo.force[i],
                       torque=np.array([0.4, -0.5, 0.6]))  # fmt: skip
     got = per.perceive(obs, 1e-3, m.goal, np.zeros(3))
-    (w, k), = seen
+    (w, k, alone), = seen
     np.testing.assert_array_equal(w, np.concatenate((demo.force[i], [0.4, -0.5, 0.6])))
     assert k == got.stage and (got.distance, got.threshold, got.failure) == (7.0, 5.0, True)
+    assert not alone
     assert got.force_norm == pytest.approx(float(np.linalg.norm(demo.force[i])))  # force alone
+    deep = per.perceive(obs._replace(t=obs.t + 1e-3), 1e-3, m.goal, np.zeros(3), deep=True)
+    assert seen[-1][1:] == (2, True) and deep.stage == got.stage  # the insertion alone is judged
 
 
 def test_a_perception_holds_its_own_copies_and_by_default_senses_the_stage_of_each_sample(model):

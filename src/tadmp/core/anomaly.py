@@ -362,17 +362,23 @@ class FailureDetector:
         self._count = 0
         self._long = 0
 
-    def update(self, force: FloatArray, stage: int) -> tuple[float, float, bool]:
+    def update(
+        self, force: FloatArray, stage: int, alone: bool = False
+    ) -> tuple[float, float, bool]:
         """One online sample: ``(distance, threshold, failure)`` with persistence.
+
+        ``alone``: judge the force under ``stage`` alone, without the transition rule's
+        neighbours (the executor's rule for a tool deep in the hole, where no stage but the
+        insertion can hold: :meth:`tadmp.executor.contact.ContactWatch.deep`).
 
         Scalar arithmetic on Python floats: a 3x3 quadratic form is cheaper that way than through
         numpy's per-call overhead. A wrench detector takes the wrench (6,), in numpy.
         """
         if self.wrench:
-            return self._update_wrench(np.asarray(force, dtype=np.float64), stage)
+            return self._update_wrench(np.asarray(force, dtype=np.float64), stage, alone)
         f0, f1, f2 = float(force[0]), float(force[1]), float(force[2])
         d, thr = self._quad(f0, f1, f2, stage), self._thr_list[stage]
-        if self.transition_tolerant:
+        if self.transition_tolerant and not alone:
             for k in (stage - 1, stage + 1):
                 if 0 <= k < len(self._thr_list):
                     dk, tk = self._quad(f0, f1, f2, k), self._thr_list[k]
@@ -411,11 +417,11 @@ class FailureDetector:
         self._long = self._long + 1 if long else 0
         return self._count >= self.persistence or 0 < self.sustain <= self._long
 
-    def _update_wrench(self, w: FloatArray, stage: int) -> tuple[float, float, bool]:
+    def _update_wrench(self, w: FloatArray, stage: int, alone: bool) -> tuple[float, float, bool]:
         """:meth:`update` for a wrench (6,): the same rule, the distances by numpy."""
         d_all = self.distances(w[None, :])[0]
         d, thr = float(d_all[stage]), self._thr_list[stage]
-        if self.transition_tolerant:
+        if self.transition_tolerant and not alone:
             for k in (stage - 1, stage + 1):
                 if 0 <= k < len(self._thr_list):
                     dk, tk = float(d_all[k]), self._thr_list[k]

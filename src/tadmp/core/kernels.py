@@ -168,9 +168,11 @@ def perceive(
     cpost,  # scratch: the class posterior (Q,)
     post,
     out,  # outputs: stage posterior (K,), [distance, threshold, failure, |F|]
+    deep,  # the tool is deep in the hole: the failure test under the last stage alone
 ):
     """Stage posterior (eq. 8, or forward-filtered; a stage's is its phases' sum), the sequenced
-    stage k, and the failure test under k (eqs. 9-10); returns k."""
+    stage k, and the failure test under k (eqs. 9-10; ``deep``: under the last stage, without
+    the neighbours); returns k."""
     Q = const.shape[0]
     K = post.shape[0]
     n = w.shape[0]
@@ -232,7 +234,10 @@ def perceive(
         for c in range(Q):
             belief[c] = ll[c] - lz
     best = sequence_step(seq, best, seq_forward, seq_back)
-    d_best, t_best = _judge(f, means, prec, thr, best, tolerant)
+    if deep:
+        d_best, t_best = _judge(f, means, prec, thr, K - 1, False)
+    else:
+        d_best, t_best = _judge(f, means, prec, thr, best, tolerant)
     fmag = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
     over = d_best > t_best
     count[0] = count[0] + 1 if over and fmag > min_force else 0
@@ -420,7 +425,7 @@ def warm_up() -> None:
     perceive(z3, z3, z3, z3, np.eye(n, K * n), np.zeros(K * n), np.zeros(K), np.zeros(K), 1,
              True, np.zeros(K), np.ones(K), 1e-3, np.zeros((K, 3)),
              np.stack([np.eye(3)] * K), np.ones(K), True, 1.0, 0.0, 1.0, cnt, 0.0,
-             np.array([0.0, -1.0, 0.0]), 1.0, 1.0, np.zeros(K), post, out)  # fmt: skip
+             np.array([0.0, -1.0, 0.0]), 1.0, 1.0, np.zeros(K), post, out, False)  # fmt: skip
     x, vv = np.zeros(3), np.zeros(3)
     dmp_step(x, vv, z3, np.ones(3), 0.0, 1.0, 48.0, 12.0, 4.6, np.ones(4), np.ones(4),
              np.zeros((3, 4)), 1e-3, 8)  # fmt: skip

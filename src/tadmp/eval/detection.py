@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -71,7 +71,10 @@ class Run:
     online ``stage`` (n,) (predicted), the classifier's ``features`` (n, d), for a failure the
     time its abnormal contact starts (``onset_s``, s), and the tool's ``position`` (n, 3) (m)
     and the executor's ``command`` (n, 3) (the setpoint it sent, m) and ``mode`` (n,) (the
-    executor's mode codes, :class:`tadmp.core.modes.Mode`) where a detector needs them."""
+    executor's mode codes, :class:`tadmp.core.modes.Mode`) where a detector needs them;
+    ``deep`` (n,) marks the samples with the tool deep in the hole, where the stage distance
+    judges the last stage alone (:meth:`tadmp.executor.contact.ContactWatch.deep_mask`; None:
+    nowhere)."""
 
     t: FloatArray
     force: FloatArray
@@ -81,6 +84,7 @@ class Run:
     position: FloatArray | None = None
     command: FloatArray | None = None
     mode: FloatArray | None = None
+    deep: NDArray[np.bool_] | None = None
 
 
 class Detector(Protocol):
@@ -162,7 +166,8 @@ class StageDistance:
         return out
 
     def distance_scores(self, run: Run) -> FloatArray:
-        """``(d - mu_d) / sigma_d`` under the best accepted stage (n,), no margin."""
+        """``(d - mu_d) / sigma_d`` under the best accepted stage (n,), no margin; where
+        ``run.deep``, under the last stage alone."""
         det = self.detector
         z = (det.distances(run.force) - det.mu_d_) / det.sigma_d_  # (n, K)
         n, K = z.shape
@@ -172,6 +177,8 @@ class StageDistance:
             s = np.min(np.stack([z[rows, np.clip(k + o, 0, K - 1)] for o in (0, -1, 1)]), axis=0)
         else:
             s = z[rows, k]
+        if run.deep is not None:
+            s = np.where(run.deep, z[:, K - 1], s)
         return s
 
 
@@ -208,8 +215,9 @@ class WithContactWatch:
     (:meth:`ProgressWatch.scores`, on the run's sensed stage; :meth:`PayloadWatch.scores`,
     before the first contact and on the tick a run ended ``done``, from its ``mode``; and
     :meth:`SlipWatch.scores`, the same way): flagged when any is, as the executor flags. The
-    runs have no stall or recovery, so that their time is the DMP's clock; each needs its
-    ``position``."""
+    base's distance judges the last stage alone where the watch finds the tool deep in the hole
+    (:meth:`ContactWatch.deep_mask`), as the executor does. The runs have no stall or recovery,
+    so that their time is the DMP's clock; each needs its ``position``."""
 
     def __init__(
         self,
@@ -232,8 +240,10 @@ class WithContactWatch:
         if run.position is None:
             raise DataError(f"{self.name} needs the tool's position in every run")
         fmag = np.linalg.norm(np.asarray(run.force)[:, :3], axis=1)
-        watch = self.watch.scores(run.t, np.asarray(run.position)[:, 2], fmag)
-        out = [*self.base.series(run), (self.threshold * watch, 1)]
+        z = np.asarray(run.position)[:, 2]
+        watch = self.watch.scores(run.t, z, fmag)
+        deep = replace(run, deep=self.watch.deep_mask(z, fmag))  # as the executor judges
+        out = [*self.base.series(deep), (self.threshold * watch, 1)]
         if self.progress is not None:
             if run.command is None:
                 raise DataError(f"{self.name} needs the command in every run (the logs of an "

@@ -25,6 +25,11 @@ the tool more than ``jam_depth_m`` below it is a jam inside the hole (``blocked`
 search can help there, unless the tool is within ``jam_depth_m`` of the goal: the part is at the
 bottom. (A grasp offset tilts the part on the rim by a few millimetres: the depth
 of a jam must be more than that.)
+
+That deep in the hole (:meth:`ContactWatch.deep`) the part can only be inserting, so the failure
+detector judges the force under the last stage (the insertion) alone, without the transition
+rule's neighbours: a blocked insertion presses like the alignment before it, and a press that
+fits the alignment's force Gaussian would otherwise pass for a stage the part has left.
 """
 
 from __future__ import annotations
@@ -205,6 +210,31 @@ class ContactWatch:
             return None
         return self.contact_z - z
 
+    @property
+    def deep_below(self) -> float:
+        """The height (m) under which the tool is deep in the hole: ``jam_depth_m`` below the
+        first contact; ``-inf`` before it, or without ``jam_depth_m``."""
+        if self.contact_z is None or self.jam_depth_m is None:
+            return -math.inf
+        return self.contact_z - self.jam_depth_m
+
+    def deep(self, z: float) -> bool:
+        """The tool at height ``z`` (m) is deep in the hole (:attr:`deep_below`): the failure
+        detector judges the force under the last stage alone."""
+        return z < self.deep_below
+
+    def deep_mask(self, z: FloatArray, force_norm: FloatArray) -> NDArray[np.bool_]:
+        """:meth:`deep` over a whole logged run (n,), from its heights ``z`` (n,) (m) and ``|F|``
+        (n,) (N): after the first contact (:meth:`first_contact`), ``jam_depth_m`` below it.
+        The state of the watch is untouched."""
+        z = np.asarray(z, dtype=np.float64)
+        out = np.zeros(z.shape[0], dtype=bool)
+        c = self.first_contact(force_norm)
+        watched = self.tolerance_m is not None or self.wait_s is not None  # as reset() has it
+        if self.enabled and watched and self.jam_depth_m is not None and c < z.shape[0]:
+            out[c:] = z[c:] < z[c] - self.jam_depth_m
+        return out
+
     def jammed_inside(self, z: float) -> bool:
         """A failure at height ``z`` (m) is a jam inside the hole: more than ``jam_depth_m`` below
         where the tool first touched, and still more than ``jam_depth_m`` above the goal (nearer
@@ -245,9 +275,11 @@ class ContactWatch:
 
     # ------------------------------------------------------------ the fused tick's slots
     def packed_state(self) -> dict[str, float]:
-        """``watch`` (1 while watching) and ``contact_by`` (the deadline, on the DMP's clock)."""
+        """``watch`` (1 while watching), ``contact_by`` (the deadline, on the DMP's clock) and
+        ``deep_below`` (:attr:`deep_below`; -1e300 for never)."""
         return {"watch": float(self.watching),
-                "contact_by": self.deadline if math.isfinite(self.deadline) else 1e300}  # fmt: skip
+                "contact_by": self.deadline if math.isfinite(self.deadline) else 1e300,
+                "deep_below": max(self.deep_below, -1e300)}  # fmt: skip
 
 
 def _contact_stage(model: TaskModel) -> tuple[int | None, float]:

@@ -347,7 +347,8 @@ class Executor:
         self._t_good = t
         self._bad_since = None
         motion = self.motion
-        percept = self.perception.perceive(obs, dt, motion.feature_goal, motion.frame_rate)
+        deep = p.shape[0] == 3 and self.contact.deep(float(p[2]))
+        percept = self.perception.perceive(obs, dt, motion.feature_goal, motion.frame_rate, deep)
         target = sup.act(t, dt, p, v, f, percept, self._torque)
         return self._finish(t, dt, target, obs, percept)
 

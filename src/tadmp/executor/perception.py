@@ -116,22 +116,30 @@ class Perception:
                    for b in self.needs)  # fmt: skip
 
     def perceive(
-        self, obs: Observation, dt: float, goal: FloatArray, frame_rate: FloatArray
+        self,
+        obs: Observation,
+        dt: float,
+        goal: FloatArray,
+        frame_rate: FloatArray,
+        deep: bool = False,
     ) -> Percept:
         """Posterior (eq. 8), distance and verdict (eqs. 9-10) of a valid observation, ``dt``
         (s) after the last; ``goal`` (P,) is the features' goal (m, world frame) and
-        ``frame_rate`` (P,) the moving goal frame's velocity (m/s)."""
+        ``frame_rate`` (P,) the moving goal frame's velocity (m/s). ``deep``: the tool is deep in
+        the hole (:meth:`tadmp.executor.contact.ContactWatch.deep`): the detector judges the
+        force under the last stage alone, whatever the sensed stage."""
         p, v, f = obs.position, obs.velocity, obs.force
         u = np.concatenate((p - goal, f, v - frame_rate))
         if self.extra:
             u = np.concatenate((u, *self._extra_features(obs)))
         post = self.classifier.update(u, dt)
         k = self.sequencer.update(int(np.argmax(post)))
+        judged = len(self.stage_names) - 1 if deep else k
         if self.wrench:  # the detector judges force and torque together (checked finite)
             w = np.concatenate((f, np.asarray(obs.torque)))  # joined to the float force
-            d, thr, failure = self.detector.update(w, k)
+            d, thr, failure = self.detector.update(w, judged, deep)
         else:
-            d, thr, failure = self.detector.update(f, k)
+            d, thr, failure = self.detector.update(f, judged, deep)
         return Percept(post, k, d, thr, failure, math.sqrt(float(f @ f)))
 
     def _extra_features(self, obs: Observation) -> list[FloatArray]:
