@@ -1,20 +1,21 @@
-"""Offline, on a finished ``tadmp evaluate`` folder: what tadmp's detector would flag if, once
-the tool is ``jam_depth_m`` below its first contact, it judged the force against the last stage
-(the insertion) alone, without the transition tolerance.
+"""Offline, on a finished ``tadmp evaluate`` folder: tadmp's detector with and without its
+deep-insertion rule (once the tool is ``jam_depth_m`` below its first contact, the force is
+judged under the last stage, the insertion, alone: :meth:`ContactWatch.deep
+<tadmp.executor.contact.ContactWatch.deep>`), on the same logged runs.
 
-Why: a hole blocked 10-20 mm down is flagged at about 9-11 N, over 1.5 times the demonstration's
-largest force. Deep in the hole the transition-tolerant rule still accepts the stage before the
-insertion (the alignment, whose press on the rim allows a large force) as the best fit, so the
-flag waits until the force passes the alignment's threshold too. The part is in the hole by
-then: the contact stages before the insertion are over.
+Why the rule: without it a hole blocked 10-20 mm down was flagged at about 9-11 N, over 1.5 times
+the demonstration's largest force. Deep in the hole the transition-tolerant rule still accepts
+the stage before the insertion (the alignment, whose press on the rim allows a large force) as
+the best fit, so the flag waits until the force passes the alignment's threshold too. The part
+is in the hole by then: the contact stages before the insertion are over.
 
 Every logged run of the folder (the ``.npz`` arrays its trials kept: nominal, calibration, goal,
 recovery-off and failure runs, each with its sensed stage, force and position) is judged twice
 by the product's own rule (:meth:`FailureDetector.failures`: persistence, force margin,
-sustain): as the executor judges it now, and with the rule above. The first contact is the
-contact watch's (``|F|`` at the contact force, :meth:`ContactWatch.first_contact`). Prints and
-writes, per experiment, the runs flagged each way and the runs whose verdict changes; for the
-blocked holes the force and time at each flag.
+sustain): with the transition rule everywhere, and as the executor judges it (the deep samples,
+:meth:`ContactWatch.deep_mask`, under the insertion alone). Prints and writes, per experiment,
+the runs flagged each way and the runs whose verdict changes; for the blocked holes the force
+and time at each flag.
 
 Run: python benchmarks/deep_insertion.py DIR [--json OUT]
 """
@@ -49,25 +50,21 @@ def first(flags: np.ndarray) -> int | None:
 
 
 def judge(model: TaskModel, a: dict[str, np.ndarray]) -> tuple[int | None, int | None, np.ndarray]:
-    """The first flagged sample now and with the deep-insertion rule, and ``|F|`` (n,)."""
+    """The first flagged sample without the deep-insertion rule and with it, and ``|F|`` (n,)."""
     det = model.detector
     force = a["force"].astype(np.float64)
     stage = a["stage"].astype(np.int64)
     fmag = np.linalg.norm(force, axis=1)
-    now = first(det.failures(*det.evaluate(force, stage), force=force))
+    d, thr = det.evaluate(force, stage)
+    without = first(det.failures(d, thr, force=force))
     watch = ContactWatch(model, model.goal, 1.0, tolerance_m=EXECUTOR.contact_tolerance_m,
                          wait_s=None, force_n=EXECUTOR.contact_force_n,
                          jam_depth_m=EXECUTOR.jam_depth_m)  # fmt: skip
-    i0 = watch.first_contact(fmag)
-    if i0 >= fmag.shape[0] or EXECUTOR.jam_depth_m is None:
-        return now, now, fmag
-    z = a["position"][:, 2]
-    deep = (z < z[i0] - EXECUTOR.jam_depth_m) & (np.arange(z.shape[0]) > i0)
+    deep = watch.deep_mask(a["position"][:, 2], fmag)
     last = len(model.stage_names) - 1
-    d, thr = det.evaluate(force, stage)
     d_last, thr_last = det.with_params(transition_tolerant=False).evaluate(force, last)
     d, thr = np.where(deep, d_last, d), np.where(deep, thr_last, thr)
-    return now, first(det.failures(d, thr, force=force)), fmag
+    return without, first(det.failures(d, thr, force=force)), fmag
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -84,21 +81,21 @@ def main(argv: list[str] | None = None) -> int:
         for npz in sorted((args.folder / "trials" / digest).glob("*.npz")):
             with np.load(npz) as z:
                 a = {k: z[k] for k in z.files}
-            now, deep, fmag = judge(model, a)
+            without, deep, fmag = judge(model, a)
             experiment, name = npz.stem.split("__", 1)
             group = (
                 experiment if experiment != "failures" else "failures: " + name.rsplit("_", 2)[0]
             )
             counts[group]["runs"] += 1
-            counts[group]["flagged now"] += now is not None
+            counts[group]["flagged without"] += without is not None
             counts[group]["flagged deep"] += deep is not None
-            if (now is None) != (deep is None):
-                changed.append({"model": digest, "run": npz.stem, "now": now is not None,
+            if (without is None) != (deep is None):
+                changed.append({"model": digest, "run": npz.stem, "without": without is not None,
                                 "deep": deep is not None, "max_force_n": float(fmag.max())})  # fmt: skip
             if "_blocked_" in name:
                 t = a["t"] - a["t"][0]
                 row = {"model": digest, "run": npz.stem, "limit_n": limit}
-                for key, i in (("now", now), ("deep", deep)):
+                for key, i in (("without", without), ("deep", deep)):
                     row[key] = (
                         None if i is None else {"t_s": float(t[i]), "force_n": float(fmag[i])}
                     )
@@ -107,16 +104,17 @@ def main(argv: list[str] | None = None) -> int:
            "changed": changed, "blocked": blocked}  # fmt: skip
     for g, c in sorted(counts.items()):
         print(
-            f"{g:32s} runs {c['runs']:4d}  flagged now {c['flagged now']:4d}  deep {c['flagged deep']:4d}"
+            f"{g:32s} runs {c['runs']:4d}  flagged without {c['flagged without']:4d}  deep {c['flagged deep']:4d}"
         )
     for r in blocked:
-        now, deep = r["now"], r["deep"]
-        print(f"  {r['run']:40s} now " + (f"{now['force_n']:.2f} N at {now['t_s']:.2f} s" if now else "-")
+        without, deep = r["without"], r["deep"]
+        w = f"{without['force_n']:.2f} N at {without['t_s']:.2f} s" if without else "-"
+        print(f"  {r['run']:40s} without " + w
               + "  deep " + (f"{deep['force_n']:.2f} N at {deep['t_s']:.2f} s" if deep else "-")
               + f"  (1.5 x largest {r['limit_n']:.2f} N)")  # fmt: skip
     print(
         "verdicts changed:",
-        *(f"{c['run']} ({c['model']}): {c['now']} -> {c['deep']}" for c in changed),
+        *(f"{c['run']} ({c['model']}): {c['without']} -> {c['deep']}" for c in changed),
         sep="\n  ",
     )
     if args.json:
