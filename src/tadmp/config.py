@@ -290,9 +290,9 @@ class ExecutorConfig(_Kwargs):
     drop_hold_s: float = setting(0.5, "how long the upward force must stay steady for "
                                       "drop_force_n", unit="s", positive=True)  # fmt: skip
     slip_depth_m: float | None = setting(
-        0.008, "in the replay, the tool this far down while it presses straight down over the "
-        "contact force on every tick is a part that slid up in the gripper (part_slipped; none: "
-        "not judged)", unit="m", positive=True)  # fmt: skip
+        0.008, "in the replay or a search, the tool this far down while it presses straight "
+        "down over the contact force on every tick is a part that slid up in the gripper "
+        "(part_slipped; none: not judged)", unit="m", positive=True)  # fmt: skip
     strategy: str = setting("auto", "the recovery rule: auto (the rotational search when the "
                                     "failure's sample has a torque, else the model's), model, "
                                     "or a name of tadmp.core.recovery.STRATEGIES")  # fmt: skip

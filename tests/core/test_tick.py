@@ -176,6 +176,19 @@ def test_a_part_that_slips_on_the_rim_aborts_alike_in_both_back_ends(model, demo
     assert "slid up in the gripper" in st.message
 
 
+def test_a_part_that_slips_during_the_search_aborts_alike_in_both_back_ends(model, demo):
+    """A grip that holds the replay's press on the rim (the detector flags first) but not the
+    search's harder one: the tool goes down under the search's press, and the slip watch,
+    judging the search too, ends it: part_slipped, handed back once from the compiled search."""
+    results = _run_two(model, lambda: FakeRobot(demo.position[0], hole_offset=(0.003, 0.0),
+                                                grip=8.5), max_time=90.0,
+                       strategy="spiral", recovery_params={"contact_force_n": 10.0})  # fmt: skip
+    codes = _assert_same(results)
+    st = results[0][0].status
+    assert st.abort_reason == "part_slipped" and st.recovery_attempts == 1, st.message
+    assert codes[HandBack.SLIPPED] == 1 and codes["search"] > 100
+
+
 def test_a_part_lost_after_the_first_contact_is_found_at_the_goal_alike(model, demo):
     """The payload watch judges flight only while nothing has touched (past the first contact
     the force may be a press); the empty tool reaches the goal lighter, and the probe below it

@@ -9,13 +9,13 @@ import pytest
 from tadmp.executor.slip import NONE, VERTICAL, SlipWatch
 
 
-def _feed(watch, z, force, replay=True):
+def _feed(watch, z, force, judged=True):
     """Note each height (n,) with the force (n, 3) or one force (3,); the first index that
     returned a message, or None."""
     z = np.asarray(z, dtype=float)
     f = np.broadcast_to(np.asarray(force, dtype=float), (z.shape[0], 3))
     for i in range(z.shape[0]):
-        if watch.note(replay, float(z[i]), f[i]) is not None:
+        if watch.note(judged, float(z[i]), f[i]) is not None:
             return i
     return None
 
@@ -49,9 +49,9 @@ def test_a_tick_that_lets_go_starts_a_new_span():
     assert _feed(w, DOWN, f) == 51 + 81
 
 
-def test_only_the_replay_is_judged_and_off_judges_nothing():
+def test_only_what_is_judged_counts_and_off_judges_nothing():
     w = SlipWatch(2.0, 0.008)
-    assert _feed(w, DOWN, (0.0, 0.0, 7.0), replay=False) is None  # a search presses down
+    assert _feed(w, DOWN, (0.0, 0.0, 7.0), judged=False) is None  # the probe presses down
     assert w.top == NONE  # and leaves no span behind
     for off in (SlipWatch(None, 0.008), SlipWatch(2.0, None)):
         assert not off.enabled and _feed(off, DOWN, (0.0, 0.0, 30.0)) is None

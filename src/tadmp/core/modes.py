@@ -103,11 +103,11 @@ TRANSITIONS: tuple[Transition, ...] = (
                "(nothing touched before, or a first contact lower than demonstrated): the part "
                "is missing or the fixture is lower than demonstrated; no contact search starts",
                retract=True),
-    Transition("part_slipped", frozenset({_D}), _A,
-               "in the replay, the tool goes more than slip_depth_m down while it presses "
-               "straight down (F_z over the contact force, at least 0.9 |F|) on every tick: the "
-               "part slid up in the gripper (or what it rests on gave way); no contact search "
-               "starts",
+    Transition("part_slipped", _RUNNING, _A,
+               "in the replay or a search, the tool goes more than slip_depth_m down while it "
+               "presses straight down (F_z over the contact force, at least 0.9 |F|) on every "
+               "tick: the part slid up in the gripper (or what it rests on gave way); no contact "
+               "search starts, and a running one ends",
                retract=True),
     Transition("free_space_failure", frozenset({_D}), _A,
                "the detector flags a failure while the replay is in the demonstration's first "
@@ -205,5 +205,5 @@ class HandBack(IntEnum):
     """After perception: the sequenced stage went back (:mod:`tadmp.core.sequence`): the event
     ``stage_back``, then the rest of the tick."""
     SLIPPED = -8
-    """After perception, in the replay: the tool went down ``slip_depth_m`` under a press
-    straight down (:mod:`tadmp.executor.slip`): ``part_slipped``."""
+    """After perception, in the replay or a search: the tool went down ``slip_depth_m`` under a
+    press straight down (:mod:`tadmp.executor.slip`): ``part_slipped``."""

@@ -232,15 +232,14 @@ def _stalled(C, at, S, k, p):
 
 @jit
 def _slipped(C, at, S, p, f):
-    """The slip watch (tadmp.executor.slip): in the replay, a press straight down (``F_z`` over
-    the span's force, at least the vertical fraction of ``|F|``) extends the span from the
-    tool's height at its first tick; the tool more than the depth below it is a slip."""
+    """The slip watch (tadmp.executor.slip): in the replay or a search, a press straight down
+    (``F_z`` over the span's force, at least the vertical fraction of ``|F|``) extends the span
+    from the tool's height at its first tick; the tool more than the depth below it is a slip."""
     if at[DIM_P] < 3:
         return False
     fz = f[2]
     f2 = f[0] * f[0] + f[1] * f[1] + fz * fz
-    if (S[SF_MODE] == C[CF_RECOVERY_CODE] or not fz >= C[CF_SLIP_N]
-            or not fz * fz >= C[CF_SLIP_VERT2] * f2):  # fmt: skip
+    if not fz >= C[CF_SLIP_N] or not fz * fz >= C[CF_SLIP_VERT2] * f2:
         S[SF_SLIP_TOP] = 1e300
         return False
     if S[SF_SLIP_TOP] >= 1e300:

@@ -6,7 +6,11 @@ the fingers and the tool goes down over it, at a press no higher than the grip. 
 sees nothing unusual, and neither does the progress watch, since the tool follows its setpoint.
 The replay goes on, and the part ends short of its depth by how far it slid.
 
-The rule, judged while the replay runs (not during a search):
+The rule, judged while the replay or a search runs (not while the probe goes down under a
+lighter tool's reading). A search presses on the rim under force control, as hard as its own
+contact force, which may pass the grip too; on the rim the tool cannot go down, and where the
+search finds the hole the press ends. A span begun in the replay goes on into the search:
+the part slides on as the search takes over.
 
 - a tick pressing straight down extends a span: ``F_z`` at least the contact force (the contact
   watch's) and ``F_z >= VERTICAL |F|``. Sliding on a surface with friction ``mu`` keeps
@@ -59,12 +63,13 @@ class SlipWatch:
         """A new execution: no span."""
         self.top = NONE
 
-    def note(self, replay: bool, z: float, force: FloatArray) -> str | None:
+    def note(self, judged: bool, z: float, force: FloatArray) -> str | None:
         """A tick at height ``z`` (m) with the force ``force`` (F,) (N; its first 3 are the
-        force), ``replay`` while the replay runs: the message of ``part_slipped``, or None."""
+        force), ``judged`` while the replay or a search runs: the message of ``part_slipped``,
+        or None."""
         fz = float(force[2])
         f2 = float(force[0]) ** 2 + float(force[1]) ** 2 + fz * fz
-        if not (replay and fz >= self.force_n and fz * fz >= VERTICAL * VERTICAL * f2):
+        if not (judged and fz >= self.force_n and fz * fz >= VERTICAL * VERTICAL * f2):
             self.top = NONE
             return None
         if self.top >= NONE:
@@ -79,7 +84,7 @@ class SlipWatch:
                 "retracting")  # fmt: skip
 
     def scores(self, z: FloatArray, force: FloatArray) -> FloatArray:
-        """The rule over a whole logged replay (no search in it), as a score per sample (n,):
+        """The rule over a whole logged run (replay and search), as a score per sample (n,):
         the descent since the span's first tick over ``slip_depth_m`` on each sample of a span
         (past 1 where the online watch aborts), ``-inf`` elsewhere, for the evaluation's ROC.
 

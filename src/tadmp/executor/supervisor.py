@@ -194,7 +194,7 @@ class Supervisor:
                 self._detected(t)
                 self.go(t, *verdict)
         note = self._slip.note(  # not while the probe goes down under a lighter tool's reading
-            self.status.mode == REPLAY and not self._probe.active,
+            self.status.mode in (REPLAY, RECOVERY) and not self._probe.active,
             float(p[2]) if p.shape[0] >= 3 else 0.0,
             f,
         )
