@@ -1,7 +1,8 @@
 """Offline, on a finished ``tadmp evaluate`` folder: tadmp's detector with and without its
-deep-insertion rule (once the tool is ``jam_depth_m`` below its first contact, the force is
-judged under the last stage, the insertion, alone: :meth:`ContactWatch.deep
-<tadmp.executor.contact.ContactWatch.deep>`), on the same logged runs.
+deep-insertion rule (``insertion_alone_m``, off by default: once the tool is that far below its
+first contact and above the goal, the force is judged under the last stage, the insertion,
+alone: :meth:`ContactWatch.deep <tadmp.executor.contact.ContactWatch.deep>`), on the same
+logged runs.
 
 Why the rule: without it a hole blocked 10-20 mm down was flagged at about 9-11 N, over 1.5 times
 the demonstration's largest force. Deep in the hole the transition-tolerant rule still accepts
@@ -37,6 +38,9 @@ from tadmp.config import EXECUTOR
 from tadmp.eval.experiments import model_file
 from tadmp.executor.contact import ContactWatch
 
+ALONE_M = EXECUTOR.insertion_alone_m or EXECUTOR.jam_depth_m or 0.005
+"""The ``insertion_alone_m`` judged (m): the executor's, or (off by default) ``jam_depth_m``."""
+
 
 def model_files(folder: Path) -> dict[str, Path]:
     """The folder's models by the digest its trials are kept under (``metrics.json``)."""
@@ -59,7 +63,7 @@ def judge(model: TaskModel, a: dict[str, np.ndarray]) -> tuple[int | None, int |
     without = first(det.failures(d, thr, force=force))
     watch = ContactWatch(model, model.goal, 1.0, tolerance_m=EXECUTOR.contact_tolerance_m,
                          wait_s=None, force_n=EXECUTOR.contact_force_n,
-                         jam_depth_m=EXECUTOR.jam_depth_m)  # fmt: skip
+                         jam_depth_m=EXECUTOR.jam_depth_m, alone_m=ALONE_M)  # fmt: skip
     deep = watch.deep_mask(a["position"][:, 2], fmag)
     last = len(model.stage_names) - 1
     d_last, thr_last = det.with_params(transition_tolerant=False).evaluate(force, last)
@@ -100,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
                         None if i is None else {"t_s": float(t[i]), "force_n": float(fmag[i])}
                     )
                 blocked.append(row)
-    out = {"jam_depth_m": EXECUTOR.jam_depth_m, "counts": {g: dict(c) for g, c in sorted(counts.items())},
+    out = {"insertion_alone_m": ALONE_M, "counts": {g: dict(c) for g, c in sorted(counts.items())},
            "changed": changed, "blocked": blocked}  # fmt: skip
     for g, c in sorted(counts.items()):
         print(

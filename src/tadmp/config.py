@@ -253,9 +253,13 @@ class ExecutorConfig(_Kwargs):
         positive=True)  # fmt: skip
     jam_depth_m: float | None = setting(
         0.005, "a failure flagged this far below the first contact, and this far above the goal, is "
-        "a jam inside the hole: abort (blocked) without a lateral search; and this deep the "
-        "failure detector judges the force under the insertion alone, whatever stage is sensed; "
-        "none: always search, and the transition rule everywhere", unit="m",
+        "a jam inside the hole: abort (blocked) without a lateral search; none: always search", unit="m",
+        positive=True)  # fmt: skip
+    insertion_alone_m: float | None = setting(
+        None, "this far below the first contact, and this far above the goal, the failure "
+        "detector judges the force under the insertion alone, whatever stage is sensed (a "
+        "blocked hole is flagged at a lower press; a part sliding in the gripper there is "
+        "named blocked too); none: the transition rule everywhere", unit="m",
         positive=True)  # fmt: skip
     contact_wait_s: float | None = setting(
         None, "no contact this long after the phase passed the demonstrated contact aborts "

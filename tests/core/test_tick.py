@@ -145,10 +145,12 @@ def test_a_dropped_part_aborts_alike_in_both_back_ends(model, demo, drop_at):
 
 
 def test_deep_in_the_hole_the_insertion_alone_is_judged_alike(model, demo):
-    """Past jam_depth_m below the first contact the detector judges the last stage alone (no
-    neighbour), whatever stage is sensed: the logged distance and threshold are the
-    insertion's there, in both back ends alike, and the blocked hole is named."""
-    results = _run_two(model, lambda: FakeRobot(demo.position[0], debris=0.015), max_time=60.0)
+    """With insertion_alone_m, that far below the first contact (and above the goal) the
+    detector judges the last stage alone (no neighbour), whatever stage is sensed: the logged
+    distance and threshold are the insertion's there, in both back ends alike, and the blocked
+    hole is named."""
+    results = _run_two(model, lambda: FakeRobot(demo.position[0], debris=0.015), max_time=60.0,
+                       insertion_alone_m=0.005)  # fmt: skip
     _assert_same(results)
     ex = results[0][0]
     log = ex.log

@@ -132,11 +132,6 @@ def test_report_and_metrics_hold_every_section(quick):
     roc = f["detectors"]["roc"]
     assert roc[WATCH_DETECTOR]["by_cause"]["no_peg"]["auc"] == 1.0
     assert f["detectors"]["delay"]["force"]["by_cause"]["no_peg"]["detected"] == 0
-    # deep in the hole the insertion alone is judged: a blocked hole is flagged before its press
-    # passes 1.5 times the demonstration's largest force
-    blocked = f["detectors"]["delay"][WATCH_DETECTOR]["by_cause"]["blocked"]
-    assert blocked["detected"] == blocked["of"]
-    assert blocked["force_at_flag_n_max"] < 1.5 * f["demonstration_max_force_n"]
     assert f["diagnosis_accuracy"] == 1.0
     # the sensed stage changes once per boundary; the classifier per sample, many times
     sc = metrics["classification"]["stage_changes"]

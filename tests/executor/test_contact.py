@@ -23,10 +23,10 @@ def _model(contact_force=(0.0, 0.0, 4.0), height=0.03, position_dim=3):
 
 
 def _watch(model=None, goal=GOAL, tau=1.0, tolerance_m=0.002, wait_s=2.0, force_n=None,
-           jam_depth_m=0.005):  # fmt: skip
+           jam_depth_m=0.005, alone_m=None):  # fmt: skip
     return ContactWatch(model or _model(), np.asarray(goal, dtype=float), tau,
                         tolerance_m=tolerance_m, wait_s=wait_s, force_n=force_n,
-                        jam_depth_m=jam_depth_m)  # fmt: skip
+                        jam_depth_m=jam_depth_m, alone_m=alone_m)  # fmt: skip
 
 
 def test_the_contact_is_expected_at_the_demonstrated_phase_and_height_above_this_goal():
@@ -132,26 +132,31 @@ def test_a_failure_deep_below_the_first_contact_and_above_the_goal_is_a_jam():
 
 def test_the_fused_tick_reads_its_constants_and_state_by_name():
     w = _watch(wait_s=None)
-    assert w.packed_state() == {"watch": 1.0, "contact_by": 1e300, "deep_below": -1e300}
-    w = _watch(tau=2.0)
+    assert w.packed_state() == {"watch": 1.0, "contact_by": 1e300, "deep_below": -1e300,
+                                "deep_above": 1e300}  # fmt: skip
+    w = _watch(tau=2.0, alone_m=0.005)
     w.touched(0.0)
     assert w.packed_state() == {"watch": 0.0, "contact_by": pytest.approx(24.0),
-                                "deep_below": pytest.approx(-0.005)}  # fmt: skip
+                                "deep_below": pytest.approx(-0.005),
+                                "deep_above": pytest.approx(GOAL[2] + 0.005)}  # fmt: skip
 
 
-def test_deep_in_the_hole_is_jam_depth_below_the_first_contact():
-    w = _watch()
-    assert not w.deep(-1.0)  # no contact yet: nowhere deep
+def test_deep_in_the_hole_is_below_the_first_contact_and_above_the_goal():
+    w = _watch(alone_m=0.005)
+    assert not w.deep(0.31)  # no contact yet: nowhere deep
     w.touched(0.33)
-    assert w.deep_below == pytest.approx(0.325)
+    assert w.deep_below == pytest.approx(0.325) and w.deep_above == pytest.approx(0.305)
     assert w.deep(0.3249) and not w.deep(0.3251)
-    assert not _watch(jam_depth_m=None).deep(-1.0)
+    assert w.deep(0.3051) and not w.deep(0.3049)  # near the goal: at the hole's bottom
+    off = _watch()  # insertion_alone_m off (the default)
+    off.touched(0.33)
+    assert not off.deep(0.31)
     w.reset()
     assert w.deep_below == -np.inf
 
 
 def test_the_offline_deep_mask_follows_the_online_rule():
-    w = _watch()
+    w = _watch(alone_m=0.005)
     z = np.array([0.34, 0.335, 0.33, 0.327, 0.3249, 0.32, 0.3251])
     f = np.array([0.0, 1.0, 2.5, 3.0, 3.0, 0.0, 3.0])  # the contact force (2 N) first at index 2
     np.testing.assert_array_equal(w.deep_mask(z, f), [0, 0, 0, 0, 1, 1, 0])
@@ -161,8 +166,8 @@ def test_the_offline_deep_mask_follows_the_online_rule():
             w.judge(zi, fi, 10.0)
         online.append(w.deep(zi))
     np.testing.assert_array_equal(online, w.deep_mask(z, f))
-    assert not _watch(jam_depth_m=None).deep_mask(z, f).any()
-    assert not _watch().deep_mask(z, np.zeros(7)).any()  # never touched
+    assert not _watch().deep_mask(z, f).any()  # off
+    assert not _watch(alone_m=0.005).deep_mask(z, np.zeros(7)).any()  # never touched
 
 
 def _replay(watch, t, z, f):

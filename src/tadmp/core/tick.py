@@ -158,8 +158,9 @@ SF_HOLD = _S.scalar("hold_flag", "input")
 SF_MODE = _S.scalar("mode", "input")  # the log's mode code
 SF_WATCH = _S.scalar("watch", "input")  # 1 while the contact watch waits for the first contact
 SF_CONTACT_BY = _S.scalar("contact_by", "input")  # its deadline on the DMP's clock
-SF_DEEP_BELOW = _S.scalar("deep_below", "input")  # the tool under this height (m) is deep in the
-# hole: the detector judges the last stage alone (tadmp.executor.contact; -1e300: never)
+SF_DEEP_BELOW = _S.scalar("deep_below", "input")  # the tool under this height (m) and over the
+SF_DEEP_ABOVE = _S.scalar("deep_above", "input")  # next is deep in the hole: the detector judges
+# the last stage alone (tadmp.executor.contact.ContactWatch.deep; -1e300 and 1e300: never)
 SF_DT = _S.scalar("dt", "output")
 SF_K = _S.scalar("k", "output")
 SF_D = _S.scalar("distance", "output")  # SF_D..SF_FMAG: the perception's outputs, contiguous
@@ -282,7 +283,8 @@ def steady_tick(C, at, S, p, v, f, t, row):
         C[CF_TOLERANT] > 0.0, C[CF_PERSIST], C[CF_SUSTAIN], C[CF_SUSTAIN_SCALE],
         S[SF_COUNT : SF_COUNT + 2],
         C[CF_MIN_FORCE], S[SF_SEQ : SF_SEQ + 3], C[CF_SEQ_FORWARD], C[CF_SEQ_BACK],
-        _block(S, at, OS_CPOST, Q), post, S[SF_D : SF_D + 4], P >= 3 and p[2] < S[SF_DEEP_BELOW],
+        _block(S, at, OS_CPOST, Q), post, S[SF_D : SF_D + 4],
+        P >= 3 and S[SF_DEEP_ABOVE] < p[2] < S[SF_DEEP_BELOW],
     )  # fmt: skip
     S[SF_K] = k
     if k != S[SF_PROG_STAGE]:  # the progress watch times the sensed stage on the DMP's clock
@@ -453,6 +455,7 @@ def warm_up(columns: dict[str, int], width: int) -> None:
     C[CF_RECOVERY_CODE] = 1.0
     S[SF_T_PREV] = -1.0
     S[SF_DEEP_BELOW] = -1e300
+    S[SF_DEEP_ABOVE] = 1e300
     S[SF_T_DMP] = 1.0
     S[SF_T_RAMP] = 1.0
     z3 = np.zeros(3)

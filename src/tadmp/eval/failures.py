@@ -157,7 +157,8 @@ def failure_section(
     # with the missing-contact rule at WAIT_S
     watch = ContactWatch(model, model.goal, 1.0, tolerance_m=EXECUTOR.contact_tolerance_m,
                          wait_s=WAIT_S, force_n=EXECUTOR.contact_force_n,
-                         jam_depth_m=EXECUTOR.jam_depth_m)  # fmt: skip
+                         jam_depth_m=EXECUTOR.jam_depth_m,
+                         alone_m=EXECUTOR.insertion_alone_m)  # fmt: skip
     ins = model.stage_names.index("insertion") if "insertion" in model.stage_names else -1
     insertion_s = float(model.stage_starts[ins])
     tadmp = next((d for d in detectors if d.name == "tadmp"), None)

@@ -26,10 +26,12 @@ search can help there, unless the tool is within ``jam_depth_m`` of the goal: th
 bottom. (A grasp offset tilts the part on the rim by a few millimetres: the depth
 of a jam must be more than that.)
 
-That deep in the hole (:meth:`ContactWatch.deep`) the part can only be inserting, so the failure
-detector judges the force under the last stage (the insertion) alone, without the transition
-rule's neighbours: a blocked insertion presses like the alignment before it, and a press that
-fits the alignment's force Gaussian would otherwise pass for a stage the part has left.
+With ``insertion_alone_m`` (off by default), that far below the first contact and above the
+goal (:meth:`ContactWatch.deep`) the part can only be inserting, so the failure detector judges
+the force under the last stage (the insertion) alone, without the transition rule's neighbours:
+a blocked insertion presses like the alignment before it, and a press that fits the alignment's
+force Gaussian would otherwise pass for a stage the part has left. Near the goal the part may
+press on the hole's floor, which the insertion's Gaussian does not know.
 """
 
 from __future__ import annotations
@@ -76,6 +78,8 @@ class ContactWatch:
         The contact force (N); None: :data:`CONTACT_FRACTION` of the demonstrated one.
     jam_depth_m : float or None
         ``jam_depth_m``; None: no failure is judged a jam inside the hole.
+    alone_m : float or None
+        ``insertion_alone_m``; None: the detector judges the transition rule everywhere.
     """
 
     def __init__(
@@ -88,6 +92,7 @@ class ContactWatch:
         wait_s: float | None,
         force_n: float | None,
         jam_depth_m: float | None = None,
+        alone_m: float | None = None,
     ) -> None:
         self.stage, demonstrated = _contact_stage(model)
         self.enabled = self.stage is not None and model.position_dim == 3
@@ -103,6 +108,7 @@ class ContactWatch:
         self.tolerance_m = tolerance_m
         self.wait_s = wait_s
         self.jam_depth_m = jam_depth_m
+        self.alone_m = alone_m
         self.tau = float(tau)
         self.deadline = math.inf if wait_s is None else tau * (self.phase_s + wait_s)
         """The phase time (execution seconds, the DMP's clock) by which the contact must come."""
@@ -212,27 +218,34 @@ class ContactWatch:
 
     @property
     def deep_below(self) -> float:
-        """The height (m) under which the tool is deep in the hole: ``jam_depth_m`` below the
-        first contact; ``-inf`` before it, or without ``jam_depth_m``."""
-        if self.contact_z is None or self.jam_depth_m is None:
+        """The height (m) under which the tool is deep in the hole: ``insertion_alone_m`` below
+        the first contact; ``-inf`` before it, or without ``insertion_alone_m``."""
+        if self.contact_z is None or self.alone_m is None:
             return -math.inf
-        return self.contact_z - self.jam_depth_m
+        return self.contact_z - self.alone_m
+
+    @property
+    def deep_above(self) -> float:
+        """The height (m) over which the tool is deep in the hole rather than at its bottom:
+        ``insertion_alone_m`` above the goal (``inf`` without it)."""
+        return math.inf if self.alone_m is None else self.goal_z + self.alone_m
 
     def deep(self, z: float) -> bool:
-        """The tool at height ``z`` (m) is deep in the hole (:attr:`deep_below`): the failure
-        detector judges the force under the last stage alone."""
-        return z < self.deep_below
+        """The tool at height ``z`` (m) is deep in the hole (between :attr:`deep_above` and
+        :attr:`deep_below`): the failure detector judges the force under the last stage
+        alone."""
+        return self.deep_above < z < self.deep_below
 
     def deep_mask(self, z: FloatArray, force_norm: FloatArray) -> NDArray[np.bool_]:
         """:meth:`deep` over a whole logged run (n,), from its heights ``z`` (n,) (m) and ``|F|``
-        (n,) (N): after the first contact (:meth:`first_contact`), ``jam_depth_m`` below it.
-        The state of the watch is untouched."""
+        (n,) (N): after the first contact (:meth:`first_contact`), ``insertion_alone_m`` below
+        it and above the goal. The state of the watch is untouched."""
         z = np.asarray(z, dtype=np.float64)
         out = np.zeros(z.shape[0], dtype=bool)
         c = self.first_contact(force_norm)
         watched = self.tolerance_m is not None or self.wait_s is not None  # as reset() has it
-        if self.enabled and watched and self.jam_depth_m is not None and c < z.shape[0]:
-            out[c:] = z[c:] < z[c] - self.jam_depth_m
+        if self.enabled and watched and self.alone_m is not None and c < z.shape[0]:
+            out[c:] = (z[c:] < z[c] - self.alone_m) & (z[c:] > self.deep_above)
         return out
 
     def jammed_inside(self, z: float) -> bool:
@@ -275,11 +288,13 @@ class ContactWatch:
 
     # ------------------------------------------------------------ the fused tick's slots
     def packed_state(self) -> dict[str, float]:
-        """``watch`` (1 while watching), ``contact_by`` (the deadline, on the DMP's clock) and
-        ``deep_below`` (:attr:`deep_below`; -1e300 for never)."""
+        """``watch`` (1 while watching), ``contact_by`` (the deadline, on the DMP's clock),
+        ``deep_below`` and ``deep_above`` (:attr:`deep_below`, :attr:`deep_above`; -1e300 and
+        1e300 for never)."""
         return {"watch": float(self.watching),
                 "contact_by": self.deadline if math.isfinite(self.deadline) else 1e300,
-                "deep_below": max(self.deep_below, -1e300)}  # fmt: skip
+                "deep_below": max(self.deep_below, -1e300),
+                "deep_above": min(self.deep_above, 1e300)}  # fmt: skip
 
 
 def _contact_stage(model: TaskModel) -> tuple[int | None, float]:

@@ -170,7 +170,8 @@ class Executor:
         self.contact = ContactWatch(model, self.goal, self.tau,
                                     tolerance_m=cfg.contact_tolerance_m,
                                     wait_s=cfg.contact_wait_s, force_n=cfg.contact_force_n,
-                                    jam_depth_m=cfg.jam_depth_m)  # fmt: skip
+                                    jam_depth_m=cfg.jam_depth_m,
+                                    alone_m=cfg.insertion_alone_m)  # fmt: skip
         self.progress = ProgressWatch(model, self.tau, slack_s=cfg.progress_slack_s,
                                       gap_m=cfg.progress_gap_m)  # fmt: skip
         self.payload = PayloadWatch(cfg.drop_force_n, cfg.drop_hold_s)
