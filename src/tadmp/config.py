@@ -261,6 +261,11 @@ class ExecutorConfig(_Kwargs):
         "blocked hole is flagged at a lower press; a part sliding in the gripper there is "
         "named blocked too); none: the transition rule everywhere", unit="m",
         positive=True)  # fmt: skip
+    wedge_ratio: float | None = setting(
+        0.3, "a part held short of the goal jam_depth_m below the first contact whose side force "
+        "is this share of |F| or more is wedged (a tilted grasp): the auto rule runs the tilt "
+        "search instead of aborting (blocked, goal_not_reached); none: no part is judged wedged",
+        positive=True)  # fmt: skip
     contact_wait_s: float | None = setting(
         None, "no contact this long after the phase passed the demonstrated contact aborts "
         "(no_contact; none: not judged, and an execution that never touched says so when done: "
@@ -297,9 +302,10 @@ class ExecutorConfig(_Kwargs):
         0.008, "in the replay or a search, the tool this far down while it presses straight "
         "down over the contact force on every tick is a part that slid up in the gripper "
         "(part_slipped; none: not judged)", unit="m", positive=True)  # fmt: skip
-    strategy: str = setting("auto", "the recovery rule: auto (the rotational search when the "
-                                    "failure's sample has a torque, else the model's), model, "
-                                    "or a name of tadmp.core.recovery.STRATEGIES")  # fmt: skip
+    strategy: str = setting("auto", "the recovery rule: auto (the tilt search for a wedged "
+                                    "part, else the rotational search when the failure's sample "
+                                    "has a torque, else the model's), model, or a name of "
+                                    "tadmp.core.recovery.STRATEGIES")  # fmt: skip
     max_angular_speed: float = setting(1.0, "bound on the commanded orientation's rate",
                                        unit="rad/s", positive=True)  # fmt: skip
     follow_orientation: bool = setting(True, "command the learnt orientation (false: hold the "

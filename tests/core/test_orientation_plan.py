@@ -86,7 +86,7 @@ def test_a_bounded_turn_never_exceeds_its_bound_and_ends_on_the_target(seed, max
 def test_the_compiled_command_equals_the_reference(fitted):
     plan = OrientationPlan(fitted, tau=1.2, dt=1e-3, extra_time=1.0)
     plan.start(R.from_rotvec([0.1, 0.2, -0.3]).as_quat())
-    plan.set_yaw(0.3)
+    plan.set_yaw(0.3, (0.05, -0.08))
     rng = np.random.default_rng(0)
     bounded = 0
     for k in range(300):
@@ -97,13 +97,15 @@ def test_the_compiled_command_equals_the_reference(fitted):
             q_prev = (R.from_rotvec(rng.normal(0, 1e-4, 3)) * R.from_quat(plan.target(time)[0])).as_quat()
         max_angle = float(rng.choice([1e-3, 10.0]))
         moving, yaw_rate = bool(k % 3), float(rng.normal())
+        tilt_rate = (float(rng.normal()), float(rng.normal()))
         q, w = plan.command(time, q_prev, yaw_rate=yaw_rate, max_angle=max_angle, dt=2e-3,
-                            moving=moving)  # fmt: skip
+                            moving=moving, tilt_rate=tilt_rate)  # fmt: skip
         state = np.zeros(7)
         state[:4] = q_prev
         par = plan.params.copy()
         par[[PARAMS.index(k) for k in ("yaw_rate", "max_angle", "min_dt", "moving")]] = (
             yaw_rate, max_angle, 1e-3, float(moving))
+        par[PARAMS.index("tilt_rate_x")], par[PARAMS.index("tilt_rate_y")] = tilt_rate
         row = np.zeros(12)
         kernels.orientation_command(plan.table, par, time, 2e-3, state, row, 3 + k % 2)
         np.testing.assert_array_equal(row[3 + k % 2 : 10 + k % 2], state)  # the log row's columns
@@ -124,6 +126,21 @@ def test_the_yaw_turns_the_plan_and_its_angular_velocity(fitted):
     np.testing.assert_allclose(w, turn.apply(w_plan) + np.array([0.0, 0.0, 0.2]), atol=1e-12)
     _, still = plan.command(1.0, q, yaw_rate=0.0, max_angle=10.0, dt=1e-3, moving=False)
     np.testing.assert_array_equal(still, 0.0)
+
+
+def test_a_tilt_turns_the_plan_about_x_and_y_after_the_yaw(fitted):
+    plan = OrientationPlan(fitted, tau=1.0, dt=1e-3, extra_time=0.0)
+    plan.start(fitted.start_orientation_)
+    q_plan, w_plan = plan.target(1.0)
+    plan.set_yaw(0.5, (0.03, -0.07))
+    q, w = plan.command(1.0, q_plan, yaw_rate=0.2, max_angle=10.0, dt=1e-3, moving=False,
+                        tilt_rate=(0.1, -0.3))  # fmt: skip
+    turn = R.from_rotvec([0.03, -0.07, 0.0]) * R.from_rotvec([0, 0, 0.5])
+    assert angle_deg(q, (turn * R.from_quat(q_plan)).as_quat()) < 1e-9
+    np.testing.assert_allclose(w, [0.1, -0.3, 0.2], atol=1e-12)
+    plan.set_yaw(0.5)  # the tilt off again: the yaw alone
+    q, _ = plan.command(1.0, q_plan, yaw_rate=0.0, max_angle=10.0, dt=1e-3, moving=False)
+    assert angle_deg(q, (R.from_rotvec([0, 0, 0.5]) * R.from_quat(q_plan)).as_quat()) < 1e-9
 
 
 def test_the_plan_at_another_step_and_a_start_with_a_zero_component(fitted):

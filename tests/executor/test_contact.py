@@ -23,10 +23,11 @@ def _model(contact_force=(0.0, 0.0, 4.0), height=0.03, position_dim=3):
 
 
 def _watch(model=None, goal=GOAL, tau=1.0, tolerance_m=0.002, wait_s=2.0, force_n=None,
-           jam_depth_m=0.005, alone_m=None):  # fmt: skip
+           jam_depth_m=0.005, alone_m=None, wedge_ratio=None):  # fmt: skip
     return ContactWatch(model or _model(), np.asarray(goal, dtype=float), tau,
                         tolerance_m=tolerance_m, wait_s=wait_s, force_n=force_n,
-                        jam_depth_m=jam_depth_m, alone_m=alone_m)  # fmt: skip
+                        jam_depth_m=jam_depth_m, alone_m=alone_m,
+                        wedge_ratio=wedge_ratio)  # fmt: skip
 
 
 def test_the_contact_is_expected_at_the_demonstrated_phase_and_height_above_this_goal():
@@ -128,6 +129,25 @@ def test_a_failure_deep_below_the_first_contact_and_above_the_goal_is_a_jam():
     w = _watch(jam_depth_m=None)
     w.touched(z0)
     assert not w.jammed_inside(z0 - 0.02)
+
+
+def test_a_part_pressing_sideways_deep_below_the_first_contact_is_wedged():
+    w = _watch(wedge_ratio=0.3, force_n=1.0)
+    z0 = GOAL[2] + 0.03
+    side = np.array([-1.5, 0.0, 3.0])  # |F_xy| / |F| = 0.447
+    assert w.wedged(z0 - 0.01, side) is None  # no contact yet
+    w.touched(z0)
+    assert w.wedged(z0 - 0.01, side) == pytest.approx(1.5 / np.hypot(1.5, 3.0))
+    assert w.wedged(z0 - 0.0049, side) is None  # on the rim: a grasp offset tilts it so
+    assert w.wedged(GOAL[2] + 0.001, side) is not None  # near the goal too: short of it
+    assert w.wedged(z0 - 0.01, np.array([-0.5, 0.5, 3.0])) is None  # straight down: blocked
+    assert w.wedged(z0 - 0.01, np.array([-0.3, 0.0, 0.6])) is None  # under the contact force
+    assert w.wedged(z0 - 0.01, np.array([0.0, 0.9, 2.8])) is not None  # share 0.306
+    assert w.wedged(z0 - 0.01, np.array([0.0, 0.85, 2.8])) is None  # share 0.290
+    for off in ({"wedge_ratio": None}, {"jam_depth_m": None}):
+        w = _watch(**{"wedge_ratio": 0.3, "force_n": 1.0, **off})
+        w.touched(z0)
+        assert w.wedged(z0 - 0.01, side) is None
 
 
 def test_the_fused_tick_reads_its_constants_and_state_by_name():

@@ -659,3 +659,50 @@ def test_a_found_hole_resumes_the_progress_watch_at_the_resumed_stage(model):
     sup.act(2.0, 1e-3, ex.motion.cmd.copy(), np.zeros(3), np.zeros(3), _percept(), None)
     assert sup.mode == "replay" and "resuming the demonstrated insertion" in sup.status.message
     assert ex.progress.floor == model.stage_names.index("insertion")
+
+
+def test_a_failure_deep_in_the_hole_with_a_side_force_is_a_wedge_that_the_tilt_search_frees(model):
+    side, straight = np.array([-2.0, 0.5, 3.0]), np.array([-0.3, 0.2, 3.0])
+    for wedge_ratio, force, outcome in ((0.3, side, "recovery"), (0.3, straight, "aborted"),
+                                        (None, side, "aborted")):  # fmt: skip
+        ex, sup = _started(model, wedge_ratio=wedge_ratio)
+        _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+        p = ex.motion.cmd.copy()
+        p[2] = ex.contact.contact_z - 0.012
+        sup.act(1e-3, 1e-3, p, np.zeros(3), force, _percept(failure=True), None)
+        assert sup.mode == outcome
+        if outcome == "recovery":
+            assert sup.status.recovery_strategy == "tilt" and sup.status.recovery_attempts == 1
+            assert "12.0 mm below the first contact with a side force of 2.1 N (57 % of |F|): " \
+                   "the part is wedged" in sup.status.message
+            assert sup.status.message.endswith("starting a tilt search")
+        else:
+            assert sup.status.abort_reason == "blocked"
+    # a named strategy other than the tilt search keeps its own answer: blocked
+    ex, sup = _started(model, strategy="spiral")
+    _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+    p = ex.motion.cmd.copy()
+    p[2] = ex.contact.contact_z - 0.012
+    sup.act(1e-3, 1e-3, p, np.zeros(3), side, _percept(failure=True), None)
+    assert sup.status.abort_reason == "blocked"
+
+
+def test_a_goal_not_reached_by_a_wedged_part_starts_the_tilt_search_instead(model):
+    side = np.array([3.0, 0.0, 2.0])
+    for wedge_ratio, recovery, outcome in ((0.3, True, "recovery"), (None, True, "aborted"),
+                                           (0.3, False, "aborted")):  # fmt: skip
+        ex, sup = _started(model, settle_s=2.0, wedge_ratio=wedge_ratio, recovery=recovery)
+        _into_contact(ex, float(model.stage_starts[2]))
+        dmp = ex.motion.dmp
+        dmp.set_online_state(time=ex.tau * (model.dmp.duration_ + 2.5), x=dmp.position,
+                             v=dmp.velocity)  # fmt: skip
+        p = ex.motion.feature_goal + np.array([0.0, 0.0, 0.002])
+        ex.contact.touched(float(p[2]) + 0.02)
+        sup.check_end(40.0, p, np.zeros(3), side)
+        assert sup.mode == outcome
+        if outcome == "recovery":
+            assert sup.status.recovery_strategy == "tilt" and sup.status.failure_detected
+            assert sup.status.message.startswith("the goal was not reached: 2.0 mm away 2 s "
+                                                 "after the motion ended, 20.0 mm below")  # fmt: skip
+        else:
+            assert sup.status.abort_reason == "goal_not_reached"

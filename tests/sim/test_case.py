@@ -168,3 +168,18 @@ def test_a_part_on_the_rim_under_a_light_press_is_flagged_by_progress_and_search
                                                executor_settings=(("progress_slack_s", None),)))  # fmt: skip
     assert off.summary["abort_reason"] == "goal_not_reached"  # unflagged until the motion ended
     assert not off.summary["failure_detected"]
+
+
+def test_a_part_wedged_by_a_tilted_grasp_is_tilted_upright_and_goes_in(teleop_model):
+    """A 5 deg grasp pitch wedges the part between the walls short of its depth: the side force
+    names it wedged, and the tilt search, yielding to the walls' moment, tilts the tool about
+    -5 deg and the part goes in. Without the wedge rule the run ends goal_not_reached."""
+    from tadmp.sim.case import run_case
+
+    s = run_case(teleop_model, SimCase.in_mm(pitch_deg=5.0, seed=21)).summary
+    assert s["success"] and s["recovery"]["strategy"] == "tilt" and s["recovery"]["succeeded"]
+    assert any("the part is wedged" in e["message"] for e in s["events"])
+    assert s["final_depth_mm"] > 29.0
+    off = run_case(teleop_model, SimCase.in_mm(pitch_deg=5.0, seed=21,
+                                               executor_settings=(("wedge_ratio", None),)))  # fmt: skip
+    assert off.summary["abort_reason"] == "goal_not_reached" and not off.summary["success"]

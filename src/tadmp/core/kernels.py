@@ -348,8 +348,9 @@ def orientation_command(table, par, time, dt, state, row, at):
     """:meth:`tadmp.core.orientation_plan.OrientationPlan.command` at phase time ``time`` (s)
     for a tick of ``dt`` (s; at least ``min_dt``).
 
-    ``table`` (n, 8) and ``par`` (19,) are the plan's arrays (its ``params`` hold the tick's
-    ``yaw_rate``, ``max_angle``, ``min_dt`` and ``moving``); ``state`` (7,) holds the last
+    ``table`` (n, 8) and ``par`` (21,) are the plan's arrays (its ``params`` hold the tick's
+    ``yaw_rate``, ``max_angle``, ``min_dt``, ``moving`` and the tilt rates ``par[19:21]``);
+    ``state`` (7,) holds the last
     commanded orientation in ``[0:4]`` and receives the new one there and its angular velocity in
     ``[4:7]``; with ``at >= 0`` they go to ``row[at:at + 7]`` too (a log row's
     ``command_orientation`` and ``command_angular_velocity``).
@@ -392,6 +393,8 @@ def orientation_command(table, par, time, dt, state, row, at):
         w0 = v0 + 2.0 * (z3 * t0 + z1 * t2 - z2 * t1)
         w1 = v1 + 2.0 * (z3 * t1 + z2 * t0 - z0 * t2)
         w2 = v2 + 2.0 * (z3 * t2 + z0 * t1 - z1 * t0)
+    w0 += par[19]
+    w1 += par[20]
     w2 += yaw_rate
     # bound the step from the last command (tadmp.core.orientation_plan.bounded_turn)
     s0, s1, s2, s3 = state[0], state[1], state[2], state[3]

@@ -116,8 +116,8 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition("blocked", frozenset({_D}), _A,
                "the detector or the progress watch flags a failure outside the grace period "
                "with the tool more than jam_depth_m below its first contact and above the goal, "
-               "recovery on: a jam inside the hole (blocked by debris, or the part wedged); no "
-               "lateral search starts",
+               "recovery on, and no side force of wedge_ratio |F| (or a rule that frees no "
+               "wedge): a jam inside the hole (blocked by debris); no search starts",
                retract=True),
     Transition("repeated_failure", frozenset({_D}), _A,
                "the detector flags a failure outside the grace period after max_recoveries "
@@ -126,7 +126,11 @@ TRANSITIONS: tuple[Transition, ...] = (
                "the detector flags a failure outside the grace period, or the progress watch "
                "does (the phase more than progress_slack_s past the demonstrated end of the "
                "sensed stage), recovery on: the DMP "
-               "pauses and the recovery strategy starts (recovery off: an event, the DMP goes on)"),
+               "pauses and the recovery strategy starts (recovery off: an event, the DMP goes on); "
+               "also settle_s after the phase ran out short of the goal: a part more than "
+               "jam_depth_m below its first contact pressing with a side force of wedge_ratio "
+               "|F| or more is wedged, and the auto rule starts the tilt search (so does a "
+               "wedged part flagged deep in the hole)"),
     Transition("recovered", frozenset({_R}), _D,
                "the strategy ends 'aligned': the resume policy restarts the DMP and a grace "
                "period starts"),
@@ -148,7 +152,8 @@ TRANSITIONS: tuple[Transition, ...] = (
                "goal_tolerance_m (or past it), the lateral position within "
                "lateral_tolerance_m and the speed under 5 mm/s"),
     Transition("goal_not_reached", frozenset({_D}), _A,
-               "settle_s after the phase ran out, not done", retract=True),
+               "settle_s after the phase ran out, not done, and no wedged part to free (see "
+               "failure), or no recovery left", retract=True),
     Transition("stopped", _RUNNING, _A,
                "halt() from outside the loop (the ROS 2 stop service)"),
 )  # fmt: skip

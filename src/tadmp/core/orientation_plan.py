@@ -44,7 +44,7 @@ FloatArray = NDArray[np.float64]
 
 PARAMS = ("r0_x", "r0_y", "r0_z", "a_x", "a_y", "a_z", "goal_x", "goal_y", "goal_z", "goal_w",
           "yaw_x", "yaw_y", "yaw_z", "yaw_w", "yaw_rate", "max_angle", "min_dt", "moving",
-          "dt")  # fmt: skip
+          "dt", "tilt_rate_x", "tilt_rate_y")  # fmt: skip
 """The entries of :attr:`OrientationPlan.params`, in order."""
 
 
@@ -90,11 +90,11 @@ class OrientationPlan:
     ----------
     table : ndarray, shape (n, 8)
         At times ``i dt``: ``h``, ``dh/dt``, ``r_f`` (3,) (rad) and ``dr_f/dt`` (3,) (rad/s).
-    params : ndarray, shape (19,)
+    params : ndarray, shape (21,)
         What the compiled command reads (:data:`PARAMS` names the entries): ``r0`` (3,), ``a``
-        (3,) and the goal orientation (4,) (:meth:`start`), the search's turn about +z (4,)
-        (:meth:`set_yaw`), then the tick's ``yaw_rate``, ``max_angle``, ``min_dt``, ``moving``
-        and the table's ``dt``.
+        (3,) and the goal orientation (4,) (:meth:`start`), the search's turn (4,)
+        (:meth:`set_yaw`), then the tick's ``yaw_rate``, ``max_angle``, ``min_dt``, ``moving``,
+        the table's ``dt``, and the tick's tilt rates about x and y.
     """
 
     def __init__(self, dmp: CartesianDMP, *, tau: float, dt: float, extra_time: float) -> None:
@@ -134,9 +134,13 @@ class OrientationPlan:
         self.params[3:6] = np.where(np.abs(r0) > 1e-9, -r0, 1.0) if self.scaled else 1.0
         self.params[6:10] = qg
 
-    def set_yaw(self, yaw: float) -> None:
-        """Turn the plan by ``yaw`` (rad) about +z (world frame): a search's finding."""
-        self.params[10:14] = (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+    def set_yaw(self, yaw: float, tilt: tuple[float, float] = (0.0, 0.0)) -> None:
+        """Turn the plan by ``yaw`` (rad) about +z, then by the ``tilt`` (rad, a rotation vector's
+        components about x and y), in the world frame: a search's finding."""
+        turn = np.array([0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)])
+        if tilt[0] != 0.0 or tilt[1] != 0.0:
+            turn = multiply_one(from_rotation_vector_one(np.array([tilt[0], tilt[1], 0.0])), turn)
+        self.params[10:14] = turn
 
     def index(self, time: float) -> int:
         """The table row of phase time ``time`` (s): the nearest, clamped to the table."""
@@ -159,15 +163,19 @@ class OrientationPlan:
         max_angle: float,
         dt: float,
         moving: bool,
+        tilt_rate: tuple[float, float] = (0.0, 0.0),
     ) -> tuple[FloatArray, FloatArray]:
         """The commanded orientation (4,) and angular velocity (3,) of one tick at phase time
-        ``time`` (s): the plan turned by the yaw (:meth:`set_yaw`), at the plan's angular
-        velocity (when ``moving``: the phase runs) plus ``yaw_rate`` (rad/s) about +z, within
+        ``time`` (s): the plan turned by the search's turn (:meth:`set_yaw`), at the plan's
+        angular velocity (when ``moving``: the phase runs) plus ``yaw_rate`` (rad/s) about +z
+        and ``tilt_rate`` (rad/s) about x and y, within
         ``max_angle`` (rad) of the last command ``q_prev`` (:func:`bounded_turn`), over a tick of
         ``dt`` (s)."""
         q_plan, w_plan = self.target(time)
         turn = self.params[10:14]
         q = multiply_one(turn, q_plan)
         omega = rotate_one(turn, w_plan) if moving else np.zeros(3)
+        omega[0] += tilt_rate[0]
+        omega[1] += tilt_rate[1]
         omega[2] += yaw_rate
         return bounded_turn(np.asarray(q_prev, dtype=np.float64), q, omega, max_angle, dt)

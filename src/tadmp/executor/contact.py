@@ -32,6 +32,11 @@ the force under the last stage (the insertion) alone, without the transition rul
 a blocked insertion presses like the alignment before it, and a press that fits the alignment's
 force Gaussian would otherwise pass for a stage the part has left. Near the goal the part may
 press on the hole's floor, which the insertion's Gaussian does not know.
+
+A part held short of its depth more than ``jam_depth_m`` below the first contact with a side
+force of at least ``wedge_ratio`` of its press (:meth:`ContactWatch.wedged`) is wedged between
+the walls (a tilted grasp's two-point contact), not stopped by something under it: a blocked
+hole's debris pushes straight up.
 """
 
 from __future__ import annotations
@@ -80,6 +85,8 @@ class ContactWatch:
         ``jam_depth_m``; None: no failure is judged a jam inside the hole.
     alone_m : float or None
         ``insertion_alone_m``; None: the detector judges the transition rule everywhere.
+    wedge_ratio : float or None
+        ``wedge_ratio``; None: no part is judged wedged.
     """
 
     def __init__(
@@ -93,6 +100,7 @@ class ContactWatch:
         force_n: float | None,
         jam_depth_m: float | None = None,
         alone_m: float | None = None,
+        wedge_ratio: float | None = None,
     ) -> None:
         self.stage, demonstrated = _contact_stage(model)
         self.enabled = self.stage is not None and model.position_dim == 3
@@ -109,6 +117,7 @@ class ContactWatch:
         self.wait_s = wait_s
         self.jam_depth_m = jam_depth_m
         self.alone_m = alone_m
+        self.wedge_ratio = wedge_ratio
         self.tau = float(tau)
         self.deadline = math.inf if wait_s is None else tau * (self.phase_s + wait_s)
         """The phase time (execution seconds, the DMP's clock) by which the contact must come."""
@@ -256,6 +265,21 @@ class ContactWatch:
         if below is None or self.jam_depth_m is None:
             return False
         return below > self.jam_depth_m and z - self.goal_z > self.jam_depth_m
+
+    def wedged(self, z: float, force: FloatArray) -> float | None:
+        """The side force's share of ``|F|`` of a part wedged at height ``z`` (m) under the
+        force ``force`` (3+,) (N): more than ``jam_depth_m`` below the first contact, pressing
+        (``|F|`` at least the contact force) with ``|F_xy|`` at least ``wedge_ratio |F|``; else
+        None (or without ``wedge_ratio``)."""
+        below = self.depth_below_contact(z)
+        if self.wedge_ratio is None or self.jam_depth_m is None or below is None:
+            return None
+        fx, fy, fz = float(force[0]), float(force[1]), float(force[2])
+        norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+        if below <= self.jam_depth_m or norm < self.force_n:
+            return None
+        share = math.hypot(fx, fy) / norm
+        return share if share >= self.wedge_ratio else None
 
     def first_contact(self, force_norm: FloatArray) -> int:
         """The first sample of a logged run whose ``|F|`` (n,) (N) reaches the contact force;

@@ -171,7 +171,8 @@ class Executor:
                                     tolerance_m=cfg.contact_tolerance_m,
                                     wait_s=cfg.contact_wait_s, force_n=cfg.contact_force_n,
                                     jam_depth_m=cfg.jam_depth_m,
-                                    alone_m=cfg.insertion_alone_m)  # fmt: skip
+                                    alone_m=cfg.insertion_alone_m,
+                                    wedge_ratio=cfg.wedge_ratio)  # fmt: skip
         self.progress = ProgressWatch(model, self.tau, slack_s=cfg.progress_slack_s,
                                       gap_m=cfg.progress_gap_m)  # fmt: skip
         self.payload = PayloadWatch(cfg.drop_force_n, cfg.drop_hold_s)
@@ -520,7 +521,7 @@ class Executor:
             if code is HandBack.PHASE_END:  # the DMP stepped and its phase ran out
                 sup.status.stage = self._names[percept.stage]
                 target = self._fused.get("target")  # type: ignore[union-attr]
-                sup.check_end(t, obs.position, obs.velocity, obs.force)
+                sup.check_end(t, obs.position, obs.velocity, obs.force, self._torque)
             else:  # FORCE_LIMIT, CONTACT, SLIPPED, FAILURE, SEARCH_END: the rows after perception
                 target = sup.act(t, dt, obs.position, obs.velocity, obs.force, percept,
                                  self._torque)  # fmt: skip

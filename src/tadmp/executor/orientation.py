@@ -1,9 +1,11 @@
-"""The orientation commander: the learnt orientation, turned about +z by a search's yaw.
+"""The orientation commander: the learnt orientation, turned about +z by a search's yaw and
+tilted about x and y by a search's tilt.
 
 With a model that has an orientation part, the command follows the orientation DMP on the
 position DMP's clock (:class:`~tadmp.core.orientation_plan.OrientationPlan`); without one it holds
-the first observed orientation. A rotational search turns either about +z, at most
-``max_angular_speed`` a tick, and the turn stays where the search left it.
+the first observed orientation. A rotational search turns either about +z, a tilt search tilts it
+about the horizontal axes, each at most ``max_angular_speed`` a tick, and the turn stays where
+the search left it.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp.core.orientation_plan import PARAMS, OrientationPlan
-from tadmp.core.rotation import about_z, multiply_one
+from tadmp.core.rotation import about_z, from_rotation_vector_one, multiply_one
 from tadmp.errors import DataError
 
 __all__ = ["OrientationCommander"]
@@ -23,6 +25,7 @@ FloatArray = NDArray[np.float64]
 
 _PAR_YAW_RATE, _PAR_MOVING = PARAMS.index("yaw_rate"), PARAMS.index("moving")
 _PAR_MAX_ANGLE, _PAR_MIN_DT = PARAMS.index("max_angle"), PARAMS.index("min_dt")
+_PAR_TILT_RATE = PARAMS.index("tilt_rate_x")
 
 
 def _frozen(a: FloatArray) -> FloatArray:
@@ -79,6 +82,11 @@ class OrientationCommander:
         self._yaw_search0 = 0.0  # the commanded yaw when the running search started
         self._yaw_target = 0.0
         self._yaw_rate = 0.0
+        self.tilt = np.zeros(2)
+        """The commanded tilt (rad): the rotation vector's components about world x and y."""
+        self._tilt_search0 = np.zeros(2)
+        self._tilt_target = np.zeros(2)
+        self._tilt_rate = np.zeros(2)
         self.yaw_trace: list[tuple[float, float]] = []
         """(t, commanded yaw (rad)) at the start and at every change of the commanded yaw."""
 
@@ -102,12 +110,15 @@ class OrientationCommander:
         self.yaw_trace.append((t, 0.0))
 
     def start_search(self) -> None:
-        """A search starts: its yaws are relative to the yaw commanded now."""
+        """A search starts: its yaws and tilts are relative to those commanded now."""
         self._yaw_search0 = self.yaw
+        self._tilt_search0 = self.tilt.copy()
 
-    def aim(self, search_yaw: float) -> None:
-        """The running search asks for ``search_yaw`` (rad) from where it started."""
+    def aim(self, search_yaw: float, search_tilt: tuple[float, float] = (0.0, 0.0)) -> None:
+        """The running search asks for ``search_yaw`` (rad) and ``search_tilt`` (rad, about x
+        and y) from where it started."""
         self._yaw_target = self._yaw_search0 + search_yaw
+        self._tilt_target = self._tilt_search0 + search_tilt
 
     def turn(self, t: float, dt_v: float, searching: bool, moving: bool, time: float) -> None:
         """One tick of ``dt_v`` (s): move the yaw towards the search's (bounded by
@@ -117,33 +128,57 @@ class OrientationCommander:
         plan = self.plan
         if not searching:
             self._yaw_rate = 0.0
+            self._tilt_rate[:] = 0.0
         else:
             step = min(max(self._yaw_target - self.yaw, -self.max_yaw_step), self.max_yaw_step)
             self._yaw_rate = step / dt_v
             if step != 0.0:
                 self.yaw += step
                 self.yaw_trace.append((t, self.yaw))
+            tilted = self._tilt_step(dt_v)
+            if step != 0.0 or tilted:
+                tilt = (float(self.tilt[0]), float(self.tilt[1]))
                 if plan is None:
-                    q = multiply_one(about_z(self.yaw), self.q0)  # type: ignore[arg-type]
-                    self.q_cmd = _frozen(q)
+                    turn = about_z(self.yaw)
+                    if tilt != (0.0, 0.0):
+                        turn = multiply_one(from_rotation_vector_one(np.array([*tilt, 0.0])), turn)
+                    self.q_cmd = _frozen(multiply_one(turn, self.q0))  # type: ignore[arg-type]
                 else:
-                    plan.set_yaw(self.yaw)
+                    plan.set_yaw(self.yaw, tilt)
         if plan is not None:
             self._orient(plan, time, dt_v, moving)
-        elif self._yaw_rate == 0.0:
+        elif self._yaw_rate == 0.0 and not self._tilt_rate.any():
             self.w_cmd = STILL
         else:
-            self.w_cmd = _frozen(np.array([0.0, 0.0, self._yaw_rate]))
+            w = np.array([self._tilt_rate[0], self._tilt_rate[1], self._yaw_rate])
+            self.w_cmd = _frozen(w)
+
+    def _tilt_step(self, dt_v: float) -> bool:
+        """Move the tilt towards the search's, at most ``max_yaw_step`` (rad) a tick; whether
+        it moved."""
+        d = self._tilt_target - self.tilt
+        n = float(np.hypot(d[0], d[1]))
+        if n == 0.0:
+            self._tilt_rate[:] = 0.0
+            return False
+        if n > self.max_yaw_step:
+            d = d * (self.max_yaw_step / n)
+        self.tilt = self.tilt + d
+        self._tilt_rate[:] = d / dt_v
+        return True
 
     def _orient(self, plan: OrientationPlan, time: float, dt_v: float, moving: bool) -> None:
         """The plan's command at phase time ``time`` (s), within one bounded step of the last."""
         if self._kernel is not None:
             par = plan.params
             par[_PAR_YAW_RATE], par[_PAR_MOVING] = self._yaw_rate, float(moving)
+            par[_PAR_TILT_RATE : _PAR_TILT_RATE + 2] = self._tilt_rate
             self._kernel(plan.table, par, time, dt_v, self._o, self._o, -1)
         else:
             q, w = plan.command(time, self._o[:4], yaw_rate=self._yaw_rate,
-                                max_angle=self.max_yaw_step, dt=dt_v, moving=moving)  # fmt: skip
+                                max_angle=self.max_yaw_step, dt=dt_v, moving=moving,
+                                tilt_rate=(float(self._tilt_rate[0]),
+                                           float(self._tilt_rate[1])))  # fmt: skip
             self._o[:4], self._o[4:] = q, w
         o = self._o.copy()
         self.q_cmd, self.w_cmd = o[:4], o[4:]
@@ -153,6 +188,7 @@ class OrientationCommander:
         """The fused tick takes over: its DMP ticks turn with the phase, at no yaw rate."""
         if self.plan is not None:
             self.plan.params[_PAR_YAW_RATE] = 0.0
+            self.plan.params[_PAR_TILT_RATE : _PAR_TILT_RATE + 2] = 0.0
             self.plan.params[_PAR_MOVING] = 1.0
 
     def fused_command(self, time: float, dt: float, row: FloatArray, at: int) -> None:

@@ -208,7 +208,7 @@ class Supervisor:
                 gap = float(np.linalg.norm(self._motion.cmd - p))
                 stalled = self._progress.held(gap)
             if percept.failure or stalled:
-                self._on_failure(t, p, percept, torque, gap)
+                self._on_failure(t, p, f, percept, torque, gap)
         mode = self.status.mode
         if mode == REPLAY:
             target = self._motion.target(dt)
@@ -217,7 +217,7 @@ class Supervisor:
                     touched = self._probe.touched(percept.force_norm, self._contact.force_n,
                                                   self._payload.force_n or 0.0)  # fmt: skip
                     target = self._probe.target(self._motion.cmd, p, touched)
-                self.check_end(t, p, v, f)
+                self.check_end(t, p, v, f, torque)
             elif self._probe.active:  # in flight, the DMP paused: what holds the tool up
                 target = self._hover_tick(t, p)
             return target
@@ -267,10 +267,18 @@ class Supervisor:
             return cmd
         return probe.target(cmd, p, touched=False)
 
-    def check_end(self, t: float, p: FloatArray, v: FloatArray, f: FloatArray) -> None:
-        """Once the phase has run out: ``done`` at the goal and at rest, or ``goal_not_reached``;
-        at the goal with nothing touched, after a low first contact, or with the tared force
-        ``f`` (3+,) (N) reading a lighter tool, the probe first (:mod:`tadmp.executor.probe`)."""
+    def check_end(
+        self,
+        t: float,
+        p: FloatArray,
+        v: FloatArray,
+        f: FloatArray,
+        torque: FloatArray | None = None,
+    ) -> None:
+        """Once the phase has run out: ``done`` at the goal and at rest, or ``goal_not_reached``
+        (a wedged part, recovery on and the rule freeing wedges: a tilt search first); at the
+        goal with nothing touched, after a low first contact, or with the tared force ``f``
+        (3+,) (N) reading a lighter tool, the probe first (:mod:`tadmp.executor.probe`)."""
         if self._probe.active:
             self._probe_end(t, p, v)
             return
@@ -305,8 +313,19 @@ class Supervisor:
                 done += "; but " + note
             self.go(t, "done", done)
         else:
-            self.go(t, "goal_not_reached", f"the goal was not reached: {1e3 * err:.1f} mm away "
-                    f"{self._motion.settle_s:.0f} s after the motion ended: retracting")  # fmt: skip
+            short = (f"the goal was not reached: {1e3 * err:.1f} mm away "
+                     f"{self._motion.settle_s:.0f} s after the motion ended")  # fmt: skip
+            share = self._wedged(p, f)
+            if (
+                share is not None
+                and self._recover
+                and self.status.recovery_attempts < self._max_recoveries
+            ):
+                self._detected(t)
+                self._start_search(t, p, torque, len(self._names) - 1, short + self._wedge_words(
+                    p, f, share), wedged=True)  # fmt: skip
+                return
+            self.go(t, "goal_not_reached", short + ": retracting")
 
     def _probe_end(self, t: float, p: FloatArray, v: FloatArray) -> None:
         """The probe's tick: ``no_contact`` once it has gone its depth with nothing touched;
@@ -354,6 +373,7 @@ class Supervisor:
         self,
         t: float,
         p: FloatArray,
+        f: FloatArray,
         percept: Percept,
         torque: FloatArray | None,
         gap: float | None = None,
@@ -393,7 +413,8 @@ class Supervisor:
         if contact.watching:  # nothing touched yet: no contact search in empty space
             self.go(t, *contact.absent(phase_s))
             return
-        if contact.jammed_inside(z):
+        share = self._wedged(p, f)
+        if share is None and contact.jammed_inside(z):
             below = contact.depth_below_contact(z) or 0.0
             self.go(t, "blocked",
                     what + f", {1e3 * below:.1f} mm below the first contact: a jam inside the "
@@ -404,17 +425,49 @@ class Supervisor:
             self.go(t, "repeated_failure",
                     what + f" after {st.recovery_attempts} recoveries: retracting")  # fmt: skip
             return
-        st.recovery_attempts += 1
+        if share is not None:
+            cause = self._wedge_words(p, f, share)
+        elif percept.failure:
+            cause = ""
+        else:
+            cause = (": the part rests on the fixture without going in, pressing no harder "
+                     "than demonstrated (misaligned on the rim)")  # fmt: skip
+        self._start_search(t, p, torque, k, what + cause, wedged=share is not None)
+
+    def _wedged(self, p: FloatArray, f: FloatArray) -> float | None:
+        """The side force's share of ``|F|`` of a wedged part (:meth:`ContactWatch.wedged`),
+        where the recovery rule frees wedges; else None."""
+        if not self._recovery.frees_wedges or p.shape[0] != 3:
+            return None
+        return self._contact.wedged(float(p[2]), f)
+
+    def _wedge_words(self, p: FloatArray, f: FloatArray, share: float) -> str:
+        """What a wedged part's flag says: how deep, and the side force."""
+        below = self._contact.depth_below_contact(float(p[2])) or 0.0
+        return (f", {1e3 * below:.1f} mm below the first contact with a side force of "
+                f"{math.hypot(float(f[0]), float(f[1])):.1f} N ({100 * share:.0f} % of |F|): the "
+                "part is wedged between the walls (a tilted grasp), not blocked under it")  # fmt: skip
+
+    def _start_search(
+        self,
+        t: float,
+        p: FloatArray,
+        torque: FloatArray | None,
+        stage: int,
+        what: str,
+        *,
+        wedged: bool,
+    ) -> None:
+        """The DMP pauses and the strategy the rule chooses starts (the failure in ``stage``,
+        ``what`` its words)."""
+        self.status.recovery_attempts += 1
         self._motion.pause()
-        self._failure_stage = k
-        strategy = self._recovery.choose(torque is not None)
-        st.recovery_strategy = strategy.name
+        self._failure_stage = stage
+        strategy = self._recovery.choose(torque is not None, wedged=wedged)
+        self.status.recovery_strategy = strategy.name
         self._orientation.start_search()
         strategy.start(t, p, float(self._motion.cmd[2]))
-        cause = ("" if percept.failure else ": the part rests on the fixture without going "
-                 "in, pressing no harder than demonstrated (misaligned on the rim)")  # fmt: skip
-        self.go(t, "failure",
-                what + cause + f"; pausing the DMP and starting a {strategy.name} search")  # fmt: skip
+        self.go(t, "failure", what + f"; pausing the DMP and starting a {strategy.name} search")
 
     def _sense_stage(self, t: float, k: int) -> None:
         """The sensed stage is ``k``: going back a stage is the event ``stage_back`` (the
@@ -439,7 +492,7 @@ class Supervisor:
         """One tick of the recovery strategy; its end takes ``recovered`` or its end reason."""
         strategy = self._recovery.strategy
         res = strategy.step(t, p, f, torque)
-        self._orientation.aim(res.yaw)
+        self._orientation.aim(res.yaw, res.tilt)
         if not res.done:
             return res.position
         st = self.status

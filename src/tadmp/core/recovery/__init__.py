@@ -13,6 +13,7 @@ from tadmp.core.recovery.base import ALIGNED, RecoveryStep, RecoveryStrategy
 from tadmp.core.recovery.resume import ResumePlan, ResumePolicy
 from tadmp.core.recovery.rotational import RotationalSearch, centre_of_pressure
 from tadmp.core.recovery.spiral import SpiralSearch
+from tadmp.core.recovery.tilt import TiltSearch
 from tadmp.errors import ConfigError
 
 __all__ = [
@@ -24,6 +25,7 @@ __all__ = [
     "ResumePolicy",
     "RotationalSearch",
     "SpiralSearch",
+    "TiltSearch",
     "centre_of_pressure",
     "check_strategy",
     "make_strategy",
@@ -32,6 +34,7 @@ __all__ = [
 STRATEGIES: dict[str, type[RecoveryStrategy]] = {
     SpiralSearch.name: SpiralSearch,
     RotationalSearch.name: RotationalSearch,
+    TiltSearch.name: TiltSearch,
 }
 """Every strategy, by the name model files store."""
 

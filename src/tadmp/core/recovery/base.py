@@ -42,13 +42,15 @@ ALIGNED = "aligned"
 
 
 class RecoveryStep(NamedTuple):
-    """One tick of a search: the position setpoint (3,) (m), the reason once it ends, and the yaw
-    (rad) about the approach axis (+z) from the orientation at the search's start."""
+    """One tick of a search: the position setpoint (3,) (m), the reason once it ends, the yaw
+    (rad) about the approach axis (+z) from the orientation at the search's start, and the tilt
+    (rad): the rotation vector's components about world x and y from that orientation."""
 
     position: FloatArray
     done: bool
     reason: str | None
     yaw: float = 0.0
+    tilt: tuple[float, float] = (0.0, 0.0)
 
 
 def press(
