@@ -73,10 +73,16 @@ def summarise(rows: list[tuple[TrialSpec, dict[str, Any]]]) -> dict[str, Any]:
         groups[(_tilt(spec), _rule(spec))].append(s)
     table = []
     for (tilt, rule), runs in sorted(groups.items()):
-        tilted = [s for s in runs if s["recovery"].get("strategy") == "tilt" and s["recovery"]["attempted"]]
+        tilted = [
+            s
+            for s in runs
+            if s["recovery"].get("strategy") == "tilt" and s["recovery"]["attempted"]
+        ]
         times = [s["recovery"]["duration_s"] for s in tilted if s["recovery"]["succeeded"]]
         others = collections.Counter(
-            s["status"] if s["status"] == "done" else s["abort_reason"] for s in runs if not s["success"]
+            s["status"] if s["status"] == "done" else s["abort_reason"]
+            for s in runs
+            if not s["success"]
         )
         table.append({"tilt": tilt, "rule": rule, "runs": len(runs), "went_in": sum(s["success"] for s in runs),
                       "others": dict(others), "tilt_searches": len(tilted),
@@ -102,7 +108,9 @@ def main() -> int:
     for seed in range(args.demos):
         path = args.out / f"model_demo{seed}.npz"
         if not path.exists():
-            TaskModel.learn(teleop_demonstration(seed, scene), stiffness=np.array(scene.stiffness)).save(path)
+            TaskModel.learn(
+                teleop_demonstration(seed, scene), stiffness=np.array(scene.stiffness)
+            ).save(path)
         batches.append(Batch(path, todo, args.out / "trials" / f"demo{seed}"))
     t0 = time.perf_counter()
     results = run_batches(batches, jobs=args.jobs)
