@@ -665,7 +665,7 @@ def test_a_failure_deep_in_the_hole_with_a_side_force_is_a_wedge_that_the_tilt_s
     side, straight = np.array([-2.0, 0.5, 3.0]), np.array([-0.3, 0.2, 3.0])
     for wedge_ratio, force, outcome in ((0.3, side, "recovery"), (0.3, straight, "aborted"),
                                         (None, side, "aborted")):  # fmt: skip
-        ex, sup = _started(model, wedge_ratio=wedge_ratio)
+        ex, sup = _started(model, wedge_ratio=wedge_ratio, tilt_params={"max_tilt": 0.05})
         _into_contact(ex, float(model.stage_starts[1]) + 1.0)
         p = ex.motion.cmd.copy()
         p[2] = ex.contact.contact_z - 0.012
@@ -673,6 +673,7 @@ def test_a_failure_deep_in_the_hole_with_a_side_force_is_a_wedge_that_the_tilt_s
         assert sup.mode == outcome
         if outcome == "recovery":
             assert sup.status.recovery_strategy == "tilt" and sup.status.recovery_attempts == 1
+            assert ex.recovery.strategy.max_tilt == 0.05  # the executor's tilt_params
             assert "12.0 mm below the first contact with a side force of 2.1 N (57 % of |F|): " \
                    "the part is wedged" in sup.status.message
             assert sup.status.message.endswith("starting a tilt search")

@@ -71,6 +71,9 @@ class Executor:
     rotational_params : dict, optional
         Parameters of the rotational search (``max_yaw``, ``yaw_period_s``, ...), over the
         model's ``rotational_params``.
+    tilt_params : dict, optional
+        Parameters of the tilt search for a wedged part (``max_tilt``, ``tilt_rate``, ...; see
+        :class:`~tadmp.core.recovery.TiltSearch`).
     goal_orientation : ndarray, shape (4,), optional
         Goal orientation of this execution (x, y, z, w); the demonstrated one when not given.
     workspace : ndarray, shape (2, P), optional
@@ -102,6 +105,7 @@ class Executor:
         workspace: FloatArray | None = None,
         recovery_params: dict[str, object] | None = None,
         rotational_params: dict[str, object] | None = None,
+        tilt_params: dict[str, object] | None = None,
         goal_orientation: FloatArray | None = None,
         log: bool = True,
         log_pose: bool | None = None,
@@ -110,8 +114,8 @@ class Executor:
         **settings: Any,
     ) -> None:
         cfg = with_overrides(EXECUTOR if config is None else config, settings, "executor",
-                             "goal, workspace, recovery_params, rotational_params, goal_orientation, log, "
-                             "log_pose, extra_log_columns, fast")  # fmt: skip
+                             "goal, workspace, recovery_params, rotational_params, tilt_params, "
+                             "goal_orientation, log, log_pose, extra_log_columns, fast")  # fmt: skip
         self.config = cfg
         """The settings of this execution (:class:`~tadmp.config.ExecutorConfig`)."""
         self.model = model
@@ -133,7 +137,7 @@ class Executor:
                               f"{ws.shape}")  # fmt: skip
         self.workspace = ws
         self.recovery = Recovery(model, cfg.strategy, self.force_limit_n, recovery_params,
-                                 rotational_params)  # fmt: skip
+                                 rotational_params, tilt_params)  # fmt: skip
         max_angular_speed = float(cfg.max_angular_speed)
         self.dt_nominal = float(model.info.get("sample_period_s", model.dmp.dt_))
         self.max_step = max_speed * self.dt_nominal
