@@ -707,3 +707,31 @@ def test_a_goal_not_reached_by_a_wedged_part_starts_the_tilt_search_instead(mode
                                                  "after the motion ended, 20.0 mm below")  # fmt: skip
         else:
             assert sup.status.abort_reason == "goal_not_reached"
+
+
+def test_a_wedge_freed_at_the_goal_s_depth_ends_the_replay_and_one_freed_higher_replays(model):
+    side = np.array([3.0, 0.0, 2.0])
+    for depth_after, seated in ((-0.0005, True), (0.008, False)):
+        ex, sup = _started(model, wedge_ratio=0.3)
+        _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+        goal_z = float(ex.motion.feature_goal[2])
+        p = ex.motion.cmd.copy()
+        p[2] = goal_z + 0.01  # flagged wedged 10 mm above the goal
+        ex.contact.touched(goal_z + 0.03)
+        sup.act(1e-3, 1e-3, p, np.zeros(3), side, _percept(failure=True), None)
+        assert sup.mode == "recovery" and sup.status.recovery_strategy == "tilt"
+        p2 = p.copy()
+        p2[2] = goal_z + depth_after  # it slid on down, the walls' turn gone
+        t = 1e-3
+        while sup.mode == "recovery" and t < 1.0:
+            t += 1e-3
+            sup.act(t, 1e-3, p2, np.zeros(3), np.array([0.0, 0.0, 3.0]), _percept(), np.zeros(3))
+        assert sup.mode == "replay" and sup.status.recovery_succeeded
+        dmp = ex.motion.dmp
+        if seated:
+            assert dmp.time == pytest.approx(ex.tau * dmp.duration_)
+            assert sup.status.message.endswith("the part is at the goal's depth: the replay ends "
+                                               "there")  # fmt: skip
+        else:
+            assert dmp.time == pytest.approx(ex.tau * float(model.stage_starts[-1]))
+            assert sup.status.message.endswith(f"resuming the demonstrated {model.stage_names[-1]}")

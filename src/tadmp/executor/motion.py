@@ -153,6 +153,13 @@ class Motion:
         """Where the replay is, in demonstration seconds."""
         return self.dmp.time / self.tau
 
+    def at_depth(self, p: FloatArray) -> bool:
+        """The tool at ``p`` (3,) (m) is at the goal's depth: short of it (z, the way the
+        demonstration went) by less than ``goal_tolerance_m``, or past it that way."""
+        dz = float(p[2] - self.feature_goal[2])
+        short = -dz * self.inward if self.inward else abs(dz)
+        return short < self.goal_tolerance_m
+
     def end_test(self, p: FloatArray, v: FloatArray) -> tuple[str, float] | None:
         """Once the phase has run out: ``("done", miss)`` at the goal and at rest,
         ``("goal_not_reached", miss)`` ``settle_s`` after it, else ``None``; ``miss`` is the
@@ -166,9 +173,8 @@ class Motion:
         miss = p - self.feature_goal
         err = float(np.linalg.norm(miss))
         speed = math.sqrt(float(v @ v))
-        short = -miss[2] * self.inward if self.inward else abs(miss[2])
         if (
-            short < self.goal_tolerance_m
+            self.at_depth(p)
             and math.hypot(miss[0], miss[1]) < self.lateral_tolerance_m
             and speed < self.done_speed
         ):

@@ -505,16 +505,18 @@ class Supervisor:
             st.recovery_offset_m = [float(offset[0]), float(offset[1])]
             st.recovery_yaw_deg = math.degrees(res.yaw)
             p_dmp = motion.in_dmp_frame(p)
+            seated = motion.dmp.duration_ if motion.at_depth(p) else None
             plan = self._resume_policy.plan(
                 stage_names=self._names, stage_starts=self._stage_starts,
                 failure_stage=self._failure_stage, p_dmp=p_dmp, dmp_goal=motion.dmp.goal,
-                p_world=p, offset=offset,
+                p_world=p, offset=offset, seated_at=seated,
             )  # fmt: skip
             motion.resume(p_dmp, plan)
             self._progress.resumed(plan.stage)
             self.grace_until = t + plan.grace_s
-            self.go(t, "recovered", f"{strategy.describe(ALIGNED)}; resuming the demonstrated "
-                    f"{self._names[plan.stage]}")  # fmt: skip
+            then = (f"resuming the demonstrated {self._names[plan.stage]}" if seated is None else
+                    "the part is at the goal's depth: the replay ends there")  # fmt: skip
+            self.go(t, "recovered", f"{strategy.describe(ALIGNED)}; {then}")
             return p.copy()
         reason = res.reason or "timeout"
         st.recovery_radius_m = float(strategy.evidence().get("radius_m", 0.0))

@@ -8,10 +8,18 @@ NAMES = ("approach", "alignment", "insertion")
 STARTS = np.array([0.0, 17.0, 32.8])
 
 
-def plan(policy, failure_stage):
+def plan(policy, failure_stage, seated_at=None):
     return policy.plan(stage_names=NAMES, stage_starts=STARTS, failure_stage=failure_stage,
                        p_dmp=np.array([0.1, 0.2, 0.3]), dmp_goal=np.array([0.09, 0.21, 0.2]),
-                       p_world=np.array([1.1, 1.2, 1.3]), offset=np.array([0.002, -0.001]))  # fmt: skip
+                       p_world=np.array([1.1, 1.2, 1.3]), offset=np.array([0.002, -0.001]),
+                       seated_at=seated_at)  # fmt: skip
+
+
+def test_a_part_left_at_the_goal_s_depth_ends_the_replay_where_the_tool_is():
+    for stage in (1, 2):
+        p = plan(ResumePolicy("insertion", grace_s=0.5), failure_stage=stage, seated_at=40.0)
+        assert p.stage == 2 and p.time == 40.0 and p.hold_xy is None and p.grace_s == 0.5
+        np.testing.assert_allclose(p.goal_shift, [0.01, -0.01, 0.0])  # the goal under the tool
 
 
 def test_a_jam_before_the_resume_stage_replays_it_from_its_start_holding_x_y():

@@ -68,14 +68,23 @@ class ResumePolicy:
         dmp_goal: FloatArray,
         p_world: FloatArray,
         offset: FloatArray,
+        seated_at: float | None = None,
     ) -> ResumePlan:
         """The plan for a search that found the hole.
 
         ``p_dmp`` (3,) and ``p_world`` (3,) are the measured position in the DMP's frame and the
         world (m), ``dmp_goal`` (3,) the DMP's current goal, ``offset`` (2,) the lateral offset the
         search found (m), ``stage_starts`` (K,) when each stage starts in the demonstration (s).
+
+        ``seated_at`` (s of the demonstration: its end) says the search left the part at the
+        goal's depth (a wedged part that slid on down to the bottom): the DMP then resumes at
+        that time, in the last stage, from where the tool is (no stage to replay: its motion
+        would press the part on the hole's floor), and the end test judges it.
         """
         names = list(stage_names)
+        if seated_at is not None:
+            shift = np.array([p_dmp[0] - dmp_goal[0], p_dmp[1] - dmp_goal[1], 0.0])
+            return ResumePlan(len(names) - 1, float(seated_at), shift, None, self.grace_s)
         if self.resume_stage is not None:
             if self.resume_stage not in names:
                 raise ConfigError(f"resume stage {self.resume_stage!r} is not one of {names}")
