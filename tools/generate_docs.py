@@ -48,7 +48,8 @@ RESULTS = ROOT / "docs" / "results"
 """The JSON the results come from: ``demo.json`` (``tadmp demo``'s ``summary.json``),
 ``evaluate.json`` (the full ``tadmp evaluate``'s ``metrics.json``), ``hiro_roc.json``
 (``python benchmarks/detector_roc_hiro.py``), ``hiro_calibration.json`` (``python
-benchmarks/hiro_calibration.py --out``)."""
+benchmarks/hiro_calibration.py --out``), ``tilt_recovery.json`` (``python
+benchmarks/tilt_recovery.py --json``)."""
 
 
 def _json(name: str) -> dict[str, Any]:
@@ -369,6 +370,31 @@ def _arm_grasp_page() -> str:
     return "\n".join(L)
 
 
+def _tilt_recovery_page() -> str:
+    from tadmp.eval.markdown import table
+
+    h = _json("tilt_recovery.json")
+    L = [f"From `python benchmarks/tilt_recovery.py --demos {h['demos']} --json "
+         "docs/results/tilt_recovery.json`: per grasp tilt, the runs of the models of "
+         f"{h['demos']} simulated demonstrations, {len(h['seeds'])} noise seeds each, under the "
+         "default strategy rule, with the wedge rule (`wedge_ratio` 0.3: the tilt search) and "
+         "without it (`wedge_ratio` none, the baseline); how many went in (the simulator's ground "
+         "truth), how the others ended, how many ran the tilt search, its median time when it "
+         "freed the part, and the largest |F|.", ""]  # fmt: skip
+    rows = []
+    for r in h["rows"]:
+        others = ", ".join(f"{k} {v}" for k, v in sorted(r["others"].items())) or "-"
+        med = "-" if r["tilt_search_median_s"] is None else f"{r['tilt_search_median_s']:.1f}"
+        rows.append([r["tilt"], r["rule"], f"{r['went_in']}/{r['runs']}", others,
+                     str(r["tilt_searches"]), med, f"{r['max_force_n']:.1f}"])  # fmt: skip
+    L += table(["grasp tilt", "rule", "went in", "the others ended", "tilt searches",
+                "median tilt search [s]", "largest |F| [N]"], rows)  # fmt: skip
+    tot = h["total"]
+    L += ["", "In all: " + "; ".join(f"{rule}: {v['went_in']}/{v['runs']} went in"
+                                     for rule, v in tot.items()) + "."]  # fmt: skip
+    return "\n".join(L)
+
+
 ARM_EVAL = ("scene", "panda", "ur5e")
 """The robots of ``benchmarks/arm_eval.py``, each its own ``arm_eval_<robot>.json``."""
 
@@ -482,6 +508,7 @@ PARTS: dict[str, Callable[[], str]] = {
     "executor-settings": _config("ExecutorConfig"),
     "sim-settings": _config("SimConfig"),
     "mode-table": _modes,
+    "tilt-recovery": _tilt_recovery_page,
 }
 
 
