@@ -531,8 +531,17 @@ def test_a_jam_says_how_far_below_the_first_contact_it_is(model):
     assert sup.status.message == (
         f"contact failure detected 0.0 s into the execution during {model.stage_names[1]} "
         "(force distance 50.0 > threshold 10.0), 12.4 mm below the first contact: a jam inside "
-        "the hole (blocked, or the part wedged), which no lateral search frees: retracting"
+        "the hole (blocked under the part, which presses straight down), which no lateral "
+        "search frees: retracting"
     )
+    # without the wedge rule a wedge reads the same: the message says both
+    for off in ({"wedge_ratio": None}, {"strategy": "spiral"}):
+        ex, sup = _started(model, **off)
+        _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+        p = ex.motion.cmd.copy()
+        p[2] = ex.contact.contact_z - 0.012449
+        sup.act(1e-3, 1e-3, p, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+        assert "a jam inside the hole (blocked, or the part wedged)" in sup.status.message
 
 
 def test_each_search_counts_one_more_attempt_and_the_detection_time_runs_from_the_start(model):

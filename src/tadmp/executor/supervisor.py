@@ -416,10 +416,11 @@ class Supervisor:
         share = self._wedged(p, f)
         if share is None and contact.jammed_inside(z):
             below = contact.depth_below_contact(z) or 0.0
+            why = ("blocked under the part, which presses straight down" if self._judges_wedges
+                   else "blocked, or the part wedged")  # fmt: skip
             self.go(t, "blocked",
                     what + f", {1e3 * below:.1f} mm below the first contact: a jam inside the "
-                    "hole (blocked, or the part wedged), which no lateral search frees: "
-                    "retracting")  # fmt: skip
+                    f"hole ({why}), which no lateral search frees: retracting")  # fmt: skip
             return
         if st.recovery_attempts >= self._max_recoveries:
             self.go(t, "repeated_failure",
@@ -440,6 +441,12 @@ class Supervisor:
         if not self._recovery.frees_wedges or p.shape[0] != 3:
             return None
         return self._contact.wedged(float(p[2]), f)
+
+    @property
+    def _judges_wedges(self) -> bool:
+        """A wedged part is told from a blocked one: the rule frees wedges and the contact watch
+        judges them (``wedge_ratio``)."""
+        return self._recovery.frees_wedges and self._contact.wedge_ratio is not None
 
     def _wedge_words(self, p: FloatArray, f: FloatArray, share: float) -> str:
         """What a wedged part's flag says: how deep, and the side force."""
