@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp._validation import check_positive
-from tadmp.errors import RecoveryFailed
+from tadmp.errors import NotFittedError, RecoveryFailed
 
 __all__ = [
     "ALIGNED",
@@ -192,6 +192,19 @@ class PressingSearch(RecoveryStrategy):
         self.force_limit_n = check_positive(force_limit_n, "force_limit_n")
         self.axial_bound_m = check_positive(axial_bound_m, "axial_bound_m")
         self.descent_bound_m = check_positive(descent_bound_m, "descent_bound_m")
+
+    def _tick(self, t: float, force: FloatArray) -> tuple[float, float, float, float, bool]:
+        """The start of a step at ``t`` (s) under ``force`` (3,) (N): refused before
+        ``start``; the time since the last step (s), the force's components (kept in
+        ``last_force``), and whether ``|F|`` is over ``force_limit_n`` (the step then ends
+        ``force_limit``)."""
+        if not self._active:
+            raise NotFittedError("call start() before step()")
+        dt = max(float(t) - self._t_prev, 0.0)
+        self._t_prev = float(t)
+        fx, fy, fz = float(force[0]), float(force[1]), float(force[2])
+        self.last_force = np.array([fx, fy, fz])
+        return dt, fx, fy, fz, math.sqrt(fx * fx + fy * fy + fz * fz) > self.force_limit_n
 
     def _low_forces(self, t: float, fx: float, fy: float, fz: float) -> bool:
         """Whether the forces are low now (``|F_z| < align_axial_n`` and ``|F_xy| <

@@ -45,7 +45,6 @@ from numpy.typing import NDArray
 
 from tadmp._validation import check_positive
 from tadmp.core.recovery.base import ALIGNED, PressingSearch, RecoveryStep, outside_travel, press
-from tadmp.errors import NotFittedError
 
 __all__ = ["RotationalSearch", "centre_of_pressure"]
 
@@ -182,14 +181,9 @@ class RotationalSearch(PressingSearch):
     ) -> RecoveryStep:
         """One tick: measured position (3,) (m), force (3,) (N) and torque about the TCP (3,)
         (N m) or ``None`` -> setpoint and yaw (rad, about +z from the orientation at the start)."""
-        if not self._active:
-            raise NotFittedError("call start() before step()")
-        dt = max(float(t) - self._t_prev, 0.0)
-        self._t_prev = float(t)
-        fx, fy, fz = float(force[0]), float(force[1]), float(force[2])
-        self.last_force = np.array([fx, fy, fz])
+        dt, fx, fy, fz, over = self._tick(t, force)
         self.last_torque = None if torque is None else np.array(torque, dtype=np.float64)
-        if math.sqrt(fx * fx + fy * fy + fz * fz) > self.force_limit_n:
+        if over:
             return self._end("force_limit")
         falling = self._low_forces(t, fx, fy, fz)
         if self._dropped_in(t, position):

@@ -193,13 +193,8 @@ class SpiralSearch(PressingSearch):
     ) -> RecoveryStep:
         """One tick: measured position (3,) (m) and force (3,) (N) -> setpoint (the torque is
         not used)."""
-        if not self._active:
-            raise NotFittedError("call start() before step()")
-        dt = max(float(t) - self._t_prev, 0.0)
-        self._t_prev = float(t)
-        fx, fy, fz = float(force[0]), float(force[1]), float(force[2])
-        self.last_force = np.array([fx, fy, fz])
-        if math.sqrt(fx * fx + fy * fy + fz * fz) > self.force_limit_n:
+        dt, fx, fy, fz, over = self._tick(t, force)
+        if over:
             return self._end("force_limit")
         self._low_forces(t, fx, fy, fz)
         if self._dropped_in(t, position):

@@ -37,7 +37,6 @@ from numpy.typing import NDArray
 
 from tadmp._validation import check_positive
 from tadmp.core.recovery.base import ALIGNED, PressingSearch, RecoveryStep, outside_travel, press
-from tadmp.errors import NotFittedError
 
 __all__ = ["TiltSearch"]
 
@@ -133,13 +132,8 @@ class TiltSearch(PressingSearch):
         """One tick: measured position (3,) (m), force (3,) (N) and torque about the TCP (3,)
         (N m) or ``None`` -> setpoint and tilt (rad, about world x and y from the orientation at
         the start)."""
-        if not self._active:
-            raise NotFittedError("call start() before step()")
-        dt = max(float(t) - self._t_prev, 0.0)
-        self._t_prev = float(t)
-        fx, fy, fz = float(force[0]), float(force[1]), float(force[2])
-        self.last_force = np.array([fx, fy, fz])
-        if math.sqrt(fx * fx + fy * fy + fz * fz) > self.force_limit_n:
+        dt, fx, fy, fz, over = self._tick(t, force)
+        if over:
             return self._end("force_limit")
         free = self._yield(dt, fx, fy, torque)
         if free and float(position[2]) < self.z_start - self.drop_m:
