@@ -699,9 +699,12 @@ def test_a_failure_deep_in_the_hole_with_a_side_force_is_a_wedge_that_the_tilt_s
 
 def test_a_goal_not_reached_by_a_wedged_part_starts_the_tilt_search_instead(model):
     side = np.array([3.0, 0.0, 2.0])
-    for wedge_ratio, recovery, outcome in ((0.3, True, "recovery"), (None, True, "aborted"),
-                                           (0.3, False, "aborted")):  # fmt: skip
-        ex, sup = _started(model, settle_s=2.0, wedge_ratio=wedge_ratio, recovery=recovery)
+    for wedge_ratio, recovery, left, outcome in ((0.3, True, 1, "recovery"),
+                                                 (None, True, 1, "aborted"),
+                                                 (0.3, False, 1, "aborted"),
+                                                 (0.3, True, 0, "aborted")):  # fmt: skip
+        ex, sup = _started(model, settle_s=2.0, wedge_ratio=wedge_ratio, recovery=recovery,
+                           max_recoveries=left)  # fmt: skip
         _into_contact(ex, float(model.stage_starts[2]))
         dmp = ex.motion.dmp
         dmp.set_online_state(time=ex.tau * (model.dmp.duration_ + 2.5), x=dmp.position,
