@@ -744,6 +744,13 @@ def test_a_wedge_freed_at_the_goal_s_depth_ends_the_replay_and_one_freed_higher_
             assert dmp.time == pytest.approx(ex.tau * dmp.duration_)
             assert sup.status.message.endswith("the part is at the goal's depth: the replay ends "
                                                "there")  # fmt: skip
+            # the search's press still on the hole's floor reads as a lighter tool: the end
+            # waits out the grace period, then says done without a probe
+            press = np.array([0.0, 0.0, 4.8])
+            sup.check_end(t + 0.1, p2, np.zeros(3), press)
+            assert sup.mode == "replay" and not ex.probe.active
+            sup.check_end(sup.grace_until + 0.01, p2, np.zeros(3), np.zeros(3))
+            assert sup.mode == "done" and not any(e.kind == "probe" for e in ex.log.events)
         else:
             assert dmp.time == pytest.approx(ex.tau * float(model.stage_starts[-1]))
             assert sup.status.message.endswith(f"resuming the demonstrated {model.stage_names[-1]}")

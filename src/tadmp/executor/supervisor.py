@@ -278,9 +278,13 @@ class Supervisor:
         """Once the phase has run out: ``done`` at the goal and at rest, or ``goal_not_reached``
         (a wedged part, recovery on and the rule freeing wedges: a tilt search first); at the
         goal with nothing touched, after a low first contact, or with the tared force ``f``
-        (3+,) (N) reading a lighter tool, the probe first (:mod:`tadmp.executor.probe`)."""
+        (3+,) (N) reading a lighter tool, the probe first (:mod:`tadmp.executor.probe`). Not
+        judged in the grace period after a search (one that left the part at the goal's depth
+        ends the replay there, and its press on the hole's floor reads as a lighter tool)."""
         if self._probe.active:
             self._probe_end(t, p, v)
+            return
+        if t < self.grace_until:  # a search just ended here: its press is still on the part
             return
         end = self._motion.end_test(p, v)
         if end is None:
