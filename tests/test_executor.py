@@ -520,8 +520,8 @@ def test_without_torque_or_with_rule_model_the_spiral_runs(model, demo):
 
 
 def test_bad_rules_and_orientations_are_refused(model, demo):
-    with pytest.raises(ConfigError, match="unknown recovery strategy 'tilt'"):
-        Executor(model, strategy="tilt")
+    with pytest.raises(ConfigError, match="unknown recovery strategy 'wiggle'"):
+        Executor(model, strategy="wiggle")
     with pytest.raises(ConfigError, match="max_angular_speed"):
         Executor(model, max_angular_speed=0.0)
     obs = TurningRobot(demo.position[0], q0=(0.0, 0.0, 0.0, 0.0)).observe()

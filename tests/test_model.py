@@ -284,13 +284,13 @@ def test_an_unknown_recovery_strategy_is_refused(demo, model, tmp_path):
 
     with pytest.raises(
         ConfigError,
-        match="unknown recovery strategy 'tilt'; strategies: \\['rotational', 'spiral'\\]",
+        match="unknown recovery strategy 'wiggle'; strategies: \\['rotational', 'spiral', 'tilt'\\]",
     ):
-        TaskModel.learn(demo, recovery_strategy="tilt")
+        TaskModel.learn(demo, recovery_strategy="wiggle")
     import dataclasses
 
-    dataclasses.replace(model, recovery_strategy="tilt").save(tmp_path / "m.npz")
-    with pytest.raises(ModelFileError, match="unknown recovery strategy 'tilt'"):
+    dataclasses.replace(model, recovery_strategy="wiggle").save(tmp_path / "m.npz")
+    with pytest.raises(ModelFileError, match="unknown recovery strategy 'wiggle'"):
         TaskModel.load(tmp_path / "m.npz")
 
 
