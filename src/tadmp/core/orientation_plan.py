@@ -35,7 +35,13 @@ from numpy.typing import NDArray
 from tadmp._validation import check_positive
 from tadmp.core.dmp import DMP
 from tadmp.core.orientation import CartesianDMP, left_jacobian, tangent
-from tadmp.core.rotation import conjugate, from_rotation_vector_one, multiply_one, rotate_one
+from tadmp.core.rotation import (
+    conjugate,
+    from_rotation_vector_one,
+    multiply_one,
+    rotate_one,
+    search_turn,
+)
 from tadmp.errors import DataError
 
 __all__ = ["PARAMS", "OrientationPlan", "bounded_turn"]
@@ -137,10 +143,7 @@ class OrientationPlan:
     def set_yaw(self, yaw: float, tilt: tuple[float, float] = (0.0, 0.0)) -> None:
         """Turn the plan by ``yaw`` (rad) about +z, then by the ``tilt`` (rad, a rotation vector's
         components about x and y), in the world frame: a search's finding."""
-        turn = np.array([0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)])
-        if tilt[0] != 0.0 or tilt[1] != 0.0:
-            turn = multiply_one(from_rotation_vector_one(np.array([tilt[0], tilt[1], 0.0])), turn)
-        self.params[10:14] = turn
+        self.params[10:14] = search_turn(yaw, tilt)
 
     def index(self, time: float) -> int:
         """The table row of phase time ``time`` (s): the nearest, clamped to the table."""

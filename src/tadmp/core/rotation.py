@@ -34,6 +34,7 @@ __all__ = [
     "multiply",
     "multiply_one",
     "rotate_one",
+    "search_turn",
     "to_rotation_vector",
 ]
 
@@ -175,3 +176,12 @@ def as_matrix(q: FloatArray) -> FloatArray:
         ],
         -2,
     )
+
+
+def search_turn(yaw: float, tilt: tuple[float, float] = (0.0, 0.0)) -> FloatArray:
+    """A search's turn (4,) (x, y, z, w), world frame: ``yaw`` (rad) about +z, then the ``tilt``
+    (rad, a rotation vector's components about x and y)."""
+    turn = about_z(yaw)
+    if tilt[0] != 0.0 or tilt[1] != 0.0:
+        turn = multiply_one(from_rotation_vector_one(np.array([tilt[0], tilt[1], 0.0])), turn)
+    return turn

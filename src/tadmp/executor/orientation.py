@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp.core.orientation_plan import PARAMS, OrientationPlan
-from tadmp.core.rotation import about_z, from_rotation_vector_one, multiply_one
+from tadmp.core.rotation import multiply_one, search_turn
 from tadmp.errors import DataError
 
 __all__ = ["OrientationCommander"]
@@ -139,9 +139,7 @@ class OrientationCommander:
             if step != 0.0 or tilted:
                 tilt = (float(self.tilt[0]), float(self.tilt[1]))
                 if plan is None:
-                    turn = about_z(self.yaw)
-                    if tilt != (0.0, 0.0):
-                        turn = multiply_one(from_rotation_vector_one(np.array([*tilt, 0.0])), turn)
+                    turn = search_turn(self.yaw, tilt)
                     self.q_cmd = _frozen(multiply_one(turn, self.q0))  # type: ignore[arg-type]
                 else:
                     plan.set_yaw(self.yaw, tilt)
