@@ -252,15 +252,15 @@ class ExecutorConfig(_Kwargs):
         "above the goal aborts (fixture_displaced); none: not judged", unit="m",
         positive=True)  # fmt: skip
     jam_depth_m: float | None = setting(
-        0.005, "a failure flagged this far below the first contact, and this far above the goal, is "
-        "a jam inside the hole: abort (blocked) without a lateral search; none: always search", unit="m",
+        0.005, "a failure flagged this far below the first contact, and this far above the goal, "
+        "with the tool at rest (under done_speed down) is a jam inside the hole: abort (blocked) "
+        "without a lateral search; none: always search", unit="m",
         positive=True)  # fmt: skip
     insertion_alone_m: float | None = setting(
-        None, "this far below the first contact, and this far above the goal, the failure "
+        0.005, "this far below the first contact, and this far above the goal, the failure "
         "detector judges the force under the insertion alone, whatever stage is sensed (a "
-        "blocked hole is flagged at a lower press; a part sliding in the gripper there is "
-        "named blocked too); none: the transition rule everywhere", unit="m",
-        positive=True)  # fmt: skip
+        "blocked hole is flagged at a lower press); none: the transition rule everywhere",
+        unit="m", positive=True)  # fmt: skip
     wedge_ratio: float | None = setting(
         0.3, "a part held short of the goal jam_depth_m below the first contact whose side force "
         "is this share of |F| or more is wedged (a tilted grasp): the auto rule runs the tilt "

@@ -328,6 +328,24 @@ def test_a_failure_deep_in_the_hole_is_blocked_and_one_near_the_rim_searches(mod
             assert "6.0 mm below the first contact" in sup.status.message
 
 
+def test_a_failure_deep_in_the_hole_waits_while_the_tool_still_goes_down(model):
+    """A jam needs a tool that has stopped: going down faster than done_speed, the failure waits
+    and the replay goes on (a part sliding in the gripper); slower, or going up, it is blocked."""
+    for vz, outcome in ((-0.010, "replay"), (-0.004, "aborted"), (0.010, "aborted")):
+        ex, sup = _started(model)
+        assert ex.motion.done_speed == pytest.approx(0.005)
+        _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+        p = ex.motion.cmd.copy()
+        p[2] = ex.contact.contact_z - 0.008
+        v = np.array([0.0, 0.0, vz])
+        sup.act(1e-3, 1e-3, p, v, np.array([0.0, 0.0, 6.0]), _percept(failure=True), None)
+        assert sup.mode == outcome, vz
+        if outcome == "replay":
+            assert sup.status.detection_time_s is None and sup.status.recovery_attempts == 0
+        else:
+            assert sup.status.abort_reason == "blocked"
+
+
 def test_going_back_a_sensed_stage_is_an_event_that_keeps_the_message(model):
     ex, sup = _started(model)
     p = ex.motion.cmd.copy()

@@ -147,6 +147,31 @@ def test_a_part_that_slips_on_the_rim_is_named_before_it_ends_short(teleop_model
     assert not off.summary["success"] and off.summary["grasp_drift"]["axial_mm"] > 15.0
 
 
+def test_a_blocked_hole_is_named_before_the_press_passes_one_and_a_half_demonstrated(teleop_model):
+    """Debris 15 mm down: deep below the first contact the detector judges the insertion alone
+    (insertion_alone_m, on by default), so the jam is named under 1.5 times the demonstration's
+    largest |F|, without a search; the transition rule everywhere lets the press pass that."""
+    from tadmp.sim.case import run_case
+
+    limit = 1.5 * float(teleop_model.detector.max_force_n_)
+    s = run_case(teleop_model, SimCase.in_mm(debris_mm=15.0, seed=21)).summary
+    assert s["abort_reason"] == "blocked" and not s["recovery"]["attempted"], s["message"]
+    assert s["max_force_n"] < limit
+    off = run_case(teleop_model, SimCase.in_mm(debris_mm=15.0, seed=21,
+                                               executor_settings=(("insertion_alone_m", None),)))  # fmt: skip
+    assert off.summary["abort_reason"] == "blocked" and off.summary["max_force_n"] > limit
+
+
+def test_a_part_sliding_deep_under_a_firmer_grip_is_a_slip_not_a_jam(teleop_model):
+    """A 6 N grip, 3 mm off: the part slides up in the fingers until the tool is deep below the
+    first contact, where the deep rule (insertion_alone_m) flags the press; the tool is still
+    going down, so it is no jam (blocked) and the slip watch names it."""
+    from tadmp.sim.case import run_case
+
+    s = run_case(teleop_model, SimCase.in_mm(offset_mm=3.0, grip_n=6.0, seed=21)).summary
+    assert s["abort_reason"] == "part_slipped" and not s["recovery"]["attempted"], s["message"]
+
+
 def test_a_part_on_the_rim_under_a_light_press_is_flagged_by_progress_and_searched(teleop_model):
     """A controller that clips its force below the demonstration's largest, the part on the
     rim: no force threshold sees it; the progress watch does, at the demonstrated alignment's

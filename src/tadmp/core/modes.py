@@ -116,8 +116,10 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition("blocked", frozenset({_D}), _A,
                "the detector or the progress watch flags a failure outside the grace period "
                "with the tool more than jam_depth_m below its first contact and above the goal, "
-               "recovery on, and no side force of wedge_ratio |F| (or a rule that frees no "
-               "wedge): a jam inside the hole (blocked by debris); no search starts",
+               "going down no faster than done_speed, recovery on, and no side force of "
+               "wedge_ratio |F| (or a rule that frees no wedge): a jam inside the hole (blocked "
+               "by debris); no search starts. A tool still going down there is no jam: the "
+               "replay goes on (a part sliding in the gripper; part_slipped names it)",
                retract=True),
     Transition("repeated_failure", frozenset({_D}), _A,
                "the detector flags a failure outside the grace period after max_recoveries "

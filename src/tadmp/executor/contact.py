@@ -24,9 +24,11 @@ After the first contact the watch knows where the fixture's surface is, so a fai
 the tool more than ``jam_depth_m`` below it is a jam inside the hole (``blocked``): no lateral
 search can help there, unless the tool is within ``jam_depth_m`` of the goal: the part is at the
 bottom. (A grasp offset tilts the part on the rim by a few millimetres: the depth
-of a jam must be more than that.)
+of a jam must be more than that.) The supervisor names the jam only once the tool has stopped
+going down: a part sliding up in the gripper presses as hard as a blocked one, but the tool goes
+on down over it.
 
-With ``insertion_alone_m`` (off by default), that far below the first contact and above the
+With ``insertion_alone_m`` (5 mm by default), that far below the first contact and above the
 goal (:meth:`ContactWatch.deep`) the part can only be inserting, so the failure detector judges
 the force under the last stage (the insertion) alone, without the transition rule's neighbours:
 a blocked insertion presses like the alignment before it, and a press that fits the alignment's

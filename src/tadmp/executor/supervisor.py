@@ -208,7 +208,7 @@ class Supervisor:
                 gap = float(np.linalg.norm(self._motion.cmd - p))
                 stalled = self._progress.held(gap)
             if percept.failure or stalled:
-                self._on_failure(t, p, f, percept, torque, gap)
+                self._on_failure(t, p, v, f, percept, torque, gap)
         mode = self.status.mode
         if mode == REPLAY:
             target = self._motion.target(dt)
@@ -377,6 +377,7 @@ class Supervisor:
         self,
         t: float,
         p: FloatArray,
+        v: FloatArray,
         f: FloatArray,
         percept: Percept,
         torque: FloatArray | None,
@@ -384,7 +385,10 @@ class Supervisor:
     ) -> None:
         """A failure outside the grace period, flagged by the detector (``percept.failure``) or
         else by the progress watch (the tool ``gap`` m from the setpoint): named by its cause,
-        or an event with recovery off."""
+        or an event with recovery off. A failure that would be a jam inside the hole with the
+        tool still going down (:meth:`_going_down`) waits: the replay goes on."""
+        if self._recover and self._going_down(p, v, f):
+            return
         st = self.status
         k = percept.stage
         into = t - self.t0
@@ -438,6 +442,15 @@ class Supervisor:
             cause = (": the part rests on the fixture without going in, pressing no harder "
                      "than demonstrated (misaligned on the rim)")  # fmt: skip
         self._start_search(t, p, torque, k, what + cause, wedged=share is not None)
+
+    def _going_down(self, p: FloatArray, v: FloatArray, f: FloatArray) -> bool:
+        """A failure here would be a jam inside the hole (:meth:`ContactWatch.jammed_inside
+        <tadmp.executor.contact.ContactWatch.jammed_inside>`, no wedge) but the tool still goes
+        down, faster than ``done_speed``: nothing stops it, so it is no jam. A part sliding up in
+        the gripper under the press reads so (the slip watch names it); a blocked part stops."""
+        if p.shape[0] != 3 or not self._contact.jammed_inside(float(p[2])):
+            return False
+        return float(v[2]) < -self._motion.done_speed and self._wedged(p, f) is None
 
     def _wedged(self, p: FloatArray, f: FloatArray) -> float | None:
         """The side force's share of ``|F|`` of a wedged part (:meth:`ContactWatch.wedged`),
