@@ -266,6 +266,12 @@ class ExecutorConfig(_Kwargs):
         "is this share of |F| or more is wedged (a tilted grasp): the auto rule runs the tilt "
         "search instead of aborting (blocked, goal_not_reached); none: no part is judged wedged",
         positive=True)  # fmt: skip
+    entry_depth_m: float | None = setting(
+        0.0015, "in the replay between the demonstrated first contact and the insertion, the "
+        "tool this far below its first contact (before any, the demonstrated contact's height) "
+        "pressing nothing (|F| under half the contact force) for 0.2 s: the part entered the hole "
+        "early, and the insertion replays from there (entered); none: the replay goes on",
+        unit="m", positive=True)  # fmt: skip
     contact_wait_s: float | None = setting(
         None, "no contact this long after the phase passed the demonstrated contact aborts "
         "(no_contact; none: not judged, and an execution that never touched says so when done: "

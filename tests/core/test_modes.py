@@ -32,7 +32,7 @@ def test_every_end_of_every_strategy_is_a_row_out_of_recovery(name):
 
 def test_the_compiled_tick_hands_back_with_the_table_codes():
     codes = (tick.INPUT, tick.FORCE_LIMIT, tick.FAILURE, tick.SEARCH_END, tick.PHASE_END,
-             tick.CONTACT, tick.STAGE_BACK, tick.SLIPPED)  # fmt: skip
+             tick.CONTACT, tick.STAGE_BACK, tick.SLIPPED, tick.ENTERED)  # fmt: skip
     assert codes == tuple(int(c) for c in HandBack)
 
 

@@ -346,6 +346,36 @@ def test_a_failure_deep_in_the_hole_waits_while_the_tool_still_goes_down(model):
             assert sup.status.abort_reason == "blocked"
 
 
+def test_a_part_in_the_hole_s_mouth_resumes_the_insertion_from_its_start_above_it(model):
+    """Below the first contact without a press for the entry watch's hold, in the replay's
+    alignment: the event entered, the DMP at the insertion's start from where the tool is, the
+    lateral setpoint held there, a grace period; the mode stays replay. Off: nothing."""
+    from tadmp.executor.entry import HOLD_S
+
+    for depth in (0.0015, None):
+        ex, sup = _started(model, entry_depth_m=depth)
+        _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+        p = ex.motion.cmd.copy()
+        p[2] = ex.contact.contact_z - 0.002
+        t = 1e-3
+        while t < HOLD_S + 0.01 and "entered" not in [e.kind for e in ex.log.events]:
+            sup.act(t, 1e-3, p, np.zeros(3), np.zeros(3), _percept(force=0.1), None)
+            t += 1e-3
+        kinds = [e.kind for e in ex.log.events]
+        assert sup.mode == "replay" and sup.status.recovery_attempts == 0
+        if depth is None:
+            assert "entered" not in kinds
+            continue
+        assert "entered" in kinds and t >= HOLD_S
+        insertion = model.stage_names.index("insertion")
+        assert ex.motion.dmp.time == pytest.approx(ex.tau * float(model.stage_starts[insertion]),
+                                                   abs=2e-3)  # fmt: skip
+        np.testing.assert_allclose(ex.motion.hold_xy, p[:2])
+        assert sup.grace_until == pytest.approx(t - 1e-3 + 0.5, abs=1e-3)
+        assert ex.progress.floor == insertion
+        assert sup.status.message.endswith("resuming the demonstrated insertion")
+
+
 def test_going_back_a_sensed_stage_is_an_event_that_keeps_the_message(model):
     ex, sup = _started(model)
     p = ex.motion.cmd.copy()

@@ -147,6 +147,22 @@ def test_a_part_that_slips_on_the_rim_is_named_before_it_ends_short(teleop_model
     assert not off.summary["success"] and off.summary["grasp_drift"]["axial_mm"] > 15.0
 
 
+def test_a_part_that_meets_the_hole_at_once_replays_the_insertion_from_there(teleop_model):
+    """A 2 mm grasp offset at 45 deg cancels the demonstrated aim: the part drops into the hole's
+    mouth untouched where the demonstration touched the rim. The entry watch resumes the
+    insertion there, seconds early, and the sensed stage follows the ground truth; without it
+    the replay's alignment runs on over the hole, read as the approach."""
+    from tadmp.sim.case import run_case
+
+    case = dict(offset_mm=2.0, direction_deg=45.0, seed=11, strategy="auto")
+    on = run_case(teleop_model, SimCase.in_mm(**case)).summary
+    off = run_case(teleop_model, SimCase.in_mm(**case, executor_settings=(("entry_depth_m", None),))).summary
+    assert on["success"] and off["success"]
+    assert "entered" in [e["kind"] for e in on["events"]]
+    assert on["stage_accuracy"] > 0.95 and off["stage_accuracy"] < 0.8
+    assert on["duration_s"] < off["duration_s"] - 10.0
+
+
 def test_a_blocked_hole_is_named_before_the_press_passes_one_and_a_half_demonstrated(teleop_model):
     """Debris 15 mm down: deep below the first contact the detector judges the insertion alone
     (insertion_alone_m, on by default), so the jam is named under 1.5 times the demonstration's

@@ -214,3 +214,6 @@ class HandBack(IntEnum):
     SLIPPED = -8
     """After perception, in the replay or a search: the tool went down ``slip_depth_m`` under a
     press straight down (:mod:`tadmp.executor.slip`): ``part_slipped``."""
+    ENTERED = -9
+    """After perception, in the replay: the part stayed low in the hole's mouth without a press
+    before the demonstrated insertion (:mod:`tadmp.executor.entry`): ``entered``."""

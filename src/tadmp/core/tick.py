@@ -15,9 +15,10 @@ whole tick in one call on three packed vectors:
 It returns the stage index (``>= 0``) after a complete tick, or a negative
 :class:`tadmp.core.modes.HandBack` code where a row of the mode table may fire: the Python
 executor then finishes the tick. ``INPUT`` comes before anything changed (stale or non-finite
-sample, sensor gap); ``STAGE_BACK``, ``FORCE_LIMIT``, ``CONTACT``, ``FAILURE`` and ``SEARCH_END``
-after the perception (a spiral tick that would end the search leaves the search's state untouched: the Python
-:class:`tadmp.core.recovery.SpiralSearch` ends it); ``PHASE_END`` after the DMP step. The Python
+sample, sensor gap); ``STAGE_BACK``, ``FORCE_LIMIT``, ``CONTACT``, ``SLIPPED``, ``ENTERED``,
+``FAILURE`` and ``SEARCH_END`` after the perception (a spiral tick that would end the search
+leaves the search's state untouched: the Python :class:`tadmp.core.recovery.SpiralSearch` ends
+it); ``PHASE_END`` after the DMP step. The Python
 executor is the reference; ``tests/core/test_tick.py`` checks that both give the same log.
 
 The layout of ``C``, ``S`` and ``at`` is declared below, once, by name (:mod:`tadmp.core.layout`).
@@ -51,7 +52,7 @@ __all__ = ["LAYOUT", "SPIRAL", "SPIRAL_BLOCKS", "SPIRAL_PARAMS", "SPIRAL_SCALARS
 INPUT, FORCE_LIMIT, FAILURE = int(HandBack.INPUT), int(HandBack.FORCE_LIMIT), int(HandBack.FAILURE)
 SEARCH_END, PHASE_END = int(HandBack.SEARCH_END), int(HandBack.PHASE_END)
 CONTACT, STAGE_BACK = int(HandBack.CONTACT), int(HandBack.STAGE_BACK)
-SLIPPED = int(HandBack.SLIPPED)
+SLIPPED, ENTERED = int(HandBack.SLIPPED), int(HandBack.ENTERED)
 
 # the tick compiles the kernels of tadmp.core.kernels into itself: its disk cache is keyed on both
 jit = functools.partial(kernels.jit, depends=(kernels.__file__,))
@@ -106,6 +107,8 @@ CF_PROG_GAP2 = _C.scalar("progress_gap2")  # and the tool this far (squared) fro
 CF_SLIP_N = _C.scalar("slip_n")  # the slip watch (tadmp.executor.slip): the press F_z of a span
 CF_SLIP_DEPTH = _C.scalar("slip_depth")  # the descent under it that is a slip
 CF_SLIP_VERT2 = _C.scalar("slip_vertical2")  # F_z^2 at least this times |F|^2
+CF_ENTRY_N = _C.scalar("entry_n")  # the entry watch (tadmp.executor.entry): |F| under this
+CF_ENTRY_HOLD = _C.scalar("entry_hold")  # for this long (s), the tool low: in the hole's mouth
 # the spiral search's parameters, under SpiralSearch.get_params() names
 CF_SP_K = _C.scalar("spiral.k")
 CF_SP_OMEGA = _C.scalar("spiral.omega")
@@ -151,6 +154,7 @@ SF_PROG_STAGE = _S.scalar("progress_stage")  # the progress watch: the stage it 
 SF_PROG_SINCE = _S.scalar("progress_since")  # and the DMP's clock when it began
 SF_PROG_FLOOR = _S.scalar("progress_floor", "input")  # the first stage it judges
 SF_SLIP_TOP = _S.scalar("slip_top")  # the slip watch: the tool's height where the span began
+SF_ENTRY_SINCE = _S.scalar("entry_since")  # the entry watch: since when the part is low (NaN)
 SF_T_DMP = _S.scalar("t_dmp", "input")  # tau * duration
 SF_T_RAMP = _S.scalar("t_ramp", "input")
 SF_GRACE = _S.scalar("grace", "input")
@@ -161,6 +165,9 @@ SF_CONTACT_BY = _S.scalar("contact_by", "input")  # its deadline on the DMP's cl
 SF_DEEP_BELOW = _S.scalar("deep_below", "input")  # the tool under this height (m) and over the
 SF_DEEP_ABOVE = _S.scalar("deep_above", "input")  # next is deep in the hole: the detector judges
 # the last stage alone (tadmp.executor.contact.ContactWatch.deep; -1e300 and 1e300: never)
+SF_ENTRY_BELOW = _S.scalar("entry_below", "input")  # the entry watch: the tool under this height
+SF_ENTRY_FROM = _S.scalar("entry_from", "input")  # on the DMP's clock from this
+SF_ENTRY_UNTIL = _S.scalar("entry_until", "input")  # until this (s)
 SF_DT = _S.scalar("dt", "output")
 SF_K = _S.scalar("k", "output")
 SF_D = _S.scalar("distance", "output")  # SF_D..SF_FMAG: the perception's outputs, contiguous
@@ -250,6 +257,22 @@ def _slipped(C, at, S, p, f):
 
 
 @jit
+def _entered(C, at, S, p, t):
+    """The entry watch (tadmp.executor.entry): in the replay's window on the DMP's clock, the
+    tool under the entry height with |F| under the contact force, for the hold: the part entered
+    the hole early."""
+    low = (at[DIM_P] >= 3 and S[SF_ENTRY_FROM] <= S[SF_TIME] < S[SF_ENTRY_UNTIL]
+           and p[2] < S[SF_ENTRY_BELOW] and S[SF_FMAG] < C[CF_ENTRY_N])  # fmt: skip
+    if not low:
+        S[SF_ENTRY_SINCE] = math.nan
+        return False
+    if math.isnan(S[SF_ENTRY_SINCE]):
+        S[SF_ENTRY_SINCE] = t
+        return False
+    return t - S[SF_ENTRY_SINCE] >= C[CF_ENTRY_HOLD]
+
+
+@jit
 def steady_tick(C, at, S, p, v, f, t, row):
     """One steady tick (see the module docstring): observation ``p, v`` (P,), ``f`` (F,) at ``t``
     (s); fills ``row`` (the log row) when ``C[CF_LOG]``; returns the stage or a hand-back code."""
@@ -299,6 +322,8 @@ def steady_tick(C, at, S, p, v, f, t, row):
         return CONTACT
     if _slipped(C, at, S, p, f):
         return SLIPPED
+    if S[SF_MODE] != C[CF_RECOVERY_CODE] and _entered(C, at, S, p, t):
+        return ENTERED
     # 3. the target: the DMP in its frame, or the spiral search
     target = _block(S, at, OS_TARGET, P)
     if S[SF_MODE] == C[CF_RECOVERY_CODE]:

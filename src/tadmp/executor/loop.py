@@ -31,6 +31,7 @@ from tadmp.core.sequence import StageSequencer, dwell_samples
 from tadmp.data.log import ExecutionLog
 from tadmp.errors import ConfigError, DataError
 from tadmp.executor.contact import ContactWatch
+from tadmp.executor.entry import EntryWatch
 from tadmp.executor.fused import FusedTick
 from tadmp.executor.logwriter import LogWriter
 from tadmp.executor.motion import Motion
@@ -184,12 +185,16 @@ class Executor:
                                self.motion.inward)  # fmt: skip
         self.slip = SlipWatch(self.contact.force_n if self.contact.enabled else None,
                               cfg.slip_depth_m)  # fmt: skip
+        resume = model.resume_stage
+        self.entry = EntryWatch(self.contact, model.stage_starts,
+                                None if resume is None else model.stage_names.index(resume),
+                                self.tau, cfg.entry_depth_m)  # fmt: skip
         self.supervisor = Supervisor(
             model, self.motion, self.orientation, self.recovery, self.writer, self.contact,
             self.progress, self.payload, self.slip, self.probe,
             recover=bool(cfg.recovery), force_limit_n=self.force_limit_n,
             max_recoveries=int(cfg.max_recoveries), retract_m=float(cfg.retract_m),
-            grace_s=float(cfg.grace_s), stage_events=sequencer.back > 1,
+            grace_s=float(cfg.grace_s), stage_events=sequencer.back > 1, entry=self.entry,
         )  # fmt: skip
         self._names = model.stage_names
         # the stream's clock
@@ -437,6 +442,7 @@ class Executor:
         self.contact.reset()
         self.payload.reset()
         self.slip.reset()
+        self.entry.reset()
         self.probe.reset()
         self.progress.reset()
         self._t_prev = self._t_good = t
@@ -452,6 +458,7 @@ class Executor:
         constants = {
             **self.perception.compiled_constants(), **self.motion.compiled_constants(),
             **self.progress.compiled_constants(), **self.slip.compiled_constants(),
+            **self.entry.compiled_constants(),
             "watch_n": min(self.contact.force_n, self.payload.hand_back_n),
             "force_limit": self.force_limit_n, "sensor_timeout": self.sensor_timeout_s,
             "log": float(self.log is not None), "recovery_code": float(Mode.RECOVERY.value),
@@ -482,7 +489,8 @@ class Executor:
         return {"t_prev": self._t_prev, "t_good": self._t_good,
                 **self.perception.packed_state(), **self.motion.packed_state(),
                 **self.supervisor.packed_state(), **self.contact.packed_state(),
-                **self.progress.packed_state(), **self.slip.packed_state()}  # fmt: skip
+                **self.progress.packed_state(), **self.slip.packed_state(),
+                **self.entry.packed_state()}  # fmt: skip
 
     def _pack(self) -> None:
         """Hand the online state to the fused tick (its vector S is the truth until _unpack)."""
@@ -503,6 +511,7 @@ class Executor:
         self.motion.unpack_state(state)
         self.progress.unpack_state(state)
         self.slip.unpack_state(state)
+        self.entry.unpack_state(state)
         strategy = self.recovery.strategy
         if self.supervisor.status.mode == RECOVERY and strategy.compiled:
             strategy.set_state(fused.strategy_state())
@@ -526,7 +535,7 @@ class Executor:
                 sup.status.stage = self._names[percept.stage]
                 target = self._fused.get("target")  # type: ignore[union-attr]
                 sup.check_end(t, obs.position, obs.velocity, obs.force, self._torque)
-            else:  # FORCE_LIMIT, CONTACT, SLIPPED, FAILURE, SEARCH_END: the rows after perception
+            else:  # FORCE_LIMIT, CONTACT, SLIPPED, ENTERED, FAILURE, SEARCH_END: rows after perception
                 target = sup.act(t, dt, obs.position, obs.velocity, obs.force, percept,
                                  self._torque)  # fmt: skip
             cmd = self._finish(t, dt, target, obs, percept)

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from tadmp.core.modes import Mode, transition
 from tadmp.core.recovery import ALIGNED, ResumePolicy
 from tadmp.executor.contact import ContactWatch
+from tadmp.executor.entry import EntryWatch
 from tadmp.executor.logwriter import LogWriter
 from tadmp.executor.motion import Motion
 from tadmp.executor.orientation import OrientationCommander
@@ -71,6 +72,9 @@ class Supervisor:
     stage_events : bool
         Going back a sensed stage is the event ``stage_back`` (off where the sensed stage is the
         classifier's of each sample, which goes back and forth).
+    entry : EntryWatch or None
+        Whether the part entered the hole before the demonstrated insertion; told every replay
+        tick (None: no such rule).
     """
 
     def __init__(
@@ -92,6 +96,7 @@ class Supervisor:
         retract_m: float,
         grace_s: float,
         stage_events: bool = True,
+        entry: EntryWatch | None = None,
     ) -> None:
         self._stage_events = stage_events
         self._motion = motion
@@ -103,6 +108,7 @@ class Supervisor:
         self._payload = payload
         self._slip = slip
         self._probe = probe
+        self._entry = entry
         self._hover_note = ""  # the payload watch's words when it began a probe in flight
         self._names = model.stage_names
         self._stage_starts = model.stage_starts
@@ -201,6 +207,10 @@ class Supervisor:
         if note is not None:
             self._detected(t)
             self.go(t, "part_slipped", note)
+        if (self._entry is not None and self.status.mode == REPLAY and self._motion.following
+                and not self._probe.active
+                and self._entry.note(t, dmp_time, float(p[2]), percept.force_norm)):  # fmt: skip
+            self._on_entry(t, p)
         if self.status.mode == REPLAY and t >= self.grace_until and not self._probe.active:
             # the replay's failures (the probe's contact is its own: the done test judges it)
             gap, stalled = None, False  # the tool's distance from the setpoint, once due on time
@@ -224,6 +234,24 @@ class Supervisor:
         if mode == RECOVERY:
             return self._recovery_tick(t, p, f, torque)
         return self._motion.cmd
+
+    def _on_entry(self, t: float, p: FloatArray) -> None:
+        """The part entered the hole before the demonstrated insertion (:mod:`tadmp.executor.entry`):
+        the insertion replays from its start right above where the part is, holding x-y there, as
+        after a search that found the hole (no offset: nothing was searched)."""
+        entry, motion = self._entry, self._motion
+        assert entry is not None
+        note = entry.entered(float(p[2]))
+        p_dmp = motion.in_dmp_frame(p)
+        plan = self._resume_policy.plan(
+            stage_names=self._names, stage_starts=self._stage_starts,
+            failure_stage=self._contact.stage or 0, p_dmp=p_dmp, dmp_goal=motion.dmp.goal,
+            p_world=p, offset=np.zeros(2),
+        )  # fmt: skip
+        motion.resume(p_dmp, plan)
+        self._progress.resumed(plan.stage)
+        self.grace_until = t + plan.grace_s
+        self.event(t, "entered", f"{note}: resuming the demonstrated {self._names[plan.stage]}")
 
     def _on_lighter(self, t: float, p: FloatArray, f: FloatArray, note: str) -> None:
         """The payload watch's flag in flight, nothing touched yet (``note``, its words): near

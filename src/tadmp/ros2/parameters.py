@@ -18,8 +18,8 @@ __all__ = ["EXECUTOR_PARAMETERS", "PARAMETERS", "from_ros", "markdown_table", "n
 
 EXECUTOR_PARAMETERS = ("recovery", "max_speed", "force_limit_n", "sensor_timeout_s",
                        "resume_timeout_s", "strategy", "contact_tolerance_m", "contact_wait_s",
-                       "contact_force_n", "probe_depth_m", "jam_depth_m", "insertion_alone_m", "wedge_ratio",
-                       "progress_slack_s",
+                       "contact_force_n", "probe_depth_m", "jam_depth_m", "insertion_alone_m",
+                       "wedge_ratio", "entry_depth_m", "progress_slack_s",
                        "progress_gap_m", "drop_force_n", "drop_hold_s",
                        "slip_depth_m")  # fmt: skip
 """The executor's settings that the node offers as parameters (the others keep their defaults).
