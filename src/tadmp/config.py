@@ -268,7 +268,7 @@ class ExecutorConfig(_Kwargs):
         positive=True)  # fmt: skip
     entry_depth_m: float | None = setting(
         0.0015, "in the replay between the demonstrated first contact and the insertion, the "
-        "tool this far below its first contact (before any, the demonstrated contact's height) "
+        "tool this far below its first contact (the contact watch's; before it, not judged) "
         "pressing nothing (|F| under half the contact force) for 0.2 s: the part entered the hole "
         "early, and the insertion replays from there (entered); none: the replay goes on",
         unit="m", positive=True)  # fmt: skip

@@ -525,27 +525,22 @@ def test_after_a_resume_an_earlier_stage_is_not_judged_in_either_back_end(demo):
     assert codes[HandBack.FAILURE] == 1
 
 
-def test_a_part_over_the_hole_at_the_contact_enters_early_alike(demo):
-    """The hole under the demonstrated first contact: the part drops into its mouth with nothing
-    touched while the replay's alignment runs (a model of a controller half as stiff, whose
-    replayed press lies deeper than the entry depth); the compiled tick hands back once
-    (ENTERED) and both back ends resume the insertion on the same tick, seconds before the
-    demonstrated one. With the rule off the alignment runs on over the hole."""
-    from fake_robot import K
-    from tadmp import TaskModel
-
-    soft = TaskModel.learn(demo, stiffness=K / 2.0)
-    robot = lambda: FakeRobot(demo.position[0], hole_offset=(0.0025, 0.0018))
-    results = _run_two(soft, robot, max_time=60.0)
+def test_a_part_that_slides_over_the_hole_early_enters_alike(model, demo):
+    """The hole nearer the demonstrated first contact: the part touches the rim, slides over
+    the hole halfway through the replay's alignment and drops into its mouth; the compiled tick
+    hands back once (ENTERED) and both back ends resume the insertion on the same tick, seconds
+    before the demonstrated one. With the rule off the alignment runs on over the hole."""
+    robot = lambda: FakeRobot(demo.position[0], hole_offset=(0.0025, 0.0005))
+    results = _run_two(model, robot, max_time=60.0)
     codes = _assert_same(results)
     ex = results[0][0]
     kinds = [e.kind for e in ex.log.events if e.kind != "stage_back"]
-    assert kinds == ["entered", "probe", "done"], ex.status.message
+    assert kinds[0] == "entered" and ex.status.mode == "done", ex.status.message
     assert codes[HandBack.ENTERED] == 1
     entered = next(e for e in ex.log.events if e.kind == "entered")
-    assert entered.t < float(soft.stage_starts[2]) - 10.0
-    assert "below the demonstrated contact's height with nothing touched" in entered.message
-    off = _run_two(soft, robot, max_time=60.0, entry_depth_m=None)
+    assert entered.t < float(model.stage_starts[2]) - 4.0
+    assert "below its first contact, pressing nothing" in entered.message
+    off = _run_two(model, robot, max_time=60.0, entry_depth_m=None)
     _assert_same(off)
     assert "entered" not in [e.kind for e in off[0][0].log.events]
-    assert off[0][0].log["t"][-1] > entered.t + 15.0  # the alignment ran out first
+    assert off[0][0].log["t"][-1] > ex.log["t"][-1] + 4.0  # the alignment ran out first

@@ -1,5 +1,5 @@
-"""The entry watch's rule (tadmp.executor.entry): a part low in the hole's mouth, pressing nothing,
-between the demonstrated first contact and the insertion, has entered the hole early."""
+"""The entry watch's rule (tadmp.executor.entry): a part low in the hole's mouth after its first
+contact, pressing nothing, before the demonstrated insertion, has entered the hole early."""
 
 import math
 from types import SimpleNamespace
@@ -25,8 +25,10 @@ def _model():
                            stage_starts=STARTS, stage_start_positions=starts, goal=GOAL)  # fmt: skip
 
 
-def _entry(depth_m=0.0015, resume=2, tau=1.0):
+def _entry(depth_m=0.0015, resume=2, tau=1.0, touched=None):
     contact = ContactWatch(_model(), GOAL, tau, tolerance_m=0.002, wait_s=None, force_n=None)
+    if touched is not None:
+        contact.touched(contact.expected_z + touched)
     return EntryWatch(contact, STARTS, resume, tau, depth_m), contact
 
 
@@ -38,15 +40,18 @@ def _hold(w, t0, time, z, force, ticks):
     return fired
 
 
-def test_a_part_low_without_a_press_for_the_hold_has_entered():
+def test_a_part_low_without_a_press_for_the_hold_after_a_contact_has_entered():
     w, contact = _entry()
-    surface = contact.expected_z
-    assert w.below == pytest.approx(surface - 0.0015)  # nothing touched: the demonstrated height
-    low, quiet = surface - 0.002, 0.1
+    low, quiet = contact.expected_z - 0.004, 0.1
+    n = round(HOLD_S / 1e-3) + 2
+    assert w.below == -math.inf  # nothing touched yet: a lowered fixture reads the same
+    assert not _hold(w, 11.0, 12.0, low, quiet, n)
+    contact.touched(contact.expected_z)
+    assert w.below == pytest.approx(contact.expected_z - 0.0015)
     n = round(HOLD_S / 1e-3)
     assert not _hold(w, 12.0, 12.0, low, quiet, n)  # the hold is not over yet
     assert w.note(12.0 + 1e-3 * (n + 1), 12.0, low, quiet)
-    assert "2.0 mm below the demonstrated contact's height with nothing touched" in w.entered(low)
+    assert "4.0 mm below its first contact, pressing nothing" in w.entered(low)
     assert w.below == -math.inf and not w.note(13.0, 12.0, low, quiet)  # once per execution
 
 
@@ -67,14 +72,14 @@ def test_after_a_contact_the_part_must_be_below_where_it_touched():
     (12.0, 0.1, 0.001),  # not deep enough
 ])  # fmt: skip
 def test_outside_the_window_pressing_or_too_high_nothing_enters(time, force, z_below):
-    w, contact = _entry()
+    w, contact = _entry(touched=0.0)
     assert w.force_n == pytest.approx(FRACTION * contact.force_n)
     assert not _hold(w, 12.0, time, contact.expected_z - z_below, force, 400)
     assert math.isnan(w.since)
 
 
 def test_a_press_between_ticks_restarts_the_hold():
-    w, contact = _entry()
+    w, contact = _entry(touched=0.0)
     low = contact.expected_z - 0.002
     n = round(HOLD_S / 1e-3)
     _hold(w, 12.0, 12.0, low, 0.1, n - 10)
@@ -88,7 +93,7 @@ def test_the_window_is_on_the_dmp_s_clock_and_the_rule_can_be_off():
     for w in (_entry(depth_m=None)[0], _entry(resume=None)[0], _entry(resume=1)[0]):
         assert not w.enabled and w.below == -math.inf
         assert w.packed_state()["entry_below"] == -NEVER
-    w, _ = _entry()
+    w, _ = _entry(touched=0.0)
     state = w.packed_state()
     assert state["entry_from"] == 10.0 and state["entry_until"] == 20.0
     w.unpack_state({**state, "entry_since": 3.5})

@@ -148,19 +148,22 @@ def test_a_part_that_slips_on_the_rim_is_named_before_it_ends_short(teleop_model
 
 
 def test_a_part_that_meets_the_hole_at_once_replays_the_insertion_from_there(teleop_model):
-    """A 2 mm grasp offset at 45 deg cancels the demonstrated aim: the part drops into the hole's
-    mouth untouched where the demonstration touched the rim. The entry watch resumes the
-    insertion there, seconds early, and the sensed stage follows the ground truth; without it
-    the replay's alignment runs on over the hole, read as the approach."""
+    """A 1 mm grasp offset at 45 deg cancels most of the demonstrated aim: the part touches the
+    rim's edge and drops into the hole's mouth where the demonstration began its slide. The
+    entry watch resumes the insertion there, seconds early, and the sensed stage follows the
+    ground truth; without it the replay's alignment runs on in the hole, read as the approach.
+    2 mm off, the part goes in without touching anything: not judged, as before."""
     from tadmp.sim.case import run_case
 
-    case = dict(offset_mm=2.0, direction_deg=45.0, seed=11, strategy="auto")
+    case = dict(offset_mm=1.0, direction_deg=45.0, seed=11, strategy="auto")
     on = run_case(teleop_model, SimCase.in_mm(**case)).summary
     off = run_case(teleop_model, SimCase.in_mm(**case, executor_settings=(("entry_depth_m", None),))).summary
     assert on["success"] and off["success"]
-    assert "entered" in [e["kind"] for e in on["events"]]
-    assert on["stage_accuracy"] > 0.95 and off["stage_accuracy"] < 0.8
+    assert [e["kind"] for e in on["events"]] == ["entered", "done"]
+    assert on["stage_accuracy"] > 0.95 and off["stage_accuracy"] < 0.85
     assert on["duration_s"] < off["duration_s"] - 10.0
+    untouched = run_case(teleop_model, SimCase.in_mm(**{**case, "offset_mm": 2.0})).summary
+    assert untouched["success"] and "entered" not in [e["kind"] for e in untouched["events"]]
 
 
 def test_a_blocked_hole_is_named_before_the_press_passes_one_and_a_half_demonstrated(teleop_model):

@@ -10,17 +10,20 @@ in the hole.
 
 The rule, judged in the replay (not in a search, nor while the probe runs): the DMP's clock
 between the demonstrated first contact and the start of the stage a search resumes
-(:class:`~tadmp.core.recovery.ResumePolicy`'s, the insertion), the tool more than
-``entry_depth_m`` below the surface (the first contact's height, or before any contact the
-demonstrated contact's height, :attr:`ContactWatch.expected_z
-<tadmp.executor.contact.ContactWatch.expected_z>`), with ``|F|`` under :data:`FRACTION` of the
-contact force on every tick for :data:`HOLD_S`: the part is in the hole's mouth. The supervisor then resumes the
+(:class:`~tadmp.core.recovery.ResumePolicy`'s, the insertion), after a first contact (the
+contact watch's, :attr:`ContactWatch.contact_z <tadmp.executor.contact.ContactWatch.contact_z>`),
+the tool more than ``entry_depth_m`` below where it touched, with ``|F|`` under :data:`FRACTION`
+of the contact force on every tick for :data:`HOLD_S`: the part is in the hole's mouth. The supervisor then resumes the
 insertion from its start right above where the part is, as after a search that found the hole
 (the event ``entered``). A tilted part on the rim is as low, but it presses; a part sliding up
 in a weak grip presses as hard as the grip (a tared sensor then reads a tool lighter by the
-part's weight, as when the part drops: the same bound leaves both to their own watches); a
-fixture lower than demonstrated reads the same (the insertion then goes down to the goal, and the seat probe finds
-what is below it).
+part's weight, as when the part drops: the same bound leaves both to their own watches).
+
+Before any contact the rule does not judge: a tool below the demonstrated contact's height with
+nothing touched may hold a part already in the hole, but also a part over a fixture lower than
+demonstrated, still short of the demonstrated alignment's sideways slide to the hole, which
+replaying the insertion from there would put on the lowered rim. Such a part waits for the
+replay's alignment to run out, and the seat probe finds what is below the goal.
 """
 
 from __future__ import annotations
@@ -95,13 +98,11 @@ class EntryWatch:
     @property
     def below(self) -> float:
         """The height (m) under which the part is in the hole's mouth: ``entry_depth_m`` under the
-        first contact, or the demonstrated contact's height before any; ``-inf`` without the rule
-        or once it fired."""
-        if not self.enabled or self.fired:
+        first contact; ``-inf`` before it, without the rule, or once it fired."""
+        touched = self._contact.contact_z
+        if not self.enabled or self.fired or touched is None:
             return -math.inf
-        c = self._contact
-        surface = c.expected_z if c.contact_z is None else c.contact_z
-        return surface - self.depth_m
+        return touched - self.depth_m
 
     def note(self, t: float, time: float, z: float, force_norm: float) -> bool:
         """A replay tick at ``t`` (s), the DMP's clock at ``time`` (s), the tool at height ``z``
@@ -120,15 +121,10 @@ class EntryWatch:
         """The rule fired with the tool at height ``z`` (m): what to say of it."""
         self.fired = True
         self.since = math.nan
-        c = self._contact
-        if c.contact_z is None:
-            where = (f"{1e3 * (c.expected_z - z):.1f} mm below the demonstrated contact's height "
-                     "with nothing touched")  # fmt: skip
-        else:
-            where = f"{1e3 * (c.contact_z - z):.1f} mm below its first contact"
+        below = (self._contact.contact_z or z) - z
         return (f"the part entered the hole before the demonstrated insertion: the tool is "
-                f"{where}, pressing nothing (|F| under {self.force_n:.1f} N for "
-                f"{1e3 * HOLD_S:.0f} ms; a fixture lower than demonstrated reads the same)")  # fmt: skip
+                f"{1e3 * below:.1f} mm below its first contact, pressing nothing (|F| under "
+                f"{self.force_n:.1f} N for {1e3 * HOLD_S:.0f} ms)")  # fmt: skip
 
     # ------------------------------------------------------------ the fused tick's slots
     def compiled_constants(self) -> dict[str, float]:
