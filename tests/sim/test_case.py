@@ -215,15 +215,21 @@ def test_a_part_on_the_rim_under_a_light_press_is_flagged_by_progress_and_search
 
 
 def test_a_part_wedged_by_a_tilted_grasp_is_tilted_upright_and_goes_in(teleop_model):
-    """A 5 deg grasp pitch wedges the part between the walls short of its depth: the side force
-    names it wedged, and the tilt search, yielding to the walls' moment, tilts the tool about
-    -5 deg and the part goes in. Without the wedge rule the run ends goal_not_reached."""
+    """A 5 deg grasp pitch, replayed through the demonstrated alignment (the entry watch off),
+    wedges the part between the walls short of its depth: the side force names it wedged, and
+    the tilt search, yielding to the walls' moment, tilts the tool about -5 deg and the part goes
+    in. Without the wedge rule the run ends goal_not_reached. With the entry watch on (the
+    default) the part drops into the hole's mouth early and goes in without a search."""
     from tadmp.sim.case import run_case
 
-    s = run_case(teleop_model, SimCase.in_mm(pitch_deg=5.0, seed=21)).summary
+    no_entry = (("entry_depth_m", None),)
+    s = run_case(teleop_model, SimCase.in_mm(pitch_deg=5.0, seed=21, executor_settings=no_entry)).summary
     assert s["success"] and s["recovery"]["strategy"] == "tilt" and s["recovery"]["succeeded"]
     assert any("the part is wedged" in e["message"] for e in s["events"])
     assert s["final_depth_mm"] > 29.0
     off = run_case(teleop_model, SimCase.in_mm(pitch_deg=5.0, seed=21,
-                                               executor_settings=(("wedge_ratio", None),)))  # fmt: skip
+                                               executor_settings=(*no_entry, ("wedge_ratio", None))))  # fmt: skip
     assert off.summary["abort_reason"] == "goal_not_reached" and not off.summary["success"]
+    default = run_case(teleop_model, SimCase.in_mm(pitch_deg=5.0, seed=21)).summary
+    assert default["success"] and not default["recovery"]["attempted"]
+    assert "entered" in [e["kind"] for e in default["events"]]
