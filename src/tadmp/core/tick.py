@@ -259,8 +259,8 @@ def _slipped(C, at, S, p, f):
 @jit
 def _entered(C, at, S, p, t):
     """The entry watch (tadmp.executor.entry): in the replay's window on the DMP's clock, the
-    tool under the entry height with |F| under the contact force, for the hold: the part entered
-    the hole early."""
+    tool under the entry height with |F| under the watch's bound (half the contact force), for
+    the hold: the part entered the hole early."""
     low = (at[DIM_P] >= 3 and S[SF_ENTRY_FROM] <= S[SF_TIME] < S[SF_ENTRY_UNTIL]
            and p[2] < S[SF_ENTRY_BELOW] and S[SF_FMAG] < C[CF_ENTRY_N])  # fmt: skip
     if not low:

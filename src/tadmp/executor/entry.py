@@ -13,11 +13,12 @@ between the demonstrated first contact and the start of the stage a search resum
 (:class:`~tadmp.core.recovery.ResumePolicy`'s, the insertion), after a first contact (the
 contact watch's, :attr:`ContactWatch.contact_z <tadmp.executor.contact.ContactWatch.contact_z>`),
 the tool more than ``entry_depth_m`` below where it touched, with ``|F|`` under :data:`FRACTION`
-of the contact force on every tick for :data:`HOLD_S`: the part is in the hole's mouth. The supervisor then resumes the
-insertion from its start right above where the part is, as after a search that found the hole
-(the event ``entered``). A tilted part on the rim is as low, but it presses; a part sliding up
-in a weak grip presses as hard as the grip (a tared sensor then reads a tool lighter by the
-part's weight, as when the part drops: the same bound leaves both to their own watches).
+of the contact force on every tick for :data:`HOLD_S`: the part is in the hole's mouth. The
+supervisor then resumes the insertion from its start right above where the part is, as after a
+search that found the hole (the event ``entered``). A tilted part on the rim is as low, but it
+presses; a part sliding up in a weak grip presses as hard as the grip (a tared sensor then reads
+a tool lighter by the part's weight, as when the part drops: the same bound leaves both to their
+own watches).
 
 Before any contact the rule does not judge: a tool below the demonstrated contact's height with
 nothing touched may hold a part already in the hole, but also a part over a fixture lower than

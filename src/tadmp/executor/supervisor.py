@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp.core.modes import Mode, transition
-from tadmp.core.recovery import ALIGNED, ResumePolicy
+from tadmp.core.recovery import ALIGNED, ResumePlan, ResumePolicy
 from tadmp.executor.contact import ContactWatch
 from tadmp.executor.entry import EntryWatch
 from tadmp.executor.logwriter import LogWriter
@@ -207,10 +207,11 @@ class Supervisor:
         if note is not None:
             self._detected(t)
             self.go(t, "part_slipped", note)
-        if (self._entry is not None and self.status.mode == REPLAY and self._motion.following
+        entry = self._entry
+        if (entry is not None and self.status.mode == REPLAY and self._motion.following
                 and not self._probe.active
-                and self._entry.note(t, dmp_time, float(p[2]), percept.force_norm)):  # fmt: skip
-            self._on_entry(t, p)
+                and entry.note(t, dmp_time, float(p[2]), percept.force_norm)):  # fmt: skip
+            self._on_entry(t, p, entry.entered(float(p[2])))
         if self.status.mode == REPLAY and t >= self.grace_until and not self._probe.active:
             # the replay's failures (the probe's contact is its own: the done test judges it)
             gap, stalled = None, False  # the tool's distance from the setpoint, once due on time
@@ -235,23 +236,36 @@ class Supervisor:
             return self._recovery_tick(t, p, f, torque)
         return self._motion.cmd
 
-    def _on_entry(self, t: float, p: FloatArray) -> None:
-        """The part entered the hole before the demonstrated insertion (:mod:`tadmp.executor.entry`):
-        the insertion replays from its start right above where the part is, holding x-y there, as
-        after a search that found the hole (no offset: nothing was searched)."""
-        entry, motion = self._entry, self._motion
-        assert entry is not None
-        note = entry.entered(float(p[2]))
+    def _on_entry(self, t: float, p: FloatArray, note: str) -> None:
+        """The part entered the hole before the demonstrated insertion (:mod:`tadmp.executor.entry`;
+        ``note``, the watch's words): the insertion replays from its start right above where the
+        part is, holding x-y there, as after a search that found the hole (no offset: nothing was
+        searched)."""
+        plan = self._resume(t, p, np.zeros(2), self._contact.stage or 0)
+        self.event(t, "entered", f"{note}: resuming the demonstrated {self._names[plan.stage]}")
+
+    def _resume(
+        self,
+        t: float,
+        p: FloatArray,
+        offset: FloatArray,
+        failure_stage: int,
+        seated_at: float | None = None,
+    ) -> ResumePlan:
+        """The replay resumes as the resume policy plans it, the tool at ``p`` (3,) (m) in the
+        hole, ``offset`` (2,) (m) from where the replay paused: the DMP, the progress watch's
+        stage and a grace period; the plan."""
+        motion = self._motion
         p_dmp = motion.in_dmp_frame(p)
         plan = self._resume_policy.plan(
             stage_names=self._names, stage_starts=self._stage_starts,
-            failure_stage=self._contact.stage or 0, p_dmp=p_dmp, dmp_goal=motion.dmp.goal,
-            p_world=p, offset=np.zeros(2),
+            failure_stage=failure_stage, p_dmp=p_dmp, dmp_goal=motion.dmp.goal,
+            p_world=p, offset=offset, seated_at=seated_at,
         )  # fmt: skip
         motion.resume(p_dmp, plan)
         self._progress.resumed(plan.stage)
         self.grace_until = t + plan.grace_s
-        self.event(t, "entered", f"{note}: resuming the demonstrated {self._names[plan.stage]}")
+        return plan
 
     def _on_lighter(self, t: float, p: FloatArray, f: FloatArray, note: str) -> None:
         """The payload watch's flag in flight, nothing touched yet (``note``, its words): near
@@ -556,16 +570,8 @@ class Supervisor:
             st.recovery_succeeded = True
             st.recovery_offset_m = [float(offset[0]), float(offset[1])]
             st.recovery_yaw_deg = math.degrees(res.yaw)
-            p_dmp = motion.in_dmp_frame(p)
             seated = motion.dmp.duration_ if motion.at_depth(p) else None
-            plan = self._resume_policy.plan(
-                stage_names=self._names, stage_starts=self._stage_starts,
-                failure_stage=self._failure_stage, p_dmp=p_dmp, dmp_goal=motion.dmp.goal,
-                p_world=p, offset=offset, seated_at=seated,
-            )  # fmt: skip
-            motion.resume(p_dmp, plan)
-            self._progress.resumed(plan.stage)
-            self.grace_until = t + plan.grace_s
+            plan = self._resume(t, p, offset, self._failure_stage, seated)
             then = (f"resuming the demonstrated {self._names[plan.stage]}" if seated is None else
                     "the part is at the goal's depth: the replay ends there")  # fmt: skip
             self.go(t, "recovered", f"{strategy.describe(ALIGNED)}; {then}")
