@@ -81,6 +81,28 @@ def test_a_tick_under_the_force_breaks_the_span():
     assert _feed(w, f) == pytest.approx(0.4 + DT + 0.5, abs=1.5 * DT)
 
 
+@pytest.mark.parametrize("before", [10, 300])  # a span before, and past, half the hold
+def test_a_sideways_tick_ends_the_span_however_close_the_stamps(before):
+    """Over ROS 2 the stamps jitter: a sideways tick 0.2 ms after a lighter one, then a lighter
+    tick 1 ms later, within 1.5 periods of the last lighter tick. The span ended at the sideways
+    tick; the next starts afresh (no division by an empty half, no drop judged on the old
+    span's ticks)."""
+    w = PayloadWatch(1.0, 0.5)
+    up, side = np.array([0.0, 0.0, 1.8]), np.array([3.0, 0.0, 1.8])
+    t = 0.0
+    for _ in range(before):
+        assert w.judge(t, DT, up) is None
+        t += DT
+    t_side = t - DT + 0.2e-3
+    assert w.judge(t_side, 0.2e-3, side) is None
+    t = t_side + DT
+    restart, when = t, None
+    for _ in range(1000):
+        when = when or (t if w.judge(t, DT, up) is not None else None)
+        t += DT
+    assert when == pytest.approx(restart + 0.5, abs=1.5 * DT)
+
+
 def test_off_judges_nothing_and_hands_nothing_back():
     w = PayloadWatch(None, 0.5)
     assert not w.enabled and w.hand_back_n == math.inf

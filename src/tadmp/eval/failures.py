@@ -62,18 +62,24 @@ below it (:mod:`tadmp.executor.probe`) seated: ended ``done``, the part at its d
 EXPECTED: dict[str, tuple[str, ...]] = {
     "no_peg": ("no_contact",),
     "dropped": ("part_dropped",),
-    "slip": ("part_slipped", "done"),
+    "slip": ("part_slipped", "done", PROBED),
     "fixture_low": (PROBED, "no_contact", "fixture_displaced"),
     "fixture_high": ("fixture_displaced",),
     "blocked": ("blocked",),
-    "tilt": ("done",),
-    "light_contact": ("done",),
+    "tilt": ("done", PROBED),
+    "light_contact": ("done", PROBED),
 }
 """The outcomes (:func:`outcome`) that name each failure rightly: an abort reason, ``done`` (a
 tilt or a part on the rim that the default search recovers, a tilt that goes in, a slipping part
 that the search puts in before it slid far), or :data:`PROBED` (a fixture lower than
 demonstrated: nothing touched on the way, and the probe below the goal found the hole's floor
-there and ended done, saying how far down it touched)."""
+there and ended done, saying how far down it touched).
+
+Where ``done`` names a failure rightly (the part may go in), so does :data:`PROBED`: both are
+an execution that ended ``done`` with the part at its depth by the simulator's ground truth;
+:data:`PROBED` adds that the seat probe checked it first (a tool that read lighter at the goal:
+a wedged part whose weight the walls carry reads as a part that left, and the probe's press
+tells them apart). Only ``done, short`` (``done`` with the part short) is a wrong ``done``."""
 
 GO_IN = frozenset({"tilt", "slip"})
 """The failures a part may survive: a run of them that went in without recovery is no failure."""

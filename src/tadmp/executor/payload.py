@@ -147,16 +147,18 @@ class PayloadWatch:
         (3,) (N, world frame), nothing touched yet: the cause of ``part_dropped``, or None.
 
         A tick under ``drop_force_n`` leaves the state as it is (the compiled tick does not hand
-        it back); the next judged tick sees the gap on the clock."""
+        it back); the next judged tick sees the gap on the clock. A tick over it that does not
+        read lighter ends the span, whatever the stamps' spacing: the next lighter tick starts
+        a new one."""
         if self.force_n is None:
             return None
         fx, fy, fz = float(force[0]), float(force[1]), float(force[2])
         if math.sqrt(fx * fx + fy * fy + fz * fz) < self.force_n:
             return None
-        if self.lighter(force) is None:
-            self.since = math.nan
+        if self.lighter(force) is None:  # ends the span
+            self.since = self.last = math.nan
             return None
-        if not t - self.last <= 1.5 * dt:  # the previous tick broke the span (or none began)
+        if not t - self.last <= 1.5 * dt:  # no span runs, or a gap on the clock broke it
             self._start(t)
             self._eligible = True
         self.last = t
