@@ -195,6 +195,7 @@ def test_goal_outside_workspace_aborts(model, demo):
             st.floats(0.0, 0.06),  # time step, s
             st.sampled_from(["ok", "nan", "inf", "spike"]),
             st.floats(-5.0, 5.0),
+            st.floats(-5.0, 5.0),  # a side force: upward ticks that do and do not read lighter
         ),
         min_size=5,
         max_size=60,
@@ -205,9 +206,9 @@ def test_random_faulty_streams_never_emit_nan_or_jumps(model, demo, events):
     t = 0.0
     p = demo.position[0].copy()
     prev = ex.step(Observation(t, p, np.zeros(3), np.zeros(3))).position
-    for dt, kind, val in events:
+    for dt, kind, val, side in events:
         t += dt
-        f = np.array([0.0, 0.0, val])
+        f = np.array([side, 0.0, val])
         if kind == "nan":
             f[0] = np.nan
         elif kind == "inf":
