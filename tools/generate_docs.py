@@ -158,8 +158,9 @@ def _failure_rows(m: dict[str, Any]) -> list[str]:
     n = a["n_demonstrations"]
     return ["", "### Failures without excess force", "",
             f"The scene's failures (`tadmp evaluate` section 9): demonstration 0's runs, by "
-            "default (named rightly: aborted with the failure's reason, or recovered by the "
-            "search for a tilt and a part on the rim; contact searches started) and without "
+            "default (named rightly: aborted with the failure's reason, or ended `done` with "
+            "the part at its depth, after a search or the seat probe or neither, for a tilt, a "
+            "slipping part and a part on the rim; contact searches started) and without "
             "recovery or the watches (ended `done` short of the depth, saying nothing; the "
             "detectors' AUC against the nominal runs, and detected / median delay / median |F| "
             "at the flag; \"with the watch\": the contact watch, its missing-contact rule on at "
