@@ -35,7 +35,7 @@ from tadmp.eval.names import DETECTORS, LABELS, TADMP_DETECTOR, WATCH_DETECTOR
 from tadmp.eval.plan import build_specs
 from tadmp.eval.stats import summarise, wilson
 from tadmp.eval.summary import paper_summary
-from tadmp.eval.trials import Batch, TrialSpec, load_arrays, run_batches
+from tadmp.eval.trials import Batch, TrialRunner, TrialSpec, load_arrays
 from tadmp.model import TaskModel
 from tadmp.sim.scene import SceneParams
 from tadmp.sim.teleop import teleop_demonstration
@@ -490,30 +490,40 @@ def evaluate(
     when ``ray`` is an address (see :func:`tadmp.eval.cluster.trial_pool`); the results are the
     same either way.
     """
-    from tadmp.eval.report import write_report
+    from tadmp.eval.report import write_figures, write_report
 
     n_demos = DEFAULT_DEMOS["quick" if quick else "full"] if demos is None else int(demos)
     if n_demos < 1:
         raise ConfigError(f"demos must be at least 1, got {demos}")
     t0 = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
-    prepared = [_prepare_demo(out_dir, seed, quick=quick, seeds=seeds, force_margin=force_margin)
-                for seed in range(n_demos)]  # fmt: skip
-    # every demonstration's trials in one pool: no core idles while one demonstration ends
-    results = run_batches([b for _, _, b in prepared], jobs=jobs, ray=ray, progress=progress)
-    parts = [_analyse_demo(seed, quick, *prepared[seed], results[seed]) for seed in range(n_demos)]
+    # every demonstration's trials in one pool, and this process's own work between its calls:
+    # a demonstration is prepared while the pool runs the trials of those before it, analysed
+    # (and demonstration 0's figures drawn) while it runs those after it
+    total = n_demos * len(build_specs(quick, seeds))
+    prepared: list[tuple[Demonstration, TaskModel, Batch]] = []
+    parts: list[dict[str, Any]] = []
+    with TrialRunner(jobs=jobs, ray=ray, total=total, progress=progress) as runner:
+        for seed in range(n_demos):
+            prepared.append(_prepare_demo(out_dir, seed, quick=quick, seeds=seeds,
+                                          force_margin=force_margin))  # fmt: skip
+            runner.submit(prepared[seed][2])
+        for seed in range(n_demos):
+            parts.append(_analyse_demo(seed, quick, *prepared[seed], runner.results(seed)))
+            if seed == 0:
+                demo, model, batch = prepared[0]
+                figs = write_figures(out_dir, parts[0], demo, model, list(batch.specs),
+                                     batch.out_dir)  # fmt: skip
     per_demo = [{"seed": seed, "model_sha256_12": part["model_sha256_12"],
                  "metrics": _headline(part)} for seed, part in enumerate(parts)]  # fmt: skip
     metrics = parts[0]
-    demo, model, batch = prepared[0]
-    specs, trials_dir = list(batch.specs), batch.out_dir
-    metrics["n_trials"] = len(specs) * n_demos
+    metrics["n_trials"] = total
     metrics["labels"] = dict(LABELS)
     metrics["demonstrations"] = per_demo
     metrics["across_demonstrations"] = _across([d["metrics"] for d in per_demo])
     metrics["summary"] = paper_summary(metrics)
     metrics["wall_time_s"] = time.perf_counter() - t0
-    write_report(out_dir, metrics, demo, model, specs, trials_dir)
+    write_report(out_dir, metrics, figs)
     with atomic_write(out_dir / "metrics.json", "w") as fh:
         json.dump(metrics, fh, indent=2, default=float)
     return metrics

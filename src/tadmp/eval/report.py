@@ -15,18 +15,30 @@ from tadmp.eval.names import label
 from tadmp.eval.trials import TrialSpec, load_arrays
 from tadmp.model import TaskModel
 
-__all__ = ["write_report"]
+__all__ = ["write_figures", "write_report"]
 
 
 def _pct(x: float | None) -> str:
     return "-" if x is None or x != x else f"{100 * x:.1f} %"
 
 
-def _figures(
-    out: Path, m: dict[str, Any], model: TaskModel, specs: list[TrialSpec], trials: Path
+def write_figures(
+    out: Path,
+    m: dict[str, Any],
+    demo: Demonstration,
+    model: TaskModel,
+    specs: list[TrialSpec],
+    trials: Path,
 ) -> dict[str, str]:
+    """The report's figures into ``out`` from one demonstration's metrics ``m`` (the sections of
+    :func:`tadmp.eval.experiments.evaluate`'s demonstration 0: no figure needs the others), its
+    demonstration, model, trials and their folder; each figure's file name by its key."""
     plt = _plt()
-    figs: dict[str, str] = {}
+    demonstration_figure(demo, out / "demonstration.png")
+    figs: dict[str, str] = {"demonstration": "demonstration.png"}
+    if "roc" in m["detection"]:
+        roc_figure(m["detection"]["roc"], out / "roc.png")
+        figs["roc"] = "roc.png"
     acc = m["classification"]["accuracy"]
     fig, ax = plt.subplots(figsize=(8, 3.5))
     names = list(acc)
@@ -124,11 +136,10 @@ def _sec(x: float | None) -> str:
     return "-" if x is None else f"{x:.2f}"
 
 
-def _roc_section(d: dict[str, Any], out: Path) -> list[str]:
+def _roc_section(d: dict[str, Any], figs: dict[str, str]) -> list[str]:
     """Section 5's comparison against the baseline detectors: AUC, delays, false alarms."""
     if "roc" not in d:
         return []
-    roc_figure(d["roc"], out / "roc.png")
     causes = sorted({c for r in d["roc"].values() for c in r["by_cause"]})
     auc, sec = _auc, _sec
     L = [
@@ -138,7 +149,7 @@ def _roc_section(d: dict[str, Any], out: Path) -> list[str]:
         "demonstrated insertion start at the detector's default threshold and at the lowest "
         "threshold with no false alarm on these nominal runs.",
         "",
-        "![roc](roc.png)",
+        f"![roc]({figs['roc']})",
         "",
     ]
     header = ["detector", "AUC, all", *(f"AUC, {c}" for c in causes),
@@ -285,17 +296,9 @@ def _rotational_section(rot: dict[str, Any]) -> list[str]:
     return L
 
 
-def write_report(
-    out: Path,
-    m: dict[str, Any],
-    demo: Demonstration,
-    model: TaskModel,
-    specs: list[TrialSpec],
-    trials: Path,
-) -> None:
-    """Figures and ``report.md`` into ``out`` from the metrics ``m`` and the trial arrays."""
-    demonstration_figure(demo, out / "demonstration.png")
-    figs = _figures(out, m, model, specs, trials)
+def write_report(out: Path, m: dict[str, Any], figs: dict[str, str]) -> None:
+    """``report.md`` into ``out`` from the metrics ``m``, showing the figures ``figs``
+    (:func:`write_figures`, already in ``out``)."""
     L: list[str] = ["# tadmp evaluate", ""]
     demos = m.get("demonstrations", [])
     L += [
@@ -355,7 +358,7 @@ def write_report(
         "",
         "## 1. Demonstration (`demonstration`)",
         "",
-        "![demonstration](demonstration.png)",
+        f"![demonstration]({figs['demonstration']})",
         "",
     ]
     L += [f"- {k}: {v[0]}-{v[1]} s" for k, v in m["demonstration"]["intervals_s"].items()]
@@ -451,7 +454,7 @@ def write_report(
               f"the split conformal quantile {c['quantile']:.3f} of {c['n']} simulated successful "
               f"runs' scores at alpha = {c['alpha']:g} (never below 1)."]  # fmt: skip
     L += ["", f"![n_sigma]({figs['n_sigma']})", ""]
-    L += _roc_section(d, out)
+    L += _roc_section(d, figs)
     r = m["recovery"]
     L += [
         "## 6. Recovery (`recovery`)",

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
-from concurrent.futures import as_completed
+from concurrent.futures import FIRST_COMPLETED, Future, wait
+from concurrent.futures import Executor as FuturesExecutor
+from contextlib import ExitStack
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,8 +24,10 @@ from tadmp.sim.case import SimCase, run_case
 
 __all__ = [
     "Batch",
+    "TrialRunner",
     "TrialSpec",
     "compute_trial",
+    "is_stored",
     "load_result",
     "run_all",
     "run_batches",
@@ -101,15 +105,19 @@ def write_result(
         json.dump(record, fh, default=float)
 
 
+def is_stored(out_dir: Path, spec: TrialSpec) -> bool:
+    """Whether a finished trial's files are in ``out_dir``: its record, and its arrays if kept."""
+    if not (out_dir / f"{spec.key}.json").exists():
+        return False
+    return not spec.keep_arrays or (out_dir / f"{spec.key}.npz").exists()
+
+
 def load_result(out_dir: Path, spec: TrialSpec) -> dict[str, Any] | None:
-    """The stored record of a finished trial, or None."""
-    path = out_dir / f"{spec.key}.json"
-    if not path.exists():
+    """The stored record of a finished trial (:func:`is_stored`), or None."""
+    if not is_stored(out_dir, spec):
         return None
-    with open(path, encoding="utf-8") as fh:
+    with open(out_dir / f"{spec.key}.json", encoding="utf-8") as fh:
         rec: dict[str, Any] = json.load(fh)
-    if spec.keep_arrays and not (out_dir / f"{spec.key}.npz").exists():
-        return None
     return rec
 
 
@@ -127,6 +135,99 @@ class Batch:
     out_dir: Path
 
 
+class TrialRunner:
+    """Batches of trials submitted one at a time into one pool, each batch's records handed back
+    once its last trial is in: between the calls, this process may prepare the next batch or
+    analyse a finished one while the pool runs the others.
+
+    The pool is :func:`tadmp.eval.cluster.trial_pool` (``jobs`` local processes, all cores by
+    default, or Ray tasks when ``ray`` is given: ``"local"``, a local Ray instance, else the
+    address of a cluster); it starts at the first trial to run, so none starts when every trial
+    is stored. The workers get the model's bytes and return their results; this process writes
+    them (:func:`write_result`), so the workers need no shared file system. A context manager:
+    leaving it shuts the pool down. ``progress(done, total)`` is told each stored trial; ``total``
+    is ``total`` if given, else the trials submitted so far.
+    """
+
+    def __init__(
+        self,
+        *,
+        jobs: int | None = None,
+        ray: str | None = None,
+        total: int | None = None,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> None:
+        self._jobs, self._ray = jobs, ray
+        self._total, self._progress = total, progress
+        self._stack = ExitStack()
+        self._pool: FuturesExecutor | None = None
+        self._batches: list[Batch] = []
+        self._records: list[dict[str, dict[str, Any]]] = []
+        self._left: list[int] = []  # per batch, its trials not yet stored
+        self._running: dict[Future[Any], tuple[int, TrialSpec]] = {}
+        self._submitted = self._done = 0
+
+    def __enter__(self) -> TrialRunner:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stack.close()
+
+    def submit(self, batch: Batch) -> int:
+        """Read the stored records of ``batch``, send the rest of its trials to the pool; its
+        index for :meth:`results`."""
+        from tadmp.eval.cluster import trial_pool
+
+        i = len(self._batches)
+        batch.out_dir.mkdir(parents=True, exist_ok=True)
+        found: dict[str, dict[str, Any]] = {}
+        todo: list[TrialSpec] = []
+        for s in batch.specs:
+            rec = load_result(batch.out_dir, s)
+            if rec is None:
+                todo.append(s)
+            else:
+                found[s.key] = rec
+        self._batches.append(batch)
+        self._records.append(found)
+        self._left.append(len(todo))
+        self._submitted += len(batch.specs)
+        self._done += len(found)
+        self._tell()
+        if not todo:
+            return i
+        if self._pool is None:
+            self._pool = self._stack.enter_context(trial_pool(jobs=self._jobs, ray=self._ray))
+        blob = batch.model_path.read_bytes()
+        for s in todo:
+            fut = self._pool.submit(compute_trial, blob, s)
+            if fut.done() and fut.exception() is None:
+                self._store(i, s, fut.result())  # run here (one job): kept now, so a rerun resumes
+            else:
+                self._running[fut] = (i, s)
+        return i
+
+    def results(self, i: int) -> dict[str, dict[str, Any]]:
+        """Batch ``i``'s records by trial key, once every one is stored (those of other batches
+        that end meanwhile are stored too); a trial that raised raises here."""
+        while self._left[i]:
+            finished, _ = wait(list(self._running), return_when=FIRST_COMPLETED)
+            for fut in finished:
+                self._store(*self._running.pop(fut), fut.result())
+        return self._records[i]
+
+    def _store(self, i: int, spec: TrialSpec, out: tuple[dict[str, Any], Any]) -> None:
+        write_result(self._batches[i].out_dir, spec, *out)
+        self._records[i][spec.key] = out[0]
+        self._left[i] -= 1
+        self._done += 1
+        self._tell()
+
+    def _tell(self) -> None:
+        if self._progress:
+            self._progress(self._done, self._total or self._submitted)
+
+
 def run_batches(
     batches: Sequence[Batch],
     *,
@@ -134,57 +235,16 @@ def run_batches(
     ray: str | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[dict[str, dict[str, Any]]]:
-    """Run every trial of every batch not yet done, all in one pool; return each batch's records
-    by trial key.
-
-    The pool is :func:`tadmp.eval.cluster.trial_pool`: ``jobs`` local processes (all cores by
-    default), or Ray tasks when ``ray`` is given (``"local"``: a local Ray instance; else the
-    address of a cluster, e.g. ``"auto"``). The workers get the model's bytes and return their
-    results; this process writes them, so the workers need no shared file system.
-    """
-    from tadmp.eval.cluster import trial_pool
-
-    results: list[dict[str, dict[str, Any]]] = []
-    todo: list[tuple[int, bytes, TrialSpec]] = []
-    for i, b in enumerate(batches):
-        b.out_dir.mkdir(parents=True, exist_ok=True)
-        found: dict[str, dict[str, Any]] = {}
-        blob = b.model_path.read_bytes()
-        for s in b.specs:
-            rec = load_result(b.out_dir, s)
-            if rec is None:
-                todo.append((i, blob, s))
-            else:
-                found[s.key] = rec
-        results.append(found)
+    """Run every trial of every batch not yet done, all in one pool (:class:`TrialRunner`);
+    return each batch's records by trial key. One trial to run runs in this process."""
+    missing = sum(not is_stored(b.out_dir, s) for b in batches for s in b.specs)
+    if ray is None and missing == 1:
+        jobs = 1  # no pool to start for one trial
     total = sum(len(b.specs) for b in batches)
-    done = total - len(todo)
-    if progress:
-        progress(done, total)
-    if not todo:
-        return results
-
-    def store(i: int, spec: TrialSpec, out: tuple[dict[str, Any], Any]) -> None:
-        nonlocal done
-        write_result(batches[i].out_dir, spec, *out)
-        results[i][spec.key] = out[0]
-        done += 1
-        if progress:
-            progress(done, total)
-
-    if ray is None and len(todo) == 1:
-        jobs = 1  # in this process: no pool to start for one trial
-    with trial_pool(jobs=jobs, ray=ray) as pool:
-        futures = {}
-        for i, blob, s in todo:
-            fut = pool.submit(compute_trial, blob, s)
-            if fut.done() and fut.exception() is None:
-                store(i, s, fut.result())  # run here (one job): kept now, so that a rerun resumes
-            else:
-                futures[fut] = (i, s)
-        for fut in as_completed(futures):
-            store(*futures[fut], fut.result())
-    return results
+    with TrialRunner(jobs=jobs, ray=ray, total=total, progress=progress) as runner:
+        for b in batches:
+            runner.submit(b)
+        return [runner.results(i) for i in range(len(batches))]
 
 
 def run_all(
