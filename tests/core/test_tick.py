@@ -105,6 +105,20 @@ def test_jam_recovery_and_resume_are_equal(model, demo):
     assert codes["search"] > 0.9 * 1e3 * ex.status.recovery_duration_s
 
 
+def test_with_recovery_off_a_failure_hands_back_once_and_stays_equal(model, demo):
+    """A 3 mm jam without recovery: the first flagged tick says the failure in Python; from
+    then on a failure is not acted on, so the compiled tick goes on with it flagged."""
+    robot = lambda: FakeRobot(demo.position[0], hole_offset=(0.003, 0.0))
+    results = _run_two(model, robot, max_time=60.0, recovery=False)
+    codes = _assert_same(results)
+    ex = results[0][0]
+    log = ex.log
+    flagged = int(np.count_nonzero(log["failure"] > 0))
+    assert ex.status.failure_detected and flagged > 1000
+    assert codes[HandBack.FAILURE] == 1
+    assert [e.kind for e in log.events].count("failure") == 1
+
+
 @pytest.mark.parametrize(
     ("scene", "reason"),
     [({}, None), ({"fixture_dz": 0.005}, "fixture_displaced"), ({"fixture_dz": -0.008}, "no_contact"),

@@ -410,6 +410,21 @@ def test_without_recovery_the_first_failure_is_said_once_with_its_time_into_the_
         f"contact failure detected 2.5 s into the execution during {model.stage_names[1]} "
         "(force distance 50.0 > threshold 10.0); recovery is off, continuing the DMP"
     )
+    assert sup.packed_state()["failure_quiet"] == 1.0  # the compiled tick need not hand back
+
+
+def test_a_failure_stays_acted_on_with_recovery_on_or_before_it_is_said(model):
+    from tadmp import Observation
+
+    for recovery in (True, False):
+        ex = Executor(model, fast=False, recovery=recovery)
+        ex.step(Observation(100.0, model.dmp.start_, np.zeros(3), np.zeros(3)))
+        sup = ex.supervisor
+        assert sup.packed_state()["failure_quiet"] == 0.0  # nothing said yet
+        _into_contact(ex, float(model.stage_starts[1]) + 1.0)
+        sup.act(102.5, 1e-3, ex.motion.cmd, np.zeros(3), np.zeros(3), _percept(failure=True), None)
+        assert sup.status.failure_detected
+        assert sup.packed_state()["failure_quiet"] == float(not recovery)
 
 
 def test_the_end_says_how_long_the_insertion_took_and_how_far_from_the_goal_it_ended(model):
@@ -449,7 +464,8 @@ def test_a_new_supervisor_starts_replaying_in_the_first_stage_with_the_model_s_s
     assert (st.mode, st.stage, st.recovery_strategy) == ("replay", model.stage_names[0],
                                                          ex.recovery.strategy.name)  # fmt: skip
     assert st.message == "waiting for the first observation" and not sup.finished
-    assert sup.grace_until == -np.inf and sup.packed_state() == {"grace": -np.inf, "mode": 0.0}
+    assert sup.grace_until == -np.inf and sup.packed_state() == {"grace": -np.inf, "mode": 0.0,
+                                                            "failure_quiet": 0.0}
     ex.step(Observation(7.0, model.dmp.start_, np.zeros(3), np.zeros(3)))
     assert sup.t0 == 7.0 and st.message == "executing the demonstrated motion"
 

@@ -16,7 +16,8 @@ It returns the stage index (``>= 0``) after a complete tick, or a negative
 :class:`tadmp.core.modes.HandBack` code where a row of the mode table may fire: the Python
 executor then finishes the tick. ``INPUT`` comes before anything changed (stale or non-finite
 sample, sensor gap); ``STAGE_BACK``, ``FORCE_LIMIT``, ``CONTACT``, ``SLIPPED``, ``ENTERED``,
-``FAILURE`` and ``SEARCH_END`` after the perception (a spiral tick that would end the search
+``FAILURE`` (not once a failure is no longer acted on: recovery off and its event said) and
+``SEARCH_END`` after the perception (a spiral tick that would end the search
 leaves the search's state untouched: the Python :class:`tadmp.core.recovery.SpiralSearch` ends
 it); ``PHASE_END`` after the DMP step. The Python
 executor is the reference; ``tests/core/test_tick.py`` checks that both give the same log.
@@ -158,6 +159,8 @@ SF_ENTRY_SINCE = _S.scalar("entry_since")  # the entry watch: since when the par
 SF_T_DMP = _S.scalar("t_dmp", "input")  # tau * duration
 SF_T_RAMP = _S.scalar("t_ramp", "input")
 SF_GRACE = _S.scalar("grace", "input")
+SF_QUIET = _S.scalar("failure_quiet", "input")  # 1: a failure is not acted on (recovery off,
+# its event said: tadmp.executor.supervisor.Supervisor), so the tick goes on without handing back
 SF_HOLD = _S.scalar("hold_flag", "input")
 SF_MODE = _S.scalar("mode", "input")  # the log's mode code
 SF_WATCH = _S.scalar("watch", "input")  # 1 while the contact watch waits for the first contact
@@ -329,7 +332,8 @@ def steady_tick(C, at, S, p, v, f, t, row):
     if S[SF_MODE] == C[CF_RECOVERY_CODE]:
         if not _spiral_step(C, at, S, p, f, t, target):
             return SEARCH_END
-    elif (S[SF_FAIL] > 0.0 or _stalled(C, at, S, k, p)) and t >= S[SF_GRACE]:
+    elif ((S[SF_FAIL] > 0.0 or _stalled(C, at, S, k, p)) and t >= S[SF_GRACE]
+          and S[SF_QUIET] == 0.0):  # fmt: skip
         return FAILURE
     elif _dmp_target(C, at, S, dt, target):
         return PHASE_END

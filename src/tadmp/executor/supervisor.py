@@ -607,6 +607,9 @@ class Supervisor:
 
     # ------------------------------------------------------------ the fused tick's slots
     def packed_state(self) -> dict[str, float]:
-        """The inputs of the fused tick that the supervisor holds: the grace period's end and
-        the mode's log code."""
-        return {"grace": self.grace_until, "mode": float(_MODE[self.status.mode].value)}
+        """The inputs of the fused tick that the supervisor holds: the grace period's end, the
+        mode's log code, and whether a failure is still acted on (``failure_quiet`` 1: recovery
+        is off and the first failure's event is said, so :meth:`_on_failure` does nothing more)."""
+        quiet = not self._recover and self._failure_said
+        return {"grace": self.grace_until, "mode": float(_MODE[self.status.mode].value),
+                "failure_quiet": float(quiet)}  # fmt: skip
