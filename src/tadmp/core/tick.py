@@ -332,8 +332,8 @@ def steady_tick(C, at, S, p, v, f, t, row):
     if S[SF_MODE] == C[CF_RECOVERY_CODE]:
         if not _spiral_step(C, at, S, p, f, t, target):
             return SEARCH_END
-    elif ((S[SF_FAIL] > 0.0 or _stalled(C, at, S, k, p)) and t >= S[SF_GRACE]
-          and S[SF_QUIET] == 0.0):  # fmt: skip
+    elif (S[SF_QUIET] == 0.0 and t >= S[SF_GRACE]
+          and (S[SF_FAIL] > 0.0 or _stalled(C, at, S, k, p))):  # fmt: skip
         return FAILURE
     elif _dmp_target(C, at, S, dt, target):
         return PHASE_END
