@@ -100,3 +100,11 @@ def test_the_window_is_on_the_dmp_s_clock_and_the_rule_can_be_off():
     assert w.since == 3.5
     w.reset()
     assert math.isnan(w.since) and w.enabled
+
+
+def test_the_words_measure_from_a_contact_at_height_zero():
+    """A contact at z = 0 (a robot's frame may put the surface there) is a contact, not none."""
+    w, contact = _entry()
+    contact.touched(0.0)
+    assert contact.contact_z == 0.0
+    assert "3.0 mm below its first contact," in w.entered(-0.003)

@@ -122,7 +122,8 @@ class EntryWatch:
         """The rule fired with the tool at height ``z`` (m): what to say of it."""
         self.fired = True
         self.since = math.nan
-        below = (self._contact.contact_z or z) - z
+        touched = self._contact.contact_z
+        below = 0.0 if touched is None else touched - z
         return (f"the part entered the hole before the demonstrated insertion: the tool is "
                 f"{1e3 * below:.1f} mm below its first contact, pressing nothing (|F| under "
                 f"{self.force_n:.1f} N for {1e3 * HOLD_S:.0f} ms)")  # fmt: skip
