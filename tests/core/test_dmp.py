@@ -128,6 +128,40 @@ def test_resume_with_goal_shift_translates_the_rest(fitted, demo):
     np.testing.assert_allclose(fitted.position, roll.position[30000] + offset, atol=1e-9)
 
 
+def test_the_demonstrated_velocity_is_the_rollout_s_and_leaves_the_online_state(fitted):
+    roll = fitted.rollout()
+    fitted.reset()
+    for _ in range(3000):
+        fitted.step(0.001)
+    x, v, time = fitted.position.copy(), fitted.velocity.copy(), fitted.time
+    t = 0.6 * fitted.duration_
+    i = int(np.searchsorted(roll.t, t))
+    np.testing.assert_allclose(fitted.demonstrated_velocity(t), roll.velocity[i], atol=1e-12)
+    np.testing.assert_array_equal(fitted.position, x)
+    np.testing.assert_array_equal(fitted.velocity, v)
+    assert fitted.time == time
+    last = fitted.demonstrated_velocity(10.0 * fitted.duration_)  # past the end: the last sample
+    np.testing.assert_allclose(last, roll.velocity[-1], atol=1e-12)
+
+
+def test_a_resume_at_a_phase_time_continues_the_translated_path_with_its_velocity(fitted):
+    """From the demonstrated state moved by an offset, with the goal moved alike, the rest is the
+    demonstration translated; from rest it is not (the slow gains of eq. 1 keep the lag)."""
+    roll = fitted.rollout(dt=0.001)
+    i = 20000
+    t = float(roll.t[i])
+    assert np.linalg.norm(roll.velocity[i]) > 1e-4  # the demonstration moves there
+    offset = np.array([0.002, -0.001, 0.003])
+    gaps = []
+    for v in (fitted.demonstrated_velocity(t), None):
+        fitted.reset()
+        fitted.resume(roll.position[i] + offset, v, goal_shift=offset, time=t)
+        for _ in range(3000):
+            fitted.step(0.001)
+        gaps.append(float(np.max(np.abs(fitted.position - roll.position[i + 3000] - offset))))
+    assert gaps[0] < 1e-5 and gaps[1] > 20 * gaps[0]
+
+
 def test_agrees_with_movement_primitives(demo):
     mp = pytest.importorskip("movement_primitives.dmp")
     t = demo.t[::10]  # 100 Hz keeps the reference quick; both see the same samples

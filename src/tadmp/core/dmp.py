@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -111,6 +112,7 @@ class DMP:
         self.regularization = regularization
         self.smoothing_s = smoothing_s
         self._online: _OnlineState | None = None
+        self._demo_velocity: tuple[FloatArray, FloatArray] | None = None  # rollout's t, v
 
     # ------------------------------------------------------------------ fit
     def fit(self, t: FloatArray, Y: FloatArray, goal: FloatArray | None = None) -> DMP:
@@ -164,7 +166,9 @@ class DMP:
         return self  # weights_: (n_dims, n_basis)
 
     def _make_basis(self) -> None:
-        """Centres evenly spaced in time, widths so that psi is 0.5 at the neighbour's centre."""
+        """Centres evenly spaced in time, widths so that psi is 0.5 at the neighbour's centre.
+        Called whenever the fitted DMP changes (fit, load): what was computed from it goes."""
+        self._demo_velocity = None
         self.centers_ = np.exp(-self.alpha_s * np.linspace(0.0, 1.0, int(self.n_basis)))
         spacing = np.abs(np.diff(self.centers_))
         self.widths_ = math.log(2.0) / np.append(spacing, spacing[-1]) ** 2
@@ -367,6 +371,19 @@ class DMP:
         st.paused = True
         st.v = np.zeros(self.n_dims_)
 
+    def demonstrated_velocity(self, time: float) -> FloatArray:
+        """The velocity (n_dims,) (m/s, at ``tau = 1``) of the open-loop rollout from the
+        demonstrated start to its goal at phase time ``time`` (s, clipped to the rollout): the
+        state velocity with which :meth:`resume` at ``time`` continues the demonstrated path. The
+        rollout runs once per fitted DMP, on a copy: the online state is untouched."""
+        self._check_fitted()
+        if self._demo_velocity is None:
+            r = copy.copy(self).rollout()
+            self._demo_velocity = (r.t, r.velocity)
+        t, v = self._demo_velocity
+        i = min(int(np.searchsorted(t, float(time))), t.shape[0] - 1)
+        return np.array(v[i], dtype=np.float64)
+
     def resume(
         self,
         position: FloatArray,
@@ -381,7 +398,11 @@ class DMP:
 
         Because eq. (1) is linear in ``x`` and ``g`` and the forcing term does not depend on them,
         moving both the state and the goal by the same offset continues the demonstrated path
-        translated by that offset.
+        translated by that offset, when ``velocity`` is the demonstrated one there
+        (:meth:`demonstrated_velocity`, divided by ``tau``). From rest (``velocity`` None) the
+        path lags it: the gains of eq. (1) are scaled by the demonstration's whole duration, so
+        the lag decays slowly (a time constant of about ``T / sqrt(alpha beta)``) and can carry
+        the path past the goal.
         """
         st = self._state()
         st.x = as_float_array(position, "position", (self.n_dims_,)).copy()

@@ -58,6 +58,7 @@ class Motion:
         workspace: FloatArray | None,
     ) -> None:
         P = model.position_dim
+        model.dmp.demonstrated_velocity(0.0)  # its rollout, once per model: not in the loop
         self.dmp = copy.copy(model.dmp)
         self.tau = tau
         self.dt_nominal = dt_nominal
@@ -142,8 +143,13 @@ class Motion:
         return p - self.frame
 
     def resume(self, p_dmp: FloatArray, plan: ResumePlan) -> None:
-        """Restart the DMP as a resume policy planned it (tadmp.core.recovery.resume)."""
-        self.dmp.resume(p_dmp, goal_shift=plan.goal_shift, time=plan.time)
+        """Restart the DMP as a resume policy planned it (tadmp.core.recovery.resume). At a
+        planned phase time the DMP takes the demonstrated velocity there, so that it continues
+        the demonstrated path from where the tool is; where it paused, from rest."""
+        v = None
+        if plan.time is not None:
+            v = self.dmp.demonstrated_velocity(plan.time) / self.tau
+        self.dmp.resume(p_dmp, velocity=v, goal_shift=plan.goal_shift, time=plan.time)
         self._sync_feature_goal()
         if plan.hold_xy is not None:
             self.hold_xy = plan.hold_xy
