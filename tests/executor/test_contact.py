@@ -141,7 +141,8 @@ def test_a_part_pressing_sideways_deep_below_the_first_contact_is_wedged():
     assert w.wedged(z0 - 0.0049, side) is None  # on the rim: a grasp offset tilts it so
     assert w.wedged(GOAL[2] + 0.001, side) is not None  # near the goal too: short of it
     assert w.wedged(z0 - 0.01, np.array([-0.5, 0.5, 3.0])) is None  # straight down: blocked
-    assert w.wedged(z0 - 0.01, np.array([-0.3, 0.0, 0.6])) is None  # under the contact force
+    assert w.wedged(z0 - 0.01, np.array([-0.3, 0.0, 0.35])) is None  # |F| 0.46 N: no press
+    assert w.wedged(z0 - 0.01, np.array([-0.3, 0.0, 0.6])) is not None  # |F| 0.67 N: a faded one
     assert w.wedged(z0 - 0.01, np.array([0.0, 0.9, 2.8])) is not None  # share 0.306
     assert w.wedged(z0 - 0.01, np.array([0.0, 0.85, 2.8])) is None  # share 0.290
     for off in ({"wedge_ratio": None}, {"jam_depth_m": None}):

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from tadmp.executor.contact import ContactWatch
-from tadmp.executor.entry import FRACTION, HOLD_S, NEVER, EntryWatch
+from tadmp.executor.contact import PRESS_FRACTION
+from tadmp.executor.entry import HOLD_S, NEVER, EntryWatch
 
 GOAL = np.array([0.1, 0.2, 0.3])
 STARTS = np.array([0.0, 10.0, 20.0])
@@ -68,12 +69,12 @@ def test_after_a_contact_the_part_must_be_below_where_it_touched():
 @pytest.mark.parametrize(("time", "force", "z_below"), [
     (9.9, 0.1, 0.002),  # before the demonstrated first contact
     (20.0, 0.1, 0.002),  # the insertion has begun: nothing to skip
-    (12.0, FRACTION * 2.0 + 0.01, 0.002),  # pressing (the contact force is 2 N): a rim, a slip
+    (12.0, PRESS_FRACTION * 2.0 + 0.01, 0.002),  # pressing (the contact force is 2 N): a rim, a slip
     (12.0, 0.1, 0.001),  # not deep enough
 ])  # fmt: skip
 def test_outside_the_window_pressing_or_too_high_nothing_enters(time, force, z_below):
     w, contact = _entry(touched=0.0)
-    assert w.force_n == pytest.approx(FRACTION * contact.force_n)
+    assert w.force_n == pytest.approx(PRESS_FRACTION * contact.force_n)
     assert not _hold(w, 12.0, time, contact.expected_z - z_below, force, 400)
     assert math.isnan(w.since)
 

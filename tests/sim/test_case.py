@@ -219,7 +219,9 @@ def test_a_part_wedged_by_a_tilted_grasp_is_tilted_upright_and_goes_in(teleop_mo
     wedges the part between the walls short of its depth: the side force names it wedged, and
     the tilt search, yielding to the walls' moment, tilts the tool about -5 deg and the part goes
     in. Without the wedge rule the run ends goal_not_reached. With the entry watch on (the
-    default) the part drops into the hole's mouth early and goes in without a search."""
+    default) the part drops into the hole's mouth early and the insertion resumes from there; it
+    wedges 1.1 mm short, under a press faded below the contact force, and the tilt search frees
+    it all the same."""
     from tadmp.sim.case import run_case
 
     no_entry = (("entry_depth_m", None),)
@@ -231,5 +233,7 @@ def test_a_part_wedged_by_a_tilted_grasp_is_tilted_upright_and_goes_in(teleop_mo
                                                executor_settings=(*no_entry, ("wedge_ratio", None))))  # fmt: skip
     assert off.summary["abort_reason"] == "goal_not_reached" and not off.summary["success"]
     default = run_case(teleop_model, SimCase.in_mm(pitch_deg=5.0, seed=21)).summary
-    assert default["success"] and not default["recovery"]["attempted"]
-    assert "entered" in [e["kind"] for e in default["events"]]
+    assert default["success"] and default["recovery"]["strategy"] == "tilt"
+    kinds = [e["kind"] for e in default["events"]]
+    assert kinds.index("entered") < kinds.index("failure") < kinds.index("recovered")
+    assert default["final_depth_mm"] > 29.0

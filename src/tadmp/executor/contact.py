@@ -52,7 +52,7 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:
     from tadmp.model import TaskModel
 
-__all__ = ["FIXTURE_RANGE_M", "ContactWatch"]
+__all__ = ["FIXTURE_RANGE_M", "PRESS_FRACTION", "ContactWatch"]
 
 FloatArray = NDArray[np.float64]
 
@@ -62,6 +62,12 @@ FIXTURE_RANGE_M = 0.015
 CONTACT_FRACTION = 0.5
 """The contact force, as a fraction of the magnitude of the demonstrated contact stage's mean
 force."""
+
+PRESS_FRACTION = 0.5
+"""A part presses on something when ``|F|`` is at least this fraction of the contact force
+(:attr:`ContactWatch.press_n`): under it, a part low in the hole's mouth presses nothing (the
+entry watch); at or over it, a part held short of its goal with a side force is wedged
+(:meth:`ContactWatch.wedged`), however far its press has faded."""
 
 MIN_CONTACT_N = 1.0
 """A demonstration whose stages' mean forces all stay under this (N) touched nothing: no watch."""
@@ -115,6 +121,8 @@ class ContactWatch:
         self.goal_z = float(goal[2])
         self.expected_z = self.goal_z + self.height_m if self.enabled else math.nan
         self.force_n = CONTACT_FRACTION * demonstrated if force_n is None else float(force_n)
+        self.press_n = PRESS_FRACTION * self.force_n
+        """The ``|F|`` (N) at and over which the part presses on something."""
         self.tolerance_m = tolerance_m
         self.wait_s = wait_s
         self.jam_depth_m = jam_depth_m
@@ -271,14 +279,15 @@ class ContactWatch:
     def wedged(self, z: float, force: FloatArray) -> float | None:
         """The side force's share of ``|F|`` of a part wedged at height ``z`` (m) under the
         force ``force`` (3+,) (N): more than ``jam_depth_m`` below the first contact, pressing
-        (``|F|`` at least the contact force) with ``|F_xy|`` at least ``wedge_ratio |F|``; else
-        None (or without ``wedge_ratio``)."""
+        (``|F|`` at least :attr:`press_n`) with ``|F_xy|`` at least ``wedge_ratio |F|``; else
+        None (or without ``wedge_ratio``). The press need not reach the contact force: held by
+        the walls, a wedged part's press fades as the controller's pull does short of the goal."""
         below = self.depth_below_contact(z)
         if self.wedge_ratio is None or self.jam_depth_m is None or below is None:
             return None
         fx, fy, fz = float(force[0]), float(force[1]), float(force[2])
         norm = math.sqrt(fx * fx + fy * fy + fz * fz)
-        if below <= self.jam_depth_m or norm < self.force_n:
+        if below <= self.jam_depth_m or norm < self.press_n:
             return None
         share = math.hypot(fx, fy) / norm
         return share if share >= self.wedge_ratio else None

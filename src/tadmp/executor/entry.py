@@ -12,9 +12,9 @@ The rule, judged in the replay (not in a search, nor while the probe runs): the 
 between the demonstrated first contact and the start of the stage a search resumes
 (:class:`~tadmp.core.recovery.ResumePolicy`'s, the insertion), after a first contact (the
 contact watch's, :attr:`ContactWatch.contact_z <tadmp.executor.contact.ContactWatch.contact_z>`),
-the tool more than ``entry_depth_m`` below where it touched, with ``|F|`` under :data:`FRACTION`
-of the contact force on every tick for :data:`HOLD_S`: the part is in the hole's mouth. The
-supervisor then resumes the insertion from its start right above where the part is, as after a
+the tool more than ``entry_depth_m`` below where it touched, pressing nothing (``|F|`` under
+:attr:`ContactWatch.press_n <tadmp.executor.contact.ContactWatch.press_n>`) on every tick for
+:data:`HOLD_S`: the part is in the hole's mouth. The supervisor then resumes the insertion from its start right above where the part is, as after a
 search that found the hole (the event ``entered``). A tilted part on the rim is as low, but it
 presses; a part sliding up in a weak grip presses as hard as the grip (a tared sensor then reads
 a tool lighter by the part's weight, as when the part drops: the same bound leaves both to their
@@ -36,15 +36,12 @@ from numpy.typing import NDArray
 
 from tadmp.executor.contact import ContactWatch
 
-__all__ = ["FRACTION", "HOLD_S", "NEVER", "EntryWatch"]
+__all__ = ["HOLD_S", "NEVER", "EntryWatch"]
 
 FloatArray = NDArray[np.float64]
 
 HOLD_S = 0.2
 """How long (s) the part must stay low without a press to be in the hole's mouth."""
-
-FRACTION = 0.5
-"""A part in the hole's mouth presses less than this fraction of the contact force."""
 
 NEVER = 1e300
 """The fused tick's slots for a rule that cannot fire (its state is finite)."""
@@ -85,7 +82,7 @@ class EntryWatch:
         """The DMP's clock (s) from which the rule is judged: the demonstrated first contact."""
         self.end = tau * float(stage_starts[resume_stage]) if self.enabled and resume_stage else 0.0
         """And until which: the resume stage's start."""
-        self.force_n = FRACTION * contact.force_n
+        self.force_n = contact.press_n
         """The ``|F|`` (N) under which the part presses nothing."""
         self.since = math.nan
         """When the part was first seen low without a press (s; NaN: not now)."""
