@@ -201,18 +201,24 @@ def test_a_resume_restarts_the_dmp_where_the_plan_says_and_holds_its_lateral_set
     assert m.dmp.time == pytest.approx(t)
 
 
-def test_a_resume_at_a_planned_time_takes_the_demonstrated_velocity_and_one_in_place_rest(model):
+def test_a_replay_takes_the_demonstrated_velocity_and_any_other_resume_rest(model):
+    import dataclasses
+
     from tadmp.core.recovery.resume import ResumePlan
 
     tau = 1.5
     m = _motion(model, tau=tau)
     m.begin(model.dmp.start_)
     t = float(model.stage_starts[1]) + 1.0
-    plan = ResumePlan(stage=1, time=t, goal_shift=np.zeros(3), hold_xy=None, grace_s=0.0)
+    plan = ResumePlan(stage=1, time=t, goal_shift=np.zeros(3), hold_xy=None, grace_s=0.0,
+                      replays=True)  # fmt: skip
     m.resume(model.dmp.start_, plan)
     want = model.dmp.demonstrated_velocity(t) / tau
     assert np.linalg.norm(want) > 0.0
     np.testing.assert_allclose(m.dmp.velocity, want, atol=1e-15)
+    # at a time without a replay (a part seated at the end): from rest
+    m.resume(model.dmp.start_, dataclasses.replace(plan, replays=False))
+    np.testing.assert_array_equal(m.dmp.velocity, np.zeros(3))
     m.resume(model.dmp.start_, ResumePlan(stage=1, time=None, goal_shift=np.zeros(3),
                                           hold_xy=None, grace_s=0.0))  # fmt: skip
     np.testing.assert_array_equal(m.dmp.velocity, np.zeros(3))

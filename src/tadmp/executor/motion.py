@@ -143,11 +143,11 @@ class Motion:
         return p - self.frame
 
     def resume(self, p_dmp: FloatArray, plan: ResumePlan) -> None:
-        """Restart the DMP as a resume policy planned it (tadmp.core.recovery.resume). At a
-        planned phase time the DMP takes the demonstrated velocity there, so that it continues
-        the demonstrated path from where the tool is; where it paused, from rest."""
+        """Restart the DMP as a resume policy planned it (tadmp.core.recovery.resume). A plan
+        that replays a stage restarts it at the demonstrated velocity at its time, so that it
+        continues the demonstrated path from where the tool is; any other, from rest."""
         v = None
-        if plan.time is not None:
+        if plan.replays and plan.time is not None:
             v = self.dmp.demonstrated_velocity(plan.time) / self.tau
         self.dmp.resume(p_dmp, velocity=v, goal_shift=plan.goal_shift, time=plan.time)
         self._sync_feature_goal()

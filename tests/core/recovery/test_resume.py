@@ -19,12 +19,13 @@ def test_a_part_left_at_the_goal_s_depth_ends_the_replay_where_the_tool_is():
     for stage in (1, 2):
         p = plan(ResumePolicy("insertion", grace_s=0.5), failure_stage=stage, seated_at=40.0)
         assert p.stage == 2 and p.time == 40.0 and p.hold_xy is None and p.grace_s == 0.5
+        assert not p.replays  # seated: from rest, nothing to replay
         np.testing.assert_allclose(p.goal_shift, [0.01, -0.01, 0.0])  # the goal under the tool
 
 
 def test_a_jam_before_the_resume_stage_replays_it_from_its_start_holding_x_y():
     p = plan(ResumePolicy("insertion", grace_s=0.5), failure_stage=1)
-    assert p.stage == 2 and p.time == 32.8 and p.grace_s == 0.5
+    assert p.stage == 2 and p.time == 32.8 and p.grace_s == 0.5 and p.replays
     np.testing.assert_allclose(p.goal_shift, [0.01, -0.01, 0.0])  # the goal moves under the peg
     np.testing.assert_array_equal(p.hold_xy, [1.1, 1.2])  # where the search found the hole
 
@@ -36,7 +37,7 @@ def test_a_jam_during_the_resume_stage_replays_it_too():
 
 def test_a_jam_after_the_resume_stage_continues_where_it_paused():
     p = plan(ResumePolicy("alignment"), failure_stage=2)
-    assert p.stage == 1 and p.time is None and p.hold_xy is None
+    assert p.stage == 1 and p.time is None and p.hold_xy is None and not p.replays
     np.testing.assert_allclose(p.goal_shift, [0.002, -0.001, 0.0])  # shifted by the offset found
 
 

@@ -35,6 +35,10 @@ class ResumePlan:
     """(2,) lateral setpoint held for the rest of the execution (m, world frame), or ``None``."""
     grace_s: float
     """Failures are not acted on for this long after the resume (s)."""
+    replays: bool = False
+    """The DMP replays a stage from ``time``: it restarts at the demonstrated velocity there, so
+    that it continues the demonstrated path (:meth:`tadmp.core.dmp.DMP.demonstrated_velocity`);
+    ``False``: from rest (where it paused, or at the end with the part seated)."""
 
 
 class ResumePolicy:
@@ -99,4 +103,4 @@ class ResumePolicy:
         # it: the demonstration's lateral motion there would push it on a wall)
         shift = np.array([p_dmp[0] - dmp_goal[0], p_dmp[1] - dmp_goal[1], 0.0])
         hold = np.array(p_world[:2], dtype=np.float64)
-        return ResumePlan(k, float(stage_starts[k]), shift, hold, self.grace_s)
+        return ResumePlan(k, float(stage_starts[k]), shift, hold, self.grace_s, replays=True)
