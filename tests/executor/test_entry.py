@@ -7,8 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from tadmp.executor.contact import ContactWatch
-from tadmp.executor.contact import PRESS_FRACTION
+from tadmp.executor.contact import PRESS_FRACTION, ContactWatch
 from tadmp.executor.entry import HOLD_S, NEVER, EntryWatch
 
 GOAL = np.array([0.1, 0.2, 0.3])

@@ -14,8 +14,9 @@ between the demonstrated first contact and the start of the stage a search resum
 contact watch's, :attr:`ContactWatch.contact_z <tadmp.executor.contact.ContactWatch.contact_z>`),
 the tool more than ``entry_depth_m`` below where it touched, pressing nothing (``|F|`` under
 :attr:`ContactWatch.press_n <tadmp.executor.contact.ContactWatch.press_n>`) on every tick for
-:data:`HOLD_S`: the part is in the hole's mouth. The supervisor then resumes the insertion from its start right above where the part is, as after a
-search that found the hole (the event ``entered``). A tilted part on the rim is as low, but it
+:data:`HOLD_S`: the part is in the hole's mouth. The supervisor then resumes the insertion
+from its start right above where the part is, as after a search that found the hole (the event
+``entered``). A tilted part on the rim is as low, but it
 presses; a part sliding up in a weak grip presses as hard as the grip (a tared sensor then reads
 a tool lighter by the part's weight, as when the part drops: the same bound leaves both to their
 own watches).
