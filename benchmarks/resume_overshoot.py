@@ -1,8 +1,9 @@
 """How far a DMP resumed at the insertion's start passes its goal: from rest (what the executor's
-resume does today) against at the demonstrated velocity there.
+resume did before session 32) against at the demonstrated velocity there (what a replay does now,
+``ResumePlan.replays``).
 
 A search that found the hole, or the entry watch, resumes the DMP at the start of the insertion
-(``ResumePolicy``) from rest. The gains of eq. 1 are scaled by the whole demonstration's duration,
+(``ResumePolicy``). From rest, the gains of eq. 1 are scaled by the whole demonstration's duration,
 so a demonstration that moved there leaves a lag that decays over seconds and can carry the path
 past the goal. Per model: the demonstration's velocity at the insertion start (along z), and the
 lowest point of the path past the goal (along z, the way the insertion goes; positive: past it)
