@@ -619,3 +619,31 @@ def test_the_model_classifies_a_recording_as_classify_recording_does(model, demo
     a, b = model.classify(demo), classify_recording(model, demo)
     np.testing.assert_array_equal(a.posterior, b.posterior)
     assert a.summary() == b.summary() and a.summary()["accuracy"] > 0.9
+
+
+def test_learn_replays_the_recorded_setpoints_from_the_measured_start(demo):
+    """A demonstration that carries its setpoints: the DMP learns them, not the equilibrium,
+    starting at the measured start and taking up the setpoints' offset over COMMAND_BLEND_S."""
+    from fake_robot import K
+
+    from tadmp.model.learn import COMMAND_BLEND_S
+
+    offset = np.array([8e-4, -2e-4, 7e-4])  # the setpoint above and beside the tool
+    sent = demo.position + offset
+    u = np.clip(demo.t - demo.t[0] - 12.0, 0.0, 1.0)
+    sent[:, 2] -= 3e-3 * u**3 * (10 - 15 * u + 6 * u * u)  # and a press the forces do not tell
+    model = TaskModel.learn(demo.replace(command=sent, stiffness=K))
+    assert model.info["dmp_learnt_on"] == "command"
+    roll = model.dmp.rollout()
+    np.testing.assert_allclose(roll.position[0], demo.position[0], atol=1e-9)
+    t = demo.t - demo.t[0]
+    later = (t > COMMAND_BLEND_S + 0.5) & (t < t[-1] - 0.5)
+    i = np.searchsorted(roll.t, t[later]).clip(max=roll.t.shape[0] - 1)
+    err = np.abs(roll.position[i] - sent[later]).max(axis=0)
+    assert err.max() < 0.3e-3, err  # the setpoints, offset and press, after the blend
+    # the equilibrium (the stiffness given) or the measured positions when asked for
+    eq = TaskModel.learn(demo.replace(command=sent), stiffness=K)
+    assert eq.info["dmp_learnt_on"] == "equilibrium"
+    assert TaskModel.learn(demo.replace(command=sent),
+                           measured_positions=True).info["dmp_learnt_on"] == "positions"  # fmt: skip
+    assert TaskModel.learn(demo.replace(stiffness=K)).info["dmp_learnt_on"] == "equilibrium"

@@ -197,3 +197,27 @@ def test_demonstration_refuses_a_bad_stiffness(demo):
     for bad in ([1.0, 2.0], [1.0, 0.0, 3.0], [np.nan, 1.0, 1.0]):
         with pytest.raises(DataError, match="stiffness must be 3 positive"):
             demo.replace(stiffness=np.array(bad))
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".npz"])
+def test_the_demonstrations_setpoints_travel_with_the_recording(tmp_path, demo, suffix):
+    sent = demo.position + np.array([1e-3, -2e-4, 7e-4])  # a controller that settles off them
+    path = tmp_path / f"demo{suffix}"
+    save_demonstration(demo.replace(command=sent), path)
+    np.testing.assert_allclose(load_demonstration(path).command, sent, rtol=1e-8, atol=1e-12)
+    save_demonstration(demo, tmp_path / f"plain{suffix}")  # none recorded: none read
+    assert load_demonstration(tmp_path / f"plain{suffix}").command is None
+
+
+def test_setpoints_of_the_wrong_shape_or_partial_columns_are_refused(tmp_path, demo):
+    with pytest.raises(DataError, match=r"command must have shape \(\d+, 3\)"):
+        demo.replace(command=demo.position[:-1])
+    with pytest.raises(DataError, match="command must be finite|command.*NaN|non-finite"):
+        bad = demo.position.copy()
+        bad[3, 1] = np.nan
+        demo.replace(command=bad)
+    body = "t,x,y,z,fx,fy,fz,command_x,command_y\n" + "".join(
+        f"{i * 1e-3},0,0,0,0,0,0,0,0\n" for i in range(20)
+    )
+    with pytest.raises(DataError, match=r"command columns must be all of"):
+        load_demonstration(write(tmp_path, body))

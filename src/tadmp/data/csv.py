@@ -3,8 +3,10 @@
 Extra columns are allowed and ignored. The velocity columns may be absent (all three); velocity is
 then estimated from position (:mod:`tadmp.core.signal`). Optional ``qx,qy,qz,qw``: the TCP's
 orientation, a unit quaternion, scalar last as in ROS, in the position's frame; optional
-``tx,ty,tz``: the torque (N m) about the TCP, in the force's frame and sign convention. Errors
-name the file, the line and the column.
+``tx,ty,tz``: the torque (N m) about the TCP, in the force's frame and sign convention; optional
+``command_x,command_y,command_z``: the controller's setpoint (m) at each sample
+(:class:`~tadmp.data.demonstration.Demonstration`'s ``command``). Errors name the file, the line
+and the column.
 """
 
 from __future__ import annotations
@@ -31,7 +33,11 @@ VELOCITY = ("vx", "vy", "vz")
 FORCE = ("fx", "fy", "fz")
 ORIENTATION = ("qx", "qy", "qz", "qw")
 TORQUE = ("tx", "ty", "tz")
+COMMAND = ("command_x", "command_y", "command_z")
 REQUIRED = ("t", *POSITION, *FORCE)
+OPTIONAL = (("velocity", VELOCITY), ("orientation", ORIENTATION), ("torque", TORQUE),
+            ("command", COMMAND))  # fmt: skip
+"""The optional column groups, each all there or not at all."""
 STIFFNESS_KEY = "stiffness_n_per_m"
 """Key of the comment line before the header that gives the controller's stiffness (N/m)."""
 
@@ -111,7 +117,7 @@ def read_csv(
             line=meta + 1,
         )
     present = {}
-    for what, group in (("velocity", VELOCITY), ("orientation", ORIENTATION), ("torque", TORQUE)):
+    for what, group in OPTIONAL:
         found = [c for c in group if c in header]
         if found and len(found) != len(group):
             raise DataError(f"{what} columns must be all of {list(group)} or none; found {found}",
@@ -145,6 +151,7 @@ def read_csv(
     position, force = block(POSITION), block(FORCE)
     velocity = block(VELOCITY) if vel_present else None
     torque = block(TORQUE) if present["torque"] else None
+    command = block(COMMAND) if present["command"] else None
     orientation = block(ORIENTATION) if present["orientation"] else None
     if orientation is not None:
         bad = first_non_unit(orientation)
@@ -182,6 +189,7 @@ def read_csv(
         stiffness=stiffness,
         orientation=orientation,
         torque=torque,
+        command=command,
     )
 
 
@@ -225,6 +233,9 @@ def write_csv(demo: Demonstration, path: str | os.PathLike[str]) -> None:
     if demo.torque is not None:
         cols.append(demo.torque)
         header += TORQUE
+    if demo.command is not None:
+        cols.append(demo.command)
+        header += COMMAND
     data = np.hstack(cols)
     labels = demo.stage_label_names() if demo.has_labels else None
     with atomic_write(path, "w") as fh:

@@ -79,6 +79,13 @@ class Demonstration:
     torque : ndarray, shape (n, 3), optional
         The torque (N m) the environment applies about the TCP, in the frame and sign convention
         of ``force``.
+    command : ndarray, shape (n, 3), optional
+        The Cartesian setpoint (m) the robot's controller was holding when each sample was
+        measured, in the frame of ``position``: what a teleoperation sent. When the reference
+        demonstration has it, :meth:`TaskModel.learn <tadmp.model.TaskModel.learn>` fits the DMP
+        to it (a replay then sends the controller what the demonstration sent, whatever the
+        controller's offset from its setpoint in free space or its stiffness in contact).
+        CSV: ``command_x,command_y,command_z``; NPZ: ``command``.
     """
 
     t: FloatArray
@@ -92,6 +99,7 @@ class Demonstration:
     stiffness: FloatArray | None = None
     orientation: FloatArray | None = None
     torque: FloatArray | None = None
+    command: FloatArray | None = None
     velocity_window_s: float = field(default=0.05, repr=False)
 
     def __init__(
@@ -107,6 +115,7 @@ class Demonstration:
         stiffness: FloatArray | None = None,
         orientation: FloatArray | None = None,
         torque: FloatArray | None = None,
+        command: FloatArray | None = None,
         velocity_window_s: float = 0.05,
     ) -> None:
         """Validate the arrays and derive what is not given: ``velocity`` and ``goal`` may be
@@ -136,7 +145,7 @@ class Demonstration:
             )
         arrays: dict[str, FloatArray] = {}
         for name, width in (("position", 3), ("force", 3), ("velocity", 3), ("torque", 3),
-                            ("orientation", 4)):  # fmt: skip
+                            ("orientation", 4), ("command", 3)):  # fmt: skip
             value = getattr(self, name)
             if value is None:
                 continue
@@ -228,6 +237,7 @@ class Demonstration:
             "stiffness": self.stiffness,
             "orientation": self.orientation,
             "torque": self.torque,
+            "command": self.command,
         }
         fields.update(changes)
         return Demonstration(**fields)  # type: ignore[arg-type]

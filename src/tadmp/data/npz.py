@@ -28,7 +28,7 @@ def write_npz(demo: Demonstration, path: str | os.PathLike[str]) -> None:
     }
     if demo.labels is not None:
         arrays["labels"] = demo.labels
-    for name in ("stiffness", "orientation", "torque"):
+    for name in ("stiffness", "orientation", "torque", "command"):
         value = getattr(demo, name)
         if value is not None:
             arrays[name] = value
@@ -62,5 +62,6 @@ def read_npz(path: str | os.PathLike[str]) -> Demonstration:
         stiffness=data.get("stiffness"),
         orientation=data.get("orientation"),
         torque=data.get("torque"),
+        command=data.get("command"),
         **kwargs,  # type: ignore[arg-type]
     )

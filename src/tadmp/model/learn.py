@@ -1,8 +1,8 @@
 """Learning a TaskModel from labelled demonstrations: the pipeline.
 
-The DMP comes from the reference demonstration (its positions, or the impedance controller's
-equilibrium when the stiffness is known), the stage classifier and the failure detector from the
-samples of all of them.
+The DMP comes from the reference demonstration (the setpoints it sent when it recorded them, else
+the impedance controller's equilibrium when the stiffness is known, else its positions), the stage
+classifier and the failure detector from the samples of all of them.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from tadmp.model.features import detector_feature_set, detector_input, recording
 if TYPE_CHECKING:
     from tadmp.model.record import TaskModel
 
-__all__ = ["PRESS_FORCE_N", "PRESS_TIME_S", "learn"]
+__all__ = ["COMMAND_BLEND_S", "PRESS_FORCE_N", "PRESS_TIME_S", "learn"]
 
 FloatArray = NDArray[np.float64]
 
@@ -44,9 +44,24 @@ def _settings(config: LearnConfig | None, overrides: dict[str, Any]) -> LearnCon
     return out
 
 
+COMMAND_BLEND_S = 2.0
+"""A DMP learnt on the demonstration's setpoints starts at its measured start (a replay's first
+setpoint is where the tool is) and takes up the demonstrated offset between setpoint and tool
+over this long (s, minimum jerk) from the start."""
+
 PRESS_FORCE_N = 2.0
 PRESS_TIME_S = 1.0
 """A demonstration presses when ``|F|`` stays over PRESS_FORCE_N (N) for PRESS_TIME_S (s)."""
+
+
+def _commanded(t: FloatArray, position: FloatArray, command: FloatArray) -> FloatArray:
+    """The DMP's target (n, 3) (m) from a demonstration's setpoints ``command`` (n, 3): from its
+    measured start ``position[0]``, blended into the setpoints over :data:`COMMAND_BLEND_S`
+    (minimum jerk in the time ``t`` (n,), s from the start)."""
+    u = np.clip(t / COMMAND_BLEND_S, 0.0, 1.0)[:, None]
+    taken_up = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+    out: FloatArray = command - (1.0 - taken_up) * (command[0] - position[0])
+    return out
 
 
 def _warn_if_pressing(demo: Demonstration) -> None:
@@ -136,8 +151,12 @@ def learn(
         Translational stiffness of the robot's Cartesian impedance controller (N/m). When
         given, the DMP learns the controller's equilibrium trajectory ``p - F / K`` instead of
         the measured positions, so that replaying it presses on the part as the demonstrator
-        did (the force is smoothed over 0.1 s first). ``None``: the recording's
-        (``demo.stiffness``) when it carries one, else the measured positions (the paper),
+        did (the force is smoothed over 0.1 s first). ``None``: the setpoints the recording
+        sent (``demo.command``) when it carries them (what the demonstration sent the
+        controller, without a model of the controller: a replay then sends the same, taking up
+        the demonstrated offset from the tool over :data:`COMMAND_BLEND_S` from the start); else
+        the recording's stiffness (``demo.stiffness``) when it carries one; else the measured
+        positions (the paper),
         with a :class:`~tadmp.errors.StiffnessWarning` when the demonstration pressed
         (``|F|`` over :data:`PRESS_FORCE_N` for :data:`PRESS_TIME_S` or longer). To learn the
         measured positions instead, say so with ``measured_positions``.
@@ -203,9 +222,13 @@ def learn(
     _check_together(demos, demo)
     labels = demo.require_labels()
     target = demo.position
+    t = demo.t - demo.t[0]
+    learnt = "positions"
     if measured_positions:
         if stiffness is not None:
             raise ConfigError("measured_positions excludes a stiffness: learn one or the other")
+    elif stiffness is None and demo.command is not None:
+        target, learnt = _commanded(t, demo.position, demo.command), "command"
     elif stiffness is None:
         stiffness = demo.stiffness
         if stiffness is None:
@@ -213,8 +236,7 @@ def learn(
     k = None if stiffness is None else as_stiffness(np.broadcast_to(stiffness, (3,)))
     if k is not None:
         force = smooth_derivatives(demo.t, demo.force, 0.1)[0]
-        target = demo.position - force / k
-    t = demo.t - demo.t[0]
+        target, learnt = demo.position - force / k, "equilibrium"
     # the DMP ends at the goal: its last target sample, shifted to the demo's goal if given
     goal = demo.goal + (target[-1] - demo.position[-1])
     orientation_dmp = None
@@ -273,6 +295,7 @@ def learn(
         "reproduction_rmse_m": [float(v) for v in rmse],
         "thresholds": model.thresholds(),
         "stiffness": None if k is None else [float(v) for v in k],
+        "dmp_learnt_on": learnt,
         "tadmp_version": __version__,
         "source": demo.source,
         "n_demonstrations": len(demos),

@@ -44,7 +44,8 @@ class TaskModel:
     Attributes
     ----------
     dmp : DMP
-        Fitted on the demonstration's positions (or the impedance equilibrium, see ``learn``).
+        Fitted on the demonstration's setpoints, the impedance equilibrium or its positions (see
+        ``learn``; ``info["dmp_learnt_on"]`` says which).
     classifier : StageClassifier
     detector : FailureDetector
     stage_names : tuple of str

@@ -500,10 +500,12 @@ def arm_demonstration(robot: str, seed: int = 0, scene: ArmScene | None = None) 
     The goal is the ground truth's, the scene's full insertion, where the simulated fixture
     is placed for any goal (:func:`tadmp.sim.case.arm_env`). The arm's tool comes to rest about
     1 mm below it (robosuite's OSC settles below its setpoint), and its replays go in as deep:
-    the done test counts a tool past the goal as in."""
+    the done test counts a tool past the goal as in. The demonstration carries the setpoints it
+    sent (``command``), which the model learns: the arm's offset from its setpoint in free space
+    and its contact stiffness, neither what the identified stiffness predicts, are then in them."""
     from tadmp.sim.teleop import demonstrate
 
     rng = np.random.default_rng(seed)
     env = ArmPegInHoleEnv(scene or ArmScene.for_robot(robot), seed=rng)
     return demonstrate(env, rng, source=f"simulated teleoperation on the {robot} (seed {seed})",
-                       aim_feedback_s=AIM_FEEDBACK_S)  # fmt: skip
+                       aim_feedback_s=AIM_FEEDBACK_S, record_command=True)  # fmt: skip

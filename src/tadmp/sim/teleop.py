@@ -104,6 +104,7 @@ def demonstrate(
     record_wrench_and_pose: bool = False,
     source: str = "simulated teleoperation",
     aim_feedback_s: float | None = None,
+    record_command: bool = False,
 ) -> Demonstration:
     """The teleoperator's demonstration in any simulated set-up ``env`` (tadmp's scene or an
     arm's, :mod:`tadmp.sim.arm`): the script of the module docstring, drawn from ``rng``, on
@@ -114,7 +115,12 @@ def demonstrate(
     whose lateral stiffness is lower than its press makes friction, the tool lags the setpoint
     by millimetres, and an operator who only moved the setpoint would stop short of the hole.
     ``None``: the setpoint alone (tadmp's scene, whose stiffness keeps the lag under the
-    clearance)."""
+    clearance).
+
+    ``record_command``: the demonstration carries the setpoint in effect at each sample
+    (``Demonstration.command``, what the teleoperation sent, its tremor included), which
+    :meth:`TaskModel.learn <tadmp.model.TaskModel.learn>` then learns instead of the
+    equilibrium."""
     scene = env.scene
     goal = np.array(scene.goal, dtype=np.float64)
     ang = rng.uniform(0, 2 * math.pi)
@@ -137,6 +143,8 @@ def demonstrate(
     rows_t, rows_p, rows_v, rows_f, labels = [], [], [], [], []
     rows_q: list[FloatArray | None] = []
     rows_m: list[FloatArray | None] = []
+    rows_c: list[FloatArray] = []
+    sent = home.copy()  # the setpoint in effect: reset holds the home pose
     phase = "move"
     t_phase = 0.0
     sp = home.copy()
@@ -155,6 +163,7 @@ def demonstrate(
             rows_q.append(obs.orientation)
             rows_m.append(obs.torque)
         labels.append(gt.stage)
+        rows_c.append(sent)
         if phase == "move":
             sp = home + _minjerk(t / t_move) * (hover - home)
             if t >= t_move:
@@ -193,7 +202,8 @@ def demonstrate(
             sp = insert_from + u * (goal - insert_from)
             if t - t_phase >= t_insert + 0.3:
                 break
-        obs = env.step(sp + tremor(t, 1.0 if phase != "insert" else 0.5))
+        sent = sp + tremor(t, 1.0 if phase != "insert" else 0.5)
+        obs = env.step(sent)
     return Demonstration(
         t=np.array(rows_t),
         position=np.array(rows_p),
@@ -206,4 +216,5 @@ def demonstrate(
         stiffness=np.array(env.stiffness),  # the simulated controller's, for TaskModel.learn
         orientation=np.array(rows_q) if record_wrench_and_pose else None,
         torque=np.array(rows_m) if record_wrench_and_pose else None,
+        command=np.array(rows_c) if record_command else None,
     )
