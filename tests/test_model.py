@@ -625,7 +625,6 @@ def test_learn_replays_the_recorded_setpoints_from_the_measured_start(demo):
     """A demonstration that carries its setpoints: the DMP learns them, not the equilibrium,
     starting at the measured start and taking up the setpoints' offset over COMMAND_BLEND_S."""
     from fake_robot import K
-
     from tadmp.model.learn import COMMAND_BLEND_S
 
     offset = np.array([8e-4, -2e-4, 7e-4])  # the setpoint above and beside the tool

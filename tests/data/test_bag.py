@@ -386,3 +386,16 @@ def test_a_bad_recording_info_message_is_refused(tmp_path):
         read_bag(write_raw(tmp_path / "broken", streams))
     streams["/recording_info"] = ("std_msgs/msg/String", [(0, T["std_msgs/msg/String"](data="{}"))])
     assert read_bag(write_raw(tmp_path / "silent", streams)).stiffness is None
+
+
+def test_the_demonstrations_setpoints_travel_in_the_bag_on_the_topic_named(tmp_path):
+    demo = small_demo()
+    sent = demo.position + np.array([1e-3, -2e-4, 7e-4])
+    topics = BagTopics(command="/teleop/target_pose")
+    write_bag(demo.replace(command=sent), tmp_path / "demo.mcap", topics=topics)
+    np.testing.assert_allclose(read_bag(tmp_path / "demo.mcap", topics=topics).command, sent,
+                               atol=1e-12)  # fmt: skip
+    assert read_bag(tmp_path / "demo.mcap").command is None  # no topic named: none read
+    write_bag(demo, tmp_path / "plain.mcap")  # a topic named and not in the bag: said so
+    with pytest.raises(DataError, match=r"no topic '/teleop/target_pose' in the bag.*--topic command"):
+        read_bag(tmp_path / "plain.mcap", topics=topics)

@@ -9,14 +9,15 @@ Reading
 -------
 Topics (all configurable with :class:`BagTopics`): pose (``geometry_msgs/msg/PoseStamped``),
 twist (``geometry_msgs/msg/TwistStamped``, optional: without it velocity is estimated from
-position), wrench (``geometry_msgs/msg/WrenchStamped``) and an optional stage topic
+position), wrench (``geometry_msgs/msg/WrenchStamped``), an optional stage topic
 (``std_msgs/msg/String``, a stage name per message; each sample takes the last name published at
-or before it).
+or before it) and, when :class:`BagTopics` names one, the setpoints the demonstration sent its
+controller (``geometry_msgs/msg/PoseStamped``, ``Demonstration.command``).
 
 Time is the header stamp of each message (the sensor's clock); a stream whose stamps are all zero
 uses the time the bag recorded instead. Messages out of order are sorted; repeated stamps keep the
 first. **Alignment:** the wrench stream is the clock. Pose and twist are linearly interpolated onto
-the wrench stamps, or, with ``rate_hz``, every stream onto a uniform clock at that rate. The clock
+the wrench stamps (the setpoints too), or, with ``rate_hz``, every stream onto a uniform clock at that rate. The clock
 covers only the time where every stream has data. Times in the Demonstration count from its first
 sample.
 """
@@ -76,6 +77,9 @@ class BagTopics:
     target_frame: str = "/target_frame"
     target_twist: str = "/target_twist"
     status: str = "/status"
+    command: str | None = None
+    """geometry_msgs/PoseStamped: the setpoints a teleoperation sent the controller while it
+    recorded (``Demonstration.command``); ``None``: none recorded or read."""
 
 
 def topic_name(name: str) -> str:
@@ -128,6 +132,8 @@ def _read_streams(path: Path, topics: BagTopics) -> tuple[dict[str, _Stream], di
         wanted["stage"] = (topic_name(topics.stage), STRING, False)
     if topics.info is not None:
         wanted["info"] = (topic_name(topics.info), STRING, False)
+    if topics.command is not None:  # named: a demonstration that sent setpoints must have them
+        wanted["command"] = (topic_name(topics.command), POSE, True)
     stage_names: list[str] = []
     try:
         reader = Reader(path)
@@ -167,7 +173,10 @@ def _read_streams(path: Path, topics: BagTopics) -> tuple[dict[str, _Stream], di
                 continue
             st = msg.header.stamp
             h_ns = int(st.sec) * 1_000_000_000 + int(st.nanosec)
-            if key == "pose":
+            if key == "command":
+                c = msg.pose.position
+                rows[key].append((h_ns, log_ns, (c.x, c.y, c.z)))
+            elif key == "pose":
                 p, q = msg.pose.position, msg.pose.orientation
                 rows[key].append((h_ns, log_ns, (p.x, p.y, p.z, q.x, q.y, q.z, q.w)))
             elif key == "twist":
@@ -194,7 +203,7 @@ def _read_streams(path: Path, topics: BagTopics) -> tuple[dict[str, _Stream], di
             streams[key] = _Stream(t_ns, np.arange(len(rs), dtype=np.float64)[:, None])
             continue
         if not rs:
-            if key in ("pose", "wrench"):
+            if key in ("pose", "wrench", "command"):
                 raise DataError(f"the bag has no messages on {wanted[key][0]!r}", path=src)
             continue
         h = np.array([r[0] for r in rs], dtype=np.int64)
@@ -286,6 +295,7 @@ def read_bag(
         force, torque = compensate(sensor, t, force, torque=torque, orientation=quats,
                                    position=position, tare_s=tare_s, source=src)  # fmt: skip
     velocity = on_clock(twist) if twist is not None else None
+    command = on_clock(streams["command"]) if "command" in streams else None
     labels, names = None, tuple(stage_names) if stage_names is not None else None
     if "stage" in streams and extra["stage"]:
         labels, names = _stage_labels(clock, streams["stage"], extra["stage"], names, src)
@@ -293,7 +303,7 @@ def read_bag(
     return Demonstration(
         t=t, position=position, velocity=velocity, force=force, labels=labels, goal=goal,
         source=src, stiffness=_recorded_stiffness(extra["info"], src), orientation=quats,
-        torque=torque, **kwargs,
+        torque=torque, command=command, **kwargs,
     )  # fmt: skip
 
 
@@ -481,7 +491,8 @@ def write_bag(
     version: int = 9,
     frame_id: str = "world",
 ) -> None:
-    """Write a Demonstration as a ROS 2 bag (pose, twist, wrench, and stage when labelled).
+    """Write a Demonstration as a ROS 2 bag (pose, twist, wrench, stage when labelled, and the
+    setpoints on ``topics.command`` when it has them and that topic is named).
 
     The type follows ``path``: ``.mcap`` or ``.db3`` writes one storage file, anything else a bag
     folder. Orientation and torque are written when the recording has them (else identity and
@@ -498,6 +509,9 @@ def write_bag(
         cs = None
         if demo.labels is not None and tp.stage:
             cs = w.add_connection(topic_name(tp.stage), STRING, typestore=store)
+        cc = None
+        if demo.command is not None and tp.command:
+            cc = w.add_connection(topic_name(tp.command), POSE, typestore=store)
         if demo.stiffness is not None and tp.info:
             ci = w.add_connection(topic_name(tp.info), STRING, typestore=store)
             record = {"stiffness_n_per_m": [float(k) for k in demo.stiffness]}
@@ -511,6 +525,8 @@ def write_bag(
                 w.write(ct, k, msgs.twist(k, v[i]))
             tau = None if demo.torque is None else demo.torque[i]
             w.write(cw, k, msgs.wrench(k, demo.force[i], tau))
+            if cc is not None and demo.command is not None:
+                w.write(cc, k, msgs.pose(k, demo.command[i], None))
         if cs is not None and demo.labels is not None:
             names = demo.stage_names
             _write_changes(w, cs, msgs, ns, demo.labels, lambda c: names[int(c)])

@@ -55,6 +55,8 @@ class BagRecorder(node_class()):  # type: ignore[misc]
             wanted.append((self.topics.twist, TWIST, TwistStamped))
         if self.topics.stage:
             wanted.append((self.topics.stage, STRING, String))
+        if self.topics.command:  # the setpoints a teleoperation sends the controller
+            wanted.append((self.topics.command, POSE, PoseStamped))
         self._wanted = wanted
         self.counts: dict[str, int] = {topic_name(name): 0 for name, _, _ in wanted}
         self._ctx: Any = None
