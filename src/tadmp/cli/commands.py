@@ -76,6 +76,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         "calibration": None if model.calibration is None else model.calibration.to_json(),
         "stiffness_from": "option" if args.stiffness is not None
         else "recording" if model.info["stiffness"] is not None else None,
+        "dmp_learnt_on": model.info["dmp_learnt_on"],
         "model": str(args.out),
     }  # fmt: skip
     if model.info["n_demonstrations"] == 1:
@@ -91,6 +92,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         lines.append(f"  orientation on the same phase, reproduction RMSE "
                      f"{record['orientation_rmse_deg']:.3f} deg (the executor follows it from "
                      "the observed start orientation)")  # fmt: skip
+    if record["dmp_learnt_on"] == "command":
+        lines.append("  replays the setpoints the demonstration sent its controller")
     if record["stiffness_from"] is not None:
         k = ",".join(f"{v:g}" for v in model.info["stiffness"])
         lines.append(f"  replays the controller's equilibrium, stiffness {k} N/m "

@@ -31,7 +31,7 @@ from tadmp.model.features import detector_feature_set, detector_input, recording
 if TYPE_CHECKING:
     from tadmp.model.record import TaskModel
 
-__all__ = ["COMMAND_BLEND_S", "PRESS_FORCE_N", "PRESS_TIME_S", "learn"]
+__all__ = ["COMMAND_BLEND_S", "PRESS_FORCE_N", "PRESS_TIME_S", "SMOOTHING_S", "learn"]
 
 FloatArray = NDArray[np.float64]
 
@@ -43,6 +43,11 @@ def _settings(config: LearnConfig | None, overrides: dict[str, Any]) -> LearnCon
                                       "features, detector_features")  # fmt: skip
     return out
 
+
+SMOOTHING_S = 0.1
+"""The window (s) over which the force of an equilibrium, and the setpoints a demonstration
+sent, are smoothed before the DMP is fit (:func:`tadmp.core.signal.smooth_derivatives`): a
+teleoperation's setpoints step at its own rate."""
 
 COMMAND_BLEND_S = 2.0
 """A DMP learnt on the demonstration's setpoints starts at its measured start (a replay's first
@@ -151,7 +156,7 @@ def learn(
         Translational stiffness of the robot's Cartesian impedance controller (N/m). When
         given, the DMP learns the controller's equilibrium trajectory ``p - F / K`` instead of
         the measured positions, so that replaying it presses on the part as the demonstrator
-        did (the force is smoothed over 0.1 s first). ``None``: the setpoints the recording
+        did (the force is smoothed over :data:`SMOOTHING_S` first, and so are setpoints). ``None``: the setpoints the recording
         sent (``demo.command``) when it carries them (what the demonstration sent the
         controller, without a model of the controller: a replay then sends the same, taking up
         the demonstrated offset from the tool over :data:`COMMAND_BLEND_S` from the start); else
@@ -228,14 +233,15 @@ def learn(
         if stiffness is not None:
             raise ConfigError("measured_positions excludes a stiffness: learn one or the other")
     elif stiffness is None and demo.command is not None:
-        target, learnt = _commanded(t, demo.position, demo.command), "command"
+        sent = smooth_derivatives(demo.t, demo.command, SMOOTHING_S)[0]
+        target, learnt = _commanded(t, demo.position, sent), "command"
     elif stiffness is None:
         stiffness = demo.stiffness
         if stiffness is None:
             _warn_if_pressing(demo)
     k = None if stiffness is None else as_stiffness(np.broadcast_to(stiffness, (3,)))
     if k is not None:
-        force = smooth_derivatives(demo.t, demo.force, 0.1)[0]
+        force = smooth_derivatives(demo.t, demo.force, SMOOTHING_S)[0]
         target, learnt = demo.position - force / k, "equilibrium"
     # the DMP ends at the goal: its last target sample, shifted to the demo's goal if given
     goal = demo.goal + (target[-1] - demo.position[-1])

@@ -508,4 +508,4 @@ def arm_demonstration(robot: str, seed: int = 0, scene: ArmScene | None = None) 
     rng = np.random.default_rng(seed)
     env = ArmPegInHoleEnv(scene or ArmScene.for_robot(robot), seed=rng)
     return demonstrate(env, rng, source=f"simulated teleoperation on the {robot} (seed {seed})",
-                       aim_feedback_s=AIM_FEEDBACK_S, record_command=True)  # fmt: skip
+                       aim_feedback_s=AIM_FEEDBACK_S)  # fmt: skip

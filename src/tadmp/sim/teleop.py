@@ -104,7 +104,6 @@ def demonstrate(
     record_wrench_and_pose: bool = False,
     source: str = "simulated teleoperation",
     aim_feedback_s: float | None = None,
-    record_command: bool = False,
 ) -> Demonstration:
     """The teleoperator's demonstration in any simulated set-up ``env`` (tadmp's scene or an
     arm's, :mod:`tadmp.sim.arm`): the script of the module docstring, drawn from ``rng``, on
@@ -117,10 +116,9 @@ def demonstrate(
     ``None``: the setpoint alone (tadmp's scene, whose stiffness keeps the lag under the
     clearance).
 
-    ``record_command``: the demonstration carries the setpoint in effect at each sample
-    (``Demonstration.command``, what the teleoperation sent, its tremor included), which
-    :meth:`TaskModel.learn <tadmp.model.TaskModel.learn>` then learns instead of the
-    equilibrium."""
+    The demonstration carries the setpoint in effect at each sample (``Demonstration.command``,
+    what the teleoperation sent, its tremor included), which
+    :meth:`TaskModel.learn <tadmp.model.TaskModel.learn>` learns rather than the equilibrium."""
     scene = env.scene
     goal = np.array(scene.goal, dtype=np.float64)
     ang = rng.uniform(0, 2 * math.pi)
@@ -216,5 +214,5 @@ def demonstrate(
         stiffness=np.array(env.stiffness),  # the simulated controller's, for TaskModel.learn
         orientation=np.array(rows_q) if record_wrench_and_pose else None,
         torque=np.array(rows_m) if record_wrench_and_pose else None,
-        command=np.array(rows_c) if record_command else None,
+        command=np.array(rows_c),
     )
