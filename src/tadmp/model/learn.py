@@ -156,14 +156,14 @@ def learn(
         Translational stiffness of the robot's Cartesian impedance controller (N/m). When
         given, the DMP learns the controller's equilibrium trajectory ``p - F / K`` instead of
         the measured positions, so that replaying it presses on the part as the demonstrator
-        did (the force is smoothed over :data:`SMOOTHING_S` first, and so are setpoints). ``None``: the setpoints the recording
-        sent (``demo.command``) when it carries them (what the demonstration sent the
-        controller, without a model of the controller: a replay then sends the same, taking up
-        the demonstrated offset from the tool over :data:`COMMAND_BLEND_S` from the start); else
-        the recording's stiffness (``demo.stiffness``) when it carries one; else the measured
-        positions (the paper),
-        with a :class:`~tadmp.errors.StiffnessWarning` when the demonstration pressed
-        (``|F|`` over :data:`PRESS_FORCE_N` for :data:`PRESS_TIME_S` or longer). To learn the
+        did (the force is smoothed over :data:`SMOOTHING_S` first, and so are setpoints).
+        ``None``: the setpoints the recording sent (``demo.command``) when it carries them
+        (what the demonstration sent the controller, without a model of the controller: a
+        replay then sends the same, taking up the demonstrated offset from the tool over
+        :data:`COMMAND_BLEND_S` from the start); else the recording's stiffness
+        (``demo.stiffness``) when it carries one; else the measured positions (the paper), with
+        a :class:`~tadmp.errors.StiffnessWarning` when the demonstration pressed (``|F|`` over
+        :data:`PRESS_FORCE_N` for :data:`PRESS_TIME_S` or longer). To learn the
         measured positions instead, say so with ``measured_positions``.
     measured_positions : bool
         Learn the measured positions whatever the recording says, with no warning: for a stiff,
