@@ -170,14 +170,19 @@ def test_sim_demo_run_and_demo(tmp_path, capsys):
     code, out, _ = run_cli(capsys, "sim-demo", "--out", tmp_path / "d.csv", "--labels-out",
                            tmp_path / "l.yaml", "--seed", "2", "--json")  # fmt: skip
     assert code == 0 and json.loads(out)["n_samples"] > 30000
-    # plain train, as a user types it first: the recording carries the simulated controller's
-    # stiffness, and the model replays its equilibrium (so that it presses as demonstrated)
+    # plain train, as a user types it first: the recording carries the setpoints the simulated
+    # teleoperation sent, and the model replays them (so that it presses as demonstrated)
     code, out, err = run_cli(capsys, "train", tmp_path / "d.csv", "--labels", tmp_path / "l.yaml",
                              "--out", tmp_path / "m.npz", "--json")  # fmt: skip
     assert code == 0 and not err
     rec = json.loads(out)
-    assert rec["stiffness_n_per_m"] == [3000.0, 3000.0, 2000.0]
-    assert rec["stiffness_from"] == "recording"
+    assert rec["dmp_learnt_on"] == "command" and rec["stiffness_from"] is None
+    # the recorded stiffness when asked for it: the controller's equilibrium
+    code, out, err = run_cli(capsys, "train", tmp_path / "d.csv", "--labels", tmp_path / "l.yaml",
+                             "--out", tmp_path / "me.npz", "--stiffness", "3000,3000,2000",
+                             "--json")  # fmt: skip
+    rec = json.loads(out)
+    assert code == 0 and rec["dmp_learnt_on"] == "equilibrium" and rec["stiffness_from"] == "option"
     # the labels carry the scene's goal, its full insertion, which the CSV does not
     from tadmp import TaskModel
     from tadmp.data.labels import read_label_goal

@@ -363,11 +363,16 @@ def _arm_grasp_page() -> str:
     L += table(["arm", "contact, push", *[f"{f:g} N" for f in h["forces_n"]]], rows)
     L += ["", "The stiffness at the TCP that the scene identifies (a +-3 N probe per axis), beside "
           "what robosuite's OSC gains predict (`kp` times the operational-space inertia at the "
-          "grip site):", ""]  # fmt: skip
+          "grip site), beside what a press meets (the peg on the fixture's top face, its "
+          "setpoint lowered in 1 mm steps: the slope of `F_z`), and the TCP's offset from its "
+          "setpoint at rest in free space:", ""]  # fmt: skip
     rows = [[robot, ", ".join(f"{v:.0f}" for v in rec["identified_stiffness_n_per_m"]),
-             ", ".join(f"{v:.0f}" for v in rec["osc_prediction_n_per_m"])]
+             ", ".join(f"{v:.0f}" for v in rec["osc_prediction_n_per_m"]),
+             f"{rec['press']['contact_stiffness_z_n_per_m']:.0f}",
+             ", ".join(f"{v:.2f}" for v in rec["press"]["free_offset_mm"])]
             for robot, rec in h["robots"].items()]  # fmt: skip
-    L += table(["arm", "identified x, y, z [N/m]", "kp x inertia [N/m]"], rows)
+    L += table(["arm", "identified x, y, z [N/m]", "kp x inertia [N/m]", "pressed, z [N/m]",
+                "setpoint - TCP at rest [mm]"], rows)  # fmt: skip
     return "\n".join(L)
 
 

@@ -45,3 +45,19 @@ def test_a_recording_with_the_wrench_and_pose_is_a_6dof_recording(demos):
     # pressed on the rim, the contact's moment about the TCP shows in the torque
     pressing = d.labels == 1
     assert np.abs(d.torque[pressing]).max() > 10 * np.abs(d.torque[d.labels == 0]).std()
+
+
+def test_the_demonstration_carries_the_setpoints_it_sent(demos):
+    """Each sample's setpoint is the one in effect when it was measured: the home pose first,
+    then each one sent; the impedance holds the tool near it in free space and presses the tool
+    above it (a setpoint under the rim) while searching."""
+    from tadmp.sim.scene import SceneParams
+
+    d = demos[0]
+    assert d.command.shape == (d.n_samples, 3)
+    free = d.labels == 0
+    assert np.abs(d.command[free] - d.position[free]).max() < 5e-3
+    align = d.labels == 1
+    k = SceneParams().stiffness[2]
+    gap = d.position[align, 2] - d.command[align, 2]  # the setpoint under the tool: the press
+    np.testing.assert_allclose(np.median(gap), np.median(d.force[align, 2]) / k, rtol=0.2)
