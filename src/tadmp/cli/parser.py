@@ -46,7 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
     bag = Parser(add_help=False)
     bag.add_argument("--topic", action="append", metavar="KEY=NAME",
                      help="topic of a bag recording, KEY one of pose, twist, wrench, stage "
-                     "(default /current_pose, /current_twist, /ft_sensor_wrench, /stage)")  # fmt: skip
+                     "(default /current_pose, /current_twist, /ft_sensor_wrench, /stage), or "
+                     "command: the setpoints a teleoperation sent (PoseStamped; none by "
+                     "default), which train then learns")  # fmt: skip
     sensor = Parser(add_help=False)
     raw = sensor.add_argument_group(
         "raw sensor",
