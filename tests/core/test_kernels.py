@@ -132,6 +132,9 @@ def test_a_changed_dependency_drops_the_cached_function(tmp_path, monkeypatch):
     kernels are compiled into it (the fused tick embeds tadmp.core.kernels)."""
     import importlib
 
+    from numba.core import config
+
+    monkeypatch.setattr(config, "CACHE_DIR", "")  # beside the module, as without NUMBA_CACHE_DIR
     dep = tmp_path / "dep.py"
     dep.write_text("# v1\n")
     (tmp_path / "cached_mod.py").write_text("def add_one(x):\n    return x + 1\n")
