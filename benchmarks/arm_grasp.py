@@ -74,7 +74,6 @@ def press(robot: str) -> dict[str, Any]:
     return {"free_offset_mm": (1e3 * free).tolist(), "steps": steps, "contact_stiffness_z_n_per_m": k}
 
 
-
 def push(scene: ArmScene, direction: np.ndarray) -> list[dict[str, float]]:
     env = ArmPegInHoleEnv(scene, seed=0)
     start = np.add(env.scene.goal, [0.0, 0.0, 0.1])

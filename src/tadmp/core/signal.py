@@ -9,13 +9,21 @@ interpolated onto a uniform grid at the median sample period, filtered, and inte
 from __future__ import annotations
 
 import itertools
+from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["is_uniform", "jump_segments", "smooth_derivatives"]
+__all__ = ["is_uniform", "jump_segments", "minimum_jerk", "smooth_derivatives"]
 
 FloatArray = NDArray[np.float64]
+
+
+def minimum_jerk(u: ArrayLike) -> Any:
+    """The minimum-jerk profile ``u^3 (10 - 15 u + 6 u^2)`` of progress ``u`` (scalar or array),
+    clipped to [0, 1]: 0 to 1 with zero velocity and acceleration at both ends."""
+    u = np.clip(u, 0.0, 1.0)
+    return u**3 * (10 - 15 * u + 6 * u * u)
 
 
 def is_uniform(t: FloatArray, rtol: float = 0.05) -> bool:

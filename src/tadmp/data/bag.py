@@ -16,10 +16,10 @@ controller (``geometry_msgs/msg/PoseStamped``, ``Demonstration.command``).
 
 Time is the header stamp of each message (the sensor's clock); a stream whose stamps are all zero
 uses the time the bag recorded instead. Messages out of order are sorted; repeated stamps keep the
-first. **Alignment:** the wrench stream is the clock. Pose and twist are linearly interpolated onto
-the wrench stamps (the setpoints too), or, with ``rate_hz``, every stream onto a uniform clock at that rate. The clock
-covers only the time where every stream has data. Times in the Demonstration count from its first
-sample.
+first. **Alignment:** the wrench stream is the clock. Pose, twist and setpoints are linearly
+interpolated onto the wrench stamps, or, with ``rate_hz``, every stream onto a uniform clock at
+that rate. The clock covers only the time where every stream has data. Times in the
+Demonstration count from its first sample.
 """
 
 from __future__ import annotations

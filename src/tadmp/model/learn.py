@@ -22,7 +22,7 @@ from tadmp.core.dmp import DMP
 from tadmp.core.features import feature_set
 from tadmp.core.orientation import CartesianDMP
 from tadmp.core.recovery import check_strategy
-from tadmp.core.signal import smooth_derivatives
+from tadmp.core.signal import minimum_jerk, smooth_derivatives
 from tadmp.core.stages import StageClassifier, check_phases, phases_that_fit
 from tadmp.data.demonstration import Demonstration
 from tadmp.errors import ConfigError, DataError, StiffnessWarning
@@ -63,8 +63,7 @@ def _commanded(t: FloatArray, position: FloatArray, command: FloatArray) -> Floa
     """The DMP's target (n, 3) (m) from a demonstration's setpoints ``command`` (n, 3): from its
     measured start ``position[0]``, blended into the setpoints over :data:`COMMAND_BLEND_S`
     (minimum jerk in the time ``t`` (n,), s from the start)."""
-    u = np.clip(t / COMMAND_BLEND_S, 0.0, 1.0)[:, None]
-    taken_up = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+    taken_up = minimum_jerk(t / COMMAND_BLEND_S)[:, None]
     out: FloatArray = command - (1.0 - taken_up) * (command[0] - position[0])
     return out
 

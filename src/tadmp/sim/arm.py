@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tadmp.core.rotation import as_matrix
+from tadmp.core.signal import minimum_jerk
 from tadmp.data.wrench import SensorModel
 from tadmp.errors import ConfigError
 from tadmp.sim.arm_scene import (
@@ -242,7 +243,7 @@ class ArmPegInHoleEnv:
         n_move = int(1.5 * self.scene.control_freq)
         for i in range(n_move):  # a minimum-jerk move, gripper open
             u = (i + 1) / n_move
-            s = u**3 * (10 - 15 * u + 6 * u * u)
+            s = minimum_jerk(u)
             self._hold(tcp0 + s * (start - tcp0), np.eye(3), -1.0, 1, peg=self._park)
         self._hold(start, np.eye(3), -1.0, int(0.3 * self.scene.control_freq), peg=self._park)
         if self.scene.peg_present:  # close on the peg, held in place until the fingers have it

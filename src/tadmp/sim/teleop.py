@@ -17,6 +17,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from tadmp.core.signal import minimum_jerk
 from tadmp.data.demonstration import Demonstration
 from tadmp.sim.env import STAGES, GroundTruth, PegInHoleEnv, SensorParams
 from tadmp.sim.scene import SceneParams
@@ -45,11 +46,6 @@ class TeleopEnv(Protocol):
     def step(self, setpoint: FloatArray, orientation: FloatArray | None = None) -> Observation: ...
 
     def ground_truth(self) -> GroundTruth: ...
-
-
-def _minjerk(u: float) -> float:
-    u = min(max(u, 0.0), 1.0)
-    return u**3 * (10 - 15 * u + 6 * u * u)
 
 
 class _Tremor:
@@ -163,7 +159,7 @@ def demonstrate(
         labels.append(gt.stage)
         rows_c.append(sent)
         if phase == "move":
-            sp = home + _minjerk(t / t_move) * (hover - home)
+            sp = home + minimum_jerk(t / t_move) * (hover - home)
             if t >= t_move:
                 phase, t_phase = "descend", t
         elif phase == "descend":
@@ -172,19 +168,19 @@ def demonstrate(
                 phase, t_phase, contact_sp = "search", t, sp.copy()
         elif phase == "search":
             u = (t - t_phase) / t_search
-            press = contact_sp[2] - press_n / kz * _minjerk((t - t_phase) / 0.5)
+            press = contact_sp[2] - press_n / kz * minimum_jerk((t - t_phase) / 0.5)
             # slide from the aim point towards the hole, to 0.4 mm inside the clearance edge
             d = goal[:2] - aim
             dist = float(np.linalg.norm(d))
             edge = max(dist - scene.clearance * 0.6, 0.0) / dist
-            along = aim + d * edge * _minjerk(u)
+            along = aim + d * edge * minimum_jerk(u)
             side = (
                 np.array([-d[1], d[0]])
                 / dist
                 * wobble
                 * math.sin(2 * math.pi * wobble_f * (t - t_phase))
             )
-            target = along + side * (1 - _minjerk(u))
+            target = along + side * (1 - minimum_jerk(u))
             if gt.stage == 2:
                 phase, drop_t = "react", t
             elif u > 1.2:  # the search drags on: push straight over the hole
@@ -196,7 +192,7 @@ def demonstrate(
             if t - drop_t >= react_s:
                 phase, t_phase, insert_from = "insert", t, sp.copy()
         elif phase == "insert":
-            u = _minjerk((t - t_phase) / t_insert)
+            u = minimum_jerk((t - t_phase) / t_insert)
             sp = insert_from + u * (goal - insert_from)
             if t - t_phase >= t_insert + 0.3:
                 break
